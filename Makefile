@@ -1,0 +1,36 @@
+# flexflock — `make verify` (main job) and `make test` (test suite).
+# Both (re)create .venv from pyproject.toml when it is missing or stale.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+PROFILE ?= quick
+export HYPOTHESIS_PROFILE ?= ci
+
+.PHONY: help venv test verify bench lint clean
+
+help:  ## list the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/' | column -t -s "$$(printf '\t')"
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[dev]'
+	@touch $(STAMP)
+
+venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
+
+test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci')
+	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q tests
+
+verify: $(STAMP)  ## run the claims ledger (PROFILE=quick|full) and write out/ledger.json
+	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json
+
+bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline)
+	$(BIN)/python benchmarks/bench_simulate.py
+
+lint: $(STAMP)  ## ruff
+	$(BIN)/ruff check analysis flexflock_ref proofs_numeric reports tests benchmarks
+
+clean:  ## remove caches and outputs (keeps .venv)
+	rm -rf out .flexflock_cache .pytest_cache .hypothesis

@@ -1,0 +1,140 @@
+"""Run the printed-equation checks and the printed bounds; return result objects.
+
+Each :class:`EquationCheck` is one (equation, potential, graph instance, edge-sum convention, link).
+:func:`equation_verdicts` folds them into one verdict per (equation, potential, convention):
+``not_equal`` if any instance/link differs, ``equal`` if all are equal (method: the weakest method
+used), else ``undecided``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from . import model as M
+from .compare import EQUAL, NOT_EQUAL, UNDECIDED, Comparison, compare
+from .instance import standard_instances
+from .model import build_model
+from .printed import EQUATIONS, PrintedEquation
+from .tolerances import COMPARE, CompareTolerances
+
+
+@dataclass(frozen=True)
+class EquationCheck:
+    label: str
+    ref: str
+    potential: str
+    instance: str
+    convention: str
+    link: str
+    comparison: Comparison
+
+    def to_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in ("label", "ref", "potential", "instance", "convention", "link")}
+        d.update(self.comparison.to_dict())
+        return d
+
+
+@dataclass(frozen=True)
+class EquationVerdict:
+    label: str
+    ref: str
+    potential: str
+    convention: str
+    verdict: str
+    method: str
+    checks: tuple = field(default_factory=tuple)
+    note: str = ""
+
+    @property
+    def failing(self):
+        return [c for c in self.checks if c.comparison.verdict == NOT_EQUAL]
+
+    def to_dict(self) -> dict:
+        return {"label": self.label, "ref": self.ref, "potential": self.potential, "convention": self.convention,
+                "verdict": self.verdict, "method": self.method, "note": self.note,
+                "checks": [c.to_dict() for c in self.checks]}
+
+
+def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerances = COMPARE) -> list[EquationCheck]:
+    model = build_model("cubic", "asp", potential)  # the field is generic in the instances
+    out = []
+    convs = ("ordered", "unordered") if eq.uses_convention else ("n/a",)
+    for inst in standard_instances(model):
+        for conv in convs:
+            sides = [(name, b(inst, conv if conv != "n/a" else "ordered")) for name, b in eq.sides]
+            for (n0, a), (n1, b) in zip(sides, sides[1:]):
+                cmp = compare(a, b, inst, tol=tol)
+                out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, f"{n0} = {n1}", cmp))
+    return out
+
+
+def _fold(checks) -> tuple[str, str]:
+    verdicts = [c.comparison.verdict for c in checks]
+    if NOT_EQUAL in verdicts:
+        return NOT_EQUAL, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == NOT_EQUAL}))
+    if all(v == EQUAL for v in verdicts):
+        methods = {c.comparison.method for c in checks}
+        return EQUAL, "symbolic" if methods == {"symbolic"} else "numeric (some links not simplified symbolically)"
+    return UNDECIDED, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == UNDECIDED}))
+
+
+def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE) -> list[EquationVerdict]:
+    """One verdict per (printed equation, potential, convention)."""
+    res = []
+    for eq in EQUATIONS:
+        if labels is not None and eq.label not in labels:
+            continue
+        for pot in eq.potentials:
+            checks = check_equation(eq, pot, tol=tol)
+            for conv in sorted({c.convention for c in checks}):
+                sub = tuple(c for c in checks if c.convention == conv)
+                v, m = _fold(sub)
+                res.append(EquationVerdict(eq.label, eq.ref, pot, conv, v, m, sub, eq.note))
+    return res
+
+
+# ---- printed bounds (eq. sij, eq. d_dot): limits and monotonicity, symbolically ---------------------------
+
+@dataclass(frozen=True)
+class BoundCheck:
+    label: str
+    ref: str
+    statement: str
+    verdict: str
+    method: str
+    detail: str
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def bound_checks() -> list[BoundCheck]:
+    """s(d) in (e^-lambda, e^lambda) and d-dot = tanh(e/2) in (-1, 1), D* in (d_nom e^-lambda, d_nom e^lambda).
+
+    Symbolic: the limits at d -> +-oo equal the printed endpoints, and the derivative is a product of
+    factors each positive for all real d (so the function is strictly increasing and never attains them).
+    """
+    ed = build_model("cubic", "asp", "quadratic").edge
+    d, e = M.D, sp.Symbol("e", real=True)
+    out = []
+    s = ed.s
+    lo, hi = sp.limit(s, d, -sp.oo), sp.limit(s, d, sp.oo)
+    ds = sp.diff(s, d)
+    # ds/dd = s * lambda/2 * sech^2((d - d_nom)/2): every factor is > 0 for real d and lambda > 0
+    pos = sp.simplify(ds - s * M.LAM / 2 * (1 - sp.tanh((d - M.D_NOM) / 2) ** 2)) == 0
+    ok = sp.simplify(lo - sp.exp(-M.LAM)) == 0 and sp.simplify(hi - sp.exp(M.LAM)) == 0 and pos
+    out.append(BoundCheck("sij_range", "eq. (sij)", "s_ij in (e^-lambda, e^lambda)", EQUAL if ok else NOT_EQUAL,
+                          "symbolic limits + derivative form",
+                          f"lim d->-oo s = {lo}, lim d->+oo s = {hi}, ds/dd = s*lambda/2*(1 - tanh^2((d-d_nom)/2)) "
+                          f"{'(strictly positive: exp > 0, lambda > 0, |tanh| < 1)' if pos else '(form not confirmed)'}"))
+    dd = sp.tanh(e / 2)
+    lo2, hi2 = sp.limit(dd, e, -sp.oo), sp.limit(dd, e, sp.oo)
+    ok2 = lo2 == -1 and hi2 == 1
+    out.append(BoundCheck("d_dot_range", "eq. (d_dot)", "d_ij-dot in (-1, 1)", EQUAL if ok2 else NOT_EQUAL,
+                          "symbolic limits + monotone tanh", f"limits {lo2}, {hi2}; d/de tanh(e/2) = (1 - tanh^2)/2 > 0"))
+    Dl, Dh = sp.limit(ed.Dstar, d, -sp.oo), sp.limit(ed.Dstar, d, sp.oo)
+    ok3 = sp.simplify(Dl - M.D_NOM * sp.exp(-M.LAM)) == 0 and sp.simplify(Dh - M.D_NOM * sp.exp(M.LAM)) == 0 and pos
+    out.append(BoundCheck("Dstar_range", "eq. (D*) with eq. (sij)", "D*_ij in (d_nom e^-lambda, d_nom e^lambda)",
+                          EQUAL if ok3 else NOT_EQUAL, "symbolic limits", f"limits {Dl}, {Dh}"))
+    return out

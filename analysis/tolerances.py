@@ -1,0 +1,46 @@
+"""Named tolerances of the symbolic/numeric checks in :mod:`analysis` (one place, no magic numbers)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class CompareTolerances:
+    """How a printed equation is compared with its derived form.
+
+    Attributes
+    ----------
+    symbolic_max_ops : int
+        Differences with more operations than this skip ``sympy.simplify`` (it can take minutes).
+    n_points : int
+        Random points for the numeric comparison.
+    dps : int
+        Decimal digits (mpmath) for numeric evaluation; witnesses are re-evaluated at ``2 * dps``.
+    rel_tol : float
+        |a - b| <= rel_tol * (1 + |a| + |b|) counts as equal at a point.
+    """
+
+    symbolic_max_ops: int = 250
+    n_points: int = 40
+    dps: int = 30
+    rel_tol: float = 1e-15
+    seed: int = 20240101
+
+
+@dataclass(frozen=True)
+class CodegenTolerances:
+    """Cross-checks of the generated CasADi functions.
+
+    ``ad_rtol``: closed-form dV/dt against CasADi AD (both exact up to rounding).
+    ``fd_step`` / ``fd_rtol``: central finite difference of V along f (truncation O(h^2)).
+    """
+
+    ad_rtol: float = 1e-9
+    ad_atol: float = 1e-9
+    fd_step: float = 1e-6
+    fd_rtol: float = 1e-5
+    fd_atol: float = 1e-6
+
+
+COMPARE = CompareTolerances()
+CODEGEN = CodegenTolerances()
