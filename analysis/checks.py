@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from . import cache
 from . import model as M
 from .compare import EQUAL, NOT_EQUAL, UNDECIDED, Comparison, compare
 from .instance import standard_instances
@@ -56,7 +57,27 @@ class EquationVerdict:
                 "checks": [c.to_dict() for c in self.checks]}
 
 
-def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerances = COMPARE) -> list[EquationCheck]:
+def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerances = COMPARE,
+                   use_cache: bool = True) -> list[EquationCheck]:
+    """All links of ``eq`` for ``potential`` on the standard instances (cached by content hash)."""
+    k = cache.key("equation", eq.label, potential, cache.source_hash(), tol.__dict__)
+    if use_cache:
+        hit = cache.get("equations", k)
+        if hit is not None:
+            return [_check_from_dict(d) for d in hit]
+    out = _check_equation(eq, potential, tol)
+    if use_cache:
+        cache.put("equations", k, [c.to_dict() for c in out])
+    return out
+
+
+def _check_from_dict(d: dict) -> EquationCheck:
+    cmp_fields = Comparison.__dataclass_fields__
+    return EquationCheck(d["label"], d["ref"], d["potential"], d["instance"], d["convention"], d["link"],
+                         Comparison(**{k: d[k] for k in cmp_fields}))
+
+
+def _check_equation(eq: PrintedEquation, potential: str, tol: CompareTolerances) -> list[EquationCheck]:
     model = build_model("cubic", "asp", potential)  # the field is generic in the instances
     out = []
     convs = ("ordered", "unordered") if eq.uses_convention else ("n/a",)
@@ -79,14 +100,17 @@ def _fold(checks) -> tuple[str, str]:
     return UNDECIDED, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == UNDECIDED}))
 
 
-def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE) -> list[EquationVerdict]:
+def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cache: bool = True,
+                      progress=None) -> list[EquationVerdict]:
     """One verdict per (printed equation, potential, convention)."""
     res = []
     for eq in EQUATIONS:
         if labels is not None and eq.label not in labels:
             continue
         for pot in eq.potentials:
-            checks = check_equation(eq, pot, tol=tol)
+            checks = check_equation(eq, pot, tol=tol, use_cache=use_cache)
+            if progress is not None:
+                progress(eq.label, pot)
             for conv in sorted({c.convention for c in checks}):
                 sub = tuple(c for c in checks if c.convention == conv)
                 v, m = _fold(sub)

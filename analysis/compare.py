@@ -44,6 +44,8 @@ def symbolic_zero(expr, tol: CompareTolerances = COMPARE) -> bool:
     """True when a cheap symbolic pipeline reduces ``expr`` to 0 (False means: not shown)."""
     if expr == 0:
         return True
+    if sp.count_ops(expr) > tol.expand_max_ops:
+        return False
     t = sp.expand(expr)
     if t == 0:
         return True
@@ -87,12 +89,31 @@ def compare(lhs, rhs, instance, *, tol: CompareTolerances = COMPARE, seed: int |
     if len(lhs) != len(rhs):
         raise ValueError("sides have different lengths")
     diffs = [sp.sympify(a) - sp.sympify(b) for a, b in zip(lhs, rhs)]
-    if all(symbolic_zero(dd, tol) for dd in diffs):
-        return Comparison(EQUAL, "symbolic")
     syms = instance.free_symbols()
     rng = np.random.default_rng(tol.seed if seed is None else seed)
     points = [instance.sample(rng) for _ in range(tol.n_points)]
     fns = [(sp.lambdify(syms, a, "mpmath"), sp.lambdify(syms, b, "mpmath")) for a, b in zip(lhs, rhs)]
+    # A cheap numeric screen first: a difference found here is re-verified at twice the precision and is
+    # a definitive "not equal"; only sides that pass the screen are worth symbolic simplification.
+    found = _scan(fns, syms, points[: tol.screen_points], tol)
+    if found is not None:
+        k, pt, evaluated = found
+        return _witness(k, *fns[k], syms, pt, diffs[k], tol, evaluated)
+    if all(symbolic_zero(dd, tol) for dd in diffs):
+        return Comparison(EQUAL, "symbolic")
+    found = _scan(fns, syms, points, tol)
+    if found is not None:
+        k, pt, evaluated = found
+        return _witness(k, *fns[k], syms, pt, diffs[k], tol, evaluated)
+    evaluated = _count_defined(fns, syms, points, tol)
+    if evaluated == 0:
+        return Comparison(UNDECIDED, "numeric: no point where both sides are defined", points=0)
+    return Comparison(EQUAL, f"numeric: {len(points)} random points x {len(fns)} components at "
+                      f"{tol.dps} digits (symbolic simplification inconclusive)", points=evaluated)
+
+
+def _scan(fns, syms, points, tol):
+    """First (component, point, #evaluations) where the sides differ beyond ``tol.rel_tol``, else None."""
     evaluated = 0
     for pt in points:
         with mpmath.workdps(tol.dps):
@@ -103,11 +124,17 @@ def compare(lhs, rhs, instance, *, tol: CompareTolerances = COMPARE, seed: int |
                     continue
                 evaluated += 1
                 if abs(a - b) > tol.rel_tol * (1 + abs(a) + abs(b)):
-                    return _witness(k, fa, fb, syms, pt, diffs[k], tol, evaluated)
-    if evaluated == 0:
-        return Comparison(UNDECIDED, "numeric: no point where both sides are defined", points=0)
-    return Comparison(EQUAL, f"numeric: {len(points)} random points x {len(fns)} components at "
-                      f"{tol.dps} digits (symbolic simplification inconclusive)", points=evaluated)
+                    return k, pt, evaluated
+    return None
+
+
+def _count_defined(fns, syms, points, tol) -> int:
+    n = 0
+    for pt in points:
+        with mpmath.workdps(tol.dps):
+            args = [mpmath.mpf(pt[s]) for s in syms]
+            n += sum(1 for fa, fb in fns if _eval(fa, args) is not None and _eval(fb, args) is not None)
+    return n
 
 
 def _witness(k, fa, fb, syms, pt, diff, tol, evaluated) -> Comparison:

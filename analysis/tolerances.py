@@ -12,6 +12,10 @@ class CompareTolerances:
     ----------
     symbolic_max_ops : int
         Differences with more operations than this skip ``sympy.simplify`` (it can take minutes).
+    expand_max_ops : int
+        Differences larger than this are not even expanded; they go straight to the numeric comparison.
+    screen_points : int
+        Points of the numeric screen run before any simplification (a difference there is definitive).
     n_points : int
         Random points for the numeric comparison.
     dps : int
@@ -21,6 +25,8 @@ class CompareTolerances:
     """
 
     symbolic_max_ops: int = 250
+    expand_max_ops: int = 1500
+    screen_points: int = 3
     n_points: int = 40
     dps: int = 30
     rel_tol: float = 1e-15

@@ -1,0 +1,13 @@
+"""flexflock reference simulator: scenarios, the event-driven CVODES simulation, trajectories.
+
+Public surface::
+
+    from flexflock_ref import (load_scenario, Scenario, simulate, Trajectory, Event,
+                               BUILTIN_SCENARIOS, scenario_to_toml)
+"""
+from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_to_toml
+from .simulate import simulate
+from .trajectory import Event, Trajectory
+
+__all__ = ["load_scenario", "Scenario", "simulate", "Trajectory", "Event", "BUILTIN_SCENARIOS",
+           "scenario_to_toml"]

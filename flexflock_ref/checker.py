@@ -1,0 +1,586 @@
+"""Compare another implementation's trace with the reference, find the first divergence, diagnose it.
+
+Three independent parts, reported separately:
+
+1. **Comparison.** The scenario is re-simulated by the reference at the trace's sample times (tight
+   integrator tolerances) and every sample is compared: quantity q of the trace passes when
+
+       |found - expected| <= S_q (atol + rtol)                     (positions, headings, d)
+
+   with the scale S_q = L (positions; L = max(d_nom, largest initial pairwise distance)), pi (headings,
+   compared modulo 2 pi) and d_nom (d). The first sample with a failing quantity is the first
+   divergence; the worst quantity there (largest error / tolerance) is reported.
+2. **Diagnosis** (local, so it does not suffer from accumulated divergence): from the trace's own
+   state at sample k the closed loop is integrated over one sample interval, under the reference
+   equations and under each candidate mistake of :data:`flexflock_ref.pointoracle.MUTATIONS`, and
+   the landing point is compared with the trace's sample k+1 (relative to the step length). The
+   candidate with the smallest median residual is named when it fits far better than the reference
+   equations do. Without d columns, d is rebuilt per candidate by integrating its d' along the
+   trace's mu(t).
+3. **Invariants** of the trace itself (mu bounds, s bounds, d rates, switching vs r, unicycle
+   kinematics), which hold for any correct implementation whatever its accuracy.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
+
+from analysis.codegen import to_casadi
+from analysis import model as M
+
+from .pointoracle import MUTATIONS, PointOracle, ScenarioView, State
+from .trace import Trace
+
+REPORT_FORMAT = "flexflock-check"
+REPORT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class CheckTolerances:
+    """Tolerances of ``flexflock check`` (all dimensionless; see the module docstring).
+
+    Attributes
+    ----------
+    rtol, atol : float
+        Comparison: |found - expected| <= S_q (atol + rtol).
+    ref_rtol, ref_atol : float
+        Integrator tolerances of the reference re-simulation (far below the comparison's).
+    explain_ratio : float
+        A candidate mistake is named when its median one-step residual is below ``explain_ratio``
+        times the reference equations' residual.
+    step_rtol : float
+        A median one-step residual below this counts as "the equations explain the trace": integrating
+        the equations over one sample interval from the trace's state lands within this fraction of
+        the interval's step length of the trace's next sample.
+    diagnosis_intervals : int
+        Sample intervals used by the diagnosis (evenly spread over the trace).
+    invariant_factor : float
+        Kinematic / rate invariants fail when their violation exceeds this multiple of the same
+        quantity on the reference trajectory (plus ``atol`` in the scenario's units).
+    """
+
+    rtol: float = 1e-4
+    atol: float = 1e-5
+    ref_rtol: float = 1e-10
+    ref_atol: float = 1e-12
+    explain_ratio: float = 0.2
+    step_rtol: float = 1e-3
+    diagnosis_intervals: int = 20
+    invariant_factor: float = 10.0
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """The first sample where the trace leaves the tolerance band."""
+
+    index: int
+    t: float
+    kind: str        #: "agent" or "edge"
+    where: str       #: "agent 2" / "edge (0, 3)"
+    quantity: str    #: "x", "y", "theta", "d"
+    column: str      #: CSV column name
+    expected: float
+    found: float
+    error: float
+    tolerance: float
+
+
+@dataclass(frozen=True)
+class Candidate:
+    name: str
+    description: str
+    residual: float
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    best: str
+    message: str
+    candidates: tuple
+    noise_floor: float
+    details: tuple = ()
+
+
+@dataclass(frozen=True)
+class Invariant:
+    name: str
+    status: str      #: "pass", "fail" or "not_applicable"
+    detail: str
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    trace: str
+    scenario: str
+    n: int
+    n_samples: int
+    t_range: tuple
+    matches: bool
+    tolerances: CheckTolerances
+    first_divergence: Divergence | None
+    max_errors: dict
+    diagnosis: Diagnosis | None
+    invariants: tuple
+    reference_status: str
+    notes: tuple = field(default=())
+
+    def to_json(self) -> dict:
+        def dc(o):
+            return None if o is None else {k: getattr(o, k) for k in o.__dataclass_fields__}
+        diag = dc(self.diagnosis)
+        if diag is not None:
+            diag["candidates"] = [dc(c) for c in self.diagnosis.candidates]
+            diag["details"] = list(self.diagnosis.details)
+        return {"format": REPORT_FORMAT, "version": REPORT_VERSION, "trace": self.trace,
+                "scenario": self.scenario, "n": self.n, "n_samples": self.n_samples,
+                "t_range": list(self.t_range), "verdict": "match" if self.matches else "mismatch",
+                "tolerances": dc(self.tolerances), "first_divergence": dc(self.first_divergence),
+                "max_errors": self.max_errors, "diagnosis": diag,
+                "invariants": [dc(i) for i in self.invariants], "reference_status": self.reference_status,
+                "notes": list(self.notes)}
+
+    def lines(self) -> list[str]:
+        out = [f"trace {self.trace} vs scenario {self.scenario!r}: N = {self.n}, {self.n_samples} samples, "
+               f"t in [{self.t_range[0]:g}, {self.t_range[1]:g}]"]
+        tol = self.tolerances
+        if self.matches:
+            out.append(f"comparison: MATCH (rtol {tol.rtol:g}, atol {tol.atol:g}; largest error/tolerance "
+                       f"{max(v['ratio'] for v in self.max_errors.values()):.3g})")
+        else:
+            d = self.first_divergence
+            out.append(f"comparison: MISMATCH, first divergence at t = {d.t:.6g} (sample {d.index}): "
+                       f"{d.where} {d.quantity} (column {d.column}): expected {d.expected:.10g}, found "
+                       f"{d.found:.10g} (error {d.error:.3g} > tolerance {d.tolerance:.3g})")
+        if self.diagnosis is not None:
+            out.append(f"diagnosis: {self.diagnosis.message}")
+            out.extend(f"  {line}" for line in self.diagnosis.details)
+        out.append("invariants of the trace itself:")
+        out.extend(f"  {i.name}: {i.status.upper()} ({i.detail})" for i in self.invariants)
+        out.extend(f"note: {n}" for n in self.notes)
+        return out
+
+
+# ---- 1. comparison --------------------------------------------------------------------------------
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The reference trajectory at the trace's sample times (arrays as in :class:`Trace`)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    d: np.ndarray          #: (T, len(pairs)), in the scenario's pair order
+    status: str
+
+
+def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckTolerances) -> Reference:
+    from . import simulate
+    traj = simulate(view.source, t_eval=np.asarray(t, dtype=float), rtol=tol.ref_rtol, atol=tol.ref_atol)
+    pairs = [tuple(map(int, e)) for e in np.asarray(traj.edges).reshape(-1, 2)]
+    col = {e: k for k, e in enumerate(pairs)}
+    d = np.asarray(traj.d, dtype=float)
+    d = np.stack([d[:, col[e]] for e in view.pairs], axis=1) if view.pairs else np.zeros((len(t), 0))
+    return Reference(np.asarray(traj.t, dtype=float), np.asarray(traj.x, dtype=float),
+                     np.asarray(traj.y, dtype=float), np.asarray(traj.theta, dtype=float), d,
+                     str(getattr(traj, "status", "")))
+
+
+def compare(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances):
+    """First divergence (or None) and the largest error per quantity."""
+    L, dn = view.length_scale, float(view.params[0])
+    blocks = [("x", "agent", L, tr.x, ref.x, False), ("y", "agent", L, tr.y, ref.y, False),
+              ("theta", "agent", math.pi, tr.theta, ref.theta, True)]
+    if tr.d is not None:
+        idx = [view.pairs.index(e) for e in tr.d_edges]
+        blocks.append(("d", "edge", dn, tr.d, ref.d[:, idx], False))
+    T = min(len(ref.t), tr.n_samples)
+    first, maxes = None, {}
+    for name, kind, scale, found, exp, angular in blocks:
+        found, exp = found[:T], exp[:T]
+        err = np.abs(_wrap(found - exp)) if angular else np.abs(found - exp)
+        err = np.where(np.isnan(err), np.inf, err)  # a nan d where the reference has a value fails
+        tolv = scale * (tol.atol + tol.rtol)
+        ratio = err / tolv
+        k, c = np.unravel_index(int(np.argmax(ratio)), ratio.shape) if ratio.size else (0, 0)
+        maxes[name] = {"error": float(err[k, c]) if err.size else 0.0, "tolerance": tolv,
+                       "ratio": float(ratio[k, c]) if ratio.size else 0.0}
+        bad = np.argwhere(ratio > 1.0)
+        if bad.size:
+            row = int(bad[:, 0].min())
+            cc = int(np.argmax(ratio[row]))
+            cand = (row, float(ratio[row, cc]), name, kind, cc, float(exp[row, cc]), float(found[row, cc]),
+                    float(err[row, cc]), tolv)
+            if first is None or (cand[0], -cand[1]) < (first[0], -first[1]):
+                first = cand
+    if first is None:
+        return None, maxes
+    row, _, name, kind, cc, e, f, err, tolv = first
+    if kind == "agent":
+        where, column = f"agent {cc}", f"{name}_{cc}"
+    else:
+        i, j = tr.d_edges[cc]
+        where, column = f"edge ({i}, {j})", f"d_{i}_{j}"
+    return Divergence(row, float(tr.t[row]), kind, where, name, column, e, f, err, tolv), maxes
+
+
+# ---- 2. diagnosis -----------------------------------------------------------------------------------
+def _rates(t: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Second-order finite-difference time derivative along axis 0 (non-uniform spacing allowed)."""
+    if len(t) < 3:
+        return np.gradient(a, t, axis=0)
+    return np.gradient(a, t, axis=0, edge_order=2)
+
+
+def _d_rate_function(view: ScenarioView, mutation: str) -> ca.Function | None:
+    """d' (M,) as a function of (d (M,), mu (M,), mask (M,)) under ``mutation`` (None: no such model)."""
+    model = MUTATIONS[mutation].model(view.model)
+    if model is None:
+        return None
+    m = len(view.pairs)
+    d, mu, mask = ca.SX.sym("d", m), ca.SX.sym("mu", m), ca.SX.sym("mask", m)
+    p = view.params
+    syms = {M.D_NOM: float(p[0]), M.LAM: float(p[1])}
+    out = []
+    for k in range(m):
+        s = to_casadi(model.policy.s(M.D, M.D_NOM, M.LAM), {**syms, M.D: d[k]})
+        e = mu[k] - float(p[0]) * s
+        out.append(mask[k] * to_casadi(model.policy.ddot(M.E_ARG), {M.E_ARG: e}))
+    return ca.Function("d_rate", [d, mu, mask], [ca.vertcat(*out) if out else ca.SX(0, 1)])
+
+
+def _pair_mu(orc: PointOracle, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """mu of every scenario pair at every sample, (T, len(pairs))."""
+    sc = orc.scenario
+    out = np.zeros((x.shape[0], len(sc.pairs)))
+    for k in range(x.shape[0]):
+        X = orc.gradients(x[k], y[k])
+        for c, (i, j) in enumerate(sc.pairs):
+            out[k, c] = np.hypot(*(X[j] - X[i]))
+    return out
+
+
+def _masks(view: ScenarioView, mu: np.ndarray) -> np.ndarray:
+    if view.graph_kind == "radius":
+        return (mu < view.r).astype(float)
+    return np.ones_like(mu)
+
+
+def reconstruct_d(view: ScenarioView, t: np.ndarray, mu: np.ndarray, mutation: str) -> np.ndarray | None:
+    """Integrate d' = ddot(mu(t) - d_nom s(d)) along the trace's mu(t) (cubic spline) from d0.
+
+    Used when the trace has no d columns. Returns (T, len(pairs)) or None (mutation not applicable).
+    """
+    fn = _d_rate_function(view, mutation)
+    if fn is None:
+        return None
+    if not view.pairs:
+        return np.zeros((len(t), 0))
+    spline = CubicSpline(t, mu, axis=0)
+
+    def rhs(tt, d):
+        m_t = spline(tt)
+        return np.asarray(fn(d, m_t, _masks(view, m_t)), dtype=float).reshape(-1)
+
+    sol = solve_ivp(rhs, (t[0], t[-1]), view.d0, t_eval=t, method="DOP853", rtol=1e-10, atol=1e-12)
+    if not sol.success or sol.y.shape[1] != len(t):
+        return None
+    return sol.y.T
+
+
+def _graph_at(view: ScenarioView, mask_row: np.ndarray) -> tuple[tuple, np.ndarray]:
+    sel = np.flatnonzero(mask_row)
+    return tuple(view.pairs[c] for c in sel), sel
+
+
+def one_step(orc: PointOracle, z0: np.ndarray, edges: tuple, mutation: str, t0: float, t1: float):
+    """Integrate the (mutated) closed loop on a fixed graph from z0 over [t0, t1] (CVODES); None on failure."""
+    F = orc.step_function(edges, mutation)
+    if F is None:
+        return None
+    try:
+        out = np.asarray(F(x0=z0, p=np.concatenate([orc.scenario.params, [t1 - t0]]))["xf"], dtype=float)
+    except RuntimeError:  # CVODES gave up (a mutated field may blow up)
+        return None
+    out = out.reshape(-1)
+    return out if np.all(np.isfinite(out)) else None
+
+
+@dataclass(frozen=True)
+class _Path:
+    """A sampled trajectory in the pair layout the diagnosis needs."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    d: np.ndarray       #: (T, len(pairs))
+    masks: np.ndarray   #: (T, len(pairs)) bool: pair is an edge at the sample
+
+
+def _step_errors(orc: PointOracle, path: _Path, intervals, mutation: str, L: float, atol: float):
+    """Relative one-step errors |predicted z_{k+1} - z_{k+1}| / |z_{k+1} - z_k| (positions / L, angles / pi)."""
+    view, n = orc.scenario, orc.scenario.n
+    out = []
+    for k in intervals:
+        if not np.array_equal(path.masks[k], path.masks[k + 1]):
+            continue  # a graph switch inside the interval: not a one-graph step
+        edges, sel = _graph_at(view, path.masks[k])
+        z0 = np.concatenate([path.x[k], path.y[k], path.theta[k], path.d[k, sel]])
+        zp = one_step(orc, z0, edges, mutation, float(path.t[k]), float(path.t[k + 1]))
+        if zp is None and orc.step_function(edges, mutation) is None:
+            return None
+        step = np.concatenate([(path.x[k + 1] - path.x[k]) / L, (path.y[k + 1] - path.y[k]) / L,
+                               _wrap(path.theta[k + 1] - path.theta[k]) / np.pi])
+        den = float(np.linalg.norm(step)) + atol
+        if zp is None:
+            out.append(math.inf)
+            continue
+        miss = np.concatenate([(zp[:n] - path.x[k + 1]) / L, (zp[n:2 * n] - path.y[k + 1]) / L,
+                               _wrap(zp[2 * n:3 * n] - path.theta[k + 1]) / np.pi])
+        out.append(float(np.linalg.norm(miss)) / den)
+    return out
+
+
+def _intervals(T: int, count: int) -> np.ndarray:
+    return np.unique(np.round(np.linspace(0, T - 2, min(count, T - 1))).astype(int))
+
+
+def _path(view, orc, t, x, y, th, dpairs) -> _Path:
+    mu = _pair_mu(orc, x, y)
+    return _Path(t, x, y, th, dpairs, _masks(view, mu) > 0.5)
+
+
+def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances) -> Diagnosis:
+    """Which candidate equations explain the trace's own steps best (see the module docstring)."""
+    orc = PointOracle(view)
+    L = view.length_scale
+    iv = _intervals(tr.n_samples, tol.diagnosis_intervals)
+    floor_errs = _step_errors(orc, _path(view, orc, ref.t, ref.x, ref.y, ref.theta, ref.d), iv, "reference", L,
+                              tol.atol)
+    floor = float(np.median(floor_errs)) if floor_errs else float("nan")
+    full_d = tr.d is not None and set(tr.d_edges) == set(view.pairs) and not np.any(np.isnan(tr.d))
+    mu_tr = _pair_mu(orc, tr.x, tr.y)
+    cands = []
+    for name, mut in MUTATIONS.items():
+        if full_d:
+            dp = tr.d[:, [tr.d_edges.index(e) for e in view.pairs]]
+        else:
+            dp = reconstruct_d(view, tr.t, mu_tr, name)
+            if dp is None:
+                continue
+        errs = _step_errors(orc, _path(view, orc, tr.t, tr.x, tr.y, tr.theta, dp), iv, name, L, tol.atol)
+        if errs:
+            cands.append(Candidate(name, mut.description, float(np.median(errs))))
+    if not cands:
+        return Diagnosis("none", "no interval without a graph switch to diagnose on", (), floor)
+    cands.sort(key=lambda c: c.residual)
+    res = {c.name: c.residual for c in cands}
+    r_ref, best = res["reference"], cands[0]
+    stats = f"one-step residual {{:.3g}} vs {r_ref:.3g} for the reference equations; reference floor {floor:.3g}"
+    if r_ref <= tol.step_rtol:
+        msg = (f"the trace's own steps follow the reference equations (median one-step residual {r_ref:.3g}, "
+               f"floor {floor:.3g}): the equations look right; look at the initial state, the parameters, "
+               f"the graph, the sample times or the integrator's accuracy")
+        return Diagnosis("reference", msg, tuple(cands), floor)
+    if best.name != "reference" and best.residual <= tol.explain_ratio * r_ref:
+        fits = "fits the trace" if best.residual <= tol.step_rtol else "fits best, though not fully"
+        msg = f"{best.name}: {best.description} -- {fits} ({stats.format(best.residual)})"
+        details = tuple(DETAILS.get(best.name, lambda *a: [])(view, tr, orc, full_d))
+        return Diagnosis(best.name, msg, tuple(cands), floor, details)
+    msg = (f"no candidate mistake explains the trace (best: {best.name}, "
+           f"{stats.format(best.residual)})")
+    return Diagnosis("none", msg, tuple(cands), floor)
+
+
+def _first_step(view, tr, orc, full_d):
+    """(trace step, reference-predicted step) over the first interval, from the trace's first state."""
+    mu = _pair_mu(orc, tr.x[:1], tr.y[:1])
+    edges, sel = _graph_at(view, (_masks(view, mu) > 0.5)[0])
+    d0 = tr.d[0, [tr.d_edges.index(e) for e in view.pairs]] if full_d else view.d0
+    z0 = np.concatenate([tr.x[0], tr.y[0], tr.theta[0], d0[sel]])
+    zp = one_step(orc, z0, edges, "reference", float(tr.t[0]), float(tr.t[1]))
+    n = view.n
+    zt = np.concatenate([tr.x[1], tr.y[1], tr.theta[1]])
+    return zt - z0[:3 * n], (zp[:3 * n] - z0[:3 * n]) if zp is not None else None, edges
+
+
+def _detail_omega(view, tr, orc, full_d):
+    n = view.n
+    st, sp_, _ = _first_step(view, tr, orc, full_d)
+    if sp_ is None:
+        return []
+    i = int(np.argmax(np.abs(sp_[2 * n:])))
+    return [f"over t = {tr.t[0]:g} .. {tr.t[1]:g} agent {i}'s heading changes by {st[2 * n + i]:+.6g} rad in the "
+            f"trace and by {sp_[2 * n + i]:+.6g} rad in the reference: it turns the wrong way"]
+
+
+def _detail_inv_n(view, tr, orc, full_d):
+    n = view.n
+    st, sp_, edges = _first_step(view, tr, orc, full_d)
+    if sp_ is None:
+        return []
+    ni = np.zeros(n, dtype=int)
+    for i, j in edges:
+        ni[i] += 1
+        ni[j] += 1
+    out = []
+    for i in range(n):
+        ref_len = math.hypot(sp_[i], sp_[n + i])
+        if ref_len > 1e-12:
+            out.append(f"agent {i}: distance travelled trace/reference = "
+                       f"{math.hypot(st[i], st[n + i]) / ref_len:.4g}, N_i = {ni[i]}")
+    return [f"over t = {tr.t[0]:g} .. {tr.t[1]:g} (speed ratio ~ N_i means the 1/N_i factor is missing):"] + out[:8]
+
+
+def _detail_s(view, tr, orc, full_d):
+    lam = float(view.params[1])
+    return [f"the spacing scale looks mis-written: the paper's s_ij = exp(lambda tanh((d_ij - d_nom)/2)) "
+            f"(lambda = {lam:g}); the error shows only once d_ij has moved away from d_nom, so early samples "
+            f"can agree"]
+
+
+DETAILS = {"omega_sign": _detail_omega, "no_1_over_N": _detail_inv_n, "s_exponent_no_half": _detail_s,
+           "s_exponent_sign": _detail_s, "s_exponent_no_lambda": _detail_s}
+
+
+# ---- 3. invariants of the trace itself ----------------------------------------------------------------
+def _edge_name(e):
+    return f"({e[0]}, {e[1]})"
+
+
+def _inv_mu_positive(view, tr, ref, tol, ctx):
+    mu, masks = ctx["mu"], ctx["masks"]
+    if not view.pairs:
+        return Invariant("mu_positive", "not_applicable", "no edges")
+    vals = np.where(masks, mu, np.inf)
+    k, c = np.unravel_index(int(np.argmin(vals)), vals.shape)
+    low = float(vals[k, c])
+    status = "pass" if low > 0 else "fail"
+    return Invariant("mu_positive", status, f"smallest mu_ij on a graph edge: {low:.6g} at t = {tr.t[k]:g}, "
+                                            f"edge {_edge_name(view.pairs[c])} (collision avoidance, gradient space)")
+
+
+def _inv_mu_below_r(view, tr, ref, tol, ctx):
+    mu = ctx["mu"]
+    if view.graph_kind == "radius":
+        inside = mu < view.r
+        joined = np.maximum.accumulate(inside, axis=0)
+        left = joined & ~inside
+        if np.any(left):
+            k, c = map(int, np.argwhere(left)[0])
+            return Invariant("mu_below_r", "fail", f"edge {_edge_name(view.pairs[c])} left the range r = "
+                                                   f"{view.r:g} at t = {tr.t[k]:g} (mu = {mu[k, c]:.6g}) after "
+                                                   "joining: connectivity not preserved")
+        return Invariant("mu_below_r", "pass", f"every edge that joined stayed within r = {view.r:g}")
+    if view.model.potential.needs_r:
+        top = float(mu.max()) if mu.size else 0.0
+        return Invariant("mu_below_r", "pass" if top < view.r else "fail",
+                         f"largest mu_ij {top:.6g} vs barrier r = {view.r:g}")
+    return Invariant("mu_below_r", "not_applicable", "static graph with a potential without barrier")
+
+
+def _inv_s_bounds(view, tr, ref, tol, ctx):
+    if tr.d is None:
+        return Invariant("s_bounds", "not_applicable", "trace has no d columns")
+    if not view.model.policy.adaptive:
+        return Invariant("s_bounds", "not_applicable", "fixed spacing policy (s = 1)")
+    lam, dn = float(view.params[1]), float(view.params[0])
+    d = tr.d[~np.isnan(tr.d)]
+    s = np.exp(lam * np.tanh((d - dn) / 2))
+    lo, hi = math.exp(-lam), math.exp(lam)
+    ok = bool(np.all((s > lo) & (s < hi))) if s.size else True
+    return Invariant("s_bounds", "pass" if ok else "fail",
+                     f"s_ij from the trace's d in [{s.min():.6g}, {s.max():.6g}], bounds ({lo:.6g}, {hi:.6g})"
+                     if s.size else "no finite d")
+
+
+def _inv_d_rate(view, tr, ref, tol, ctx):
+    if tr.d is None:
+        return Invariant("d_rate", "not_applicable", "trace has no d columns")
+    dn = float(view.params[0])
+    rate = np.abs(np.diff(tr.d, axis=0)) / np.diff(tr.t)[:, None]
+    rate = np.where(np.isnan(rate), 0.0, rate)
+    top = float(rate.max()) if rate.size else 0.0
+    bound = 1.0 if view.model.policy.adaptive else 0.0   # |tanh(e/2)| < 1; the fixed policy keeps d
+    slack = tol.atol * dn / max(float(np.min(np.diff(tr.t))), 1e-300)
+    i0 = [view.pairs.index(e) for e in tr.d_edges]
+    d0_err = float(np.nanmax(np.abs(tr.d[0] - view.d0[i0]))) if tr.d_edges else 0.0
+    ok = top <= bound + slack and d0_err <= tol.atol * dn
+    return Invariant("d_rate", "pass" if ok else "fail",
+                     f"largest |delta d / delta t| = {top:.6g} (bound {bound:g}); |d(t0) - d0| = {d0_err:.3g}")
+
+
+def _inv_switching(view, tr, ref, tol, ctx):
+    if view.graph_kind != "radius":
+        return Invariant("switching", "not_applicable", "static graph")
+    mu = ctx["mu"]
+    inside = mu < view.r
+    n_sw = int(np.sum(inside[1:] != inside[:-1]))
+    if tr.active is None:
+        return Invariant("switching", "pass", f"{n_sw} edge changes implied by mu < r at the samples "
+                                              "(the trace records no 'active' array to check)")
+    cols = [view.pairs.index(e) for e in tr.d_edges]
+    # a sample next to a crossing may legitimately be on either side: allow one sample of lag
+    near = np.zeros_like(inside[:, cols])
+    change = inside[1:, cols] != inside[:-1, cols]
+    near[1:] |= change
+    near[:-1] |= change
+    bad = (tr.active != inside[:, cols]) & ~near
+    if np.any(bad):
+        k, c = map(int, np.argwhere(bad)[0])
+        e = tr.d_edges[c]
+        return Invariant("switching", "fail", f"edge {_edge_name(e)} at t = {tr.t[k]:g}: active = "
+                                              f"{bool(tr.active[k, c])} but mu = {mu[k, cols[c]]:.6g}, r = {view.r:g}")
+    return Invariant("switching", "pass", f"'active' agrees with mu < r ({n_sw} edge changes)")
+
+
+def _lateral(t, x, y, th):
+    """|x' sin th - y' cos th|: the unicycle moves only along its heading."""
+    return np.abs(_rates(t, x) * np.sin(th) - _rates(t, y) * np.cos(th))
+
+
+def _inv_kinematics(view, tr, ref, tol, ctx):
+    if tr.n_samples < 3:
+        return Invariant("kinematics", "not_applicable", "too few samples")
+    lat = _lateral(tr.t, tr.x, tr.y, tr.theta)
+    floor = float(_lateral(ref.t, ref.x, ref.y, ref.theta).max())
+    span = max(float(tr.t[-1] - tr.t[0]), 1e-300)
+    limit = tol.invariant_factor * floor + tol.atol * view.length_scale / span
+    k, i = np.unravel_index(int(np.argmax(lat)), lat.shape)
+    top = float(lat[k, i])
+    return Invariant("kinematics", "pass" if top <= limit else "fail",
+                     f"largest sideways speed |x' sin theta - y' cos theta| = {top:.3g} (agent {i}, t = "
+                     f"{tr.t[k]:g}); limit {limit:.3g} from the reference's finite-difference floor")
+
+
+INVARIANTS = (_inv_mu_positive, _inv_mu_below_r, _inv_s_bounds, _inv_d_rate, _inv_switching, _inv_kinematics)
+
+
+def invariants(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances) -> tuple:
+    orc = PointOracle(view)
+    mu = _pair_mu(orc, tr.x, tr.y)
+    ctx = {"mu": mu, "masks": _masks(view, mu) > 0.5}
+    return tuple(f(view, tr, ref, tol, ctx) for f in INVARIANTS)
+
+
+# ---- all together ------------------------------------------------------------------------------------
+def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = CheckTolerances()) -> CheckReport:
+    """Compare, diagnose (only when the comparison fails) and check the invariants."""
+    notes = []
+    ref = reference_at(view, tr.t, tol)
+    if len(ref.t) < tr.n_samples:
+        notes.append(f"the reference stopped at t = {ref.t[-1]:g} ({ref.status}); later samples not compared")
+    first, maxes = compare(view, tr, ref, tol)
+    diag = diagnose(view, tr, ref, tol) if first is not None else None
+    return CheckReport(tr.source, view.name, view.n, tr.n_samples, (float(tr.t[0]), float(tr.t[-1])),
+                       first is None, tol, first, maxes, diag, invariants(view, tr, ref, tol),
+                       ref.status, tuple(notes))

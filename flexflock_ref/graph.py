@@ -1,0 +1,114 @@
+"""Graph bookkeeping: gradient points, edge sets, neighbour search, Laplacian lambda_2.
+
+mu_ij is a Euclidean distance between the gradient points X_i = grad J(x_i, y_i), so every
+"which pairs are within r" question is a fixed-radius search in X-space: a ``cKDTree`` on the
+(N, 2) array of X_i answers it in O(N log N) instead of O(N^2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.csgraph as csg
+from scipy.linalg import eigvalsh
+from scipy.spatial import cKDTree
+
+from analysis.codegen import kernels
+from analysis.model import build_model
+
+
+@dataclass(frozen=True)
+class GraphTolerances:
+    """Named choices of the graph computations.
+
+    ``dense_lambda2_max_n``: up to this N, lambda_2 comes from a dense ``eigvalsh``; above, from
+    sparse shift-invert ``eigsh`` near 0. ``all_pairs_max``: up to this many pairs, every pair is a
+    candidate (no neighbour list to refresh). ``skin``: candidate radius is r (1 + skin) in X-space.
+    """
+
+    dense_lambda2_max_n: int = 300
+    all_pairs_max: int = 2000
+    skin: float = 0.3
+
+
+GRAPH_TOL = GraphTolerances()
+
+
+@lru_cache(maxsize=64)
+def _field_map(field_spec: str, n: int):
+    return kernels(build_model(field_spec)).field.map(n)
+
+
+def gradient_points(field_spec: str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """X_i = grad J(x_i, y_i) from the generated field kernel, shape (N, 2)."""
+    n = len(x)
+    X, _H = _field_map(field_spec, n)(np.asarray(x, float).reshape(1, -1), np.asarray(y, float).reshape(1, -1))
+    return np.asarray(X, dtype=float).reshape(2, n).T
+
+
+def all_pairs(n: int) -> np.ndarray:
+    """Every pair (i, j), i < j, in lexicographic order, shape (n (n-1) / 2, 2)."""
+    i, j = np.triu_indices(n, 1)
+    return np.stack([i, j], axis=1).astype(np.int64)
+
+
+def pairs_within(X: np.ndarray, radius: float) -> np.ndarray:
+    """Pairs (i < j) with ||X_j - X_i|| < radius, sorted, shape (M, 2) (cKDTree, O(N log N))."""
+    pr = cKDTree(X).query_pairs(radius, output_type="ndarray")
+    if len(pr) == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    pr = np.sort(pr, axis=1).astype(np.int64)
+    mu = np.linalg.norm(X[pr[:, 1]] - X[pr[:, 0]], axis=1)
+    pr = pr[mu < radius]  # query_pairs uses <=; the paper's neighbour set is strict
+    order = np.lexsort((pr[:, 1], pr[:, 0]))
+    return pr[order]
+
+
+def initial_edges(sc, X: np.ndarray) -> list:
+    """Edge set at t0 as sorted (i, j): complete, the given list, or mu_ij < r (1 - join_margin)."""
+    n = len(X)
+    if sc.graph == "complete":
+        return [tuple(map(int, p)) for p in all_pairs(n)]
+    if sc.graph == "edges":
+        return list(sc.edges)
+    return [tuple(map(int, p)) for p in pairs_within(X, sc.r_join)]
+
+
+def is_connected(n: int, edges: np.ndarray) -> bool:
+    if n <= 1:
+        return True
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    A = sps.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    ncomp, _ = csg.connected_components(A, directed=False)
+    return ncomp == 1
+
+
+def laplacian(n: int, edges: np.ndarray) -> sps.csr_matrix:
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    A = sps.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    A = (A + A.T).tocsr()
+    return (sps.diags(np.asarray(A.sum(axis=1)).ravel()) - A).tocsr()
+
+
+def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> float:
+    """Second-smallest Laplacian eigenvalue (algebraic connectivity); 0 iff disconnected."""
+    if n < 2:
+        return 0.0
+    if not is_connected(n, edges):
+        return 0.0  # exact: a disconnected graph has a repeated zero eigenvalue
+    L = laplacian(n, edges)
+    if n <= tol.dense_lambda2_max_n:
+        return float(eigvalsh(L.toarray(), subset_by_index=[1, 1])[0])
+    from scipy.sparse.linalg import eigsh
+    vals = eigsh(L.tocsc(), k=2, sigma=-1e-3, which="LM", return_eigenvectors=False)
+    return float(np.sort(vals)[1])
+
+
+def min_pair_distance(P: np.ndarray) -> float:
+    """Smallest physical distance over all pairs of the (N, 2) points (cKDTree nearest neighbour)."""
+    if len(P) < 2:
+        return float("nan")
+    dist, _ = cKDTree(P).query(P, k=2)
+    return float(dist[:, 1].min())

@@ -1,0 +1,226 @@
+"""The closed loop on a set of candidate pairs, and CVODES integrators over it.
+
+A :class:`ClosedLoop` is built once per (model, N, candidate pairs). Which candidates are edges *now*
+is a 0/1 ``mask`` parameter, so a graph switch is a change of parameter and a CVODES restart, not a
+rebuild. State layout (length 3N + Mc): ``[x(N), y(N), theta(N), d(Mc)]``, one d per candidate pair;
+an inactive pair's d is frozen (its d-dot is multiplied by the mask).
+
+Every equation comes from the generated kernels of :mod:`analysis.codegen` (``field``, ``edge``,
+``agent``), mapped over agents and pairs and joined by constant sparse incidence matrices -- nothing
+of the paper is written again here.
+
+An inactive pair must not poison the sum with a NaN (the log barrier is NaN for mu > r, and
+0 * NaN = NaN), so its kernel is evaluated at a harmless stand-in ``X_j = X_i + (min(d_nom, r/2), 0)``;
+for mask in {0, 1} this is exact: an active pair sees its true X_j.
+
+Time is scaled: the integrators solve dz/dtau = dt f(z) on tau in [0, 1] with ``dt`` a parameter,
+so one integrator (per output count) serves every interval length.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sps
+
+from analysis.codegen import kernels
+from analysis.model import Model
+
+
+@dataclass(frozen=True)
+class IntegratorOptions:
+    """How CVODES is run.
+
+    Attributes
+    ----------
+    rtol, atol : float
+        CVODES relative / absolute tolerances (from the scenario).
+    method : str
+        "bdf" (stiff: Newton iterations with the sparse AD Jacobian) or "adams" (non-stiff,
+        functional iteration, no Jacobian).
+    max_num_steps : int
+        CVODES steps allowed between two outputs before it gives up (a failure, not a hang).
+    sx_max_pairs : int
+        Up to this many candidate pairs the right-hand side is one expanded SX graph (fastest for
+        small N); above it an MX graph of mapped kernels (built in O(1) Python calls).
+    """
+
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    method: str = "bdf"
+    max_num_steps: int = 200_000
+    sx_max_pairs: int = 400
+
+
+def _incidence(n: int, pairs: np.ndarray) -> sps.csc_matrix:
+    """(Mc, N) matrix with +1 at (k, i) and -1 at (k, j) for pair k = (i, j)."""
+    m = len(pairs)
+    rows = np.repeat(np.arange(m), 2)
+    cols = pairs.reshape(-1)
+    vals = np.tile([1.0, -1.0], m)
+    return sps.csc_matrix((vals, (rows, cols)), shape=(m, n))
+
+
+def _dm(mat: sps.spmatrix) -> ca.DM:
+    mat = sps.csc_matrix(mat)
+    sp_ = ca.Sparsity(mat.shape[0], mat.shape[1], mat.indptr.tolist(), mat.indices.tolist())
+    return ca.DM(sp_, mat.data.tolist())
+
+
+def _slim(fn: ca.Function, names: tuple) -> ca.Function:
+    """The generated kernel ``fn`` restricted to the outputs ``names``.
+
+    A Function call is atomic inside an MX graph, so unused outputs would still be computed for every
+    pair; this keeps the same generated expressions and drops the rest.
+    """
+    key = (id(fn), names)  # every model's kernels share names: key by object (kept alive below)
+    hit = _SLIM.get(key)
+    if hit is None:
+        ins = fn.sx_in()
+        outs = dict(zip(fn.name_out(), fn.call(ins)))
+        slim = ca.Function(fn.name() + "_" + "_".join(names), ins, [outs[k] for k in names],
+                           fn.name_in(), list(names))
+        hit = _SLIM[key] = (fn, slim)
+    return hit[1]
+
+
+_SLIM: dict = {}
+
+
+class ClosedLoop:
+    """CasADi closed loop of ``model`` with ``n`` agents on candidate ``pairs`` (Mc, 2), i < j.
+
+    Functions (``p`` = [d_nom, lambda, k_f, r], ``mask`` (Mc,)):
+
+    ``rhs(z, p, mask) -> f``                 closed-loop vector field, f shape (3N + Mc,)
+    ``edges(z, p) -> mu, s, Dstar, e, pval`` per-pair quantities (each (Mc,)), mask-free
+    ``v_omega(z, p, mask) -> v, omega``      control inputs (each (N,))
+    """
+
+    def __init__(self, model: Model, n: int, pairs: np.ndarray, options: IntegratorOptions):
+        self.model, self.n, self.options = model, int(n), options
+        self.pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        self.m = len(self.pairs)
+        self.nz = 3 * self.n + self.m
+        self.k = kernels(model)
+        self.sym = ca.SX if self.m <= options.sx_max_pairs else ca.MX
+        self._integrators: dict[int, ca.Function] = {}
+        self._maps: dict = {}
+        self._build()
+
+    # ---- symbolic assembly ------------------------------------------------------------------------
+    def _build(self):
+        n, m, S, k = self.n, self.m, self.sym, self.k
+        z, p, mask = S.sym("z", self.nz), S.sym("p", 4), S.sym("mask", m)
+        x, y, th, d = z[:n], z[n:2 * n], z[2 * n:3 * n], z[3 * n:]
+        X, H = k.field.map(n)(x.T, y.T)                       # (2, N), (3, N)
+        I, J = self.pairs[:, 0].tolist(), self.pairs[:, 1].tolist()
+        Xi = X[:, I] if m else S(2, 0)
+        Xj = X[:, J] if m else S(2, 0)
+        standin = ca.vertcat(ca.fmin(p[0], p[3] / 2), 0)  # inside (0, r) for any r
+        mrow = mask.T
+        Xj_safe = Xi + ca.repmat(mrow, 2, 1) * (Xj - Xi) + ca.repmat(1 - mrow, 2, 1) * ca.repmat(standin, 1, m)
+        B = _dm(_incidence(n, self.pairs))                    # (Mc, N)
+        Babs = _dm(abs(_incidence(n, self.pairs)))
+        if m:
+            F, ddot = _slim(k.edge, ("F", "ddot")).map(m)(Xi, Xj_safe, d.T, p)
+            Fm = F * ca.repmat(mrow, 2, 1)                    # (2, Mc)
+            G = ca.mtimes(Fm, B)                              # (2, N): +F to i, -F to j
+            deg = ca.mtimes(mrow, Babs)                       # (1, N)
+            dd = (ddot * mrow).T
+        else:
+            G, deg, dd = S.zeros(2, n), S.zeros(1, n), S(0, 1)
+        Ni = ca.fmax(deg, 1)  # an isolated agent has G = 0 and does not move (see analysis.system)
+        v, w, xd, yd, thd = _slim(k.agent, ("v", "omega", "xdot", "ydot", "thdot")).map(n)(th.T, H, G, Ni, p[2])
+        f = ca.vertcat(xd.T, yd.T, thd.T, dd)
+        self.rhs = ca.Function("closed_loop_rhs", [z, p, mask], [f], ["z", "p", "mask"], ["f"])
+        self.v_omega = ca.Function("v_omega", [z, p, mask], [v.T, w.T], ["z", "p", "mask"], ["v", "omega"])
+        # true (unmasked) pair quantities, for metrics and event functions
+        if m:
+            outs = [o.T for o in _slim(k.edge, ("mu", "s", "Dstar", "e", "pval")).map(m)(Xi, Xj, d.T, p)]
+        else:
+            outs = [S(0, 1)] * 5
+        self.edges = ca.Function("pair_metrics", [z, p], outs, ["z", "p"], ["mu", "s", "Dstar", "e", "pval"])
+        # event functions need only mu (true X_j) and the gradient points
+        mu_only = ca.sqrt(ca.sum1((Xj - Xi) ** 2)).T if m else S(0, 1)
+        self.mu = ca.Function("pair_mu", [z], [mu_only], ["z"], ["mu"])
+        self.X = ca.Function("gradient_points", [z], [X], ["z"], ["X"])
+        self._f, self._z, self._p, self._mask = f, z, p, mask
+
+    # ---- integrators ------------------------------------------------------------------------------
+    def integrator(self, n_out: int) -> ca.Function:
+        """CVODES integrator over tau in [0, 1] with ``n_out`` equally spaced outputs (tau = 1 last).
+
+        Call as ``F(x0=z0, p=[p, mask, dt])``; ``xf`` has shape (nz, n_out).
+        """
+        hit = self._integrators.get(n_out)
+        if hit is not None:
+            return hit
+        S = self.sym
+        dt = S.sym("dt")
+        P = ca.vertcat(self._p, self._mask, dt)
+        dae = {"x": self._z, "p": P, "ode": dt * self._f}
+        o = self.options
+        opts = {"abstol": o.atol, "reltol": o.rtol, "max_num_steps": o.max_num_steps,
+                "disable_internal_warnings": True, "print_stats": False, "show_eval_warnings": False}
+        if o.method == "adams":
+            opts.update({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"})
+        grid = np.linspace(0.0, 1.0, n_out + 1)[1:].tolist()
+        F = ca.integrator(f"cvodes_{n_out}", "cvodes", dae, 0.0, grid, opts)
+        self._integrators[n_out] = F
+        return F
+
+    def integrate(self, z0: np.ndarray, p: np.ndarray, mask: np.ndarray, dt: float, n_out: int) -> np.ndarray:
+        """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out). Raises RuntimeError on CVODES failure."""
+        F = self.integrator(n_out)
+        P = np.concatenate([p, mask, [dt]])
+        out = F(x0=z0, p=P)["xf"]
+        return out.full().reshape(self.nz, n_out)
+
+    # ---- numeric helpers --------------------------------------------------------------------------
+    def pair_values(self, z: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-pair mu, s, Dstar, e, pval at one state (each (Mc,))."""
+        out = self.edges(z, p)
+        return {k: np.asarray(v, dtype=float).reshape(-1) for k, v in zip(("mu", "s", "Dstar", "e", "pval"), out)}
+
+    def mu_many(self, Z: np.ndarray) -> np.ndarray:
+        """mu of every candidate pair at each column of Z (nz, K): shape (Mc, K)."""
+        K = Z.shape[1]
+        if self.m == 0:
+            return np.zeros((0, K))
+        return np.asarray(self._mapped("mu", K)(Z), dtype=float).reshape(self.m, K)
+
+    def _mapped(self, name: str, K: int) -> ca.Function:
+        """``getattr(self, name).map(K)``, cached (building a map costs about a millisecond)."""
+        key = (name, K)
+        hit = self._maps.get(key)
+        if hit is None:
+            hit = self._maps[key] = getattr(self, name).map(K)
+        return hit
+
+    def X_many(self, Z: np.ndarray) -> np.ndarray:
+        """Gradient points at each column of Z: shape (K, N, 2)."""
+        K = Z.shape[1]
+        out = np.asarray(self._mapped("X", K)(Z), dtype=float).reshape(2, K, self.n)
+        return out.transpose(1, 2, 0)
+
+    def rhs_value(self, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        return np.asarray(self.rhs(z, p, mask), dtype=float).reshape(-1)
+
+
+_LOOPS: dict = {}
+#: closed loops kept for reuse (building one costs far more than a short run)
+LOOP_CACHE_SIZE = 32
+
+
+def closed_loop(model: Model, n: int, pairs: np.ndarray, options: IntegratorOptions) -> ClosedLoop:
+    """Cached :class:`ClosedLoop` (same model, N, candidate pairs and options -> same object)."""
+    pairs = np.ascontiguousarray(np.asarray(pairs, dtype=np.int64).reshape(-1, 2))
+    key = (model, int(n), pairs.tobytes(), options)
+    hit = _LOOPS.get(key)
+    if hit is None:
+        if len(_LOOPS) >= LOOP_CACHE_SIZE:
+            _LOOPS.pop(next(iter(_LOOPS)))
+        hit = _LOOPS[key] = ClosedLoop(model, n, pairs, options)
+    return hit

@@ -1,0 +1,2 @@
+"""The correct independent implementation."""
+from .paper import PaperFlock as Simulator  # noqa: F401
