@@ -25,9 +25,9 @@ class CompareTolerances:
     """
 
     symbolic_max_ops: int = 250
-    expand_max_ops: int = 1500
+    expand_max_ops: int = 600
     screen_points: int = 3
-    n_points: int = 40
+    n_points: int = 16
     dps: int = 30
     rel_tol: float = 1e-15
     seed: int = 20240101

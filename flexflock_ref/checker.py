@@ -15,8 +15,8 @@ Three independent parts, reported separately:
    equations and under each candidate mistake of :data:`flexflock_ref.pointoracle.MUTATIONS`, and
    the landing point is compared with the trace's sample k+1 (relative to the step length). The
    candidate with the smallest median residual is named when it fits far better than the reference
-   equations do. Without d columns, d is rebuilt per candidate by integrating its d' along the
-   trace's mu(t).
+   equations do. Without d columns, each candidate carries its own d from one interval to the next
+   (starting from the scenario's d0).
 3. **Invariants** of the trace itself (mu bounds, s bounds, d rates, switching vs r, unicycle
    kinematics), which hold for any correct implementation whatever its accuracy.
 """
@@ -27,11 +27,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline
 
-from analysis.codegen import to_casadi
-from analysis import model as M
 
 from .pointoracle import MUTATIONS, PointOracle, ScenarioView, State
 from .trace import Trace
@@ -59,6 +55,9 @@ class CheckTolerances:
         the interval's step length of the trace's next sample.
     diagnosis_intervals : int
         Sample intervals used by the diagnosis (evenly spread over the trace).
+    carry_intervals : int
+        Without d columns the diagnosis carries d from interval to interval, over at most this many
+        first intervals.
     invariant_factor : float
         Kinematic / rate invariants fail when their violation exceeds this multiple of the same
         quantity on the reference trajectory (plus ``atol`` in the scenario's units).
@@ -71,6 +70,7 @@ class CheckTolerances:
     explain_ratio: float = 0.2
     step_rtol: float = 1e-3
     diagnosis_intervals: int = 20
+    carry_intervals: int = 200
     invariant_factor: float = 10.0
 
 
@@ -183,12 +183,21 @@ class Reference:
 
 
 def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckTolerances) -> Reference:
+    """Re-simulate at the trace's times (the horizon extended to the trace's last time if needed)."""
     from . import simulate
-    traj = simulate(view.source, t_eval=np.asarray(t, dtype=float), rtol=tol.ref_rtol, atol=tol.ref_atol)
+    t = np.asarray(t, dtype=float)
+    sc = view.source
+    if t[-1] > sc.t_end:
+        sc = sc.with_overrides(t_end=float(t[-1]))
+    traj = simulate(sc, t_eval=t, rtol=tol.ref_rtol, atol=tol.ref_atol)
     pairs = [tuple(map(int, e)) for e in np.asarray(traj.edges).reshape(-1, 2)]
     col = {e: k for k, e in enumerate(pairs)}
-    d = np.asarray(traj.d, dtype=float)
-    d = np.stack([d[:, col[e]] for e in view.pairs], axis=1) if view.pairs else np.zeros((len(t), 0))
+    dt = np.asarray(traj.d, dtype=float)
+    # NaN where the pair is not an edge (never joined, or absent at that sample)
+    d = np.full((len(traj.t), len(view.pairs)), np.nan)
+    for c, e in enumerate(view.pairs):
+        if e in col:
+            d[:, c] = dt[:, col[e]]
     return Reference(np.asarray(traj.t, dtype=float), np.asarray(traj.x, dtype=float),
                      np.asarray(traj.y, dtype=float), np.asarray(traj.theta, dtype=float), d,
                      str(getattr(traj, "status", "")))
@@ -207,7 +216,8 @@ def compare(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances)
     for name, kind, scale, found, exp, angular in blocks:
         found, exp = found[:T], exp[:T]
         err = np.abs(_wrap(found - exp)) if angular else np.abs(found - exp)
-        err = np.where(np.isnan(err), np.inf, err)  # a nan d where the reference has a value fails
+        # d where the reference has no edge is not compared; a nan d where the reference has one fails
+        err = np.where(np.isnan(exp), 0.0, np.where(np.isnan(err), np.inf, err))
         tolv = scale * (tol.atol + tol.rtol)
         ratio = err / tolv
         k, c = np.unravel_index(int(np.argmax(ratio)), ratio.shape) if ratio.size else (0, 0)
@@ -240,60 +250,31 @@ def _rates(t: np.ndarray, a: np.ndarray) -> np.ndarray:
     return np.gradient(a, t, axis=0, edge_order=2)
 
 
-def _d_rate_function(view: ScenarioView, mutation: str) -> ca.Function | None:
-    """d' (M,) as a function of (d (M,), mu (M,), mask (M,)) under ``mutation`` (None: no such model)."""
-    model = MUTATIONS[mutation].model(view.model)
-    if model is None:
-        return None
-    m = len(view.pairs)
-    d, mu, mask = ca.SX.sym("d", m), ca.SX.sym("mu", m), ca.SX.sym("mask", m)
-    p = view.params
-    syms = {M.D_NOM: float(p[0]), M.LAM: float(p[1])}
-    out = []
-    for k in range(m):
-        s = to_casadi(model.policy.s(M.D, M.D_NOM, M.LAM), {**syms, M.D: d[k]})
-        e = mu[k] - float(p[0]) * s
-        out.append(mask[k] * to_casadi(model.policy.ddot(M.E_ARG), {M.E_ARG: e}))
-    return ca.Function("d_rate", [d, mu, mask], [ca.vertcat(*out) if out else ca.SX(0, 1)])
-
-
 def _pair_mu(orc: PointOracle, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """mu of every scenario pair at every sample, (T, len(pairs))."""
-    sc = orc.scenario
-    out = np.zeros((x.shape[0], len(sc.pairs)))
-    for k in range(x.shape[0]):
-        X = orc.gradients(x[k], y[k])
-        for c, (i, j) in enumerate(sc.pairs):
-            out[k, c] = np.hypot(*(X[j] - X[i]))
-    return out
+    pairs = orc.scenario.pairs
+    X = orc.gradients_many(x, y)
+    if not pairs:
+        return np.zeros((x.shape[0], 0))
+    I, J = np.array([i for i, _ in pairs]), np.array([j for _, j in pairs])
+    return np.linalg.norm(X[:, J] - X[:, I], axis=2)
 
 
 def _masks(view: ScenarioView, mu: np.ndarray) -> np.ndarray:
-    if view.graph_kind == "radius":
-        return (mu < view.r).astype(float)
-    return np.ones_like(mu)
+    """Which pairs are edges at each sample, (T, len(pairs)) bool.
 
-
-def reconstruct_d(view: ScenarioView, t: np.ndarray, mu: np.ndarray, mutation: str) -> np.ndarray | None:
-    """Integrate d' = ddot(mu(t) - d_nom s(d)) along the trace's mu(t) (cubic spline) from d0.
-
-    Used when the trace has no d columns. Returns (T, len(pairs)) or None (mutation not applicable).
+    Static graphs: all. Radius graphs: the simulator's rule with hysteresis -- the initial edges, a
+    pair joins when mu <= r_join and leaves when mu >= r (eq. neighbor; r_join = r (1 - join_margin)).
     """
-    fn = _d_rate_function(view, mutation)
-    if fn is None:
-        return None
-    if not view.pairs:
-        return np.zeros((len(t), 0))
-    spline = CubicSpline(t, mu, axis=0)
-
-    def rhs(tt, d):
-        m_t = spline(tt)
-        return np.asarray(fn(d, m_t, _masks(view, m_t)), dtype=float).reshape(-1)
-
-    sol = solve_ivp(rhs, (t[0], t[-1]), view.d0, t_eval=t, method="DOP853", rtol=1e-10, atol=1e-12)
-    if not sol.success or sol.y.shape[1] != len(t):
-        return None
-    return sol.y.T
+    if view.graph_kind != "radius":
+        return np.ones_like(mu, dtype=bool)
+    init = set(view.edges)
+    out = np.zeros_like(mu, dtype=bool)
+    cur = np.array([p in init for p in view.pairs], dtype=bool)
+    for k in range(mu.shape[0]):
+        cur = np.where(cur, mu[k] < view.r, mu[k] <= view.r_join)
+        out[k] = cur
+    return out
 
 
 def _graph_at(view: ScenarioView, mask_row: np.ndarray) -> tuple[tuple, np.ndarray]:
@@ -326,18 +307,33 @@ class _Path:
     masks: np.ndarray   #: (T, len(pairs)) bool: pair is an edge at the sample
 
 
-def _step_errors(orc: PointOracle, path: _Path, intervals, mutation: str, L: float, atol: float):
-    """Relative one-step errors |predicted z_{k+1} - z_{k+1}| / |z_{k+1} - z_k| (positions / L, angles / pi)."""
+def _step_errors(orc: PointOracle, path: _Path, intervals, mutation: str, L: float, atol: float,
+                 carry_d: bool = False):
+    """Relative one-step errors |predicted z_{k+1} - z_{k+1}| / |z_{k+1} - z_k| (positions / L, angles / pi).
+
+    With ``carry_d`` the trace has no d: d starts at the scenario's d0 and is carried from each
+    step's prediction to the next (``intervals`` must then be 0, 1, 2, ... in order). Returns None when
+    the mutation cannot show for this model.
+    """
     view, n = orc.scenario, orc.scenario.n
     out = []
+    d_all = view.d0.copy() if carry_d else None
     for k in intervals:
+        edges, sel = _graph_at(view, path.masks[k])
+        if orc.step_function(edges, mutation) is None:
+            return None
+        d_k = d_all[sel] if carry_d else path.d[k, sel]
+        z0 = np.concatenate([path.x[k], path.y[k], path.theta[k], d_k])
+        zp = one_step(orc, z0, edges, mutation, float(path.t[k]), float(path.t[k + 1]))
+        if carry_d:
+            if zp is None:
+                out.append(math.inf)
+                break  # d can no longer be carried
+            d_all = d_all.copy()
+            d_all[sel] = zp[3 * n:]
+            d_all[path.masks[k + 1] & ~path.masks[k]] = view.join_d  # a joining pair starts at join_d
         if not np.array_equal(path.masks[k], path.masks[k + 1]):
             continue  # a graph switch inside the interval: not a one-graph step
-        edges, sel = _graph_at(view, path.masks[k])
-        z0 = np.concatenate([path.x[k], path.y[k], path.theta[k], path.d[k, sel]])
-        zp = one_step(orc, z0, edges, mutation, float(path.t[k]), float(path.t[k + 1]))
-        if zp is None and orc.step_function(edges, mutation) is None:
-            return None
         step = np.concatenate([(path.x[k + 1] - path.x[k]) / L, (path.y[k + 1] - path.y[k]) / L,
                                _wrap(path.theta[k + 1] - path.theta[k]) / np.pi])
         den = float(np.linalg.norm(step)) + atol
@@ -350,13 +346,44 @@ def _step_errors(orc: PointOracle, path: _Path, intervals, mutation: str, L: flo
     return out
 
 
+def _trace_d(view: ScenarioView, tr: Trace) -> np.ndarray:
+    """The trace's d in the scenario's pair order, (T, len(pairs)); NaN where the trace has none."""
+    out = np.full((tr.n_samples, len(view.pairs)), np.nan)
+    if tr.d is not None:
+        for c, e in enumerate(tr.d_edges):
+            out[:, view.pairs.index(e)] = tr.d[:, c]
+    return out
+
+
+def _distinguishable(orc: PointOracle, tr: Trace, cands_from) -> dict:
+    """Candidates whose vector field differs from the reference's at the trace's first state (with
+    lambda = 1, say, a missing lambda changes nothing and the candidate is dropped)."""
+    from .pointoracle import random_states
+    view = orc.scenario
+    states = random_states(view, 3, seed=0)
+    out = {"reference": None}
+    for name in cands_from:
+        if name == "reference":
+            continue
+        diff = 0.0
+        for st in states:
+            a, b = orc.evaluate_rates(st, "reference"), orc.evaluate_rates(st, name)
+            if b is None:
+                diff = 0.0
+                break
+            diff = max(diff, float(np.max(np.abs(a - b)) / (1.0 + np.max(np.abs(a)))))
+        if diff > 1e-12:
+            out[name] = None
+    return out
+
+
 def _intervals(T: int, count: int) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, T - 2, min(count, T - 1))).astype(int))
 
 
 def _path(view, orc, t, x, y, th, dpairs) -> _Path:
     mu = _pair_mu(orc, x, y)
-    return _Path(t, x, y, th, dpairs, _masks(view, mu) > 0.5)
+    return _Path(t, x, y, th, dpairs, _masks(view, mu))
 
 
 def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances) -> Diagnosis:
@@ -367,24 +394,21 @@ def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances
     floor_errs = _step_errors(orc, _path(view, orc, ref.t, ref.x, ref.y, ref.theta, ref.d), iv, "reference", L,
                               tol.atol)
     floor = float(np.median(floor_errs)) if floor_errs else float("nan")
-    full_d = tr.d is not None and set(tr.d_edges) == set(view.pairs) and not np.any(np.isnan(tr.d))
-    mu_tr = _pair_mu(orc, tr.x, tr.y)
-    cands = []
-    for name, mut in MUTATIONS.items():
-        if full_d:
-            dp = tr.d[:, [tr.d_edges.index(e) for e in view.pairs]]
-        else:
-            dp = reconstruct_d(view, tr.t, mu_tr, name)
-            if dp is None:
-                continue
-        errs = _step_errors(orc, _path(view, orc, tr.t, tr.x, tr.y, tr.theta, dp), iv, name, L, tol.atol)
-        if errs:
-            cands.append(Candidate(name, mut.description, float(np.median(errs))))
+    dp = _trace_d(view, tr)
+    path = _path(view, orc, tr.t, tr.x, tr.y, tr.theta, dp)
+    full_d = bool(np.all(np.isfinite(dp[path.masks])))  # d known wherever a pair is an edge
+    if not full_d:  # d is carried along by each candidate's own dynamics, over the first intervals
+        iv = np.arange(min(tr.n_samples - 1, tol.carry_intervals))
+    cands = _distinguishable(orc, tr, cands_from=MUTATIONS)
+    for name in list(cands):
+        errs = _step_errors(orc, path, iv, name, L, tol.atol, carry_d=not full_d)
+        cands[name] = Candidate(name, MUTATIONS[name].description, float(np.median(errs))) if errs else None
+    cands = [c for c in cands.values() if c is not None]
     if not cands:
-        return Diagnosis("none", "no interval without a graph switch to diagnose on", (), floor)
+        return Diagnosis("none", "no sample interval without a graph switch to diagnose on", (), floor)
     cands.sort(key=lambda c: c.residual)
     res = {c.name: c.residual for c in cands}
-    r_ref, best = res["reference"], cands[0]
+    r_ref, best = res.get("reference", math.inf), cands[0]
     stats = f"one-step residual {{:.3g}} vs {r_ref:.3g} for the reference equations; reference floor {floor:.3g}"
     if r_ref <= tol.step_rtol:
         msg = (f"the trace's own steps follow the reference equations (median one-step residual {r_ref:.3g}, "
@@ -396,16 +420,15 @@ def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances
         msg = f"{best.name}: {best.description} -- {fits} ({stats.format(best.residual)})"
         details = tuple(DETAILS.get(best.name, lambda *a: [])(view, tr, orc, full_d))
         return Diagnosis(best.name, msg, tuple(cands), floor, details)
-    msg = (f"no candidate mistake explains the trace (best: {best.name}, "
-           f"{stats.format(best.residual)})")
+    msg = f"no candidate mistake explains the trace (best: {best.name}, {stats.format(best.residual)})"
     return Diagnosis("none", msg, tuple(cands), floor)
 
 
 def _first_step(view, tr, orc, full_d):
     """(trace step, reference-predicted step) over the first interval, from the trace's first state."""
     mu = _pair_mu(orc, tr.x[:1], tr.y[:1])
-    edges, sel = _graph_at(view, (_masks(view, mu) > 0.5)[0])
-    d0 = tr.d[0, [tr.d_edges.index(e) for e in view.pairs]] if full_d else view.d0
+    edges, sel = _graph_at(view, (_masks(view, mu))[0])
+    d0 = _trace_d(view, tr)[0] if full_d else view.d0
     z0 = np.concatenate([tr.x[0], tr.y[0], tr.theta[0], d0[sel]])
     zp = one_step(orc, z0, edges, "reference", float(tr.t[0]), float(tr.t[1]))
     n = view.n
@@ -470,17 +493,15 @@ def _inv_mu_positive(view, tr, ref, tol, ctx):
 
 
 def _inv_mu_below_r(view, tr, ref, tol, ctx):
-    mu = ctx["mu"]
+    mu, masks = ctx["mu"], ctx["masks"]
     if view.graph_kind == "radius":
-        inside = mu < view.r
-        joined = np.maximum.accumulate(inside, axis=0)
-        left = joined & ~inside
+        left = masks[:-1] & ~masks[1:]
         if np.any(left):
             k, c = map(int, np.argwhere(left)[0])
             return Invariant("mu_below_r", "fail", f"edge {_edge_name(view.pairs[c])} left the range r = "
-                                                   f"{view.r:g} at t = {tr.t[k]:g} (mu = {mu[k, c]:.6g}) after "
-                                                   "joining: connectivity not preserved")
-        return Invariant("mu_below_r", "pass", f"every edge that joined stayed within r = {view.r:g}")
+                                                   f"{view.r:g} at t = {tr.t[k + 1]:g} (mu = {mu[k + 1, c]:.6g}): "
+                                                   "connectivity of that edge not preserved")
+        return Invariant("mu_below_r", "pass", f"no edge left the range r = {view.r:g}")
     if view.model.potential.needs_r:
         top = float(mu.max()) if mu.size else 0.0
         return Invariant("mu_below_r", "pass" if top < view.r else "fail",
@@ -507,40 +528,46 @@ def _inv_d_rate(view, tr, ref, tol, ctx):
     if tr.d is None:
         return Invariant("d_rate", "not_applicable", "trace has no d columns")
     dn = float(view.params[0])
+    cols = [view.pairs.index(e) for e in tr.d_edges]
+    masks = ctx["masks"][:, cols]
+    steady = masks[:-1] & masks[1:]          # a join resets d to join_d: no rate across it
     rate = np.abs(np.diff(tr.d, axis=0)) / np.diff(tr.t)[:, None]
-    rate = np.where(np.isnan(rate), 0.0, rate)
+    rate = np.where(steady & np.isfinite(rate), rate, 0.0)
     top = float(rate.max()) if rate.size else 0.0
     bound = 1.0 if view.model.policy.adaptive else 0.0   # |tanh(e/2)| < 1; the fixed policy keeps d
     slack = tol.atol * dn / max(float(np.min(np.diff(tr.t))), 1e-300)
-    i0 = [view.pairs.index(e) for e in tr.d_edges]
-    d0_err = float(np.nanmax(np.abs(tr.d[0] - view.d0[i0]))) if tr.d_edges else 0.0
-    ok = top <= bound + slack and d0_err <= tol.atol * dn
+    init = np.array([view.pairs[c] in set(view.edges) for c in cols], dtype=bool)
+    d0_err = float(np.nanmax(np.abs(tr.d[0, init] - view.d0[np.array(cols)[init]]))) if init.any() else 0.0
+    ok = top <= bound + slack and not d0_err > tol.atol * dn
     return Invariant("d_rate", "pass" if ok else "fail",
-                     f"largest |delta d / delta t| = {top:.6g} (bound {bound:g}); |d(t0) - d0| = {d0_err:.3g}")
+                     f"largest |delta d / delta t| between samples = {top:.6g} (bound {bound:g}); "
+                     f"|d(t0) - d0| = {d0_err:.3g}")
 
 
 def _inv_switching(view, tr, ref, tol, ctx):
     if view.graph_kind != "radius":
         return Invariant("switching", "not_applicable", "static graph")
-    mu = ctx["mu"]
-    inside = mu < view.r
-    n_sw = int(np.sum(inside[1:] != inside[:-1]))
+    mu, masks = ctx["mu"], ctx["masks"]
+    n_sw = int(np.sum(masks[1:] != masks[:-1]))
     if tr.active is None:
-        return Invariant("switching", "pass", f"{n_sw} edge changes implied by mu < r at the samples "
-                                              "(the trace records no 'active' array to check)")
+        return Invariant("switching", "pass", f"{n_sw} edge changes implied by mu (join at mu <= "
+                                              f"{view.r_join:g}, leave at mu >= {view.r:g}); the trace "
+                                              "records no 'active' array to check")
     cols = [view.pairs.index(e) for e in tr.d_edges]
+    want = masks[:, cols]
     # a sample next to a crossing may legitimately be on either side: allow one sample of lag
-    near = np.zeros_like(inside[:, cols])
-    change = inside[1:, cols] != inside[:-1, cols]
+    near = np.zeros_like(want)
+    change = want[1:] != want[:-1]
     near[1:] |= change
     near[:-1] |= change
-    bad = (tr.active != inside[:, cols]) & ~near
+    bad = (tr.active != want) & ~near
     if np.any(bad):
         k, c = map(int, np.argwhere(bad)[0])
         e = tr.d_edges[c]
         return Invariant("switching", "fail", f"edge {_edge_name(e)} at t = {tr.t[k]:g}: active = "
-                                              f"{bool(tr.active[k, c])} but mu = {mu[k, cols[c]]:.6g}, r = {view.r:g}")
-    return Invariant("switching", "pass", f"'active' agrees with mu < r ({n_sw} edge changes)")
+                                              f"{bool(tr.active[k, c])} but mu = {mu[k, cols[c]]:.6g} "
+                                              f"(join at <= {view.r_join:g}, leave at >= {view.r:g})")
+    return Invariant("switching", "pass", f"'active' agrees with the join/leave thresholds ({n_sw} edge changes)")
 
 
 def _lateral(t, x, y, th):
@@ -568,7 +595,7 @@ INVARIANTS = (_inv_mu_positive, _inv_mu_below_r, _inv_s_bounds, _inv_d_rate, _in
 def invariants(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances) -> tuple:
     orc = PointOracle(view)
     mu = _pair_mu(orc, tr.x, tr.y)
-    ctx = {"mu": mu, "masks": _masks(view, mu) > 0.5}
+    ctx = {"mu": mu, "masks": _masks(view, mu)}
     return tuple(f(view, tr, ref, tol, ctx) for f in INVARIANTS)
 
 

@@ -44,6 +44,9 @@ class IntegratorOptions:
     sx_max_pairs : int
         Up to this many candidate pairs the right-hand side is one expanded SX graph (fastest for
         small N); above it an MX graph of mapped kernels (built in O(1) Python calls).
+    jit : bool
+        Compile the integrator's functions to C with the system compiler (CasADi "shell" JIT): about
+        4x faster per step, but seconds of compilation per integrator; for repeated runs.
     """
 
     rtol: float = 1e-9
@@ -51,6 +54,7 @@ class IntegratorOptions:
     method: str = "bdf"
     max_num_steps: int = 200_000
     sx_max_pairs: int = 400
+    jit: bool = False
 
 
 def _incidence(n: int, pairs: np.ndarray) -> sps.csc_matrix:
@@ -166,6 +170,8 @@ class ClosedLoop:
                 "disable_internal_warnings": True, "print_stats": False, "show_eval_warnings": False}
         if o.method == "adams":
             opts.update({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"})
+        if o.jit:
+            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}})
         grid = np.linspace(0.0, 1.0, n_out + 1)[1:].tolist()
         F = ca.integrator(f"cvodes_{n_out}", "cvodes", dae, 0.0, grid, opts)
         self._integrators[n_out] = F

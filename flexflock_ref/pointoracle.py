@@ -29,7 +29,7 @@ import sympy as sp
 
 from analysis.errors import InputError
 from analysis.codegen import kernels
-from analysis.model import PARAM_NAMES, Model
+from analysis.model import PARAM_NAMES, Model, build_model
 from analysis.system import System, ad_vdot, build_system
 
 
@@ -164,6 +164,10 @@ class ScenarioView:
     x0, y0, theta0 : ndarray (N,)
     d0 : ndarray (len(pairs),)
     t_end : float
+    r_join : float
+        Radius graph: a pair joins when mu <= r_join and leaves when mu >= r (the simulator's rule).
+    join_d : float
+        d of a pair when it joins a radius graph.
     source : object
         The scenario object itself (passed to :func:`flexflock_ref.simulate`).
     """
@@ -180,6 +184,8 @@ class ScenarioView:
     theta0: np.ndarray
     d0: np.ndarray
     t_end: float
+    r_join: float = math.inf
+    join_d: float = math.nan
     source: object = dataclasses.field(default=None, compare=False, repr=False)
 
     @property
@@ -203,7 +209,8 @@ class ScenarioView:
                 "potential": self.model.potential.name, "key": self.model.key}
 
     def params_json(self) -> dict:
-        return dict(zip(PARAM_NAMES, map(float, self.params)))
+        """Parameters as JSON (r = null when the scenario has no range)."""
+        return {k: (float(v) if math.isfinite(v) else None) for k, v in zip(PARAM_NAMES, self.params)}
 
 
 # ---- mutations: the usual implementation mistakes -------------------------------------------------
@@ -314,7 +321,7 @@ def _rhs_function(model: Model, n: int, edges: tuple, mutation: str) -> ca.Funct
 
 
 #: CVODES tolerances of the one-interval flow used by the checker's diagnosis
-STEP_RTOL, STEP_ATOL = 1e-8, 1e-10
+STEP_RTOL, STEP_ATOL, STEP_MAX_STEPS = 1e-8, 1e-10, 2000
 
 
 @lru_cache(maxsize=256)
@@ -324,7 +331,8 @@ def _step_function(model: Model, n: int, edges: tuple, mutation: str) -> ca.Func
         return None
     z, p, dt = ca.SX.sym("z", fn.size1_in(0)), ca.SX.sym("p", 4), ca.SX.sym("dt")
     dae = {"x": z, "p": ca.vertcat(p, dt), "ode": dt * fn(z, p)}  # time scaled to tau in [0, 1]
-    opts = {"abstol": STEP_ATOL, "reltol": STEP_RTOL, "max_num_steps": 100_000,
+    # a wrong field can blow up in finite time: give up early (the candidate then does not fit)
+    opts = {"abstol": STEP_ATOL, "reltol": STEP_RTOL, "max_num_steps": STEP_MAX_STEPS,
             "disable_internal_warnings": True, "show_eval_warnings": False}
     return ca.integrator(f"step_{mutation}", "cvodes", dae, 0.0, 1.0, opts)
 
@@ -358,6 +366,13 @@ class PointOracle:
         """Field gradients X_i, shape (N, 2)."""
         k = self.scenario.kernels
         return np.array([np.asarray(k.field(a, b)[0], dtype=float).reshape(2) for a, b in zip(x, y)])
+
+    def gradients_many(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Field gradients at many points: x, y (T, N) -> X (T, N, 2) (one mapped CasADi call)."""
+        k = self.scenario.kernels
+        flat_x, flat_y = np.asarray(x, dtype=float).reshape(1, -1), np.asarray(y, dtype=float).reshape(1, -1)
+        X = np.asarray(k.field.map(flat_x.shape[1])(flat_x, flat_y)[0], dtype=float)  # (2, T*N)
+        return X.T.reshape(*np.shape(x), 2)
 
     def system(self, edges: tuple, mutation: str = "reference") -> tuple[System, Model] | None:
         model = MUTATIONS[mutation].model(self.scenario.model)
@@ -461,3 +476,19 @@ def load_view(spec) -> ScenarioView:
     """Built-in scenario name or TOML path -> :class:`ScenarioView` (parsed by the simulator's loader)."""
     from . import load_scenario  # one parser for scenarios: the simulator's
     return view_of(load_scenario(str(spec)))
+
+
+def view_of(sc) -> ScenarioView:
+    """Adapter: a :class:`flexflock_ref.Scenario` as the oracle sees it."""
+    from .graph import all_pairs, gradient_points, initial_edges
+    model = build_model(sc.field, sc.policy, sc.potential)
+    x0, y0, th0 = (np.array(v, dtype=float) for v in (sc.x, sc.y, sc.theta))
+    e0 = tuple(tuple(map(int, e)) for e in initial_edges(sc, gradient_points(sc.field, x0, y0)))
+    pairs = tuple(sorted(sc.edges)) if sc.graph == "edges" else tuple(tuple(map(int, p)) for p in all_pairs(sc.n))
+    d_init = np.broadcast_to(np.asarray(sc.d_nom if sc.d0 is None else sc.d0, dtype=float), (len(e0),))
+    dmap = dict(zip(e0, d_init))
+    join_d = sc.join_d_value
+    d0 = np.array([dmap.get(pq, join_d) for pq in pairs], dtype=float)
+    r_join = sc.r_join if sc.graph == "radius" else math.inf
+    return ScenarioView(sc.name, model, sc.n, sc.graph, e0, pairs, np.asarray(sc.params, dtype=float), x0, y0,
+                        th0, d0, float(sc.t_end), float(r_join), float(join_d), source=sc)

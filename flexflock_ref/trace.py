@@ -31,8 +31,8 @@ _NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 _D_COL = re.compile(r"d_(\d+)_(\d+)")
 
 #: arrays of the simulator's NPZ that a trace may carry and the checker ignores
-NPZ_IGNORED = frozenset({"mu", "s", "Dstar", "e", "V", "E", "E_asp", "Vdot", "ddot", "status", "meta",
-                         "events", "event_t", "event_kind", "event_edge"})
+NPZ_IGNORED = frozenset({"mu", "s", "Dstar", "e", "V", "E", "E_asp", "lambda2", "min_mu", "max_mu", "min_dist",
+                         "status"})
 NPZ_USED = frozenset({"t", "x", "y", "theta", "d", "edges", "active"})
 
 

@@ -16,7 +16,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 #: the flags the team agreed on for a quiet, offline, sandbox-free headless Chromium
@@ -95,11 +95,12 @@ class _Pipe:
 
         self.proc = subprocess.Popen([exe, *FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe",
                                       "about:blank"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE, preexec_fn=child_fds, pass_fds=(3, 4))
+                                     stderr=subprocess.PIPE, preexec_fn=child_fds,  # noqa: PLW1509  (fcntl/dup2 only, no locks)
+                                     pass_fds=(3, 4))
         os.close(to_child_r)
         os.close(from_child_w)
         self._id = 0
-        self._events: "queue.Queue[dict]" = queue.Queue()
+        self._events: queue.Queue[dict] = queue.Queue()
         self._replies: dict[int, dict] = {}
         self._cv = threading.Condition()
         self._timeout = timeout
@@ -156,7 +157,7 @@ class _Pipe:
     def close(self):
         try:
             self.send("Browser.close")
-        except Exception:  # already gone: fall through to terminate
+        except (RuntimeError, TimeoutError, OSError):  # already gone: fall through to terminate
             pass
         try:
             self.proc.wait(timeout=10)

@@ -237,5 +237,16 @@ def build_report(ledger: Ledger) -> Report:
         rerun=str(man.get("command", "")))
 
 
-__all__ = ["Report", "Row", "ClaimSection", "ResultView", "CheckerView", "EquationView", "ModelDerivation",
-           "build_report", "fmt_value", "fmt_params", "slug"]
+__all__ = [
+    "CheckerView",
+    "ClaimSection",
+    "EquationView",
+    "ModelDerivation",
+    "Report",
+    "ResultView",
+    "Row",
+    "build_report",
+    "fmt_params",
+    "fmt_value",
+    "slug",
+]

@@ -20,10 +20,10 @@ from .texescape import Tex, tex_breakable, tex_escape, verbatim_block
 
 #: lines of a pdflatex log that mean the document is wrong, not merely ugly
 _BAD_LOG = re.compile(r"^(!|.*Reference `[^']*' on page \d+ undefined|.*There were undefined references"
-                      r"|.*Citation `[^']*' on page \d+ undefined)", re.M)
+                      r"|.*Citation `[^']*' on page \d+ undefined)", re.MULTILINE)
 
 
-_RERUN = re.compile(r"^.*Rerun to get (cross-references|outlines) right.*$", re.M)
+_RERUN = re.compile(r"^.*Rerun to get (cross-references|outlines) right.*$", re.MULTILINE)
 
 
 @dataclass(frozen=True)
@@ -67,11 +67,11 @@ def compile_pdf(tex_path: Path, *, build: LatexBuild = LatexBuild()) -> tuple[Pa
     tex_path = Path(tex_path)
     cmd = ["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", tex_path.name]
     for k in range(build.max_passes):
-        proc = subprocess.run(cmd, cwd=tex_path.parent, capture_output=True, text=True, errors="replace",
+        proc = subprocess.run(cmd, cwd=tex_path.parent, capture_output=True, text=True, errors="replace", check=False,
                               timeout=build.timeout_s, stdin=subprocess.DEVNULL)
         log = tex_path.with_suffix(".log").read_text(errors="replace") if tex_path.with_suffix(".log").exists() else ""
         if proc.returncode != 0:
-            errors = re.findall(r"^!.*$|^l\.\d+.*$", log, re.M)[:6]  # the error and its line, first
+            errors = re.findall(r"^!.*$|^l\.\d+.*$", log, re.MULTILINE)[:6]  # the error and its line, first
             raise RuntimeError(f"pdflatex failed on {tex_path}: " + " | ".join(errors or [proc.stdout[-500:]]))
         if k + 1 >= build.min_passes and not _RERUN.search(log):
             break

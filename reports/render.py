@@ -53,8 +53,8 @@ def _why(exc: BaseException) -> str:
 
 def attach_claim_figures(report: Report, opts: RenderOptions) -> list[str]:
     """Series figures and witness-scenario figures, appended to each result's ``figures``."""
-    from . import figures as F  # noqa: PLC0415  (matplotlib import only when figures are wanted)
-    from .paperfigs import witness_figures  # noqa: PLC0415
+    from . import figures as F
+    from .paperfigs import witness_figures
     notes = []
     for c in report.claims:
         for res in c.results:
@@ -68,7 +68,7 @@ def attach_claim_figures(report: Report, opts: RenderOptions) -> list[str]:
                 if ch.scenario and res.verdict == "FALSIFIED":
                     try:
                         res.figures.extend(witness_figures(stem, ch.scenario, opts.cache_dir))
-                    except Exception as exc:  # simulator missing or scenario rejected: a note, not a crash
+                    except Exception as exc:  # noqa: BLE001  (simulator missing or scenario rejected: a note, not a crash)
                         why = f"witness scenario not simulated ({_why(exc)})"
                         res.notes.append(why)
                         notes.append(f"{c.id} ({res.params}): {why}")
@@ -76,12 +76,12 @@ def attach_claim_figures(report: Report, opts: RenderOptions) -> list[str]:
 
 
 def attach_paper_figures(report: Report, opts: RenderOptions) -> list[str]:
-    from .paperfigs import fig1, fig2  # noqa: PLC0415
+    from .paperfigs import fig1, fig2
     notes = []
     for name, build in (("Fig. 1", fig1), ("Fig. 2", fig2)):
         try:
             report.paper_figures.append(build(opts.cache_dir))
-        except Exception as exc:  # the simulator may be absent or a scenario may fail; say so in the report
+        except Exception as exc:  # noqa: BLE001  (simulator absent or a scenario failed: said in the report)
             if os.environ.get("FLEXFLOCK_DEBUG"):
                 traceback.print_exc()
             notes.append(f"{name} not reproduced: {_why(exc)}")
@@ -96,8 +96,8 @@ def all_figures(report: Report) -> list:
 
 def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -> RenderResult:
     """Write ``out_dir``/report.html, report.tex, figures/*.pdf and (with pdflatex) report.pdf."""
-    from .html import render_html  # noqa: PLC0415
-    from .latex import compile_pdf, pdflatex_available, render_latex  # noqa: PLC0415
+    from .html import render_html
+    from .latex import compile_pdf, pdflatex_available, render_latex
 
     report = build_report(load_ledger(ledger_path))
     notes = []

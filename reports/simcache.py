@@ -37,12 +37,12 @@ class CachedTrajectory:
 
 def simulator():
     """``(load_scenario, simulate, scenario_to_toml)`` from flexflock_ref, or raise ImportError."""
-    from flexflock_ref import load_scenario, scenario_to_toml, simulate  # noqa: PLC0415
+    from flexflock_ref import load_scenario, scenario_to_toml, simulate
     return load_scenario, simulate, scenario_to_toml
 
 
 def _source_hash() -> str:
-    import flexflock_ref  # noqa: PLC0415
+    import flexflock_ref
     h = hashlib.sha256()
     root = Path(flexflock_ref.__file__).parent
     for p in sorted(root.rglob("*")):
@@ -128,8 +128,7 @@ def cached_simulation(spec: str, cache_dir: Path, *, text: str | None = None) ->
         except (OSError, ValueError, KeyError):
             pass  # damaged entry: recompute below
     traj = from_trajectory(simulate(scn), _scenario_params(scn))
-    with atomic_path(npz) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **traj.arrays)
+    with atomic_path(npz) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **traj.arrays)
     write_text(meta, json.dumps({"events": list(traj.events), "params": _jsonable(traj.params)}))
     return traj

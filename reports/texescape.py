@@ -21,8 +21,7 @@ _SPECIAL = {
     "-": "-{}",  # no -- / --- ligatures: command-line options stay as typed
     "[": "{[}", "]": "{]}",  # never an optional argument (after \\, \item, a command)
 }
-_GREEK = ("alpha beta gamma delta epsilon zeta eta theta iota kappa lambda mu nu xi omicron pi rho "
-          "sigma tau upsilon phi chi psi omega").split()
+_GREEK = ["alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota", "kappa", "lambda", "mu", "nu", "xi", "omicron", "pi", "rho", "sigma", "tau", "upsilon", "phi", "chi", "psi", "omega"]
 _UNICODE = {chr(0x3B1 + k): rf"$\{name}$" for k, name in enumerate(_GREEK) if name != "omicron"}
 _UNICODE.update({chr(0x391 + k): rf"$\{name.capitalize()}$" for k, name in enumerate(_GREEK)
                  if name.capitalize() in ("Gamma", "Delta", "Theta", "Lambda", "Xi", "Pi", "Sigma", "Upsilon",

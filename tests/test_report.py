@@ -3,16 +3,17 @@ bad input, atomic output. The browser and pdflatex checks live in test_report_br
 from __future__ import annotations
 
 import copy
-from html import escape
 import json
 import re
 import subprocess
 import sys
+from html import escape
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from analysis.errors import InputError
 from reports.content import build_report
@@ -78,7 +79,7 @@ def test_html_shows_summary_findings_witness_and_manifest(rendered, raw):
     assert 'class="scenario"' in html
     assert str(raw["manifest"]["seed"]) in html
     assert raw["manifest"]["expression_hashes"]["cubic/asp/quadratic"] in html
-    inc = [r for c in raw["claims"] for r in c["results"] if r["verdict"] == "INCONCLUSIVE"][0]
+    inc = next(r for c in raw["claims"] for r in c["results"] if r["verdict"] == "INCONCLUSIVE")
     assert inc["verdicts"][0]["evidence"]["reason"] in html
 
 
@@ -143,7 +144,8 @@ def test_cli_bad_input_exit_2_one_line(tmp_path):
     p.write_text("{ not json")
     out = tmp_path / "o"
     proc = subprocess.run([sys.executable, "-m", "flexflock_ref.cli", "report", str(p), "--out", str(out),
-                           "--no-paper-figures", "--no-pdf"], capture_output=True, text=True, cwd=ROOT)
+                           "--no-paper-figures", "--no-pdf"], capture_output=True, text=True, cwd=ROOT,
+                          check=False)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "broken.json" in proc.stderr and "Traceback" not in proc.stderr
     assert not (out / "report.html").exists()
@@ -231,8 +233,12 @@ def _small(tmp_path, name, **kw):
 
 
 def test_paper_figures_code_on_small_scenarios(tmp_path, monkeypatch):
-    """fig1/fig2 on short custom scenarios (the browser test renders them from the built-ins)."""
-    pytest.importorskip("flexflock_ref.simulate")
+    """fig1/fig2 on short custom scenarios, while the built-ins are missing (once they exist, the browser
+    test renders and checks the real Fig. 1 / Fig. 2, and this would only repeat that at ~10 s)."""
+    scn = pytest.importorskip("flexflock_ref.scenario")
+    import reports.paperfigs as P
+    if all(n in scn.BUILTIN_SCENARIOS for n in (*P.FIG1.values(), P.FIG2)):
+        pytest.skip("built-in paper scenarios exist: Fig. 1/2 are exercised by test_report_browser.py")
     import reports.paperfigs as P
     flex = _small(tmp_path, "flex", field="cubic", policy="asp", potential="quadratic", r="", graph="complete")
     std = _small(tmp_path, "std", field="cubic", policy="fixed", potential="quadratic", r="", graph="complete")

@@ -70,7 +70,12 @@ def test_paper_figures_rendered_when_builtins_exist(desktop, html):
         assert f"fig-fig1{k}" in ids
     for k in "abcdev":
         assert f"fig-fig2{k}" in ids
-    assert "not reproduced" not in html.read_text()
+    text = html.read_text()
+    assert "not reproduced" not in text
+    from reports.simcache import cached_simulation
+    flex = cached_simulation(FIG1["flex"], ROOT / ".flexflock_cache" / "report")
+    # the number beside the panels is the simulation's, not a constant
+    assert f"<dt>E_f (final, simulated)</dt><dd>{float(flex.E[-1]):.6g}</dd>" in text
 
 
 def test_screenshot_saved(desktop):

@@ -40,10 +40,10 @@ def test_log_has_no_undefined_references(built, tmp_path):
         dst = tmp_path / p.relative_to(built.tex.parent)
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(p, dst)
-    pdf, problems = compile_pdf(tmp_path / "report.tex")
+    _, problems = compile_pdf(tmp_path / "report.tex")
     log = (tmp_path / "report.log").read_text(errors="replace")
     assert problems == []
-    assert not re.search(r"undefined references|Reference `[^']+' on page \d+ undefined|^! ", log, re.M)
+    assert not re.search(r"undefined references|Reference `[^']+' on page \d+ undefined|^! ", log, re.MULTILINE)
     toc = (tmp_path / "report.toc").read_text()
     for s in SECTIONS:
         assert s.replace("'", "") in toc.replace("'", "").replace("\\", "")
@@ -54,7 +54,7 @@ def test_pdf_text_has_sections_rows_and_escaped_text(built):
     text = subprocess.run(["pdftotext", "-layout", str(built.pdf), "-"], capture_output=True, text=True,
                           check=True).stdout.replace("\u2019", "'")
     for k, s in enumerate(SECTIONS, start=1):
-        assert re.search(rf"^\s*{k}\s+{re.escape(s)}", text, re.M), s
+        assert re.search(rf"^\s*{k}\s+{re.escape(s)}", text, re.MULTILINE), s
     for verdict in ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE"):
         assert verdict in text
     assert "{bad}" in text and "Synthetic ledger." in text
@@ -88,11 +88,15 @@ def test_every_printed_equation_and_derivation_compiles(tmp_path):
     led = copy.deepcopy(raw)
     led["equations"] = [{"label": e.label, "ref": e.ref, "potential": "quadratic", "convention": "n/a",
                          "verdict": "equal", "method": "symbolic", "note": e.note, "checks": []} for e in EQUATIONS]
-    led["derivations"] = {f"{f}/{p}/{q}": build_model(f, p, q).describe()
-                          for f in BUILTIN_FIELDS for p in POLICIES for q in POTENTIALS}
+    # every field, policy and potential appears at least once (all 8 combinations would cost ~15 s)
+    combos = ("cubic/asp/log_barrier", "quadratic/fixed/quadratic", *raw["derivations"])
+    assert {c.split("/")[0] for c in combos} == set(BUILTIN_FIELDS)
+    assert {c.split("/")[1] for c in combos} == set(POLICIES)
+    assert {c.split("/")[2] for c in combos} == set(POTENTIALS)
+    led["derivations"] = {c: build_model(*c.split("/")).describe() for c in combos}
     path = tmp_path / "all.json"
     path.write_text(json.dumps(led))
     res = render_report(path, tmp_path / "out", RenderOptions(paper_figures=False, claim_figures=False, pdf=True))
     assert res.pdf is not None and res.latex_problems == ()
     tex = res.tex.read_text()
-    assert tex.count("\\fiteq{") >= len(EQUATIONS) + 8 * 16
+    assert tex.count("\\fiteq{") >= len(EQUATIONS) + len(combos) * 16

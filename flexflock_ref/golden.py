@@ -1,0 +1,240 @@
+"""The golden-vector suite: versioned, byte-reproducible reference data for other implementations.
+
+``flexflock golden --out DIR`` writes::
+
+    DIR/README.md                     version, layout, tolerances, how to use
+    DIR/MANIFEST.json                 version, generator versions, sha256 of every file
+    DIR/scenarios/<name>.toml         the (short) scenarios, readable by ``load_scenario``
+    DIR/trajectories/<name>.csv       wide CSV: t, x_*, y_*, theta_*, d_<i>_<j> (every pair; nan = no edge)
+    DIR/trajectories/<name>.npz       t, x, y, theta, edges, active, d, mu, s, Dstar, e, V, E, E_asp
+    DIR/points/<name>.json            point-oracle outputs at seeded random states
+
+Determinism: NPZ members are written with fixed zip metadata (date 1980-01-01, fixed attributes,
+sorted names, NPY format 1.0); JSON with sorted keys and ``repr`` floats (shortest round trip);
+CSV with ``repr`` floats. Regenerating the same version on the same software gives identical bytes.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_path, write_text
+from .pointoracle import PointOracle, random_states, values_to_json, view_of
+
+GOLDEN_VERSION = "1"
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+NPZ_ARRAYS = ("t", "x", "y", "theta", "edges", "active", "d", "mu", "s", "Dstar", "e", "V", "E", "E_asp")
+
+
+@dataclass(frozen=True)
+class GoldenSettings:
+    """What the suite contains.
+
+    Attributes
+    ----------
+    t_end, samples : float, int
+        Horizon and samples of every golden trajectory (short: generation takes seconds).
+    points_per_scenario : int
+        Seeded random states per scenario for the pointwise vectors.
+    seed : int
+        Base seed of the random states (scenario k uses ``seed + k``).
+    point_rtol : float
+        Documented tolerance of the pointwise vectors: |found - golden| <= point_rtol (1 + |golden|_inf)
+        per output vector (double precision, any evaluation order).
+    """
+
+    t_end: float = 1.0
+    samples: int = 21
+    points_per_scenario: int = 40
+    seed: int = 20240601
+    point_rtol: float = 1e-10
+
+
+SETTINGS = GoldenSettings()
+
+#: built-in scenarios in the suite (shortened to the golden horizon)
+BUILTINS = ("paper_static_asp_cubic", "paper_static_fixed_cubic", "paper_static_asp_quadratic",
+            "paper_static_fixed_quadratic", "paper_switching_asp_cubic")
+
+#: extra scenarios closing the coverage gaps: log barrier on the quadratic field, an explicit edge
+#: list, a switching graph with the fixed policy
+EXTRA = {
+    "golden_path_asp_quadratic_barrier": {
+        "scenario": {"name": "golden_path_asp_quadratic_barrier",
+                     "description": "path graph 0-1-2-3, ASP, log barrier (r = 8), quadratic field"},
+        "model": {"field": "quadratic", "policy": "asp", "potential": "log_barrier", "d_nom": 2.0,
+                  "lambda": 0.7, "k_f": 1.0, "r": 8.0},
+        "graph": {"kind": "edges", "edges": [[0, 1], [1, 2], [2, 3]]},
+        "initial": {"x": [0.0, 1.2, 2.1, 3.4], "y": [0.1, -0.4, 0.5, 0.0], "theta": [0.3, -1.2, 2.0, 0.9]},
+    },
+    "golden_switching_fixed_quadratic": {
+        "scenario": {"name": "golden_switching_fixed_quadratic",
+                     "description": "radius graph r = 6, fixed spacing, log barrier, quadratic field, N = 4"},
+        "model": {"field": "quadratic", "policy": "fixed", "potential": "log_barrier", "d_nom": 2.0,
+                  "lambda": 0.5, "k_f": 1.0, "r": 6.0},
+        "graph": {"kind": "radius"},
+        "initial": {"x": [0.0, 1.5, 3.2, 0.8], "y": [0.0, 0.4, -0.3, 1.3], "theta": [0.0, 1.0, -2.0, 2.5]},
+    },
+}
+
+
+def suite_scenarios(settings: GoldenSettings = SETTINGS) -> list:
+    """The golden scenarios (validated :class:`flexflock_ref.Scenario` objects)."""
+    from . import Scenario, load_scenario
+    out = []
+    for name in BUILTINS:
+        out.append(load_scenario(name).with_overrides(t_end=settings.t_end, samples=settings.samples,
+                                                      name=f"golden_{name}"))
+    for name, spec in EXTRA.items():
+        spec = {**spec, "run": {"t_end": settings.t_end, "samples": settings.samples}}
+        out.append(Scenario.from_dict(spec, source=f"golden:{name}"))
+    return out
+
+
+# ---- deterministic writers ------------------------------------------------------------------------
+def npz_bytes(arrays: dict) -> bytes:
+    """An NPZ archive whose bytes depend only on the arrays (fixed zip dates and attributes)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.ascontiguousarray(arrays[name]), version=(1, 0),
+                                      allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            info.create_system = 3
+            zf.writestr(info, member.getvalue())
+    return buf.getvalue()
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def _num(v: float) -> str:
+    return repr(float(v))
+
+
+def trajectory_csv(traj, pairs) -> str:
+    n = traj.n
+    cols = ["t"] + [f"{q}_{i}" for q in ("x", "y", "theta") for i in range(n)] + [f"d_{i}_{j}" for i, j in pairs]
+    col = {tuple(map(int, e)): k for k, e in enumerate(np.asarray(traj.edges).reshape(-1, 2))}
+    lines = [",".join(cols)]
+    for k in range(len(traj.t)):
+        row = [traj.t[k], *traj.x[k], *traj.y[k], *traj.theta[k]]
+        row += [traj.d[k, col[e]] if e in col else math.nan for e in pairs]
+        lines.append(",".join(_num(v) for v in row))
+    return "\n".join(lines) + "\n"
+
+
+def dumps(obj) -> str:
+    """JSON with sorted keys, ``repr`` floats and no NaN (the golden files' one formatting)."""
+    return json.dumps(obj, indent=1, sort_keys=True, allow_nan=False) + "\n"
+
+
+# ---- the suite -------------------------------------------------------------------------------------
+def _points(view, k: int, settings: GoldenSettings) -> dict:
+    orc = PointOracle(view)
+    seed = settings.seed + k
+    out = []
+    for st in random_states(view, settings.points_per_scenario, seed):
+        out.append(values_to_json(view, st, orc.evaluate(st)))
+    return {"format": "flexflock-golden-points", "version": GOLDEN_VERSION, "scenario": view.name,
+            "seed": seed, "tolerance": {"rtol": settings.point_rtol,
+                                        "rule": "|found - golden| <= rtol * (1 + max|golden|) per vector"},
+            "points": out}
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _versions() -> dict:
+    import casadi
+    import scipy
+    return {"numpy": np.__version__, "scipy": scipy.__version__, "casadi": casadi.__version__}
+
+
+def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
+    """Write the whole suite into ``out``; returns the written files (sorted)."""
+    from . import scenario_to_toml, simulate
+    from .checker import CheckTolerances
+    out = Path(out)
+    files = []
+    index = []
+    for k, sc in enumerate(suite_scenarios(settings)):
+        view = view_of(sc)
+        traj = simulate(sc)
+        if traj.status != "ok":
+            raise RuntimeError(f"golden scenario {sc.name} did not complete: {traj.status} {traj.message}")
+        paths = {"scenario": out / "scenarios" / f"{sc.name}.toml", "csv": out / "trajectories" / f"{sc.name}.csv",
+                 "npz": out / "trajectories" / f"{sc.name}.npz", "points": out / "points" / f"{sc.name}.json"}
+        write_text(paths["scenario"], scenario_to_toml(sc))
+        write_text(paths["csv"], trajectory_csv(traj, view.pairs))
+        _write_bytes(paths["npz"], npz_bytes({a: getattr(traj, a) for a in NPZ_ARRAYS}))
+        write_text(paths["points"], dumps(_points(view, k, settings)))
+        files.extend(paths.values())
+        index.append({"name": sc.name, "field": sc.field, "policy": sc.policy, "potential": sc.potential,
+                      "graph": sc.graph, "n": sc.n, "events": len(traj.events), "model_key": view.model.key,
+                      "files": {key: str(p.relative_to(out)) for key, p in paths.items()}})
+    tol = CheckTolerances()
+    readme = out / "README.md"
+    write_text(readme, _README.format(version=GOLDEN_VERSION, t_end=settings.t_end, samples=settings.samples,
+                                      points=settings.points_per_scenario, point_rtol=settings.point_rtol,
+                                      rtol=tol.rtol, atol=tol.atol,
+                                      table="\n".join(f"| {e['name']} | {e['field']} | {e['policy']} | "
+                                                      f"{e['potential']} | {e['graph']} | {e['n']} | {e['events']} |"
+                                                      for e in index)))
+    files.append(readme)
+    manifest = {"format": "flexflock-golden", "version": GOLDEN_VERSION, "settings": {
+        "t_end": settings.t_end, "samples": settings.samples, "points_per_scenario": settings.points_per_scenario,
+        "seed": settings.seed, "point_rtol": settings.point_rtol}, "generator": _versions(),
+        "scenarios": index, "sha256": {str(p.relative_to(out)): _sha(p) for p in sorted(files)}}
+    write_text(out / "MANIFEST.json", dumps(manifest))
+    files.append(out / "MANIFEST.json")
+    return sorted(files)
+
+
+_README = """# flexflock golden vectors, version {version}
+
+Reference data for checking an implementation of the controller of Li & Jayawardhana, "Flexible
+Distributed Flocking Control for Multi-agent Unicycle Systems". Generated by `flexflock golden`
+(regenerating version {version} with the same software gives byte-identical files; `MANIFEST.json`
+holds their sha256 and the generator's library versions).
+
+| scenario | field | policy | potential | graph | N | events |
+| --- | --- | --- | --- | --- | --- | --- |
+{table}
+
+## Layout
+
+* `scenarios/NAME.toml`: the scenario (t_end = {t_end}, {samples} samples).
+* `trajectories/NAME.csv`: wide CSV `t, x_0.., y_0.., theta_0.., d_<i>_<j>` for every pair that can
+  be an edge (`nan`: the pair is not an edge at that sample). Floats are shortest round-trip decimals.
+* `trajectories/NAME.npz`: `t` (T,), `x`/`y`/`theta` (T, N), `edges` (M, 2) pairs that were ever edges,
+  `active` (T, M), `d`/`mu`/`s`/`Dstar`/`e` (T, M) (NaN where not an edge), `V`/`E`/`E_asp` (T,).
+  Load with `numpy.load(path, allow_pickle=False)`.
+* `points/NAME.json`: {points} seeded random states, each with the point oracle's output (the
+  `flexflock eval` format, documented in docs/oracle.md): per agent v, omega, xdot, ydot, thetadot,
+  N_i; per edge d, mu, s, Dstar, e, ddot; V, Vdot (closed form), Vdot_ad (CasADi AD) and f.
+
+## Tolerances
+
+* Pointwise vectors: an implementation evaluating the same equations in double precision should
+  satisfy |found - golden| <= {point_rtol:g} * (1 + max|golden|) for each output vector (v, omega,
+  f, the edge quantities) at each state. Larger differences mean different equations (or a state
+  near a singularity: the cubic field's Hessian is singular on y = 0, the log barrier at mu = r).
+* Trajectories: `flexflock check TRACE --scenario scenarios/NAME.toml` re-simulates and compares with
+  |found - expected| <= S_q (atol + rtol), rtol = {rtol:g}, atol = {atol:g}, S_q = L for positions
+  (L = max(d_nom, largest initial pairwise distance)), pi for headings (modulo 2 pi), d_nom for d.
+  The golden trajectories were integrated by CVODES with the scenario's rtol/atol (1e-9 / 1e-11).
+"""

@@ -1,0 +1,188 @@
+"""Checkers: each turns computation into :class:`~proofs_numeric.verdict.Verdict` objects.
+
+``CHECKERS`` is the dispatch table used by the ledger; every entry is ``fn(ctx) -> list[Verdict]``.
+Checkers owned by other modules (certificates, feasibility, stationary search, campaigns) are imported
+lazily so that one missing optional piece makes its claims INCONCLUSIVE instead of breaking the ledger.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .verdict import Evidence, Kind, Verdict
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """Options shared by the checkers of one ledger run."""
+
+    profile: str = "quick"
+    seed: int = 0
+    out_dir: Path = Path("out")
+    scheduler: str | None = None
+    budgets: dict = field(default_factory=dict)
+
+    def budget(self, name: str, quick: int, full: int) -> int:
+        return int(self.budgets.get(name, quick if self.profile == "quick" else full))
+
+
+# ---- printed equations and bounds (analysis/) ---------------------------------------------------------
+
+_EQ_KIND = {"equal": Kind.PROVED, "not_equal": Kind.FALSIFIED, "undecided": Kind.INCONCLUSIVE}
+
+
+def check_equations(ctx: RunContext) -> list[Verdict]:
+    from analysis.checks import equation_verdicts
+    out = []
+    for v in equation_verdicts():
+        kind = _EQ_KIND[v.verdict]
+        if kind is Kind.PROVED and v.method != "symbolic":
+            kind = Kind.SUPPORTED  # equality seen only numerically: evidence, not proof
+        pts = sum(c.comparison.points for c in v.checks)
+        fail = v.failing[0] if v.failing else None
+        if fail is not None:
+            cmp = fail.comparison
+            summary = (f"{fail.instance}, {fail.link}: lhs {cmp.lhs_at_witness} vs rhs {cmp.rhs_at_witness} "
+                       f"(ratio {cmp.ratio_at_witness})")
+            witness = {"instance": fail.instance, "link": fail.link, "point": cmp.witness, "lhs": cmp.lhs_at_witness,
+                       "rhs": cmp.rhs_at_witness, "ratio": cmp.ratio_at_witness, "difference": cmp.difference,
+                       "check": "printed side minus derived side != 0, re-evaluated at twice the precision"}
+        else:
+            summary = f"{v.method} on {len({c.instance for c in v.checks})} graph instances"
+            witness = {}
+        out.append(Verdict(f"eq:{v.label}", {"potential": v.potential, "edge_sum": v.convention, "field": "generic"},
+                           kind, Evidence(method=f"sympy derivation vs printed form ({v.method})", summary=summary,
+                                          samples=pts, domain="generic C^2 field; instances path P3, triangle K3; "
+                                          "random points X,H in [-3,3], theta in [-pi,pi], d in d_nom+[-3,3]",
+                                          witness=witness, details={"note": v.note}), "analysis.checks"))
+    return out
+
+
+def check_bounds(ctx: RunContext) -> list[Verdict]:
+    from analysis.checks import bound_checks
+    return [Verdict(b.label, {"scope": "symbolic, all real d / e, lambda > 0"},
+                    Kind.PROVED if b.verdict == "equal" else Kind.FALSIFIED,
+                    Evidence(method=b.method, summary=b.detail), "analysis.bound_checks") for b in bound_checks()]
+
+
+def _lazy(module: str, fn: str, **kw):
+    def run(ctx: RunContext) -> list[Verdict]:
+        try:
+            mod = importlib.import_module(module)
+        except ImportError as exc:
+            return [Verdict(f"checker:{module}", {}, Kind.INCONCLUSIVE,
+                            Evidence(method=module, summary="checker not available", reason=str(exc)), module)]
+        return getattr(mod, fn)(ctx.profile, **{k: getattr(ctx, v) for k, v in kw.items()})
+    return run
+
+
+_STATIONARY_IDS = {("asp",): "thm1_invariant_set_only_e0", ("fixed",): "extra:standard_law_invariant_set"}
+
+
+def check_stationary(ctx: RunContext) -> list[Verdict]:
+    out = []
+    for v in _lazy("proofs_numeric.stationary", "stationary_verdicts")(ctx):
+        if v.claim_id == "invariant_set_only_e0":
+            cid = _STATIONARY_IDS.get((v.params.get("policy"),), "thm1_invariant_set_only_e0")
+            v = Verdict(cid, v.params, v.kind, v.evidence, v.checker)
+        out.append(v)
+    return out
+
+
+# ---- pointwise identities at random states ---------------------------------------------------------------
+
+def check_pointwise(ctx: RunContext) -> list[Verdict]:
+    """Closed-form dV/dt against CasADi AD, and the sign of each term of eq. (V_dot_final), at random states."""
+    from analysis.model import build_model
+    from analysis.system import ad_vdot, build_system
+    rng = np.random.default_rng(ctx.seed + 11)
+    n_states = ctx.budget("pointwise_states", 40, 400)
+    out = []
+    for field_name in ("quadratic", "cubic"):
+        for pot in ("quadratic", "log_barrier"):
+            model = build_model(field_name, "asp", pot)
+            worst_rel, worst_pos, count, bad = 0.0, -math.inf, 0, None
+            for _ in range(n_states):
+                n = int(rng.integers(3, 7))
+                edges = [(i, j) for i in range(n) for j in range(i + 1, n) if rng.random() < 0.6] or [(0, 1)]
+                sys_ = build_system(model, n, edges)
+                z = np.r_[rng.uniform(-2, 2, 2 * n), rng.uniform(-math.pi, math.pi, n),
+                          rng.uniform(-3, 5, len(sys_.edges))]
+                mu = np.asarray(sys_.edge_metrics(z, [2.0, 1.0, 1.0, 1e9])[0]).ravel()
+                if mu.min() < 1e-3:
+                    continue
+                p = [2.0, float(rng.uniform(0.1, 2.0)), float(rng.uniform(0.5, 2.0)), float(1.5 * mu.max() + 1.0)]
+                closed = float(sys_.Vdot(z, p))
+                ad = float(ad_vdot(sys_)(z, p))
+                rel = abs(closed - ad) / max(1.0, abs(ad))
+                t1, t2 = (float(t) for t in sys_.Vdot_terms(z, p))
+                scale = 1e-12 * max(1.0, abs(t1), abs(t2))
+                count += 1
+                worst_rel = max(worst_rel, rel)
+                if max(t1, t2) > worst_pos:
+                    worst_pos = max(t1, t2)
+                if max(t1, t2) > scale and bad is None:
+                    bad = {"n": n, "edges": [list(e) for e in sys_.edges], "z": z.tolist(), "p": p, "terms": [t1, t2]}
+            params = {"field": field_name, "potential": pot, "policy": "asp", "scope": f"random states, N=3..6"}
+            dom = "x,y in [-2,2], theta in [-pi,pi], d in [-3,5], lambda in [0.1,2], k_f in [0.5,2], r = 1.5 max mu + 1"
+            ok = worst_rel < 1e-8
+            out.append(Verdict("Vdot_closed_form", params, Kind.SUPPORTED if ok else Kind.FALSIFIED,
+                               Evidence(method="CasADi AD (jtimes) vs generated closed form", samples=count, domain=dom,
+                                        summary=f"max relative difference {worst_rel:.1e} over {count} random states",
+                                        tolerances={"rel": 1e-8}), "pointwise"))
+            out.append(Verdict("thm1_V_nonincreasing", params, Kind.SUPPORTED if bad is None else Kind.FALSIFIED,
+                               Evidence(method="sign of both terms of eq. (V_dot_final) at random states", samples=count,
+                                        domain=dom, summary=f"largest term value {worst_pos:.3e} (must be <= 0) over "
+                                        f"{count} states", witness=bad or {}), "pointwise"))
+    return out
+
+
+def compose_proofs(verdicts: list[Verdict]) -> list[Verdict]:
+    """Proofs by composition: V' <= 0 follows from the symbolic identity eq. (V_dot_final~agent_sum)
+    (checked on P3 and K3) and the interval certificates K > 0 and H >= 0."""
+    out = []
+    for pot in ("quadratic", "log_barrier"):
+        ident = [v for v in verdicts if v.claim_id == "eq:V_dot_final~agent_sum" and v.params.get("potential") == pot
+                 and v.params.get("edge_sum") == "ordered"]
+        K = [v for v in verdicts if v.claim_id == "K_ij_positive"]
+        H = [v for v in verdicts if v.claim_id == "H_ij_nonneg" and v.params.get("potential") in (pot, None)]
+        parts = ident + K + H
+        if not (ident and K and H):
+            continue
+        proved = all(v.kind is Kind.PROVED for v in parts)
+        out.append(Verdict("thm1_V_nonincreasing", {"potential": pot, "field": "generic", "scope": "graphs P3, K3"},
+                           Kind.PROVED if proved else Kind.INCONCLUSIVE,
+                           Evidence(method="composition: symbolic identity + interval certificates",
+                                    summary=("V' = -sum_i (2k_f/N_i) E_i^2 - d_nom sum H K (symbolic), K > 0 and H >= 0 "
+                                             "(arb branch-and-bound)") if proved else "a component is not proved",
+                                    reason="" if proved else "; ".join(f"{v.claim_id}: {v.kind.value}" for v in parts
+                                                                       if v.kind is not Kind.PROVED),
+                                    details={"components": [f"{v.claim_id} {v.params}" for v in parts]}), "compose"))
+    return out
+
+
+def _traces(ctx):
+    from .trace_checks import trace_verdicts
+    return trace_verdicts(ctx)
+
+
+def _simulation_section(ctx):
+    from .trace_checks import simulation_section_verdicts
+    return simulation_section_verdicts(ctx)
+
+
+CHECKERS = {
+    "equations": check_equations,
+    "bounds": check_bounds,
+    "certificates": _lazy("proofs_numeric.certificates", "certificate_verdicts"),
+    "feasibility": _lazy("proofs_numeric.feasibility", "feasibility_verdicts"),
+    "stationary": check_stationary,
+    "pointwise": check_pointwise,
+    "traces": _traces,
+    "simulation_section": _simulation_section,
+    "campaigns": _lazy("proofs_numeric.campaign", "campaign_verdicts", scheduler="scheduler", out_dir="out_dir"),
+}

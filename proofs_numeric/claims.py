@@ -1,0 +1,91 @@
+"""The claims ledger: every claim of the paper, as data (id, location, statement, hypotheses, checkers).
+
+A claim has no verdict field: verdicts come only from the checkers named here (see
+:mod:`proofs_numeric.checkers`). Claims are parameterised: every verdict carries the parameter set
+(field, potential, graph, N, lambda, scope) it speaks for.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from analysis.printed import EQUATIONS
+
+
+@dataclass(frozen=True)
+class Claim:
+    id: str
+    location: str
+    statement: str
+    hypotheses: tuple
+    group: str
+    checkers: tuple
+
+
+_T1 = ("static, connected undirected graph", "ASP (eqs. D*, sij, d_dot)", "potential strictly convex in e with minimum at 0")
+_T2 = ("G(t0) connected", "radius graph N_i(t) = {j: r - mu_ij > 0}", "0 < lambda <= ln(r/d_nom)",
+       "potential eq. (potential_constr)")
+
+_CLAIMS: list[Claim] = [
+    Claim(f"eq:{e.label}", e.ref, f"printed equation {e.label}" + (f" ({e.note})" if e.note else ""),
+          ("as printed; generic C^2 field; graphs P3 and K3",), "equations", ("equations",))
+    for e in EQUATIONS
+] + [
+    Claim("sij_range", "eq. (sij)", "s_ij = exp(lambda tanh((d_ij - d_nom)/2)) lies in (e^-lambda, e^lambda)",
+          ("lambda > 0",), "bounds", ("bounds", "certificates", "traces")),
+    Claim("d_dot_range", "eq. (d_dot)", "d_ij-dot = tanh(e_ij/2) lies in (-1, 1)", (), "bounds", ("bounds", "certificates")),
+    Claim("Dstar_range", "eq. (D*), Thm 2 proof", "D*_ij lies in (d_nom e^-lambda, d_nom e^lambda)", ("lambda > 0",),
+          "bounds", ("bounds", "certificates")),
+    Claim("K_ij_positive", "proof of Thm 1, K_ij", "K_ij = ds_ij/dd_ij > 0", (), "bounds", ("certificates",)),
+    Claim("H_ij_nonneg", "proof of Thm 1, H_ij", "H_ij(e) = dP_i/de_ij tanh(e_ij/2) >= 0 with H(0) = 0", (),
+          "bounds", ("certificates",)),
+    Claim("dPde_zero_iff_e_zero", "proof of Thm 1, invariant set", "dP_i/de_ij = 0 iff e_ij = 0", (), "bounds",
+          ("certificates",)),
+    Claim("p_strictly_convex_in_e", "proof of Thm 1", "P_i strictly convex in e_ij (dP/de non-decreasing)", (),
+          "bounds", ("certificates",)),
+    Claim("lambda_condition", "Thm 2 proof", "lambda <= ln(r/d_nom) implies D*_ij < r", ("lambda > 0",), "bounds",
+          ("certificates",)),
+    Claim("Vdot_closed_form", "eqs. (V_dot)-(V_dot_final), derived",
+          "closed-form dV/dt equals grad V . f (CasADi AD) along the closed loop", (), "theorem1", ("pointwise",)),
+    Claim("thm1_V_nonincreasing", "Thm 1 proof, eq. (V_dot_final)", "dV/dt <= 0 along the closed loop: both terms of "
+          "eq. (V_dot_final) are non-positive", _T1, "theorem1", ("pointwise", "traces")),
+    Claim("thm1_z_bounded", "Thm 1 proof, after (V_dot_final)", "the state z = (x, y, cos, sin) is bounded for all t",
+          _T1, "theorem1", ("traces",)),
+    Claim("thm1_full_state_bounded", "Thm 1 proof (LaSalle needs it)", "all state trajectories are bounded, "
+          "including the auxiliary d_ij (which is not in z)", _T1, "theorem1", ("traces", "feasibility")),
+    Claim("thm1_invariant_set_only_e0", "Thm 1 proof, Case 1 / Case 2", "the largest invariant set in {dV/dt = 0} "
+          "contains only e = 0", _T1, "theorem1", ("stationary",)),
+    Claim("thm1_convergence", "Theorem 1", "e_ij -> 0 for every edge (the statement: sum of e_ij -> 0)", _T1,
+          "theorem1", ("traces", "campaigns")),
+    Claim("thm1_lambda_any_positive", "Sec. III-A, after eq. (d_dot)", "for a static graph lambda can be any "
+          "positive constant", _T1, "theorem1", ("feasibility",)),
+    Claim("feasibility_threshold", "Sec. III-A (derived)", "smallest lambda admitting an e = 0 configuration "
+          "(complete graph)", (), "theorem1", ("feasibility",)),
+    Claim("thm2_connectivity", "Theorem 2", "G(t) stays connected for all t", _T2, "theorem2", ("traces", "campaigns")),
+    Claim("thm2_edges_never_removed", "Thm 2 proof", "E(t_k) is a subset of E(t_k+1): no edge is ever removed", _T2,
+          "theorem2", ("traces", "campaigns")),
+    Claim("thm2_finite_switches", "Thm 2 proof", "finitely many switches; the graph becomes fixed at some t_p", _T2,
+          "theorem2", ("traces",)),
+    Claim("thm2_V_nonincreasing_between", "Thm 2 proof, eq. (V_dot_conn)", "V non-increasing on each [t_k, t_k+1)",
+          _T2, "theorem2", ("traces",)),
+    Claim("thm2_V_nonincreasing_across", "Thm 2 proof (boundedness of P_i over all t)", "V stays bounded by its "
+          "initial value across switches (V non-increasing at switching times)", _T2, "theorem2",
+          ("traces", "campaigns")),
+    Claim("thm2_convergence", "Theorem 2", "flexible flocking cohesion: e_ij -> 0 on the final graph", _T2,
+          "theorem2", ("traces", "stationary", "campaigns")),
+    Claim("lemma1_collision", "Lemma 1", "mu_ij(t) != 0 for all pairs and t (collision avoidance)", _T2, "lemma1",
+          ("traces", "campaigns")),
+    Claim("sim_E_values", "Sec. V, Fig. 1(f)", "final deviation energies E_f = 0.57 (flexible) and E_s = 0.33 "
+          "(standard)", ("N = 5 complete, J = -y^3 - 2(x^2 + y), d_nom = 2, lambda = 1, d(t0) = 0",), "simulation",
+          ("simulation_section",)),
+    Claim("sim_E_small", "Sec. V", "both laws reach E <= eps^2 d_nom^2 with eps << 1", ("as sim_E_values",),
+          "simulation", ("simulation_section",)),
+    Claim("sim_faster_convergence", "Sec. V, Fig. 1(f)", "the flexible law converges faster than the standard one",
+          ("as sim_E_values",), "simulation", ("simulation_section", "campaigns")),
+    Claim("sim_switching_safe", "Sec. V, Fig. 2(d)", "no collision and no connectivity loss: 0 < mu_ij < r "
+          "during the switching run", ("N = 5, r = 10, log barrier, connected incomplete G(0)",), "simulation",
+          ("simulation_section",)),
+    Claim("sim_switching_converges", "Sec. V, Fig. 2(b)-(c)", "the final topology is fixed and complete and the "
+          "spacing errors converge", ("as sim_switching_safe",), "simulation", ("simulation_section",)),
+]
+
+CLAIMS: dict[str, Claim] = {c.id: c for c in _CLAIMS}

@@ -1,0 +1,70 @@
+"""``flexflock verify``: run the claims ledger, print the table, write the JSON ledger + manifest."""
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+from analysis.errors import InputError
+
+from .checkers import RunContext
+from .claims import CLAIMS
+from .ledger import run_ledger
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--profile", default="quick", choices=["quick", "full"])
+    p.add_argument("--claims", default=None, help="comma-separated claim ids (default: all)")
+    p.add_argument("--json", default=None, help="write the JSON ledger here (atomically)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out", help="directory for witnesses")
+    p.add_argument("--scheduler", default=None, help="dask scheduler address for campaigns")
+    p.add_argument("--no-campaigns", action="store_true", help="skip the falsification campaigns")
+
+
+def _shorten(s: str, n: int) -> str:
+    return s if len(s) <= n else s[: n - 1] + "…"
+
+
+def print_table(ledger: dict, file=sys.stdout) -> None:
+    print(f"{'claim':34s} {'parameters':44s} {'verdict':12s} evidence", file=file)
+    for c in ledger["claims"]:
+        for r in c["results"]:
+            p = ",".join(f"{k}={v}" for k, v in r["params"].items())
+            print(f"{_shorten(c['id'], 34):34s} {_shorten(p, 44):44s} {r['verdict']:12s} {_shorten(r['summary'], 90)}",
+                  file=file)
+    s = ledger["summary"]
+    print("\n" + "  ".join(f"{k}: {v}" for k, v in s.items()), file=file)
+
+
+def run(args) -> int:
+    ids = None
+    if args.claims:
+        ids = [c.strip() for c in args.claims.split(",") if c.strip()]
+        unknown = [c for c in ids if c not in CLAIMS]
+        if unknown:
+            raise InputError(f"unknown claim id(s) {unknown}; see the ledger for the list", field="--claims")
+    ctx = RunContext(profile=args.profile, seed=args.seed, out_dir=Path(args.out), scheduler=args.scheduler)
+    if args.no_campaigns:
+        from . import checkers
+        checkers.CHECKERS = {**checkers.CHECKERS, "campaigns": lambda ctx: []}
+    command = "flexflock verify " + " ".join(shlex.quote(a) for a in _argv_of(args))
+    progress = (lambda m: print(m, file=sys.stderr)) if sys.stderr.isatty() else None
+    ledger = run_ledger(ctx, ids, command=command, progress=progress)
+    print_table(ledger)
+    if args.json:
+        from flexflock_ref.atomic import write_json
+        write_json(args.json, ledger)
+        print(f"ledger written to {args.json}")
+    return 0
+
+
+def _argv_of(args) -> list[str]:
+    out = ["--profile", args.profile, "--seed", str(args.seed), "--out", args.out]
+    if args.claims:
+        out += ["--claims", args.claims]
+    if args.json:
+        out += ["--json", args.json]
+    if args.no_campaigns:
+        out.append("--no-campaigns")
+    return out

@@ -1,0 +1,164 @@
+"""Trace invariants of simulated trajectories: what the theorems say must hold along every run.
+
+Each check returns an :class:`InvariantResult` with a *robustness margin* (> 0 holds, <= 0 violated) so
+the same numbers serve verdicts, campaigns and reports. Tolerances are fields of :class:`TraceTolerances`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TraceTolerances:
+    """Named thresholds of the trace checks.
+
+    v_increase_rtol : a rise of V between two samples (no switch between them) counts as an increase when it
+        exceeds v_increase_rtol * max(1, |V|). With rtol = 1e-9 integration, rounding and local error in V are
+        far below 1e-7 relative.
+    conv_tol : max |e_ij| at t_end below this counts as converged.
+    drift_fraction : a convergence failure is "drift" (not "slow") when over the last third of the horizon every
+        unconverged edge's d moves at a rate of at least drift_fraction * tanh(min|e|/2) in one direction.
+    """
+
+    v_increase_rtol: float = 1e-7
+    conv_tol: float = 1e-3
+    drift_fraction: float = 0.9
+
+
+TRACE_TOL = TraceTolerances()
+
+
+@dataclass(frozen=True)
+class InvariantResult:
+    name: str
+    holds: bool
+    margin: float
+    detail: str
+    where: dict = field(default_factory=dict)
+
+
+def _switch_mask(traj) -> np.ndarray:
+    """(T-1,) True where the active edge set differs between sample k and k+1."""
+    a = traj.active
+    return np.any(a[1:] != a[:-1], axis=1) if a.size else np.zeros(len(traj.t) - 1, bool)
+
+
+def v_between(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
+    """V non-increasing between switches (samples with the same edge set)."""
+    dV = np.diff(traj.V)
+    same = ~_switch_mask(traj)
+    ev_times = [ev.time for ev in traj.events if ev.kind in ("join", "leave")]
+    if ev_times:  # a switch located between two samples also breaks the interval
+        for k in range(len(dV)):
+            if any(traj.t[k] < te <= traj.t[k + 1] for te in ev_times):
+                same[k] = False
+    scale = tol.v_increase_rtol * np.maximum(1.0, np.abs(traj.V[:-1]))
+    excess = np.where(same, dV - scale, -np.inf)
+    if excess.size == 0 or not np.isfinite(excess).any():
+        return InvariantResult("V_nonincreasing_between", True, math.inf, "no interval without a switch")
+    k = int(np.nanargmax(excess))
+    worst = float(dV[k])
+    holds = bool(excess[k] <= 0)
+    return InvariantResult("V_nonincreasing_between", holds, float(-excess[k]),
+                           f"largest rise between switches {worst:.3e} at t={traj.t[k]:.4g} (allowed {scale[k]:.1e})",
+                           {"t": float(traj.t[k]), "rise": worst})
+
+
+def v_across(traj) -> InvariantResult:
+    """V non-increasing across switches: V just after minus just before, for every join/leave event."""
+    jumps = [(ev.V_after - ev.V_before, ev) for ev in traj.events if ev.kind in ("join", "leave")]
+    if not jumps:
+        return InvariantResult("V_nonincreasing_across", True, math.inf, "no switch in this run")
+    jmax, ev = max(jumps, key=lambda p: p[0])
+    return InvariantResult("V_nonincreasing_across", jmax <= 0, float(-jmax),
+                           f"{len(jumps)} switches; largest V jump {jmax:.4g} at t={ev.time:.4g} ({ev.kind} {ev.pair})",
+                           {"t": ev.time, "pair": list(ev.pair), "jump": jmax, "V_before": ev.V_before, "V_after": ev.V_after})
+
+
+def mu_range(traj, r: float | None) -> InvariantResult:
+    """0 < mu_ij < r on every active edge at every sample (r = None: only mu > 0)."""
+    mu = np.where(traj.active, traj.mu, np.nan)
+    if not np.isfinite(mu).any():
+        return InvariantResult("mu_in_range", True, math.inf, "no active edge")
+    lo = float(np.nanmin(mu))
+    hi = float(np.nanmax(mu))
+    margin = lo if r is None else min(lo, r - hi)
+    bad_events = [ev for ev in traj.events if ev.kind in ("range_reached", "collision")]
+    holds = margin > 0 and not bad_events
+    return InvariantResult("mu_in_range", holds, margin if not bad_events else -0.0,
+                           f"min mu {lo:.4g}, max mu {hi:.4g}" + (f", r = {r}" if r is not None else "")
+                           + (f"; events: {[ (e.kind, e.pair, round(e.time, 4)) for e in bad_events][:3]}" if bad_events else ""),
+                           {"min_mu": lo, "max_mu": hi})
+
+
+def no_edge_lost(traj) -> InvariantResult:
+    a = traj.active
+    lost = np.any(a[:-1] & ~a[1:], axis=0) if a.size else np.zeros(0, bool)
+    leaves = [ev for ev in traj.events if ev.kind == "leave"]
+    if lost.any() or leaves:
+        k = int(np.argmax(lost)) if lost.any() else None
+        pair = list(traj.edges[k]) if k is not None else list(leaves[0].pair)
+        return InvariantResult("no_edge_lost", False, -1.0, f"edge {pair} was removed", {"pair": pair})
+    joins = sum(1 for ev in traj.events if ev.kind == "join")
+    return InvariantResult("no_edge_lost", True, 1.0, f"no edge removed ({joins} joins)", {"joins": joins})
+
+
+def spacing_bounds(traj, d_nom: float, lam: float) -> InvariantResult:
+    """s in (e^-lambda, e^lambda) and D* in (d_nom e^-lambda, d_nom e^lambda) on active edges."""
+    s = np.where(traj.active, traj.s, np.nan)
+    if not np.isfinite(s).any():
+        return InvariantResult("s_in_bounds", True, math.inf, "no active edge")
+    lo, hi = float(np.nanmin(s)), float(np.nanmax(s))
+    margin = min(lo - math.exp(-lam), math.exp(lam) - hi)
+    # Saturation to the float64 endpoint is rounding, not a violation: s = exp(lam tanh(.)) with tanh -> +-1.
+    holds = lo >= math.exp(-lam) * (1 - 1e-15) and hi <= math.exp(lam) * (1 + 1e-15)
+    return InvariantResult("s_in_bounds", holds, margin, f"s in [{lo:.6g}, {hi:.6g}], bounds ({math.exp(-lam):.6g}, "
+                           f"{math.exp(lam):.6g}); D* in [{d_nom * lo:.4g}, {d_nom * hi:.4g}]")
+
+
+def growth(traj) -> InvariantResult:
+    """Boundedness over the horizon: max |d| and position radius, and their rates over the last third."""
+    T = len(traj.t)
+    k0 = (2 * T) // 3
+    dt = traj.t[-1] - traj.t[k0] if T > 2 else 1.0
+    pos = np.hypot(traj.x, traj.y).max(axis=1)
+    dmax = np.nanmax(np.abs(traj.d), axis=1) if traj.d.size else np.zeros(T)
+    d_rate = float((dmax[-1] - dmax[k0]) / dt) if dt > 0 else 0.0
+    p_rate = float((pos[-1] - pos[k0]) / dt) if dt > 0 else 0.0
+    return InvariantResult("bounded_growth", True, -max(d_rate, p_rate),
+                           f"max|d| {dmax[0]:.3g} -> {dmax[-1]:.3g} (rate {d_rate:.3g} over the last third); "
+                           f"max radius {pos[0]:.3g} -> {pos[-1]:.3g} (rate {p_rate:.3g})",
+                           {"d_rate": d_rate, "pos_rate": p_rate, "d_max": float(dmax[-1]), "pos_max": float(pos[-1])})
+
+
+def convergence(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
+    """Final max|e| over active edges, classified: converged / drift (d moving steadily, e away from 0) / slow."""
+    act = traj.active[-1]
+    e_fin = np.abs(traj.e[-1][act]) if act.any() else np.zeros(0)
+    emax = float(e_fin.max()) if e_fin.size else 0.0
+    if emax < tol.conv_tol:
+        return InvariantResult("converged", True, tol.conv_tol - emax, f"final max|e| = {emax:.2e}", {"max_e": emax})
+    T = len(traj.t)
+    k0 = (2 * T) // 3
+    bad = act & (np.abs(traj.e[-1]) >= tol.conv_tol)
+    dt = traj.t[-1] - traj.t[k0]
+    rates = (traj.d[-1, bad] - traj.d[k0, bad]) / dt if dt > 0 else np.zeros(0)
+    emin_tail = np.nanmin(np.abs(traj.e[k0:, bad]), axis=0) if bad.any() else np.zeros(0)
+    expected = np.tanh(emin_tail / 2)
+    drifting = bool(bad.any() and np.all(np.abs(rates) >= tol.drift_fraction * expected) and np.all(emin_tail > tol.conv_tol))
+    kind = "drift" if drifting else "slow"
+    return InvariantResult("converged", False, tol.conv_tol - emax,
+                           f"final max|e| = {emax:.3g} ({kind}: d rates {np.round(rates, 4).tolist()[:6]}, "
+                           f"min|e| over last third {np.round(emin_tail, 4).tolist()[:6]})",
+                           {"max_e": emax, "kind": kind, "d_rates": rates.tolist(), "min_e_tail": emin_tail.tolist()})
+
+
+def check_trace(traj, scenario, tol: TraceTolerances = TRACE_TOL) -> dict[str, InvariantResult]:
+    """All invariants of one run, by name."""
+    r = scenario.r if scenario.graph == "radius" or scenario.potential == "log_barrier" else None
+    checks = [v_between(traj, tol), v_across(traj), mu_range(traj, r), no_edge_lost(traj),
+              spacing_bounds(traj, scenario.d_nom, scenario.lam), growth(traj), convergence(traj, tol)]
+    return {c.name: c for c in checks}

@@ -1,0 +1,168 @@
+"""Run the checkers, fold their verdicts per (claim, parameters), write the JSON ledger and its manifest.
+
+JSON schema ``flexflock-ledger/1`` (documented in docs/ledger.md): manifest, summary, claims[].results[],
+equations[], derivations, findings. Two runs with the same seed and profile give identical JSON apart from
+the manifest's timing fields (``started``, ``elapsed_s``, ``checker_seconds``).
+"""
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from importlib import metadata
+
+from .checkers import CHECKERS, RunContext, compose_proofs
+from .claims import CLAIMS
+from .verdict import Evidence, Kind, Verdict, combine
+
+SCHEMA = "flexflock-ledger/1"
+_PKGS = ("sympy", "casadi", "cvxpy", "clarabel", "numpy", "scipy", "hypothesis", "python-flint", "distributed", "flexflock")
+
+
+def _versions() -> dict:
+    out = {}
+    for p in _PKGS:
+        try:
+            out[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            out[p] = "not installed"
+    return out
+
+
+def _git() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def needed_checkers(claim_ids=None) -> list[str]:
+    ids = CLAIMS if claim_ids is None else claim_ids
+    names = []
+    for cid in ids:
+        for ch in CLAIMS[cid].checkers:
+            if ch not in names:
+                names.append(ch)
+    if claim_ids is None or "thm1_V_nonincreasing" in ids:  # the composed proof needs these
+        for ch in ("equations", "certificates"):
+            if ch not in names:
+                names.append(ch)
+    return names
+
+
+def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None) -> dict:
+    """Run every checker the selected claims need and build the ledger dict."""
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    t0 = time.perf_counter()
+    verdicts: list[Verdict] = []
+    timings = {}
+    for name in needed_checkers(claim_ids):
+        t = time.perf_counter()
+        if progress:
+            progress(f"checker {name} ...")
+        try:
+            verdicts += CHECKERS[name](ctx)
+        except Exception as exc:  # a crashing checker is reported, never silently dropped
+            verdicts.append(Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
+                                    Evidence(method=name, summary="checker raised an exception",
+                                             reason=f"{type(exc).__name__}: {exc}"), name))
+        timings[name] = round(time.perf_counter() - t, 2)
+    verdicts += compose_proofs(verdicts)
+    claims_out, summary = [], {k.value: 0 for k in Kind}
+    selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
+    checker_errors = [v for v in verdicts if v.claim_id.startswith("checker:")]
+    for cid, claim in selected.items():
+        mine = [v for v in verdicts if v.claim_id == cid]
+        groups: dict = {}
+        for v in mine:
+            groups.setdefault(json.dumps(v.params, sort_keys=True, default=str), []).append(v)
+        results = []
+        for pkey, vs in sorted(groups.items()):
+            kind = combine(vs)
+            lead = next(v for v in sorted(vs, key=lambda v: v.kind != kind))
+            results.append({"params": json.loads(pkey), "verdict": kind.value, "summary": lead.evidence.summary,
+                            "verdicts": [v.to_dict() for v in vs]})
+        if not results:
+            reason = "; ".join(f"{v.checker}: {v.evidence.reason}" for v in checker_errors) or "no checker produced a verdict"
+            results.append({"params": {}, "verdict": Kind.INCONCLUSIVE.value, "summary": "no verdict",
+                            "verdicts": [Verdict(cid, {}, Kind.INCONCLUSIVE, Evidence("ledger", "no verdict",
+                                                                                       reason=reason), "ledger").to_dict()]})
+        for r in results:
+            summary[r["verdict"]] += 1
+        claims_out.append({"id": cid, "location": claim.location, "statement": claim.statement,
+                           "hypotheses": list(claim.hypotheses), "group": claim.group, "results": results})
+    extras = sorted({v.claim_id for v in verdicts} - set(CLAIMS) - {v.claim_id for v in checker_errors})
+    for cid in extras:  # verdicts on claims outside the registry (e.g. comparisons) are kept, marked as extra
+        vs = [v for v in verdicts if v.claim_id == cid]
+        groups = {}
+        for v in vs:
+            groups.setdefault(json.dumps(v.params, sort_keys=True, default=str), []).append(v)
+        results = [{"params": json.loads(k), "verdict": combine(g).value, "summary": g[0].evidence.summary,
+                    "verdicts": [v.to_dict() for v in g]} for k, g in sorted(groups.items())]
+        claims_out.append({"id": cid, "location": "not a claim of the paper (comparison)", "statement": cid,
+                           "hypotheses": [], "group": "extra", "results": results})
+    ledger = {
+        "schema": SCHEMA,
+        "manifest": _manifest(ctx, command, started, time.perf_counter() - t0, timings),
+        "summary": summary,
+        "claims": claims_out,
+        "equations": _equations() if "equations" in timings else [],
+        "derivations": _derivations(),
+        "findings": findings(claims_out),
+    }
+    return ledger
+
+
+def _manifest(ctx, command, started, elapsed, timings) -> dict:
+    from analysis.cache import source_hash
+    from analysis.model import build_model
+    from analysis.tolerances import CODEGEN, COMPARE
+    from .invariants import TRACE_TOL
+    hashes = {}
+    for f in ("quadratic", "cubic"):
+        for pol in ("asp", "fixed"):
+            for pot in ("quadratic", "log_barrier"):
+                m = build_model(f, pol, pot)
+                hashes[m.name] = m.key
+    return {"versions": _versions(), "platform": platform.platform(), "python": sys.version.split()[0],
+            "seed": ctx.seed, "profile": ctx.profile, "budgets": ctx.budgets,
+            "tolerances": {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__},
+            "expression_hashes": hashes, "analysis_source_hash": source_hash(), "command": command,
+            "started": started, "elapsed_s": round(elapsed, 1), "checker_seconds": timings, "git": _git()}
+
+
+def _equations() -> list:
+    from analysis.checks import equation_verdicts
+    return [v.to_dict() for v in equation_verdicts()]
+
+
+def _derivations() -> dict:
+    from analysis.model import build_model
+    out = {}
+    for f in ("quadratic", "cubic"):
+        for pot in ("quadratic", "log_barrier"):
+            m = build_model(f, "asp", pot)
+            out[m.name] = m.describe()
+    return out
+
+
+def findings(claims_out) -> list[str]:
+    """Short sentences for the report's summary, computed from the FALSIFIED results."""
+    out = []
+    for c in claims_out:
+        for r in c["results"]:
+            if r["verdict"] == "FALSIFIED":
+                p = ", ".join(f"{k}={v}" for k, v in r["params"].items())
+                out.append(f"{c['id']} ({c['location']}) is FALSIFIED for {p}: {r['summary']}")
+    return out
+
+
+def strip_timings(ledger: dict) -> dict:
+    """The ledger without the fields that legitimately differ between identical runs."""
+    led = json.loads(json.dumps(ledger, default=str))
+    for k in ("started", "elapsed_s", "checker_seconds", "git"):
+        led["manifest"].pop(k, None)
+    return led
