@@ -18,8 +18,12 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    from analysis.errors import InputError
     view = load_view(args.scenario)
     state = read_state(args.state)
+    if state.n != view.n:
+        raise InputError(f"state has {state.n} agents, scenario {view.name!r} has {view.n}", source=args.state,
+                         field="x")
     pv = PointOracle(view).evaluate(state)
     text = json.dumps(values_to_json(view, state, pv), indent=2, sort_keys=True, allow_nan=False) + "\n"
     if args.output:

@@ -19,13 +19,14 @@ import hashlib
 import io
 import json
 import math
+import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path, write_text
+from .atomic import atomic_path
 from .pointoracle import PointOracle, random_states, values_to_json, view_of
 
 GOLDEN_VERSION = "1"
@@ -118,6 +119,12 @@ def npz_bytes(arrays: dict) -> bytes:
 def _write_bytes(path: Path, data: bytes) -> None:
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
+        os.chmod(tmp, 0o644)
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Atomic, and world-readable (the suite is meant to be shared)."""
+    _write_bytes(path, text.encode("utf-8"))
 
 
 def _num(v: float) -> str:
@@ -178,17 +185,17 @@ def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
             raise RuntimeError(f"golden scenario {sc.name} did not complete: {traj.status} {traj.message}")
         paths = {"scenario": out / "scenarios" / f"{sc.name}.toml", "csv": out / "trajectories" / f"{sc.name}.csv",
                  "npz": out / "trajectories" / f"{sc.name}.npz", "points": out / "points" / f"{sc.name}.json"}
-        write_text(paths["scenario"], scenario_to_toml(sc))
-        write_text(paths["csv"], trajectory_csv(traj, view.pairs))
+        _write_text(paths["scenario"], scenario_to_toml(sc))
+        _write_text(paths["csv"], trajectory_csv(traj, view.pairs))
         _write_bytes(paths["npz"], npz_bytes({a: getattr(traj, a) for a in NPZ_ARRAYS}))
-        write_text(paths["points"], dumps(_points(view, k, settings)))
+        _write_text(paths["points"], dumps(_points(view, k, settings)))
         files.extend(paths.values())
         index.append({"name": sc.name, "field": sc.field, "policy": sc.policy, "potential": sc.potential,
                       "graph": sc.graph, "n": sc.n, "events": len(traj.events), "model_key": view.model.key,
                       "files": {key: str(p.relative_to(out)) for key, p in paths.items()}})
     tol = CheckTolerances()
     readme = out / "README.md"
-    write_text(readme, _README.format(version=GOLDEN_VERSION, t_end=settings.t_end, samples=settings.samples,
+    _write_text(readme, _README.format(version=GOLDEN_VERSION, t_end=settings.t_end, samples=settings.samples,
                                       points=settings.points_per_scenario, point_rtol=settings.point_rtol,
                                       rtol=tol.rtol, atol=tol.atol,
                                       table="\n".join(f"| {e['name']} | {e['field']} | {e['policy']} | "
@@ -199,7 +206,7 @@ def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
         "t_end": settings.t_end, "samples": settings.samples, "points_per_scenario": settings.points_per_scenario,
         "seed": settings.seed, "point_rtol": settings.point_rtol}, "generator": _versions(),
         "scenarios": index, "sha256": {str(p.relative_to(out)): _sha(p) for p in sorted(files)}}
-    write_text(out / "MANIFEST.json", dumps(manifest))
+    _write_text(out / "MANIFEST.json", dumps(manifest))
     files.append(out / "MANIFEST.json")
     return sorted(files)
 

@@ -451,21 +451,30 @@ def values_to_json(sc: ScenarioView, state: State, pv: PointValues) -> dict:
     }
 
 
-def random_states(sc: ScenarioView, count: int, seed: int) -> list[State]:
+def random_states(sc: ScenarioView, count: int, seed: int, max_tries: int = 1000) -> list[State]:
     """Seeded random states around the scenario's initial configuration (for golden vectors / tests).
 
     Positions: initial positions + N(0, (0.5 L)^2) with L the scenario's length scale; headings
     uniform in [-pi, pi); d: d_nom + U(-1.5, 1.5) on the scenario's graph at that state (a radius
-    graph gets explicit edges: the pairs with mu < r).
+    graph gets explicit edges: the pairs with mu < r). With a barrier potential on a static graph,
+    draws with an edge at mu >= r (outside the barrier's domain) are rejected and redrawn.
     """
     rng = np.random.default_rng(seed)
     orc = PointOracle(sc)
+    barrier = sc.model.potential.needs_r and sc.graph_kind != "radius"
     out = []
     for _ in range(count):
-        x = sc.x0 + rng.normal(0.0, 0.5 * sc.length_scale, sc.n)
-        y = sc.y0 + rng.normal(0.0, 0.5 * sc.length_scale, sc.n)
-        th = rng.uniform(-np.pi, np.pi, sc.n)
-        edges, _ = orc.edges_for(State(x, y, th))
+        for _try in range(max_tries):
+            x = sc.x0 + rng.normal(0.0, 0.5 * sc.length_scale, sc.n)
+            y = sc.y0 + rng.normal(0.0, 0.5 * sc.length_scale, sc.n)
+            th = rng.uniform(-np.pi, np.pi, sc.n)
+            edges, _ = orc.edges_for(State(x, y, th))
+            X = orc.gradients(x, y)
+            mus = [float(np.hypot(*(X[j] - X[i]))) for i, j in edges]
+            if not barrier or all(0 < m < sc.r for m in mus):
+                break
+        else:
+            raise ValueError(f"no state with every edge inside the barrier after {max_tries} draws")
         d = sc.params[0] + rng.uniform(-1.5, 1.5, len(edges))
         out.append(State(x, y, th, edges, d))
     return out

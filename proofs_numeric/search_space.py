@@ -68,6 +68,8 @@ class SearchSpace:
         Initial graph must be connected (Theorem 2's hypothesis); otherwise the point is invalid.
     description : str
         One line for the verdict's ``domain``.
+    min_n : int
+        The shrinker never removes agents below this (a claim about N = 5 keeps N = 5).
     """
 
     base: str
@@ -77,6 +79,7 @@ class SearchSpace:
     require_connected: bool = False
     description: str = ""
     theta_range: tuple = field(default=(-math.pi, math.pi))
+    min_n: int = 2
 
     @property
     def n_max(self) -> int:

@@ -1,7 +1,8 @@
 """An independent implementation of the closed loop, written from the paper's equations.
 
 It imports nothing from ``analysis`` or ``flexflock_ref``: it reads the scenario TOML itself and
-integrates with ``scipy.integrate.solve_ivp``. Static graphs only (complete or an edge list).
+integrates with ``scipy.integrate.solve_ivp``. Static graphs only (complete or an edge list; a radius
+scenario only with an explicit ``edges`` argument, for evaluating the right-hand side at one state).
 
     X_i = grad J(x_i, y_i),  mu_ij = |X_j - X_i|,  s_ij = exp(lambda tanh((d_ij - d_nom)/2)),
     e_ij = mu_ij - d_nom s_ij,  d_ij' = tanh(e_ij / 2),
@@ -34,7 +35,7 @@ def _grad_hess(field, x, y):
 class PaperFlock:
     """The closed loop of one scenario (read from its TOML file)."""
 
-    def __init__(self, toml_path):
+    def __init__(self, toml_path, edges=None):
         cfg = tomllib.loads(Path(toml_path).read_text())
         m, g, ini, run = cfg["model"], cfg["graph"], cfg["initial"], cfg.get("run", {})
         self.field, self.policy, self.potential = m["field"], m["policy"], m["potential"]
@@ -42,7 +43,9 @@ class PaperFlock:
         self.r = float(m.get("r", np.inf))
         self.x0, self.y0, self.th0 = (np.array(ini[k], dtype=float) for k in ("x", "y", "theta"))
         self.n = len(self.x0)
-        if g["kind"] == "complete":
+        if edges is not None:       # an explicit graph (e.g. one state of a radius graph)
+            self.edges = sorted((min(a, b), max(a, b)) for a, b in edges)
+        elif g["kind"] == "complete":
             self.edges = [(i, j) for i in range(self.n) for j in range(i + 1, self.n)]
         elif g["kind"] == "edges":
             self.edges = sorted((min(a, b), max(a, b)) for a, b in g["edges"])
