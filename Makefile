@@ -23,8 +23,11 @@ venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
 test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci')
 	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q tests
 
-verify: $(STAMP)  ## run the claims ledger (PROFILE=quick|full) and write out/ledger.json
+verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json, then the reports -> reports/out/
 	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json
+	$(BIN)/flexflock report out/ledger.json --out reports/out
+	@echo "ledger:  out/ledger.json"
+	@echo "reports: reports/out/report.html  reports/out/report.pdf"
 
 bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline)
 	$(BIN)/python benchmarks/bench_simulate.py

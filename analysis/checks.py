@@ -100,17 +100,50 @@ def _fold(checks) -> tuple[str, str]:
     return UNDECIDED, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == UNDECIDED}))
 
 
+def _work(args):
+    label, pot, tol = args
+    eq = next(e for e in EQUATIONS if e.label == label)
+    return label, pot, [c.to_dict() for c in check_equation(eq, pot, tol=tol, use_cache=True)]
+
+
 def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cache: bool = True,
-                      progress=None) -> list[EquationVerdict]:
-    """One verdict per (printed equation, potential, convention)."""
+                      progress=None, workers: int | None = None) -> list[EquationVerdict]:
+    """One verdict per (printed equation, potential, convention).
+
+    Entries missing from the cache are computed in a process pool (``workers``, default: CPU count) -- the
+    sympy work is independent per (equation, potential).
+    """
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+    jobs = [(eq.label, pot) for eq in EQUATIONS if labels is None or eq.label in labels for pot in eq.potentials]
+    done: dict = {}
+    missing = []
+    for label, pot in jobs:
+        k = cache.key("equation", label, pot, cache.source_hash(), tol.__dict__)
+        hit = cache.get("equations", k) if use_cache else None
+        if hit is not None:
+            done[(label, pot)] = [_check_from_dict(d) for d in hit]
+        else:
+            missing.append((label, pot))
+    n_workers = workers or min(len(missing), os.cpu_count() or 1)
+    if use_cache and len(missing) > 1 and n_workers > 1:
+        with ProcessPoolExecutor(max_workers=n_workers) as pool:
+            for label, pot, dicts in pool.map(_work, [(lab, pot, tol) for lab, pot in missing]):
+                done[(label, pot)] = [_check_from_dict(d) for d in dicts]
+                if progress is not None:
+                    progress(label, pot)
+    for label, pot in missing:
+        if (label, pot) not in done:
+            eq = next(e for e in EQUATIONS if e.label == label)
+            done[(label, pot)] = check_equation(eq, pot, tol=tol, use_cache=use_cache)
+            if progress is not None:
+                progress(label, pot)
     res = []
     for eq in EQUATIONS:
-        if labels is not None and eq.label not in labels:
-            continue
         for pot in eq.potentials:
-            checks = check_equation(eq, pot, tol=tol, use_cache=use_cache)
-            if progress is not None:
-                progress(eq.label, pot)
+            if (eq.label, pot) not in done:
+                continue
+            checks = done[(eq.label, pot)]
             for conv in sorted({c.convention for c in checks}):
                 sub = tuple(c for c in checks if c.convention == conv)
                 v, m = _fold(sub)

@@ -169,8 +169,8 @@ def generate_c(view: ScenarioView, outdir) -> CodegenResult:
     z0 = np.concatenate([view.x0, view.y0, view.theta0, view.d0])
     write_text(out / "flexflock_scenario.h", _scenario_header(view))
     write_text(out / "example.c", _EXAMPLE)
-    write_text(out / "state0.txt", " ".join("%.17g" % v for v in z0) + "\n"
-               + " ".join("%.17g" % v for v in view.params) + "\n")
+    write_text(out / "state0.txt", " ".join(f"{v:.17g}" for v in z0) + "\n"
+               + " ".join(f"{v:.17g}" for v in view.params) + "\n")
     write_text(out / "Makefile", _MAKEFILE)
     write_text(out / "README.txt", __doc__.split("\n", 1)[1].lstrip())
     return CodegenResult(out, tuple(out / n for n in GENERATED), tuple(f.name() for f in funcs), view.n,

@@ -25,11 +25,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 
-
-from .pointoracle import MUTATIONS, PointOracle, ScenarioView, State
+from .pointoracle import MUTATIONS, PointOracle, ScenarioView
 from .trace import Trace
 
 REPORT_FORMAT = "flexflock-check"
@@ -145,8 +143,8 @@ class CheckReport:
                 "notes": list(self.notes)}
 
     def lines(self) -> list[str]:
-        out = [f"trace {self.trace} vs scenario {self.scenario!r}: N = {self.n}, {self.n_samples} samples, "
-               f"t in [{self.t_range[0]:g}, {self.t_range[1]:g}]"]
+        out = [(f"trace {self.trace} vs scenario {self.scenario!r}: N = {self.n}, {self.n_samples} samples, "
+               f"t in [{self.t_range[0]:g}, {self.t_range[1]:g}]")]
         tol = self.tolerances
         if self.matches:
             out.append(f"comparison: MATCH (rtol {tol.rtol:g}, atol {tol.atol:g}; largest error/tolerance "
@@ -442,8 +440,8 @@ def _detail_omega(view, tr, orc, full_d):
     if sp_ is None:
         return []
     i = int(np.argmax(np.abs(sp_[2 * n:])))
-    return [f"over t = {tr.t[0]:g} .. {tr.t[1]:g} agent {i}'s heading changes by {st[2 * n + i]:+.6g} rad in the "
-            f"trace and by {sp_[2 * n + i]:+.6g} rad in the reference: it turns the wrong way"]
+    return [(f"over t = {tr.t[0]:g} .. {tr.t[1]:g} agent {i}'s heading changes by {st[2 * n + i]:+.6g} rad in the "
+            f"trace and by {sp_[2 * n + i]:+.6g} rad in the reference: it turns the wrong way")]
 
 
 def _detail_inv_n(view, tr, orc, full_d):
@@ -466,9 +464,9 @@ def _detail_inv_n(view, tr, orc, full_d):
 
 def _detail_s(view, tr, orc, full_d):
     lam = float(view.params[1])
-    return [f"the spacing scale looks mis-written: the paper's s_ij = exp(lambda tanh((d_ij - d_nom)/2)) "
+    return [(f"the spacing scale looks mis-written: the paper's s_ij = exp(lambda tanh((d_ij - d_nom)/2)) "
             f"(lambda = {lam:g}); the error shows only once d_ij has moved away from d_nom, so early samples "
-            f"can agree"]
+            f"can agree")]
 
 
 DETAILS = {"omega_sign": _detail_omega, "no_1_over_N": _detail_inv_n, "s_exponent_no_half": _detail_s,

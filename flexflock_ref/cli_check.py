@@ -31,6 +31,9 @@ def run(args) -> int:
             raise InputError(f"must be in [0, 1), got {v!r}", source="<command line>", field=f"--{name}")
     view = load_view(args.scenario)
     trace = read_trace(args.trace, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
+    if trace.t[0] < 0:  # the reference starts at t = 0
+        raise InputError(f"first time {float(trace.t[0])!r} is before the scenario's start t = 0", source=args.trace,
+                         field="sample 0, column t")
     tol = CheckTolerances(rtol=args.rtol, atol=args.atol)
     report = check(view, trace, tol)
     print("\n".join(report.lines()))

@@ -18,20 +18,19 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable
 
 import casadi as ca
 import numpy as np
 import sympy as sp
 
-from analysis.errors import InputError
 from analysis.codegen import kernels
+from analysis.errors import InputError
 from analysis.model import PARAM_NAMES, Model, build_model
 from analysis.system import System, ad_vdot, build_system
-
 
 STATE_FORMAT = "flexflock-state"
 STATE_VERSION = 1

@@ -309,16 +309,15 @@ def _check_common(tr: Trace) -> None:
     dt = np.diff(tr.t)
     if np.any(dt <= 0):
         k = int(np.argmax(dt <= 0)) + 1
-        raise InputError(f"time is not increasing (t = {tr.t[k]!r} after {tr.t[k - 1]!r})", source=src,
-                         field=f"sample {k}, column t")
-    if tr.d is not None and np.any(np.isnan(tr.d)):
-        # nan marks an absent switching edge; it must not hide a present one (active says present)
-        if tr.active is not None:
-            bad = np.argwhere(np.isnan(tr.d) & tr.active)
-            if bad.size:
-                r, c = map(int, bad[0])
-                raise InputError("d is nan on an edge marked active", source=src,
-                                 field=f"sample {r}, column d_{tr.d_edges[c][0]}_{tr.d_edges[c][1]}")
+        raise InputError(f"time is not increasing (t = {float(tr.t[k])!r} after {float(tr.t[k - 1])!r})",
+                         source=src, field=f"sample {k}, column t")
+    # nan marks an absent switching edge; it must not hide a present one (active says present)
+    if tr.d is not None and tr.active is not None and np.any(np.isnan(tr.d)):
+        bad = np.argwhere(np.isnan(tr.d) & tr.active)
+        if bad.size:
+            r, c = map(int, bad[0])
+            raise InputError("d is nan on an edge marked active", source=src,
+                             field=f"sample {r}, column d_{tr.d_edges[c][0]}_{tr.d_edges[c][1]}")
     if tr.d is not None and np.any(np.isinf(tr.d)):
         r, c = map(int, np.argwhere(np.isinf(tr.d))[0])
         raise InputError("value is infinite", source=src,

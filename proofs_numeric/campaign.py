@@ -41,17 +41,21 @@ CHECKER = "proofs_numeric.campaign"
 
 @dataclass(frozen=True)
 class Profile:
-    """Campaign size: simulations per search run, replicates (seeds) K, methods, shrink budget."""
+    """Campaign size: simulations per search run by space family (static runs cost ~0.03 s, radius-graph
+    runs with located switches ~0.3 s), replicates (seeds) K, methods, shrink budget."""
 
-    budget: int
+    budgets: tuple      # ((space family, simulations per run), ...)
     reps: int
     methods: tuple = ("nelder-mead", "random")
     shrink_sims: int = 12
     seed: int = 20240601
 
+    def budget(self, claim: Claim) -> int:
+        return dict(self.budgets)[claim.space_family]
 
-PROFILES = {"quick": Profile(budget=16, reps=3, shrink_sims=8),
-            "full": Profile(budget=150, reps=10, shrink_sims=40)}
+
+PROFILES = {"quick": Profile((("static", 40), ("radius", 16), ("compare", 16)), reps=3, shrink_sims=8),
+            "full": Profile((("static", 300), ("radius", 120), ("compare", 150)), reps=10, shrink_sims=40)}
 
 
 @dataclass(frozen=True)
@@ -84,7 +88,7 @@ def plan(claim_ids, profile: str, seed: int, budget: int | None = None, reps: in
     methods = methods or prof.methods
     combos = [(c, m, k) for c in claim_ids for m in methods for k in range(reps or prof.reps)]
     children = np.random.SeedSequence(seed).spawn(len(combos))
-    return [SearchTask(i, c, m, k, int(budget or prof.budget), profile, children[i], int(seed))
+    return [SearchTask(i, c, m, k, int(budget or prof.budget(_claim(c))), profile, children[i], int(seed))
             for i, (c, m, k) in enumerate(combos)]
 
 
@@ -114,16 +118,17 @@ def violation_confirmed(claim: Claim, sc: Scenario, *, tight: bool = False,
     return True, {}, 0
 
 
-def _objective(claim: Claim, space: SearchSpace):
+def search_objective(claim: Claim, space: SearchSpace, tol: ClaimTolerances = TOL):
+    """(measure, accept) callables of :func:`proofs_numeric.searchers.run_search` for ``claim`` on ``space``."""
     def measure(u):
         sc = space.decode(u)
         if isinstance(sc, Invalid):
             return None, False, False
-        m = run_claim(claim, sc)
+        m = run_claim(claim, sc, tol=tol)
         return m.search_value, m.violated, m.status == "failed"
 
     def accept(u):
-        ok, _d, n = violation_confirmed(claim, space.decode(u))
+        ok, _d, n = violation_confirmed(claim, space.decode(u), tol=tol)
         return ok, n
     return measure, accept
 
@@ -132,7 +137,7 @@ def run_task(task: SearchTask) -> TaskResult:
     """Run one search (pure function of the task: same task, same result, in any process)."""
     claim = _claim(task.claim_id)
     space = claim.space(task.profile)
-    measure, accept = _objective(claim, space)
+    measure, accept = search_objective(claim, space)
     rng = np.random.default_rng(task.seed)
     out = run_search(task.method, measure, accept, space.dim, task.budget, rng, OPTIONS)
     return TaskResult(task.task_id, task.claim_id, task.method, task.rep, tuple(task.seed.spawn_key), out, task.budget)
@@ -358,11 +363,13 @@ class CampaignResult:
     stats: dict                # claim id -> method -> statistics
 
 
-def method_statistics(results, budget: int) -> dict:
+def method_statistics(results) -> dict:
     """claim -> method -> falsification rate over the K seeds, median sims to falsify, sims spent."""
     out: dict = {}
+    budget = {}
     for r in results:
         out.setdefault(r.claim_id, {}).setdefault(r.method, []).append(r.outcome)
+        budget[r.claim_id] = r.budget
     stats = {}
     for cid, by_m in out.items():
         stats[cid] = {}
@@ -370,7 +377,7 @@ def method_statistics(results, budget: int) -> dict:
             hits = [o.sims_to_falsify for o in outs if o.falsified]
             stats[cid][meth] = {"K": len(outs), "falsified": len(hits), "rate": len(hits) / len(outs),
                                 "median_sims_to_falsify": statistics.median(hits) if hits else None,
-                                "sims_to_falsify": [o.sims_to_falsify for o in outs], "budget": budget,
+                                "sims_to_falsify": [o.sims_to_falsify for o in outs], "budget": budget[cid],
                                 "sims": sum(o.n_sims for o in outs), "invalid": sum(o.n_invalid for o in outs),
                                 "confirm_sims": sum(o.n_confirm_sims for o in outs),
                                 "slow_candidates": sum(o.n_slow for o in outs),
@@ -409,7 +416,7 @@ def run_campaign(claim_ids=None, *, profile: str = "quick", seed: int | None = N
     paths = {}
     if out_dir is not None:
         paths = {cid: write_witness(rec, out_dir) for cid, rec in witnesses.items() if rec.status == "verified"}
-    stats = method_statistics(results, tasks[0].budget if tasks else 0)
+    stats = method_statistics(results)
     res = CampaignResult(profile, seed, tuple(results), witnesses, paths, stats)
     if out_dir is not None:
         write_json(Path(out_dir) / f"campaign_{profile}.json", campaign_summary(res))

@@ -175,6 +175,11 @@ def _simulation_section(ctx):
     return simulation_section_verdicts(ctx)
 
 
+def _properties(ctx):
+    from .properties import property_verdicts
+    return property_verdicts(ctx)
+
+
 CHECKERS = {
     "equations": check_equations,
     "bounds": check_bounds,
@@ -184,5 +189,6 @@ CHECKERS = {
     "pointwise": check_pointwise,
     "traces": _traces,
     "simulation_section": _simulation_section,
+    "properties": _properties,
     "campaigns": _lazy("proofs_numeric.campaign", "campaign_verdicts", scheduler="scheduler", out_dir="out_dir"),
 }

@@ -55,7 +55,7 @@ _CLAIMS: list[Claim] = [
     Claim("thm1_invariant_set_only_e0", "Thm 1 proof, Case 1 / Case 2", "the largest invariant set in {dV/dt = 0} "
           "contains only e = 0", _T1, "theorem1", ("stationary",)),
     Claim("thm1_convergence", "Theorem 1", "e_ij -> 0 for every edge (the statement: sum of e_ij -> 0)", _T1,
-          "theorem1", ("traces", "campaigns")),
+          "theorem1", ("traces", "properties", "campaigns")),
     Claim("thm1_lambda_any_positive", "Sec. III-A, after eq. (d_dot)", "for a static graph lambda can be any "
           "positive constant", _T1, "theorem1", ("feasibility",)),
     Claim("feasibility_threshold", "Sec. III-A (derived)", "smallest lambda admitting an e = 0 configuration "

@@ -5,6 +5,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from analysis import cache
 from analysis.errors import InputError
 
 from .checkers import RunContext
@@ -20,6 +21,7 @@ def add_arguments(p) -> None:
     p.add_argument("--out", default="out", help="directory for witnesses")
     p.add_argument("--scheduler", default=None, help="dask scheduler address for campaigns")
     p.add_argument("--no-campaigns", action="store_true", help="skip the falsification campaigns")
+    p.add_argument("--no-cache", action="store_true", help="recompute even if an identical run is cached")
 
 
 def _shorten(s: str, n: int) -> str:
@@ -50,13 +52,33 @@ def run(args) -> int:
         checkers.CHECKERS = {**checkers.CHECKERS, "campaigns": lambda ctx: []}
     command = "flexflock verify " + " ".join(shlex.quote(a) for a in _argv_of(args))
     progress = (lambda m: print(m, file=sys.stderr)) if sys.stderr.isatty() else None
-    ledger = run_ledger(ctx, ids, command=command, progress=progress)
+    key = _run_key(args)
+    ledger = None if args.no_cache else cache.get("ledger", key)
+    if ledger is not None:
+        print(f"(identical inputs: ledger reused from cache {key}; --no-cache recomputes)")
+    else:
+        ledger = run_ledger(ctx, ids, command=command, progress=progress)
+        cache.put("ledger", key, ledger)
     print_table(ledger)
     if args.json:
         from flexflock_ref.atomic import write_json
         write_json(args.json, ledger)
         print(f"ledger written to {args.json}")
     return 0
+
+
+def _run_key(args) -> str:
+    """Content hash of everything a ledger run depends on: all source files, the scenarios, the options."""
+    import hashlib
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for pkg in ("analysis", "flexflock_ref", "proofs_numeric"):
+        for f in sorted((root / pkg).rglob("*")):
+            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
+                h.update(str(f.relative_to(root)).encode())
+                h.update(f.read_bytes())
+    h.update(repr((args.profile, args.seed, args.claims, args.no_campaigns, args.scheduler, args.out)).encode())
+    return h.hexdigest()[:24]
 
 
 def _argv_of(args) -> list[str]:

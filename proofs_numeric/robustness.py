@@ -98,15 +98,21 @@ def _final_max_e(tr: Trajectory) -> float:
 
 def _measure_convergence(tr: Trajectory, sc: Scenario, tol: ClaimTolerances) -> Measurement:
     me = _final_max_e(tr)
-    # search guide: discount the error by how much it still decays over [T/2, T] -- a slowly converging
-    # run (rejected later as "slow") then looks less attractive than a flat, non-decaying one
+    # search guide (not the verdict): discount the error by how much it still decays over [T/2, T] -- a
+    # slowly converging run (rejected later as "slow") then looks less attractive than a flat one --
     half = int(np.argmin(np.abs(tr.t - 0.5 * tr.t[-1])))
     row = np.abs(tr.e[half])
     me_half = float(np.nanmax(row)) if np.any(np.isfinite(row)) else 0.0
     ratio = min(1.0, me / me_half) if me_half > 0 else 1.0
-    return Measurement(tol.conv_tol - me, {"final_max_abs_e": me, "max_abs_e_at_half": me_half,
+    # ... and by how saturated the worst edge's s is (|tanh((d - d_nom)/2)| -> 1 as d runs away)
+    last = np.abs(tr.e[-1])
+    sat = 1.0
+    if np.any(np.isfinite(last)):
+        k = int(np.nanargmax(last))
+        sat = abs(math.tanh((float(tr.d[-1, k]) - sc.d_nom) / 2.0))
+    return Measurement(tol.conv_tol - me, {"final_max_abs_e": me, "max_abs_e_at_half": me_half, "saturation": sat,
                                            "t_end": float(tr.t[-1]), "final_edges": int(tr.active[-1].sum())},
-                       tr.status, objective=tol.conv_tol - me * ratio)
+                       tr.status, objective=tol.conv_tol - me * ratio * sat)
 
 
 def _leave_events(tr: Trajectory) -> list:

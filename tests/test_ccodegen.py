@@ -70,5 +70,5 @@ def test_example_runs_on_the_scenario_initial_state(tmp_path):
     exe = _build(tmp_path, toml)
     res = subprocess.run(["./example", "state0.txt"], cwd=exe, capture_output=True, text=True, check=True)
     assert res.stdout.count("\nf ") + res.stdout.startswith("f ") == 3 * 4 + 6
-    bad = subprocess.run(["./example"], cwd=exe, input="1 2 3\n", capture_output=True, text=True)
+    bad = subprocess.run(["./example"], cwd=exe, input="1 2 3\n", capture_output=True, text=True, check=False)
     assert bad.returncode == 2 and "need" in bad.stderr

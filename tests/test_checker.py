@@ -83,13 +83,13 @@ def test_planted_mistakes_are_rejected_and_diagnosed(runs, toml, tmp_path, plant
 
 
 def test_wrong_initial_state_is_not_blamed_on_the_equations(runs, toml, tmp_path):
-    sim, t, Z = runs["correct"]
+    sim, _t, _Z = runs["correct"]
     sim2 = type(sim)(toml)
     sim2.x0 = sim2.x0 + 0.05          # a different start, the right equations
     t2, Z2 = sim2.simulate()
     p = tmp_path / "shifted.csv"
     sim2.write_csv(p, t2, Z2)
-    rc, out, rep = _check(p, toml, tmp_path)
+    rc, _out, rep = _check(p, toml, tmp_path)
     assert rc == 1
     assert rep["first_divergence"]["index"] == 0 and rep["first_divergence"]["quantity"] == "x"
     assert rep["diagnosis"]["best"] == "reference"
@@ -102,7 +102,7 @@ def test_invariant_violation_is_reported_separately(runs, toml, tmp_path):
     Z[50:, 3 * sim.n] += 0.5          # d_0_1 jumps: |delta d / delta t| = 50 > 1
     p = tmp_path / "jump.csv"
     sim.write_csv(p, t, Z)
-    rc, out, rep = _check(p, toml, tmp_path)
+    rc, _out, rep = _check(p, toml, tmp_path)
     inv = {i["name"]: i for i in rep["invariants"]}
     assert inv["d_rate"]["status"] == "fail"
     assert inv["mu_positive"]["status"] == "pass"
@@ -112,7 +112,7 @@ def test_invariant_violation_is_reported_separately(runs, toml, tmp_path):
 
 def test_tolerance_options_are_used(runs, toml, tmp_path):
     # the correct trace differs from the reference by ~1e-9: a tolerance of 1e-14 must reject it
-    rc, out, rep = _check(_write(runs, "correct", tmp_path, True), toml, tmp_path, "--rtol", "0", "--atol", "1e-14")
+    rc, _out, rep = _check(_write(runs, "correct", tmp_path, True), toml, tmp_path, "--rtol", "0", "--atol", "1e-14")
     assert rc == 1 and rep["tolerances"]["atol"] == 1e-14
 
 

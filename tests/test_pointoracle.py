@@ -113,8 +113,8 @@ BAD_STATES = [
     ('{"version": 1, "x": [0, 1, 2, "3"], "y": [0, 0, 0, 0], "theta": [0, 0, 0, 0]}', "x"),
     ('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0, 0], "theta": [0, 0, 0, 0], "d": [1]}', "edges"),
     ('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0, 0], "theta": [0, 0, 0, 0], "edges": [[0, 9]]}', "edges"),
-    ('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0, 0], "theta": [0, 0, 0, 0], "edges": [[0, 1]],'
-     ' "d": [1, 2]}', "d"),
+    (('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0, 0], "theta": [0, 0, 0, 0], "edges": [[0, 1]],'
+     ' "d": [1, 2]}'), "d"),
     ('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0, 0], "theta": [0, 0, 0, 0], "typo": 1}', "unknown key"),
     ('[1, 2, 3]', "object"),
     ('\xff\xfe', "JSON"),
@@ -123,7 +123,7 @@ BAD_STATES = [
 
 @pytest.mark.parametrize("raw, expect", BAD_STATES)
 def test_bad_state_files_are_one_line_exit_2(tmp_path, toml, raw, expect):
-    rc, out, err = _eval(tmp_path, toml, raw=raw)
+    rc, _out, err = _eval(tmp_path, toml, raw=raw)
     lines = err.strip().splitlines()
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err, err
     assert expect in lines[0] and "state.json" in lines[0], lines[0]
