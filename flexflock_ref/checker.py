@@ -445,21 +445,21 @@ def _detail_omega(view, tr, orc, full_d):
 
 
 def _detail_inv_n(view, tr, orc, full_d):
+    # the evidence is the one-step fit; a finite-difference speed ratio is too noisy to quote at
+    # coarse sampling, so report what the fitted candidate means for each agent
     n = view.n
-    st, sp_, edges = _first_step(view, tr, orc, full_d)
-    if sp_ is None:
-        return []
+    mu = _pair_mu(orc, tr.x[:1], tr.y[:1])
+    edges, _ = _graph_at(view, _masks(view, mu)[0])
     ni = np.zeros(n, dtype=int)
     for i, j in edges:
         ni[i] += 1
         ni[j] += 1
-    out = []
+    groups: dict = {}
     for i in range(n):
-        ref_len = math.hypot(sp_[i], sp_[n + i])
-        if ref_len > 1e-12:
-            out.append(f"agent {i}: distance travelled trace/reference = "
-                       f"{math.hypot(st[i], st[n + i]) / ref_len:.4g}, N_i = {ni[i]}")
-    return [f"over t = {tr.t[0]:g} .. {tr.t[1]:g} (speed ratio ~ N_i means the 1/N_i factor is missing):"] + out[:8]
+        groups.setdefault(int(ni[i]), []).append(i)
+    text = "; ".join(f"N_i = {k} for agent(s) {', '.join(map(str, v))}" for k, v in sorted(groups.items()))
+    return [(f"the trace's steps are those of v_i, omega_i multiplied by N_i, i.e. speeds ~ N_i times the "
+             f"reference's ({text})")]
 
 
 def _detail_s(view, tr, orc, full_d):

@@ -42,6 +42,7 @@ def test_serial_equals_local_cluster(serial_run):
 def test_falsified_verdicts_carry_replayable_witnesses(serial_run):
     res, out = serial_run
     verdicts = verdicts_of(res)
+    assert any(v.kind is Kind.FALSIFIED for v in verdicts)
     assert {v.claim_id for v in verdicts} == set(TINY["claim_ids"])
     assert (out / "campaign_quick.json").is_file()
     for v in verdicts:
@@ -53,9 +54,8 @@ def test_falsified_verdicts_carry_replayable_witnesses(serial_run):
         for key in ("scenario_toml", "scenario_path", "rerun", "check", "robustness"):
             assert key in w
         assert w["robustness"] < 0 and w["robustness_tight"] < 0
-        sc = load_scenario(w["scenario_path"])
-        assert run_claim(CLAIMS[v.claim_id], sc.with_overrides(t_end=res.witnesses[v.claim_id].scenario["run"]["t_end"])
-                         ).robustness < 0 or CLAIMS[v.claim_id].kind == "convergence"
+        # the saved file alone reproduces the violation (convergence claims: on the confirmation horizon)
+        assert run_claim(CLAIMS[v.claim_id], load_scenario(w["scenario_path"])).robustness < 0
         rec = json.loads((out / "witnesses" / f"{v.claim_id}.json").read_text())
         assert rec["claim"] == v.claim_id and rec["seeds"]["campaign_seed"] == 11
 

@@ -57,7 +57,7 @@ def test_correct_independent_implementation_passes(runs, toml, tmp_path, with_d)
 #: planted simulator -> (diagnosis name, words the message must contain)
 PLANTED = {
     "omega_sign": ("omega_sign", ["wrong sign", "turns the wrong way"]),
-    "no_inv_n": ("no_1_over_N", ["1/N_i", "N_i = 3"]),
+    "no_inv_n": ("no_1_over_N", ["1/N_i", "N_i = 3 for agent(s) 0, 1, 2, 3"]),
     "s_exponent": ("s_exponent_no_half", ["/2 is missing", "s_ij"]),
 }
 
