@@ -70,7 +70,7 @@ class NumpyFlock:
         n = self.n
         x, y, th, d = z[:n], z[n:2 * n], z[2 * n:3 * n], z[3 * n:]
         X, hxx, hxy, hyy = field_grad_hess(self.field, x, y)
-        mu, s, Ds, e, ddot, p, dp_dmu, u = self.edge_terms(X, d)
+        _mu, _s, _Ds, _e, ddot, _p, dp_dmu, u = self.edge_terms(X, d)
         # dp_ij/dX_i = dp/dmu * dmu/dX_i = -dp/dmu u ; dp_ij/dX_j = +dp/dmu u (P_j contains p_ji = p_ij)
         w = dp_dmu[:, None] * u
         G = np.zeros((n, 2))

@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from baseline_numpy import NumpyFlock  # noqa: E402
+from baseline_numpy import NumpyFlock
 
-from analysis.model import build_model  # noqa: E402
-from flexflock_ref import Scenario, load_scenario, simulate  # noqa: E402
-from flexflock_ref.integrate import IntegratorOptions, closed_loop  # noqa: E402
+from analysis.model import build_model
+from flexflock_ref import Scenario, load_scenario, simulate
+from flexflock_ref.integrate import IntegratorOptions, closed_loop
 
 
 def _timeit(fn, min_time=1.0, max_reps=200):
@@ -44,11 +44,11 @@ def bench_paper(min_time: float) -> None:
         t0 = time.perf_counter()
         tr = simulate(sc, integrator=kw)
         setup = time.perf_counter() - t0
-        dt = _timeit(lambda: simulate(sc, integrator=kw), min_time)
+        dt = _timeit(lambda kw=kw: simulate(sc, integrator=kw), min_time)
         rows.append((label, dt, float(np.abs(tr.final_state() - ref).max()), setup))
     for method in ("LSODA", "DOP853", "RK45"):
         res = nf.simulate(z0, 50.0, rtol=1e-9, atol=1e-11, method=method)
-        dt = _timeit(lambda: nf.simulate(z0, 50.0, rtol=1e-9, atol=1e-11, method=method), min_time, 20)
+        dt = _timeit(lambda m=method: nf.simulate(z0, 50.0, rtol=1e-9, atol=1e-11, method=m), min_time, 20)
         rows.append((f"numpy + solve_ivp {method}", dt, float(np.abs(res.y[:15, -1] - ref).max()), None))
     best_base = min(r[1] for r in rows if r[0].startswith("numpy"))
     for label, dt, err, setup in rows:
@@ -61,7 +61,7 @@ def lattice_scenario(n: int, seed: int = 0) -> Scenario:
     """Jittered triangular lattice, quadratic field (mu = 2 distance), r = 10: 12 neighbours inside."""
     rng = np.random.default_rng(seed)
     a = 2.6  # shells at a, sqrt(3) a = 4.5 (inside r / 2 = 5) and 2 a = 5.2 (outside)
-    side = int(math.ceil(math.sqrt(n)))
+    side = math.ceil(math.sqrt(n))
     pts = [(a * (i + 0.5 * (j % 2)), a * math.sqrt(3) / 2 * j) for j in range(side) for i in range(side)][:n]
     P = np.array(pts) + rng.normal(0, 0.05, (n, 2))
     return Scenario.from_dict({

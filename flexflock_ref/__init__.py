@@ -9,5 +9,12 @@ from .scenario import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_to_to
 from .simulate import simulate
 from .trajectory import Event, Trajectory
 
-__all__ = ["load_scenario", "Scenario", "simulate", "Trajectory", "Event", "BUILTIN_SCENARIOS",
-           "scenario_to_toml"]
+__all__ = [
+           "BUILTIN_SCENARIOS",
+           "Event",
+           "Scenario",
+           "Trajectory",
+           "load_scenario",
+           "scenario_to_toml",
+           "simulate",
+]

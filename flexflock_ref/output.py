@@ -16,9 +16,8 @@ from .trajectory import Trajectory
 
 def write_npz(path, traj: Trajectory) -> None:
     """Every array of the trajectory (t, x, y, theta, edges, active, d, mu, s, Dstar, e, V, E, ...)."""
-    with atomic_path(path, suffix=".npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **traj.arrays(), status=np.array(traj.status))
+    with atomic_path(path, suffix=".npz") as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **traj.arrays(), status=np.array(traj.status))
 
 
 def csv_text(traj: Trajectory) -> str:
@@ -48,7 +47,7 @@ def _finite(obj):
 def metadata(traj: Trajectory, rerun: str | None = None) -> dict:
     m = dict(traj.meta)
     m.update(status=traj.status, message=traj.message, events=[e.as_dict() for e in traj.events],
-             samples=int(len(traj.t)), t_final=float(traj.t[-1]) if len(traj.t) else None,
+             samples=len(traj.t), t_final=float(traj.t[-1]) if len(traj.t) else None,
              final={"V": float(traj.V[-1]), "E": float(traj.E[-1]), "E_asp": float(traj.E_asp[-1]),
                     "lambda2": float(traj.lambda2[-1])} if len(traj.t) else None)
     if rerun:

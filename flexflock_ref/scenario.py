@@ -110,11 +110,11 @@ class Scenario:
 
     # ---- construction -----------------------------------------------------------------------------
     @classmethod
-    def from_dict(cls, d: dict, source: str = "<dict>") -> "Scenario":
+    def from_dict(cls, d: dict, source: str = "<dict>") -> Scenario:
         """Validate a nested dict with the TOML layout (same rules as a file)."""
         return _parse(d, source)
 
-    def with_overrides(self, **kw) -> "Scenario":
+    def with_overrides(self, **kw) -> Scenario:
         """A new validated scenario with flat fields replaced (``lam=0.1, x=[...], t_end=5``, ...)."""
         d = self.to_dict()
         init = d["initial"]
@@ -239,7 +239,7 @@ def _draw_random(spec: dict, src: str) -> tuple[tuple, tuple, tuple]:
     key = "initial.random"
     unknown = set(spec) - _RANDOM_KEYS
     if unknown:
-        raise _err(src, f"{key}.{sorted(unknown)[0]}", "unknown key (known: n, seed, box)")
+        raise _err(src, f"{key}.{min(unknown)}", "unknown key (known: n, seed, box)")
     for k in ("n", "seed", "box"):
         if k not in spec:
             raise _err(src, f"{key}.{k}", "missing")

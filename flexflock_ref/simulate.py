@@ -233,7 +233,7 @@ class _Run:
         for kind, q in hits:
             ga, gb = g_at(ta2, kind, q), g_at(tb2, kind, q)
             if ga > 0 and gb <= 0:
-                root = brentq(lambda t: g_at(t, kind, q), ta2, tb2, xtol=self.tol.event_time_tol)
+                root = brentq(lambda t, kind=kind, q=q: g_at(t, kind, q), ta2, tb2, xtol=self.tol.event_time_tol)
             else:
                 root = tb2
             best = root if best is None else min(best, root)
@@ -420,17 +420,17 @@ def _versions() -> dict:
     import scipy
     v = {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
          "casadi": casadi.__version__}
+    from importlib.metadata import PackageNotFoundError, version
     try:
-        from importlib.metadata import version
         v["flexflock"] = version("flexflock")
-    except Exception:  # not installed (running from a checkout)
+    except PackageNotFoundError:  # running from a checkout that was never installed
         v["flexflock"] = "unknown"
     return v
 
 
 def hypothesis_facts(sc: Scenario, edges0: np.ndarray) -> dict:
     """Legal facts that decide whether a theorem's hypotheses hold (recorded, never refused)."""
-    facts = {"initial_graph_connected": bool(is_connected(sc.n, edges0)), "initial_edge_count": int(len(edges0))}
+    facts = {"initial_graph_connected": bool(is_connected(sc.n, edges0)), "initial_edge_count": len(edges0)}
     if sc.graph == "radius":
         facts["lambda_le_ln_r_over_dnom"] = bool(sc.lam <= math.log(sc.r / sc.d_nom))
     else:

@@ -22,7 +22,7 @@ import math
 import statistics
 import sys
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -277,7 +277,7 @@ def _saved_scenario(claim: Claim, sc: Scenario, tol: ClaimTolerances) -> Scenari
     kw = {"rtol": sc.rtol / tol.tight_factor, "atol": sc.atol / tol.tight_factor,
           "name": f"falsify_{claim.id}", "description": f"counterexample to {claim.id}: {claim.statement}"[:300]}
     if claim.kind == "convergence":
-        kw.update(t_end=sc.t_end * tol.confirm_factor, samples=int(round((sc.samples - 1) * tol.confirm_factor)) + 1)
+        kw.update(t_end=sc.t_end * tol.confirm_factor, samples=round((sc.samples - 1) * tol.confirm_factor) + 1)
     return sc.with_overrides(**kw)
 
 
@@ -296,12 +296,24 @@ def _check_text(claim: Claim, m, conf: dict, tol: ClaimTolerances) -> str:
     return f"robustness {m.robustness:.6g} < 0: " + ", ".join(f"{k} = {v}" for k, v in m.values.items())
 
 
+def _feasibility_bound(sc: Scenario) -> dict:
+    """Complete graph: the rigorous lower bound on max|e| of every state (proofs_numeric.feasibility)."""
+    from .feasibility import REFERENCES, error_lower_bound
+    ref = REFERENCES.get(sc.n)
+    if ref is None:
+        return {}
+    bound = error_lower_bound(ref.ratio, sc.lam, sc.d_nom)
+    return {"feasibility_lower_bound_max_abs_e": bound, "lambda_star": 0.5 * math.log(ref.ratio),
+            "bound_note": "every state has max|e| >= this (> 0 iff lambda < lambda*): e cannot converge"
+            if bound > 0 else "lambda >= lambda*: no rigorous bound, the drift evidence stands alone"}
+
+
 def verify_witness(job: WitnessJob, tol: ClaimTolerances = TOL) -> WitnessRecord:
     """Shrink a witness, replay it at tight tolerances, and build its record (files written by the caller)."""
     claim = _claim(job.claim_id)
     space = claim.space(job.profile)
     sc0 = space.decode(job.u)
-    ok0, m0, _c, sims = _fails(claim, space, sc0)
+    ok0, _m0, _c, sims = _fails(claim, space, sc0)
     small, log, n_shrink = shrink(claim, space, sc0, job.shrink_sims) if ok0 else (sc0, [], 0)
     sims += n_shrink
     status, chosen, mt, conf = "not_reproduced", small, None, {}
@@ -313,6 +325,8 @@ def verify_witness(job: WitnessJob, tol: ClaimTolerances = TOL) -> WitnessRecord
             break
     m = run_claim(claim, chosen)
     sims += 1
+    if claim.kind == "convergence" and chosen.graph == "complete":
+        conf = dict(conf, **_feasibility_bound(chosen))
     saved = _saved_scenario(claim, chosen, tol)
     extra = {}
     if claim.kind == "comparison":

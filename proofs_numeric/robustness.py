@@ -209,11 +209,11 @@ def _tightened(sc: Scenario, tight: bool, horizon: float, tol: ClaimTolerances) 
     if tight:
         kw.update(rtol=sc.rtol / tol.tight_factor, atol=sc.atol / tol.tight_factor)
     if horizon != 1.0:
-        kw.update(t_end=sc.t_end * horizon, samples=int(round((sc.samples - 1) * horizon)) + 1)
+        kw.update(t_end=sc.t_end * horizon, samples=round((sc.samples - 1) * horizon) + 1)
     return sc.with_overrides(**kw) if kw else sc
 
 
-def run_claim(claim: "Claim", sc: Scenario, *, tight: bool = False, horizon: float = 1.0,
+def run_claim(claim: Claim, sc: Scenario, *, tight: bool = False, horizon: float = 1.0,
               tol: ClaimTolerances = TOL) -> Measurement:
     """Simulate ``sc`` (and its standard-law twin for a comparison claim) and measure ``claim``."""
     sc = _tightened(sc, tight, horizon, tol)

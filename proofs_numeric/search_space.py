@@ -103,7 +103,7 @@ class SearchSpace:
     def variant_of(self, u: np.ndarray) -> Variant:
         if not self.has_selector:
             return self.variants[0]
-        k = min(int(math.floor(float(u[0]) * len(self.variants))), len(self.variants) - 1)
+        k = min(math.floor(float(u[0]) * len(self.variants)), len(self.variants) - 1)
         return self.variants[max(k, 0)]
 
     def decode(self, u) -> Scenario | Invalid:

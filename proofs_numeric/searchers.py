@@ -154,7 +154,7 @@ def _simplex(x0: np.ndarray, step: float) -> np.ndarray:
 
 
 def _nelder_mead(ev: Evaluator, dim: int, rng: np.random.Generator, opts: SearchOptions) -> None:
-    n0 = max(2, int(round(opts.design_fraction * ev.budget)))
+    n0 = max(2, round(opts.design_fraction * ev.budget))
     design = []
     while ev.n_sims < n0:
         u = rng.uniform(size=dim)

@@ -10,8 +10,8 @@ from proofs_numeric.campaign import plan, run_campaign, verdicts_of
 from proofs_numeric.robustness import CLAIMS, run_claim
 from proofs_numeric.verdict import Kind
 
-TINY = dict(claim_ids=["thm1_convergence", "sim_faster_convergence"], profile="quick", seed=11, budget=3, reps=1,
-            progress=False)
+TINY = {"claim_ids": ["thm1_convergence", "sim_faster_convergence"], "profile": "quick", "seed": 11, "budget": 3, "reps": 1,
+            "progress": False}
 
 
 def test_plan_seeds_are_spawned_and_stable():

@@ -1,13 +1,19 @@
 """Robustness functions and search methods: the search finds a planted falsifiable claim; baselines reported."""
-import math
 
 import numpy as np
 import pytest
 
 from flexflock_ref import load_scenario
 from proofs_numeric.campaign import TaskResult, method_statistics, search_objective
-from proofs_numeric.robustness import (CLAIMS, TOL, Claim, ClaimTolerances, Measurement, confirm_nonconvergence,
-                                       run_claim, settling_time)
+from proofs_numeric.robustness import (
+    CLAIMS,
+    Claim,
+    ClaimTolerances,
+    Measurement,
+    confirm_nonconvergence,
+    run_claim,
+    settling_time,
+)
 from proofs_numeric.search_space import Invalid, SearchSpace, Variant
 from proofs_numeric.searchers import run_search
 

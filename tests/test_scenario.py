@@ -4,15 +4,15 @@ from __future__ import annotations
 import copy
 import math
 
+import numpy as np
 import pytest
 
 from analysis.errors import InputError
 from flexflock_ref import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_to_toml
 from flexflock_ref.cli import main as cli_main
+from flexflock_ref.graph import gradient_points, initial_edges
 from flexflock_ref.scenario import scenario_equal
 from flexflock_ref.simulate import hypothesis_facts
-from flexflock_ref.graph import gradient_points, initial_edges
-import numpy as np
 
 BASE = {
     "model": {"field": "quadratic", "policy": "asp", "potential": "quadratic", "d_nom": 2.0, "lambda": 1.0},

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from analysis.model import build_model
 from analysis.system import build_system
@@ -16,7 +17,7 @@ from flexflock_ref.metrics import lyapunov
 from flexflock_ref.output import csv_text, write_csv, write_json_meta, write_npz
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from baseline_numpy import NumpyFlock  # noqa: E402  (independent numpy implementation)
+from baseline_numpy import NumpyFlock
 
 MODELS = [(f, p, q) for f in ("quadratic", "cubic") for p in ("asp", "fixed") for q in ("quadratic", "log_barrier")]
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import assume, given, strategies as st
+from hypothesis import assume, given
+from hypothesis import strategies as st
 
 from flexflock_ref import Scenario, simulate
 
