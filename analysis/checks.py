@@ -60,7 +60,7 @@ class EquationVerdict:
 def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerances = COMPARE,
                    use_cache: bool = True) -> list[EquationCheck]:
     """All links of ``eq`` for ``potential`` on the standard instances (cached by content hash)."""
-    k = cache.key("equation", eq.label, potential, cache.source_hash(), tol.__dict__)
+    k = cache.key("equation", eq.label, potential, _eq_source_hash(), tol.__dict__)
     if use_cache:
         hit = cache.get("equations", k)
         if hit is not None:
@@ -69,6 +69,12 @@ def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerance
     if use_cache:
         cache.put("equations", k, [c.to_dict() for c in out])
     return out
+
+
+def _eq_source_hash() -> str:
+    """The modules an equation check depends on (not the CLI, cache or code generation)."""
+    return cache.source_hash("_parse", "field", "spacing", "potential", "model", "instance", "compare", "printed",
+                             "tolerances", "checks")
 
 
 def _check_from_dict(d: dict) -> EquationCheck:
@@ -119,7 +125,7 @@ def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cach
     done: dict = {}
     missing = []
     for label, pot in jobs:
-        k = cache.key("equation", label, pot, cache.source_hash(), tol.__dict__)
+        k = cache.key("equation", label, pot, _eq_source_hash(), tol.__dict__)
         hit = cache.get("equations", k) if use_cache else None
         if hit is not None:
             done[(label, pot)] = [_check_from_dict(d) for d in hit]

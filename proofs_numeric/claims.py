@@ -51,7 +51,7 @@ _CLAIMS: list[Claim] = [
     Claim("thm1_z_bounded", "Thm 1 proof, after (V_dot_final)", "the state z = (x, y, cos, sin) is bounded for all t",
           _T1, "theorem1", ("traces",)),
     Claim("thm1_full_state_bounded", "Thm 1 proof (LaSalle needs it)", "all state trajectories are bounded, "
-          "including the auxiliary d_ij (which is not in z)", _T1, "theorem1", ("traces", "feasibility")),
+          "including the auxiliary d_ij (which is not in z)", _T1, "theorem1", ("traces", "properties")),
     Claim("thm1_invariant_set_only_e0", "Thm 1 proof, Case 1 / Case 2", "the largest invariant set in {dV/dt = 0} "
           "contains only e = 0", _T1, "theorem1", ("stationary",)),
     Claim("thm1_convergence", "Theorem 1", "e_ij -> 0 for every edge (the statement: sum of e_ij -> 0)", _T1,

@@ -120,7 +120,12 @@ def property_verdicts(ctx) -> list:
         "check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": detail,
         "n": sc.n, "lambda": sc.lam, "field": sc.field,
         "feasibility_threshold_hint": "complete graph: lambda* = ln(rho_N)/2 (N=4: 0.173, N=5: 0.241)"}
-    return [Verdict("thm1_convergence", params, Kind.FALSIFIED, Evidence(
-        "hypothesis.find + shrinking, confirmed at 100x tighter tolerances on a 3x horizon",
-        f"shrunk to N={sc.n}, lambda={sc.lam}, field={sc.field}: {detail[:140]}", samples=res.examples, domain=dom,
-        witness=w), "properties")]
+    ev = Evidence("hypothesis.find + shrinking, confirmed at 100x tighter tolerances on a 3x horizon",
+                  f"shrunk to N={sc.n}, lambda={sc.lam}, field={sc.field}: {detail[:140]}", samples=res.examples,
+                  domain=dom, witness=w)
+    # The same witness shows d_ij growing at the steady rate tanh(|e|/2) > 0: the auxiliary state is unbounded,
+    # so LaSalle's boundedness premise fails for the full state (z, d).
+    bounded = Evidence(ev.method, f"d_ij drifts at a steady rate while |e_ij| stays away from 0 (N={sc.n}, "
+                       f"lambda={sc.lam}): {detail[:120]}", samples=res.examples, domain=dom, witness=w)
+    return [Verdict("thm1_convergence", params, Kind.FALSIFIED, ev, "properties"),
+            Verdict("thm1_full_state_bounded", params, Kind.FALSIFIED, bounded, "properties")]

@@ -104,7 +104,7 @@ def _thm2_domain(ctx, rng):
 
 
 _THM1_MAP = {"V_nonincreasing_between": "thm1_V_nonincreasing", "mu_in_range": None, "converged": "thm1_convergence",
-             "bounded_growth": "thm1_z_bounded", "s_in_bounds": "sij_range"}
+             "bounded_growth": ("thm1_z_bounded", "thm1_full_state_bounded"), "s_in_bounds": "sij_range"}
 _THM2_MAP = {"V_nonincreasing_between": "thm2_V_nonincreasing_between", "V_nonincreasing_across":
              "thm2_V_nonincreasing_across", "mu_in_range": "thm2_connectivity", "no_edge_lost": "thm2_edges_never_removed",
              "converged": "thm2_convergence", "s_in_bounds": "sij_range"}
@@ -122,11 +122,10 @@ def _evaluate(ctx, domain, mapping, label):
             extra["thm2_finite_switches"] = (len(joins), max(joins) if joins else 0.0, sc.t_end)
             extra["lemma1_collision"] = float(np.nanmin(tr.min_mu)) if np.isfinite(tr.min_mu).any() else math.inf
         for name, r in res.items():
-            cid = mapping.get(name)
-            if cid is None:
-                continue
-            key = (cid, tuple(sorted(params.items())))
-            groups.setdefault(key, []).append((sc, tr, r))
+            cids = mapping.get(name)
+            for cid in ((cids,) if isinstance(cids, str) else (cids or ())):
+                key = (cid, tuple(sorted(params.items())))
+                groups.setdefault(key, []).append((sc, tr, r))
         for cid, val in extra.items():
             key = (cid, tuple(sorted(params.items())))
             groups.setdefault(key, []).append((sc, tr, val))
