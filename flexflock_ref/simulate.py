@@ -161,6 +161,9 @@ class _Run:
         k1 = k0 + 1
         while k1 + 1 < len(tf) and k1 - k0 < bmax and abs((tf[k1 + 1] - tf[k1]) - h) <= 1e-9 * h:
             k1 += 1
+        # block lengths are powers of two: each length is its own CVODES integrator (built once and
+        # cached), so arbitrary lengths after every event would mean a new build each time
+        k1 = k0 + (1 << int(math.floor(math.log2(k1 - k0))))
         times = tf[k0 + 1:k1 + 1]
         return times, self._integrate(self.z, times[-1] - self.t, len(times))
 
