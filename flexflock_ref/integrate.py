@@ -53,7 +53,7 @@ class IntegratorOptions:
     atol: float = 1e-11
     method: str = "bdf"
     max_num_steps: int = 200_000
-    sx_max_pairs: int = 400
+    sx_max_pairs: int = 2000
     jit: bool = False
 
 
