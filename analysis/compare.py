@@ -144,13 +144,15 @@ def _witness(k, fa, fb, syms, pt, diff, tol, evaluated) -> Comparison:
         if a is None or b is None or abs(a - b) <= tol.rel_tol * (1 + abs(a) + abs(b)):
             return Comparison(UNDECIDED, "numeric difference vanished at higher precision", points=evaluated)
         ratio = _fmt(a / b) if b != 0 else "inf"
-    if sp.count_ops(diff) <= tol.symbolic_max_ops:
+    ops = sp.count_ops(diff)
+    if ops <= tol.witness_simplify_max_ops:  # the simplified difference is for the reader; keep it cheap
         try:
             dstr = str(sp.simplify(diff))
         except Exception:
             dstr = str(diff)
     else:
-        dstr = f"(difference has {sp.count_ops(diff)} operations; not simplified)"
+        text = str(diff)
+        dstr = text if len(text) <= 400 else f"{text[:400]}... ({ops} operations; not simplified)"
     used = {str(s): float(pt[s]) for s in syms if diff.has(s)}
     return Comparison(NOT_EQUAL, f"numeric witness at {2 * tol.dps} digits", difference=dstr, witness=used,
                       lhs_at_witness=_fmt(a), rhs_at_witness=_fmt(b), ratio_at_witness=ratio, component=k,

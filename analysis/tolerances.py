@@ -12,6 +12,8 @@ class CompareTolerances:
     ----------
     symbolic_max_ops : int
         Differences with more operations than this skip ``sympy.simplify`` (it can take minutes).
+    witness_simplify_max_ops : int
+        A not-equal difference is shown simplified only up to this size (simplify is for the reader).
     expand_max_ops : int
         Differences larger than this are not even expanded; they go straight to the numeric comparison.
     screen_points : int
@@ -25,6 +27,7 @@ class CompareTolerances:
     """
 
     symbolic_max_ops: int = 250
+    witness_simplify_max_ops: int = 80
     expand_max_ops: int = 600
     screen_points: int = 3
     n_points: int = 16

@@ -153,15 +153,20 @@ def compose_proofs(verdicts: list[Verdict]) -> list[Verdict]:
         parts = ident + K + H
         if not (ident and K and H):
             continue
-        proved = all(v.kind is Kind.PROVED for v in parts)
+        kinds = {v.kind for v in parts}
+        # the composite is as strong as its weakest part: all proved -> PROVED; proved/supported -> SUPPORTED
+        kind = (Kind.PROVED if kinds == {Kind.PROVED} else
+                Kind.SUPPORTED if kinds <= {Kind.PROVED, Kind.SUPPORTED} else Kind.INCONCLUSIVE)
+        weak = "; ".join(f"{v.claim_id} {v.params.get('potential', '')}: {v.kind.value} ({v.evidence.method})"
+                         for v in parts if v.kind is not Kind.PROVED)
         out.append(Verdict("thm1_V_nonincreasing", {"potential": pot, "field": "generic", "scope": "graphs P3, K3"},
-                           Kind.PROVED if proved else Kind.INCONCLUSIVE,
-                           Evidence(method="composition: symbolic identity + interval certificates",
-                                    summary=("V' = -sum_i (2k_f/N_i) E_i^2 - d_nom sum H K (symbolic), K > 0 and H >= 0 "
-                                             "(arb branch-and-bound)") if proved else "a component is not proved",
-                                    reason="" if proved else "; ".join(f"{v.claim_id}: {v.kind.value}" for v in parts
-                                                                       if v.kind is not Kind.PROVED),
-                                    details={"components": [f"{v.claim_id} {v.params}" for v in parts]}), "compose"))
+                           kind,
+                           Evidence(method="composition: identity eq. (V_dot_final~agent_sum) + interval certificates",
+                                    summary="V' = -sum_i (2k_f/N_i) E_i^2 - d_nom sum H K, with K > 0 and H >= 0 (arb)"
+                                    + (f"; not all parts proved: {weak}" if weak else ""),
+                                    reason="" if kind is not Kind.INCONCLUSIVE else weak,
+                                    details={"components": [f"{v.claim_id} {v.params}: {v.kind.value}" for v in parts]}),
+                           "compose"))
     return out
 
 

@@ -47,9 +47,6 @@ def run(args) -> int:
         if unknown:
             raise InputError(f"unknown claim id(s) {unknown}; see the ledger for the list", field="--claims")
     ctx = RunContext(profile=args.profile, seed=args.seed, out_dir=Path(args.out), scheduler=args.scheduler)
-    if args.no_campaigns:
-        from . import checkers
-        checkers.CHECKERS = {**checkers.CHECKERS, "campaigns": lambda ctx: []}
     command = "flexflock verify " + " ".join(shlex.quote(a) for a in _argv_of(args))
     progress = (lambda m: print(m, file=sys.stderr)) if sys.stderr.isatty() else None
     key = _run_key(args)
@@ -57,7 +54,8 @@ def run(args) -> int:
     if ledger is not None:
         print(f"(identical inputs: ledger reused from cache {key}; --no-cache recomputes)")
     else:
-        ledger = run_ledger(ctx, ids, command=command, progress=progress)
+        ledger = run_ledger(ctx, ids, command=command, progress=progress,
+                            skip=("campaigns",) if args.no_campaigns else ())
         cache.put("ledger", key, ledger)
     print_table(ledger)
     if args.json:

@@ -53,13 +53,15 @@ def needed_checkers(claim_ids=None) -> list[str]:
     return names
 
 
-def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None) -> dict:
-    """Run every checker the selected claims need and build the ledger dict."""
+def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None, skip=()) -> dict:
+    """Run every checker the selected claims need (except those in ``skip``) and build the ledger dict."""
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     verdicts: list[Verdict] = []
     timings = {}
     for name in needed_checkers(claim_ids):
+        if name in skip:
+            continue
         t = time.perf_counter()
         if progress:
             progress(f"checker {name} ...")

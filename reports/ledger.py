@@ -14,7 +14,7 @@ from analysis.errors import InputError
 SCHEMA = "flexflock-ledger/1"
 VERDICTS = ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE")
 EQUATION_VERDICTS = ("equal", "not_equal", "undecided")
-GROUPS = ("equations", "bounds", "theorem1", "theorem2", "lemma1", "simulation")
+GROUPS = ("equations", "bounds", "theorem1", "theorem2", "lemma1", "simulation", "extra")
 
 
 @dataclass(frozen=True)
