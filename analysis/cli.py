@@ -8,6 +8,7 @@ import sympy as sp
 
 from .checks import bound_checks, equation_verdicts
 from .model import build_model
+from .printed import EQUATIONS
 
 
 def add_arguments(p) -> None:
@@ -30,8 +31,10 @@ def _latex_exprs(model) -> dict[str, str]:
 def run(args) -> int:
     model = build_model(args.field, args.policy, args.potential)
     progress = (lambda lab, pot: print(f"  checked {lab} [{pot}]", file=sys.stderr)) if sys.stderr.isatty() else None
+    # equations checked only under Theorem 1's quadratic potential are shown whatever --potential says
+    pots = {e.label: e.potentials for e in EQUATIONS}
     eqs = [v for v in equation_verdicts(use_cache=not args.no_cache, progress=progress)
-           if v.potential == args.potential or args.potential not in ("quadratic", "log_barrier")]
+           if v.potential == args.potential or args.potential not in pots[v.label]]
     bounds = bound_checks()
     if args.format == "json":
         out = {"model": model.name, "model_key": model.key, "expressions": model.describe(),
