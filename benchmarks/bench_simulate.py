@@ -57,8 +57,13 @@ def bench_paper(min_time: float) -> None:
               f"  ratio vs best baseline {best_base / dt:6.1f}x{extra}")
 
 
-def lattice_scenario(n: int, seed: int = 0) -> Scenario:
-    """Jittered triangular lattice, quadratic field (mu = 2 distance), r = 10: 12 neighbours inside."""
+def lattice_scenario(n: int, seed: int = 0, potential: str = "quadratic") -> Scenario:
+    """Jittered triangular lattice, quadratic field (mu = 2 distance), r = 10: 12 neighbours inside.
+
+    The default potential is quadratic: with the log barrier the second shell (mu ~ 9) starts next to the
+    barrier's spurious minimum near (r - mu) mu = 1 and the run is stiff from t = 0 (see the closing note
+    of issue 3); ``--potential log_barrier`` measures that case.
+    """
     rng = np.random.default_rng(seed)
     a = 2.6  # shells at a, sqrt(3) a = 4.5 (inside r / 2 = 5) and 2 a = 5.2 (outside)
     side = math.ceil(math.sqrt(n))
@@ -66,25 +71,25 @@ def lattice_scenario(n: int, seed: int = 0) -> Scenario:
     P = np.array(pts) + rng.normal(0, 0.05, (n, 2))
     return Scenario.from_dict({
         "scenario": {"name": f"lattice_{n}"},
-        "model": {"field": "quadratic", "policy": "asp", "potential": "log_barrier", "d_nom": 2.0, "lambda": 1.0,
+        "model": {"field": "quadratic", "policy": "asp", "potential": potential, "d_nom": 2.0, "lambda": 1.0,
                   "r": 10.0},
         "graph": {"kind": "radius"},
         "initial": {"x": P[:, 0].tolist(), "y": P[:, 1].tolist(), "theta": rng.uniform(-np.pi, np.pi, n).tolist()},
         "run": {"t_end": 10.0, "samples": 11, "rtol": 1e-6, "atol": 1e-8}})
 
 
-def bench_radius(n: int, run_baseline: bool, min_time: float) -> None:
-    sc = lattice_scenario(n)
+def bench_radius(n: int, run_baseline: bool, min_time: float, potential: str = "quadratic") -> None:
+    sc = lattice_scenario(n, potential=potential)
     from flexflock_ref.graph import gradient_points, pairs_within
     X = gradient_points(sc.field, np.array(sc.x), np.array(sc.y))
     e0 = pairs_within(X, sc.r_join)
-    print(f"== radius graph N = {n}, T = 10, log barrier, rtol 1e-6: {len(e0)} initial edges "
+    print(f"== radius graph N = {n}, T = 10, {potential} potential, rtol 1e-6: {len(e0)} initial edges "
           f"({2 * len(e0) / n:.1f} neighbours per agent) ==")
     z = np.concatenate([sc.x, sc.y, sc.theta, np.full(len(e0), 2.0)])
     p = sc.params
     cl = closed_loop(build_model(sc.field, sc.policy, sc.potential), n, e0, IntegratorOptions())
     t_ref = _timeit(lambda: cl.rhs(z, p, np.ones(len(e0))), min_time)
-    nf = NumpyFlock(n, e0, field="quadratic", potential="log_barrier", r=10.0)
+    nf = NumpyFlock(n, e0, field="quadratic", potential=potential, r=10.0)
     t_np = _timeit(lambda: nf.rhs(0.0, z), min_time)
     print(f"  RHS evaluation: flexflock {t_ref * 1e6:.0f} us (CasADi {'SX' if cl.sym.__name__ == 'SX' else 'MX'}"
           f", {cl.m} pairs), numpy {t_np * 1e6:.0f} us, ratio {t_np / t_ref:.2f}x")
@@ -107,12 +112,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter timing loops")
     ap.add_argument("--skip-1000", action="store_true", help="skip the N = 1000 radius graph")
+    ap.add_argument("--potential", default="quadratic", choices=["quadratic", "log_barrier"],
+                    help="potential of the radius-graph benchmarks")
     args = ap.parse_args(argv)
     mt = 0.3 if args.quick else 1.5
     bench_paper(mt)
-    bench_radius(100, True, mt)
+    bench_radius(100, True, mt, args.potential)
     if not args.skip_1000:
-        bench_radius(1000, False, mt)
+        bench_radius(1000, False, mt, args.potential)
     return 0
 
 
