@@ -62,6 +62,30 @@ def check_equations(ctx: RunContext) -> list[Verdict]:
     return out
 
 
+def check_structured(ctx: RunContext) -> list[Verdict]:
+    """Symbolic proof of the closed form of V' by lemmas (analysis.structured), for the two printed forms it
+    settles: eq. (V_dot_final~agent_sum) and eq. (V_dot_X_part)."""
+    from analysis.structured import prove_vdot_closed_form
+    out = []
+    for pot in ("quadratic", "log_barrier"):
+        lemmas = prove_vdot_closed_form(pot)
+        ok = all(lem.proved for lem in lemmas)
+        failed = [f"{lem.name} ({lem.instance})" for lem in lemmas if not lem.proved]
+        ev = Evidence(method="structured symbolic proof (lemmas L1-L4 of analysis.structured)",
+                      summary=(f"{len(lemmas)} lemmas proved symbolically on P3 and K3" if ok
+                               else f"lemmas not shown: {failed}"), samples=0,
+                      domain="generic C^2 field; instances path P3, triangle K3",
+                      reason="" if ok else "a lemma was not reduced to 0 by sympy",
+                      details={"lemmas": [f"{lem.name} [{lem.instance}]: {'proved' if lem.proved else 'not shown'}"
+                                          for lem in lemmas]})
+        kind = Kind.PROVED if ok else Kind.INCONCLUSIVE
+        out.append(Verdict("eq:V_dot_final~agent_sum", {"potential": pot, "edge_sum": "ordered", "field": "generic"},
+                           kind, ev, "analysis.structured"))
+        out.append(Verdict("eq:V_dot_X_part", {"potential": pot, "edge_sum": "n/a", "field": "generic"},
+                           kind, ev, "analysis.structured"))
+    return out
+
+
 def check_bounds(ctx: RunContext) -> list[Verdict]:
     from analysis.checks import bound_checks
     return [Verdict(b.label, {"scope": "symbolic, all real d / e, lambda > 0"},
@@ -153,19 +177,23 @@ def compose_proofs(verdicts: list[Verdict]) -> list[Verdict]:
         parts = ident + K + H
         if not (ident and K and H):
             continue
-        kinds = {v.kind for v in parts}
+        from .verdict import combine
+        ident_kind = combine(ident)  # a symbolic proof of the identity settles it even if sampling also ran
+        kinds = {ident_kind} | {v.kind for v in K + H}
         # the composite is as strong as its weakest part: all proved -> PROVED; proved/supported -> SUPPORTED
         kind = (Kind.PROVED if kinds == {Kind.PROVED} else
                 Kind.SUPPORTED if kinds <= {Kind.PROVED, Kind.SUPPORTED} else Kind.INCONCLUSIVE)
-        weak = "; ".join(f"{v.claim_id} {v.params.get('potential', '')}: {v.kind.value} ({v.evidence.method})"
-                         for v in parts if v.kind is not Kind.PROVED)
+        weak = "; ".join([f"eq:V_dot_final~agent_sum: {ident_kind.value}"] if ident_kind is not Kind.PROVED else []
+                         + [f"{v.claim_id} {v.params.get('potential', '')}: {v.kind.value} ({v.evidence.method})"
+                            for v in K + H if v.kind is not Kind.PROVED])
         out.append(Verdict("thm1_V_nonincreasing", {"potential": pot, "field": "generic", "scope": "graphs P3, K3"},
                            kind,
                            Evidence(method="composition: identity eq. (V_dot_final~agent_sum) + interval certificates",
                                     summary="V' = -sum_i (2k_f/N_i) E_i^2 - d_nom sum H K, with K > 0 and H >= 0 (arb)"
                                     + (f"; not all parts proved: {weak}" if weak else ""),
                                     reason="" if kind is not Kind.INCONCLUSIVE else weak,
-                                    details={"components": [f"{v.claim_id} {v.params}: {v.kind.value}" for v in parts]}),
+                                    details={"components": [f"{v.claim_id} {v.params} [{v.checker}]: {v.kind.value}"
+                                                            for v in parts]}),
                            "compose"))
     return out
 
@@ -188,6 +216,7 @@ def _properties(ctx):
 CHECKERS = {
     "equations": check_equations,
     "bounds": check_bounds,
+    "structured": check_structured,
     "certificates": _lazy("proofs_numeric.certificates", "certificate_verdicts"),
     "feasibility": _lazy("proofs_numeric.feasibility", "feasibility_verdicts"),
     "stationary": check_stationary,

@@ -27,7 +27,8 @@ _T2 = ("G(t0) connected", "radius graph N_i(t) = {j: r - mu_ij > 0}", "0 < lambd
 
 _CLAIMS: list[Claim] = [
     Claim(f"eq:{e.label}", e.ref, f"printed equation {e.label}" + (f" ({e.note})" if e.note else ""),
-          ("as printed; generic C^2 field; graphs P3 and K3",), "equations", ("equations",))
+          ("as printed; generic C^2 field; graphs P3 and K3",), "equations",
+          ("equations", "structured") if e.label in ("V_dot_final~agent_sum", "V_dot_X_part") else ("equations",))
     for e in EQUATIONS
 ] + [
     Claim("sij_range", "eq. (sij)", "s_ij = exp(lambda tanh((d_ij - d_nom)/2)) lies in (e^-lambda, e^lambda)",

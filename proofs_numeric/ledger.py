@@ -47,7 +47,7 @@ def needed_checkers(claim_ids=None) -> list[str]:
             if ch not in names:
                 names.append(ch)
     if claim_ids is None or "thm1_V_nonincreasing" in ids:  # the composed proof needs these
-        for ch in ("equations", "certificates"):
+        for ch in ("equations", "structured", "certificates"):
             if ch not in names:
                 names.append(ch)
     return names

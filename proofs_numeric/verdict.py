@@ -20,10 +20,6 @@ class Kind(str, Enum):
     INCONCLUSIVE = "INCONCLUSIVE"
 
 
-#: when several checkers speak on one claim: a falsification wins, then inconclusive, then supported
-_PRECEDENCE = {Kind.FALSIFIED: 3, Kind.INCONCLUSIVE: 2, Kind.SUPPORTED: 1, Kind.PROVED: 0}
-
-
 @dataclass(frozen=True)
 class Evidence:
     """What a checker found.
@@ -78,12 +74,16 @@ class Verdict:
 
 
 def combine(verdicts: list[Verdict]) -> Kind:
-    """Fold several checkers' verdicts on one (claim, params): FALSIFIED > INCONCLUSIVE > SUPPORTED > PROVED,
-    except that PROVED stands only when every checker proved it."""
+    """Fold several checkers' verdicts on one (claim, params).
+
+    A falsification wins (a contradiction with a proof is then visible in the verdict list); otherwise a
+    proof settles the claim (sampling support or an inconclusive search does not weaken a proof); otherwise
+    INCONCLUSIVE beats SUPPORTED, so "supported" always means every checker found support.
+    """
     if not verdicts:
         return Kind.INCONCLUSIVE
     kinds = {v.kind for v in verdicts}
-    if kinds == {Kind.PROVED}:
-        return Kind.PROVED
-    kinds.discard(Kind.PROVED)
-    return max(kinds, key=_PRECEDENCE.__getitem__)
+    for k in (Kind.FALSIFIED, Kind.PROVED, Kind.INCONCLUSIVE):
+        if k in kinds:
+            return k
+    return Kind.SUPPORTED

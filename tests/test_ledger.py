@@ -50,7 +50,8 @@ def test_combine_precedence():
     def v(k):
         return Verdict("c", {}, k, Evidence("m", "s"), "t")
     assert combine([v(Kind.PROVED), v(Kind.PROVED)]) is Kind.PROVED
-    assert combine([v(Kind.PROVED), v(Kind.SUPPORTED)]) is Kind.SUPPORTED
+    assert combine([v(Kind.PROVED), v(Kind.SUPPORTED)]) is Kind.PROVED  # a proof is not weakened by sampling
+    assert combine([v(Kind.SUPPORTED), v(Kind.INCONCLUSIVE)]) is Kind.INCONCLUSIVE
     assert combine([v(Kind.SUPPORTED), v(Kind.FALSIFIED)]) is Kind.FALSIFIED
     assert combine([]) is Kind.INCONCLUSIVE
     assert Verdict.from_dict(v(Kind.FALSIFIED).to_dict()) == v(Kind.FALSIFIED)

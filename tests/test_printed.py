@@ -52,3 +52,13 @@ def test_a_planted_sign_error_is_caught_and_the_correct_form_passes():
 
 def test_printed_bounds_hold():
     assert {b.verdict for b in bound_checks()} == {EQUAL}
+
+
+def test_structured_proof_of_the_closed_form_and_a_planted_miscount():
+    from analysis.structured import _canonical_zero, prove_vdot_closed_form
+    for pot in ("quadratic", "log_barrier"):
+        lemmas = prove_vdot_closed_form(pot)
+        assert lemmas and all(lem.proved for lem in lemmas), pot
+    inst = _inst()
+    # planted: forgetting that each edge enters V twice (dV/dX_i = G_i) must not be "proved"
+    assert not _canonical_zero(sp.diff(inst.V, inst.X[1][0]) - inst.G[1][0])
