@@ -25,9 +25,13 @@ test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci')
 
 verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json, then the reports -> reports/out/
 	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json
-	$(BIN)/flexflock report out/ledger.json --out reports/out
+	@$(MAKE) --no-print-directory reports/out/report.html
 	@echo "ledger:  out/ledger.json"
 	@echo "reports: reports/out/report.html  reports/out/report.pdf"
+
+REPORT_SOURCES := $(wildcard reports/*.py reports/templates/*)
+reports/out/report.html: out/ledger.json $(REPORT_SOURCES)
+	$(BIN)/flexflock report out/ledger.json --out reports/out
 
 bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline)
 	$(BIN)/python benchmarks/bench_simulate.py

@@ -59,9 +59,15 @@ def run(args) -> int:
         cache.put("ledger", key, ledger)
     print_table(ledger)
     if args.json:
-        from flexflock_ref.atomic import write_json
-        write_json(args.json, ledger)
-        print(f"ledger written to {args.json}")
+        import json
+        from flexflock_ref.atomic import write_text
+        text = json.dumps(ledger, indent=2, sort_keys=True, default=str) + "\n"
+        target = Path(args.json)
+        if target.exists() and target.read_text() == text:  # unchanged: keep the mtime so make skips the report
+            print(f"ledger unchanged: {args.json}")
+        else:
+            write_text(target, text)
+            print(f"ledger written to {args.json}")
     return 0
 
 
