@@ -21,11 +21,14 @@ class TraceTolerances:
     conv_tol : max |e_ij| at t_end below this counts as converged.
     drift_fraction : a convergence failure is "drift" (not "slow") when over the last third of the horizon every
         unconverged edge's d moves at a rate of at least drift_fraction * tanh(min|e|/2) in one direction.
+    growth_rate_tol : max|d| and the largest position radius count as settled when they change by less than
+        this per unit time over the last third of the horizon (evidence of boundedness, never a proof).
     """
 
     v_increase_rtol: float = 1e-7
     conv_tol: float = 1e-3
     drift_fraction: float = 0.9
+    growth_rate_tol: float = 1e-3
 
 
 TRACE_TOL = TraceTolerances()
@@ -119,7 +122,7 @@ def spacing_bounds(traj, d_nom: float, lam: float) -> InvariantResult:
                            f"{math.exp(lam):.6g}); D* in [{d_nom * lo:.4g}, {d_nom * hi:.4g}]")
 
 
-def growth(traj) -> InvariantResult:
+def growth(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
     """Boundedness over the horizon: max |d| and position radius, and their rates over the last third."""
     T = len(traj.t)
     k0 = (2 * T) // 3
@@ -128,10 +131,17 @@ def growth(traj) -> InvariantResult:
     dmax = np.nanmax(np.abs(traj.d), axis=1) if traj.d.size else np.zeros(T)
     d_rate = float((dmax[-1] - dmax[k0]) / dt) if dt > 0 else 0.0
     p_rate = float((pos[-1] - pos[k0]) / dt) if dt > 0 else 0.0
-    return InvariantResult("bounded_growth", True, -max(d_rate, p_rate),
+    settled = abs(d_rate) < tol.growth_rate_tol and abs(p_rate) < tol.growth_rate_tol
+    return InvariantResult("bounded_growth", settled, tol.growth_rate_tol - max(abs(d_rate), abs(p_rate)),
                            f"max|d| {dmax[0]:.3g} -> {dmax[-1]:.3g} (rate {d_rate:.3g} over the last third); "
                            f"max radius {pos[0]:.3g} -> {pos[-1]:.3g} (rate {p_rate:.3g})",
                            {"d_rate": d_rate, "pos_rate": p_rate, "d_max": float(dmax[-1]), "pos_max": float(pos[-1])})
+
+
+def _settled(g: InvariantResult, name: str, key: str, what: str, tol: TraceTolerances) -> InvariantResult:
+    rate = g.where[key]
+    return InvariantResult(name, abs(rate) < tol.growth_rate_tol, tol.growth_rate_tol - abs(rate),
+                           f"{what} rate {rate:.3g} over the last third ({g.detail})", dict(g.where))
 
 
 def convergence(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
@@ -160,5 +170,8 @@ def check_trace(traj, scenario, tol: TraceTolerances = TRACE_TOL) -> dict[str, I
     """All invariants of one run, by name."""
     r = scenario.r if scenario.graph == "radius" or scenario.potential == "log_barrier" else None
     checks = [v_between(traj, tol), v_across(traj), mu_range(traj, r), no_edge_lost(traj),
-              spacing_bounds(traj, scenario.d_nom, scenario.lam), growth(traj), convergence(traj, tol)]
+              spacing_bounds(traj, scenario.d_nom, scenario.lam), convergence(traj, tol)]
+    g = growth(traj, tol)
+    checks += [g, _settled(g, "positions_settled", "pos_rate", "position radius", tol),
+               _settled(g, "d_settled", "d_rate", "max|d|", tol)]
     return {c.name: c for c in checks}

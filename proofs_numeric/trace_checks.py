@@ -104,7 +104,7 @@ def _thm2_domain(ctx, rng):
 
 
 _THM1_MAP = {"V_nonincreasing_between": "thm1_V_nonincreasing", "mu_in_range": None, "converged": "thm1_convergence",
-             "bounded_growth": ("thm1_z_bounded", "thm1_full_state_bounded"), "s_in_bounds": "sij_range"}
+             "positions_settled": "thm1_z_bounded", "d_settled": "thm1_full_state_bounded", "s_in_bounds": "sij_range"}
 _THM2_MAP = {"V_nonincreasing_between": "thm2_V_nonincreasing_between", "V_nonincreasing_across":
              "thm2_V_nonincreasing_across", "mu_in_range": "thm2_connectivity", "no_edge_lost": "thm2_edges_never_removed",
              "converged": "thm2_convergence", "s_in_bounds": "sij_range"}
@@ -139,7 +139,8 @@ def _evaluate(ctx, domain, mapping, label):
 def _fold(ctx, cid, params, items):
     n = len(items)
     sc0 = items[0][0]
-    tol = {"rtol": sc0.rtol, "atol": sc0.atol, "v_increase_rtol": TRACE_TOL.v_increase_rtol, "conv_tol": TRACE_TOL.conv_tol}
+    tol = {"rtol": sc0.rtol, "atol": sc0.atol, "v_increase_rtol": TRACE_TOL.v_increase_rtol, "conv_tol": TRACE_TOL.conv_tol,
+           "growth_rate_tol": TRACE_TOL.growth_rate_tol}
     dom = f"{n} simulations, t_end = {sc0.t_end}, seeded initial states (see proofs_numeric.trace_checks)"
     if cid == "thm2_finite_switches":
         late = [(sc, tr, v) for sc, tr, v in items if v[0] and v[1] > 0.5 * v[2]]
@@ -164,8 +165,10 @@ def _fold(ctx, cid, params, items):
                        samples=n, domain=dom, tolerances=tol), "traces")
     sc, tr, r = min(bad, key=lambda b: b[2].margin)
     name = r.name
-    if name == "bounded_growth":  # growth is reported, never a violation by itself
-        return Verdict(cid, params, Kind.SUPPORTED, Evidence("simulation", r.detail, samples=n, domain=dom), "traces")
+    if name in ("bounded_growth", "positions_settled", "d_settled"):  # finite horizon: growth, never unboundedness
+        return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", f"{len(bad)}/{n} runs still "
+                       f"growing at t_end; worst: {r.detail[:150]}", samples=n, domain=dom, tolerances=tol,
+                       reason="growth over a finite horizon does not decide boundedness"), "traces")
     if name == "converged":
         if r.where.get("kind") != "drift":
             return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", f"{len(bad)}/{n} runs not "
