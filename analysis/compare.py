@@ -95,17 +95,16 @@ def compare(lhs, rhs, instance, *, tol: CompareTolerances = COMPARE, seed: int |
     fns = [(sp.lambdify(syms, a, "mpmath"), sp.lambdify(syms, b, "mpmath")) for a, b in zip(lhs, rhs)]
     # A cheap numeric screen first: a difference found here is re-verified at twice the precision and is
     # a definitive "not equal"; only sides that pass the screen are worth symbolic simplification.
-    found = _scan(fns, syms, points[: tol.screen_points], tol)
+    found, evaluated = _scan(fns, syms, points[: tol.screen_points], tol)
     if found is not None:
-        k, pt, evaluated = found
+        k, pt = found
         return _witness(k, *fns[k], syms, pt, diffs[k], tol, evaluated)
     if all(symbolic_zero(dd, tol) for dd in diffs):
         return Comparison(EQUAL, "symbolic")
-    found = _scan(fns, syms, points, tol)
+    found, evaluated = _scan(fns, syms, points, tol)
     if found is not None:
-        k, pt, evaluated = found
+        k, pt = found
         return _witness(k, *fns[k], syms, pt, diffs[k], tol, evaluated)
-    evaluated = _count_defined(fns, syms, points, tol)
     if evaluated == 0:
         return Comparison(UNDECIDED, "numeric: no point where both sides are defined", points=0)
     return Comparison(EQUAL, f"numeric: {len(points)} random points x {len(fns)} components at "
@@ -113,7 +112,7 @@ def compare(lhs, rhs, instance, *, tol: CompareTolerances = COMPARE, seed: int |
 
 
 def _scan(fns, syms, points, tol):
-    """First (component, point, #evaluations) where the sides differ beyond ``tol.rel_tol``, else None."""
+    """((component, point) of the first difference beyond ``tol.rel_tol`` or None, number of evaluations)."""
     evaluated = 0
     for pt in points:
         with mpmath.workdps(tol.dps):
@@ -124,17 +123,8 @@ def _scan(fns, syms, points, tol):
                     continue
                 evaluated += 1
                 if abs(a - b) > tol.rel_tol * (1 + abs(a) + abs(b)):
-                    return k, pt, evaluated
-    return None
-
-
-def _count_defined(fns, syms, points, tol) -> int:
-    n = 0
-    for pt in points:
-        with mpmath.workdps(tol.dps):
-            args = [mpmath.mpf(pt[s]) for s in syms]
-            n += sum(1 for fa, fb in fns if _eval(fa, args) is not None and _eval(fb, args) is not None)
-    return n
+                    return (k, pt), evaluated
+    return None, evaluated
 
 
 def _witness(k, fa, fb, syms, pt, diff, tol, evaluated) -> Comparison:

@@ -77,16 +77,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
     checker_errors = [v for v in verdicts if v.claim_id.startswith("checker:")]
     for cid, claim in selected.items():
-        mine = [v for v in verdicts if v.claim_id == cid]
-        groups: dict = {}
-        for v in mine:
-            groups.setdefault(json.dumps(v.params, sort_keys=True, default=str), []).append(v)
-        results = []
-        for pkey, vs in sorted(groups.items()):
-            kind = combine(vs)
-            lead = next(v for v in sorted(vs, key=lambda v: v.kind != kind))
-            results.append({"params": json.loads(pkey), "verdict": kind.value, "summary": lead.evidence.summary,
-                            "verdicts": [v.to_dict() for v in vs]})
+        results = _results([v for v in verdicts if v.claim_id == cid])
         if not results:
             reason = "; ".join(f"{v.checker}: {v.evidence.reason}" for v in checker_errors) or "no checker produced a verdict"
             results.append({"params": {}, "verdict": Kind.INCONCLUSIVE.value, "summary": "no verdict",
@@ -98,12 +89,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
                            "hypotheses": list(claim.hypotheses), "group": claim.group, "results": results})
     extras = sorted({v.claim_id for v in verdicts} - set(CLAIMS) - {v.claim_id for v in checker_errors})
     for cid in extras:  # verdicts on claims outside the registry (e.g. comparisons) are kept, marked as extra
-        vs = [v for v in verdicts if v.claim_id == cid]
-        groups = {}
-        for v in vs:
-            groups.setdefault(json.dumps(v.params, sort_keys=True, default=str), []).append(v)
-        results = [{"params": json.loads(k), "verdict": combine(g).value, "summary": g[0].evidence.summary,
-                    "verdicts": [v.to_dict() for v in g]} for k, g in sorted(groups.items())]
+        results = _results([v for v in verdicts if v.claim_id == cid])
         claims_out.append({"id": cid, "location": "not a claim of the paper (comparison)", "statement": cid,
                            "hypotheses": [], "group": "extra", "results": results})
     ledger = {
@@ -116,6 +102,20 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "findings": findings(claims_out),
     }
     return ledger
+
+
+def _results(verdicts: list[Verdict]) -> list[dict]:
+    """One result per parameter set: the folded verdict, the summary of a verdict of that kind, all verdicts."""
+    groups: dict = {}
+    for v in verdicts:
+        groups.setdefault(json.dumps(v.params, sort_keys=True, default=str), []).append(v)
+    results = []
+    for pkey, vs in sorted(groups.items()):
+        kind = combine(vs)
+        lead = next(v for v in sorted(vs, key=lambda v: v.kind != kind))
+        results.append({"params": json.loads(pkey), "verdict": kind.value, "summary": lead.evidence.summary,
+                        "verdicts": [v.to_dict() for v in vs]})
+    return results
 
 
 def _manifest(ctx, command, started, elapsed, timings) -> dict:

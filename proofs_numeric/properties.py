@@ -7,11 +7,11 @@ a larger one.
 """
 from __future__ import annotations
 
-import math
 import random
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from hypothesis import HealthCheck, assume, find, settings, strategies as st
+from hypothesis import HealthCheck, assume, find, settings
+from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
 
 from analysis.errors import InputError
@@ -48,8 +48,6 @@ class PropertyResult:
     examples: int
     scenario: object = None
     detail: str = ""
-    confirmed: bool = False
-    extra: dict = field(default_factory=dict)
 
 
 def _violates(invariant: str):
@@ -87,20 +85,9 @@ def search(invariant: str, strategy, *, max_examples: int, seed: int) -> Propert
     return PropertyResult(invariant, True, counter["n"], sc)
 
 
-def confirm(invariant: str, sc, *, tighten: float = 100.0, horizon: float = 3.0) -> tuple[bool, str, object]:
-    """Re-simulate at tighter tolerances (and, for convergence, a longer horizon)."""
-    from flexflock_ref import simulate
-    if invariant == "converged":
-        sc = sc.with_overrides(t_end=horizon * sc.t_end, samples=int(horizon * (sc.samples - 1)) + 1)
-    tr = simulate(sc, rtol=sc.rtol / tighten, atol=sc.atol / tighten, progress=False)
-    res = check_trace(tr, sc)[invariant]
-    ok = (not res.holds) and (invariant != "converged" or res.where.get("kind") == "drift")
-    return ok, res.detail, sc
-
-
 def property_verdicts(ctx) -> list:
     """Theorem 1 convergence over lambda in (0, 2] (the paper: 'lambda can be any positive constant')."""
-    from .trace_checks import _write_witness
+    from .trace_checks import _write_witness, confirm
     budget = ctx.budget("hypothesis_examples", 25, 300)
     res = search("converged", static_scenarios(), max_examples=budget, seed=ctx.seed)
     params = {"graph": "complete", "n": "3..5", "lambda": "(0, 2]", "field": "quadratic|cubic",
@@ -110,7 +97,8 @@ def property_verdicts(ctx) -> list:
         return [Verdict("thm1_convergence", params, Kind.SUPPORTED, Evidence(
             "hypothesis.find over scenarios", f"no non-convergent (drifting) run in {res.examples} examples",
             samples=res.examples, domain=dom), "properties")]
-    ok, detail, sc_long = confirm("converged", res.scenario)
+    ok, res_long, _, sc_long = confirm(res.scenario, "converged")
+    detail = res_long.detail
     if not ok:
         return [Verdict("thm1_convergence", params, Kind.INCONCLUSIVE, Evidence(
             "hypothesis.find over scenarios", "shrunk example not confirmed", samples=res.examples, domain=dom,

@@ -16,30 +16,24 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.errors import InputError
+
 from .invariants import TRACE_TOL, check_trace
 from .verdict import Evidence, Kind, Verdict
 
 TIGHTEN = 100.0
+HORIZON = 3
 
 
 def _scenario(base, **kw):
     return base.with_overrides(**kw)
 
 
-def _field_kernel(field_name):
-    from analysis.codegen import kernels
-    from analysis.model import build_model
-    return kernels(build_model(field_name, "asp", "quadratic")).field
-
-
-def _connected(x, y, field_name, r):
-    import scipy.sparse.csgraph as csg
-    f = _field_kernel(field_name)
-    X = np.array([np.asarray(f(xi, yi)[0]).ravel() for xi, yi in zip(x, y)])
-    D = np.linalg.norm(X[:, None, :] - X[None, :, :], axis=2)
-    A = (D < r * (1 - 1e-3)) & ~np.eye(len(x), dtype=bool)
-    n_comp = csg.connected_components(A, directed=False)[0]
-    return n_comp == 1, int(A.sum() // 2), float(D[~np.eye(len(x), dtype=bool)].min())
+def _connected(sc):
+    """(initial radius graph connected, smallest mu_ij) -- the simulator's own graph helpers."""
+    from flexflock_ref.graph import gradient_points, initial_edges, is_connected, min_pair_distance
+    X = gradient_points(sc.field, np.array(sc.x), np.array(sc.y))
+    return is_connected(sc.n, np.array(initial_edges(sc, X))), min_pair_distance(X)
 
 
 def _draw(rng, field_name, n, box):
@@ -63,11 +57,21 @@ def _run(sc, **kw):
     return simulate(sc, progress=False, **kw)
 
 
-def _confirm(sc, name, tol_scale=TIGHTEN):
-    """Re-simulate at tighter tolerances; return (still violated, result)."""
+def _longer(sc, factor: int = HORIZON):
+    return sc.with_overrides(t_end=factor * sc.t_end, samples=factor * (sc.samples - 1) + 1)
+
+
+def confirm(sc, name, tol_scale=TIGHTEN):
+    """Re-simulate at tighter tolerances; "converged" also on a 3x horizon and only with the drift mechanism.
+
+    Returns (still violated, result, trajectory, the scenario that was simulated).
+    """
+    if name == "converged":
+        sc = _longer(sc)
     tr = _run(sc, rtol=sc.rtol / tol_scale, atol=sc.atol / tol_scale)
     res = check_trace(tr, sc)[name]
-    return (not res.holds), res, tr
+    still = (not res.holds) and (name != "converged" or res.where.get("kind") == "drift")
+    return still, res, tr, sc
 
 
 def _thm1_domain(ctx, rng):
@@ -94,12 +98,15 @@ def _thm2_domain(ctx, rng):
             got = 0
             while got < k:
                 x, y, th = _draw(rng, field_name, 5, box)
-                conn, m, dmin = _connected(x, y, field_name, 10.0)
+                try:
+                    sc = _scenario(base, name=f"thm2_{field_name}", field=field_name, x=x, y=y, theta=th, lam=lam,
+                                   t_end=60.0, samples=301)
+                except InputError:  # coinciding gradients at t0: not a legal start
+                    continue
+                conn, dmin = _connected(sc)
                 if not conn or dmin < 0.05:
                     continue
                 got += 1
-                sc = _scenario(base, name=f"thm2_{field_name}", field=field_name, x=x, y=y, theta=th, lam=lam,
-                               t_end=60.0, samples=301)
                 yield {"field": field_name, "n": 5, "graph": "radius r=10", "lambda": lam, "potential": "log_barrier"}, sc
 
 
@@ -163,7 +170,7 @@ def _fold(ctx, cid, params, items):
         return Verdict(cid, params, Kind.SUPPORTED, Evidence("simulation (CVODES) + trace invariant",
                        f"holds in {n}/{n} runs; smallest margin {min(margins):.3g}; e.g. {items[0][2].detail[:120]}",
                        samples=n, domain=dom, tolerances=tol), "traces")
-    sc, tr, r = min(bad, key=lambda b: b[2].margin)
+    sc, _tr, r = min(bad, key=lambda b: b[2].margin)
     name = r.name
     if name in ("bounded_growth", "positions_settled", "d_settled"):  # finite horizon: growth, never unboundedness
         return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", f"{len(bad)}/{n} runs still "
@@ -174,9 +181,8 @@ def _fold(ctx, cid, params, items):
             return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", f"{len(bad)}/{n} runs not "
                            f"converged at t_end; worst: {r.detail[:140]}", samples=n, domain=dom, tolerances=tol,
                            reason="slow: the drift mechanism was not shown, so this is not a counterexample"), "traces")
-        longer = sc.with_overrides(t_end=3 * sc.t_end, samples=3 * (sc.samples - 1) + 1)
-        still, r2, _ = _confirm(longer, "converged")
-        if not (still and r2.where.get("kind") == "drift"):
+        still, r2, _, longer = confirm(sc, "converged")
+        if not still:
             return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", r.detail[:160], samples=n,
                            domain=dom, tolerances=tol, reason="not confirmed on a 3x horizon at tighter tolerances"),
                            "traces")
@@ -185,7 +191,7 @@ def _fold(ctx, cid, params, items):
         return Verdict(cid, params, Kind.FALSIFIED, Evidence("simulation (CVODES), confirmed at 100x tighter tolerances "
                        "on a 3x horizon", f"{len(bad)}/{n} runs do not converge; {r2.detail[:150]}", samples=n, domain=dom,
                        tolerances=tol, witness=w), "traces")
-    still, r2, _ = _confirm(sc, name)
+    still, r2, _, _ = confirm(sc, name)
     if not still:
         return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", r.detail[:160], samples=n,
                        domain=dom, tolerances=tol, reason="violation vanished at tighter tolerances"), "traces")
@@ -209,11 +215,9 @@ PAPER_E_F, PAPER_E_S = 0.57, 0.33
 
 def settling_time(t, c, fraction: float = SETTLE_FRACTION) -> float:
     """First time after which |c - c(t_end)| stays <= fraction * max|c - c(t_end)|."""
-    dev = np.abs(np.asarray(c) - c[-1])
-    if dev.max() == 0:
-        return float(t[0])
-    outside = np.nonzero(dev > fraction * dev.max())[0]
-    return float(t[min(outside[-1] + 1, len(t) - 1)]) if outside.size else float(t[0])
+    from .robustness import settling_time as settle_within
+    c = np.asarray(c, dtype=float)
+    return settle_within(t, c, fraction * float(np.abs(c - c[-1]).max()))
 
 
 def _pair(rng, k):
@@ -295,7 +299,7 @@ def _switching_run(ctx) -> list:
             domain="built-in paper_switching_asp_cubic"), "simulation_section"))
     else:
         bad = "mu_in_range" if not res["mu_in_range"].holds else "no_edge_lost"
-        still, r2, _ = _confirm(sc, bad)
+        still, r2, _, _ = confirm(sc, bad)
         kind = Kind.FALSIFIED if still else Kind.INCONCLUSIVE
         out.append(Verdict("sim_switching_safe", params, kind, Evidence(
             "simulation (CVODES)", r2.detail, samples=1, domain="built-in paper_switching_asp_cubic",
@@ -307,9 +311,8 @@ def _switching_run(ctx) -> list:
         out.append(Verdict("sim_switching_converges", params, Kind.SUPPORTED, Evidence(
             "simulation (CVODES)", f"final graph complete; {conv.detail}", samples=1), "simulation_section"))
     elif conv.where.get("kind") == "drift":
-        longer = sc.with_overrides(t_end=3 * sc.t_end, samples=3 * (sc.samples - 1) + 1)
-        still, r2, tr2 = _confirm(longer, "converged")
-        if still and r2.where.get("kind") == "drift":
+        still, r2, tr2, longer = confirm(sc, "converged")
+        if still:
             w = _write_witness(ctx, "sim_switching_converges", longer) | {
                 "check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
                 "final_graph_complete": bool(tr2.active[-1].all()), "min_mu": float(np.nanmin(tr2.min_mu)),

@@ -69,7 +69,7 @@ class Verdict:
         return d
 
     @staticmethod
-    def from_dict(d: dict) -> "Verdict":
+    def from_dict(d: dict) -> Verdict:
         return Verdict(d["claim_id"], d["params"], Kind(d["kind"]), Evidence(**d["evidence"]), d["checker"])
 
 
