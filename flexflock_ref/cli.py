@@ -42,7 +42,8 @@ def _available():
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="flexflock", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="flexflock", description="flexflock: computed verdicts on every claim of "
+                                     "Li & Jayawardhana, Flexible Distributed Flocking Control (see README.md)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (mod, helptext) in _available().items():
         p = sub.add_parser(name, help=helptext, description=helptext)
