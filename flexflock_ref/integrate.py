@@ -37,8 +37,13 @@ class IntegratorOptions:
     rtol, atol : float
         CVODES relative / absolute tolerances (from the scenario).
     method : str
-        "bdf" (stiff: Newton iterations with the sparse AD Jacobian) or "adams" (non-stiff,
-        functional iteration, no Jacobian).
+        "bdf" (stiff: Newton iterations with the AD Jacobian), "adams" (non-stiff, functional
+        iteration, no Jacobian) or "auto": BDF up to ``auto_bdf_max_states`` states, Adams above --
+        CVODES factorises the Jacobian densely, which costs about 15 ms per setup at 1000 states and is
+        out of reach at 10^4, while Adams needs no Jacobian (a stiff large system is then slow, not
+        wrong: the error control is the same).
+    auto_bdf_max_states : int
+        Threshold of "auto".
     max_num_steps : int
         CVODES steps allowed between two outputs before it gives up (a failure, not a hang).
     sx_max_pairs : int
@@ -51,7 +56,8 @@ class IntegratorOptions:
 
     rtol: float = 1e-9
     atol: float = 1e-11
-    method: str = "bdf"
+    method: str = "auto"
+    auto_bdf_max_states: int = 400
     max_num_steps: int = 200_000
     sx_max_pairs: int = 2000
     jit: bool = False
@@ -70,6 +76,41 @@ def _dm(mat: sps.spmatrix) -> ca.DM:
     mat = sps.csc_matrix(mat)
     sp_ = ca.Sparsity(mat.shape[0], mat.shape[1], mat.indptr.tolist(), mat.indices.tolist())
     return ca.DM(sp_, mat.data.tolist())
+
+
+class Evaluator:
+    """``fn`` evaluated on preallocated numpy buffers (CasADi's ``Function.buffer``).
+
+    A plain call converts every argument to a DM and every result back (``DM.full``), which costs more
+    than evaluating a small function; here arguments are copied into bound 1-D arrays and results are
+    read from bound 1-D arrays. Results are views of those buffers, valid until the next call:
+    ``copy`` what must be kept.
+    """
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        self._buf, self._eval = fn.buffer()
+        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._shape = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self._args):
+            self._buf.set_arg(i, memoryview(a))
+        for i, r in enumerate(self._res):
+            self._buf.set_res(i, memoryview(r))
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """Outputs as (size1, size2) arrays (Fortran-order views of the result buffers)."""
+        for buf, a in zip(self._args, args):
+            # column-major nonzeros, as CasADi stores dense matrices
+            flat = np.ravel(np.asarray(a, dtype=float), order="F")
+            if flat.size != buf.size and flat.size and buf.size % flat.size == 0:
+                flat = np.tile(flat, buf.size // flat.size)  # one column for all columns of a map
+            np.copyto(buf, flat)
+        self._eval()
+        if self._buf.ret() != 0:
+            self.fn(*args)  # a plain call raises with CasADi's message (e.g. the CVODES error flag)
+            raise RuntimeError(f"{self.fn.name()} failed (return code {self._buf.ret()})")
+        return [r.reshape(sh, order="F") for r, sh in zip(self._res, self._shape)]
 
 
 def _slim(fn: ca.Function, names: tuple) -> ca.Function:
@@ -108,9 +149,12 @@ class ClosedLoop:
         self.m = len(self.pairs)
         self.nz = 3 * self.n + self.m
         self.k = kernels(model)
+        self.method = options.method
+        if self.method == "auto":
+            self.method = "bdf" if self.nz <= options.auto_bdf_max_states else "adams"
         self.sym = ca.SX if self.m <= options.sx_max_pairs else ca.MX
         self._integrators: dict[int, ca.Function] = {}
-        self._maps: dict = {}
+        self._evaluators: dict = {}
         self._build()
 
     # ---- symbolic assembly ------------------------------------------------------------------------
@@ -168,7 +212,7 @@ class ClosedLoop:
         o = self.options
         opts = {"abstol": o.atol, "reltol": o.rtol, "max_num_steps": o.max_num_steps,
                 "disable_internal_warnings": True, "print_stats": False, "show_eval_warnings": False}
-        if o.method == "adams":
+        if self.method == "adams":
             opts.update({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"})
         if o.jit:
             opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}})
@@ -179,40 +223,48 @@ class ClosedLoop:
 
     def integrate(self, z0: np.ndarray, p: np.ndarray, mask: np.ndarray, dt: float, n_out: int) -> np.ndarray:
         """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out). Raises RuntimeError on CVODES failure."""
-        F = self.integrator(n_out)
-        P = np.concatenate([p, mask, [dt]])
-        out = F(x0=z0, p=P)["xf"]
-        return out.full().reshape(self.nz, n_out)
+        ev = self._evaluator(("integrator", n_out), lambda: self.integrator(n_out))
+        F = ev.fn
+        args = [None] * F.n_in()
+        args[F.index_in("x0")] = z0
+        args[F.index_in("p")] = np.concatenate([p, mask, [dt]])
+        for i, a in enumerate(args):
+            if a is None:
+                args[i] = np.zeros(F.nnz_in(i))
+        out = ev(*args)[F.index_out("xf")]
+        return out.reshape(self.nz, n_out, order="F").copy()
 
     # ---- numeric helpers --------------------------------------------------------------------------
     def pair_values(self, z: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
         """Per-pair mu, s, Dstar, e, pval at one state (each (Mc,))."""
-        out = self.edges(z, p)
-        return {k: np.asarray(v, dtype=float).reshape(-1) for k, v in zip(("mu", "s", "Dstar", "e", "pval"), out)}
+        out = self._evaluator("edges", lambda: self.edges)(z, p)
+        return {k: v.reshape(-1).copy() for k, v in zip(("mu", "s", "Dstar", "e", "pval"), out)}
 
     def mu_many(self, Z: np.ndarray) -> np.ndarray:
         """mu of every candidate pair at each column of Z (nz, K): shape (Mc, K)."""
         K = Z.shape[1]
         if self.m == 0:
             return np.zeros((0, K))
-        return np.asarray(self._mapped("mu", K)(Z), dtype=float).reshape(self.m, K)
+        return self._mapped("mu", K)(Z)[0].reshape(self.m, K, order="F").copy()
 
-    def _mapped(self, name: str, K: int) -> ca.Function:
-        """``getattr(self, name).map(K)``, cached (building a map costs about a millisecond)."""
-        key = (name, K)
-        hit = self._maps.get(key)
+    def _mapped(self, name: str, K: int) -> "Evaluator":
+        """Buffered ``getattr(self, name).map(K)``, cached (building a map costs about a millisecond)."""
+        return self._evaluator((name, K), lambda: getattr(self, name).map(K))
+
+    def _evaluator(self, key, make) -> "Evaluator":
+        hit = self._evaluators.get(key)
         if hit is None:
-            hit = self._maps[key] = getattr(self, name).map(K)
+            hit = self._evaluators[key] = Evaluator(make())
         return hit
 
     def X_many(self, Z: np.ndarray) -> np.ndarray:
         """Gradient points at each column of Z: shape (K, N, 2)."""
         K = Z.shape[1]
-        out = np.asarray(self._mapped("X", K)(Z), dtype=float).reshape(2, K, self.n)
-        return out.transpose(1, 2, 0)
+        out = self._mapped("X", K)(Z)[0].reshape(2, K, self.n, order="F")
+        return out.transpose(1, 2, 0).copy()
 
     def rhs_value(self, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        return np.asarray(self.rhs(z, p, mask), dtype=float).reshape(-1)
+        return self._evaluator("rhs", lambda: self.rhs)(z, p, mask)[0].reshape(-1).copy()
 
 
 _LOOPS: dict = {}

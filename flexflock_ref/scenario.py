@@ -27,7 +27,7 @@ from analysis.spacing import POLICIES
 
 GRAPH_KINDS = ("complete", "radius", "edges")
 RANGE_ACTIONS = ("continue", "stop")
-METHODS = ("bdf", "adams")
+METHODS = ("auto", "bdf", "adams")
 
 #: allowed keys per section, with a type check each (name -> (types, description))
 _NUM = (int, float)
@@ -352,7 +352,7 @@ def _parse(d: dict, src: str) -> Scenario:
     if not (0 < join_margin < 1):
         raise _err(src, "run.join_margin", f"must lie in (0, 1), got {join_margin}")
     collision_mu = _positive(run.get("collision_mu", 1e-6), src, "run.collision_mu")
-    method = run.get("method", "bdf")
+    method = run.get("method", "auto")
     if method not in METHODS:
         raise _err(src, "run.method", f"expected one of {', '.join(METHODS)}, got {method!r}")
 

@@ -87,6 +87,7 @@ class _Run:
         self.events: list[Event] = []
         self.segments: list = []   # [ClosedLoop, list of z columns, list of masks, list of times]
         self.status, self.message = "ok", ""
+        self.t, self.built_t, self.cap = 0.0, None, None   # cap: max step while the Verlet list is stale
         # detection grid: every output interval split into detect_substeps pieces (t = 0 first)
         starts = np.concatenate([[0.0], tout])
         starts = starts[np.concatenate([[True], np.diff(starts) > 0])]
@@ -123,7 +124,7 @@ class _Run:
             return all_pairs(self.n)
         near = pairs_within(X, sc.r * (1.0 + GRAPH_TOL.skin))
         allp = np.unique(np.concatenate([near, active_pairs.reshape(-1, 2)]), axis=0)
-        self.X_build = X.copy()
+        self.X_build, self.built_t = X.copy(), self.t
         return allp
 
     def _new_loop(self, cand: np.ndarray):
@@ -150,20 +151,41 @@ class _Run:
             raise _Failure(f"CVODES failed: {str(exc).strip().splitlines()[-1][:300]}") from None
         return Z
 
+    def _shorten(self, dt: float):
+        """Cap the next steps at half of ``dt`` (Verlet list stale within one detection interval)."""
+        self.cap = 0.5 * dt
+        if self.cap <= 1e-12 * max(1.0, self.tf[-1]):
+            raise _Failure(f"the candidate list goes stale within {dt:.3g} time units at t = {self.t:.10g} "
+                           "(gradient points move too fast)")
+
     def _block(self, k0: int) -> tuple[np.ndarray, np.ndarray]:
-        """Integrate from (self.t, self.z) to detection points k0+1..; returns (times, Z (nz, B))."""
+        """Integrate from (self.t, self.z) to detection points k0+1..; returns (times, Z (nz, B)).
+
+        With a step cap (see :meth:`_shorten`) the block may be one point short of ``tf[k0 + 1]``.
+        """
         tf = self.tf
+        if self.cap is not None:
+            if self.t + self.cap < tf[k0 + 1]:
+                return np.array([self.t + self.cap]), self._integrate(self.z, self.cap, 1)
+            self.cap = None
         if not math.isclose(self.t, tf[k0], rel_tol=0, abs_tol=1e-14 * max(1.0, tf[-1])):
             times = tf[k0 + 1:k0 + 2]
             return times, self._integrate(self.z, times[0] - self.t, 1)
         h = tf[k0 + 1] - tf[k0]
         bmax = max(1, self.tol.max_block_values // self.cl.nz)
-        k1 = k0 + 1
-        while k1 + 1 < len(tf) and k1 - k0 < bmax and abs((tf[k1 + 1] - tf[k1]) - h) <= 1e-9 * h:
-            k1 += 1
-        # block lengths are powers of two: each length is its own CVODES integrator (built once and
-        # cached), so arbitrary lengths after every event would mean a new build each time
-        k1 = k0 + (1 << int(math.floor(math.log2(k1 - k0))))
+        # the uniform stretch of the grid from k0 (vectorised: the grid can have 10^5 points)
+        steps = np.diff(tf[k0:k0 + bmax + 1])
+        off = np.flatnonzero(np.abs(steps - h) > 1e-9 * h)
+        n_uni = int(off[0]) if off.size else len(steps)
+        n_uni = max(1, n_uni)
+        if k0 == 0:
+            # the first block is the whole stretch: a run without events is one CVODES call, and the
+            # integrator for this length is cached with the closed loop for the next run
+            k1 = k0 + n_uni
+        else:
+            # later block lengths are powers of two: each length is its own CVODES integrator (built
+            # once and cached), so arbitrary lengths after every event would mean a new build each time
+            k1 = k0 + (1 << int(math.floor(math.log2(n_uni))))
         times = tf[k0 + 1:k1 + 1]
         return times, self._integrate(self.z, times[-1] - self.t, len(times))
 
@@ -287,10 +309,17 @@ class _Run:
         return go_on
 
     def _store(self, t: float, z: np.ndarray):
+        self._store_block(np.array([t]), z.reshape(-1, 1), np.array([True]))
+
+    def _store_block(self, times: np.ndarray, Z: np.ndarray, keep: np.ndarray):
+        """Keep the columns ``keep`` (B,) bool of a block ``Z`` (nz, B) at ``times`` (B,)."""
+        if not keep.any():
+            return
         seg = self.segments[-1]
-        seg[1].append(z.copy())
-        seg[2].append(self.active.copy())
-        seg[3].append(t)
+        cols = np.flatnonzero(keep)
+        seg[1].append(Z[:, cols].copy())
+        seg[2].append(np.broadcast_to(self.active, (len(cols), len(self.active))).copy())
+        seg[3].append(np.asarray(times)[cols])
 
     # ---- main loop --------------------------------------------------------------------------------
     def run(self, progress) -> None:
@@ -312,9 +341,7 @@ class _Run:
                 return
             bad = np.flatnonzero(~np.all(np.isfinite(Z), axis=0))
             if bad.size:
-                for j in range(bad[0]):
-                    if rec[k + 1 + j]:
-                        self._store(times[j], Z[:, j])
+                self._store_block(times[:bad[0]], Z[:, :bad[0]], rec[k + 1:k + 1 + bad[0]])
                 self.status, self.message = "failed", f"non-finite state at t = {times[bad[0]]:.10g}"
                 return
             mu_prev = self.cl.mu_many(self.z.reshape(-1, 1))[:, 0]
@@ -322,25 +349,29 @@ class _Run:
             hit = self._first_hit(conds, Z.shape[1])
             stale = self._verlet_stale(Z)
             if stale is not None and (hit is None or stale <= hit):
+                if stale == 0 and self.t == self.built_t:
+                    # the list built here is stale already at the next point: take a shorter step
+                    # (refreshing again at the same state would change nothing and loop forever)
+                    self._shorten(times[0] - self.t)
+                    continue
                 # refresh the candidate list at the last point the old one was still valid
                 j = stale - 1
-                for jj in range(j + 1):
-                    if rec[k + 1 + jj]:
-                        self._store(times[jj], Z[:, jj])
+                self._store_block(times[:j + 1], Z[:, :j + 1], rec[k + 1:k + 2 + j])
                 if j >= 0:
                     self.t, self.z, k = float(times[j]), Z[:, j].copy(), k + 1 + j
                 self._rebuild(self.z)
                 continue
+            if self.cap is not None:
+                self.cap *= 2.0  # a step was accepted: let the short steps grow back
             if hit is None:
-                for j in range(Z.shape[1]):
-                    if rec[k + 1 + j]:
-                        self._store(times[j], Z[:, j])
+                if times[-1] < tf[k + 1]:  # a shortened step ends between grid points
+                    self.t, self.z = float(times[-1]), Z[:, -1].copy()
+                    continue
+                self._store_block(times, Z, rec[k + 1:k + 1 + Z.shape[1]])
                 self.t, self.z, k = float(times[-1]), Z[:, -1].copy(), k + len(times)
                 progress.update(self.t)
                 continue
-            for j in range(hit):
-                if rec[k + 1 + j]:
-                    self._store(times[j], Z[:, j])
+            self._store_block(times[:hit], Z[:, :hit], rec[k + 1:k + 1 + hit])
             ta = self.t if hit == 0 else float(times[hit - 1])
             za = self.z if hit == 0 else Z[:, hit - 1].copy()
             k = k + hit
@@ -388,9 +419,9 @@ def _assemble(run: _Run) -> dict:
     for cl, zs, masks, times in run.segments:
         if not zs:
             continue
-        Z = np.stack(zs, axis=1)
-        m = sample_metrics(cl, Z, np.stack(masks), run.p, sc.d_nom)
-        parts.append((cl, np.asarray(times), m))
+        Z = np.concatenate(zs, axis=1)
+        m = sample_metrics(cl, Z, np.concatenate(masks), run.p, sc.d_nom)
+        parts.append((cl, np.concatenate(times), m))
     ever = set()
     for cl, _t, m in parts:
         ever.update(map(tuple, cl.pairs[m["active"].any(axis=0)].tolist()))
@@ -484,6 +515,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
             "tolerances": {"rtol": opts.rtol, "atol": opts.atol, "method": opts.method,
                            "join_margin": sc.join_margin, "collision_mu": sc.collision_mu, **asdict(tolerances)},
             "versions": _versions(), "wall_time_s": _time.perf_counter() - wall,
-            "n_candidate_rebuilds": len(run.segments) - 1}
+            "n_candidate_rebuilds": len(run.segments) - 1,
+            "method_resolved": sorted({seg[0].method for seg in run.segments})}
     meta.update(meta["hypotheses"])
     return Trajectory(**arrays, status=run.status, message=run.message or "completed", events=run.events, meta=meta)
