@@ -223,7 +223,12 @@ class ClosedLoop:
 
     def integrate(self, z0: np.ndarray, p: np.ndarray, mask: np.ndarray, dt: float, n_out: int) -> np.ndarray:
         """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out). Raises RuntimeError on CVODES failure."""
-        ev = self._evaluator(("integrator", n_out), lambda: self.integrator(n_out))
+        # one integrator with SHARED_OUTPUTS outputs serves every n_out dividing it (take every
+        # (SHARED_OUTPUTS / n_out)-th column): CVODES interpolates output points without changing its
+        # steps, and building an integrator (it generates the Jacobian) costs ~1 s at 1000 states
+        stride = SHARED_OUTPUTS // n_out if n_out <= SHARED_OUTPUTS and SHARED_OUTPUTS % n_out == 0 else 1
+        n_int = n_out * stride
+        ev = self._evaluator(("integrator", n_int), lambda: self.integrator(n_int))
         F = ev.fn
         args = [None] * F.n_in()
         args[F.index_in("x0")] = z0
@@ -231,8 +236,8 @@ class ClosedLoop:
         for i, a in enumerate(args):
             if a is None:
                 args[i] = np.zeros(F.nnz_in(i))
-        out = ev(*args)[F.index_out("xf")]
-        return out.reshape(self.nz, n_out, order="F").copy()
+        out = ev(*args)[F.index_out("xf")].reshape(self.nz, n_int, order="F")
+        return out[:, stride - 1::stride].copy()
 
     # ---- numeric helpers --------------------------------------------------------------------------
     def pair_values(self, z: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
@@ -260,12 +265,15 @@ class ClosedLoop:
     def X_many(self, Z: np.ndarray) -> np.ndarray:
         """Gradient points at each column of Z: shape (K, N, 2)."""
         K = Z.shape[1]
-        out = self._mapped("X", K)(Z)[0].reshape(2, K, self.n, order="F")
+        out = self._mapped("X", K)(Z)[0].reshape(2, K, self.n)  # (2, K N): column k N + i is X_i at k
         return out.transpose(1, 2, 0).copy()
 
     def rhs_value(self, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> np.ndarray:
         return self._evaluator("rhs", lambda: self.rhs)(z, p, mask)[0].reshape(-1).copy()
 
+
+#: output count of the integrator shared by all shorter integrations of a closed loop (a power of two)
+SHARED_OUTPUTS = 16
 
 _LOOPS: dict = {}
 #: closed loops kept for reuse (building one costs far more than a short run)

@@ -88,6 +88,7 @@ class _Run:
         self.segments: list = []   # [ClosedLoop, list of z columns, list of masks, list of times]
         self.status, self.message = "ok", ""
         self.t, self.built_t, self.cap = 0.0, None, None   # cap: max step while the Verlet list is stale
+        self.block_len = 1                                 # detection points of the next block (see _block)
         # detection grid: every output interval split into detect_substeps pieces (t = 0 first)
         starts = np.concatenate([[0.0], tout])
         starts = starts[np.concatenate([[True], np.diff(starts) > 0])]
@@ -178,14 +179,15 @@ class _Run:
         off = np.flatnonzero(np.abs(steps - h) > 1e-9 * h)
         n_uni = int(off[0]) if off.size else len(steps)
         n_uni = max(1, n_uni)
-        if k0 == 0:
-            # the first block is the whole stretch: a run without events is one CVODES call, and the
-            # integrator for this length is cached with the closed loop for the next run
+        if k0 == 0 and not self.radius:
+            # the first block of a static graph is the whole stretch: a run without events is one
+            # CVODES call, and the integrator for this length is cached with the closed loop
             k1 = k0 + n_uni
         else:
-            # later block lengths are powers of two: each length is its own CVODES integrator (built
-            # once and cached), so arbitrary lengths after every event would mean a new build each time
-            k1 = k0 + (1 << int(math.floor(math.log2(n_uni))))
+            # block lengths are powers of two (each length is its own CVODES integrator, built once and
+            # cached) and grow by doubling while no event interrupts them: everything integrated past an
+            # event is discarded, so a run with frequent switches must not integrate far ahead
+            k1 = k0 + min(self.block_len, 1 << int(math.floor(math.log2(n_uni))))
         times = tf[k0 + 1:k1 + 1]
         return times, self._integrate(self.z, times[-1] - self.t, len(times))
 
@@ -363,6 +365,7 @@ class _Run:
                 continue
             if self.cap is not None:
                 self.cap *= 2.0  # a step was accepted: let the short steps grow back
+            self.block_len = 1 if hit is not None else min(2 * self.block_len, 1 << 30)
             if hit is None:
                 if times[-1] < tf[k + 1]:  # a shortened step ends between grid points
                     self.t, self.z = float(times[-1]), Z[:, -1].copy()

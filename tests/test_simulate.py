@@ -194,3 +194,19 @@ def test_verlet_list_matches_all_pairs(monkeypatch):
     assert [(e.kind, e.pair) for e in tr.events] == [(e.kind, e.pair) for e in ref.events]
     np.testing.assert_allclose([e.time for e in tr.events], [e.time for e in ref.events], atol=1e-8)
     np.testing.assert_allclose(tr.final_state(), ref.final_state(), rtol=0, atol=1e-6)
+
+
+def test_pointwise_helpers_match_per_column_evaluation():
+    """The mapped helpers (gradient points, mu) agree column by column with single evaluations."""
+    from flexflock_ref.graph import all_pairs, gradient_points
+    rng = np.random.default_rng(3)
+    n = 6
+    cl = closed_loop(build_model("cubic", "asp", "quadratic"), n, all_pairs(n), IntegratorOptions())
+    Z = rng.normal(size=(cl.nz, 5))
+    X = cl.X_many(Z)
+    mu = cl.mu_many(Z)
+    for k in range(Z.shape[1]):
+        Xk = gradient_points("cubic", Z[:n, k], Z[n:2 * n, k])
+        np.testing.assert_allclose(X[k], Xk, rtol=1e-13)
+        np.testing.assert_allclose(mu[:, k], np.linalg.norm(Xk[cl.pairs[:, 1]] - Xk[cl.pairs[:, 0]], axis=1),
+                                   rtol=1e-12)
