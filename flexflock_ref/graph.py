@@ -76,10 +76,31 @@ def initial_edges(sc, X: np.ndarray) -> list:
     return [tuple(map(int, p)) for p in pairs_within(X, sc.r_join)]
 
 
+def _connected_small(n: int, edges: np.ndarray) -> bool:
+    """Union-find over the edge list (exact; cheaper than building a sparse matrix for small graphs)."""
+    parent = list(range(n))
+
+    def root(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    comps = n
+    for i, j in edges.tolist():
+        ri, rj = root(i), root(j)
+        if ri != rj:
+            parent[ri] = rj
+            comps -= 1
+    return comps == 1
+
+
 def is_connected(n: int, edges: np.ndarray) -> bool:
     if n <= 1:
         return True
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if len(edges) <= 200:
+        return _connected_small(n, edges)
     A = sps.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
     ncomp, _ = csg.connected_components(A, directed=False)
     return ncomp == 1
@@ -98,9 +119,14 @@ def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> floa
         return 0.0
     if not is_connected(n, edges):
         return 0.0  # exact: a disconnected graph has a repeated zero eigenvalue
-    L = laplacian(n, edges)
     if n <= tol.dense_lambda2_max_n:
-        return float(eigvalsh(L.toarray(), subset_by_index=[1, 1])[0])
+        e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        L = np.zeros((n, n))
+        np.add.at(L, (e[:, 0], e[:, 1]), -1.0)
+        np.add.at(L, (e[:, 1], e[:, 0]), -1.0)
+        L[np.diag_indices(n)] = -L.sum(axis=1)
+        return float(eigvalsh(L, subset_by_index=[1, 1])[0])
+    L = laplacian(n, edges)
     from scipy.sparse.linalg import eigsh
     vals = eigsh(L.tocsc(), k=2, sigma=-1e-3, which="LM", return_eigenvectors=False)
     return float(np.sort(vals)[1])

@@ -52,6 +52,14 @@ class IntegratorOptions:
     jit : bool
         Compile the integrator's functions to C with the system compiler (CasADi "shell" JIT): about
         4x faster per step, but seconds of compilation per integrator; for repeated runs.
+    native : str
+        "on": the right-hand side and its Jacobian come from a shared library compiled once per machine
+        (:mod:`flexflock_ref.compiled`, cached on disk by content); "off": CasADi's SX virtual machine;
+        "auto": switch to the library after ``native_after`` integrations of the same closed loop, for
+        systems of at most ``native_max_states`` states (gcc time grows fast with size: about 1 s at 25
+        states, minutes at 1000). Results are bit-identical; a failed compile falls back to SX.
+    native_max_states, native_after : int
+        Thresholds of "auto".
     """
 
     rtol: float = 1e-9
@@ -61,6 +69,16 @@ class IntegratorOptions:
     max_num_steps: int = 200_000
     sx_max_pairs: int = 2000
     jit: bool = False
+    native: str = "auto"
+    native_max_states: int = 200
+    native_after: int = 3
+
+    def __post_init__(self):
+        from analysis.errors import InvalidArgument
+        if self.method not in ("auto", "bdf", "adams"):
+            raise InvalidArgument(f"method must be 'auto', 'bdf' or 'adams', got {self.method!r}")
+        if self.native not in ("auto", "on", "off"):
+            raise InvalidArgument(f"native must be 'auto', 'on' or 'off', got {self.native!r}")
 
 
 def _incidence(n: int, pairs: np.ndarray) -> sps.csc_matrix:
@@ -154,6 +172,10 @@ class ClosedLoop:
             self.method = "bdf" if self.nz <= options.auto_bdf_max_states else "adams"
         self.sym = ca.SX if self.m <= options.sx_max_pairs else ca.MX
         self._integrators: dict[int, ca.Function] = {}
+        self.calls = 0
+        self.backend = "sx" if self.sym is ca.SX else "mx"
+        self._native_dae = None
+        self.native_error = ""
         self._evaluators: dict = {}
         self._build()
 
@@ -205,24 +227,61 @@ class ClosedLoop:
         hit = self._integrators.get(n_out)
         if hit is not None:
             return hit
-        S = self.sym
-        dt = S.sym("dt")
-        P = ca.vertcat(self._p, self._mask, dt)
-        dae = {"x": self._z, "p": P, "ode": dt * self._f}
         o = self.options
         opts = {"abstol": o.atol, "reltol": o.rtol, "max_num_steps": o.max_num_steps,
                 "disable_internal_warnings": True, "print_stats": False, "show_eval_warnings": False}
         if self.method == "adams":
             opts.update({"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"})
-        if o.jit:
-            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}})
         grid = np.linspace(0.0, 1.0, n_out + 1)[1:].tolist()
-        F = ca.integrator(f"cvodes_{n_out}", "cvodes", dae, 0.0, grid, opts)
+        if self._native_dae is not None:
+            F = ca.integrator(f"cvodes_{n_out}", "cvodes", self._native_dae, 0.0, grid, opts)
+        else:
+            if o.jit:
+                opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}})
+            F = ca.integrator(f"cvodes_{n_out}", "cvodes", self._dae(), 0.0, grid, opts)
         self._integrators[n_out] = F
         return F
 
+    def _dae(self) -> dict:
+        """The scaled closed loop dz/dtau = dt f(z; p, mask) as CasADi's DAE dict."""
+        dt = self.sym.sym("dt")
+        return {"x": self._z, "p": ca.vertcat(self._p, self._mask, dt), "ode": dt * self._f}
+
+    def use_native(self) -> bool:
+        """Switch the integrators to the compiled library (compiling it if this machine has not yet).
+
+        Returns False, with the reason in ``native_error``, when that is impossible (MX graph, no gcc,
+        compiler failure); the SX integrators are then kept.
+        """
+        if self._native_dae is not None:
+            return True
+        if self.sym is not ca.SX:
+            self.native_error = "the right-hand side is an MX graph (too many pairs to expand)"
+            return False
+        from .compiled import compiled_dae
+        d = self._dae()
+        try:
+            self._native_dae = compiled_dae(ca.Function("flexflock_closed_loop", [d["x"], d["p"]], [d["ode"]],
+                                                        ["x", "p"], ["ode"]))
+        except RuntimeError as exc:
+            self.native_error = str(exc).splitlines()[0][:300]
+            return False
+        self._integrators.clear()
+        self._evaluators = {k: v for k, v in self._evaluators.items() if not (isinstance(k, tuple) and k[0] == "integrator")}
+        self.backend = "native"
+        return True
+
+    def _tier_up(self):
+        o = self.options
+        if o.native == "on" or (o.native == "auto" and self.calls >= o.native_after
+                                and self.nz <= o.native_max_states and not o.jit):
+            if self._native_dae is None and not self.native_error:
+                self.use_native()
+
     def integrate(self, z0: np.ndarray, p: np.ndarray, mask: np.ndarray, dt: float, n_out: int) -> np.ndarray:
         """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out). Raises RuntimeError on CVODES failure."""
+        self.calls += 1
+        self._tier_up()
         # one integrator with SHARED_OUTPUTS outputs serves every n_out dividing it (take every
         # (SHARED_OUTPUTS / n_out)-th column): CVODES interpolates output points without changing its
         # steps, and building an integrator (it generates the Jacobian) costs ~1 s at 1000 states

@@ -27,6 +27,7 @@ import math
 import sys
 import time as _time
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import brentq
@@ -70,6 +71,12 @@ class SimTolerances:
 SIM_TOL = SimTolerances()
 
 
+@lru_cache(maxsize=64)
+def _model(field: str, policy: str, potential: str):
+    """The model of a scenario, kept: its hash key costs about a millisecond of sympy printing."""
+    return build_model(field, policy, potential)
+
+
 class _Failure(Exception):
     pass
 
@@ -79,7 +86,7 @@ class _Run:
 
     def __init__(self, sc: Scenario, tout: np.ndarray, opts: IntegratorOptions, tol: SimTolerances):
         self.sc, self.tol, self.opts = sc, tol, opts
-        self.model = build_model(sc.field, sc.policy, sc.potential)
+        self.model = _model(sc.field, sc.policy, sc.potential)
         self.p = sc.params
         self.n = sc.n
         self.radius = sc.graph == "radius"
@@ -452,7 +459,17 @@ def _assemble(run: _Run) -> dict:
     return out
 
 
+@lru_cache(maxsize=1)
+def _versions_cached() -> tuple:
+    return tuple(_versions_uncached().items())
+
+
 def _versions() -> dict:
+    """Package versions for the run's metadata (looked up once per process)."""
+    return dict(_versions_cached())
+
+
+def _versions_uncached() -> dict:
     import casadi
     import scipy
     v = {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
@@ -519,6 +536,8 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
                            "join_margin": sc.join_margin, "collision_mu": sc.collision_mu, **asdict(tolerances)},
             "versions": _versions(), "wall_time_s": _time.perf_counter() - wall,
             "n_candidate_rebuilds": len(run.segments) - 1,
-            "method_resolved": sorted({seg[0].method for seg in run.segments})}
+            "method_resolved": sorted({seg[0].method for seg in run.segments}),
+            "backend": sorted({seg[0].backend for seg in run.segments}),
+            "native_error": next((seg[0].native_error for seg in run.segments if seg[0].native_error), "")}
     meta.update(meta["hypotheses"])
     return Trajectory(**arrays, status=run.status, message=run.message or "completed", events=run.events, meta=meta)
