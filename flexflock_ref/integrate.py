@@ -266,17 +266,22 @@ class ClosedLoop:
         except RuntimeError as exc:
             self.native_error = str(exc).splitlines()[0][:300]
             return False
-        self._integrators.clear()
-        self._evaluators = {k: v for k, v in self._evaluators.items() if not (isinstance(k, tuple) and k[0] == "integrator")}
+        self.release_integrators()
         self.backend = "native"
         return True
 
+    def release_integrators(self):
+        """Drop the integrators and their buffers (the largest objects of a closed loop); rebuilt on demand."""
+        self._integrators.clear()
+        self._evaluators = {k: v for k, v in self._evaluators.items()
+                            if not (isinstance(k, tuple) and k[0] == "integrator")}
+
     def _tier_up(self):
         o = self.options
-        if o.native == "on" or (o.native == "auto" and self.calls >= o.native_after
-                                and self.nz <= o.native_max_states and not o.jit):
-            if self._native_dae is None and not self.native_error:
-                self.use_native()
+        wanted = o.native == "on" or (o.native == "auto" and self.calls >= o.native_after
+                                      and self.nz <= o.native_max_states and not o.jit)
+        if wanted and self._native_dae is None and not self.native_error:
+            self.use_native()
 
     def integrate(self, z0: np.ndarray, p: np.ndarray, mask: np.ndarray, dt: float, n_out: int) -> np.ndarray:
         """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out). Raises RuntimeError on CVODES failure."""
@@ -311,11 +316,11 @@ class ClosedLoop:
             return np.zeros((0, K))
         return self._mapped("mu", K)(Z)[0].reshape(self.m, K, order="F").copy()
 
-    def _mapped(self, name: str, K: int) -> "Evaluator":
+    def _mapped(self, name: str, K: int) -> Evaluator:
         """Buffered ``getattr(self, name).map(K)``, cached (building a map costs about a millisecond)."""
         return self._evaluator((name, K), lambda: getattr(self, name).map(K))
 
-    def _evaluator(self, key, make) -> "Evaluator":
+    def _evaluator(self, key, make) -> Evaluator:
         hit = self._evaluators.get(key)
         if hit is None:
             hit = self._evaluators[key] = Evaluator(make())

@@ -35,7 +35,7 @@ from scipy.optimize import brentq
 from analysis.model import build_model
 
 from .graph import GRAPH_TOL, all_pairs, initial_edges, is_connected, pairs_within
-from .integrate import IntegratorOptions, closed_loop
+from .integrate import ClosedLoop, IntegratorOptions, closed_loop
 from .metrics import lyapunov, sample_metrics
 from .progress import make_progress
 from .scenario import Scenario
@@ -136,7 +136,13 @@ class _Run:
         return allp
 
     def _new_loop(self, cand: np.ndarray):
-        self.cl = closed_loop(self.model, self.n, cand, self.opts)
+        if self.segments:
+            # a refreshed Verlet list is never seen again: keep it out of the shared cache, and free the
+            # integrators of the one it replaces (its metrics functions are still needed by _assemble)
+            self.segments[-1][0].release_integrators()
+            self.cl = ClosedLoop(self.model, self.n, cand, self.opts)
+        else:
+            self.cl = closed_loop(self.model, self.n, cand, self.opts)
         self.segments.append([self.cl, [], [], []])
 
     def _rebuild(self, z: np.ndarray):
@@ -194,7 +200,7 @@ class _Run:
             # block lengths are powers of two (each length is its own CVODES integrator, built once and
             # cached) and grow by doubling while no event interrupts them: everything integrated past an
             # event is discarded, so a run with frequent switches must not integrate far ahead
-            k1 = k0 + min(self.block_len, 1 << int(math.floor(math.log2(n_uni))))
+            k1 = k0 + min(self.block_len, 1 << math.floor(math.log2(n_uni)))
         times = tf[k0 + 1:k1 + 1]
         return times, self._integrate(self.z, times[-1] - self.t, len(times))
 
