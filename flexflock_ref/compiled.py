@@ -150,12 +150,12 @@ def _module_bytes() -> bytes:
     return Path(__file__).read_bytes()
 
 
-def _index_key(dae: ca.Function, flags) -> str:
+def _index_key(dae: ca.Function, flags, kind: str = "dae") -> str:
     """Fast pre-key: sha256 of the DAE's serialization (deterministic across processes), the flags,
     the toolchain and this module's source (how the C is generated). ``<index>.idx`` names the
     content key of a library already built, so a cache hit skips code generation (3 s at N = 100)."""
     h = hashlib.sha256(_env())
-    h.update(json.dumps(list(flags)).encode())
+    h.update(json.dumps([kind, *flags]).encode())
     h.update(hashlib.sha256(_module_bytes()).digest())
     h.update(dae.serialize().encode())
     return h.hexdigest()
@@ -221,29 +221,55 @@ def compiled_dae(ode: ca.Function, *, cache_dir: Path | None = None, flags=("-O2
     """
     flags = tuple(str(f) for f in flags)
     dae = standard_dae(ode)
+    return _cached_library(dae, lambda: _source(dae), "dae", flags, cache_dir)
+
+
+def compiled_function(fn: ca.Function, *, cache_dir: Path | None = None, flags=("-O2",)) -> ca.Function:
+    """Any SX Function (e.g. a ``map`` of a kernel) backed by a compiled library, cached like
+    :func:`compiled_dae` (no derivatives: for plain evaluation only).
+
+    Raises RuntimeError when gcc is missing or fails.
+    """
+    if not fn.is_a("SXFunction"):
+        raise TypeError(f"compiled_function needs an SX Function, got {fn.class_name()}")
+    flags = tuple(str(f) for f in flags)
+    name = fn.name()
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or name in FACTORIES or name.startswith("jac_"):
+        fn = ca.Function("flexflock_fn", fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out())
+
+    def source() -> str:
+        cg = ca.CodeGenerator(f"{fn.name()}_lib", CODEGEN_OPTS)
+        cg.add(fn)
+        return cg.dump()
+
+    return _cached_library(fn, source, "fn", flags, cache_dir)
+
+
+def _cached_library(top: ca.Function, make_source, kind: str, flags: tuple, cache_dir) -> ca.Function:
+    """Load ``top`` from the library of its generated source, compiling it first if needed."""
     cache_dir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    index = cache_dir / f"{_index_key(dae, flags)}.idx"
+    index = cache_dir / f"{_index_key(top, flags, kind)}.idx"
     with _LOCK:  # one compile per library in this process; other processes are safe by os.replace
-        try:  # fast path: a library built earlier from this very DAE
+        try:  # fast path: a library built earlier from this very function
             key = index.read_text().strip()
             if re.fullmatch(r"[0-9a-f]{64}", key) and (cache_dir / f"{key}.so").exists():
-                return _load(cache_dir / f"{key}.so", dae.name())
+                return _load(cache_dir / f"{key}.so", top.name())
         except (OSError, RuntimeError):
             pass  # no index, or an unloadable library: take the full path
-        src = _source(dae)
+        src = make_source()
         key = _key(src, flags)
         path = cache_dir / f"{key}.so"
         fn = None
         if path.exists():
             try:
-                fn = _load(path, dae.name())
+                fn = _load(path, top.name())
             except RuntimeError as exc:  # unreadable library (not one of ours): rebuild it
                 log.warning("loading %s failed (%s); recompiling", path, exc)
         if fn is None:
             seconds = _compile(src, path, flags)
             log.info("compiled %s (%.1f MB of C, flags %s) in %.2f s", path.name, len(src) / 1e6,
                      " ".join(flags), seconds)
-            fn = _load(path, dae.name())
+            fn = _load(path, top.name())
         try:
             write_text(index, key + "\n")
         except OSError as exc:  # a read-only cache still works, just without the fast path

@@ -175,6 +175,7 @@ class ClosedLoop:
         self.calls = 0
         self.backend = "sx" if self.sym is ca.SX else "mx"
         self._native_dae = None
+        self._native_fns: dict = {}
         self.native_error = ""
         self._evaluators: dict = {}
         self._build()
@@ -266,8 +267,9 @@ class ClosedLoop:
         except RuntimeError as exc:
             self.native_error = str(exc).splitlines()[0][:300]
             return False
-        self.release_integrators()
         self.backend = "native"
+        self._integrators.clear()
+        self._evaluators = {}  # integrators and maps are rebuilt on the compiled functions
         return True
 
     def release_integrators(self):
@@ -317,8 +319,27 @@ class ClosedLoop:
         return self._mapped("mu", K)(Z)[0].reshape(self.m, K, order="F").copy()
 
     def _mapped(self, name: str, K: int) -> Evaluator:
-        """Buffered ``getattr(self, name).map(K)``, cached (building a map costs about a millisecond)."""
-        return self._evaluator((name, K), lambda: getattr(self, name).map(K))
+        """Buffered ``getattr(self, name).map(K)``, cached (building a map costs about a millisecond).
+
+        With the native backend the mapped function is the compiled one (one library per function,
+        whatever K: CasADi loops over the columns).
+        """
+        return self._evaluator((name, K), lambda: self._pointwise(name).map(K))
+
+    def _pointwise(self, name: str) -> ca.Function:
+        fn = getattr(self, name)
+        if self.backend != "native" or self.sym is not ca.SX:
+            return fn
+        hit = self._native_fns.get(name)
+        if hit is None:
+            from .compiled import compiled_function
+            try:
+                hit = compiled_function(fn)
+            except RuntimeError as exc:  # keep the SX function: same values, slower
+                self.native_error = str(exc).splitlines()[0][:300]
+                hit = fn
+            self._native_fns[name] = hit
+        return hit
 
     def _evaluator(self, key, make) -> Evaluator:
         hit = self._evaluators.get(key)

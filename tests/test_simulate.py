@@ -210,3 +210,18 @@ def test_pointwise_helpers_match_per_column_evaluation():
         np.testing.assert_allclose(X[k], Xk, rtol=1e-13)
         np.testing.assert_allclose(mu[:, k], np.linalg.norm(Xk[cl.pairs[:, 1]] - Xk[cl.pairs[:, 0]], axis=1),
                                    rtol=1e-12)
+
+
+def test_native_backend_matches_sx():
+    """The compiled right-hand side, Jacobian and mapped metrics give the SX path's trajectory."""
+    from flexflock_ref.compiled import native_available
+    if not native_available():
+        pytest.skip("no C compiler on this machine")
+    sc = load_scenario("paper_switching_asp_cubic").with_overrides(t_end=1.0, samples=6)
+    sx = simulate(sc, integrator={"native": "off"})
+    nat = simulate(sc, integrator={"native": "on"})
+    assert sx.meta["backend"] == ["sx"] and nat.meta["backend"] == ["native"], nat.meta["native_error"]
+    assert [(e.kind, e.pair) for e in nat.events] == [(e.kind, e.pair) for e in sx.events]
+    for key in ("x", "y", "theta", "V", "E_asp"):
+        np.testing.assert_allclose(getattr(nat, key), getattr(sx, key), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(nat.mu[nat.active], sx.mu[sx.active], rtol=1e-12)
