@@ -262,12 +262,18 @@ class _Run:
         if not hits:
             return tb, Z[:, -1], []
 
-        def g_at(t, kind, q):
+        states = {}  # t -> state integrated from (ta2, za2): Brent re-evaluates the bracket ends
+
+        def z_at(t):
             if t <= ta2:
-                zz = za2
-            else:
-                zz = self._integrate(za2, t - ta2, 1)[:, 0]
-            return self._event_g(kind, float(self.cl.mu_many(zz.reshape(-1, 1))[q, 0]))
+                return za2
+            hit = states.get(t)
+            if hit is None:
+                hit = states[t] = self._integrate(za2, t - ta2, 1)[:, 0]
+            return hit
+
+        def g_at(t, kind, q):
+            return self._event_g(kind, float(self.cl.mu_many(z_at(t).reshape(-1, 1))[q, 0]))
 
         best = None
         for kind, q in hits:
@@ -278,7 +284,7 @@ class _Run:
                 root = tb2
             best = root if best is None else min(best, root)
         te = best
-        ze = za2 if te <= ta2 else self._integrate(za2, te - ta2, 1)[:, 0]
+        ze = z_at(te).copy()
         # make sure the located point is on the event side (Brent returns either bracket end)
         for _ in range(4):
             mu_e = self.cl.mu_many(ze.reshape(-1, 1))[:, 0]
@@ -286,7 +292,7 @@ class _Run:
             if fired or te >= tb2:
                 break
             te = min(tb2, te + self.tol.event_time_tol)
-            ze = self._integrate(za2, te - ta2, 1)[:, 0]
+            ze = z_at(te).copy()
         if not fired:
             te, ze = tb2, (Z[:, k])
             mu_e = self.cl.mu_many(ze.reshape(-1, 1))[:, 0]
