@@ -18,6 +18,7 @@ so one integrator (per output count) serves every interval length.
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import casadi as ca
@@ -101,8 +102,8 @@ class Evaluator:
 
     A plain call converts every argument to a DM and every result back (``DM.full``), which costs more
     than evaluating a small function; here arguments are copied into bound 1-D arrays and results are
-    read from bound 1-D arrays. Results are views of those buffers, valid until the next call:
-    ``copy`` what must be kept.
+    copied out of bound 1-D arrays. Calls are serialised by a lock: closed loops are shared through a
+    cache, and a Dask worker may run several threads.
     """
 
     def __init__(self, fn: ca.Function):
@@ -111,24 +112,26 @@ class Evaluator:
         self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
         self._res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
         self._shape = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+        self._lock = threading.Lock()
         for i, a in enumerate(self._args):
             self._buf.set_arg(i, memoryview(a))
         for i, r in enumerate(self._res):
             self._buf.set_res(i, memoryview(r))
 
     def __call__(self, *args) -> list[np.ndarray]:
-        """Outputs as (size1, size2) arrays (Fortran-order views of the result buffers)."""
-        for buf, a in zip(self._args, args):
-            # column-major nonzeros, as CasADi stores dense matrices
-            flat = np.ravel(np.asarray(a, dtype=float), order="F")
-            if flat.size != buf.size and flat.size and buf.size % flat.size == 0:
-                flat = np.tile(flat, buf.size // flat.size)  # one column for all columns of a map
-            np.copyto(buf, flat)
-        self._eval()
-        if self._buf.ret() != 0:
-            self.fn(*args)  # a plain call raises with CasADi's message (e.g. the CVODES error flag)
-            raise RuntimeError(f"{self.fn.name()} failed (return code {self._buf.ret()})")
-        return [r.reshape(sh, order="F") for r, sh in zip(self._res, self._shape)]
+        """Outputs as new (size1, size2) arrays."""
+        with self._lock:
+            for buf, a in zip(self._args, args):
+                # column-major nonzeros, as CasADi stores dense matrices
+                flat = np.ravel(np.asarray(a, dtype=float), order="F")
+                if flat.size != buf.size and flat.size and buf.size % flat.size == 0:
+                    flat = np.tile(flat, buf.size // flat.size)  # one column for all columns of a map
+                np.copyto(buf, flat)
+            self._eval()
+            if self._buf.ret() != 0:
+                self.fn(*args)  # a plain call raises with CasADi's message (e.g. the CVODES error flag)
+                raise RuntimeError(f"{self.fn.name()} failed (return code {self._buf.ret()})")
+            return [r.reshape(sh, order="F").copy(order="F") for r, sh in zip(self._res, self._shape)]
 
 
 def _slim(fn: ca.Function, names: tuple) -> ca.Function:
@@ -303,20 +306,20 @@ class ClosedLoop:
             if a is None:
                 args[i] = np.zeros(F.nnz_in(i))
         out = ev(*args)[F.index_out("xf")].reshape(self.nz, n_int, order="F")
-        return out[:, stride - 1::stride].copy()
+        return np.ascontiguousarray(out[:, stride - 1::stride])
 
     # ---- numeric helpers --------------------------------------------------------------------------
     def pair_values(self, z: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
         """Per-pair mu, s, Dstar, e, pval at one state (each (Mc,))."""
         out = self._evaluator("edges", lambda: self.edges)(z, p)
-        return {k: v.reshape(-1).copy() for k, v in zip(("mu", "s", "Dstar", "e", "pval"), out)}
+        return {k: v.reshape(-1) for k, v in zip(("mu", "s", "Dstar", "e", "pval"), out)}
 
     def mu_many(self, Z: np.ndarray) -> np.ndarray:
         """mu of every candidate pair at each column of Z (nz, K): shape (Mc, K)."""
         K = Z.shape[1]
         if self.m == 0:
             return np.zeros((0, K))
-        return self._mapped("mu", K)(Z)[0].reshape(self.m, K, order="F").copy()
+        return self._mapped("mu", K)(Z)[0].reshape(self.m, K)
 
     def _mapped(self, name: str, K: int) -> Evaluator:
         """Buffered ``getattr(self, name).map(K)``, cached (building a map costs about a millisecond).
@@ -354,7 +357,7 @@ class ClosedLoop:
         return out.transpose(1, 2, 0).copy()
 
     def rhs_value(self, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        return self._evaluator("rhs", lambda: self.rhs)(z, p, mask)[0].reshape(-1).copy()
+        return self._evaluator("rhs", lambda: self.rhs)(z, p, mask)[0].reshape(-1)
 
 
 #: output count of the integrator shared by all shorter integrations of a closed loop (a power of two)

@@ -24,7 +24,7 @@ def pair_values_many(cl: ClosedLoop, Z: np.ndarray, p: np.ndarray) -> dict:
     if cl.m == 0:
         return {k: np.zeros((T, 0)) for k in PAIR_KEYS}
     outs = cl._mapped("edges", T)(Z, p)
-    return {k: v.reshape(cl.m, T, order="F").T.copy() for k, v in zip(PAIR_KEYS, outs)}
+    return {k: v.reshape(cl.m, T).T for k, v in zip(PAIR_KEYS, outs)}
 
 
 def lyapunov(cl: ClosedLoop, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> float:

@@ -225,3 +225,15 @@ def test_native_backend_matches_sx():
     for key in ("x", "y", "theta", "V", "E_asp"):
         np.testing.assert_allclose(getattr(nat, key), getattr(sx, key), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(nat.mu[nat.active], sx.mu[sx.active], rtol=1e-12)
+
+
+def test_threads_share_cached_closed_loops_safely():
+    """Closed loops (and their bound buffers) are shared through a cache: concurrent runs must not mix."""
+    from concurrent.futures import ThreadPoolExecutor
+    scs = [load_scenario("paper_static_asp_cubic").with_overrides(t_end=2.0 + 0.5 * k, samples=21) for k in range(4)]
+    serial = [simulate(sc).final_state() for sc in scs]
+    with ThreadPoolExecutor(max_workers=4) as ex:
+        for _ in range(3):
+            par = list(ex.map(lambda sc: simulate(sc).final_state(), scs))
+            for a, b in zip(par, serial):
+                np.testing.assert_array_equal(a, b)
