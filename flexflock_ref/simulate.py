@@ -92,7 +92,7 @@ class _Run:
         self.radius = sc.graph == "radius"
         self.verlet = self.radius and self.n * (self.n - 1) // 2 > GRAPH_TOL.all_pairs_max
         self.events: list[Event] = []
-        self.segments: list = []   # [ClosedLoop, list of z columns, list of masks, list of times]
+        self.segments: list = []   # [ClosedLoop, state blocks (nz, B), mask blocks (B, Mc), time blocks (B,)]
         self.status, self.message = "ok", ""
         self.t, self.built_t, self.cap = 0.0, None, None   # cap: max step while the Verlet list is stale
         self.block_len = 1                                 # detection points of the next block (see _block)
