@@ -11,7 +11,7 @@ import re
 from collections import Counter
 from dataclasses import dataclass, field
 
-from .ledger import VERDICTS, Claim, Ledger
+from .ledger import EQUATION_VERDICTS, VERDICTS, Claim, Ledger
 from .math import ModelDerivation, printed_latex, typeset_derivations
 
 
@@ -232,7 +232,7 @@ def build_report(ledger: Ledger) -> Report:
         source=ledger.source, synthetic=bool(man.get("synthetic", False)), counts=counts, count_warning=warning,
         findings=ledger.findings, falsified=tuple(r for r in rows if r.verdict == "FALSIFIED"), rows=rows,
         claims=claims, equations=eqs,
-        equation_counts={k: eq_counts.get(k, 0) for k in ("equal", "not_equal", "undecided")},
+        equation_counts={k: eq_counts.get(k, 0) for k in EQUATION_VERDICTS},
         derivations=tuple(typeset_derivations(ledger.derivations)), manifest=manifest,
         rerun=str(man.get("command", "")))
 

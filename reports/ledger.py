@@ -10,9 +10,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from analysis.errors import InputError
+from proofs_numeric.verdict import Kind
 
 SCHEMA = "flexflock-ledger/1"
-VERDICTS = ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE")
+VERDICTS = tuple(k.value for k in Kind)
+#: the verdicts of analysis.compare (spelled out here: importing it would pull sympy into the report)
 EQUATION_VERDICTS = ("equal", "not_equal", "undecided")
 GROUPS = ("equations", "bounds", "theorem1", "theorem2", "lemma1", "simulation", "extra")
 
