@@ -97,10 +97,13 @@ def standard_dae(ode: ca.Function) -> ca.Function:
     ins = [syms[n] if n in syms else ca.SX.sym(n, 0, 1) for n in DYN_IN]
     res = ode.call(syms)
     outs = [ca.densify(res[n]) if n in res else ca.SX(0, 1) for n in DYN_OUT]
-    name = ode.name()
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or name in FACTORIES or name.startswith("jac_"):
-        name = "dae"
+    name = ode.name() if _exportable(ode.name()) else "dae"
     return ca.Function(name, ins, outs, list(DYN_IN), list(DYN_OUT))
+
+
+def _exportable(name: str) -> bool:
+    """A name the library can export: a C identifier that is not one of the CVODES factory symbols."""
+    return bool(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name)) and name not in FACTORIES and not name.startswith("jac_")
 
 
 #: CodeGenerator options (part of what the index key covers, via this file's bytes)
@@ -233,8 +236,7 @@ def compiled_function(fn: ca.Function, *, cache_dir: Path | None = None, flags=(
     if not fn.is_a("SXFunction"):
         raise TypeError(f"compiled_function needs an SX Function, got {fn.class_name()}")
     flags = tuple(str(f) for f in flags)
-    name = fn.name()
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or name in FACTORIES or name.startswith("jac_"):
+    if not _exportable(fn.name()):
         fn = ca.Function("flexflock_fn", fn.sx_in(), fn.call(fn.sx_in()), fn.name_in(), fn.name_out())
 
     def source() -> str:
