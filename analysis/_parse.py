@@ -10,7 +10,7 @@ import ast
 
 import sympy as sp
 
-from .errors import InputError
+from flexflock_base.errors import InputError
 
 X, Y = sp.symbols("x y", real=True)
 

@@ -8,16 +8,20 @@ used), else ``undecided``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import sympy as sp
 
-from . import cache
+from flexflock_base import cache
+
 from . import model as M
 from .compare import EQUAL, NOT_EQUAL, UNDECIDED, Comparison, compare
 from .instance import standard_instances
 from .model import build_model
 from .printed import EQUATIONS, PrintedEquation
 from .tolerances import COMPARE, CompareTolerances
+
+_HERE = Path(__file__).resolve().parent
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,7 @@ def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerance
 
 def _eq_source_hash() -> str:
     """The modules an equation check depends on (not the CLI, cache or code generation)."""
-    return cache.source_hash("_parse", "field", "spacing", "potential", "model", "instance", "compare", "printed",
+    return cache.source_hash(_HERE, "_parse", "field", "spacing", "potential", "model", "instance", "compare", "printed",
                              "tolerances", "checks")
 
 

@@ -16,9 +16,11 @@ from functools import lru_cache
 import casadi as ca
 import sympy as sp
 
+from flexflock_base.errors import InvalidArgument
+
 from . import model as M
-from ._parse import X as SX_X, Y as SX_Y
-from .errors import InvalidArgument
+from ._parse import X as SX_X
+from ._parse import Y as SX_Y
 
 _FUNCS = {
     sp.exp: ca.exp, sp.log: ca.log, sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan,

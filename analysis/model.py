@@ -25,10 +25,11 @@ from functools import cached_property
 
 import sympy as sp
 
+from flexflock_base.errors import InvalidArgument
+
 from .field import Field, get_field
 from .potential import POTENTIALS, Potential
 from .spacing import POLICIES, SpacingPolicy
-from .errors import InvalidArgument
 
 #: model parameters, in the order of the parameter vector p of every generated function
 D_NOM, LAM, K_F, R = sp.symbols("d_nom lambda k_f r", positive=True)

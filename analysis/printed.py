@@ -12,7 +12,6 @@ where a reading is ambiguous, each reading is its own entry, named ``label~readi
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import sympy as sp
 

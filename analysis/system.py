@@ -15,8 +15,9 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from flexflock_base.errors import InvalidArgument
+
 from .codegen import kernels
-from .errors import InvalidArgument
 from .model import Model
 
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
 import platform
 import re
 import shutil
@@ -46,7 +45,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from .atomic import atomic_path, write_text
+from flexflock_base.atomic import atomic_path, write_text
+from flexflock_base.cache import cache_root
 
 log = logging.getLogger(__name__)
 
@@ -71,10 +71,8 @@ def native_available() -> bool:
 
 
 def default_cache_dir() -> Path:
-    """``$FLEXFLOCK_CACHE/compiled``, else ``<repo root>/.flexflock_cache/compiled``."""
-    root = os.environ.get("FLEXFLOCK_CACHE")
-    base = Path(root) if root else Path(__file__).resolve().parent.parent / ".flexflock_cache"
-    return base / "compiled"
+    """``compiled/`` in the per-user cache (:func:`flexflock_base.cache.cache_root`)."""
+    return cache_root() / "compiled"
 
 
 def standard_dae(ode: ca.Function) -> ca.Function:

@@ -75,7 +75,7 @@ class IntegratorOptions:
     native_after: int = 3
 
     def __post_init__(self):
-        from analysis.errors import InvalidArgument
+        from flexflock_base.errors import InvalidArgument
         if self.method not in ("auto", "bdf", "adams"):
             raise InvalidArgument(f"method must be 'auto', 'bdf' or 'adams', got {self.method!r}")
         if self.native not in ("auto", "on", "off"):

@@ -10,7 +10,8 @@ import math
 
 import numpy as np
 
-from .atomic import atomic_path, write_json, write_text
+from flexflock_base.atomic import atomic_path, write_json, write_text
+
 from .trajectory import Trajectory
 
 

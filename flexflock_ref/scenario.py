@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.errors import InputError
 from analysis.field import get_field
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
+from flexflock_base.errors import InputError
 
 GRAPH_KINDS = ("complete", "radius", "edges")
 RANGE_ACTIONS = ("continue", "stop")

@@ -24,7 +24,6 @@ skin r / 2 since the list was built (so no pair can reach r from outside the lis
 from __future__ import annotations
 
 import math
-import sys
 import time as _time
 from dataclasses import asdict, dataclass
 from functools import lru_cache
@@ -33,6 +32,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from analysis.model import build_model
+from flexflock_base import provenance
 
 from .graph import GRAPH_TOL, all_pairs, initial_edges, is_connected, pairs_within
 from .integrate import ClosedLoop, IntegratorOptions, closed_loop
@@ -471,27 +471,9 @@ def _assemble(run: _Run) -> dict:
     return out
 
 
-@lru_cache(maxsize=1)
-def _versions_cached() -> tuple:
-    return tuple(_versions_uncached().items())
-
-
 def _versions() -> dict:
     """Package versions for the run's metadata (looked up once per process)."""
-    return dict(_versions_cached())
-
-
-def _versions_uncached() -> dict:
-    import casadi
-    import scipy
-    v = {"python": sys.version.split()[0], "numpy": np.__version__, "scipy": scipy.__version__,
-         "casadi": casadi.__version__}
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        v["flexflock"] = version("flexflock")
-    except PackageNotFoundError:  # running from a checkout that was never installed
-        v["flexflock"] = "unknown"
-    return v
+    return provenance.versions(("flexflock", "numpy", "scipy", "casadi"))
 
 
 def hypothesis_facts(sc: Scenario, edges0: np.ndarray) -> dict:
@@ -522,7 +504,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     integrator : dict, optional
         Further :class:`~flexflock_ref.integrate.IntegratorOptions` fields (``max_num_steps``, ``jit``, ...).
     """
-    from analysis.errors import InvalidArgument
+    from flexflock_base.errors import InvalidArgument
     if t_eval is None:
         tout = np.linspace(0.0, sc.t_end, sc.samples)
     else:

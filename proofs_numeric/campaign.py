@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.errors import InvalidArgument
+from flexflock_base.atomic import write_json, write_text
+from flexflock_base.errors import InvalidArgument
 from flexflock_ref import Scenario, scenario_to_toml
-from flexflock_ref.atomic import write_json, write_text
 
 from .robustness import CLAIMS, TOL, Claim, ClaimTolerances, confirm_nonconvergence, run_claim, standard_of
 from .search_space import Invalid, SearchSpace

@@ -19,9 +19,9 @@ from fractions import Fraction
 import sympy as sp
 
 from analysis import model as M
-from analysis.errors import InvalidArgument
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
+from flexflock_base.errors import InvalidArgument
 
 from .interval import (
     BranchAndBound,

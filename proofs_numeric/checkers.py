@@ -147,11 +147,10 @@ def check_pointwise(ctx: RunContext) -> list[Verdict]:
                 scale = 1e-12 * max(1.0, abs(t1), abs(t2))
                 count += 1
                 worst_rel = max(worst_rel, rel)
-                if max(t1, t2) > worst_pos:
-                    worst_pos = max(t1, t2)
+                worst_pos = max(worst_pos, max(t1, t2))
                 if max(t1, t2) > scale and bad is None:
                     bad = {"n": n, "edges": [list(e) for e in sys_.edges], "z": z.tolist(), "p": p, "terms": [t1, t2]}
-            params = {"field": field_name, "potential": pot, "policy": "asp", "scope": f"random states, N=3..6"}
+            params = {"field": field_name, "potential": pot, "policy": "asp", "scope": "random states, N=3..6"}
             dom = "x,y in [-2,2], theta in [-pi,pi], d in [-3,5], lambda in [0.1,2], k_f in [0.5,2], r = 1.5 max mu + 1"
             ok = worst_rel < 1e-8
             out.append(Verdict("Vdot_closed_form", params, Kind.SUPPORTED if ok else Kind.FALSIFIED,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 
 from .campaign import PROFILES, campaign_summary, run_campaign, verdicts_of
 from .robustness import CLAIMS

@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import math
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 
 from .feasibility import (
     REFERENCES,

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.errors import InputError
-from flexflock_ref.atomic import write_json
+from flexflock_base.atomic import write_json
+from flexflock_base.errors import InputError
 
 from .stationary import (
     AnalysisConfig,

@@ -5,8 +5,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from analysis import cache
-from analysis.errors import InputError
+from flexflock_base import cache
+from flexflock_base.errors import InputError
 
 from .checkers import RunContext
 from .claims import CLAIMS
@@ -60,7 +60,8 @@ def run(args) -> int:
     print_table(ledger)
     if args.json:
         import json
-        from flexflock_ref.atomic import write_text
+
+        from flexflock_base.atomic import write_text
         text = json.dumps(ledger, indent=2, sort_keys=True, default=str) + "\n"
         target = Path(args.json)
         if target.exists() and target.read_text() == text:  # unchanged: keep the mtime so make skips the report

@@ -37,9 +37,9 @@ import numpy as np
 import sympy as sp
 
 from analysis.codegen import kernels
-from analysis.errors import InvalidArgument
 from analysis.model import Model, build_model
 from analysis.system import complete_edges, normalise_edges
+from flexflock_base.errors import InvalidArgument
 
 from .verdict import Evidence, Kind, Verdict
 
@@ -340,7 +340,7 @@ def drift_simulation(field_name: str, n: int, d_nom: float = 2.0, cfg: DriftConf
     """Complete graph, ASP, quadratic potential at lambda = fraction * lambda*: does e stay away from 0?"""
     from analysis.system import build_system
 
-    from .stationary import integrate
+    from .odeint import integrate
     lam = cfg.fraction * reference_lambda(n)
     model = build_model(field_name, "asp", "quadratic")
     sysm = build_system(model, n)

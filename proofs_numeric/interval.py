@@ -29,7 +29,7 @@ import flint
 import sympy as sp
 from flint import arb, fmpq
 
-from analysis.errors import InvalidArgument
+from flexflock_base.errors import InvalidArgument
 
 # --------------------------------------------------------------------------------------------------
 # evaluation

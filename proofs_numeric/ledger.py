@@ -8,35 +8,18 @@ from __future__ import annotations
 
 import json
 import platform
-import subprocess
 import sys
 import time
-from datetime import datetime, timezone
-from importlib import metadata
+from datetime import UTC, datetime
+from pathlib import Path
+
+from flexflock_base import provenance
 
 from .checkers import CHECKERS, RunContext, compose_proofs
 from .claims import CLAIMS
 from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
-_PKGS = ("sympy", "casadi", "cvxpy", "clarabel", "numpy", "scipy", "hypothesis", "python-flint", "distributed", "flexflock")
-
-
-def _versions() -> dict:
-    out = {}
-    for p in _PKGS:
-        try:
-            out[p] = metadata.version(p)
-        except metadata.PackageNotFoundError:
-            out[p] = "not installed"
-    return out
-
-
-def _git() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def needed_checkers(claim_ids=None) -> list[str]:
@@ -55,7 +38,7 @@ def needed_checkers(claim_ids=None) -> list[str]:
 
 def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None, skip=()) -> dict:
     """Run every checker the selected claims need (except those in ``skip``) and build the ledger dict."""
-    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    started = datetime.now(UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     verdicts: list[Verdict] = []
     timings = {}
@@ -119,9 +102,12 @@ def _results(verdicts: list[Verdict]) -> list[dict]:
 
 
 def _manifest(ctx, command, started, elapsed, timings) -> dict:
-    from analysis.cache import source_hash
+    import analysis.model
+    from flexflock_base.cache import source_hash
+    analysis_dir = Path(analysis.model.__file__).resolve().parent
     from analysis.model import build_model
     from analysis.tolerances import CODEGEN, COMPARE
+
     from .invariants import TRACE_TOL
     hashes = {}
     for f in ("quadratic", "cubic"):
@@ -129,11 +115,11 @@ def _manifest(ctx, command, started, elapsed, timings) -> dict:
             for pot in ("quadratic", "log_barrier"):
                 m = build_model(f, pol, pot)
                 hashes[m.name] = m.key
-    return {"versions": _versions(), "platform": platform.platform(), "python": sys.version.split()[0],
+    return {"versions": provenance.versions(), "platform": platform.platform(), "python": sys.version.split()[0],
             "seed": ctx.seed, "profile": ctx.profile, "budgets": ctx.budgets,
             "tolerances": {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__},
-            "expression_hashes": hashes, "analysis_source_hash": source_hash(), "command": command,
-            "started": started, "elapsed_s": round(elapsed, 1), "checker_seconds": timings, "git": _git()}
+            "expression_hashes": hashes, "analysis_source_hash": source_hash(analysis_dir), "command": command,
+            "started": started, "elapsed_s": round(elapsed, 1), "checker_seconds": timings, "git": provenance.git_revision()}
 
 
 def _equations() -> list:

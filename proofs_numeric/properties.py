@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, assume, find, settings
 from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 
 from .invariants import check_trace
 from .verdict import Evidence, Kind, Verdict

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 from flexflock_ref import Scenario, load_scenario
 from flexflock_ref.graph import gradient_points, initial_edges, is_connected
 

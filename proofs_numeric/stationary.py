@@ -32,11 +32,13 @@ import sympy as sp
 
 from analysis import model as M
 from analysis.codegen import to_casadi
-from analysis.errors import InvalidArgument
 from analysis.model import Model
 from analysis.spacing import SpacingPolicy
 from analysis.system import build_system, complete_edges, normalise_edges
+from flexflock_base.errors import InvalidArgument
 
+from .feasibility import reference_lambda
+from .odeint import integrate
 from .verdict import Evidence, Kind, Verdict
 
 REST, HI, LO = 0, 1, -1
@@ -117,27 +119,6 @@ def compact_dynamics(prob: StationaryProblem):
         full = ca.Function("full", [zf3], [f3])
         reduced = ca.Function("reduced", [zr2], [ca.vertcat(v2, om2)])
     return full, reduced
-
-
-def integrate(fn: ca.Function, z0, times, *, rtol: float = 1e-9, atol: float = 1e-11, p=None) -> np.ndarray:
-    """Integrate z' = fn(z) (or fn(z, p)) with CasADi CVODES; returns the states at ``times[1:]``.
-
-    Returns
-    -------
-    np.ndarray, shape (len(times) - 1, nz)
-    """
-    nz = fn.size1_in(0)
-    z = ca.MX.sym("z", nz)
-    dae = {"x": z, "ode": fn(z)} if p is None else {"x": z, "p": ca.MX.sym("p", fn.size1_in(1))}
-    if p is not None:
-        dae["ode"] = fn(z, dae["p"])
-    f0 = np.asarray(fn(np.asarray(z0, float)) if p is None else fn(np.asarray(z0, float), p)).ravel()
-    if not np.all(np.isfinite(f0)):  # e.g. mu >= r in the log-barrier: outside the model's domain
-        raise RuntimeError("right-hand side not finite at the initial state")
-    F = ca.integrator("F", "cvodes", dae, float(times[0]), [float(t) for t in times[1:]],
-                      {"abstol": atol, "reltol": rtol, "max_num_steps": 500000})
-    out = F(x0=np.asarray(z0, float), **({} if p is None else {"p": np.asarray(p, float)}))
-    return np.asarray(out["xf"]).T
 
 
 # ---- problem and configuration ------------------------------------------------------------------
@@ -693,7 +674,6 @@ def verdict_from_analysis(an: dict, scfg: SearchConfig) -> Verdict:
 
 
 def _profile_problems(profile: str):
-    from .feasibility import reference_lambda
     if profile == "quick":
         ns, extra_radius = (5,), ()
     elif profile == "full":

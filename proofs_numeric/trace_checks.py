@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 
 from .invariants import TRACE_TOL, check_trace
 from .verdict import Evidence, Kind, Verdict
@@ -43,8 +43,8 @@ def _draw(rng, field_name, n, box):
 
 
 def _write_witness(ctx, claim, sc):
+    from flexflock_base.atomic import write_text
     from flexflock_ref import scenario_to_toml
-    from flexflock_ref.atomic import write_text
     text = scenario_to_toml(sc)
     h = hashlib.sha256(text.encode()).hexdigest()[:10]
     path = Path(ctx.out_dir) / "witnesses" / f"{claim}_{h}.toml"

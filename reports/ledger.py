@@ -9,7 +9,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 from proofs_numeric.verdict import Kind
 
 SCHEMA = "flexflock-ledger/1"

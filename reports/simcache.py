@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexflock_ref.atomic import atomic_path, write_text
+from flexflock_base.atomic import atomic_path, write_text
 
 #: the Trajectory attributes the figures use (arrays) and their expected ndim
 ARRAYS = {"t": 1, "x": 2, "y": 2, "theta": 2, "edges": 2, "active": 2, "d": 2, "mu": 2, "s": 2, "Dstar": 2,

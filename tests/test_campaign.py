@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from flexflock_ref import load_scenario
-from flexflock_ref.cli import main
+from flexflock.cli import main
 from proofs_numeric.campaign import plan, run_campaign, verdicts_of
 from proofs_numeric.robustness import CLAIMS, run_claim
 from proofs_numeric.verdict import Kind

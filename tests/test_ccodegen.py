@@ -9,8 +9,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from flexflock_ref.cli import main
-from flexflock_ref.pointoracle import PointOracle, load_view, random_states
+from flexflock.cli import main
+from flexflock_ref.oracle.pointoracle import PointOracle, load_view, random_states
 from tests.planted import scenarios
 
 RTOL = 1e-12   # the same expression graph evaluated by CasADi's VM and by compiled C

@@ -5,7 +5,7 @@ import pytest
 import sympy as sp
 
 from analysis import model as M
-from analysis.errors import InvalidArgument
+from flexflock_base.errors import InvalidArgument
 from proofs_numeric import certificates as C
 from proofs_numeric.interval import Status, prove
 from proofs_numeric.verdict import Kind

@@ -5,7 +5,8 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from analysis import model as M
 from analysis.codegen import kernels, to_casadi

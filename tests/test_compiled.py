@@ -122,7 +122,8 @@ def test_nothing_left_in_cwd_and_default_dir(tmp_path, monkeypatch):
     assert list(cwd.iterdir()) == []
     assert len(list((tmp_path / "cache" / "compiled").glob("*.so"))) == 1
     monkeypatch.delenv("FLEXFLOCK_CACHE")
-    assert compiled.default_cache_dir() == ROOT / ".flexflock_cache" / "compiled"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert compiled.default_cache_dir() == (tmp_path / "xdg" / "flexflock" / "compiled").resolve()
 
 
 def test_compiler_missing_or_failing(tmp_path, monkeypatch):

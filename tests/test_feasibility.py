@@ -93,6 +93,6 @@ def test_below_threshold_d_drifts_and_e_stays_away_from_zero():
 
 
 def test_bad_arguments():
-    from analysis.errors import InvalidArgument
+    from flexflock_base.errors import InvalidArgument
     with pytest.raises(InvalidArgument):
         min_lambda("quadratic", 1)

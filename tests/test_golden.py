@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from flexflock_ref.cli import main
-from flexflock_ref.golden import GOLDEN_VERSION, SETTINGS, npz_bytes
+from flexflock.cli import main
+from flexflock_ref.oracle.golden import GOLDEN_VERSION, SETTINGS, npz_bytes
 from tests.planted.paper import PaperFlock
 
 

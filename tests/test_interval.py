@@ -6,7 +6,7 @@ from flint import arb
 from hypothesis import given
 from hypothesis import strategies as st
 
-from analysis.errors import InvalidArgument
+from flexflock_base.errors import InvalidArgument
 from proofs_numeric.interval import (
     BranchAndBound,
     Relation,

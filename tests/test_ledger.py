@@ -4,12 +4,11 @@ from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
-import pytest
 
 from analysis.model import build_model
 from analysis.potential import POTENTIALS, Potential
 from analysis.system import build_system
-from flexflock_ref.cli import main
+from flexflock.cli import main
 from proofs_numeric import invariants
 from proofs_numeric.checkers import RunContext
 from proofs_numeric.ledger import run_ledger, strip_timings

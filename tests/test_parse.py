@@ -3,11 +3,12 @@ import os
 
 import pytest
 import sympy as sp
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
 from analysis._parse import X, Y, parse_field_expr
-from analysis.errors import InputError
 from analysis.field import get_field
+from flexflock_base.errors import InputError
 
 INJECTIONS = [
     "__import__('os').system('touch /tmp/pwned_flexflock')",

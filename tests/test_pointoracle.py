@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from flexflock_ref.cli import main
-from flexflock_ref.pointoracle import MUTATIONS, PointOracle, State, load_view, random_states
+from flexflock.cli import main
+from flexflock_ref.oracle.pointoracle import MUTATIONS, PointOracle, State, load_view, random_states
 from tests.planted import scenarios
 from tests.planted.paper import PaperFlock
 

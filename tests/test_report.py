@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 from reports.content import build_report
 from reports.html import render_html
 from reports.latex import render_latex
@@ -143,7 +143,7 @@ def test_cli_bad_input_exit_2_one_line(tmp_path):
     p = tmp_path / "broken.json"
     p.write_text("{ not json")
     out = tmp_path / "o"
-    proc = subprocess.run([sys.executable, "-m", "flexflock_ref.cli", "report", str(p), "--out", str(out),
+    proc = subprocess.run([sys.executable, "-m", "flexflock.cli", "report", str(p), "--out", str(out),
                            "--no-paper-figures", "--no-pdf"], capture_output=True, text=True, cwd=ROOT,
                           check=False)
     assert proc.returncode == 2

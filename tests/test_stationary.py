@@ -81,6 +81,6 @@ def test_rate_factor_matches_the_kernel_K():
 
 
 def test_cli_bad_input_exit_code():
-    from flexflock_ref.cli import main
+    from flexflock.cli import main
     assert main(["stationary", "--n", "5", "--lambda", "-1"]) == 2
     assert main(["feasibility", "--n", "1"]) == 2

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from flexflock_ref.cli import main
-from flexflock_ref.trace import expected_header, read_trace
+from flexflock.cli import main
+from flexflock_ref.oracle.trace import expected_header, read_trace
 from tests.planted import scenarios
 
 N = 3

@@ -26,7 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
+from flexflock_base import provenance
+from flexflock_base.atomic import atomic_path
+
 from .pointoracle import PointOracle, random_states, values_to_json, view_of
 
 GOLDEN_VERSION = "1"
@@ -88,7 +90,7 @@ EXTRA = {
 
 def suite_scenarios(settings: GoldenSettings = SETTINGS) -> list:
     """The golden scenarios (validated :class:`flexflock_ref.Scenario` objects)."""
-    from . import Scenario, load_scenario
+    from .. import Scenario, load_scenario
     out = []
     for name in BUILTINS:
         out.append(load_scenario(name).with_overrides(t_end=settings.t_end, samples=settings.samples,
@@ -165,15 +167,9 @@ def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _versions() -> dict:
-    import casadi
-    import scipy
-    return {"numpy": np.__version__, "scipy": scipy.__version__, "casadi": casadi.__version__}
-
-
 def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
     """Write the whole suite into ``out``; returns the written files (sorted)."""
-    from . import scenario_to_toml, simulate
+    from .. import scenario_to_toml, simulate
     from .checker import CheckTolerances
     out = Path(out)
     files = []
@@ -204,7 +200,7 @@ def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
     files.append(readme)
     manifest = {"format": "flexflock-golden", "version": GOLDEN_VERSION, "settings": {
         "t_end": settings.t_end, "samples": settings.samples, "points_per_scenario": settings.points_per_scenario,
-        "seed": settings.seed, "point_rtol": settings.point_rtol}, "generator": _versions(),
+        "seed": settings.seed, "point_rtol": settings.point_rtol}, "generator": provenance.versions(("numpy", "scipy", "casadi")),
         "scenarios": index, "sha256": {str(p.relative_to(out)): _sha(p) for p in sorted(files)}}
     _write_text(out / "MANIFEST.json", dumps(manifest))
     files.append(out / "MANIFEST.json")

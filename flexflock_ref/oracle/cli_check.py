@@ -5,7 +5,8 @@ are printed), 2 the trace or scenario is malformed (one line naming file and row
 """
 from __future__ import annotations
 
-from .atomic import write_json
+from flexflock_base.atomic import write_json
+
 from .checker import CheckTolerances, check
 from .pointoracle import load_view
 from .trace import read_trace
@@ -24,7 +25,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from analysis.errors import InputError
+    from flexflock_base.errors import InputError
     for name in ("rtol", "atol"):
         v = getattr(args, name)
         if not (v >= 0 and v < 1):  # also rejects nan

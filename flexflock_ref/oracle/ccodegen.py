@@ -28,8 +28,8 @@ import numpy as np
 
 from analysis.codegen import kernels
 from analysis.system import build_system
+from flexflock_base.atomic import write_text
 
-from .atomic import write_text
 from .pointoracle import ScenarioView
 
 PREFIX = "ff_"

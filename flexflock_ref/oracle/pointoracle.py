@@ -28,9 +28,9 @@ import numpy as np
 import sympy as sp
 
 from analysis.codegen import kernels
-from analysis.errors import InputError
 from analysis.model import PARAM_NAMES, Model, build_model
 from analysis.system import System, ad_vdot, build_system
+from flexflock_base.errors import InputError
 
 STATE_FORMAT = "flexflock-state"
 STATE_VERSION = 1
@@ -482,13 +482,13 @@ def random_states(sc: ScenarioView, count: int, seed: int, max_tries: int = 1000
 # ---- loading scenarios ----------------------------------------------------------------------------
 def load_view(spec) -> ScenarioView:
     """Built-in scenario name or TOML path -> :class:`ScenarioView` (parsed by the simulator's loader)."""
-    from . import load_scenario  # one parser for scenarios: the simulator's
+    from .. import load_scenario  # one parser for scenarios: the simulator's
     return view_of(load_scenario(str(spec)))
 
 
 def view_of(sc) -> ScenarioView:
     """Adapter: a :class:`flexflock_ref.Scenario` as the oracle sees it."""
-    from .graph import all_pairs, gradient_points, initial_edges
+    from ..graph import all_pairs, gradient_points, initial_edges
     model = build_model(sc.field, sc.policy, sc.potential)
     x0, y0, th0 = (np.array(v, dtype=float) for v in (sc.x, sc.y, sc.theta))
     e0 = tuple(tuple(map(int, e)) for e in initial_edges(sc, gradient_points(sc.field, x0, y0)))

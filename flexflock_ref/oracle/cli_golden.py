@@ -1,4 +1,4 @@
-"""``flexflock golden --out DIR``: write the versioned golden-vector suite (see flexflock_ref.golden)."""
+"""``flexflock golden --out DIR``: write the versioned golden-vector suite (see flexflock_ref.oracle.golden)."""
 from __future__ import annotations
 
 from .golden import GOLDEN_VERSION, write_suite

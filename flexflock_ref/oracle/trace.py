@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.errors import InputError
+from flexflock_base.errors import InputError
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)

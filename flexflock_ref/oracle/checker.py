@@ -12,7 +12,7 @@ Three independent parts, reported separately:
    divergence; the worst quantity there (largest error / tolerance) is reported.
 2. **Diagnosis** (local, so it does not suffer from accumulated divergence): from the trace's own
    state at sample k the closed loop is integrated over one sample interval, under the reference
-   equations and under each candidate mistake of :data:`flexflock_ref.pointoracle.MUTATIONS`, and
+   equations and under each candidate mistake of :data:`flexflock_ref.oracle.pointoracle.MUTATIONS`, and
    the landing point is compared with the trace's sample k+1 (relative to the step length). The
    candidate with the smallest median residual is named when it fits far better than the reference
    equations do. Without d columns, each candidate carries its own d from one interval to the next
@@ -182,7 +182,7 @@ class Reference:
 
 def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckTolerances) -> Reference:
     """Re-simulate at the trace's times (the horizon extended to the trace's last time if needed)."""
-    from . import simulate
+    from .. import simulate
     t = np.asarray(t, dtype=float)
     sc = view.source
     if t[-1] > sc.t_end:

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import json
 
-from .atomic import write_text
+from flexflock_base.atomic import write_text
+
 from .pointoracle import PointOracle, load_view, read_state, values_to_json
 
 
@@ -18,7 +19,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from analysis.errors import InputError
+    from flexflock_base.errors import InputError
     view = load_view(args.scenario)
     state = read_state(args.state)
     if state.n != view.n:

@@ -1,0 +1,96 @@
+"""The ``flexflock`` command: a table of subcommands, each living in the package that owns it.
+
+Every subcommand module exposes ``add_arguments(parser)`` and ``run(args) -> int``. Only the chosen
+subcommand's module is imported (``flexflock --help`` imports none), so the command line starts fast and
+the application layer is the only place that knows every package. Errors of kind
+:class:`flexflock_base.errors.InputError` become one line on stderr and exit code 2, never a traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from flexflock_base.errors import FlexflockError, InputError, InvalidArgument
+
+#: subcommand -> (module, one-line help); the module belongs to the layer that owns the work
+COMMANDS: dict[str, tuple[str, str]] = {
+    "derive": ("analysis.cli", "print the derived expressions and the printed-equation checks"),
+    "simulate": ("flexflock_ref.cli_simulate", "simulate a scenario (TOML file or built-in name)"),
+    "scenarios": ("flexflock_ref.cli_scenarios", "list the built-in scenarios"),
+    "check": ("flexflock_ref.oracle.cli_check", "check another implementation's trace against the reference"),
+    "eval": ("flexflock_ref.oracle.cli_eval", "point oracle: every quantity at one state, as JSON"),
+    "golden": ("flexflock_ref.oracle.cli_golden", "write the golden-vector suite"),
+    "codegen": ("flexflock_ref.oracle.cli_codegen", "emit C sources of the controller and closed loop"),
+    "verify": ("proofs_numeric.cli_verify", "run the claims ledger and print the verdicts"),
+    "feasibility": ("proofs_numeric.cli_feasibility", "smallest lambda for which e = 0 is reachable"),
+    "stationary": ("proofs_numeric.cli_stationary", "search for spurious equilibria (invariance-set argument)"),
+    "falsify": ("proofs_numeric.cli_falsify", "falsification campaigns against the claims"),
+    "report": ("reports.cli", "build the HTML and LaTeX reports from a ledger"),
+    "cache": ("flexflock_base.cli_cache", "show or clear the per-user cache"),
+}
+
+DESCRIPTION = ("flexflock: computed verdicts (proved, supported, falsified, inconclusive) on every claim of "
+               "Li & Jayawardhana, 'Flexible Distributed Flocking Control for Multi-agent Unicycle Systems', "
+               "and a reference simulator and oracle for implementations of its controller.")
+
+
+def _version() -> str:
+    from importlib import metadata
+    try:
+        return metadata.version("flexflock")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _chosen(argv) -> str | None:
+    """The subcommand named in ``argv`` (its first word that is not an option), if any."""
+    for a in argv:
+        if not a.startswith("-"):
+            return a if a in COMMANDS else None
+    return None
+
+
+def build_parser(argv=()) -> argparse.ArgumentParser:
+    """The parser; only the subcommand chosen in ``argv`` gets its arguments (and its module imported)."""
+    parser = argparse.ArgumentParser(prog="flexflock", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"flexflock {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    chosen = _chosen(argv)
+    for name, (mod, helptext) in COMMANDS.items():
+        p = sub.add_parser(name, help=helptext, description=helptext)
+        p.set_defaults(_module=mod)
+        if name == chosen:
+            importlib.import_module(mod).add_arguments(p)
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(importlib.import_module(args._module).run(args) or 0)
+    except InputError as exc:
+        print(f"flexflock {args.command}: {exc.one_line()}", file=sys.stderr)
+        return 2
+    except InvalidArgument as exc:
+        print(f"flexflock {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except FlexflockError as exc:
+        print(f"flexflock {args.command}: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours
+        import os
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""Provenance of a run: package versions, git revision, platform, the command that reruns it."""
+from __future__ import annotations
+
+import platform
+import shlex
+import subprocess
+import sys
+from functools import cache, lru_cache
+from importlib import metadata
+from pathlib import Path
+
+#: distributions whose versions every manifest records
+PACKAGES = ("flexflock", "sympy", "casadi", "cvxpy", "clarabel", "numpy", "scipy", "hypothesis", "python-flint",
+            "distributed", "matplotlib")
+
+_ROOT = Path(__file__).resolve().parent.parent
+
+
+@cache
+def _versions(packages: tuple) -> tuple:
+    out = [("python", sys.version.split()[0])]
+    for p in packages:
+        try:
+            out.append((p, metadata.version(p)))
+        except metadata.PackageNotFoundError:
+            out.append((p, "not installed"))
+    return tuple(out)
+
+
+def versions(packages=PACKAGES) -> dict:
+    """``{distribution: version}`` plus ``python`` (looked up once per process)."""
+    return dict(_versions(tuple(packages)))
+
+
+@lru_cache(maxsize=1)
+def git_revision() -> str:
+    """Short hash of the checkout's HEAD (``-dirty`` when the tree has changes), or ``"unknown"``."""
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=_ROOT).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, timeout=5, cwd=_ROOT).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return (rev + ("-dirty" if dirty else "")) if rev else "unknown"
+
+
+def platform_info() -> dict:
+    return {"platform": platform.platform(), "machine": platform.machine(), "python": sys.version.split()[0]}
+
+
+def rerun_command(argv, program: str = "flexflock") -> str:
+    """The shell command that reruns ``program argv``."""
+    return " ".join([program, *(shlex.quote(str(a)) for a in argv)])
