@@ -66,6 +66,25 @@ def pairs_within(X: np.ndarray, radius: float) -> np.ndarray:
     return pr[order]
 
 
+# ---- the switching rule of a radius graph (eq. neighbor, with the join margin) ---------------------
+# One definition for the simulator and the oracle: a pair joins when mu <= r_join = r (1 - join_margin)
+# (level-triggered) and an edge leaves when mu >= r (c_ij = r - mu_ij <= 0). Arrays broadcast.
+
+def join_condition(active: np.ndarray, mu: np.ndarray, r_join: float) -> np.ndarray:
+    """Inactive pairs that join at gradient difference ``mu``."""
+    return ~active & (mu <= r_join)
+
+
+def leave_condition(active: np.ndarray, mu: np.ndarray, r: float) -> np.ndarray:
+    """Active edges that leave at gradient difference ``mu`` (out of range: c_ij <= 0)."""
+    return active & (mu >= r)
+
+
+def switch_step(active: np.ndarray, mu: np.ndarray, r: float, r_join: float) -> np.ndarray:
+    """The active set after one application of the rule (hysteresis: r_join < r)."""
+    return (active & ~leave_condition(active, mu, r)) | join_condition(active, mu, r_join)
+
+
 def initial_edges(sc, X: np.ndarray) -> list:
     """Edge set at t0 as sorted (i, j): complete, the given list, or mu_ij < r (1 - join_margin)."""
     n = len(X)

@@ -15,12 +15,14 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from analysis.field import get_field
+from analysis.model import Model, build_model
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base.errors import InputError
@@ -163,6 +165,11 @@ class Scenario:
         return len(self.x)
 
     @property
+    def model(self) -> Model:
+        """The scenario's model (field, policy, potential), built once per process and shared."""
+        return model_of(self.field, self.policy, self.potential)
+
+    @property
     def params(self) -> np.ndarray:
         """Parameter vector p = [d_nom, lambda, k_f, r] of the generated functions (r = inf if unset)."""
         return np.array([self.d_nom, self.lam, self.k_f, math.inf if self.r is None else self.r])
@@ -174,6 +181,13 @@ class Scenario:
     @property
     def join_d_value(self) -> float:
         return self.d_nom if self.join_d == "d_nom" else float(self.join_d)
+
+
+@lru_cache(maxsize=64)
+def model_of(field: str, policy: str, potential: str) -> Model:
+    """One :class:`analysis.model.Model` per (field, policy, potential) and process: every layer that needs
+    a scenario's model takes it from here instead of rebuilding the field from its string."""
+    return build_model(field, policy, potential)
 
 
 #: with_overrides names -> (section, key)

@@ -26,15 +26,13 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import asdict, dataclass
-from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import brentq
 
-from analysis.model import build_model
 from flexflock_base import provenance
 
-from .graph import GRAPH_TOL, all_pairs, initial_edges, is_connected, pairs_within
+from .graph import GRAPH_TOL, all_pairs, initial_edges, is_connected, join_condition, pairs_within
 from .integrate import ClosedLoop, IntegratorOptions, closed_loop
 from .metrics import lyapunov, sample_metrics
 from .progress import make_progress
@@ -71,12 +69,6 @@ class SimTolerances:
 SIM_TOL = SimTolerances()
 
 
-@lru_cache(maxsize=64)
-def _model(field: str, policy: str, potential: str):
-    """The model of a scenario, kept: its hash key costs about a millisecond of sympy printing."""
-    return build_model(field, policy, potential)
-
-
 class _Failure(Exception):
     pass
 
@@ -86,7 +78,7 @@ class _Run:
 
     def __init__(self, sc: Scenario, tout: np.ndarray, opts: IntegratorOptions, tol: SimTolerances):
         self.sc, self.tol, self.opts = sc, tol, opts
-        self.model = _model(sc.field, sc.policy, sc.potential)
+        self.model = sc.model
         self.p = sc.params
         self.n = sc.n
         self.radius = sc.graph == "radius"
@@ -214,7 +206,7 @@ class _Run:
         full = np.concatenate([mu_prev[:, None], mu], axis=1)
         out = {}
         if self.radius:
-            out["join"] = (~act) & (mu <= sc.r_join)
+            out["join"] = join_condition(act, mu, sc.r_join)
         if sc.r is not None:
             g = sc.r - full
             out["range_reached"] = act & (g[:, :-1] > 0) & (g[:, 1:] <= 0)
@@ -352,7 +344,7 @@ class _Run:
             # level-triggered joins at the current state (simultaneous joins, or right after a switch)
             if self.radius:
                 mu_now = self.cl.mu_many(self.z.reshape(-1, 1))[:, 0]
-                now = np.flatnonzero((~self.active) & (mu_now <= self.sc.r_join))
+                now = np.flatnonzero(join_condition(self.active, mu_now, self.sc.r_join))
                 if now.size:
                     self._apply(self.t, self.z.copy(), [("join", int(q)) for q in now])
             try:

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..graph import switch_step
 from .pointoracle import MUTATIONS, PointOracle, ScenarioView
 from .trace import Trace
 
@@ -270,7 +271,7 @@ def _masks(view: ScenarioView, mu: np.ndarray) -> np.ndarray:
     out = np.zeros_like(mu, dtype=bool)
     cur = np.array([p in init for p in view.pairs], dtype=bool)
     for k in range(mu.shape[0]):
-        cur = np.where(cur, mu[k] < view.r, mu[k] <= view.r_join)
+        cur = switch_step(cur, mu[k], view.r, view.r_join)
         out[k] = cur
     return out
 

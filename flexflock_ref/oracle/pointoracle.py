@@ -28,7 +28,7 @@ import numpy as np
 import sympy as sp
 
 from analysis.codegen import kernels
-from analysis.model import PARAM_NAMES, Model, build_model
+from analysis.model import PARAM_NAMES, Model
 from analysis.system import System, ad_vdot, build_system
 from flexflock_base.errors import InputError
 
@@ -489,7 +489,7 @@ def load_view(spec) -> ScenarioView:
 def view_of(sc) -> ScenarioView:
     """Adapter: a :class:`flexflock_ref.Scenario` as the oracle sees it."""
     from ..graph import all_pairs, gradient_points, initial_edges
-    model = build_model(sc.field, sc.policy, sc.potential)
+    model = sc.model
     x0, y0, th0 = (np.array(v, dtype=float) for v in (sc.x, sc.y, sc.theta))
     e0 = tuple(tuple(map(int, e)) for e in initial_edges(sc, gradient_points(sc.field, x0, y0)))
     pairs = tuple(sorted(sc.edges)) if sc.graph == "edges" else tuple(tuple(map(int, p)) for p in all_pairs(sc.n))
