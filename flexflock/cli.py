@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
+import signal
 import sys
 
 from flexflock_base.errors import FlexflockError, InputError, InvalidArgument
@@ -43,6 +45,21 @@ def _version() -> str:
         return "unknown"
 
 
+# argparse takes "-1e-3" for an option (its negative-number pattern has no exponent); every parser of the
+# command line gets a pattern that knows scientific notation, so `--x0 -1e-3` is a value as in TOML.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$")
+
+
+class _Parser(argparse.ArgumentParser):
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
+
+def _on_sigterm(signum, frame):  # turn SIGTERM into SystemExit so staged outputs are removed on the way out
+    raise SystemExit(128 + signum)
+
+
 def _chosen(argv) -> str | None:
     """The subcommand named in ``argv`` (its first word that is not an option), if any."""
     for a in argv:
@@ -53,9 +70,9 @@ def _chosen(argv) -> str | None:
 
 def build_parser(argv=()) -> argparse.ArgumentParser:
     """The parser; only the subcommand chosen in ``argv`` gets its arguments (and its module imported)."""
-    parser = argparse.ArgumentParser(prog="flexflock", description=DESCRIPTION)
+    parser = _Parser(prog="flexflock", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"flexflock {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     chosen = _chosen(argv)
     for name, (mod, helptext) in COMMANDS.items():
         p = sub.add_parser(name, help=helptext, description=helptext)
@@ -72,6 +89,7 @@ def main(argv=None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return int(importlib.import_module(args._module).run(args) or 0)
     except InputError as exc:
@@ -85,6 +103,13 @@ def main(argv=None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except (PermissionError, IsADirectoryError, NotADirectoryError, FileNotFoundError) as exc:
+        where = exc.filename or "output"
+        print(f"flexflock {args.command}: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # disk full, I/O error: the run failed, its staged outputs were removed
+        print(f"flexflock {args.command}: {exc.filename or 'I/O'}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours
         import os
         devnull = os.open(os.devnull, os.O_WRONLY)

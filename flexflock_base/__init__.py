@@ -1,6 +1,8 @@
 """The ground layer: plumbing shared by every flexflock package, importing no project package.
 
-Modules: :mod:`.errors` (the exception hierarchy), :mod:`.atomic` (atomic file output), :mod:`.cache`
-(the per-user content-hash cache), :mod:`.provenance` (versions, git revision, platform, the rerun command).
-Kept free of numpy, sympy and CasADi so that the command line can start without them.
+Modules: :mod:`.errors` (the exception hierarchy), :mod:`.atomic` (atomic file output, staged groups of
+files), :mod:`.cache` (the per-user content-hash cache), :mod:`.provenance` (versions, git revision, platform,
+the rerun command), :mod:`.limits` (the documented size limits of every input) and :mod:`.inputs` (reading
+user files as data within those limits). Only :mod:`.inputs` needs numpy; the modules the command line loads
+at start (errors) import nothing heavy.
 """

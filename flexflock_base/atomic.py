@@ -36,3 +36,37 @@ def write_text(path, text: str) -> None:
 
 def write_json(path, obj) -> None:
     write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+
+
+@contextmanager
+def staged(*paths):
+    """Write a set of files that appears all together or not at all.
+
+    Yields one temporary path per target (beside it, same suffix). When the block succeeds they are
+    renamed onto the targets in the order given — put the metadata last, so a reader that sees it sees the
+    whole set. On any failure (an exception, KeyboardInterrupt, or SystemExit from a SIGTERM handler) every
+    temporary file is removed and no target is touched.
+    """
+    targets = [Path(p) for p in paths]
+    if len({t.resolve() for t in targets}) != len(targets):
+        raise ValueError("staged outputs must be distinct files")
+    tmps = []
+    try:
+        for t in targets:
+            t.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{t.name}.", suffix=t.suffix, dir=t.parent)
+            os.close(fd)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
+            tmps.append(Path(tmp))
+        yield list(tmps)
+        for tmp, t in zip(tmps, targets):
+            os.replace(tmp, t)
+    except BaseException:
+        for tmp in tmps:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+        raise

@@ -1,16 +1,29 @@
-"""``flexflock simulate SCENARIO -o OUT.npz [--csv OUT.csv]``: run a scenario, write NPZ + JSON (+ CSV)."""
+"""``flexflock simulate SCENARIO -o OUT.npz [--csv OUT.csv]``: run a scenario, write NPZ + JSON (+ CSV).
+
+The outputs appear together or not at all (staged beside their targets, renamed at the end, the JSON
+metadata last). Command-line overrides are validated by the same rules as the TOML keys they replace.
+"""
 from __future__ import annotations
 
-import shlex
 import sys
 from pathlib import Path
+
+from flexflock_base.atomic import staged
+from flexflock_base.errors import InputError
+from flexflock_base.inputs import check_output
+from flexflock_base.provenance import rerun_command
 
 from .output import write_csv, write_json_meta, write_npz
 from .scenario import load_scenario
 from .simulate import simulate
 
+#: command-line flag -> the scenario field it overrides (validated as that TOML key)
+OVERRIDES = {"--t-end": "t_end", "--samples": "samples", "--rtol": "rtol", "--atol": "atol"}
+
 
 def add_arguments(parser) -> None:
+    parser.epilog = ("example: flexflock simulate paper_static_asp_cubic -o out/run.npz --csv out/run.csv "
+                     "--t-end 20")
     parser.add_argument("scenario", help="built-in scenario name (see `flexflock scenarios`) or a TOML file")
     parser.add_argument("-o", "--output", required=True, help="output NPZ path; metadata goes to the same stem .json")
     parser.add_argument("--csv", help="also write the wide CSV (t, x_i, y_i, theta_i) for the trace checker")
@@ -21,18 +34,41 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="never show a progress bar")
 
 
+def _with_flags(sc, args):
+    for flag, key in OVERRIDES.items():
+        value = getattr(args, flag[2:].replace("-", "_"))
+        if value is None:
+            continue
+        try:
+            sc = sc.with_overrides(**{key: value})
+        except InputError as exc:  # same rule as the TOML key, named as the flag
+            raise InputError(exc.problem, source="command line", field=flag) from None
+    return sc
+
+
 def run(args) -> int:
-    sc = load_scenario(args.scenario)
-    over = {k: v for k, v in (("t_end", args.t_end), ("samples", args.samples)) if v is not None}
-    if over:
-        sc = sc.with_overrides(**over)
-    traj = simulate(sc, rtol=args.rtol, atol=args.atol, progress=not args.no_progress)
-    out = Path(args.output)
-    write_npz(out, traj)
+    out = check_output(args.output, flag="-o", suffix=".npz")
+    meta_path = out.with_suffix(".json")
+    paths = [out]
     if args.csv:
-        write_csv(args.csv, traj)
-    rerun = "flexflock " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else None
-    write_json_meta(out.with_suffix(".json"), traj, rerun=rerun)
-    print(f"{sc.name}: status {traj.status} ({traj.message}); {len(traj.t)} samples, {len(traj.events)} events; "
-          f"final V = {traj.V[-1]:.6g}, E = {traj.E[-1]:.6g}, E_asp = {traj.E_asp[-1]:.6g} -> {out}")
-    return 0 if traj.status != "failed" else 1
+        csv = check_output(args.csv, flag="--csv", suffix=".csv")
+        if csv.resolve() in (out.resolve(), meta_path.resolve()):
+            raise InputError("must differ from the NPZ and its metadata JSON", source=args.csv, field="--csv")
+        paths.append(csv)
+    sc = _with_flags(load_scenario(args.scenario), args)
+    traj = simulate(sc, progress=not args.no_progress)
+    failed = traj.status == "failed"
+    if failed:
+        traj.meta["partial"] = True  # what a failed run still writes is marked as such
+    with staged(*paths, meta_path) as tmps:
+        write_npz(tmps[0], traj)
+        if args.csv:
+            write_csv(tmps[1], traj)
+        write_json_meta(tmps[-1], traj, rerun=rerun_command(sys.argv[1:]) if sys.argv[1:] else None)
+    line = (f"{sc.name}: status {traj.status} ({traj.message}); {len(traj.t)} samples, {len(traj.events)} events; "
+            f"final V = {traj.V[-1]:.6g}, E = {traj.E[-1]:.6g}, E_asp = {traj.E_asp[-1]:.6g} -> {Path(out)}")
+    if failed:
+        print(f"flexflock simulate: run failed: {traj.message} (partial output written to {out})", file=sys.stderr)
+        return 1
+    print(line)
+    return 0

@@ -20,12 +20,15 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from analysis.field import get_field
 from analysis.model import Model, build_model
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base.errors import InputError
+from flexflock_base.inputs import read_text
+from flexflock_base.limits import LIMITS
 
 GRAPH_KINDS = ("complete", "radius", "edges")
 RANGE_ACTIONS = ("continue", "stop")
@@ -231,22 +234,47 @@ def _check_types(d: dict, src: str) -> None:
                 raise _err(src, f"{sec}.{key}", f"expected {desc}, got {type(val).__name__}")
 
 
+def _float(v, src, key) -> float:
+    """One finite number of bounded magnitude (huge TOML integers and inf/nan are refused, not converted)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _err(src, key, f"expected a number, got {type(v).__name__}")
+    if isinstance(v, int) and abs(v) > LIMITS.max_abs_value:
+        raise _err(src, key, f"magnitude above the limit {LIMITS.max_abs_value:g}")
+    out = float(v)
+    if not math.isfinite(out):
+        raise _err(src, key, "values must be finite")
+    if abs(out) > LIMITS.max_abs_value:
+        raise _err(src, key, f"magnitude {abs(out):.3g} above the limit {LIMITS.max_abs_value:g}")
+    return out
+
+
 def _floats(val, src, key, length=None) -> tuple:
     if not isinstance(val, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in val):
         raise _err(src, key, "expected a list of numbers")
-    out = tuple(float(v) for v in val)
-    if not all(math.isfinite(v) for v in out):
-        raise _err(src, key, "values must be finite")
+    if len(val) > LIMITS.max_agents * LIMITS.max_agents:
+        raise _err(src, key, f"{len(val)} values: above every limit")
+    out = tuple(_float(v, src, key) for v in val)
     if length is not None and len(out) != length:
         raise _err(src, key, f"has {len(out)} values, expected {length}")
     return out
 
 
 def _positive(val, src, key) -> float:
-    v = float(val)
-    if not math.isfinite(v) or v <= 0:
+    v = _float(val, src, key)
+    if v <= 0:
         raise _err(src, key, f"must be a positive finite number, got {val!r}")
     return v
+
+
+def _within(val, src, key, lo: float, hi: float) -> float:
+    """A positive number in [lo, hi] (the documented limits of flexflock_base.limits); 0 is never allowed."""
+    if isinstance(val, bool) or not isinstance(val, (int, float)):
+        raise _err(src, key, f"expected a number, got {type(val).__name__}")
+    ok = math.isfinite(val) if isinstance(val, float) else True
+    if not ok or not lo <= val <= hi or val <= 0:
+        shown = repr(val) if not isinstance(val, int) or abs(val) < 10**12 else "a huge integer"
+        raise _err(src, key, f"must lie in {'(0' if lo <= 0 else f'[{lo:g}'}, {hi:g}], got {shown}")
+    return float(val)
 
 
 def _draw_random(spec: dict, src: str) -> tuple[tuple, tuple, tuple]:
@@ -258,10 +286,10 @@ def _draw_random(spec: dict, src: str) -> tuple[tuple, tuple, tuple]:
         if k not in spec:
             raise _err(src, f"{key}.{k}", "missing")
     n, seed, box = spec["n"], spec["seed"], spec["box"]
-    if not isinstance(n, int) or isinstance(n, bool) or n < 2:
-        raise _err(src, f"{key}.n", "must be an integer >= 2")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise _err(src, f"{key}.seed", "must be a non-negative integer")
+    if not isinstance(n, int) or isinstance(n, bool) or not 2 <= n <= LIMITS.max_agents:
+        raise _err(src, f"{key}.n", f"must be an integer in [2, {LIMITS.max_agents}]")
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= LIMITS.max_seed:
+        raise _err(src, f"{key}.seed", f"must be an integer in [0, {LIMITS.max_seed}]")
     if isinstance(box, list) and len(box) == 2 and all(isinstance(b, list) for b in box):
         bx, by = _floats(box[0], src, f"{key}.box", 2), _floats(box[1], src, f"{key}.box", 2)
     else:
@@ -315,6 +343,8 @@ def _parse(d: dict, src: str) -> Scenario:
         for k in ("x", "y", "theta"):
             if k not in init:
                 raise _err(src, f"initial.{k}", "missing (or give initial.random)")
+        if isinstance(init["x"], list) and len(init["x"]) > LIMITS.max_agents:
+            raise _err(src, "initial.x", f"{len(init['x'])} agents, above the limit of {LIMITS.max_agents}")
         x = _floats(init["x"], src, "initial.x")
         if len(x) < 2:
             raise _err(src, "initial.x", "need at least two agents")
@@ -345,24 +375,29 @@ def _parse(d: dict, src: str) -> Scenario:
         raise _err(src, "graph.edges", f'only allowed with kind = "edges" (kind is {kind!r})')
 
     # run section
-    t_end = _positive(run.get("t_end", 50.0), src, "run.t_end")
+    t_end = _within(run.get("t_end", 50.0), src, "run.t_end", 0.0, LIMITS.max_t_end)
     samples = run.get("samples", 501)
-    if samples < 2:
-        raise _err(src, "run.samples", f"must be >= 2, got {samples}")
-    rtol = _positive(run.get("rtol", 1e-9), src, "run.rtol")
-    atol = _positive(run.get("atol", 1e-11), src, "run.atol")
+    if not 2 <= samples <= LIMITS.max_samples:
+        raise _err(src, "run.samples", f"must lie in [2, {LIMITS.max_samples}], got {samples}")
+    # stored values per sample: the agents' states and one d per static edge (a radius graph's edges come
+    # and go; its positions are the floor)
+    n_edges = {"complete": n * (n - 1) // 2, "edges": len(edges or ())}.get(kind, 0)
+    n_states = 3 * n + n_edges
+    if samples * n_states > LIMITS.max_output_values:
+        raise _err(src, "run.samples", f"{samples} samples of {n_states} states exceed the output limit of "
+                                       f"{LIMITS.max_output_values} values")
+    rtol = _within(run.get("rtol", 1e-9), src, "run.rtol", LIMITS.min_rtol, LIMITS.max_rtol)
+    atol = _within(run.get("atol", 1e-11), src, "run.atol", LIMITS.min_atol, LIMITS.max_atol)
     join_d = run.get("join_d", "d_nom")
     if isinstance(join_d, str):
         if join_d != "d_nom":
             raise _err(src, "run.join_d", f'expected "d_nom" or a number, got {join_d!r}')
-    elif not math.isfinite(join_d):
-        raise _err(src, "run.join_d", "must be finite")
     else:
-        join_d = float(join_d)
+        join_d = _float(join_d, src, "run.join_d")
     on_range = run.get("on_range_reached", "continue")
     if on_range not in RANGE_ACTIONS:
         raise _err(src, "run.on_range_reached", f"expected one of {', '.join(RANGE_ACTIONS)}, got {on_range!r}")
-    join_margin = float(run.get("join_margin", 1e-3))
+    join_margin = _float(run.get("join_margin", 1e-3), src, "run.join_margin")
     if not (0 < join_margin < 1):
         raise _err(src, "run.join_margin", f"must lie in (0, 1), got {join_margin}")
     collision_mu = _positive(run.get("collision_mu", 1e-6), src, "run.collision_mu")
@@ -387,29 +422,30 @@ def _check_state(sc: Scenario, d_raw, fld, src) -> Scenario:
     X = gradient_points(sc.field, np.array(sc.x), np.array(sc.y))
     if not np.all(np.isfinite(X)):
         raise _err(src, "initial", "field gradient is not finite at an initial position")
-    diff = X[:, None, :] - X[None, :, :]
-    mu = np.sqrt((diff ** 2).sum(-1))
-    iu = np.triu_indices(sc.n, 1)
-    bad = np.flatnonzero(mu[iu] <= TOL.coincide_mu)
-    if bad.size:
-        i, j = iu[0][bad[0]], iu[1][bad[0]]
+    # pairs closer than coincide_mu from a k-d tree: no N x N matrix (N may be 10 000)
+    close = sorted(cKDTree(X).query_pairs(TOL.coincide_mu))
+    if close:
+        i, j = close[0]
+        mu_ij = float(np.linalg.norm(X[j] - X[i]))
         raise _err(src, "initial", f"agents {i} and {j} have coinciding field gradients at t0 "
-                                   f"(mu = {mu[i, j]:.3g}): the controller is undefined")
+                                   f"(mu = {mu_ij:.3g}): the controller is undefined")
     edges0 = initial_edges(sc, X)
+
+    def mu(i, j):
+        return float(np.linalg.norm(X[j] - X[i]))
+
     if sc.potential == "log_barrier" and sc.graph != "radius":
-        far = [(i, j) for i, j in edges0 if mu[i, j] >= sc.r]
+        far = [(i, j) for i, j in edges0 if mu(i, j) >= sc.r]
         if far:
             i, j = far[0]
-            raise _err(src, "model.r", f"initial edge ({i}, {j}) has mu = {mu[i, j]:.4g} >= r = {sc.r}: "
+            raise _err(src, "model.r", f"initial edge ({i}, {j}) has mu = {mu(i, j):.4g} >= r = {sc.r}: "
                                        "the log-barrier potential is undefined there")
     d0 = None
     if d_raw is not None:
         if isinstance(d_raw, list):
             d0 = _floats(d_raw, src, "initial.d", len(edges0))
         else:
-            d0 = float(d_raw)
-            if not math.isfinite(d0):
-                raise _err(src, "initial.d", "must be finite")
+            d0 = _float(d_raw, src, "initial.d")
     return replace(sc, d0=d0)
 
 
@@ -435,7 +471,7 @@ def load_scenario(spec: str | Path) -> Scenario:
         if not path.is_file():
             known = ", ".join(BUILTIN_SCENARIOS)
             raise InputError(f"no such file or built-in scenario (built-ins: {known})", source=str(spec))
-        text = path.read_text()
+        text = read_text(path, what="scenario TOML file")
         src = str(path)
     try:
         data = tomllib.loads(text)
