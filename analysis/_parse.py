@@ -11,6 +11,7 @@ import ast
 import sympy as sp
 
 from flexflock_base.errors import InputError
+from flexflock_base.limits import LIMITS
 
 X, Y = sp.symbols("x y", real=True)
 
@@ -22,9 +23,15 @@ FUNCTIONS = {
     "atan": (sp.atan, 1),
 }
 NAMES = {"x": X, "y": Y, "pi": sp.pi}
-MAX_LENGTH = 2000
-MAX_NODES = 500
-MAX_INT_EXPONENT = 64  # keeps 9**9**9 from being expanded by sympy
+MAX_LENGTH = LIMITS.max_expr_chars
+MAX_NODES = LIMITS.max_expr_nodes
+MAX_DEPTH = LIMITS.max_expr_depth
+MAX_INT_EXPONENT = LIMITS.max_expr_power  # keeps 9**9**9 (and (x**12)**12**...) from being expanded
+MAX_CONSTANT = LIMITS.max_expr_constant
+MAX_DEGREE = LIMITS.max_expr_degree
+#: points of the plane where J, grad J and Hess J must be real and finite (a refusal names the point)
+PROBE = tuple((a, b) for a in (-3, -1, -0.5, 0, 0.5, 1, 3) for b in (-3, -1, -0.5, 0, 0.5, 1, 3)) + (
+    (10, 10), (-10, 10), (10, -10), (-10, -10))
 
 _BINOPS = {
     ast.Add: lambda a, b: a + b,
@@ -59,11 +66,77 @@ def parse_field_expr(text: str, *, source: str = "<field>") -> sp.Expr:
     n_nodes = sum(1 for _ in ast.walk(tree))
     if n_nodes > MAX_NODES:
         raise InputError(f"field expression has more than {MAX_NODES} syntax nodes", source=source)
+    depth = _depth(tree.body)
+    if depth > MAX_DEPTH:
+        raise InputError(f"field expression nested {depth} deep (limit {MAX_DEPTH})", source=source)
     expr = _build(tree.body, source)
     free = expr.free_symbols - {X, Y}
     if free:  # defensive: cannot happen with the whitelist above
         raise InputError(f"unexpected symbols {sorted(map(str, free))}", source=source)
+    check_real_field(expr, source=source)
     return expr
+
+
+def _depth(node: ast.AST) -> int:
+    """Depth of the syntax tree, without recursion (the tree may be deep)."""
+    best, stack = 0, [(node, 1)]
+    while stack:
+        n, d = stack.pop()
+        best = max(best, d)
+        stack.extend((c, d + 1) for c in ast.iter_child_nodes(n))
+    return best
+
+
+def degree_bound(expr: sp.Expr) -> float:
+    """An upper bound of the polynomial degree, treating each function call as its argument's degree.
+
+    Pow multiplies (base degree times |exponent|), Mul adds, Add takes the largest: ``((x**8 + 1)**8 + 1)**8``
+    has bound 512 although no single exponent exceeds 8.
+    """
+    if expr.is_Number or not expr.free_symbols:
+        return 0
+    if expr.is_Symbol:
+        return 1
+    if expr.is_Pow:
+        e = expr.exp
+        k = abs(float(e)) if e.is_Number else MAX_DEGREE + 1
+        return max(degree_bound(expr.base) * k, 1)
+    if expr.is_Mul:
+        return sum(degree_bound(a) for a in expr.args)
+    return max(degree_bound(a) for a in expr.args)
+
+
+def check_real_field(expr: sp.Expr, *, source: str = "<field>") -> None:
+    """Refuse a J that is not a real, finite, twice differentiable function on the plane.
+
+    Symbolic: no complex or infinite constants (``log(-1)``, ``x/0.0``), no power above the exponent limit
+    after sympy combines nested powers, no constant above the size limit. Numeric: J, grad J and Hess J are
+    real and finite in double precision at the points of :data:`PROBE` (a refusal names the point).
+    """
+    if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I):
+        raise InputError(f"field expression is not real-valued and finite ({sp.sstr(expr)[:60]})", source=source)
+    for pw in expr.atoms(sp.Pow):
+        e = pw.exp
+        if e.is_Number and abs(float(e)) > MAX_INT_EXPONENT:
+            raise InputError(f"power with exponent {e} exceeds {MAX_INT_EXPONENT}", source=source)
+    deg = degree_bound(expr)
+    if deg > MAX_DEGREE:
+        raise InputError(f"field expression has degree bound {deg} (limit {MAX_DEGREE}): its derivatives would "
+                         "not fit in memory", source=source)
+    for num in expr.atoms(sp.Number):
+        if abs(float(num)) > MAX_CONSTANT:
+            raise InputError(f"constant {float(num):.3g} exceeds the limit {MAX_CONSTANT:g}", source=source)
+    gx, gy = sp.diff(expr, X), sp.diff(expr, Y)
+    parts = {"J": expr, "dJ/dx": gx, "dJ/dy": gy, "d2J/dx2": sp.diff(gx, X), "d2J/dxdy": sp.diff(gx, Y),
+             "d2J/dy2": sp.diff(gy, Y)}
+    for a, b in PROBE:
+        for name, e in parts.items():
+            v = e.evalf(15, subs={X: a, Y: b}) if e.free_symbols else e.evalf(15)
+            re, im = v.as_real_imag()
+            ok = v.is_number and im == 0 and re.is_finite and abs(float(re)) < 1e300
+            if not ok:
+                raise InputError(f"{name} is not real and finite at (x, y) = ({a:g}, {b:g}): J must be a real, "
+                                 "twice differentiable function on the whole plane", source=source)
 
 
 def _build(node: ast.AST, source: str) -> sp.Expr:
@@ -75,6 +148,8 @@ def _build(node: ast.AST, source: str) -> sp.Expr:
             if v != v or v in (float("inf"), float("-inf")):
                 raise InputError("non-finite literal", source=source)
             return sp.Float(repr(v))
+        if abs(v) > MAX_CONSTANT:
+            raise InputError(f"integer literal exceeds the limit {MAX_CONSTANT:g}", source=source)
         return sp.Integer(v)
     if isinstance(node, ast.Name):
         if node.id in NAMES:

@@ -55,6 +55,9 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*a, **kw)
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
+    def error(self, message):  # one line naming the flag, exit 2 (argparse would print the usage first)
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
 
 def _on_sigterm(signum, frame):  # turn SIGTERM into SystemExit so staged outputs are removed on the way out
     raise SystemExit(128 + signum)

@@ -11,10 +11,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 
 from .atomic import write_json
+from .errors import InputError
+
+_NAMESPACE = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
 def cache_root() -> Path:
@@ -51,6 +55,7 @@ def key(*parts) -> str:
 
 def get(namespace: str, k: str):
     """The value stored under ``namespace/k``, or ``None`` (missing or corrupt)."""
+    _check_namespace(namespace)
     path = cache_root() / namespace / f"{k}.json"
     try:
         return json.loads(path.read_text())
@@ -59,6 +64,7 @@ def get(namespace: str, k: str):
 
 
 def put(namespace: str, k: str, value) -> None:
+    _check_namespace(namespace)
     write_json(cache_root() / namespace / f"{k}.json", value)
 
 
@@ -73,8 +79,16 @@ def info() -> dict:
     return {"root": str(root), "namespaces": spaces}
 
 
+def _check_namespace(namespace: str) -> None:
+    if not _NAMESPACE.fullmatch(namespace):
+        raise InputError(f"not a cache namespace name: {namespace!r} (letters, digits, '_' and '-')",
+                         field="namespace")
+
+
 def clear(namespace: str | None = None) -> int:
     """Remove one namespace (or the whole cache); returns the number of files removed."""
+    if namespace is not None:
+        _check_namespace(namespace)
     root = cache_root()
     target = root / namespace if namespace else root
     if not target.is_dir():

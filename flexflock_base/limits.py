@@ -36,12 +36,15 @@ class Limits:
     max_t_end: float = 1e7
     #: magnitude of any coordinate or parameter (beyond it the field's gradient overflows a double)
     max_abs_value: float = 1e12
-    #: field expressions: characters, tree depth, tree size, integer exponent, magnitude of a constant
-    max_expr_chars: int = 400
-    max_expr_depth: int = 24
-    max_expr_nodes: int = 200
-    max_expr_power: int = 12
-    max_expr_constant: float = 1e6
+    #: field expressions: characters, tree depth, tree size, exponent of a power, the degree bound of the
+    #: whole expression (product of the exponents along nested powers, sum over products), magnitude of a
+    #: constant
+    max_expr_chars: int = 1000
+    max_expr_depth: int = 32
+    max_expr_nodes: int = 300
+    max_expr_power: int = 64
+    max_expr_degree: int = 64
+    max_expr_constant: float = 1e9
     #: search budgets (simulations of a campaign, starts of a multistart search, seeds)
     max_budget: int = 1_000_000
     max_starts: int = 100_000
