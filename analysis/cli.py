@@ -6,6 +6,8 @@ import sys
 
 import sympy as sp
 
+from flexflock_base.errors import InputError
+
 from .checks import bound_checks, equation_verdicts
 from .model import build_model
 from .printed import EQUATIONS
@@ -29,7 +31,10 @@ def _latex_exprs(model) -> dict[str, str]:
 
 
 def run(args) -> int:
-    model = build_model(args.field, args.policy, args.potential)
+    try:
+        model = build_model(args.field, args.policy, args.potential)
+    except InputError as exc:  # the expression came from the command line: name the flag
+        raise InputError(exc.problem, source="command line", field="--field") from None
     progress = (lambda lab, pot: print(f"  checked {lab} [{pot}]", file=sys.stderr)) if sys.stderr.isatty() else None
     # equations checked only under Theorem 1's quadratic potential are shown whatever --potential says
     pots = {e.label: e.potentials for e in EQUATIONS}

@@ -36,10 +36,10 @@ def versions(packages=PACKAGES) -> dict:
 def git_revision() -> str:
     """Short hash of the checkout's HEAD (``-dirty`` when the tree has changes), or ``"unknown"``."""
     try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5, check=False,
                              cwd=_ROOT).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, timeout=5, cwd=_ROOT).stdout.strip()
+                               text=True, timeout=5, cwd=_ROOT, check=False).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return (rev + ("-dirty" if dirty else "")) if rev else "unknown"

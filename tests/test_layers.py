@@ -16,7 +16,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 LAYERS = ("flexflock_base", "analysis", "flexflock_ref", "proofs_numeric", "reports", "flexflock")
 RANK = {name: i for i, name in enumerate(LAYERS)}
-_MODULE_STRING = re.compile(r"^(%s)(\.[A-Za-z_]\w*)*$" % "|".join(LAYERS))
+_MODULE_STRING = re.compile(r"^(" + "|".join(LAYERS) + r")(\.[A-Za-z_]\w*)*$")
 
 
 def _module_name(path: Path) -> str:

@@ -1,0 +1,255 @@
+"""The bad-input corpus: malformed or extreme inputs for every subcommand, each with what its refusal must name.
+
+A :class:`Case` is data: the command line (``{d}`` stands for the case's scratch folder), the files to create
+there, and the strings the one-line message must contain (the file or flag, and the field). Every case must
+end with exit code 2, one line on stderr, no traceback and no file left behind. ``CASES`` is built by the
+generators below; ``tests/test_bad_input.py`` runs them (and adds Hypothesis-generated ones).
+"""
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass, field
+
+#: a valid small scenario (static complete graph of three agents) that the cases break one key at a time
+BASE = {
+    "scenario": {"name": "bad_input_base"},
+    "model": {"field": "cubic", "policy": "asp", "potential": "quadratic", "d_nom": 2.0, "lambda": 1.0,
+              "k_f": 1.0},
+    "graph": {"kind": "complete"},
+    "initial": {"x": [0.0, 3.0, 0.5], "y": [0.0, 0.5, 3.0], "theta": [0.0, 1.0, 2.0]},
+    "run": {"t_end": 1.0, "samples": 11},
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    id: str
+    category: str
+    argv: tuple
+    files: dict = field(default_factory=dict)  # name -> bytes
+    names: tuple = ()  # substrings the message must contain
+    timeout: float = 30.0
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(a) for a in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(a)}" for k, a in v.items()) + " }"
+    raise TypeError(type(v))
+
+
+def toml(d: dict, raw: dict | None = None) -> bytes:
+    """TOML text of ``d``; ``raw`` maps 'section.key' to literal TOML text (for values JSON cannot express)."""
+    raw = dict(raw or {})
+    lines = []
+    for sec, body in d.items():
+        lines.append(f"[{sec}]")
+        for k, v in body.items():
+            lit = raw.pop(f"{sec}.{k}", None)
+            lines.append(f"{k} = {lit if lit is not None else _toml_value(v)}")
+        for rk in [r for r in raw if r.startswith(sec + ".")]:
+            lines.append(f"{rk.split('.', 1)[1]} = {raw.pop(rk)}")
+        lines.append("")
+    for rk, lit in raw.items():  # sections not in d
+        sec, k = rk.split(".", 1)
+        lines += [f"[{sec}]", f"{k} = {lit}", ""]
+    return "\n".join(lines).encode()
+
+
+def _with(key: str, value=None, *, drop: bool = False) -> dict:
+    d = json.loads(json.dumps(BASE))
+    sec, k = key.split(".", 1)
+    if drop:
+        d[sec].pop(k, None)
+    else:
+        d.setdefault(sec, {})[k] = value
+    return d
+
+
+HUGE_INT = "1" + "0" * 400
+NUMBER_BAD = {"text": '"two"', "bool": "true", "list": "[1.0]", "table": "{ a = 1 }", "nan": "nan", "inf": "inf",
+              "minus_inf": "-inf", "negative": "-1.0", "zero": "0.0", "huge_int": HUGE_INT, "overflow": "1e400",
+              "huge": "1e300"}
+POSITIVE_KEYS = ("model.d_nom", "model.lambda", "model.k_f", "model.r", "run.t_end", "run.rtol", "run.atol",
+                 "run.collision_mu")
+TEXT_KEYS = {"model.field": '"no_such_field("', "model.policy": '"bogus"', "model.potential": '"bogus"',
+             "graph.kind": '"bogus"', "run.on_range_reached": '"bogus"', "run.method": '"rk99"',
+             "run.join_d": '"later"', "scenario.name": "3", "scenario.description": "[1]"}
+
+
+def scenario_cases(cmd=("simulate", "{d}/s.toml", "-o", "{d}/out.npz"), tag="simulate") -> list[Case]:
+    out = []
+
+    def add(cid, content: bytes, *names):
+        out.append(Case(f"{tag}/{cid}", "scenario", tuple(cmd), {"s.toml": content}, ("s.toml", *names)))
+
+    for key in POSITIVE_KEYS:
+        for vid, lit in NUMBER_BAD.items():
+            if key == "model.r" and vid in ("huge",):  # r = 1e300 is a legal (if useless) range: see limits
+                continue
+            add(f"{key}={vid}", toml(BASE, {key: lit}), key)
+    for vid, lit in {"text": '"many"', "float": "1.5", "zero": "0", "one": "1", "negative": "-5",
+                     "huge": "1000000000", "huge_int": HUGE_INT, "bool": "false"}.items():
+        add(f"run.samples={vid}", toml(BASE, {"run.samples": lit}), "run.samples")
+    for vid, lit in {"zero": "0.0", "one": "1.0", "negative": "-0.1", "nan": "nan", "text": '"x"'}.items():
+        add(f"run.join_margin={vid}", toml(BASE, {"run.join_margin": lit}), "run.join_margin")
+    for key, lit in TEXT_KEYS.items():
+        add(f"{key}=bad", toml(BASE, {key: lit}), key)
+        if key not in ("scenario.name", "run.join_d"):  # a number where text is expected (join_d takes one)
+            add(f"{key}=number", toml(BASE, {key: "12"}), key)
+    for vid, lit in {"nan": "nan", "inf": "inf", "huge_int": HUGE_INT}.items():
+        add(f"run.join_d={vid}", toml(BASE, {"run.join_d": lit}), "run.join_d")
+    # initial positions
+    arrays = {"empty": "[]", "one": "[1.0]", "text": '["a", 1.0, 2.0]', "nan": "[nan, 0.0, 1.0]",
+              "inf": "[inf, 0.0, 1.0]", "huge": "[1e300, 0.0, 1.0]", "huge_int": f"[{HUGE_INT}, 0, 1]",
+              "nested": "[[1.0], [2.0], [3.0]]", "short": "[0.0, 1.0]", "long": "[0.0, 1.0, 2.0, 3.0]",
+              "bool": "[true, false, true]", "scalar": "1.0", "table": "{ a = 1 }"}
+    for key in ("initial.x", "initial.y", "initial.theta"):
+        for vid, lit in arrays.items():
+            if key == "initial.x" and vid in ("short", "long"):
+                continue  # x sets N; y and theta must follow it
+            add(f"{key}={vid}", toml(BASE, {key: lit}), key)
+        add(f"{key}=missing", toml(_with(key, drop=True)), key)
+    add("initial.x=too_many_agents", toml(BASE, {"initial.x": "[" + ", ".join(["0.0"] * 10001) + "]"}), "initial.x")
+    add("initial=coinciding", toml(BASE, {"initial.x": "[0.0, 0.0, 1.0]", "initial.y": "[0.0, 0.0, 1.0]"}),
+        "initial", "coinciding")
+    for vid, lit in {"text": '"x"', "nan": "nan", "inf": "inf", "short": "[1.0]", "long": "[1.0, 2.0, 3.0, 4.0]",
+                     "list_nan": "[1.0, nan, 2.0]", "huge_int": HUGE_INT}.items():
+        add(f"initial.d={vid}", toml(BASE, {"initial.d": lit}), "initial.d")
+    # random initial state
+    rnd_base = {k: v for k, v in BASE["initial"].items() if k not in ("x", "y", "theta")}
+    for vid, spec, fld in [
+            ("missing_n", "{ seed = 1, box = [0.0, 5.0] }", "initial.random.n"),
+            ("n_one", "{ n = 1, seed = 1, box = [0.0, 5.0] }", "initial.random.n"),
+            ("n_huge", "{ n = 1000000000, seed = 1, box = [0.0, 5.0] }", "initial.random.n"),
+            ("n_float", "{ n = 3.5, seed = 1, box = [0.0, 5.0] }", "initial.random.n"),
+            ("seed_negative", "{ n = 3, seed = -1, box = [0.0, 5.0] }", "initial.random.seed"),
+            ("seed_huge", f"{{ n = 3, seed = {HUGE_INT}, box = [0.0, 5.0] }}", "initial.random.seed"),
+            ("box_empty", "{ n = 3, seed = 1, box = [5.0, 0.0] }", "initial.random.box"),
+            ("box_nan", "{ n = 3, seed = 1, box = [nan, 1.0] }", "initial.random.box"),
+            ("box_short", "{ n = 3, seed = 1, box = [1.0] }", "initial.random.box"),
+            ("extra_key", "{ n = 3, seed = 1, box = [0.0, 5.0], spread = 2 }", "initial.random.spread")]:
+        d = json.loads(json.dumps(BASE))
+        d["initial"] = dict(rnd_base)
+        add(f"initial.random={vid}", toml(d, {"initial.random": spec}), fld)
+    add("initial.random+x", toml(BASE, {"initial.random": "{ n = 3, seed = 1, box = [0.0, 5.0] }"}), "initial.")
+    # edge lists
+    d = json.loads(json.dumps(BASE))
+    d["graph"] = {"kind": "edges"}
+    for vid, lit in {"self_loop": "[[0, 0]]", "out_of_range": "[[0, 5]]", "negative": "[[-1, 1]]",
+                     "short": "[[0]]", "empty": "[]", "duplicate": "[[0, 1], [1, 0]]", "text": '[["a", 1]]',
+                     "float": "[[0.5, 1]]", "flat": "[0, 1]", "huge_int": f"[[0, {HUGE_INT}]]"}.items():
+        add(f"graph.edges={vid}", toml(d, {"graph.edges": lit}), "graph.edges")
+    add("graph.edges=missing", toml(d), "graph.edges")
+    add("graph.edges=not_edges_kind", toml(BASE, {"graph.edges": "[[0, 1]]"}), "graph.edges")
+    d = json.loads(json.dumps(BASE))
+    d["graph"] = {"kind": "radius"}
+    add("model.r=missing_radius", toml(d), "model.r")
+    d = json.loads(json.dumps(BASE))
+    d["model"]["potential"] = "log_barrier"
+    add("model.r=missing_barrier", toml(d), "model.r")
+    d["model"]["r"] = 1.0
+    add("model.r=edge_beyond_barrier", toml(d), "model.r")
+    # structure
+    add("section=unknown", toml(BASE, {"solver.kind": '"rk4"'}), "solver")
+    for sec in ("scenario", "model", "graph", "initial", "run"):
+        add(f"{sec}=unknown_key", toml(BASE, {f"{sec}.bogus_key": "1"}), f"{sec}.bogus_key")
+    add("model=not_a_table", b"model = 3\n", "model")
+    add("file=not_toml", b"[model\nfield = 'cubic'\n", "TOML")
+    add("file=duplicate_key", b"[model]\nd_nom = 1.0\nd_nom = 2.0\n", "TOML")
+    add("file=utf16", toml(BASE).decode().encode("utf-16"), "UTF")
+    add("file=stray_byte", toml(BASE).replace(b"cubic", b"cub\xffic"), "UTF-8")
+    add("file=nul", toml(BASE) + b"\x00\x00", "NUL")
+    add("file=binary", bytes(range(256)) * 4, "s.toml")
+    add("file=empty", b"", "initial.x")
+    return out
+
+
+#: field expressions that must be refused (model.field in a scenario and derive --field)
+FIELD_BAD = {
+    "import": "__import__('os').system('true')", "attribute": "x.__class__", "lambda": "(lambda: 1)()",
+    "subscript": "x[0]", "string": "'x'", "keyword_call": "exp(x=1)", "unknown_name": "x + z",
+    "unknown_call": "abs(x)", "arity": "exp(x, y)", "bitxor": "x^2", "compare": "x < y", "bool": "True * x",
+    "complex_literal": "1j * x", "syntax": "x +", "empty": "   ", "div_zero": "x/0.0", "div_zero_int": "x/0",
+    "log_zero": "log(0)*x", "log_negative": "log(-1)*x", "log_negative_mixed": "log(-1)*x - y**2",
+    "sqrt_negative": "sqrt(-1)*x", "sqrt_x": "sqrt(x)", "inverse_x": "1/x", "inverse_r": "1/(x**2 + y**2)",
+    "log_x": "log(x)", "half_power": "x**0.5", "tower": "9**9**9", "power_bomb": "2**64**2",
+    "nested_powers": "((((x**64)**64)**64)**64)", "degree_bomb": "((x**8 + 1)**8 + 1)**8 + y",
+    "overflow": "exp(exp(exp(x)))", "huge_constant": "1e300 * x**2", "huge_int": "1" + "0" * 400 + "*x",
+    "deep": "exp(" * 40 + "x" + ")" * 40, "parens": "(" * 200 + "x" + ")" * 200 + " + y / 0", "long": "+".join(["x"] * 600), "many_nodes": "+".join(["x*y"] * 200),
+    "nan_literal": "1e999 - 1e999 + x", "starred": "exp(*x)", "walrus": "(a := x)", "dict": "{x: y}",
+    "generator": "sum(x for x in y)", "conditional": "x if y else 1",
+}
+
+
+def field_cases() -> list[Case]:
+    out = []
+    for vid, text in FIELD_BAD.items():
+        out.append(Case(f"derive/field={vid}", "field", ("derive", "--field", text, "--format", "json"), {},
+                        ("--field",)))
+        out.append(Case(f"simulate/model.field={vid}", "field", ("simulate", "{d}/s.toml", "-o", "{d}/o.npz"),
+                        {"s.toml": toml(_with("model.field", text))}, ("s.toml", "model.field")))
+    return out
+
+
+def flag_cases() -> list[Case]:
+    out = []
+    sim = ("simulate", "paper_static_asp_cubic", "-o", "{d}/o.npz")
+    for flag, vals in {"--t-end": ["0", "-1", "nan", "inf", "1e300", "abc"],
+                       "--samples": ["0", "1", "-5", "1000000000", "abc", "2.5"],
+                       "--rtol": ["0", "-1e-3", "1", "nan", "inf", "1e300", "x"],
+                       "--atol": ["0", "-1e-3", "1", "nan", "inf", "x"]}.items():
+        for v in vals:
+            out.append(Case(f"simulate/{flag}={v}", "flag", (*sim, flag, v), {}, (flag,)))
+    out.append(Case("simulate/unknown_flag", "flag", (*sim, "--bogus"), {}, ("--bogus",)))
+    out.append(Case("simulate/missing_output", "flag", ("simulate", "paper_static_asp_cubic"), {}, ("-o",)))
+    out.append(Case("simulate/no_such_scenario", "flag", ("simulate", "{d}/nope.toml", "-o", "{d}/o.npz"), {},
+                    ("nope.toml",)))
+    out.append(Case("simulate/scenario_is_dir", "flag", ("simulate", "{d}", "-o", "{d}/o.npz"), {}, ("",)))
+    out.append(Case("scenarios/unknown", "flag", ("scenarios", "--toml", "no_such_scenario"), {},
+                    ("no_such_scenario",)))
+    out.append(Case("cache/traversal", "flag", ("cache", "--clear", "../.."), {}, ("namespace",)))
+    out.append(Case("cache/slash", "flag", ("cache", "--clear", "a/b"), {}, ("namespace",)))
+    out.append(Case("top/unknown_command", "flag", ("bogus",), {}, ("bogus",)))
+    return out
+
+
+def output_cases() -> list[Case]:
+    sim = ("simulate", "paper_static_asp_cubic")
+    return [
+        Case("simulate/-o=dir", "output", (*sim, "-o", "{d}/outdir"), {"outdir/keep": b""}, ("-o",)),
+        Case("simulate/-o=json", "output", (*sim, "-o", "{d}/x.json"), {}, ("-o", ".npz")),
+        Case("simulate/-o=no_suffix", "output", (*sim, "-o", "{d}/x"), {}, ("-o",)),
+        Case("simulate/-o=under_file", "output", (*sim, "-o", "{d}/f.txt/x.npz"), {"f.txt": b"x"}, ("-o",)),
+        Case("simulate/--csv=dir", "output", (*sim, "-o", "{d}/x.npz", "--csv", "{d}/outdir"), {"outdir/keep": b""},
+             ("--csv",)),
+        Case("simulate/--csv=meta", "output", (*sim, "-o", "{d}/x.npz", "--csv", "{d}/x.json"), {}, ("--csv",)),
+        Case("simulate/--csv=npz", "output", (*sim, "-o", "{d}/x.npz", "--csv", "{d}/x.npz"), {}, ("--csv",)),
+    ]
+
+
+def npz_bytes(members: dict[str, bytes], *, compress=zipfile.ZIP_STORED) -> bytes:
+    import io
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=compress) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+    return buf.getvalue()
+
+
+def all_cases() -> list[Case]:
+    cases = scenario_cases() + field_cases() + flag_cases() + output_cases()
+    ids = [c.id for c in cases]
+    assert len(ids) == len(set(ids)), "duplicate case ids"
+    return cases
+
+
+CASES = all_cases()
