@@ -11,43 +11,55 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Limits:
-    #: bytes of any text input (scenario TOML, state JSON, CSV trace) read from disk
+    """The bounds, one field each (documented in docs/limits.md, which a test keeps in sync)."""
+
+    #: bytes of a text input read from disk (scenario TOML, state JSON, CSV trace, ledger)
     max_text_bytes: int = 64 * 2**20
-    #: bytes of an NPZ trace on disk, and of all its members after decompression
+    #: bytes of an NPZ file on disk
     max_npz_bytes: int = 256 * 2**20
+    #: bytes of all members of an NPZ after decompression (a zip bomb is refused before inflating)
     max_npz_unpacked_bytes: int = 2 * 2**30
     #: members of an NPZ archive
     max_npz_members: int = 64
     #: nesting depth of a JSON document
     max_json_depth: int = 32
-    #: digits of an integer literal in any input (larger ones cannot be meant: they overflow a float)
+    #: digits of an integer literal in a JSON input (larger ones overflow a float: they cannot be meant)
     max_int_digits: int = 30
-    #: agents of a scenario (the simulator is benchmarked up to 10 000)
+    #: agents of a scenario (the largest benchmarked scale)
     max_agents: int = 10_000
-    #: output samples of a run, and output values (samples x states) of a run
+    #: output samples of a run
     max_samples: int = 1_000_000
+    #: stored values of a run: samples x (3 N + static edges), about 1.6 GB of doubles
     max_output_values: int = 200_000_000
-    #: tolerances of a run: a looser rtol/atol than this is not a reference computation
+    #: loosest relative tolerance of a run (looser is not a reference computation)
     max_rtol: float = 1e-2
+    #: tightest relative tolerance (below double precision CVODES cannot deliver it)
     min_rtol: float = 1e-15
+    #: loosest absolute tolerance of a run
     max_atol: float = 1e-2
+    #: tightest absolute tolerance (a positive double)
     min_atol: float = 1e-300
     #: simulated time of a run
     max_t_end: float = 1e7
-    #: magnitude of any coordinate or parameter (beyond it the field's gradient overflows a double)
+    #: magnitude of any coordinate, parameter or initial d (beyond it gradients overflow)
     max_abs_value: float = 1e12
-    #: field expressions: characters, tree depth, tree size, exponent of a power, the degree bound of the
-    #: whole expression (product of the exponents along nested powers, sum over products), magnitude of a
-    #: constant
+    #: characters of a field expression
     max_expr_chars: int = 1000
+    #: depth of a field expression's syntax tree
     max_expr_depth: int = 32
+    #: nodes of a field expression's syntax tree
     max_expr_nodes: int = 300
+    #: exponent of any power in a field expression, after sympy combines nested powers
     max_expr_power: int = 64
+    #: degree bound of a field expression (exponents multiply along nested powers, add over products)
     max_expr_degree: int = 64
+    #: magnitude of a constant in a field expression
     max_expr_constant: float = 1e9
-    #: search budgets (simulations of a campaign, starts of a multistart search, seeds)
+    #: simulations of a falsification campaign
     max_budget: int = 1_000_000
+    #: starts of a multistart search (feasibility, stationary points)
     max_starts: int = 100_000
+    #: a seed (numpy's generators take non-negative integers)
     max_seed: int = 2**63 - 1
 
 

@@ -126,3 +126,13 @@ def test_harness_catches_a_leftover(tmp_path, monkeypatch):
     monkeypatch.setattr(mod, "run", leave_file)
     with pytest.raises(AssertionError, match="left behind"):
         assert_refused(Case("planted", "flag", ("scenarios",), {}, ("x",)), tmp_path)
+
+
+def test_limits_are_documented():
+    """docs/limits.md lists every field of flexflock_base.limits.Limits with its current value."""
+    import dataclasses
+
+    from flexflock_base.limits import LIMITS, Limits
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "limits.md").read_text()
+    for f in dataclasses.fields(Limits):
+        assert f"| `{f.name}` | {getattr(LIMITS, f.name)!r} |" in doc, f"docs/limits.md: {f.name} missing or stale"
