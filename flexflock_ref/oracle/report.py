@@ -1,0 +1,141 @@
+"""Results of ``flexflock check``: tolerances, divergence, diagnosis, invariants, the report and its text."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+REPORT_FORMAT = "flexflock-check"
+REPORT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class CheckTolerances:
+    """Tolerances of ``flexflock check`` (all dimensionless; see the module docstring).
+
+    Attributes
+    ----------
+    rtol, atol : float
+        Comparison: |found - expected| <= S_q (atol + rtol).
+    ref_rtol, ref_atol : float
+        Integrator tolerances of the reference re-simulation (far below the comparison's).
+    explain_ratio : float
+        A candidate mistake is named when its median one-step residual is below ``explain_ratio``
+        times the reference equations' residual.
+    step_rtol : float
+        A median one-step residual below this counts as "the equations explain the trace": integrating
+        the equations over one sample interval from the trace's state lands within this fraction of
+        the interval's step length of the trace's next sample.
+    diagnosis_intervals : int
+        Sample intervals used by the diagnosis (evenly spread over the trace).
+    carry_intervals : int
+        Without d columns the diagnosis carries d from interval to interval, over at most this many
+        first intervals.
+    invariant_factor : float
+        Kinematic / rate invariants fail when their violation exceeds this multiple of the same
+        quantity on the reference trajectory (plus ``atol`` in the scenario's units).
+    """
+
+    rtol: float = 1e-4
+    atol: float = 1e-5
+    ref_rtol: float = 1e-10
+    ref_atol: float = 1e-12
+    explain_ratio: float = 0.2
+    step_rtol: float = 1e-3
+    diagnosis_intervals: int = 20
+    carry_intervals: int = 200
+    invariant_factor: float = 10.0
+
+
+#: the defaults of ``flexflock check``
+DEFAULT_TOLERANCES = CheckTolerances()
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """The first sample where the trace leaves the tolerance band."""
+
+    index: int
+    t: float
+    kind: str        #: "agent" or "edge"
+    where: str       #: "agent 2" / "edge (0, 3)"
+    quantity: str    #: "x", "y", "theta", "d"
+    column: str      #: CSV column name
+    expected: float
+    found: float
+    error: float
+    tolerance: float
+
+
+@dataclass(frozen=True)
+class Candidate:
+    name: str
+    description: str
+    residual: float
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    best: str
+    message: str
+    candidates: tuple
+    noise_floor: float
+    details: tuple = ()
+
+
+@dataclass(frozen=True)
+class Invariant:
+    name: str
+    status: str      #: "pass", "fail" or "not_applicable"
+    detail: str
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    trace: str
+    scenario: str
+    n: int
+    n_samples: int
+    t_range: tuple
+    matches: bool
+    tolerances: CheckTolerances
+    first_divergence: Divergence | None
+    max_errors: dict
+    diagnosis: Diagnosis | None
+    invariants: tuple
+    reference_status: str
+    notes: tuple = field(default=())
+
+    def to_json(self) -> dict:
+        def dc(o):
+            return None if o is None else {k: getattr(o, k) for k in o.__dataclass_fields__}
+        diag = dc(self.diagnosis)
+        if diag is not None:
+            diag["candidates"] = [dc(c) for c in self.diagnosis.candidates]
+            diag["details"] = list(self.diagnosis.details)
+        return {"format": REPORT_FORMAT, "version": REPORT_VERSION, "trace": self.trace,
+                "scenario": self.scenario, "n": self.n, "n_samples": self.n_samples,
+                "t_range": list(self.t_range), "verdict": "match" if self.matches else "mismatch",
+                "tolerances": dc(self.tolerances), "first_divergence": dc(self.first_divergence),
+                "max_errors": self.max_errors, "diagnosis": diag,
+                "invariants": [dc(i) for i in self.invariants], "reference_status": self.reference_status,
+                "notes": list(self.notes)}
+
+    def lines(self) -> list[str]:
+        out = [(f"trace {self.trace} vs scenario {self.scenario!r}: N = {self.n}, {self.n_samples} samples, "
+               f"t in [{self.t_range[0]:g}, {self.t_range[1]:g}]")]
+        tol = self.tolerances
+        if self.matches:
+            out.append(f"comparison: MATCH (rtol {tol.rtol:g}, atol {tol.atol:g}; largest error/tolerance "
+                       f"{max(v['ratio'] for v in self.max_errors.values()):.3g})")
+        else:
+            d = self.first_divergence
+            out.append(f"comparison: MISMATCH, first divergence at t = {d.t:.6g} (sample {d.index}): "
+                       f"{d.where} {d.quantity} (column {d.column}): expected {d.expected:.10g}, found "
+                       f"{d.found:.10g} (error {d.error:.3g} > tolerance {d.tolerance:.3g})")
+        if self.diagnosis is not None:
+            out.append(f"diagnosis: {self.diagnosis.message}")
+            out.extend(f"  {line}" for line in self.diagnosis.details)
+        out.append("invariants of the trace itself:")
+        out.extend(f"  {i.name}: {i.status.upper()} ({i.detail})" for i in self.invariants)
+        out.extend(f"note: {n}" for n in self.notes)
+        return out
+
