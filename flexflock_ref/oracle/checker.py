@@ -22,8 +22,11 @@ Three independent parts, reported separately:
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 from .compare import Reference, compare, first_divergence, reference_at, wrap_angle
 from .diagnosis import DETAILS, diagnose, one_step
+from .fixedstep import fixed_step_check, scheme_hint
 from .invariants import INVARIANTS, invariants
 from .pointoracle import ScenarioView
 from .report import (
@@ -44,14 +47,40 @@ __all__ = ["DETAILS", "INVARIANTS", "REPORT_FORMAT", "REPORT_VERSION", "Candidat
            "invariants", "one_step", "reference_at", "wrap_angle"]
 
 
-def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANCES) -> CheckReport:
-    """Compare, diagnose (only when the comparison fails) and check the invariants."""
+def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANCES, scheme: str | None = None,
+          dt: float | None = None) -> CheckReport:
+    """Compare, diagnose (only when the comparison fails) and check the invariants.
+
+    With ``scheme`` the trace is also replayed under the fixed-step maps (:mod:`.fixedstep`), whose
+    outcome is the verdict; the continuous comparison is then reported for information.
+    """
     notes = []
     ref = reference_at(view, tr.t, tol)
     if len(ref.t) < tr.n_samples:
         notes.append(f"the reference stopped at t = {ref.t[-1]:g} ({ref.status}); later samples not compared")
     first, maxes = compare(view, tr, ref, tol)
-    diag = diagnose(view, tr, ref, tol) if first is not None else None
+    fs = diag = None
+    if scheme is not None:
+        fs = fixed_step_check(view, tr, ref, scheme, dt, tol)
+        notes.append(f"under --scheme the verdict is the fixed-step replay's; the comparison with the continuous "
+                     f"reference (rtol {tol.rtol:g}, atol {tol.atol:g}) is for information")
+    elif first is not None:
+        diag = _with_scheme_hint(view, tr, diagnose(view, tr, ref, tol), tol)
     return CheckReport(tr.source, view.name, view.n, tr.n_samples, (float(tr.t[0]), float(tr.t[-1])),
                        first is None, tol, first, maxes, diag, invariants(view, tr, ref, tol),
-                       ref.status, tuple(notes))
+                       ref.status, tuple(notes), fs)
+
+
+def _with_scheme_hint(view: ScenarioView, tr: Trace, diag: Diagnosis, tol: CheckTolerances) -> Diagnosis:
+    """When no mistake explains the trace, try the reference's fixed-step maps (see :func:`.fixedstep.scheme_hint`)."""
+    if diag.best not in ("none", "reference"):
+        return diag
+    exact = {c.name: c.residual for c in diag.candidates}.get("reference")
+    if exact is None:
+        return diag
+    hint = scheme_hint(view, tr, exact, tol)
+    if hint is None:
+        return diag
+    if diag.best == "reference":
+        return replace(diag, details=(*diag.details, hint))
+    return replace(diag, best="reference", message=hint, details=(diag.message, *diag.details))

@@ -72,7 +72,7 @@ def _step_errors(orc: PointOracle, path: Path, intervals, mutation: str, L: floa
     return out
 
 
-def _distinguishable(orc: PointOracle, tr: Trace, cands_from) -> dict:
+def distinguishable(orc: PointOracle, cands_from) -> dict:
     """Candidates whose vector field differs from the reference's at the trace's first state (with
     lambda = 1, say, a missing lambda changes nothing and the candidate is dropped)."""
     view = orc.scenario
@@ -109,7 +109,7 @@ def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances
     full_d = has_full_d(path)
     if not full_d:  # d is carried along by each candidate's own dynamics, over the first intervals
         iv = np.arange(min(tr.n_samples - 1, tol.carry_intervals))
-    cands = _distinguishable(orc, tr, cands_from=MUTATIONS)
+    cands = distinguishable(orc, MUTATIONS)
     for name in list(cands):
         errs = _step_errors(orc, path, iv, name, L, tol.atol, carry_d=not full_d)
         cands[name] = Candidate(name, MUTATIONS[name].description, float(np.median(errs))) if errs else None

@@ -34,7 +34,7 @@ __all__ = [
     "gradients_of",
     "load_view",
     "random_states",
-    "read_state",
+    "read_state", "rhs_function_of",
     "state_from_dict",
     "values_to_json",
     "view_of",
@@ -79,7 +79,9 @@ def _degrees(n: int, edges: tuple) -> np.ndarray:
 
 
 @lru_cache(maxsize=512)
-def _rhs_function(model: Model, n: int, edges: tuple, mutation: str) -> ca.Function | None:
+def rhs_function_of(model: Model, n: int, edges: tuple, mutation: str) -> ca.Function | None:
+    """Closed-loop vector field ``f(z, p)`` of ``model`` with ``n`` agents on ``edges`` under ``mutation``
+    (None: the mistake cannot show for this model)."""
     mut = MUTATIONS[mutation]
     mmodel = mut.model(model)
     if mmodel is None:
@@ -98,7 +100,7 @@ STEP_RTOL, STEP_ATOL, STEP_MAX_STEPS = 1e-8, 1e-10, 2000
 
 @lru_cache(maxsize=256)
 def _step_function(model: Model, n: int, edges: tuple, mutation: str) -> ca.Function | None:
-    fn = _rhs_function(model, n, edges, mutation)
+    fn = rhs_function_of(model, n, edges, mutation)
     if fn is None:
         return None
     z, p, dt = ca.SX.sym("z", fn.size1_in(0)), ca.SX.sym("p", 4), ca.SX.sym("dt")
@@ -148,7 +150,7 @@ class PointOracle:
 
     def rhs_function(self, edges: tuple, mutation: str = "reference") -> ca.Function | None:
         """Closed-loop vector field ``f(z, p)`` on ``edges`` under ``mutation`` (None: not applicable)."""
-        return _rhs_function(self.scenario.model, self.scenario.n, tuple(edges), mutation)
+        return rhs_function_of(self.scenario.model, self.scenario.n, tuple(edges), mutation)
 
     def step_function(self, edges: tuple, mutation: str = "reference") -> ca.Function | None:
         """CVODES flow over one interval: ``F(x0=z0, p=[p, dt])["xf"]`` = z(t0 + dt) on fixed ``edges``."""

@@ -32,6 +32,15 @@ class CheckTolerances:
     invariant_factor : float
         Kinematic / rate invariants fail when their violation exceeds this multiple of the same
         quantity on the reference trajectory (plus ``atol`` in the scenario's units).
+    replay_tol : float
+        Fixed-step replay (``--scheme``): the map from sample k must land on sample k+1 within this
+        fraction of each quantity's scale (floating-point agreement: a different summation order or
+        a CSV with shortest round-trip decimals stays ~1e-15; 6 printed digits do not).
+    grid_rtol : float
+        Sample intervals equal (or whole multiples of ``--dt``) to within this fraction of max(1, |t|).
+    scheme_hint_ratio : float
+        Without ``--scheme``: a fixed-step map of the reference is suggested when its median one-step
+        residual is below this fraction of the exact flow's (CVODES) residual on the trace.
     """
 
     rtol: float = 1e-4
@@ -43,6 +52,9 @@ class CheckTolerances:
     diagnosis_intervals: int = 20
     carry_intervals: int = 200
     invariant_factor: float = 10.0
+    replay_tol: float = 1e-9
+    grid_rtol: float = 1e-9
+    scheme_hint_ratio: float = 0.5
 
 
 #: the defaults of ``flexflock check``
@@ -103,6 +115,17 @@ class CheckReport:
     invariants: tuple
     reference_status: str
     notes: tuple = field(default=())
+    #: ``--scheme``: the fixed-step verdict (a :class:`.fixedstep.FixedStepResult`), which decides the exit code
+    fixed_step: object | None = None
+    #: ``--advise-dt``: step-size advice per scheme (:class:`.advise.DtAdvice`)
+    advice: tuple = field(default=())
+
+    @property
+    def exit_code(self) -> int:
+        """0 match, 1 mismatch; under ``--scheme`` the fixed-step outcome's (0, 3 or 1)."""
+        if self.fixed_step is not None:
+            return self.fixed_step.exit_code
+        return 0 if self.matches else 1
 
     def to_json(self) -> dict:
         def dc(o):
@@ -117,12 +140,19 @@ class CheckReport:
                 "tolerances": dc(self.tolerances), "first_divergence": dc(self.first_divergence),
                 "max_errors": self.max_errors, "diagnosis": diag,
                 "invariants": [dc(i) for i in self.invariants], "reference_status": self.reference_status,
-                "notes": list(self.notes)}
+                "notes": list(self.notes),
+                "fixed_step": None if self.fixed_step is None else self.fixed_step.to_json(),
+                "advice": [a.to_json() for a in self.advice], "exit_code": self.exit_code}
 
     def lines(self) -> list[str]:
         out = [(f"trace {self.trace} vs scenario {self.scenario!r}: N = {self.n}, {self.n_samples} samples, "
                f"t in [{self.t_range[0]:g}, {self.t_range[1]:g}]")]
         tol = self.tolerances
+        fs = self.fixed_step
+        if fs is not None:
+            out.append(f"verdict: {fs.verdict}")
+            if fs.continuous is not None:
+                out.append(f"  {fs.continuous.line(fs.scheme)}")
         if self.matches:
             out.append(f"comparison: MATCH (rtol {tol.rtol:g}, atol {tol.atol:g}; largest error/tolerance "
                        f"{max(v['ratio'] for v in self.max_errors.values()):.3g})")
@@ -137,5 +167,6 @@ class CheckReport:
         out.append("invariants of the trace itself:")
         out.extend(f"  {i.name}: {i.status.upper()} ({i.detail})" for i in self.invariants)
         out.extend(f"note: {n}" for n in self.notes)
+        out.extend(f"step-size advice: {a.line()}" for a in self.advice)
         return out
 

@@ -1,0 +1,159 @@
+"""Fixed-step replay: is a trace the reference's (or a known mistake's) discrete map of a scheme?
+
+From each sample k of the trace the discrete map of the scheme (:mod:`.schemes`, composed from the
+generated right-hand side) is applied ``m_k`` times with step ``dt`` (``m_k`` = sample interval / dt,
+an integer), and the result is compared with the trace's sample k+1 at floating-point tolerance
+(``CheckTolerances.replay_tol`` of each quantity's scale). The graph of a step is the simulator's
+switching rule (:mod:`.graphpath`) applied at the start of the step, held over the step (as robot
+code recomputes its neighbours once per control period). Internal states the trace lacks (d without
+``d`` columns) are carried by the replay itself, from the scenario's d(t0); a pair that joins starts
+at ``join_d``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexflock_base.errors import InputError
+
+from .compare import Samples, first_divergence, wrap_angle
+from .graphpath import Path, has_full_d
+from .report import CheckTolerances, Divergence
+from .stepping import advance
+from .trace import Trace
+from .view import ScenarioView
+
+
+@dataclass(frozen=True)
+class StepGrid:
+    """The fixed-step grid behind a trace's samples.
+
+    Attributes
+    ----------
+    dt : float
+        The scheme's step.
+    substeps : ndarray (T-1,) int
+        Steps of ``dt`` between sample k and k+1.
+    detected : bool
+        ``dt`` was read off the trace's uniform time grid (not given).
+    """
+
+    dt: float
+    substeps: np.ndarray
+    detected: bool
+
+    @property
+    def uniform(self) -> bool:
+        return bool(np.all(self.substeps == self.substeps[0]))
+
+
+def step_grid(tr: Trace, dt: float | None, tol: CheckTolerances) -> StepGrid:
+    """The step grid of ``tr``: ``dt`` given (every interval a whole number of steps) or detected.
+
+    Raises
+    ------
+    InputError
+        A non-uniform grid without ``dt``, or an interval that is not a whole number of steps.
+    """
+    t = np.asarray(tr.t, dtype=float)
+    h = np.diff(t)
+    slack = tol.grid_rtol * max(1.0, float(np.max(np.abs(t))))
+    if dt is None:
+        h0 = float(t[-1] - t[0]) / (len(t) - 1)
+        bad = np.abs(h - h0) > slack
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise InputError(f"sample times are not uniform (interval {k} is {h[k]!r}, the mean is {h0!r}); a "
+                             f"fixed-step scheme needs a uniform time grid, or --dt dividing every interval",
+                             source=tr.source, field="column t")
+        return StepGrid(h0, np.ones(len(h), dtype=int), True)
+    m = np.rint(h / dt).astype(int)
+    bad = (m < 1) | (np.abs(h - m * dt) > slack)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise InputError(f"interval {k} ({h[k]!r}) is not a whole number of steps dt = {dt!r}", source=tr.source,
+                         field="column t")
+    return StepGrid(float(dt), m, False)
+
+
+@dataclass(frozen=True)
+class Replay:
+    """One candidate's fixed-step replay of a trace.
+
+    Attributes
+    ----------
+    mutation : str
+        "reference" or a name of :data:`.mutations.MUTATIONS`.
+    divergence : Divergence or None
+        First sample k+1 where the map from sample k misses the trace beyond ``replay_tol``.
+    max_errors : dict
+        Per quantity: largest error, its tolerance and their ratio.
+    residual : float
+        Median one-step miss relative to the step length (positions / L, angles / pi): ranks the
+        candidates when none is the trace's map.
+    """
+
+    mutation: str
+    divergence: Divergence | None
+    max_errors: dict
+    residual: float
+
+    @property
+    def matches(self) -> bool:
+        return self.divergence is None
+
+    @property
+    def worst_ratio(self) -> float:
+        return max((v["ratio"] for v in self.max_errors.values()), default=0.0)
+
+
+def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: str, mutation: str,
+           tol: CheckTolerances) -> Replay | None:
+    """Apply the (mistaken) discrete map from every sample and compare with the next (None: not applicable).
+
+    Parameters
+    ----------
+    path : Path
+        The trace in the pair layout, with its graph over time (:func:`.graphpath.trace_path`).
+    """
+    T = tr.n_samples
+    full_d = has_full_d(path)
+    px, py, pth = tr.x.copy(), tr.y.copy(), tr.theta.copy()
+    pd = np.full((T, len(view.pairs)), np.nan)
+    pd[0] = path.d[0] if full_d else np.where(path.masks[0], view.d0, np.nan)
+    carried = view.d0.copy()
+    with np.errstate(all="ignore"):  # a mistaken map may blow up: the comparison then fails
+        for k in range(T - 1):
+            if full_d:
+                d_k = np.where(path.masks[k], path.d[k], np.nan)
+            else:  # d carried by the replay; a pair joining at sample k starts at join_d
+                if k > 0:
+                    carried = np.where(path.masks[k] & ~path.masks[k - 1], view.join_d, carried)
+                d_k = carried
+            out = advance(view, mutation, scheme, grid.dt, tr.x[k], tr.y[k], tr.theta[k], d_k, path.masks[k],
+                           int(grid.substeps[k]))
+            if out is None:
+                return None
+            px[k + 1], py[k + 1], pth[k + 1], dk1, act = out
+            carried = dk1
+            pd[k + 1] = np.where(act, dk1, np.nan)
+    d_cols = [view.pairs.index(e) for e in tr.d_edges]
+    found = Samples(tr.t, tr.x, tr.y, tr.theta, tr.d)
+    expected = Samples(tr.t, px, py, pth, pd[:, d_cols] if tr.d is not None else None)
+    div, maxes = first_divergence(view, found, expected, tr.d_edges, tol.replay_tol, rows=np.arange(1, T))
+    return Replay(mutation, div, maxes, _median_residual(view, tr, px, py, pth, tol))
+
+
+def _median_residual(view: ScenarioView, tr: Trace, px, py, pth, tol: CheckTolerances) -> float:
+    """Median over intervals of |predicted - trace| / |trace step| (positions / L, angles / pi)."""
+    L = view.length_scale
+    step = np.concatenate([np.diff(tr.x, axis=0) / L, np.diff(tr.y, axis=0) / L,
+                           wrap_angle(np.diff(tr.theta, axis=0)) / np.pi], axis=1)
+    miss = np.concatenate([(px[1:] - tr.x[1:]) / L, (py[1:] - tr.y[1:]) / L,
+                           wrap_angle(pth[1:] - tr.theta[1:]) / np.pi], axis=1)
+    with np.errstate(all="ignore"):
+        r = np.linalg.norm(miss, axis=1) / (np.linalg.norm(step, axis=1) + tol.atol)
+    r = np.where(np.isfinite(r), r, math.inf)
+    return float(np.median(r)) if r.size else math.inf

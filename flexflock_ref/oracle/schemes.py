@@ -1,0 +1,108 @@
+"""Fixed-step schemes and the reference's discrete map under each of them.
+
+Robot code runs the controller at a fixed rate, with forward Euler (the Robotarium steps at 0.033 s)
+or a Runge-Kutta method. The discrete map of a scheme is composed here, symbolically in CasADi, from
+the closed loop's generated right-hand side (:func:`analysis.system.build_system`, or a mistake's
+variant of it from :mod:`.pointoracle`): the equations are not written again, only the scheme's
+Butcher tableau is data. ``rk4`` agrees with CasADi's own ``simpleRK`` (tested).
+
+    k_s = f(z + dt sum_{q<s} a_sq k_q, p),   z_next = z + dt sum_s b_s k_s
+
+A *step function* is ``F(z, p, dt) -> z_next`` on one fixed graph; :func:`step_function` caches one
+per (model, N, edges, mistake, scheme).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+
+from analysis.model import Model
+from flexflock_base.errors import InvalidArgument
+
+from .pointoracle import rhs_function_of
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """An explicit Runge-Kutta scheme (Butcher tableau).
+
+    Attributes
+    ----------
+    name, description : str
+    order : int
+        Global order of accuracy: the distance from the continuous solution scales like dt^order.
+    a : tuple of tuple of float
+        Strictly lower-triangular stage coefficients (row s has s entries).
+    b : tuple of float
+        Weights of the stages.
+    """
+
+    name: str
+    description: str
+    order: int
+    a: tuple
+    b: tuple
+
+    @property
+    def stages(self) -> int:
+        return len(self.b)
+
+
+SCHEMES: dict[str, Scheme] = {s.name: s for s in (
+    Scheme("euler", "forward Euler: z + dt f(z)", 1, ((),), (1.0,)),
+    Scheme("midpoint", "explicit midpoint: z + dt f(z + dt/2 f(z))", 2, ((), (0.5,)), (0.0, 1.0)),
+    Scheme("heun", "Heun (explicit trapezoid): z + dt/2 (f(z) + f(z + dt f(z)))", 2, ((), (1.0,)), (0.5, 0.5)),
+    Scheme("rk4", "classical Runge-Kutta of order 4", 4, ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
+           (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
+)}
+
+
+def get_scheme(name: str) -> Scheme:
+    """The scheme called ``name`` (InvalidArgument naming the known ones otherwise)."""
+    if name not in SCHEMES:
+        raise InvalidArgument(f"unknown scheme {name!r} (known: {', '.join(SCHEMES)})")
+    return SCHEMES[name]
+
+
+def discrete_map(rhs: ca.Function, scheme: Scheme, name: str = "step") -> ca.Function:
+    """``F(z, p, dt) -> z_next``: one step of ``scheme`` on the vector field ``rhs(z, p)``.
+
+    Parameters
+    ----------
+    rhs : casadi.Function
+        (z (nz,), p (np,)) -> f (nz,).
+    """
+    z, p, dt = ca.SX.sym("z", rhs.size1_in(0)), ca.SX.sym("p", rhs.size1_in(1)), ca.SX.sym("dt")
+    ks = []
+    for row in scheme.a:
+        arg = z
+        for coef, k in zip(row, ks):
+            if coef:
+                arg = arg + dt * coef * k
+        ks.append(rhs(arg, p))
+    incr = 0
+    for coef, k in zip(scheme.b, ks):
+        if coef:
+            incr = incr + coef * k
+    return ca.Function(name, [z, p, dt], [z + dt * incr], ["z", "p", "dt"], ["z_next"])
+
+
+@lru_cache(maxsize=512)
+def step_function(model: Model, n: int, edges: tuple, mutation: str, scheme: str) -> ca.Function | None:
+    """The discrete map of ``scheme`` for the closed loop on ``edges`` under ``mutation`` (None: the
+    mistake cannot show for this model)."""
+    rhs = rhs_function_of(model, n, tuple(edges), mutation)
+    if rhs is None:
+        return None
+    return discrete_map(rhs, get_scheme(scheme), f"{scheme}_{mutation}")
+
+
+@lru_cache(maxsize=128)
+def rollout_function(model: Model, n: int, edges: tuple, scheme: str, substeps: int, steps: int) -> ca.Function:
+    """``R(z0, p, dt) -> Z (nz, steps)``: ``steps`` outputs, each after ``substeps`` steps of the reference
+    map on a fixed graph (CasADi ``mapaccum``: one call for the whole rollout)."""
+    F = step_function(model, n, tuple(edges), "reference", scheme)
+    block = F if substeps == 1 else F.fold(substeps)  # fold: the last of ``substeps`` accumulated steps
+    return block.mapaccum("rollout", steps, [0], [0])
