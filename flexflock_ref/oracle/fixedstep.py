@@ -147,9 +147,12 @@ def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str,
         return FixedStepResult(scheme, grid.dt, grid.detected, sub, "known_mistake", best, verdict,
                                ref_rep.divergence, ref_rep.worst_ratio, cands, None)
     close = cands[0]
+    other = next((s for s in SCHEMES if s != scheme and replay(view, tr, path, grid, s, "reference", tol).matches),
+                 None)  # the right equations under another scheme: say so
+    tail = "" if other is None else f"; the reference's {other} map at the same dt does (--scheme {other})"
     verdict = (f"MISMATCH: neither the reference's nor a known mistake's {scheme} map at {dtt} reproduces the "
                f"trace; first divergence from the reference's map at {_divergence_text(ref_rep.divergence)}; "
-               f"closest: {close.name} (median one-step residual {close.residual:.3g})")
+               f"closest: {close.name} (median one-step residual {close.residual:.3g}){tail}")
     return FixedStepResult(scheme, grid.dt, grid.detected, sub, "neither", None, verdict, ref_rep.divergence,
                            ref_rep.worst_ratio, cands, None)
 

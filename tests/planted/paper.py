@@ -116,6 +116,34 @@ class PaperFlock:
             raise RuntimeError(sol.message)
         return sol.t, sol.y.T
 
+    # ---- a robot's fixed-rate loop (as on a Robotarium robot: one control update per period) -------
+    def step(self, z, dt, scheme):
+        """One period of the controller integrated by the robot's fixed-step scheme."""
+        def f(zz):
+            return self.rhs(0.0, zz)
+        if scheme == "euler":
+            return z + dt * f(z)
+        if scheme == "rk4":
+            k1 = f(z)
+            k2 = f(z + dt / 2 * k1)
+            k3 = f(z + dt / 2 * k2)
+            k4 = f(z + dt * k3)
+            return z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        raise ValueError(scheme)
+
+    def simulate_fixed(self, scheme, dt, t_end=None, log_every=1):
+        """Fixed-step run: samples every ``log_every`` periods; times are k dt (k an integer)."""
+        t_end = self.t_end if t_end is None else t_end
+        steps = round(t_end / dt)
+        z = np.concatenate([self.x0, self.y0, self.th0, self.d0])
+        t, Z = [0.0], [z]
+        for k in range(1, steps + 1):
+            z = self.step(z, dt, scheme)
+            if k % log_every == 0:
+                t.append(k * dt)
+                Z.append(z)
+        return np.array(t), np.array(Z)
+
     def write_csv(self, path, t, Z, with_d=True):
         n = self.n
         cols = ["t"] + [f"{q}_{i}" for q in ("x", "y", "theta") for i in range(n)]

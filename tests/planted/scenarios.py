@@ -71,6 +71,32 @@ samples = 11
 """
 
 
+#: N = 4, complete graph, quadratic field, ASP (lambda = 0.5) for fixed-step robot code: every planted
+#: implementation stays bounded with Euler and RK4 at dt = 0.033 over the horizon (on the cubic field
+#: the missing 1/N_i makes Euler at 0.033 blow up within 7 steps)
+ROBOT_N4 = """
+[scenario]
+name = "planted_robot_n4"
+[model]
+field = "quadratic"
+policy = "asp"
+potential = "quadratic"
+d_nom = 2.0
+lambda = 0.5
+k_f = 1.0
+[graph]
+kind = "complete"
+[initial]
+x = [0.0, 1.0, 2.0, 0.5]
+y = [0.0, 1.0, -1.0, 2.0]
+theta = [0.0, 0.5, 1.0, -1.0]
+d = 2.5
+[run]
+t_end = 0.99
+samples = 100
+"""
+
+
 def write(directory, text: str, name: str) -> Path:
     path = Path(directory) / f"{name}.toml"
     path.write_text(text)
