@@ -84,3 +84,41 @@ def test_golden_trajectories_pass_the_checker(suite, name):
             rc = main(["check", str(suite / "trajectories" / f"{name}.{ext}"),
                        "--scenario", str(suite / "scenarios" / f"{name}.toml")])
         assert rc == 0, (name, ext)
+
+
+def test_fixed_step_vectors_agree_with_an_independent_implementation(suite):
+    """One Euler / RK4 step of the planted numpy implementation (its own stepping) matches z_next."""
+    worst, count, nulls = 0.0, 0, 0
+    for path in sorted((suite / "steps").glob("*.json")):
+        data = json.loads(path.read_text())
+        toml = suite / "scenarios" / f"{data['scenario']}.toml"
+        assert set(data["schemes"]) == set(SETTINGS.step_schemes)
+        for rec in data["steps"]:
+            if rec["z_next"] is None:   # the step leaves the barrier's domain: the planted code gives nan too
+                nulls += 1
+                continue
+            sim = PaperFlock(toml, edges=[tuple(e) for e in rec["state"]["edges"]])
+            want = np.array(rec["z_next"])
+            got = sim.step(np.array(rec["z"]), rec["dt"], rec["scheme"])
+            worst = max(worst, float(np.max(np.abs(got - want)) / (1 + np.max(np.abs(want)))))
+            count += 1
+    n_scen = len(list((suite / "steps").glob("*.json")))
+    assert count + nulls == n_scen * SETTINGS.step_points * len(SETTINGS.step_schemes) * len(SETTINGS.step_dts)
+    assert count >= 0.8 * (count + nulls) and worst <= SETTINGS.point_rtol, (worst, count, nulls)
+
+
+def test_fixed_step_trajectories_are_accepted_under_their_scheme(suite):
+    man = json.loads((suite / "MANIFEST.json").read_text())
+    checked = 0
+    for entry in man["scenarios"]:
+        for scheme in SETTINGS.step_schemes:
+            rel = entry["files"].get(f"fixed_step_{scheme}")
+            if rel is None:
+                assert any(s["scheme"] == scheme for s in entry["fixed_step_not_written"])
+                continue
+            with contextlib.redirect_stdout(io.StringIO()):
+                rc = main(["check", str(suite / rel), "--scenario", str(suite / entry["files"]["scenario"]),
+                           "--scheme", scheme])
+            assert rc == 0, rel
+            checked += 1
+    assert checked >= 10

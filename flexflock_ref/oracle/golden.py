@@ -8,6 +8,8 @@
     DIR/trajectories/<name>.csv       wide CSV: t, x_*, y_*, theta_*, d_<i>_<j> (every pair; nan = no edge)
     DIR/trajectories/<name>.npz       t, x, y, theta, edges, active, d, mu, s, Dstar, e, V, E, E_asp
     DIR/points/<name>.json            point-oracle outputs at seeded random states
+    DIR/steps/<name>.json             fixed-step vectors: one Euler / RK4 step at a few dt from seeded states
+    DIR/fixed_step/<name>_<scheme>_<dt>.csv   the reference's fixed-step trajectory (a valid --scheme trace)
 
 Determinism: NPZ members are written with fixed zip metadata (date 1980-01-01, fixed attributes,
 sorted names, NPY format 1.0); JSON with sorted keys and ``repr`` floats (shortest round trip);
@@ -30,8 +32,10 @@ from flexflock_base import provenance
 from flexflock_base.atomic import atomic_path
 
 from .pointoracle import PointOracle, random_states, values_to_json, view_of
+from .schemes import SCHEMES, step_function
+from .stepping import reference_rollout
 
-GOLDEN_VERSION = "1"
+GOLDEN_VERSION = "2"  # 2: fixed-step vectors (steps/, fixed_step/)
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 NPZ_ARRAYS = ("t", "x", "y", "theta", "edges", "active", "d", "mu", "s", "Dstar", "e", "V", "E", "E_asp")
 
@@ -50,7 +54,12 @@ class GoldenSettings:
         Base seed of the random states (scenario k uses ``seed + k``).
     point_rtol : float
         Documented tolerance of the pointwise vectors: |found - golden| <= point_rtol (1 + |golden|_inf)
-        per output vector (double precision, any evaluation order).
+        per output vector (double precision, any evaluation order); also of the fixed-step vectors.
+    step_schemes, step_dts : tuple
+        Fixed-step vectors: one step of each scheme at each dt from the first ``step_points`` seeded
+        states (the states of the pointwise vectors, on their explicit graphs).
+    rollout_dt : float
+        Step of the fixed-step trajectories (the Robotarium's period), one per scheme, over t_end.
     """
 
     t_end: float = 1.0
@@ -58,6 +67,10 @@ class GoldenSettings:
     points_per_scenario: int = 40
     seed: int = 20240601
     point_rtol: float = 1e-10
+    step_schemes: tuple = ("euler", "rk4")
+    step_dts: tuple = (0.001, 0.01, 0.033)
+    step_points: int = 8
+    rollout_dt: float = 0.033
 
 
 SETTINGS = GoldenSettings()
@@ -163,6 +176,37 @@ def _points(view, k: int, settings: GoldenSettings) -> dict:
             "points": out}
 
 
+def _steps(view, k: int, settings: GoldenSettings) -> dict:
+    """One step of each scheme at each dt from the first seeded states (the reference's discrete map)."""
+    seed = settings.seed + k
+    out = []
+    for st in random_states(view, settings.points_per_scenario, seed)[: settings.step_points]:
+        z = np.concatenate([st.x, st.y, st.theta, st.d])
+        for scheme in settings.step_schemes:
+            F = step_function(view.model, view.n, st.edges, "reference", scheme)
+            for dt in settings.step_dts:
+                nxt = np.asarray(F(z, view.params, dt), dtype=float).reshape(-1)
+                # null: the step leaves the potential's domain (log barrier: some mu_ij >= r), no vector
+                out.append({"state": st.to_json(), "scheme": scheme, "dt": dt, "z": z.tolist(),
+                            "z_next": nxt.tolist() if np.all(np.isfinite(nxt)) else None})
+    return {"format": "flexflock-golden-steps", "version": GOLDEN_VERSION, "scenario": view.name, "seed": seed,
+            "layout": "z = [x_0..x_{N-1}, y_.., theta_.., d per edge of 'state.edges' (sorted)]",
+            "schemes": {s: SCHEMES[s].description for s in settings.step_schemes},
+            "tolerance": {"rtol": settings.point_rtol,
+                          "rule": "|found - golden| <= rtol * (1 + max|golden|) per z_next"},
+            "steps": out}
+
+
+def rollout_csv(view, ro) -> str:
+    """Wide CSV of a fixed-step rollout: t, x_*, y_*, theta_*, d_<i>_<j> per pair (nan = not an edge)."""
+    n = view.n
+    cols = ["t"] + [f"{q}_{i}" for q in ("x", "y", "theta") for i in range(n)] + [f"d_{i}_{j}" for i, j in view.pairs]
+    lines = [",".join(cols)]
+    for k in range(len(ro.t)):
+        lines.append(",".join(_num(v) for v in (ro.t[k], *ro.x[k], *ro.y[k], *ro.theta[k], *ro.d[k])))
+    return "\n".join(lines) + "\n"
+
+
 def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -185,22 +229,40 @@ def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
         _write_text(paths["csv"], trajectory_csv(traj, view.pairs))
         _write_bytes(paths["npz"], npz_bytes({a: getattr(traj, a) for a in NPZ_ARRAYS}))
         _write_text(paths["points"], dumps(_points(view, k, settings)))
+        paths["steps"] = out / "steps" / f"{sc.name}.json"
+        _write_text(paths["steps"], dumps(_steps(view, k, settings)))
+        count = round(settings.t_end / settings.rollout_dt)
+        skipped = []
+        for scheme in settings.step_schemes:
+            ro = reference_rollout(view, scheme, settings.rollout_dt, 1, count)
+            if not np.all(np.isfinite(np.concatenate([ro.x, ro.y, ro.theta], axis=1))):
+                # the map leaves the potential's domain (log barrier: a stage with mu >= r): no trajectory
+                k = int(np.argmax(~np.all(np.isfinite(ro.x), axis=1)))
+                skipped.append({"scheme": scheme, "dt": settings.rollout_dt, "first_nonfinite_step": k})
+                continue
+            paths[f"fixed_step_{scheme}"] = out / "fixed_step" / f"{sc.name}_{scheme}_{settings.rollout_dt:g}.csv"
+            _write_text(paths[f"fixed_step_{scheme}"], rollout_csv(view, ro))
         files.extend(paths.values())
         index.append({"name": sc.name, "field": sc.field, "policy": sc.policy, "potential": sc.potential,
-                      "graph": sc.graph, "n": sc.n, "events": len(traj.events), "model_key": view.model.key,
+                      "graph": sc.graph, "n": sc.n, "events": len(traj.events), "model_key": view.model.key, "fixed_step_not_written": skipped,
                       "files": {key: str(p.relative_to(out)) for key, p in paths.items()}})
     tol = CheckTolerances()
     readme = out / "README.md"
     _write_text(readme, _README.format(version=GOLDEN_VERSION, t_end=settings.t_end, samples=settings.samples,
                                       points=settings.points_per_scenario, point_rtol=settings.point_rtol,
-                                      rtol=tol.rtol, atol=tol.atol,
+                                      rtol=tol.rtol, atol=tol.atol, step_points=settings.step_points,
+                                      schemes=", ".join(settings.step_schemes),
+                                      dts=", ".join(f"{v:g}" for v in settings.step_dts),
+                                      rollout_dt=settings.rollout_dt,
                                       table="\n".join(f"| {e['name']} | {e['field']} | {e['policy']} | "
                                                       f"{e['potential']} | {e['graph']} | {e['n']} | {e['events']} |"
                                                       for e in index)))
     files.append(readme)
     manifest = {"format": "flexflock-golden", "version": GOLDEN_VERSION, "settings": {
         "t_end": settings.t_end, "samples": settings.samples, "points_per_scenario": settings.points_per_scenario,
-        "seed": settings.seed, "point_rtol": settings.point_rtol}, "generator": provenance.versions(("numpy", "scipy", "casadi")),
+        "seed": settings.seed, "point_rtol": settings.point_rtol, "step_schemes": list(settings.step_schemes),
+        "step_dts": list(settings.step_dts), "step_points": settings.step_points,
+        "rollout_dt": settings.rollout_dt}, "generator": provenance.versions(("numpy", "scipy", "casadi")),
         "scenarios": index, "sha256": {str(p.relative_to(out)): _sha(p) for p in sorted(files)}}
     _write_text(out / "MANIFEST.json", dumps(manifest))
     files.append(out / "MANIFEST.json")
@@ -229,6 +291,15 @@ holds their sha256 and the generator's library versions).
 * `points/NAME.json`: {points} seeded random states, each with the point oracle's output (the
   `flexflock eval` format, documented in docs/oracle.md): per agent v, omega, xdot, ydot, thetadot,
   N_i; per edge d, mu, s, Dstar, e, ddot; V, Vdot (closed form), Vdot_ad (CasADi AD) and f.
+* `steps/NAME.json`: fixed-step vectors for robot code: from the first {step_points} of those states,
+  one step of each scheme ({schemes}) at dt = {dts}: `z` and `z_next` (the reference's discrete
+  map on the state's explicit graph), to unit-test a step function; `z_next` is null where the step
+  leaves the potential's domain (log barrier: some mu_ij >= r).
+* `fixed_step/NAME_SCHEME_{rollout_dt:g}.csv`: the reference's fixed-step trajectory at dt = {rollout_dt:g}
+  from the scenario's initial state (graph re-evaluated at the start of every step); `flexflock check
+  FILE --scenario scenarios/NAME.toml --scheme SCHEME` accepts it as the reference map (exit 0).
+  Not written where the map leaves the potential's domain within the horizon (MANIFEST.json:
+  `fixed_step_not_written`; e.g. RK4 on a log-barrier radius graph, a stage with mu_ij >= r).
 
 ## Tolerances
 
@@ -236,6 +307,7 @@ holds their sha256 and the generator's library versions).
   satisfy |found - golden| <= {point_rtol:g} * (1 + max|golden|) for each output vector (v, omega,
   f, the edge quantities) at each state. Larger differences mean different equations (or a state
   near a singularity: the cubic field's Hessian is singular on y = 0, the log barrier at mu = r).
+  The same tolerance applies to each `z_next` of the fixed-step vectors.
 * Trajectories: `flexflock check TRACE --scenario scenarios/NAME.toml` re-simulates and compares with
   |found - expected| <= S_q (atol + rtol), rtol = {rtol:g}, atol = {atol:g}, S_q = L for positions
   (L = max(d_nom, largest initial pairwise distance)), pi for headings (modulo 2 pi), d_nom for d.
