@@ -11,6 +11,7 @@ import pytest
 
 from flexflock.cli import main
 from flexflock_ref.oracle.pointoracle import PointOracle, load_view, random_states
+from flexflock_ref.oracle.schemes import SCHEMES, step_function
 from tests.planted import scenarios
 
 RTOL = 1e-12   # the same expression graph evaluated by CasADi's VM and by compiled C
@@ -30,14 +31,15 @@ def _build(tmp_path, scenario):
     return out
 
 
-def _run(exe_dir, z, p) -> dict:
-    text = " ".join(repr(float(v)) for v in z) + "\n" + " ".join(repr(float(v)) for v in p) + "\n"
+def _run(exe_dir, z, p, dt=0.033) -> dict:
+    text = (" ".join(repr(float(v)) for v in z) + "\n" + " ".join(repr(float(v)) for v in p) + "\n"
+            + repr(float(dt)) + "\n")
     res = subprocess.run(["./example"], cwd=exe_dir, input=text, capture_output=True, text=True, timeout=30,
                          check=True)
-    vals: dict = {"v": {}, "omega": {}, "f": {}}
+    vals: dict = {}
     for line in res.stdout.splitlines():
         kind, idx, val = line.split()
-        vals[kind][int(idx)] = float(val)
+        vals.setdefault(kind, {})[int(idx)] = float(val)
     return {k: np.array([d[i] for i in sorted(d)]) for k, d in vals.items()}
 
 
@@ -63,6 +65,14 @@ def test_generated_c_matches_python(tmp_path, text, name):
         assert _close(c["v"], pv.v), (c["v"], pv.v)
         assert _close(c["omega"], pv.omega), (c["omega"], pv.omega)
         assert _close(c["f"], f_py), (c["f"], f_py)
+        for scheme in SCHEMES:  # the generated step functions: the same discrete maps as check --scheme replays
+            want = np.asarray(step_function(view.model, view.n, view.pairs, "reference", scheme)(
+                pv.z, view.params, 0.01), dtype=float).reshape(-1)
+            got = _run(exe, pv.z, view.params, 0.01)[f"step_{scheme}"]
+            # a stage can leave the log barrier's domain (mu >= r) at a random state: nan in both, same places
+            same_nan = np.array_equal(np.isnan(got), np.isnan(want))
+            ok = ~np.isnan(want)
+            assert same_nan and _close(got[ok], want[ok]), (scheme, got, want)
 
 
 def test_example_runs_on_the_scenario_initial_state(tmp_path):
@@ -70,5 +80,6 @@ def test_example_runs_on_the_scenario_initial_state(tmp_path):
     exe = _build(tmp_path, toml)
     res = subprocess.run(["./example", "state0.txt"], cwd=exe, capture_output=True, text=True, check=True)
     assert res.stdout.count("\nf ") + res.stdout.startswith("f ") == 3 * 4 + 6
+    assert res.stdout.count("\nstep_rk4 ") == 3 * 4 + 6
     bad = subprocess.run(["./example"], cwd=exe, input="1 2 3\n", capture_output=True, text=True, check=False)
     assert bad.returncode == 2 and "need" in bad.stderr

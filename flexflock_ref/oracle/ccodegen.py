@@ -9,8 +9,11 @@
     ``ff_rhs(z, p) -> f``, ``ff_controls(z, p) -> v[N], omega[N]``, ``ff_V(z, p)``, ``ff_Vdot(z, p)``,
     ``ff_edge_metrics(z, p) -> mu, s, Dstar, e, ddot`` on the scenario's graph (state layout
     ``z = [x(N), y(N), theta(N), d(M)]``, ``p = [d_nom, lambda, k_f, r]``)
+    ``ff_step_euler(z, p, dt) -> z_next``, ``ff_step_midpoint``, ``ff_step_heun``, ``ff_step_rk4``: one step
+    of the fixed-step scheme on the same graph (the discrete maps ``flexflock check --scheme`` replays)
 ``flexflock_scenario.h``  N, M, the edge list, default parameters and initial state of the scenario
-``example.c``              reads z (and optionally p) as whitespace-separated numbers, prints v, omega, f
+``example.c``              reads z (and optionally p, then dt) as whitespace-separated numbers, prints v, omega,
+                           f and one step of each scheme (``step_<scheme> k value``; dt default 0.033)
 ``state0.txt``             the scenario's initial state, input for ``make run``
 ``Makefile``               ``make`` builds ``example`` with ``$(CC) -O2 ... -lm``
 
@@ -31,6 +34,7 @@ from analysis.system import build_system
 from flexflock_base.atomic import write_text
 
 from .pointoracle import ScenarioView
+from .schemes import SCHEMES, discrete_map
 
 PREFIX = "ff_"
 GENERATED = ("flexflock.c", "flexflock.h", "flexflock_scenario.h", "example.c", "state0.txt", "Makefile",
@@ -60,6 +64,8 @@ def _functions(view: ScenarioView) -> list[ca.Function]:
     pairs = [(k.field, "field"), (k.edge, "edge"), (k.agent, "agent"), (sysm.rhs, "rhs"),
              (sysm.controls, "controls"), (sysm.V, "V"), (sysm.Vdot, "Vdot"),
              (sysm.edge_metrics, "edge_metrics")]
+    # the discrete maps of the fixed-step schemes, composed from the same generated rhs
+    pairs += [(discrete_map(sysm.rhs, sch), f"step_{name}") for name, sch in SCHEMES.items()]
     return [_renamed(f, PREFIX + name) for f, name in pairs]
 
 
@@ -121,8 +127,11 @@ int main(int argc, char** argv) {
     for (int k = 0; k < FF_NZ; ++k)
         if (fscanf(in, "%lf", &z[k]) != 1) { fprintf(stderr, "example: need %d numbers for z\n", FF_NZ); return 2; }
     for (int k = 0; k < 4; ++k) p[k] = FF_P_DEFAULT[k];
+    int have_p = 1;
     for (int k = 0; k < 4; ++k)
-        if (fscanf(in, "%lf", &p[k]) != 1) { if (k) { fprintf(stderr, "example: p needs 4 numbers\n"); return 2; } break; }
+        if (fscanf(in, "%lf", &p[k]) != 1) { if (k) { fprintf(stderr, "example: p needs 4 numbers\n"); return 2; } have_p = 0; break; }
+    double dt = 0.033, z_next[FF_NZ];
+    if (have_p && fscanf(in, "%lf", &dt) != 1) dt = 0.033;
     const casadi_real* arg[2] = {z, p};
     casadi_real* res_c[2] = {v, omega};
     casadi_real* res_f[1] = {f};
@@ -133,7 +142,9 @@ int main(int argc, char** argv) {
     for (int i = 0; i < FF_N; ++i) printf("v %d %.17g\n", i, v[i]);
     for (int i = 0; i < FF_N; ++i) printf("omega %d %.17g\n", i, omega[i]);
     for (int k = 0; k < FF_NZ; ++k) printf("f %d %.17g\n", k, f[k]);
-    return 0;
+    const casadi_real* arg_s[3] = {z, p, &dt};
+    casadi_real* res_s[1] = {z_next};
+@STEPS@    return 0;
 }
 """
 
@@ -168,7 +179,10 @@ def generate_c(view: ScenarioView, outdir) -> CodegenResult:
     tmpdir.rmdir()
     z0 = np.concatenate([view.x0, view.y0, view.theta0, view.d0])
     write_text(out / "flexflock_scenario.h", _scenario_header(view))
-    write_text(out / "example.c", _EXAMPLE)
+    steps = "".join(f"    if (call(ff_step_{name}, ff_step_{name}_work, arg_s, res_s)) return 1;\n"
+                    f"    for (int k = 0; k < FF_NZ; ++k) printf(\"step_{name} %d %.17g\\n\", k, z_next[k]);\n"
+                    for name in SCHEMES)
+    write_text(out / "example.c", _EXAMPLE.replace("@STEPS@", steps))
     write_text(out / "state0.txt", " ".join(f"{v:.17g}" for v in z0) + "\n"
                + " ".join(f"{v:.17g}" for v in view.params) + "\n")
     write_text(out / "Makefile", _MAKEFILE)
