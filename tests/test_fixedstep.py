@@ -185,3 +185,15 @@ def test_advise_dt_cli_without_trace(toml, tmp_path):
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         rc = main(["check", "--scenario", str(toml), "--scheme", "rk4", "--advise-dt", "1e-4"])
     assert rc == 0 and out.getvalue().startswith("step-size advice: rk4: largest dt = "), (out.getvalue(), err.getvalue())
+
+
+def test_right_map_from_a_wrong_start_is_not_the_reference(toml, tmp_path):
+    sim = importlib.import_module("tests.planted.correct").Simulator(toml)
+    sim.x0 = sim.x0 + 0.05             # the right equations and scheme, another initial state
+    t, Z = sim.simulate_fixed("euler", 0.033)
+    p = tmp_path / "shifted.csv"
+    sim.write_csv(p, t, Z)
+    rc, out, _err, rep = _check(p, toml, tmp_path, "--scheme", "euler")
+    fs = rep["fixed_step"]
+    assert rc == 1 and fs["outcome"] == "neither" and fs["first_divergence"]["index"] == 0, out
+    assert "not the scenario's initial state" in fs["verdict"]

@@ -96,6 +96,9 @@ def _dt_text(grid: StepGrid) -> str:
 
 
 def _divergence_text(d: Divergence) -> str:
+    if d.index == 0:
+        return (f"t = {d.t:.6g} (sample 0, not the scenario's initial state): {d.where} {d.quantity} (column "
+                f"{d.column}): expected {d.expected:.10g}, found {d.found:.10g}")
     return (f"t = {d.t:.6g} (sample {d.index}): {d.where} {d.quantity} (column {d.column}): expected "
             f"{d.expected:.10g}, found {d.found:.10g} (error {d.error:.3g} > tolerance {d.tolerance:.3g})")
 

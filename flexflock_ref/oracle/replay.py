@@ -87,7 +87,8 @@ class Replay:
     mutation : str
         "reference" or a name of :data:`.mutations.MUTATIONS`.
     divergence : Divergence or None
-        First sample k+1 where the map from sample k misses the trace beyond ``replay_tol``.
+        First sample k+1 where the map from sample k misses the trace beyond ``replay_tol`` (sample 0:
+        a trace starting at t = 0 is not at the scenario's initial state).
     max_errors : dict
         Per quantity: largest error, its tolerance and their ratio.
     residual : float
@@ -139,10 +140,16 @@ def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: st
             px[k + 1], py[k + 1], pth[k + 1], dk1, act = out
             carried = dk1
             pd[k + 1] = np.where(act, dk1, np.nan)
+    # a trace that starts at t = 0 must start at the scenario's initial state (the map says nothing about it)
+    rows = np.arange(1, T)
+    if float(tr.t[0]) == 0.0:
+        px[0], py[0], pth[0] = view.x0, view.y0, view.theta0
+        pd[0] = np.where(path.masks[0], view.d0, np.nan)
+        rows = np.arange(T)
     d_cols = [view.pairs.index(e) for e in tr.d_edges]
     found = Samples(tr.t, tr.x, tr.y, tr.theta, tr.d)
     expected = Samples(tr.t, px, py, pth, pd[:, d_cols] if tr.d is not None else None)
-    div, maxes = first_divergence(view, found, expected, tr.d_edges, tol.replay_tol, rows=np.arange(1, T))
+    div, maxes = first_divergence(view, found, expected, tr.d_edges, tol.replay_tol, rows=rows)
     return Replay(mutation, div, maxes, _median_residual(view, tr, px, py, pth, tol))
 
 
