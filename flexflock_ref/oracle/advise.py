@@ -61,13 +61,15 @@ class DtAdvice:
     coarser_dt: float | None
     coarser_distance: float
     tried: tuple          #: ((dt, distance), ...) in the order measured
+    max_steps: int = ADVICE.max_steps
 
     def line(self) -> str:
         where = f"over [0, {self.horizon:g}] at {self.points} times"
         if self.dt is None:
             finest = min(d for d, _ in self.tried)
             return (f"{self.scheme}: no tried dt keeps the distance from the continuous reference within "
-                    f"{self.tolerance:g} {where} (finest tried {finest:.6g}: {self.distance:.3g})")
+                    f"{self.tolerance:g} {where} (finest tried {finest:.6g}: {self.distance:.3g}; finer steps "
+                    f"exceed the budget of {self.max_steps} steps over the horizon)")
         tail = "" if self.coarser_dt is None else (f"; the next larger candidate dt = {self.coarser_dt:.6g} gives "
                                                    f"{self.coarser_distance:.3g}")
         return (f"{self.scheme}: largest dt = {self.dt:.6g} keeps the distance from the continuous reference "
@@ -135,8 +137,9 @@ def advise_dt(view: ScenarioView, scheme: str, tolerance: float, horizon: float 
     tried = tuple((dt_of(k), seen[k]) for k in seen)
     if best is None:
         finest = min(seen, key=lambda k: dt_of(k))
-        return DtAdvice(scheme, tolerance, H, settings.points, None, seen[finest], None, math.nan, tried)
+        return DtAdvice(scheme, tolerance, H, settings.points, None, seen[finest], None, math.nan, tried,
+                        settings.max_steps)
     coarser = max((k for k in seen if k < best), default=None)  # the nearest larger dt measured
     return DtAdvice(scheme, tolerance, H, settings.points, dt_of(best), distance(best),
                     None if coarser is None else dt_of(coarser),
-                    math.nan if coarser is None else distance(coarser), tried)
+                    math.nan if coarser is None else distance(coarser), tried, settings.max_steps)

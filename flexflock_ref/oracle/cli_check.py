@@ -3,7 +3,7 @@
 Exit codes: 0 the trace matches the reference (under ``--scheme``: it is the reference's fixed-step
 map), 1 it diverges (the first divergence and a diagnosis are printed), 3 (``--scheme`` only) it is a
 known mistake's fixed-step map, 2 the trace, scenario or an option is malformed (one line naming
-file and row / column). ``--advise-dt TOL`` without a trace prints step-size advice and exits 0.
+file and row / column). ``--advise-dt TOL`` without a trace prints step-size advice and exits 0 (1 if no tried dt meets TOL).
 """
 from __future__ import annotations
 
@@ -81,7 +81,7 @@ def run(args) -> int:
         if args.json:
             write_json(args.json, {"format": "flexflock-advice", "version": 1, "scenario": view.name,
                                    "advice": [a.to_json() for a in advice]})
-        return 0
+        return 0 if all(a.dt is not None for a in advice) else 1
     trace = read_trace(args.trace, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
     if trace.t[0] < 0:  # the reference starts at t = 0
         raise InputError(f"first time {float(trace.t[0])!r} is before the scenario's start t = 0", source=args.trace,
