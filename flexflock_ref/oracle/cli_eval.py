@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 
 from flexflock_base.atomic import write_text
+from flexflock_base.errors import InputError
 
 from .pointoracle import PointOracle, load_view, read_state, values_to_json
 
@@ -19,7 +20,6 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from flexflock_base.errors import InputError
     view = load_view(args.scenario)
     state = read_state(args.state)
     if state.n != view.n:

@@ -31,7 +31,10 @@ import numpy as np
 from flexflock_base import provenance
 from flexflock_base.atomic import atomic_path
 
+from ..scenario import Scenario, load_scenario, scenario_to_toml
+from ..simulate import simulate
 from .pointoracle import PointOracle, random_states, values_to_json, view_of
+from .report import CheckTolerances
 from .schemes import SCHEMES, step_function
 from .stepping import reference_rollout
 
@@ -103,7 +106,6 @@ EXTRA = {
 
 def suite_scenarios(settings: GoldenSettings = SETTINGS) -> list:
     """The golden scenarios (validated :class:`flexflock_ref.Scenario` objects)."""
-    from .. import Scenario, load_scenario
     out = []
     for name in BUILTINS:
         out.append(load_scenario(name).with_overrides(t_end=settings.t_end, samples=settings.samples,
@@ -213,8 +215,6 @@ def _sha(path: Path) -> str:
 
 def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
     """Write the whole suite into ``out``; returns the written files (sorted)."""
-    from .. import scenario_to_toml, simulate
-    from .checker import CheckTolerances
     out = Path(out)
     files = []
     index = []
