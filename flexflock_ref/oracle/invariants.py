@@ -11,7 +11,7 @@ from functools import lru_cache
 import numpy as np
 import sympy as sp
 
-from analysis.model import D_NOM, LAM, D, Model
+from analysis.model import D_NOM, E_ARG, LAM, D, Model
 
 from .compare import Reference
 from .graphpath import edge_masks
@@ -43,6 +43,14 @@ def _s_limits(model: Model) -> tuple:
     """(lim s as d -> -oo, lim s as d -> +oo) of the model's s(d), symbolically."""
     s = model.edge.s
     return sp.limit(s, D, -sp.oo), sp.limit(s, D, sp.oo)
+
+
+@lru_cache(maxsize=16)
+def ddot_bound(model: Model) -> float:
+    """sup |d-dot| of the model's policy, as the larger |limit| of ddot(e) for e -> +-oo (d-dot is
+    monotone in e for the registered policies: tanh(e/2) and 0)."""
+    dd = model.policy.ddot(E_ARG)
+    return float(max(abs(sp.limit(dd, E_ARG, sp.oo)), abs(sp.limit(dd, E_ARG, -sp.oo))))
 
 
 def spacing_bounds(view: ScenarioView) -> tuple[float, float]:
@@ -109,7 +117,7 @@ def _inv_d_rate(view, tr, ref, tol, ctx):
     rate = np.abs(np.diff(tr.d, axis=0)) / np.diff(tr.t)[:, None]
     rate = np.where(steady & np.isfinite(rate), rate, 0.0)
     top = float(rate.max()) if rate.size else 0.0
-    bound = 1.0 if view.model.policy.adaptive else 0.0   # |tanh(e/2)| < 1; the fixed policy keeps d
+    bound = ddot_bound(view.model)   # ASP: |tanh(e/2)| < 1; the fixed policy keeps d (bound 0)
     slack = tol.atol * dn / max(float(np.min(np.diff(tr.t))), 1e-300)
     init = np.array([view.pairs[c] in set(view.edges) for c in cols], dtype=bool)
     d0_err = float(np.nanmax(np.abs(tr.d[0, init] - view.d0[np.array(cols)[init]]))) if init.any() else 0.0
