@@ -21,6 +21,7 @@ from flexflock_base.errors import InputError
 from .compare import Samples, first_divergence, wrap_angle
 from .graphpath import Path, has_full_d
 from .report import CheckTolerances, Divergence
+from .schemes import replay_function
 from .stepping import advance
 from .trace import Trace
 from .view import ScenarioView
@@ -125,8 +126,14 @@ def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: st
     pd = np.full((T, len(view.pairs)), np.nan)
     pd[0] = path.d[0] if full_d else np.where(path.masks[0], view.d0, np.nan)
     carried = view.d0.copy()
+    fast = view.graph_kind != "radius" and grid.uniform  # one graph, one step count: one CasADi call
     with np.errstate(all="ignore"):  # a mistaken map may blow up: the comparison then fails
-        for k in range(T - 1):
+        if fast:
+            out = _replay_static(view, tr, path, grid, scheme, mutation, full_d)
+            if out is None:
+                return None
+            px[1:], py[1:], pth[1:], pd[1:] = out
+        for k in range(0 if not fast else T - 1, T - 1):
             if full_d:
                 d_k = np.where(path.masks[k], path.d[k], np.nan)
             else:  # d carried by the replay; a pair joining at sample k starts at join_d
@@ -151,6 +158,22 @@ def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: st
     expected = Samples(tr.t, px, py, pth, pd[:, d_cols] if tr.d is not None else None)
     div, maxes = first_divergence(view, found, expected, tr.d_edges, tol.replay_tol, rows=rows)
     return Replay(mutation, div, maxes, _median_residual(view, tr, px, py, pth, tol))
+
+
+def _replay_static(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: str, mutation: str,
+                   full_d: bool):
+    """Predictions for samples 1..T-1 on a static graph (arrays (T-1, N) and (T-1, len(pairs))), or None."""
+    T, n = tr.n_samples, view.n
+    R = replay_function(view.model, n, view.pairs, mutation, scheme, int(grid.substeps[0]), T - 1, not full_d)
+    if R is None:
+        return None
+    Q = np.concatenate([tr.x[:-1], tr.y[:-1], tr.theta[:-1]], axis=1).T    # (3N, T-1)
+    if full_d:
+        Z = np.asarray(R(np.concatenate([Q, path.d[:-1].T]), view.params, grid.dt), dtype=float)
+        Qn, Dn = Z[:3 * n], Z[3 * n:]
+    else:
+        Dn, Qn = (np.asarray(a, dtype=float) for a in R(view.d0, Q, view.params, grid.dt))
+    return Qn[:n].T, Qn[n:2 * n].T, Qn[2 * n:].T, Dn.T
 
 
 def _median_residual(view: ScenarioView, tr: Trace, px, py, pth, tol: CheckTolerances) -> float:

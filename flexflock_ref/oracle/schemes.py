@@ -106,3 +106,26 @@ def rollout_function(model: Model, n: int, edges: tuple, scheme: str, substeps: 
     F = step_function(model, n, tuple(edges), "reference", scheme)
     block = F if substeps == 1 else F.fold(substeps)  # fold: the last of ``substeps`` accumulated steps
     return block.mapaccum("rollout", steps, [0], [0])
+
+
+@lru_cache(maxsize=256)
+def replay_function(model: Model, n: int, edges: tuple, mutation: str, scheme: str, substeps: int, samples: int,
+                    carry_d: bool) -> ca.Function | None:
+    """The replay of ``samples`` sample intervals on a fixed graph in one CasADi call.
+
+    ``carry_d`` False: ``R(Z, p, dt) -> Z_next``, columns are states (nz, samples), each advanced by
+    ``substeps`` steps. ``carry_d`` True: ``R(d0, Q, p, dt) -> (D, Q_next)``: positions and headings
+    Q (3N, samples) come from the trace, d is carried from each prediction to the next (``mapaccum``).
+    None when the mistake cannot show for this model.
+    """
+    F = step_function(model, n, tuple(edges), mutation, scheme)
+    if F is None:
+        return None
+    block = F if substeps == 1 else F.fold(substeps)
+    if not carry_d:
+        return block.map(samples)
+    m = F.size1_in(0) - 3 * n
+    d, q, p, dt = ca.SX.sym("d", m), ca.SX.sym("q", 3 * n), ca.SX.sym("p", 4), ca.SX.sym("dt")
+    z = block(ca.vertcat(q, d), p, dt)
+    G = ca.Function("carry", [d, q, p, dt], [z[3 * n:], z[:3 * n]], ["d", "q", "p", "dt"], ["d_next", "q_next"])
+    return G.mapaccum("replay", samples, [0], [0])
