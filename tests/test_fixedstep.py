@@ -197,3 +197,22 @@ def test_right_map_from_a_wrong_start_is_not_the_reference(toml, tmp_path):
     fs = rep["fixed_step"]
     assert rc == 1 and fs["outcome"] == "neither" and fs["first_divergence"]["index"] == 0, out
     assert "not the scenario's initial state" in fs["verdict"]
+
+
+@pytest.mark.parametrize("mutation", ["reference", "omega_sign", "s_exponent_no_half"])
+def test_one_call_replay_equals_the_step_by_step_loop(traces, toml, mutation):
+    """The static-graph replay (one mapaccum call, d carried) gives the loop's predictions bit for bit."""
+    from flexflock_ref.oracle.graphpath import trace_path
+    from flexflock_ref.oracle.replay import _replay_static, step_grid
+    from flexflock_ref.oracle.report import CheckTolerances
+    from flexflock_ref.oracle.stepping import advance
+    from flexflock_ref.oracle.trace import read_trace
+    view = load_view(str(toml))
+    tr = read_trace(traces["correct", "rk4", 0.033, False], view.n, view.pairs)
+    path, grid = trace_path(view, tr), step_grid(tr, None, CheckTolerances())
+    px, _py, pth, pd = _replay_static(view, tr, path, grid, "rk4", mutation, False)
+    d = view.d0.copy()
+    for k in range(tr.n_samples - 1):
+        x, _y, th, d, _act = advance(view, mutation, "rk4", grid.dt, tr.x[k], tr.y[k], tr.theta[k], d,
+                                     path.masks[k], 1)
+        assert np.array_equal(x, px[k]) and np.array_equal(th, pth[k]) and np.array_equal(d, pd[k]), k
