@@ -35,8 +35,8 @@ OUTCOME_EXIT = {"reference_map": 0, "neither": 1, "known_mistake": 3}
 class ContinuousDistance:
     """How far a fixed-step trace is from the continuous reference, and how that scales with dt.
 
-    Distances are the largest error over samples and quantities in units of each quantity's scale
-    (L for positions, pi for headings, d_nom for d).
+    Distances are the largest error over samples, agents and quantities in units of each quantity's
+    scale (positions / L, headings / pi; d is not included: a trace may lack it).
     """
 
     dt: float
