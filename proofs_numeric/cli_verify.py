@@ -8,6 +8,7 @@ from pathlib import Path
 from flexflock_base import cache
 from flexflock_base.errors import InputError
 
+from .artifacts import save_artifacts
 from .checkers import RunContext
 from .claims import CLAIMS
 from .ledger import run_ledger
@@ -57,6 +58,8 @@ def run(args) -> int:
         ledger = run_ledger(ctx, ids, command=command, progress=progress,
                             skip=("campaigns",) if args.no_campaigns else ())
         cache.put("ledger", key, ledger)
+    if args.json:  # the trajectories the report draws, saved beside the ledger (the report simulates nothing)
+        ledger = dict(ledger, artifacts=save_artifacts(ledger, Path(args.json).parent, progress=progress))
     print_table(ledger)
     if args.json:
         import json
