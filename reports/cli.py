@@ -1,8 +1,8 @@
-"""``flexflock report LEDGER.json --out DIR``: the HTML and LaTeX/PDF reports from a claims ledger."""
+"""``flexflock report LEDGER.json --out DIR``: the HTML and LaTeX/PDF reports from a claims ledger and the
+trajectories its run saved (no simulation). ``--screenshots`` also photographs the HTML in headless Chromium."""
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from .render import RenderOptions, render_report
 
@@ -12,23 +12,26 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", default="out/report", help="output directory (default: out/report)")
     parser.add_argument("--no-pdf", action="store_true", help="write report.tex but do not run pdflatex")
     parser.add_argument("--no-paper-figures", action="store_true",
-                        help="skip the simulations that reproduce the paper's Fig. 1 and Fig. 2")
+                        help="skip the paper's Fig. 1 and Fig. 2 (drawn from the ledger's saved trajectories)")
     parser.add_argument("--no-claim-figures", action="store_true",
-                        help="skip figures of detail series and witness scenarios")
-    parser.add_argument("--cache", default=str(Path(".flexflock_cache") / "report"),
-                        help="simulation cache directory (content-hashed)")
+                        help="skip figures of detail series and witness trajectories")
+    parser.add_argument("--screenshots", action="store_true",
+                        help="write DIR/screenshot.png (top of the report) and DIR/screenshot-phone.png")
 
 
 def run(args) -> int:
     opts = RenderOptions(claim_figures=not args.no_claim_figures, paper_figures=not args.no_paper_figures,
-                         pdf=not args.no_pdf, cache_dir=Path(args.cache))
+                         pdf=not args.no_pdf)
     res = render_report(args.ledger, args.out, opts)
     for note in res.notes:
         print(f"note: {note}", file=sys.stderr)
     for p in res.latex_problems:
         print(f"latex: {p}", file=sys.stderr)
-    print(res.html)
-    print(res.tex)
-    if res.pdf:
-        print(res.pdf)
+    for p in (res.html, res.tex, res.pdf, res.appendix_tex, res.appendix_pdf):
+        if p:
+            print(p)
+    if args.screenshots:
+        from .browser import screenshots  # Playwright is needed only for this option
+        for shot in screenshots(res.html, res.html.parent):
+            print(shot)
     return 1 if res.latex_problems else 0

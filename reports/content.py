@@ -11,7 +11,7 @@ import re
 from collections import Counter
 from dataclasses import dataclass, field
 
-from .ledger import EQUATION_VERDICTS, VERDICTS, Claim, Ledger
+from .ledger import EQUATION_VERDICTS, VERDICTS, ClaimRecord, Ledger
 from .math import ModelDerivation, printed_latex, typeset_derivations
 
 
@@ -27,6 +27,7 @@ class Row:
     params: str
     verdict: str
     evidence: str
+    group: str = ""
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,8 @@ class CheckerView:
     check: str
     details: tuple           #: scalar detail entries ((name, value-text), ...)
     series: dict             #: numeric series from details, name -> list[float] (for figures)
+    tolerance_values: dict = field(default_factory=dict)   #: numeric tolerances, name -> float (for bounds)
+    params: dict = field(default_factory=dict)             #: the verdict's parameter set (JSON values)
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,7 @@ class ResultView:
     checkers: tuple
     figures: list = field(default_factory=list)  #: filled by reports.render (mutable on purpose)
     notes: list = field(default_factory=list)    #: why a figure is missing (filled by reports.render)
+    raw_params: dict = field(default_factory=dict)   #: the parameter set as in the ledger (to match artifacts)
 
 
 @dataclass(frozen=True)
@@ -67,6 +71,42 @@ class ClaimSection:
     hypotheses: tuple
     group: str
     results: tuple
+    verdict: str = ""          #: claim-level (recorded, or the fold of the results)
+    figures: list = field(default_factory=list)   #: witness figures (filled by reports.render)
+    notes: list = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class ClaimRow:
+    """One row of the first-screen table: one claim, its claim-level verdict and its results counted."""
+
+    anchor: str
+    id: str
+    location: str
+    statement: str
+    tier: str
+    verdict: str
+    computed: bool             #: verdict folded from the results (the ledger records none)
+    counts: tuple              #: ((verdict, n), ...) over the claim's results, non-zero only
+    n_results: int
+    evidence: str              #: one line: the summary of a result with the claim's verdict
+
+
+@dataclass(frozen=True)
+class ClaimGroup:
+    title: str
+    rows: tuple
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One sentence of the findings list, with its severity tier and the claim it links to."""
+
+    tier: str
+    rank: int
+    anchor: str
+    claim_id: str
+    text: str
 
 
 @dataclass(frozen=True)
@@ -93,6 +133,7 @@ class FigureGroup:
     caption: str
     figures: tuple             #: of reports.figures.Figure
     notes: tuple = ()          #: numbers shown beside the panels ((name, value-text), ...)
+    comparisons: tuple = ()    #: of reports.paperfigs.Comparison (item, paper, ours, outcome)
 
 
 @dataclass
@@ -102,10 +143,14 @@ class Report:
     title: str
     source: str
     synthetic: bool
-    counts: dict
+    claim_counts: dict         #: claim-level verdicts over the paper's claims (comparisons excluded)
+    counts: dict               #: over (claim, parameter set) results of the paper's claims
+    n_paper_claims: int
+    extra_counts: dict         #: claim-level verdicts of the comparisons (group "extra")
     count_warning: str
-    findings: tuple
-    falsified: tuple           #: rows whose verdict is FALSIFIED
+    groups: tuple              #: of ClaimGroup (the first-screen table)
+    findings: tuple            #: of Finding, most severe first
+    tier_source: str           #: "ledger" or how the tiers were derived
     rows: tuple
     claims: tuple
     equations: tuple
@@ -115,6 +160,11 @@ class Report:
     rerun: str
     paper_figures: list = field(default_factory=list)    #: of FigureGroup
     figure_notes: list = field(default_factory=list)     #: why a figure is missing
+    artifact_notes: tuple = ()                           #: what the ledger run could not save
+
+    @property
+    def witnessed_claims(self) -> list:
+        return [c for c in self.claims if c.figures or c.notes]
 
 
 def slug(text: str) -> str:
@@ -167,7 +217,7 @@ def _is_series(v) -> bool:
             and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
 
 
-_WITNESS_SPECIAL = ("scenario", "rerun", "check")
+_WITNESS_SPECIAL = ("scenario", "scenario_toml", "rerun", "check")
 
 
 def _checker_view(v: dict) -> CheckerView:
@@ -180,20 +230,23 @@ def _checker_view(v: dict) -> CheckerView:
         reason=str(ev.get("reason", "")),
         tolerances=tuple((k, fmt_value(x)) for k, x in (ev.get("tolerances", {}) or {}).items()),
         witness=tuple((k, fmt_value(x)) for k, x in wit.items() if k not in _WITNESS_SPECIAL),
-        scenario=str(wit.get("scenario", "") or ""), rerun=str(wit.get("rerun", "") or ""),
+        scenario=str(wit.get("scenario_toml") or wit.get("scenario") or ""), rerun=str(wit.get("rerun", "") or ""),
         check=str(wit.get("check", "") or ""),
         details=tuple((k, fmt_value(x)) for k, x in det.items() if not _is_series(x)),
         series={k: [float(y) for y in x] for k, x in det.items() if _is_series(x)},
+        tolerance_values={k: float(x) for k, x in (ev.get("tolerances", {}) or {}).items()
+                          if isinstance(x, (int, float)) and not isinstance(x, bool)},
+        params=dict(v.get("params", {}) or {}),
     )
 
 
-def _claim_section(c: Claim, anchors: _Anchors) -> ClaimSection:
+def _claim_section(c: ClaimRecord, anchors: _Anchors) -> ClaimSection:
     ca = anchors("claim", c.id)
     results = tuple(
         ResultView(anchors(ca, f"r{k}"), fmt_params(r.params), r.verdict, r.summary,
-                   tuple(_checker_view(v) for v in r.verdicts))
+                   tuple(_checker_view(v) for v in r.verdicts), raw_params=r.params)
         for k, r in enumerate(c.results))
-    return ClaimSection(ca, c.id, c.location, c.statement, c.hypotheses, c.group, results)
+    return ClaimSection(ca, c.id, c.location, c.statement, c.hypotheses, c.group, results, c.verdict)
 
 
 def _equation_view(e: dict, anchors: _Anchors) -> EquationView:
@@ -206,19 +259,106 @@ def _equation_view(e: dict, anchors: _Anchors) -> EquationView:
                         failing, len(checks))
 
 
+#: first-screen table sections, in order: (title, groups)
+TABLE_GROUPS = (("Theorems, lemma and their proof steps", ("theorem1", "theorem2", "lemma1")),
+                ("Simulation claims (Sec. V)", ("simulation",)),
+                ("Bounds used by the proofs", ("bounds",)),
+                ("Printed equations", ("equations",)),
+                ("Comparisons (not claims of the paper)", ("extra",)))
+
+
+@dataclass(frozen=True)
+class DerivedTiers:
+    """Severity tiers when the ledger records none: from the claim's group and location (documented rule).
+
+    A claim whose location names the theorem or lemma itself is its statement; the other claims of those
+    groups are proof steps; then simulation claims, bounds, printed-equation slips, comparisons.
+    """
+
+    statement_prefixes: tuple = ("Theorem", "Lemma")
+    order: tuple = ("theorem statement", "proof step", "simulation claim", "bound", "equation slip", "comparison")
+
+    def tier(self, c: ClaimRecord) -> str:
+        if c.group in ("theorem1", "theorem2", "lemma1"):
+            return "theorem statement" if c.location.startswith(self.statement_prefixes) else "proof step"
+        return {"simulation": "simulation claim", "bounds": "bound", "equations": "equation slip"}.get(
+            c.group, "comparison")
+
+    def rank(self, tier: str) -> int:
+        return self.order.index(tier) if tier in self.order else len(self.order)
+
+
+DERIVED_TIERS = DerivedTiers()
+#: recorded tiers of the theorem-level ledger, most severe first (unknown tiers sort after these)
+RECORDED_TIER_ORDER = ("fatal", "proof gap", "slip")
+
+
+def _counts(verdicts) -> dict:
+    c = Counter(verdicts)
+    return {k: c.get(k, 0) for k in VERDICTS}
+
+
+def _claim_row(c: ClaimRecord, anchor: str, tier: str) -> ClaimRow:
+    counts = Counter(r.verdict for r in c.results)
+    lead = next((r for r in c.results if r.verdict == c.verdict), c.results[0] if c.results else None)
+    return ClaimRow(anchor, c.id, c.location, c.statement, tier, c.verdict, c.computed_verdict,
+                    tuple((k, counts[k]) for k in VERDICTS if counts.get(k)), len(c.results),
+                    lead.summary if lead is not None else "")
+
+
+def _tiers(ledger: Ledger) -> tuple[dict, str, callable]:
+    if any(c.tier for c in ledger.claims):
+        order = {t: k for k, t in enumerate(RECORDED_TIER_ORDER)}
+        return ({c.id: c.tier for c in ledger.claims}, "ledger",
+                lambda t: order.get(t, len(order)))
+    return ({c.id: DERIVED_TIERS.tier(c) for c in ledger.claims},
+            "derived from each claim's group and location (the ledger records no tiers)", DERIVED_TIERS.rank)
+
+
+def _findings(ledger: Ledger, anchors: dict, tiers: dict, rank) -> tuple:
+    out = []
+    for c in ledger.claims:
+        if c.verdict not in ("FALSIFIED", "INCONCLUSIVE"):
+            continue
+        hits = [r for r in c.results if r.verdict == c.verdict]
+        lead = hits[0].summary if hits else ""
+        how = "FALSIFIED" if c.verdict == "FALSIFIED" else "undecided (INCONCLUSIVE)"
+        text = f"{c.id} ({c.location}): {how} on {len(hits)} of {len(c.results)} parameter sets. {lead}".strip()
+        # undecided claims after every falsified one of the same tier
+        out.append(Finding(tiers[c.id], rank(tiers[c.id]) * 2 + (c.verdict != "FALSIFIED"), anchors[c.id], c.id, text))
+    return tuple(sorted(out, key=lambda f: f.rank))
+
+
+def _count_warning(ledger: Ledger, rows) -> str:
+    """Non-empty only for a real defect: the stated summary matches none of the honest ways to count."""
+    stated = {k: ledger.summary.get(k, 0) for k in VERDICTS}
+    paper = _counts(r.verdict for r in rows if r.group != "extra")
+    every = _counts(r.verdict for r in rows)
+    claims = _counts(c.verdict for c in ledger.claims)
+    paper_claims = _counts(c.verdict for c in ledger.claims if c.group != "extra")
+    if stated in (paper, every, claims, paper_claims):
+        return ""
+    return ("the ledger's summary (" + ", ".join(f"{k} {stated[k]}" for k in VERDICTS) + ") matches neither its "
+            "results (" + ", ".join(f"{k} {paper[k]}" for k in VERDICTS) + ") nor its claims; the counts shown are "
+            "recomputed from the results")
+
+
 def build_report(ledger: Ledger) -> Report:
     anchors = _Anchors()
-    for fixed in ("summary", "ledger", "claims", "derivations", "equations", "figures", "manifest"):
+    for fixed in ("summary", "ledger", "claims", "derivations", "equations", "figures", "witnesses", "manifest",
+                  "findings", "claim-table", "appendix"):
         anchors.used.add(fixed)
     claims = tuple(_claim_section(c, anchors) for c in ledger.claims)
-    rows = tuple(Row(r.anchor, cs.anchor, cs.id, cs.location, cs.statement, r.params, r.verdict, r.summary)
+    by_id = {cs.id: cs for cs in claims}
+    rows = tuple(Row(r.anchor, cs.anchor, cs.id, cs.location, cs.statement, r.params, r.verdict, r.summary, cs.group)
                  for cs in claims for r in cs.results)
-    counts = Counter(r.verdict for r in rows)
-    counts = {k: counts.get(k, 0) for k in VERDICTS}
-    stated = {k: ledger.summary.get(k, 0) for k in VERDICTS}
-    warning = "" if stated == counts else (
-        "the ledger's summary (" + ", ".join(f"{k} {stated[k]}" for k in VERDICTS) + ") disagrees with its results ("
-        + ", ".join(f"{k} {counts[k]}" for k in VERDICTS) + "); the counts shown are recomputed from the results")
+    tiers, tier_source, rank = _tiers(ledger)
+    groups = []
+    for title, names in TABLE_GROUPS:
+        members = [c for c in ledger.claims if c.group in names]
+        if members:
+            groups.append(ClaimGroup(title, tuple(_claim_row(c, by_id[c.id].anchor, tiers[c.id]) for c in members)))
+    paper = [c for c in ledger.claims if c.group != "extra"]
     eqs = tuple(_equation_view(e, anchors) for e in ledger.equations)
     eq_counts = Counter(e.verdict for e in eqs)
     man = ledger.manifest
@@ -229,17 +369,24 @@ def build_report(ledger: Ledger) -> Report:
     return Report(
         title="flexflock: verification report for \u201cFlexible Distributed Flocking Control for Multi-agent "
               "Unicycle Systems\u201d (Li & Jayawardhana)",
-        source=ledger.source, synthetic=bool(man.get("synthetic", False)), counts=counts, count_warning=warning,
-        findings=ledger.findings, falsified=tuple(r for r in rows if r.verdict == "FALSIFIED"), rows=rows,
-        claims=claims, equations=eqs,
+        source=ledger.source, synthetic=bool(man.get("synthetic", False)),
+        claim_counts=_counts(c.verdict for c in paper), counts=_counts(r.verdict for r in rows if r.group != "extra"),
+        n_paper_claims=len(paper), extra_counts=_counts(c.verdict for c in ledger.claims if c.group == "extra"),
+        count_warning=_count_warning(ledger, rows), groups=tuple(groups),
+        findings=_findings(ledger, {c.id: c.anchor for c in claims}, tiers, rank), tier_source=tier_source,
+        rows=rows, claims=claims, equations=eqs,
         equation_counts={k: eq_counts.get(k, 0) for k in EQUATION_VERDICTS},
         derivations=tuple(typeset_derivations(ledger.derivations)), manifest=manifest,
-        rerun=str(man.get("command", "")))
+        rerun=str(man.get("command", "")), artifact_notes=ledger.artifacts.notes)
 
 
 __all__ = [
     "CheckerView",
+    "ClaimGroup",
+    "ClaimRow",
     "ClaimSection",
+    "DERIVED_TIERS",
+    "Finding",
     "EquationView",
     "ModelDerivation",
     "Report",

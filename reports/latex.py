@@ -15,6 +15,8 @@ from pathlib import Path
 
 import jinja2
 
+from flexflock_base.errors import InvalidArgument
+
 from .content import Report, fmt_value
 from .texescape import Tex, tex_breakable, tex_escape, verbatim_block
 
@@ -45,11 +47,33 @@ def _env() -> jinja2.Environment:
     )
 
 
-def render_latex(report: Report, *, figdir: str = "figures", date: str | None = None) -> str:
+#: the two LaTeX documents: the main report (summary, claims, figures, witnesses) and the per-result appendix
+DOCUMENTS = {"report": "report.tex.j2", "appendix": "appendix.tex.j2"}
+
+
+def render_latex(report: Report, *, document: str = "report", figdir: str = "figures",
+                 date: str | None = None) -> str:
     date = date or _dt.date.today().isoformat()
-    tmpl = _env().get_template("report.tex.j2")
+    if document not in DOCUMENTS:
+        raise InvalidArgument(f"unknown LaTeX document {document!r} (one of {', '.join(DOCUMENTS)})")
+    tmpl = _env().get_template(DOCUMENTS[document])
     return tmpl.render(r=report, figdir=figdir, date=date, raw=Tex, brk=lambda s: Tex(tex_breakable(s)),
-                       verb=verbatim_block, fmt=fmt_value)
+                       verb=verbatim_block, fmt=fmt_value, short=lambda s: shorten(s, LATEX_LAYOUT.evidence_chars))
+
+
+@dataclass(frozen=True)
+class LatexLayout:
+    """Lengths that keep the main report short (the full text is in the appendix and the HTML)."""
+
+    evidence_chars: int = 150    #: one-line evidence in the first-page claim table
+
+
+LATEX_LAYOUT = LatexLayout()
+
+
+def shorten(text: str, n: int) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= n else text[: n - 3].rstrip() + "..."
 
 
 def pdflatex_available() -> bool:

@@ -1,7 +1,13 @@
-"""Read and validate a claims ledger (schema ``flexflock-ledger/1``) into frozen result objects.
+"""Read and validate a claims ledger (schema ``flexflock-ledger/1``) into frozen, read-only views.
 
-Bad input never becomes a traceback: every problem is an :class:`analysis.errors.InputError` naming the
-file, the field (as a JSON path such as ``claims[3].results[0].verdict``) and the problem.
+The one claim type of the project is :class:`proofs_numeric.claims.Claim` (the registry entry). What the
+report reads is its record in the ledger JSON, :class:`ClaimRecord`: the registry fields as written plus
+the results, and the claim-level verdict (the ledger's own ``verdict`` field when present, else the fold
+:func:`fold_results` of its results). The ``artifacts`` object (trajectories saved by the ledger run,
+:mod:`proofs_numeric.artifacts`) is read into :class:`ArtifactIndex`; the NPZ files are opened later.
+
+Bad input never becomes a traceback: every problem is an :class:`flexflock_base.errors.InputError` naming
+the file, the field (as a JSON path such as ``claims[3].results[0].verdict``) and the problem.
 """
 from __future__ import annotations
 
@@ -30,13 +36,67 @@ class Result:
 
 
 @dataclass(frozen=True)
-class Claim:
+class ClaimRecord:
+    """Read-only view of one ``claims[k]`` object of the ledger JSON (not a second Claim type: the registry's
+    claim is :class:`proofs_numeric.claims.Claim`; this is what the ledger recorded about it)."""
+
     id: str
     location: str
     statement: str
     hypotheses: tuple
     group: str
-    results: tuple  #: of :class:`Result`
+    results: tuple                #: of :class:`Result`
+    recorded_verdict: str = ""    #: the ledger's claim-level ``verdict`` field, '' when it has none
+    tier: str = ""                #: the ledger's ``tier`` field, '' when it has none
+
+    @property
+    def verdict(self) -> str:
+        """The claim-level verdict: the recorded one, else the fold of the results (:func:`fold_results`)."""
+        return self.recorded_verdict or fold_results(r.verdict for r in self.results)
+
+    @property
+    def computed_verdict(self) -> bool:
+        return not self.recorded_verdict
+
+
+#: claim-level fold over parameter sets, first match wins. A claim quantified over its parameter sets is
+#: FALSIFIED when one set is; PROVED only when every set is; INCONCLUSIVE when some set is undecided; else
+#: SUPPORTED (some set rests on sampling). Not :func:`proofs_numeric.verdict.combine`, which folds several
+#: checkers on *one* parameter set, where a proof settles the set whatever a sampler says.
+_FOLD = ((Kind.FALSIFIED.value, any), (Kind.INCONCLUSIVE.value, any), (Kind.PROVED.value, all))
+
+
+def fold_results(verdicts) -> str:
+    """The claim-level verdict of result verdicts (strings of :data:`VERDICTS`); INCONCLUSIVE when empty."""
+    vs = list(verdicts)
+    if not vs:
+        return Kind.INCONCLUSIVE.value
+    for kind, quant in _FOLD:
+        if quant(v == kind for v in vs):
+            return kind
+    return Kind.SUPPORTED.value
+
+
+@dataclass(frozen=True)
+class ArtifactRef:
+    """One saved trajectory: ``path`` resolved against the ledger's folder, its content hash, and context."""
+
+    role: str                     #: figure role (fig1_flexible, ...) or the witness key (scenario, standard)
+    path: Path
+    sha256: str
+    scenario: str = ""
+    status: str = ""
+    claim_id: str = ""            #: witnesses only
+    params: dict = field(default_factory=dict)
+    checker: str = ""
+
+
+@dataclass(frozen=True)
+class ArtifactIndex:
+    figures: dict = field(default_factory=dict)     #: role -> ArtifactRef
+    witnesses: tuple = ()                           #: of ArtifactRef
+    notes: tuple = ()                               #: what the ledger run could not save
+    present: bool = False                           #: the ledger has an ``artifacts`` object at all
 
 
 @dataclass(frozen=True)
@@ -48,6 +108,7 @@ class Ledger:
     equations: tuple  #: dicts as in the ledger
     derivations: dict
     findings: tuple = field(default_factory=tuple)
+    artifacts: ArtifactIndex = field(default_factory=ArtifactIndex)
 
 
 class _Checker:
@@ -94,7 +155,7 @@ def _result(ck: _Checker, r, where: str) -> Result:
     return Result(params, verdict, summary, tuple(verdicts))
 
 
-def _claim(ck: _Checker, c, where: str) -> Claim:
+def _claim(ck: _Checker, c, where: str) -> ClaimRecord:
     if not isinstance(c, dict):
         ck.fail(where, "expected an object")
     cid = ck.get(c, "id", where, str)
@@ -103,13 +164,45 @@ def _claim(ck: _Checker, c, where: str) -> Claim:
     group = ck.choice(ck.get(c, "group", where, str), GROUPS, f"{where}.group")
     hyps = ck.get(c, "hypotheses", where, list, [], required=False)
     results = ck.get(c, "results", where, list)
-    return Claim(cid, ck.get(c, "location", where, str, "", required=False), ck.get(c, "statement", where, str),
-                 tuple(str(h) for h in hyps), group,
-                 tuple(_result(ck, r, f"{where}.results[{k}]") for k, r in enumerate(results)))
+    verdict = ck.get(c, "verdict", where, str, "", required=False)
+    if verdict:
+        ck.choice(verdict, VERDICTS, f"{where}.verdict")
+    return ClaimRecord(cid, ck.get(c, "location", where, str, "", required=False), ck.get(c, "statement", where, str),
+                       tuple(str(h) for h in hyps), group,
+                       tuple(_result(ck, r, f"{where}.results[{k}]") for k, r in enumerate(results)),
+                       verdict, ck.get(c, "tier", where, str, "", required=False))
 
 
-def parse_ledger(data, source: str = "<ledger>") -> Ledger:
-    """Validate the decoded JSON ``data`` and return a :class:`Ledger`."""
+def _ref(ck: _Checker, e, where: str, role: str, base: Path) -> ArtifactRef:
+    if not isinstance(e, dict):
+        ck.fail(where, "expected an object")
+    rel = ck.get(e, "path", where, str)
+    if Path(rel).is_absolute() or ".." in Path(rel).parts:
+        ck.fail(f"{where}.path", "must be relative to the ledger's folder, without '..'")
+    return ArtifactRef(role, base / rel, ck.get(e, "sha256", where, str), str(e.get("scenario", "")),
+                       str(e.get("status", "")), str(e.get("claim_id", "")), dict(e.get("params", {}) or {}),
+                       str(e.get("checker", "")))
+
+
+def _artifacts(ck: _Checker, data: dict, base: Path) -> ArtifactIndex:
+    a = ck.get(data, "artifacts", "", dict, None, required=False)
+    if a is None:
+        return ArtifactIndex()
+    figs = ck.get(a, "figures", "artifacts", dict, {}, required=False)
+    wits = ck.get(a, "witnesses", "artifacts", list, [], required=False)
+    notes = ck.get(a, "notes", "artifacts", list, [], required=False)
+    return ArtifactIndex(
+        {role: _ref(ck, e, f"artifacts.figures.{role}", role, base) for role, e in figs.items()},
+        tuple(_ref(ck, e, f"artifacts.witnesses[{k}]", str(e.get("key", "scenario")) if isinstance(e, dict) else "",
+                   base) for k, e in enumerate(wits)),
+        tuple(str(n) for n in notes), True)
+
+
+def parse_ledger(data, source: str = "<ledger>", base: Path | None = None) -> Ledger:
+    """Validate the decoded JSON ``data`` and return a :class:`Ledger`.
+
+    ``base``: the folder artifact paths are relative to (the ledger file's folder; default: ``source``'s).
+    """
     ck = _Checker(source)
     if not isinstance(data, dict):
         ck.fail("", "top level is not a JSON object")
@@ -147,7 +240,9 @@ def parse_ledger(data, source: str = "<ledger>") -> Ledger:
     for k, f in enumerate(findings):
         if not isinstance(f, str):
             ck.fail(f"findings[{k}]", "expected a string")
-    return Ledger(source, manifest, summary, claims, tuple(equations), derivations, tuple(findings))
+    base = Path(source).resolve().parent if base is None else Path(base)
+    return Ledger(source, manifest, summary, claims, tuple(equations), derivations, tuple(findings),
+                  _artifacts(ck, data, base))
 
 
 def load_ledger(path) -> Ledger:

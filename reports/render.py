@@ -1,10 +1,16 @@
-"""Build the report: ledger -> :class:`~reports.content.Report` -> figures -> report.html, report.tex, report.pdf.
+"""Build the report: ledger + saved artifacts -> :class:`~reports.content.Report` -> figures -> report.html,
+report.tex/.pdf (the main report, at most about 30 pages) and appendix.tex/.pdf (the per-result detail).
+
+No simulation runs here: the paper's figures and the witness figures are drawn from the trajectories the
+ledger run saved beside the ledger (:mod:`proofs_numeric.artifacts`); a missing or altered artifact is a
+note in the report naming the file and how to re-create it.
 
 Outputs are staged in a temporary directory beside ``out`` and each file is then renamed into place
 (``os.replace``), so a reader never sees a half-written file; report.html is renamed last.
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
@@ -12,8 +18,14 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from flexflock_base.errors import InputError
+from proofs_numeric.artifacts import load_trajectory
+
+from . import figures as F
 from .content import Report, build_report
-from .ledger import load_ledger
+from .ledger import Ledger, load_ledger
+from .paperfigs import FIG1, FIG2, fig1, fig2
+from .witnessfigs import WitnessView, witness_figure
 
 
 @dataclass(frozen=True)
@@ -23,18 +35,16 @@ class RenderOptions:
     Attributes
     ----------
     claim_figures : bool
-        Figures of numeric detail series and of witness scenarios.
+        Figures of numeric detail series and of witness trajectories (from the ledger's artifacts).
     paper_figures : bool
-        Fig. 1 and Fig. 2 from the built-in scenarios (needs the simulator; cached).
+        Fig. 1 and Fig. 2 from the trajectories the ledger run saved (the report simulates nothing).
     pdf : bool
-        Run pdflatex when it is installed.
-    cache_dir : Path
+        Run pdflatex when it is installed (main report and appendix).
     """
 
     claim_figures: bool = True
     paper_figures: bool = True
     pdf: bool = True
-    cache_dir: Path = Path(".flexflock_cache") / "report"
 
 
 @dataclass(frozen=True)
@@ -45,43 +55,97 @@ class RenderResult:
     figures: tuple
     notes: tuple = field(default_factory=tuple)   #: what was left out and why
     latex_problems: tuple = ()                     #: undefined references etc. (empty when clean)
+    appendix_tex: Path | None = None
+    appendix_pdf: Path | None = None
 
 
 def _why(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
 
 
-def attach_claim_figures(report: Report, opts: RenderOptions) -> list[str]:
-    """Series figures and witness-scenario figures, appended to each result's ``figures``."""
-    from . import figures as F
-    from .paperfigs import witness_figures
-    notes = []
+_NO_ARTIFACTS = ("the ledger has no saved trajectories (its 'artifacts' object is written by "
+                 "`flexflock verify --json LEDGER`): {what} not drawn")
+
+
+def _load(ref) -> object:
+    return load_trajectory(ref.path, ref.sha256)
+
+
+def attach_series_figures(report: Report) -> None:
+    """Each checker's numeric detail series, appended to its result's ``figures``."""
     for c in report.claims:
         for res in c.results:
             for k, ch in enumerate(res.checkers):
-                stem = f"{res.anchor}-{k}"
                 if ch.series:
-                    fig = F.series_figure(f"{stem}-series", f"{c.id} ({res.params}): {ch.checker} detail series.",
-                                          ch.series)
+                    fig = F.series_figure(f"{res.anchor}-{k}-series",
+                                          f"{c.id} ({res.params}): {ch.checker} detail series.", ch.series)
                     if fig is not None:
                         res.figures.append(fig)
-                if ch.scenario and res.verdict == "FALSIFIED":
-                    try:
-                        res.figures.extend(witness_figures(stem, ch.scenario, opts.cache_dir))
-                    except Exception as exc:  # noqa: BLE001  (simulator missing or scenario rejected: a note, not a crash)
-                        why = f"witness scenario not simulated ({_why(exc)})"
-                        res.notes.append(why)
-                        notes.append(f"{c.id} ({res.params}): {why}")
+
+
+def _witness_context(report: Report, ref):
+    """(claim section, result view, checker view) the witness artifact belongs to, or None."""
+    for c in report.claims:
+        if c.id != ref.claim_id:
+            continue
+        for res in c.results:
+            if res.raw_params != ref.params:
+                continue
+            for ch in res.checkers:
+                if ch.checker == ref.checker:
+                    return c, res, ch
+    return None
+
+
+def attach_witness_figures(report: Report, ledger: Ledger) -> list[str]:
+    """One figure per saved witness trajectory, appended to its claim's ``figures`` (most informative first)."""
+    idx = ledger.artifacts
+    if not idx.present:
+        note = _NO_ARTIFACTS.format(what="witness figures")
+        report.figure_notes.append(note)
+        return [note]
+    notes = []
+    standard = {(r.claim_id, json.dumps(r.params, sort_keys=True), r.checker): r for r in idx.witnesses
+                if r.role == "standard"}
+    seen = set()
+    for k, ref in enumerate(r for r in idx.witnesses if r.role != "standard"):
+        ctx = _witness_context(report, ref)
+        if ctx is None:
+            notes.append(f"{ref.claim_id}: witness artifact {ref.path.name} matches no result of the ledger")
+            continue
+        c, res, ch = ctx
+        if (c.id, ref.path) in seen:
+            continue
+        seen.add((c.id, ref.path))
+        try:
+            traj = _load(ref)
+            comp = standard.get((ref.claim_id, json.dumps(ref.params, sort_keys=True), ref.checker))
+            w = WitnessView(c.id, traj, ch.tolerance_values, _load(comp) if comp is not None else None)
+            head = f"{c.id}, witness of {ch.checker} ({res.params}): scenario {ref.scenario}."
+            c.figures.append(witness_figure(f"{res.anchor}-w{k}", w, head))
+        except InputError as exc:
+            c.notes.append(f"witness figure not drawn: {exc.one_line()}")
+            notes.append(f"{c.id}: {exc.one_line()}")
     return notes
 
 
-def attach_paper_figures(report: Report, opts: RenderOptions) -> list[str]:
-    from .paperfigs import fig1, fig2
+def attach_paper_figures(report: Report, ledger: Ledger) -> list[str]:
+    idx = ledger.artifacts
+    if not idx.present:
+        notes = [_NO_ARTIFACTS.format(what="the paper's Fig. 1 and Fig. 2")]
+        report.figure_notes.extend(notes)
+        return notes
     notes = []
-    for name, build in (("Fig. 1", fig1), ("Fig. 2", fig2)):
+    for name, build, roles in (("Fig. 1", fig1, tuple(FIG1.values())), ("Fig. 2", fig2, (FIG2,))):
+        missing = [r for r in roles if r not in idx.figures]
+        if missing:
+            notes.append(f"{name} not reproduced: the ledger's artifacts have no {', '.join(missing)}")
+            continue
         try:
-            report.paper_figures.append(build(opts.cache_dir))
-        except Exception as exc:  # noqa: BLE001  (simulator absent or a scenario failed: said in the report)
+            report.paper_figures.append(build({r: _load(idx.figures[r]) for r in roles}))
+        except InputError as exc:
+            notes.append(f"{name} not reproduced: {exc.one_line()}")
+        except Exception as exc:  # noqa: BLE001  (a drawing bug is said in the report, not a crash)
             if os.environ.get("FLEXFLOCK_DEBUG"):
                 traceback.print_exc()
             notes.append(f"{name} not reproduced: {_why(exc)}")
@@ -91,45 +155,54 @@ def attach_paper_figures(report: Report, opts: RenderOptions) -> list[str]:
 
 def all_figures(report: Report) -> list:
     figs = [f for c in report.claims for r in c.results for f in r.figures]
+    figs += [f for c in report.claims for f in c.figures]
     return figs + [f for g in report.paper_figures for f in g.figures]
 
 
 def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -> RenderResult:
-    """Write ``out_dir``/report.html, report.tex, figures/*.pdf and (with pdflatex) report.pdf."""
+    """Write ``out_dir``/report.html, report.tex, appendix.tex, figures/*.pdf and (with pdflatex) the PDFs."""
     from .html import render_html
     from .latex import compile_pdf, pdflatex_available, render_latex
 
-    report = build_report(load_ledger(ledger_path))
-    notes = []
+    ledger = load_ledger(ledger_path)
+    report = build_report(ledger)
+    notes = list(report.artifact_notes)
     if opts.claim_figures:
-        notes += attach_claim_figures(report, opts)
+        attach_series_figures(report)
+        notes += attach_witness_figures(report, ledger)
     if opts.paper_figures:
-        notes += attach_paper_figures(report, opts)
+        notes += attach_paper_figures(report, ledger)
     else:
         report.figure_notes.append("the paper's figures were not requested for this report (--no-paper-figures)")
     figs = all_figures(report)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=".report-", dir=out))
+    docs = ("report", "appendix")
     try:
         (stage / "figures").mkdir()
         for f in figs:
             (stage / "figures" / f"{f.name}.pdf").write_bytes(f.pdf)
-        (stage / "report.tex").write_text(render_latex(report), encoding="utf-8")
+        for doc in docs:
+            (stage / f"{doc}.tex").write_text(render_latex(report, document=doc), encoding="utf-8")
         (stage / "report.html").write_text(render_html(report), encoding="utf-8")
-        pdf, problems = None, []
+        pdfs, problems = {}, []
         if opts.pdf and pdflatex_available():
-            pdf, problems = compile_pdf(stage / "report.tex")
+            for doc in docs:
+                pdfs[doc], probs = compile_pdf(stage / f"{doc}.tex")
+                problems += [f"{doc}.tex: {p}" for p in probs]
         elif opts.pdf:
-            notes.append("pdflatex not installed: report.pdf not built")
+            notes.append("pdflatex not installed: report.pdf and appendix.pdf not built")
         (out / "figures").mkdir(exist_ok=True)
         for f in figs:
             os.replace(stage / "figures" / f"{f.name}.pdf", out / "figures" / f"{f.name}.pdf")
-        os.replace(stage / "report.tex", out / "report.tex")
-        if pdf is not None:
-            os.replace(pdf, out / "report.pdf")
+        for doc in docs:
+            os.replace(stage / f"{doc}.tex", out / f"{doc}.tex")
+            if doc in pdfs:
+                os.replace(pdfs[doc], out / f"{doc}.pdf")
         os.replace(stage / "report.html", out / "report.html")
     finally:
         shutil.rmtree(stage, ignore_errors=True)
-    return RenderResult(out / "report.html", out / "report.tex", out / "report.pdf" if pdf else None,
-                        tuple(f.name for f in figs), tuple(notes), tuple(problems))
+    return RenderResult(out / "report.html", out / "report.tex", out / "report.pdf" if "report" in pdfs else None,
+                        tuple(f.name for f in figs), tuple(notes), tuple(problems), out / "appendix.tex",
+                        out / "appendix.pdf" if "appendix" in pdfs else None)

@@ -1,0 +1,129 @@
+"""Witness figures: the witness trajectory beside the violated quantity against its bound over time.
+
+Drawn from the NPZ the ledger run saved for each simulation witness of a FALSIFIED result
+(:mod:`proofs_numeric.artifacts`); nothing is simulated here. Which quantity a claim is about is the
+dispatch table :data:`QUANTITIES` (claim id -> drawer); the bound comes from the witness verdict's recorded
+tolerances (``conv_tol``, ``settle_band_times_dnom2``) or from the trajectory itself (V(t0), r), and a
+bound the ledger does not record is said so on the panel.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import figures as F
+from .figures import label
+
+
+@dataclass(frozen=True)
+class WitnessView:
+    """What a drawer needs: the trajectory, the standard-law companion (if saved) and the verdict's tolerances."""
+
+    claim_id: str
+    traj: object                      #: proofs_numeric.artifacts.SavedTrajectory
+    tolerances: dict                  #: name -> float, from the witness verdict's evidence
+    standard: object | None = None    #: second trajectory of a two-law witness
+
+
+def _active_abs(traj, name: str) -> np.ndarray:
+    v = np.abs(np.asarray(getattr(traj, name), float))
+    return np.where(np.asarray(traj.active, bool), v, np.nan)
+
+
+def _positive_t(t):
+    return np.asarray(t, float) > 0
+
+
+def _note(ax, text):
+    ax.text(0.02, 0.02, text, transform=ax.transAxes, fontsize=7, va="bottom",
+            bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.85, "pad": 2})
+
+
+def draw_convergence(ax, w: WitnessView) -> str:
+    """max_ij |e_ij|(t) on the active edges, log axis, against the convergence tolerance."""
+    tr = w.traj
+    m = np.nanmax(_active_abs(tr, "e"), axis=1)
+    ax.plot(tr.t, m, lw=1.3, color="C3", label=r"$\max_{ij}|e_{ij}(t)|$")
+    tol = w.tolerances.get("conv_tol")
+    if tol is not None:
+        ax.axhline(tol, color="k", ls="--", lw=0.9, label=f"bound conv_tol = {tol:g}")
+        ax.fill_between(tr.t, tol, m, where=m > tol, color="C3", alpha=0.12, label="violation")
+    else:
+        _note(ax, "the ledger records no convergence tolerance for this verdict")
+    if F.spans_decades(m[np.isfinite(m)]) or tol is not None:
+        ax.set_yscale("log")
+    ax.set(xlabel=label("t"), ylabel=label(r"\max|e_{ij}|", "spacing error"),
+           title="violated: $e_{ij}\\to 0$")
+    ax.legend(fontsize=7)
+    return f"final max|e_ij| = {m[-1]:.4g}" + (f" vs bound {tol:g}" if tol is not None else "")
+
+
+def draw_state_bound(ax, w: WitnessView) -> str:
+    """|d_ij|(t): the auxiliary states the boundedness claim is about; a steady drift grows without bound."""
+    tr = w.traj
+    d = np.abs(np.asarray(tr.d, float))
+    t = np.asarray(tr.t, float)
+    for k in range(d.shape[1]):
+        ax.plot(t, d[:, k], lw=0.9)
+    third = t >= t[-1] * 2 / 3
+    rate = float(np.nanmax(np.abs(np.polyfit(t[third], d[third], 1)[0]))) if third.sum() > 2 else float("nan")
+    ax.set(xlabel=label("t"), ylabel=label("|d_{ij}|", "auxiliary state"), title="violated: state bounded")
+    _note(ax, f"no bound holds: fastest drift over the last third {rate:.3g} per unit time")
+    return f"|d_ij| drifts at up to {rate:.3g} per unit time"
+
+
+def draw_v_jumps(ax, w: WitnessView) -> str:
+    """V(t) with each switch's jump, against the bound V(t0) the proof needs."""
+    tr = w.traj
+    F.draw_v(ax, tr.t, tr.V, tr.events, title="violated: $V(t)\\leq V(t_0)$ across switches", zoom=True)
+    v0 = float(tr.V[0])
+    ax.axhline(v0, color="k", ls="--", lw=0.9, label=f"bound $V(t_0)$ = {v0:.4g}")
+    ax.legend(fontsize=7, loc="lower left")
+    jumps = [ev["V_after"] - ev["V_before"] for ev in tr.events]
+    return f"largest V jump {max(jumps):+.4g} at a switch" if jumps else "no switch in the saved run"
+
+
+def draw_settling(ax, w: WitnessView) -> str:
+    """E_asp (flexible) and E_s (standard) with the settling band: the claim says the flexible law settles first."""
+    tr = w.traj
+    ax.plot(tr.t, tr.E_asp, lw=1.2, label=r"$E_{\mathrm{ASP}}$ flexible")
+    out = "standard-law run not saved: E_s not shown"
+    if w.standard is not None:
+        ax.plot(w.standard.t, w.standard.E, lw=1.2, label="$E_s$ standard")
+        out = f"final E_asp {float(tr.E_asp[-1]):.3g}, E_s {float(w.standard.E[-1]):.3g}"
+    band = w.tolerances.get("settle_band_times_dnom2")
+    d_nom = tr.params.get("d_nom")
+    if band is not None and isinstance(d_nom, (int, float)):
+        ax.axhline(band * d_nom ** 2, color="k", ls="--", lw=0.9, label=f"settling band {band * d_nom ** 2:g}")
+    else:
+        _note(ax, out if w.standard is None else "the ledger records no settling band")
+    ax.set_yscale("symlog", linthresh=1e-4)
+    ax.set(xlabel=label("t"), ylabel=label("E", "deviation energy"), title="violated: flexible settles first")
+    ax.legend(fontsize=7)
+    return out
+
+
+#: claim id -> drawer of the violated quantity (default: spacing-error convergence)
+QUANTITIES = {
+    "thm1_convergence": draw_convergence,
+    "thm2_convergence": draw_convergence,
+    "sim_switching_converges": draw_convergence,
+    "thm1_full_state_bounded": draw_state_bound,
+    "thm2_V_nonincreasing_across": draw_v_jumps,
+    "sim_faster_convergence": draw_settling,
+}
+
+
+def witness_figure(name: str, w: WitnessView, caption_head: str):
+    """Two panels: the witness trajectory (with the initial and final graphs) and the violated quantity."""
+    drawer = QUANTITIES.get(w.claim_id, draw_convergence)
+    said = []
+
+    def quantity(ax):
+        said.append(drawer(ax, w))
+
+    fig = F.panels_figure(name, caption_head, [lambda ax: F.draw_trajectory(ax, w.traj, "witness trajectory"),
+                                               quantity])
+    # the caption states the number the panel shows (computed while drawing)
+    return type(fig)(fig.name, f"{caption_head} {said[0]}.", fig.svg, fig.pdf)
