@@ -44,8 +44,8 @@ FIGURE_SCENARIOS = {"fig1_flexible": "paper_static_asp_cubic", "fig1_standard": 
                     "fig2_switching": "paper_switching_asp_cubic"}
 #: roles simulated on one common horizon (the longest of the group): compared laws share the time axis
 COMMON_HORIZON = (("fig1_flexible", "fig1_standard"),)
-#: witness keys that hold a replayable scenario (TOML text, or a path to one)
-WITNESS_SCENARIO_KEYS = {"scenario_toml": "scenario", "scenario_path_standard": "standard"}
+#: witness role -> keys that may hold its replayable scenario (TOML text, or a path to one), first present wins
+WITNESS_SCENARIO_KEYS = {"scenario": ("scenario_toml", "scenario"), "standard": ("scenario_path_standard",)}
 
 
 @dataclass(frozen=True)
@@ -237,9 +237,9 @@ def _witness_scenarios(ledger: dict):
                 wit = (v.get("evidence") or {}).get("witness") or {}
                 if v.get("kind") != "FALSIFIED":
                     continue
-                for wkey, role in WITNESS_SCENARIO_KEYS.items():
-                    spec = wit.get(wkey)
-                    if isinstance(spec, str) and spec.strip():
+                for role, keys in WITNESS_SCENARIO_KEYS.items():
+                    spec = next((wit[k] for k in keys if isinstance(wit.get(k), str) and wit[k].strip()), None)
+                    if spec is not None:
                         yield c["id"], r.get("params", {}), str(v.get("checker", "")), role, spec
 
 
@@ -247,7 +247,8 @@ def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "-" for ch in text).strip("-").lower()[:40] or "x"
 
 
-def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progress=None) -> dict:
+def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progress=None,
+                   figure_scenarios: dict = FIGURE_SCENARIOS) -> dict:
     """Simulate the figure scenarios and the FALSIFIED results' witness scenarios; return the ``artifacts`` object.
 
     Parameters
@@ -256,12 +257,15 @@ def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progres
         The ledger as written by :func:`proofs_numeric.ledger.run_ledger` (not modified).
     ledger_dir : path
         The folder of the ledger JSON; artifacts go to ``ledger_dir/artifacts``, paths are relative to it.
+    figure_scenarios : dict
+        role -> built-in scenario name, TOML path or ``Scenario`` (tests pass short runs).
     """
     ledger_dir = Path(ledger_dir).resolve()
     run = _Runner(ledger_dir / "artifacts", ledger_dir, grid)
     notes: list[str] = []
-    scenarios = {role: run.load(name) for role, name in FIGURE_SCENARIOS.items()}
-    for group in COMMON_HORIZON:
+    scenarios = {role: run.load(str(spec)) if isinstance(spec, (str, Path)) else spec
+                 for role, spec in figure_scenarios.items()}
+    for group in (g for g in COMMON_HORIZON if all(r in scenarios for r in g)):
         t_end = max(scenarios[r].t_end for r in group)
         for r in group:
             sc = scenarios[r]

@@ -89,7 +89,8 @@ class ClaimRow:
     computed: bool             #: verdict folded from the results (the ledger records none)
     counts: tuple              #: ((verdict, n), ...) over the claim's results, non-zero only
     n_results: int
-    evidence: str              #: one line: the summary of a result with the claim's verdict
+    evidence: str              #: the summary of a result with the claim's verdict
+    evidence_short: str = ""   #: the same, cut to one line of the first-screen table
 
 
 @dataclass(frozen=True)
@@ -208,6 +209,12 @@ def fmt_value(v) -> str:
     return str(v)
 
 
+def shorten(text: str, n: int) -> str:
+    """``text`` on one line, cut to ``n`` characters with '...' (the full text stays in the detail sections)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= n else text[: n - 3].rstrip() + "..."
+
+
 def fmt_params(params: dict) -> str:
     return ", ".join(f"{k} = {fmt_value(v)}" for k, v in params.items()) if params else "(none)"
 
@@ -259,6 +266,12 @@ def _equation_view(e: dict, anchors: _Anchors) -> EquationView:
                         failing, len(checks))
 
 
+@dataclass(frozen=True)
+class FirstScreen:
+    evidence_chars: int = 150   #: one-line evidence in the claim table (HTML and PDF)
+
+
+FIRST_SCREEN = FirstScreen()
 #: first-screen table sections, in order: (title, groups)
 TABLE_GROUPS = (("Theorems, lemma and their proof steps", ("theorem1", "theorem2", "lemma1")),
                 ("Simulation claims (Sec. V)", ("simulation",)),
@@ -303,7 +316,8 @@ def _claim_row(c: ClaimRecord, anchor: str, tier: str) -> ClaimRow:
     lead = next((r for r in c.results if r.verdict == c.verdict), c.results[0] if c.results else None)
     return ClaimRow(anchor, c.id, c.location, c.statement, tier, c.verdict, c.computed_verdict,
                     tuple((k, counts[k]) for k in VERDICTS if counts.get(k)), len(c.results),
-                    lead.summary if lead is not None else "")
+                    lead.summary if lead is not None else "",
+                    shorten(lead.summary, FIRST_SCREEN.evidence_chars) if lead is not None else "")
 
 
 def _tiers(ledger: Ledger) -> tuple[dict, str, callable]:
@@ -355,7 +369,8 @@ def build_report(ledger: Ledger) -> Report:
     tiers, tier_source, rank = _tiers(ledger)
     groups = []
     for title, names in TABLE_GROUPS:
-        members = [c for c in ledger.claims if c.group in names]
+        # statements first, then proof steps (stable: registry order within a tier)
+        members = sorted((c for c in ledger.claims if c.group in names), key=lambda c: rank(tiers[c.id]))
         if members:
             groups.append(ClaimGroup(title, tuple(_claim_row(c, by_id[c.id].anchor, tiers[c.id]) for c in members)))
     paper = [c for c in ledger.claims if c.group != "extra"]

@@ -58,22 +58,8 @@ def render_latex(report: Report, *, document: str = "report", figdir: str = "fig
         raise InvalidArgument(f"unknown LaTeX document {document!r} (one of {', '.join(DOCUMENTS)})")
     tmpl = _env().get_template(DOCUMENTS[document])
     return tmpl.render(r=report, figdir=figdir, date=date, raw=Tex, brk=lambda s: Tex(tex_breakable(s)),
-                       verb=verbatim_block, fmt=fmt_value, short=lambda s: shorten(s, LATEX_LAYOUT.evidence_chars))
+                       verb=verbatim_block, fmt=fmt_value)
 
-
-@dataclass(frozen=True)
-class LatexLayout:
-    """Lengths that keep the main report short (the full text is in the appendix and the HTML)."""
-
-    evidence_chars: int = 150    #: one-line evidence in the first-page claim table
-
-
-LATEX_LAYOUT = LatexLayout()
-
-
-def shorten(text: str, n: int) -> str:
-    text = " ".join(str(text).split())
-    return text if len(text) <= n else text[: n - 3].rstrip() + "..."
 
 
 def pdflatex_available() -> bool:

@@ -19,7 +19,7 @@ from flexflock_base.errors import InputError
 from reports.content import build_report
 from reports.html import render_html
 from reports.latex import render_latex
-from reports.ledger import EQUATION_VERDICTS, VERDICTS, load_ledger, parse_ledger
+from reports.ledger import EQUATION_VERDICTS, VERDICTS, fold_results, load_ledger, parse_ledger
 from reports.render import RenderOptions, render_report
 from reports.texescape import tex_escape, verbatim_block
 
@@ -35,8 +35,7 @@ def raw():
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    res = render_report(DATA, out, RenderOptions(paper_figures=False, pdf=False,
-                                                 cache_dir=ROOT / ".flexflock_cache" / "report"))
+    res = render_report(DATA, out, RenderOptions(pdf=False))
     return res, res.html.read_text(), res.tex.read_text()
 
 
@@ -53,7 +52,55 @@ def test_counts_are_recomputed_from_results(raw):
     bad = copy.deepcopy(raw)
     bad["summary"]["PROVED"] += 5
     rep2 = build_report(parse_ledger(bad, "x.json"))
-    assert rep2.counts == expect and "disagrees" in rep2.count_warning
+    assert rep2.counts == expect and "matches neither" in rep2.count_warning
+
+
+def test_summary_without_comparisons_is_no_defect(raw):
+    """A summary that leaves out the comparisons (group "extra") counts honestly: no warning."""
+    led = copy.deepcopy(raw)
+    extra = {"id": "extra:cmp", "location": "not a claim of the paper", "statement": "x", "hypotheses": [],
+             "group": "extra", "results": [{"params": {}, "verdict": "FALSIFIED", "summary": "s", "verdicts": []}]}
+    led["claims"].append(extra)
+    rep = build_report(parse_ledger(led, "x.json"))
+    assert rep.count_warning == ""
+    assert rep.extra_counts["FALSIFIED"] == 1 and rep.n_paper_claims == len(raw["claims"])
+
+
+@pytest.mark.parametrize("verdicts, claim", [
+    (["PROVED", "PROVED"], "PROVED"),
+    (["PROVED", "SUPPORTED"], "SUPPORTED"),          # proved on one set, sampled on another
+    (["SUPPORTED", "INCONCLUSIVE", "PROVED"], "INCONCLUSIVE"),
+    (["PROVED", "FALSIFIED", "INCONCLUSIVE"], "FALSIFIED"),
+    ([], "INCONCLUSIVE"),
+])
+def test_claim_fold(verdicts, claim):
+    assert fold_results(verdicts) == claim
+
+
+def test_claim_table_counts_are_claim_level(raw):
+    rep = build_report(parse_ledger(raw, "x.json"))
+    rows = [row for g in rep.groups for row in g.rows]
+    assert len(rows) == len(raw["claims"])
+    expect = {k: sum(fold_results(r["verdict"] for r in c["results"]) == k for c in raw["claims"]) for k in VERDICTS}
+    assert rep.claim_counts == expect
+    thm1 = next(row for row in rows if row.id == "thm1.convergence")
+    assert thm1.verdict == "FALSIFIED" and dict(thm1.counts) == {"SUPPORTED": 1, "FALSIFIED": 1}
+    # a claim-level verdict recorded in the ledger is shown as recorded
+    led = copy.deepcopy(raw)
+    led["claims"][1]["verdict"] = "INCONCLUSIVE"
+    led["claims"][1]["tier"] = "fatal"
+    rep2 = build_report(parse_ledger(led, "x.json"))
+    row = next(r for g in rep2.groups for r in g.rows if r.id == "thm1.convergence")
+    assert row.verdict == "INCONCLUSIVE" and not row.computed and row.tier == "fatal"
+    assert rep2.tier_source == "ledger"
+
+
+def test_findings_most_severe_first(raw):
+    rep = build_report(parse_ledger(raw, "x.json"))
+    tiers = [f.tier for f in rep.findings]
+    assert tiers[0] == "theorem statement" and tiers[-1] == "equation slip"
+    assert [f.claim_id for f in rep.findings][:2] == ["thm1.convergence", "lem1.collision"]
+    assert len({f.claim_id for f in rep.findings}) == len(rep.findings)     # one sentence per claim
 
 
 def test_html_has_one_row_per_result_linked_to_its_section(rendered, raw):
@@ -69,10 +116,10 @@ def test_html_has_one_row_per_result_linked_to_its_section(rendered, raw):
 
 def test_html_shows_summary_findings_witness_and_manifest(rendered, raw):
     _, html, _ = rendered
-    assert html.index('id="summary"') < html.index('id="ledger"') < html.index('id="claims"')
+    assert html.index('id="summary"') < html.index('id="findings"') < html.index('id="ledger"') < html.index(
+        'id="claims"')
+    assert html.index('id="claim-table"') < html.index('id="findings"')
     assert "synthetic-banner" in html
-    for f in raw["findings"]:
-        assert f.replace("&", "&amp;") in html
     fals = [r for c in raw["claims"] for r in c["results"] if r["verdict"] == "FALSIFIED"]
     wit = fals[0]["verdicts"][0]["evidence"]["witness"]
     assert escape(wit["rerun"]) in html and escape(wit["check"]) in html
@@ -99,12 +146,13 @@ def test_html_is_self_contained(rendered):
 
 def test_series_figure_inline_and_pdf(rendered):
     res, html, tex = rendered
+    appendix = res.appendix_tex.read_text()
     assert any(name.endswith("-series") for name in res.figures)
     assert html.count("<svg") == len(res.figures)
     for name in res.figures:
         pdf = res.tex.parent / "figures" / f"{name}.pdf"
         assert pdf.read_bytes().startswith(b"%PDF")
-        assert f"figures/{name}.pdf" in tex
+        assert f"figures/{name}.pdf" in tex + appendix
 
 
 def test_svg_ids_unique_across_figures(rendered):
@@ -186,7 +234,7 @@ def test_verbatim_block_cannot_end_the_document():
 
 
 def test_latex_escapes_every_claim_text(raw):
-    tex = render_latex(build_report(parse_ledger(raw, "x.json")), date="2000-01-01")
+    tex = render_latex(build_report(parse_ledger(raw, "x.json")), document="appendix", date="2000-01-01")
     assert "\\{bad\\} \\textbackslash{}latex \\~{} \\^{} \\# characters" in tex
     assert "$\\lambda$ $\\leq$ 1" in tex
     assert tex.isascii()
@@ -197,78 +245,86 @@ def test_html_render_is_deterministic(raw):
     assert render_html(rep) == render_html(build_report(parse_ledger(raw, "x.json")))
 
 
-def test_witness_scenario_is_simulated_and_drawn(rendered):
+def test_figures_drawn_from_saved_artifacts(rendered, raw):
     res, html, _ = rendered
-    assert any(n.endswith("-traj") for n in res.figures) and any(n.endswith("-v") for n in res.figures)
-    assert "witness scenario not simulated" not in html
+    for k in "abcdef":
+        assert f"fig1{k}" in res.figures
+    for k in "abcdev":
+        assert f"fig2{k}" in res.figures
+    assert any("-w" in n for n in res.figures)                 # the witness figure
+    assert "not reproduced" not in html and "witness figure not drawn" not in html
+    # the number beside the panels is the saved trajectory's, not a constant
+    from proofs_numeric.artifacts import load_trajectory
+    ref = raw["artifacts"]["figures"]["fig1_flexible"]
+    flex = load_trajectory(DATA.parent / ref["path"], ref["sha256"])
+    assert f"<td>{float(flex.E[-1]):.4g}</td>" in html
 
 
-_SMALL = """[scenario]
-name = "small_{name}"
-[model]
-field = "{field}"
-policy = "{policy}"
-potential = "{potential}"
-d_nom = 2.0
-lambda = 1.0
-k_f = 1.0
-{r}
-[graph]
-kind = "{graph}"
-[initial]
-x = [-0.5, 0.2, 0.6, -0.2, 0.9]
-y = [0.3, -0.4, 0.2, 0.6, 0.9]
-theta = [0.3, -1.0, 2.0, 0.5, 1.5]
-d = 0.0
-[run]
-t_end = 3.0
-samples = 61
-"""
+def test_report_runs_no_simulation_and_imports_no_simulator(tmp_path):
+    code = ("import sys; from reports.render import render_report, RenderOptions; "
+            f"render_report({str(DATA)!r}, {str(tmp_path)!r}, RenderOptions(pdf=False)); "
+            "bad = sorted(m for m in sys.modules if m.startswith(('flexflock_ref', 'casadi'))); print(bad)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert proc.stdout.strip() == "[]", proc.stdout
+    assert not (ROOT / "reports" / "simcache.py").exists()
 
 
-def _small(tmp_path, name, **kw):
-    p = tmp_path / f"{name}.toml"
-    p.write_text(_SMALL.format(name=name, **kw))
-    return str(p)
+def _copy_fixture(tmp_path) -> Path:
+    import shutil
+    shutil.copytree(DATA.parent / "artifacts", tmp_path / "artifacts")
+    shutil.copy(DATA, tmp_path / "ledger.json")
+    return tmp_path / "ledger.json"
 
 
-def test_paper_figures_code_on_small_scenarios(tmp_path, monkeypatch):
-    """fig1/fig2 on short custom scenarios, while the built-ins are missing (once they exist, the browser
-    test renders and checks the real Fig. 1 / Fig. 2, and this would only repeat that at ~10 s)."""
-    scn = pytest.importorskip("flexflock_ref.scenario")
-    import reports.paperfigs as P
-    if all(n in scn.BUILTIN_SCENARIOS for n in (*P.FIG1.values(), P.FIG2)):
-        pytest.skip("built-in paper scenarios exist: Fig. 1/2 are exercised by test_report_browser.py")
-    import reports.paperfigs as P
-    flex = _small(tmp_path, "flex", field="cubic", policy="asp", potential="quadratic", r="", graph="complete")
-    std = _small(tmp_path, "std", field="cubic", policy="fixed", potential="quadratic", r="", graph="complete")
-    sw = _small(tmp_path, "sw", field="cubic", policy="asp", potential="log_barrier", r="r = 4.0", graph="radius")
-    monkeypatch.setattr(P, "FIG1", {"flex": flex, "standard": std})
-    monkeypatch.setattr(P, "FIG2", sw)
-    cache = tmp_path / "cache"
-    g1, g2 = P.fig1(cache), P.fig2(cache)
-    assert [f.name for f in g1.figures] == ["fig1a", "fig1b", "fig1c", "fig1d", "fig1e", "fig1f"]
-    assert [f.name for f in g2.figures] == ["fig2a", "fig2b", "fig2c", "fig2d", "fig2e", "fig2v"]
-    from reports.simcache import cached_simulation
-    tr = cached_simulation(flex, cache)
-    notes = dict(g1.notes)
-    assert notes["E_f (final, simulated)"] == f"{float(tr.E[-1]):.6g}" and notes["E_f (paper)"] == "0.57"
-    assert dict(g2.notes)["r"] == "4"
-    assert all(f.svg.startswith("<svg") and f.pdf.startswith(b"%PDF") for f in (*g1.figures, *g2.figures))
+def test_missing_artifact_gives_a_clear_message(tmp_path):
+    led = _copy_fixture(tmp_path)
+    ref = json.loads(led.read_text())["artifacts"]["figures"]["fig2_switching"]
+    (tmp_path / ref["path"]).unlink()
+    res = render_report(led, tmp_path / "out", RenderOptions(pdf=False))
+    html = res.html.read_text()
+    assert "Fig. 2 not reproduced" in html and "artifact missing" in html and "flexflock verify --json" in html
+    assert "fig1a" in res.figures and "fig2a" not in res.figures
 
 
-def test_simulation_cache_hit_does_not_simulate(tmp_path, monkeypatch):
-    pytest.importorskip("flexflock_ref.simulate")
-    import reports.simcache as S
-    spec = _small(tmp_path, "c", field="quadratic", policy="asp", potential="quadratic", r="", graph="complete")
-    first = S.cached_simulation(spec, tmp_path)
-    load, _, to_toml = S.simulator()
+def test_altered_artifact_is_refused(tmp_path):
+    from proofs_numeric.artifacts import load_trajectory, write_npz
+    led = _copy_fixture(tmp_path)
+    ref = json.loads(led.read_text())["artifacts"]["witnesses"][0]
+    tr = load_trajectory(tmp_path / ref["path"], ref["sha256"])
+    arrays = dict(tr.arrays, V=tr.V * 0.5)                      # a planted change of the saved data
+    write_npz(tmp_path / ref["path"], arrays, tr.meta)
+    res = render_report(led, tmp_path / "out", RenderOptions(pdf=False))
+    assert "differs from the hash in the ledger" in res.html.read_text()
+    assert not any("-w" in n for n in res.figures)
 
-    def no_sim(*a, **k):
-        raise AssertionError("simulated although cached")
-    monkeypatch.setattr(S, "simulator", lambda: (load, no_sim, to_toml))
-    again = S.cached_simulation(spec, tmp_path)
-    assert np.array_equal(first.x, again.x) and again.params == first.params
-    (tmp_path / "c.toml").write_text((tmp_path / "c.toml").read_text().replace("t_end = 3.0", "t_end = 2.0"))
-    with pytest.raises(AssertionError, match="simulated although cached"):
-        S.cached_simulation(spec, tmp_path)   # changed content: a new key
+
+def test_ledger_without_artifacts_says_so(raw, tmp_path):
+    led = copy.deepcopy(raw)
+    led.pop("artifacts")
+    p = tmp_path / "ledger.json"
+    p.write_text(json.dumps(led))
+    html = render_report(p, tmp_path / "out", RenderOptions(pdf=False)).html.read_text()
+    assert "no saved trajectories" in html
+
+
+def test_artifact_path_must_stay_beside_the_ledger(raw):
+    bad = copy.deepcopy(raw)
+    bad["artifacts"]["figures"]["fig1_flexible"]["path"] = "../../etc/x.npz"
+    with pytest.raises(InputError) as exc:
+        parse_ledger(bad, "bad.json")
+    assert exc.value.field == "artifacts.figures.fig1_flexible.path"
+
+
+def test_every_plot_needs_a_y_label():
+    from flexflock_base.errors import InvalidArgument
+    from reports import figures as F
+    with pytest.raises(InvalidArgument):
+        F.curves_figure("x", "c", [("a", [0, 1], [1, 2], None)], ylabel="")
+
+
+def test_symlog_only_when_a_series_spans_decades():
+    from reports.figures import spans_decades, symlog_threshold
+    t = np.linspace(0, 10, 200)
+    assert symlog_threshold(12 * np.exp(-3 * t)) is not None     # start-up spike over a converged tail
+    assert symlog_threshold(1 + 0.1 * np.sin(t)) is None
+    assert spans_decades(np.exp(-3 * t)) and not spans_decades(1 + t)

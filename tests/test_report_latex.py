@@ -1,4 +1,5 @@
-"""report.tex compiles with pdflatex, without errors or undefined references, into a PDF with the sections."""
+"""report.tex and appendix.tex compile with pdflatex, without errors or undefined references, into PDFs with
+their sections; the main PDF stays within its page budget however large the ledger grows."""
 from __future__ import annotations
 
 import re
@@ -17,26 +18,28 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(shutil.which("pdflatex") is None,
                                 reason="pdflatex not installed (apt-get install texlive-latex-base)")
 
-SECTIONS = ("Summary", "The ledger", "Claims in detail", "Derivations", "Printed equations",
-            "The paper's figures, reproduced", "Run manifest")
+SECTIONS = ("Summary: claim verdicts", "Findings, most severe first", "The paper's figures, reproduced", "Witnesses",
+            "Printed equations", "Run")
+APPENDIX_SECTIONS = ("The ledger", "Claims in detail", "Printed equations in detail", "Derivations", "Run manifest")
+#: the main report's page budget (issue 15: summary, theorems, corrections, figures in at most 30 pages)
+MAX_MAIN_PAGES = 30
 
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("latex")
-    res = render_report(DATA, out, RenderOptions(paper_figures=False, pdf=True,
-                                                 cache_dir=ROOT / ".flexflock_cache" / "report"))
-    return res
+    return render_report(DATA, out, RenderOptions(pdf=True))
 
 
 def test_pdf_built_without_problems(built):
     assert built.pdf is not None and built.pdf.read_bytes().startswith(b"%PDF")
+    assert built.appendix_pdf is not None and built.appendix_pdf.read_bytes().startswith(b"%PDF")
     assert built.latex_problems == ()
 
 
 def test_log_has_no_undefined_references(built, tmp_path):
     # recompile a copy to read the log (render_report keeps only the outputs)
-    for p in [built.tex, *(built.tex.parent / "figures").iterdir()]:
+    for p in [built.tex, built.appendix_tex, *(built.tex.parent / "figures").iterdir()]:
         dst = tmp_path / p.relative_to(built.tex.parent)
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(p, dst)
@@ -47,18 +50,65 @@ def test_log_has_no_undefined_references(built, tmp_path):
     toc = (tmp_path / "report.toc").read_text()
     for s in SECTIONS:
         assert s.replace("'", "") in toc.replace("'", "").replace("\\", "")
+    _, problems = compile_pdf(tmp_path / "appendix.tex")
+    assert problems == []
+    toc = (tmp_path / "appendix.toc").read_text()
+    for s in APPENDIX_SECTIONS:
+        assert s in toc
 
 
 @pytest.mark.skipif(shutil.which("pdftotext") is None, reason="pdftotext not installed (poppler-utils)")
-def test_pdf_text_has_sections_rows_and_escaped_text(built):
-    text = subprocess.run(["pdftotext", "-layout", str(built.pdf), "-"], capture_output=True, text=True,
+def _text(pdf):
+    return subprocess.run(["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True,
                           check=True).stdout.replace("\u2019", "'")
+
+
+def test_pdf_text_has_sections_rows_and_escaped_text(built):
+    text = _text(built.pdf)
     for k, s in enumerate(SECTIONS, start=1):
         assert re.search(rf"^\s*{k}\s+{re.escape(s)}", text, re.MULTILINE), s
     for verdict in ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE"):
         assert verdict in text
-    assert "{bad}" in text and "Synthetic ledger." in text
+    assert "Synthetic ledger." in text
     assert "thm1.convergence" in text.replace("\n", "")
+    appendix = _text(built.appendix_pdf)
+    assert "{bad}" in appendix and "Synthetic ledger." in appendix
+
+
+def _pages(pdf: Path) -> int:
+    out = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True).stdout
+    return int(re.search(r"^Pages:\s+(\d+)", out, re.MULTILINE).group(1))
+
+
+@pytest.mark.skipif(shutil.which("pdfinfo") is None, reason="pdfinfo not installed (poppler-utils)")
+def test_main_pdf_page_budget_holds_for_a_large_ledger(tmp_path, built):
+    """The fixture grown to the real ledger's size and beyond (60 claims, 240 results, long evidence): the
+    main PDF stays within MAX_MAIN_PAGES while the appendix takes the growth."""
+    import copy
+    import json
+    raw = json.loads(DATA.read_text())
+    led = copy.deepcopy(raw)
+    claims = []
+    for k in range(10):
+        for c in raw["claims"]:
+            c = copy.deepcopy(c)
+            c["id"] = f"{c['id']}.{k}"
+            c["results"] = [dict(copy.deepcopy(c["results"][0]), params={"k": j}, summary="long evidence " * 30)
+                            for j in range(4)]
+            claims.append(c)
+    led["claims"] = claims
+    led["summary"] = {v: sum(r["verdict"] == v for c in claims for r in c["results"]) for v in raw["summary"]}
+    led["equations"] = raw["equations"] * 12
+    led.pop("artifacts")
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps(led))
+    res = render_report(path, tmp_path / "out", RenderOptions(claim_figures=False, paper_figures=False, pdf=True))
+    assert res.latex_problems == ()
+    main, appendix = _pages(res.pdf), _pages(res.appendix_pdf)
+    print(f"\nmain PDF {main} pages, appendix {appendix} pages (large synthetic ledger)")
+    assert main <= MAX_MAIN_PAGES, main
+    assert appendix > main
+    assert _pages(built.pdf) <= MAX_MAIN_PAGES
 
 
 def test_compile_error_is_reported(tmp_path):
@@ -98,5 +148,5 @@ def test_every_printed_equation_and_derivation_compiles(tmp_path):
     path.write_text(json.dumps(led))
     res = render_report(path, tmp_path / "out", RenderOptions(paper_figures=False, claim_figures=False, pdf=True))
     assert res.pdf is not None and res.latex_problems == ()
-    tex = res.tex.read_text()
+    tex = res.appendix_tex.read_text()
     assert tex.count("\\fiteq{") >= len(EQUATIONS) + len(combos) * 16
