@@ -23,15 +23,18 @@ venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
 test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci')
 	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q tests
 
-verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json, then the reports -> reports/out/
+verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out/artifacts/, then the reports -> reports/out/
 	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json
 	@$(MAKE) --no-print-directory reports/out/report.html
-	@echo "ledger:  out/ledger.json"
-	@echo "reports: reports/out/report.html  reports/out/report.pdf"
+	@echo "ledger:  out/ledger.json (trajectories: out/artifacts/)"
+	@echo "reports: reports/out/report.html  reports/out/report.pdf  reports/out/appendix.pdf"
+	@echo "screenshots: reports/out/screenshot.png  reports/out/screenshot-phone.png"
 
+# the report is drawn from the ledger and the artifacts it references (it runs no simulation); the
+# screenshots are of this real report (the test fixture's stay in the tests' temporary folders)
 REPORT_SOURCES := $(wildcard reports/*.py reports/templates/*)
 reports/out/report.html: out/ledger.json $(REPORT_SOURCES)
-	$(BIN)/flexflock report out/ledger.json --out reports/out
+	$(BIN)/flexflock report out/ledger.json --out reports/out --screenshots
 
 bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline)
 	$(BIN)/python benchmarks/bench_simulate.py

@@ -1,36 +1,49 @@
-"""The HTML report opened in real headless Chromium (DevTools protocol over --remote-debugging-pipe).
+"""The HTML report opened in the system's headless Chromium through Playwright (reports.browser).
 
-Checks: no console errors, no failed or remote requests, every figure and formula has non-zero size,
-every ledger row links to an existing section, unique ids, no horizontal overflow on a phone-sized
-viewport. Screenshots are kept as artefacts in reports/out/ (paths printed)."""
+Checks: no console errors, no failed or remote requests, every figure and formula has non-zero size, every
+link resolves inside the page, unique ids, the first-screen claim table's counts equal the ledger's
+claim-level verdicts (folded here from the ledger JSON, independently of the report code), long formulas
+scroll inside their box, and a phone-sized viewport has no horizontal overflow. The fixture's screenshots
+are test artefacts under the test's temporary folder (reports/out holds the real report's)."""
 from __future__ import annotations
 
+import copy
+import json
 from pathlib import Path
 
 import pytest
 
-from reports.browser import BrowserOptions, chromium_path, inspect_page
-from reports.render import RenderOptions, render_report
+pytest.importorskip("playwright.sync_api", reason="playwright not installed (pip install playwright)")
+
+from reports.browser import PHONE, BrowserOptions, chromium_path, inspect_page  # noqa: E402
+from reports.render import RenderOptions, render_report  # noqa: E402
 
 DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
-ROOT = Path(__file__).resolve().parents[1]
-ARTEFACTS = ROOT / "reports" / "out"
 
 pytestmark = pytest.mark.skipif(chromium_path() is None, reason="chromium not installed (apt-get install chromium)")
+
+
+def _fold(verdicts) -> str:
+    """Claim-level fold, written out here on purpose (the test must not trust reports.ledger.fold_results)."""
+    vs = list(verdicts)
+    if not vs or "INCONCLUSIVE" in vs and "FALSIFIED" not in vs:
+        return "INCONCLUSIVE"
+    if "FALSIFIED" in vs:
+        return "FALSIFIED"
+    return "PROVED" if all(v == "PROVED" for v in vs) else "SUPPORTED"
 
 
 @pytest.fixture(scope="module")
 def html(tmp_path_factory):
     out = tmp_path_factory.mktemp("browser")
-    res = render_report(DATA, out, RenderOptions(pdf=False, cache_dir=ROOT / ".flexflock_cache" / "report"))
-    return res.html
+    return render_report(DATA, out, RenderOptions(pdf=False)).html
 
 
 @pytest.fixture(scope="module")
 def desktop(html):
-    shot = ARTEFACTS / "screenshot.png"
-    rep = inspect_page(html, shot, BrowserOptions(full_page=True))
-    print(f"\nscreenshot: {shot}")
+    shot = html.parent / "fixture-screenshot.png"
+    rep = inspect_page(html, shot, BrowserOptions())
+    print(f"\nfixture screenshot (test artefact): {shot}")
     return rep
 
 
@@ -49,43 +62,72 @@ def test_every_graphic_and_formula_has_size(desktop):
     assert m and all(x["w"] > 0 and x["h"] > 0 for x in m)
 
 
-def test_every_ledger_row_links_to_a_section(desktop):
-    rows = desktop.checks["rows"]
-    assert len(rows) == 7
-    assert all(r["href"] and r["target"] for r in rows), rows
+def test_every_link_resolves(desktop):
+    assert desktop.checks["links"]
     assert desktop.checks["broken_links"] == []
     assert desktop.checks["duplicate_ids"] == []
-    for s in ("summary", "ledger", "claims", "derivations", "equations", "figures", "manifest"):
+    rows = desktop.checks["rows"]
+    assert len(rows) == 7 and all(r["href"] and r["target"] for r in rows), rows
+    for s in ("summary", "findings", "figures", "witnesses", "equations", "ledger", "claims", "derivations",
+              "manifest"):
         assert s in desktop.checks["sections"]
 
 
-def test_paper_figures_rendered_when_builtins_exist(desktop, html):
-    scn = pytest.importorskip("flexflock_ref.scenario")
-    from reports.paperfigs import FIG1, FIG2
-    missing = [n for n in (*FIG1.values(), FIG2) if n not in scn.BUILTIN_SCENARIOS]
-    if missing:
-        pytest.skip(f"built-in scenarios not available: {', '.join(missing)}")
-    ids = {g["id"] for g in desktop.checks["graphics"]}
-    for k in "abcdef":
-        assert f"fig-fig1{k}" in ids
-    for k in "abcdev":
-        assert f"fig-fig2{k}" in ids
-    text = html.read_text()
-    assert "not reproduced" not in text
-    from reports.simcache import cached_simulation
-    flex = cached_simulation(FIG1["flex"], ROOT / ".flexflock_cache" / "report")
-    # the number beside the panels is the simulation's, not a constant
-    assert f"<dt>E_f (final, simulated)</dt><dd>{float(flex.E[-1]):.6g}</dd>" in text
+def test_first_screen_table_counts_equal_the_ledger(desktop):
+    raw = json.loads(DATA.read_text())
+    paper = [c for c in raw["claims"] if c["group"] != "extra"]
+    expect = {k: 0 for k in ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE")}
+    for c in paper:
+        expect[_fold(r["verdict"] for r in c["results"])] += 1
+    assert desktop.checks["claim_counts"] == expect
+    rows = desktop.checks["claim_rows"]
+    assert sorted(r["claim"] for r in rows) == sorted(c["id"] for c in raw["claims"])
+    by_id = {c["id"]: _fold(r["verdict"] for r in c["results"]) for c in raw["claims"]}
+    assert all(r["verdict"] == r["shown"] == by_id[r["claim"]] for r in rows), rows
+    shown = {k: sum(r["shown"] == k and not r["extra"] for r in rows) for k in expect}
+    assert shown == expect
+    assert desktop.checks["claim_table_top"] < 900          # on the first screen of a 1280 x 900 window
+    assert desktop.checks["warning"] is False
 
 
-def test_screenshot_saved(desktop):
-    data = desktop.screenshot.read_bytes()
-    assert data.startswith(b"\x89PNG") and len(data) > 10_000
+def test_planted_count_defect_shows_the_warning(tmp_path):
+    """The consistency warning appears for a real defect (and only then, see the test above)."""
+    bad = copy.deepcopy(json.loads(DATA.read_text()))
+    bad["summary"]["PROVED"] += 3
+    bad.pop("artifacts")
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(bad))
+    res = render_report(p, tmp_path / "out", RenderOptions(pdf=False, claim_figures=False, paper_figures=False))
+    assert inspect_page(res.html).checks["warning"] is True
+
+
+def test_long_formulas_scroll_inside_their_box(html):
+    rep = inspect_page(html, None, PHONE)
+    boxes = rep.checks["mathboxes"]
+    assert boxes and all(b["overflow"] in ("auto", "scroll") for b in boxes)
+    assert any(b["scroll"] > b["client"] for b in boxes)     # at phone width some formula is wider: it scrolls
 
 
 def test_phone_viewport_has_no_horizontal_overflow(html):
-    shot = ARTEFACTS / "screenshot-phone.png"
-    rep = inspect_page(html, shot, BrowserOptions(width=390, height=844, mobile=True, scale=2))
-    print(f"\nphone screenshot: {shot}")
+    shot = html.parent / "fixture-screenshot-phone.png"
+    rep = inspect_page(html, shot, PHONE)
+    print(f"\nfixture phone screenshot (test artefact): {shot}")
     assert rep.console_errors == ()
-    assert rep.checks["scroll_width"] <= rep.checks["inner_width"], rep.checks["scroll_width"]
+    # measured against the requested width: a mobile layout viewport grows to fit overflowing content
+    assert rep.checks["scroll_width"] <= PHONE.width, rep.checks["scroll_width"]
+    assert rep.checks["body_scroll_width"] <= PHONE.width
+    assert shot.read_bytes().startswith(b"\x89PNG")
+
+
+def test_overflow_and_console_checks_can_fail(tmp_path):
+    """The detectors find planted defects: a too-wide block, a console error, a dangling link, an empty image."""
+    page = tmp_path / "planted.html"
+    page.write_text('<!DOCTYPE html><html><head><meta name="viewport" content="width=device-width"></head><body>'
+                    '<div style="width:900px">wide</div><a href="#nowhere">x</a><svg width="0" height="0"></svg>'
+                    '<script>console.error("planted")</script></body></html>')
+    rep = inspect_page(page, None, PHONE)
+    # a mobile viewport widens its layout to the content, so overflow is measured against the requested width
+    assert rep.checks["scroll_width"] > PHONE.width
+    assert rep.console_errors == ("planted",)
+    assert rep.checks["broken_links"] == ["#nowhere"]
+    assert any(g["w"] == 0 for g in rep.checks["graphics"])
