@@ -270,7 +270,7 @@ def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progres
         for r in group:
             sc = scenarios[r]
             dt = sc.t_end / max(sc.samples - 1, 1)
-            scenarios[r] = sc.with_overrides(t_end=t_end, samples=int(round(t_end / dt)) + 1)
+            scenarios[r] = sc.with_overrides(t_end=t_end, samples=round(t_end / dt) + 1)
     figures = {}
     for role, sc in scenarios.items():
         if progress:

@@ -396,13 +396,13 @@ def build_report(ledger: Ledger) -> Report:
 
 
 __all__ = [
+    "DERIVED_TIERS",
     "CheckerView",
     "ClaimGroup",
     "ClaimRow",
     "ClaimSection",
-    "DERIVED_TIERS",
-    "Finding",
     "EquationView",
+    "Finding",
     "ModelDerivation",
     "Report",
     "ResultView",

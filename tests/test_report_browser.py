@@ -15,8 +15,8 @@ import pytest
 
 pytest.importorskip("playwright.sync_api", reason="playwright not installed (pip install playwright)")
 
-from reports.browser import PHONE, BrowserOptions, chromium_path, inspect_page  # noqa: E402
-from reports.render import RenderOptions, render_report  # noqa: E402
+from reports.browser import PHONE, BrowserOptions, chromium_path, inspect_page
+from reports.render import RenderOptions, render_report
 
 DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
 

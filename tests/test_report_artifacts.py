@@ -1,0 +1,101 @@
+"""proofs_numeric.artifacts: the ledger run saves the trajectories the report draws (figures and witnesses).
+
+Short scenarios stand in for the paper's figure runs, so these tests take seconds; the saved arrays are
+compared with a direct simulation, the content hash catches a changed file, a second run reuses the files
+without simulating, and a witness that cannot be replayed becomes a note.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import flexflock_ref
+from flexflock_base.errors import InputError, InvalidArgument
+from flexflock_ref import load_scenario, scenario_to_toml, simulate
+from proofs_numeric import artifacts as A
+
+SHORT = {"t_end": 2.0, "samples": 21}
+GRID = A.SampleGrid(early_count=10)
+
+
+def _figs(t_end_standard=3.0):
+    return {"fig1_flexible": load_scenario("paper_static_asp_cubic").with_overrides(**SHORT),
+            "fig1_standard": load_scenario("paper_static_fixed_cubic").with_overrides(t_end=t_end_standard,
+                                                                                      samples=31)}
+
+
+def _ledger(witness_toml: str, verdict="FALSIFIED") -> dict:
+    v = {"claim_id": "c", "params": {"n": 3}, "kind": verdict, "checker": "traces",
+         "evidence": {"method": "m", "summary": "s", "witness": {"scenario_toml": witness_toml}, "tolerances": {}}}
+    return {"claims": [{"id": "c", "results": [{"params": {"n": 3}, "verdict": verdict, "verdicts": [v]}]}]}
+
+
+@pytest.fixture(scope="module")
+def witness_toml():
+    return scenario_to_toml(load_scenario("paper_static_asp_quadratic").with_overrides(**SHORT))
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory, witness_toml):
+    d = tmp_path_factory.mktemp("ledger")
+    return d, A.save_artifacts(_ledger(witness_toml), d, grid=GRID, figure_scenarios=_figs())
+
+
+def test_saved_arrays_equal_a_direct_simulation(saved, witness_toml):
+    d, art = saved
+    assert art["schema"] == A.SCHEMA and art["notes"] == []
+    (w,) = art["witnesses"]
+    assert w["claim_id"] == "c" and w["params"] == {"n": 3} and w["checker"] == "traces"
+    tr = A.load_trajectory(d / w["path"], w["sha256"])
+    sc = A._Runner(d / "x", d, GRID).scenario_from_text(witness_toml, "w")
+    direct = simulate(sc, t_eval=A._grid(sc, GRID))
+    assert np.array_equal(tr.t, direct.t) and np.allclose(tr.x, direct.x, rtol=0, atol=0)
+    assert tr.meta["scenario"] == sc.name and tr.params["d_nom"] == sc.d_nom
+    assert tr.t[1] < 1e-4     # the log-spaced early samples are there (switches happen early)
+
+
+def test_compared_laws_share_one_horizon(saved):
+    d, art = saved
+    f, s = art["figures"]["fig1_flexible"], art["figures"]["fig1_standard"]
+    assert f["t_end"] == s["t_end"] == 3.0
+    assert A.load_trajectory(d / f["path"], f["sha256"]).t[-1] == 3.0
+
+
+def test_npz_has_no_pickled_object(saved):
+    d, art = saved
+    for e in (*art["figures"].values(), *art["witnesses"]):
+        with np.load(d / e["path"], allow_pickle=False) as z:
+            assert all(z[k].dtype.kind != "O" for k in z.files)
+    with pytest.raises(InvalidArgument):
+        A.write_npz(d / "bad.npz", {"x": np.array([object()])}, {})
+
+
+def test_changed_file_is_refused(saved, tmp_path):
+    d, art = saved
+    e = art["witnesses"][0]
+    tr = A.load_trajectory(d / e["path"], e["sha256"])
+    A.write_npz(tmp_path / "changed.npz", dict(tr.arrays, x=tr.x + 1e-12), tr.meta)
+    with pytest.raises(InputError, match="differs from the hash"):
+        A.load_trajectory(tmp_path / "changed.npz", e["sha256"])
+    with pytest.raises(InputError, match="artifact missing"):
+        A.load_trajectory(tmp_path / "none.npz", e["sha256"])
+
+
+def test_second_run_reuses_files_and_a_changed_scenario_simulates(saved, witness_toml, monkeypatch):
+    d, art = saved
+
+    def no_sim(*a, **k):
+        raise AssertionError("simulated although saved")
+    monkeypatch.setattr(flexflock_ref, "simulate", no_sim)
+    again = A.save_artifacts(_ledger(witness_toml), d, grid=GRID, figure_scenarios=_figs())
+    assert again == art
+    changed = witness_toml.replace("t_end = 2.0", "t_end = 1.5")
+    out = A.save_artifacts(_ledger(changed), d, grid=GRID, figure_scenarios=_figs())
+    assert out["witnesses"] == [] and "simulated although saved" in out["notes"][0]
+
+
+def test_only_falsified_results_and_bad_witnesses_become_notes(tmp_path, witness_toml):
+    art = A.save_artifacts(_ledger(witness_toml, verdict="SUPPORTED"), tmp_path, grid=GRID, figure_scenarios={})
+    assert art["witnesses"] == [] and art["figures"] == {}
+    bad = A.save_artifacts(_ledger("[model\nfield = 1\n"), tmp_path, grid=GRID, figure_scenarios={})
+    assert bad["witnesses"] == [] and "not valid TOML" in bad["notes"][0]
