@@ -255,6 +255,10 @@ def draw_v(ax, t, V, events, *, title="", zoom=True):
     ax.plot(t, V, lw=1.2, color="C0", label="$V(t)$")
     for k, ev in enumerate(events):
         ax.axvline(ev["time"], color="0.4", ls=":", lw=0.9, label="switch" if k == 0 else None)
+        # the jump itself (V just before -> just after the switch), which the sampled curve may step over
+        ax.vlines(ev["time"], ev["V_before"], ev["V_after"], color="C3", lw=1.8,
+                  label="jump of $V$ at a switch" if k == 0 else None)
+        ax.plot([ev["time"]], [ev["V_after"]], marker="^", color="C3", ms=4)
     if spans_decades(V) or events:
         ax.set_yscale("log")
     ax.set(xlabel=label("t"), ylabel=label("V", "Lyapunov function"), title=title)

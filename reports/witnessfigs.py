@@ -69,7 +69,7 @@ def draw_state_bound(ax, w: WitnessView) -> str:
     third = t >= t[-1] * 2 / 3
     rate = float(np.nanmax(np.abs(np.polyfit(t[third], d[third], 1)[0]))) if third.sum() > 2 else float("nan")
     ax.set(xlabel=label("t"), ylabel=label("|d_{ij}|", "auxiliary state"), title="violated: state bounded")
-    _note(ax, f"no bound holds: fastest drift over the last third {rate:.3g} per unit time")
+    _note(ax, f"steady drift, no sign of a bound: fastest rate over the last third {rate:.3g} per unit time")
     return f"|d_ij| drifts at up to {rate:.3g} per unit time"
 
 
@@ -84,24 +84,45 @@ def draw_v_jumps(ax, w: WitnessView) -> str:
     return f"largest V jump {max(jumps):+.4g} at a switch" if jumps else "no switch in the saved run"
 
 
+def _settle_time(t, q, band) -> float:
+    """First time after which ``q`` (T,) stays within ``band``; nan when it never does."""
+    outside = np.nonzero(q > band)[0]
+    if not outside.size:
+        return float(t[0])
+    k = outside[-1] + 1
+    return float(t[k]) if k < len(t) else float("nan")
+
+
 def draw_settling(ax, w: WitnessView) -> str:
-    """E_asp (flexible) and E_s (standard) with the settling band: the claim says the flexible law settles first."""
+    """Distance to the final value, |E(t) - E(T)|, for E_asp (flexible) and E_s (standard), against the
+    settling band: the claim says the flexible law settles first (the witness check's 2% settling rule)."""
     tr = w.traj
-    ax.plot(tr.t, tr.E_asp, lw=1.2, label=r"$E_{\mathrm{ASP}}$ flexible")
-    out = "standard-law run not saved: E_s not shown"
-    if w.standard is not None:
-        ax.plot(w.standard.t, w.standard.E, lw=1.2, label="$E_s$ standard")
-        out = f"final E_asp {float(tr.E_asp[-1]):.3g}, E_s {float(w.standard.E[-1]):.3g}"
-    band = w.tolerances.get("settle_band_times_dnom2")
+    band_rel = w.tolerances.get("settle_band_times_dnom2")
     d_nom = tr.params.get("d_nom")
-    if band is not None and isinstance(d_nom, (int, float)):
-        ax.axhline(band * d_nom ** 2, color="k", ls="--", lw=0.9, label=f"settling band {band * d_nom ** 2:g}")
+    band = band_rel * d_nom ** 2 if band_rel is not None and isinstance(d_nom, (int, float)) else None
+    curves = [(r"$E_{\mathrm{ASP}}$ flexible", "E_asp (flexible)", tr.t, np.asarray(tr.E_asp, float))]
+    if w.standard is not None:
+        curves.append(("$E_s$ standard", "E_s (standard)", w.standard.t, np.asarray(w.standard.E, float)))
+    said = []
+    for k, (lab, plain, t, E) in enumerate(curves):
+        q = np.abs(E - E[-1])
+        ax.plot(t, q, lw=1.2, color=f"C{k}", label=lab)
+        if band is not None:
+            ts = _settle_time(np.asarray(t, float), q, band)
+            ax.axvline(ts, color=f"C{k}", ls=":", lw=1.0)
+            said.append(f"{plain} settles at t = {ts:.3g}")
+    if band is not None:
+        ax.axhline(band, color="k", ls="--", lw=0.9, label=f"settling band {band:g}")
     else:
-        _note(ax, out if w.standard is None else "the ledger records no settling band")
-    ax.set_yscale("symlog", linthresh=1e-4)
-    ax.set(xlabel=label("t"), ylabel=label("E", "deviation energy"), title="violated: flexible settles first")
+        _note(ax, "the ledger records no settling band for this verdict")
+    if w.standard is None:
+        _note(ax, "standard-law run not saved: E_s not shown")
+    ax.set_yscale("symlog", linthresh=(band or 1e-2) * 1e-3)
+    ax.set_ylim(bottom=0.0)   # a distance: the negative half of the symlog axis would be empty
+    ax.set(xlabel=label("t"), ylabel=label("|E(t)-E(T)|", "distance to final energy"),
+           title="violated: flexible settles first")
     ax.legend(fontsize=7)
-    return out
+    return "; ".join(said) if said else "settling band not recorded"
 
 
 #: claim id -> drawer of the violated quantity (default: spacing-error convergence)
