@@ -283,8 +283,9 @@ def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progres
             if "\n" in spec:
                 sc = run.scenario_from_text(spec, src)
             else:
-                p = Path(spec)
-                sc = run.load(str(p if p.is_absolute() or p.is_file() else ledger_dir / p))
+                # a path (relative to the working folder or to the ledger's) or a built-in scenario name
+                beside = ledger_dir / spec
+                sc = run.load(str(beside) if not Path(spec).is_file() and beside.is_file() else spec)
             if progress:
                 progress(f"artifact {cid} ({checker}, {role}) ...")
             entry = run.run(sc, _slug(cid))

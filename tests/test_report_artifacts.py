@@ -99,3 +99,14 @@ def test_only_falsified_results_and_bad_witnesses_become_notes(tmp_path, witness
     assert art["witnesses"] == [] and art["figures"] == {}
     bad = A.save_artifacts(_ledger("[model\nfield = 1\n"), tmp_path, grid=GRID, figure_scenarios={})
     assert bad["witnesses"] == [] and "not valid TOML" in bad["notes"][0]
+
+
+def test_standard_companion_from_a_path_beside_the_ledger(tmp_path, witness_toml):
+    (tmp_path / "w").mkdir()
+    std = load_scenario("paper_static_fixed_quadratic").with_overrides(**SHORT)
+    (tmp_path / "w" / "std.toml").write_text(scenario_to_toml(std))
+    led = _ledger(witness_toml)
+    led["claims"][0]["results"][0]["verdicts"][0]["evidence"]["witness"]["scenario_path_standard"] = "w/std.toml"
+    art = A.save_artifacts(led, tmp_path, grid=GRID, figure_scenarios={})
+    assert [w["key"] for w in art["witnesses"]] == ["scenario", "standard"] and art["notes"] == []
+    assert art["witnesses"][1]["scenario"] == std.name
