@@ -110,3 +110,28 @@ def test_standard_companion_from_a_path_beside_the_ledger(tmp_path, witness_toml
     art = A.save_artifacts(led, tmp_path, grid=GRID, figure_scenarios={})
     assert [w["key"] for w in art["witnesses"]] == ["scenario", "standard"] and art["notes"] == []
     assert art["witnesses"][1]["scenario"] == std.name
+
+
+def test_verify_hook_writes_artifacts_beside_the_ledger(tmp_path, witness_toml, monkeypatch):
+    """``flexflock verify --json DIR/ledger.json`` adds the ``artifacts`` object and DIR/artifacts/*.npz."""
+    import argparse
+    import json
+
+    from proofs_numeric import cli_verify
+
+    tiny = dict(_ledger(witness_toml), schema="flexflock-ledger/1", summary={}, manifest={})
+    for c in tiny["claims"]:
+        c["results"][0]["summary"] = "s"
+    monkeypatch.setattr(cli_verify, "run_ledger", lambda *a, **k: json.loads(json.dumps(tiny)))
+    monkeypatch.setattr(cli_verify.cache, "get", lambda *a: None)
+    monkeypatch.setattr(cli_verify.cache, "put", lambda *a: None)
+    monkeypatch.setattr(cli_verify, "save_artifacts",
+                        lambda led, d, **k: A.save_artifacts(led, d, grid=GRID, figure_scenarios=_figs(), **k))
+    p = argparse.ArgumentParser()
+    cli_verify.add_arguments(p)
+    target = tmp_path / "run" / "ledger.json"
+    assert cli_verify.run(p.parse_args(["--json", str(target), "--out", str(tmp_path / "w")])) == 0
+    art = json.loads(target.read_text())["artifacts"]
+    assert set(art["figures"]) == {"fig1_flexible", "fig1_standard"} and len(art["witnesses"]) == 1
+    for e in (*art["figures"].values(), *art["witnesses"]):
+        A.load_trajectory(target.parent / e["path"], e["sha256"])
