@@ -15,6 +15,8 @@ from pathlib import Path
 
 import jinja2
 
+from flexflock_base.errors import InvalidArgument
+
 from .content import Report, fmt_value
 from .texescape import Tex, tex_breakable, tex_escape, verbatim_block
 
@@ -45,11 +47,19 @@ def _env() -> jinja2.Environment:
     )
 
 
-def render_latex(report: Report, *, figdir: str = "figures", date: str | None = None) -> str:
+#: the two LaTeX documents: the main report (summary, claims, figures, witnesses) and the per-result appendix
+DOCUMENTS = {"report": "report.tex.j2", "appendix": "appendix.tex.j2"}
+
+
+def render_latex(report: Report, *, document: str = "report", figdir: str = "figures",
+                 date: str | None = None) -> str:
     date = date or _dt.date.today().isoformat()
-    tmpl = _env().get_template("report.tex.j2")
+    if document not in DOCUMENTS:
+        raise InvalidArgument(f"unknown LaTeX document {document!r} (one of {', '.join(DOCUMENTS)})")
+    tmpl = _env().get_template(DOCUMENTS[document])
     return tmpl.render(r=report, figdir=figdir, date=date, raw=Tex, brk=lambda s: Tex(tex_breakable(s)),
                        verb=verbatim_block, fmt=fmt_value)
+
 
 
 def pdflatex_available() -> bool:
