@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from fractions import Fraction
 
 import sympy as sp
@@ -21,10 +21,8 @@ import sympy as sp
 from analysis import model as M
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
-from flexflock_base.errors import InvalidArgument
 
 from .interval import (
-    BranchAndBound,
     ProofResult,
     Relation,
     Status,
@@ -36,6 +34,8 @@ from .interval import (
     prove_sign_matches,
     refuted_by_check,
 )
+from .profiles import PROFILES as RUN_PROFILES
+from .profiles import CertificateProfile, profile_named
 from .verdict import Evidence, Kind, Verdict
 
 CHECKER = "proofs_numeric.certificates"
@@ -45,33 +45,8 @@ Y = sp.Symbol("y", real=True)   #: stands for ln((r - mu) mu) in the log-barrier
 THETA, ETA = sp.symbols("theta eta", real=True)
 
 
-@dataclass(frozen=True)
-class Profile:
-    """Domains and budgets of one run.
-
-    Attributes
-    ----------
-    lam_max : float
-        lambda ranges over (0, lam_max].
-    r_box, d_nom_box : (float, float)
-        Closed boxes of the sensing range r and d_nom for ``lambda_condition`` (need d_nom < r).
-    tail_a : float
-        |x| <= tail_a by enclosure, beyond by tail maps.
-    options : BranchAndBound
-    """
-
-    lam_max: float
-    r_box: tuple
-    d_nom_box: tuple
-    tail_a: float
-    options: BranchAndBound
-
-
-PROFILES: dict[str, Profile] = {
-    "quick": Profile(3.0, (5.0, 20.0), (0.5, 4.0), 4.0, BranchAndBound(max_boxes=5_000, prec_bits=64)),
-    "full": Profile(20.0, (1.0, 100.0), (0.05, 0.95), 8.0,
-                    BranchAndBound(max_boxes=200_000, max_depth=60, prec_bits=128)),
-}
+#: the certificate part of each run profile (kept by name for the tests and the CLI)
+PROFILES: dict[str, CertificateProfile] = {name: prof.certificates for name, prof in RUN_PROFILES.items()}
 
 
 def _verdict(claim_id: str, params: dict, res: ProofResult, domain: str, details: dict | None = None) -> Verdict:
@@ -106,7 +81,7 @@ def _is_zero(expr: sp.Expr) -> bool:
     return sp.simplify(expr) == 0
 
 
-def _lam(p: Profile) -> str:
+def _lam(p: CertificateProfile) -> str:
     return f"(0, {p.lam_max:g}]"
 
 
@@ -118,7 +93,7 @@ def printed_K() -> sp.Expr:
     return sp.exp(M.LAM * sp.tanh(-w / 2)) * 2 * M.LAM * sp.exp(-w) / (1 + sp.exp(-w)) ** 2
 
 
-def _K_positive(expr: sp.Expr, p: Profile) -> tuple[ProofResult, sp.Expr]:
+def _K_positive(expr: sp.Expr, p: CertificateProfile) -> tuple[ProofResult, sp.Expr]:
     ku = _in_u(expr)
     if not ku.free_symbols <= {U, M.LAM}:
         return refuted_by_check("K > 0", f"K(u) still depends on {ku.free_symbols - {U, M.LAM}}", p.options), ku
@@ -127,7 +102,7 @@ def _K_positive(expr: sp.Expr, p: Profile) -> tuple[ProofResult, sp.Expr]:
     return res, ku
 
 
-def K_positive(p: Profile) -> list[Verdict]:
+def K_positive(p: CertificateProfile) -> list[Verdict]:
     """K = ds/dd > 0 for all d in R, lambda in (0, lam_max], any d_nom > 0; the derived and the printed K."""
     K = M.build_model("cubic", "asp", "quadratic").edge.K
     res, ku = _K_positive(K, p)
@@ -145,7 +120,7 @@ def K_positive(p: Profile) -> list[Verdict]:
 
 # ---------------------------------------------------------------------------- dp/de, H_ij, convexity
 
-def _log_barrier_factor_positive(q: sp.Expr, p: Profile) -> ProofResult:
+def _log_barrier_factor_positive(q: sp.Expr, p: CertificateProfile) -> ProofResult:
     """q(mu, r) > 0 on 0 < mu < r where q depends on mu, r only through y = ln((r - mu) mu).
 
     Checked: q with ln((r - mu) mu) replaced by y is free of mu and r; the log's argument factors into
@@ -169,11 +144,11 @@ def _log_barrier_factor_positive(q: sp.Expr, p: Profile) -> ProofResult:
                                          f"mu (r - mu) > 0 there); q(y) > 0 for every real y")
 
 
-def _ge_sign(name: str, p: Profile) -> tuple[ProofResult, sp.Expr]:
+def _ge_sign(name: str, p: CertificateProfile) -> tuple[ProofResult, sp.Expr]:
     return dpde_sign(POTENTIALS[name].p(M.E_ARG, M.MU_ARG, M.R), p)
 
 
-def dpde_sign(potential: sp.Expr, p: Profile) -> tuple[ProofResult, sp.Expr]:
+def dpde_sign(potential: sp.Expr, p: CertificateProfile) -> tuple[ProofResult, sp.Expr]:
     """sign(dp/de) = sign(e) (so dp/de = 0 iff e = 0) for a potential p(e, mu, r) in the placeholders."""
     g = sp.diff(potential, M.E_ARG)
     q = sp.cancel(g / M.E_ARG)
@@ -189,7 +164,7 @@ def dpde_sign(potential: sp.Expr, p: Profile) -> tuple[ProofResult, sp.Expr]:
 _DOMAINS = {"quadratic": "e in R", "log_barrier": "e in R, 0 < mu < r (any r > 0)"}
 
 
-def dPde_sign(p: Profile) -> list[Verdict]:
+def dPde_sign(p: CertificateProfile) -> list[Verdict]:
     """dp/de = 0 iff e = 0 (indeed sign(dp/de) = sign(e)): the invariance-set step of Theorem 1."""
     out = []
     for name in POTENTIALS:
@@ -198,7 +173,7 @@ def dPde_sign(p: Profile) -> list[Verdict]:
     return out
 
 
-def p_convex(p: Profile) -> list[Verdict]:
+def p_convex(p: CertificateProfile) -> list[Verdict]:
     """d^2 p/de^2 > 0 at fixed mu: p is strictly convex in e ("dP/de monotonically non-decreasing")."""
     out = []
     for name in POTENTIALS:
@@ -214,7 +189,7 @@ def p_convex(p: Profile) -> list[Verdict]:
     return out
 
 
-def H_nonneg(p: Profile) -> list[Verdict]:
+def H_nonneg(p: CertificateProfile) -> list[Verdict]:
     """H = (dp/de) tanh(e/2) >= 0 with equality only at e = 0, for both potentials (model's H)."""
     ddot = POLICIES["asp"].ddot(M.E_ARG)
     dd = prove_sign_matches(ddot, M.E_ARG, None, p.tail_a, "exp", p.options)
@@ -236,7 +211,7 @@ def H_nonneg(p: Profile) -> list[Verdict]:
 
 # -------------------------------------------------------------------------------------- ranges
 
-def _s_range(p: Profile, scale: sp.Expr) -> ProofResult:
+def _s_range(p: CertificateProfile, scale: sp.Expr) -> ProofResult:
     """scale * e^-lambda < scale * s < scale * e^lambda for all d, lambda in (0, lam_max], scale > 0."""
     s_u = _in_u(POLICIES["asp"].s(M.D, M.D_NOM, M.LAM))
     lo_gap = sp.exp(-M.LAM) * (sp.exp(Z) - 1)       # s - e^-lam, with z = lam (1 + u) > 0
@@ -254,12 +229,12 @@ def _s_range(p: Profile, scale: sp.Expr) -> ProofResult:
                          f"on [-{zmax:g}, {zmax:g}] gives sign(e^z - 1) = sign(z); scale {scale} > 0")
 
 
-def s_range(p: Profile) -> list[Verdict]:
+def s_range(p: CertificateProfile) -> list[Verdict]:
     res = _s_range(p, sp.Integer(1))
     return [_verdict("sij_range", {"lambda": _lam(p), "d": "R"}, res, f"d in R, lambda in {_lam(p)}")]
 
 
-def Dstar_range(p: Profile) -> list[Verdict]:
+def Dstar_range(p: CertificateProfile) -> list[Verdict]:
     dstar = M.build_model("cubic", "asp", "quadratic").edge.Dstar
     s = POLICIES["asp"].s(M.D, M.D_NOM, M.LAM)
     if not _is_zero(dstar - M.D_NOM * s):
@@ -270,7 +245,7 @@ def Dstar_range(p: Profile) -> list[Verdict]:
                      f"d in R, lambda in {_lam(p)}, d_nom > 0: D* = d_nom s, d_nom > 0 multiplies the s-range")]
 
 
-def ddot_range(p: Profile) -> list[Verdict]:
+def ddot_range(p: CertificateProfile) -> list[Verdict]:
     ddot = POLICIES["asp"].ddot(M.E_ARG)
     parts = (prove_positive_on_line(1 - ddot, M.E_ARG, None, p.tail_a, "exp", p.options),
              prove_positive_on_line(1 + ddot, M.E_ARG, None, p.tail_a, "exp", p.options))
@@ -278,7 +253,7 @@ def ddot_range(p: Profile) -> list[Verdict]:
     return [_verdict("d_dot_range", {"e": "R"}, res, "e in R")]
 
 
-def lambda_condition(p: Profile) -> list[Verdict]:
+def lambda_condition(p: CertificateProfile) -> list[Verdict]:
     """lambda = theta ln(r/d_nom), theta in (0, 1]  =>  r - d_nom e^lambda >= 0, = 0 only at theta = 1."""
     r, dn = M.R, M.D_NOM
     L = sp.log(r / dn)
@@ -304,7 +279,7 @@ def lambda_condition(p: Profile) -> list[Verdict]:
                                           "d_nom": f"[{p.d_nom_box[0]:g}, {p.d_nom_box[1]:g}]"}, res, domain)]
 
 
-CERTIFICATES: dict[str, Callable[[Profile], list[Verdict]]] = {
+CERTIFICATES: dict[str, Callable[[CertificateProfile], list[Verdict]]] = {
     "K_ij_positive": K_positive,
     "H_ij_nonneg": H_nonneg,
     "dPde_zero_iff_e_zero": dPde_sign,
@@ -316,9 +291,7 @@ CERTIFICATES: dict[str, Callable[[Profile], list[Verdict]]] = {
 }
 
 
-def certificate_verdicts(profile: str = "quick") -> list[Verdict]:
-    """Run every certificate under the named profile (``"quick"``: seconds; ``"full"``: wider domains)."""
-    if profile not in PROFILES:
-        raise InvalidArgument(f"unknown profile {profile!r} (known: {', '.join(PROFILES)})")
-    p = PROFILES[profile]
+def certificate_verdicts(profile="quick") -> list[Verdict]:
+    """Run every certificate under ``profile`` (a name or RunProfile; quick: seconds, full: wider domains)."""
+    p = profile_named(profile).certificates
     return [v for fn in CERTIFICATES.values() for v in fn(p)]

@@ -13,21 +13,32 @@ from pathlib import Path
 
 import numpy as np
 
+from .profiles import RunProfile, profile_named
 from .verdict import Evidence, Kind, Verdict
 
 
 @dataclass(frozen=True)
 class RunContext:
-    """Options shared by the checkers of one ledger run."""
+    """Options shared by the checkers of one ledger run.
+
+    ``profile`` is the profile's name; it is decoded once, here, into ``settings`` (a
+    :class:`~proofs_numeric.profiles.RunProfile`) which the checkers read. ``budgets`` overrides sample
+    counts of ``settings.sampling`` by name.
+    """
 
     profile: str = "quick"
     seed: int = 0
     out_dir: Path = Path("out")
     scheduler: str | None = None
     budgets: dict = field(default_factory=dict)
+    settings: RunProfile = field(init=False, repr=False, compare=False)
 
-    def budget(self, name: str, quick: int, full: int) -> int:
-        return int(self.budgets.get(name, quick if self.profile == "quick" else full))
+    def __post_init__(self):
+        object.__setattr__(self, "settings", profile_named(self.profile))
+
+    def budget(self, name: str) -> int:
+        """A sample count of the profile (``settings.sampling``), unless overridden in ``budgets``."""
+        return int(self.budgets.get(name, getattr(self.settings.sampling, name)))
 
 
 # ---- printed equations and bounds (analysis/) ---------------------------------------------------------
@@ -100,7 +111,7 @@ def _lazy(module: str, fn: str, **kw):
         except ImportError as exc:
             return [Verdict(f"checker:{module}", {}, Kind.INCONCLUSIVE,
                             Evidence(method=module, summary="checker not available", reason=str(exc)), module)]
-        return getattr(mod, fn)(ctx.profile, **{k: getattr(ctx, v) for k, v in kw.items()})
+        return getattr(mod, fn)(ctx.settings, **{k: getattr(ctx, v) for k, v in kw.items()})
     return run
 
 
@@ -119,32 +130,60 @@ def check_stationary(ctx: RunContext) -> list[Verdict]:
 
 # ---- pointwise identities at random states ---------------------------------------------------------------
 
+@dataclass(frozen=True)
+class PointwiseTolerances:
+    """Named thresholds and domain of :func:`check_pointwise`.
+
+    Attributes
+    ----------
+    ad_rel : float
+        |closed form - AD| / max(1, |AD|) below this: the closed form of V' agrees with CasADi AD.
+    sign_rel : float
+        A term of eq. (V_dot_final) counts as positive above sign_rel x max(1, |t1|, |t2|) (rounding).
+    mu_min : float
+        States with some mu_ij below this are skipped (mu = 0 is a singularity of the kernels).
+    n_range : (int, int)
+        N drawn from [lo, hi).
+    edge_prob : float
+        Each pair is an edge with this probability.
+    """
+
+    ad_rel: float = 1e-8
+    sign_rel: float = 1e-12
+    mu_min: float = 1e-3
+    n_range: tuple = (3, 7)
+    edge_prob: float = 0.6
+
+
+POINTWISE = PointwiseTolerances()
+
 def check_pointwise(ctx: RunContext) -> list[Verdict]:
     """Closed-form dV/dt against CasADi AD, and the sign of each term of eq. (V_dot_final), at random states."""
     from analysis.model import build_model
     from analysis.system import ad_vdot, build_system
     rng = np.random.default_rng(ctx.seed + 11)
-    n_states = ctx.budget("pointwise_states", 40, 400)
+    n_states = ctx.budget("pointwise_states")
+    tol = POINTWISE
     out = []
     for field_name in ("quadratic", "cubic"):
         for pot in ("quadratic", "log_barrier"):
             model = build_model(field_name, "asp", pot)
             worst_rel, worst_pos, count, bad = 0.0, -math.inf, 0, None
             for _ in range(n_states):
-                n = int(rng.integers(3, 7))
-                edges = [(i, j) for i in range(n) for j in range(i + 1, n) if rng.random() < 0.6] or [(0, 1)]
+                n = int(rng.integers(*tol.n_range))
+                edges = [(i, j) for i in range(n) for j in range(i + 1, n) if rng.random() < tol.edge_prob] or [(0, 1)]
                 sys_ = build_system(model, n, edges)
                 z = np.r_[rng.uniform(-2, 2, 2 * n), rng.uniform(-math.pi, math.pi, n),
                           rng.uniform(-3, 5, len(sys_.edges))]
                 mu = np.asarray(sys_.edge_metrics(z, [2.0, 1.0, 1.0, 1e9])[0]).ravel()
-                if mu.min() < 1e-3:
+                if mu.min() < tol.mu_min:
                     continue
                 p = [2.0, float(rng.uniform(0.1, 2.0)), float(rng.uniform(0.5, 2.0)), float(1.5 * mu.max() + 1.0)]
                 closed = float(sys_.Vdot(z, p))
                 ad = float(ad_vdot(sys_)(z, p))
                 rel = abs(closed - ad) / max(1.0, abs(ad))
                 t1, t2 = (float(t) for t in sys_.Vdot_terms(z, p))
-                scale = 1e-12 * max(1.0, abs(t1), abs(t2))
+                scale = tol.sign_rel * max(1.0, abs(t1), abs(t2))
                 count += 1
                 worst_rel = max(worst_rel, rel)
                 worst_pos = max(worst_pos, max(t1, t2))
@@ -152,11 +191,11 @@ def check_pointwise(ctx: RunContext) -> list[Verdict]:
                     bad = {"n": n, "edges": [list(e) for e in sys_.edges], "z": z.tolist(), "p": p, "terms": [t1, t2]}
             params = {"field": field_name, "potential": pot, "policy": "asp", "scope": "random states, N=3..6"}
             dom = "x,y in [-2,2], theta in [-pi,pi], d in [-3,5], lambda in [0.1,2], k_f in [0.5,2], r = 1.5 max mu + 1"
-            ok = worst_rel < 1e-8
+            ok = worst_rel < tol.ad_rel
             out.append(Verdict("Vdot_closed_form", params, Kind.SUPPORTED if ok else Kind.FALSIFIED,
                                Evidence(method="CasADi AD (jtimes) vs generated closed form", samples=count, domain=dom,
                                         summary=f"max relative difference {worst_rel:.1e} over {count} random states",
-                                        tolerances={"rel": 1e-8}), "pointwise"))
+                                        tolerances={"rel": tol.ad_rel}), "pointwise"))
             out.append(Verdict("thm1_V_nonincreasing", params, Kind.SUPPORTED if bad is None else Kind.FALSIFIED,
                                Evidence(method="sign of both terms of eq. (V_dot_final) at random states", samples=count,
                                         domain=dom, summary=f"largest term value {worst_pos:.3e} (must be <= 0) over "

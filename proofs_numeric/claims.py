@@ -1,24 +1,77 @@
-"""The claims ledger: every claim of the paper, as data (id, location, statement, hypotheses, checkers).
+"""The one claim registry: every claim of the paper, as data (id, location, statement, hypotheses, checkers).
 
 A claim has no verdict field: verdicts come only from the checkers named here (see
 :mod:`proofs_numeric.checkers`). Claims are parameterised: every verdict carries the parameter set
-(field, potential, graph, N, lambda, scope) it speaks for.
+(field, potential, graph, N, lambda, scope) it speaks for. A claim that quantifies over initial conditions
+carries its falsification search as a field (:class:`ClaimSearch`: what the robustness function encodes,
+its kind, its measure and its search-space family); the campaigns search exactly those claims.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from analysis.printed import EQUATIONS
+from flexflock_base.errors import InvalidArgument
+
+from .profiles import profile_named
+from .search_space import SearchSpace
+from .spaces import SPACES
+
+__all__ = ["CLAIMS", "SEARCHABLE", "Claim", "ClaimSearch", "claim_named"]
+
+
+@dataclass(frozen=True)
+class ClaimSearch:
+    """How a campaign falsifies a claim.
+
+    Attributes
+    ----------
+    encodes : str
+        The statement the robustness function encodes (negative robustness iff violated).
+    kind : str
+        "safety" (one run), "convergence" (needs the drift rule on a longer horizon) or "comparison"
+        (two laws from the same initial condition).
+    measure : str
+        An entry of :data:`proofs_numeric.robustness.MEASURES` ("settling" for the comparison).
+    family : str
+        The search-space family (:data:`proofs_numeric.spaces.SPACES`); its horizon comes from the profile.
+    """
+
+    encodes: str
+    kind: str
+    measure: str
+    family: str
 
 
 @dataclass(frozen=True)
 class Claim:
+    """One claim: where the paper states it, what it says, under which hypotheses, who checks it."""
+
     id: str
     location: str
     statement: str
     hypotheses: tuple
     group: str
     checkers: tuple
+    search: ClaimSearch | None = None
+
+    @property
+    def kind(self) -> str:
+        return self._search().kind
+
+    @property
+    def measure(self) -> str:
+        return self._search().measure
+
+    def _search(self) -> ClaimSearch:
+        if self.search is None:
+            raise InvalidArgument(f"claim {self.id!r} has no falsification search")
+        return self.search
+
+    def space(self, profile) -> SearchSpace:
+        """The search space under ``profile`` (a name or a RunProfile): the family's builder at its horizon."""
+        fam = self._search().family
+        return SPACES[fam](profile_named(profile).campaigns.horizon(fam))
 
 
 _T1 = ("static, connected undirected graph", "ASP (eqs. D*, sij, d_dot)", "potential strictly convex in e with minimum at 0")
@@ -89,4 +142,39 @@ _CLAIMS: list[Claim] = [
           "spacing errors converge", ("as sim_switching_safe",), "simulation", ("simulation_section",)),
 ]
 
-CLAIMS: dict[str, Claim] = {c.id: c for c in _CLAIMS}
+_SEARCHES = {
+    "thm1_convergence": ClaimSearch(
+        "Theorem 1: static connected graph, ASP, any lambda > 0: every e_ij -> 0",
+        "convergence", "convergence", "static"),
+    "thm2_connectivity": ClaimSearch(
+        "Theorem 2: initially connected radius graph, 0 < lambda <= ln(r/d_nom): the graph stays connected",
+        "safety", "connectivity", "radius"),
+    "thm2_edges_never_removed": ClaimSearch(
+        "Theorem 2 (proof): an edge, once present, is never removed (r - mu_ij > 0 on every active edge)",
+        "safety", "edges_kept", "radius"),
+    "lemma1_collision": ClaimSearch(
+        "Lemma 1: mu_ij != 0 for connected agents (collision avoidance)",
+        "safety", "collision", "radius"),
+    "thm2_V_nonincreasing_across": ClaimSearch(
+        "Theorem 2 (proof): V does not increase across switches",
+        "safety", "v_switch", "radius"),
+    "thm2_convergence": ClaimSearch(
+        "Theorem 2: flexible flocking cohesion, e_ij -> 0 on the final graph",
+        "convergence", "convergence", "radius"),
+    "sim_faster_convergence": ClaimSearch(
+        "Section 5: the flexible law converges faster than the standard one (settling time of E_asp vs E_s, band SETTLING.band_dnom2 d_nom^2)",
+        "comparison", "settling", "compare"),
+}
+
+CLAIMS: dict[str, Claim] = {c.id: (Claim(c.id, c.location, c.statement, c.hypotheses, c.group, c.checkers,
+                                         _SEARCHES[c.id]) if c.id in _SEARCHES else c) for c in _CLAIMS}
+
+#: the claims a falsification campaign searches, in registry order
+SEARCHABLE: tuple = tuple(_SEARCHES)  # the campaign's task order (and so its seeds) follows this order
+
+
+def claim_named(cid: str) -> Claim:
+    if cid not in CLAIMS:
+        raise InvalidArgument(f"unknown claim {cid!r} (known: {', '.join(CLAIMS)})")
+    return CLAIMS[cid]
+

@@ -11,13 +11,14 @@ import math
 
 from flexflock_base.errors import InputError
 
-from .campaign import PROFILES, campaign_summary, run_campaign, verdicts_of
-from .robustness import CLAIMS
+from .campaign import campaign_summary, run_campaign, verdicts_of
+from .claims import SEARCHABLE
+from .profiles import PROFILES
 from .searchers import METHODS
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("claims", nargs="*", metavar="CLAIM", help=f"claim ids (default all: {', '.join(CLAIMS)})")
+    parser.add_argument("claims", nargs="*", metavar="CLAIM", help=f"claim ids (default all: {', '.join(SEARCHABLE)})")
     parser.add_argument("--profile", choices=tuple(PROFILES), default="quick")
     parser.add_argument("--budget", type=int, help="simulations per search run (default from the profile)")
     parser.add_argument("--reps", type=int, help="replicates K per method (default from the profile)")
@@ -32,8 +33,8 @@ def add_arguments(parser) -> None:
 def _check(args) -> None:
     src = "<command line>"
     for c in args.claims:
-        if c not in CLAIMS:
-            raise InputError(f"unknown claim {c!r} (known: {', '.join(CLAIMS)})", source=src, field="CLAIM")
+        if c not in SEARCHABLE:
+            raise InputError(f"unknown claim {c!r} (known: {', '.join(SEARCHABLE)})", source=src, field="CLAIM")
     for name in ("budget", "reps"):
         v = getattr(args, name)
         if v is not None and v < 1:

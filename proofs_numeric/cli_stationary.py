@@ -74,8 +74,8 @@ def run(args) -> int:
                 raise InputError("radius graph has no edge", source="<command line>", field="--radius")
         prob = make_problem(args.field, args.policy, args.potential, n, edges, lam=args.lam, d_nom=args.d_nom,
                             k_f=args.k_f, r=args.r, graph=args.graph)
-        an = analyse_problem(prob, scfg, acfg, args.max_points)
-        an["verdict"] = verdict_from_analysis(an, scfg).to_dict()
+        analysis = analyse_problem(prob, scfg, acfg, args.max_points)
+        an = analysis.to_dict() | {"verdict": verdict_from_analysis(analysis, scfg).to_dict()}
         results.append(an)
         if args.out:
             lab = an["problem"]

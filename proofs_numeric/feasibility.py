@@ -41,6 +41,7 @@ from analysis.model import Model, build_model
 from analysis.system import complete_edges, normalise_edges
 from flexflock_base.errors import InvalidArgument
 
+from .profiles import profile_named
 from .verdict import Evidence, Kind, Verdict
 
 CHECKER = "proofs_numeric.feasibility"
@@ -246,14 +247,6 @@ def _recheck(model, w, n, edges, config, mu_fn):
 
 # ---- verdicts -----------------------------------------------------------------------------------
 
-PROFILES = {
-    "quick": {"ns": (3, 4, 5, 6, 7, 8), "fields": ("quadratic", "cubic"), "n_starts": 16,
-              "drift": (("quadratic", 4), ("quadratic", 5), ("cubic", 5))},
-    "full": {"ns": (3, 4, 5, 6, 7, 8), "fields": ("quadratic", "cubic"), "n_starts": 120,
-             "drift": (("quadratic", 4), ("quadratic", 5), ("cubic", 4), ("cubic", 5))},
-}
-
-
 def threshold_verdict(res: FeasibilityResult, config: FeasibilityConfig) -> Verdict:
     """"feasibility_threshold": the multi-start's best witness and its distance to the reference value."""
     ref = reference_lambda(res.n) if len(res.edges) == res.n * (res.n - 1) // 2 else None
@@ -280,22 +273,20 @@ def threshold_verdict(res: FeasibilityResult, config: FeasibilityConfig) -> Verd
     return Verdict("feasibility_threshold", params, kind, ev, CHECKER)
 
 
-def feasibility_verdicts(profile: str = "quick") -> list[Verdict]:
+def feasibility_verdicts(profile="quick") -> list[Verdict]:
     """Verdicts "feasibility_threshold" (per field, N) and "thm1_lambda_any_positive" (per field, N)."""
-    if profile not in PROFILES:
-        raise InvalidArgument(f"unknown profile {profile!r} (known: {', '.join(PROFILES)})")
-    prof = PROFILES[profile]
-    config = FeasibilityConfig(n_starts=prof["n_starts"])
+    prof = profile_named(profile).feasibility
+    config = FeasibilityConfig(n_starts=prof.n_starts)
     out, results = [], {}
-    for fld in prof["fields"]:
-        for n in prof["ns"]:
+    for fld in prof.fields:
+        for n in prof.ns:
             res = min_lambda(fld, n, config=config)
             results[(fld, n)] = res
             out.append(threshold_verdict(res, config))
-    for fld, n in prof["drift"]:
+    for fld, n in prof.drift:
         out.append(drift_verdict(fld, n, results.get((fld, n)), config))
-    if 3 in prof["ns"]:
-        for fld in prof["fields"]:
+    if 3 in prof.ns:
+        for fld in prof.fields:
             out.append(_n3_verdict(results[(fld, 3)], config))
     return out
 

@@ -1,7 +1,8 @@
 """Trace invariants of simulated trajectories: what the theorems say must hold along every run.
 
 Each check returns an :class:`InvariantResult` with a *robustness margin* (> 0 holds, <= 0 violated) so
-the same numbers serve verdicts, campaigns and reports. Tolerances are fields of :class:`TraceTolerances`.
+the same numbers serve verdicts, campaigns and reports. Tolerances are fields of :class:`TraceTolerances`;
+convergence is judged by the project's one convergence and drift rule (:mod:`proofs_numeric.rules`).
 """
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .rules import CONVERGENCE, DRIFT, ConvergenceRule, DriftRule, assess_drift
 
 
 @dataclass(frozen=True)
@@ -18,16 +21,14 @@ class TraceTolerances:
     v_increase_rtol : a rise of V between two samples (no switch between them) counts as an increase when it
         exceeds v_increase_rtol * max(1, |V|). With rtol = 1e-9 integration, rounding and local error in V are
         far below 1e-7 relative.
-    conv_tol : max |e_ij| at t_end below this counts as converged.
-    drift_fraction : a convergence failure is "drift" (not "slow") when over the last third of the horizon every
-        unconverged edge's d moves at a rate of at least drift_fraction * tanh(min|e|/2) in one direction.
+    s_bound_rtol : s may reach its bound e^(+-lambda) to within this relative rounding (s = exp(lambda
+        tanh(.)) rounds to the endpoint once tanh does, which is not a violation).
     growth_rate_tol : max|d| and the largest position radius count as settled when they change by less than
         this per unit time over the last third of the horizon (evidence of boundedness, never a proof).
     """
 
     v_increase_rtol: float = 1e-7
-    conv_tol: float = 1e-3
-    drift_fraction: float = 0.9
+    s_bound_rtol: float = 1e-15
     growth_rate_tol: float = 1e-3
 
 
@@ -109,7 +110,7 @@ def no_edge_lost(traj) -> InvariantResult:
     return InvariantResult("no_edge_lost", True, 1.0, f"no edge removed ({joins} joins)", {"joins": joins})
 
 
-def spacing_bounds(traj, d_nom: float, lam: float) -> InvariantResult:
+def spacing_bounds(traj, d_nom: float, lam: float, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
     """s in (e^-lambda, e^lambda) and D* in (d_nom e^-lambda, d_nom e^lambda) on active edges."""
     s = np.where(traj.active, traj.s, np.nan)
     if not np.isfinite(s).any():
@@ -117,7 +118,7 @@ def spacing_bounds(traj, d_nom: float, lam: float) -> InvariantResult:
     lo, hi = float(np.nanmin(s)), float(np.nanmax(s))
     margin = min(lo - math.exp(-lam), math.exp(lam) - hi)
     # Saturation to the float64 endpoint is rounding, not a violation: s = exp(lam tanh(.)) with tanh -> +-1.
-    holds = lo >= math.exp(-lam) * (1 - 1e-15) and hi <= math.exp(lam) * (1 + 1e-15)
+    holds = lo >= math.exp(-lam) * (1 - tol.s_bound_rtol) and hi <= math.exp(lam) * (1 + tol.s_bound_rtol)
     return InvariantResult("s_in_bounds", holds, margin, f"s in [{lo:.6g}, {hi:.6g}], bounds ({math.exp(-lam):.6g}, "
                            f"{math.exp(lam):.6g}); D* in [{d_nom * lo:.4g}, {d_nom * hi:.4g}]")
 
@@ -144,33 +145,30 @@ def _settled(g: InvariantResult, name: str, key: str, what: str, tol: TraceToler
                            f"{what} rate {rate:.3g} over the last third ({g.detail})", dict(g.where))
 
 
-def convergence(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
-    """Final max|e| over active edges, classified: converged / drift (d moving steadily, e away from 0) / slow."""
-    act = traj.active[-1]
-    e_fin = np.abs(traj.e[-1][act]) if act.any() else np.zeros(0)
-    emax = float(e_fin.max()) if e_fin.size else 0.0
-    if emax < tol.conv_tol:
-        return InvariantResult("converged", True, tol.conv_tol - emax, f"final max|e| = {emax:.2e}", {"max_e": emax})
-    T = len(traj.t)
-    k0 = (2 * T) // 3
-    bad = act & (np.abs(traj.e[-1]) >= tol.conv_tol)
-    dt = traj.t[-1] - traj.t[k0]
-    rates = (traj.d[-1, bad] - traj.d[k0, bad]) / dt if dt > 0 else np.zeros(0)
-    emin_tail = np.nanmin(np.abs(traj.e[k0:, bad]), axis=0) if bad.any() else np.zeros(0)
-    expected = np.tanh(emin_tail / 2)
-    drifting = bool(bad.any() and np.all(np.abs(rates) >= tol.drift_fraction * expected) and np.all(emin_tail > tol.conv_tol))
-    kind = "drift" if drifting else "slow"
-    return InvariantResult("converged", False, tol.conv_tol - emax,
-                           f"final max|e| = {emax:.3g} ({kind}: d rates {np.round(rates, 4).tolist()[:6]}, "
-                           f"min|e| over last third {np.round(emin_tail, 4).tolist()[:6]})",
-                           {"max_e": emax, "kind": kind, "d_rates": rates.tolist(), "min_e_tail": emin_tail.tolist()})
+def convergence(traj, conv: ConvergenceRule = CONVERGENCE, drift: DriftRule = DRIFT,
+                t0: float | None = None) -> InvariantResult:
+    """Final max|e| over active edges, classified by the drift rule on [t0, t_end] (default: the last third
+    of the horizon): converged / drift (d moving steadily, e bounded away from 0) / slow."""
+    if t0 is None:
+        t0 = traj.t[-1] - drift.classify_window * (traj.t[-1] - traj.t[0])
+    a = assess_drift(traj, t0, conv, drift)
+    emax = a.max_abs_e_at_end
+    if a.status == "converged":
+        return InvariantResult("converged", True, conv.conv_tol - emax, f"final max|e| = {emax:.2e}", {"max_e": emax})
+    kind = "drift" if a.status == "non_convergent" else "slow"
+    return InvariantResult("converged", False, conv.conv_tol - emax,
+                           f"final max|e| = {emax:.3g} ({kind}: worst edge {a.worst_edge} d rates "
+                           f"{a.d_rate_first_half:.4g}, {a.d_rate_second_half:.4g} vs tanh(min|e|/2) = "
+                           f"{a.tanh_e_over_2_min:.4g}; max|e| {a.max_abs_e_at_T:.4g} -> {emax:.4g} over "
+                           f"[{a.window_start:.4g}, {a.horizon:.4g}])",
+                           {"max_e": emax, "kind": kind, "drift": a.to_dict()})
 
 
 def check_trace(traj, scenario, tol: TraceTolerances = TRACE_TOL) -> dict[str, InvariantResult]:
     """All invariants of one run, by name."""
     r = scenario.r if scenario.graph == "radius" or scenario.potential == "log_barrier" else None
     checks = [v_between(traj, tol), v_across(traj), mu_range(traj, r), no_edge_lost(traj),
-              spacing_bounds(traj, scenario.d_nom, scenario.lam), convergence(traj, tol)]
+              spacing_bounds(traj, scenario.d_nom, scenario.lam, tol), convergence(traj)]
     g = growth(traj, tol)
     checks += [g, _settled(g, "positions_settled", "pos_rate", "position radius", tol),
                _settled(g, "d_settled", "d_rate", "max|d|", tol)]

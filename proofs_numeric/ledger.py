@@ -10,16 +10,30 @@ import json
 import platform
 import sys
 import time
+from dataclasses import asdict
 from datetime import UTC, datetime
 from pathlib import Path
 
+import analysis.model
+from analysis.model import build_model
+from analysis.tolerances import CODEGEN, COMPARE
 from flexflock_base import provenance
+from flexflock_base.cache import source_hash
 
-from .checkers import CHECKERS, RunContext, compose_proofs
+from .checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
 from .claims import CLAIMS
+from .claims import CLAIMS
+from .feasibility import DriftConfig, FeasibilityConfig
+from .interval import BranchAndBound
+from .invariants import TRACE_TOL
+from .lmi import LMITolerances
+from .rules import rules_manifest
+from .searchers import OPTIONS
+from .stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
 from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
+_ANALYSIS_DIR = Path(analysis.model.__file__).resolve().parent
 
 
 def needed_checkers(claim_ids=None) -> list[str]:
@@ -101,14 +115,18 @@ def _results(verdicts: list[Verdict]) -> list[dict]:
     return results
 
 
-def _manifest(ctx, command, started, elapsed, timings) -> dict:
-    import analysis.model
-    from flexflock_base.cache import source_hash
-    analysis_dir = Path(analysis.model.__file__).resolve().parent
-    from analysis.model import build_model
-    from analysis.tolerances import CODEGEN, COMPARE
+def tolerance_manifest() -> dict:
+    """Every named tolerance a verdict depends on, by the object that owns it (keys "compare", "codegen",
+    "trace" as in schema 1, then the rules and each checker's settings)."""
+    return {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__,
+            "rules": rules_manifest(), "pointwise": asdict(POINTWISE), "search_options": asdict(OPTIONS),
+            "stationary_search": asdict(SearchConfig()), "stationary_analysis": asdict(AnalysisConfig()),
+            "stationary_radius_problems": asdict(RADIUS_PROBLEMS), "lmi": asdict(LMITolerances()),
+            "feasibility": asdict(FeasibilityConfig()), "feasibility_drift": asdict(DriftConfig()),
+            "branch_and_bound_default": asdict(BranchAndBound())}
 
-    from .invariants import TRACE_TOL
+
+def _manifest(ctx, command, started, elapsed, timings) -> dict:
     hashes = {}
     for f in ("quadratic", "cubic"):
         for pol in ("asp", "fixed"):
@@ -117,8 +135,8 @@ def _manifest(ctx, command, started, elapsed, timings) -> dict:
                 hashes[m.name] = m.key
     return {"versions": provenance.versions(), "platform": platform.platform(), "python": sys.version.split()[0],
             "seed": ctx.seed, "profile": ctx.profile, "budgets": ctx.budgets,
-            "tolerances": {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__},
-            "expression_hashes": hashes, "analysis_source_hash": source_hash(analysis_dir), "command": command,
+            "profile_settings": ctx.settings.to_dict(), "tolerances": tolerance_manifest(),
+            "expression_hashes": hashes, "analysis_source_hash": source_hash(_ANALYSIS_DIR), "command": command,
             "started": started, "elapsed_s": round(elapsed, 1), "checker_seconds": timings, "git": provenance.git_revision()}
 
 
@@ -128,7 +146,6 @@ def _equations() -> list:
 
 
 def _derivations() -> dict:
-    from analysis.model import build_model
     out = {}
     for f in ("quadratic", "cubic"):
         for pot in ("quadratic", "log_barrier"):

@@ -88,7 +88,7 @@ def search(invariant: str, strategy, *, max_examples: int, seed: int) -> Propert
 def property_verdicts(ctx) -> list:
     """Theorem 1 convergence over lambda in (0, 2] (the paper: 'lambda can be any positive constant')."""
     from .trace_checks import _write_witness, confirm
-    budget = ctx.budget("hypothesis_examples", 25, 300)
+    budget = ctx.budget("hypothesis_examples")
     res = search("converged", static_scenarios(), max_examples=budget, seed=ctx.seed)
     params = {"graph": "complete", "n": "3..5", "lambda": "(0, 2]", "field": "quadratic|cubic",
               "scope": "Hypothesis search with shrinking"}
@@ -104,10 +104,10 @@ def property_verdicts(ctx) -> list:
             "hypothesis.find over scenarios", "shrunk example not confirmed", samples=res.examples, domain=dom,
             reason="drift not confirmed at tighter tolerances on a 3x horizon"), "properties")]
     sc = res.scenario
-    w = _write_witness(ctx, "thm1_convergence_shrunk", sc_long) | {
-        "check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": detail,
-        "n": sc.n, "lambda": sc.lam, "field": sc.field,
-        "feasibility_threshold_hint": "complete graph: lambda* = ln(rho_N)/2 (N=4: 0.173, N=5: 0.241)"}
+    rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": detail,
+           "n": sc.n, "lambda": sc.lam, "field": sc.field,
+           "feasibility_threshold_hint": "complete graph: lambda* = ln(rho_N)/2 (N=4: 0.173, N=5: 0.241)"}
+    w = _write_witness(ctx, "thm1_convergence_shrunk", sc_long, rec) | rec
     ev = Evidence("hypothesis.find + shrinking, confirmed at 100x tighter tolerances on a 3x horizon",
                   f"shrunk to N={sc.n}, lambda={sc.lam}, field={sc.field}: {detail[:140]}", samples=res.examples,
                   domain=dom, witness=w)

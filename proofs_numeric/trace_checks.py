@@ -5,24 +5,27 @@ Domains (all seeded from the run seed):
     x, y ~ U(-2, 2) (cubic field: y ~ U(0.3, 2.5), one side of y = 0), theta ~ U(-pi, pi), d(t0) = d_nom.
   Theorem 2: radius graph r = 10, log barrier, ASP, lambda in {1, ln 5}, N = 5, both fields; positions drawn
     until the initial graph is connected (quadratic field: x, y ~ U(-4, 4); cubic: x ~ U(-2.5, 2.5), y ~ U(0.3, 2.5)).
-A violation is re-simulated with rtol and atol 100x smaller before it is reported; convergence failures must
-also show the drift mechanism on a 3x longer horizon, otherwise they are reported as slow (INCONCLUSIVE).
+A violation is re-simulated at ``REPLAY.tight_factor`` x smaller rtol and atol before it is reported;
+convergence failures must also pass the drift rule (:mod:`proofs_numeric.rules`) on [T, 3T] of a 3x longer
+run, otherwise they are reported as slow (INCONCLUSIVE). Witnesses go through the one writer
+(:mod:`proofs_numeric.witnesses`).
 """
 from __future__ import annotations
 
-import hashlib
 import math
-from pathlib import Path
 
 import numpy as np
 
 from flexflock_base.errors import InputError
 
-from .invariants import TRACE_TOL, check_trace
+from .invariants import TRACE_TOL, check_trace, convergence
+from .rules import CONVERGENCE, DRIFT, REPLAY, SETTLING
+from .rules import settling_time as settle_within
 from .verdict import Evidence, Kind, Verdict
+from .witnesses import write_scenario_witness
 
-TIGHTEN = 100.0
-HORIZON = 3
+TIGHTEN = REPLAY.tight_factor
+HORIZON = REPLAY.confirm_factor
 
 
 def _scenario(base, **kw):
@@ -42,14 +45,8 @@ def _draw(rng, field_name, n, box):
             np.round(rng.uniform(-math.pi, math.pi, n), 3).tolist())
 
 
-def _write_witness(ctx, claim, sc):
-    from flexflock_base.atomic import write_text
-    from flexflock_ref import scenario_to_toml
-    text = scenario_to_toml(sc)
-    h = hashlib.sha256(text.encode()).hexdigest()[:10]
-    path = Path(ctx.out_dir) / "witnesses" / f"{claim}_{h}.toml"
-    write_text(path, text)
-    return {"scenario_toml": text, "scenario_path": str(path), "rerun": f"flexflock simulate {path} -o {path.with_suffix('.npz')}"}
+def _write_witness(ctx, claim, sc, record=None):
+    return write_scenario_witness(ctx.out_dir, claim, sc, record or {})
 
 
 def _run(sc, **kw):
@@ -57,8 +54,8 @@ def _run(sc, **kw):
     return simulate(sc, progress=False, **kw)
 
 
-def _longer(sc, factor: int = HORIZON):
-    return sc.with_overrides(t_end=factor * sc.t_end, samples=factor * (sc.samples - 1) + 1)
+def _longer(sc, factor: float = HORIZON):
+    return sc.with_overrides(t_end=factor * sc.t_end, samples=round(factor * (sc.samples - 1)) + 1)
 
 
 def confirm(sc, name, tol_scale=TIGHTEN):
@@ -66,17 +63,19 @@ def confirm(sc, name, tol_scale=TIGHTEN):
 
     Returns (still violated, result, trajectory, the scenario that was simulated).
     """
+    T = sc.t_end
     if name == "converged":
         sc = _longer(sc)
     tr = _run(sc, rtol=sc.rtol / tol_scale, atol=sc.atol / tol_scale)
-    res = check_trace(tr, sc)[name]
+    # convergence: the drift rule on [T, 3T] (the same window the campaigns confirm on)
+    res = convergence(tr, t0=T) if name == "converged" else check_trace(tr, sc)[name]
     still = (not res.holds) and (name != "converged" or res.where.get("kind") == "drift")
     return still, res, tr, sc
 
 
 def _thm1_domain(ctx, rng):
     from flexflock_ref import load_scenario
-    k = ctx.budget("thm1_sims", 3, 25)
+    k = ctx.budget("thm1_sims")
     for field_name in ("quadratic", "cubic"):
         base = load_scenario(f"paper_static_asp_{field_name}")
         for n in (4, 5):
@@ -91,7 +90,7 @@ def _thm1_domain(ctx, rng):
 def _thm2_domain(ctx, rng):
     from flexflock_ref import load_scenario
     base = load_scenario("paper_switching_asp_cubic")
-    k = ctx.budget("thm2_sims", 2, 20)
+    k = ctx.budget("thm2_sims")
     for field_name in ("quadratic", "cubic"):
         box = ((-4, 4), (-4, 4)) if field_name == "quadratic" else ((-2.5, 2.5), (0.3, 2.5))
         for lam in (1.0, round(math.log(5.0), 6)):
@@ -146,7 +145,9 @@ def _evaluate(ctx, domain, mapping, label):
 def _fold(ctx, cid, params, items):
     n = len(items)
     sc0 = items[0][0]
-    tol = {"rtol": sc0.rtol, "atol": sc0.atol, "v_increase_rtol": TRACE_TOL.v_increase_rtol, "conv_tol": TRACE_TOL.conv_tol,
+    tol = {"rtol": sc0.rtol, "atol": sc0.atol, "v_increase_rtol": TRACE_TOL.v_increase_rtol,
+           "conv_tol": CONVERGENCE.conv_tol, "drift_fraction": DRIFT.fraction, "drift_agree": DRIFT.agree,
+           "decay_tol": DRIFT.decay_tol, "tight_factor": TIGHTEN, "confirm_factor": HORIZON,
            "growth_rate_tol": TRACE_TOL.growth_rate_tol}
     dom = f"{n} simulations, t_end = {sc0.t_end}, seeded initial states (see proofs_numeric.trace_checks)"
     if cid == "thm2_finite_switches":
@@ -186,8 +187,9 @@ def _fold(ctx, cid, params, items):
             return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", r.detail[:160], samples=n,
                            domain=dom, tolerances=tol, reason="not confirmed on a 3x horizon at tighter tolerances"),
                            "traces")
-        w = _write_witness(ctx, cid, longer) | {"check": "final max|e| >= conv_tol with d drifting at a steady rate",
-                                                "result": r2.detail, "robustness": r2.margin}
+        rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
+               "robustness": r2.margin, "params": params}
+        w = _write_witness(ctx, cid, longer, rec) | rec
         return Verdict(cid, params, Kind.FALSIFIED, Evidence("simulation (CVODES), confirmed at 100x tighter tolerances "
                        "on a 3x horizon", f"{len(bad)}/{n} runs do not converge; {r2.detail[:150]}", samples=n, domain=dom,
                        tolerances=tol, witness=w), "traces")
@@ -195,7 +197,8 @@ def _fold(ctx, cid, params, items):
     if not still:
         return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", r.detail[:160], samples=n,
                        domain=dom, tolerances=tol, reason="violation vanished at tighter tolerances"), "traces")
-    w = _write_witness(ctx, cid, sc) | {"check": name, "result": r2.detail, "robustness": r2.margin, "where": r2.where}
+    rec = {"check": name, "result": r2.detail, "robustness": r2.margin, "where": r2.where, "params": params}
+    w = _write_witness(ctx, cid, sc, rec) | rec
     return Verdict(cid, params, Kind.FALSIFIED, Evidence("simulation (CVODES), confirmed at 100x tighter tolerances",
                    f"{len(bad)}/{n} runs violate it; {r2.detail[:160]}", samples=n, domain=dom, tolerances=tol,
                    witness=w), "traces")
@@ -209,13 +212,12 @@ def trace_verdicts(ctx) -> list:
 
 # ---- the simulation section (Sec. V) --------------------------------------------------------------------
 
-SETTLE_FRACTION = 0.02  # 2% settling time: the curve stays within 2% of its total excursion of its final value
+SETTLE_FRACTION = SETTLING.band_excursion  # the curve stays within 2% of its total excursion of its final value
 PAPER_E_F, PAPER_E_S = 0.57, 0.33
 
 
 def settling_time(t, c, fraction: float = SETTLE_FRACTION) -> float:
     """First time after which |c - c(t_end)| stays <= fraction * max|c - c(t_end)|."""
-    from .robustness import settling_time as settle_within
     c = np.asarray(c, dtype=float)
     return settle_within(t, c, fraction * float(np.abs(c - c[-1]).max()))
 
@@ -231,7 +233,7 @@ def _pair(rng, k):
 
 def simulation_section_verdicts(ctx) -> list:
     rng = np.random.default_rng(ctx.seed + 202)
-    k = ctx.budget("section_sims", 4, 30)
+    k = ctx.budget("section_sims")
     rows, slower = [], []
     for label, flex, std in _pair(rng, k):
         tf, ts = _run(flex), _run(std)
@@ -269,9 +271,11 @@ def simulation_section_verdicts(ctx) -> list:
         ts = _run(std, rtol=std.rtol / TIGHTEN, atol=std.atol / TIGHTEN)
         t_asp, t_s = settling_time(tf.t, tf.E_asp), settling_time(ts.t, ts.E)
         if t_asp >= t_s:
-            w = _write_witness(ctx, "sim_faster_convergence_flexible", flex)
-            w["standard_scenario_path"] = _write_witness(ctx, "sim_faster_convergence_standard", std)["scenario_path"]
-            w |= {"check": "T_settle(E_asp) < T_settle(E_s)", "T_asp": t_asp, "T_s": t_s, "robustness": t_s - t_asp}
+            rec = {"check": "T_settle(E_asp) < T_settle(E_s)", "T_asp": t_asp, "T_s": t_s, "robustness": t_s - t_asp}
+            w = _write_witness(ctx, "sim_faster_convergence_flexible", flex, rec)
+            w["standard_scenario_path"] = _write_witness(ctx, "sim_faster_convergence_standard", std,
+                                                         rec)["scenario_path"]
+            w |= rec
             out.append(Verdict("sim_faster_convergence", params, Kind.FALSIFIED, Evidence(
                 "simulation (CVODES), 2% settling times, re-run at 100x tighter tolerances",
                 f"flexible slower in {len(slower)}/{n} initial states; worst T_asp = {t_asp:.1f} vs T_s = {t_s:.1f}",
@@ -303,7 +307,7 @@ def _switching_run(ctx) -> list:
         kind = Kind.FALSIFIED if still else Kind.INCONCLUSIVE
         out.append(Verdict("sim_switching_safe", params, kind, Evidence(
             "simulation (CVODES)", r2.detail, samples=1, domain="built-in paper_switching_asp_cubic",
-            witness=(_write_witness(ctx, "sim_switching_safe", sc) | {"check": bad}) if still else {},
+            witness=(_write_witness(ctx, "sim_switching_safe", sc, {"check": bad}) | {"check": bad}) if still else {},
             reason="" if still else "vanished at tighter tolerances"), "simulation_section"))
     conv = res["converged"]
     final_complete = bool(tr.active[-1].all() and tr.active.shape[1] == sc.n * (sc.n - 1) // 2)
@@ -313,10 +317,10 @@ def _switching_run(ctx) -> list:
     elif conv.where.get("kind") == "drift":
         still, r2, tr2, longer = confirm(sc, "converged")
         if still:
-            w = _write_witness(ctx, "sim_switching_converges", longer) | {
-                "check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
-                "final_graph_complete": bool(tr2.active[-1].all()), "min_mu": float(np.nanmin(tr2.min_mu)),
-                "max_mu": float(np.nanmax(tr2.max_mu))}
+            rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
+                   "final_graph_complete": bool(tr2.active[-1].all()), "min_mu": float(np.nanmin(tr2.min_mu)),
+                   "max_mu": float(np.nanmax(tr2.max_mu))}
+            w = _write_witness(ctx, "sim_switching_converges", longer, rec) | rec
             out.append(Verdict("sim_switching_converges", params, Kind.FALSIFIED, Evidence(
                 "simulation (CVODES), 3x horizon at 100x tighter tolerances",
                 f"final graph complete: {final_complete}; {r2.detail[:170]}", samples=1, witness=w), "simulation_section"))

@@ -7,7 +7,8 @@ import pytest
 from flexflock_ref import load_scenario
 from flexflock.cli import main
 from proofs_numeric.campaign import plan, run_campaign, verdicts_of
-from proofs_numeric.robustness import CLAIMS, run_claim
+from proofs_numeric.claims import CLAIMS
+from proofs_numeric.robustness import run_claim
 from proofs_numeric.verdict import Kind
 
 TINY = {"claim_ids": ["thm1_convergence", "sim_faster_convergence"], "profile": "quick", "seed": 11, "budget": 3, "reps": 1,

@@ -5,15 +5,9 @@ import pytest
 
 from flexflock_ref import load_scenario
 from proofs_numeric.campaign import TaskResult, method_statistics, search_objective
-from proofs_numeric.robustness import (
-    CLAIMS,
-    Claim,
-    ClaimTolerances,
-    Measurement,
-    confirm_nonconvergence,
-    run_claim,
-    settling_time,
-)
+from proofs_numeric.claims import CLAIMS, Claim, ClaimSearch
+from proofs_numeric.robustness import Measurement, confirm_nonconvergence, run_claim, settling_time
+from proofs_numeric.rules import ConvergenceRule, ReplayRule, Rules
 from proofs_numeric.search_space import Invalid, SearchSpace, Variant
 from proofs_numeric.searchers import run_search
 
@@ -61,7 +55,13 @@ def test_nonconvergence_confirmed_below_feasibility_threshold_and_slow_is_not():
     # lambda = 1 converges, only slowly: violated at t = 5 but must be reported "slow"
     slow = base.with_overrides(t_end=5.0, samples=51)
     assert run_claim(claim, slow).violated
-    assert confirm_nonconvergence(slow, tol=ClaimTolerances(confirm_factor=20.0))["status"] == "slow"
+    assert confirm_nonconvergence(slow, rules=Rules(replay=ReplayRule(confirm_factor=20.0)))["status"] == "slow"
+
+
+def _claim(cid, statement):
+    """A test claim measured like a safety claim (no confirmation run) with the convergence measure."""
+    return Claim(cid, "test", statement, (), "test", ("campaigns",), ClaimSearch(statement, "safety", "convergence",
+                                                                               "static"))
 
 
 def _planted_space():
@@ -73,9 +73,9 @@ def _planted_space():
 @pytest.mark.parametrize("method", ["nelder-mead", "random"])
 def test_search_finds_planted_claim_and_reports_baseline(method):
     # planted false claim: "final max|e| < 1e-3 at t = 15" (safety-style: no confirmation)
-    planted = Claim("planted", "final max|e| < 1e-3", "safety", "convergence", "static")
+    planted = _claim("planted", "final max|e| < 1e-3")
     space = _planted_space()
-    measure, accept = search_objective(planted, space, ClaimTolerances(conv_tol=1e-3))
+    measure, accept = search_objective(planted, space, Rules(convergence=ConvergenceRule(1e-3)))
     results = []
     for k, ss in enumerate(np.random.SeedSequence(7).spawn(2)):
         out = run_search(method, measure, accept, space.dim, 12, np.random.default_rng(ss))
@@ -87,8 +87,8 @@ def test_search_finds_planted_claim_and_reports_baseline(method):
 
 
 def test_true_claim_is_not_falsified():
-    honest = Claim("honest", "final max|e| < 100", "safety", "convergence", "static")
+    honest = _claim("honest", "final max|e| < 100")
     space = _planted_space()
-    measure, accept = search_objective(honest, space, ClaimTolerances(conv_tol=100.0))
+    measure, accept = search_objective(honest, space, Rules(convergence=ConvergenceRule(100.0)))
     out = run_search("random", measure, accept, space.dim, 4, np.random.default_rng(1))
     assert not out.falsified and out.n_sims == 4 and out.best_robustness > 0

@@ -36,9 +36,9 @@ def test_search_finds_the_planted_spurious_equilibrium():
     prob = _planted_problem()
     scfg = SearchConfig(n_starts=6)
     an = analyse_problem(prob, scfg, ACFG)
-    hits = [p for p in an["points"] if abs(p["point"]["max_abs_e"] - A_WELL) < 1e-6]
+    hits = [p for p in an.points if abs(p.point.max_abs_e - A_WELL) < 1e-6]
     assert hits, "the search missed the planted equilibrium at |e| = a"
-    assert any(p["attracting_verified"] for p in hits)
+    assert any(p.attracting_verified for p in hits)
     assert verdict_from_analysis(an, scfg).kind is Kind.FALSIFIED
 
 
@@ -51,9 +51,9 @@ def test_no_spurious_point_for_the_paper_setting_n3():
 def test_below_threshold_saturated_point_is_found_and_attracting():
     prob = make_problem("quadratic", "asp", "quadratic", 4, lam=0.5 * reference_lambda(4))
     an = analyse_problem(prob, SearchConfig(n_starts=8), ACFG, max_points=2)
-    sat = [p for p in an["points"] if all(m != 0 for m in p["point"]["modes"])]
-    assert sat and any(p["attracting_verified"] for p in sat)
-    assert any("boundedness" in s for p in sat for s in p["failed_proof_steps"])
+    sat = [p for p in an.points if all(m != 0 for m in p.point.modes)]
+    assert sat and any(p.attracting_verified for p in sat)
+    assert any("boundedness" in s for p in sat for s in p.failed_proof_steps)
 
 
 def test_cubic_singular_hessian_points_exist_for_fixed_spacing():

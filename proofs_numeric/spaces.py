@@ -1,0 +1,45 @@
+"""The search spaces of the claims that quantify over initial conditions (one builder per family).
+
+A builder maps a :class:`~proofs_numeric.profiles.Horizon` (from the run profile) to the
+:class:`~proofs_numeric.search_space.SearchSpace` a campaign searches. Hypotheses that restrict a space
+(lambda range, connected initial graph) are stated here, next to the claim's own hypotheses.
+"""
+from __future__ import annotations
+
+import math
+
+from .profiles import Horizon
+from .search_space import SearchSpace, Variant
+
+__all__ = ["DNOM_PAPER", "LAM_MAX_THM2", "R_PAPER", "SPACES"]
+
+R_PAPER, DNOM_PAPER = 10.0, 2.0
+LAM_MAX_THM2 = math.log(R_PAPER / DNOM_PAPER)
+
+
+def static_space(h: Horizon, lam: tuple = (0.01, 2.0)) -> SearchSpace:
+    variants = tuple(Variant(n, f) for f in ("quadratic", "cubic") for n in (4, 5))
+    return SearchSpace("paper_static_asp_quadratic", variants, lam,
+                       (("t_end", h.t_end), ("samples", h.samples), ("d", DNOM_PAPER)),
+                       description="complete graph, ASP, quadratic potential, d(0) = d_nom")
+
+
+def radius_space(h: Horizon) -> SearchSpace:
+    variants = (Variant(5, "quadratic", ((-3.0, 3.0), (-3.0, 3.0))),
+                Variant(5, "cubic", ((-2.5, 2.5), (-2.2, 2.2))),
+                Variant(4, "quadratic", ((-3.0, 3.0), (-3.0, 3.0))))
+    return SearchSpace("paper_switching_asp_cubic", variants, (0.01, LAM_MAX_THM2),
+                       (("t_end", h.t_end), ("samples", h.samples)), require_connected=True,
+                       description=f"radius graph r = {R_PAPER}, log barrier, ASP, d(0) = d_nom, "
+                                   "0 < lambda <= ln(r/d_nom)")
+
+
+def compare_space(h: Horizon) -> SearchSpace:
+    return SearchSpace("paper_static_asp_cubic", (Variant(5, "cubic", ((-2.0, 2.0), (0.5, 2.0))),), (1.0, 1.0),
+                       (("t_end", h.t_end), ("samples", h.samples)), min_n=5,
+                       description="Fig. 1 setting: N = 5 complete, cubic field, lambda = 1, flexible d(0) = 0 "
+                                   "vs standard (fixed D* = d_nom), same positions and headings")
+
+
+#: family -> builder(Horizon) -> SearchSpace
+SPACES = {"static": static_space, "radius": radius_space, "compare": compare_space}
