@@ -69,7 +69,8 @@ def run_campaign(claim_ids=None, *, profile: str = "quick", seed: int | None = N
                  reps: int | None = None, methods: tuple | None = None, scheduler: str | None = None,
                  serial: bool = False, out_dir=None, progress: bool = True) -> CampaignResult:
     """Plan, run (serially or on Dask), then verify and save one witness per falsified claim."""
-    prof = profile_named(profile).campaigns
+    run_profile = profile_named(profile)
+    profile, prof = run_profile.name, run_profile.campaigns  # tasks carry the name (JSON, Dask)
     claim_ids = list(claim_ids or SEARCHABLE)
     for c in claim_ids:
         claim_named(c).space(profile)  # unknown claim or one without a search: InvalidArgument

@@ -48,6 +48,7 @@ class TaskResult:
 def plan(claim_ids, profile: str, seed: int, budget: int | None = None, reps: int | None = None,
          methods: tuple | None = None) -> list[SearchTask]:
     """The tasks of a campaign, in task-id order (claims x methods x replicates)."""
+    profile = profile_named(profile).name
     prof = profile_named(profile).campaigns
     methods = methods or prof.methods
     combos = [(c, m, k) for c in claim_ids for m in methods for k in range(reps or prof.reps)]

@@ -17,6 +17,7 @@ from hypothesis.errors import NoSuchExample
 from flexflock_base.errors import InputError
 
 from .invariants import check_trace
+from .robustness import confirm_nonconvergence
 from .verdict import Evidence, Kind, Verdict
 
 _coord = st.integers(-20, 20).map(lambda k: k / 10)       # one decimal: shrinks to readable numbers
@@ -59,8 +60,8 @@ def _violates(invariant: str):
         except InputError:
             return False  # e.g. coinciding gradients at t0: not a legal scenario
         res = check_trace(tr, sc)[invariant]
-        if invariant == "converged":
-            return (not res.holds) and res.where.get("kind") == "drift"
+        if invariant == "converged":  # a candidate; the drift rule on [T, 3T] decides (tight replay later)
+            return (not res.holds) and confirm_nonconvergence(sc)["status"] == "non_convergent"
         return not res.holds
     return cond
 

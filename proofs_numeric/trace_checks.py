@@ -59,7 +59,7 @@ def _longer(sc, factor: float = HORIZON):
 
 
 def confirm(sc, name, tol_scale=TIGHTEN):
-    """Re-simulate at tighter tolerances; "converged" also on a 3x horizon and only with the drift mechanism.
+    """Re-simulate at tighter tolerances; "converged" on a 3x horizon, judged by the drift rule on [T, 3T].
 
     Returns (still violated, result, trajectory, the scenario that was simulated).
     """
@@ -178,15 +178,16 @@ def _fold(ctx, cid, params, items):
                        f"growing at t_end; worst: {r.detail[:150]}", samples=n, domain=dom, tolerances=tol,
                        reason="growth over a finite horizon does not decide boundedness"), "traces")
     if name == "converged":
-        if r.where.get("kind") != "drift":
+        # every unconverged run is a candidate; the drift rule on [T, 3T] (tight) decides, worst first
+        for sc_c, _t, _r in sorted(bad, key=lambda b: b[2].margin):
+            still, r2, _, longer = confirm(sc_c, "converged")
+            if still:
+                break
+        else:
             return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", f"{len(bad)}/{n} runs not "
                            f"converged at t_end; worst: {r.detail[:140]}", samples=n, domain=dom, tolerances=tol,
-                           reason="slow: the drift mechanism was not shown, so this is not a counterexample"), "traces")
-        still, r2, _, longer = confirm(sc, "converged")
-        if not still:
-            return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", r.detail[:160], samples=n,
-                           domain=dom, tolerances=tol, reason="not confirmed on a 3x horizon at tighter tolerances"),
-                           "traces")
+                           reason="slow: no candidate passed the drift rule on a 3x horizon at tighter tolerances, "
+                           "so none is a counterexample"), "traces")
         rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
                "robustness": r2.margin, "params": params}
         w = _write_witness(ctx, cid, longer, rec) | rec
@@ -314,7 +315,7 @@ def _switching_run(ctx) -> list:
     if conv.holds and final_complete:
         out.append(Verdict("sim_switching_converges", params, Kind.SUPPORTED, Evidence(
             "simulation (CVODES)", f"final graph complete; {conv.detail}", samples=1), "simulation_section"))
-    elif conv.where.get("kind") == "drift":
+    elif not conv.holds:
         still, r2, tr2, longer = confirm(sc, "converged")
         if still:
             rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
