@@ -22,7 +22,6 @@ from flexflock_base.cache import source_hash
 
 from .checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
 from .claims import CLAIMS
-from .claims import CLAIMS
 from .feasibility import DriftConfig, FeasibilityConfig
 from .interval import BranchAndBound
 from .invariants import TRACE_TOL

@@ -4,8 +4,8 @@ import json
 import numpy as np
 import pytest
 
-from flexflock_ref import load_scenario
 from flexflock.cli import main
+from flexflock_ref import load_scenario
 from proofs_numeric.campaign import plan, run_campaign, verdicts_of
 from proofs_numeric.claims import CLAIMS
 from proofs_numeric.robustness import run_claim
