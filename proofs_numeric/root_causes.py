@@ -1,0 +1,128 @@
+"""Root causes in closed form, next to the numbers: why a step breaks, not only how much.
+
+* :func:`feasibility_cause` -- the feasibility threshold of the complete graph: e = 0 needs every
+  mu_ij = d_nom s_ij with s_ij in (e^-lambda, e^lambda), so max mu / min mu < e^(2 lambda); the smallest
+  ratio over N planar points is rho_N (square, regular pentagon), hence lambda* = ln(rho_N)/2, and below it
+  every state has max|e| >= d_nom (rho e^-lambda - e^lambda)/(1 + rho) > 0.
+* :func:`join_cause` -- the potential of a joining edge: in the exact model an edge joins at mu = r where
+  c = r - mu = 0 and the log barrier is infinite; with the simulator's join margin it is a closed-form
+  finite number, compared with the V jumps the witnesses show.
+* :func:`critical_points` -- the critical points in mu of the per-edge log-barrier potential
+  p(mu; D*) = (mu - D*)^2/2 (ln^2((r - mu) mu) + 1) on (0, r) for a given D*, enumerated on a grid and each
+  certified with arb: opposite signs of dp/dmu at the ends of a small interval and an enclosure of
+  d^2p/dmu^2 that excludes 0 on it (a unique simple root). A root with mu != D* lets an edge rest with
+  e != 0 while its s sits at a bound, the mechanism of the non-convergent witnesses of Theorem 2.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import sympy as sp
+
+from analysis.potential import POTENTIALS
+
+from .feasibility import REFERENCES, error_lower_bound
+from .interval import enclose
+
+__all__ = ["CriticalPoint", "CriticalPoints", "critical_points", "feasibility_cause", "join_cause"]
+
+_MU, _D, _R = sp.symbols("mu D r", positive=True)
+
+
+@dataclass(frozen=True)
+class CriticalPoint:
+    """A certified simple root of dp/dmu in [lo, hi]."""
+
+    lo: float
+    hi: float
+    e: float              #: mu - D* at the midpoint
+    certified: bool
+    how: str
+
+
+@dataclass(frozen=True)
+class CriticalPoints:
+    potential: str
+    D: float
+    r: float
+    points: tuple
+    grid: int
+
+    @property
+    def spurious(self) -> tuple:
+        """The critical points with e != 0 (mu != D*)."""
+        return tuple(p for p in self.points if not (p.lo <= self.D <= p.hi))
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["n_spurious"] = len(self.spurious)
+        return d
+
+
+def _dp_dmu(potential: str) -> tuple[sp.Expr, sp.Expr]:
+    p = POTENTIALS[potential].p(_MU - _D, _MU, _R)
+    f = sp.diff(p, _MU)
+    return f, sp.diff(f, _MU)
+
+
+def critical_points(D: float, r: float, potential: str = "log_barrier", grid: int = 4000,
+                    width: float = 1e-9) -> CriticalPoints:
+    """All simple roots of dp(mu; D)/dmu on (0, r) seen on ``grid`` points, each certified with arb."""
+    f, f1 = _dp_dmu(potential)
+    fs, f1s = f.subs({_D: D, _R: r}), f1.subs({_D: D, _R: r})
+    fn = sp.lambdify(_MU, fs, "numpy")
+    eps = r * 1e-9
+    mu = np.linspace(eps, r - eps, grid)
+    with np.errstate(all="ignore"):
+        v = fn(mu)
+    pts = []
+    for k in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0):
+        a, b = float(mu[k]), float(mu[k + 1])
+        fa = float(fn(a))
+        while b - a > width:          # float bisection to a small bracket, then the arb certificate
+            m = 0.5 * (a + b)
+            fm = float(fn(m))
+            if np.sign(fm) == np.sign(fa):
+                a, fa = m, fm
+            else:
+                b = m
+        lo_v, hi_v = enclose(fs, {_MU: (a, a)}), enclose(fs, {_MU: (b, b)})
+        slope = enclose(f1s, {_MU: (a, b)})
+        sign_change = (lo_v < 0 and hi_v > 0) or (lo_v > 0 and hi_v < 0)
+        simple = bool(slope > 0 or slope < 0)
+        pts.append(CriticalPoint(a, b, 0.5 * (a + b) - D, bool(sign_change and simple),
+                                 "arb: dp/dmu changes sign on [lo, hi] and d2p/dmu2 excludes 0 there"
+                                 if sign_change and simple else "not certified"))
+    return CriticalPoints(potential, float(D), float(r), tuple(pts), grid)
+
+
+def feasibility_cause(n: int, lam: float, d_nom: float) -> dict:
+    """lambda* = ln(rho_N)/2 and the rigorous lower bound on max|e| at ``lam``."""
+    ref = REFERENCES[n]
+    return {"n": n, "rho_N": ref.ratio, "optimum": ref.optimum, "lambda_star": 0.5 * math.log(ref.ratio),
+            "lambda": lam, "max_abs_e_lower_bound": error_lower_bound(ref.ratio, lam, d_nom),
+            "argument": "e = 0 needs mu_ij = d_nom s_ij, s in (e^-lambda, e^lambda): max mu / min mu < e^(2 lambda); "
+                        "min over N planar points of max/min distance is rho_N, so lambda > ln(rho_N)/2; below it "
+                        "max|e| >= d_nom (rho e^-lambda - e^lambda)/(1 + rho) > 0 on every state, and d' = tanh(e/2) "
+                        "keeps some d_ij drifting: d is unbounded",
+            "source": ref.status}
+
+
+def join_cause(r: float, join_margin: float, d_nom: float, join_d_s: float = 1.0,
+               potential: str = "log_barrier") -> dict:
+    """Potential of an edge at its join: exact model (mu -> r) and with the join margin (mu = r (1 - margin))."""
+    pot = POTENTIALS[potential]
+    q = sp.Symbol("q", positive=True)
+    exact = sp.limit(pot.p(_MU - q, _MU, 1), _MU, 1, "-")   # r = 1, D* = q < 1 (scale-free)
+    mu_j = r * (1 - join_margin)
+    D = d_nom * join_d_s
+    e = mu_j - D
+    val = float(pot.p(sp.Float(e), sp.Float(mu_j), sp.Float(r)))
+    return {"potential": potential, "exact_model_join_value": str(exact),
+            "join_mu": mu_j, "D_star_at_join": D, "e_at_join": e, "p_at_join": val,
+            "V_jump_predicted": 2 * val,
+            "argument": "an edge enters when c = r - mu reaches 0; p = e^2/2 (ln^2(c mu) + 1) with e -> r - D* > 0 "
+                        "is infinite there; the simulator joins at mu = r (1 - join_margin), where V (which counts "
+                        "the edge in P_i and P_j) jumps by 2 p(join)"}
