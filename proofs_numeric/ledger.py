@@ -1,7 +1,8 @@
 """Run the checkers, fold their verdicts per (claim, parameters), write the JSON ledger and its manifest.
 
 JSON schema ``flexflock-ledger/1`` (documented in docs/ledger.md): manifest, summary, claims[].results[],
-equations[], derivations, findings. Two runs with the same seed and profile give identical JSON apart from
+claims[].claim_verdict, equations[], derivations, findings, and the theorem-level sections (theorems,
+tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes; :mod:`proofs_numeric.theorem_ledger`). Two runs with the same seed and profile give identical JSON apart from
 the manifest's timing fields (``started``, ``elapsed_s``, ``checker_seconds``).
 """
 from __future__ import annotations
@@ -29,6 +30,7 @@ from .lmi import LMITolerances
 from .rules import rules_manifest
 from .searchers import OPTIONS
 from .stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
+from .theorem_ledger import theorem_sections
 from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
@@ -88,6 +90,9 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         results = _results([v for v in verdicts if v.claim_id == cid])
         claims_out.append({"id": cid, "location": "not a claim of the paper (comparison)", "statement": cid,
                            "hypotheses": [], "group": "extra", "results": results})
+    theory = theorem_sections(claims_out, seed=ctx.seed, section_sims=ctx.budget("section_sims"))
+    for c in claims_out:
+        c["claim_verdict"] = theory["claim_verdicts"][c["id"]]
     ledger = {
         "schema": SCHEMA,
         "manifest": _manifest(ctx, command, started, time.perf_counter() - t0, timings),
@@ -96,6 +101,12 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "equations": _equations() if "equations" in timings else [],
         "derivations": _derivations(),
         "findings": findings(claims_out),
+        "theorems": theory["theorems"],
+        "tier_counts": theory["tier_counts"],
+        "findings_by_tier": findings_by_tier(claims_out),
+        "readings": theory["readings"],
+        "implicit_hypotheses": theory["implicit_hypotheses"],
+        "root_causes": theory["root_causes"],
     }
     return ledger
 
@@ -161,6 +172,19 @@ def findings(claims_out) -> list[str]:
             if r["verdict"] == "FALSIFIED":
                 p = ", ".join(f"{k}={v}" for k, v in r["params"].items())
                 out.append(f"{c['id']} ({c['location']}) is FALSIFIED for {p}: {r['summary']}")
+    return out
+
+
+def findings_by_tier(claims_out) -> dict:
+    """tier -> one sentence per claim of that tier (fatal, proof gap, slip), from the claim-level verdicts."""
+    out: dict = {"fatal": [], "proof gap": [], "slip": []}
+    for c in claims_out:
+        cv = c.get("claim_verdict", {})
+        if cv.get("tier") in out:
+            n = cv["counts"]
+            out[cv["tier"]].append(f"{c['id']} ({c['location']}): {cv['verdict']} "
+                                   f"[{n['FALSIFIED']} falsified / {sum(n.values())} results]"
+                                   + (f"; {cv['note']}" if cv.get("note") else ""))
     return out
 
 

@@ -126,3 +126,13 @@ def join_cause(r: float, join_margin: float, d_nom: float, join_d_s: float = 1.0
             "argument": "an edge enters when c = r - mu reaches 0; p = e^2/2 (ln^2(c mu) + 1) with e -> r - D* > 0 "
                         "is infinite there; the simulator joins at mu = r (1 - join_margin), where V (which counts "
                         "the edge in P_i and P_j) jumps by 2 p(join)"}
+
+
+def barrier_limits(potential: str = "log_barrier") -> dict:
+    """Limits of p(mu - D*, mu) at mu -> r- and mu -> 0+ for 0 < D* < r (D* = q r, r = 1: scale-free)."""
+    q = sp.Symbol("q", positive=True)
+    p = POTENTIALS[potential].p(_MU - q, _MU, 1)
+    at_r = sp.limit(p, _MU, 1, "-")
+    at_0 = sp.limit(p, _MU, 0, "+")
+    return {"potential": potential, "limit_mu_to_r": str(at_r), "limit_mu_to_0": str(at_0),
+            "at_r": bool(at_r.is_infinite or at_r.has(sp.oo)), "at_0": bool(at_0.is_infinite or at_0.has(sp.oo))}

@@ -94,7 +94,7 @@ THEOREM1 = Theorem(
              ("T1.1", "T1.3"), "omega-limit set in the largest invariant subset of {V' = 0}", (), "cited"),
         Step("T1.5", "in {V' = 0}: H_ij K_ij = 0 holds only at e_ij = 0 (dP/de = 0 iff e = 0, K > 0)",
              ("H3", "finite state (d finite, so K_ij > 0)"), "e = 0 on the invariant set",
-             ("K_ij_positive", "H_ij_nonneg", "dPde_zero_iff_e_zero", "thm1_invariant_set_only_e0"),
+             ("thm1_invariant_set_only_e0", "K_ij_positive", "H_ij_nonneg", "dPde_zero_iff_e_zero"),
              "proved_by_claims"),
         Step("T1.6", "E_i = 0: Case 1 (dP/de = 0) or Case 2 (dP/de != 0, omega_i != 0, not invariant)",
              ("T1.4",), "only Case 1 is invariant", ("extra:standard_law_invariant_set",), "case_analysis",
@@ -110,8 +110,8 @@ THEOREM2 = Theorem(
     "G(t0) connected, radius graph N_i(t) = {j: r - mu_ij > 0}, 0 < lambda <= ln(r/d_nom), potential "
     "(potential_constr): G(t) stays connected and the flocking errors converge",
     (("H1", "G(t0) is connected"), ("H2", "radius graph with range r; edges join and leave with the range"),
-     ("H3", "0 < lambda <= ln(r/d_nom)"), ("H4", "P_i >= 0 with P -> 0 as e -> 0 and P -> inf as c -> 0 or mu -> 0 "
-                                            "(eq. potential_constr)")),
+     ("H3", "0 < lambda <= ln(r/d_nom)"), ("H4", ("P_i >= 0 with P -> 0 as e -> 0 and P -> inf as c -> 0 or mu -> 0 "
+                                             "(eq. potential_constr)"))),
     ("thm2_connectivity", "thm2_convergence"),
     (
         Step("T2.1", "on [t_k, t_k+1): dV/dt has the form of eq. (V_dot_final), <= 0", ("H4",),
@@ -133,7 +133,8 @@ THEOREM2 = Theorem(
              "every state, including d_ij, is bounded on [t_p, inf)", (), "boundedness", role="boundedness",
              implicit=("d_bounded",)),
         Step("T2.8", "the invariant-set argument of Theorem 1 (T1.5) with the log-barrier potential",
-             ("T2.7", "finite state"), "e = 0 on the invariant set", ("thm1_invariant_set_only_e0",),
+             ("H4", "finite state"), "e = 0 on the invariant set",
+             ("thm1_invariant_set_only_e0", "K_ij_positive", "H_ij_nonneg", "dPde_zero_iff_e_zero"),
              "proved_by_claims", implicit=("P_function_of_e_only",)),
         Step("T2.9", "hence flexible flocking cohesion: e_ij -> 0 on the final graph", ("T2.7", "T2.8"),
              "the statement (convergence part)", ("thm2_convergence",), "statement", role="conclusion"),

@@ -1,0 +1,316 @@
+"""Theorem-level verdicts computed from the ledger's claim results: step verdicts, statement verdicts,
+claim-level verdicts and severity tiers.
+
+Inputs are the ledger's ``claims`` list (results per parameter set, each with every checker's verdict),
+the implicit-hypothesis checks and the closed-form root causes. Nothing is typed in: a step is "valid"
+only when a claim it rests on is PROVED (symbolic or interval), "invalid" only with a counterexample that
+satisfies its premises (:mod:`proofs_numeric.attribution`) or a computed failure of the implicit
+hypothesis the inference needs, and "unverified" otherwise.
+
+Tiers (per claim):
+  fatal      the statement is false under its own hypotheses (a statement claim, FALSIFIED);
+  proof gap  the statement may hold but its proof is invalid (a proof-step claim FALSIFIED after attribution,
+             or a claim whose conclusion is observed while a step its proof rests on is invalid);
+  slip       a printed error that changes no conclusion (a printed equation FALSIFIED; the proof steps are
+             checked on the derived form);
+  none       nothing wrong was found.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from .attribution import Attribution, attribute, facts_of, in_scope
+from .theorems import THEOREMS, Step, Theorem
+from .verdict import Kind, combine
+
+__all__ = ["StepVerdict", "assess", "claim_roles"]
+
+VALID, INVALID, UNVERIFIED = "valid", "invalid", "unverified"
+
+
+@dataclass(frozen=True)
+class StepVerdict:
+    theorem: str
+    step: str
+    text: str
+    premises: tuple
+    conclusion: str
+    verdict: str                 # valid | invalid | unverified
+    method: str
+    counterexamples: tuple = ()  # Attribution dicts
+    premise_status: str = ""     # "premise(s) invalid: [...]" | "no premise shown invalid"
+    broken_premises: tuple = ()  # invalid steps among the premises, transitively ("theorem2:T2.2", ...)
+    conclusion_observed: str = ""  # the evidence claims' folded verdict, when the step concludes a claim
+    note: str = ""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def claim_roles(claims_out) -> dict:
+    """claim id -> "printed" | "statement" | "proof_step" | "fact" | "extra" (from the registry groups and the trees)."""
+    statements = {c for t in THEOREMS.values() for c in t.statement_claims}
+    steps = {c for t in THEOREMS.values() for s in t.steps for c in s.evidence}
+    out = {}
+    for c in claims_out:
+        cid = c["id"]
+        if c["group"] == "equations":
+            out[cid] = "printed"
+        elif c["group"] == "extra":
+            out[cid] = "extra"
+        elif cid in statements or c["group"] in ("simulation", "repair"):
+            out[cid] = "statement"
+        elif cid in steps:
+            out[cid] = "proof_step"
+        else:
+            out[cid] = "fact"
+    return out
+
+
+def _results_in_scope(claims: dict, cid: str, thm: Theorem) -> list:
+    return [r for r in claims.get(cid, {}).get("results", []) if in_scope(thm, r["params"])]
+
+
+def _proved_methods(results) -> list[str]:
+    out = []
+    for r in results:
+        for v in r["verdicts"]:
+            if v["kind"] == "PROVED" and v["evidence"]["method"] not in out:
+                out.append(v["evidence"]["method"])
+    return out
+
+
+def _folded(results) -> str:
+    return combine([_KindHolder(Kind(r["verdict"])) for r in results]).value if results else "none"
+
+
+@dataclass(frozen=True)
+class _KindHolder:   # combine() folds objects with a .kind
+    kind: Kind
+
+
+def _rule_proved(thm, step, claims, charged, ctx):
+    if charged:
+        return INVALID, "counterexample (finite state, inside the hypotheses)", ""
+    methods, missing = [], []
+    for cid in step.evidence:
+        res = _results_in_scope(claims, cid, thm)
+        m = _proved_methods(res)
+        if m:
+            methods += m
+        elif cid in ctx["must_prove"].get(step.id, ()):
+            missing.append(cid)
+    if methods and not missing:
+        return VALID, "; ".join(dict.fromkeys(methods)), ""
+    return UNVERIFIED, "no proof among the evidence claims", f"not proved: {missing}" if missing else ""
+
+
+def _rule_sublevel(thm, step, claims, charged, ctx):
+    fails = [c for h in ctx["implicit"] if h["id"] in step.implicit for c in h["checks"] if not c["holds"]]
+    if fails:
+        return INVALID, "symbolic (sympy): " + fails[0]["method"], "; ".join(f"{c['instance']}: {c['detail']}"
+                                                                            for c in fails)
+    return UNVERIFIED, "sublevel sets not shown bounded", ""
+
+
+def _rule_boundedness(thm, step, claims, charged, ctx):
+    if charged:
+        return INVALID, "counterexample: a trajectory of the theorem's setting that escapes to infinity", ""
+    return UNVERIFIED, "boundedness not shown", ""
+
+
+def _rule_cited(thm, step, claims, charged, ctx):
+    return UNVERIFIED, ("cited theorem (LaSalle's invariance principle), not re-checked; it applies when its "
+                        "premises hold"), ""
+
+
+def _rule_case_analysis(thm, step, claims, charged, ctx):
+    fails = [c for h in ctx["implicit"] if h["id"] in step.implicit for c in h["checks"] if not c["holds"]]
+    note = ("at finite states T1.5 already forces e = 0 in {V' = 0}, so Case 2 is empty there; the inference "
+            "'dP/de != 0 implies omega_i != 0' needs a nonsingular Hessian, which fails for: "
+            + "; ".join(f"{c['instance']} ({c['detail']})" for c in fails) if fails else "")
+    if charged:
+        return INVALID, "counterexample (finite state, inside the hypotheses)", note
+    return UNVERIFIED, "not reached by any finite-state witness; implicit hypothesis checked", note
+
+
+def _rule_finite_witness(thm, step, claims, charged, ctx):
+    if charged:
+        return INVALID, "counterexample (finite state, inside the hypotheses), re-checked at tight tolerances", ""
+    return UNVERIFIED, "no counterexample; not proved", ""
+
+
+def _rule_barrier(thm, step, claims, charged, ctx):
+    if charged:
+        return INVALID, "counterexample (finite state, inside the hypotheses)", ""
+    lim = ctx["barrier_limits"]
+    if lim["at_r"] and lim["at_0"]:
+        return VALID, "symbolic (sympy limits): p(mu - D*, mu) -> +inf as mu -> r- and as mu -> 0+ for 0 < D* < r", ""
+    return UNVERIFIED, "barrier limits not shown", str(lim)
+
+
+def _rule_elementary(thm, step, claims, charged, ctx):
+    if charged:
+        return INVALID, "counterexample (finite state, inside the hypotheses)", ""
+    return UNVERIFIED, "elementary (graph / set) argument, not machine-checked", ""
+
+
+def _rule_statement(thm, step, claims, charged, ctx):
+    return UNVERIFIED, "follows from its premises when they hold (modus ponens)", ""
+
+
+STEP_RULES = {"proved_by_claims": _rule_proved, "sublevel_sets": _rule_sublevel, "boundedness": _rule_boundedness,
+              "cited": _rule_cited, "case_analysis": _rule_case_analysis, "finite_witness": _rule_finite_witness,
+              "barrier_limits": _rule_barrier, "elementary": _rule_elementary, "statement": _rule_statement}
+
+#: evidence claims that must be PROVED for a "proved_by_claims" step to be valid
+MUST_PROVE = {"T1.1": ("thm1_V_nonincreasing",), "T1.5": ("K_ij_positive", "H_ij_nonneg", "dPde_zero_iff_e_zero"),
+              "T2.1": ("thm1_V_nonincreasing",), "T2.4": ("lambda_condition",),
+              "T2.8": ("K_ij_positive", "H_ij_nonneg", "dPde_zero_iff_e_zero")}
+
+
+def _all_attributions(claims_out) -> list[Attribution]:
+    out = []
+    for c in claims_out:
+        for r in c["results"]:
+            for v in r["verdicts"]:
+                f = facts_of(c["id"], v, r["params"])
+                if f is not None:
+                    out += attribute(f)
+    return out
+
+
+def _premise_chain_broken(thm: Theorem, step: Step, verdicts: dict, seen=None) -> list[str]:
+    """Invalid steps among the premises of ``step``, transitively (cross-theorem refs "theorem2:T2.2")."""
+    seen = set() if seen is None else seen
+    out = []
+    for p in step.premises:
+        tid, sid = p.split(":") if ":" in p else (thm.id, p)
+        if tid not in THEOREMS or sid in seen or not any(s.id == sid for s in THEOREMS[tid].steps):
+            continue
+        seen.add(sid)
+        v = verdicts.get((tid, sid))
+        if v is not None and v.verdict == INVALID:
+            out.append(f"{tid}:{sid}")
+        out += _premise_chain_broken(THEOREMS[tid], THEOREMS[tid].step(sid), verdicts, seen)
+    return out
+
+
+def _step_verdicts(claims: dict, attributions, ctx) -> dict:
+    verdicts: dict = {}
+    for thm in THEOREMS.values():       # trees are ordered: premises come before the steps that use them
+        for step in thm.steps:
+            charged = [a for a in attributions if a.theorem == thm.id and a.step == step.id]
+            kind, method, note = STEP_RULES[step.rule](thm, step, claims, charged, ctx)
+            observed = [c for c in step.evidence if c in claims]
+            concl = _folded([r for c in observed[:1] for r in _results_in_scope(claims, c, thm)]) if observed else ""
+            verdicts[(thm.id, step.id)] = StepVerdict(thm.id, step.id, step.text, step.premises, step.conclusion,
+                                                      kind, method, tuple(asdict(a) for a in charged[:3]),
+                                                      conclusion_observed=concl, note=note)
+    for (tid, sid), v in list(verdicts.items()):
+        broken = _premise_chain_broken(THEOREMS[tid], THEOREMS[tid].step(sid), verdicts)
+        status = f"premise(s) invalid: {broken}" if broken else "no premise shown invalid"
+        verdicts[(tid, sid)] = StepVerdict(**{**asdict(v), "premise_status": status,
+                                              "broken_premises": tuple(broken), "counterexamples": v.counterexamples})
+    return verdicts
+
+
+def _claim_level(c: dict, role: str, attributions, step_verdicts: dict, readings: dict) -> dict:
+    """Claim-level verdict, counts and tier."""
+    counts = {k.value: 0 for k in Kind}
+    for r in c["results"]:
+        counts[r["verdict"]] += 1
+    moved_out = [a for a in attributions if a.claim_id == c["id"] and not _charged_to_own_step(a, c["id"])]
+    moved_in = [a for a in attributions if a.claim_id != c["id"] and _step_names_claim(a, c["id"])]
+    kept = []   # a proof-step claim's FALSIFIED results whose witnesses escape are charged elsewhere: dropped here
+    for r in c["results"]:
+        out_here = [a for a in moved_out if a.params == r["params"]]
+        if not (r["verdict"] == "FALSIFIED" and out_here and role == "proof_step"):
+            kept.append(r["verdict"])
+    kinds = [Kind(k) for k in kept] + ([Kind.FALSIFIED] if moved_in else [])
+    steps = [v for v in step_verdicts.values() if c["id"] in THEOREMS[v.theorem].step(v.step).evidence
+             and THEOREMS[v.theorem].step(v.step).evidence[0] == c["id"]]
+    # a valid step whose premises are not shown invalid proves its conclusion (the claim) on finite states
+    if role == "proof_step" and any(v.verdict == VALID and not v.broken_premises for v in steps) \
+            and Kind.FALSIFIED not in kinds:
+        kinds.append(Kind.PROVED)
+    verdict = combine([_KindHolder(k) for k in kinds]).value if kinds else "INCONCLUSIVE"
+    broken = [f"{v.theorem}:{v.step}" for v in steps if v.verdict == "invalid"] + \
+             [p for v in steps for p in _broken_of(v)]
+    reading = readings.get(c["id"])
+    if role == "extra":
+        tier = "n/a"
+    elif role == "printed":
+        tier = "slip" if verdict == "FALSIFIED" else "none"
+    elif role == "statement":
+        tier = "fatal" if verdict == "FALSIFIED" else ("proof gap" if broken else "none")
+    elif role == "proof_step":
+        tier = "proof gap" if (verdict == "FALSIFIED" or broken) else "none"
+    else:
+        tier = "none" if verdict != "FALSIFIED" else "proof gap"
+    note = ""
+    if verdict in ("SUPPORTED", "PROVED") and broken:
+        note = f"conclusion {verdict.lower()} while the proof is invalid at {sorted(set(broken))}"
+    if moved_in:
+        note += (f"; {len(moved_in)} witness(es) of other claims charged here (" +
+                 ", ".join(sorted({a.claim_id for a in moved_in})) + "): they escape to infinity")
+    if moved_out and role == "proof_step":
+        note += (f"; {len(moved_out)} witness(es) re-attributed to " +
+                 ", ".join(sorted({f'{a.theorem}:{a.step}' for a in moved_out})) + " (they escape to infinity)")
+    if reading is not None and reading["depends_on_reading"]:
+        note += f"; verdict depends on the reading ({reading['reading']}): " + ", ".join(
+            f"{k}: {v}" for k, v in reading["verdicts"].items())
+    return {"verdict": verdict, "tier": tier, "role": role, "counts": counts,
+            "reattributed_out": len(moved_out), "attributed_in": [asdict(a) for a in moved_in[:3]],
+            "n_attributed_in": len(moved_in), "broken_steps": sorted(set(broken)), "note": note.lstrip("; ")}
+
+
+def _broken_of(v: StepVerdict) -> list[str]:
+    return list(v.broken_premises)
+
+
+def _charged_to_own_step(a: Attribution, cid: str) -> bool:
+    return cid in THEOREMS[a.theorem].step(a.step).evidence
+
+
+def _step_names_claim(a: Attribution, cid: str) -> bool:
+    ev = THEOREMS[a.theorem].step(a.step).evidence
+    return bool(ev) and ev[0] == cid
+
+
+def _statement_verdict(thm: Theorem, claims: dict, step_verdicts: dict) -> dict:
+    per = {}
+    for cid in thm.statement_claims:
+        res = _results_in_scope(claims, cid, thm)
+        per[cid] = _folded(res)
+    verdict = "FALSIFIED" if "FALSIFIED" in per.values() else combine(
+        [_KindHolder(Kind(v)) for v in per.values() if v != "none"]).value
+    mine = [s for s in step_verdicts.values() if s.theorem == thm.id]
+    broken = sorted({f"{thm.id}:{s.step}" for s in mine if s.verdict == INVALID}
+                    | {p for s in mine for p in s.broken_premises})
+    held = [c for c, v in per.items() if v in ("SUPPORTED", "PROVED")]
+    return {"verdict": verdict, "per_claim": per, "broken_steps": broken,
+            "note": (f"{held} hold(s) ({', '.join(per[c] for c in held)}) while proof step(s) {broken} are invalid"
+                     if held and broken else "")}
+
+
+def assess(claims_out: list, implicit: list, barrier_limits: dict, readings: dict) -> dict:
+    """Trees with step verdicts, statement verdicts, and per-claim verdict/tier (keyed by claim id)."""
+    claims = {c["id"]: c for c in claims_out}
+    attributions = _all_attributions(claims_out)
+    ctx = {"implicit": implicit, "barrier_limits": barrier_limits, "must_prove": MUST_PROVE}
+    sv = _step_verdicts(claims, attributions, ctx)
+    roles = claim_roles(claims_out)
+    per_claim = {c["id"]: _claim_level(c, roles[c["id"]], attributions, sv, readings) for c in claims_out}
+    trees = []
+    for thm in THEOREMS.values():
+        trees.append({"id": thm.id, "location": thm.location, "statement": thm.statement,
+                      "hypotheses": [{"id": h, "text": t} for h, t in thm.hypotheses],
+                      "statement_verdict": _statement_verdict(thm, claims, sv),
+                      "steps": [sv[(thm.id, s.id)].to_dict() | {"role": s.role, "evidence": list(s.evidence),
+                                                              "implicit": list(s.implicit)} for s in thm.steps]})
+    tiers = {}
+    for v in per_claim.values():
+        tiers[v["tier"]] = tiers.get(v["tier"], 0) + 1
+    return {"theorems": trees, "claim_verdicts": per_claim, "tier_counts": tiers,
+            "attributions": len(attributions)}

@@ -1,0 +1,39 @@
+"""The theorem-level sections of the ledger, computed from its claim results.
+
+:func:`theorem_sections` adds to a ledger: ``theorems`` (Theorem 1, Theorem 2, Lemma 1 as trees with step
+verdicts and the statement's verdict), a ``claim_verdict`` (verdict, tier, counts, attribution) on every
+claim, ``tier_counts``, ``readings``, ``implicit_hypotheses`` and ``root_causes``.
+"""
+from __future__ import annotations
+
+import math
+
+from .assessment import assess
+from .implicit import implicit_hypotheses
+from .readings import evaluate_readings
+from .root_causes import barrier_limits, critical_points, feasibility_cause, join_cause
+
+__all__ = ["root_cause_section", "theorem_sections"]
+
+
+def root_cause_section(d_nom: float = 2.0, r: float = 10.0, join_margin: float = 0.001) -> dict:
+    """The closed-form root causes with their numbers (paper's d_nom and r; the scenarios' join margin)."""
+    crit = []
+    for lam in (1.0, math.log(r / d_nom)):
+        for bound, D in (("lower", d_nom * math.exp(-lam)), ("upper", d_nom * math.exp(lam) * (1 - 1e-12))):
+            cp = critical_points(D, r)
+            crit.append({"lambda": lam, "s_bound": bound, **cp.to_dict()})
+    return {"feasibility": [feasibility_cause(n, 0.5 * feasibility_cause(n, 0.0, d_nom)["lambda_star"], d_nom)
+                            for n in (4, 5)],
+            "join_potential": join_cause(r, join_margin, d_nom),
+            "barrier_limits": barrier_limits(),
+            "log_barrier_critical_points": crit}
+
+
+def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) -> dict:
+    implicit = [h.to_dict() for h in implicit_hypotheses()]
+    causes = root_cause_section()
+    readings, per_claim_readings = evaluate_readings(claims_out, seed=seed, section_sims=section_sims)
+    out = assess(claims_out, implicit, causes["barrier_limits"], per_claim_readings)
+    return {"theorems": out["theorems"], "claim_verdicts": out["claim_verdicts"], "tier_counts": out["tier_counts"],
+            "readings": readings, "implicit_hypotheses": implicit, "root_causes": causes}
