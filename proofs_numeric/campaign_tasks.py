@@ -14,7 +14,7 @@ from flexflock_ref import Scenario
 
 from .claims import Claim, claim_named
 from .profiles import profile_named
-from .robustness import confirm_nonconvergence, run_claim
+from .robustness import confirm_dichotomy, confirm_nonconvergence, run_claim
 from .rules import RULES, Rules
 from .search_space import Invalid, SearchSpace
 from .searchers import OPTIONS, SearchOutcome, run_search
@@ -53,7 +53,7 @@ def plan(claim_ids, profile: str, seed: int, budget: int | None = None, reps: in
     methods = methods or prof.methods
     combos = [(c, m, k) for c in claim_ids for m in methods for k in range(reps or prof.reps)]
     children = np.random.SeedSequence(seed).spawn(len(combos))
-    return [SearchTask(i, c, m, k, int(budget or prof.budget(claim_named(c).search.family)), profile, children[i], int(seed))
+    return [SearchTask(i, c, m, k, int(budget or prof.budget(claim_named(c).search.profile_family)), profile, children[i], int(seed))
             for i, (c, m, k) in enumerate(combos)]
 
 
@@ -62,6 +62,9 @@ def violation_confirmed(claim: Claim, sc: Scenario, *, tight: bool = False,
     """Is a finite-horizon violation of ``claim`` at ``sc`` real? Returns (ok, details, simulations used)."""
     if claim.kind == "convergence":
         conf = confirm_nonconvergence(sc, tight=tight, rules=rules)
+        return conf["status"] == "non_convergent", conf, 1
+    if claim.kind == "dichotomy":   # an edge approaching neither target on [T, 3T]
+        conf = confirm_dichotomy(sc, tight=tight, rules=rules)
         return conf["status"] == "non_convergent", conf, 1
     if claim.kind == "comparison":
         m = run_claim(claim, sc, tight=tight, horizon=rules.replay.compare_factor, rules=rules)

@@ -34,13 +34,20 @@ class ClaimSearch:
     measure : str
         An entry of :data:`proofs_numeric.robustness.MEASURES` ("settling" for the comparison).
     family : str
-        The search-space family (:data:`proofs_numeric.spaces.SPACES`); its horizon comes from the profile.
+        The search-space family (:data:`proofs_numeric.spaces.SPACES`).
+    horizon : str
+        The profile family whose horizon and budget the search uses (default: ``family``).
     """
 
     encodes: str
     kind: str
     measure: str
     family: str
+    horizon: str = ""
+
+    @property
+    def profile_family(self) -> str:
+        return self.horizon or self.family
 
 
 @dataclass(frozen=True)
@@ -70,8 +77,8 @@ class Claim:
 
     def space(self, profile) -> SearchSpace:
         """The search space under ``profile`` (a name or a RunProfile): the family's builder at its horizon."""
-        fam = self._search().family
-        return SPACES[fam](profile_named(profile).campaigns.horizon(fam))
+        srch = self._search()
+        return SPACES[srch.family](profile_named(profile).campaigns.horizon(srch.profile_family))
 
 
 _T1 = ("static, connected undirected graph", "ASP (eqs. D*, sij, d_dot)", "potential strictly convex in e with minimum at 0")
@@ -142,6 +149,26 @@ _CLAIMS: list[Claim] = [
           "spacing errors converge", ("as sim_switching_safe",), "simulation", ("simulation_section",)),
 ]
 
+#: repaired statements (issue 12): an added or changed hypothesis the evidence points to, run through the same
+#: campaigns; a falsified repair keeps its witness and is followed by the next one
+_REPAIRS: list[Claim] = [
+    Claim("repair_thm1_feasible", "Theorem 1, repaired (hypothesis added)",
+          "static complete graph, ASP, quadratic potential, lambda > lambda*_N = ln(rho_N)/2 (the feasibility "
+          "threshold of the graph): every e_ij -> 0",
+          _T1[:2] + ("potential eq. (poten)", "lambda > lambda*_N (feasibility threshold, N = 4: 0.1733, N = 5: "
+                     "0.2406)"), "repair", ("campaigns",)),
+    Claim("repair_thm1_dichotomy", "Theorem 1, repaired (conclusion weakened; follows repair_thm1_feasible)",
+          "static connected graph, ASP, any lambda > 0: every edge ends with e_ij -> 0 or s_ij -> the bound that "
+          "matches the sign of e_ij (d_ij -> +-inf): LaSalle on the compactified state (s in [e^-lambda, e^lambda], "
+          "K_s = 0 at the bounds) instead of the unbounded d",
+          _T1, "repair", ("campaigns",)),
+    Claim("repair_thm2_V_join_budget", "Theorem 2 proof, repaired (step T2.2)",
+          "V(t) <= V(t0) + n_joins(t) x 2 p(r_join - D*_join, r_join): V, hence every P_i, stays bounded across "
+          "switches when each join adds the finite potential of a joining edge (join at mu = r (1 - join_margin))",
+          _T2 + ("join at mu = r (1 - join_margin) with d = join_d (finite join potential)",), "repair",
+          ("campaigns",)),
+]
+
 _SEARCHES = {
     "thm1_convergence": ClaimSearch(
         "Theorem 1: static connected graph, ASP, any lambda > 0: every e_ij -> 0",
@@ -164,13 +191,37 @@ _SEARCHES = {
     "sim_faster_convergence": ClaimSearch(
         "Section 5: the flexible law converges faster than the standard one (settling time of E_asp vs E_s, band SETTLING.band_dnom2 d_nom^2)",
         "comparison", "settling", "compare"),
+    # repaired claims come last: the original claims' task ids, hence their seeds, do not move
+    "repair_thm1_feasible": ClaimSearch(
+        "Theorem 1 repaired: static complete graph, ASP, lambda > lambda*_N: every e_ij -> 0",
+        "convergence", "convergence", "static_feasible", horizon="static"),
+    "repair_thm1_dichotomy": ClaimSearch(
+        "Theorem 1 repaired: every edge converges (|e| < conv_tol) or saturates (s at the matching bound)",
+        "dichotomy", "dichotomy", "static"),
+    "repair_thm2_V_join_budget": ClaimSearch(
+        "Theorem 2 repaired step T2.2: V(t) <= V(t0) + n_joins(t) x (join potential)",
+        "safety", "v_budget", "radius"),
 }
 
 CLAIMS: dict[str, Claim] = {c.id: (Claim(c.id, c.location, c.statement, c.hypotheses, c.group, c.checkers,
-                                         _SEARCHES[c.id]) if c.id in _SEARCHES else c) for c in _CLAIMS}
+                                         _SEARCHES[c.id]) if c.id in _SEARCHES else c) for c in _CLAIMS + _REPAIRS}
 
 #: the claims a falsification campaign searches, in registry order
 SEARCHABLE: tuple = tuple(_SEARCHES)  # the campaign's task order (and so its seeds) follows this order
+
+
+#: repaired claim -> (theorem, step or statement it repairs)
+REPAIRS_OF = {"repair_thm1_feasible": ("theorem1", "statement", "lambda > lambda*_N added"),
+              "repair_thm1_dichotomy": ("theorem1", "statement", "conclusion weakened to: e -> 0 or s saturates"),
+              "repair_thm2_V_join_budget": ("theorem2", "T2.2", "V bounded by V(t0) + joins x join potential")}
+
+
+def register_claim(claim: Claim, space_builder=None) -> None:
+    """Add a claim (and its space family's builder) to the registries of this process (tests: a planted
+    repair run through the campaigns, serially)."""
+    if space_builder is not None:
+        SPACES[claim.search.family] = space_builder
+    CLAIMS[claim.id] = claim
 
 
 def claim_named(cid: str) -> Claim:

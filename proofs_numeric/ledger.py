@@ -30,7 +30,7 @@ from .lmi import LMITolerances
 from .rules import rules_manifest
 from .searchers import OPTIONS
 from .stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
-from .theorem_ledger import theorem_sections
+from .theorem_ledger import add_repairs, theorem_sections
 from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
@@ -108,6 +108,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "implicit_hypotheses": theory["implicit_hypotheses"],
         "root_causes": theory["root_causes"],
     }
+    add_repairs(ledger)
     return ledger
 
 

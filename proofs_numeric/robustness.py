@@ -22,15 +22,20 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import sympy as sp
 
 from flexflock_ref import Scenario, Trajectory, simulate
 from flexflock_ref.graph import all_pairs, gradient_points
 
+from analysis.potential import POTENTIALS
+from analysis.spacing import POLICIES
+
 from .claims import Claim
+from .invariants import TRACE_TOL
 from .rules import RULES, Rules, assess_drift, final_max_abs_e, max_abs_e_series, settling_time
 
-__all__ = ["MEASURES", "Measurement", "confirm_nonconvergence", "run_claim", "settling_time", "standard_of",
-           "tightened"]
+__all__ = ["MEASURES", "Measurement", "confirm_dichotomy", "confirm_nonconvergence", "join_jump", "run_claim", "settling_time",
+           "standard_of", "tightened"]
 
 
 @dataclass(frozen=True)
@@ -144,7 +149,75 @@ def _measure_v_switch(tr: Trajectory, sc: Scenario, rules: Rules) -> Measurement
     return Measurement(m if math.isfinite(m) else 1.0, {"n_switches": 0, "closest_join_margin": m}, tr.status)
 
 
-MEASURES = {"convergence": _measure_convergence, "edges_kept": _measure_edges_kept,
+def join_jump(sc: Scenario) -> float:
+    """V's jump at one join in closed form: the entering edge counts in P_i and P_j, at mu = r_join with
+    D* = d_nom s(join_d): 2 p(r_join - D*, r_join; r) (see proofs_numeric.root_causes.join_cause)."""
+    s = float(POLICIES[sc.policy].s(sp.Float(sc.join_d_value), sp.Float(sc.d_nom), sp.Float(sc.lam)))
+    mu = sc.r_join
+    return 2.0 * float(POTENTIALS[sc.potential].p(sp.Float(mu - sc.d_nom * s), sp.Float(mu), sp.Float(sc.r)))
+
+
+def _measure_v_budget(tr: Trajectory, sc: Scenario, rules: Rules) -> Measurement:
+    """Repaired Theorem 2: V(t) <= V(t0) + (joins up to t) x join_jump; margin in units of V, with the trace
+    checks' rounding allowance v_increase_rtol max(1, |V|)."""
+    jump = join_jump(sc)
+    joins = np.array(sorted(ev.time for ev in tr.events if ev.kind == "join"))
+    n_by_t = np.searchsorted(joins, tr.t, side="right") if joins.size else np.zeros(len(tr.t), int)
+    allowance = tr.V[0] + n_by_t * jump
+    slack = TRACE_TOL.v_increase_rtol * np.maximum(1.0, np.abs(tr.V))
+    margin = allowance + slack - tr.V
+    k = int(np.argmin(margin))
+    return Measurement(float(margin[k]), {"join_jump": jump, "n_joins": int(joins.size), "worst_t": float(tr.t[k]),
+                                          "V_at_worst": float(tr.V[k]), "allowance_at_worst": float(allowance[k]),
+                                          "max_V": float(np.max(tr.V))}, tr.status)
+
+
+def _edge_targets(tr: Trajectory, sc: Scenario, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(|e|, gap) of edge column k over time; gap = lambda - sign(e) ln s (0 at the matching bound)."""
+    e, s = tr.e[:, k], tr.s[:, k]
+    return np.abs(e), sc.lam - np.sign(e) * np.log(s)
+
+
+def confirm_dichotomy(sc: Scenario, *, tight: bool = False, rules: Rules = RULES) -> dict:
+    """A finite-horizon dichotomy violation is confirmed only if, on a ``confirm_factor`` x longer run, some
+    active edge stays away from both targets on [T, 3T] and approaches neither: |e| and the s gap each end
+    at >= (1 - decay_tol) x their value at T (the drift rule's decay test, applied to both targets)."""
+    T = sc.t_end
+    tr = simulate(tightened(sc, tight, rules.replay.confirm_factor, rules))
+    if tr.status == "failed":
+        return {"status": "slow", "why": f"long run failed: {tr.message}"}
+    conv, keep = rules.convergence, 1 - rules.drift.decay_tol
+    k0 = int(np.flatnonzero(tr.t >= T - 1e-9 * max(1.0, T))[0])
+    stuck = []
+    for k in np.flatnonzero(tr.active[-1]):
+        ae, gap = _edge_targets(tr, sc, int(k))
+        away = np.min(ae[k0:]) >= conv.conv_tol and np.min(gap[k0:]) >= conv.sat_tol * sc.lam
+        if away and ae[-1] >= keep * ae[k0] and gap[-1] >= keep * gap[k0]:
+            stuck.append({"edge": tr.edges[k].tolist(), "abs_e_T": float(ae[k0]), "abs_e_end": float(ae[-1]),
+                          "gap_over_lambda_T": float(gap[k0] / sc.lam), "gap_over_lambda_end": float(gap[-1] / sc.lam)})
+    return {"status": "non_convergent" if stuck else "slow", "stuck_edges": stuck[:4], "horizon": float(tr.t[-1])}
+
+
+def _measure_dichotomy(tr: Trajectory, sc: Scenario, rules: Rules) -> Measurement:
+    """Repaired Theorem 1 (weakened conclusion): at t_end every active edge has |e| < conv_tol or s at the
+    bound matching the sign of e. Per edge the better of the two normalised margins; robustness = the worst
+    edge's (< 0 iff some edge is neither converged nor saturated)."""
+    conv = rules.convergence
+    act = tr.active[-1] & np.isfinite(tr.e[-1])
+    e, s = tr.e[-1][act], tr.s[-1][act]
+    gap = sc.lam - np.sign(e) * np.log(s)            # 0 at the matching bound, 2 lambda at the other one
+    m_e = (conv.conv_tol - np.abs(e)) / conv.conv_tol
+    m_s = (conv.sat_tol * sc.lam - gap) / (conv.sat_tol * sc.lam)
+    per = np.maximum(m_e, m_s)
+    k = int(np.argmin(per)) if per.size else 0
+    return Measurement(float(per[k]) if per.size else 1.0,
+                       {"worst_edge_abs_e": float(abs(e[k])) if per.size else 0.0,
+                        "worst_edge_s_gap_over_lambda": float(gap[k] / sc.lam) if per.size else 0.0,
+                        "n_saturated": int(np.sum(m_s >= 0)), "n_converged": int(np.sum(m_e >= 0)),
+                        "t_end": float(tr.t[-1])}, tr.status)
+
+
+MEASURES = {"convergence": _measure_convergence, "v_budget": _measure_v_budget, "dichotomy": _measure_dichotomy, "edges_kept": _measure_edges_kept,
             "connectivity": _measure_connectivity, "collision": _measure_collision, "v_switch": _measure_v_switch}
 
 

@@ -70,6 +70,9 @@ class SearchSpace:
         One line for the verdict's ``domain``.
     min_n : int
         The shrinker never removes agents below this (a claim about N = 5 keeps N = 5).
+    lam_above : tuple of (int, float)
+        Per N, lambda must exceed this strict lower bound (a repaired claim's hypothesis, e.g. the
+        feasibility threshold lambda*_N); a point below it is outside the hypotheses (Invalid).
     """
 
     base: str
@@ -80,6 +83,7 @@ class SearchSpace:
     description: str = ""
     theta_range: tuple = field(default=(-math.pi, math.pi))
     min_n: int = 2
+    lam_above: tuple = ()
 
     @property
     def n_max(self) -> int:
@@ -126,6 +130,9 @@ class SearchSpace:
         """Scenario with explicit arrays (used by decode and by the shrinker), hypotheses checked."""
         if not (self.lam[0] - 1e-12 <= lam <= self.lam[1] + 1e-12) or lam <= 0:
             return Invalid(f"lambda = {lam:.6g} outside ({self.lam[0]}, {self.lam[1]}]")
+        floor = dict(self.lam_above).get(len(x))
+        if floor is not None and lam <= floor:
+            return Invalid(f"lambda = {lam:.6g} <= {floor:.6g} (hypothesis of the claim for N = {len(x)})")
         try:
             sc = self.base_scenario().with_overrides(field=field_spec, x=list(map(float, x)),
                                                      y=list(map(float, y)), theta=list(map(float, theta)),
@@ -147,4 +154,5 @@ class SearchSpace:
         extra = ", ".join(f"{k}={v}" for k, v in self.overrides)
         return (f"{self.description}; " if self.description else "") + "; ".join(parts) + \
             f"; theta in [-pi, pi); {self.encode_lambda_bounds()}; base {self.base} ({extra})" + \
-            ("; initial graph connected" if self.require_connected else "")
+            ("; initial graph connected" if self.require_connected else "") + \
+            "".join(f"; N = {n}: lambda > {f:.6g}" for n, f in self.lam_above)

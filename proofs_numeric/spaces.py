@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import math
 
+from dataclasses import replace
+
+from .feasibility import reference_lambda
 from .profiles import Horizon
 from .search_space import SearchSpace, Variant
 
@@ -41,5 +44,14 @@ def compare_space(h: Horizon) -> SearchSpace:
                                    "vs standard (fixed D* = d_nom), same positions and headings")
 
 
+def static_feasible_space(h: Horizon) -> SearchSpace:
+    """Repaired Theorem 1: the static space restricted to lambda > lambda*_N (the feasibility threshold of the
+    complete graph on N agents), nothing else changed."""
+    sp = static_space(h)
+    floors = tuple((n, reference_lambda(n)) for n in sorted({v.n for v in sp.variants}))
+    return replace(sp, lam_above=floors, description=sp.description + "; lambda above the feasibility threshold")
+
+
 #: family -> builder(Horizon) -> SearchSpace
-SPACES = {"static": static_space, "radius": radius_space, "compare": compare_space}
+SPACES = {"static": static_space, "radius": radius_space, "compare": compare_space,
+          "static_feasible": static_feasible_space}

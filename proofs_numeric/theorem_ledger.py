@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from .assessment import assess
+from .claims import REPAIRS_OF
 from .implicit import implicit_hypotheses
 from .readings import evaluate_readings
 from .root_causes import barrier_limits, critical_points, feasibility_cause, join_cause
@@ -30,6 +31,29 @@ def root_cause_section(d_nom: float = 2.0, r: float = 10.0, join_margin: float =
             "log_barrier_critical_points": crit}
 
 
+def repair_section(claims_out: list) -> list:
+    """Each repaired claim: what it repairs, its verdict from the same campaigns, and what follows it."""
+    by_id = {c["id"]: c for c in claims_out}
+    order = list(REPAIRS_OF)
+    out = []
+    for i, rid in enumerate(order):
+        c = by_id.get(rid)
+        if c is None:
+            continue
+        thm, target, change = REPAIRS_OF[rid]
+        cv = c.get("claim_verdict", {})
+        verdict = cv.get("verdict") or next((r["verdict"] for r in c["results"]), "INCONCLUSIVE")
+        nxt = next((r for r in order[i + 1:] if REPAIRS_OF[r][:2] == (thm, target)), None)
+        evidence = [{"params": r["params"], "verdict": r["verdict"], "summary": r["summary"],
+                     "samples": sum(v["evidence"]["samples"] for v in r["verdicts"]),
+                     "witness": next((v["evidence"]["witness"].get("scenario_path") for v in r["verdicts"]
+                                      if v["evidence"]["witness"]), None)} for r in c["results"]]
+        out.append({"repair": rid, "theorem": thm, "repairs": target, "change": change, "statement": c["statement"],
+                    "hypotheses": c["hypotheses"], "verdict": verdict, "evidence": evidence,
+                    "followed_by": nxt if verdict == "FALSIFIED" else None})
+    return out
+
+
 def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) -> dict:
     implicit = [h.to_dict() for h in implicit_hypotheses()]
     causes = root_cause_section()
@@ -37,3 +61,8 @@ def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) 
     out = assess(claims_out, implicit, causes["barrier_limits"], per_claim_readings)
     return {"theorems": out["theorems"], "claim_verdicts": out["claim_verdicts"], "tier_counts": out["tier_counts"],
             "readings": readings, "implicit_hypotheses": implicit, "root_causes": causes}
+
+
+def add_repairs(ledger: dict) -> None:
+    """The repairs section, once every claim carries its claim_verdict."""
+    ledger["repairs"] = repair_section(ledger["claims"])

@@ -111,7 +111,7 @@ def _saved_scenario(claim: Claim, sc: Scenario, rules: Rules) -> Scenario:
     """What the witness file holds: tight tolerances; convergence claims on the confirmation horizon."""
     kw = {"rtol": sc.rtol / rules.replay.tight_factor, "atol": sc.atol / rules.replay.tight_factor,
           "name": f"falsify_{claim.id}", "description": f"counterexample to {claim.id}: {claim.search.encodes}"[:300]}
-    if claim.kind == "convergence":
+    if claim.kind in ("convergence", "dichotomy"):   # the file holds the confirmation horizon
         kw.update(t_end=sc.t_end * rules.replay.confirm_factor, samples=round((sc.samples - 1) * rules.replay.confirm_factor) + 1)
     return sc.with_overrides(**kw)
 

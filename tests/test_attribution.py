@@ -93,3 +93,28 @@ def test_tiers_fatal_gap_slip():
     # the conclusion is observed but the step (V non-increasing => z bounded) is invalid: a proof gap
     assert cv["thm1_z_bounded"]["tier"] == "proof gap" and cv["thm1_z_bounded"]["verdict"] == "SUPPORTED"
     assert cv["eq:beta"]["tier"] == "slip"
+
+
+def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
+    """A plausible but false repair of Theorem 1 (lambda > lambda*_N / 2 instead of lambda > lambda*_N)."""
+    from dataclasses import replace
+
+    from proofs_numeric.campaign import run_campaign, verdicts_of
+    from proofs_numeric.claims import Claim, ClaimSearch, register_claim
+    from proofs_numeric.feasibility import reference_lambda
+    from proofs_numeric.spaces import static_space
+    from proofs_numeric.verdict import Kind
+
+    def half_floor(h):
+        sp = static_space(h, lam=(0.01, 0.3))
+        return replace(sp, lam_above=tuple((n, 0.5 * reference_lambda(n)) for n in (4, 5)))
+
+    planted = Claim("planted_repair_half_threshold", "test", "lambda > lambda*_N / 2: every e_ij -> 0", (), "repair",
+                    ("campaigns",), ClaimSearch("planted", "convergence", "convergence", "planted_half",
+                                                horizon="static"))
+    register_claim(planted, half_floor)
+    res = run_campaign([planted.id], profile="quick", seed=3, budget=8, reps=1, methods=("random",), serial=True,
+                       progress=False)
+    (v,) = verdicts_of(res)
+    assert v.kind is Kind.FALSIFIED
+    assert v.evidence.witness["confirmation"]["status"] == "non_convergent"
