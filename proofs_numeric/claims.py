@@ -155,8 +155,8 @@ _REPAIRS: list[Claim] = [
     Claim("repair_thm1_feasible", "Theorem 1, repaired (hypothesis added)",
           "static complete graph, ASP, quadratic potential, lambda > lambda*_N = ln(rho_N)/2 (the feasibility "
           "threshold of the graph): every e_ij -> 0",
-          _T1[:2] + ("potential eq. (poten)", "lambda > lambda*_N (feasibility threshold, N = 4: 0.1733, N = 5: "
-                     "0.2406)"), "repair", ("campaigns",)),
+          _T1[:2] + ("potential eq. (poten)", ("lambda > lambda*_N (feasibility threshold, N = 4: 0.1733, "
+                                                "N = 5: 0.2406)")), "repair", ("campaigns",)),
     Claim("repair_thm1_dichotomy", "Theorem 1, repaired (conclusion weakened; follows repair_thm1_feasible)",
           "static connected graph, ASP, any lambda > 0: every edge ends with e_ij -> 0 or s_ij -> the bound that "
           "matches the sign of e_ij (d_ij -> +-inf): LaSalle on the compactified state (s in [e^-lambda, e^lambda], "
