@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "feasibility": ("proofs_numeric.cli_feasibility", "smallest lambda for which e = 0 is reachable"),
     "stationary": ("proofs_numeric.cli_stationary", "search for spurious equilibria (invariance-set argument)"),
     "falsify": ("proofs_numeric.cli_falsify", "falsification campaigns against the claims"),
+    "replay": ("proofs_numeric.cli_replay", "re-run one witness and say whether its violation is confirmed"),
     "report": ("reports.cli", "build the HTML and LaTeX reports from a ledger"),
     "cache": ("flexflock_base.cli_cache", "show or clear the per-user cache"),
 }

@@ -105,7 +105,8 @@ def property_verdicts(ctx) -> list:
             "hypothesis.find over scenarios", "shrunk example not confirmed", samples=res.examples, domain=dom,
             reason="drift not confirmed at tighter tolerances on a 3x horizon"), "properties")]
     sc = res.scenario
-    rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": detail,
+    rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "invariant": "converged",
+           "result": detail,
            "n": sc.n, "lambda": sc.lam, "field": sc.field,
            "feasibility_threshold_hint": "complete graph: lambda* = ln(rho_N)/2 (N=4: 0.173, N=5: 0.241)"}
     w = _write_witness(ctx, "thm1_convergence_shrunk", sc_long, rec) | rec

@@ -188,8 +188,8 @@ def _fold(ctx, cid, params, items):
                            f"converged at t_end; worst: {r.detail[:140]}", samples=n, domain=dom, tolerances=tol,
                            reason="slow: no candidate passed the drift rule on a 3x horizon at tighter tolerances, "
                            "so none is a counterexample"), "traces")
-        rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
-               "robustness": r2.margin, "params": params}
+        rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "invariant": "converged",
+               "result": r2.detail, "robustness": r2.margin, "params": params}
         w = _write_witness(ctx, cid, longer, rec) | rec
         return Verdict(cid, params, Kind.FALSIFIED, Evidence("simulation (CVODES), confirmed at 100x tighter tolerances "
                        "on a 3x horizon", f"{len(bad)}/{n} runs do not converge; {r2.detail[:150]}", samples=n, domain=dom,
@@ -198,7 +198,8 @@ def _fold(ctx, cid, params, items):
     if not still:
         return Verdict(cid, params, Kind.INCONCLUSIVE, Evidence("simulation (CVODES)", r.detail[:160], samples=n,
                        domain=dom, tolerances=tol, reason="violation vanished at tighter tolerances"), "traces")
-    rec = {"check": name, "result": r2.detail, "robustness": r2.margin, "where": r2.where, "params": params}
+    rec = {"check": name, "invariant": name, "result": r2.detail, "robustness": r2.margin, "where": r2.where,
+           "params": params}
     w = _write_witness(ctx, cid, sc, rec) | rec
     return Verdict(cid, params, Kind.FALSIFIED, Evidence("simulation (CVODES), confirmed at 100x tighter tolerances",
                    f"{len(bad)}/{n} runs violate it; {r2.detail[:160]}", samples=n, domain=dom, tolerances=tol,
@@ -308,7 +309,7 @@ def _switching_run(ctx) -> list:
         kind = Kind.FALSIFIED if still else Kind.INCONCLUSIVE
         out.append(Verdict("sim_switching_safe", params, kind, Evidence(
             "simulation (CVODES)", r2.detail, samples=1, domain="built-in paper_switching_asp_cubic",
-            witness=(_write_witness(ctx, "sim_switching_safe", sc, {"check": bad}) | {"check": bad}) if still else {},
+            witness=(_write_witness(ctx, "sim_switching_safe", sc, {"check": bad, "invariant": bad}) | {"check": bad}) if still else {},
             reason="" if still else "vanished at tighter tolerances"), "simulation_section"))
     conv = res["converged"]
     final_complete = bool(tr.active[-1].all() and tr.active.shape[1] == sc.n * (sc.n - 1) // 2)
@@ -318,8 +319,8 @@ def _switching_run(ctx) -> list:
     elif not conv.holds:
         still, r2, tr2, longer = confirm(sc, "converged")
         if still:
-            rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": r2.detail,
-                   "final_graph_complete": bool(tr2.active[-1].all()), "min_mu": float(np.nanmin(tr2.min_mu)),
+            rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "invariant": "converged",
+                   "result": r2.detail, "final_graph_complete": bool(tr2.active[-1].all()), "min_mu": float(np.nanmin(tr2.min_mu)),
                    "max_mu": float(np.nanmax(tr2.max_mu))}
             w = _write_witness(ctx, "sim_switching_converges", longer, rec) | rec
             out.append(Verdict("sim_switching_converges", params, Kind.FALSIFIED, Evidence(
