@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from .attribution import Attribution, attribute, facts_of, in_scope
+from .claims import REPAIRS_OF
 from .theorems import THEOREMS, Step, Theorem
 from .verdict import Kind, combine
 
@@ -58,7 +59,7 @@ def claim_roles(claims_out) -> dict:
             out[cid] = "printed"
         elif c["group"] == "extra":
             out[cid] = "extra"
-        elif cid in statements or c["group"] in ("simulation", "repair"):
+        elif cid in statements or c["group"] == "simulation" or cid in REPAIRS_OF:
             out[cid] = "statement"
         elif cid in steps:
             out[cid] = "proof_step"

@@ -150,22 +150,23 @@ _CLAIMS: list[Claim] = [
 ]
 
 #: repaired statements (issue 12): an added or changed hypothesis the evidence points to, run through the same
-#: campaigns; a falsified repair keeps its witness and is followed by the next one
+#: campaigns; a falsified repair keeps its witness and is followed by the next one. Their group is the
+#: theorem they repair (ids "repair_*", listed in REPAIRS_OF), so the ledger's group values do not change.
 _REPAIRS: list[Claim] = [
     Claim("repair_thm1_feasible", "Theorem 1, repaired (hypothesis added)",
           "static complete graph, ASP, quadratic potential, lambda > lambda*_N = ln(rho_N)/2 (the feasibility "
           "threshold of the graph): every e_ij -> 0",
           _T1[:2] + ("potential eq. (poten)", ("lambda > lambda*_N (feasibility threshold, N = 4: 0.1733, "
-                                                "N = 5: 0.2406)")), "repair", ("campaigns",)),
+                                                "N = 5: 0.2406)")), "theorem1", ("campaigns",)),
     Claim("repair_thm1_dichotomy", "Theorem 1, repaired (conclusion weakened; follows repair_thm1_feasible)",
           "static connected graph, ASP, any lambda > 0: every edge ends with e_ij -> 0 or s_ij -> the bound that "
           "matches the sign of e_ij (d_ij -> +-inf): LaSalle on the compactified state (s in [e^-lambda, e^lambda], "
           "K_s = 0 at the bounds) instead of the unbounded d",
-          _T1, "repair", ("campaigns",)),
+          _T1, "theorem1", ("campaigns",)),
     Claim("repair_thm2_V_join_budget", "Theorem 2 proof, repaired (step T2.2)",
           "V(t) <= V(t0) + n_joins(t) x 2 p(r_join - D*_join, r_join): V, hence every P_i, stays bounded across "
           "switches when each join adds the finite potential of a joining edge (join at mu = r (1 - join_margin))",
-          _T2 + ("join at mu = r (1 - join_margin) with d = join_d (finite join potential)",), "repair",
+          _T2 + ("join at mu = r (1 - join_margin) with d = join_d (finite join potential)",), "theorem2",
           ("campaigns",)),
 ]
 

@@ -109,7 +109,7 @@ def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
         sp = static_space(h, lam=(0.01, 0.3))
         return replace(sp, lam_above=tuple((n, 0.5 * reference_lambda(n)) for n in (4, 5)))
 
-    planted = Claim("planted_repair_half_threshold", "test", "lambda > lambda*_N / 2: every e_ij -> 0", (), "repair",
+    planted = Claim("planted_repair_half_threshold", "test", "lambda > lambda*_N / 2: every e_ij -> 0", (), "theorem1",
                     ("campaigns",), ClaimSearch("planted", "convergence", "convergence", "planted_half",
                                                 horizon="static"))
     register_claim(planted, half_floor)
