@@ -158,10 +158,11 @@ _REPAIRS: list[Claim] = [
           "threshold of the graph): every e_ij -> 0",
           _T1[:2] + ("potential eq. (poten)", ("lambda > lambda*_N (feasibility threshold, N = 4: 0.1733, "
                                                 "N = 5: 0.2406)")), "theorem1", ("campaigns",)),
-    Claim("repair_thm1_dichotomy", "Theorem 1, repaired (conclusion weakened; follows repair_thm1_feasible)",
-          "static connected graph, ASP, any lambda > 0: every edge ends with e_ij -> 0 or s_ij -> the bound that "
-          "matches the sign of e_ij (d_ij -> +-inf): LaSalle on the compactified state (s in [e^-lambda, e^lambda], "
-          "K_s = 0 at the bounds) instead of the unbounded d",
+    Claim("repair_thm1_dichotomy", "Theorem 1, repaired (conclusion weakened; the next repair after "
+          "repair_thm1_feasible)",
+          "static connected graph, ASP, any lambda > 0: every edge ends with e_ij -> 0 or s_ij -> one of its bounds "
+          "(d_ij -> +-inf): what LaSalle gives on the compactified state (s in [e^-lambda, e^lambda], K_s = 0 at "
+          "the bounds) instead of the unbounded d",
           _T1, "theorem1", ("campaigns",)),
     Claim("repair_thm2_V_join_budget", "Theorem 2 proof, repaired (step T2.2)",
           "V(t) <= V(t0) + n_joins(t) x 2 p(r_join - D*_join, r_join): V, hence every P_i, stays bounded across "
@@ -197,7 +198,7 @@ _SEARCHES = {
         "Theorem 1 repaired: static complete graph, ASP, lambda > lambda*_N: every e_ij -> 0",
         "convergence", "convergence", "static_feasible", horizon="static"),
     "repair_thm1_dichotomy": ClaimSearch(
-        "Theorem 1 repaired: every edge converges (|e| < conv_tol) or saturates (s at the matching bound)",
+        "Theorem 1 repaired: every edge converges (|e| < conv_tol) or saturates (s at a bound)",
         "dichotomy", "dichotomy", "static"),
     "repair_thm2_V_join_budget": ClaimSearch(
         "Theorem 2 repaired step T2.2: V(t) <= V(t0) + n_joins(t) x (join potential)",

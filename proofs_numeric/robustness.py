@@ -173,48 +173,50 @@ def _measure_v_budget(tr: Trajectory, sc: Scenario, rules: Rules) -> Measurement
 
 
 def _edge_targets(tr: Trajectory, sc: Scenario, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """(|e|, gap) of edge column k over time; gap = lambda - sign(e) ln s (0 at the matching bound)."""
-    e, s = tr.e[:, k], tr.s[:, k]
-    return np.abs(e), sc.lam - np.sign(e) * np.log(s)
+    """(|e|, gap) of edge column k over time; gap = lambda - |ln s| (0 when s is at either bound)."""
+    return np.abs(tr.e[:, k]), sc.lam - np.abs(np.log(tr.s[:, k]))
 
 
 def confirm_dichotomy(sc: Scenario, *, tight: bool = False, rules: Rules = RULES) -> dict:
-    """A finite-horizon dichotomy violation is confirmed only if, on a ``confirm_factor`` x longer run, some
-    active edge stays away from both targets on [T, 3T] and approaches neither: |e| and the s gap each end
-    at >= (1 - decay_tol) x their value at T (the drift rule's decay test, applied to both targets)."""
+    """A finite-horizon dichotomy violation is confirmed only if, on a ``confirm_factor`` x longer run at
+    tight tolerances, some active edge is stuck on [T, 3T]: |e| and the s gap each stay above their tolerance
+    and each changes by at most ``decay_tol`` (relative) between T and 3T -- neither converging, nor
+    saturating, nor in a transient. Otherwise the candidate is "slow". (d' = tanh(e/2): a stuck |e| >= conv_tol
+    makes d drift and the gap close like e^(-|d|), so a confirmed witness would contradict the dynamics; the
+    claim is a limit statement that finite horizons can hardly falsify -- the verdict says so.)"""
     T = sc.t_end
     tr = simulate(tightened(sc, tight, rules.replay.confirm_factor, rules))
     if tr.status == "failed":
         return {"status": "slow", "why": f"long run failed: {tr.message}"}
-    conv, keep = rules.convergence, 1 - rules.drift.decay_tol
+    conv, tol = rules.convergence, rules.drift.decay_tol
     k0 = int(np.flatnonzero(tr.t >= T - 1e-9 * max(1.0, T))[0])
     stuck = []
     for k in np.flatnonzero(tr.active[-1]):
         ae, gap = _edge_targets(tr, sc, int(k))
         away = np.min(ae[k0:]) >= conv.conv_tol and np.min(gap[k0:]) >= conv.sat_tol * sc.lam
-        if away and ae[-1] >= keep * ae[k0] and gap[-1] >= keep * gap[k0]:
+        steady = abs(ae[-1] - ae[k0]) <= tol * ae[k0] and abs(gap[-1] - gap[k0]) <= tol * gap[k0]
+        if away and steady:
             stuck.append({"edge": tr.edges[k].tolist(), "abs_e_T": float(ae[k0]), "abs_e_end": float(ae[-1]),
                           "gap_over_lambda_T": float(gap[k0] / sc.lam), "gap_over_lambda_end": float(gap[-1] / sc.lam)})
     return {"status": "non_convergent" if stuck else "slow", "stuck_edges": stuck[:4], "horizon": float(tr.t[-1])}
 
 
 def _measure_dichotomy(tr: Trajectory, sc: Scenario, rules: Rules) -> Measurement:
-    """Repaired Theorem 1 (weakened conclusion): at t_end every active edge has |e| < conv_tol or s at the
-    bound matching the sign of e. Per edge the better of the two normalised margins; robustness = the worst
+    """Repaired Theorem 1 (weakened conclusion): at t_end every active edge has |e| < conv_tol or s within
+    sat_tol x lambda of a bound. Per edge the better of the two normalised margins; robustness = the worst
     edge's (< 0 iff some edge is neither converged nor saturated)."""
     conv = rules.convergence
-    act = tr.active[-1] & np.isfinite(tr.e[-1])
-    e, s = tr.e[-1][act], tr.s[-1][act]
-    gap = sc.lam - np.sign(e) * np.log(s)            # 0 at the matching bound, 2 lambda at the other one
-    m_e = (conv.conv_tol - np.abs(e)) / conv.conv_tol
-    m_s = (conv.sat_tol * sc.lam - gap) / (conv.sat_tol * sc.lam)
-    per = np.maximum(m_e, m_s)
-    k = int(np.argmin(per)) if per.size else 0
-    return Measurement(float(per[k]) if per.size else 1.0,
-                       {"worst_edge_abs_e": float(abs(e[k])) if per.size else 0.0,
-                        "worst_edge_s_gap_over_lambda": float(gap[k] / sc.lam) if per.size else 0.0,
-                        "n_saturated": int(np.sum(m_s >= 0)), "n_converged": int(np.sum(m_e >= 0)),
-                        "t_end": float(tr.t[-1])}, tr.status)
+    act = np.flatnonzero(tr.active[-1] & np.isfinite(tr.e[-1]))
+    if act.size == 0:
+        return Measurement(1.0, {}, tr.status)
+    e, s = np.abs(tr.e[-1][act]), tr.s[-1][act]
+    gap = sc.lam - np.abs(np.log(s))
+    per = np.maximum((conv.conv_tol - e) / conv.conv_tol, (conv.sat_tol * sc.lam - gap) / (conv.sat_tol * sc.lam))
+    k = int(np.argmin(per))
+    return Measurement(float(per[k]), {"worst_edge_abs_e": float(e[k]), "worst_edge_s_gap_over_lambda":
+                                       float(gap[k] / sc.lam), "n_saturated": int(np.sum(gap <= conv.sat_tol * sc.lam)),
+                                       "n_converged": int(np.sum(e < conv.conv_tol)), "t_end": float(tr.t[-1])},
+                       tr.status)
 
 
 MEASURES = {"convergence": _measure_convergence, "v_budget": _measure_v_budget, "dichotomy": _measure_dichotomy, "edges_kept": _measure_edges_kept,

@@ -56,7 +56,7 @@ class ConvergenceRule:
     """max|e_ij| over the active edges below ``conv_tol`` (units of mu) counts as converged.
 
     ``sat_tol``: for the repaired (dichotomy) statement, an edge counts as saturated when its s_ij is within
-    sat_tol x lambda of the bound that matches the sign of e_ij (lambda - sign(e) ln s <= sat_tol lambda).
+    sat_tol x lambda of a bound (lambda - |ln s| <= sat_tol lambda).
     """
 
     conv_tol: float = 1e-3

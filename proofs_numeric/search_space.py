@@ -123,7 +123,10 @@ class SearchSpace:
         y = ylo + (yhi - ylo) * u[off + m:off + m + var.n]
         tlo, thi = self.theta_range
         th = tlo + (thi - tlo) * u[off + 2 * m:off + 2 * m + var.n]
-        lam = self.lam[0] + (self.lam[1] - self.lam[0]) * u[-1] if self.has_lambda else self.lam[0]
+        lo = max(self.lam[0], dict(self.lam_above).get(var.n, self.lam[0]))
+        # a floor of the hypotheses maps the unit coordinate onto (floor, hi]: no point of the cube is wasted
+        # on lambda values outside them (u = 0 is the floor itself, rejected by build)
+        lam = lo + (self.lam[1] - lo) * u[-1] if self.has_lambda else self.lam[0]
         return self.build(var.field, x, y, th, lam)
 
     def build(self, field_spec: str, x, y, theta, lam: float) -> Scenario | Invalid:
