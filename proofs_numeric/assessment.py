@@ -181,6 +181,14 @@ def _all_attributions(claims_out) -> list[Attribution]:
     return out
 
 
+def _charged_elsewhere(result: dict, cid: str, tid: str, sid: str, attributions) -> bool:
+    """A FALSIFIED result whose witness was charged to another step (it escapes): not this step's evidence."""
+    if result["verdict"] != "FALSIFIED":
+        return False
+    here = [a for a in attributions if a.claim_id == cid and a.params == result["params"]]
+    return bool(here) and all((a.theorem, a.step) != (tid, sid) for a in here)
+
+
 def _premise_chain_broken(thm: Theorem, step: Step, verdicts: dict, seen=None) -> list[str]:
     """Invalid steps among the premises of ``step``, transitively (cross-theorem refs "theorem2:T2.2")."""
     seen = set() if seen is None else seen
@@ -204,7 +212,8 @@ def _step_verdicts(claims: dict, attributions, ctx) -> dict:
             charged = [a for a in attributions if a.theorem == thm.id and a.step == step.id]
             kind, method, note = STEP_RULES[step.rule](thm, step, claims, charged, ctx)
             observed = [c for c in step.evidence if c in claims]
-            concl = _folded([r for c in observed[:1] for r in _results_in_scope(claims, c, thm)]) if observed else ""
+            concl = _folded([r for c in observed[:1] for r in _results_in_scope(claims, c, thm)
+                             if not _charged_elsewhere(r, c, thm.id, step.id, attributions)]) if observed else ""
             verdicts[(thm.id, step.id)] = StepVerdict(thm.id, step.id, step.text, step.premises, step.conclusion,
                                                       kind, method, tuple(asdict(a) for a in charged[:3]),
                                                       conclusion_observed=concl, note=note)

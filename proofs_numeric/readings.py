@@ -147,23 +147,31 @@ def _faster(claims_out, seed: int, k: int) -> dict:
             if v["kind"] == "FALSIFIED" and w.get("scenario_path") and v["checker"] == "proofs_numeric.campaign":
                 states.append(("campaign witness", load_scenario(w["scenario_path"])))
     names = [o[0] for o in READINGS[2].options]
-    slower = {n: [] for n in names}
+    slower, ties = {n: [] for n in names}, {n: 0 for n in names}
     for label, sc in states:
         times = _times(sc)
         for n in names:
             tf, ts = times[n]
-            if tf >= ts:
+            if tf > ts:
                 slower[n].append((label, sc, tf, ts))
+            elif tf == ts:   # equal at the sampling resolution: neither faster
+                ties[n] += 1
     verdicts, evidence = {}, {}
     for n in names:
         confirmed = None
         for label, sc, tf, ts in slower[n]:
             tf2, ts2 = _times(sc, tight=True, horizon=REPLAY.compare_factor)[n]
-            if tf2 >= ts2:
+            if tf2 > ts2:
                 confirmed = {"initial_state": label, "T_flexible": tf2, "T_standard": ts2}
                 break
-        verdicts[n] = Kind.FALSIFIED.value if confirmed else Kind.SUPPORTED.value
-        evidence[n] = {"n_states": len(states), "n_slower": len(slower[n]), "witness": confirmed}
+        if confirmed:
+            verdicts[n] = Kind.FALSIFIED.value
+        elif ties[n]:
+            verdicts[n] = Kind.INCONCLUSIVE.value
+        else:
+            verdicts[n] = Kind.SUPPORTED.value
+        evidence[n] = {"n_states": len(states), "n_slower": len(slower[n]), "n_ties_at_sampling_resolution": ties[n],
+                       "sample_spacing": float(base.t_end / (base.samples - 1)), "witness": confirmed}
     return {"sim_faster_convergence": {"reading": "faster", "verdicts": verdicts, "evidence": evidence,
                                        "depends_on_reading": len(set(verdicts.values())) > 1}}
 
