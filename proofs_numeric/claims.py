@@ -1,24 +1,84 @@
-"""The claims ledger: every claim of the paper, as data (id, location, statement, hypotheses, checkers).
+"""The one claim registry: every claim of the paper, as data (id, location, statement, hypotheses, checkers).
 
 A claim has no verdict field: verdicts come only from the checkers named here (see
 :mod:`proofs_numeric.checkers`). Claims are parameterised: every verdict carries the parameter set
-(field, potential, graph, N, lambda, scope) it speaks for.
+(field, potential, graph, N, lambda, scope) it speaks for. A claim that quantifies over initial conditions
+carries its falsification search as a field (:class:`ClaimSearch`: what the robustness function encodes,
+its kind, its measure and its search-space family); the campaigns search exactly those claims.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from analysis.printed import EQUATIONS
+from flexflock_base.errors import InvalidArgument
+
+from .profiles import profile_named
+from .search_space import SearchSpace
+from .spaces import SPACES
+
+__all__ = ["CLAIMS", "SEARCHABLE", "Claim", "ClaimSearch", "claim_named"]
+
+
+@dataclass(frozen=True)
+class ClaimSearch:
+    """How a campaign falsifies a claim.
+
+    Attributes
+    ----------
+    encodes : str
+        The statement the robustness function encodes (negative robustness iff violated).
+    kind : str
+        "safety" (one run), "convergence" (needs the drift rule on a longer horizon) or "comparison"
+        (two laws from the same initial condition).
+    measure : str
+        An entry of :data:`proofs_numeric.robustness.MEASURES` ("settling" for the comparison).
+    family : str
+        The search-space family (:data:`proofs_numeric.spaces.SPACES`).
+    horizon : str
+        The profile family whose horizon and budget the search uses (default: ``family``).
+    """
+
+    encodes: str
+    kind: str
+    measure: str
+    family: str
+    horizon: str = ""
+
+    @property
+    def profile_family(self) -> str:
+        return self.horizon or self.family
 
 
 @dataclass(frozen=True)
 class Claim:
+    """One claim: where the paper states it, what it says, under which hypotheses, who checks it."""
+
     id: str
     location: str
     statement: str
     hypotheses: tuple
     group: str
     checkers: tuple
+    search: ClaimSearch | None = None
+
+    @property
+    def kind(self) -> str:
+        return self._search().kind
+
+    @property
+    def measure(self) -> str:
+        return self._search().measure
+
+    def _search(self) -> ClaimSearch:
+        if self.search is None:
+            raise InvalidArgument(f"claim {self.id!r} has no falsification search")
+        return self.search
+
+    def space(self, profile) -> SearchSpace:
+        """The search space under ``profile`` (a name or a RunProfile): the family's builder at its horizon."""
+        srch = self._search()
+        return SPACES[srch.family](profile_named(profile).campaigns.horizon(srch.profile_family))
 
 
 _T1 = ("static, connected undirected graph", "ASP (eqs. D*, sij, d_dot)", "potential strictly convex in e with minimum at 0")
@@ -89,4 +149,85 @@ _CLAIMS: list[Claim] = [
           "spacing errors converge", ("as sim_switching_safe",), "simulation", ("simulation_section",)),
 ]
 
-CLAIMS: dict[str, Claim] = {c.id: c for c in _CLAIMS}
+#: repaired statements (issue 12): an added or changed hypothesis the evidence points to, run through the same
+#: campaigns; a falsified repair keeps its witness and is followed by the next one. Their group is the
+#: theorem they repair (ids "repair_*", listed in REPAIRS_OF), so the ledger's group values do not change.
+_REPAIRS: list[Claim] = [
+    Claim("repair_thm1_feasible", "Theorem 1, repaired (hypothesis added)",
+          "static complete graph, ASP, quadratic potential, lambda > lambda*_N = ln(rho_N)/2 (the feasibility "
+          "threshold of the graph): every e_ij -> 0",
+          _T1[:2] + ("potential eq. (poten)", ("lambda > lambda*_N (feasibility threshold, N = 4: 0.1733, "
+                                                "N = 5: 0.2406)")), "theorem1", ("campaigns",)),
+    Claim("repair_thm1_dichotomy", "Theorem 1, repaired (conclusion weakened; the next repair after "
+          "repair_thm1_feasible)",
+          "static connected graph, ASP, any lambda > 0: every edge ends with e_ij -> 0 or s_ij -> one of its bounds "
+          "(d_ij -> +-inf): what LaSalle gives on the compactified state (s in [e^-lambda, e^lambda], K_s = 0 at "
+          "the bounds) instead of the unbounded d",
+          _T1, "theorem1", ("campaigns",)),
+    Claim("repair_thm2_V_join_budget", "Theorem 2 proof, repaired (step T2.2)",
+          "V(t) <= V(t0) + n_joins(t) x 2 p(r_join - D*_join, r_join): V, hence every P_i, stays bounded across "
+          "switches when each join adds the finite potential of a joining edge (join at mu = r (1 - join_margin))",
+          _T2 + ("join at mu = r (1 - join_margin) with d = join_d (finite join potential)",), "theorem2",
+          ("campaigns",)),
+]
+
+_SEARCHES = {
+    "thm1_convergence": ClaimSearch(
+        "Theorem 1: static connected graph, ASP, any lambda > 0: every e_ij -> 0",
+        "convergence", "convergence", "static"),
+    "thm2_connectivity": ClaimSearch(
+        "Theorem 2: initially connected radius graph, 0 < lambda <= ln(r/d_nom): the graph stays connected",
+        "safety", "connectivity", "radius"),
+    "thm2_edges_never_removed": ClaimSearch(
+        "Theorem 2 (proof): an edge, once present, is never removed (r - mu_ij > 0 on every active edge)",
+        "safety", "edges_kept", "radius"),
+    "lemma1_collision": ClaimSearch(
+        "Lemma 1: mu_ij != 0 for connected agents (collision avoidance)",
+        "safety", "collision", "radius"),
+    "thm2_V_nonincreasing_across": ClaimSearch(
+        "Theorem 2 (proof): V does not increase across switches",
+        "safety", "v_switch", "radius"),
+    "thm2_convergence": ClaimSearch(
+        "Theorem 2: flexible flocking cohesion, e_ij -> 0 on the final graph",
+        "convergence", "convergence", "radius"),
+    "sim_faster_convergence": ClaimSearch(
+        "Section 5: the flexible law converges faster than the standard one (settling time of E_asp vs E_s, band SETTLING.band_dnom2 d_nom^2)",
+        "comparison", "settling", "compare"),
+    # repaired claims come last: the original claims' task ids, hence their seeds, do not move
+    "repair_thm1_feasible": ClaimSearch(
+        "Theorem 1 repaired: static complete graph, ASP, lambda > lambda*_N: every e_ij -> 0",
+        "convergence", "convergence", "static_feasible", horizon="static"),
+    "repair_thm1_dichotomy": ClaimSearch(
+        "Theorem 1 repaired: every edge converges (|e| < conv_tol) or saturates (s at a bound)",
+        "dichotomy", "dichotomy", "static"),
+    "repair_thm2_V_join_budget": ClaimSearch(
+        "Theorem 2 repaired step T2.2: V(t) <= V(t0) + n_joins(t) x (join potential)",
+        "safety", "v_budget", "radius"),
+}
+
+CLAIMS: dict[str, Claim] = {c.id: (Claim(c.id, c.location, c.statement, c.hypotheses, c.group, c.checkers,
+                                         _SEARCHES[c.id]) if c.id in _SEARCHES else c) for c in _CLAIMS + _REPAIRS}
+
+#: the claims a falsification campaign searches, in registry order
+SEARCHABLE: tuple = tuple(_SEARCHES)  # the campaign's task order (and so its seeds) follows this order
+
+
+#: repaired claim -> (theorem, step or statement it repairs)
+REPAIRS_OF = {"repair_thm1_feasible": ("theorem1", "statement", "lambda > lambda*_N added"),
+              "repair_thm1_dichotomy": ("theorem1", "statement", "conclusion weakened to: e -> 0 or s saturates"),
+              "repair_thm2_V_join_budget": ("theorem2", "T2.2", "V bounded by V(t0) + joins x join potential")}
+
+
+def register_claim(claim: Claim, space_builder=None) -> None:
+    """Add a claim (and its space family's builder) to the registries of this process (tests: a planted
+    repair run through the campaigns, serially)."""
+    if space_builder is not None:
+        SPACES[claim.search.family] = space_builder
+    CLAIMS[claim.id] = claim
+
+
+def claim_named(cid: str) -> Claim:
+    if cid not in CLAIMS:
+        raise InvalidArgument(f"unknown claim {cid!r} (known: {', '.join(CLAIMS)})")
+    return CLAIMS[cid]
+

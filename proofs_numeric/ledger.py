@@ -1,7 +1,8 @@
 """Run the checkers, fold their verdicts per (claim, parameters), write the JSON ledger and its manifest.
 
 JSON schema ``flexflock-ledger/1`` (documented in docs/ledger.md): manifest, summary, claims[].results[],
-equations[], derivations, findings. Two runs with the same seed and profile give identical JSON apart from
+claims[].claim_verdict, equations[], derivations, findings, and the theorem-level sections (theorems,
+tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes; :mod:`proofs_numeric.theorem_ledger`). Two runs with the same seed and profile give identical JSON apart from
 the manifest's timing fields (``started``, ``elapsed_s``, ``checker_seconds``).
 """
 from __future__ import annotations
@@ -10,16 +11,30 @@ import json
 import platform
 import sys
 import time
+from dataclasses import asdict
 from datetime import UTC, datetime
 from pathlib import Path
 
+import analysis.model
+from analysis.model import build_model
+from analysis.tolerances import CODEGEN, COMPARE
 from flexflock_base import provenance
+from flexflock_base.cache import source_hash
 
-from .checkers import CHECKERS, RunContext, compose_proofs
+from .checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
 from .claims import CLAIMS
+from .feasibility import DriftConfig, FeasibilityConfig
+from .interval import BranchAndBound
+from .invariants import TRACE_TOL
+from .lmi import LMITolerances
+from .rules import rules_manifest
+from .searchers import OPTIONS
+from .stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
+from .theorem_ledger import add_repairs, theorem_sections
 from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
+_ANALYSIS_DIR = Path(analysis.model.__file__).resolve().parent
 
 
 def needed_checkers(claim_ids=None) -> list[str]:
@@ -75,6 +90,9 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         results = _results([v for v in verdicts if v.claim_id == cid])
         claims_out.append({"id": cid, "location": "not a claim of the paper (comparison)", "statement": cid,
                            "hypotheses": [], "group": "extra", "results": results})
+    theory = theorem_sections(claims_out, seed=ctx.seed, section_sims=ctx.budget("section_sims"))
+    for c in claims_out:
+        c["claim_verdict"] = theory["claim_verdicts"][c["id"]]
     ledger = {
         "schema": SCHEMA,
         "manifest": _manifest(ctx, command, started, time.perf_counter() - t0, timings),
@@ -83,7 +101,14 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "equations": _equations() if "equations" in timings else [],
         "derivations": _derivations(),
         "findings": findings(claims_out),
+        "theorems": theory["theorems"],
+        "tier_counts": theory["tier_counts"],
+        "findings_by_tier": findings_by_tier(claims_out),
+        "readings": theory["readings"],
+        "implicit_hypotheses": theory["implicit_hypotheses"],
+        "root_causes": theory["root_causes"],
     }
+    add_repairs(ledger)
     return ledger
 
 
@@ -101,14 +126,18 @@ def _results(verdicts: list[Verdict]) -> list[dict]:
     return results
 
 
-def _manifest(ctx, command, started, elapsed, timings) -> dict:
-    import analysis.model
-    from flexflock_base.cache import source_hash
-    analysis_dir = Path(analysis.model.__file__).resolve().parent
-    from analysis.model import build_model
-    from analysis.tolerances import CODEGEN, COMPARE
+def tolerance_manifest() -> dict:
+    """Every named tolerance a verdict depends on, by the object that owns it (keys "compare", "codegen",
+    "trace" as in schema 1, then the rules and each checker's settings)."""
+    return {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__,
+            "rules": rules_manifest(), "pointwise": asdict(POINTWISE), "search_options": asdict(OPTIONS),
+            "stationary_search": asdict(SearchConfig()), "stationary_analysis": asdict(AnalysisConfig()),
+            "stationary_radius_problems": asdict(RADIUS_PROBLEMS), "lmi": asdict(LMITolerances()),
+            "feasibility": asdict(FeasibilityConfig()), "feasibility_drift": asdict(DriftConfig()),
+            "branch_and_bound_default": asdict(BranchAndBound())}
 
-    from .invariants import TRACE_TOL
+
+def _manifest(ctx, command, started, elapsed, timings) -> dict:
     hashes = {}
     for f in ("quadratic", "cubic"):
         for pol in ("asp", "fixed"):
@@ -117,8 +146,8 @@ def _manifest(ctx, command, started, elapsed, timings) -> dict:
                 hashes[m.name] = m.key
     return {"versions": provenance.versions(), "platform": platform.platform(), "python": sys.version.split()[0],
             "seed": ctx.seed, "profile": ctx.profile, "budgets": ctx.budgets,
-            "tolerances": {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__},
-            "expression_hashes": hashes, "analysis_source_hash": source_hash(analysis_dir), "command": command,
+            "profile_settings": ctx.settings.to_dict(), "tolerances": tolerance_manifest(),
+            "expression_hashes": hashes, "analysis_source_hash": source_hash(_ANALYSIS_DIR), "command": command,
             "started": started, "elapsed_s": round(elapsed, 1), "checker_seconds": timings, "git": provenance.git_revision()}
 
 
@@ -128,7 +157,6 @@ def _equations() -> list:
 
 
 def _derivations() -> dict:
-    from analysis.model import build_model
     out = {}
     for f in ("quadratic", "cubic"):
         for pot in ("quadratic", "log_barrier"):
@@ -145,6 +173,19 @@ def findings(claims_out) -> list[str]:
             if r["verdict"] == "FALSIFIED":
                 p = ", ".join(f"{k}={v}" for k, v in r["params"].items())
                 out.append(f"{c['id']} ({c['location']}) is FALSIFIED for {p}: {r['summary']}")
+    return out
+
+
+def findings_by_tier(claims_out) -> dict:
+    """tier -> one sentence per claim of that tier (fatal, proof gap, slip), from the claim-level verdicts."""
+    out: dict = {"fatal": [], "proof gap": [], "slip": []}
+    for c in claims_out:
+        cv = c.get("claim_verdict", {})
+        if cv.get("tier") in out:
+            n = cv["counts"]
+            out[cv["tier"]].append(f"{c['id']} ({c['location']}): {cv['verdict']} "
+                                   f"[{n['FALSIFIED']} falsified / {sum(n.values())} results]"
+                                   + (f"; {cv['note']}" if cv.get("note") else ""))
     return out
 
 

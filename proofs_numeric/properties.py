@@ -17,6 +17,7 @@ from hypothesis.errors import NoSuchExample
 from flexflock_base.errors import InputError
 
 from .invariants import check_trace
+from .robustness import confirm_nonconvergence
 from .verdict import Evidence, Kind, Verdict
 
 _coord = st.integers(-20, 20).map(lambda k: k / 10)       # one decimal: shrinks to readable numbers
@@ -59,8 +60,8 @@ def _violates(invariant: str):
         except InputError:
             return False  # e.g. coinciding gradients at t0: not a legal scenario
         res = check_trace(tr, sc)[invariant]
-        if invariant == "converged":
-            return (not res.holds) and res.where.get("kind") == "drift"
+        if invariant == "converged":  # a candidate; the drift rule on [T, 3T] decides (tight replay later)
+            return (not res.holds) and confirm_nonconvergence(sc)["status"] == "non_convergent"
         return not res.holds
     return cond
 
@@ -88,7 +89,7 @@ def search(invariant: str, strategy, *, max_examples: int, seed: int) -> Propert
 def property_verdicts(ctx) -> list:
     """Theorem 1 convergence over lambda in (0, 2] (the paper: 'lambda can be any positive constant')."""
     from .trace_checks import _write_witness, confirm
-    budget = ctx.budget("hypothesis_examples", 25, 300)
+    budget = ctx.budget("hypothesis_examples")
     res = search("converged", static_scenarios(), max_examples=budget, seed=ctx.seed)
     params = {"graph": "complete", "n": "3..5", "lambda": "(0, 2]", "field": "quadratic|cubic",
               "scope": "Hypothesis search with shrinking"}
@@ -104,10 +105,11 @@ def property_verdicts(ctx) -> list:
             "hypothesis.find over scenarios", "shrunk example not confirmed", samples=res.examples, domain=dom,
             reason="drift not confirmed at tighter tolerances on a 3x horizon"), "properties")]
     sc = res.scenario
-    w = _write_witness(ctx, "thm1_convergence_shrunk", sc_long) | {
-        "check": "final max|e| >= conv_tol with d drifting at a steady rate", "result": detail,
-        "n": sc.n, "lambda": sc.lam, "field": sc.field,
-        "feasibility_threshold_hint": "complete graph: lambda* = ln(rho_N)/2 (N=4: 0.173, N=5: 0.241)"}
+    rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "invariant": "converged",
+           "result": detail,
+           "n": sc.n, "lambda": sc.lam, "field": sc.field,
+           "feasibility_threshold_hint": "complete graph: lambda* = ln(rho_N)/2 (N=4: 0.173, N=5: 0.241)"}
+    w = _write_witness(ctx, "thm1_convergence_shrunk", sc_long, rec) | rec
     ev = Evidence("hypothesis.find + shrinking, confirmed at 100x tighter tolerances on a 3x horizon",
                   f"shrunk to N={sc.n}, lambda={sc.lam}, field={sc.field}: {detail[:140]}", samples=res.examples,
                   domain=dom, witness=w)
