@@ -171,7 +171,7 @@ def _npz(tmp_path, **arrays):
 
 @pytest.mark.parametrize("case, expect", [
     ("missing_theta", "missing array"),
-    ("object_array", "pickle"),
+    ("object_array", "object arrays are refused"),
     ("string_array", "not a real number"),
     ("wrong_rows", "rows"),
     ("wrong_n", "agents"),

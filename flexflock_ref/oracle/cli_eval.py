@@ -2,6 +2,8 @@
 
 Prints (or writes) every agent's v, omega, xdot, ydot, thetadot and every edge's mu, s, D*, e, d-dot,
 with V and dV/dt (closed form, and CasADi AD as a cross-check), as JSON (format in docs/oracle.md).
+The output location, the state file and the state's domain (finite gradients, no coinciding agents on
+an edge, log-barrier edges inside mu < r) are checked before anything is evaluated.
 """
 from __future__ import annotations
 
@@ -9,26 +11,38 @@ import json
 
 from flexflock_base.atomic import write_text
 from flexflock_base.errors import InputError
+from flexflock_base.inputs import check_output
 
-from .pointoracle import PointOracle, load_view, read_state, values_to_json
+from .pointoracle import PointOracle, check_state_domain, load_view, read_state, values_to_json
 
 
 def add_arguments(parser) -> None:
+    parser.epilog = "example: flexflock eval --scenario paper_static_asp_cubic --state state.json -o values.json"
     parser.add_argument("--scenario", required=True, help="built-in scenario name or scenario TOML file")
     parser.add_argument("--state", required=True, help="STATE.json (x, y, theta; optional edges and d)")
-    parser.add_argument("-o", "--output", help="write the JSON here instead of stdout")
+    parser.add_argument("-o", "--output", help="write the JSON here (a .json file) instead of stdout")
 
 
 def run(args) -> int:
-    view = load_view(args.scenario)
+    out = check_output(args.output, flag="-o", suffix=".json") if args.output else None
+    if out is not None and out.resolve() == _resolved(args.state):
+        raise InputError("is the --state file itself; give another name", source=args.output, field="-o")
     state = read_state(args.state)
+    view = load_view(args.scenario)
     if state.n != view.n:
         raise InputError(f"state has {state.n} agents, scenario {view.name!r} has {view.n}", source=args.state,
                          field="x")
-    pv = PointOracle(view).evaluate(state)
+    orc = PointOracle(view)
+    check_state_domain(orc, state, args.state)
+    pv = orc.evaluate(state)
     text = json.dumps(values_to_json(view, state, pv), indent=2, sort_keys=True, allow_nan=False) + "\n"
-    if args.output:
-        write_text(args.output, text)
+    if out is not None:
+        write_text(out, text)
     else:
         print(text, end="")
     return 0
+
+
+def _resolved(path):
+    from pathlib import Path
+    return Path(path).resolve()

@@ -5,6 +5,7 @@ The STATE.json reader is :mod:`.state`, the scenario adapter :mod:`.view`, the c
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -16,6 +17,7 @@ from analysis.system import System, ad_vdot, build_system
 from flexflock_base.errors import InputError
 
 from ..graph import pairs_within
+from ..scenario import TOL as SCENARIO_TOL
 from .mutations import MUTATIONS, Mutation
 from .state import STATE_FORMAT, STATE_VERSION, State, read_state, state_from_dict
 from .view import ScenarioView, gradients_of, load_view, view_of
@@ -28,6 +30,7 @@ __all__ = [
     "STATE_VERSION",
     "Mutation",
     "PointOracle",
+    "check_state_domain",
     "PointValues",
     "ScenarioView",
     "State",
@@ -199,8 +202,79 @@ class PointOracle:
                            Vdot=at + st, Vdot_ad=ad, Vdot_agent_term=at, Vdot_spacing_term=st, f=f, z=z)
 
 
+def check_state_domain(orc: PointOracle, state: State, src: str) -> tuple:
+    """Refuse a state at which the closed loop is undefined; returns its graph (as ``edges_for``).
+
+    The rules are the scenario's at t0 (``flexflock_ref.scenario``): field gradients finite at every
+    agent; no edge whose agents' gradients coincide (mu_ij <= ``coincide_mu``: the controller divides by
+    mu_ij); with a log-barrier potential no edge at mu_ij >= r (outside the potential's domain).
+
+    Raises
+    ------
+    InputError
+        Naming ``src`` and the field (``x, y`` for positions, ``edges`` for a listed edge).
+    """
+    edges, source = orc.edges_for(state)
+    X = orc.gradients(state.x, state.y)
+    bad = np.flatnonzero(~np.all(np.isfinite(X), axis=1))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(f"field gradient is not finite at agent {i} ({state.x[i]:g}, {state.y[i]:g})", source=src,
+                         field=f"x[{i}], y[{i}]")
+    fld = "edges" if source == "state" else "x, y"
+    if edges:
+        e = np.array(edges)
+        with np.errstate(all="ignore"):  # an overflowing mu (far out) is inf: not coinciding, outside r
+            mu = np.hypot(*(X[e[:, 1]] - X[e[:, 0]]).T)
+        close = np.flatnonzero(mu <= SCENARIO_TOL.coincide_mu)
+        if close.size:
+            i, j = edges[int(close[0])]
+            raise InputError(f"agents {i} and {j} of edge ({i}, {j}) have coinciding field gradients "
+                             f"(mu = {mu[close[0]]:.3g}): the controller is undefined", source=src, field=fld)
+        sc = orc.scenario
+        if sc.model.potential.needs_r:
+            far = np.flatnonzero(mu >= sc.r)
+            if far.size:
+                i, j = edges[int(far[0])]
+                raise InputError(f"edge ({i}, {j}) has mu = {mu[far[0]]:.4g} >= r = {sc.r:g}: the log-barrier "
+                                 "potential is undefined there", source=src, field=fld)
+    return edges, source
+
+
+#: what the eval output says where a value is not finite (its key then holds null)
+NONFINITE_NOTE = ("these values overflowed or are undefined in double precision at this state; they are written "
+                  "as null (JSON has no NaN or Infinity)")
+
+
+def _finite_json(obj, path: str, found: list):
+    """``obj`` with every non-finite float replaced by None; the replaced paths appended to ``found``."""
+    if isinstance(obj, float):
+        if math.isfinite(obj):
+            return obj
+        found.append(path)
+        return None
+    if isinstance(obj, dict):
+        return {k: _finite_json(v, f"{path}.{k}" if path else k, found) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite_json(v, f"{path}[{k}]", found) for k, v in enumerate(obj)]
+    return obj
+
+
 def values_to_json(sc: ScenarioView, state: State, pv: PointValues) -> dict:
-    """The ``flexflock eval`` output object (see docs/oracle.md)."""
+    """The ``flexflock eval`` output object (see docs/oracle.md).
+
+    Every value is finite or null: a quantity that is not finite in double precision (an overflow far
+    from the origin) is written as null and listed, with a note, under ``"nonfinite"`` (present only then).
+    """
+    out = _values_to_json(sc, state, pv)
+    found: list = []
+    out = _finite_json(out, "", found)
+    if found:
+        out["nonfinite"] = {"count": len(found), "fields": found[:50], "note": NONFINITE_NOTE}
+    return out
+
+
+def _values_to_json(sc: ScenarioView, state: State, pv: PointValues) -> dict:
     n = sc.n
     agents = [{"i": i, "N_i": int(pv.n_i[i]), "v": float(pv.v[i]), "omega": float(pv.omega[i]),
                "xdot": float(pv.xdot[i]), "ydot": float(pv.ydot[i]), "thetadot": float(pv.thetadot[i])}
@@ -209,6 +283,8 @@ def values_to_json(sc: ScenarioView, state: State, pv: PointValues) -> dict:
               "Dstar": float(pv.Dstar[k]), "e": float(pv.e[k]), "ddot": float(pv.ddot[k])}
              for k, (i, j) in enumerate(pv.edges)]
     scale = max(abs(pv.Vdot), abs(pv.Vdot_ad), 1.0)
+    with np.errstate(all="ignore"):
+        rel = float(np.float64(abs(pv.Vdot - pv.Vdot_ad)) / scale)
     return {
         "format": EVAL_FORMAT, "version": EVAL_VERSION,
         "scenario": sc.name, "model": sc.model_json(), "params": sc.params_json(),
@@ -216,7 +292,7 @@ def values_to_json(sc: ScenarioView, state: State, pv: PointValues) -> dict:
         "agents": agents, "edges": edges,
         "V": pv.V, "Vdot": pv.Vdot, "Vdot_ad": pv.Vdot_ad,
         "Vdot_agent_term": pv.Vdot_agent_term, "Vdot_spacing_term": pv.Vdot_spacing_term,
-        "Vdot_ad_rel_diff": abs(pv.Vdot - pv.Vdot_ad) / scale,
+        "Vdot_ad_rel_diff": rel,
         "f": pv.f.tolist(),
         "state_layout": "f = [xdot_0..xdot_{N-1}, ydot_.., thetadot_.., ddot per edge in 'edges' order]",
     }

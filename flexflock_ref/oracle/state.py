@@ -8,23 +8,26 @@ STATE.json (``"format": "flexflock-state"``, ``"version": 1``)::
      "d": [M numbers]}                # optional, needs "edges": d per listed edge (default d_nom)
 
 Without ``edges`` the graph is the scenario's (``complete`` / ``edges``); for a ``radius`` scenario it
-is every pair with mu_ij < r at this state. Numbers are JSON numbers (no NaN / Infinity).
+is every pair with mu_ij < r at this state. Numbers are JSON numbers (no NaN / Infinity), finite and of
+magnitude at most ``LIMITS.max_abs_value``; the file is read within the limits of
+:mod:`flexflock_base.inputs` (UTF-8, size, nesting depth, integer digits). Checks that need the
+scenario's field (coinciding gradients on an edge, a log-barrier edge with mu >= r) are
+:func:`flexflock_ref.oracle.pointoracle.check_state_domain`.
 """
 from __future__ import annotations
 
-import json
-import math
+import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from flexflock_base.errors import InputError
+from flexflock_base.inputs import finite_number, load_json, read_text
+from flexflock_base.limits import LIMITS
 
 STATE_FORMAT = "flexflock-state"
 STATE_VERSION = 1
 _STATE_KEYS = {"format", "version", "x", "y", "theta", "edges", "d", "comment"}
-_MAX_AGENTS = 10_000
 
 
 @dataclass(frozen=True)
@@ -58,8 +61,10 @@ class State:
         return out
 
 
-def _reject_constant(name):
-    raise ValueError(f"{name} is not a JSON number")
+def _short(v, width: int = 40) -> str:
+    """``repr(v)`` cut to ``width`` characters (a message stays one short line)."""
+    r = repr(v)
+    return r if len(r) <= width else r[:width - 3] + "..."
 
 
 def _numbers(obj, key: str, src: str, n: int | None) -> np.ndarray:
@@ -68,10 +73,9 @@ def _numbers(obj, key: str, src: str, n: int | None) -> np.ndarray:
         raise InputError("must be a list of numbers", source=src, field=key)
     if n is not None and len(v) != n:
         raise InputError(f"has {len(v)} entries, expected {n}", source=src, field=key)
-    for k, a in enumerate(v):
-        if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a):
-            raise InputError(f"entry {k} ({a!r}) is not a finite number", source=src, field=key)
-    return np.array(v, dtype=float)
+    if n is None and not 2 <= len(v) <= LIMITS.max_agents:
+        raise InputError(f"{len(v)} agents (need 2..{LIMITS.max_agents})", source=src, field=key)
+    return np.array([finite_number(a, src, f"{key}[{k}]") for k, a in enumerate(v)], dtype=float)
 
 
 def state_from_dict(obj, src: str = "<state>") -> State:
@@ -80,29 +84,33 @@ def state_from_dict(obj, src: str = "<state>") -> State:
         raise InputError("top level must be a JSON object", source=src)
     extra = sorted(set(obj) - _STATE_KEYS)
     if extra:
-        raise InputError(f"unknown key(s) {', '.join(map(repr, extra))}", source=src)
+        raise InputError(f"unknown key(s) {', '.join(_short(k) for k in extra[:3])}", source=src,
+                         field=_short(extra[0]).strip("'"))
     if obj.get("format", STATE_FORMAT) != STATE_FORMAT:
-        raise InputError(f"format {obj.get('format')!r} is not {STATE_FORMAT!r}", source=src, field="format")
-    if obj.get("version") != STATE_VERSION:
-        raise InputError(f"version {obj.get('version')!r} is not supported (this reader: {STATE_VERSION})",
+        raise InputError(f"format {_short(obj.get('format'))} is not {STATE_FORMAT!r}", source=src, field="format")
+    version = obj.get("version")
+    if isinstance(version, bool) or version != STATE_VERSION:
+        raise InputError(f"version {_short(version)} is not supported (this reader: {STATE_VERSION})",
                          source=src, field="version")
     x = _numbers(obj, "x", src, None)
     n = len(x)
-    if not 2 <= n <= _MAX_AGENTS:
-        raise InputError(f"{n} agents (need 2..{_MAX_AGENTS})", source=src, field="x")
     y, th = _numbers(obj, "y", src, n), _numbers(obj, "theta", src, n)
     edges = d = None
     if "edges" in obj:
         raw = obj["edges"]
         if not isinstance(raw, list):
             raise InputError("must be a list of [i, j] pairs", source=src, field="edges")
+        if len(raw) > n * (n - 1) // 2:
+            raise InputError(f"{len(raw)} edges, more than the {n * (n - 1) // 2} pairs of {n} agents", source=src,
+                             field="edges")
         out = []
         for k, e in enumerate(raw):
             ok = (isinstance(e, list) and len(e) == 2 and all(isinstance(a, int) and not isinstance(a, bool)
                                                                 for a in e))
             if not ok or e[0] == e[1] or not all(0 <= a < n for a in e):
-                raise InputError(f"entry {k} ({e!r}) is not a pair of distinct agent indices 0..{n - 1}",
-                                 source=src, field="edges")
+                shown = repr(e) if len(repr(e)) <= 40 else repr(e)[:37] + "..."
+                raise InputError(f"entry {k} ({shown}) is not a pair of distinct agent indices 0..{n - 1}",
+                                 source=src, field=f"edges[{k}]")
             out.append((min(e), max(e)))
         if len(set(out)) != len(out):
             raise InputError("an edge is listed twice", source=src, field="edges")
@@ -115,18 +123,30 @@ def state_from_dict(obj, src: str = "<state>") -> State:
     return State(x, y, th, edges, d)
 
 
-def read_state(path) -> State:
-    """Read a STATE.json file (strict JSON: NaN / Infinity rejected)."""
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", source=src) from None
-    except (UnicodeDecodeError, OSError) as exc:
-        raise InputError(f"cannot read as UTF-8 text ({type(exc).__name__})", source=src) from None
-    try:
-        obj = json.loads(text, parse_constant=_reject_constant)
-    except ValueError as exc:
-        raise InputError(f"not valid JSON ({exc})", source=src) from None
-    return state_from_dict(obj, src)
+#: tokens that load_json refuses without knowing where they are: NaN / Infinity, over-long integers
+_UNLOCATED = re.compile(r"(?<![\w.])(-?Infinity|NaN|-?[0-9]{%d,})(?![\w.])" % (LIMITS.max_int_digits + 1))
+_KEY = re.compile(r'"((?:[^"\\]|\\.)*)"\s*:')
 
+
+def _locate(text: str) -> str | None:
+    """The key (and line) of the first refused token, for the message (strings are blanked out first)."""
+    blank = re.sub(r'"(?:[^"\\]|\\.)*"', lambda m: '"' + " " * (len(m.group()) - 2) + '"', text)
+    m = _UNLOCATED.search(blank)
+    if m is None:
+        return None
+    keys = list(_KEY.finditer(text, 0, m.start()))
+    line = text.count("\n", 0, m.start()) + 1
+    return f"{_short(keys[-1].group(1), 30).strip(chr(39))} (line {line})" if keys else f"line {line}"
+
+
+def read_state(path) -> State:
+    """Read a STATE.json file (strict JSON within the input limits: NaN / Infinity rejected)."""
+    src = str(path)
+    text = read_text(path, what="STATE.json file")
+    try:
+        obj = load_json(text, src)
+    except InputError as exc:
+        if exc.field is None and ("not a JSON number" in exc.problem or "integer literal" in exc.problem):
+            raise InputError(exc.problem, source=src, field=_locate(text)) from None
+        raise
+    return state_from_dict(obj, src)

@@ -10,25 +10,30 @@ and, optionally, the auxiliary spacing states ``d`` (T, M) of M undirected edges
   edge is not in the graph.
 * **NPZ** with the simulator's array names ``t`` (T,), ``x``/``y``/``theta`` (T, N) and optionally
   ``edges`` (M, 2) with ``d`` (T, M) and ``active`` (T, M). Other simulator arrays (``mu``, ``s``,
-  ``V``, ...) are accepted and ignored. Loaded with ``allow_pickle=False`` only.
+  ``V``, ...) are accepted and ignored.
 
-Every problem raises :class:`analysis.errors.InputError` naming the file and the row / column / array.
+Both are read through :mod:`flexflock_base.inputs` (UTF-8 text within the size limit; NPZ members checked
+before they are allocated, never unpickled), within :data:`flexflock_base.limits.LIMITS`: at most
+``max_samples`` samples, times finite, strictly increasing and in [0, ``max_t_end``], positions,
+headings and d of magnitude at most ``max_abs_value``. Every problem raises
+:class:`flexflock_base.errors.InputError` naming the file and the line / sample, column or array.
 """
 from __future__ import annotations
 
-import io
 import re
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from flexflock_base.errors import InputError
+from flexflock_base.inputs import read_npz, read_text
+from flexflock_base.limits import LIMITS as BASE_LIMITS
 
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+# ASCII digits only: Python's float() also takes other scripts' digits, which a CSV writer never means
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _NONFINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
-_D_COL = re.compile(r"d_(\d+)_(\d+)")
+_D_COL = re.compile(r"d_([0-9]+)_([0-9]+)")
 
 #: arrays of the simulator's NPZ that a trace may carry and the checker ignores
 NPZ_IGNORED = frozenset({"mu", "s", "Dstar", "e", "V", "E", "E_asp", "lambda2", "min_mu", "max_mu", "min_dist",
@@ -38,18 +43,27 @@ NPZ_USED = frozenset({"t", "x", "y", "theta", "d", "edges", "active"})
 
 @dataclass(frozen=True)
 class TraceLimits:
-    """Guards against absurd inputs (a trace is data from outside).
+    """Guards against absurd inputs (a trace is data from outside); sizes come from ``flexflock_base.limits``.
 
     Attributes
     ----------
-    max_bytes : int
-        Largest file read.
     min_samples : int
         Fewest samples a trace may have (the diagnosis needs three for finite differences).
+    max_samples : int
+        Most samples (``LIMITS.max_samples``, the simulator's own bound: the reference is re-simulated there).
+    max_values : int
+        Most stored values, samples x columns (``LIMITS.max_output_values``).
+    max_t : float
+        Largest sample time (``LIMITS.max_t_end``: the reference is integrated up to the last one).
+    max_abs_value : float
+        Largest magnitude of a position, heading or d (``LIMITS.max_abs_value``).
     """
 
-    max_bytes: int = 512 * 2**20
     min_samples: int = 2
+    max_samples: int = BASE_LIMITS.max_samples
+    max_values: int = BASE_LIMITS.max_output_values
+    max_t: float = BASE_LIMITS.max_t_end
+    max_abs_value: float = BASE_LIMITS.max_abs_value
 
 
 LIMITS = TraceLimits()
@@ -64,7 +78,7 @@ class Trace:
     source : str
         File name, for messages.
     t : ndarray (T,)
-        Strictly increasing, finite sample times.
+        Strictly increasing, finite sample times in [0, max_t].
     x, y, theta : ndarray (T, N)
         Finite positions and headings (headings unwrapped or not: compared modulo 2 pi).
     d_edges : tuple of (i, j), i < j
@@ -73,6 +87,8 @@ class Trace:
         Auxiliary spacing states; ``nan`` only where a switching edge is absent.
     active : ndarray (T, M) of bool or None
         Edge membership as recorded by the implementation (NPZ only).
+    lines : ndarray (T,) of int or None
+        CSV: the file's line number of each sample (for messages); None for NPZ.
     """
 
     source: str
@@ -84,6 +100,7 @@ class Trace:
     d: np.ndarray | None = None
     active: np.ndarray | None = None
     columns: tuple = field(default=(), compare=False)
+    lines: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def n(self) -> int:
@@ -92,6 +109,12 @@ class Trace:
     @property
     def n_samples(self) -> int:
         return self.t.shape[0]
+
+    def where(self, k: int, column: str) -> str:
+        """The field of sample ``k`` in ``column``, as a message names it (CSV: with the line number)."""
+        if self.lines is not None:
+            return f"line {int(self.lines[k])} (sample {k}), column {column}"
+        return f"sample {k}, column {column}"
 
 
 def expected_header(n: int, d_edges=()) -> list[str]:
@@ -115,26 +138,44 @@ def read_trace(path, n: int, allowed_edges, *, nan_d_allowed: bool = False) -> T
     """
     src = str(path)
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise InputError("no such file", source=src)
-    size = p.stat().st_size
+    if p.is_dir():
+        raise InputError("is a directory, expected a trace file (CSV or NPZ)", source=src)
+    try:
+        size = p.stat().st_size
+        with open(p, "rb") as fh:
+            magic = fh.read(4)
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror or exc}", source=src) from None
     if size == 0:
         raise InputError("empty file", source=src)
-    if size > LIMITS.max_bytes:
-        raise InputError(f"file is {size} bytes, larger than the limit {LIMITS.max_bytes}", source=src)
-    raw = p.read_bytes()
     allowed = {tuple(e) for e in allowed_edges}
-    reader = _read_npz if raw[:4] == b"PK\x03\x04" or p.suffix.lower() == ".npz" else _read_csv
-    tr = reader(raw, src, n, allowed, nan_d_allowed)
-    _check_common(tr)
+    if magic == b"PK\x03\x04" or p.suffix.lower() == ".npz":
+        tr = _read_npz(read_npz(p), src, n, allowed, nan_d_allowed)
+    else:
+        tr = _read_csv(read_text(p, what="trace file (CSV or NPZ)"), src, n, allowed, nan_d_allowed)
+    _check_common(tr, nan_d_allowed)
     return tr
+
+
+def _check_size(T: int, ncols: int, src: str, fld: str) -> None:
+    if T > LIMITS.max_samples:
+        raise InputError(f"{T} samples, above the limit of {LIMITS.max_samples}", source=src, field=fld)
+    if T * ncols > LIMITS.max_values:
+        raise InputError(f"{T} samples x {ncols} columns, above the limit of {LIMITS.max_values} values",
+                         source=src, field=fld)
 
 
 # ---- CSV ----------------------------------------------------------------------------------------
 def _parse_cell(cell: str, src: str, row: int, col: str, nan_ok: bool) -> float:
     s = cell.strip()
     if _NUMBER.fullmatch(s):
-        return float(s)
+        v = float(s)
+        if v in (float("inf"), float("-inf")):
+            shown = s if len(s) <= 30 else f"a number of {len(s)} characters"
+            raise InputError(f"{shown} overflows a double", source=src, field=f"line {row}, column {col}")
+        return v
     if nan_ok and (s == "" or s.lower() == "nan"):
         return float("nan")
     if _NONFINITE.fullmatch(s):
@@ -146,21 +187,23 @@ def _parse_cell(cell: str, src: str, row: int, col: str, nan_ok: bool) -> float:
 def _header_d_edges(cols: list[str], src: str, n: int, allowed: set) -> tuple:
     base = expected_header(n)
     if len(cols) < len(base) or cols[:len(base)] != base:
-        counts = {q: sum(1 for c in cols if re.fullmatch(rf"{q}_\d+", c)) for q in ("x", "y", "theta")}
+        counts = {q: sum(1 for c in cols if re.fullmatch(rf"{q}_[0-9]+", c)) for q in ("x", "y", "theta")}
         if counts["x"] and counts["x"] != n:
             raise InputError(f"trace has {counts['x']} agents (x_ columns), the scenario has {n}",
                              source=src, field="header")
         for k, want in enumerate(base):
             got = cols[k] if k < len(cols) else None
             if got != want:
-                what = f"column {k + 1} is {got!r}" if got is not None else f"column {k + 1} is missing"
+                shown = got if got is None or len(got) <= 30 else got[:27] + "..."
+                what = f"column {k + 1} is {shown!r}" if got is not None else f"column {k + 1} is missing"
                 raise InputError(f"{what}, expected {want!r} (order: t, x_*, y_*, theta_*, d_*)",
                                  source=src, field="header")
     edges = []
     for k, c in enumerate(cols[len(base):], start=len(base) + 1):
         m = _D_COL.fullmatch(c)
-        if not m:
-            raise InputError(f"unexpected column {c!r} (column {k})", source=src, field="header")
+        shown = c if len(c) <= 30 else c[:27] + "..."
+        if not m or len(c) > 30:
+            raise InputError(f"unexpected column {shown!r} (column {k})", source=src, field="header")
         e = (int(m.group(1)), int(m.group(2)))
         if e not in allowed:
             raise InputError(f"column {c!r} names an edge that is not in the scenario's graph",
@@ -171,13 +214,7 @@ def _header_d_edges(cols: list[str], src: str, n: int, allowed: set) -> tuple:
     return tuple(edges)
 
 
-def _read_csv(raw: bytes, src: str, n: int, allowed: set, nan_d: bool) -> Trace:
-    if b"\x00" in raw:
-        raise InputError("binary data (NUL byte), not a CSV text file", source=src)
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text (bad byte at offset {exc.start})", source=src) from None
+def _read_csv(text: str, src: str, n: int, allowed: set, nan_d: bool) -> Trace:
     lines = text.splitlines()
     k = 0
     while k < len(lines) and (not lines[k].strip() or lines[k].lstrip().startswith("#")):
@@ -187,45 +224,26 @@ def _read_csv(raw: bytes, src: str, n: int, allowed: set, nan_d: bool) -> Trace:
     cols = [c.strip() for c in lines[k].split(",")]
     d_edges = _header_d_edges(cols, src, n, allowed)
     ncols = len(cols)
+    data_lines = [q for q in range(k + 1, len(lines)) if lines[q].strip()]
+    # bounded before any row is parsed
+    _check_size(len(data_lines), ncols, src, "rows")
+    base = 1 + 3 * n
     rows = []
-    for lineno in range(k + 1, len(lines)):
-        line = lines[lineno]
-        if not line.strip():
-            continue
-        cells = line.split(",")
+    for lineno in data_lines:
+        cells = lines[lineno].split(",")
         if len(cells) != ncols:
             raise InputError(f"has {len(cells)} fields, the header has {ncols}", source=src,
                              field=f"line {lineno + 1}")
-        base = 1 + 3 * n
-        rows.append([_parse_cell(c, src, lineno + 1, cols[q], nan_d and q >= base)
-                     for q, c in enumerate(cells)])
+        rows.append([_parse_cell(c, src, lineno + 1, cols[q], nan_d and q >= base) for q, c in enumerate(cells)])
     if not rows:
         raise InputError("header but no data rows", source=src)
     a = np.array(rows, dtype=float)
-    d = a[:, 1 + 3 * n:] if d_edges else None
-    return Trace(src, a[:, 0], a[:, 1:1 + n], a[:, 1 + n:1 + 2 * n], a[:, 1 + 2 * n:1 + 3 * n],
-                 d_edges, d, None, tuple(cols))
+    d = a[:, base:] if d_edges else None
+    return Trace(src, a[:, 0], a[:, 1:1 + n], a[:, 1 + n:1 + 2 * n], a[:, 1 + 2 * n:base], d_edges, d, None,
+                 tuple(cols), np.array(data_lines, dtype=int) + 1)
 
 
 # ---- NPZ ----------------------------------------------------------------------------------------
-def _npz_arrays(raw: bytes, src: str) -> dict:
-    try:
-        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
-            names = list(z.files)
-            out = {}
-            for name in names:
-                try:
-                    out[name] = z[name]
-                except ValueError:
-                    raise InputError("object array (would need pickle, refused)", source=src,
-                                     field=f"array {name!r}") from None
-            return out
-    except InputError:
-        raise
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
-        raise InputError(f"not a readable NPZ archive ({type(exc).__name__})", source=src) from None
-
-
 def _numeric(a, src: str, name: str, ndim: int) -> np.ndarray:
     if a.dtype.kind not in "fiu":
         raise InputError(f"dtype {a.dtype} is not a real number type", source=src, field=f"array {name!r}")
@@ -235,14 +253,14 @@ def _numeric(a, src: str, name: str, ndim: int) -> np.ndarray:
     return a.astype(float)
 
 
-def _read_npz(raw: bytes, src: str, n: int, allowed: set, nan_d: bool) -> Trace:
-    arrs = _npz_arrays(raw, src)
+def _read_npz(arrs: dict, src: str, n: int, allowed: set, nan_d: bool) -> Trace:
     for name in ("t", "x", "y", "theta"):
         if name not in arrs:
             raise InputError("missing array", source=src, field=f"array {name!r}")
     unknown = sorted(set(arrs) - NPZ_USED - NPZ_IGNORED)
     if unknown:
-        raise InputError(f"unexpected array(s) {', '.join(map(repr, unknown))}", source=src)
+        shown = ", ".join(repr(u if len(u) <= 30 else u[:27] + "...") for u in unknown[:3])
+        raise InputError(f"unexpected array(s) {shown}", source=src, field=f"array {unknown[0][:30]!r}")
     t = _numeric(arrs["t"], src, "t", 1)
     T = t.shape[0]
     xyz = {}
@@ -256,7 +274,8 @@ def _read_npz(raw: bytes, src: str, n: int, allowed: set, nan_d: bool) -> Trace:
         xyz[name] = a
     d_edges, d, active = (), None, None
     if ("d" in arrs) != ("edges" in arrs):
-        raise InputError("'d' and 'edges' must come together", source=src)
+        raise InputError("'d' and 'edges' must come together", source=src, field="array 'd'" if "d" in arrs
+                         else "array 'edges'")
     if "d" in arrs:
         e = arrs["edges"]
         if e.dtype.kind not in "iu" or e.ndim != 2 or e.shape[1] != 2:
@@ -283,42 +302,55 @@ def _read_npz(raw: bytes, src: str, n: int, allowed: set, nan_d: bool) -> Trace:
         d_edges = tuple(d_edges[k] for k in order)
         d = d[:, order]
         active = active[:, order] if active is not None else None
-        if not nan_d:
-            _finite(d, src, "d", d_edges)
+    _check_size(T, 1 + 3 * n + len(d_edges), src, "array 't'")
     return Trace(src, t, xyz["x"], xyz["y"], xyz["theta"], d_edges, d, active)
 
 
-def _finite(a: np.ndarray, src: str, name: str, edges=()) -> None:
-    bad = np.argwhere(~np.isfinite(a))
-    if bad.size:
-        r = int(bad[0][0])
-        c = int(bad[0][1]) if a.ndim == 2 else None
-        col = name if c is None else (f"d_{edges[c][0]}_{edges[c][1]}" if edges else f"{name}_{c}")
-        raise InputError(f"value {a[tuple(bad[0])]} is not finite", source=src,
-                         field=f"sample {r} (t index), column {col}")
-
-
 # ---- checks common to both containers -----------------------------------------------------------
-def _check_common(tr: Trace) -> None:
+def _column(tr: Trace, name: str, idx: tuple) -> str:
+    """Column name of entry ``idx`` = (sample, [column]) of the array ``name``."""
+    if len(idx) == 1:
+        return name
+    if name == "d":
+        i, j = tr.d_edges[idx[1]]
+        return f"d_{i}_{j}"
+    return f"{name}_{idx[1]}"
+
+
+def _bounded(tr: Trace, a: np.ndarray, name: str, lo: float, hi: float, nan_ok: bool = False) -> None:
+    """Every entry finite (nan allowed where ``nan_ok``) and within [lo, hi]."""
+    nan = np.isnan(a)
+    bad = (nan & (not nan_ok)) | np.isinf(a) | (~nan & ((a < lo) | (a > hi)))
+    if np.any(bad):
+        idx = tuple(int(q) for q in np.argwhere(bad)[0])
+        v = float(a[idx])
+        problem = (f"value {v!r} is not finite" if not np.isfinite(v) else
+                   f"value {v:.6g} is outside [{lo:g}, {hi:g}]")
+        raise InputError(problem, source=tr.source, field=tr.where(idx[0], _column(tr, name, idx)))
+
+
+def _check_common(tr: Trace, nan_d: bool) -> None:
     src = tr.source
     if tr.n_samples < LIMITS.min_samples:
-        raise InputError(f"{tr.n_samples} sample(s), need at least {LIMITS.min_samples}", source=src)
-    _finite(tr.t, src, "t")
+        raise InputError(f"{tr.n_samples} sample(s), need at least {LIMITS.min_samples}", source=src,
+                         field="column t")
+    # the reference starts at t = 0 and is integrated up to the trace's last time
+    _bounded(tr, tr.t, "t", 0.0, LIMITS.max_t)
+    big = LIMITS.max_abs_value
     for name in ("x", "y", "theta"):
-        _finite(getattr(tr, name), src, name)
+        _bounded(tr, getattr(tr, name), name, -big, big)
+    if tr.d is not None:
+        _bounded(tr, tr.d, "d", -big, big, nan_ok=nan_d)
     dt = np.diff(tr.t)
     if np.any(dt <= 0):
         k = int(np.argmax(dt <= 0)) + 1
         raise InputError(f"time is not increasing (t = {float(tr.t[k])!r} after {float(tr.t[k - 1])!r})",
-                         source=src, field=f"sample {k}, column t")
+                         source=src, field=tr.where(k, "t"))
     # nan marks an absent switching edge; it must not hide a present one (active says present)
     if tr.d is not None and tr.active is not None and np.any(np.isnan(tr.d)):
         bad = np.argwhere(np.isnan(tr.d) & tr.active)
         if bad.size:
             r, c = map(int, bad[0])
             raise InputError("d is nan on an edge marked active", source=src,
-                             field=f"sample {r}, column d_{tr.d_edges[c][0]}_{tr.d_edges[c][1]}")
-    if tr.d is not None and np.any(np.isinf(tr.d)):
-        r, c = map(int, np.argwhere(np.isinf(tr.d))[0])
-        raise InputError("value is infinite", source=src,
-                         field=f"sample {r}, column d_{tr.d_edges[c][0]}_{tr.d_edges[c][1]}")
+                             field=tr.where(r, f"d_{tr.d_edges[c][0]}_{tr.d_edges[c][1]}"))
+
