@@ -56,8 +56,11 @@ def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANC
     """
     notes = []
     ref = reference_at(view, tr.t, tol)
-    if len(ref.t) < tr.n_samples:
-        notes.append(f"the reference stopped at t = {ref.t[-1]:g} ({ref.status}); later samples not compared")
+    compared = min(len(ref.t), tr.n_samples)  # the reference may stop early (failed / stopped run)
+    if compared < tr.n_samples:
+        why = f"{ref.status}: {ref.message}" if ref.message else ref.status
+        notes.append(f"the reference run ended early ({why}); the trace's samples {compared} to "
+                     f"{tr.n_samples - 1} (t = {float(tr.t[compared]):g} to {float(tr.t[-1]):g}) were not compared")
     first, maxes = compare(view, tr, ref, tol)
     fs = diag = None
     if scheme is not None:
@@ -68,7 +71,8 @@ def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANC
         diag = _with_scheme_hint(view, tr, diagnose(view, tr, ref, tol), tol)
     return CheckReport(tr.source, view.name, view.n, tr.n_samples, (float(tr.t[0]), float(tr.t[-1])),
                        first is None, tol, first, maxes, diag, invariants(view, tr, ref, tol),
-                       ref.status, tuple(notes), fs)
+                       ref.status, tuple(notes), fs, compared=compared, reference_message=ref.message,
+                       t_compared=float(tr.t[compared - 1]) if compared else None)
 
 
 def _with_scheme_hint(view: ScenarioView, tr: Trace, diag: Diagnosis, tol: CheckTolerances) -> Diagnosis:

@@ -1,20 +1,25 @@
 """``flexflock check [TRACE] --scenario SCENARIO [--scheme S [--dt DT]] [--advise-dt TOL] [--json REPORT]``.
 
-Exit codes: 0 the trace matches the reference (under ``--scheme``: it is the reference's fixed-step
-map), 1 it diverges (the first divergence and a diagnosis are printed), 3 (``--scheme`` only) it is a
-known mistake's fixed-step map, 2 the trace, scenario or an option is malformed (one line naming
-file and row / column). ``--advise-dt TOL`` without a trace prints step-size advice and exits 0 (1 if no tried dt meets TOL).
-"""
+Exit codes (docs/oracle.md): 0 the trace matches the reference (under ``--scheme``: it is the reference's
+fixed-step map), 1 it diverges (the first divergence and a diagnosis are printed), 2 the trace, scenario,
+an option or an output path is malformed (one line naming file or flag and the field; checked before any
+work), 3 (``--scheme`` only) it is a known mistake's fixed-step map, 4 incomplete: no divergence in the
+samples compared, but the reference run ended before the trace's last sample (never reported as a match).
+``--advise-dt TOL`` without a trace prints step-size advice and exits 0 (1 if no tried dt meets TOL).
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from pathlib import Path
 
 from flexflock_base.atomic import write_json
 from flexflock_base.errors import InputError
+from flexflock_base.inputs import check_output
+from flexflock_base.limits import LIMITS
 
 from .advise import advise_dt
 from .checker import check
+from .replay import step_grid
 from .report import DEFAULT_TOLERANCES, CheckTolerances
 from .schemes import SCHEMES
 from .trace import read_trace
@@ -24,6 +29,8 @@ _DEFAULT = DEFAULT_TOLERANCES
 
 
 def add_arguments(parser) -> None:
+    parser.epilog = ("example: flexflock check run.csv --scenario paper_static_asp_cubic --json report.json; "
+                     "flexflock check robot.csv --scenario paper_static_asp_cubic --scheme euler")
     parser.add_argument("trace", nargs="?", help="trace file: wide CSV (t, x_i, y_i, theta_i[, d_i_j]) or NPZ "
                                                  "(optional with --advise-dt)")
     parser.add_argument("--scenario", required=True, help="built-in scenario name or scenario TOML file")
@@ -46,50 +53,87 @@ def add_arguments(parser) -> None:
     parser.add_argument("--horizon", type=float, help="--advise-dt: horizon (default the scenario's t_end)")
 
 
-def _fraction(args, name: str, upper: float = 1.0) -> None:
-    v = getattr(args, name)
-    if not (v >= 0 and v < upper):  # also rejects nan
-        raise InputError(f"must be in [0, {upper:g}), got {v!r}", source="<command line>",
-                         field=f"--{name.replace('_', '-')}")
+@dataclass(frozen=True)
+class FlagRule:
+    """A numeric flag's valid range: ``lo < v`` (``lo <= v`` if ``lo_closed``) and ``v <= hi`` (``<`` if not
+    ``hi_closed``); nan and inf never pass."""
+
+    lo: float
+    hi: float
+    lo_closed: bool = True
+    hi_closed: bool = True
+
+    def text(self) -> str:
+        return f"{'[' if self.lo_closed else '('}{self.lo:g}, {self.hi:g}{']' if self.hi_closed else ')'}"
+
+    def ok(self, v: float) -> bool:
+        return (math.isfinite(v) and (v >= self.lo if self.lo_closed else v > self.lo)
+                and (v <= self.hi if self.hi_closed else v < self.hi))
 
 
-def _positive(args, name: str) -> None:
-    v = getattr(args, name)
-    if v is not None and not (v > 0 and math.isfinite(v)):
-        raise InputError(f"must be a positive number, got {v!r}", source="<command line>",
-                         field=f"--{name.replace('_', '-')}")
+#: every numeric flag of ``check`` and its range. The comparison bands are fractions of each quantity's scale
+#: (a band of a whole scale accepts anything); the tightest are the simulator's (run.rtol / run.atol); times and
+#: steps are bounded as run.t_end is
+FLAG_RULES = {
+    "--rtol": FlagRule(LIMITS.min_rtol, 1.0, hi_closed=False),
+    "--atol": FlagRule(LIMITS.min_atol, 1.0, hi_closed=False),
+    "--replay-tol": FlagRule(LIMITS.min_rtol, 1.0, hi_closed=False),
+    "--dt": FlagRule(0.0, LIMITS.max_t_end, lo_closed=False),
+    "--advise-dt": FlagRule(0.0, 1.0, lo_closed=False),
+    "--horizon": FlagRule(0.0, LIMITS.max_t_end, lo_closed=False),
+}
+
+
+def _validate_flags(args) -> None:
+    for flag, rule in FLAG_RULES.items():
+        v = getattr(args, flag[2:].replace("-", "_"))
+        if v is not None and not rule.ok(v):
+            raise InputError(f"must lie in {rule.text()}, got {v!r}", source="command line", field=flag)
+    if args.dt is not None and args.scheme is None:
+        raise InputError("needs --scheme (the step of a fixed-step scheme)", source="command line", field="--dt")
+    if args.horizon is not None and args.advise_dt is None:
+        raise InputError("needs --advise-dt (the horizon of the step-size advice)", source="command line",
+                         field="--horizon")
+    if args.trace is None and args.advise_dt is None:
+        raise InputError("a trace file is required (or --advise-dt TOL for step-size advice only)",
+                         source="command line", field="TRACE")
+
+
+def _report_path(args):
+    """``--json``: a .json file in a writable folder, not one of the inputs (checked before the check runs)."""
+    if not args.json:
+        return None
+    out = check_output(args.json, flag="--json", suffix=".json")
+    for flag, other in (("TRACE", args.trace), ("--scenario", args.scenario)):
+        if other and Path(other).exists() and Path(other).resolve() == out.resolve():
+            raise InputError(f"is the {flag} input itself; give another name", source=args.json, field="--json")
+    return out
 
 
 def run(args) -> int:
-    for name in ("rtol", "atol", "replay_tol"):
-        _fraction(args, name)
-    for name in ("dt", "advise_dt", "horizon"):
-        _positive(args, name)
-    if args.dt is not None and args.scheme is None:
-        raise InputError("needs --scheme (the step of a fixed-step scheme)", source="<command line>", field="--dt")
-    if args.trace is None and args.advise_dt is None:
-        raise InputError("a trace file is required (or --advise-dt TOL for step-size advice only)",
-                         source="<command line>", field="TRACE")
+    _validate_flags(args)
+    report_path = _report_path(args)
     view = load_view(args.scenario)
     tol = CheckTolerances(rtol=args.rtol, atol=args.atol, replay_tol=args.replay_tol)
+    trace = None
+    if args.trace is not None:  # read and validated before any work (advice, reference run, replay)
+        trace = read_trace(args.trace, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
+        if args.scheme is not None:
+            step_grid(trace, args.dt, tol)
     advice = ()
     if args.advise_dt is not None:
         schemes = [args.scheme] if args.scheme else sorted(SCHEMES, key=lambda s: SCHEMES[s].order)
         advice = tuple(advise_dt(view, s, args.advise_dt, args.horizon, tol) for s in schemes)
-    if args.trace is None:
+    if trace is None:
         print("\n".join(f"step-size advice: {a.line()}" for a in advice))
-        if args.json:
-            write_json(args.json, {"format": "flexflock-advice", "version": 1, "scenario": view.name,
-                                   "advice": [a.to_json() for a in advice]})
+        if report_path is not None:
+            write_json(report_path, {"format": "flexflock-advice", "version": 1, "scenario": view.name,
+                                     "advice": [a.to_json() for a in advice]})
         return 0 if all(a.dt is not None for a in advice) else 1
-    trace = read_trace(args.trace, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
-    if trace.t[0] < 0:  # the reference starts at t = 0
-        raise InputError(f"first time {float(trace.t[0])!r} is before the scenario's start t = 0", source=args.trace,
-                         field="sample 0, column t")
     report = check(view, trace, tol, scheme=args.scheme, dt=args.dt)
     if advice:
         report = replace(report, advice=advice)
     print("\n".join(report.lines()))
-    if args.json:
-        write_json(args.json, report.to_json())
+    if report_path is not None:
+        write_json(report_path, report.to_json())
     return report.exit_code

@@ -28,10 +28,15 @@ class Reference:
     theta: np.ndarray
     d: np.ndarray          #: (T, len(pairs)), in the scenario's pair order
     status: str
+    message: str = ""      #: the run's own message (why it stopped, when it did)
 
 
 def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckTolerances) -> Reference:
-    """Re-simulate at the trace's times (the horizon extended to the trace's last time if needed)."""
+    """Re-simulate at the trace's times (the horizon extended to the trace's last time if needed).
+
+    The result has the trace's first K sample times, K < T when the reference run stopped or failed before
+    the trace's end (the checker then reports an incomplete comparison, never a match).
+    """
     t = np.asarray(t, dtype=float)
     sc = view.source
     if t[-1] > sc.t_end:
@@ -45,9 +50,15 @@ def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckTolerances) -> Ref
     for c, e in enumerate(view.pairs):
         if e in col:
             d[:, c] = dt[:, col[e]]
-    return Reference(np.asarray(traj.t, dtype=float), np.asarray(traj.x, dtype=float),
-                     np.asarray(traj.y, dtype=float), np.asarray(traj.theta, dtype=float), d,
-                     str(getattr(traj, "status", "")))
+    # a run that stops early (an event with on_range_reached = stop, a failure) ends with its stopping
+    # state, not at a requested time: keep only the samples at the trace's own times
+    rt = np.asarray(traj.t, dtype=float)
+    k = min(len(rt), len(t))
+    same = rt[:k] == t[:k]
+    k = k if same.all() else int(np.argmin(same))
+    return Reference(rt[:k], np.asarray(traj.x, dtype=float)[:k], np.asarray(traj.y, dtype=float)[:k],
+                     np.asarray(traj.theta, dtype=float)[:k], d[:k], str(getattr(traj, "status", "")),
+                     str(getattr(traj, "message", "")))
 
 
 @dataclass(frozen=True)

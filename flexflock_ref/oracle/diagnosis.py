@@ -102,7 +102,9 @@ def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances
     orc = PointOracle(view)
     L = view.length_scale
     iv = _intervals(tr.n_samples, tol.diagnosis_intervals)
-    floor_errs = _step_errors(orc, path_of(view, ref.t, ref.x, ref.y, ref.theta, ref.d), iv, "reference", L,
+    # the reference may be shorter than the trace (it stopped early): its own intervals give the floor
+    iv_ref = _intervals(len(ref.t), tol.diagnosis_intervals) if len(ref.t) >= 2 else np.arange(0)
+    floor_errs = _step_errors(orc, path_of(view, ref.t, ref.x, ref.y, ref.theta, ref.d), iv_ref, "reference", L,
                               tol.atol)
     floor = float(np.median(floor_errs)) if floor_errs else float("nan")
     path = trace_path(view, tr)

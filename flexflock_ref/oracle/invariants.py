@@ -161,6 +161,8 @@ def _lateral(t, x, y, th):
 def _inv_kinematics(view, tr, ref, tol, ctx):
     if tr.n_samples < 3:
         return Invariant("kinematics", "not_applicable", "too few samples")
+    if len(ref.t) < 3:  # the reference stopped within two samples: no finite-difference floor
+        return Invariant("kinematics", "not_applicable", "the reference has fewer than 3 samples (it stopped early)")
     lat = _lateral(tr.t, tr.x, tr.y, tr.theta)
     floor = float(_lateral(ref.t, ref.x, ref.y, ref.theta).max())
     span = max(float(tr.t[-1] - tr.t[0]), 1e-300)

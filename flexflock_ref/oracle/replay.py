@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexflock_base.errors import InputError
+from flexflock_base.limits import LIMITS
 
 from .compare import Samples, first_divergence, wrap_angle
 from .graphpath import Path, has_full_d
@@ -25,6 +26,10 @@ from .schemes import replay_function
 from .stepping import advance
 from .trace import Trace
 from .view import ScenarioView
+
+
+#: most steps of a replay over one trace (each candidate mistake replays them too): the simulator's sample bound
+MAX_REPLAY_STEPS = LIMITS.max_samples
 
 
 @dataclass(frozen=True)
@@ -70,7 +75,12 @@ def step_grid(tr: Trace, dt: float | None, tol: CheckTolerances) -> StepGrid:
                              f"fixed-step scheme needs a uniform time grid, or --dt dividing every interval",
                              source=tr.source, field="column t")
         return StepGrid(h0, np.ones(len(h), dtype=int), True)
-    m = np.rint(h / dt).astype(int)
+    with np.errstate(all="ignore"):
+        steps = h / dt
+    if not np.all(steps <= MAX_REPLAY_STEPS) or float(np.sum(steps)) > MAX_REPLAY_STEPS:
+        raise InputError(f"{float(np.sum(steps)):.3g} steps of dt = {dt!r} over the trace, above the limit of "
+                         f"{MAX_REPLAY_STEPS}", source="command line", field="--dt")
+    m = np.rint(steps).astype(int)
     bad = (m < 1) | (np.abs(h - m * dt) > slack)
     if np.any(bad):
         k = int(np.argmax(bad))

@@ -6,6 +6,10 @@ from dataclasses import dataclass, field
 REPORT_FORMAT = "flexflock-check"
 REPORT_VERSION = 1
 
+#: exit code of each outcome of the continuous comparison (2: malformed input; 3: a known mistake's
+#: fixed-step map under ``--scheme``, see :data:`.fixedstep.OUTCOME_EXIT`)
+CHECK_EXIT = {"match": 0, "mismatch": 1, "incomplete": 4}
+
 
 @dataclass(frozen=True)
 class CheckTolerances:
@@ -119,13 +123,33 @@ class CheckReport:
     fixed_step: object | None = None
     #: ``--advise-dt``: step-size advice per scheme (:class:`.advise.DtAdvice`)
     advice: tuple = field(default=())
+    #: samples compared with the reference (fewer than ``n_samples`` when the reference stopped early;
+    #: None: all of them)
+    compared: int | None = None
+    #: time of the last compared sample (set with ``compared``)
+    t_compared: float | None = None
+    #: the reference run's message (why it stopped, when it stopped early)
+    reference_message: str = ""
+
+    @property
+    def complete(self) -> bool:
+        """The comparison covered every sample of the trace."""
+        return self.compared is None or self.compared >= self.n_samples
+
+    @property
+    def outcome(self) -> str:
+        """Of the continuous comparison: "match", "mismatch", or "incomplete" (no divergence in the samples
+        compared, but the reference stopped before the trace's last sample: never reported as a match)."""
+        if not self.matches:
+            return "mismatch"
+        return "match" if self.complete else "incomplete"
 
     @property
     def exit_code(self) -> int:
-        """0 match, 1 mismatch; under ``--scheme`` the fixed-step outcome's (0, 3 or 1)."""
+        """:data:`CHECK_EXIT` of the outcome; under ``--scheme`` the fixed-step outcome's (0, 3 or 1)."""
         if self.fixed_step is not None:
             return self.fixed_step.exit_code
-        return 0 if self.matches else 1
+        return CHECK_EXIT[self.outcome]
 
     def to_json(self) -> dict:
         def dc(o):
@@ -136,10 +160,12 @@ class CheckReport:
             diag["details"] = list(self.diagnosis.details)
         return {"format": REPORT_FORMAT, "version": REPORT_VERSION, "trace": self.trace,
                 "scenario": self.scenario, "n": self.n, "n_samples": self.n_samples,
-                "t_range": list(self.t_range), "verdict": "match" if self.matches else "mismatch",
+                "t_range": list(self.t_range), "verdict": self.outcome,
+                "compared_samples": self.n_samples if self.compared is None else self.compared,
                 "tolerances": dc(self.tolerances), "first_divergence": dc(self.first_divergence),
                 "max_errors": self.max_errors, "diagnosis": diag,
                 "invariants": [dc(i) for i in self.invariants], "reference_status": self.reference_status,
+                "reference_message": self.reference_message,
                 "notes": list(self.notes),
                 "fixed_step": None if self.fixed_step is None else self.fixed_step.to_json(),
                 "advice": [a.to_json() for a in self.advice], "exit_code": self.exit_code}
@@ -153,9 +179,18 @@ class CheckReport:
             out.append(f"verdict: {fs.verdict}")
             if fs.continuous is not None:
                 out.append(f"  {fs.continuous.line(fs.scheme)}")
-        if self.matches:
+        worst = max((v["ratio"] for v in self.max_errors.values()), default=0.0)
+        if self.outcome == "match":
             out.append(f"comparison: MATCH (rtol {tol.rtol:g}, atol {tol.atol:g}; largest error/tolerance "
-                       f"{max(v['ratio'] for v in self.max_errors.values()):.3g})")
+                       f"{worst:.3g})")
+        elif self.outcome == "incomplete":
+            k = self.compared
+            upto = "none" if self.t_compared is None else f"t = {self.t_compared:g}"
+            why = f"{self.reference_status}: {self.reference_message}" if self.reference_message else self.reference_status
+            out.append(f"comparison: INCOMPLETE: the reference stopped ({why}) before the trace's "
+                       f"end; the {k} of {self.n_samples} samples up to {upto} agree (rtol "
+                       f"{tol.rtol:g}, atol {tol.atol:g}; largest error/tolerance {worst:.3g}), the last "
+                       f"{self.n_samples - k} (to t = {self.t_range[1]:g}) were not compared")
         else:
             d = self.first_divergence
             out.append(f"comparison: MISMATCH, first divergence at t = {d.t:.6g} (sample {d.index}): "
