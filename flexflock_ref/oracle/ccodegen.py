@@ -23,6 +23,7 @@ and ``ff_agent`` per agent, exactly as :mod:`analysis.system` does.
 """
 from __future__ import annotations
 
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,8 +32,8 @@ import numpy as np
 
 from analysis.codegen import kernels
 from analysis.system import build_system
-from flexflock_base.atomic import write_text
 
+from .outputs import write_tree
 from .pointoracle import ScenarioView
 from .schemes import SCHEMES, discrete_map
 
@@ -162,30 +163,31 @@ clean:
 
 
 def generate_c(view: ScenarioView, outdir) -> CodegenResult:
-    """Write the C sources for ``view`` into ``outdir`` (created if needed; files replaced atomically)."""
+    """Write the C sources for ``view`` into ``outdir`` (created if needed).
+
+    The files are built first (CasADi writes its two into a private temporary folder outside ``outdir``,
+    removed in any case) and then written with :func:`.outputs.write_tree`: all of them appear together
+    or none does (README.txt last), and a failure leaves nothing behind.
+    """
     out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
     funcs = _functions(view)
     cg = ca.CodeGenerator("flexflock.c", {"with_header": True, "casadi_int": "long long int"})
     for f in funcs:
         cg.add(f)
-    # CasADi writes the two files itself; generate beside them and rename into place
-    tmpdir = out / ".flexflock_codegen_tmp"
-    tmpdir.mkdir(exist_ok=True)
-    cg.generate(str(tmpdir) + "/")
-    for name in ("flexflock.c", "flexflock.h"):
-        write_text(out / name, (tmpdir / name).read_text())
-        (tmpdir / name).unlink()
-    tmpdir.rmdir()
+    with tempfile.TemporaryDirectory(prefix="flexflock_codegen_") as tmpdir:
+        cg.generate(str(tmpdir) + "/")
+        files = {name: (Path(tmpdir) / name).read_bytes() for name in ("flexflock.c", "flexflock.h")}
     z0 = np.concatenate([view.x0, view.y0, view.theta0, view.d0])
-    write_text(out / "flexflock_scenario.h", _scenario_header(view))
     steps = "".join(f"    if (call(ff_step_{name}, ff_step_{name}_work, arg_s, res_s)) return 1;\n"
                     f"    for (int k = 0; k < FF_NZ; ++k) printf(\"step_{name} %d %.17g\\n\", k, z_next[k]);\n"
                     for name in SCHEMES)
-    write_text(out / "example.c", _EXAMPLE.replace("@STEPS@", steps))
-    write_text(out / "state0.txt", " ".join(f"{v:.17g}" for v in z0) + "\n"
-               + " ".join(f"{v:.17g}" for v in view.params) + "\n")
-    write_text(out / "Makefile", _MAKEFILE)
-    write_text(out / "README.txt", __doc__.split("\n", 1)[1].lstrip())
+    text = {"flexflock_scenario.h": _scenario_header(view),
+            "example.c": _EXAMPLE.replace("@STEPS@", steps),
+            "state0.txt": " ".join(f"{v:.17g}" for v in z0) + "\n" + " ".join(f"{v:.17g}" for v in view.params) + "\n",
+            "Makefile": _MAKEFILE,
+            "README.txt": __doc__.split("\n", 1)[1].lstrip()}
+    files.update({k: v.encode("utf-8") for k, v in text.items()})
+    assert set(files) == set(GENERATED)
+    write_tree(out, files, last="README.txt")
     return CodegenResult(out, tuple(out / n for n in GENERATED), tuple(f.name() for f in funcs), view.n,
                          view.pairs)

@@ -6,6 +6,7 @@ an option or an output path is malformed (one line naming file or flag and the f
 work), 3 (``--scheme`` only) it is a known mistake's fixed-step map, 4 incomplete: no divergence in the
 samples compared, but the reference run ended before the trace's last sample (never reported as a match).
 ``--advise-dt TOL`` without a trace prints step-size advice and exits 0 (1 if no tried dt meets TOL).
+"""
 from __future__ import annotations
 
 import math

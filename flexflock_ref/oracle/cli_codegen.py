@@ -1,18 +1,25 @@
-"""``flexflock codegen --c DIR [--scenario SCENARIO]``: C sources of the controller and closed loop."""
+"""``flexflock codegen --c DIR [--scenario SCENARIO]``: C sources of the controller and closed loop.
+
+The folder is checked before any work; the sources appear all together or not at all.
+"""
 from __future__ import annotations
+
+from flexflock_base.inputs import check_output
 
 from .ccodegen import generate_c
 from .pointoracle import load_view
 
 
 def add_arguments(parser) -> None:
+    parser.epilog = "example: flexflock codegen --c out/c --scenario paper_static_asp_cubic && make -C out/c run"
     parser.add_argument("--c", required=True, metavar="DIR", help="output directory for the C sources")
     parser.add_argument("--scenario", default="paper_static_asp_cubic",
                         help="scenario whose model and graph are generated (default paper_static_asp_cubic)")
 
 
 def run(args) -> int:
-    res = generate_c(load_view(args.scenario), args.c)
+    out = check_output(args.c, flag="--c", is_dir=True)
+    res = generate_c(load_view(args.scenario), out)
     print(f"wrote {len(res.files)} files to {res.directory} (N = {res.n}, M = {len(res.edges)}; functions "
           f"{', '.join(res.functions)}); build with: make -C {res.directory}")
     return 0

@@ -1,14 +1,22 @@
-"""``flexflock golden --out DIR``: write the versioned golden-vector suite (see flexflock_ref.oracle.golden)."""
+"""``flexflock golden --out DIR``: write the versioned golden-vector suite (see flexflock_ref.oracle.golden).
+
+The folder is checked before any work (a folder or a new name in a writable place); the suite's files
+appear all together or not at all (MANIFEST.json last).
+"""
 from __future__ import annotations
+
+from flexflock_base.inputs import check_output
 
 from .golden import GOLDEN_VERSION, write_suite
 
 
 def add_arguments(parser) -> None:
+    parser.epilog = "example: flexflock golden --out golden_v2"
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
 
 def run(args) -> int:
-    files = write_suite(args.out)
+    out = check_output(args.out, flag="--out", is_dir=True)
+    files = write_suite(out)
     print(f"golden suite version {GOLDEN_VERSION}: {len(files)} files in {args.out}")
     return 0

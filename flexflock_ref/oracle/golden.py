@@ -21,7 +21,6 @@ import hashlib
 import io
 import json
 import math
-import os
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,10 +28,10 @@ from pathlib import Path
 import numpy as np
 
 from flexflock_base import provenance
-from flexflock_base.atomic import atomic_path
 
 from ..scenario import Scenario, load_scenario, scenario_to_toml
 from ..simulate import simulate
+from .outputs import write_tree
 from .pointoracle import PointOracle, random_states, values_to_json, view_of
 from .report import CheckTolerances
 from .schemes import SCHEMES, step_function
@@ -133,17 +132,6 @@ def npz_bytes(arrays: dict) -> bytes:
     return buf.getvalue()
 
 
-def _write_bytes(path: Path, data: bytes) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-        os.chmod(tmp, 0o644)
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Atomic, and world-readable (the suite is meant to be shared)."""
-    _write_bytes(path, text.encode("utf-8"))
-
-
 def _num(v: float) -> str:
     return repr(float(v))
 
@@ -209,64 +197,63 @@ def rollout_csv(view, ro) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _sha(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
-    """Write the whole suite into ``out``; returns the written files (sorted)."""
+    """Write the whole suite into ``out``; returns the written files (sorted).
+
+    Every file is built in memory first and the set is written with :func:`.outputs.write_tree`: it
+    appears all together or not at all (MANIFEST.json last), so a failed or interrupted run leaves
+    neither a partial suite nor temporary files.
+    """
     out = Path(out)
-    files = []
+    files: dict[str, bytes] = {}
+
+    def put(rel: str, data) -> str:
+        files[rel] = data if isinstance(data, bytes) else data.encode("utf-8")
+        return rel
+
     index = []
     for k, sc in enumerate(suite_scenarios(settings)):
         view = view_of(sc)
         traj = simulate(sc)
         if traj.status != "ok":
             raise RuntimeError(f"golden scenario {sc.name} did not complete: {traj.status} {traj.message}")
-        paths = {"scenario": out / "scenarios" / f"{sc.name}.toml", "csv": out / "trajectories" / f"{sc.name}.csv",
-                 "npz": out / "trajectories" / f"{sc.name}.npz", "points": out / "points" / f"{sc.name}.json"}
-        _write_text(paths["scenario"], scenario_to_toml(sc))
-        _write_text(paths["csv"], trajectory_csv(traj, view.pairs))
-        _write_bytes(paths["npz"], npz_bytes({a: getattr(traj, a) for a in NPZ_ARRAYS}))
-        _write_text(paths["points"], dumps(_points(view, k, settings)))
-        paths["steps"] = out / "steps" / f"{sc.name}.json"
-        _write_text(paths["steps"], dumps(_steps(view, k, settings)))
+        paths = {"scenario": put(f"scenarios/{sc.name}.toml", scenario_to_toml(sc)),
+                 "csv": put(f"trajectories/{sc.name}.csv", trajectory_csv(traj, view.pairs)),
+                 "npz": put(f"trajectories/{sc.name}.npz", npz_bytes({a: getattr(traj, a) for a in NPZ_ARRAYS})),
+                 "points": put(f"points/{sc.name}.json", dumps(_points(view, k, settings))),
+                 "steps": put(f"steps/{sc.name}.json", dumps(_steps(view, k, settings)))}
         count = round(settings.t_end / settings.rollout_dt)
         skipped = []
         for scheme in settings.step_schemes:
             ro = reference_rollout(view, scheme, settings.rollout_dt, 1, count)
             if not np.all(np.isfinite(np.concatenate([ro.x, ro.y, ro.theta], axis=1))):
                 # the map leaves the potential's domain (log barrier: a stage with mu >= r): no trajectory
-                k = int(np.argmax(~np.all(np.isfinite(ro.x), axis=1)))
-                skipped.append({"scheme": scheme, "dt": settings.rollout_dt, "first_nonfinite_step": k})
+                first = int(np.argmax(~np.all(np.isfinite(ro.x), axis=1)))
+                skipped.append({"scheme": scheme, "dt": settings.rollout_dt, "first_nonfinite_step": first})
                 continue
-            paths[f"fixed_step_{scheme}"] = out / "fixed_step" / f"{sc.name}_{scheme}_{settings.rollout_dt:g}.csv"
-            _write_text(paths[f"fixed_step_{scheme}"], rollout_csv(view, ro))
-        files.extend(paths.values())
+            paths[f"fixed_step_{scheme}"] = put(f"fixed_step/{sc.name}_{scheme}_{settings.rollout_dt:g}.csv",
+                                                rollout_csv(view, ro))
         index.append({"name": sc.name, "field": sc.field, "policy": sc.policy, "potential": sc.potential,
-                      "graph": sc.graph, "n": sc.n, "events": len(traj.events), "model_key": view.model.key, "fixed_step_not_written": skipped,
-                      "files": {key: str(p.relative_to(out)) for key, p in paths.items()}})
+                      "graph": sc.graph, "n": sc.n, "events": len(traj.events), "model_key": view.model.key,
+                      "fixed_step_not_written": skipped, "files": paths})
     tol = CheckTolerances()
-    readme = out / "README.md"
-    _write_text(readme, _README.format(version=GOLDEN_VERSION, t_end=settings.t_end, samples=settings.samples,
-                                      points=settings.points_per_scenario, point_rtol=settings.point_rtol,
-                                      rtol=tol.rtol, atol=tol.atol, step_points=settings.step_points,
-                                      schemes=", ".join(settings.step_schemes),
-                                      dts=", ".join(f"{v:g}" for v in settings.step_dts),
-                                      rollout_dt=settings.rollout_dt,
-                                      table="\n".join(f"| {e['name']} | {e['field']} | {e['policy']} | "
-                                                      f"{e['potential']} | {e['graph']} | {e['n']} | {e['events']} |"
-                                                      for e in index)))
-    files.append(readme)
+    put("README.md", _README.format(version=GOLDEN_VERSION, t_end=settings.t_end, samples=settings.samples,
+                                    points=settings.points_per_scenario, point_rtol=settings.point_rtol,
+                                    rtol=tol.rtol, atol=tol.atol, step_points=settings.step_points,
+                                    schemes=", ".join(settings.step_schemes),
+                                    dts=", ".join(f"{v:g}" for v in settings.step_dts),
+                                    rollout_dt=settings.rollout_dt,
+                                    table="\n".join(f"| {e['name']} | {e['field']} | {e['policy']} | "
+                                                    f"{e['potential']} | {e['graph']} | {e['n']} | {e['events']} |"
+                                                    for e in index)))
     manifest = {"format": "flexflock-golden", "version": GOLDEN_VERSION, "settings": {
         "t_end": settings.t_end, "samples": settings.samples, "points_per_scenario": settings.points_per_scenario,
         "seed": settings.seed, "point_rtol": settings.point_rtol, "step_schemes": list(settings.step_schemes),
         "step_dts": list(settings.step_dts), "step_points": settings.step_points,
         "rollout_dt": settings.rollout_dt}, "generator": provenance.versions(("numpy", "scipy", "casadi")),
-        "scenarios": index, "sha256": {str(p.relative_to(out)): _sha(p) for p in sorted(files)}}
-    _write_text(out / "MANIFEST.json", dumps(manifest))
-    files.append(out / "MANIFEST.json")
-    return sorted(files)
+        "scenarios": index, "sha256": {rel: hashlib.sha256(files[rel]).hexdigest() for rel in sorted(files)}}
+    put("MANIFEST.json", dumps(manifest))
+    return write_tree(out, files, last="MANIFEST.json", mode=0o644)  # world-readable: the suite is shared
 
 
 _README = """# flexflock golden vectors, version {version}

@@ -27,7 +27,6 @@ from .stepping import advance
 from .trace import Trace
 from .view import ScenarioView
 
-
 #: most steps of a replay over one trace (each candidate mistake replays them too): the simulator's sample bound
 MAX_REPLAY_STEPS = LIMITS.max_samples
 

@@ -124,7 +124,7 @@ def state_from_dict(obj, src: str = "<state>") -> State:
 
 
 #: tokens that load_json refuses without knowing where they are: NaN / Infinity, over-long integers
-_UNLOCATED = re.compile(r"(?<![\w.])(-?Infinity|NaN|-?[0-9]{%d,})(?![\w.])" % (LIMITS.max_int_digits + 1))
+_UNLOCATED = re.compile(r"(?<![\w.])(-?Infinity|NaN|-?[0-9]{" + str(LIMITS.max_int_digits + 1) + r",})(?![\w.])")
 _KEY = re.compile(r'"((?:[^"\\]|\\.)*)"\s*:')
 
 
