@@ -246,7 +246,8 @@ def npz_bytes(members: dict[str, bytes], *, compress=zipfile.ZIP_STORED) -> byte
 
 
 def all_cases() -> list[Case]:
-    cases = scenario_cases() + field_cases() + flag_cases() + output_cases()
+    from bad_inputs_oracle import oracle_cases  # check / eval / golden / codegen (trace, NPZ, state, ...)
+    cases = scenario_cases() + field_cases() + flag_cases() + output_cases() + oracle_cases()
     ids = [c.id for c in cases]
     assert len(ids) == len(set(ids)), "duplicate case ids"
     return cases

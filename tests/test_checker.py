@@ -112,7 +112,7 @@ def test_invariant_violation_is_reported_separately(runs, toml, tmp_path):
 
 def test_tolerance_options_are_used(runs, toml, tmp_path):
     # the correct trace differs from the reference by ~1e-9: a tolerance of 1e-14 must reject it
-    rc, _out, rep = _check(_write(runs, "correct", tmp_path, True), toml, tmp_path, "--rtol", "0", "--atol", "1e-14")
+    rc, _out, rep = _check(_write(runs, "correct", tmp_path, True), toml, tmp_path, "--rtol", "1e-15", "--atol", "1e-14")
     assert rc == 1 and rep["tolerances"]["atol"] == 1e-14
 
 

@@ -106,7 +106,7 @@ def test_mutations_change_what_they_say(toml):
 
 
 BAD_STATES = [
-    ('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0, NaN], "theta": [0, 0, 0, 0]}', "not valid JSON"),
+    ('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0, NaN], "theta": [0, 0, 0, 0]}', "NaN is not a JSON number"),
     ('{"x": [0, 1, 2, 3], "y": [0, 0, 0, 0], "theta": [0, 0, 0, 0]}', "version"),
     ('{"version": 1, "x": [0, 1, 2], "y": [0, 0, 0], "theta": [0, 0, 0]}', "agents"),
     ('{"version": 1, "x": [0, 1, 2, 3], "y": [0, 0, 0], "theta": [0, 0, 0, 0]}', "y"),

@@ -70,7 +70,7 @@ def step_grid(tr: Trace, dt: float | None, tol: CheckTolerances) -> StepGrid:
         bad = np.abs(h - h0) > slack
         if np.any(bad):
             k = int(np.argmax(bad))
-            raise InputError(f"sample times are not uniform (interval {k} is {h[k]!r}, the mean is {h0!r}); a "
+            raise InputError(f"sample times are not uniform (interval {k} is {float(h[k])!r}, the mean is {h0!r}); a "
                              f"fixed-step scheme needs a uniform time grid, or --dt dividing every interval",
                              source=tr.source, field="column t")
         return StepGrid(h0, np.ones(len(h), dtype=int), True)
@@ -83,7 +83,7 @@ def step_grid(tr: Trace, dt: float | None, tol: CheckTolerances) -> StepGrid:
     bad = (m < 1) | (np.abs(h - m * dt) > slack)
     if np.any(bad):
         k = int(np.argmax(bad))
-        raise InputError(f"interval {k} ({h[k]!r}) is not a whole number of steps dt = {dt!r}", source=tr.source,
+        raise InputError(f"interval {k} ({float(h[k])!r}) is not a whole number of steps dt = {dt!r}", source=tr.source,
                          field="column t")
     return StepGrid(float(dt), m, False)
 

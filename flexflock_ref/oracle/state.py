@@ -89,6 +89,8 @@ def state_from_dict(obj, src: str = "<state>") -> State:
     if obj.get("format", STATE_FORMAT) != STATE_FORMAT:
         raise InputError(f"format {_short(obj.get('format'))} is not {STATE_FORMAT!r}", source=src, field="format")
     version = obj.get("version")
+    if "version" not in obj:
+        raise InputError(f"missing (this reader: {STATE_VERSION})", source=src, field="version")
     if isinstance(version, bool) or version != STATE_VERSION:
         raise InputError(f"version {_short(version)} is not supported (this reader: {STATE_VERSION})",
                          source=src, field="version")

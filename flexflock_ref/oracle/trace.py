@@ -21,7 +21,7 @@ headings and d of magnitude at most ``max_abs_value``. Every problem raises
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -152,11 +152,20 @@ def read_trace(path, n: int, allowed_edges, *, nan_d_allowed: bool = False) -> T
         raise InputError("empty file", source=src)
     allowed = {tuple(e) for e in allowed_edges}
     if magic == b"PK\x03\x04" or p.suffix.lower() == ".npz":
-        tr = _read_npz(read_npz(p), src, n, allowed, nan_d_allowed)
+        tr = _read_npz(read_npz(p, limits=_npz_limits(n, len(allowed))), src, n, allowed, nan_d_allowed)
     else:
         tr = _read_csv(read_text(p, what="trace file (CSV or NPZ)"), src, n, allowed, nan_d_allowed)
     _check_common(tr, nan_d_allowed)
     return tr
+
+
+def _npz_limits(n: int, pairs: int):
+    """The input limits with the decompressed-size cap lowered to what a trace of ``n`` agents can hold:
+    ``max_samples`` samples of t, x, y, theta, the per-edge arrays (d, active, mu, s, Dstar, e) and the
+    simulator's scalar series, in doubles (a larger NPZ is refused before it is inflated)."""
+    per_sample = 1 + 3 * n + 6 * pairs + len(NPZ_IGNORED)
+    cap = 8 * LIMITS.max_samples * per_sample + 16 * pairs + 2**20
+    return replace(BASE_LIMITS, max_npz_unpacked_bytes=min(BASE_LIMITS.max_npz_unpacked_bytes, cap))
 
 
 def _check_size(T: int, ncols: int, src: str, fld: str) -> None:
