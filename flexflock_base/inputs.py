@@ -127,7 +127,7 @@ def read_npz(path, *, limits: Limits = LIMITS) -> dict[str, np.ndarray]:
         raise InputError(f"{size} bytes, larger than the limit of {limits.max_npz_bytes}", source=src)
     try:
         zf = zipfile.ZipFile(p)
-    except (zipfile.BadZipFile, OSError, ValueError) as exc:
+    except (zipfile.BadZipFile, OSError, ValueError, NotImplementedError) as exc:
         raise InputError(f"not an NPZ (zip) archive: {exc}", source=src) from None
     out = {}
     with zf:
@@ -169,6 +169,9 @@ def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, src: str, limits: L
         raise
     except (zlib.error, zipfile.BadZipFile, EOFError, OSError) as exc:
         raise InputError(f"corrupt archive member: {exc}", source=src, field=field) from None
+    except (NotImplementedError, RuntimeError):  # zipfile: an encrypted member, an unknown method or version
+        raise InputError("unsupported archive member (encrypted, or a compression method or zip version zipfile "
+                         "cannot read)", source=src, field=field) from None
     except ValueError as exc:
         raise InputError(f"not a valid .npy array: {exc}", source=src, field=field) from None
     if len(raw) != n * dtype.itemsize:

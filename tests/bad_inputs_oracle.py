@@ -204,14 +204,16 @@ def stored_member(name: str, payload: bytes) -> tuple:
     return name, 0, payload, len(payload), zlib.crc32(payload)
 
 
-def raw_zip(members) -> bytes:
-    """A zip archive written byte by byte from ``(name, method, data, uncompressed size, crc)`` members."""
+def raw_zip(members, *, flags: int = 0, version: int = 20) -> bytes:
+    """A zip archive written byte by byte from ``(name, method, data, uncompressed size, crc)`` members
+    (``flags``: the general-purpose bits, 1 = encrypted; ``version``: needed to extract, x 10)."""
     body, central = b"", b""
     for name, method, data, usize, crc in members:
         fname = name.encode()
-        local = struct.pack("<IHHHHHIIIHH", 0x04034B50, 20, 0, method, 0, 0x21, crc, len(data), usize, len(fname), 0)
-        central += struct.pack("<IHHHHHHIIIHHHHHII", 0x02014B50, 20, 20, 0, method, 0, 0x21, crc, len(data), usize,
-                               len(fname), 0, 0, 0, 0, 0, len(body)) + fname
+        local = struct.pack("<IHHHHHIIIHH", 0x04034B50, version, flags, method, 0, 0x21, crc, len(data), usize,
+                            len(fname), 0)
+        central += struct.pack("<IHHHHHHIIIHHHHHII", 0x02014B50, 20, version, flags, method, 0, 0x21, crc, len(data),
+                               usize, len(fname), 0, 0, 0, 0, 0, len(body)) + fname
         body += local + fname + data
     end = struct.pack("<IHHHHIIH", 0x06054B50, 0, 0, len(members), len(members), len(central), len(body), 0)
     return body + central + end
@@ -259,6 +261,10 @@ def npz_cases() -> list[Case]:
     add("x=pickled_object_array", npz(_with(x=_pickled_object_npy())), "x", "object")
     add("x=npy_version_3", npz(_with(x=npy_header("<f8", (6, N), (3, 0)) + x.tobytes())), "x", "version")
     add("x=truncated_member", npz(_with(x=npy(x)[:-8])), "x", "truncated")
+    plain = _stored(base)
+    add("member=encrypted", raw_zip(plain, flags=1), "t", "encrypted")
+    add("member=unknown_compression", raw_zip([(n, 99, d, u, c) for n, _, d, u, c in plain]), "t", "compression")
+    add("file=zip_version_too_new", raw_zip(plain, version=235), "zip file version")
     add("file=truncated", good[: len(good) // 2], "zip")
     add("file=truncated_tail", good[:-10], "zip")
     add("file=not_zip", b"PK\x03\x04" + bytes(range(256)) * 3, "zip")

@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bad_inputs import BASE, toml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from flexflock.cli import main
 from flexflock_ref import load_scenario, simulate
@@ -160,7 +162,7 @@ def test_codegen_failure_leaves_nothing(tmp_path, monkeypatch):
 
 def test_golden_writes_its_files_in_one_set(tmp_path, monkeypatch):
     """write_suite hands the whole suite to write_tree at once (MANIFEST.json last): nothing is written before."""
-    import flexflock_ref.oracle.golden as golden
+    from flexflock_ref.oracle import golden
 
     seen = {}
 
@@ -177,7 +179,7 @@ def test_golden_writes_its_files_in_one_set(tmp_path, monkeypatch):
 
 
 def _first_scenario(settings):
-    import flexflock_ref.oracle.golden as golden
+    from flexflock_ref.oracle import golden
     from flexflock_ref.scenario import Scenario
 
     spec = {**golden.EXTRA["golden_path_asp_quadratic_barrier"], "run": {"t_end": settings.t_end,
@@ -192,3 +194,34 @@ def test_oracle_corpus_size():
     oracle = [c for c in CASES if c.argv and c.argv[0] in ("check", "eval", "golden", "codegen")]
     counts = Counter(c.category for c in oracle)
     assert len(oracle) >= 150 and set(counts) >= {"trace", "trace_npz", "state", "output", "flag"}, counts
+
+
+_STATE_KEYS = ["x", "y", "theta", "edges", "d", "version", "format"]
+_JUNK = st.one_of(st.text(max_size=8), st.integers(min_value=-10**40, max_value=10**40), st.booleans(), st.none(),
+                  st.floats(allow_nan=False, allow_infinity=False),
+                  st.lists(st.one_of(st.floats(allow_nan=False, allow_infinity=False),
+                                     st.integers(min_value=-10**40, max_value=10**40),
+                                     st.lists(st.integers(-3, 7), max_size=3)), max_size=7))
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(_STATE_KEYS), value=_JUNK)
+def test_generated_states_never_crash(key, value, tmp_path_factory):
+    """A random value for a random key of a valid state: refused naming the file (and the key, or the agents
+    for a domain refusal), or evaluated to strict JSON; never a traceback."""
+    from bad_inputs_oracle import EVAL, STATE
+
+    tmp = tmp_path_factory.mktemp("st")
+    s = dict(STATE, **{key: value})
+    if key == "d":
+        s.setdefault("edges", [[0, 1], [1, 2]])
+    (tmp / "s.json").write_text(json.dumps(s))
+    rc, out, err = _run(*[a.replace("{d}", str(tmp)) for a in EVAL])
+    assert "Traceback" not in err
+    if rc == 2:
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and "s.json" in lines[0], err
+        assert key in lines[0] or "agents" in lines[0] or "x, y" in lines[0], lines[0]
+    else:
+        assert rc == 0, (rc, err)
+        json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} in the output"))
