@@ -56,6 +56,10 @@ def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckTolerances) -> Ref
     k = min(len(rt), len(t))
     same = rt[:k] == t[:k]
     k = k if same.all() else int(np.argmin(same))
+    # a non-finite reference sample is no expectation (the comparison skips NaN): the reference ends before it
+    xyz = [np.asarray(a, dtype=float)[:k] for a in (traj.x, traj.y, traj.theta)]
+    finite = np.all(np.isfinite(np.concatenate(xyz, axis=1)), axis=1) if k else np.ones(0, bool)
+    k = k if finite.all() else int(np.argmin(finite))
     return Reference(rt[:k], np.asarray(traj.x, dtype=float)[:k], np.asarray(traj.y, dtype=float)[:k],
                      np.asarray(traj.theta, dtype=float)[:k], d[:k], str(getattr(traj, "status", "")),
                      str(getattr(traj, "message", "")))
