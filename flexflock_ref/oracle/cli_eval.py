@@ -7,6 +7,8 @@ an edge, log-barrier edges inside mu < r) are checked before anything is evaluat
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import json
 
 from flexflock_base.atomic import write_text
@@ -44,5 +46,4 @@ def run(args) -> int:
 
 
 def _resolved(path):
-    from pathlib import Path
     return Path(path).resolve()
