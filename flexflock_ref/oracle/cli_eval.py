@@ -7,9 +7,8 @@ an edge, log-barrier edges inside mu < r) are checked before anything is evaluat
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 import json
+from pathlib import Path
 
 from flexflock_base.atomic import write_text
 from flexflock_base.errors import InputError
