@@ -6,7 +6,9 @@ import sys
 
 import sympy as sp
 
+from flexflock_base.atomic import write_text
 from flexflock_base.errors import InputError
+from flexflock_base.inputs import check_output
 
 from .checks import bound_checks, equation_verdicts
 from .model import build_model
@@ -18,6 +20,8 @@ def add_arguments(p) -> None:
     p.add_argument("--potential", default="quadratic", choices=["quadratic", "log_barrier"])
     p.add_argument("--policy", default="asp", choices=["asp", "fixed"])
     p.add_argument("--format", default="text", choices=["text", "latex", "json"])
+    p.add_argument("--json", nargs="?", const="-", default=None, metavar="PATH",
+                   help="the --format json output written to PATH (atomically), or on stdout without PATH or with '-'")
     p.add_argument("--no-cache", action="store_true", help="recompute the checks (results are cached by content hash)")
 
 
@@ -30,7 +34,20 @@ def _latex_exprs(model) -> dict[str, str]:
     return {k: sp.latex(v) for k, v in named.items()}
 
 
+def _json_target(args):
+    """--json [PATH] is --format json sent to PATH (checked before the derivation) or to stdout."""
+    if args.json is None:
+        return None
+    if args.format not in ("text", "json"):
+        raise InputError(f"--json gives JSON; it cannot be combined with --format {args.format}",
+                         source="command line", field="--json")
+    return args.json if args.json == "-" else check_output(args.json, flag="--json", suffix=".json")
+
+
 def run(args) -> int:
+    target = _json_target(args)
+    if target is not None:
+        args.format = "json"
     try:
         model = build_model(args.field, args.policy, args.potential)
     except InputError as exc:  # the expression came from the command line: name the flag
@@ -47,8 +64,11 @@ def run(args) -> int:
                "bounds": [b.to_dict() for b in bounds],
                "edge_counting": "V = sum_i P_i: every undirected edge counted twice; paper sums over (i,j) in E "
                                 "read as ordered pairs (convention 'ordered'), 'unordered' also reported"}
-        json.dump(out, sys.stdout, indent=2, default=str)
-        print()
+        text = json.dumps(out, indent=2, default=str) + "\n"
+        if target is None or target == "-":
+            sys.stdout.write(text)
+        else:
+            write_text(target, text)
         return 0
     exprs = _latex_exprs(model) if args.format == "latex" else model.describe()
     print(f"model {model.name}  (key {model.key})")

@@ -15,22 +15,36 @@ import sys
 
 from flexflock_base.errors import FlexflockError, InputError, InvalidArgument
 
-#: subcommand -> (module, one-line help); the module belongs to the layer that owns the work
-COMMANDS: dict[str, tuple[str, str]] = {
-    "derive": ("analysis.cli", "print the derived expressions and the printed-equation checks"),
-    "simulate": ("flexflock_ref.cli_simulate", "simulate a scenario (TOML file or built-in name)"),
-    "scenarios": ("flexflock_ref.cli_scenarios", "list the built-in scenarios"),
-    "check": ("flexflock_ref.oracle.cli_check", "check another implementation's trace against the reference"),
-    "eval": ("flexflock_ref.oracle.cli_eval", "point oracle: every quantity at one state, as JSON"),
-    "golden": ("flexflock_ref.oracle.cli_golden", "write the golden-vector suite"),
-    "codegen": ("flexflock_ref.oracle.cli_codegen", "emit C sources of the controller and closed loop"),
-    "verify": ("proofs_numeric.cli_verify", "run the claims ledger and print the verdicts"),
-    "feasibility": ("proofs_numeric.cli_feasibility", "smallest lambda for which e = 0 is reachable"),
-    "stationary": ("proofs_numeric.cli_stationary", "search for spurious equilibria (invariance-set argument)"),
-    "falsify": ("proofs_numeric.cli_falsify", "falsification campaigns against the claims"),
-    "replay": ("proofs_numeric.cli_replay", "re-run one witness and say whether its violation is confirmed"),
-    "report": ("reports.cli", "build the HTML and LaTeX reports from a ledger"),
-    "cache": ("flexflock_base.cli_cache", "show or clear the per-user cache"),
+#: subcommand -> (module, one-line help, example shown at the end of its --help); the module belongs to the
+#: layer that owns the work
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "derive": ("analysis.cli", "print the derived expressions and the printed-equation checks",
+               "flexflock derive --field cubic --potential log_barrier --json derive.json"),
+    "simulate": ("flexflock_ref.cli_simulate", "simulate a scenario (TOML file or built-in name)",
+                 "flexflock simulate paper_static_asp_cubic -o out/run.npz --csv out/run.csv"),
+    "scenarios": ("flexflock_ref.cli_scenarios", "list the built-in scenarios",
+                  "flexflock scenarios --toml paper_static_asp_cubic"),
+    "check": ("flexflock_ref.oracle.cli_check", "check another implementation's trace against the reference",
+              "flexflock check trace.csv --scenario paper_static_asp_cubic --json check.json"),
+    "eval": ("flexflock_ref.oracle.cli_eval", "point oracle: every quantity at one state, as JSON",
+             "flexflock eval --scenario paper_static_asp_cubic --state state.json -o quantities.json"),
+    "golden": ("flexflock_ref.oracle.cli_golden", "write the golden-vector suite",
+               "flexflock golden --out out/golden"),
+    "codegen": ("flexflock_ref.oracle.cli_codegen", "emit C sources of the controller and closed loop",
+                "flexflock codegen -o out/c --scenario paper_static_asp_cubic"),
+    "verify": ("proofs_numeric.cli_verify", "run the claims ledger and print the verdicts",
+               "flexflock verify --profile quick --json out/ledger.json -o out"),
+    "feasibility": ("proofs_numeric.cli_feasibility", "smallest lambda for which e = 0 is reachable",
+                    "flexflock feasibility --n 5 --field cubic --starts 40 --json"),
+    "stationary": ("proofs_numeric.cli_stationary", "search for spurious equilibria (invariance-set argument)",
+                   "flexflock stationary --n 4 5 --lambda 0.5 -o out/stationary"),
+    "falsify": ("proofs_numeric.cli_falsify", "falsification campaigns against the claims",
+                "flexflock falsify --profile quick --serial -o out/campaign"),
+    "replay": ("proofs_numeric.cli_replay", "re-run one witness and say whether its violation is confirmed",
+               "flexflock replay out/witnesses/NAME.json --json"),
+    "report": ("reports.cli", "build the HTML and LaTeX reports from a ledger",
+               "flexflock report out/ledger.json -o out/report --no-pdf"),
+    "cache": ("flexflock_base.cli_cache", "show or clear the per-user cache", "flexflock cache --clear ledger"),
 }
 
 DESCRIPTION = ("flexflock: computed verdicts (proved, supported, falsified, inconclusive) on every claim of "
@@ -78,8 +92,8 @@ def build_parser(argv=()) -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flexflock {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     chosen = _chosen(argv)
-    for name, (mod, helptext) in COMMANDS.items():
-        p = sub.add_parser(name, help=helptext, description=helptext)
+    for name, (mod, helptext, example) in COMMANDS.items():
+        p = sub.add_parser(name, help=helptext, description=helptext, epilog=f"example: {example}")
         p.set_defaults(_module=mod)
         if name == chosen:
             importlib.import_module(mod).add_arguments(p)

@@ -59,6 +59,8 @@ class Limits:
     max_budget: int = 1_000_000
     #: starts of a multistart search (feasibility, stationary points)
     max_starts: int = 100_000
+    #: agents of a multistart search (feasibility, stationary points): its NLP has a constraint per pair
+    max_search_agents: int = 100
     #: a seed (numpy's generators take non-negative integers)
     max_seed: int = 2**63 - 1
 

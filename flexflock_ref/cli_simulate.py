@@ -25,7 +25,7 @@ def add_arguments(parser) -> None:
     parser.epilog = ("example: flexflock simulate paper_static_asp_cubic -o out/run.npz --csv out/run.csv "
                      "--t-end 20")
     parser.add_argument("scenario", help="built-in scenario name (see `flexflock scenarios`) or a TOML file")
-    parser.add_argument("-o", "--output", required=True, help="output NPZ path; metadata goes to the same stem .json")
+    parser.add_argument("-o", "--out", "--output", dest="output", required=True, help="output NPZ path; metadata goes to the same stem .json")
     parser.add_argument("--csv", help="also write the wide CSV (t, x_i, y_i, theta_i) for the trace checker")
     parser.add_argument("--t-end", type=float, help="override run.t_end")
     parser.add_argument("--samples", type=int, help="override run.samples")

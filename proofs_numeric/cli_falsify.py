@@ -1,4 +1,4 @@
-"""``flexflock falsify [CLAIM ...] [--budget N] [--seed S] [--scheduler ADDRESS] [--out DIR] [--serial]``.
+"""``flexflock falsify [CLAIM ...] [--budget N] [--seed S] [--scheduler ADDRESS] [-o/--out DIR] [--serial] [--json [PATH]]``.
 
 Runs the falsification campaigns (optimiser vs uniform random search, same budget) on Dask, prints the
 statistics and one verdict per claim, and writes witnesses (scenario TOML + JSON) and
@@ -6,14 +6,26 @@ statistics and one verdict per claim, and writes witnesses (scenario TOML + JSON
 """
 from __future__ import annotations
 
-import json
 import math
 
 from flexflock_base.errors import InputError
+from flexflock_base.limits import LIMITS
 
 from .campaign import campaign_summary, run_campaign, verdicts_of
-from .claims import SEARCHABLE
-from .profiles import PROFILES
+from .claims import SEARCHABLE, claim_named
+from .cli_args import (
+    SRC,
+    STDOUT,
+    add_json,
+    claim_list,
+    emit_json,
+    integer,
+    json_target,
+    out_dir,
+    scheduler_address,
+    seed,
+)
+from .profiles import PROFILES, profile_named
 from .searchers import METHODS
 
 
@@ -26,23 +38,36 @@ def add_arguments(parser) -> None:
     parser.add_argument("--optimizer", choices=tuple(m for m in METHODS if m != "random"), default="nelder-mead")
     parser.add_argument("--scheduler", help="address of an existing Dask scheduler (default: a LocalCluster)")
     parser.add_argument("--serial", action="store_true", help="run in this process, no Dask")
-    parser.add_argument("--out", help="directory for witnesses and the campaign summary")
-    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument("-o", "--out", help="directory for witnesses and the campaign summary")
+    add_json(parser, "the campaign summary")
 
 
-def _check(args) -> None:
-    src = "<command line>"
-    for c in args.claims:
-        if c not in SEARCHABLE:
-            raise InputError(f"unknown claim {c!r} (known: {', '.join(SEARCHABLE)})", source=src, field="CLAIM")
+def _simulations(args) -> int:
+    """Search simulations the campaign will run: claims x methods x replicates x budget (profile defaults)."""
+    prof = profile_named(args.profile).campaigns
+    reps = args.reps or prof.reps
+    return sum((args.budget or prof.budget(claim_named(c).search.profile_family)) * reps * 2
+               for c in (args.claims or SEARCHABLE))
+
+
+def _check(args):
+    """Every flag, before any work; returns the checked --out directory and --json target."""
+    if args.claims:
+        claim_list("CLAIM", args.claims, SEARCHABLE)
     for name in ("budget", "reps"):
         v = getattr(args, name)
-        if v is not None and v < 1:
-            raise InputError("must be a positive integer", source=src, field=f"--{name}")
-    if args.seed is not None and args.seed < 0:
-        raise InputError("must be a non-negative integer", source=src, field="--seed")
+        if v is not None:
+            integer(f"--{name}", v, 1, LIMITS.max_budget, why="limit max_budget")
+    seed("--seed", args.seed)
+    scheduler_address("--scheduler", args.scheduler)
     if args.serial and args.scheduler:
-        raise InputError("give either --serial or --scheduler", source=src, field="--scheduler")
+        raise InputError("give either --serial or --scheduler", source=SRC, field="--scheduler")
+    total = _simulations(args)
+    if total > LIMITS.max_budget:
+        flag = "--budget" if args.budget else "--reps" if args.reps else "CLAIM"
+        raise InputError(f"{total} simulations (claims x 2 methods x replicates x budget) exceed the limit "
+                         f"max_budget = {LIMITS.max_budget}", source=SRC, field=flag)
+    return out_dir("--out", args.out), json_target(args.json)
 
 
 def _fmt(v) -> str:
@@ -50,13 +75,13 @@ def _fmt(v) -> str:
 
 
 def run(args) -> int:
-    _check(args)
+    out, target = _check(args)
     res = run_campaign(args.claims or None, profile=args.profile, seed=args.seed, budget=args.budget, reps=args.reps,
                        methods=(args.optimizer, "random"), scheduler=args.scheduler, serial=args.serial,
-                       out_dir=args.out, progress=True)
+                       out_dir=out, progress=True)
     verdicts = verdicts_of(res)
-    if args.json:
-        print(json.dumps(campaign_summary(res), indent=2, default=str))
+    emit_json(campaign_summary(res), target)
+    if target == STDOUT:
         return 0
     print(f"campaign profile {res.profile}, seed {res.seed}")
     print(f"{'claim':30s} {'method':12s} {'falsified':>9s} {'median sims':>11s} {'sims':>5s} {'slow':>4s} {'best':>10s}")

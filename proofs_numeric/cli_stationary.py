@@ -1,15 +1,28 @@
 """``flexflock stationary``: search for spurious (e != 0) stationary points and test their attraction."""
 from __future__ import annotations
 
-import json
-import math
 from pathlib import Path
 
 import numpy as np
 
-from flexflock_base.atomic import write_json
+from flexflock_base.atomic import staged, write_json
 from flexflock_base.errors import InputError
+from flexflock_base.limits import LIMITS
 
+from .cli_args import (
+    SRC,
+    STDOUT,
+    add_json,
+    emit_json,
+    field_expr,
+    integer,
+    json_target,
+    out_dir,
+    positive,
+    search_agents,
+    seed,
+    toml_rule,
+)
 from .stationary import (
     AnalysisConfig,
     SearchConfig,
@@ -22,69 +35,100 @@ from .stationary import (
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--field", default="quadratic")
+    parser.add_argument("--field", default="cubic", help="cubic (default), quadratic or an expression in x, y")
     parser.add_argument("--potential", default="quadratic", choices=("quadratic", "log_barrier"))
     parser.add_argument("--policy", default="asp", choices=("asp", "fixed"))
-    parser.add_argument("--n", type=int, nargs="+", default=[5])
+    parser.add_argument("--n", type=int, nargs="+", default=[5],
+                        help=f"agents, one search per value, each 2..{LIMITS.max_search_agents} (default 5)")
     parser.add_argument("--graph", choices=("complete", "radius"), default="complete")
     parser.add_argument("--radius", type=float, default=2.5, help="radius graph of seeded random positions")
     parser.add_argument("--lambda", dest="lam", type=float, default=1.0)
     parser.add_argument("--d-nom", type=float, default=2.0)
     parser.add_argument("--k-f", type=float, default=1.0)
     parser.add_argument("--r", type=float, default=10.0)
-    parser.add_argument("--starts", type=int, default=SearchConfig.n_starts)
+    parser.add_argument("--starts", type=int, default=SearchConfig.n_starts,
+                        help=f"multistart starts, 1..{LIMITS.max_starts} (default {SearchConfig.n_starts})")
     parser.add_argument("--seed", type=int, default=SearchConfig.seed)
-    parser.add_argument("--delta", type=float, default=SearchConfig.delta)
-    parser.add_argument("--max-points", type=int, default=6)
+    parser.add_argument("--delta", type=float, default=SearchConfig.delta,
+                        help=f"required max|e| as a fraction of d_nom, positive (default {SearchConfig.delta:g})")
+    parser.add_argument("--max-points", type=int, default=6, help=f"points analysed per problem, 1..{_MAX_POINTS}")
     parser.add_argument("--profile", choices=("quick", "full"), help="run the verdict profile instead")
-    parser.add_argument("--out", help="directory for one JSON file per problem")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("-o", "--out", help="directory for one JSON file per problem (written together at the end)")
+    add_json(parser, "the results")
+
+
+#: most points a problem's analysis characterises (each costs a linearisation and a flow)
+_MAX_POINTS = 1000
+#: the flags that set a model parameter, checked by the rule of their scenario key
+_MODEL_FLAGS = {"--lambda": ("lam", "model.lambda"), "--d-nom": ("d_nom", "model.d_nom"),
+                "--k-f": ("k_f", "model.k_f"), "--r": ("r", "model.r"), "--radius": ("radius", "model.r")}
 
 
 def _check(args):
-    for name in ("lam", "d_nom", "k_f", "r", "delta", "radius"):
-        v = getattr(args, name)
-        if not (math.isfinite(v) and v > 0):
-            raise InputError("must be a positive number", source="<command line>",
-                             field="--" + {"lam": "lambda"}.get(name, name).replace("_", "-"))
-    if any(n < 2 for n in args.n):
-        raise InputError("need at least 2 agents", source="<command line>", field="--n")
-    if args.starts < 1:
-        raise InputError("need at least one start", source="<command line>", field="--starts")
+    """Every flag, before any work; returns the checked --out directory and --json target."""
+    out = out_dir("--out", args.out)
+    target = json_target(args.json)
+    if args.profile:
+        return out, target
+    for flag, (name, key) in _MODEL_FLAGS.items():
+        toml_rule(flag, key, getattr(args, name))
+    field_expr("--field", args.field)
+    if len(args.n) > LIMITS.max_search_agents:
+        raise InputError(f"{len(args.n)} values (at most {LIMITS.max_search_agents})", source=SRC, field="--n")
+    for n in args.n:
+        search_agents("--n", n)
+    if len(set(args.n)) != len(args.n):
+        raise InputError("a value listed twice", source=SRC, field="--n")
+    integer("--starts", args.starts, 1, LIMITS.max_starts, why="limit max_starts")
+    seed("--seed", args.seed)
+    positive("--delta", args.delta)
+    integer("--max-points", args.max_points, 1, _MAX_POINTS)
+    return out, target
+
+
+def _file_name(an: dict, n: int) -> str:
+    lab = an["problem"]
+    return (f"stationary_{lab['field']}_{lab['potential']}_{lab['policy']}_{lab['graph']}_n{n}"
+            f"_lam{lab['lambda']:.6g}.json").replace("/", "_")
+
+
+def _write_all(out: Path, named: dict) -> None:
+    """The files of one run appear together or not at all."""
+    with staged(*(out / name for name in named)) as tmps:
+        for tmp, obj in zip(tmps, named.values()):
+            write_json(tmp, obj)
 
 
 def run(args) -> int:
+    out, target = _check(args)
     if args.profile:
         verdicts = [v.to_dict() for v in stationary_verdicts(args.profile)]
-        if args.out:
-            write_json(Path(args.out) / f"stationary_verdicts_{args.profile}.json", verdicts)
-        print(json.dumps(verdicts, indent=2, default=str) if args.json else
-              "\n".join(f"{v['kind']:12s} {v['params']}  {v['evidence']['summary']}" for v in verdicts))
+        if out is not None:
+            _write_all(out, {f"stationary_verdicts_{args.profile}.json": verdicts})
+        emit_json(verdicts, target)
+        if target != STDOUT:
+            print("\n".join(f"{v['kind']:12s} {v['params']}  {v['evidence']['summary']}" for v in verdicts))
         return 0
-    _check(args)
     scfg = SearchConfig(n_starts=args.starts, seed=args.seed, delta=args.delta)
     acfg = AnalysisConfig()
-    results = []
+    results, named = [], {}
     for n in args.n:
         edges = None
         if args.graph == "radius":
             pos = np.random.default_rng(args.seed).uniform(-2.0, 2.0, (n, 2))
             edges = radius_edges(pos, args.radius)
             if not edges:
-                raise InputError("radius graph has no edge", source="<command line>", field="--radius")
+                raise InputError(f"the radius graph of {n} agents has no edge", source=SRC, field="--radius")
         prob = make_problem(args.field, args.policy, args.potential, n, edges, lam=args.lam, d_nom=args.d_nom,
                             k_f=args.k_f, r=args.r, graph=args.graph)
         analysis = analyse_problem(prob, scfg, acfg, args.max_points)
         an = analysis.to_dict() | {"verdict": verdict_from_analysis(analysis, scfg).to_dict()}
         results.append(an)
-        if args.out:
-            lab = an["problem"]
-            name = (f"stationary_{lab['field']}_{lab['potential']}_{lab['policy']}_{lab['graph']}_n{n}"
-                    f"_lam{lab['lambda']:.6g}.json").replace("/", "_")
-            write_json(Path(args.out) / name, an)
-    if args.json:
-        print(json.dumps(results, indent=2, default=str))
-    else:
+        named[_file_name(an, n)] = an
+    if out is not None:
+        _write_all(out, named)
+    emit_json(results, target)
+    if target != STDOUT:
         for an in results:
             v = an["verdict"]
             print(f"{v['kind']:12s} {an['problem']}  {v['evidence']['summary']}")

@@ -1,26 +1,31 @@
-"""``flexflock verify``: run the claims ledger, print the table, write the JSON ledger + manifest."""
+"""``flexflock verify [--json LEDGER.json] [-o/--out DIR]``: run the claims ledger, print the table, write the JSON
+ledger + manifest. Every flag is checked before the ledger runs (:mod:`proofs_numeric.cli_args`)."""
 from __future__ import annotations
 
+import json
 import shlex
 import sys
 from pathlib import Path
 
 from flexflock_base import cache
-from flexflock_base.errors import InputError
+from flexflock_base.atomic import write_text
 
 from .artifacts import save_artifacts
 from .checkers import RunContext
 from .claims import CLAIMS
+from .cli_args import STDOUT, claim_list, json_target, out_dir, scheduler_address, seed
 from .ledger import run_ledger
 
 
 def add_arguments(p) -> None:
     p.add_argument("--profile", default="quick", choices=["quick", "full"])
     p.add_argument("--claims", default=None, help="comma-separated claim ids (default: all)")
-    p.add_argument("--json", default=None, help="write the JSON ledger here (atomically)")
+    p.add_argument("--json", nargs="?", const=STDOUT, default=None, metavar="LEDGER.json",
+                   help="write the JSON ledger here (atomically; the trajectories the report draws go to "
+                        "artifacts/ beside it); without a path or with '-' print it on stdout instead of the table")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="out", help="directory for witnesses")
-    p.add_argument("--scheduler", default=None, help="dask scheduler address for campaigns")
+    p.add_argument("-o", "--out", default="out", help="directory for witnesses (default: out)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address [tcp://]HOST:PORT for campaigns")
     p.add_argument("--no-campaigns", action="store_true", help="skip the falsification campaigns")
     p.add_argument("--no-cache", action="store_true", help="recompute even if an identical run is cached")
 
@@ -40,13 +45,19 @@ def print_table(ledger: dict, file=sys.stdout) -> None:
     print("\n" + "  ".join(f"{k}: {v}" for k, v in s.items()), file=file)
 
 
-def run(args) -> int:
+def _check(args):
+    """Every flag, before any work: the claim ids, the seed, the scheduler, the output locations."""
     ids = None
-    if args.claims:
-        ids = [c.strip() for c in args.claims.split(",") if c.strip()]
-        unknown = [c for c in ids if c not in CLAIMS]
-        if unknown:
-            raise InputError(f"unknown claim id(s) {unknown}; see the ledger for the list", field="--claims")
+    if args.claims is not None:
+        ids = claim_list("--claims", [c.strip() for c in args.claims.split(",") if c.strip()], CLAIMS)
+    seed("--seed", args.seed)
+    scheduler_address("--scheduler", args.scheduler)
+    out_dir("--out", args.out)
+    return ids, json_target(args.json)
+
+
+def run(args) -> int:
+    ids, target = _check(args)
     ctx = RunContext(profile=args.profile, seed=args.seed, out_dir=Path(args.out), scheduler=args.scheduler)
     command = "flexflock verify " + " ".join(shlex.quote(a) for a in _argv_of(args))
     progress = (lambda m: print(m, file=sys.stderr)) if sys.stderr.isatty() else None
@@ -58,16 +69,15 @@ def run(args) -> int:
         ledger = run_ledger(ctx, ids, command=command, progress=progress,
                             skip=("campaigns",) if args.no_campaigns else ())
         cache.put("ledger", key, ledger)
-    if args.json:  # the trajectories the report draws, saved beside the ledger (the report simulates nothing)
-        ledger = dict(ledger, artifacts=save_artifacts(ledger, Path(args.json).parent, progress=progress))
+    if target == STDOUT:  # the ledger itself is the output; no folder to save the trajectories into
+        print(json.dumps(ledger, indent=2, sort_keys=True, default=str))
+        return 0
+    if target is not None:  # the trajectories the report draws, saved beside the ledger (the report simulates nothing)
+        ledger = dict(ledger, artifacts=save_artifacts(ledger, target.parent, progress=progress))
     print_table(ledger)
-    if args.json:
-        import json
-
-        from flexflock_base.atomic import write_text
+    if target is not None:
         text = json.dumps(ledger, indent=2, sort_keys=True, default=str) + "\n"
-        target = Path(args.json)
-        if target.exists() and target.read_text() == text:  # unchanged: keep the mtime so make skips the report
+        if target.is_file() and target.read_text(errors="replace") == text:  # unchanged: keep the mtime (make)
             print(f"ledger unchanged: {args.json}")
         else:
             write_text(target, text)

@@ -1,15 +1,20 @@
-"""``flexflock report LEDGER.json --out DIR``: the HTML and LaTeX/PDF reports from a claims ledger and the
-trajectories its run saved (no simulation). ``--screenshots`` also photographs the HTML in headless Chromium."""
+"""``flexflock report LEDGER.json [-o/--out DIR]``: the HTML and LaTeX/PDF reports from a claims ledger and the
+trajectories its run saved (no simulation). The ledger and the output folder are checked before anything is drawn.
+``--screenshots`` also photographs the HTML in headless Chromium."""
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
+from flexflock_base.inputs import check_output, load_json, read_text
+
+from .ledger import parse_ledger
 from .render import RenderOptions, render_report
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("ledger", help="ledger JSON written by `flexflock verify --json`")
-    parser.add_argument("--out", default="out/report", help="output directory (default: out/report)")
+    parser.add_argument("-o", "--out", default="out/report", help="output directory (default: out/report)")
     parser.add_argument("--no-pdf", action="store_true", help="write report.tex but do not run pdflatex")
     parser.add_argument("--no-paper-figures", action="store_true",
                         help="skip the paper's Fig. 1 and Fig. 2 (drawn from the ledger's saved trajectories)")
@@ -19,7 +24,15 @@ def add_arguments(parser) -> None:
                         help="write DIR/screenshot.png (top of the report) and DIR/screenshot-phone.png")
 
 
+def check_ledger(path) -> None:
+    """Read the ledger as data (UTF-8, size, JSON depth, no NaN) and check its schema, naming file and field."""
+    src = str(path)
+    parse_ledger(load_json(read_text(path, what="ledger JSON file"), src), src, base=Path(path).resolve().parent)
+
+
 def run(args) -> int:
+    check_output(args.out, flag="--out", is_dir=True)  # before any work: a file there, or no write permission
+    check_ledger(args.ledger)
     opts = RenderOptions(claim_figures=not args.no_claim_figures, paper_figures=not args.no_paper_figures,
                          pdf=not args.no_pdf)
     res = render_report(args.ledger, args.out, opts)

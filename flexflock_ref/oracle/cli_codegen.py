@@ -6,7 +6,7 @@ from .pointoracle import load_view
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--c", required=True, metavar="DIR", help="output directory for the C sources")
+    parser.add_argument("-o", "--out", "--c", dest="c", required=True, metavar="DIR", help="output directory for the C sources")
     parser.add_argument("--scenario", default="paper_static_asp_cubic",
                         help="scenario whose model and graph are generated (default paper_static_asp_cubic)")
 

@@ -1,0 +1,160 @@
+"""Validation of the command-line flags of verify, feasibility, stationary, falsify and replay.
+
+Every check runs before any work and raises :class:`flexflock_base.errors.InputError` with
+``source = "command line"`` and ``field`` = the flag, so the dispatcher prints one line and exits 2. A flag that
+has a scenario-TOML counterpart (``--lambda`` is ``model.lambda``, ``--seed`` is ``initial.random.seed``, ...)
+is checked by the scenario's own rule (:func:`toml_rule` builds a two-agent probe scenario holding the value
+and parses it), so a value refused in a TOML file is refused on the command line with the same words. Flags
+without a counterpart (search budgets, the number of starts) are bounded by :data:`flexflock_base.limits.LIMITS`.
+
+The output conventions shared by these subcommands live here too: ``-o/--out DIR`` (:func:`out_dir`) and
+``--json [PATH]`` (:func:`add_json`, :func:`json_target`, :func:`emit_json`): with a PATH the JSON is written
+there atomically, without one (or with ``-``) it is printed on stdout.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+from flexflock_base.atomic import write_text
+from flexflock_base.errors import InputError
+from flexflock_base.inputs import check_output
+from flexflock_base.limits import LIMITS
+
+__all__ = ["SRC", "STDOUT", "add_json", "claim_list", "emit_json", "field_expr", "integer", "json_target",
+           "out_dir", "positive", "scheduler_address", "search_agents", "seed", "toml_rule"]
+
+#: the ``source`` of every command-line error (the flag is its ``field``)
+SRC = "command line"
+#: :func:`json_target`'s value for "print the JSON on stdout"
+STDOUT = "-"
+
+#: the smallest valid scenario; :func:`toml_rule` puts one value into it and lets the scenario parser judge it
+_PROBE = {"initial": {"x": [0.0, 3.0], "y": [0.0, 0.5], "theta": [0.0, 0.0]}}
+
+
+def _refuse(flag: str, problem: str):
+    return InputError(problem, source=SRC, field=flag)
+
+
+def toml_rule(flag: str, key: str, value, *, context: dict | None = None):
+    """Check ``value`` by the rule of the scenario key ``key`` ("model.lambda", "initial.random.seed", ...).
+
+    ``context`` adds other model keys the rule depends on (a log-barrier potential needs ``model.r``).
+    Returns ``value`` unchanged; a refusal names ``flag`` and keeps the scenario's wording.
+    """
+    from flexflock_ref.scenario import Scenario  # the scenario parser is the one place the TOML rules live
+
+    d = json.loads(json.dumps(_PROBE))
+    d["model"] = dict(context or {})
+    sec, _, rest = key.partition(".")
+    if key.startswith("initial.random."):
+        d["initial"] = {"random": {"n": 2, "seed": 0, "box": [0.0, 5.0], rest.split(".", 1)[1]: value}}
+    else:
+        d.setdefault(sec, {})[rest] = value
+    try:
+        Scenario.from_dict(d, source=SRC)
+    except InputError as exc:
+        if exc.field and exc.field.startswith(key):
+            raise _refuse(flag, f"{exc.problem} (the rule of {key})") from None
+        raise
+    return value
+
+
+def field_expr(flag: str, text: str) -> str:
+    """A field name or expression, by the rule of ``model.field`` (whitelisted parse, real and finite)."""
+    from analysis.field import get_field
+
+    try:
+        get_field(text)
+    except InputError as exc:
+        raise _refuse(flag, f"{exc.problem} (the rule of model.field)") from None
+    return text
+
+
+def integer(flag: str, value: int, lo: int, hi: int, *, why: str = "") -> int:
+    """An integer in [lo, hi] (``why`` names the limit)."""
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        shown = repr(value) if not isinstance(value, int) or abs(value) < 10**15 else f"a {len(str(value))}-digit integer"
+        raise _refuse(flag, f"must be an integer in [{lo}, {hi}]{f' ({why})' if why else ''}, got {shown}")
+    return value
+
+
+def positive(flag: str, value: float, *, hi: float = LIMITS.max_abs_value) -> float:
+    """A positive finite number of magnitude at most ``hi``."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 < value <= hi):
+        raise _refuse(flag, f"must be a positive finite number at most {hi:g}, got {value!r}")
+    return float(value)
+
+
+def seed(flag: str, value: int | None) -> int | None:
+    """A seed, by the rule of ``initial.random.seed`` (an integer in [0, LIMITS.max_seed])."""
+    return None if value is None else toml_rule(flag, "initial.random.seed", value)
+
+
+def search_agents(flag: str, value: int) -> int:
+    """Agents of a multistart search: the rule of ``initial.random.n`` and the tighter search bound."""
+    integer(flag, value, 2, LIMITS.max_search_agents,
+            why=f"a search builds an NLP over every pair of agents; limit max_search_agents = "
+                f"{LIMITS.max_search_agents}")
+    return toml_rule(flag, "initial.random.n", value)
+
+
+def claim_list(flag: str, ids, known) -> list[str]:
+    """Claim ids (each known, none twice, at least one when the flag was given)."""
+    ids = list(ids)
+    if not ids:
+        raise _refuse(flag, "no claim id given")
+    for c in ids:
+        if c not in known:
+            raise _refuse(flag, f"unknown claim id {c!r} (known: {', '.join(sorted(known))})")
+    dup = sorted({c for c in ids if ids.count(c) > 1})
+    if dup:
+        raise _refuse(flag, f"claim id(s) listed twice: {', '.join(dup)}")
+    return ids
+
+
+# tcp://host:port, host:port, tls://..., ws(s)://..., ucx://...; inproc:// addresses are opaque
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls|ucx|ws|wss)://)?(?:[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?|\[[0-9A-Fa-f:.]+\])"
+                      r":(\d{1,5})$|^inproc://\S+$")
+
+
+def scheduler_address(flag: str, value: str | None) -> str | None:
+    """A Dask scheduler address ``[PROTOCOL://]HOST:PORT`` (well formed; whether it answers is found later)."""
+    if value is None:
+        return None
+    m = _ADDRESS.match(value)
+    if not m or (m.group(1) is not None and not 1 <= int(m.group(1)) <= 65535):
+        raise _refuse(flag, f"not a Dask scheduler address ([tcp://]HOST:PORT with a port in 1..65535), got {value!r}")
+    return value
+
+
+def out_dir(flag: str, value) -> Path | None:
+    """An output directory: refused when it is a file or its first existing parent is not writable."""
+    return None if value is None else check_output(value, flag=flag, is_dir=True)
+
+
+def add_json(parser, what: str) -> None:
+    """``--json [PATH]``: the same option everywhere (PATH: write there; no PATH or '-': stdout)."""
+    parser.add_argument("--json", nargs="?", const=STDOUT, default=None, metavar="PATH",
+                        help=f"{what} as JSON: written to PATH (atomically), or printed on stdout without PATH "
+                             "or with '-'")
+
+
+def json_target(value, flag: str = "--json") -> str | Path | None:
+    """None (no JSON), :data:`STDOUT`, or a checked ``.json`` output path."""
+    if value is None or value == STDOUT:
+        return value
+    return check_output(value, flag=flag, suffix=".json")
+
+
+def emit_json(obj, target) -> None:
+    """Print ``obj`` as JSON (``target`` is :data:`STDOUT`) or write it atomically to ``target``."""
+    text = json.dumps(obj, indent=2, default=str) + "\n"
+    if target == STDOUT:
+        sys.stdout.write(text)
+    elif target is not None:
+        write_text(target, text)
