@@ -110,11 +110,23 @@ def claim_list(flag: str, ids, known) -> list[str]:
         raise _refuse(flag, "no claim id given")
     for c in ids:
         if c not in known:
-            raise _refuse(flag, f"unknown claim id {c!r} (known: {', '.join(sorted(known))})")
+            raise _refuse(flag, f"unknown claim id {c!r:.60} ({_known(c, known)})")
     dup = sorted({c for c in ids if ids.count(c) > 1})
     if dup:
         raise _refuse(flag, f"claim id(s) listed twice: {', '.join(dup)}")
     return ids
+
+
+def _known(word: str, known) -> str:
+    """The closest known names, or the whole list when it is short (a message stays one readable line)."""
+    import difflib
+
+    close = difflib.get_close_matches(word, list(known), n=3)
+    if close:
+        return f"did you mean {', '.join(close)}?"
+    names = sorted(known)
+    return f"known: {', '.join(names)}" if len(names) <= 12 else \
+        f"{len(names)} known, e.g. {', '.join(names[:6])}"
 
 
 # tcp://host:port, host:port, tls://..., ws(s)://..., ucx://...; inproc:// addresses are opaque

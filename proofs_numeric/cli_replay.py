@@ -38,6 +38,8 @@ def _record(path: Path) -> dict:
     src = str(path)
     if not path.exists():
         raise InputError("no such file", source=src)
+    if path.is_dir():
+        raise InputError("is a directory, expected a witness record (.json) or a scenario (.toml)", source=src)
     if path.suffix == ".toml":
         return {"scenario_path": src}
     if path.suffix != ".json":

@@ -34,7 +34,8 @@ def _shorten(s: str, n: int) -> str:
     return s if len(s) <= n else s[: n - 1] + "…"
 
 
-def print_table(ledger: dict, file=sys.stdout) -> None:
+def print_table(ledger: dict, file=None) -> None:
+    file = sys.stdout if file is None else file  # looked up at call time (a captured or replaced stdout)
     print(f"{'claim':34s} {'parameters':44s} {'verdict':12s} evidence", file=file)
     for c in ledger["claims"]:
         for r in c["results"]:

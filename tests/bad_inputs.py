@@ -245,8 +245,242 @@ def npz_bytes(members: dict[str, bytes], *, compress=zipfile.ZIP_STORED) -> byte
     return buf.getvalue()
 
 
+# ---- proofs_numeric and reports subcommands: flags, witness records, ledgers, output locations ----------------
+HUGE_SEED = "1" + "0" * 30
+#: a claim checked by a falsification search and one checked on a trace (its record names the invariant)
+SEARCH_CLAIM, TRACE_CLAIM = "thm2_V_nonincreasing_across", "thm2_V_nonincreasing_between"
+#: outside the scratch folder, never created: a directory root cannot write into (refused before any work)
+UNWRITABLE = "/proc/1"
+
+
+def _pn_flag_values() -> dict:
+    """subcommand -> (the rest of a valid command line, {flag: [bad values]})."""
+    positive = ["0", "-1", "-1e-3", "nan", "inf", "-inf", "1e300", "abc"]
+    seeds = ["-1", HUGE_SEED, "abc", "1.5", "1e3"]
+    return {
+        "feasibility": ((), {"--seed": seeds, "--starts": ["0", "-1", "1000000000", "100001", "abc"],
+                             "--n": ["0", "1", "-3", "101", "100000", "2.5"], "--d-nom": positive,
+                             "--field": ["no_such_field(", "log(x)", "x/0", "__import__('os')", "1j*x", "x^2", ""],
+                             "--graph": ["bogus", "radius"]}),
+        "stationary": ((), {"--lambda": positive, "--d-nom": ["0", "nan", "1e300"], "--k-f": ["0", "-inf", "x"],
+                            "--r": ["0", "nan", "1e300"], "--radius": ["0", "-1", "nan"],
+                            "--n": ["1", "101", "100000", "x"], "--starts": ["0", "1000000000"],
+                            "--seed": seeds[:3], "--delta": ["0", "-0.1", "nan", "inf"],
+                            "--max-points": ["0", "-1", "1001"], "--field": ["no_such_field(", "sqrt(x)"],
+                            "--potential": ["bogus"], "--policy": ["bogus"], "--graph": ["edges"],
+                            "--profile": ["bogus"]}),
+        "falsify": (("--serial",), {"--budget": ["0", "-1", "1000000000", "1000001", "abc"],
+                                    "--reps": ["0", "-1", "1000000000"], "--seed": seeds[:3],
+                                    "--profile": ["bogus"], "--optimizer": ["bogus", "random"]}),
+        "verify": ((), {"--claims": ["no_such_claim", ",", "", f"{SEARCH_CLAIM},{SEARCH_CLAIM}",
+                                     f"{SEARCH_CLAIM},nope"],
+                        "--seed": seeds, "--profile": ["bogus"],
+                        "--scheduler": ["not-an-address", "host:0", "host:99999", "tcp://", "http://h:1",
+                                        "a b:1", ":8786"]}),
+        "derive": ((), {"--potential": ["bogus"], "--policy": ["bogus"], "--format": ["bogus"]}),
+    }
+
+
+def pn_flag_cases() -> list[Case]:
+    """One bad value per flag of feasibility, stationary, falsify, verify and derive; the refusal names the flag."""
+    out = []
+    for cmd, (rest, flags) in _pn_flag_values().items():
+        for flag, vals in flags.items():
+            for v in vals:
+                out.append(Case(f"{cmd}/{flag}={v or 'empty'}", "flag", (cmd, *rest, flag, v), {}, (flag,)))
+        out.append(Case(f"{cmd}/unknown_flag", "flag", (cmd, "--bogus"), {}, ("--bogus",)))
+    edges = {"empty": "", "self_loop": "0-0", "out_of_range": "0-9", "text": "a-b", "duplicate": "0-1,1-0",
+             "three": "0-1-2", "negative": "-1-2", "trailing_comma": "0-1,", "exponent": "1e3-2",
+             "unicode_digit": "\u0663-1", "huge": "0-" + "9" * 40, "too_many": ",".join(["0-1"] * 11)}
+    for vid, text in edges.items():
+        out.append(Case(f"feasibility/--edges={vid}", "flag", ("feasibility", "--graph", "edges", "--edges", text),
+                        {}, ("--edges",)))
+    out += [
+        Case("feasibility/--edges_without_graph", "flag", ("feasibility", "--edges", "0-1"), {}, ("--edges",)),
+        Case("feasibility/--graph_edges_without_edges", "flag", ("feasibility", "--graph", "edges"), {}, ("--edges",)),
+        Case("feasibility/--simulate_n3", "flag", ("feasibility", "--simulate", "--n", "3"), {}, ("--simulate",)),
+        Case("feasibility/--simulate_edges", "flag", ("feasibility", "--simulate", "--graph", "edges", "--edges",
+                                                       "0-1,1-2"), {}, ("--simulate",)),
+        Case("stationary/--n_twice", "flag", ("stationary", "--n", "4", "4"), {}, ("--n",)),
+        Case("stationary/--n_too_many", "flag", ("stationary", "--n", *map(str, range(2, 104))), {}, ("--n",)),
+        Case("falsify/unknown_claim", "flag", ("falsify", "no_such_claim", "--serial"), {}, ("CLAIM",)),
+        Case("falsify/trace_claim", "flag", ("falsify", TRACE_CLAIM, "--serial"), {}, ("CLAIM",)),
+        Case("falsify/claim_twice", "flag", ("falsify", SEARCH_CLAIM, SEARCH_CLAIM, "--serial"), {}, ("CLAIM",)),
+        Case("falsify/total_budget", "flag", ("falsify", "--serial", "--budget", "100000", "--reps", "100"), {},
+             ("--budget", "max_budget")),
+        Case("falsify/total_reps", "flag", ("falsify", "--serial", "--reps", "1000000"), {}, ("--reps",)),
+        Case("falsify/serial_and_scheduler", "flag", ("falsify", "--serial", "--scheduler", "tcp://127.0.0.1:8786"),
+             {}, ("--scheduler",)),
+        Case("replay/missing_witness", "flag", ("replay",), {}, ("witness",)),
+        Case("report/missing_ledger", "flag", ("report",), {}, ("ledger",)),
+        Case("derive/--json_with_latex", "flag", ("derive", "--format", "latex", "--json"), {}, ("--json",)),
+    ]
+    for v in ("not-an-address", "h:70000", "ftp://h:1"):
+        out.append(Case(f"falsify/--scheduler={v}", "flag", ("falsify", "--scheduler", v), {}, ("--scheduler",)))
+    return out
+
+
+def pn_output_cases() -> list[Case]:
+    """Output locations refused before any work: a folder where a file goes, a file where a folder goes, a wrong
+    suffix, a parent that is a file, a parent that cannot be written."""
+    dirs = {"verify": ("verify", "--out"), "stationary": ("stationary", "--out"),
+            "falsify": ("falsify", "--serial", "--out"), "report": ("report", "{d}/l.json", "--out")}
+    jsons = {"verify": ("verify",), "feasibility": ("feasibility",), "stationary": ("stationary",),
+             "falsify": ("falsify", "--serial"), "replay": ("replay", "{d}/w.json"), "derive": ("derive",)}
+    ledger = {"l.json": b"{}"}
+    out = []
+    for cmd, argv in dirs.items():
+        short = tuple("-o" if a == "--out" else a for a in argv)
+        out += [Case(f"{cmd}/--out=file", "output", (*argv, "{d}/f.txt"), {"f.txt": b"x", **ledger}, ("--out",)),
+                Case(f"{cmd}/-o=file", "output", (*short, "{d}/f.txt"), {"f.txt": b"x", **ledger}, ("--out",)),
+                Case(f"{cmd}/--out=under_file", "output", (*argv, "{d}/f.txt/sub"), {"f.txt": b"x", **ledger},
+                     ("--out", "not a directory")),
+                Case(f"{cmd}/--out=unwritable", "output", (*argv, f"{UNWRITABLE}/out"), ledger,
+                     ("--out", "not writable"))]
+    for cmd, argv in jsons.items():
+        files = {"w.json": b"{}"} if cmd == "replay" else {}
+        out += [Case(f"{cmd}/--json=dir", "output", (*argv, "--json", "{d}/outdir"), {"outdir/keep": b"", **files},
+                     ("--json", "directory")),
+                Case(f"{cmd}/--json=suffix", "output", (*argv, "--json", "{d}/x.txt"), files, ("--json", ".json")),
+                Case(f"{cmd}/--json=under_file", "output", (*argv, "--json", "{d}/f.txt/x.json"),
+                     {"f.txt": b"x", **files}, ("--json",)),
+                Case(f"{cmd}/--json=unwritable", "output", (*argv, "--json", f"{UNWRITABLE}/x.json"), files,
+                     ("--json", "not writable")),
+                Case(f"{cmd}/--json=trailing_slash", "output", (*argv, "--json", "{d}/new/"), files, ("--json",))]
+    sim = ("simulate", "paper_static_asp_cubic")
+    out += [Case("simulate/--out=dir", "output", (*sim, "--out", "{d}/outdir"), {"outdir/keep": b""}, ("-o",)),
+            Case("simulate/--output=json", "output", (*sim, "--output", "{d}/x.json"), {}, ("-o", ".npz"))]
+    return out
+
+
+def _witness(**fields) -> bytes:
+    rec = {"claim": SEARCH_CLAIM, "scenario_path": "s.toml"}
+    rec.update(fields)
+    return json.dumps({k: v for k, v in rec.items() if v is not None}).encode()
+
+
+def witness_cases() -> list[Case]:
+    """``replay WITNESS``: the record is read as data (UTF-8, size, depth, finite numbers) and its fields checked;
+    the scenario it names is read by the scenario rules. The message names the file and the field."""
+    ok_toml = toml(BASE)
+    raw = {"not_json": b"{claim: 1", "truncated": _witness()[:25], "utf16": _witness().decode().encode("utf-16"),
+           "stray_byte": _witness().replace(b"s.toml", b"s\xff.toml"), "nul": _witness() + b"\x00",
+           "empty": b"", "array": b"[1, 2]", "string": b'"s.toml"', "number": b"3",
+           "nan": b'{"claim": "x", "scenario_path": "s.toml", "value": NaN}',
+           "infinity": b'{"claim": "x", "scenario_path": "s.toml", "value": -Infinity}',
+           "deep": b'{"a": ' + b"[" * 5000 + b"]" * 5000 + b"}",
+           "huge_int": b'{"scenario_path": "s.toml", "n": ' + HUGE_INT.encode() + b"}",
+           "binary": bytes(range(256)) * 4}
+    out = [Case(f"replay/witness={vid}", "file", ("replay", "{d}/w.json"), {"w.json": data, "s.toml": ok_toml},
+                ("w.json",)) for vid, data in raw.items()]
+    fields = {"scenario_path=missing": (_witness(scenario_path=None), "scenario_path"),
+              "scenario_path=number": (_witness(scenario_path=3), "scenario_path"),
+              "scenario_path=empty": (_witness(scenario_path=""), "scenario_path"),
+              "scenario_path=list": (_witness(scenario_path=["s.toml"]), "scenario_path"),
+              "scenario_path=no_file": (_witness(scenario_path="nope.toml"), "scenario_path"),
+              "claim=number": (_witness(claim=7), "claim"), "claim=unknown": (_witness(claim="no_such"), "claim"),
+              "claim=missing": (_witness(claim=None), "claim"), "claim=list": (_witness(claim=[SEARCH_CLAIM]), "claim"),
+              "invariant=number": (_witness(claim=TRACE_CLAIM, invariant=3), "invariant"),
+              "invariant=unknown": (_witness(claim=TRACE_CLAIM, invariant="no_such_check"), "invariant"),
+              "invariant=missing": (_witness(claim=TRACE_CLAIM), "invariant"),
+              "check=unknown": (_witness(claim=TRACE_CLAIM, check="eval('1')"), "invariant")}
+    for vid, (data, fld) in fields.items():
+        out.append(Case(f"replay/witness.{vid}", "file", ("replay", "{d}/w.json"), {"w.json": data, "s.toml": ok_toml},
+                        ("w.json", fld)))
+    # the scenario the record names is a scenario file like any other: its problems name it and the key
+    for vid, (content, fld) in {"not_toml": (b"[model\n", "TOML"),
+                                "lambda_nan": (toml(BASE, {"model.lambda": "nan"}), "model.lambda"),
+                                "field_bad": (toml(_with("model.field", "log(x)")), "model.field"),
+                                "utf16": (ok_toml.decode().encode("utf-16"), "UTF-16")}.items():
+        out.append(Case(f"replay/witness_scenario={vid}", "file", ("replay", "{d}/w.json"),
+                        {"w.json": _witness(), "s.toml": content}, ("s.toml", fld)))
+    out += [
+        Case("replay/no_such_file", "file", ("replay", "{d}/nope.json"), {}, ("nope.json",)),
+        Case("replay/directory", "file", ("replay", "{d}/wdir"), {"wdir/keep": b""}, ("wdir",)),
+        Case("replay/suffix", "file", ("replay", "{d}/w.txt"), {"w.txt": _witness()}, ("w.txt", ".json")),
+        Case("replay/toml_without_claim", "file", ("replay", "{d}/s.toml"), {"s.toml": ok_toml}, ("s.toml", "claim")),
+        Case("replay/toml_trace_claim", "file", ("replay", "{d}/s.toml", "--claim", TRACE_CLAIM),
+             {"s.toml": ok_toml}, ("s.toml", "invariant")),
+        Case("replay/toml_bad", "file", ("replay", "{d}/s.toml", "--claim", SEARCH_CLAIM),
+             {"s.toml": toml(BASE, {"run.samples": "0"})}, ("s.toml", "run.samples")),
+        Case("replay/--claim=unknown", "flag", ("replay", "{d}/w.json", "--claim", "no_such_claim"),
+             {"w.json": _witness(), "s.toml": ok_toml}, ("--claim",)),
+    ]
+    return out
+
+
+def _ledger() -> dict:
+    from pathlib import Path
+    d = json.loads((Path(__file__).resolve().parent / "data" / "synthetic_ledger.json").read_text())
+    d.pop("artifacts", None)  # its NPZ files are not in the scratch folder; artifacts are the report's own checks
+    return d
+
+
+def ledger_cases() -> list[Case]:
+    """``report LEDGER.json``: read as data and checked against the ledger schema before anything is drawn; the
+    message names the file and the field (a JSON path such as claims[0].results[0].verdict)."""
+    base = _ledger()
+    text = json.dumps(base).encode()
+    out = []
+    raw = {"not_json": b"{schema: 1", "truncated": text[: len(text) // 2], "truncated_end": text[:-1],
+           "utf16": text.decode().encode("utf-16"), "stray_byte": text.replace(b"PROVED", b"PRO\xffVED", 1),
+           "nul": text + b"\x00", "empty": b"", "array": b"[]", "number": b"1",
+           "nan": text.replace(b'"PROVED": 1', b'"PROVED": NaN', 1),
+           "deep": b'{"schema": ' + b"[" * 5000 + b"]" * 5000 + b"}",
+           "huge_int": text.replace(b'"PROVED": 1', b'"PROVED": ' + HUGE_INT.encode(), 1)}
+    for vid, data in raw.items():
+        out.append(Case(f"report/ledger={vid}", "file", ("report", "{d}/l.json", "--out", "{d}/rep"), {"l.json": data},
+                        ("l.json",)))
+
+    def mutate(fn):
+        d = json.loads(json.dumps(base))
+        fn(d)
+        return json.dumps(d).encode()
+
+    def setter(path, value):
+        def fn(d):
+            obj = d
+            for k in path[:-1]:
+                obj = obj[k]
+            if value is _DROP:
+                del obj[path[-1]]
+            else:
+                obj[path[-1]] = value
+        return fn
+    muts = {"schema=missing": (("schema",), _DROP, "schema"), "schema=other": (("schema",), "flexflock-ledger/9", "schema"),
+            "schema=number": (("schema",), 1, "schema"), "claims=missing": (("claims",), _DROP, "claims"),
+            "claims=object": (("claims",), {}, "claims"), "summary=list": (("summary",), [], "summary"),
+            "summary.PROVED=negative": (("summary", "PROVED"), -1, "summary.PROVED"),
+            "summary.PROVED=text": (("summary", "PROVED"), "1", "summary.PROVED"),
+            "manifest=missing": (("manifest",), _DROP, "manifest"),
+            "claims[0]=string": (("claims", 0), "x", "claims[0]"),
+            "claims[0].id=missing": (("claims", 0, "id"), _DROP, "claims[0].id"),
+            "claims[0].id=number": (("claims", 0, "id"), 3, "claims[0].id"),
+            "claims[0].results=object": (("claims", 0, "results"), {}, "claims[0].results"),
+            "claims[0].results[0].verdict=bogus": (("claims", 0, "results", 0, "verdict"), "MAYBE",
+                                                    "claims[0].results[0].verdict"),
+            "claims[0].results[0].verdict=missing": (("claims", 0, "results", 0, "verdict"), _DROP,
+                                                      "claims[0].results[0].verdict"),
+            "equations=object": (("equations",), {}, "equations"),
+            "findings[0]=number": (("findings",), [1], "findings[0]")}
+    for vid, (path, value, fld) in muts.items():
+        out.append(Case(f"report/ledger.{vid}", "file", ("report", "{d}/l.json", "--out", "{d}/rep"),
+                        {"l.json": mutate(setter(path, value))}, ("l.json", fld)))
+    dup = mutate(lambda d: d["claims"].append(d["claims"][0]))
+    out += [Case("report/ledger.claims=duplicate_id", "file", ("report", "{d}/l.json", "-o", "{d}/rep"),
+                 {"l.json": dup}, ("l.json", "id")),
+            Case("report/no_such_ledger", "file", ("report", "{d}/nope.json", "-o", "{d}/rep"), {}, ("nope.json",)),
+            Case("report/ledger=directory", "file", ("report", "{d}/ldir", "-o", "{d}/rep"), {"ldir/keep": b""},
+                 ("ldir",))]
+    return out
+
+
+_DROP = object()
+
+
 def all_cases() -> list[Case]:
     cases = scenario_cases() + field_cases() + flag_cases() + output_cases()
+    cases += pn_flag_cases() + pn_output_cases() + witness_cases() + ledger_cases()
     ids = [c.id for c in cases]
     assert len(ids) == len(set(ids)), "duplicate case ids"
     return cases

@@ -26,3 +26,24 @@ def test_replay_bad_input(tmp_path):
     assert main(["replay", str(tmp_path / "missing.json")]) == 2
     bad.write_text(json.dumps({"claim": "no_such_claim", "scenario_path": str(bad)}))
     assert main(["replay", str(bad)]) == 2
+
+
+def test_trace_check_names_are_those_of_check_trace():
+    """replay refuses a record naming no trace check before it simulates; its list must be check_trace's."""
+    from flexflock_ref import simulate
+    from proofs_numeric.cli_replay import TRACE_CHECKS
+    from proofs_numeric.invariants import check_trace
+    sc = load_scenario("paper_static_asp_quadratic").with_overrides(t_end=0.5, samples=6)
+    assert set(check_trace(simulate(sc), sc)) == set(TRACE_CHECKS)
+
+
+def test_replay_json_and_a_moved_witness_folder(tmp_path, capsys, monkeypatch):
+    """--json prints the result as JSON; a record whose scenario path no longer resolves finds it beside itself."""
+    sc = load_scenario("paper_static_asp_quadratic").with_overrides(t_end=1.0, samples=11)
+    (tmp_path / "w.toml").write_text(scenario_to_toml(sc))
+    rec = tmp_path / "w.json"
+    rec.write_text(json.dumps({"claim": "thm2_V_nonincreasing_across", "scenario_path": "old/place/w.toml"}))
+    monkeypatch.chdir(tmp_path.parent)
+    assert main(["replay", str(rec), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["claim"] == "thm2_V_nonincreasing_across" and out["confirmed"] is False

@@ -1,0 +1,102 @@
+"""One command line (issue 16 item 5): -o/--out for outputs, --json [PATH] meaning the same everywhere, an
+example in every --help, the same built-in default field, flags checked by the rules of their TOML keys."""
+from __future__ import annotations
+
+import io
+import json
+from contextlib import redirect_stdout
+
+import pytest
+
+from flexflock.cli import COMMANDS, build_parser, main
+from flexflock_base.errors import InputError
+
+
+def _parse(argv):
+    return build_parser(argv).parse_args(argv)
+
+
+@pytest.mark.parametrize("cmd", list(COMMANDS))
+def test_every_help_has_an_example(cmd):
+    out = io.StringIO()
+    with redirect_stdout(out), pytest.raises(SystemExit) as exc:
+        main([cmd, "--help"])
+    assert exc.value.code == 0
+    assert "example: flexflock " + cmd in " ".join(out.getvalue().split()), out.getvalue()
+
+
+@pytest.mark.parametrize("argv, dest", [
+    (["simulate", "S", "{o}"], "output"), (["codegen", "{o}"], "c"), (["verify", "{o}"], "out"),
+    (["stationary", "{o}"], "out"), (["falsify", "{o}"], "out"), (["report", "L.json", "{o}"], "out")])
+def test_out_is_spelled_the_same_everywhere(argv, dest):
+    """-o and --out everywhere; the old spellings (simulate --output, codegen --c) still work."""
+    spellings = ["-o", "--out"] + {"output": ["--output"], "c": ["--c"]}.get(dest, [])
+    for flag in spellings:
+        args = _parse([a for item in argv for a in ([flag, "target"] if item == "{o}" else [item])])
+        assert getattr(args, dest) == "target", flag
+
+
+@pytest.mark.parametrize("cmd", ["verify", "feasibility", "stationary", "falsify", "derive"])
+def test_json_without_a_path_means_stdout(cmd):
+    assert _parse([cmd, "--json"]).json == "-"
+    assert _parse([cmd, "--json", "-"]).json == "-"
+    assert _parse([cmd, "--json", "r.json"]).json == "r.json"
+    assert _parse([cmd]).json is None
+    assert _parse(["replay", "w.json", "--json"]).json == "-"
+
+
+def test_default_field_is_cubic_everywhere():
+    for cmd in ("derive", "feasibility", "stationary"):
+        assert _parse([cmd]).field == "cubic", cmd
+
+
+@pytest.mark.parametrize("key, value", [("model.lambda", -1.0), ("model.lambda", float("nan")),
+                                        ("model.d_nom", 1e300), ("model.r", 0.0),
+                                        ("initial.random.seed", -1), ("initial.random.seed", 10**30)])
+def test_a_flag_is_refused_with_the_words_of_its_toml_key(key, value):
+    """The flag's message is the scenario parser's own problem for that key (one rule, two spellings)."""
+    from flexflock_ref.scenario import Scenario
+    from proofs_numeric.cli_args import toml_rule
+    d = {"initial": {"x": [0.0, 3.0], "y": [0.0, 0.5], "theta": [0.0, 0.0]}}
+    if key.startswith("initial.random."):
+        d["initial"] = {"random": {"n": 2, "seed": value, "box": [0.0, 5.0]}}
+    else:
+        d["model"] = {key.split(".")[1]: value}
+    with pytest.raises(InputError) as from_toml:
+        Scenario.from_dict(d, source="s.toml")
+    with pytest.raises(InputError) as from_flag:
+        toml_rule("--flag", key, value)
+    assert from_flag.value.field == "--flag" and from_toml.value.field == key
+    assert from_toml.value.problem in from_flag.value.problem
+    assert toml_rule("--flag", key, 2 if key.endswith("seed") else 1.5) in (2, 1.5)  # a good value passes
+
+
+def test_feasibility_json_to_stdout_and_to_a_file(tmp_path, capsys):
+    assert main(["feasibility", "--n", "3", "--starts", "2", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    target = tmp_path / "f.json"
+    assert main(["feasibility", "--n", "3", "--starts", "2", "--json", str(target)]) == 0
+    assert "lambda* <=" in capsys.readouterr().out  # with a path the text summary is still printed
+    assert json.loads(target.read_text()) == printed
+
+
+def test_stationary_files_appear_together_or_not_at_all(tmp_path, monkeypatch):
+    """A failure in the second problem leaves no file of the first behind."""
+    from proofs_numeric import cli_stationary
+    real = cli_stationary.analyse_problem
+    calls = []
+
+    def second_fails(prob, *a, **k):
+        calls.append(prob.n)
+        if len(calls) == 2:
+            raise RuntimeError("planted failure")
+        return real(prob, *a, **k)
+    monkeypatch.setattr(cli_stationary, "analyse_problem", second_fails)
+    out = tmp_path / "st"
+    with pytest.raises(RuntimeError, match="planted"):
+        main(["stationary", "--n", "3", "4", "--starts", "1", "-o", str(out)])
+    assert calls == [3, 4]
+    assert not out.exists() or not any(out.iterdir())
+    monkeypatch.setattr(cli_stationary, "analyse_problem", real)
+    assert main(["stationary", "--n", "3", "--starts", "1", "-o", str(out)]) == 0
+    assert [p.name for p in out.iterdir()] == ["stationary_cubic_quadratic_asp_complete_n3_lam1.json"]
