@@ -52,9 +52,18 @@ def add_arguments(parser) -> None:
     parser.add_argument("--delta", type=float, default=SearchConfig.delta,
                         help=f"required max|e| as a fraction of d_nom, positive (default {SearchConfig.delta:g})")
     parser.add_argument("--max-points", type=int, default=6, help=f"points analysed per problem, 1..{_MAX_POINTS}")
-    parser.add_argument("--profile", choices=("quick", "full"), help="run the verdict profile instead")
+    parser.add_argument("--profile", choices=("quick", "full"),
+                        help="run the verdict profile instead (its problems are fixed: no search flag applies)")
     parser.add_argument("-o", "--out", help="directory for one JSON file per problem (written together at the end)")
     add_json(parser, "the results")
+    # what each search flag defaults to, so that --profile can refuse a search flag it would ignore
+    parser.set_defaults(_search_defaults={flag: parser.get_default(dest) for flag, dest in _SEARCH_FLAGS.items()})
+
+
+#: flag -> attribute of the flags that set up one search (the verdict profile fixes its own)
+_SEARCH_FLAGS = {"--field": "field", "--potential": "potential", "--policy": "policy", "--n": "n", "--graph": "graph",
+                 "--radius": "radius", "--lambda": "lam", "--d-nom": "d_nom", "--k-f": "k_f", "--r": "r",
+                 "--starts": "starts", "--seed": "seed", "--delta": "delta", "--max-points": "max_points"}
 
 
 #: most points a problem's analysis characterises (each costs a linearisation and a flow)
@@ -69,6 +78,11 @@ def _check(args):
     out = out_dir("--out", args.out)
     target = json_target(args.json)
     if args.profile:
+        defaults = getattr(args, "_search_defaults", {})
+        ignored = [f for f, dest in _SEARCH_FLAGS.items() if f in defaults and getattr(args, dest) != defaults[f]]
+        if ignored:
+            raise InputError(f"the verdict profile fixes its own problems; {ignored[0]} would be ignored (drop it or "
+                             "--profile)", source=SRC, field=ignored[0])
         return out, target
     for flag, (name, key) in _MODEL_FLAGS.items():
         toml_rule(flag, key, getattr(args, name))

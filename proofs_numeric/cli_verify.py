@@ -9,11 +9,12 @@ from pathlib import Path
 
 from flexflock_base import cache
 from flexflock_base.atomic import write_text
+from flexflock_base.errors import InputError
 
 from .artifacts import save_artifacts
 from .checkers import RunContext
 from .claims import CLAIMS
-from .cli_args import STDOUT, claim_list, json_target, out_dir, scheduler_address, seed
+from .cli_args import SRC, STDOUT, claim_list, json_target, out_dir, scheduler_address, seed
 from .ledger import run_ledger
 
 
@@ -53,6 +54,9 @@ def _check(args):
         ids = claim_list("--claims", [c.strip() for c in args.claims.split(",") if c.strip()], CLAIMS)
     seed("--seed", args.seed)
     scheduler_address("--scheduler", args.scheduler)
+    if args.scheduler and args.no_campaigns:
+        raise InputError("the scheduler runs the campaigns; with --no-campaigns it would be ignored", source=SRC,
+                         field="--scheduler")
     out_dir("--out", args.out)
     return ids, json_target(args.json)
 

@@ -314,6 +314,17 @@ def pn_flag_cases() -> list[Case]:
         Case("replay/missing_witness", "flag", ("replay",), {}, ("witness",)),
         Case("report/missing_ledger", "flag", ("report",), {}, ("ledger",)),
         Case("derive/--json_with_latex", "flag", ("derive", "--format", "latex", "--json"), {}, ("--json",)),
+        # a flag the run would ignore is refused rather than silently dropped
+        Case("stationary/--profile_with_--lambda", "flag", ("stationary", "--profile", "quick", "--lambda", "0.5"), {},
+             ("--lambda",)),
+        Case("stationary/--profile_with_--n", "flag", ("stationary", "--profile", "quick", "--n", "4"), {}, ("--n",)),
+        Case("stationary/--profile_with_--field", "flag", ("stationary", "--profile", "full", "--field", "quadratic"),
+             {}, ("--field",)),
+        Case("verify/--scheduler_without_campaigns", "flag", ("verify", "--no-campaigns", "--scheduler", "h:8786"), {},
+             ("--scheduler",)),
+        # --json takes an optional path: a claim right after it is read as the path and refused as one
+        Case("falsify/--json_then_claim", "flag", ("falsify", "--serial", "--json", SEARCH_CLAIM), {},
+             ("--json", ".json")),
     ]
     for v in ("not-an-address", "h:70000", "ftp://h:1"):
         out.append(Case(f"falsify/--scheduler={v}", "flag", ("falsify", "--scheduler", v), {}, ("--scheduler",)))
