@@ -71,7 +71,13 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message):  # one line naming the flag, exit 2 (argparse would print the usage first)
-        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+        self.exit(2, _line(f"{self.prog}: {message} (see {self.prog} --help)") + "\n")
+
+
+def _line(text) -> str:
+    """A message as exactly one line: control characters from user text (a file name or value holding a
+    newline) are shown escaped instead of breaking the line."""
+    return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in str(text))
 
 
 def _on_sigterm(signum, frame):  # turn SIGTERM into SystemExit so staged outputs are removed on the way out
@@ -111,22 +117,22 @@ def main(argv=None) -> int:
     try:
         return int(importlib.import_module(args._module).run(args) or 0)
     except InputError as exc:
-        print(f"flexflock {args.command}: {exc.one_line()}", file=sys.stderr)
+        print(_line(f"flexflock {args.command}: {exc.one_line()}"), file=sys.stderr)
         return 2
     except InvalidArgument as exc:
-        print(f"flexflock {args.command}: {exc}", file=sys.stderr)
+        print(_line(f"flexflock {args.command}: {exc}"), file=sys.stderr)
         return 2
     except FlexflockError as exc:
-        print(f"flexflock {args.command}: {exc}", file=sys.stderr)
+        print(_line(f"flexflock {args.command}: {exc}"), file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 130
     except (PermissionError, IsADirectoryError, NotADirectoryError, FileNotFoundError) as exc:
         where = exc.filename or "output"
-        print(f"flexflock {args.command}: {where}: {exc.strerror or exc}", file=sys.stderr)
+        print(_line(f"flexflock {args.command}: {where}: {exc.strerror or exc}"), file=sys.stderr)
         return 2
     except OSError as exc:  # disk full, I/O error: the run failed, its staged outputs were removed
-        print(f"flexflock {args.command}: {exc.filename or 'I/O'}: {exc.strerror or exc}", file=sys.stderr)
+        print(_line(f"flexflock {args.command}: {exc.filename or 'I/O'}: {exc.strerror or exc}"), file=sys.stderr)
         return 1
     except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours
         import os

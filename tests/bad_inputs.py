@@ -322,6 +322,12 @@ def pn_flag_cases() -> list[Case]:
              {}, ("--field",)),
         Case("verify/--scheduler_without_campaigns", "flag", ("verify", "--no-campaigns", "--scheduler", "h:8786"), {},
              ("--scheduler",)),
+        # control characters in a value or a file name are shown escaped: the message stays one line
+        Case("feasibility/--field=newline", "flag", ("feasibility", "--field", "x\n+"), {}, ("--field",)),
+        Case("verify/--claims=newline", "flag", ("verify", "--claims", "a\nb"), {}, ("--claims", "a\\nb")),
+        Case("replay/path=newline", "file", ("replay", "{d}/no\nsuch.json"), {}, ("no\\nsuch.json",)),
+        Case("stationary/--out=newline_file", "output", ("stationary", "--out", "{d}/f\n.txt"), {"f\n.txt": b"x"},
+             ("--out", "f\\n.txt")),
         # --json takes an optional path: a claim right after it is read as the path and refused as one
         Case("falsify/--json_then_claim", "flag", ("falsify", "--serial", "--json", SEARCH_CLAIM), {},
              ("--json", ".json")),

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import io
 import json
-from contextlib import redirect_stdout
+from contextlib import redirect_stderr, redirect_stdout
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from flexflock.cli import COMMANDS, build_parser, main
 from flexflock_base.errors import InputError
@@ -100,3 +102,45 @@ def test_stationary_files_appear_together_or_not_at_all(tmp_path, monkeypatch):
     monkeypatch.setattr(cli_stationary, "analyse_problem", real)
     assert main(["stationary", "--n", "3", "--starts", "1", "-o", str(out)]) == 0
     assert [p.name for p in out.iterdir()] == ["stationary_cubic_quadratic_asp_complete_n3_lam1.json"]
+
+
+class _Accepted(Exception):
+    """Raised in place of the work: the flags were accepted."""
+
+
+def _accept(*a, **k):
+    raise _Accepted
+
+
+#: (subcommand, flag, the rest of the command line) whose values Hypothesis draws
+_FLAGS = [("feasibility", f, ()) for f in ("--n", "--starts", "--seed", "--d-nom", "--field")] + \
+         [("stationary", f, ()) for f in ("--lambda", "--d-nom", "--k-f", "--r", "--radius", "--n", "--starts",
+                                          "--seed", "--delta", "--max-points", "--field")] + \
+         [("falsify", f, ("--serial",)) for f in ("--budget", "--reps", "--seed")] + \
+         [("falsify", "--scheduler", ()), ("verify", "--seed", ()), ("verify", "--claims", ()),
+          ("verify", "--scheduler", ())]
+_VALUES = st.one_of(st.integers(-10**40, 10**40).map(str), st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                    st.text(max_size=12), st.sampled_from(["0", "1", "2", "-0", "1e3", "1e-300", "x*y", "h:1", ","]))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(case=st.sampled_from(_FLAGS), value=_VALUES)
+def test_generated_flag_values_are_refused_naming_the_flag_or_accepted(case, value, monkeypatch):
+    """Any value of any flag: exit 2 with one line naming the flag, or the work starts; never a traceback."""
+    from proofs_numeric import cli_falsify, cli_feasibility, cli_stationary, cli_verify
+    for mod, name in ((cli_feasibility, "min_lambda"), (cli_stationary, "make_problem"),
+                      (cli_falsify, "run_campaign"), (cli_verify, "run_ledger")):
+        monkeypatch.setattr(mod, name, _accept)
+    monkeypatch.setattr(cli_verify.cache, "get", lambda *a: None)
+    cmd, flag, rest = case
+    err, out = io.StringIO(), io.StringIO()
+    with redirect_stderr(err), redirect_stdout(out):
+        try:
+            rc = main([cmd, *rest, flag, value])
+        except _Accepted:
+            return
+        except SystemExit as exc:
+            rc = exc.code
+    lines = [ln for ln in err.getvalue().splitlines() if ln.strip()]
+    assert rc == 2 and len(lines) == 1 and "Traceback" not in err.getvalue(), (rc, err.getvalue())
+    assert flag in lines[0] or "expected one argument" in lines[0] or "unrecognized" in lines[0], lines[0]
