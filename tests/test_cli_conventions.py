@@ -144,3 +144,18 @@ def test_generated_flag_values_are_refused_naming_the_flag_or_accepted(case, val
     lines = [ln for ln in err.getvalue().splitlines() if ln.strip()]
     assert rc == 2 and len(lines) == 1 and "Traceback" not in err.getvalue(), (rc, err.getvalue())
     assert flag in lines[0] or "expected one argument" in lines[0] or "unrecognized" in lines[0], lines[0]
+
+
+def test_verify_json_without_a_path_prints_the_ledger(tmp_path, monkeypatch, capsys):
+    """verify --json: the ledger on stdout instead of the table; nothing saved (no folder to save it in)."""
+    from proofs_numeric import cli_verify
+    tiny = {"schema": "flexflock-ledger/1", "summary": {"PROVED": 1}, "manifest": {},
+            "claims": [{"id": "c", "results": [{"params": {}, "verdict": "PROVED", "summary": "s"}]}]}
+    monkeypatch.setattr(cli_verify, "run_ledger", lambda *a, **k: json.loads(json.dumps(tiny)))
+    monkeypatch.setattr(cli_verify.cache, "get", lambda *a: None)
+    monkeypatch.setattr(cli_verify.cache, "put", lambda *a: None)
+    monkeypatch.setattr(cli_verify, "save_artifacts", lambda *a, **k: pytest.fail("nothing is saved"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["verify", "--json", "-o", str(tmp_path / "w")]) == 0
+    assert json.loads(capsys.readouterr().out) == tiny
+    assert list(tmp_path.iterdir()) == []
