@@ -97,7 +97,20 @@ def _check(args):
     seed("--seed", args.seed)
     positive("--delta", args.delta)
     integer("--max-points", args.max_points, 1, _MAX_POINTS)
+    for n in args.n:  # a radius graph without an edge is refused before the first search, not after it
+        _radius_graph(args, n)
     return out, target
+
+
+def _radius_graph(args, n: int):
+    """The edges of --graph radius (seeded random positions, shape (n, 2)); None for the complete graph."""
+    if args.graph != "radius":
+        return None
+    pos = np.random.default_rng(args.seed).uniform(-2.0, 2.0, (n, 2))
+    edges = radius_edges(pos, args.radius)
+    if not edges:
+        raise InputError(f"the radius graph of {n} agents has no edge", source=SRC, field="--radius")
+    return edges
 
 
 def _file_name(an: dict, n: int) -> str:
@@ -127,12 +140,7 @@ def run(args) -> int:
     acfg = AnalysisConfig()
     results, named = [], {}
     for n in args.n:
-        edges = None
-        if args.graph == "radius":
-            pos = np.random.default_rng(args.seed).uniform(-2.0, 2.0, (n, 2))
-            edges = radius_edges(pos, args.radius)
-            if not edges:
-                raise InputError(f"the radius graph of {n} agents has no edge", source=SRC, field="--radius")
+        edges = _radius_graph(args, n)
         prob = make_problem(args.field, args.policy, args.potential, n, edges, lam=args.lam, d_nom=args.d_nom,
                             k_f=args.k_f, r=args.r, graph=args.graph)
         analysis = analyse_problem(prob, scfg, acfg, args.max_points)

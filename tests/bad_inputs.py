@@ -301,6 +301,8 @@ def pn_flag_cases() -> list[Case]:
         Case("feasibility/--simulate_n3", "flag", ("feasibility", "--simulate", "--n", "3"), {}, ("--simulate",)),
         Case("feasibility/--simulate_edges", "flag", ("feasibility", "--simulate", "--graph", "edges", "--edges",
                                                        "0-1,1-2"), {}, ("--simulate",)),
+        Case("stationary/--radius_no_edge", "flag", ("stationary", "--graph", "radius", "--radius", "1e-9", "--n", "3",
+                                                      "4"), {}, ("--radius",)),
         Case("stationary/--n_twice", "flag", ("stationary", "--n", "4", "4"), {}, ("--n",)),
         Case("stationary/--n_too_many", "flag", ("stationary", "--n", *map(str, range(2, 104))), {}, ("--n",)),
         Case("falsify/unknown_claim", "flag", ("falsify", "no_such_claim", "--serial"), {}, ("CLAIM",)),
