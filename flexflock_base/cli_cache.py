@@ -7,7 +7,6 @@ from . import cache
 
 
 def add_arguments(p) -> None:
-    p.epilog = "example: flexflock cache --info;  flexflock cache --clear compiled"
     g = p.add_mutually_exclusive_group()
     g.add_argument("--info", action="store_true", help="print the location and the entries per namespace (default)")
     g.add_argument("--clear", nargs="?", const="", metavar="NAMESPACE",

@@ -30,8 +30,6 @@ _DEFAULT = DEFAULT_TOLERANCES
 
 
 def add_arguments(parser) -> None:
-    parser.epilog = ("example: flexflock check run.csv --scenario paper_static_asp_cubic --json report.json; "
-                     "flexflock check robot.csv --scenario paper_static_asp_cubic --scheme euler")
     parser.add_argument("trace", nargs="?", help="trace file: wide CSV (t, x_i, y_i, theta_i[, d_i_j]) or NPZ "
                                                  "(optional with --advise-dt)")
     parser.add_argument("--scenario", required=True, help="built-in scenario name or scenario TOML file")

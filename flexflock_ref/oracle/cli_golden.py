@@ -11,7 +11,6 @@ from .golden import GOLDEN_VERSION, write_suite
 
 
 def add_arguments(parser) -> None:
-    parser.epilog = "example: flexflock golden --out golden_v2"
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
 
 
