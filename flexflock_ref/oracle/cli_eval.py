@@ -20,7 +20,7 @@ from .pointoracle import PointOracle, check_state_domain, load_view, read_state,
 def add_arguments(parser) -> None:
     parser.add_argument("--scenario", required=True, help="built-in scenario name or scenario TOML file")
     parser.add_argument("--state", required=True, help="STATE.json (x, y, theta; optional edges and d)")
-    parser.add_argument("-o", "--output", help="write the JSON here (a .json file) instead of stdout")
+    parser.add_argument("-o", "--out", "--output", dest="output", help="write the JSON here (a .json file) instead of stdout")
 
 
 def run(args) -> int:

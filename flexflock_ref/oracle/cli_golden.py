@@ -11,7 +11,7 @@ from .golden import GOLDEN_VERSION, write_suite
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    parser.add_argument("-o", "--out", dest="out", required=True, metavar="DIR", help="output directory")
 
 
 def run(args) -> int:
