@@ -1,13 +1,16 @@
 """Run the printed-equation checks and the printed bounds; return result objects.
 
-Each :class:`EquationCheck` is one (equation, potential, graph instance, edge-sum convention, link).
-:func:`equation_verdicts` folds them into one verdict per (equation, potential, convention):
-``not_equal`` if any instance/link differs, ``equal`` if all are equal (method: the weakest method
-used), else ``undecided``.
+Each :class:`EquationCheck` is one (equation, potential, graph instance, edge-sum convention, link). A link
+is first proved by structure (:mod:`analysis.structural`: one generic edge, per-agent terms opaque, so it
+holds for every graph; instance ``GENERIC``); only when that is not shown is it compared on the instances
+P3 and K3 (:mod:`analysis.compare`: a numeric screen, then sympy, then random points).
+:func:`equation_verdicts` folds them into one verdict per (equation, potential, convention): ``not_equal`` if
+any instance/link differs (with its witness), ``equal`` if all are equal -- its ``method`` names the proof and
+its ``proof`` is ``structural``, ``instances`` or ``numeric`` -- else ``undecided``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import sympy as sp
@@ -19,6 +22,7 @@ from .compare import EQUAL, NOT_EQUAL, UNDECIDED, Comparison, compare
 from .instance import standard_instances
 from .model import build_model
 from .printed import EQUATIONS, PrintedEquation
+from .structural import prove_link
 from .tolerances import COMPARE, CompareTolerances
 
 _HERE = Path(__file__).resolve().parent
@@ -50,15 +54,29 @@ class EquationVerdict:
     method: str
     checks: tuple = field(default_factory=tuple)
     note: str = ""
+    proof: str = ""  #: for "equal": "structural" (any graph), "instances" (symbolic on P3/K3) or "numeric"
 
     @property
     def failing(self):
         return [c for c in self.checks if c.comparison.verdict == NOT_EQUAL]
 
+    @property
+    def symbolic(self) -> bool:
+        """Equal and shown symbolically (by structure for every graph, or on every instance)."""
+        return self.verdict == EQUAL and self.proof in (STRUCTURAL, INSTANCES)
+
+    @property
+    def domain(self) -> str:
+        """Where the verdict holds, for the ledger's evidence."""
+        if self.proof == STRUCTURAL:
+            return "every graph and every C^2 field (generic edge, per-agent terms G_i and N_i opaque)"
+        return ("generic C^2 field; instances path P3, triangle K3; random points X,H in [-3,3], theta in [-pi,pi], "
+                "d in d_nom+[-3,3]")
+
     def to_dict(self) -> dict:
         return {"label": self.label, "ref": self.ref, "potential": self.potential, "convention": self.convention,
-                "verdict": self.verdict, "method": self.method, "note": self.note,
-                "checks": [c.to_dict() for c in self.checks]}
+                "verdict": self.verdict, "method": self.method, "proof": self.proof, "domain": self.domain,
+                "note": self.note, "checks": [c.to_dict() for c in self.checks]}
 
 
 def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerances = COMPARE,
@@ -78,7 +96,7 @@ def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerance
 def _eq_source_hash() -> str:
     """The modules an equation check depends on (not the CLI, cache or code generation)."""
     return cache.source_hash(_HERE, "_parse", "field", "spacing", "potential", "model", "instance", "compare", "printed",
-                             "tolerances", "checks")
+                             "tolerances", "checks", "terms", "generic", "structural")
 
 
 def _check_from_dict(d: dict) -> EquationCheck:
@@ -87,27 +105,60 @@ def _check_from_dict(d: dict) -> EquationCheck:
                          Comparison(**{k: d[k] for k in cmp_fields}))
 
 
+#: the "instance" of a check proved by structure (it holds for every graph)
+GENERIC = "any graph (generic edge)"
+STRUCTURAL, INSTANCES, NUMERIC = "structural", "instances", "numeric"
+
+
 def _check_equation(eq: PrintedEquation, potential: str, tol: CompareTolerances) -> list[EquationCheck]:
+    """Each link: a proof by structure (any graph) when one is found, else the comparison on P3 and K3."""
     model = build_model("cubic", "asp", potential)  # the field is generic in the instances
     out = []
     convs = ("ordered", "unordered") if eq.uses_convention else ("n/a",)
-    for inst in standard_instances(model):
-        for conv in convs:
-            sides = [(name, b(inst, conv if conv != "n/a" else "ordered")) for name, b in eq.sides]
-            for (n0, a), (n1, b) in zip(sides, sides[1:]):
-                cmp = compare(a, b, inst, tol=tol)
-                out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, f"{n0} = {n1}", cmp))
+    instances = None
+    for conv in convs:
+        for (n0, a), (n1, b) in zip(eq.sides, eq.sides[1:]):
+            link = f"{n0} = {n1}"
+            res = prove_link(a, b, model, conv)
+            if res.proved:
+                out.append(EquationCheck(eq.label, eq.ref, potential, GENERIC, conv, link, Comparison(EQUAL, res.method)))
+                continue
+            instances = instances or standard_instances(model)
+            for inst in instances:
+                c = conv if conv != "n/a" else "ordered"
+                cmp = compare(a(inst, c), b(inst, c), inst, tol=tol)
+                if cmp.verdict == EQUAL and cmp.method != "symbolic":
+                    cmp = replace(cmp, method=f"{cmp.method}; by structure: {res.reason}")
+                out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, link, cmp))
     return out
 
 
-def _fold(checks) -> tuple[str, str]:
+def proof_kind(checks) -> str:
+    """How an all-equal set of checks was shown: every link by structure, symbolically, or numerically only."""
+    if all(c.instance == GENERIC for c in checks):
+        return STRUCTURAL
+    if all(c.instance == GENERIC or c.comparison.method == "symbolic" for c in checks):
+        return INSTANCES
+    return NUMERIC
+
+
+def _fold(checks) -> tuple[str, str, str]:
+    """(verdict, method, proof kind) of one (equation, potential, convention)."""
     verdicts = [c.comparison.verdict for c in checks]
     if NOT_EQUAL in verdicts:
-        return NOT_EQUAL, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == NOT_EQUAL}))
+        return NOT_EQUAL, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == NOT_EQUAL})), ""
     if all(v == EQUAL for v in verdicts):
-        methods = {c.comparison.method for c in checks}
-        return EQUAL, "symbolic" if methods == {"symbolic"} else "numeric (some links not simplified symbolically)"
-    return UNDECIDED, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == UNDECIDED}))
+        kind = proof_kind(checks)
+        if kind == STRUCTURAL:
+            return EQUAL, "; ".join(dict.fromkeys(c.comparison.method for c in checks)), kind
+        names = ", ".join(dict.fromkeys(c.instance for c in checks if c.instance != GENERIC))
+        if kind == INSTANCES:
+            by_structure = list(dict.fromkeys(c.comparison.method for c in checks if c.instance == GENERIC))
+            rest = f"; other links: {'; '.join(by_structure)}" if by_structure else ""
+            return EQUAL, f"symbolic on the instances {names}{rest}", kind
+        numeric = [c.comparison.method for c in checks if c.instance != GENERIC and c.comparison.method != "symbolic"]
+        return EQUAL, "numeric only: " + "; ".join(dict.fromkeys(numeric)), kind
+    return UNDECIDED, "; ".join(sorted({c.comparison.method for c in checks if c.comparison.verdict == UNDECIDED})), ""
 
 
 def _work(args):
@@ -156,8 +207,8 @@ def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cach
             checks = done[(eq.label, pot)]
             for conv in sorted({c.convention for c in checks}):
                 sub = tuple(c for c in checks if c.convention == conv)
-                v, m = _fold(sub)
-                res.append(EquationVerdict(eq.label, eq.ref, pot, conv, v, m, sub, eq.note))
+                v, m, kind = _fold(sub)
+                res.append(EquationVerdict(eq.label, eq.ref, pot, conv, v, m, sub, eq.note, kind))
     return res
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import model as M
+from .terms import PDOT_SUM, VDOT, X_PART, PerAgent, PerPair, asum, esum
 
 
 @dataclass(frozen=True)
@@ -23,7 +24,7 @@ class PrintedEquation:
     label: str
     ref: str
     latex: str
-    sides: tuple  # ((name, builder(inst, conv) -> expr | list), ...)
+    sides: tuple  # ((name, side), ...): side is an analysis.terms PerPair, PerAgent or Lin
     potentials: tuple = ("quadratic",)
     uses_convention: bool = False
     note: str = ""
@@ -35,10 +36,6 @@ def _dot(a, b):
 
 def _sub(a, b):
     return (a[0] - b[0], a[1] - b[1])
-
-
-def _flat(lst):
-    return [c for item in lst for c in (item if isinstance(item, (tuple, list)) else (item,))]
 
 
 def _ed(inst, attr, i, j):
@@ -78,25 +75,8 @@ def _s_dot(inst, i, j):
     return inst.ddt(_ed(inst, "s", i, j))
 
 
-def _all_pairs(inst):
-    return inst.pairs("ordered")
-
-
-def _per_pair(f):
-    return lambda inst, conv: _flat([f(inst, i, j) for i, j in _all_pairs(inst)])
-
-
-def _per_agent(f):
-    return lambda inst, conv: _flat([f(inst, i) for i in range(inst.n)])
-
-
-def _term1_agent_sum(inst):
-    return -inst.asum(lambda i: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2)
-
-
-def _x_part(inst):
-    """sum_i dV/dX_i . X_i' (the X-part of V'), derived."""
-    return inst.asum(lambda i: sum(sp.diff(inst.V, inst.X[i][c]) * inst.Xdot[i][c] for c in range(2)))
+def _term1_agent_sum():
+    return -asum(lambda inst, i: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2)
 
 
 EQUATIONS: tuple[PrintedEquation, ...] = (
@@ -104,30 +84,30 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         "sij_dot", "eq. (sij_dot)",
         r"\dot s_{ij} = e^{\lambda\tanh(\frac{d_{ij}-d_{nom}}{2})}\frac{2\lambda e^{-(d_{ij}-d_{nom})}}"
         r"{(1+e^{-(d_{ij}-d_{nom})})^2}\dot d_{ij} = \dots\tanh(\frac{e_{ij}}{2})",
-        (("derived ds/dt", _per_pair(_s_dot)), ("printed, line 1", _per_pair(_s_dot_printed_1)),
-         ("printed, line 2", _per_pair(_s_dot_printed_2)))),
+        (("derived ds/dt", PerPair(_s_dot)), ("printed, line 1", PerPair(_s_dot_printed_1)),
+         ("printed, line 2", PerPair(_s_dot_printed_2)))),
     PrintedEquation(
         "K_ij", "eq. after (term_1): K_ij",
         r"K_{ij} = \frac{ds_{ij}}{dd_{ij}} = e^{\lambda\tanh(\frac{d_{nom}-d_{ij}}{2})}"
         r"\frac{2\lambda e^{-(d_{ij}-d_{nom})}}{(1+e^{-(d_{ij}-d_{nom})})^2}",
-        (("derived ds/dd", _per_pair(lambda inst, i, j: _ed(inst, "K", i, j))),
-         ("printed K_ij", _per_pair(_K_printed))),
+        (("derived ds/dd", PerPair(lambda inst, i, j: _ed(inst, "K", i, j))),
+         ("printed K_ij", PerPair(_K_printed))),
         note="the printed exponent has tanh((d_nom - d)/2), the opposite sign of eq. (sij)"),
     PrintedEquation(
         "H_ij", "eq. after (term_1): H_ij",
         r"H_{ij} = \frac{\partial P_i}{\partial e_{ij}}\dot d_{ij} = \frac{\partial P_i}{\partial e_{ij}}\tanh(\frac{e_{ij}}{2})",
-        (("dP/de . derived d-dot", _per_pair(lambda inst, i, j: _ed(inst, "g_e", i, j) * inst.rates[inst.d(i, j)])),
-         ("printed H_ij", _per_pair(_H_printed))), potentials=("quadratic", "log_barrier")),
+        (("dP/de . derived d-dot", PerPair(lambda inst, i, j: _ed(inst, "g_e", i, j) * inst.rates[inst.d(i, j)])),
+         ("printed H_ij", PerPair(_H_printed))), potentials=("quadratic", "log_barrier")),
     PrintedEquation(
         "mu_dot", "eq. after (sij_dot)",
         r"\dot\mu_{ij} = \frac{X_j-X_i}{\|X_j-X_i\|}(\dot X_j - \dot X_i)",
-        (("derived d mu/dt", _per_pair(lambda inst, i, j: inst.ddt(_ed(inst, "mu", i, j)))),
-         ("printed", _per_pair(_mu_dot_printed)))),
+        (("derived d mu/dt", PerPair(lambda inst, i, j: inst.ddt(_ed(inst, "mu", i, j)))),
+         ("printed", PerPair(_mu_dot_printed)))),
     PrintedEquation(
         "beta", "eq. (beta)",
         r"\vec o_{\mu_{ij}} = [\cos\beta_{ij}, \sin\beta_{ij}],\ \beta_{ij} = \tan^{-1}\frac{X_{j,y}-X_{i,y}}{X_{j,x}-X_{i,x}}",
-        (("(X_j - X_i)/mu_ij", _per_pair(lambda inst, i, j: inst.o_mu(i, j))),
-         ("printed (cos beta, sin beta)", _per_pair(lambda inst, i, j: (
+        (("(X_j - X_i)/mu_ij", PerPair(lambda inst, i, j: inst.o_mu(i, j))),
+         ("printed (cos beta, sin beta)", PerPair(lambda inst, i, j: (
              sp.cos(sp.atan((inst.X[j][1] - inst.X[i][1]) / (inst.X[j][0] - inst.X[i][0]))),
              sp.sin(sp.atan((inst.X[j][1] - inst.X[i][1]) / (inst.X[j][0] - inst.X[i][0]))))))),
         note="tan^-1 of a quotient loses the quadrant; atan2 would be exact"),
@@ -135,129 +115,127 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         "e_dot", "eq. (e_dot)",
         r"\dot e_{ij} = \frac{\partial e_{ij}}{\partial\mu_{ij}}\dot\mu_{ij} + \frac{\partial e_{ij}}{\partial s_{ij}}\dot s_{ij}"
         r" = \dot\mu_{ij} - d_{nom}\dot s_{ij}",
-        (("derived de/dt", _per_pair(lambda inst, i, j: inst.ddt(_ed(inst, "e", i, j)))),
-         ("printed", _per_pair(lambda inst, i, j: _mu_dot_printed(inst, i, j) - M.D_NOM * _s_dot(inst, i, j)))),
+        (("derived de/dt", PerPair(lambda inst, i, j: inst.ddt(_ed(inst, "e", i, j)))),
+         ("printed", PerPair(lambda inst, i, j: _mu_dot_printed(inst, i, j) - M.D_NOM * _s_dot(inst, i, j)))),
         potentials=("quadratic", "log_barrier")),
     PrintedEquation(
         "dPdX", "text before eq. (V_dot)",
         r"\frac{\partial P_i}{\partial X_i} = -\sum_{(i,j)\in\mathcal E}\frac{\partial P_i}{\partial e_{ij}}\vec o_{\mu_{ij}}",
-        (("derived dP_i/dX_i", _per_agent(lambda inst, i: inst.G[i])),
-         ("printed", _per_agent(lambda inst, i: tuple(
-             -sum(_ed(inst, "g_e", i, j) * inst.o_mu(i, j)[c] for j in inst.nbrs[i]) for c in range(2))))),
+        (("derived dP_i/dX_i", PerAgent(lambda inst, i: tuple(inst.G[i]))),
+         ("printed", PerAgent(nsum=lambda inst, i, j: tuple(-_ed(inst, "g_e", i, j) * inst.o_mu(i, j)[c] for c in range(2))))),
         potentials=("quadratic", "log_barrier"),
         note="for the log-barrier potential dP/de at fixed mu is not dP/dmu"),
     PrintedEquation(
         "symmetry", "eq. (symmetry)",
         r"e_{ij} = e_{ji},\ \vec o_{\mu_{ij}} = -\vec o_{\mu_{ji}},\ \frac{\partial P_i}{\partial e_{ij}} = \frac{\partial P_j}{\partial e_{ji}}",
-        (("e_ij, o_ij, dP_i/de_ij", _per_pair(lambda inst, i, j: (_ed(inst, "e", i, j), *inst.o_mu(i, j), _ed(inst, "g_e", i, j)))),
-         ("e_ji, -o_ji, dP_j/de_ji", _per_pair(lambda inst, i, j: (_ed(inst, "e", j, i), *(-c for c in inst.o_mu(j, i)),
+        (("e_ij, o_ij, dP_i/de_ij", PerPair(lambda inst, i, j: (_ed(inst, "e", i, j), *inst.o_mu(i, j), _ed(inst, "g_e", i, j)))),
+         ("e_ji, -o_ji, dP_j/de_ji", PerPair(lambda inst, i, j: (_ed(inst, "e", j, i), *(-c for c in inst.o_mu(j, i)),
                                                                    _ed(inst, "g_e", j, i))))),
         potentials=("quadratic", "log_barrier")),
     PrintedEquation(
         "state_z_dot", "eq. (state_z_dot)",
         r"\dot z_{i3} = -\cos\theta_i\sin\theta_i\dot\theta_i,\ \dot z_{i4} = \cos\theta_i\sin\theta_i\dot\theta_i",
-        (("derived d/dt (cos th, sin th)", _per_agent(lambda inst, i: (inst.ddt(sp.cos(inst.th[i])), inst.ddt(sp.sin(inst.th[i]))))),
-         ("printed", _per_agent(lambda inst, i: (-sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i],
+        (("derived d/dt (cos th, sin th)", PerAgent(lambda inst, i: (inst.ddt(sp.cos(inst.th[i])), inst.ddt(sp.sin(inst.th[i]))))),
+         ("printed", PerAgent(lambda inst, i: (-sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i],
                                                  sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i]))))),
     PrintedEquation(
         "v_dot_expres", "eq. (v_dot_expres)",
         r"\dot V = \sum_i\dot P_i + \sum_i(-\cos\theta_i\sin\theta_i\dot\theta + \cos\theta_i\sin\theta_i\dot\theta)"
         r" = \sum_{(i,j)\in\mathcal E}\frac{\partial P_i}{\partial e_{ij}}\dot e_{ij}",
-        (("derived dV/dt", lambda inst, conv: inst.Vdot),
-         ("sum_i P_i' + 0", lambda inst, conv: inst.asum(lambda i: inst.ddt(inst.P[i])) + inst.asum(
-             lambda i: -sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i] + sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i])),
-         ("edge sum", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * inst.ddt(_ed(inst, "e", i, j)), conv))),
+        (("derived dV/dt", VDOT),
+         ("sum_i P_i' + 0", PDOT_SUM + asum(
+             lambda inst, i: -sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i] + sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i])),
+         ("edge sum", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * inst.ddt(_ed(inst, "e", i, j))))),
         uses_convention=True),
     PrintedEquation(
         "V_dot", "eq. (V_dot)",
         r"\dot V = \sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}(\dot\mu_{ij} - d_{nom}\dot s_{ij}) = "
         r"\sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}\vec o_{\mu_{ij}}(\dot X_j-\dot X_i) - d_{nom}\frac{\partial P_i}{\partial e_{ij}}\dot s_{ij}",
-        (("derived dV/dt", lambda inst, conv: inst.Vdot),
-         ("line 2", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * (
-             inst.ddt(_ed(inst, "mu", i, j)) - M.D_NOM * _s_dot(inst, i, j)), conv)),
-         ("line 3", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * (
-             _mu_dot_printed(inst, i, j) - M.D_NOM * _s_dot(inst, i, j)), conv))),
+        (("derived dV/dt", VDOT),
+         ("line 2", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * (
+             inst.ddt(_ed(inst, "mu", i, j)) - M.D_NOM * _s_dot(inst, i, j)))),
+         ("line 3", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * (
+             _mu_dot_printed(inst, i, j) - M.D_NOM * _s_dot(inst, i, j))))),
         uses_convention=True),
     PrintedEquation(
         "V_dot_conn", "eq. (V_dot_conn)",
         r"\dot V = \sum_{(i,j)\in\mathcal E}\frac{\partial P_i}{\partial\mu_{ij}}\dot\mu_{ij} + \frac{\partial P_i}{\partial s_{ij}}\dot s_{ij}",
-        (("derived dV/dt", lambda inst, conv: inst.Vdot),
-         ("printed", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_mu", i, j) * inst.ddt(_ed(inst, "mu", i, j))
-                                                 + _ed(inst, "g_s", i, j) * _s_dot(inst, i, j), conv))),
+        (("derived dV/dt", VDOT),
+         ("printed", esum(lambda inst, i, j: _ed(inst, "g_mu", i, j) * inst.ddt(_ed(inst, "mu", i, j))
+                          + _ed(inst, "g_s", i, j) * _s_dot(inst, i, j)))),
         potentials=("quadratic", "log_barrier"), uses_convention=True),
     PrintedEquation(
         "term_1_1", "eq. (term_1_1)",
         r"\sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}\vec o_{\mu_{ij}}(\dot X_j-\dot X_i) = -2\sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}"
         r"\vec o_{\mu_{ij}}\dot X_i = 2\sum_{(i,j)}\frac{\partial P_i}{\partial X_i}\dot X_i",
-        (("line 1", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * _mu_dot_printed(inst, i, j), conv)),
-         ("line 2", lambda inst, conv: -2 * inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * _dot(inst.o_mu(i, j), inst.Xdot[i]), conv)),
-         ("line 3", lambda inst, conv: 2 * inst.esum(lambda i, j: _dot(inst.G[i], inst.Xdot[i]), conv))),
+        (("line 1", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _mu_dot_printed(inst, i, j))),
+         ("line 2", -2 * esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _dot(inst.o_mu(i, j), inst.Xdot[i]))),
+         ("line 3", 2 * esum(lambda inst, i, j: _dot(inst.G[i], inst.Xdot[i])))),
         uses_convention=True),
     PrintedEquation(
         "term_1_1~agent_sum", "eq. (term_1_1), last sum read over agents",
         r"\dots = 2\sum_{i\in\mathcal V}\frac{\partial P_i}{\partial X_i}\dot X_i",
-        (("line 1", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * _mu_dot_printed(inst, i, j), conv)),
-         ("2 sum_i G_i X_i'", lambda inst, conv: 2 * inst.asum(lambda i: _dot(inst.G[i], inst.Xdot[i])))),
+        (("line 1", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _mu_dot_printed(inst, i, j))),
+         ("2 sum_i G_i X_i'", 2 * asum(lambda inst, i: _dot(inst.G[i], inst.Xdot[i])))),
         uses_convention=True),
     PrintedEquation(
         "X_dot", "eq. before (term_1)",
         r"\dot X_i = \nabla^2 J_i [\cos\theta_i, \sin\theta_i]^\top v_i = -\frac{K_f}{N_i}\nabla^2J_i\vec o_i^\top\vec o_i\nabla^2J_i(\frac{\partial P_i}{\partial X_i})^\top",
-        (("derived X_i'", _per_agent(lambda inst, i: tuple(inst.Xdot[i]))),
-         ("printed", _per_agent(lambda inst, i: (lambda HG, o: tuple(
+        (("derived X_i'", PerAgent(lambda inst, i: tuple(inst.Xdot[i]))),
+         ("printed", PerAgent(lambda inst, i: (lambda HG, o: tuple(
              -M.K_F / inst.N(i) * inst.Hmul(i, o)[c] * _dot(o, HG) for c in range(2)))(inst.Hmul(i, inst.G[i]), inst.o(i))))),
         potentials=("quadratic", "log_barrier")),
     PrintedEquation(
         "term_1", "eq. (term_1)",
         r"\sum_{(i,j)}\frac{\partial P_i}{\partial\mu_{ij}}\vec o_{\mu_{ij}}(\dot X_j-\dot X_i) = -\sum_{(i,j)\in\mathcal E}\frac{2K_f}{N_i}"
         r"(\frac{\partial P_i}{\partial X_i}\nabla^2J_i\vec o_i^\top)^2",
-        (("line 1", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_mu", i, j) * _mu_dot_printed(inst, i, j), conv)),
-         ("printed", lambda inst, conv: -inst.esum(lambda i, j: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2, conv))),
+        (("line 1", esum(lambda inst, i, j: _ed(inst, "g_mu", i, j) * _mu_dot_printed(inst, i, j))),
+         ("printed", -esum(lambda inst, i, j: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2))),
         potentials=("quadratic", "log_barrier"), uses_convention=True,
         note="the summand depends on i only; summed over edges it is counted N_i times"),
     PrintedEquation(
         "term_2", "eq. (term_2) and the line before it",
         r"\sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}\dot s_{ij} = \sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}\frac{ds_{ij}}{dd_{ij}}\dot d_{ij} = \sum_{(i,j)} H_{ij}K_{ij}",
-        (("derived", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * _s_dot(inst, i, j), conv)),
-         ("chain rule", lambda inst, conv: inst.esum(lambda i, j: _ed(inst, "g_e", i, j) * _ed(inst, "K", i, j) * inst.rates[inst.d(i, j)], conv)),
-         ("printed H K", lambda inst, conv: inst.esum(lambda i, j: _H_printed(inst, i, j) * _K_printed(inst, i, j), conv))),
+        (("derived", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _s_dot(inst, i, j))),
+         ("chain rule", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _ed(inst, "K", i, j) * inst.rates[inst.d(i, j)])),
+         ("printed H K", esum(lambda inst, i, j: _H_printed(inst, i, j) * _K_printed(inst, i, j)))),
         potentials=("quadratic", "log_barrier"), uses_convention=True),
     PrintedEquation(
         "V_dot_final", "eq. (V_dot_final)",
         r"\dot V = -\sum_{(i,j)\in\mathcal E}\frac{2K_f}{N_i}(\frac{\partial P_i}{\partial X_i}\nabla^2J_i\vec o_i^\top)^2 - d_{nom}\sum_{(i,j)\in\mathcal E}H_{ij}K_{ij}",
-        (("derived dV/dt", lambda inst, conv: inst.Vdot),
-         ("printed", lambda inst, conv: -inst.esum(lambda i, j: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2, conv)
-          - M.D_NOM * inst.esum(lambda i, j: _H_printed(inst, i, j) * _K_printed(inst, i, j), conv))),
+        (("derived dV/dt", VDOT),
+         ("printed", -esum(lambda inst, i, j: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2)
+          - M.D_NOM * esum(lambda inst, i, j: _H_printed(inst, i, j) * _K_printed(inst, i, j)))),
         potentials=("quadratic", "log_barrier"), uses_convention=True),
     PrintedEquation(
         "V_dot_final~K_from_sij_dot", "eq. (V_dot_final) with K_ij = ds/dd as in eq. (sij_dot)",
         r"\dots - d_{nom}\sum H_{ij}\,ds_{ij}/dd_{ij}",
-        (("derived dV/dt", lambda inst, conv: inst.Vdot),
-         ("printed first term, corrected K", lambda inst, conv: -inst.esum(lambda i, j: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2, conv)
-          - M.D_NOM * inst.esum(lambda i, j: _H_printed(inst, i, j) * _ed(inst, "K", i, j), conv))),
+        (("derived dV/dt", VDOT),
+         ("printed first term, corrected K", -esum(lambda inst, i, j: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2)
+          - M.D_NOM * esum(lambda inst, i, j: _H_printed(inst, i, j) * _ed(inst, "K", i, j)))),
         potentials=("quadratic", "log_barrier"), uses_convention=True),
     PrintedEquation(
         "V_dot_final~agent_sum", "eq. (V_dot_final) with the first sum over agents and K = ds/dd",
         r"\dot V = -\sum_{i\in\mathcal V}\frac{2K_f}{N_i}E_i^2 - d_{nom}\sum_{(i,j)} H_{ij}\,ds_{ij}/dd_{ij}",
-        (("derived dV/dt", lambda inst, conv: inst.Vdot),
-         ("agent sum", lambda inst, conv: _term1_agent_sum(inst)
-          - M.D_NOM * inst.esum(lambda i, j: _H_printed(inst, i, j) * _ed(inst, "K", i, j), conv))),
+        (("derived dV/dt", VDOT),
+         ("agent sum", _term1_agent_sum()
+          - M.D_NOM * esum(lambda inst, i, j: _H_printed(inst, i, j) * _ed(inst, "K", i, j)))),
         potentials=("quadratic", "log_barrier"), uses_convention=True),
     PrintedEquation(
         "E_i", "eq. (E_i)",
         r"E_i := \frac{\partial P_i}{\partial X_i}\nabla^2J_i\vec o_i^\top = -\frac{\partial P_i}{\partial e_{ij}}\vec o_{\mu_{ij}}\nabla^2J_i\vec o_i^\top",
-        (("E_i", _per_pair(lambda inst, i, j: inst.E[i])),
-         ("printed, for each neighbour j", _per_pair(lambda inst, i, j: -_ed(inst, "g_e", i, j) * _dot(inst.o_mu(i, j), inst.Hmul(i, inst.o(i)))))),
+        (("E_i", PerPair(lambda inst, i, j: inst.E[i])),
+         ("printed, for each neighbour j", PerPair(lambda inst, i, j: -_ed(inst, "g_e", i, j) * _dot(inst.o_mu(i, j), inst.Hmul(i, inst.o(i)))))),
         note="the printed right-hand side has no sum over j"),
     PrintedEquation(
         "E_i~summed", "eq. (E_i) with an implied sum over j in N_i",
         r"E_i = -\sum_{j\in\mathcal N_i}\frac{\partial P_i}{\partial e_{ij}}\vec o_{\mu_{ij}}\nabla^2J_i\vec o_i^\top",
-        (("E_i", _per_agent(lambda inst, i: inst.E[i])),
-         ("summed", _per_agent(lambda inst, i: -sum(_ed(inst, "g_e", i, j) * _dot(inst.o_mu(i, j), inst.Hmul(i, inst.o(i)))
-                                                  for j in inst.nbrs[i]))))),
+        (("E_i", PerAgent(lambda inst, i: inst.E[i])),
+         ("summed", PerAgent(nsum=lambda inst, i, j: -_ed(inst, "g_e", i, j) * _dot(inst.o_mu(i, j), inst.Hmul(i, inst.o(i))))))),
     PrintedEquation(
         "V_dot_X_part", "eq. (V_dot) first term = eq. (term_1) (derived check of the X-part)",
         r"\sum_i \frac{\partial V}{\partial X_i}\dot X_i = -\sum_i \frac{2K_f}{N_i}E_i^2",
-        (("derived X-part", lambda inst, conv: _x_part(inst)), ("agent sum", lambda inst, conv: _term1_agent_sum(inst))),
+        (("derived X-part", X_PART), ("agent sum", _term1_agent_sum())),
         potentials=("quadratic", "log_barrier")),
 )
 

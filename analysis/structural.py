@@ -1,0 +1,155 @@
+"""Symbolic proofs of printed identities by their structure, valid for every graph.
+
+A link ``A = B`` of a printed equation is proved on one generic edge (:class:`analysis.generic.GenericPair`)
+instead of on the expanded expression of a small graph:
+
+* per-pair sides: the identity of the summands for a generic ordered pair (i, j);
+* per-agent sides: the identity for a generic agent with G_i = dP_i/dX_i opaque; when the difference is
+  linear in G_i and the other side sums over neighbours, G_i = sum_{j in N_i} dp_ij/dX_i is expanded and the
+  identity is checked per neighbour;
+* sums: both sides in the normal form ``sum_{edges} U + sum_{agents} A`` of :mod:`analysis.terms`; the
+  differences dU (one generic edge) and dA (one generic agent) must vanish. When dA does not vanish but is a
+  polynomial in the opaque G_i, it is written as ``G_i . W_i`` (Euler's identity for each homogeneous part)
+  and moved into the edge terms by ``sum_i G_i . W_i = sum_{ordered (i,j)} (dp_ij/dX_i) . W_i`` (the
+  definition of G_i); then ``dU + F_ab . W_a + F_ba . W_b`` must vanish on the generic edge.
+
+Every step is exact for all values of the opaque symbols, so a proof here is a proof for every graph,
+every degree and every C^2 field. Failure means "not shown" (the caller falls back to graph instances); it
+is never evidence of inequality.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .generic import LEVEL_SCOPE, LEVELS, GenericPair, canonical_zero
+from .terms import Lin, PerAgent, PerPair, edge_term_is_local
+
+
+@dataclass(frozen=True)
+class StructuralResult:
+    """Outcome of one link: ``proved`` with the proof ``method``, else the ``reason`` it was not shown."""
+
+    proved: bool
+    method: str = ""
+    reason: str = ""
+
+
+def _vec(x):
+    return tuple(x) if isinstance(x, (tuple, list)) else (x,)
+
+
+def _all_zero(exprs) -> bool:
+    return all(canonical_zero(e) for e in exprs)
+
+
+def _pair(a: PerPair, b: PerPair, ctx) -> StructuralResult | None:
+    da, db = _vec(a.f(ctx, 0, 1)), _vec(b.f(ctx, 0, 1))
+    if len(da) != len(db):
+        return None
+    if _all_zero(x - y for x, y in zip(da, db)):
+        return StructuralResult(True, f"symbolic, per-pair lemma on a generic edge, any graph "
+                                      f"({LEVEL_SCOPE[ctx.level]})")
+    return None
+
+
+def _split_linear(expr, gens):
+    """(coefficients c with expr = c . gens) when ``expr`` is homogeneous linear in ``gens``, else None."""
+    expr = sp.expand(expr)
+    coeffs = [sp.diff(expr, g) for g in gens]
+    if any(c.has(*gens) for c in coeffs):
+        return None
+    if sp.expand(expr - sum(c * g for c, g in zip(coeffs, gens))) != 0:
+        return None
+    return coeffs
+
+
+def _agent(a: PerAgent, b: PerAgent, ctx) -> StructuralResult | None:
+    own = [_vec(s.f(ctx, 0)) if s.f is not None else None for s in (a, b)]
+    nbr = [_vec(s.nsum(ctx, 0, 1)) if s.nsum is not None else None for s in (a, b)]
+    width = {len(v) for v in own + nbr if v is not None}
+    if len(width) != 1:
+        return None
+    (w,) = width
+    zero = (sp.Integer(0),) * w
+    d_own = [x - y for x, y in zip(own[0] or zero, own[1] or zero)]
+    d_nbr = [x - y for x, y in zip(nbr[0] or zero, nbr[1] or zero)]
+    scope = LEVEL_SCOPE[ctx.level]
+    if _all_zero(d_own) and _all_zero(d_nbr):
+        how = "per-agent lemma" if a.nsum is None and b.nsum is None else "per-agent and per-neighbour lemmas"
+        return StructuralResult(True, f"symbolic, {how} on a generic agent, any graph ({scope})")
+    # d_own linear in G_0: d_own(G_0) = sum_j d_own(dp_0j/dX_0), so each neighbour's share must cancel d_nbr
+    F = ctx.edge("F", 0, 1)
+    shares = []
+    for comp in d_own:
+        c = _split_linear(comp, ctx.G[0])
+        if c is None:
+            return None
+        shares.append(c[0] * F[0] + c[1] * F[1])
+    if _all_zero(s + dn for s, dn in zip(shares, d_nbr)):
+        return StructuralResult(True, "symbolic, per-neighbour lemma on a generic edge with G_i = sum_j dp_ij/dX_i "
+                                      f"expanded (the difference is linear in G_i), any graph ({scope})")
+    return None
+
+
+def _euler_w(dA, gens):
+    """W with dA = gens . W for a polynomial ``dA`` in ``gens`` without constant part, else None."""
+    try:
+        poly = sp.Poly(sp.expand(dA), *gens)
+    except sp.PolificationFailed:
+        return None
+    if any(c.has(*gens) for c in poly.coeffs()):
+        return None
+    by_degree: dict = {}
+    for monom, coeff in poly.terms():
+        m = sum(monom)
+        by_degree[m] = by_degree.get(m, 0) + coeff * sp.Mul(*[g**k for g, k in zip(gens, monom)])
+    if 0 in by_degree and not canonical_zero(by_degree[0]):
+        return None
+    W = [sum((sp.diff(part, g) / m for m, part in by_degree.items() if m > 0), sp.Integer(0)) for g in gens]
+    if sp.expand(sum(g * w for g, w in zip(gens, W)) - (dA - by_degree.get(0, 0))) != 0:
+        return None  # cannot happen for a polynomial; checked so that the rule is never misapplied
+    return W
+
+
+def _sums(a: Lin, b: Lin, ctx, conv) -> StructuralResult | None:
+    ua, aa = a.formal(ctx, conv)
+    ub, ab = b.formal(ctx, conv)
+    dU, dA = ua - ub, aa - ab
+    scope = LEVEL_SCOPE[ctx.level]
+    if canonical_zero(dA) and canonical_zero(dU):
+        return StructuralResult(True, f"symbolic, per-edge and per-agent lemmas over a generic edge set, any graph "
+                                      f"({scope})")
+    W = _euler_w(dA, ctx.G[0])
+    if W is None:
+        return None
+    other = set(ctx.swap.values())
+    if any(w.free_symbols & other for w in W):
+        return None  # an agent term must depend on its own agent only
+    W1 = [w.xreplace(ctx.swap) for w in W]
+    F01, F10 = ctx.edge("F", 0, 1), ctx.edge("F", 1, 0)
+    collected = dU + sum(F01[c] * W[c] + F10[c] * W1[c] for c in range(2))
+    if canonical_zero(collected):
+        return StructuralResult(True, "symbolic, per-edge and per-agent lemmas over a generic edge set, with "
+                                      "sum_i G_i.W_i = sum_(i,j) dp_ij/dX_i.W_i (definition of G_i), any graph "
+                                      f"({scope})")
+    return None
+
+
+_PROVERS = {PerPair: _pair, PerAgent: _agent}
+
+
+def prove_link(a, b, model, conv: str) -> StructuralResult:
+    """Try to prove side ``a`` = side ``b`` (of :mod:`analysis.terms`) for every graph under ``conv``."""
+    if type(a) is not type(b):
+        return StructuralResult(False, reason="the two sides have different shapes")
+    if isinstance(a, Lin) and not edge_term_is_local(model):
+        return StructuralResult(False, reason="the edge potential depends on more than its own edge")
+    for level in LEVELS:
+        ctx = GenericPair(model, level)
+        res = _sums(a, b, ctx, conv) if isinstance(a, Lin) else _PROVERS[type(a)](a, b, ctx)
+        if res is not None:
+            return res
+    return StructuralResult(False, reason="the generic-edge difference was not reduced to 0 at any level "
+                                          "(G_i opaque, per-edge and per-agent terms)")
