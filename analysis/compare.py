@@ -12,6 +12,7 @@ import mpmath
 import numpy as np
 import sympy as sp
 
+from .mpeval import mp_eval
 from .tolerances import COMPARE, CompareTolerances
 
 EQUAL, NOT_EQUAL, UNDECIDED = "equal", "not_equal", "undecided"
@@ -67,10 +68,10 @@ def _fmt(v) -> str:
     return mpmath.nstr(v, 12) if v is not None else "nan"
 
 
-def _eval(fn, args):
+def _eval(expr, values):
     try:
-        v = fn(*args)
-    except (ZeroDivisionError, ValueError, OverflowError):
+        v = mp_eval(expr, values)
+    except (ZeroDivisionError, ValueError, OverflowError, TypeError):
         return None
     v = mpmath.mpmathify(v)
     if isinstance(v, mpmath.mpc):
@@ -92,7 +93,7 @@ def compare(lhs, rhs, instance, *, tol: CompareTolerances = COMPARE, seed: int |
     syms = instance.free_symbols()
     rng = np.random.default_rng(tol.seed if seed is None else seed)
     points = [instance.sample(rng) for _ in range(tol.n_points)]
-    fns = [(sp.lambdify(syms, a, "mpmath"), sp.lambdify(syms, b, "mpmath")) for a, b in zip(lhs, rhs)]
+    fns = [(sp.sympify(a), sp.sympify(b)) for a, b in zip(lhs, rhs)]  # evaluated by mp_eval (shared subtrees once)
     # A cheap numeric screen first: a difference found here is re-verified at twice the precision and is
     # a definitive "not equal"; only sides that pass the screen are worth symbolic simplification.
     found, evaluated = _scan(fns, syms, points[: tol.screen_points], tol)
@@ -116,7 +117,7 @@ def _scan(fns, syms, points, tol):
     evaluated = 0
     for pt in points:
         with mpmath.workdps(tol.dps):
-            args = [mpmath.mpf(pt[s]) for s in syms]
+            args = {s: mpmath.mpf(pt[s]) for s in syms}
             for k, (fa, fb) in enumerate(fns):
                 a, b = _eval(fa, args), _eval(fb, args)
                 if a is None or b is None:
@@ -127,23 +128,40 @@ def _scan(fns, syms, points, tol):
     return None, evaluated
 
 
+_PRINT_MAX_NODES = 3000
+
+
+def _tree_size(expr, cap: int) -> int:
+    """Number of nodes of ``expr``'s tree, counted up to ``cap``."""
+    n = 0
+    for _ in sp.preorder_traversal(expr):
+        n += 1
+        if n >= cap:
+            break
+    return n
+
+
 def _witness(k, fa, fb, syms, pt, diff, tol, evaluated) -> Comparison:
     with mpmath.workdps(2 * tol.dps):  # re-verify at twice the precision before calling it a witness
-        args = [mpmath.mpf(pt[s]) for s in syms]
+        args = {s: mpmath.mpf(pt[s]) for s in syms}
         a, b = _eval(fa, args), _eval(fb, args)
         if a is None or b is None or abs(a - b) <= tol.rel_tol * (1 + abs(a) + abs(b)):
             return Comparison(UNDECIDED, "numeric difference vanished at higher precision", points=evaluated)
         ratio = _fmt(a / b) if b != 0 else "inf"
-    ops = sp.count_ops(diff)
-    if ops <= tol.witness_simplify_max_ops:  # the simplified difference is for the reader; keep it cheap
+    # the difference is for the reader: simplified when small, printed when moderate, else only its size (printing
+    # a large sympy tree costs more than finding the witness)
+    nodes = _tree_size(diff, _PRINT_MAX_NODES)
+    if nodes <= 4 * tol.witness_simplify_max_ops and sp.count_ops(diff) <= tol.witness_simplify_max_ops:
         try:
             dstr = str(sp.simplify(diff))
         except Exception:
             dstr = str(diff)
-    else:
+    elif nodes < _PRINT_MAX_NODES:
         text = str(diff)
-        dstr = text if len(text) <= 400 else f"{text[:400]}... ({ops} operations; not simplified)"
-    used = {str(s): float(pt[s]) for s in syms if diff.has(s)}
+        dstr = text if len(text) <= 400 else f"{text[:400]}... ({nodes} tree nodes; not simplified)"
+    else:
+        dstr = f"(more than {_PRINT_MAX_NODES} tree nodes; not printed)"
+    used = {str(s): float(pt[s]) for s in diff.free_symbols & set(syms)}
     return Comparison(NOT_EQUAL, f"numeric witness at {2 * tol.dps} digits", difference=dstr, witness=used,
                       lhs_at_witness=_fmt(a), rhs_at_witness=_fmt(b), ratio_at_witness=ratio, component=k,
                       points=evaluated)

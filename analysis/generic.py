@@ -20,6 +20,7 @@ from functools import cached_property
 import sympy as sp
 
 from . import model as M
+from .mpeval import MP_FUNCS, mp_eval
 
 ANY_INPUTS, CLOSED_LOOP = "any inputs", "closed loop"
 LEVELS = (ANY_INPUTS, CLOSED_LOOP)
@@ -62,7 +63,7 @@ class GenericPair:
         val = getattr(self.model.edge, attr)
         sub = {M.XIX: self.X[i][0], M.XIY: self.X[i][1], M.XJX: self.X[j][0], M.XJY: self.X[j][1],
                M.D: self.d(i, j)}
-        return tuple(v.subs(sub) for v in val) if isinstance(val, tuple) else val.subs(sub)
+        return tuple(v.xreplace(sub) for v in val) if isinstance(val, tuple) else val.xreplace(sub)
 
     def o_mu(self, i, j):
         mu = self.edge("mu", i, j)
@@ -90,7 +91,7 @@ class GenericPair:
         hxx, hxy, hyy = self.Hm[i]
         sub = {M.TH: self.th[i], M.HXX: hxx, M.HXY: hxy, M.HYY: hyy,
                M.GX: self.Gs[i][0], M.GY: self.Gs[i][1], M.NI: self.Nsym[i]}
-        return getattr(self.model.agent, attr).subs(sub)
+        return getattr(self.model.agent, attr).xreplace(sub)  # keys are symbols: xreplace is exact and fast
 
     @cached_property
     def v(self):
@@ -157,39 +158,6 @@ def _screen_value(sym, rng):
     return rng.uniform(-3, 3)
 
 
-_MP_FUNCS = {sp.exp: "exp", sp.log: "log", sp.sin: "sin", sp.cos: "cos", sp.tan: "tan", sp.tanh: "tanh",
-             sp.sinh: "sinh", sp.cosh: "cosh", sp.atan: "atan"}
-
-
-def _mp_eval(expr, values: dict):
-    """Evaluate a sympy tree with mpmath, once per distinct subexpression (the trees here share subtrees)."""
-    import mpmath
-    memo: dict = {}
-
-    def rec(e):
-        hit = memo.get(e)
-        if hit is not None:
-            return hit
-        if e.is_Symbol:
-            out = values[e]
-        elif e.is_Number or e.is_NumberSymbol:
-            out = mpmath.mpmathify(e.evalf(mpmath.mp.dps))
-        elif e.is_Add:
-            out = mpmath.fsum(rec(a) for a in e.args)
-        elif e.is_Mul:
-            out = mpmath.fprod(rec(a) for a in e.args)
-        elif e.is_Pow:
-            out = mpmath.power(rec(e.args[0]), rec(e.args[1]))
-        elif e.func in _MP_FUNCS:
-            out = getattr(mpmath, _MP_FUNCS[e.func])(*[rec(a) for a in e.args])
-        else:
-            raise ValueError(f"no mpmath counterpart for {e.func}")
-        memo[e] = out
-        return out
-
-    return rec(expr)
-
-
 def numerically_nonzero(expr, seed: int = 0) -> bool:
     """True when ``expr`` is seen to be nonzero at a random real point (so no simplification can give 0).
 
@@ -203,7 +171,7 @@ def numerically_nonzero(expr, seed: int = 0) -> bool:
         with mpmath.workdps(SCREEN_DPS):
             values = {x: mpmath.mpf(_screen_value(x, rng)) for x in syms}
             try:
-                v = mpmath.mpmathify(_mp_eval(expr, values))
+                v = mpmath.mpmathify(mp_eval(expr, values))
             except (ZeroDivisionError, ValueError, OverflowError, TypeError):
                 continue
             if isinstance(v, mpmath.mpc):
@@ -236,7 +204,7 @@ def _atomized(expr):
             funcs[key] = sp.Symbol(f"_f{len(funcs)}")
         return funcs[key]
 
-    t = t.replace(lambda e: isinstance(e, sp.Function) and e.func in _MP_FUNCS, atom)
+    t = t.replace(lambda e: isinstance(e, sp.Function) and e.func in MP_FUNCS, atom)
     return t, roots
 
 

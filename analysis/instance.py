@@ -38,7 +38,7 @@ class Instance:
     def edge(self, attr: str, i: int, j: int):
         val = getattr(self.model.edge, attr)
         sub = self._sub(i, j)
-        return tuple(v.subs(sub) for v in val) if isinstance(val, tuple) else val.subs(sub)
+        return tuple(v.xreplace(sub) for v in val) if isinstance(val, tuple) else val.xreplace(sub)
 
     def d(self, i, j):
         return self.dsym[(min(i, j), max(i, j))]
@@ -73,8 +73,8 @@ class Instance:
     def _agent(self, attr, i):
         hxx, hxy, hyy = self.Hm[i]
         sub = {M.TH: self.th[i], M.HXX: hxx, M.HXY: hxy, M.HYY: hyy,
-               M.GX: self.G[i][0], M.GY: self.G[i][1], M.NI: max(self.N(i), 1)}
-        return getattr(self.model.agent, attr).subs(sub)
+               M.GX: self.G[i][0], M.GY: self.G[i][1], M.NI: sp.Integer(max(self.N(i), 1))}
+        return getattr(self.model.agent, attr).xreplace(sub)  # keys are symbols: xreplace is exact and fast
 
     @cached_property
     def v(self):
