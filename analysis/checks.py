@@ -168,15 +168,19 @@ def _work(args):
 
 
 def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cache: bool = True,
-                      progress=None, workers: int | None = None) -> list[EquationVerdict]:
+                      progress=None, workers: int | None = None, potential: str | None = None) -> list[EquationVerdict]:
     """One verdict per (printed equation, potential, convention).
 
+    ``potential``: only that potential for the equations checked under it, and their own potentials for the
+    others (what ``flexflock derive --potential`` shows); default every potential of every equation.
+    ``progress(done, total, label, potential)`` is called after each (equation, potential).
     Entries missing from the cache are computed in a process pool (``workers``, default: CPU count) -- the
     sympy work is independent per (equation, potential).
     """
     import os
     from concurrent.futures import ProcessPoolExecutor
-    jobs = [(eq.label, pot) for eq in EQUATIONS if labels is None or eq.label in labels for pot in eq.potentials]
+    jobs = [(eq.label, pot) for eq in EQUATIONS if labels is None or eq.label in labels
+            for pot in ((potential,) if potential in eq.potentials else eq.potentials)]
     done: dict = {}
     missing = []
     for label, pot in jobs:
@@ -186,19 +190,22 @@ def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cach
             done[(label, pot)] = [_check_from_dict(d) for d in hit]
         else:
             missing.append((label, pot))
+
+    def report(label, pot):
+        if progress is not None:
+            progress(len(done), len(jobs), label, pot)
+
     n_workers = workers or min(len(missing), os.cpu_count() or 1)
     if use_cache and len(missing) > 1 and n_workers > 1:
         with ProcessPoolExecutor(max_workers=n_workers) as pool:
             for label, pot, dicts in pool.map(_work, [(lab, pot, tol) for lab, pot in missing]):
                 done[(label, pot)] = [_check_from_dict(d) for d in dicts]
-                if progress is not None:
-                    progress(label, pot)
+                report(label, pot)
     for label, pot in missing:
         if (label, pot) not in done:
             eq = next(e for e in EQUATIONS if e.label == label)
             done[(label, pot)] = check_equation(eq, pot, tol=tol, use_cache=use_cache)
-            if progress is not None:
-                progress(label, pot)
+            report(label, pot)
     res = []
     for eq in EQUATIONS:
         for pot in eq.potentials:

@@ -8,7 +8,6 @@ import sympy as sp
 
 from .checks import bound_checks, equation_verdicts
 from .model import build_model
-from .printed import EQUATIONS
 
 
 def add_arguments(p) -> None:
@@ -28,13 +27,30 @@ def _latex_exprs(model) -> dict[str, str]:
     return {k: sp.latex(v) for k, v in named.items()}
 
 
+def _progress():
+    """A one-line progress counter on a terminal (stderr), nothing otherwise."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+
+    def step(done, total, label, pot):
+        print(f"\r  checking printed equations: {done}/{total}  {label} [{pot}]\033[K", end="", file=sys.stderr,
+              flush=True)
+
+    return step, lambda: print("\r\033[K", end="", file=sys.stderr, flush=True)
+
+
 def run(args) -> int:
     model = build_model(args.field, args.policy, args.potential)
-    progress = (lambda lab, pot: print(f"  checked {lab} [{pot}]", file=sys.stderr)) if sys.stderr.isatty() else None
+    if args.format != "json":  # the derivations first, at once; the checks follow
+        exprs = _latex_exprs(model) if args.format == "latex" else model.describe()
+        print(f"model {model.name}  (key {model.key})")
+        for k, v in exprs.items():
+            print(f"  {k:14s} = {v}")
+        sys.stdout.flush()
+    step, finish = _progress()
     # equations checked only under Theorem 1's quadratic potential are shown whatever --potential says
-    pots = {e.label: e.potentials for e in EQUATIONS}
-    eqs = [v for v in equation_verdicts(use_cache=not args.no_cache, progress=progress)
-           if v.potential == args.potential or args.potential not in pots[v.label]]
+    eqs = equation_verdicts(use_cache=not args.no_cache, progress=step, potential=args.potential)
+    finish()
     bounds = bound_checks()
     if args.format == "json":
         out = {"model": model.name, "model_key": model.key, "expressions": model.describe(),
@@ -45,11 +61,8 @@ def run(args) -> int:
         json.dump(out, sys.stdout, indent=2, default=str)
         print()
         return 0
-    exprs = _latex_exprs(model) if args.format == "latex" else model.describe()
-    print(f"model {model.name}  (key {model.key})")
-    for k, v in exprs.items():
-        print(f"  {k:14s} = {v}")
-    print("\nprinted-equation checks (generic field; instances: path P3, triangle K3)")
+    print("\nprinted-equation checks (generic field; by structure on a generic edge = any graph, else on the "
+          "instances path P3, triangle K3)")
     print(f"  {'equation':28s} {'potential':12s} {'sum over':10s} {'verdict':10s} method / first difference")
     for v in eqs:
         extra = v.method

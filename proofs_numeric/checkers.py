@@ -40,7 +40,7 @@ def check_equations(ctx: RunContext) -> list[Verdict]:
     out = []
     for v in equation_verdicts():
         kind = _EQ_KIND[v.verdict]
-        if kind is Kind.PROVED and v.method != "symbolic":
+        if kind is Kind.PROVED and not v.symbolic:
             kind = Kind.SUPPORTED  # equality seen only numerically: evidence, not proof
         pts = sum(c.comparison.points for c in v.checks)
         fail = v.failing[0] if v.failing else None
@@ -52,12 +52,11 @@ def check_equations(ctx: RunContext) -> list[Verdict]:
                        "rhs": cmp.rhs_at_witness, "ratio": cmp.ratio_at_witness, "difference": cmp.difference,
                        "check": "printed side minus derived side != 0, re-evaluated at twice the precision"}
         else:
-            summary = f"{v.method} on {len({c.instance for c in v.checks})} graph instances"
+            summary = v.method
             witness = {}
         out.append(Verdict(f"eq:{v.label}", {"potential": v.potential, "edge_sum": v.convention, "field": "generic"},
                            kind, Evidence(method=f"sympy derivation vs printed form ({v.method})", summary=summary,
-                                          samples=pts, domain="generic C^2 field; instances path P3, triangle K3; "
-                                          "random points X,H in [-3,3], theta in [-pi,pi], d in d_nom+[-3,3]",
+                                          samples=pts, domain=v.domain,
                                           witness=witness, details={"note": v.note}), "analysis.checks"))
     return out
 
