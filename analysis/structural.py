@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+from sympy.polys.polyerrors import PolynomialError
 
 from .generic import LEVEL_SCOPE, LEVELS, GenericPair, canonical_zero
 from .terms import Lin, PerAgent, PerPair, edge_term_is_local
@@ -97,7 +98,7 @@ def _euler_w(dA, gens):
     """W with dA = gens . W for a polynomial ``dA`` in ``gens`` without constant part, else None."""
     try:
         poly = sp.Poly(sp.expand(dA), *gens)
-    except sp.PolificationFailed:
+    except PolynomialError:  # not a polynomial in G_i (PolificationFailed is a subclass)
         return None
     if any(c.has(*gens) for c in poly.coeffs()):
         return None
