@@ -84,9 +84,9 @@ def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerance
     """All links of ``eq`` for ``potential`` on the standard instances (cached by content hash)."""
     k = cache.key("equation", eq.label, potential, _eq_source_hash(), tol.__dict__)
     if use_cache:
-        hit = cache.get("equations", k)
+        hit = _decode(cache.get("equations", k))
         if hit is not None:
-            return [_check_from_dict(d) for d in hit]
+            return hit
     out = _check_equation(eq, potential, tol)
     if use_cache:
         cache.put("equations", k, [c.to_dict() for c in out])
@@ -96,7 +96,17 @@ def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerance
 def _eq_source_hash() -> str:
     """The modules an equation check depends on (not the CLI, cache or code generation)."""
     return cache.source_hash(_HERE, "_parse", "field", "spacing", "potential", "model", "instance", "compare", "printed",
-                             "tolerances", "checks", "terms", "generic", "structural")
+                             "tolerances", "checks", "terms", "generic", "structural", "mpeval")
+
+
+def _decode(hit) -> list[EquationCheck] | None:
+    """A cached entry as checks, or None when it is missing or not of the stored shape (a corrupt entry is a miss)."""
+    if not isinstance(hit, list) or not hit:
+        return None
+    try:
+        return [_check_from_dict(d) for d in hit]
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def _check_from_dict(d: dict) -> EquationCheck:
@@ -185,9 +195,9 @@ def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cach
     missing = []
     for label, pot in jobs:
         k = cache.key("equation", label, pot, _eq_source_hash(), tol.__dict__)
-        hit = cache.get("equations", k) if use_cache else None
+        hit = _decode(cache.get("equations", k)) if use_cache else None
         if hit is not None:
-            done[(label, pot)] = [_check_from_dict(d) for d in hit]
+            done[(label, pot)] = hit
         else:
             missing.append((label, pot))
 

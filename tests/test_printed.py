@@ -33,7 +33,8 @@ def test_sij_dot_and_symmetry_are_equal_symbolically():
     for label in ("sij_dot", "symmetry", "dPdX"):
         checks = check_equation(BY_LABEL[label], "quadratic", tol=FAST, use_cache=False)
         assert {c.comparison.verdict for c in checks} == {EQUAL}, label
-        assert {c.comparison.method for c in checks} == {"symbolic"}, label
+        assert all(c.comparison.method.startswith("symbolic") for c in checks), label
+        assert {c.instance for c in checks} == {"any graph (generic edge)"}, label  # proved by structure
 
 
 def test_beta_with_arctan_of_a_quotient_loses_the_quadrant():
