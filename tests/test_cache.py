@@ -18,7 +18,8 @@ def _python(code: str, cwd, env_extra: dict) -> str:
     env = {k: v for k, v in os.environ.items() if k not in ("FLEXFLOCK_CACHE", "XDG_CACHE_HOME")}
     env.update(env_extra)
     env["PYTHONPATH"] = str(ROOT)
-    out = subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    out = subprocess.run([sys.executable, "-c", code], check=False, cwd=cwd, env=env, capture_output=True, text=True,
+                         timeout=120)
     assert out.returncode == 0, out.stderr
     return out.stdout.strip()
 
