@@ -135,10 +135,11 @@ class GenericPair:
                  ((self.win[0],), (self.win[1],))]
         return {a: b for s0, s1 in pairs for a, b in zip(s0, s1)}
 
-    def edge_only(self, expr) -> bool:
-        """True when ``expr`` has none of the per-agent opaque symbols (used to validate lemma inputs)."""
-        opaque = {*self.Gs[0], *self.Gs[1], *self.Nsym}
-        return not (sp.sympify(expr).free_symbols & opaque)
+    def agent_only(self, expr) -> bool:
+        """True when ``expr`` depends on agent 0's quantities and the parameters only (a per-agent term: no edge
+        state, nothing of agent 1), the premise of moving it between agent and edge sums."""
+        allowed = set(self.swap) | set(M.PARAMS)
+        return sp.sympify(expr).free_symbols <= allowed
 
 
 #: the numeric screen of :func:`canonical_zero`: digits, points, and the magnitude that counts as nonzero

@@ -85,7 +85,7 @@ def _agent(a: PerAgent, b: PerAgent, ctx) -> StructuralResult | None:
     shares = []
     for comp in d_own:
         c = _split_linear(comp, ctx.G[0])
-        if c is None:
+        if c is None or not all(ctx.agent_only(x) for x in c):
             return None
         shares.append(c[0] * F[0] + c[1] * F[1])
     if _all_zero(s + dn for s, dn in zip(shares, d_nbr)):
@@ -125,8 +125,7 @@ def _sums(a: Lin, b: Lin, ctx, conv) -> StructuralResult | None:
     W = _euler_w(dA, ctx.G[0])
     if W is None:
         return None
-    other = set(ctx.swap.values())
-    if any(w.free_symbols & other for w in W):
+    if not all(ctx.agent_only(w) for w in W):
         return None  # an agent term must depend on its own agent only
     W1 = [w.xreplace(ctx.swap) for w in W]
     F01, F10 = ctx.edge("F", 0, 1), ctx.edge("F", 1, 0)

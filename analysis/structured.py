@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from . import model as M
+from .generic import canonical_zero as _canonical_zero  # one zero test for every symbolic proof
 from .instance import Instance, standard_instances
 
 
@@ -28,24 +29,6 @@ class Lemma:
     instance: str
     proved: bool
     detail: str
-
-
-def _canonical_zero(expr) -> bool:
-    """expand, with every square-root base expanded first and then replaced by a positive symbol."""
-    expr = sp.expand(expr)
-    if expr == 0:
-        return True
-    roots = {a for a in expr.atoms(sp.Pow) if a.exp.is_Rational and a.exp.q == 2}
-    bases = sorted({sp.expand(a.base) for a in roots}, key=sp.default_sort_key)
-    syms = {b: sp.Symbol(f"_r{k}", positive=True) for k, b in enumerate(bases)}
-    rep = {a: syms[sp.expand(a.base)] ** (2 * a.exp) for a in roots}
-    t = sp.expand(expr.xreplace(rep))
-    if t == 0:
-        return True
-    t = sp.expand(t.rewrite(sp.exp))
-    if t == 0:
-        return True
-    return sp.cancel(sp.together(t)) == 0
 
 
 def _lemmas(inst: Instance) -> list[Lemma]:

@@ -155,3 +155,10 @@ def test_generic_pair_levels():
     assert closed.rates[closed.dsym[(0, 1)]] == closed.edge("ddot", 0, 1)
     with pytest.raises(ValueError):
         GenericPair(_model("quadratic"), "nonsense")
+
+
+def test_an_agent_sum_that_reads_an_edge_is_not_collected():
+    # an "agent" summand that secretly uses the edge (0, 1) must not be moved into the edge sums
+    ctx_bad = asum(lambda c, i: c.G[i][0] * c.edge("e", i, (i + 1) % 2))
+    good = esum(lambda c, i, j: c.edge("F", i, j)[0] * c.edge("e", i, j), fixed="ordered")
+    assert not prove_link(good, ctx_bad, _model("quadratic"), "ordered").proved
