@@ -244,7 +244,22 @@ class BoundCheck:
         return dict(self.__dict__)
 
 
-def bound_checks() -> list[BoundCheck]:
+def bound_checks(*, use_cache: bool = True) -> list[BoundCheck]:
+    """The printed bounds (cached by the source hash: ``sympy.limit`` takes seconds)."""
+    k = cache.key("bounds", _eq_source_hash())
+    hit = cache.get("bounds", k) if use_cache else None
+    if isinstance(hit, list):
+        try:
+            return [BoundCheck(**d) for d in hit]
+        except TypeError:
+            pass  # a corrupt entry is a miss
+    out = _bound_checks()
+    if use_cache:
+        cache.put("bounds", k, [b.to_dict() for b in out])
+    return out
+
+
+def _bound_checks() -> list[BoundCheck]:
     """s(d) in (e^-lambda, e^lambda) and d-dot = tanh(e/2) in (-1, 1), D* in (d_nom e^-lambda, d_nom e^lambda).
 
     Symbolic: the limits at d -> +-oo equal the printed endpoints, and the derivative is a product of
