@@ -129,9 +129,7 @@ class Model:
                           vdot_term=-(2 * K_F / NI) * E**2)
 
     def describe(self) -> dict[str, str]:
-        """Human-readable derived expressions (sympy ``str``), for ``flexflock derive``.
-
-        ``factor_terms`` rather than ``simplify``: it is instant, and keeps the paper's forms (1 - tanh^2)."""
+        """Human-readable derived expressions (sympy ``str``), for ``flexflock derive``."""
         ed, ag = self.edge, self.agent
         gx, gy = self.field.grad
         hxx, hxy, hyy = self.field.hessian
@@ -139,7 +137,7 @@ class Model:
             "J": str(self.field.J), "X": f"({gx}, {gy})", "Hessian": f"[[{hxx}, {hxy}], [{hxy}, {hyy}]]",
             "mu_ij": str(ed.mu), "s_ij": str(ed.s), "D*_ij": str(ed.Dstar), "e_ij": str(ed.e),
             "d_ij_dot": str(ed.ddot), "c_ij": str(ed.c), "p_ij": str(ed.p),
-            "dp/de": str(sp.factor_terms(ed.g_e)), "K_ij = ds/dd": str(sp.factor_terms(ed.K)),
+            "dp/de": str(sp.simplify(ed.g_e)), "K_ij = ds/dd": str(sp.simplify(ed.K)),
             "H_ij": str(ed.H), "v_i": str(ag.v), "omega_i": str(ag.omega), "E_i": str(ag.E),
             "V": "sum_{ordered (i,j)} p_ij + (1/2) sum_i (cos^2 theta_i + sin^2 theta_i)",
             "V_dot": "sum_i -(2 k_f/N_i) E_i^2 - d_nom sum_{ordered (i,j)} (dp/de)_ij K_ij d'_ij",
