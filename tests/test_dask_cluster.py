@@ -1,0 +1,88 @@
+"""A real multi-process Dask cluster: `dask scheduler` + two `dask worker` processes on loopback.
+
+`flexflock falsify --scheduler ADDRESS` must give the same campaign statistics and verdicts as the
+serial run (random choices come from the campaign seed, not from where a task runs).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+ROOT = Path(__file__).resolve().parents[1]
+DASK = Path(sys.executable).with_name("dask")
+CLAIM_ARGS = ["thm1_convergence", "--budget", "2", "--reps", "2", "--seed", "5", "--json"]
+#: seconds allowed for the scheduler file to appear and both workers to register
+STARTUP_TIMEOUT = 90.0
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _falsify(tmp: Path, extra: list[str], name: str) -> dict:
+    out = subprocess.run([sys.executable, "-m", "flexflock", "falsify", *CLAIM_ARGS, *extra,
+                          "--out", str(tmp / name)],
+                         capture_output=True, text=True, env=_env(), cwd=tmp, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout)
+
+
+def _comparable(summary: dict) -> dict:
+    """What must not depend on where the simulations ran: statistics, witnesses, verdict kinds/summaries."""
+    return {"statistics": summary["statistics"], "witnesses": sorted(summary["witnesses"]),
+            "verdicts": [(v["claim_id"], v["kind"], v["evidence"]["summary"], v["evidence"]["samples"])
+                         for v in summary["verdicts"]]}
+
+
+@pytest.mark.skipif(not (DASK.exists() or shutil.which("dask")), reason="dask command line not installed")
+def test_falsify_on_a_two_worker_cluster_equals_the_serial_run(tmp_path):
+    dask = str(DASK) if DASK.exists() else shutil.which("dask")
+    sched_file = tmp_path / "scheduler.json"
+    procs = []
+    try:
+        procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                                       "--scheduler-file", str(sched_file)], env=_env(), cwd=tmp_path,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        deadline = time.monotonic() + STARTUP_TIMEOUT
+        while not sched_file.exists():
+            assert time.monotonic() < deadline, "dask scheduler did not start"
+            assert procs[0].poll() is None, "dask scheduler exited"
+            time.sleep(0.2)
+        time.sleep(0.2)  # the file is written in one go, but give the writer a moment
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        for k in range(2):
+            procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                           "--no-dashboard", "--name", f"w{k}", "--local-directory",
+                                           str(tmp_path / f"w{k}")], env=_env(), cwd=tmp_path,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with distributed.Client(address, timeout=STARTUP_TIMEOUT) as client:
+            client.wait_for_workers(2, timeout=STARTUP_TIMEOUT)
+            assert len(client.scheduler_info()["workers"]) == 2
+        clustered = _falsify(tmp_path, ["--scheduler", address], "cluster")
+        with distributed.Client(address, timeout=STARTUP_TIMEOUT) as client:
+            # the campaign's tasks really ran in the worker processes
+            executed = client.run(lambda dask_worker: dask_worker.state.executed_count)
+            assert len(executed) == 2 and sum(executed.values()) > 0, executed
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    serial = _falsify(tmp_path, ["--serial"], "serial")
+    assert _comparable(clustered) == _comparable(serial)
+    assert clustered["statistics"]["thm1_convergence"]["nelder-mead"]["sims"] > 0
