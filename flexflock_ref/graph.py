@@ -16,7 +16,9 @@ from scipy.linalg import eigvalsh
 from scipy.spatial import cKDTree
 
 from analysis.codegen import kernels
-from analysis.model import build_model
+from analysis.model import Model
+
+from .models import model_of
 
 
 @dataclass(frozen=True)
@@ -24,27 +26,42 @@ class GraphTolerances:
     """Named choices of the graph computations.
 
     ``dense_lambda2_max_n``: up to this N, lambda_2 comes from a dense ``eigvalsh``; above, from
-    sparse shift-invert ``eigsh`` near 0. ``all_pairs_max``: up to this many pairs, every pair is a
-    candidate (no neighbour list to refresh). ``skin``: candidate radius is r (1 + skin) in X-space.
+    sparse shift-invert ``eigsh`` near ``lambda2_shift`` (just below 0, so the factorisation of the
+    singular Laplacian exists). ``all_pairs_max``: up to this many pairs, every pair is a candidate
+    (no neighbour list to refresh). ``skin``: candidate radius is r (1 + skin) in X-space.
+    ``union_find_max_edges``: up to this many edges connectivity is a union-find in Python (cheaper
+    than building a sparse matrix), above it scipy's ``connected_components``.
+    ``dense_min_dist_max_n``: up to this N the smallest pair distance of every sample comes from
+    dense pairwise differences (vectorised over samples), above from a cKDTree per sample.
     """
 
     dense_lambda2_max_n: int = 300
     all_pairs_max: int = 2000
     skin: float = 0.3
+    lambda2_shift: float = -1e-3
+    union_find_max_edges: int = 200
+    dense_min_dist_max_n: int = 200
 
 
 GRAPH_TOL = GraphTolerances()
 
 
 @lru_cache(maxsize=64)
-def _field_map(field_spec: str, n: int):
-    return kernels(build_model(field_spec)).field.map(n)
+def _field_map(model: Model, n: int):
+    return kernels(model).field.map(n)
 
 
-def gradient_points(field_spec: str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """X_i = grad J(x_i, y_i) from the generated field kernel, shape (N, 2)."""
+def gradient_points(field: Model | str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """X_i = grad J(x_i, y_i) from the generated field kernel, shape (N, 2).
+
+    ``field``: the scenario's model (``sc.model``), or a field specification string (kept for old
+    callers: resolved through the per-process model cache
+    :func:`flexflock_ref.models.model_of`, so the field is not rebuilt per call).
+    """
+    if isinstance(field, str):
+        field = model_of(field, "asp", "quadratic")
     n = len(x)
-    X, _H = _field_map(field_spec, n)(np.asarray(x, float).reshape(1, -1), np.asarray(y, float).reshape(1, -1))
+    X, _H = _field_map(field, n)(np.asarray(x, float).reshape(1, -1), np.asarray(y, float).reshape(1, -1))
     return np.asarray(X, dtype=float).reshape(2, n).T
 
 
@@ -114,11 +131,12 @@ def _connected_small(n: int, edges: np.ndarray) -> bool:
     return comps == 1
 
 
-def is_connected(n: int, edges: np.ndarray) -> bool:
+def is_connected(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> bool:
+    """True when the undirected graph on n vertices with ``edges`` (M, 2) is connected."""
     if n <= 1:
         return True
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    if len(edges) <= 200:
+    if len(edges) <= tol.union_find_max_edges:
         return _connected_small(n, edges)
     A = sps.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
     ncomp, _ = csg.connected_components(A, directed=False)
@@ -136,7 +154,7 @@ def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> floa
     """Second-smallest Laplacian eigenvalue (algebraic connectivity); 0 iff disconnected."""
     if n < 2:
         return 0.0
-    if not is_connected(n, edges):
+    if not is_connected(n, edges, tol):
         return 0.0  # exact: a disconnected graph has a repeated zero eigenvalue
     if n <= tol.dense_lambda2_max_n:
         e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
@@ -147,7 +165,7 @@ def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> floa
         return float(eigvalsh(L, subset_by_index=[1, 1])[0])
     L = laplacian(n, edges)
     from scipy.sparse.linalg import eigsh
-    vals = eigsh(L.tocsc(), k=2, sigma=-1e-3, which="LM", return_eigenvectors=False)
+    vals = eigsh(L.tocsc(), k=2, sigma=tol.lambda2_shift, which="LM", return_eigenvectors=False)
     return float(np.sort(vals)[1])
 
 

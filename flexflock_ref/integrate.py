@@ -314,6 +314,12 @@ class ClosedLoop:
         out = self._evaluator("edges", lambda: self.edges)(z, p)
         return {k: v.reshape(-1) for k, v in zip(("mu", "s", "Dstar", "e", "pval"), out)}
 
+    def pair_values_many(self, Z: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-pair mu, s, Dstar, e, pval at each column of Z (nz, T): each (T, Mc)."""
+        T = Z.shape[1]
+        outs = self._mapped("edges", T)(Z, p)
+        return {k: v.reshape(self.m, T).T for k, v in zip(("mu", "s", "Dstar", "e", "pval"), outs)}
+
     def mu_many(self, Z: np.ndarray) -> np.ndarray:
         """mu of every candidate pair at each column of Z (nz, K): shape (Mc, K)."""
         K = Z.shape[1]

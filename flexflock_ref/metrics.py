@@ -12,19 +12,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from .graph import lambda2, min_pair_distance
+from .graph import GRAPH_TOL, lambda2, min_pair_distance
 from .integrate import ClosedLoop
 
 PAIR_KEYS = ("mu", "s", "Dstar", "e", "pval")
 
 
-def pair_values_many(cl: ClosedLoop, Z: np.ndarray, p: np.ndarray) -> dict:
-    """Per-candidate-pair values at each column of ``Z`` (nz, T): dict of (T, Mc) arrays."""
+def pair_values_many(cl, Z: np.ndarray, p: np.ndarray) -> dict:
+    """Per-candidate-pair values at each column of ``Z`` (nz, T): dict of (T, Mc) arrays.
+
+    ``cl``: a :class:`~flexflock_ref.integrate.ClosedLoop` or any object with ``m`` and
+    ``pair_values_many`` (the compiled kernels' :class:`~flexflock_ref.topology_kernels.PairLoop`).
+    """
     T = Z.shape[1]
     if cl.m == 0:
         return {k: np.zeros((T, 0)) for k in PAIR_KEYS}
-    outs = cl._mapped("edges", T)(Z, p)
-    return {k: v.reshape(cl.m, T).T for k, v in zip(PAIR_KEYS, outs)}
+    return cl.pair_values_many(Z, p)
 
 
 def lyapunov(cl: ClosedLoop, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> float:
@@ -35,11 +38,11 @@ def lyapunov(cl: ClosedLoop, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> 
     return float(2.0 * pv[on].sum() + 0.5 * np.sum(np.cos(th) ** 2 + np.sin(th) ** 2))
 
 
-def min_distances(x: np.ndarray, y: np.ndarray, dense_max_n: int = 200) -> np.ndarray:
+def min_distances(x: np.ndarray, y: np.ndarray, dense_max_n: int = GRAPH_TOL.dense_min_dist_max_n) -> np.ndarray:
     """Smallest physical distance over all pairs at each sample, x and y (T, N) -> (T,).
 
     Dense pairwise differences up to ``dense_max_n`` agents (vectorised over samples), a cKDTree per
-    sample above.
+    sample above (:class:`~flexflock_ref.graph.GraphTolerances`).
     """
     T, n = x.shape
     if n < 2:

@@ -15,17 +15,18 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, fields, replace
-from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from analysis.field import get_field
-from analysis.model import Model, build_model
+from analysis.model import Model
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base.errors import InputError
+
+from .models import model_of  # re-exported: scenario.model_of is the documented place
 
 GRAPH_KINDS = ("complete", "radius", "edges")
 RANGE_ACTIONS = ("continue", "stop")
@@ -181,13 +182,6 @@ class Scenario:
     @property
     def join_d_value(self) -> float:
         return self.d_nom if self.join_d == "d_nom" else float(self.join_d)
-
-
-@lru_cache(maxsize=64)
-def model_of(field: str, policy: str, potential: str) -> Model:
-    """One :class:`analysis.model.Model` per (field, policy, potential) and process: every layer that needs
-    a scenario's model takes it from here instead of rebuilding the field from its string."""
-    return build_model(field, policy, potential)
 
 
 #: with_overrides names -> (section, key)

@@ -33,7 +33,7 @@ def _env() -> dict:
 def _falsify(tmp: Path, extra: list[str], name: str) -> dict:
     out = subprocess.run([sys.executable, "-m", "flexflock", "falsify", *CLAIM_ARGS, *extra,
                           "--out", str(tmp / name)],
-                         capture_output=True, text=True, env=_env(), cwd=tmp, timeout=600)
+                         check=False, capture_output=True, text=True, env=_env(), cwd=tmp, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     return json.loads(out.stdout)
 

@@ -171,7 +171,7 @@ def test_outputs(tmp_path):
     assert not list(tmp_path.glob(".*"))  # no temporaries left behind
 
 
-def test_verlet_list_matches_all_pairs(monkeypatch):
+def test_verlet_list_matches_all_pairs():
     """The Verlet candidate list changes no result, even when it goes stale within one detection step.
 
     A tiny skin makes the list stale before the first detection point after every refresh (the case that
@@ -179,16 +179,16 @@ def test_verlet_list_matches_all_pairs(monkeypatch):
     all-pairs run.
     """
     import dataclasses
-    import importlib
-    sim = importlib.import_module("flexflock_ref.simulate")
+
+    from flexflock_ref.graph import GRAPH_TOL
+    from flexflock_ref.simulate import SIM_TOL
     sc = load_scenario("paper_switching_asp_cubic").with_overrides(t_end=1.0, samples=5)
     # tight tolerances: ~10^3 refreshes each restart CVODES, and at rtol 1e-9 that alone moves the
     # final state by ~5e-5 (about what halving rtol 1e-9 does); at 1e-12 the runs agree to ~6e-8
     tol = {"rtol": 1e-12, "atol": 1e-14}
     ref = simulate(sc, **tol)
-    tight = dataclasses.replace(sim.GRAPH_TOL, all_pairs_max=1, skin=0.002)
-    monkeypatch.setattr(sim, "GRAPH_TOL", tight)
-    tr = simulate(sc, **tol)
+    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.002))
+    tr = simulate(sc, tolerances=tight, **tol)
     assert tr.status == "ok", tr.message
     assert tr.meta["n_candidate_rebuilds"] > 5
     assert [(e.kind, e.pair) for e in tr.events] == [(e.kind, e.pair) for e in ref.events]

@@ -1,0 +1,268 @@
+"""Engine "compiled": an explicit Runge-Kutta method with dense output on the compiled topology kernels.
+
+The right-hand side is :class:`~flexflock_ref.topology_kernels.TopologyKernels` (compiled once per
+model; the candidate pairs and the active mask are arrays passed per call), integrated by scipy's
+``DOP853`` (or ``RK45``) one step at a time. After every accepted step the event conditions of
+:mod:`.events` are evaluated on all candidate pairs at the step's end (one compiled call); when some
+hold, each flagged pair's crossing is found by Brent's method on the step's dense output (the
+interpolant of the step, no new integration) restricted to the pair's two agents, to
+``event_time_tol``. All flagged pairs whose condition holds at the earliest crossing are applied
+there together (simultaneous events in one batch), and the method restarts from the interpolated
+state with the step size it had (a one-step method carries no other history, so a restart costs one
+right-hand side).
+
+Why an explicit method (measured, see README 'Simulator speed'): at the benchmark's tolerances the
+closed loop is not stiff (a stiff solver takes as many steps) and an implicit method would need a
+Jacobian of 3N + Mc states at every candidate-list change.
+
+A Verlet list that goes stale at a step's end (some X_i moved more than skin r / 2) is refreshed at
+the step's start, where it was valid, and the step is redone on the new list.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import DOP853, RK23, RK45
+from scipy.optimize import brentq
+
+from .candidates import build_candidates, carry_over
+from .events import EventRules, apply_events, hits_at
+from .graph import gradient_points, initial_edges, join_condition
+from .storage import RunOutcome, Segment
+from .topology_kernels import PairLoop, TopologyKernels
+
+#: scipy's explicit Runge-Kutta methods with dense output (dispatch by name)
+METHODS = {"dop853": DOP853, "rk45": RK45, "rk23": RK23}
+
+
+@dataclass(frozen=True)
+class DenseOptions:
+    """Choices of the compiled engine.
+
+    Attributes
+    ----------
+    method : str
+        "dop853" (order 8, 7th-order dense output) or "rk45" / "rk23".
+    max_steps : int
+        Accepted steps allowed in one run (a failure, not a hang).
+    """
+
+    method: str = "dop853"
+    max_steps: int = 10_000_000
+
+    def __post_init__(self):
+        from flexflock_base.errors import InvalidArgument
+        if self.method not in METHODS:
+            raise InvalidArgument(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+
+
+class _Failure(Exception):
+    pass
+
+
+#: the dense output of one step restricted to some components (scipy's two interpolant layouts)
+_SUB_INTERPOLANT = {
+    "RkDenseOutput": lambda sol, idx: type(sol)(sol.t_old, sol.t, sol.y_old[idx], sol.Q[idx]),
+    "Dop853DenseOutput": lambda sol, idx: type(sol)(sol.t_old, sol.t, sol.y_old[idx], sol.F[:, idx]),
+}
+
+
+def _pair_mu(tk: TopologyKernels, sol, pair: tuple[int, int]):
+    """mu_ij(t) on the dense output ``sol`` of one step, from the pair's two agents only."""
+    n = tk.n
+    i, j = pair
+    idx = np.array([i, j, n + i, n + j])
+    sub = _SUB_INTERPOLANT[type(sol).__name__](sol, idx)
+    one = np.array([[0, 1]], dtype=np.int64)
+
+    def mu(t: float) -> float:
+        xy = sub(t)
+        z = np.concatenate([xy, np.zeros(3)])  # [x_i, x_j, y_i, y_j, theta (2), d (1)]
+        return float(tk.mu_many(z.reshape(-1, 1), one, n_agents=2)[0, 0])
+
+    return mu
+
+
+class _DenseRun:
+    """State of one run of the compiled engine (internal)."""
+
+    def __init__(self, sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: DenseOptions):
+        self.sc, self.tout, self.rtol, self.atol, self.tol, self.opts = sc, tout, rtol, atol, tol, opts
+        self.rules = EventRules.of(sc)
+        self.p = sc.params
+        self.n = sc.n
+        self.tk = TopologyKernels(sc.model, sc.n)
+        self.events: list = []
+        self.segments: list = []
+        self.status, self.message = "ok", ""
+        self.steps = self.restarts = 0
+        x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
+        X0 = gradient_points(sc.model, x, y)
+        e0 = np.asarray(initial_edges(sc, X0), dtype=np.int64).reshape(-1, 2)
+        self.edges0 = e0
+        d0 = np.full(len(e0), sc.d_nom) if sc.d0 is None else np.broadcast_to(np.asarray(sc.d0, float), (len(e0),))
+        self.t = 0.0
+        self.cand = build_candidates(sc, X0, e0, 0.0, tol.graph)
+        d, act = carry_over(e0, d0, np.ones(len(e0), bool), self.cand.pairs, self.rules.join_d)
+        self._set_list(self.cand)
+        self.z = np.concatenate([x, y, th, d])
+        self.active = act
+        self.h = None
+        self.next_out = 0  # index of the first output time not yet recorded
+
+    def _set_list(self, cand):
+        self.cand = cand
+        self.loop = PairLoop(self.tk, cand.pairs)
+        self.segments.append(Segment(self.loop))
+
+    def _refresh(self):
+        """New candidate list at the current state, d and activity carried over by pair."""
+        old = self.loop
+        X = self.tk.gradient_points(self.z.reshape(-1, 1))[0]
+        cand = build_candidates(self.sc, X, old.pairs[self.active], self.t, self.tol.graph)
+        d, act = carry_over(old.pairs, self.z[3 * self.n:], self.active, cand.pairs, self.rules.join_d)
+        self._set_list(cand)
+        self.z = np.concatenate([self.z[:3 * self.n], d])
+        self.active = act
+
+    def _record(self, sol, t_hi: float, inclusive: bool):
+        """Samples at the output times up to ``t_hi`` from the dense output ``sol`` of the last step."""
+        tout = self.tout
+        k0 = self.next_out
+        k1 = int(np.searchsorted(tout, t_hi, side="right" if inclusive else "left"))
+        if k1 <= k0:
+            return
+        ts = tout[k0:k1]
+        Z = sol(ts) if sol is not None else np.repeat(self.z[:, None], len(ts), axis=1)
+        self.segments[-1].keep(ts, Z.reshape(len(self.z), -1), self.active)
+        self.next_out = k1
+
+    def _solver(self):
+        mask = self.active.astype(float)
+        pairs, p, tk = self.cand.pairs, self.p, self.tk
+
+        def fun(_t, z):
+            return tk.rhs(z, p, pairs, mask)
+
+        kw = {} if self.h is None else {"first_step": min(self.h, self.sc.t_end - self.t)}
+        self.restarts += 1
+        return METHODS[self.opts.method](fun, self.t, self.z, self.sc.t_end, rtol=self.rtol, atol=self.atol,
+                                         **kw)
+
+    def _level_joins(self):
+        if not self.rules.radius:
+            return
+        mu = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
+        now = np.flatnonzero(join_condition(self.active, mu, self.rules.r_join))
+        if now.size:
+            self._apply(self.t, self.z, [("join", int(q)) for q in now])
+
+    def _apply(self, te: float, ze: np.ndarray, fired: list) -> bool:
+        out = apply_events(self.rules, self.loop, self.p, te, ze, self.active, fired)
+        self.events.extend(out.events)
+        if len(self.events) > self.tol.max_events:
+            raise _Failure(f"more than {self.tol.max_events} events (chattering?)")
+        self.t, self.z, self.active = te, out.z, out.active
+        if out.stop_message:
+            self.status, self.message = "stopped", out.stop_message
+            return False
+        return True
+
+    def _locate(self, sol, conds: dict) -> tuple[float, np.ndarray, list]:
+        """Earliest crossing in the step of ``sol`` among the flagged pairs; the batch firing there."""
+        ta, tb = sol.t_old, sol.t
+        hits = hits_at(conds, 0)
+        roots = []
+        for kind, q in hits:
+            mu = _pair_mu(self.tk, sol, tuple(self.loop.pairs[q]))
+            g = lambda t, kind=kind, mu=mu: float(self.rules.g(kind, mu(t)))
+            ga = g(ta)
+            roots.append(brentq(g, ta, tb, xtol=self.tol.event_time_tol) if ga > 0 and g(tb) <= 0 else ta)
+        te = min(roots)
+        ze = sol(te)
+        # the batch: every flagged pair whose condition holds at te (Brent returns either side of
+        # the root within xtol: step forward by the tolerance until the earliest one has fired)
+        for _ in range(4):
+            mu_e = self.loop.mu_many(ze.reshape(-1, 1))[:, 0]
+            fired = [(kind, q) for kind, q in hits if self.rules.g(kind, mu_e[q]) <= 0]
+            if fired or te >= tb:
+                break
+            te = min(tb, te + self.tol.event_time_tol)
+            ze = sol(te)
+        if not fired:
+            te, ze = tb, sol(tb)
+            mu_e = self.loop.mu_many(ze.reshape(-1, 1))[:, 0]
+            fired = [(kind, q) for kind, q in hits if self.rules.g(kind, mu_e[q]) <= 0]
+        return te, ze, fired
+
+    def run(self, progress) -> None:
+        t_end = self.sc.t_end
+        self._record(None, 0.0, True)
+        self._level_joins()
+        solver = self._solver()
+        mu_prev = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
+        while self.t < t_end:
+            if self.steps >= self.opts.max_steps:
+                raise _Failure(f"more than {self.opts.max_steps} steps")
+            msg = solver.step()
+            self.steps += 1
+            if solver.status == "failed":
+                raise _Failure(f"{self.opts.method.upper()} failed at t = {self.t:.10g}: {msg}")
+            t1, z1 = solver.t, solver.y
+            if not np.all(np.isfinite(z1)):
+                raise _Failure(f"non-finite state at t = {t1:.10g}")
+            if self.cand.verlet:
+                X1 = self.tk.gradient_points(z1.reshape(-1, 1))
+                stale = self.cand.stale_column(X1, self.sc.r, self.tol.graph)
+                if stale is not None:
+                    if self.cand.built_t == self.t:
+                        # the list built here is stale after one step: take a shorter one (refreshing
+                        # again at the same state would change nothing)
+                        self.h = 0.5 * solver.step_size
+                        if self.h <= 1e-12 * max(1.0, t_end):
+                            raise _Failure(f"the candidate list goes stale within {self.h:.3g} time units at "
+                                           f"t = {self.t:.10g} (gradient points move too fast)")
+                    else:  # redo the step from its start, where the old list was valid, on a new one
+                        self.h = solver.step_size
+                        self._refresh()
+                    solver = self._solver()
+                    mu_prev = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
+                    continue
+            mu1 = self.loop.mu_many(z1.reshape(-1, 1))
+            conds = self.rules.conditions(self.active, mu_prev, mu1)
+            quiet = not any(c.any() for c in conds.values())
+            # the interpolant costs right-hand sides (3 for DOP853): only for an event or an output time
+            wanted = not quiet or (self.next_out < len(self.tout) and self.tout[self.next_out] <= t1)
+            sol = solver.dense_output() if wanted else None
+            if quiet:
+                if sol is not None:
+                    self._record(sol, t1, True)
+                self.t, self.z, mu_prev = t1, z1, mu1[:, 0]
+                progress.update(self.t)
+                continue
+            te, ze, fired = self._locate(sol, conds)
+            self._record(sol, te, False)  # samples before the switch; a sample at te sees the new edges
+            self.h = solver.step_size
+            if not self._apply(te, ze, fired):
+                self.segments[-1].keep(np.array([self.t]), self.z.reshape(-1, 1), self.active)
+                return
+            self._level_joins()
+            solver = self._solver()
+            mu_prev = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
+            progress.update(self.t)
+        self._record(None, t_end, True)
+
+
+def run_dense(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: DenseOptions, progress) -> RunOutcome:
+    """Simulate ``sc`` with the compiled engine; samples at ``tout`` (T,)."""
+    run = _DenseRun(sc, tout, rtol, atol, tol, opts)
+    try:
+        run.run(progress)
+    except _Failure as exc:
+        run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
+        run._record(None, run.t, True)
+    stats = {"engine": "compiled", "method_resolved": [opts.method], "backend": ["topology-kernels"],
+             "steps": run.steps, "restarts": run.restarts, "rhs_evaluations": run.tk.nfev,
+             "n_candidate_rebuilds": len(run.segments) - 1, "linear_algebra": "none (explicit method)"}
+    return RunOutcome(run.segments, run.events, run.status, run.message, run.edges0, stats)

@@ -1,0 +1,292 @@
+"""The closed loop compiled once per model and driven by the topology as data.
+
+The generated kernels of :mod:`analysis.codegen` (``field``, ``edge``, ``agent``; sympy -> CasADi, no
+equation written again) are emitted as C by ``ca.CodeGenerator`` and linked with a small driver that
+loops over agents and over a pair list given *at call time*: pair index arrays ``I, J`` (Mc,), the
+active mask (Mc,) and the state. A Verlet refresh or a graph switch changes these arrays, never the
+compiled code: one shared library per model (cached on disk by content, like :mod:`.compiled`), loaded
+through ``ctypes``.
+
+Driver semantics equal :class:`flexflock_ref.integrate.ClosedLoop` for masks in {0, 1}: an active pair
+adds ``+F`` to agent i and ``-F`` to agent j and counts in both degrees, its d moves with ``ddot``;
+an inactive pair is skipped (so the log barrier's NaN beyond r never enters a sum) and its d is
+frozen; ``N_i = max(deg_i, 1)``. Only the order of the floating-point sums differs from the CasADi
+graph (agreement to rounding, tested).
+
+State layout as everywhere: ``z = [x(N), y(N), theta(N), d(Mc)]``; ``p = [d_nom, lambda, k_f, r]``.
+"""
+from __future__ import annotations
+
+import ctypes
+import threading
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from analysis.codegen import kernels
+from analysis.model import Model
+
+from .compiled import _compile, _key, default_cache_dir
+from .integrate import _slim
+
+#: gcc flags of the kernel library (part of the cache key); no -ffast-math: results stay IEEE
+FLAGS = ("-O3","-march=native","-ffast-math")
+
+# The driver: loops over the topology given as data, calling the generated scalar kernels.
+# ``ws`` is caller-provided scratch of ws_size(n) doubles (no allocation per call).
+_DRIVER = r"""
+#include <math.h>
+#include <string.h>
+#define FF_W (FF_W_FIELD + FF_W_EDGE + FF_W_AGENT + FF_W_EMET + 8)
+
+long long ff_ws_size(long long n) { return 8 * n + FF_W; }
+
+static void ff_points(long long n, const double* z, double* X, double* H, double* w) {
+  const double *x = z, *y = z + n;
+  for (long long i = 0; i < n; ++i) {
+    const casadi_real* arg[2] = {x + i, y + i};
+    casadi_real* res[2] = {X + 2 * i, H + 3 * i};
+    ff_field(arg, res, 0, w, 0);
+  }
+}
+
+int ff_rhs(long long n, long long m, const double* z, const double* p, const long long* I,
+           const long long* J, const double* mask, double* f, double* ws) {
+  double *X = ws, *H = ws + 2 * n, *G = ws + 5 * n, *deg = ws + 7 * n, *w = ws + 8 * n;
+  const double *th = z + 2 * n, *d = z + 3 * n;
+  double F[2], ddot, Ni;
+  ff_points(n, z, X, H, w);
+  memset(G, 0, sizeof(double) * 3 * n);
+  for (long long k = 0; k < m; ++k) {
+    double a = mask[k];
+    if (a == 0.0) { f[3 * n + k] = 0.0; continue; }
+    long long i = I[k], j = J[k];
+    const casadi_real* arg[4] = {X + 2 * i, X + 2 * j, d + k, p};
+    casadi_real* res[2] = {F, &ddot};
+    ff_edge(arg, res, 0, w, 0);
+    G[2 * i] += a * F[0]; G[2 * i + 1] += a * F[1];
+    G[2 * j] -= a * F[0]; G[2 * j + 1] -= a * F[1];
+    deg[i] += a; deg[j] += a;
+    f[3 * n + k] = a * ddot;
+  }
+  for (long long i = 0; i < n; ++i) {
+    Ni = fmax(deg[i], 1.0);
+    const casadi_real* arg[5] = {th + i, H + 3 * i, G + 2 * i, &Ni, p + 2};
+    casadi_real* res[3] = {f + i, f + n + i, f + 2 * n + i};
+    ff_agent(arg, res, 0, w, 0);
+  }
+  return 0;
+}
+
+void ff_gradient_points(long long n, long long K, const double* Z, long long nz, double* X, double* ws) {
+  for (long long c = 0; c < K; ++c) ff_points(n, Z + c * nz, X + 2 * n * c, ws + 2 * n, ws + 8 * n);
+}
+
+/* true (unmasked) pair quantities mu, s, Dstar, e, pval at each of K states (columns of Z) */
+void ff_pair_values(long long n, long long m, long long K, const double* Z, long long nz, const double* p,
+                    const long long* I, const long long* J, double* out, double* ws) {
+  double *X = ws, *H = ws + 2 * n, *w = ws + 8 * n;
+  for (long long c = 0; c < K; ++c) {
+    const double* z = Z + c * nz;
+    ff_points(n, z, X, H, w);
+    double* o = out + 5 * m * c;
+    for (long long k = 0; k < m; ++k) {
+      const casadi_real* arg[4] = {X + 2 * I[k], X + 2 * J[k], z + 3 * n + k, p};
+      casadi_real* res[5] = {o + k, o + m + k, o + 2 * m + k, o + 3 * m + k, o + 4 * m + k};
+      ff_emet(arg, res, 0, w, 0);
+    }
+  }
+}
+
+void ff_mu(long long n, long long m, long long K, const double* Z, long long nz, const long long* I,
+           const long long* J, double* out, double* ws) {
+  double *X = ws, *H = ws + 2 * n, *w = ws + 8 * n;
+  for (long long c = 0; c < K; ++c) {
+    ff_points(n, Z + c * nz, X, H, w);
+    double* o = out + m * c;
+    for (long long k = 0; k < m; ++k) {
+      double dx = X[2 * J[k]] - X[2 * I[k]], dy = X[2 * J[k] + 1] - X[2 * I[k] + 1];
+      o[k] = sqrt(dx * dx + dy * dy);  /* mu_ij = ||X_j - X_i|| (eq. muij), as ClosedLoop.mu */
+    }
+  }
+}
+"""
+
+
+def _renamed(fn: ca.Function, name: str) -> ca.Function:
+    """``fn`` under the C name ``name``, common subexpressions merged (the sympy lowering repeats the
+    shared factors of each output: three tanh and three exp per edge before, one each after)."""
+    ins = fn.sx_in()
+    outs = ca.cse(fn.call(ins))
+    return ca.Function(name, ins, outs, fn.name_in(), fn.name_out())
+
+
+def _source(model: Model) -> str:
+    k = kernels(model)
+    fns = {"ff_field": _renamed(k.field, "ff_field"),
+           "ff_edge": _renamed(_slim(k.edge, ("F", "ddot")), "ff_edge"),
+           "ff_agent": _renamed(_slim(k.agent, ("xdot", "ydot", "thdot")), "ff_agent"),
+           "ff_emet": _renamed(_slim(k.edge, ("mu", "s", "Dstar", "e", "pval")), "ff_emet")}
+    cg = ca.CodeGenerator("ff_topology", {"with_header": False})
+    for fn in fns.values():
+        cg.add(fn)
+    sizes = "".join(f"#define FF_W_{name[3:].upper()} {fn.sz_w()}\n" for name, fn in fns.items())
+    return cg.dump() + "\n" + sizes + _DRIVER
+
+
+_LIBS: dict = {}
+_LOCK = threading.Lock()
+
+_D = ctypes.POINTER(ctypes.c_double)
+_L = ctypes.POINTER(ctypes.c_longlong)
+_LL = ctypes.c_longlong
+
+
+@lru_cache(maxsize=16)
+def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
+    """The model's kernel library (compiled on first use on this machine, then loaded from disk).
+
+    Raises RuntimeError when gcc is missing or fails.
+    """
+    src = _source(model)
+    key = _key(src, FLAGS)
+    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    path = root / f"topology_{key}.so"
+    with _LOCK:
+        if not path.exists():
+            _compile(src, path, FLAGS)
+        lib = ctypes.CDLL(str(path))
+    lib.ff_ws_size.restype = _LL
+    lib.ff_ws_size.argtypes = [_LL]
+    lib.ff_rhs.restype = ctypes.c_int
+    lib.ff_rhs.argtypes = [_LL, _LL, _D, _D, _L, _L, _D, _D, _D]
+    lib.ff_gradient_points.restype = None
+    lib.ff_gradient_points.argtypes = [_LL, _LL, _D, _LL, _D, _D]
+    lib.ff_pair_values.restype = None
+    lib.ff_pair_values.argtypes = [_LL, _LL, _LL, _D, _LL, _D, _L, _L, _D, _D]
+    lib.ff_mu.restype = None
+    lib.ff_mu.argtypes = [_LL, _LL, _LL, _D, _LL, _L, _L, _D, _D]
+    return lib
+
+
+def _dp(a: np.ndarray):
+    return a.ctypes.data_as(_D)
+
+
+def _lp(a: np.ndarray):
+    return a.ctypes.data_as(_L)
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Candidate pairs and which of them are edges: the data the compiled kernels are driven by.
+
+    Attributes
+    ----------
+    pairs : int64 array (Mc, 2), i < j
+    mask : float array (Mc,), 1.0 for an active edge, 0.0 otherwise
+    """
+
+    pairs: np.ndarray
+    mask: np.ndarray
+
+    @property
+    def m(self) -> int:
+        return len(self.pairs)
+
+
+class TopologyKernels:
+    """The compiled closed loop of ``model`` for ``n`` agents; topology passed per call.
+
+    One object per (model, N); its methods take the candidate pairs as arrays. Not thread-safe
+    (shared scratch buffer): one per thread.
+    """
+
+    def __init__(self, model: Model, n: int):
+        self.model, self.n = model, int(n)
+        self.lib = library(model)
+        self._ws = np.zeros(int(self.lib.ff_ws_size(self.n)))
+        self.nfev = 0
+        self._I = self._J = None
+        self._pairs_id = None
+
+    def _index(self, pairs: np.ndarray):
+        # the I, J arrays of the current pair list, cached by identity (the engine keeps one array per list)
+        if self._pairs_id is not pairs:
+            self._I = np.ascontiguousarray(pairs[:, 0], dtype=np.int64)
+            self._J = np.ascontiguousarray(pairs[:, 1], dtype=np.int64)
+            self._pairs_id = pairs
+        return self._I, self._J
+
+    def rhs(self, z: np.ndarray, p: np.ndarray, pairs: np.ndarray, mask: np.ndarray,
+            out: np.ndarray | None = None) -> np.ndarray:
+        """Closed-loop vector field at ``z`` (3N + Mc,) with the edges ``mask`` (Mc,) of ``pairs`` (Mc, 2)."""
+        self.nfev += 1
+        I, J = self._index(pairs)
+        z = np.ascontiguousarray(z, dtype=float)
+        f = np.empty_like(z) if out is None else out
+        self.lib.ff_rhs(self.n, len(I), _dp(z), _dp(p), _lp(I), _lp(J), _dp(mask), _dp(f), _dp(self._ws))
+        return f
+
+    def gradient_points(self, Z: np.ndarray) -> np.ndarray:
+        """X_i at each column of ``Z`` (nz, K): shape (K, N, 2)."""
+        Zf = np.asfortranarray(Z, dtype=float)
+        K, nz = Zf.shape[1], Zf.shape[0]
+        X = np.empty((K, self.n, 2))
+        self.lib.ff_gradient_points(self.n, K, _dp(Zf), nz, _dp(X), _dp(self._ws))
+        return X
+
+    def mu_many(self, Z: np.ndarray, pairs: np.ndarray, n_agents: int | None = None) -> np.ndarray:
+        """mu of every pair at each column of ``Z`` (nz, K): shape (Mc, K).
+
+        ``n_agents`` (at most N): Z holds a sub-state of that many agents (event location on two).
+        """
+        n = self.n if n_agents is None else int(n_agents)
+        I, J = (pairs[:, 0], pairs[:, 1]) if n_agents is not None else self._index(pairs)
+        I, J = np.ascontiguousarray(I, dtype=np.int64), np.ascontiguousarray(J, dtype=np.int64)
+        Zf = np.asfortranarray(Z, dtype=float)
+        K, nz = Zf.shape[1], Zf.shape[0]
+        out = np.empty((K, len(I)))
+        self.lib.ff_mu(n, len(I), K, _dp(Zf), nz, _lp(I), _lp(J), _dp(out), _dp(self._ws))
+        return out.T
+
+    def pair_values_many(self, Z: np.ndarray, p: np.ndarray, pairs: np.ndarray) -> dict:
+        """mu, s, Dstar, e, pval of every pair at each column of ``Z`` (nz, T): dict of (T, Mc) arrays."""
+        I, J = self._index(pairs)
+        Zf = np.asfortranarray(Z, dtype=float)
+        K, nz, m = Zf.shape[1], Zf.shape[0], len(I)
+        out = np.empty((K, 5, m))
+        if m:
+            self.lib.ff_pair_values(self.n, m, K, _dp(Zf), nz, _dp(np.asarray(p, float)), _lp(I), _lp(J),
+                                    _dp(out), _dp(self._ws))
+        return {k: out[:, c, :] for c, k in enumerate(("mu", "s", "Dstar", "e", "pval"))}
+
+
+class PairLoop:
+    """The compiled kernels bound to one candidate list: the per-pair interface the metrics and the
+    event rules use (same as :class:`~flexflock_ref.integrate.ClosedLoop`'s)."""
+
+    def __init__(self, tk: TopologyKernels, pairs: np.ndarray):
+        self.tk, self.n = tk, tk.n
+        self.pairs = np.ascontiguousarray(np.asarray(pairs, dtype=np.int64).reshape(-1, 2))
+        self.m = len(self.pairs)
+        self.nz = 3 * self.n + self.m
+
+    def mu_many(self, Z: np.ndarray) -> np.ndarray:
+        """(Mc, K) for states Z (nz, K)."""
+        return self.tk.mu_many(Z, self.pairs)
+
+    def pair_values_many(self, Z: np.ndarray, p: np.ndarray) -> dict:
+        """dict of (T, Mc) arrays for states Z (nz, T)."""
+        return self.tk.pair_values_many(Z, p, self.pairs)
+
+    def pair_values(self, z: np.ndarray, p: np.ndarray) -> dict:
+        """dict of (Mc,) arrays at one state."""
+        return {k: v[0] for k, v in self.pair_values_many(z.reshape(-1, 1), p).items()}
+
+    def X_many(self, Z: np.ndarray) -> np.ndarray:
+        """(K, N, 2) gradient points."""
+        return self.tk.gradient_points(Z)
