@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import DOP853, RK23, RK45
 from scipy.optimize import brentq
+from threadpoolctl import threadpool_limits
 
 from .candidates import build_candidates, carry_over
 from .events import EventRules, apply_events, hits_at
@@ -43,13 +44,21 @@ class DenseOptions:
     Attributes
     ----------
     method : str
-        "dop853" (order 8, 7th-order dense output) or "rk45" / "rk23".
+        "rk45" (Dormand-Prince 5(4), free 4th-order dense output: 6 right-hand sides a step),
+        "dop853" (order 8, 7th-order dense output, 12 + 3) or "rk23".
     max_steps : int
         Accepted steps allowed in one run (a failure, not a hang).
+    verify : str
+        "on": the state at a located event comes from a verifying integration from the step's
+        start (plus one Newton correction of the time on it) instead of the interpolant, whose error
+        is not controlled; "off": the interpolant; "auto": "on" when rtol < ``verify_below_rtol``
+        (at looser tolerances the interpolant's error is below the steps' own).
     """
 
-    method: str = "dop853"
+    method: str = "rk45"
     max_steps: int = 10_000_000
+    verify: str = "auto"
+    verify_below_rtol: float = 1e-8
 
     def __post_init__(self):
         from flexflock_base.errors import InvalidArgument
@@ -68,20 +77,37 @@ _SUB_INTERPOLANT = {
 }
 
 
-def _pair_mu(tk: TopologyKernels, sol, pair: tuple[int, int]):
-    """mu_ij(t) on the dense output ``sol`` of one step, from the pair's two agents only."""
-    n = tk.n
-    i, j = pair
-    idx = np.array([i, j, n + i, n + j])
-    sub = _SUB_INTERPOLANT[type(sol).__name__](sol, idx)
-    one = np.array([[0, 1]], dtype=np.int64)
+class _SubState:
+    """The dense output of one step restricted to the agents of some pairs, evaluated by the kernels.
 
-    def mu(t: float) -> float:
-        xy = sub(t)
-        z = np.concatenate([xy, np.zeros(3)])  # [x_i, x_j, y_i, y_j, theta (2), d (1)]
-        return float(tk.mu_many(z.reshape(-1, 1), one, n_agents=2)[0, 0])
+    ``pairs`` (h, 2) global agent indices; ``mu(ts)`` gives (h, K) at the times ``ts`` (K,),
+    ``mu_one(t, r)`` the value of row r at one time (the function Brent's method calls: addresses of
+    the constant arrays taken once).
+    """
 
-    return mu
+    def __init__(self, tk: TopologyKernels, sol, pairs: np.ndarray):
+        n = tk.n
+        self.agents = np.unique(pairs)
+        a = len(self.agents)
+        self.tk, self.a = tk, a
+        self.sub = _SUB_INTERPOLANT[type(sol).__name__](sol, np.concatenate([self.agents, n + self.agents]))
+        self.local = np.searchsorted(self.agents, pairs).astype(np.int64)
+        self._z = np.zeros(3 * a)  # [x(a), y(a), theta(a)]: theta is not read by mu
+        self._out = np.zeros(1)
+        self._ws = tk._ws.ctypes.data
+
+    def mu(self, ts) -> np.ndarray:
+        ts = np.atleast_1d(np.asarray(ts, dtype=float))
+        xy = self.sub(ts).reshape(2 * self.a, len(ts))
+        Z = np.vstack([xy, np.zeros((self.a, len(ts)))])
+        return self.tk.mu_many(Z, self.local, n_agents=self.a)
+
+    def mu_one(self, t: float, r: int) -> float:
+        self._z[:2 * self.a] = self.sub._call_impl(np.asarray(t, dtype=float))
+        loc = self.local[r:r + 1]
+        self.tk.lib.ff_mu(self.a, 1, 1, self._z.ctypes.data, 3 * self.a, loc[:, 0].ctypes.data,
+                          loc[:, 1].ctypes.data, self._out.ctypes.data, self._ws)
+        return float(self._out[0])
 
 
 class _DenseRun:
@@ -96,7 +122,8 @@ class _DenseRun:
         self.events: list = []
         self.segments: list = []
         self.status, self.message = "ok", ""
-        self.steps = self.restarts = 0
+        self.steps = self.restarts = self.verify_steps = 0
+        self.verify = {"on": True, "off": False}.get(opts.verify, rtol < opts.verify_below_rtol)
         x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
         X0 = gradient_points(sc.model, x, y)
         e0 = np.asarray(initial_edges(sc, X0), dtype=np.int64).reshape(-1, 2)
@@ -139,12 +166,7 @@ class _DenseRun:
         self.next_out = k1
 
     def _solver(self):
-        mask = self.active.astype(float)
-        pairs, p, tk = self.cand.pairs, self.p, self.tk
-
-        def fun(_t, z):
-            return tk.rhs(z, p, pairs, mask)
-
+        fun = self.tk.bound_rhs(self.p, self.cand.pairs, self.active.astype(float))
         kw = {} if self.h is None else {"first_step": min(self.h, self.sc.t_end - self.t)}
         self.restarts += 1
         return METHODS[self.opts.method](fun, self.t, self.z, self.sc.t_end, rtol=self.rtol, atol=self.atol,
@@ -169,32 +191,74 @@ class _DenseRun:
             return False
         return True
 
-    def _locate(self, sol, conds: dict) -> tuple[float, np.ndarray, list]:
-        """Earliest crossing in the step of ``sol`` among the flagged pairs; the batch firing there."""
+    def _locate(self, sol, conds: dict, z_end: np.ndarray) -> tuple[float, np.ndarray, list]:
+        """Earliest crossing in the step of ``sol`` among the flagged pairs; the batch firing there.
+
+        All flagged pairs are evaluated on ``locate_substeps`` points of the interpolant at once; Brent's
+        method then runs only for the pairs whose first sign change is in the earliest sub-interval.
+        """
         ta, tb = sol.t_old, sol.t
         hits = hits_at(conds, 0)
+        q_idx = np.array([q for _k, q in hits], dtype=np.int64)
+        kinds = [k for k, _q in hits]
+        sub = _SubState(self.tk, sol, self.loop.pairs[q_idx])
+        ts = np.linspace(ta, tb, self.tol.locate_substeps + 1)
+        mu = sub.mu(ts)
+        G = np.stack([self.rules.g(kind, mu[r]) for r, kind in enumerate(kinds)])  # (h, L + 1)
+        below = G[:, 1:] <= 0
+        first = np.where(below.any(axis=1), below.argmax(axis=1) + 1, len(ts) - 1)
+        c = int(first.min())
         roots = []
-        for kind, q in hits:
-            mu = _pair_mu(self.tk, sol, tuple(self.loop.pairs[q]))
-            g = lambda t, kind=kind, mu=mu: float(self.rules.g(kind, mu(t)))
-            ga = g(ta)
-            roots.append(brentq(g, ta, tb, xtol=self.tol.event_time_tol) if ga > 0 and g(tb) <= 0 else ta)
-        te = min(roots)
-        ze = sol(te)
-        # the batch: every flagged pair whose condition holds at te (Brent returns either side of
-        # the root within xtol: step forward by the tolerance until the earliest one has fired)
+        for r in np.flatnonzero(first == c):
+            def g(t, r=r):
+                return float(self.rules.g(kinds[r], sub.mu_one(t, r)))
+            roots.append(brentq(g, ts[c - 1], ts[c], xtol=self.tol.event_time_tol) if G[r, c - 1] > 0 else ts[c - 1])
+        k0 = int(np.argmin(roots))
+        te = roots[k0]
+        state = (lambda t: self._step_to(sol, t)) if self.verify else sol
+        ze = state(te)
+        if self.verify:
+            # one Newton correction of the earliest crossing on the integrated (not interpolated)
+            # state, the slope taken from the interpolant
+            r0 = int(np.flatnonzero(first == c)[k0])
+            q0, kind0 = hits[r0][1], kinds[r0]
+            gv = float(self.rules.g(kind0, self.loop.mu_many(ze.reshape(-1, 1))[q0, 0]))
+            dt = 1e-6 * (tb - ta)
+            slope = (self.rules.g(kind0, sub.mu_one(min(tb, te + dt), r0))
+                     - self.rules.g(kind0, sub.mu_one(max(ta, te - dt), r0))) / (min(tb, te + dt) - max(ta, te - dt))
+            if slope != 0 and np.isfinite(slope):
+                t2 = float(np.clip(te - gv / slope, ta, tb))
+                if t2 != te:
+                    te, ze = t2, state(t2)
+        # the batch: every flagged pair whose condition holds at te (the root is known to a tolerance
+        # on either side: step forward by it until the earliest one has fired)
         for _ in range(4):
             mu_e = self.loop.mu_many(ze.reshape(-1, 1))[:, 0]
             fired = [(kind, q) for kind, q in hits if self.rules.g(kind, mu_e[q]) <= 0]
             if fired or te >= tb:
                 break
             te = min(tb, te + self.tol.event_time_tol)
-            ze = sol(te)
+            ze = state(te)
         if not fired:
-            te, ze = tb, sol(tb)
+            te, ze = tb, z_end.copy()
             mu_e = self.loop.mu_many(ze.reshape(-1, 1))[:, 0]
             fired = [(kind, q) for kind, q in hits if self.rules.g(kind, mu_e[q]) <= 0]
         return te, ze, fired
+
+    def _step_to(self, sol, t: float) -> np.ndarray:
+        """The state at ``t`` in the step of ``sol`` by integration from the step's start (the
+        verifying step: usually one step of length t - t_old, error-controlled like every other)."""
+        if t <= sol.t_old:
+            return sol.y_old.copy()
+        fun = self.tk.bound_rhs(self.p, self.cand.pairs, self.active.astype(float))
+        solver = METHODS[self.opts.method](fun, sol.t_old, sol.y_old, t, rtol=self.rtol, atol=self.atol,
+                                           first_step=t - sol.t_old)
+        while solver.status == "running":
+            solver.step()
+            self.verify_steps += 1
+        if solver.status == "failed":
+            raise _Failure(f"verifying step failed at t = {t:.10g}")
+        return solver.y.copy()
 
     def run(self, progress) -> None:
         t_end = self.sc.t_end
@@ -241,7 +305,7 @@ class _DenseRun:
                 self.t, self.z, mu_prev = t1, z1, mu1[:, 0]
                 progress.update(self.t)
                 continue
-            te, ze, fired = self._locate(sol, conds)
+            te, ze, fired = self._locate(sol, conds, z1)
             self._record(sol, te, False)  # samples before the switch; a sample at te sees the new edges
             self.h = solver.step_size
             if not self._apply(te, ze, fired):
@@ -258,11 +322,15 @@ def run_dense(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: DenseOp
     """Simulate ``sc`` with the compiled engine; samples at ``tout`` (T,)."""
     run = _DenseRun(sc, tout, rtol, atol, tol, opts)
     try:
-        run.run(progress)
+        # one BLAS thread: scipy's steps make BLAS calls on vectors of 10^4 entries, where waking
+        # threads costs more than it saves, and on a busy machine a call waits for a descheduled
+        # thread (measured: 15 ms per 12000-entry dot product at N = 1000 instead of 40 us)
+        with threadpool_limits(limits=1, user_api="blas"):
+            run.run(progress)
     except _Failure as exc:
         run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
         run._record(None, run.t, True)
     stats = {"engine": "compiled", "method_resolved": [opts.method], "backend": ["topology-kernels"],
-             "steps": run.steps, "restarts": run.restarts, "rhs_evaluations": run.tk.nfev,
+             "steps": run.steps, "restarts": run.restarts, "verifying_steps": run.verify_steps, "rhs_evaluations": run.tk.nfev,
              "n_candidate_rebuilds": len(run.segments) - 1, "linear_algebra": "none (explicit method)"}
     return RunOutcome(run.segments, run.events, run.status, run.message, run.edges0, stats)

@@ -123,23 +123,40 @@ class Applied:
     stop_message: str = ""
 
 
+def _lyapunov(loop, z, p, active) -> float:
+    """V at z; the loop's own (active pairs only) evaluation where it has one."""
+    own = getattr(loop, "lyapunov", None)
+    return own(z, p, active) if own is not None else lyapunov(loop, z, p, active)
+
+
+def _pval(loop, z, p, q: int) -> float:
+    """The potential of candidate pair q at z (the loop's single-pair evaluation where it has one)."""
+    own = getattr(loop, "pval_of", None)
+    return own(z, p, q) if own is not None else float(loop.pair_values(z, p)["pval"][q])
+
+
 def apply_events(rules: EventRules, loop, p: np.ndarray, te: float, ze: np.ndarray, active: np.ndarray,
                  fired: list) -> Applied:
     """Apply the events ``fired`` [(kind, pair index)] located at ``te`` with state ``ze`` (nz,).
 
-    ``loop`` gives ``pairs`` (Mc, 2), ``n``, ``mu_many`` and ``pair_values`` (for V).
+    ``loop`` gives ``pairs`` (Mc, 2), ``n``, ``mu_many`` and ``pair_values`` (for V). V is evaluated
+    in full once, before the first switch; a switch changes it by twice the potential of the entering
+    (at its new d) or leaving edge (each undirected edge counts twice in V), so V after each switch is
+    that difference added -- equal to a full evaluation up to the order of the sum.
     """
     n = loop.n
     ze, active = ze.copy(), np.asarray(active, dtype=bool).copy()
     mu_e = loop.mu_many(ze.reshape(-1, 1))[:, 0]
     events, stop = [], ""
+    V = None
     for kind, q in sorted(fired, key=lambda kq: APPLY_ORDER[kq[0]]):
         pair = tuple(int(v) for v in loop.pairs[q])
-        V0 = lyapunov(loop, ze, p, active)
+        V0 = _lyapunov(loop, ze, p, active) if V is None else V
+        V = V0
         if kind == "join":
             active[q] = True
             ze[3 * n + q] = rules.join_d
-            V1 = lyapunov(loop, ze, p, active)
+            V1 = V = V0 + 2.0 * _pval(loop, ze, p, q)
             events.append(Event(te, "join", pair, {"mu": float(mu_e[q]), "threshold": rules.r_join,
                                                    "d": rules.join_d}, V0, V1))
             continue
@@ -148,6 +165,6 @@ def apply_events(rules: EventRules, loop, p: np.ndarray, te: float, ze: np.ndarr
             stop = f"{kind} on edge {pair} at t = {te:.10g} (mu = {mu_e[q]:.6g}); on_range_reached = stop"
         elif kind == "range_reached" and rules.radius:
             active[q] = False
-            V1 = lyapunov(loop, ze, p, active)
+            V1 = V = V0 - 2.0 * _pval(loop, ze, p, q)
             events.append(Event(te, "leave", pair, {"mu": float(mu_e[q])}, V0, V1))
     return Applied(tuple(events), ze, active, stop)

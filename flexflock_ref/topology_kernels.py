@@ -33,7 +33,7 @@ from .compiled import _compile, _key, default_cache_dir
 from .integrate import _slim
 
 #: gcc flags of the kernel library (part of the cache key); no -ffast-math: results stay IEEE
-FLAGS = ("-O3","-march=native","-ffast-math")
+FLAGS = ("-O2",)
 
 # The driver: loops over the topology given as data, calling the generated scalar kernels.
 # ``ws`` is caller-provided scratch of ws_size(n) doubles (no allocation per call).
@@ -140,8 +140,9 @@ def _source(model: Model) -> str:
 _LIBS: dict = {}
 _LOCK = threading.Lock()
 
-_D = ctypes.POINTER(ctypes.c_double)
-_L = ctypes.POINTER(ctypes.c_longlong)
+# pointers are passed as plain addresses (``ndarray.ctypes.data``): ``data_as`` costs a microsecond
+# per argument, more than a small kernel call
+_D = _L = ctypes.c_void_p
 _LL = ctypes.c_longlong
 
 
@@ -172,12 +173,11 @@ def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
     return lib
 
 
-def _dp(a: np.ndarray):
-    return a.ctypes.data_as(_D)
+def _dp(a: np.ndarray) -> int:
+    return a.ctypes.data
 
 
-def _lp(a: np.ndarray):
-    return a.ctypes.data_as(_L)
+_lp = _dp
 
 
 @dataclass(frozen=True)
@@ -229,6 +229,28 @@ class TopologyKernels:
         z = np.ascontiguousarray(z, dtype=float)
         f = np.empty_like(z) if out is None else out
         self.lib.ff_rhs(self.n, len(I), _dp(z), _dp(p), _lp(I), _lp(J), _dp(mask), _dp(f), _dp(self._ws))
+        return f
+
+    def bound_rhs(self, p: np.ndarray, pairs: np.ndarray, mask: np.ndarray):
+        """``f(t, z)`` for scipy's solvers with the topology bound: the constant arrays' addresses are
+        taken once (per call only the state's and the result's)."""
+        I, J = self._index(pairs)
+        p = np.ascontiguousarray(p, dtype=float)
+        mask = np.ascontiguousarray(mask, dtype=float)
+        const = (p.ctypes.data, I.ctypes.data, J.ctypes.data, mask.ctypes.data)
+        ws = self._ws.ctypes.data
+        call, n, m = self.lib.ff_rhs, self.n, len(I)
+        keep = (I, J, p, mask)  # the addresses above stay valid while f lives
+
+        def f(_t, z):
+            self.nfev += 1
+            if not z.flags.c_contiguous or z.dtype != np.float64:
+                z = np.ascontiguousarray(z, dtype=float)
+            out = np.empty(z.shape[0])
+            call(n, m, z.ctypes.data, const[0], const[1], const[2], const[3], out.ctypes.data, ws)
+            return out
+
+        f.keep = keep
         return f
 
     def gradient_points(self, Z: np.ndarray) -> np.ndarray:
@@ -286,6 +308,23 @@ class PairLoop:
     def pair_values(self, z: np.ndarray, p: np.ndarray) -> dict:
         """dict of (Mc,) arrays at one state."""
         return {k: v[0] for k, v in self.pair_values_many(z.reshape(-1, 1), p).items()}
+
+    def _sub(self, z: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The state and pair list restricted to the candidate pairs ``rows`` (their d kept)."""
+        n3 = 3 * self.n
+        return np.concatenate([z[:n3], z[n3:][rows]]), self.pairs[rows]
+
+    def lyapunov(self, z: np.ndarray, p: np.ndarray, active: np.ndarray) -> float:
+        """V at z with the edges ``active`` (Mc,) bool, evaluated on the active pairs only."""
+        zs, pairs = self._sub(z, np.flatnonzero(active))
+        pv = self.tk.pair_values_many(zs.reshape(-1, 1), p, pairs)["pval"][0]
+        th = z[2 * self.n:3 * self.n]
+        return float(2.0 * pv.sum() + 0.5 * np.sum(np.cos(th) ** 2 + np.sin(th) ** 2))
+
+    def pval_of(self, z: np.ndarray, p: np.ndarray, q: int) -> float:
+        """The potential of candidate pair q at z."""
+        zs, pairs = self._sub(z, np.array([q]))
+        return float(self.tk.pair_values_many(zs.reshape(-1, 1), p, pairs)["pval"][0, 0])
 
     def X_many(self, Z: np.ndarray) -> np.ndarray:
         """(K, N, 2) gradient points."""

@@ -1,0 +1,127 @@
+"""The engine at scale: kernels compiled once per model, topology as data, events on the dense output.
+
+Exactness against the reference path (engine "cvodes", events located by re-integration): same event
+sequence (kinds, pairs, order), event times to 1e-8 and final state to 1e-6 at tight tolerances.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexflock_ref import simulate
+from flexflock_ref.compiled import native_available
+from flexflock_ref.graph import GRAPH_TOL, all_pairs
+from flexflock_ref.integrate import IntegratorOptions, closed_loop
+from flexflock_ref.models import model_of
+from flexflock_ref.simulate import SIM_TOL, resolve_engine
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from bench_simulate import lattice_scenario
+
+pytestmark = pytest.mark.skipif(not native_available(), reason="no C compiler on this machine")
+
+MODELS = [(f, p, q) for f in ("quadratic", "cubic") for p in ("asp", "fixed") for q in ("quadratic", "log_barrier")]
+TIGHT = {"rtol": 1e-12, "atol": 1e-14}
+
+
+@pytest.mark.parametrize("model", MODELS, ids=["/".join(m) for m in MODELS])
+def test_kernels_equal_the_casadi_closed_loop(model):
+    """Right-hand side, mu, pair values and gradient points equal the CasADi graph's (to rounding)."""
+    from flexflock_ref.topology_kernels import PairLoop, TopologyKernels
+    rng = np.random.default_rng(7)
+    n = 6
+    pairs = all_pairs(n)
+    m = model_of(*model)
+    x, y = rng.uniform(-1.5, 1.5, n), rng.uniform(0.4, 1.6, n)
+    z = np.concatenate([x, y, rng.uniform(-3, 3, n), rng.uniform(-1, 4, len(pairs))])
+    cl = closed_loop(m, n, pairs, IntegratorOptions())
+    mu = cl.mu_many(z.reshape(-1, 1))[:, 0]
+    p = np.array([2.0, 1.0, 1.3, float(mu.max()) * 1.2 + 0.5])
+    tk = TopologyKernels(m, n)
+    for _ in range(5):
+        mask = (rng.random(len(pairs)) < 0.6).astype(float)
+        np.testing.assert_allclose(tk.rhs(z, p, pairs, mask), cl.rhs_value(z, p, mask), rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(tk.bound_rhs(p, pairs, mask)(0.0, z), cl.rhs_value(z, p, mask),
+                                   rtol=1e-13, atol=1e-14)
+    loop = PairLoop(tk, pairs)
+    np.testing.assert_allclose(loop.mu_many(z.reshape(-1, 1)), cl.mu_many(z.reshape(-1, 1)), rtol=1e-15)
+    ref = cl.pair_values(z, p)
+    got = loop.pair_values(z, p)
+    for key in ref:
+        np.testing.assert_allclose(got[key], ref[key], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(loop.X_many(z.reshape(-1, 1)), cl.X_many(z.reshape(-1, 1)), rtol=1e-15)
+
+
+def test_topology_is_data_one_library_per_model():
+    """Other pair lists and masks use the same compiled library: no rebuild, no regeneration."""
+    from flexflock_ref.topology_kernels import TopologyKernels, library
+    m = model_of("quadratic", "asp", "quadratic")
+    tk = TopologyKernels(m, 8)
+    before = library.cache_info()
+    z = np.concatenate([np.arange(8.0), np.zeros(8), np.zeros(8), np.full(28, 2.0)])
+    p = np.array([2.0, 0.5, 1.0, 3.8])
+    for k in range(3, 28, 5):
+        pairs = all_pairs(8)[:k]
+        tk.rhs(z[:24 + k], p, pairs, np.ones(k))
+    sc = lattice_scenario(60, t_end=0.5)
+    tr = simulate(sc, engine="compiled")
+    assert tr.status == "ok" and tr.meta["engine"] == "compiled"
+    after = library.cache_info()
+    assert after.misses - before.misses <= 1  # at most the lattice model's own library, once
+    tr2 = simulate(sc, engine="compiled")
+    assert library.cache_info().misses == after.misses
+    np.testing.assert_array_equal(tr2.final_state(), tr.final_state())
+
+
+@pytest.mark.parametrize("potential", ["quadratic", "log_barrier"])
+def test_event_sequence_equals_the_located_path(potential):
+    """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
+    sc = lattice_scenario(12, potential=potential, t_end=3.0)
+    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    got = simulate(sc, engine="compiled", **TIGHT)
+    assert ref.status == got.status == "ok", (ref.message, got.message)
+    assert len(ref.events) >= 5  # the scenario switches: the comparison is not vacuous
+    assert [(e.kind, e.pair) for e in got.events] == [(e.kind, e.pair) for e in ref.events]
+    np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(got.final_state(), ref.final_state(), rtol=0, atol=1e-6)
+    if potential == "quadratic":
+        # (the log barrier's potential of an edge at mu = r (1 - 1e-3), just joined, changes by ~4e3
+        # per unit of mu: V there is ill-conditioned in the event time, so it is not compared)
+        for side in ("V_before", "V_after"):
+            np.testing.assert_allclose([getattr(e, side) for e in got.events],
+                                       [getattr(e, side) for e in ref.events], rtol=1e-8)
+    assert got.meta["engine"] == "compiled" and ref.meta["engine"] == "cvodes"
+
+
+def test_static_graph_equals_the_located_path():
+    from flexflock_ref import load_scenario
+    sc = load_scenario("paper_static_asp_cubic").with_overrides(t_end=10.0, samples=11)
+    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    got = simulate(sc, engine="compiled", **TIGHT)
+    np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
+
+
+def test_verlet_refreshes_change_nothing():
+    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run."""
+    sc = lattice_scenario(12, t_end=2.0)
+    ref = simulate(sc, engine="compiled", **TIGHT)
+    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.01))
+    got = simulate(sc, engine="compiled", tolerances=tight, **TIGHT)
+    assert got.meta["n_candidate_rebuilds"] > 5
+    assert [(e.kind, e.pair) for e in got.events] == [(e.kind, e.pair) for e in ref.events]
+    np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], atol=1e-8)
+    np.testing.assert_allclose(got.final_state(), ref.final_state(), atol=1e-6)
+
+
+def test_auto_engine_choice_is_recorded():
+    small = lattice_scenario(12, t_end=0.2)
+    big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
+    assert resolve_engine(small, "auto") == "cvodes"
+    assert resolve_engine(big, "auto") == "compiled"
+    tr = simulate(big)
+    assert tr.meta["engine"] == "compiled" and tr.meta["linear_algebra"].startswith("none")
