@@ -1,15 +1,19 @@
-"""Benchmark of the reference simulator against a plain numpy + solve_ivp baseline (same process).
+"""Benchmark of the reference simulator against an event-restart numpy + solve_ivp baseline.
 
-Run: ``python benchmarks/bench_simulate.py [--quick] [--skip-1000]``. Prints measured numbers and ratios;
-nothing here asserts a time. Targets (team issue 3): N = 5 paper scenario, T = 50: >= 20x the
-baseline's simulations per second at equal accuracy; radius graphs at N = 1000 (~10-12 neighbours):
-<= 100 us per RHS evaluation, <= 2 s per run, peak memory < 1 GB.
+Run: ``python benchmarks/bench_simulate.py [--quick] [--paper]`` (``make bench``). Prints a side-by-side
+table (time per run, per right-hand side, per event; joins, leaves, final E_asp; peak memory) for the
+jittered triangular lattice at N = 100, 1000 (T = 10) and 10 000 (T = 0.5 by default, stated in the
+table), each N in a fresh process with both implementations in it, and each target of issue 13 as met
+or not from the measured numbers. Nothing here asserts a time. ``--paper`` adds the N = 5 paper
+scenario against plain solve_ivp (target of team issue 3).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import resource
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -17,11 +21,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from baseline_numpy import NumpyFlock
+from baseline_numpy import EventRestartBaseline, NumpyFlock
 
-from analysis.model import build_model
 from flexflock_ref import Scenario, load_scenario, simulate
-from flexflock_ref.integrate import IntegratorOptions, closed_loop
 
 
 def _timeit(fn, min_time=1.0, max_reps=200):
@@ -87,59 +89,140 @@ def lattice_scenario(n: int, seed: int = 0, potential: str = "quadratic", spacin
         "run": {"t_end": t_end, "samples": max(2, round(t_end) + 1), "rtol": 1e-6, "atol": 1e-8}})
 
 
-def bench_radius(n: int, run_baseline: bool, min_time: float, potential: str = "quadratic",
-                 t_end: float = 10.0) -> None:
-    sc = lattice_scenario(n, potential=potential, t_end=t_end)
-    from flexflock_ref.graph import GRAPH_TOL, gradient_points, pairs_within
-    X = gradient_points(sc.field, np.array(sc.x), np.array(sc.y))
+def _rhs_times(sc, min_time: float) -> dict:
+    """Time of one right-hand side at the initial state: flexflock's compiled kernels on the candidate
+    list the run starts with, and the baseline's numpy on the initial edges."""
+    from flexflock_ref.candidates import build_candidates
+    from flexflock_ref.graph import gradient_points, pairs_within
+    from flexflock_ref.topology_kernels import TopologyKernels
+    X = gradient_points(sc.model, np.array(sc.x), np.array(sc.y))
     e0 = pairs_within(X, sc.r_join)
-    cand = pairs_within(X, sc.r * (1 + GRAPH_TOL.skin))
-    print(f"== radius graph N = {n}, T = {t_end:g}, {potential} potential, r = {sc.r}, rtol 1e-6: {len(e0)} initial "
-          f"edges ({2 * len(e0) / n:.1f} neighbours per agent), {len(cand)} candidate pairs ==")
-    model = build_model(sc.field, sc.policy, sc.potential)
-    t0 = time.perf_counter()
-    cl = closed_loop(model, n, cand, IntegratorOptions())
-    t_build = time.perf_counter() - t0
-    mask = np.array([tuple(q) in set(map(tuple, e0.tolist())) for q in cand.tolist()], dtype=float)
-    z = np.concatenate([sc.x, sc.y, sc.theta, np.full(len(cand), 2.0)])
-    p = sc.params
-    t_ref = _timeit(lambda: cl.rhs_value(z, p, mask), min_time)
-    nf = NumpyFlock(n, e0, field="quadratic", potential=potential, r=sc.r)
-    z_np = np.concatenate([sc.x, sc.y, sc.theta, np.full(len(e0), 2.0)])
-    t_np = _timeit(lambda: nf.rhs(0.0, z_np), min_time)
-    print(f"  RHS evaluation: flexflock {t_ref * 1e6:.0f} us (CasADi {cl.backend.upper()}, {cl.m} candidate pairs, "
-          f"built in {t_build:.2f} s), numpy {t_np * 1e6:.0f} us on the {len(e0)} edges: ratio {t_np / t_ref:.2f}x")
-    t0 = time.perf_counter()
+    cand = build_candidates(sc, X, e0, 0.0).pairs
+    on = set(map(tuple, e0.tolist()))
+    mask = np.array([tuple(q) in on for q in cand.tolist()], dtype=float)
+    f = TopologyKernels(sc.model, sc.n).bound_rhs(sc.params, cand, mask)
+    z = np.concatenate([sc.x, sc.y, sc.theta, np.full(len(cand), sc.d_nom)])
+    nf = NumpyFlock(sc.n, e0, field=sc.field, potential=sc.potential, lam=sc.lam, r=sc.r)
+    z_np = np.concatenate([sc.x, sc.y, sc.theta, np.full(len(e0), sc.d_nom)])
+    return {"edges0": len(e0), "candidates": len(cand), "rhs_ref": _timeit(lambda: f(0.0, z), min_time),
+            "rhs_base": _timeit(lambda: nf.rhs(0.0, z_np), min_time)}
+
+
+def one_case(n: int, t_end: float, potential: str, min_time: float, run_baseline: bool) -> dict:
+    """Both implementations on the lattice scenario, in this process (flexflock first, so the peak
+    resident memory read after it is flexflock's)."""
+    from threadpoolctl import threadpool_limits
+    sc = lattice_scenario(n, potential=potential, t_end=t_end)
+    row = {"n": n, "t_end": t_end, **_rhs_times(sc, min_time)}
+    w0, c0 = time.perf_counter(), time.process_time()
     tr = simulate(sc)
-    t_run = time.perf_counter() - t0
-    kinds = {k: sum(e.kind == k for e in tr.events) for k in ("join", "leave", "collision")}
-    print(f"  flexflock run: {t_run:.2f} s (status {tr.status}: {tr.message}), events {kinds}, "
-          f"{tr.meta['n_candidate_rebuilds']} candidate-list rebuilds, method {tr.meta['method_resolved']}, "
-          f"E_asp {tr.E_asp[0]:.3g} -> {tr.E_asp[-1]:.3g}")
+    row.update(ref_wall=time.perf_counter() - w0, ref_cpu=time.process_time() - c0, ref_status=tr.status,
+               ref_joins=sum(e.kind == "join" for e in tr.events), ref_leaves=sum(e.kind == "leave" for e in tr.events),
+               ref_E_asp=float(tr.E_asp[-1]), ref_nfev=tr.meta.get("rhs_evaluations"),
+               ref_engine=tr.meta["engine"], ref_method=tr.meta["method_resolved"],
+               ref_la=tr.meta["linear_algebra"], ref_rebuilds=tr.meta["n_candidate_rebuilds"],
+               ref_peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
     if run_baseline:
-        t0 = time.perf_counter()
-        res = nf.simulate(z_np, t_end, rtol=1e-6, atol=1e-8, method="LSODA")
-        t_b = time.perf_counter() - t0
-        print(f"  numpy + solve_ivp LSODA on the *initial* edge set (no switching, so not the same problem): "
-              f"{t_b:.2f} s, {res.nfev} RHS evaluations, status {res.status}")
-    print(f"  peak RSS so far: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+        b = EventRestartBaseline(n, np.array(sc.x), np.array(sc.y), np.array(sc.theta), field=sc.field,
+                                 potential=sc.potential, d_nom=sc.d_nom, lam=sc.lam, r=sc.r,
+                                 join_margin=sc.join_margin)
+        w0, c0 = time.perf_counter(), time.process_time()
+        with threadpool_limits(limits=1, user_api="blas"):  # the same BLAS setting as flexflock's engine
+            out = b.run(t_end, np.linspace(0.0, t_end, sc.samples), rtol=sc.rtol, atol=sc.atol)
+        row.update(base_wall=time.perf_counter() - w0, base_cpu=time.process_time() - c0, base_joins=out["joins"],
+                   base_leaves=out["leaves"], base_E_asp=float(out["E_asp"][-1]), base_nfev=out["nfev"],
+                   base_peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    return row
+
+
+def _fmt_row(label: str, ref, base, fmt: str) -> str:
+    r = format(ref, fmt) if ref is not None else "-"
+    b = format(base, fmt) if base is not None else "-"
+    return f"  {label:26s} {r:>14s} {b:>14s}"
+
+
+def print_table(rows: list[dict]) -> None:
+    print("== jittered triangular lattice, quadratic field, 12 neighbours, lambda 0.5, r 3.8, rtol 1e-6 ==")
+    print("   columns: flexflock (engine auto) | numpy + solve_ivp RK45 restarted at every event (same process, "
+          "same semantics, 1 BLAS thread)")
+    for r in rows:
+        ev_ref = r["ref_joins"] + r["ref_leaves"]
+        ev_base = r.get("base_joins", 0) + r.get("base_leaves", 0) if "base_wall" in r else None
+        print(f"-- N = {r['n']}, T = {r['t_end']:g}: {r['edges0']} initial edges, {r['candidates']} candidate pairs; "
+              f"flexflock engine {r['ref_engine']} {r['ref_method']}, linear algebra: {r['ref_la']}, "
+              f"{r['ref_rebuilds']} Verlet refreshes, status {r['ref_status']}")
+        print(_fmt_row("", "flexflock", "baseline", "s"))
+        print(_fmt_row("time per run, wall [s]", r["ref_wall"], r.get("base_wall"), ".2f"))
+        print(_fmt_row("time per run, CPU [s]", r["ref_cpu"], r.get("base_cpu"), ".2f"))
+        print(_fmt_row("time per RHS [us]", r["rhs_ref"] * 1e6, r["rhs_base"] * 1e6, ".0f"))
+        print(_fmt_row("RHS evaluations", r["ref_nfev"], r.get("base_nfev"), "d"))
+        print(_fmt_row("time per event, CPU [ms]", 1e3 * r["ref_cpu"] / max(ev_ref, 1),
+                       1e3 * r["base_cpu"] / max(ev_base, 1) if ev_base is not None else None, ".2f"))
+        print(_fmt_row("joins", r["ref_joins"], r.get("base_joins"), "d"))
+        print(_fmt_row("leaves", r["ref_leaves"], r.get("base_leaves"), "d"))
+        print(_fmt_row("final E_asp", r["ref_E_asp"], r.get("base_E_asp"), ".4f"))
+        print(_fmt_row("peak RSS after [MiB]", r["ref_peak_mib"], r.get("base_peak_mib"), ".0f"))
+        if "base_cpu" in r:
+            print(f"  ratio baseline / flexflock: {r['base_cpu'] / r['ref_cpu']:.1f}x CPU, "
+                  f"{r['base_wall'] / r['ref_wall']:.1f}x wall")
+    print("== targets (issue 13) ==")
+    by_n = {r["n"]: r for r in rows}
+    for n in (100, 1000):
+        r = by_n.get(n)
+        if r and "base_cpu" in r:
+            ratio = r["base_cpu"] / r["ref_cpu"]
+            print(f"  >= 20x the baseline at N = {n}: {ratio:.1f}x CPU -> {'met' if ratio >= 20 else 'NOT met'}")
+    r = by_n.get(1000)
+    if r and r["t_end"] == 10.0:
+        print(f"  N = 1000, T = 10 within 5 s: {r['ref_wall']:.1f} s wall, {r['ref_cpu']:.1f} s CPU -> "
+              f"{'met' if r['ref_cpu'] <= 5 else 'NOT met'}")
+    if r:
+        print(f"  one RHS at N = 1000 within 100 us: {r['rhs_ref'] * 1e6:.0f} us -> "
+              f"{'met' if r['rhs_ref'] <= 100e-6 else 'NOT met'}")
+    r = by_n.get(10000)
+    if r:
+        print(f"  peak memory under 1 GB at N = 10000: {r['ref_peak_mib']:.0f} MiB -> "
+              f"{'met' if r['ref_peak_mib'] < 1024 else 'NOT met'}")
+
+
+def run_cases(cases, potential: str, min_time: float) -> list[dict]:
+    """Each N in a fresh process (peak memory per case), flexflock and the baseline inside it."""
+    rows = []
+    for n, t_end, with_base in cases:
+        cmd = [sys.executable, __file__, "--one", str(n), "--t-end", str(t_end), "--potential", potential,
+               "--min-time", str(min_time)] + ([] if with_base else ["--no-baseline"])
+        out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if out.returncode != 0:
+            print(f"N = {n} failed:\n{out.stderr[-3000:]}")
+            continue
+        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    return rows
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="shorter timing loops")
-    ap.add_argument("--skip-1000", action="store_true", help="skip the N = 1000 radius graph")
+    ap.add_argument("--quick", action="store_true", help="shorter timing loops and horizons (T = 1 at N = 1000, "
+                    "no N = 10000)")
+    ap.add_argument("--paper", action="store_true", help="also the N = 5 paper scenario against solve_ivp")
     ap.add_argument("--potential", default="quadratic", choices=["quadratic", "log_barrier"],
-                    help="potential of the radius-graph benchmarks")
-    ap.add_argument("--t-end-1000", type=float, default=0.1,
-                    help="horizon of the N = 1000 run (default 0.1: the target is stated for T = 10, but that "
-                         "run has thousands of located switches and takes far longer than a benchmark should)")
+                    help="potential of the lattice benchmarks")
+    ap.add_argument("--t-end-10000", type=float, default=0.5,
+                    help="horizon at N = 10000 (default 0.5: the baseline needs hours for T = 10 there)")
+    ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--t-end", type=float, default=10.0, help=argparse.SUPPRESS)
+    ap.add_argument("--min-time", type=float, default=1.0, help=argparse.SUPPRESS)
+    ap.add_argument("--no-baseline", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    mt = 0.3 if args.quick else 1.5
-    bench_paper(mt)
-    bench_radius(100, True, mt, args.potential)
-    if not args.skip_1000:
-        bench_radius(1000, False, mt, args.potential, args.t_end_1000)
+    if args.one is not None:
+        print(json.dumps(one_case(args.one, args.t_end, args.potential, args.min_time, not args.no_baseline)))
+        return 0
+    mt = 0.3 if args.quick else 1.0
+    if args.paper:
+        bench_paper(mt)
+    cases = [(100, 10.0, True), (1000, 1.0 if args.quick else 10.0, True)]
+    if not args.quick:
+        cases.append((10000, args.t_end_10000, True))
+    print_table(run_cases(cases, args.potential, mt))
     return 0
 
 

@@ -81,6 +81,35 @@ int ff_rhs(long long n, long long m, const double* z, const double* p, const lon
   return 0;
 }
 
+/* the same on a list of the active pairs (A,): no branch per pair (a mispredicted branch per
+   inactive candidate costs more than its skipped kernel); inactive d frozen */
+int ff_rhs_active(long long n, long long m, long long na, const double* z, const double* p, const long long* I,
+                  const long long* J, const long long* act, double* f, double* ws) {
+  double *X = ws, *H = ws + 2 * n, *G = ws + 5 * n, *deg = ws + 7 * n, *w = ws + 8 * n;
+  const double *th = z + 2 * n, *d = z + 3 * n;
+  double F[2], ddot, Ni;
+  ff_points(n, z, X, H, w);
+  memset(G, 0, sizeof(double) * 3 * n);
+  memset(f + 3 * n, 0, sizeof(double) * m);
+  for (long long a = 0; a < na; ++a) {
+    long long k = act[a], i = I[k], j = J[k];
+    const casadi_real* arg[4] = {X + 2 * i, X + 2 * j, d + k, p};
+    casadi_real* res[2] = {F, &ddot};
+    ff_edge(arg, res, 0, w, 0);
+    G[2 * i] += F[0]; G[2 * i + 1] += F[1];
+    G[2 * j] -= F[0]; G[2 * j + 1] -= F[1];
+    deg[i] += 1.0; deg[j] += 1.0;
+    f[3 * n + k] = ddot;
+  }
+  for (long long i = 0; i < n; ++i) {
+    Ni = fmax(deg[i], 1.0);
+    const casadi_real* arg[5] = {th + i, H + 3 * i, G + 2 * i, &Ni, p + 2};
+    casadi_real* res[3] = {f + i, f + n + i, f + 2 * n + i};
+    ff_agent(arg, res, 0, w, 0);
+  }
+  return 0;
+}
+
 void ff_gradient_points(long long n, long long K, const double* Z, long long nz, double* X, double* ws) {
   for (long long c = 0; c < K; ++c) ff_points(n, Z + c * nz, X + 2 * n * c, ws + 2 * n, ws + 8 * n);
 }
@@ -164,6 +193,8 @@ def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
     lib.ff_ws_size.argtypes = [_LL]
     lib.ff_rhs.restype = ctypes.c_int
     lib.ff_rhs.argtypes = [_LL, _LL, _D, _D, _L, _L, _D, _D, _D]
+    lib.ff_rhs_active.restype = ctypes.c_int
+    lib.ff_rhs_active.argtypes = [_LL, _LL, _LL, _D, _D, _L, _L, _L, _D, _D]
     lib.ff_gradient_points.restype = None
     lib.ff_gradient_points.argtypes = [_LL, _LL, _D, _LL, _D, _D]
     lib.ff_pair_values.restype = None
@@ -236,18 +267,21 @@ class TopologyKernels:
         taken once (per call only the state's and the result's)."""
         I, J = self._index(pairs)
         p = np.ascontiguousarray(p, dtype=float)
-        mask = np.ascontiguousarray(mask, dtype=float)
-        const = (p.ctypes.data, I.ctypes.data, J.ctypes.data, mask.ctypes.data)
+        mask = np.asarray(mask, dtype=float)
+        if np.any((mask != 0.0) & (mask != 1.0)):
+            raise ValueError("bound_rhs needs a 0/1 mask (use rhs for weights)")
+        act = np.flatnonzero(mask).astype(np.int64)
+        const = (p.ctypes.data, I.ctypes.data, J.ctypes.data, act.ctypes.data)
         ws = self._ws.ctypes.data
-        call, n, m = self.lib.ff_rhs, self.n, len(I)
-        keep = (I, J, p, mask)  # the addresses above stay valid while f lives
+        call, n, m, na = self.lib.ff_rhs_active, self.n, len(I), len(act)
+        keep = (I, J, p, act)  # the addresses above stay valid while f lives
 
         def f(_t, z):
             self.nfev += 1
             if not z.flags.c_contiguous or z.dtype != np.float64:
                 z = np.ascontiguousarray(z, dtype=float)
             out = np.empty(z.shape[0])
-            call(n, m, z.ctypes.data, const[0], const[1], const[2], const[3], out.ctypes.data, ws)
+            call(n, m, na, z.ctypes.data, const[0], const[1], const[2], const[3], out.ctypes.data, ws)
             return out
 
         f.keep = keep
