@@ -19,6 +19,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from analysis.field import get_field
 from analysis.model import Model
@@ -378,24 +379,23 @@ def _check_state(sc: Scenario, d_raw, fld, src) -> Scenario:
     """Checks that need the field: coinciding gradients, initial edges outside the barrier, d length."""
     from .graph import gradient_points, initial_edges  # local: graph imports this module's types
 
-    X = gradient_points(sc.field, np.array(sc.x), np.array(sc.y))
+    X = gradient_points(sc.model, np.array(sc.x), np.array(sc.y))
     if not np.all(np.isfinite(X)):
         raise _err(src, "initial", "field gradient is not finite at an initial position")
-    diff = X[:, None, :] - X[None, :, :]
-    mu = np.sqrt((diff ** 2).sum(-1))
-    iu = np.triu_indices(sc.n, 1)
-    bad = np.flatnonzero(mu[iu] <= TOL.coincide_mu)
-    if bad.size:
-        i, j = iu[0][bad[0]], iu[1][bad[0]]
+    # pairs within coincide_mu by a k-d tree (no N x N matrix: 10^4 agents would need gigabytes)
+    close = cKDTree(X).query_pairs(TOL.coincide_mu, output_type="ndarray")
+    if len(close):
+        i, j = sorted(map(int, min(map(tuple, np.sort(close, axis=1).tolist()))))
+        mu_ij = float(np.linalg.norm(X[j] - X[i]))
         raise _err(src, "initial", f"agents {i} and {j} have coinciding field gradients at t0 "
-                                   f"(mu = {mu[i, j]:.3g}): the controller is undefined")
+                                   f"(mu = {mu_ij:.3g}): the controller is undefined")
     edges0 = initial_edges(sc, X)
     if sc.potential == "log_barrier" and sc.graph != "radius":
-        far = [(i, j) for i, j in edges0 if mu[i, j] >= sc.r]
+        far = [(i, j) for i, j in edges0 if np.linalg.norm(X[j] - X[i]) >= sc.r]
         if far:
             i, j = far[0]
-            raise _err(src, "model.r", f"initial edge ({i}, {j}) has mu = {mu[i, j]:.4g} >= r = {sc.r}: "
-                                       "the log-barrier potential is undefined there")
+            raise _err(src, "model.r", f"initial edge ({i}, {j}) has mu = {np.linalg.norm(X[j] - X[i]):.4g} >= "
+                                       f"r = {sc.r}: the log-barrier potential is undefined there")
     d0 = None
     if d_raw is not None:
         if isinstance(d_raw, list):
