@@ -196,6 +196,7 @@ def run_cases(cases, potential: str, min_time: float) -> list[dict]:
             print(f"N = {n} failed:\n{out.stderr[-3000:]}")
             continue
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        print(f"(N = {n} done)", flush=True)
     return rows
 
 
