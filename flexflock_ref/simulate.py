@@ -12,7 +12,7 @@ set to ``join_d``; V before and after every switch):
   and located on its dense output -- the engine at scale.
 
 ``"auto"`` takes "compiled" for radius graphs with more than ``SimTolerances.compiled_min_n`` agents
-(measured crossover, README 'Simulator speed') and "cvodes" otherwise. The choice is recorded in the
+when a C compiler is present, and "cvodes" otherwise (README 'Simulator speed'). The choice is recorded in the
 metadata (``engine``, ``method_resolved``, ``linear_algebra``).
 """
 from __future__ import annotations
@@ -53,7 +53,10 @@ class SimTolerances:
     max_events : int
         A run with more located events than this fails (guard against chattering).
     compiled_min_n : int
-        Engine "auto" takes "compiled" for radius graphs above this many agents.
+        Engine "auto" takes "compiled" for radius graphs above this many agents. Not a measured
+        crossover (the compiled engine was already 90x faster on a 20-agent lattice, and 200x slower on
+        the stiff 5-agent paper switching scenario): it keeps the paper's small scenarios on the
+        reference path.
     graph : GraphTolerances
         Candidate lists (Verlet skin, all-pairs threshold) and graph facts.
     """
@@ -96,7 +99,9 @@ def resolve_engine(sc: Scenario, engine: str, tol: SimTolerances = SIM_TOL) -> s
         raise InvalidArgument(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if engine != "auto":
         return engine
-    return "compiled" if sc.graph == "radius" and sc.n > tol.compiled_min_n else "cvodes"
+    from .compiled import native_available  # the compiled engine needs gcc once per machine and model
+    big = sc.graph == "radius" and sc.n > tol.compiled_min_n
+    return "compiled" if big and native_available() else "cvodes"
 
 
 def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: float | None = None,
