@@ -145,8 +145,10 @@ def _slim(fn: ca.Function, names: tuple) -> ca.Function:
     if hit is None:
         ins = fn.sx_in()
         outs = dict(zip(fn.name_out(), fn.call(ins)))
-        slim = ca.Function(fn.name() + "_" + "_".join(names), ins, [outs[k] for k in names],
-                           fn.name_in(), list(names))
+        # common subexpressions merged: the sympy lowering repeats the factors shared by the outputs
+        # (three tanh and three exp per edge for F and ddot before, one each after); same operations
+        kept = ca.cse([outs[k] for k in names])
+        slim = ca.Function(fn.name() + "_" + "_".join(names), ins, kept, fn.name_in(), list(names))
         hit = _SLIM[key] = (fn, slim)
     return hit[1]
 
