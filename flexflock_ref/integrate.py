@@ -145,8 +145,10 @@ def _slim(fn: ca.Function, names: tuple) -> ca.Function:
     if hit is None:
         ins = fn.sx_in()
         outs = dict(zip(fn.name_out(), fn.call(ins)))
-        slim = ca.Function(fn.name() + "_" + "_".join(names), ins, [outs[k] for k in names],
-                           fn.name_in(), list(names))
+        # common subexpressions merged: the sympy lowering repeats the factors shared by the outputs
+        # (three tanh and three exp per edge for F and ddot before, one each after); same operations
+        kept = ca.cse([outs[k] for k in names])
+        slim = ca.Function(fn.name() + "_" + "_".join(names), ins, kept, fn.name_in(), list(names))
         hit = _SLIM[key] = (fn, slim)
     return hit[1]
 
@@ -313,6 +315,12 @@ class ClosedLoop:
         """Per-pair mu, s, Dstar, e, pval at one state (each (Mc,))."""
         out = self._evaluator("edges", lambda: self.edges)(z, p)
         return {k: v.reshape(-1) for k, v in zip(("mu", "s", "Dstar", "e", "pval"), out)}
+
+    def pair_values_many(self, Z: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-pair mu, s, Dstar, e, pval at each column of Z (nz, T): each (T, Mc)."""
+        T = Z.shape[1]
+        outs = self._mapped("edges", T)(Z, p)
+        return {k: v.reshape(self.m, T).T for k, v in zip(("mu", "s", "Dstar", "e", "pval"), outs)}
 
     def mu_many(self, Z: np.ndarray) -> np.ndarray:
         """mu of every candidate pair at each column of Z (nz, K): shape (Mc, K)."""

@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, fields, replace
-from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -23,12 +22,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from analysis.field import get_field
-from analysis.model import Model, build_model
+from analysis.model import Model
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base.errors import InputError
 from flexflock_base.inputs import read_text
 from flexflock_base.limits import LIMITS
+
+from .graph import gradient_points, initial_edges
+from .models import model_of  # re-exported: scenario.model_of is the documented place
 
 GRAPH_KINDS = ("complete", "radius", "edges")
 RANGE_ACTIONS = ("continue", "stop")
@@ -184,13 +186,6 @@ class Scenario:
     @property
     def join_d_value(self) -> float:
         return self.d_nom if self.join_d == "d_nom" else float(self.join_d)
-
-
-@lru_cache(maxsize=64)
-def model_of(field: str, policy: str, potential: str) -> Model:
-    """One :class:`analysis.model.Model` per (field, policy, potential) and process: every layer that needs
-    a scenario's model takes it from here instead of rebuilding the field from its string."""
-    return build_model(field, policy, potential)
 
 
 #: with_overrides names -> (section, key)
@@ -417,9 +412,7 @@ def _parse(d: dict, src: str) -> Scenario:
 
 def _check_state(sc: Scenario, d_raw, fld, src) -> Scenario:
     """Checks that need the field: coinciding gradients, initial edges outside the barrier, d length."""
-    from .graph import gradient_points, initial_edges  # local: graph imports this module's types
-
-    X = gradient_points(sc.field, np.array(sc.x), np.array(sc.y))
+    X = gradient_points(sc.model, np.array(sc.x), np.array(sc.y))
     if not np.all(np.isfinite(X)):
         raise _err(src, "initial", "field gradient is not finite at an initial position")
     # pairs closer than coincide_mu from a k-d tree: no N x N matrix (N may be 10 000)
@@ -434,7 +427,7 @@ def _check_state(sc: Scenario, d_raw, fld, src) -> Scenario:
     def mu(i, j):
         return float(np.linalg.norm(X[j] - X[i]))
 
-    if sc.potential == "log_barrier" and sc.graph != "radius":
+    if POTENTIALS[sc.potential].needs_r and sc.graph != "radius":  # a barrier at mu = r
         far = [(i, j) for i, j in edges0 if mu(i, j) >= sc.r]
         if far:
             i, j = far[0]
