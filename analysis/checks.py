@@ -10,6 +10,8 @@ its ``proof`` is ``structural``, ``instances`` or ``numeric`` -- else ``undecide
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -187,8 +189,6 @@ def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cach
     Entries missing from the cache are computed in a process pool (``workers``, default: CPU count) -- the
     sympy work is independent per (equation, potential).
     """
-    import os
-    from concurrent.futures import ProcessPoolExecutor
     jobs = [(eq.label, pot) for eq in EQUATIONS if labels is None or eq.label in labels
             for pot in ((potential,) if potential in eq.potentials else eq.potentials)]
     done: dict = {}

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from functools import cached_property
 
+import mpmath
+import numpy as np
 import sympy as sp
 
 from . import model as M
@@ -164,8 +166,6 @@ def numerically_nonzero(expr, seed: int = 0) -> bool:
 
     Evaluated with mpmath at :data:`SCREEN_DPS` digits; a point where it is undefined or complex is skipped, so
     False only means "not seen"."""
-    import mpmath
-    import numpy as np
     syms = sorted(expr.free_symbols, key=lambda x: x.name)
     rng = np.random.default_rng(seed)
     for _ in range(SCREEN_POINTS):

@@ -9,6 +9,7 @@ reading under which the paper's eq. (v_dot_expres) is exact; ``"unordered"`` sum
 """
 from __future__ import annotations
 
+import math
 from functools import cached_property
 
 import sympy as sp
@@ -140,7 +141,6 @@ class Instance:
     def sample(self, rng) -> dict:
         """One random point: X, H in [-3, 3], theta in [-pi, pi], d in d_nom + [-3, 3],
         d_nom in [1, 3], lambda in [0.2, 1.5], k_f in [0.5, 2], r = 1.5 max mu + 1 (so 0 < mu < r)."""
-        import math
         vals = {}
         for xy in self.X:
             for s in xy:

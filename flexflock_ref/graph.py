@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.csgraph as csg
 from scipy.linalg import eigvalsh
+from scipy.sparse.linalg import eigsh
 from scipy.spatial import cKDTree
 
 from analysis.codegen import kernels
@@ -164,7 +165,6 @@ def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> floa
         L[np.diag_indices(n)] = -L.sum(axis=1)
         return float(eigvalsh(L, subset_by_index=[1, 1])[0])
     L = laplacian(n, edges)
-    from scipy.sparse.linalg import eigsh
     vals = eigsh(L.tocsc(), k=2, sigma=tol.lambda2_shift, which="LM", return_eigenvectors=False)
     return float(np.sort(vals)[1])
 
