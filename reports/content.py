@@ -12,7 +12,9 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 from .ledger import EQUATION_VERDICTS, VERDICTS, ClaimRecord, Ledger
-from .math import ModelDerivation, printed_latex, typeset_derivations
+from .math import ModelDerivation, latex_mathml, printed_latex, typeset_derivations
+from .text import fmt_params, fmt_value, shorten, slug
+from .theory import Theory, build_theory
 
 
 @dataclass(frozen=True)
@@ -123,6 +125,7 @@ class EquationView:
     latex: str                 #: the paper's LaTeX ('' when the label is unknown)
     failing: tuple             #: dicts of the not_equal / undecided checks
     n_checks: int
+    mathml: str = ""           #: the printed LaTeX as MathML ('' when it could not be converted)
 
 
 @dataclass(frozen=True)
@@ -162,15 +165,12 @@ class Report:
     paper_figures: list = field(default_factory=list)    #: of FigureGroup
     figure_notes: list = field(default_factory=list)     #: why a figure is missing
     artifact_notes: tuple = ()                           #: what the ledger run could not save
+    theory: Theory | None = None                         #: the theorem-level views (reports.theory)
+    warnings: tuple = ()                                 #: consistency defects of the ledger (real ones only)
 
     @property
     def witnessed_claims(self) -> list:
         return [c for c in self.claims if c.figures or c.notes]
-
-
-def slug(text: str) -> str:
-    s = re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-").lower()
-    return s or "x"
 
 
 class _Anchors:
@@ -186,37 +186,6 @@ class _Anchors:
             a, k = f"{base}-{k}", k + 1
         self.used.add(a)
         return a
-
-
-def fmt_value(v) -> str:
-    """Short text for a JSON value (floats to 6 significant digits, long lists summarised)."""
-    if isinstance(v, bool) or v is None:
-        return json.dumps(v)
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, str):
-        return v
-    if isinstance(v, (list, tuple)):
-        if len(v) > 8:
-            nums = [x for x in v if isinstance(x, (int, float)) and not isinstance(x, bool)]
-            rng = f", min {min(nums):.4g}, max {max(nums):.4g}" if len(nums) == len(v) else ""
-            return f"[{len(v)} values{rng}]"
-        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k}: {fmt_value(x)}" for k, x in v.items()) + "}"
-    return str(v)
-
-
-def shorten(text: str, n: int) -> str:
-    """``text`` on one line, cut to ``n`` characters with '...' (the full text stays in the detail sections)."""
-    text = " ".join(str(text).split())
-    return text if len(text) <= n else text[: n - 3].rstrip() + "..."
-
-
-def fmt_params(params: dict) -> str:
-    return ", ".join(f"{k} = {fmt_value(v)}" for k, v in params.items()) if params else "(none)"
 
 
 def _is_series(v) -> bool:
@@ -260,10 +229,11 @@ def _equation_view(e: dict, anchors: _Anchors) -> EquationView:
     checks = e.get("checks", []) or []
     failing = tuple(chk for chk in checks if chk.get("verdict") != "equal")
     label = str(e.get("label", ""))
+    latex = str(e.get("latex") or printed_latex(label))
     return EquationView(anchors("eq", f"{label}-{e.get('potential', '')}-{e.get('convention', '')}"), label,
                         str(e.get("ref", "")), str(e.get("potential", "")), str(e.get("convention", "")),
-                        e["verdict"], str(e.get("method", "")), str(e.get("note", "")), printed_latex(label),
-                        failing, len(checks))
+                        e["verdict"], str(e.get("method", "")), str(e.get("note", "")), latex,
+                        failing, len(checks), latex_mathml(latex))
 
 
 @dataclass(frozen=True)
@@ -360,7 +330,8 @@ def _count_warning(ledger: Ledger, rows) -> str:
 def build_report(ledger: Ledger) -> Report:
     anchors = _Anchors()
     for fixed in ("summary", "ledger", "claims", "derivations", "equations", "figures", "witnesses", "manifest",
-                  "findings", "claim-table", "appendix"):
+                  "findings", "claim-table", "appendix", "theorems", "corrections", "readings", "implicit",
+                  "root-causes", "repairs", "all-claims", "theorem-table"):
         anchors.used.add(fixed)
     claims = tuple(_claim_section(c, anchors) for c in ledger.claims)
     by_id = {cs.id: cs for cs in claims}
@@ -376,6 +347,9 @@ def build_report(ledger: Ledger) -> Report:
     paper = [c for c in ledger.claims if c.group != "extra"]
     eqs = tuple(_equation_view(e, anchors) for e in ledger.equations)
     eq_counts = Counter(e.verdict for e in eqs)
+    derivations = tuple(typeset_derivations(ledger.derivations))
+    theory = build_theory(ledger, {c.id: c.anchor for c in claims}, derivations)
+    count_warning = _count_warning(ledger, rows)
     man = ledger.manifest
     manifest = tuple((k, fmt_value(man[k])) for k in man if k not in ("versions", "tolerances", "expression_hashes"))
     for group in ("versions", "tolerances", "expression_hashes"):
@@ -387,12 +361,13 @@ def build_report(ledger: Ledger) -> Report:
         source=ledger.source, synthetic=bool(man.get("synthetic", False)),
         claim_counts=_counts(c.verdict for c in paper), counts=_counts(r.verdict for r in rows if r.group != "extra"),
         n_paper_claims=len(paper), extra_counts=_counts(c.verdict for c in ledger.claims if c.group == "extra"),
-        count_warning=_count_warning(ledger, rows), groups=tuple(groups),
+        count_warning=count_warning, groups=tuple(groups),
         findings=_findings(ledger, {c.id: c.anchor for c in claims}, tiers, rank), tier_source=tier_source,
         rows=rows, claims=claims, equations=eqs,
         equation_counts={k: eq_counts.get(k, 0) for k in EQUATION_VERDICTS},
-        derivations=tuple(typeset_derivations(ledger.derivations)), manifest=manifest,
-        rerun=str(man.get("command", "")), artifact_notes=ledger.artifacts.notes)
+        derivations=derivations, manifest=manifest,
+        rerun=str(man.get("command", "")), artifact_notes=ledger.artifacts.notes, theory=theory,
+        warnings=((count_warning,) if count_warning else ()) + theory.warnings)
 
 
 __all__ = [

@@ -46,8 +46,9 @@ class ClaimRecord:
     hypotheses: tuple
     group: str
     results: tuple                #: of :class:`Result`
-    recorded_verdict: str = ""    #: the ledger's claim-level ``verdict`` field, '' when it has none
-    tier: str = ""                #: the ledger's ``tier`` field, '' when it has none
+    recorded_verdict: str = ""    #: the ledger's claim-level verdict (``claim_verdict.verdict``), '' when none
+    tier: str = ""                #: the ledger's tier (``claim_verdict.tier``), '' when it has none
+    claim_verdict: dict = field(default_factory=dict)   #: the ledger's ``claim_verdict`` object as written
 
     @property
     def verdict(self) -> str:
@@ -109,6 +110,13 @@ class Ledger:
     derivations: dict
     findings: tuple = field(default_factory=tuple)
     artifacts: ArtifactIndex = field(default_factory=ArtifactIndex)
+    #: the theorem-level sections as written (key -> JSON value); a section the ledger lacks is absent
+    theory: dict = field(default_factory=dict)
+
+
+#: the theorem-level sections (docs/ledger.md, "Theorem-level verdicts") and their JSON types
+THEORY_SECTIONS = {"theorems": list, "tier_counts": dict, "findings_by_tier": dict, "readings": list,
+                   "implicit_hypotheses": list, "root_causes": dict, "repairs": list}
 
 
 class _Checker:
@@ -164,13 +172,25 @@ def _claim(ck: _Checker, c, where: str) -> ClaimRecord:
     group = ck.choice(ck.get(c, "group", where, str), GROUPS, f"{where}.group")
     hyps = ck.get(c, "hypotheses", where, list, [], required=False)
     results = ck.get(c, "results", where, list)
-    verdict = ck.get(c, "verdict", where, str, "", required=False)
-    if verdict:
-        ck.choice(verdict, VERDICTS, f"{where}.verdict")
+    cv = ck.get(c, "claim_verdict", where, dict, {}, required=False)
+    if cv:   # the theorem-level ledger's claim verdict; older ledgers carry top-level verdict / tier fields
+        verdict = ck.choice(ck.get(cv, "verdict", f"{where}.claim_verdict", str), VERDICTS,
+                            f"{where}.claim_verdict.verdict")
+        tier = ck.get(cv, "tier", f"{where}.claim_verdict", str, "", required=False)
+        counts = ck.get(cv, "counts", f"{where}.claim_verdict", dict, {}, required=False)
+        for k, n in counts.items():
+            if k not in VERDICTS or not isinstance(n, int) or isinstance(n, bool) or n < 0:
+                ck.fail(f"{where}.claim_verdict.counts.{k}", f"expected a verdict and a count, got {n!r}")
+        ck.get(cv, "broken_steps", f"{where}.claim_verdict", list, [], required=False)
+    else:
+        verdict = ck.get(c, "verdict", where, str, "", required=False)
+        if verdict:
+            ck.choice(verdict, VERDICTS, f"{where}.verdict")
+        tier = ck.get(c, "tier", where, str, "", required=False)
     return ClaimRecord(cid, ck.get(c, "location", where, str, "", required=False), ck.get(c, "statement", where, str),
                        tuple(str(h) for h in hyps), group,
                        tuple(_result(ck, r, f"{where}.results[{k}]") for k, r in enumerate(results)),
-                       verdict, ck.get(c, "tier", where, str, "", required=False))
+                       verdict, tier, dict(cv))
 
 
 def _ref(ck: _Checker, e, where: str, role: str, base: Path) -> ArtifactRef:
@@ -242,7 +262,39 @@ def parse_ledger(data, source: str = "<ledger>", base: Path | None = None) -> Le
             ck.fail(f"findings[{k}]", "expected a string")
     base = Path(source).resolve().parent if base is None else Path(base)
     return Ledger(source, manifest, summary, claims, tuple(equations), derivations, tuple(findings),
-                  _artifacts(ck, data, base))
+                  _artifacts(ck, data, base), _theory(ck, data))
+
+
+def _theory(ck: _Checker, data: dict) -> dict:
+    """The theorem-level sections, type-checked where the report indexes into them."""
+    out = {}
+    for key, typ in THEORY_SECTIONS.items():
+        val = ck.get(data, key, "", typ, None, required=False)
+        if val is None:
+            continue
+        if typ is list:
+            for k, item in enumerate(val):
+                if not isinstance(item, dict):
+                    ck.fail(f"{key}[{k}]", "expected an object")
+        out[key] = val
+    for k, t in enumerate(out.get("theorems", [])):
+        w = f"theorems[{k}]"
+        ck.get(t, "id", w, str)
+        sv = ck.get(t, "statement_verdict", w, dict)
+        ck.choice(ck.get(sv, "verdict", f"{w}.statement_verdict", str), VERDICTS, f"{w}.statement_verdict.verdict")
+        for j, st in enumerate(ck.get(t, "steps", w, list, [], required=False)):
+            if not isinstance(st, dict):
+                ck.fail(f"{w}.steps[{j}]", "expected an object")
+            ck.get(st, "step", f"{w}.steps[{j}]", str)
+            for key in ("premises", "counterexamples", "evidence", "implicit"):
+                ck.get(st, key, f"{w}.steps[{j}]", list, [], required=False)
+    for tier, items in out.get("findings_by_tier", {}).items():
+        if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
+            ck.fail(f"findings_by_tier.{tier}", "expected a list of strings")
+    for k, r in enumerate(out.get("repairs", [])):
+        ck.get(r, "repair", f"repairs[{k}]", str)
+        ck.choice(ck.get(r, "verdict", f"repairs[{k}]", str), VERDICTS, f"repairs[{k}].verdict")
+    return out
 
 
 def load_ledger(path) -> Ledger:

@@ -4,7 +4,8 @@ The ledger carries the derivations as ``str(expr)`` text. Text is never parsed h
 trees are rebuilt from :func:`analysis.model.build_model` for the model named in the ledger, and the
 rebuilt tree is used only when its ``str`` equals the ledger's text (otherwise the text is shown as
 code, flagged as not re-derived). MathML comes from ``sympy.printing.mathml(..., printer="presentation")``,
-LaTeX from ``sympy.latex``.
+LaTeX from ``sympy.latex``. The paper's printed equations exist only as LaTeX source (analysis/printed.py):
+they are converted to MathML by latex2mathml (:func:`latex_mathml`).
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import sympy as sp
+from latex2mathml.converter import convert as _latex2mathml
 from sympy.printing.mathml import mathml
 
 from analysis.field import BUILTIN_FIELDS
@@ -104,3 +106,18 @@ def printed_latex(label: str) -> str:
     """The paper's LaTeX for a printed-equation label (from analysis/printed.py), or '' if unknown."""
     eq = _PRINTED.get(label)
     return eq.latex if eq is not None else ""
+
+
+@lru_cache(maxsize=256)
+def latex_mathml(latex: str) -> str:
+    """A block ``<math>`` element for the LaTeX source ``latex`` (latex2mathml), '' when it cannot convert.
+
+    Only our own LaTeX (the paper's equations as encoded in analysis/printed.py, or sympy.latex output) is
+    passed here; latex2mathml escapes the text it places in the MathML tokens.
+    """
+    if not latex.strip():
+        return ""
+    try:
+        return _latex2mathml(latex, display="block")
+    except Exception:  # noqa: BLE001  (an unconvertible formula is shown as its LaTeX source instead)
+        return ""

@@ -1,0 +1,44 @@
+"""Short text of ledger values for both renderings: anchors (:func:`slug`), values, parameter sets."""
+from __future__ import annotations
+
+import json
+import re
+
+
+def slug(text: str) -> str:
+    s = re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-").lower()
+    return s or "x"
+
+
+def fmt_value(v) -> str:
+    """Short text for a JSON value (floats to 6 significant digits, long lists summarised)."""
+    if isinstance(v, bool) or v is None:
+        return json.dumps(v)
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return v
+    if isinstance(v, (list, tuple)):
+        if len(v) > 8:
+            nums = [x for x in v if isinstance(x, (int, float)) and not isinstance(x, bool)]
+            rng = f", min {min(nums):.4g}, max {max(nums):.4g}" if len(nums) == len(v) else ""
+            return f"[{len(v)} values{rng}]"
+        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {fmt_value(x)}" for k, x in v.items()) + "}"
+    return str(v)
+
+
+def shorten(text: str, n: int) -> str:
+    """``text`` on one line, cut to ``n`` characters with '...' (the full text stays in the detail sections)."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= n else text[: n - 3].rstrip() + "..."
+
+
+def fmt_params(params: dict) -> str:
+    return ", ".join(f"{k} = {fmt_value(v)}" for k, v in params.items()) if params else "(none)"
+
+
+__all__ = ["fmt_params", "fmt_value", "shorten", "slug"]

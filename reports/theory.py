@@ -1,0 +1,480 @@
+"""The theorem-level views of the report, read from the ledger's theorem-level sections.
+
+Everything here is a lookup in the ledger (``theorems``, ``claims[].claim_verdict``, ``findings_by_tier``,
+``readings``, ``implicit_hypotheses``, ``root_causes``, ``repairs``): the report states the ledger's verdicts,
+tiers and links, it never re-derives one. A section or key the ledger lacks is said in the cell
+(:data:`MISSING`), not guessed. The only computations are the consistency checks of
+:func:`consistency_warnings`, which compare what the ledger states in two places and speak only on a
+mismatch.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+from .ledger import Ledger
+from .math import latex_mathml, printed_latex
+from .text import fmt_params, fmt_value, slug
+
+#: said in a cell whose key the ledger lacks
+MISSING = "not in the ledger"
+
+
+@dataclass(frozen=True)
+class Link:
+    """A text with the anchor it links to ('' when the target is not in the report)."""
+
+    text: str
+    anchor: str = ""
+
+
+@dataclass(frozen=True)
+class TheoremRow:
+    """One row of the first-screen table: a theorem or lemma (its statement) or a simulation claim."""
+
+    kind: str              #: "theorem" or "simulation"
+    id: str
+    anchor: str            #: the details (theorem section or claim section)
+    location: str
+    statement: str
+    verdict: str
+    tiers: tuple           #: of Link: the tier of each claim the statement's verdict rests on (to the claim)
+    broken: tuple          #: of Link (the broken proof steps)
+    causes: tuple          #: of Link: one line per broken step (its failed implicit hypotheses)
+    repairs: tuple         #: of (Link to the repair, verdict, what it changes, its statement)
+    counts: tuple          #: of (Link to the claim, ((verdict, n), ...), n_results)
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    claim: Link
+    checker: str
+    params: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class StepView:
+    anchor: str
+    step: str
+    text: str
+    premises: tuple        #: of Link (steps or hypotheses)
+    conclusion: str
+    role: str
+    verdict: str           #: valid | invalid | unverified
+    method: str
+    observed: str          #: the conclusion's observed verdict ('' when none)
+    premise_status: str
+    implicit: tuple        #: of Link
+    evidence: tuple        #: of Link (claims)
+    counterexamples: tuple #: of Counterexample
+    note: str
+
+
+@dataclass(frozen=True)
+class RepairView:
+    anchor: str
+    id: str
+    theorem: str
+    repairs: str           #: "statement" or the step it repairs
+    change: str
+    statement: str
+    hypotheses: tuple
+    verdict: str
+    evidence: tuple        #: of (params, verdict, samples, summary, witness)
+    followed_by: Link | None
+    claim: Link
+
+
+@dataclass(frozen=True)
+class TheoremView:
+    anchor: str
+    id: str
+    location: str
+    statement: str
+    hypotheses: tuple      #: of (anchor, id, text)
+    verdict: str
+    per_claim: tuple       #: of (Link, verdict)
+    broken: tuple          #: of Link
+    note: str
+    steps: tuple           #: of StepView
+    repairs: tuple         #: of RepairView
+
+
+@dataclass(frozen=True)
+class Formula:
+    """One equation form: its LaTeX source and MathML ('' when it could not be converted)."""
+
+    label: str
+    ref: str
+    latex: str
+    mathml: str
+    verdicts: tuple = ()   #: ((potential, convention, verdict), ...) from the ledger's equations
+
+
+@dataclass(frozen=True)
+class Correction:
+    anchor: str
+    claim: Link
+    label: str
+    ref: str
+    note: str              #: what is wrong, as the ledger's equation entry says
+    printed: Formula
+    readings: tuple        #: Formula of each reading ``label~...`` the ledger checked (with its verdicts)
+    derived: tuple         #: (model, name, latex, mathml) of the ledger's derivation named like the label
+
+
+@dataclass(frozen=True)
+class ReadingView:
+    anchor: str
+    id: str
+    location: str
+    text: str
+    options: tuple         #: of (name, description)
+    claims: tuple          #: of (Link, (verdict per option...), depends_on_reading)
+
+
+@dataclass(frozen=True)
+class ImplicitView:
+    anchor: str
+    id: str
+    statement: str
+    used_by: tuple         #: of Link (steps)
+    checks: tuple          #: of (instance, holds, method, detail)
+
+
+@dataclass(frozen=True)
+class CauseBlock:
+    """One closed-form root cause: scalar entries, and tables for lists of objects."""
+
+    anchor: str
+    key: str
+    entries: tuple         #: of (name, value-text)
+    tables: tuple          #: of (title, columns, rows)
+
+
+@dataclass(frozen=True)
+class TieredFinding:
+    tier: str
+    text: str
+    link: Link
+
+
+@dataclass(frozen=True)
+class Theory:
+    """The theorem-level part of the report (empty tuples and a note per missing section)."""
+
+    rows: tuple                      #: of TheoremRow (the first-screen table)
+    findings: tuple                  #: of TieredFinding, fatal first
+    tier_counts: tuple               #: ((tier, n), ...) as the ledger states them
+    theorems: tuple                  #: of TheoremView
+    corrections: tuple               #: of Correction
+    repairs: tuple                   #: of RepairView (every repair)
+    readings: tuple                  #: of ReadingView
+    implicit: tuple                  #: of ImplicitView
+    causes: tuple                    #: of CauseBlock
+    missing: tuple                   #: names of the theorem-level sections the ledger lacks
+    warnings: tuple                  #: consistency defects (empty for a consistent ledger)
+
+
+#: first-screen findings order (docs/ledger.md, "Tiers")
+TIER_ORDER = ("fatal", "proof gap", "slip")
+
+
+def step_anchor(theorem: str, step: str) -> str:
+    return f"step-{_slug(theorem)}-{_slug(step)}"
+
+
+def _slug(s: str) -> str:
+    return slug(s)
+
+
+class _Index:
+    """Anchors of the report's targets: claims, steps, hypotheses, implicit hypotheses, repairs."""
+
+    def __init__(self, ledger: Ledger, claim_anchors: dict):
+        self.claims = claim_anchors
+        th = ledger.theory
+        self.steps = {}          # "theorem:step" -> anchor
+        self.bare = {}           # "step" -> [anchor, ...]
+        for t in th.get("theorems", []):
+            for st in t.get("steps", []):
+                a = step_anchor(t["id"], st["step"])
+                self.steps[f"{t['id']}:{st['step']}"] = a
+                self.bare.setdefault(st["step"], []).append(a)
+        self.implicit = {h.get("id", ""): f"implicit-{_slug(str(h.get('id', '')))}"
+                         for h in th.get("implicit_hypotheses", [])}
+        self.repairs = {r["repair"]: f"repair-{_slug(r['repair'])}" for r in th.get("repairs", [])}
+
+    def claim(self, cid: str) -> Link:
+        return Link(cid, self.claims.get(cid, ""))
+
+    def step(self, ref: str, theorem: str = "") -> Link:
+        """``theorem:step`` or a bare step id (resolved in ``theorem`` first, else when unique)."""
+        if ref in self.steps:
+            return Link(ref.split(":", 1)[1] if ref.startswith(f"{theorem}:") else ref, self.steps[ref])
+        if f"{theorem}:{ref}" in self.steps:
+            return Link(ref, self.steps[f"{theorem}:{ref}"])
+        hits = self.bare.get(ref, [])
+        return Link(ref, hits[0] if len(hits) == 1 else "")
+
+
+def _counts(cv: dict) -> tuple:
+    return tuple((k, n) for k, n in (cv.get("counts") or {}).items() if n)
+
+
+def _params(p) -> str:
+    return fmt_params(p) if isinstance(p, dict) else str(p)
+
+
+def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
+    """The step's implicit hypotheses whose checks fail, one Link each ("id fails on instances: detail")."""
+    out = []
+    for hid in step.get("implicit", []):
+        h = implicit.get(hid)
+        if h is None:
+            out.append(Link(f"{hid}: {MISSING}"))
+            continue
+        bad = [c for c in h.get("checks", []) if c.get("holds") is False]
+        if bad:
+            # the instances are in the implicit-hypotheses section; the line keeps the first failure's detail
+            out.append(Link(f"{hid} fails: {bad[0].get('detail', '')}", idx.implicit.get(hid, "")))
+    return out
+
+
+def _cause_links(refs, steps_by_ref: dict, implicit: dict, idx: _Index, theorem: str) -> tuple:
+    out = []
+    for ref in refs:
+        st = steps_by_ref.get(ref)
+        label = idx.step(ref, theorem).text
+        if st is None:
+            out.append(Link(f"{label}: step {MISSING}"))
+            continue
+        fails = _failed_implicit(st, implicit, idx)
+        if fails:
+            out += [Link(f"{label}: {f.text}", f.anchor) for f in fails]
+        elif st.get("counterexamples"):
+            cx = st["counterexamples"][0]
+            out.append(Link(f"{label}: counterexample from {cx.get('claim_id', '?')} ({cx.get('reason', '')})",
+                            idx.step(ref, theorem).anchor))
+        else:
+            out.append(Link(f"{label}: no root cause named in the ledger", idx.step(ref, theorem).anchor))
+    return tuple(out)
+
+
+def _repair_view(r: dict, idx: _Index) -> RepairView:
+    ev = tuple((_params(e.get("params", {})), str(e.get("verdict", "")), e.get("samples", ""),
+                str(e.get("summary", "")), str(e.get("witness") or "")) for e in r.get("evidence", []))
+    nxt = r.get("followed_by")
+    return RepairView(idx.repairs[r["repair"]], r["repair"], str(r.get("theorem", "")), str(r.get("repairs", "")),
+                      str(r.get("change", "")), str(r.get("statement", "")),
+                      tuple(str(h) for h in r.get("hypotheses", [])), r["verdict"], ev,
+                      Link(nxt, idx.repairs.get(nxt, "")) if nxt else None, idx.claim(r["repair"]))
+
+
+def _step_view(t: dict, st: dict, idx: _Index) -> StepView:
+    hyp_ids = {h.get("id") for h in t.get("hypotheses", [])}
+    prem = tuple(Link(p, f"hyp-{_slug(t['id'])}-{_slug(p)}") if p in hyp_ids else idx.step(p, t["id"])
+                 for p in st.get("premises", []))
+    cx = tuple(Counterexample(idx.claim(str(c.get("claim_id", ""))), str(c.get("checker", "")),
+                              _params(c.get("params", {})), str(c.get("reason", "")))
+               for c in st.get("counterexamples", []))
+    return StepView(step_anchor(t["id"], st["step"]), st["step"], str(st.get("text", "")), prem,
+                    str(st.get("conclusion", "")), str(st.get("role", "")), str(st.get("verdict", MISSING)),
+                    str(st.get("method", "")), str(st.get("conclusion_observed", "")),
+                    str(st.get("premise_status", "")),
+                    tuple(Link(h, idx.implicit.get(h, "")) for h in st.get("implicit", [])),
+                    tuple(idx.claim(c) for c in st.get("evidence", [])), cx, str(st.get("note", "")))
+
+
+def _theorem_views(ledger: Ledger, idx: _Index, repairs: tuple) -> tuple:
+    out = []
+    for t in ledger.theory.get("theorems", []):
+        sv = t["statement_verdict"]
+        out.append(TheoremView(
+            f"theorem-{_slug(t['id'])}", t["id"], str(t.get("location", "")), str(t.get("statement", "")),
+            tuple((f"hyp-{_slug(t['id'])}-{_slug(str(h.get('id', '')))}", str(h.get("id", "")),
+                   str(h.get("text", ""))) for h in t.get("hypotheses", [])),
+            sv["verdict"], tuple((idx.claim(c), v) for c, v in (sv.get("per_claim") or {}).items()),
+            tuple(idx.step(b, t["id"]) for b in sv.get("broken_steps", [])), str(sv.get("note", "")),
+            tuple(_step_view(t, st, idx) for st in t.get("steps", [])),
+            tuple(r for r in repairs if r.theorem == t["id"])))
+    return tuple(out)
+
+
+def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple:
+    th = ledger.theory
+    claims = {c.id: c for c in ledger.claims}
+    implicit = {h.get("id"): h for h in th.get("implicit_hypotheses", [])}
+    steps_by_ref = {f"{t['id']}:{st['step']}": st for t in th.get("theorems", []) for st in t.get("steps", [])}
+    rows = []
+    for tv, t in zip(theorems, th.get("theorems", [])):
+        sv = t["statement_verdict"]
+        tiers, counts = [], []
+        for link, _ in tv.per_claim:
+            c = claims.get(link.text)
+            tiers.append(Link(f"{c.tier or MISSING} ({c.id})", link.anchor) if c
+                         else Link(f"claim {link.text} {MISSING}"))
+            if c is not None:
+                counts.append((link, _counts(c.claim_verdict), len(c.results)))
+        rows.append(TheoremRow(
+            "theorem", tv.id, tv.anchor, tv.location, tv.statement, tv.verdict, tuple(tiers), tv.broken,
+            _cause_links(sv.get("broken_steps", []), steps_by_ref, implicit, idx, t["id"]),
+            tuple((Link(r.id, r.anchor), r.verdict, r.change, r.statement) for r in tv.repairs),
+            tuple(counts), tv.note))
+    for c in ledger.claims:
+        if c.group != "simulation":
+            continue
+        cv = c.claim_verdict
+        broken = tuple(idx.step(b) for b in cv.get("broken_steps", []))
+        rows.append(TheoremRow(
+            "simulation", c.id, idx.claims.get(c.id, ""), c.location, c.statement, c.verdict,
+            (Link(c.tier or MISSING),), broken,
+            _cause_links(cv.get("broken_steps", []), steps_by_ref, implicit, idx, "") if broken else (),
+            (), ((idx.claim(c.id), _counts(cv), len(c.results)),), str(cv.get("note", ""))))
+    return tuple(rows)
+
+
+def _findings(ledger: Ledger, idx: _Index) -> tuple:
+    """``findings_by_tier`` in tier order; each sentence links to the claim whose id it starts with."""
+    fb = ledger.theory.get("findings_by_tier", {})
+    ids = sorted((c.id for c in ledger.claims), key=len, reverse=True)   # longest id first: eq:X~y before eq:X
+    out = []
+    for tier in TIER_ORDER + tuple(t for t in fb if t not in TIER_ORDER):
+        for text in fb.get(tier, []):
+            cid = next((i for i in ids if text.startswith(f"{i} (") or text.startswith(f"{i}:")), "")
+            out.append(TieredFinding(tier, text, idx.claim(cid) if cid else Link("")))
+    return tuple(out)
+
+
+def _formula(label: str, ref: str, latex: str, verdicts=()) -> Formula:
+    return Formula(label, ref, latex, latex_mathml(latex), tuple(verdicts))
+
+
+def _corrections(ledger: Ledger, idx: _Index, derivations: tuple) -> tuple:
+    """Every printed equation whose claim is a slip: the printed form, the readings the ledger checked, and
+    the ledger's derivation of the same name (``K_ij`` -> ``K_ij = ds/dd``) for the equation's potential."""
+    by_label: dict = {}
+    for e in ledger.equations:
+        by_label.setdefault(str(e.get("label", "")), []).append(e)
+    out = []
+    for c in ledger.claims:
+        if c.tier != "slip" or not c.id.startswith("eq:") or "~" in c.id:
+            continue
+        label = c.id[3:]
+        entries = by_label.get(label, [])
+        first = entries[0] if entries else {}
+        latex = str(first.get("latex") or printed_latex(label))
+        verdicts = [(str(e.get("potential", "")), str(e.get("convention", "")), str(e.get("verdict", "")))
+                    for e in entries]
+        readings = tuple(
+            _formula(lab, str(es[0].get("ref", "")), str(es[0].get("latex") or printed_latex(lab)),
+                     [(str(e.get("potential", "")), str(e.get("convention", "")), str(e.get("verdict", "")))
+                      for e in es])
+            for lab, es in by_label.items() if lab.startswith(label + "~"))
+        pots = {p for p, _, _ in verdicts}
+        derived = []
+        for d in derivations:
+            if d.model.split("/")[-1] not in pots:
+                continue
+            for x in d.exprs:
+                if x.name.split(" = ")[0] == label and x.rederived:
+                    derived.append((d.model, x.name, x.latex, x.mathml))
+            if derived:
+                break
+        out.append(Correction(f"correction-{_slug(label)}", idx.claim(c.id), label,
+                              str(first.get("ref", c.location)), str(first.get("note", "")),
+                              _formula(label, str(first.get("ref", "")), latex, verdicts), readings, tuple(derived)))
+    return tuple(out)
+
+
+def _readings(ledger: Ledger, idx: _Index) -> tuple:
+    out = []
+    for r in ledger.theory.get("readings", []):
+        names = [str(o.get("name", "")) for o in r.get("options", [])]
+        claims = tuple((idx.claim(cid), tuple(str((v.get("verdicts") or {}).get(n, MISSING)) for n in names),
+                        bool(v.get("depends_on_reading")))
+                       for cid, v in (r.get("claims") or {}).items())
+        out.append(ReadingView(f"reading-{_slug(str(r.get('id', '')))}", str(r.get("id", "")),
+                               str(r.get("location", "")), str(r.get("text", "")),
+                               tuple((n, str(o.get("description", ""))) for n, o in zip(names, r.get("options", []))),
+                               claims))
+    return tuple(out)
+
+
+def _implicit(ledger: Ledger, idx: _Index) -> tuple:
+    return tuple(ImplicitView(
+        idx.implicit.get(h.get("id", ""), ""), str(h.get("id", "")), str(h.get("statement", "")),
+        tuple(idx.step(s) for s in h.get("used_by", [])),
+        tuple((str(c.get("instance", "")), c.get("holds"), str(c.get("method", "")), str(c.get("detail", "")))
+              for c in h.get("checks", [])))
+        for h in ledger.theory.get("implicit_hypotheses", []))
+
+
+def _scalar(v) -> bool:
+    return v is None or isinstance(v, (str, int, float, bool))
+
+
+def _causes(ledger: Ledger) -> tuple:
+    out = []
+    for key, val in ledger.theory.get("root_causes", {}).items():
+        entries, tables = [], []
+        items = val if isinstance(val, list) else [val]
+        if isinstance(val, dict):
+            entries = [(k, fmt_value(v)) for k, v in val.items() if _scalar(v)]
+            items = [v for v in val.values() if isinstance(v, list)]
+            items = items[0] if len(items) == 1 else []
+        if items and all(isinstance(x, dict) for x in items):
+            cols = [k for k in items[0] if _scalar(items[0][k])]
+            if len(items) > 1:   # a value shared by every row is said once, above the table
+                same = [k for k in cols if all(x.get(k) == items[0][k] for x in items)]
+                entries += [(k, fmt_value(items[0][k])) for k in same]
+                cols = [k for k in cols if k not in same]
+            nested = [k for k in items[0] if isinstance(items[0][k], list)]
+            rows = [tuple(fmt_value(x.get(k)) for k in cols)
+                    + tuple(f"{len(x.get(k) or [])} ({sum(bool(p.get('certified')) for p in x.get(k) or [] if isinstance(p, dict))} certified)"
+                            for k in nested) for x in items]
+            tables.append((key, tuple(cols) + tuple(nested), tuple(rows)))
+        out.append(CauseBlock(f"cause-{_slug(key)}", key, tuple(entries), tuple(tables)))
+    return tuple(out)
+
+
+def consistency_warnings(ledger: Ledger) -> tuple:
+    """Defects only: two statements of the ledger that disagree (never a difference of counting)."""
+    th, out = ledger.theory, []
+    claims = {c.id: c for c in ledger.claims}
+    if "tier_counts" in th:
+        mine = Counter(c.tier for c in ledger.claims if c.tier)
+        stated = {k: v for k, v in th["tier_counts"].items() if v}
+        if dict(mine) != stated:
+            out.append(f"tier_counts {stated} disagree with the claims' tiers {dict(mine)}")
+    for t in th.get("theorems", []):
+        for cid, v in (t["statement_verdict"].get("per_claim") or {}).items():
+            c = claims.get(cid)
+            if c is None:
+                out.append(f"{t['id']}: its statement rests on claim {cid}, which the ledger does not list")
+            elif c.verdict != v:
+                out.append(f"{t['id']}: per_claim says {cid} is {v}, the claim's verdict is {c.verdict}")
+    for c in ledger.claims:
+        n = c.claim_verdict.get("counts")   # the raw results, before attribution (docs/ledger.md)
+        if n and sum(n.values()) != len(c.results):
+            out.append(f"{c.id}: claim_verdict.counts ({sum(n.values())}) do not match its {len(c.results)} results")
+    return tuple(out)
+
+
+def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> Theory:
+    """The theorem-level views; ``claim_anchors``: claim id -> anchor of its detail section."""
+    idx = _Index(ledger, claim_anchors)
+    repairs = tuple(_repair_view(r, idx) for r in ledger.theory.get("repairs", []))
+    theorems = _theorem_views(ledger, idx, repairs)
+    missing = tuple(k for k in ("theorems", "tier_counts", "findings_by_tier", "readings", "implicit_hypotheses",
+                                "root_causes", "repairs") if k not in ledger.theory)
+    return Theory(_rows(ledger, idx, theorems, repairs), _findings(ledger, idx),
+                  tuple(ledger.theory.get("tier_counts", {}).items()), theorems,
+                  _corrections(ledger, idx, derivations), repairs, _readings(ledger, idx),
+                  _implicit(ledger, idx), _causes(ledger), missing, consistency_warnings(ledger))
+
+
+__all__ = ["MISSING", "TIER_ORDER", "Correction", "Link", "StepView", "Theory", "TheoremRow", "TheoremView",
+           "build_theory", "consistency_warnings", "step_anchor"]
