@@ -3,7 +3,7 @@
 Playwright drives the Debian ``chromium`` binary given by ``executable_path``. :func:`inspect_page` loads a
 local file and reports console errors, page errors, every request and failed request, and the in-page
 checks of :data:`PAGE_CHECKS` (graphics and formulas with their sizes, links and their targets, the
-first-screen claim table, horizontal overflow); :func:`screenshots` photographs the top of the report at
+first-screen theorem table and the claim table, horizontal overflow); :func:`screenshots` photographs the top of the report at
 desktop and phone width.
 """
 from __future__ import annotations
@@ -44,6 +44,13 @@ PAGE_CHECKS = r"""
       [li.dataset.verdict, parseInt(li.querySelector('.n').innerText, 10)]));
   const table = document.getElementById('claim-table');
   out.claim_table_top = table ? table.getBoundingClientRect().top + window.scrollY : null;
+  out.theorem_rows = [...document.querySelectorAll('#theorem-table tr.theoremrow')].map(tr => ({
+      id: tr.dataset.id, kind: tr.dataset.kind, verdict: tr.dataset.verdict,
+      shown: tr.querySelector('td:nth-child(2) .v').innerText.trim(),
+      detail: (tr.querySelector('a.detail') || {getAttribute: () => null}).getAttribute('href')}));
+  const tt = document.getElementById('theorem-table');
+  out.theorem_table_top = tt ? tt.getBoundingClientRect().top + window.scrollY : null;
+  out.theorem_table_bottom = tt ? tt.getBoundingClientRect().bottom + window.scrollY : null;
   out.external = [...document.querySelectorAll('[src], [href]')]
       .map(e => e.getAttribute('src') || e.getAttribute('href'))
       .filter(u => !u.startsWith('#') && !u.startsWith('data:'));

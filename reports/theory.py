@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
-from .ledger import Ledger
+from .ledger import VERDICTS, Ledger
 from .math import latex_mathml, printed_latex
 from .text import fmt_params, fmt_value, slug
 
@@ -452,8 +452,9 @@ def consistency_warnings(ledger: Ledger) -> tuple:
     for t in th.get("theorems", []):
         for cid, v in (t["statement_verdict"].get("per_claim") or {}).items():
             c = claims.get(cid)
-            if c is None:
-                out.append(f"{t['id']}: its statement rests on claim {cid}, which the ledger does not list")
+            if c is None:   # a claim left out of the run is recorded with a non-verdict ("none"): no defect
+                if v in VERDICTS:
+                    out.append(f"{t['id']}: per_claim gives {cid} the verdict {v}, but the ledger lists no such claim")
             elif c.verdict != v:
                 out.append(f"{t['id']}: per_claim says {cid} is {v}, the claim's verdict is {c.verdict}")
     for c in ledger.claims:

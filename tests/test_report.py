@@ -81,26 +81,42 @@ def test_claim_table_counts_are_claim_level(raw):
     rep = build_report(parse_ledger(raw, "x.json"))
     rows = [row for g in rep.groups for row in g.rows]
     assert len(rows) == len(raw["claims"])
-    expect = {k: sum(fold_results(r["verdict"] for r in c["results"]) == k for c in raw["claims"]) for k in VERDICTS}
+    expect = {k: sum(c["claim_verdict"]["verdict"] == k for c in raw["claims"]) for k in VERDICTS}
     assert rep.claim_counts == expect
-    thm1 = next(row for row in rows if row.id == "thm1.convergence")
+    thm1 = next(row for row in rows if row.id == "thm1_convergence")
     assert thm1.verdict == "FALSIFIED" and dict(thm1.counts) == {"SUPPORTED": 1, "FALSIFIED": 1}
-    # a claim-level verdict recorded in the ledger is shown as recorded
+    # the ledger's claim_verdict is shown as recorded (after attribution it may differ from the fold)
     led = copy.deepcopy(raw)
-    led["claims"][1]["verdict"] = "INCONCLUSIVE"
-    led["claims"][1]["tier"] = "fatal"
+    led["claims"][1]["claim_verdict"].update(verdict="INCONCLUSIVE", tier="proof gap")
     rep2 = build_report(parse_ledger(led, "x.json"))
-    row = next(r for g in rep2.groups for r in g.rows if r.id == "thm1.convergence")
-    assert row.verdict == "INCONCLUSIVE" and not row.computed and row.tier == "fatal"
+    row = next(r for g in rep2.groups for r in g.rows if r.id == "thm1_convergence")
+    assert row.verdict == "INCONCLUSIVE" and not row.computed and row.tier == "proof gap"
     assert rep2.tier_source == "ledger"
+    # a ledger of the first schema (no claim_verdict): the fold of the results, tiers derived
+    old = copy.deepcopy(raw)
+    for c in old["claims"]:
+        c.pop("claim_verdict")
+    rep3 = build_report(parse_ledger(old, "x.json"))
+    assert rep3.claim_counts == {k: sum(fold_results(r["verdict"] for r in c["results"]) == k for c in raw["claims"])
+                                 for k in VERDICTS}
+    assert rep3.tier_source != "ledger"
 
 
-def test_findings_most_severe_first(raw):
+def test_findings_by_tier_come_from_the_ledger_with_links(raw):
     rep = build_report(parse_ledger(raw, "x.json"))
-    tiers = [f.tier for f in rep.findings]
-    assert tiers[0] == "theorem statement" and tiers[-1] == "equation slip"
-    assert [f.claim_id for f in rep.findings][:2] == ["thm1.convergence", "lem1.collision"]
-    assert len({f.claim_id for f in rep.findings}) == len(rep.findings)     # one sentence per claim
+    got = [(f.tier, f.text) for f in rep.theory.findings]
+    want = [(t, s) for t in ("fatal", "proof gap", "slip") for s in raw["findings_by_tier"][t]]
+    assert got == want and got                                   # the ledger's sentences, fatal first
+    anchors = {c.id: c.anchor for c in rep.claims}
+    for f in rep.theory.findings:
+        assert f.text.startswith(f.link.text + " (") and f.link.anchor == anchors[f.link.text]
+    # an old ledger without findings_by_tier: one derived sentence per falsified / undecided claim
+    old = copy.deepcopy(raw)
+    old.pop("findings_by_tier")
+    rep2 = build_report(parse_ledger(old, "x.json"))
+    assert rep2.theory.findings == () and "findings_by_tier" in rep2.theory.missing
+    assert {f.claim_id for f in rep2.findings} == {c["id"] for c in raw["claims"]
+                                                   if c["claim_verdict"]["verdict"] in ("FALSIFIED", "INCONCLUSIVE")}
 
 
 def test_html_has_one_row_per_result_linked_to_its_section(rendered, raw):
@@ -118,7 +134,9 @@ def test_html_shows_summary_findings_witness_and_manifest(rendered, raw):
     _, html, _ = rendered
     assert html.index('id="summary"') < html.index('id="findings"') < html.index('id="ledger"') < html.index(
         'id="claims"')
-    assert html.index('id="claim-table"') < html.index('id="findings"')
+    assert html.index('id="theorem-table"') < html.index('id="findings"') < html.index('id="theorems"') < html.index(
+        'id="corrections"') < html.index('id="readings"') < html.index('id="implicit"') < html.index(
+        'id="root-causes"') < html.index('id="claim-table"')
     assert "synthetic-banner" in html
     fals = [r for c in raw["claims"] for r in c["results"] if r["verdict"] == "FALSIFIED"]
     wit = fals[0]["verdicts"][0]["evidence"]["witness"]

@@ -1,8 +1,8 @@
 """The HTML report opened in the system's headless Chromium through Playwright (reports.browser).
 
 Checks: no console errors, no failed or remote requests, every figure and formula has non-zero size, every
-link resolves inside the page, unique ids, the first-screen claim table's counts equal the ledger's
-claim-level verdicts (folded here from the ledger JSON, independently of the report code), long formulas
+link resolves inside the page, unique ids, the first-screen theorem table's verdicts equal the ledger's
+``theorems`` statement verdicts, the claim counts equal the ledger's claim-level verdicts, long formulas
 scroll inside their box, and a phone-sized viewport has no horizontal overflow. The fixture's screenshots
 are test artefacts under the test's temporary folder (reports/out holds the real report's)."""
 from __future__ import annotations
@@ -31,6 +31,11 @@ def _fold(verdicts) -> str:
     if "FALSIFIED" in vs:
         return "FALSIFIED"
     return "PROVED" if all(v == "PROVED" for v in vs) else "SUPPORTED"
+
+
+def _claim_verdict(c: dict) -> str:
+    """The ledger's claim-level verdict; the fold of the results for a ledger that records none."""
+    return (c.get("claim_verdict") or {}).get("verdict") or _fold(r["verdict"] for r in c["results"])
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +73,8 @@ def test_every_link_resolves(desktop):
     assert desktop.checks["duplicate_ids"] == []
     rows = desktop.checks["rows"]
     assert len(rows) == 7 and all(r["href"] and r["target"] for r in rows), rows
-    for s in ("summary", "findings", "figures", "witnesses", "equations", "ledger", "claims", "derivations",
-              "manifest"):
+    for s in ("summary", "findings", "theorems", "corrections", "readings", "implicit", "root-causes", "all-claims",
+              "figures", "witnesses", "equations", "ledger", "claims", "derivations", "manifest"):
         assert s in desktop.checks["sections"]
 
 
@@ -78,16 +83,30 @@ def test_first_screen_table_counts_equal_the_ledger(desktop):
     paper = [c for c in raw["claims"] if c["group"] != "extra"]
     expect = {k: 0 for k in ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE")}
     for c in paper:
-        expect[_fold(r["verdict"] for r in c["results"])] += 1
+        expect[_claim_verdict(c)] += 1
     assert desktop.checks["claim_counts"] == expect
     rows = desktop.checks["claim_rows"]
     assert sorted(r["claim"] for r in rows) == sorted(c["id"] for c in raw["claims"])
-    by_id = {c["id"]: _fold(r["verdict"] for r in c["results"]) for c in raw["claims"]}
+    by_id = {c["id"]: _claim_verdict(c) for c in raw["claims"]}
     assert all(r["verdict"] == r["shown"] == by_id[r["claim"]] for r in rows), rows
     shown = {k: sum(r["shown"] == k and not r["extra"] for r in rows) for k in expect}
     assert shown == expect
-    assert desktop.checks["claim_table_top"] < 900          # on the first screen of a 1280 x 900 window
     assert desktop.checks["warning"] is False
+
+
+def test_first_screen_theorem_table_states_the_ledgers_theorem_verdicts(desktop):
+    """One row per theorem / lemma (its statement verdict, from the ledger's ``theorems``) and per simulation
+    claim (its claim verdict), shown on the first screen, each linked to its details."""
+    raw = json.loads(DATA.read_text())
+    rows = desktop.checks["theorem_rows"]
+    thm = [r for r in rows if r["kind"] == "theorem"]
+    assert [(r["id"], r["verdict"], r["shown"]) for r in thm] == [
+        (t["id"], t["statement_verdict"]["verdict"], t["statement_verdict"]["verdict"]) for t in raw["theorems"]]
+    sims = {c["id"]: c["claim_verdict"]["verdict"] for c in raw["claims"] if c["group"] == "simulation"}
+    assert {r["id"]: r["shown"] for r in rows if r["kind"] == "simulation"} == sims
+    assert all(r["detail"] and r["detail"].startswith("#") for r in rows)
+    assert desktop.checks["theorem_table_top"] < 900            # starts on the first screen of 1280 x 900
+    assert desktop.checks["theorem_table_bottom"] < 900 * 1.5
 
 
 def test_planted_count_defect_shows_the_warning(tmp_path):

@@ -70,7 +70,7 @@ def test_pdf_text_has_sections_rows_and_escaped_text(built):
     for verdict in ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE"):
         assert verdict in text
     assert "Synthetic ledger." in text
-    assert "thm1.convergence" in text.replace("\n", "")
+    assert "thm1_convergence" in text.replace("\n", "")
     appendix = _text(built.appendix_pdf)
     assert "{bad}" in appendix and "Synthetic ledger." in appendix
 
