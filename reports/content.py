@@ -6,8 +6,6 @@ for the paper's figures, the simulator).
 """
 from __future__ import annotations
 
-import json
-import re
 from collections import Counter
 from dataclasses import dataclass, field
 

@@ -58,9 +58,19 @@ def render_latex(report: Report, *, document: str = "report", figdir: str = "fig
         raise InvalidArgument(f"unknown LaTeX document {document!r} (one of {', '.join(DOCUMENTS)})")
     tmpl = _env().get_template(DOCUMENTS[document])
     return tmpl.render(r=report, figdir=figdir, date=date, raw=Tex, brk=lambda s: Tex(tex_breakable(s)),
-                       short=shorten,
+                       short=shorten, vd=_verdict,
                        verb=verbatim_block, fmt=fmt_value)
 
+
+
+#: verdict words with a colour in the preambles (\\definecolor{v...})
+_COLOURED = frozenset(("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE"))
+
+
+def _verdict(v) -> Tex:
+    """``\\verdict{V}{V}`` for a verdict kind; any other word (e.g. a per-claim "none") as plain text."""
+    v = str(v)
+    return Tex(f"\\verdict{{{v}}}{{{v}}}") if v in _COLOURED else Tex(tex_escape(v))
 
 
 def pdflatex_available() -> bool:

@@ -343,7 +343,7 @@ def _findings(ledger: Ledger, idx: _Index) -> tuple:
     out = []
     for tier in TIER_ORDER + tuple(t for t in fb if t not in TIER_ORDER):
         for text in fb.get(tier, []):
-            cid = next((i for i in ids if text.startswith(f"{i} (") or text.startswith(f"{i}:")), "")
+            cid = next((i for i in ids if text.startswith((f"{i} (", f"{i}:"))), "")
             out.append(TieredFinding(tier, text, idx.claim(cid) if cid else Link("")))
     return tuple(out)
 
@@ -477,5 +477,16 @@ def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> The
                   _implicit(ledger, idx), _causes(ledger), missing, consistency_warnings(ledger))
 
 
-__all__ = ["MISSING", "TIER_ORDER", "Correction", "Link", "StepView", "Theory", "TheoremRow", "TheoremView",
-           "build_theory", "consistency_warnings", "step_anchor"]
+__all__ = [
+    "MISSING",
+    "TIER_ORDER",
+    "Correction",
+    "Link",
+    "StepView",
+    "TheoremRow",
+    "TheoremView",
+    "Theory",
+    "build_theory",
+    "consistency_warnings",
+    "step_anchor",
+]

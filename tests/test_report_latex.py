@@ -18,8 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(shutil.which("pdflatex") is None,
                                 reason="pdflatex not installed (apt-get install texlive-latex-base)")
 
-SECTIONS = ("Summary: claim verdicts", "Findings, most severe first", "The paper's figures, reproduced", "Witnesses",
-            "Printed equations", "Run")
+SECTIONS = ("Verdicts: theorems, lemma and simulation claims", "Findings by tier", "Theorems and their proofs",
+            "Corrections to the paper", "Readings", "Implicit hypotheses", "Root causes in closed form", "Every claim",
+            "The paper's figures, reproduced", "Witnesses", "Printed equations", "Run")
 APPENDIX_SECTIONS = ("The ledger", "Claims in detail", "Printed equations in detail", "Derivations", "Run manifest")
 #: the main report's page budget (issue 15: summary, theorems, corrections, figures in at most 30 pages)
 MAX_MAIN_PAGES = 30
@@ -70,7 +71,7 @@ def test_pdf_text_has_sections_rows_and_escaped_text(built):
     for verdict in ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE"):
         assert verdict in text
     assert "Synthetic ledger." in text
-    assert "thm1_convergence" in text.replace("\n", "")
+    assert re.search(r"thm1[_ ]convergence", text.replace("\n", ""))   # pdftotext reads the OT1 underscore as a space
     appendix = _text(built.appendix_pdf)
     assert "{bad}" in appendix and "Synthetic ledger." in appendix
 

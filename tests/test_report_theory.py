@@ -153,7 +153,7 @@ def test_corrections_typeset_printed_beside_derived(raw, report, html):
 def test_readings_implicit_and_root_causes(raw, html):
     sec = _section(html, "readings")
     for rd in raw["readings"]:
-        for cid, v in rd["claims"].items():
+        for v in rd["claims"].values():
             for name, verdict in v["verdicts"].items():
                 assert verdict in sec and escape(name) in sec
     imp = _section(html, "implicit")
