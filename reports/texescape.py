@@ -59,7 +59,7 @@ def tex_escape(text) -> str:
 def tex_breakable(text) -> str:
     """Escape, and allow line breaks after separators in long tokens (ids, commands, paths)."""
     s = tex_escape(text)
-    for sep in ("/", r"\_", ".", ",", "=", "-"):
+    for sep in ("/", r"\_", ".", ",", "=", "-", ":"):
         s = s.replace(sep, sep + r"\allowbreak{}")
     return s
 

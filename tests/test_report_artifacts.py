@@ -125,6 +125,8 @@ def test_verify_hook_writes_artifacts_beside_the_ledger(tmp_path, witness_toml, 
     monkeypatch.setattr(cli_verify, "run_ledger", lambda *a, **k: json.loads(json.dumps(tiny)))
     monkeypatch.setattr(cli_verify.cache, "get", lambda *a: None)
     monkeypatch.setattr(cli_verify.cache, "put", lambda *a: None)
+    # print_table's default stream is the sys.stdout of its import; under pytest that may be a closed capture
+    monkeypatch.setattr(cli_verify, "print_table", lambda *a, **k: None)
     monkeypatch.setattr(cli_verify, "save_artifacts",
                         lambda led, d, **k: A.save_artifacts(led, d, grid=GRID, figure_scenarios=_figs(), **k))
     p = argparse.ArgumentParser()
