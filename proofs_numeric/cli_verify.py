@@ -92,16 +92,12 @@ def run(args) -> int:
 
 def _run_key(args) -> str:
     """Content hash of everything a ledger run depends on: all source files, the scenarios, the options."""
-    import hashlib
     root = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
-    for pkg in ("analysis", "flexflock_ref", "proofs_numeric"):
-        for f in sorted((root / pkg).rglob("*")):
-            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
-                h.update(str(f.relative_to(root)).encode())
-                h.update(f.read_bytes())
-    h.update(repr((args.profile, args.seed, args.claims, args.no_campaigns, args.scheduler, args.out)).encode())
-    return h.hexdigest()[:24]
+    files = [f for pkg in ("flexflock_base", "analysis", "flexflock_ref", "proofs_numeric")
+             for f in sorted((root / pkg).rglob("*"))
+             if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts]
+    options = (args.profile, args.seed, args.claims, args.no_campaigns, args.scheduler, args.out)
+    return cache.key(cache.files_hash(files, root=root), repr(options))
 
 
 def _argv_of(args) -> list[str]:
