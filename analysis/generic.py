@@ -22,6 +22,7 @@ import numpy as np
 import sympy as sp
 
 from . import model as M
+from .instance import Geometry
 from .mpeval import MP_FUNCS, mp_eval
 
 ANY_INPUTS, CLOSED_LOOP = "any inputs", "closed loop"
@@ -30,7 +31,7 @@ LEVELS = (ANY_INPUTS, CLOSED_LOOP)
 LEVEL_SCOPE = {ANY_INPUTS: "any inputs v_i, omega_i, d_ij'", CLOSED_LOOP: "closed loop, G_i opaque"}
 
 
-class GenericPair:
+class GenericPair(Geometry):
     """Agents 0 and 1 of an arbitrary graph, joined by one edge (its auxiliary state ``d_01``).
 
     Parameters
@@ -66,16 +67,6 @@ class GenericPair:
         sub = {M.XIX: self.X[i][0], M.XIY: self.X[i][1], M.XJX: self.X[j][0], M.XJY: self.X[j][1],
                M.D: self.d(i, j)}
         return tuple(v.xreplace(sub) for v in val) if isinstance(val, tuple) else val.xreplace(sub)
-
-    def o_mu(self, i, j):
-        mu = self.edge("mu", i, j)
-        return ((self.X[j][0] - self.X[i][0]) / mu, (self.X[j][1] - self.X[i][1]) / mu)
-
-    def o(self, i):
-        return (sp.cos(self.th[i]), sp.sin(self.th[i]))
-
-    def o_perp(self, i):
-        return (sp.sin(self.th[i]), -sp.cos(self.th[i]))
 
     def N(self, i):
         return self.Nsym[i]

@@ -19,7 +19,22 @@ from . import model as M
 CONVENTIONS = ("ordered", "unordered")
 
 
-class Instance:
+class Geometry:
+    """The unit vectors of the proofs, from ``X`` (gradients), ``th`` (headings) and ``edge("mu", i, j)``:
+    shared by the graph instances here and the generic edge of :mod:`analysis.generic`."""
+
+    def o_mu(self, i, j):
+        mu = self.edge("mu", i, j)
+        return ((self.X[j][0] - self.X[i][0]) / mu, (self.X[j][1] - self.X[i][1]) / mu)
+
+    def o(self, i):
+        return (sp.cos(self.th[i]), sp.sin(self.th[i]))
+
+    def o_perp(self, i):
+        return (sp.sin(self.th[i]), -sp.cos(self.th[i]))
+
+
+class Instance(Geometry):
     """Generic-field closed loop of ``model`` on ``n`` agents and undirected ``edges`` (i < j)."""
 
     def __init__(self, model: M.Model, n: int, edges, name: str):
@@ -43,16 +58,6 @@ class Instance:
 
     def d(self, i, j):
         return self.dsym[(min(i, j), max(i, j))]
-
-    def o_mu(self, i, j):
-        mu = self.edge("mu", i, j)
-        return ((self.X[j][0] - self.X[i][0]) / mu, (self.X[j][1] - self.X[i][1]) / mu)
-
-    def o(self, i):
-        return (sp.cos(self.th[i]), sp.sin(self.th[i]))
-
-    def o_perp(self, i):
-        return (sp.sin(self.th[i]), -sp.cos(self.th[i]))
 
     def N(self, i):
         return len(self.nbrs[i])
