@@ -10,12 +10,13 @@ from flexflock_base.errors import InputError
 
 from .checks import bound_checks, equation_verdicts
 from .model import build_model
+from .potential import POTENTIALS
 from .printed import EQUATIONS
 
 
 def add_arguments(p) -> None:
     p.add_argument("--field", default="cubic", help='quadratic | cubic | "EXPR" in x and y')
-    p.add_argument("--potential", default="quadratic", choices=["quadratic", "log_barrier"])
+    p.add_argument("--potential", default="quadratic", choices=list(POTENTIALS))  # every registered potential
     p.add_argument("--policy", default="asp", choices=["asp", "fixed"])
     p.add_argument("--format", default="text", choices=["text", "latex", "json"])
     p.add_argument("--no-cache", action="store_true", help="recompute the checks (results are cached by content hash)")

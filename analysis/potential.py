@@ -39,3 +39,18 @@ POTENTIALS: dict[str, Potential] = {
         "eq:potential_constr",
     ),
 }
+
+
+# Repaired Theorem 2 (issue 12): a barrier whose only critical point in mu on (0, r) is mu = D* (e = 0) for
+# every D* in (0, r). p = r^2 e^2 / (2 mu (r - mu)): the factor r^2 makes it dimensionally an e^2 (like eq.
+# poten) and scale-free, with mu = r t, D* = r q: p = r^2 (t - q)^2 / (2 t (1 - t)) >= 2 e^2 (equality at
+# mu = r/2). dp/dmu = r^2 (mu - D*) (mu (r - 2 D*) + D* r) / (2 mu^2 (r - mu)^2), whose second factor is
+# affine in mu and positive at mu = 0 (D* r) and at mu = r (r (r - D*)); p is infinite at mu -> 0 and
+# mu -> r for e != 0 (rules 1-2 of the paper). The log barrier's factor ln^2((r - mu) mu) + 1 has a minimum
+# at (r - mu) mu = 1, which creates its spurious critical points (proofs_numeric.root_causes).
+POTENTIALS["rational_barrier"] = Potential(
+    "rational_barrier",
+    lambda e, mu, r: r**2 * e**2 / (2 * mu * (r - mu)),
+    True,
+    "repair of eq:potential_constr (issue 12)",
+)

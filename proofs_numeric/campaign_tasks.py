@@ -51,7 +51,9 @@ def plan(claim_ids, profile: str, seed: int, budget: int | None = None, reps: in
     profile = profile_named(profile).name
     prof = profile_named(profile).campaigns
     methods = methods or prof.methods
-    combos = [(c, m, k) for c in claim_ids for m in methods for k in range(reps or prof.reps)]
+    # an explicit ``reps`` is taken as given; otherwise a claim's min_reps raises the profile's K
+    combos = [(c, m, k) for c in claim_ids for m in methods
+              for k in range(reps or max(prof.reps, claim_named(c).search.min_reps))]
     children = np.random.SeedSequence(seed).spawn(len(combos))
     return [SearchTask(i, c, m, k, int(budget or prof.budget(claim_named(c).search.profile_family)), profile, children[i], int(seed))
             for i, (c, m, k) in enumerate(combos)]

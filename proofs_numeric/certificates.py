@@ -22,6 +22,8 @@ from analysis import model as M
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 
+from .critical_certificate import CLAIM_ID as CRIT_CLAIM
+from .critical_certificate import critical_point_certificate
 from .interval import (
     ProofResult,
     Relation,
@@ -144,6 +146,33 @@ def _log_barrier_factor_positive(q: sp.Expr, p: CertificateProfile) -> ProofResu
                                          f"mu (r - mu) > 0 there); q(y) > 0 for every real y")
 
 
+def _rational_factor_positive(q: sp.Expr, p: CertificateProfile) -> ProofResult:
+    """q(mu, r) > 0 on 0 < mu < r for q = c * prod f^n with each f in {mu, r - mu, r} (up to sign) and c > 0
+    (symbolic factorisation; the constant's sign by arb at one point)."""
+    claim = f"{q} > 0 for 0 < mu < r"
+    num, den = sp.fraction(sp.together(q))
+    (cn, fn), (cd, fd) = sp.factor_list(num), sp.factor_list(den)
+    coeff, factors = cn / cd, fn + [(f, -n) for f, n in fd]
+    allowed = {M.MU_ARG, M.R - M.MU_ARG, M.R}
+    sign = 1
+    for f, n in factors:
+        if f in allowed:
+            continue
+        if -f not in allowed:
+            return refuted_by_check(claim, f"factor {f} is not one of mu, r - mu, r", p.options)
+        sign *= (-1) ** int(n)
+    part = prove(sp.nsimplify(sign * coeff), {M.E_ARG: (1.0, 1.0)}, "> 0", p.options)
+    return combine_parts(claim, (part,), f"q = {sp.factor(q)}: a positive constant times powers of mu, r - mu and "
+                                         "r, each > 0 on 0 < mu < r")
+
+
+def _barrier_factor_positive(q: sp.Expr, p: CertificateProfile) -> ProofResult:
+    """q(mu, r) > 0 on 0 < mu < r: the log-barrier argument when q has a log, the factor argument otherwise."""
+    if q.atoms(sp.log):
+        return _log_barrier_factor_positive(q, p)
+    return _rational_factor_positive(q, p)
+
+
 def _ge_sign(name: str, p: CertificateProfile) -> tuple[ProofResult, sp.Expr]:
     return dpde_sign(POTENTIALS[name].p(M.E_ARG, M.MU_ARG, M.R), p)
 
@@ -155,13 +184,14 @@ def dpde_sign(potential: sp.Expr, p: CertificateProfile) -> tuple[ProofResult, s
     if M.E_ARG in q.free_symbols or sp.simplify(g - M.E_ARG * q) != 0:
         return prove_sign_matches(g, M.E_ARG, None, p.tail_a, "exp", p.options), g
     if q.free_symbols:
-        qpos = _log_barrier_factor_positive(q, p)
+        qpos = _barrier_factor_positive(q, p)
     else:
         qpos = prove(q, {M.E_ARG: (1.0, 1.0)}, "> 0", p.options)  # a number: one point decides it
     return combine_parts(f"sign({g}) = sign(e)", (qpos,), f"dp/de = e * q with q = {q} free of e, q > 0"), g
 
 
-_DOMAINS = {"quadratic": "e in R", "log_barrier": "e in R, 0 < mu < r (any r > 0)"}
+_DOMAINS = {"quadratic": "e in R", "log_barrier": "e in R, 0 < mu < r (any r > 0)",
+            "rational_barrier": "e in R, 0 < mu < r (any r > 0)"}
 
 
 def dPde_sign(p: CertificateProfile) -> list[Verdict]:
@@ -181,7 +211,7 @@ def p_convex(p: CertificateProfile) -> list[Verdict]:
         if M.E_ARG in h.free_symbols:
             res = prove_positive_on_line(h, M.E_ARG, None, p.tail_a, "exp", p.options)
         elif h.free_symbols:
-            res = _log_barrier_factor_positive(h, p)
+            res = _barrier_factor_positive(h, p)
         else:
             res = prove(h, {M.E_ARG: (1.0, 1.0)}, "> 0", p.options)
         out.append(_verdict("p_strictly_convex_in_e", {"potential": name}, res, _DOMAINS[name],
@@ -288,7 +318,17 @@ CERTIFICATES: dict[str, Callable[[CertificateProfile], list[Verdict]]] = {
     "d_dot_range": ddot_range,
     "Dstar_range": Dstar_range,
     "lambda_condition": lambda_condition,
+    CRIT_CLAIM: lambda p: critical_point_verdicts(p),
 }
+
+
+def critical_point_verdicts(p: CertificateProfile) -> list[Verdict]:
+    """Repaired Theorem 2: the rational barrier's only critical point in mu on (0, r) is mu = D*, for every
+    D* in (0, r) (see :mod:`proofs_numeric.critical_certificate`; the log barrier fails the same certificate,
+    listed under the ledger's root causes)."""
+    cert = critical_point_certificate("rational_barrier", options=p.options)
+    return [_verdict(CRIT_CLAIM, {"potential": "rational_barrier", "D*": "(0, r)"}, cert["result"], cert["domain"],
+                     {"R(t, q)": cert["R"], "spurious_critical_points": cert["spurious"]})]
 
 
 def certificate_verdicts(profile="quick") -> list[Verdict]:

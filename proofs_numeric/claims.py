@@ -37,6 +37,9 @@ class ClaimSearch:
         The search-space family (:data:`proofs_numeric.spaces.SPACES`).
     horizon : str
         The profile family whose horizon and budget the search uses (default: ``family``).
+    min_reps : int
+        The campaign runs at least this many replicates per method for this claim (the repaired claims: the
+        median simulations to the first witness needs K >= 10 seeds), whatever the profile's K.
     """
 
     encodes: str
@@ -44,6 +47,7 @@ class ClaimSearch:
     measure: str
     family: str
     horizon: str = ""
+    min_reps: int = 0    #: at least this many replicates K per method (falsification power, issue 12 item 6)
 
     @property
     def profile_family(self) -> str:
@@ -84,6 +88,10 @@ class Claim:
 _T1 = ("static, connected undirected graph", "ASP (eqs. D*, sij, d_dot)", "potential strictly convex in e with minimum at 0")
 _T2 = ("G(t0) connected", "radius graph N_i(t) = {j: r - mu_ij > 0}", "0 < lambda <= ln(r/d_nom)",
        "potential eq. (potential_constr)")
+
+_T2_RATIONAL = ("G(t0) connected", "radius graph N_i(t) = {j: r - mu_ij > 0}", "0 < lambda <= ln(r/d_nom)",
+                "potential p = r^2 e^2 / (2 mu (r - mu)) (rational barrier)",
+                "join at mu = r (1 - join_margin) with d = join_d (finite join potential)")
 
 _CLAIMS: list[Claim] = [
     Claim(f"eq:{e.label}", e.ref, f"printed equation {e.label}" + (f" ({e.note})" if e.note else ""),
@@ -169,6 +177,26 @@ _REPAIRS: list[Claim] = [
           "switches when each join adds the finite potential of a joining edge (join at mu = r (1 - join_margin))",
           _T2 + ("join at mu = r (1 - join_margin) with d = join_d (finite join potential)",), "theorem2",
           ("campaigns",)),
+    # Theorem 2's convergence: the log barrier's spurious critical points in mu (root cause) are replaced by a
+    # barrier whose only critical point is e = 0 (certificate), then the same campaigns are run
+    Claim("repair_thm2_barrier_critical_points", "Theorem 2 proof, repaired (step T2.8, the potential)",
+          "the per-edge potential p = r^2 e^2 / (2 mu (r - mu)) has dp/dmu = 0 on 0 < mu < r only at mu = D* (e = 0), "
+          "for every D* in (0, r) (so for every admissible D* in (d_nom e^-lambda, d_nom e^lambda), "
+          "0 < lambda <= ln(r/d_nom)); p -> inf as mu -> 0 or mu -> r for e != 0",
+          ("0 < D* < r",), "theorem2", ("certificates",)),
+    Claim("repair_thm2_rational_convergence", "Theorem 2, repaired (potential replaced, join rule made finite)",
+          "G(t0) connected, radius graph, 0 < lambda <= ln(r/d_nom), potential p = r^2 e^2 / (2 mu (r - mu)), joins "
+          "at mu = r (1 - join_margin): e_ij -> 0 on the final graph",
+          _T2_RATIONAL, "theorem2", ("campaigns",)),
+    Claim("repair_thm2_rational_connectivity", "Theorem 2, repaired (potential replaced, join rule made finite)",
+          "G(t0) connected, radius graph, 0 < lambda <= ln(r/d_nom), potential p = r^2 e^2 / (2 mu (r - mu)), joins "
+          "at mu = r (1 - join_margin): G(t) stays connected",
+          _T2_RATIONAL, "theorem2", ("campaigns",)),
+    Claim("repair_thm2_rational_feasible", "Theorem 2, repaired (the next repair after "
+          "repair_thm2_rational_convergence: lambda above the feasibility threshold)",
+          "as repair_thm2_rational_convergence with lambda > lambda*_N = ln(rho_N)/2 (the feasibility threshold of "
+          "the complete graph on N agents, which covers every final graph): e_ij -> 0 on the final graph",
+          _T2_RATIONAL + ("lambda > lambda*_N (N = 4: 0.1733, N = 5: 0.2406)",), "theorem2", ("campaigns",)),
 ]
 
 _SEARCHES = {
@@ -203,6 +231,15 @@ _SEARCHES = {
     "repair_thm2_V_join_budget": ClaimSearch(
         "Theorem 2 repaired step T2.2: V(t) <= V(t0) + n_joins(t) x (join potential)",
         "safety", "v_budget", "radius"),
+    "repair_thm2_rational_convergence": ClaimSearch(
+        "Theorem 2 repaired: rational barrier, 0 < lambda <= ln(r/d_nom), finite joins: e_ij -> 0 on the final graph",
+        "convergence", "convergence", "radius_rational", horizon="radius", min_reps=10),
+    "repair_thm2_rational_connectivity": ClaimSearch(
+        "Theorem 2 repaired: rational barrier, 0 < lambda <= ln(r/d_nom), finite joins: the graph stays connected",
+        "safety", "connectivity", "radius_rational", horizon="radius"),
+    "repair_thm2_rational_feasible": ClaimSearch(
+        "Theorem 2 repaired: rational barrier, lambda*_N < lambda <= ln(r/d_nom), finite joins: e_ij -> 0",
+        "convergence", "convergence", "radius_rational_feasible", horizon="radius", min_reps=10),
 }
 
 CLAIMS: dict[str, Claim] = {c.id: (Claim(c.id, c.location, c.statement, c.hypotheses, c.group, c.checkers,
@@ -215,7 +252,15 @@ SEARCHABLE: tuple = tuple(_SEARCHES)  # the campaign's task order (and so its se
 #: repaired claim -> (theorem, step or statement it repairs)
 REPAIRS_OF = {"repair_thm1_feasible": ("theorem1", "statement", "lambda > lambda*_N added"),
               "repair_thm1_dichotomy": ("theorem1", "statement", "conclusion weakened to: e -> 0 or s saturates"),
-              "repair_thm2_V_join_budget": ("theorem2", "T2.2", "V bounded by V(t0) + joins x join potential")}
+              "repair_thm2_V_join_budget": ("theorem2", "T2.2", "V bounded by V(t0) + joins x join potential"),
+              "repair_thm2_barrier_critical_points": ("theorem2", "T2.8", "potential replaced by e^2/(2 mu (r - mu)): "
+                                                      "its only critical point in mu is e = 0"),
+              "repair_thm2_rational_convergence": ("theorem2", "statement (convergence)",
+                                                   "rational barrier + finite join rule"),
+              "repair_thm2_rational_connectivity": ("theorem2", "statement (connectivity)",
+                                                    "rational barrier + finite join rule"),
+              "repair_thm2_rational_feasible": ("theorem2", "statement (convergence)",
+                                                "rational barrier + finite join rule + lambda > lambda*_N")}
 
 
 def register_claim(claim: Claim, space_builder=None) -> None:

@@ -52,6 +52,25 @@ def static_feasible_space(h: Horizon) -> SearchSpace:
     return replace(sp, lam_above=floors, description=sp.description + "; lambda above the feasibility threshold")
 
 
+def radius_rational_space(h: Horizon) -> SearchSpace:
+    """Repaired Theorem 2: the radius space with the rational barrier p = r^2 e^2 / (2 mu (r - mu)) in place of the
+    log barrier, nothing else changed (0 < lambda <= ln(r/d_nom), joins at mu = r (1 - join_margin))."""
+    sp = radius_space(h)
+    return replace(sp, overrides=sp.overrides + (("potential", "rational_barrier"),),
+                   description=f"radius graph r = {R_PAPER}, rational barrier r^2 e^2/(2 mu (r - mu)), ASP, d(0) = d_nom, "
+                               "0 < lambda <= ln(r/d_nom), join at mu = r (1 - join_margin)")
+
+
+def radius_rational_feasible_space(h: Horizon) -> SearchSpace:
+    """The next repair: the rational-barrier radius space restricted to lambda > lambda*_N, the feasibility
+    threshold of the complete graph on N agents (every graph on N agents is a subgraph of K_N, so e = 0 is
+    reachable on whatever final graph the run ends with); nothing else changed."""
+    sp = radius_rational_space(h)
+    floors = tuple((n, reference_lambda(n)) for n in sorted({v.n for v in sp.variants}))
+    return replace(sp, lam_above=floors, description=sp.description + "; lambda above the feasibility threshold")
+
+
 #: family -> builder(Horizon) -> SearchSpace
 SPACES = {"static": static_space, "radius": radius_space, "compare": compare_space,
-          "static_feasible": static_feasible_space}
+          "static_feasible": static_feasible_space, "radius_rational": radius_rational_space,
+          "radius_rational_feasible": radius_rational_feasible_space}
