@@ -224,7 +224,7 @@ _SEARCHES = {
     # repaired claims come last: the original claims' task ids, hence their seeds, do not move
     "repair_thm1_feasible": ClaimSearch(
         "Theorem 1 repaired: static complete graph, ASP, lambda > lambda*_N: every e_ij -> 0",
-        "convergence", "convergence", "static_feasible", horizon="static"),
+        "convergence", "convergence", "static_feasible", horizon="static", min_reps=10),
     "repair_thm1_dichotomy": ClaimSearch(
         "Theorem 1 repaired: every edge converges (|e| < conv_tol) or saturates (s at a bound)",
         "dichotomy", "dichotomy", "static"),

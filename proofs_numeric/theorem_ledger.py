@@ -10,11 +10,12 @@ import math
 
 from .assessment import assess
 from .claims import REPAIRS_OF
+from .critical_certificate import critical_point_certificate
 from .implicit import implicit_hypotheses
 from .readings import evaluate_readings
 from .root_causes import barrier_limits, critical_points, feasibility_cause, join_cause
 
-__all__ = ["root_cause_section", "theorem_sections"]
+__all__ = ["critical_point_summary", "falsification_power", "root_cause_section", "theorem_sections"]
 
 
 def root_cause_section(d_nom: float = 2.0, r: float = 10.0, join_margin: float = 0.001) -> dict:
@@ -28,7 +29,19 @@ def root_cause_section(d_nom: float = 2.0, r: float = 10.0, join_margin: float =
                             for n in (4, 5)],
             "join_potential": join_cause(r, join_margin, d_nom),
             "barrier_limits": barrier_limits(),
-            "log_barrier_critical_points": crit}
+            "log_barrier_critical_points": crit,
+            "critical_point_certificates": [critical_point_summary(pot, r=r, d_nom=d_nom)
+                                            for pot in ("log_barrier", "rational_barrier")]}
+
+
+def critical_point_summary(potential: str, r: float = 10.0, d_nom: float = 2.0) -> dict:
+    """The critical-point certificate over the whole admissible D* range (the repaired potential proves it,
+    the log barrier is refuted with its certified spurious critical points)."""
+    cert = critical_point_certificate(potential, r=r, d_nom=d_nom)
+    res = cert["result"]
+    return {"potential": potential, "status": res.status.value, "summary": res.summary(), "domain": cert["domain"],
+            "witness": dict(res.witness), "R": cert["R"], "spurious_critical_points": cert["spurious"],
+            "argument": res.argument}
 
 
 def repair_section(claims_out: list) -> list:
@@ -48,10 +61,71 @@ def repair_section(claims_out: list) -> list:
                      "samples": sum(v["evidence"]["samples"] for v in r["verdicts"]),
                      "witness": next((v["evidence"]["witness"].get("scenario_path") for v in r["verdicts"]
                                       if v["evidence"]["witness"]), None)} for r in c["results"]]
-        out.append({"repair": rid, "theorem": thm, "repairs": target, "change": change, "statement": c["statement"],
-                    "hypotheses": c["hypotheses"], "verdict": verdict, "evidence": evidence,
-                    "followed_by": nxt if verdict == "FALSIFIED" else None})
+        entry = {"repair": rid, "theorem": thm, "repairs": target, "change": change, "statement": c["statement"],
+                 "hypotheses": c["hypotheses"], "verdict": verdict, "evidence": evidence,
+                 "followed_by": nxt if verdict == "FALSIFIED" else None}
+        if verdict == "FALSIFIED":
+            stats = next((v["evidence"]["details"].get("statistics") for r in c["results"] for v in r["verdicts"]
+                          if v["evidence"]["details"].get("statistics")), None)
+            if stats:
+                entry["falsification_power"] = falsification_power(stats)
+        out.append(entry)
     return out
+
+
+#: where uniform random's per-simulation hit rate is below this, the optimiser should need >= POWER_GOAL x
+#: fewer simulations to its first confirmed witness (issue 12, item 6)
+POWER_HIT_RATE, POWER_GOAL = 0.05, 10.0
+
+
+def _median_with_misses(sims: list, budget: int) -> float:
+    """Median simulations to the first confirmed witness over K seeds, a seed without one counted as
+    +inf (beyond the budget): finite only when at least half of the seeds found a witness."""
+    vals = sorted(math.inf if s is None else float(s) for s in sims)
+    k = len(vals)
+    if not k:
+        return math.inf
+    return vals[k // 2] if k % 2 else 0.5 * (vals[k // 2 - 1] + vals[k // 2])
+
+
+def falsification_power(stats: dict) -> dict:
+    """Per method: K, seeds with a confirmed witness, median simulations to it (over the seeds that found one,
+    and over all seeds with misses as > budget), simulations spent; random's per-simulation hit rate (confirmed
+    witnesses / simulations: random stops at its first witness, so this is the geometric estimate); the ratio
+    of the medians and whether the 10x goal applies and is met."""
+    out = {}
+    for meth, st in stats.items():
+        med_all = _median_with_misses(st["sims_to_falsify"], st["budget"])
+        out[meth] = {"K": st["K"], "falsified": st["falsified"], "budget": st["budget"], "sims": st["sims"],
+                     "median_sims_to_witness_among_hits": st["median_sims_to_falsify"],
+                     "median_sims_to_witness": med_all if math.isfinite(med_all) else f"> {st['budget']}",
+                     "hits_per_simulation": st["falsified"] / st["sims"] if st["sims"] else 0.0}
+    rnd = out.get("random")
+    opt = next((m for m in out if m != "random"), None)
+    summary = {"methods": out}
+    if rnd is not None and opt is not None:
+        def num(m):
+            v = out[m]["median_sims_to_witness"]
+            return v if isinstance(v, float) else math.inf
+        a, b = num(opt), num("random")
+        ratio = _ratio(a, b, out[opt]["budget"])
+        applies = rnd["hits_per_simulation"] < POWER_HIT_RATE
+        summary.update({"optimiser": opt, "random_hit_rate": rnd["hits_per_simulation"],
+                        "goal_applies": applies, "goal": f">= {POWER_GOAL:g}x fewer simulations than random "
+                        f"when random's hit rate < {POWER_HIT_RATE:g}",
+                        "ratio_random_over_optimiser": ratio,
+                        "goal_met": (None if not applies else bool(isinstance(ratio, float) and ratio >= POWER_GOAL
+                                                                   or ratio == "random > budget"))})
+    return summary
+
+
+def _ratio(opt: float, rnd: float, budget: int):
+    """median(random) / median(optimiser), or which of the two medians is beyond the budget."""
+    if math.isfinite(opt) and math.isfinite(rnd):
+        return rnd / opt if opt > 0 else None
+    if math.isfinite(opt):
+        return "random > budget"
+    return "optimiser > budget" if math.isfinite(rnd) else f"both > budget ({budget})"
 
 
 def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) -> dict:
