@@ -11,7 +11,8 @@ All methods minimise a robustness (negative = violated) through one :class:`Eval
 Methods (:data:`METHODS`): ``random`` (the baseline), ``nelder-mead`` (an initial uniform design of
 ``design_fraction`` x budget points, then bounded Nelder-Mead from the best design points, then from
 fresh uniform points, until the budget is spent) and ``de`` (scipy differential evolution, Latin
-hypercube initialisation, no polishing). The optimisers get the same budget as the baseline.
+hypercube initialisation, no polishing) and ``cma-es`` (CMA-ES from the ``cma`` library, bounded to the cube,
+restarted until the budget is spent). The optimisers get the same budget as the baseline.
 """
 from __future__ import annotations
 
@@ -38,6 +39,10 @@ class SearchOptions:
         Nelder-Mead: initial simplex edge in unit-cube coordinates.
     de_popsize : int
         Differential evolution: population multiplier (scipy's ``popsize``).
+    cma_sigma0 : float
+        CMA-ES: initial step size in unit-cube coordinates.
+    cma_popsize : int
+        CMA-ES: population size (0: the library's default 4 + 3 ln D).
     """
 
     invalid_penalty: float = 1e6
@@ -45,6 +50,8 @@ class SearchOptions:
     design_fraction: float = 0.2
     simplex_step: float = 0.15
     de_popsize: int = 1
+    cma_sigma0: float = 0.25
+    cma_popsize: int = 0
 
 
 OPTIONS = SearchOptions()
@@ -174,7 +181,22 @@ def _de(ev: Evaluator, dim: int, rng: np.random.Generator, opts: SearchOptions) 
                                atol=0.0, init="latinhypercube", polish=False, seed=rng)
 
 
-METHODS = {"random": _random, "nelder-mead": _nelder_mead, "de": _de}
+def _cma_es(ev: Evaluator, dim: int, rng: np.random.Generator, opts: SearchOptions) -> None:
+    """CMA-ES (the ``cma`` library) on the unit cube, restarted from a fresh uniform mean until the budget is
+    spent; its seed comes from ``rng`` (so a task stays a pure function of its seed)."""
+    import cma   # optional at import time: only this method needs it
+
+    while True:
+        x0 = rng.uniform(size=dim)
+        es = cma.CMAEvolutionStrategy(x0, opts.cma_sigma0, {"bounds": [0.0, 1.0], "seed": int(rng.integers(1, 2**31)),
+                                                             "verbose": -9, "popsize": opts.cma_popsize or None,
+                                                             "maxfevals": 10 * ev.budget})
+        while not es.stop():
+            xs = es.ask()
+            es.tell(xs, [ev(x) for x in xs])
+
+
+METHODS = {"random": _random, "nelder-mead": _nelder_mead, "de": _de, "cma-es": _cma_es}
 
 
 def run_search(method: str, measure, accept, dim: int, budget: int, rng: np.random.Generator,

@@ -5,6 +5,7 @@ import pytest
 import sympy as sp
 
 from analysis import model as M
+from analysis.potential import POTENTIALS
 from flexflock_base.errors import InvalidArgument
 from proofs_numeric import certificates as C
 from proofs_numeric.interval import Status, prove
@@ -31,7 +32,7 @@ def test_all_certificates_proved(verdicts):
 
 def test_both_potentials_and_both_K(verdicts):
     H = [v for v in verdicts if v.claim_id == "H_ij_nonneg"]
-    assert {v.params["potential"] for v in H} == {"quadratic", "log_barrier"}
+    assert {v.params["potential"] for v in H} == set(POTENTIALS)  # every registered potential, the repair too
     K = [v for v in verdicts if v.claim_id == "K_ij_positive"]
     assert len(K) == 2
     # the printed K_ij differs from ds/dd by the factor s^2 (symbolic check recorded in the evidence)
