@@ -253,8 +253,8 @@ SEARCHABLE: tuple = tuple(_SEARCHES)  # the campaign's task order (and so its se
 REPAIRS_OF = {"repair_thm1_feasible": ("theorem1", "statement", "lambda > lambda*_N added"),
               "repair_thm1_dichotomy": ("theorem1", "statement", "conclusion weakened to: e -> 0 or s saturates"),
               "repair_thm2_V_join_budget": ("theorem2", "T2.2", "V bounded by V(t0) + joins x join potential"),
-              "repair_thm2_barrier_critical_points": ("theorem2", "T2.8", "potential replaced by e^2/(2 mu (r - mu)): "
-                                                      "its only critical point in mu is e = 0"),
+              "repair_thm2_barrier_critical_points": ("theorem2", "T2.8", ("potential replaced by r^2 e^2/(2 mu (r - mu)): "
+                                                                  "its only critical point in mu is e = 0")),
               "repair_thm2_rational_convergence": ("theorem2", "statement (convergence)",
                                                    "rational barrier + finite join rule"),
               "repair_thm2_rational_connectivity": ("theorem2", "statement (connectivity)",

@@ -49,6 +49,7 @@ CLAIM_ID = "repair_thm2_barrier_critical_points"
 TQ = sp.Symbol("t", positive=True)      #: mu / r
 QQ = sp.Symbol("q", positive=True)      #: D* / r
 RR = sp.Symbol("r", positive=True)
+_DEFAULT_OPTIONS = BranchAndBound()
 
 
 def _positive_product(expr: sp.Expr, allowed: dict, options: BranchAndBound, what: str) -> ProofResult:
@@ -84,7 +85,7 @@ def _open_end_positive(expr: sp.Expr, q_open: tuple, others: dict, options: Bran
     """expr(q, ...) > 0 for q in the open interval ``q_open``: affine factors of q that vanish at an end
     point of the interval are split off (prove_factored), the rest is proved on the closed box."""
     lo, hi = q_open
-    coeff, factors = sp.factor_list(sp.together(expr))
+    _coeff, factors = sp.factor_list(sp.together(expr))
     split = []
     for f, n in factors:
         if f.free_symbols == {QQ} and sp.Poly(f, QQ).degree() == 1:
@@ -129,7 +130,7 @@ def _affine_route(n: sp.Expr, q_open: tuple, others: dict, options: BranchAndBou
 
 
 def critical_point_certificate(potential: str, *, r: float = 10.0, d_nom: float = 2.0, lam_max: float | None = None,
-                               options: BranchAndBound = BranchAndBound(), t_eps: float = 1e-6) -> dict:
+                               options: BranchAndBound = _DEFAULT_OPTIONS, t_eps: float = 1e-6) -> dict:
     """Prove (or refute) that dp/dmu vanishes on (0, r) only at mu = D*, for every D* in the admissible range.
 
     Returns a dict: ``result`` (ProofResult), ``domain`` (text), ``R`` (the factor), ``spurious`` (for a

@@ -184,7 +184,7 @@ def _de(ev: Evaluator, dim: int, rng: np.random.Generator, opts: SearchOptions) 
 def _cma_es(ev: Evaluator, dim: int, rng: np.random.Generator, opts: SearchOptions) -> None:
     """CMA-ES (the ``cma`` library) on the unit cube, restarted from a fresh uniform mean until the budget is
     spent; its seed comes from ``rng`` (so a task stays a pure function of its seed)."""
-    import cma   # optional at import time: only this method needs it
+    import cma  # optional at import time: only this method needs it
 
     while True:
         x0 = rng.uniform(size=dim)

@@ -7,7 +7,6 @@ A builder maps a :class:`~proofs_numeric.profiles.Horizon` (from the run profile
 from __future__ import annotations
 
 import math
-
 from dataclasses import replace
 
 from .feasibility import reference_lambda

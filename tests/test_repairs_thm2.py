@@ -64,10 +64,11 @@ def test_certificate_verdicts_include_the_repair_and_the_new_potential():
 
 
 def test_repaired_spaces_use_the_rational_barrier_and_the_floor():
-    from proofs_numeric.claims import claim_named
-    from proofs_numeric.search_space import Invalid
-    from proofs_numeric.feasibility import reference_lambda
     import numpy as np
+
+    from proofs_numeric.claims import claim_named
+    from proofs_numeric.feasibility import reference_lambda
+    from proofs_numeric.search_space import Invalid
 
     sp_conv = claim_named("repair_thm2_rational_convergence").space("quick")
     assert dict(sp_conv.overrides)["potential"] == "rational_barrier"
