@@ -139,7 +139,8 @@ def test_every_printed_equation_and_derivation_compiles(tmp_path):
     led["equations"] = [{"label": e.label, "ref": e.ref, "potential": "quadratic", "convention": "n/a",
                          "verdict": "equal", "method": "symbolic", "note": e.note, "checks": []} for e in EQUATIONS]
     # every field, policy and potential appears at least once (all 8 combinations would cost ~15 s)
-    combos = ("cubic/asp/log_barrier", "quadratic/fixed/quadratic", *raw["derivations"])
+    combos = ("cubic/asp/log_barrier", "quadratic/fixed/quadratic", "quadratic/asp/rational_barrier",
+              *raw["derivations"])
     assert {c.split("/")[0] for c in combos} == set(BUILTIN_FIELDS)
     assert {c.split("/")[1] for c in combos} == set(POLICIES)
     assert {c.split("/")[2] for c in combos} == set(POTENTIALS)
