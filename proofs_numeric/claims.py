@@ -40,6 +40,9 @@ class ClaimSearch:
     min_reps : int
         The campaign runs at least this many replicates per method for this claim (the repaired claims: the
         median simulations to the first witness needs K >= 10 seeds), whatever the profile's K.
+    extra_methods : tuple of str
+        Search methods (:data:`proofs_numeric.searchers.METHODS`) run for this claim in addition to the
+        profile's (the repaired claims: CMA-ES, the better search of issue 12 item 6).
     """
 
     encodes: str
@@ -48,6 +51,7 @@ class ClaimSearch:
     family: str
     horizon: str = ""
     min_reps: int = 0    #: at least this many replicates K per method (falsification power, issue 12 item 6)
+    extra_methods: tuple = ()   #: search methods run for this claim besides the profile's
 
     @property
     def profile_family(self) -> str:
@@ -224,7 +228,8 @@ _SEARCHES = {
     # repaired claims come last: the original claims' task ids, hence their seeds, do not move
     "repair_thm1_feasible": ClaimSearch(
         "Theorem 1 repaired: static complete graph, ASP, lambda > lambda*_N: every e_ij -> 0",
-        "convergence", "convergence", "static_feasible", horizon="static", min_reps=10),
+        "convergence", "convergence", "static_feasible", horizon="static", min_reps=10,
+        extra_methods=("cma-es",)),
     "repair_thm1_dichotomy": ClaimSearch(
         "Theorem 1 repaired: every edge converges (|e| < conv_tol) or saturates (s at a bound)",
         "dichotomy", "dichotomy", "static"),
@@ -233,13 +238,15 @@ _SEARCHES = {
         "safety", "v_budget", "radius"),
     "repair_thm2_rational_convergence": ClaimSearch(
         "Theorem 2 repaired: rational barrier, 0 < lambda <= ln(r/d_nom), finite joins: e_ij -> 0 on the final graph",
-        "convergence", "convergence", "radius_rational", horizon="radius", min_reps=10),
+        "convergence", "convergence", "radius_rational", horizon="radius", min_reps=10,
+        extra_methods=("cma-es",)),
     "repair_thm2_rational_connectivity": ClaimSearch(
         "Theorem 2 repaired: rational barrier, 0 < lambda <= ln(r/d_nom), finite joins: the graph stays connected",
         "safety", "connectivity", "radius_rational", horizon="radius"),
     "repair_thm2_rational_feasible": ClaimSearch(
         "Theorem 2 repaired: rational barrier, lambda*_N < lambda <= ln(r/d_nom), finite joins: e_ij -> 0",
-        "convergence", "convergence", "radius_rational_feasible", horizon="radius", min_reps=10),
+        "convergence", "convergence", "radius_rational_feasible", horizon="radius", min_reps=10,
+        extra_methods=("cma-es",)),
 }
 
 CLAIMS: dict[str, Claim] = {c.id: (Claim(c.id, c.location, c.statement, c.hypotheses, c.group, c.checkers,

@@ -90,9 +90,12 @@ def _median_with_misses(sims: list, budget: int) -> float:
 
 def falsification_power(stats: dict) -> dict:
     """Per method: K, seeds with a confirmed witness, median simulations to it (over the seeds that found one,
-    and over all seeds with misses as > budget), simulations spent; random's per-simulation hit rate (confirmed
-    witnesses / simulations: random stops at its first witness, so this is the geometric estimate); the ratio
-    of the medians and whether the 10x goal applies and is met."""
+    and over all seeds with misses counted as beyond the budget), simulations spent and confirmed witnesses per
+    simulation (each search stops at its first witness, so for random this is the geometric estimate of its
+    hit rate). Per optimiser against random: the ratio of the medians -- exact when both are finite, a lower
+    bound budget / median(optimiser) when random's is beyond the budget -- and the geometric estimate
+    ln 2 / hit rate of random's median; the 10x goal applies when random's hit rate is below 5 % and is met
+    only when the ratio (or its lower bound) reaches 10."""
     out = {}
     for meth, st in stats.items():
         med_all = _median_with_misses(st["sims_to_falsify"], st["budget"])
@@ -100,32 +103,39 @@ def falsification_power(stats: dict) -> dict:
                      "median_sims_to_witness_among_hits": st["median_sims_to_falsify"],
                      "median_sims_to_witness": med_all if math.isfinite(med_all) else f"> {st['budget']}",
                      "hits_per_simulation": st["falsified"] / st["sims"] if st["sims"] else 0.0}
-    rnd = out.get("random")
-    opt = next((m for m in out if m != "random"), None)
     summary = {"methods": out}
-    if rnd is not None and opt is not None:
-        def num(m):
-            v = out[m]["median_sims_to_witness"]
-            return v if isinstance(v, float) else math.inf
-        a, b = num(opt), num("random")
-        ratio = _ratio(a, b, out[opt]["budget"])
-        applies = rnd["hits_per_simulation"] < POWER_HIT_RATE
-        summary.update({"optimiser": opt, "random_hit_rate": rnd["hits_per_simulation"],
-                        "goal_applies": applies, "goal": f">= {POWER_GOAL:g}x fewer simulations than random "
-                        f"when random's hit rate < {POWER_HIT_RATE:g}",
-                        "ratio_random_over_optimiser": ratio,
-                        "goal_met": (None if not applies else bool(isinstance(ratio, float) and ratio >= POWER_GOAL
-                                                                   or ratio == "random > budget"))})
+    rnd = out.get("random")
+    if rnd is None:
+        return summary
+    rate = rnd["hits_per_simulation"]
+    applies = rate < POWER_HIT_RATE
+    est = math.log(2) / rate if rate > 0 else math.inf
+    summary.update({"random_hit_rate": rate, "random_median_geometric_estimate": est if math.isfinite(est) else None,
+                    "goal_applies": applies,
+                    "goal": f">= {POWER_GOAL:g}x fewer simulations than random when random's hit rate < "
+                            f"{POWER_HIT_RATE:g}"})
+    per = {}
+    for opt in (m for m in out if m != "random"):
+        a = out[opt]["median_sims_to_witness"]
+        b = rnd["median_sims_to_witness"]
+        a = a if isinstance(a, float) else math.inf
+        b = b if isinstance(b, float) else math.inf
+        ratio, kind = _ratio(a, b, rnd["budget"])
+        per[opt] = {"ratio_random_over_optimiser": ratio, "ratio_kind": kind,
+                    "ratio_vs_geometric_estimate": (est / a) if math.isfinite(a) and math.isfinite(est) else None,
+                    "goal_met": None if not applies else bool(ratio is not None and ratio >= POWER_GOAL)}
+    summary["optimisers"] = per
     return summary
 
 
-def _ratio(opt: float, rnd: float, budget: int):
-    """median(random) / median(optimiser), or which of the two medians is beyond the budget."""
+def _ratio(opt: float, rnd: float, budget: int) -> tuple:
+    """(median(random) / median(optimiser), "exact"), or the lower bound budget / median(optimiser) when random's
+    median is beyond the budget, or (None, why) when the optimiser's is."""
     if math.isfinite(opt) and math.isfinite(rnd):
-        return rnd / opt if opt > 0 else None
+        return (rnd / opt if opt > 0 else None), "exact"
     if math.isfinite(opt):
-        return "random > budget"
-    return "optimiser > budget" if math.isfinite(rnd) else f"both > budget ({budget})"
+        return budget / opt, "lower bound (random's median beyond the budget)"
+    return None, "optimiser's median beyond the budget"
 
 
 def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) -> dict:

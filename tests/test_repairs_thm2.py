@@ -88,15 +88,21 @@ def _stats(opt_sims, rnd_sims, budget, sims=None):
 
 
 def test_falsification_power_goal_met_and_missed():
-    # random: 1 witness in 10 x 40 (rate < 5 %), optimiser: median 3 -> random > budget, goal met
+    # random: 1 witness in 10 x 40 (rate < 5 %), optimiser: median 3 -> lower bound 40 / 3 >= 10: met
     fp = falsification_power(_stats([3] * 10, [None] * 9 + [35], 40))
-    assert fp["goal_applies"] and fp["goal_met"] and fp["ratio_random_over_optimiser"] == "random > budget"
+    o = fp["optimisers"]["nelder-mead"]
+    assert fp["goal_applies"] and o["goal_met"] and o["ratio_kind"].startswith("lower bound")
+    assert o["ratio_random_over_optimiser"] == pytest.approx(40 / 3)
+    # optimiser median 10, random beyond 40: only a lower bound of 4 is shown: not met
+    fp = falsification_power(_stats([10] * 10, [None] * 10, 40))
+    assert fp["goal_applies"] and fp["optimisers"]["nelder-mead"]["goal_met"] is False
     # optimiser no better than random on a rare violation: goal applies and is missed
     fp = falsification_power(_stats([None] * 9 + [30], [None] * 9 + [35], 40))
-    assert fp["goal_applies"] and fp["goal_met"] is False
+    assert fp["goal_applies"] and fp["optimisers"]["nelder-mead"]["goal_met"] is False
     # random finds it often: the goal does not apply
     fp = falsification_power(_stats([5] * 10, [4] * 10, 40))
-    assert not fp["goal_applies"] and fp["goal_met"] is None and fp["ratio_random_over_optimiser"] == 0.8
+    o = fp["optimisers"]["nelder-mead"]
+    assert not fp["goal_applies"] and o["goal_met"] is None and o["ratio_random_over_optimiser"] == 0.8
 
 
 def test_a_planted_false_thm2_repair_is_falsified():
@@ -141,3 +147,18 @@ def test_cma_es_method_finds_a_small_violation_region_within_budget():
     assert out.falsified and out.sims_to_falsify <= 200
     again = run_search("cma-es", measure, lambda u: (True, 0), 3, 200, np.random.default_rng(0), OPTIONS)
     assert again.sims_to_falsify == out.sims_to_falsify          # reproducible from the seed
+
+
+def test_plan_raises_K_and_adds_methods_for_the_repaired_claims_only():
+    from proofs_numeric.campaign_tasks import plan
+
+    tasks = plan(["thm2_convergence", "repair_thm2_rational_convergence"], "quick", seed=0)
+    orig = [t for t in tasks if t.claim_id == "thm2_convergence"]
+    rep = [t for t in tasks if t.claim_id == "repair_thm2_rational_convergence"]
+    assert {t.method for t in orig} == {"nelder-mead", "random"} and len(orig) == 2 * 3
+    assert {t.method for t in rep} == {"nelder-mead", "random", "cma-es"} and len(rep) == 3 * 10
+    # the original claim's tasks (hence seeds) are those of a plan without the repair
+    alone = plan(["thm2_convergence"], "quick", seed=0)
+    assert [t.seed.spawn_key for t in alone] == [t.seed.spawn_key for t in orig]
+    # explicit reps / methods are taken as given
+    assert len(plan(["repair_thm2_rational_convergence"], "quick", 0, reps=2, methods=("random",))) == 2
