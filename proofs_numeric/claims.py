@@ -201,6 +201,12 @@ _REPAIRS: list[Claim] = [
           "as repair_thm2_rational_convergence with lambda > lambda*_N = ln(rho_N)/2 (the feasibility threshold of "
           "the complete graph on N agents, which covers every final graph): e_ij -> 0 on the final graph",
           _T2_RATIONAL + ("lambda > lambda*_N (N = 4: 0.1733, N = 5: 0.2406)",), "theorem2", ("campaigns",)),
+    Claim("repair_thm2_rational_dichotomy", "Theorem 2, repaired (conclusion weakened; the next repair after "
+          "repair_thm2_rational_feasible)",
+          "as repair_thm2_rational_convergence, any 0 < lambda <= ln(r/d_nom): every edge of the final graph ends "
+          "with e_ij -> 0 or s_ij -> one of its bounds (d_ij -> +-inf), the conclusion LaSalle gives on the "
+          "compactified s (as repair_thm1_dichotomy)",
+          _T2_RATIONAL, "theorem2", ("campaigns",)),
 ]
 
 _SEARCHES = {
@@ -238,15 +244,18 @@ _SEARCHES = {
         "safety", "v_budget", "radius"),
     "repair_thm2_rational_convergence": ClaimSearch(
         "Theorem 2 repaired: rational barrier, 0 < lambda <= ln(r/d_nom), finite joins: e_ij -> 0 on the final graph",
-        "convergence", "convergence", "radius_rational", horizon="radius", min_reps=10,
+        "convergence", "convergence", "radius_rational", horizon="static", min_reps=10,
         extra_methods=("cma-es",)),
     "repair_thm2_rational_connectivity": ClaimSearch(
         "Theorem 2 repaired: rational barrier, 0 < lambda <= ln(r/d_nom), finite joins: the graph stays connected",
         "safety", "connectivity", "radius_rational", horizon="radius"),
     "repair_thm2_rational_feasible": ClaimSearch(
         "Theorem 2 repaired: rational barrier, lambda*_N < lambda <= ln(r/d_nom), finite joins: e_ij -> 0",
-        "convergence", "convergence", "radius_rational_feasible", horizon="radius", min_reps=10,
+        "convergence", "convergence", "radius_rational_feasible", horizon="static", min_reps=10,
         extra_methods=("cma-es",)),
+    "repair_thm2_rational_dichotomy": ClaimSearch(
+        "Theorem 2 repaired: every edge of the final graph converges (|e| < conv_tol) or saturates (s at a bound)",
+        "dichotomy", "dichotomy", "radius_rational", horizon="static"),
 }
 
 CLAIMS: dict[str, Claim] = {c.id: (Claim(c.id, c.location, c.statement, c.hypotheses, c.group, c.checkers,
@@ -267,7 +276,10 @@ REPAIRS_OF = {"repair_thm1_feasible": ("theorem1", "statement", "lambda > lambda
               "repair_thm2_rational_connectivity": ("theorem2", "statement (connectivity)",
                                                     "rational barrier + finite join rule"),
               "repair_thm2_rational_feasible": ("theorem2", "statement (convergence)",
-                                                "rational barrier + finite join rule + lambda > lambda*_N")}
+                                                "rational barrier + finite join rule + lambda > lambda*_N"),
+              "repair_thm2_rational_dichotomy": ("theorem2", "statement (convergence)",
+                                                 "rational barrier + finite join rule; conclusion weakened to: "
+                                                 "e -> 0 or s saturates")}
 
 
 def register_claim(claim: Claim, space_builder=None) -> None:
