@@ -12,11 +12,12 @@ from flexflock_base.inputs import check_output
 
 from .checks import bound_checks, equation_verdicts
 from .model import build_model
+from .potential import POTENTIALS
 
 
 def add_arguments(p) -> None:
     p.add_argument("--field", default="cubic", help='quadratic | cubic | "EXPR" in x and y')
-    p.add_argument("--potential", default="quadratic", choices=["quadratic", "log_barrier"])
+    p.add_argument("--potential", default="quadratic", choices=list(POTENTIALS))  # every registered potential
     p.add_argument("--policy", default="asp", choices=["asp", "fixed"])
     p.add_argument("--format", default="text", choices=["text", "latex", "json"])
     p.add_argument("--json", nargs="?", const="-", default=None, metavar="PATH",

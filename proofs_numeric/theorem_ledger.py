@@ -10,11 +10,12 @@ import math
 
 from .assessment import assess
 from .claims import REPAIRS_OF
+from .critical_certificate import critical_point_certificate
 from .implicit import implicit_hypotheses
 from .readings import evaluate_readings
 from .root_causes import barrier_limits, critical_points, feasibility_cause, join_cause
 
-__all__ = ["root_cause_section", "theorem_sections"]
+__all__ = ["critical_point_summary", "falsification_power", "root_cause_section", "theorem_sections"]
 
 
 def root_cause_section(d_nom: float = 2.0, r: float = 10.0, join_margin: float = 0.001) -> dict:
@@ -28,7 +29,19 @@ def root_cause_section(d_nom: float = 2.0, r: float = 10.0, join_margin: float =
                             for n in (4, 5)],
             "join_potential": join_cause(r, join_margin, d_nom),
             "barrier_limits": barrier_limits(),
-            "log_barrier_critical_points": crit}
+            "log_barrier_critical_points": crit,
+            "critical_point_certificates": [critical_point_summary(pot, r=r, d_nom=d_nom)
+                                            for pot in ("log_barrier", "rational_barrier")]}
+
+
+def critical_point_summary(potential: str, r: float = 10.0, d_nom: float = 2.0) -> dict:
+    """The critical-point certificate over the whole admissible D* range (the repaired potential proves it,
+    the log barrier is refuted with its certified spurious critical points)."""
+    cert = critical_point_certificate(potential, r=r, d_nom=d_nom)
+    res = cert["result"]
+    return {"potential": potential, "status": res.status.value, "summary": res.summary(), "domain": cert["domain"],
+            "witness": dict(res.witness), "R": cert["R"], "spurious_critical_points": cert["spurious"],
+            "argument": res.argument}
 
 
 def repair_section(claims_out: list) -> list:
@@ -48,10 +61,81 @@ def repair_section(claims_out: list) -> list:
                      "samples": sum(v["evidence"]["samples"] for v in r["verdicts"]),
                      "witness": next((v["evidence"]["witness"].get("scenario_path") for v in r["verdicts"]
                                       if v["evidence"]["witness"]), None)} for r in c["results"]]
-        out.append({"repair": rid, "theorem": thm, "repairs": target, "change": change, "statement": c["statement"],
-                    "hypotheses": c["hypotheses"], "verdict": verdict, "evidence": evidence,
-                    "followed_by": nxt if verdict == "FALSIFIED" else None})
+        entry = {"repair": rid, "theorem": thm, "repairs": target, "change": change, "statement": c["statement"],
+                 "hypotheses": c["hypotheses"], "verdict": verdict, "evidence": evidence,
+                 "followed_by": nxt if verdict == "FALSIFIED" else None}
+        if verdict == "FALSIFIED":
+            stats = next((v["evidence"]["details"].get("statistics") for r in c["results"] for v in r["verdicts"]
+                          if v["evidence"]["details"].get("statistics")), None)
+            if stats:
+                entry["falsification_power"] = falsification_power(stats)
+        out.append(entry)
     return out
+
+
+#: where uniform random's per-simulation hit rate is below this, the optimiser should need >= POWER_GOAL x
+#: fewer simulations to its first confirmed witness (issue 12, item 6)
+POWER_HIT_RATE, POWER_GOAL = 0.05, 10.0
+
+
+def _median_with_misses(sims: list, budget: int) -> float:
+    """Median simulations to the first confirmed witness over K seeds, a seed without one counted as
+    +inf (beyond the budget): finite only when at least half of the seeds found a witness."""
+    vals = sorted(math.inf if s is None else float(s) for s in sims)
+    k = len(vals)
+    if not k:
+        return math.inf
+    return vals[k // 2] if k % 2 else 0.5 * (vals[k // 2 - 1] + vals[k // 2])
+
+
+def falsification_power(stats: dict) -> dict:
+    """Per method: K, seeds with a confirmed witness, median simulations to it (over the seeds that found one,
+    and over all seeds with misses counted as beyond the budget), simulations spent and confirmed witnesses per
+    simulation (each search stops at its first witness, so for random this is the geometric estimate of its
+    hit rate). Per optimiser against random: the ratio of the medians -- exact when both are finite, a lower
+    bound budget / median(optimiser) when random's is beyond the budget -- and the geometric estimate
+    ln 2 / hit rate of random's median; the 10x goal applies when random's hit rate is below 5 % and is met
+    only when the ratio (or its lower bound) reaches 10."""
+    out = {}
+    for meth, st in stats.items():
+        med_all = _median_with_misses(st["sims_to_falsify"], st["budget"])
+        out[meth] = {"K": st["K"], "falsified": st["falsified"], "budget": st["budget"], "sims": st["sims"],
+                     "median_sims_to_witness_among_hits": st["median_sims_to_falsify"],
+                     "median_sims_to_witness": med_all if math.isfinite(med_all) else f"> {st['budget']}",
+                     "hits_per_simulation": st["falsified"] / st["sims"] if st["sims"] else 0.0}
+    summary = {"methods": out}
+    rnd = out.get("random")
+    if rnd is None:
+        return summary
+    rate = rnd["hits_per_simulation"]
+    applies = rate < POWER_HIT_RATE
+    est = math.log(2) / rate if rate > 0 else math.inf
+    summary.update({"random_hit_rate": rate, "random_median_geometric_estimate": est if math.isfinite(est) else None,
+                    "goal_applies": applies,
+                    "goal": f">= {POWER_GOAL:g}x fewer simulations than random when random's hit rate < "
+                            f"{POWER_HIT_RATE:g}"})
+    per = {}
+    for opt in (m for m in out if m != "random"):
+        a = out[opt]["median_sims_to_witness"]
+        b = rnd["median_sims_to_witness"]
+        a = a if isinstance(a, float) else math.inf
+        b = b if isinstance(b, float) else math.inf
+        ratio, kind = _ratio(a, b, rnd["budget"])
+        per[opt] = {"ratio_random_over_optimiser": ratio, "ratio_kind": kind,
+                    "ratio_vs_geometric_estimate": (est / a) if math.isfinite(a) and math.isfinite(est) else None,
+                    "goal_met": None if not applies else bool(ratio is not None and ratio >= POWER_GOAL)}
+    summary["optimisers"] = per
+    return summary
+
+
+def _ratio(opt: float, rnd: float, budget: int) -> tuple:
+    """(median(random) / median(optimiser), "exact"), or the lower bound budget / median(optimiser) when random's
+    median is beyond the budget, or (None, why) when the optimiser's is."""
+    if math.isfinite(opt) and math.isfinite(rnd):
+        return (rnd / opt if opt > 0 else None), "exact"
+    if math.isfinite(opt):
+        return budget / opt, "lower bound (random's median beyond the budget)"
+    return None, "optimiser's median beyond the budget"
 
 
 def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) -> dict:
