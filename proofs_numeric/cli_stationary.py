@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.potential import POTENTIALS
 from flexflock_base.atomic import staged, write_json
 from flexflock_base.errors import InputError
 from flexflock_base.limits import LIMITS
@@ -36,7 +37,7 @@ from .stationary import (
 
 def add_arguments(parser) -> None:
     parser.add_argument("--field", default="cubic", help="cubic (default), quadratic or an expression in x, y")
-    parser.add_argument("--potential", default="quadratic", choices=("quadratic", "log_barrier"))
+    parser.add_argument("--potential", default="quadratic", choices=tuple(POTENTIALS))
     parser.add_argument("--policy", default="asp", choices=("asp", "fixed"))
     parser.add_argument("--n", type=int, nargs="+", default=[5],
                         help=f"agents, one search per value, each 2..{LIMITS.max_search_agents} (default 5)")

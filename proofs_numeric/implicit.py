@@ -18,7 +18,7 @@ from .feasibility import REFERENCES
 
 __all__ = ["IMPLICIT", "HypothesisCheck", "ImplicitHypothesis", "implicit_hypotheses"]
 
-_POTENTIALS = ("quadratic", "log_barrier")
+_POTENTIALS = tuple(POTENTIALS)  # every registered potential, the repairs' included
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ def _sublevel_bounded(name: str) -> HypothesisCheck:
     holds = not dirs
     detail = ("no translation leaves every mu_ij unchanged" if holds else
               f"translating every agent by t a, a in {dirs}, leaves every mu_ij = |X_i - X_j| (hence V, which "
-              "depends on the state through mu, d and the headings) unchanged for all t: {{V <= V(z0)}} is "
+              "depends on the state through mu, d and the headings) unchanged for all t: {V <= V(z0)} is "
               "unbounded in z")
     return HypothesisCheck(name, holds, "sympy: grad J(p + t a) - grad J(q + t a) - (grad J(p) - grad J(q)) == 0",
                            detail)
