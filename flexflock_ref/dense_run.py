@@ -332,5 +332,6 @@ def run_dense(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: DenseOp
         run._record(None, run.t, True)
     stats = {"engine": "compiled", "method_resolved": [opts.method], "backend": ["topology-kernels"],
              "steps": run.steps, "restarts": run.restarts, "verifying_steps": run.verify_steps, "rhs_evaluations": run.tk.nfev,
-             "n_candidate_rebuilds": len(run.segments) - 1, "linear_algebra": "none (explicit method)"}
+             "n_candidate_rebuilds": len(run.segments) - 1, "linear_algebra": "none (explicit method)",
+             "rhs_kernels": "simd (libmvec)" if run.tk.simd else "scalar"}
     return RunOutcome(run.segments, run.events, run.status, run.message, run.edges0, stats)

@@ -18,6 +18,7 @@ State layout as everywhere: ``z = [x(N), y(N), theta(N), d(Mc)]``; ``p = [d_nom,
 from __future__ import annotations
 
 import ctypes
+import os
 import threading
 from dataclasses import dataclass
 from functools import lru_cache
@@ -31,9 +32,13 @@ from analysis.model import Model
 
 from .compiled import _compile, _key, default_cache_dir
 from .integrate import _slim
+from .simd_kernels import SIMD_FLAGS, chunk_loop, cpu_tag, simd_declarations
 
 #: gcc flags of the kernel library (part of the cache key); no -ffast-math: results stay IEEE
 FLAGS = ("-O2",)
+#: build the vectorised right-hand side (:mod:`.simd_kernels`) when the kernels allow it; False: the
+#: scalar driver only (``FLEXFLOCK_SIMD=0`` in the environment, read at import)
+SIMD = os.environ.get("FLEXFLOCK_SIMD", "1") != "0"
 
 # The driver: loops over the topology given as data, calling the generated scalar kernels.
 # ``ws`` is caller-provided scratch of ws_size(n) doubles (no allocation per call).
@@ -145,6 +150,57 @@ void ff_mu(long long n, long long m, long long K, const double* Z, long long nz,
 """
 
 
+# The vectorised right-hand side: the same sums as ff_rhs_active in the same order, with the kernels
+# evaluated on structure-of-arrays chunks (ff_*_v from simd_kernels): agents all at once, edges
+# gathered FF_CHUNK at a time, their forces scattered back in list order.
+_SIMD_DRIVER = r"""
+#define FF_CHUNK 256
+long long ff_ws_size_v(long long n) { return 8 * n + 8 * FF_CHUNK; }
+
+int ff_rhs_active_v(long long n, long long m, long long na, const double* z, const double* p, const long long* I,
+                    const long long* J, const long long* act, double* f, double* ws) {
+  double *X0 = ws, *X1 = ws + n, *H0 = ws + 2 * n, *H1 = ws + 3 * n, *H2 = ws + 4 * n;
+  double *G0 = ws + 5 * n, *G1 = ws + 6 * n, *deg = ws + 7 * n, *b = ws + 8 * n;
+  double *xi0 = b, *xi1 = b + FF_CHUNK, *xj0 = b + 2 * FF_CHUNK, *xj1 = b + 3 * FF_CHUNK;
+  double *dk = b + 4 * FF_CHUNK, *F0 = b + 5 * FF_CHUNK, *F1 = b + 6 * FF_CHUNK, *dd = b + 7 * FF_CHUNK;
+  const double *d = z + 3 * n;
+  {
+    const double* in[2] = {z, z + n};
+    double* out[5] = {X0, X1, H0, H1, H2};
+    ff_field_v(n, in, 0, out);
+  }
+  memset(G0, 0, sizeof(double) * 3 * n);
+  memset(f + 3 * n, 0, sizeof(double) * m);
+  const double* ein[5] = {xi0, xi1, xj0, xj1, dk};
+  const double* eun[1] = {p};
+  double* eout[3] = {F0, F1, dd};
+  for (long long a0 = 0; a0 < na; a0 += FF_CHUNK) {
+    long long c = na - a0 < FF_CHUNK ? na - a0 : FF_CHUNK;
+    for (long long u = 0; u < c; ++u) {
+      long long k = act[a0 + u], i = I[k], j = J[k];
+      xi0[u] = X0[i]; xi1[u] = X1[i]; xj0[u] = X0[j]; xj1[u] = X1[j]; dk[u] = d[k];
+    }
+    ff_edge_v(c, ein, eun, eout);
+    for (long long u = 0; u < c; ++u) {
+      long long k = act[a0 + u], i = I[k], j = J[k];
+      G0[i] += F0[u]; G1[i] += F1[u];
+      G0[j] -= F0[u]; G1[j] -= F1[u];
+      deg[i] += 1.0; deg[j] += 1.0;
+      f[3 * n + k] = dd[u];
+    }
+  }
+  for (long long i = 0; i < n; ++i) deg[i] = fmax(deg[i], 1.0);  /* N_i = max(deg_i, 1) */
+  {
+    const double* in[7] = {z + 2 * n, H0, H1, H2, G0, G1, deg};
+    const double* un[1] = {p + 2};
+    double* out[3] = {f, f + n, f + 2 * n};
+    ff_agent_v(n, in, un, out);
+  }
+  return 0;
+}
+"""
+
+
 def _renamed(fn: ca.Function, name: str) -> ca.Function:
     """``fn`` under the C name ``name``, common subexpressions merged (the sympy lowering repeats the
     shared factors of each output: three tanh and three exp per edge before, one each after)."""
@@ -153,7 +209,10 @@ def _renamed(fn: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, ins, outs, fn.name_in(), fn.name_out())
 
 
-def _source(model: Model) -> str:
+def _source(model: Model, simd: bool = False) -> str:
+    """The library's C: the generated kernels and the driver; with ``simd``, also the vectorised
+    right-hand side ``ff_rhs_active_v`` (:mod:`.simd_kernels`) when every kernel can be rewritten
+    (else the scalar source, and :func:`library` reports ``simd`` False)."""
     k = kernels(model)
     fns = {"ff_field": _renamed(k.field, "ff_field"),
            "ff_edge": _renamed(_slim(k.edge, ("F", "ddot")), "ff_edge"),
@@ -163,7 +222,14 @@ def _source(model: Model) -> str:
     for fn in fns.values():
         cg.add(fn)
     sizes = "".join(f"#define FF_W_{name[3:].upper()} {fn.sz_w()}\n" for name, fn in fns.items())
-    return cg.dump() + "\n" + sizes + _DRIVER
+    src = cg.dump() + "\n" + sizes + _DRIVER
+    if simd:
+        # uniform inputs (one value for all elements): the edge's parameters p, the agent's k_f
+        loops = [chunk_loop(fns["ff_field"], "ff_field_v", ()), chunk_loop(fns["ff_edge"], "ff_edge_v", (3,)),
+                 chunk_loop(fns["ff_agent"], "ff_agent_v", (4,))]
+        if all(lp is not None for lp in loops):
+            src += f"\n/* host {cpu_tag()} */\n" + simd_declarations() + "".join(loops) + _SIMD_DRIVER
+    return src
 
 
 _LIBS: dict = {}
@@ -175,20 +241,36 @@ _D = _L = ctypes.c_void_p
 _LL = ctypes.c_longlong
 
 
+def _load(src: str, flags, root: Path) -> ctypes.CDLL:
+    path = root / f"topology_{_key(src, flags)}.so"
+    with _LOCK:
+        if not path.exists():
+            _compile(src, path, flags)
+        return ctypes.CDLL(str(path))
+
+
 @lru_cache(maxsize=16)
 def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
     """The model's kernel library (compiled on first use on this machine, then loaded from disk).
 
     Raises RuntimeError when gcc is missing or fails.
     """
-    src = _source(model)
-    key = _key(src, FLAGS)
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    path = root / f"topology_{key}.so"
-    with _LOCK:
-        if not path.exists():
-            _compile(src, path, FLAGS)
-        lib = ctypes.CDLL(str(path))
+    lib = None
+    if SIMD:
+        src = _source(model, simd=True)
+        if "ff_rhs_active_v" in src:
+            try:
+                lib = _load(src, SIMD_FLAGS, root)
+            except (RuntimeError, OSError):  # e.g. a glibc without libmvec's tanh: the scalar library
+                lib = None
+    lib = lib if lib is not None else _load(_source(model), FLAGS, root)
+    lib.simd = hasattr(lib, "ff_rhs_active_v")
+    if lib.simd:
+        lib.ff_ws_size_v.restype = _LL
+        lib.ff_ws_size_v.argtypes = [_LL]
+        lib.ff_rhs_active_v.restype = ctypes.c_int
+        lib.ff_rhs_active_v.argtypes = [_LL, _LL, _LL, _D, _D, _L, _L, _L, _D, _D]
     lib.ff_ws_size.restype = _LL
     lib.ff_ws_size.argtypes = [_LL]
     lib.ff_rhs.restype = ctypes.c_int
@@ -239,7 +321,11 @@ class TopologyKernels:
     def __init__(self, model: Model, n: int):
         self.model, self.n = model, int(n)
         self.lib = library(model)
-        self._ws = np.zeros(int(self.lib.ff_ws_size(self.n)))
+        size = int(self.lib.ff_ws_size(self.n))
+        self.simd = bool(self.lib.simd)
+        if self.simd:
+            size = max(size, int(self.lib.ff_ws_size_v(self.n)))
+        self._ws = np.zeros(size)
         self.nfev = 0
         self._I = self._J = None
         self._pairs_id = None
@@ -273,7 +359,8 @@ class TopologyKernels:
         act = np.flatnonzero(mask).astype(np.int64)
         const = (p.ctypes.data, I.ctypes.data, J.ctypes.data, act.ctypes.data)
         ws = self._ws.ctypes.data
-        call, n, m, na = self.lib.ff_rhs_active, self.n, len(I), len(act)
+        call = self.lib.ff_rhs_active_v if self.simd else self.lib.ff_rhs_active
+        n, m, na = self.n, len(I), len(act)
         keep = (I, J, p, act)  # the addresses above stay valid while f lives
 
         def f(_t, z):

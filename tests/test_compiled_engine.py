@@ -125,3 +125,30 @@ def test_auto_engine_choice_is_recorded():
     assert resolve_engine(big, "auto") == "compiled"
     tr = simulate(big)
     assert tr.meta["engine"] == "compiled" and tr.meta["linear_algebra"].startswith("none")
+
+
+@pytest.mark.parametrize("model", MODELS, ids=["/".join(m) for m in MODELS])
+def test_simd_rewrite_covers_every_model(model):
+    """Every model's kernels are rewritten into SIMD chunk loops (so bound_rhs, tested above against
+    the CasADi graph, runs the vectorised driver); the library built here has it."""
+    from analysis.codegen import kernels
+    from flexflock_ref.integrate import _slim
+    from flexflock_ref.simd_kernels import chunk_loop
+    from flexflock_ref.topology_kernels import SIMD, TopologyKernels, _renamed
+    k = kernels(model_of(*model))
+    src = chunk_loop(_renamed(_slim(k.edge, ("F", "ddot")), "e"), "ff_edge_v", (3,))
+    assert src is not None and "#pragma omp simd" in src and "arg[" not in src and "res[" not in src
+    if SIMD:
+        assert TopologyKernels(model_of(*model), 3).simd
+
+
+def test_simd_rewrite_refuses_unknown_code():
+    """A body with constructs the rewrite does not know (a sparse input, a CasADi helper) is left
+    to the scalar driver."""
+    import casadi as ca
+    from flexflock_ref.simd_kernels import chunk_loop
+    x = ca.SX.sym("x", ca.Sparsity.lower(2))
+    assert chunk_loop(ca.Function("f", [x], [ca.sum1(ca.sum2(x))]), "f_v", ()) is None
+    y = ca.SX.sym("y", 2)
+    assert chunk_loop(ca.Function("g", [y], [ca.if_else(y[0] > 0, y[1], -y[1])]), "g_v", ()) is None
+    assert chunk_loop(ca.Function("h", [y], [ca.tanh(y[0]) * y[1]]), "h_v", ()) is not None
