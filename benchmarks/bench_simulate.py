@@ -120,7 +120,7 @@ def one_case(n: int, t_end: float, potential: str, min_time: float, run_baseline
                ref_joins=sum(e.kind == "join" for e in tr.events), ref_leaves=sum(e.kind == "leave" for e in tr.events),
                ref_E_asp=float(tr.E_asp[-1]), ref_nfev=tr.meta.get("rhs_evaluations"),
                ref_engine=tr.meta["engine"], ref_method=tr.meta["method_resolved"],
-               ref_la=tr.meta["linear_algebra"], ref_rebuilds=tr.meta["n_candidate_rebuilds"],
+               ref_la=tr.meta["linear_algebra"], ref_kernels=tr.meta.get("rhs_kernels", "-"), ref_rebuilds=tr.meta["n_candidate_rebuilds"],
                ref_peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
     if run_baseline:
         b = EventRestartBaseline(n, np.array(sc.x), np.array(sc.y), np.array(sc.theta), field=sc.field,
@@ -150,6 +150,7 @@ def print_table(rows: list[dict]) -> None:
         ev_base = r.get("base_joins", 0) + r.get("base_leaves", 0) if "base_wall" in r else None
         print(f"-- N = {r['n']}, T = {r['t_end']:g}: {r['edges0']} initial edges, {r['candidates']} candidate pairs; "
               f"flexflock engine {r['ref_engine']} {r['ref_method']}, linear algebra: {r['ref_la']}, "
+              f"right-hand side kernels: {r.get('ref_kernels', '-')}, "
               f"{r['ref_rebuilds']} Verlet refreshes, status {r['ref_status']}")
         print(_fmt_row("", "flexflock", "baseline", "s"))
         print(_fmt_row("time per run, wall [s]", r["ref_wall"], r.get("base_wall"), ".2f"))
