@@ -67,8 +67,19 @@ def carry_over(old_pairs: np.ndarray, d: np.ndarray, active: np.ndarray, new_pai
 
     Pairs new to the list get d = ``join_d`` and are inactive.
     """
-    keep = {tuple(q): (float(d[k]), bool(active[k])) for k, q in enumerate(old_pairs.tolist())}
-    got = [keep.get(tuple(q), (join_d, False)) for q in new_pairs.tolist()]
-    dv = np.array([g[0] for g in got], dtype=float)
-    act = np.array([g[1] for g in got], dtype=bool)
+    old = np.asarray(old_pairs, dtype=np.int64).reshape(-1, 2)
+    new = np.asarray(new_pairs, dtype=np.int64).reshape(-1, 2)
+    dv = np.full(len(new), float(join_d))
+    act = np.zeros(len(new), dtype=bool)
+    if len(old) == 0 or len(new) == 0:
+        return dv, act
+    # a pair's key i * base + j (unique for i, j < base), matched by binary search (no Python loop per pair)
+    base = int(max(old.max(), new.max())) + 1
+    ko, kn = old[:, 0] * base + old[:, 1], new[:, 0] * base + new[:, 1]
+    order = np.argsort(ko, kind="stable")
+    pos = np.minimum(np.searchsorted(ko[order], kn), len(ko) - 1)
+    src = order[pos]
+    hit = ko[src] == kn
+    dv[hit] = np.asarray(d, dtype=float)[src[hit]]
+    act[hit] = np.asarray(active, dtype=bool)[src[hit]]
     return dv, act

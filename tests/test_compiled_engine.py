@@ -152,3 +152,19 @@ def test_simd_rewrite_refuses_unknown_code():
     y = ca.SX.sym("y", 2)
     assert chunk_loop(ca.Function("g", [y], [ca.if_else(y[0] > 0, y[1], -y[1])]), "g_v", ()) is None
     assert chunk_loop(ca.Function("h", [y], [ca.tanh(y[0]) * y[1]]), "h_v", ()) is not None
+
+
+def test_carry_over_matches_pairs_by_identity():
+    """d and activity follow their pair into a new candidate list; pairs new to the list get join_d and
+    start inactive (against a by-pair dictionary on random lists)."""
+    from flexflock_ref.candidates import carry_over
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        allp = all_pairs(int(rng.integers(2, 25)))
+        old = allp[np.sort(rng.choice(len(allp), int(rng.integers(0, len(allp) + 1)), replace=False))]
+        new = allp[np.sort(rng.choice(len(allp), int(rng.integers(0, len(allp) + 1)), replace=False))]
+        d, act = rng.normal(size=len(old)), rng.random(len(old)) < 0.5
+        by_pair = {tuple(q): (d[k], act[k]) for k, q in enumerate(old.tolist())}
+        want = [by_pair.get(tuple(q), (2.5, False)) for q in new.tolist()]
+        dv, av = carry_over(old, d, act, new, 2.5)
+        assert dv.tolist() == [w[0] for w in want] and av.tolist() == [bool(w[1]) for w in want]
