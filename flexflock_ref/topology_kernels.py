@@ -157,6 +157,8 @@ _SIMD_DRIVER = r"""
 #define FF_CHUNK 256
 long long ff_ws_size_v(long long n) { return 8 * n + 8 * FF_CHUNK; }
 
+/* here I, J (na,) are the agents of the active pairs themselves (I[a] = pair act[a]'s i): one
+   indirection less per edge than ff_rhs_active's candidate-indexed I, J */
 int ff_rhs_active_v(long long n, long long m, long long na, const double* z, const double* p, const long long* I,
                     const long long* J, const long long* act, double* f, double* ws) {
   double *X0 = ws, *X1 = ws + n, *H0 = ws + 2 * n, *H1 = ws + 3 * n, *H2 = ws + 4 * n;
@@ -177,12 +179,12 @@ int ff_rhs_active_v(long long n, long long m, long long na, const double* z, con
   for (long long a0 = 0; a0 < na; a0 += FF_CHUNK) {
     long long c = na - a0 < FF_CHUNK ? na - a0 : FF_CHUNK;
     for (long long u = 0; u < c; ++u) {
-      long long k = act[a0 + u], i = I[k], j = J[k];
-      xi0[u] = X0[i]; xi1[u] = X1[i]; xj0[u] = X0[j]; xj1[u] = X1[j]; dk[u] = d[k];
+      long long i = I[a0 + u], j = J[a0 + u];
+      xi0[u] = X0[i]; xi1[u] = X1[i]; xj0[u] = X0[j]; xj1[u] = X1[j]; dk[u] = d[act[a0 + u]];
     }
     ff_edge_v(c, ein, eun, eout);
     for (long long u = 0; u < c; ++u) {
-      long long k = act[a0 + u], i = I[k], j = J[k];
+      long long k = act[a0 + u], i = I[a0 + u], j = J[a0 + u];
       G0[i] += F0[u]; G1[i] += F1[u];
       G0[j] -= F0[u]; G1[j] -= F1[u];
       deg[i] += 1.0; deg[j] += 1.0;
@@ -357,10 +359,13 @@ class TopologyKernels:
         if np.any((mask != 0.0) & (mask != 1.0)):
             raise ValueError("bound_rhs needs a 0/1 mask (use rhs for weights)")
         act = np.flatnonzero(mask).astype(np.int64)
+        m = len(I)
+        if self.simd:  # the vectorised driver takes the active pairs' own agent indices
+            I, J = np.ascontiguousarray(I[act]), np.ascontiguousarray(J[act])
         const = (p.ctypes.data, I.ctypes.data, J.ctypes.data, act.ctypes.data)
         ws = self._ws.ctypes.data
         call = self.lib.ff_rhs_active_v if self.simd else self.lib.ff_rhs_active
-        n, m, na = self.n, len(I), len(act)
+        n, na = self.n, len(act)
         keep = (I, J, p, act)  # the addresses above stay valid while f lives
 
         def f(_t, z):

@@ -45,8 +45,10 @@ def test_kernels_equal_the_casadi_closed_loop(model):
     for _ in range(5):
         mask = (rng.random(len(pairs)) < 0.6).astype(float)
         np.testing.assert_allclose(tk.rhs(z, p, pairs, mask), cl.rhs_value(z, p, mask), rtol=1e-13, atol=1e-14)
-        np.testing.assert_allclose(tk.bound_rhs(p, pairs, mask)(0.0, z), cl.rhs_value(z, p, mask),
-                                   rtol=1e-13, atol=1e-14)
+        f = tk.bound_rhs(p, pairs, mask)
+        junk = np.full(len(z), np.nan)  # freed just before f allocates its result: every entry must be written
+        del junk
+        np.testing.assert_allclose(f(0.0, z), cl.rhs_value(z, p, mask), rtol=1e-13, atol=1e-14)
     loop = PairLoop(tk, pairs)
     np.testing.assert_allclose(loop.mu_many(z.reshape(-1, 1)), cl.mu_many(z.reshape(-1, 1)), rtol=1e-15)
     ref = cl.pair_values(z, p)
