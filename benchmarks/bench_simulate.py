@@ -184,6 +184,12 @@ def print_table(rows: list[dict]) -> None:
     if r:
         print(f"  peak memory under 1 GB at N = 10000: {r['ref_peak_mib']:.0f} MiB -> "
               f"{'met' if r['ref_peak_mib'] < 1024 else 'NOT met'}")
+    if any("base_cpu" in r for r in rows):
+        # the measured reason when a ratio target is missed: how much of flexflock's run is right-hand sides
+        for r in rows:
+            share = r["ref_nfev"] * r["rhs_ref"] / r["ref_cpu"] if r.get("ref_nfev") else float("nan")
+            print(f"  N = {r['n']}: right-hand sides {100 * share:.0f} % of flexflock's CPU time (RHS ratio "
+                  f"{r['rhs_base'] / r['rhs_ref']:.1f}x); the rest is Python per step and per event")
 
 
 def run_cases(cases, potential: str, min_time: float) -> list[dict]:
