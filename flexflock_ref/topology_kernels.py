@@ -135,6 +135,19 @@ void ff_pair_values(long long n, long long m, long long K, const double* Z, long
   }
 }
 
+/* the potential of each active pair act[a] (na,) at one state z (its own d), no sub-state copy */
+void ff_pval_active(long long n, long long na, const double* z, const double* p, const long long* I,
+                    const long long* J, const long long* act, double* out, double* ws) {
+  double *X = ws, *H = ws + 2 * n, *w = ws + 8 * n, o[5];
+  ff_points(n, z, X, H, w);
+  for (long long a = 0; a < na; ++a) {
+    long long k = act[a];
+    const casadi_real* arg[4] = {X + 2 * I[k], X + 2 * J[k], z + 3 * n + k, p};
+    casadi_real* res[5] = {o, o + 1, o + 2, o + 3, out + a};
+    ff_emet(arg, res, 0, w, 0);
+  }
+}
+
 void ff_mu(long long n, long long m, long long K, const double* Z, long long nz, const long long* I,
            const long long* J, double* out, double* ws) {
   double *X = ws, *H = ws + 2 * n, *w = ws + 8 * n;
@@ -283,6 +296,8 @@ def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
     lib.ff_gradient_points.argtypes = [_LL, _LL, _D, _LL, _D, _D]
     lib.ff_pair_values.restype = None
     lib.ff_pair_values.argtypes = [_LL, _LL, _LL, _D, _LL, _D, _L, _L, _D, _D]
+    lib.ff_pval_active.restype = None
+    lib.ff_pval_active.argtypes = [_LL, _LL, _D, _D, _L, _L, _L, _D, _D]
     lib.ff_mu.restype = None
     lib.ff_mu.argtypes = [_LL, _LL, _LL, _D, _LL, _L, _L, _D, _D]
     return lib
@@ -442,10 +457,20 @@ class PairLoop:
 
     def lyapunov(self, z: np.ndarray, p: np.ndarray, active: np.ndarray) -> float:
         """V at z with the edges ``active`` (Mc,) bool, evaluated on the active pairs only."""
-        zs, pairs = self._sub(z, np.flatnonzero(active))
-        pv = self.tk.pair_values_many(zs.reshape(-1, 1), p, pairs)["pval"][0]
+        pv = self.pval_active(z, p, active)
         th = z[2 * self.n:3 * self.n]
         return float(2.0 * pv.sum() + 0.5 * np.sum(np.cos(th) ** 2 + np.sin(th) ** 2))
+
+    def pval_active(self, z: np.ndarray, p: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """The potential of each active pair (A,) at z, in candidate order (one compiled call)."""
+        act = np.flatnonzero(active).astype(np.int64)
+        z = np.ascontiguousarray(z, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        I, J = self.tk._index(self.pairs)
+        out = np.empty(len(act))
+        self.tk.lib.ff_pval_active(self.n, len(act), _dp(z), _dp(p), _lp(I), _lp(J), _lp(act), _dp(out),
+                                   _dp(self.tk._ws))
+        return out
 
     def pval_of(self, z: np.ndarray, p: np.ndarray, q: int) -> float:
         """The potential of candidate pair q at z."""
