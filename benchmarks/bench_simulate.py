@@ -120,7 +120,7 @@ def one_case(n: int, t_end: float, potential: str, min_time: float, run_baseline
                ref_joins=sum(e.kind == "join" for e in tr.events), ref_leaves=sum(e.kind == "leave" for e in tr.events),
                ref_E_asp=float(tr.E_asp[-1]), ref_nfev=tr.meta.get("rhs_evaluations"),
                ref_engine=tr.meta["engine"], ref_method=tr.meta["method_resolved"],
-               ref_la=tr.meta["linear_algebra"], ref_rebuilds=tr.meta["n_candidate_rebuilds"],
+               ref_la=tr.meta["linear_algebra"], ref_kernels=tr.meta.get("rhs_kernels", "-"), ref_rebuilds=tr.meta["n_candidate_rebuilds"],
                ref_peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
     if run_baseline:
         b = EventRestartBaseline(n, np.array(sc.x), np.array(sc.y), np.array(sc.theta), field=sc.field,
@@ -150,6 +150,7 @@ def print_table(rows: list[dict]) -> None:
         ev_base = r.get("base_joins", 0) + r.get("base_leaves", 0) if "base_wall" in r else None
         print(f"-- N = {r['n']}, T = {r['t_end']:g}: {r['edges0']} initial edges, {r['candidates']} candidate pairs; "
               f"flexflock engine {r['ref_engine']} {r['ref_method']}, linear algebra: {r['ref_la']}, "
+              f"right-hand side kernels: {r.get('ref_kernels', '-')}, "
               f"{r['ref_rebuilds']} Verlet refreshes, status {r['ref_status']}")
         print(_fmt_row("", "flexflock", "baseline", "s"))
         print(_fmt_row("time per run, wall [s]", r["ref_wall"], r.get("base_wall"), ".2f"))
@@ -183,6 +184,12 @@ def print_table(rows: list[dict]) -> None:
     if r:
         print(f"  peak memory under 1 GB at N = 10000: {r['ref_peak_mib']:.0f} MiB -> "
               f"{'met' if r['ref_peak_mib'] < 1024 else 'NOT met'}")
+    if any("base_cpu" in r for r in rows):
+        # the measured reason when a ratio target is missed: how much of flexflock's run is right-hand sides
+        for r in rows:
+            share = r["ref_nfev"] * r["rhs_ref"] / r["ref_cpu"] if r.get("ref_nfev") else float("nan")
+            print(f"  N = {r['n']}: right-hand sides {100 * share:.0f} % of flexflock's CPU time (RHS ratio "
+                  f"{r['rhs_base'] / r['rhs_ref']:.1f}x); the rest is Python per step and per event")
 
 
 def run_cases(cases, potential: str, min_time: float) -> list[dict]:

@@ -18,6 +18,7 @@ State layout as everywhere: ``z = [x(N), y(N), theta(N), d(Mc)]``; ``p = [d_nom,
 from __future__ import annotations
 
 import ctypes
+import os
 import threading
 from dataclasses import dataclass
 from functools import lru_cache
@@ -31,9 +32,13 @@ from analysis.model import Model
 
 from .compiled import _compile, _key, default_cache_dir
 from .integrate import _slim
+from .simd_kernels import SIMD_FLAGS, chunk_loop, cpu_tag, simd_declarations
 
 #: gcc flags of the kernel library (part of the cache key); no -ffast-math: results stay IEEE
 FLAGS = ("-O2",)
+#: build the vectorised right-hand side (:mod:`.simd_kernels`) when the kernels allow it; False: the
+#: scalar driver only (``FLEXFLOCK_SIMD=0`` in the environment, read at import)
+SIMD = os.environ.get("FLEXFLOCK_SIMD", "1") != "0"
 
 # The driver: loops over the topology given as data, calling the generated scalar kernels.
 # ``ws`` is caller-provided scratch of ws_size(n) doubles (no allocation per call).
@@ -130,6 +135,19 @@ void ff_pair_values(long long n, long long m, long long K, const double* Z, long
   }
 }
 
+/* the potential of each active pair act[a] (na,) at one state z (its own d), no sub-state copy */
+void ff_pval_active(long long n, long long na, const double* z, const double* p, const long long* I,
+                    const long long* J, const long long* act, double* out, double* ws) {
+  double *X = ws, *H = ws + 2 * n, *w = ws + 8 * n, o[5];
+  ff_points(n, z, X, H, w);
+  for (long long a = 0; a < na; ++a) {
+    long long k = act[a];
+    const casadi_real* arg[4] = {X + 2 * I[k], X + 2 * J[k], z + 3 * n + k, p};
+    casadi_real* res[5] = {o, o + 1, o + 2, o + 3, out + a};
+    ff_emet(arg, res, 0, w, 0);
+  }
+}
+
 void ff_mu(long long n, long long m, long long K, const double* Z, long long nz, const long long* I,
            const long long* J, double* out, double* ws) {
   double *X = ws, *H = ws + 2 * n, *w = ws + 8 * n;
@@ -145,6 +163,59 @@ void ff_mu(long long n, long long m, long long K, const double* Z, long long nz,
 """
 
 
+# The vectorised right-hand side: the same sums as ff_rhs_active in the same order, with the kernels
+# evaluated on structure-of-arrays chunks (ff_*_v from simd_kernels): agents all at once, edges
+# gathered FF_CHUNK at a time, their forces scattered back in list order.
+_SIMD_DRIVER = r"""
+#define FF_CHUNK 256
+long long ff_ws_size_v(long long n) { return 8 * n + 8 * FF_CHUNK; }
+
+/* here I, J (na,) are the agents of the active pairs themselves (I[a] = pair act[a]'s i): one
+   indirection less per edge than ff_rhs_active's candidate-indexed I, J */
+int ff_rhs_active_v(long long n, long long m, long long na, const double* z, const double* p, const long long* I,
+                    const long long* J, const long long* act, double* f, double* ws) {
+  double *X0 = ws, *X1 = ws + n, *H0 = ws + 2 * n, *H1 = ws + 3 * n, *H2 = ws + 4 * n;
+  double *G0 = ws + 5 * n, *G1 = ws + 6 * n, *deg = ws + 7 * n, *b = ws + 8 * n;
+  double *xi0 = b, *xi1 = b + FF_CHUNK, *xj0 = b + 2 * FF_CHUNK, *xj1 = b + 3 * FF_CHUNK;
+  double *dk = b + 4 * FF_CHUNK, *F0 = b + 5 * FF_CHUNK, *F1 = b + 6 * FF_CHUNK, *dd = b + 7 * FF_CHUNK;
+  const double *d = z + 3 * n;
+  {
+    const double* in[2] = {z, z + n};
+    double* out[5] = {X0, X1, H0, H1, H2};
+    ff_field_v(n, in, 0, out);
+  }
+  memset(G0, 0, sizeof(double) * 3 * n);
+  memset(f + 3 * n, 0, sizeof(double) * m);
+  const double* ein[5] = {xi0, xi1, xj0, xj1, dk};
+  const double* eun[1] = {p};
+  double* eout[3] = {F0, F1, dd};
+  for (long long a0 = 0; a0 < na; a0 += FF_CHUNK) {
+    long long c = na - a0 < FF_CHUNK ? na - a0 : FF_CHUNK;
+    for (long long u = 0; u < c; ++u) {
+      long long i = I[a0 + u], j = J[a0 + u];
+      xi0[u] = X0[i]; xi1[u] = X1[i]; xj0[u] = X0[j]; xj1[u] = X1[j]; dk[u] = d[act[a0 + u]];
+    }
+    ff_edge_v(c, ein, eun, eout);
+    for (long long u = 0; u < c; ++u) {
+      long long k = act[a0 + u], i = I[a0 + u], j = J[a0 + u];
+      G0[i] += F0[u]; G1[i] += F1[u];
+      G0[j] -= F0[u]; G1[j] -= F1[u];
+      deg[i] += 1.0; deg[j] += 1.0;
+      f[3 * n + k] = dd[u];
+    }
+  }
+  for (long long i = 0; i < n; ++i) deg[i] = fmax(deg[i], 1.0);  /* N_i = max(deg_i, 1) */
+  {
+    const double* in[7] = {z + 2 * n, H0, H1, H2, G0, G1, deg};
+    const double* un[1] = {p + 2};
+    double* out[3] = {f, f + n, f + 2 * n};
+    ff_agent_v(n, in, un, out);
+  }
+  return 0;
+}
+"""
+
+
 def _renamed(fn: ca.Function, name: str) -> ca.Function:
     """``fn`` under the C name ``name``, common subexpressions merged (the sympy lowering repeats the
     shared factors of each output: three tanh and three exp per edge before, one each after)."""
@@ -153,7 +224,10 @@ def _renamed(fn: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, ins, outs, fn.name_in(), fn.name_out())
 
 
-def _source(model: Model) -> str:
+def _source(model: Model, simd: bool = False) -> str:
+    """The library's C: the generated kernels and the driver; with ``simd``, also the vectorised
+    right-hand side ``ff_rhs_active_v`` (:mod:`.simd_kernels`) when every kernel can be rewritten
+    (else the scalar source, and :func:`library` reports ``simd`` False)."""
     k = kernels(model)
     fns = {"ff_field": _renamed(k.field, "ff_field"),
            "ff_edge": _renamed(_slim(k.edge, ("F", "ddot")), "ff_edge"),
@@ -163,7 +237,14 @@ def _source(model: Model) -> str:
     for fn in fns.values():
         cg.add(fn)
     sizes = "".join(f"#define FF_W_{name[3:].upper()} {fn.sz_w()}\n" for name, fn in fns.items())
-    return cg.dump() + "\n" + sizes + _DRIVER
+    src = cg.dump() + "\n" + sizes + _DRIVER
+    if simd:
+        # uniform inputs (one value for all elements): the edge's parameters p, the agent's k_f
+        loops = [chunk_loop(fns["ff_field"], "ff_field_v", ()), chunk_loop(fns["ff_edge"], "ff_edge_v", (3,)),
+                 chunk_loop(fns["ff_agent"], "ff_agent_v", (4,))]
+        if all(lp is not None for lp in loops):
+            src += f"\n/* host {cpu_tag()} */\n" + simd_declarations() + "".join(loops) + _SIMD_DRIVER
+    return src
 
 
 _LIBS: dict = {}
@@ -175,20 +256,36 @@ _D = _L = ctypes.c_void_p
 _LL = ctypes.c_longlong
 
 
+def _load(src: str, flags, root: Path) -> ctypes.CDLL:
+    path = root / f"topology_{_key(src, flags)}.so"
+    with _LOCK:
+        if not path.exists():
+            _compile(src, path, flags)
+        return ctypes.CDLL(str(path))
+
+
 @lru_cache(maxsize=16)
 def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
     """The model's kernel library (compiled on first use on this machine, then loaded from disk).
 
     Raises RuntimeError when gcc is missing or fails.
     """
-    src = _source(model)
-    key = _key(src, FLAGS)
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    path = root / f"topology_{key}.so"
-    with _LOCK:
-        if not path.exists():
-            _compile(src, path, FLAGS)
-        lib = ctypes.CDLL(str(path))
+    lib = None
+    if SIMD:
+        src = _source(model, simd=True)
+        if "ff_rhs_active_v" in src:
+            try:
+                lib = _load(src, SIMD_FLAGS, root)
+            except (RuntimeError, OSError):  # e.g. a glibc without libmvec's tanh: the scalar library
+                lib = None
+    lib = lib if lib is not None else _load(_source(model), FLAGS, root)
+    lib.simd = hasattr(lib, "ff_rhs_active_v")
+    if lib.simd:
+        lib.ff_ws_size_v.restype = _LL
+        lib.ff_ws_size_v.argtypes = [_LL]
+        lib.ff_rhs_active_v.restype = ctypes.c_int
+        lib.ff_rhs_active_v.argtypes = [_LL, _LL, _LL, _D, _D, _L, _L, _L, _D, _D]
     lib.ff_ws_size.restype = _LL
     lib.ff_ws_size.argtypes = [_LL]
     lib.ff_rhs.restype = ctypes.c_int
@@ -199,6 +296,8 @@ def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
     lib.ff_gradient_points.argtypes = [_LL, _LL, _D, _LL, _D, _D]
     lib.ff_pair_values.restype = None
     lib.ff_pair_values.argtypes = [_LL, _LL, _LL, _D, _LL, _D, _L, _L, _D, _D]
+    lib.ff_pval_active.restype = None
+    lib.ff_pval_active.argtypes = [_LL, _LL, _D, _D, _L, _L, _L, _D, _D]
     lib.ff_mu.restype = None
     lib.ff_mu.argtypes = [_LL, _LL, _LL, _D, _LL, _L, _L, _D, _D]
     return lib
@@ -239,7 +338,11 @@ class TopologyKernels:
     def __init__(self, model: Model, n: int):
         self.model, self.n = model, int(n)
         self.lib = library(model)
-        self._ws = np.zeros(int(self.lib.ff_ws_size(self.n)))
+        size = int(self.lib.ff_ws_size(self.n))
+        self.simd = bool(self.lib.simd)
+        if self.simd:
+            size = max(size, int(self.lib.ff_ws_size_v(self.n)))
+        self._ws = np.zeros(size)
         self.nfev = 0
         self._I = self._J = None
         self._pairs_id = None
@@ -271,9 +374,13 @@ class TopologyKernels:
         if np.any((mask != 0.0) & (mask != 1.0)):
             raise ValueError("bound_rhs needs a 0/1 mask (use rhs for weights)")
         act = np.flatnonzero(mask).astype(np.int64)
+        m = len(I)
+        if self.simd:  # the vectorised driver takes the active pairs' own agent indices
+            I, J = np.ascontiguousarray(I[act]), np.ascontiguousarray(J[act])
         const = (p.ctypes.data, I.ctypes.data, J.ctypes.data, act.ctypes.data)
         ws = self._ws.ctypes.data
-        call, n, m, na = self.lib.ff_rhs_active, self.n, len(I), len(act)
+        call = self.lib.ff_rhs_active_v if self.simd else self.lib.ff_rhs_active
+        n, na = self.n, len(act)
         keep = (I, J, p, act)  # the addresses above stay valid while f lives
 
         def f(_t, z):
@@ -350,10 +457,20 @@ class PairLoop:
 
     def lyapunov(self, z: np.ndarray, p: np.ndarray, active: np.ndarray) -> float:
         """V at z with the edges ``active`` (Mc,) bool, evaluated on the active pairs only."""
-        zs, pairs = self._sub(z, np.flatnonzero(active))
-        pv = self.tk.pair_values_many(zs.reshape(-1, 1), p, pairs)["pval"][0]
+        pv = self.pval_active(z, p, active)
         th = z[2 * self.n:3 * self.n]
         return float(2.0 * pv.sum() + 0.5 * np.sum(np.cos(th) ** 2 + np.sin(th) ** 2))
+
+    def pval_active(self, z: np.ndarray, p: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """The potential of each active pair (A,) at z, in candidate order (one compiled call)."""
+        act = np.flatnonzero(active).astype(np.int64)
+        z = np.ascontiguousarray(z, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        I, J = self.tk._index(self.pairs)
+        out = np.empty(len(act))
+        self.tk.lib.ff_pval_active(self.n, len(act), _dp(z), _dp(p), _lp(I), _lp(J), _lp(act), _dp(out),
+                                   _dp(self.tk._ws))
+        return out
 
     def pval_of(self, z: np.ndarray, p: np.ndarray, q: int) -> float:
         """The potential of candidate pair q at z."""

@@ -45,8 +45,10 @@ def test_kernels_equal_the_casadi_closed_loop(model):
     for _ in range(5):
         mask = (rng.random(len(pairs)) < 0.6).astype(float)
         np.testing.assert_allclose(tk.rhs(z, p, pairs, mask), cl.rhs_value(z, p, mask), rtol=1e-13, atol=1e-14)
-        np.testing.assert_allclose(tk.bound_rhs(p, pairs, mask)(0.0, z), cl.rhs_value(z, p, mask),
-                                   rtol=1e-13, atol=1e-14)
+        f = tk.bound_rhs(p, pairs, mask)
+        junk = np.full(len(z), np.nan)  # freed just before f allocates its result: every entry must be written
+        del junk
+        np.testing.assert_allclose(f(0.0, z), cl.rhs_value(z, p, mask), rtol=1e-13, atol=1e-14)
     loop = PairLoop(tk, pairs)
     np.testing.assert_allclose(loop.mu_many(z.reshape(-1, 1)), cl.mu_many(z.reshape(-1, 1)), rtol=1e-15)
     ref = cl.pair_values(z, p)
@@ -125,3 +127,46 @@ def test_auto_engine_choice_is_recorded():
     assert resolve_engine(big, "auto") == "compiled"
     tr = simulate(big)
     assert tr.meta["engine"] == "compiled" and tr.meta["linear_algebra"].startswith("none")
+
+
+@pytest.mark.parametrize("model", MODELS, ids=["/".join(m) for m in MODELS])
+def test_simd_rewrite_covers_every_model(model):
+    """Every model's kernels are rewritten into SIMD chunk loops (so bound_rhs, tested above against
+    the CasADi graph, runs the vectorised driver); the library built here has it."""
+    from analysis.codegen import kernels
+    from flexflock_ref.integrate import _slim
+    from flexflock_ref.simd_kernels import chunk_loop
+    from flexflock_ref.topology_kernels import SIMD, TopologyKernels, _renamed
+    k = kernels(model_of(*model))
+    src = chunk_loop(_renamed(_slim(k.edge, ("F", "ddot")), "e"), "ff_edge_v", (3,))
+    assert src is not None and "#pragma omp simd" in src and "arg[" not in src and "res[" not in src
+    if SIMD:
+        assert TopologyKernels(model_of(*model), 3).simd
+
+
+def test_simd_rewrite_refuses_unknown_code():
+    """A body with constructs the rewrite does not know (a sparse input, a CasADi helper) is left
+    to the scalar driver."""
+    import casadi as ca
+    from flexflock_ref.simd_kernels import chunk_loop
+    x = ca.SX.sym("x", ca.Sparsity.lower(2))
+    assert chunk_loop(ca.Function("f", [x], [ca.sum1(ca.sum2(x))]), "f_v", ()) is None
+    y = ca.SX.sym("y", 2)
+    assert chunk_loop(ca.Function("g", [y], [ca.if_else(y[0] > 0, y[1], -y[1])]), "g_v", ()) is None
+    assert chunk_loop(ca.Function("h", [y], [ca.tanh(y[0]) * y[1]]), "h_v", ()) is not None
+
+
+def test_carry_over_matches_pairs_by_identity():
+    """d and activity follow their pair into a new candidate list; pairs new to the list get join_d and
+    start inactive (against a by-pair dictionary on random lists)."""
+    from flexflock_ref.candidates import carry_over
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        allp = all_pairs(int(rng.integers(2, 25)))
+        old = allp[np.sort(rng.choice(len(allp), int(rng.integers(0, len(allp) + 1)), replace=False))]
+        new = allp[np.sort(rng.choice(len(allp), int(rng.integers(0, len(allp) + 1)), replace=False))]
+        d, act = rng.normal(size=len(old)), rng.random(len(old)) < 0.5
+        by_pair = {tuple(q): (d[k], act[k]) for k, q in enumerate(old.tolist())}
+        want = [by_pair.get(tuple(q), (2.5, False)) for q in new.tolist()]
+        dv, av = carry_over(old, d, act, new, 2.5)
+        assert dv.tolist() == [w[0] for w in want] and av.tolist() == [bool(w[1]) for w in want]
