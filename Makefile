@@ -42,5 +42,5 @@ bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline)
 lint: $(STAMP)  ## ruff
 	$(BIN)/ruff check analysis flexflock_ref proofs_numeric reports tests benchmarks
 
-clean:  ## remove caches and outputs (keeps .venv)
-	rm -rf out .flexflock_cache .pytest_cache .hypothesis
+clean:  ## remove outputs and local caches (keeps .venv; the per-user cache: flexflock cache --clear)
+	rm -rf out .pytest_cache .hypothesis
