@@ -18,8 +18,8 @@ from flexflock.cli import COMMANDS
 PROJECT = ("flexflock_base", "analysis", "flexflock_ref", "proofs_numeric", "reports", "flexflock")
 _PROBE = ("import sys, json; from flexflock.cli import main\n"
           "try:\n    main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
-          "mods = sorted(m for m in sys.modules if m.split('.')[0] in %r)\n"
-          "print(json.dumps(mods), file=sys.stderr)\n" % (PROJECT,))
+          f"mods = sorted(m for m in sys.modules if m.split('.')[0] in {PROJECT!r})\n"
+          "print(json.dumps(mods), file=sys.stderr)\n")
 
 
 def timed(cmd, repeat):
@@ -42,7 +42,8 @@ def main():
     print(f"{'python -c pass':<32} {floor:9.3f} {1.0:17.1f}x")
     for label, cmd, sub in rows:
         t = timed(cmd, args.repeat)
-        probe = subprocess.run([sys.executable, "-c", _PROBE, *sub, "--help"], capture_output=True, text=True)
+        probe = subprocess.run([sys.executable, "-c", _PROBE, *sub, "--help"], capture_output=True, text=True,
+                               check=False)
         mods = json.loads(probe.stderr.strip().splitlines()[-1]) if probe.stderr.strip() else []
         owners = sorted({m.split(".")[0] + ("." + m.split(".")[1] if m.count(".") else "") for m in mods
                          if not m.startswith("flexflock.") and m != "flexflock"})

@@ -24,11 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
-from flexflock_ref import Scenario, Trajectory, simulate
-from flexflock_ref.graph import all_pairs, gradient_points
-
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
+from flexflock_ref import Scenario, Trajectory, simulate
+from flexflock_ref.graph import all_pairs, gradient_points
 
 from .claims import Claim
 from .invariants import TRACE_TOL

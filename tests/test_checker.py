@@ -8,8 +8,8 @@ import json
 
 import pytest
 
-from flexflock_ref import load_scenario, simulate
 from flexflock.cli import main
+from flexflock_ref import load_scenario, simulate
 from flexflock_ref.output import write_npz
 from tests.planted import scenarios
 

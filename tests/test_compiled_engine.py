@@ -148,6 +148,7 @@ def test_simd_rewrite_refuses_unknown_code():
     """A body with constructs the rewrite does not know (a sparse input, a CasADi helper) is left
     to the scalar driver."""
     import casadi as ca
+
     from flexflock_ref.simd_kernels import chunk_loop
     x = ca.SX.sym("x", ca.Sparsity.lower(2))
     assert chunk_loop(ca.Function("f", [x], [ca.sum1(ca.sum2(x))]), "f_v", ()) is None

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from flexflock.cli import main as cli_main
 from flexflock_base.errors import InputError
 from flexflock_ref import BUILTIN_SCENARIOS, Scenario, load_scenario, scenario_to_toml
-from flexflock.cli import main as cli_main
 from flexflock_ref.graph import gradient_points, initial_edges
 from flexflock_ref.scenario import scenario_equal
 from flexflock_ref.simulate import hypothesis_facts
