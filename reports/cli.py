@@ -44,7 +44,10 @@ def run(args) -> int:
         if p:
             print(p)
     if args.screenshots:
-        from .browser import screenshots  # Playwright is needed only for this option
-        for shot in screenshots(res.html, res.html.parent):
-            print(shot)
+        from .browser import chromium_path, screenshots  # Playwright is needed only for this option
+        if chromium_path() is None:  # the report itself is complete; only its photographs need a browser
+            print("note: chromium is not installed: no screenshots (apt-get install chromium)", file=sys.stderr)
+        else:
+            for shot in screenshots(res.html, res.html.parent):
+                print(shot)
     return 1 if res.latex_problems else 0
