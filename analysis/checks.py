@@ -24,7 +24,7 @@ from .compare import EQUAL, NOT_EQUAL, UNDECIDED, Comparison, compare
 from .instance import standard_instances
 from .model import build_model
 from .printed import EQUATIONS, PrintedEquation
-from .structural import prove_link
+from .structural import corrected_form, prove_link
 from .tolerances import COMPARE, CompareTolerances
 
 _HERE = Path(__file__).resolve().parent
@@ -39,10 +39,17 @@ class EquationCheck:
     convention: str
     link: str
     comparison: Comparison
+    #: for a failing link: the derived (left) side of the link as LaTeX (:func:`analysis.structural.corrected_form`)
+    corrected_latex: str = ""
+    corrected_domain: str = ""
+    corrected_side: str = ""
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("label", "ref", "potential", "instance", "convention", "link")}
         d.update(self.comparison.to_dict())
+        if self.comparison.verdict == NOT_EQUAL:
+            d.update(corrected_latex=self.corrected_latex, corrected_domain=self.corrected_domain,
+                     corrected_side=self.corrected_side)
         return d
 
 
@@ -75,10 +82,22 @@ class EquationVerdict:
         return ("generic C^2 field; instances path P3, triangle K3; random points X,H in [-3,3], theta in [-pi,pi], "
                 "d in d_nom+[-3,3]")
 
+    @property
+    def corrected(self) -> EquationCheck | None:
+        """The first failing check (it carries the corrected form of its link), None unless not_equal."""
+        return self.failing[0] if self.verdict == NOT_EQUAL and self.failing else None
+
     def to_dict(self) -> dict:
-        return {"label": self.label, "ref": self.ref, "potential": self.potential, "convention": self.convention,
-                "verdict": self.verdict, "method": self.method, "proof": self.proof, "domain": self.domain,
-                "note": self.note, "checks": [c.to_dict() for c in self.checks]}
+        d = {"label": self.label, "ref": self.ref, "potential": self.potential, "convention": self.convention,
+             "verdict": self.verdict, "method": self.method, "proof": self.proof, "domain": self.domain,
+             "note": self.note, "checks": [c.to_dict() for c in self.checks]}
+        fix = self.corrected
+        if fix is not None:
+            # the corrected form of the first failing link: its derived side, or why there is none
+            d.update(corrected_link=fix.link, corrected_side=fix.corrected_side,
+                     corrected_latex=fix.corrected_latex,
+                     corrected_domain=fix.corrected_domain or "no corrected form was produced for this link")
+        return d
 
 
 def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerances = COMPARE,
@@ -114,7 +133,8 @@ def _decode(hit) -> list[EquationCheck] | None:
 def _check_from_dict(d: dict) -> EquationCheck:
     cmp_fields = Comparison.__dataclass_fields__
     return EquationCheck(d["label"], d["ref"], d["potential"], d["instance"], d["convention"], d["link"],
-                         Comparison(**{k: d[k] for k in cmp_fields}))
+                         Comparison(**{k: d[k] for k in cmp_fields}), str(d.get("corrected_latex", "")),
+                         str(d.get("corrected_domain", "")), str(d.get("corrected_side", "")))
 
 
 #: the "instance" of a check proved by structure (it holds for every graph)
@@ -136,12 +156,19 @@ def _check_equation(eq: PrintedEquation, potential: str, tol: CompareTolerances)
                 out.append(EquationCheck(eq.label, eq.ref, potential, GENERIC, conv, link, Comparison(EQUAL, res.method)))
                 continue
             instances = instances or standard_instances(model)
+            fix = None
             for inst in instances:
                 c = conv if conv != "n/a" else "ordered"
                 cmp = compare(a(inst, c), b(inst, c), inst, tol=tol)
                 if cmp.verdict == EQUAL and cmp.method != "symbolic":
                     cmp = replace(cmp, method=f"{cmp.method}; by structure: {res.reason}")
-                out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, link, cmp))
+                if cmp.verdict == NOT_EQUAL:
+                    # the link's left side is the derived one (side 0, or what the earlier links equal)
+                    fix = fix or corrected_form(n0, a, b, model, conv, instances[0])
+                    out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, link, cmp,
+                                             fix.latex, fix.domain, fix.name))
+                else:
+                    out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, link, cmp))
     return out
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.polys.polyerrors import PolynomialError
 
-from .generic import LEVEL_SCOPE, LEVELS, GenericPair, canonical_zero
+from .generic import ANY_INPUTS, CLOSED_LOOP, LEVEL_SCOPE, LEVELS, GenericPair, canonical_zero, numerically_nonzero
 from .terms import Lin, PerAgent, PerPair, edge_term_is_local
 
 
@@ -153,3 +153,110 @@ def prove_link(a, b, model, conv: str) -> StructuralResult:
             return res
     return StructuralResult(False, reason="the generic-edge difference was not reduced to 0 at any level "
                                           "(G_i opaque, per-edge and per-agent terms)")
+
+
+# ---- the corrected form of a failing link: the other side, typeset on the generic edge -----------------------
+
+@dataclass(frozen=True)
+class CorrectedForm:
+    """The derived side of a failing link as LaTeX, and where that expression is the value of the quantity.
+
+    ``latex`` is ``sympy.latex`` of the side's own expression (never typed by hand); empty with ``domain``
+    saying why when none could be produced."""
+
+    name: str
+    latex: str
+    domain: str
+
+
+def _generic_symbol_names(ctx: GenericPair) -> dict:
+    """Agent 0 -> i, agent 1 -> j: the generic edge's symbols in the paper's per-edge notation."""
+    names = {}
+    for k, a in enumerate("ij"):
+        for c, x in enumerate("xy"):
+            names[ctx.X[k][c]] = rf"X_{{{a},{x}}}"
+            names[ctx.Gs[k][c]] = rf"G_{{{a},{x}}}"
+        for h, sub in zip(ctx.Hm[k], ("xx", "xy", "yy")):
+            names[h] = rf"(\nabla^2 J_{a})_{{{sub}}}"
+        names[ctx.th[k]] = rf"\theta_{a}"
+        names[ctx.Nsym[k]] = rf"N_{a}"
+        names[ctx.vin[k]] = rf"v_{a}"
+        names[ctx.win[k]] = rf"\omega_{a}"
+    names[ctx.dsym[(0, 1)]] = "d_{ij}"
+    names[ctx.drate] = r"\dot d_{ij}"
+    return names
+
+
+def _tex(expr, names) -> str:
+    if isinstance(expr, (tuple, list)):
+        return r"\left(" + ",\ ".join(sp.latex(x, symbol_names=names) for x in expr) + r"\right)"
+    return sp.latex(expr, symbol_names=names)
+
+
+def _generic_value(side, ctx, conv):
+    """The side on the generic edge: (per-pair | per-agent own, per-neighbour | edge term, agent term)."""
+    if isinstance(side, PerPair):
+        return (side.f(ctx, 0, 1),)
+    if isinstance(side, PerAgent):
+        return (side.f(ctx, 0) if side.f is not None else None,
+                side.nsum(ctx, 0, 1) if side.nsum is not None else None)
+    return side.formal(ctx, conv)
+
+
+def _flat(value) -> list:
+    return [c for part in value if part is not None for c in _vec(part)]
+
+
+def _differs(x, y) -> bool:
+    """The two generic values are seen to differ at a random point (or have different shapes)."""
+    fx, fy = _flat(x), _flat(y)
+    return len(fx) != len(fy) or any(numerically_nonzero(sp.sympify(a - b)) for a, b in zip(fx, fy))
+
+
+def _generic_latex(side, value, names, conv) -> str:
+    if isinstance(side, PerPair):
+        return _tex(value[0], names)
+    if isinstance(side, PerAgent):
+        own, nbr = value
+        parts = ([_tex(own, names)] if own is not None else []) + \
+                ([r"\sum_{j\in\mathcal N_i}\left(" + _tex(nbr, names) + r"\right)"] if nbr is not None else [])
+        return " + ".join(parts) or "0"
+    u, a = value
+    pair = r"\{i,j\}\in\mathcal E"
+    parts = ([rf"\sum_{{{pair}}}\left(" + _tex(u, names) + r"\right)"] if u != 0 else []) + \
+            ([r"\sum_{i\in\mathcal V}\left(" + _tex(a, names) + r"\right)"] if a != 0 else [])
+    return " + ".join(parts) or "0"
+
+
+def corrected_form(name: str, side, other, model, conv: str, instance=None) -> CorrectedForm:
+    """``side`` (the derived side of a link found ``side != other``) as LaTeX on the generic edge.
+
+    The level is :data:`ANY_INPUTS` (inputs left free: shorter, and valid for the closed loop too) when the two
+    sides already differ there, else :data:`CLOSED_LOOP` (the difference lies in the controller or d_ij').
+    A sum side is typeset in its normal form ``sum over undirected edges of U_ij + sum over agents of A_i``
+    (ordered pairs give ``U_ij = f(i,j) + f(j,i)``), G_i = dP_i/dX_i and N_i opaque. When the side cannot be
+    evaluated on the generic edge (an edge term that is not local), it is typeset on ``instance`` (named in
+    the domain); with neither, the domain says so and ``latex`` is empty.
+    """
+    c = conv if conv != "n/a" else "ordered"
+    generic_ok = not isinstance(side, Lin) or edge_term_is_local(model)
+    if generic_ok:
+        try:
+            ctx = GenericPair(model, ANY_INPUTS)
+            value = _generic_value(side, ctx, c)
+            if not _differs(value, _generic_value(other, ctx, c)):
+                ctx = GenericPair(model, CLOSED_LOOP)
+                value = _generic_value(side, ctx, c)
+            shape = {PerPair: "per ordered pair (i, j)", PerAgent: "per agent i"}.get(
+                type(side), "sum over the undirected edges {i, j} and the agents i"
+                            + (f", edge sum over {conv} pairs" if conv != "n/a" else ""))
+            return CorrectedForm(name, _generic_latex(side, value, _generic_symbol_names(ctx), c),
+                                 f"any graph, generic edge, {shape}; G_i = dP_i/dX_i and N_i = |N_i| opaque; "
+                                 f"{LEVEL_SCOPE[ctx.level]}")
+        except (TypeError, ValueError, KeyError, AttributeError):
+            pass  # the side is not expressible on one generic edge: fall back to the instance
+    if instance is None:
+        return CorrectedForm(name, "", "no corrected form: the side is not expressible on a generic edge and no "
+                                       "instance was given")
+    val = side.instance(instance, c)
+    return CorrectedForm(name, _tex(val, {}), f"instance {instance.name} only ({conv} edge sums)")
