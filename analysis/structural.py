@@ -213,10 +213,26 @@ def _differs(x, y) -> bool:
     return len(fx) != len(fy) or any(numerically_nonzero(sp.sympify(a - b)) for a, b in zip(fx, fy))
 
 
+def _expand_G(side, value, ctx):
+    """A per-pair or per-agent side linear in the opaque G_i (coefficients of agent i only) as the sum over
+    the neighbours j of the same expression in dp_ij/dX_i (exact by linearity and G_i = sum_j dp_ij/dX_i);
+    returns (value, expanded?). Anything else is left as it is."""
+    if isinstance(side, Lin) or (isinstance(side, PerAgent) and value[1] is not None) or value[0] is None:
+        return value, False
+    own = _vec(value[0])
+    coeffs = [_split_linear(c, ctx.G[0]) for c in own]
+    if any(c is None or not all(ctx.agent_only(x) for x in c) or all(x == 0 for x in c) for c in coeffs):
+        return value, False
+    F = ctx.edge("F", 0, 1)
+    share = tuple(c[0] * F[0] + c[1] * F[1] for c in coeffs)
+    share = share if isinstance(value[0], (tuple, list)) else share[0]
+    return (None, share), True
+
+
 def _generic_latex(side, value, names, conv) -> str:
-    if isinstance(side, PerPair):
+    if isinstance(side, PerPair) and value[0] is not None:
         return _tex(value[0], names)
-    if isinstance(side, PerAgent):
+    if isinstance(side, (PerPair, PerAgent)):
         own, nbr = value
         parts = ([_tex(own, names)] if own is not None else []) + \
                 ([r"\sum_{j\in\mathcal N_i}\left(" + _tex(nbr, names) + r"\right)"] if nbr is not None else [])
@@ -247,12 +263,15 @@ def corrected_form(name: str, side, other, model, conv: str, instance=None) -> C
             if not _differs(value, _generic_value(other, ctx, c)):
                 ctx = GenericPair(model, CLOSED_LOOP)
                 value = _generic_value(side, ctx, c)
+            value, expanded = _expand_G(side, value, ctx)
             shape = {PerPair: "per ordered pair (i, j)", PerAgent: "per agent i"}.get(
                 type(side), "sum over the undirected edges {i, j} and the agents i"
                             + (f", edge sum over {conv} pairs" if conv != "n/a" else ""))
             return CorrectedForm(name, _generic_latex(side, value, _generic_symbol_names(ctx), c),
-                                 f"any graph, generic edge, {shape}; G_i = dP_i/dX_i and N_i = |N_i| opaque; "
-                                 f"{LEVEL_SCOPE[ctx.level]}")
+                                 f"any graph, generic edge, {shape}; "
+                                 + ("G_i = dP_i/dX_i = sum_(j in N_i) dp_ij/dX_i expanded (the side is linear in "
+                                    "G_i)" if expanded else "G_i = dP_i/dX_i opaque")
+                                 + f", N_i = |N_i| opaque; {LEVEL_SCOPE[ctx.level]}")
         except (TypeError, ValueError, KeyError, AttributeError):
             pass  # the side is not expressible on one generic edge: fall back to the instance
     if instance is None:

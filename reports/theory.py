@@ -10,7 +10,7 @@ mismatch.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .ledger import VERDICTS, Ledger
 from .math import latex_mathml, printed_latex
@@ -114,6 +114,21 @@ class Formula:
 
 
 @dataclass(frozen=True)
+class CorrectedForm:
+    """The corrected form of a failing link, as the ledger's equation entry carries it (computed by the
+    analysis layer from the model: the derived side of the link); ``latex`` '' when the ledger has none,
+    ``domain`` then says why."""
+
+    potential: str
+    convention: str
+    link: str              #: the failing link, "derived side = printed side"
+    side: str              #: the name of the derived side
+    latex: str
+    mathml: str
+    domain: str
+
+
+@dataclass(frozen=True)
 class Correction:
     anchor: str
     claim: Link
@@ -123,6 +138,7 @@ class Correction:
     printed: Formula
     readings: tuple        #: Formula of each reading ``label~...`` the ledger checked (with its verdicts)
     derived: tuple         #: (model, name, latex, mathml) of the ledger's derivation named like the label
+    corrected: tuple = ()  #: of CorrectedForm, one per distinct corrected form of the not_equal entries
 
 
 @dataclass(frozen=True)
@@ -385,7 +401,30 @@ def _corrections(ledger: Ledger, idx: _Index, derivations: tuple) -> tuple:
                 break
         out.append(Correction(f"correction-{_slug(label)}", idx.claim(c.id), label,
                               str(first.get("ref", c.location)), str(first.get("note", "")),
-                              _formula(label, str(first.get("ref", "")), latex, verdicts), readings, tuple(derived)))
+                              _formula(label, str(first.get("ref", "")), latex, verdicts), readings, tuple(derived),
+                              _corrected_forms(entries)))
+    return tuple(out)
+
+
+def _corrected_forms(entries: list) -> tuple:
+    """The corrected form of each not_equal entry (``corrected_latex``), identical forms said once; an entry
+    without one gives a form with empty LaTeX whose domain says so."""
+    out, seen = [], {}
+    for e in entries:
+        if e.get("verdict") != "not_equal":
+            continue
+        tex = str(e.get("corrected_latex") or "")
+        key = (e.get("potential"), tex or e.get("convention"))
+        if key in seen:   # the same form under another convention: said once, with both conventions
+            k = seen[key]
+            out[k] = replace(out[k], convention=f"{out[k].convention}, {e.get('convention', '')}")
+            continue
+        seen[key] = len(out)
+        domain = str(e.get("corrected_domain") or "") if tex else (
+            str(e.get("corrected_domain") or "") or f"the ledger carries no corrected form of this link ({MISSING})")
+        out.append(CorrectedForm(str(e.get("potential", "")), str(e.get("convention", "")),
+                                 str(e.get("corrected_link", "")), str(e.get("corrected_side", "")), tex,
+                                 latex_mathml(tex) if tex else "", domain))
     return tuple(out)
 
 
@@ -480,6 +519,7 @@ def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> The
 __all__ = [
     "MISSING",
     "TIER_ORDER",
+    "CorrectedForm",
     "Correction",
     "Link",
     "StepView",

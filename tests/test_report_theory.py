@@ -171,3 +171,29 @@ def test_main_pdf_source_has_the_new_sections(report):
     for label in ("summary", "findings", "theorems", "corrections", "repairs", "readings", "implicit",
                   "root-causes", "all-claims"):
         assert f"\\label{{{label}}}" in tex
+
+
+def test_every_slip_shows_its_corrected_form(raw, report, html):
+    corr = report.theory.corrections
+    assert corr
+    sec = _section(html, "corrections")
+    tex = render_latex(report)
+    for c in corr:
+        entries = [e for e in raw["equations"] if e["label"] == c.label and e["verdict"] == "not_equal"]
+        assert entries, c.label
+        assert c.corrected and all(f.latex and f.mathml.startswith("<math") for f in c.corrected)
+        for f in c.corrected:
+            assert f.latex in {e["corrected_latex"] for e in entries}   # the ledger's form, not re-typed
+            assert f.mathml in sec
+            assert "\\fiteq{" + f.latex + "}" in tex
+
+
+def test_a_slip_without_a_corrected_form_says_so(raw):
+    planted = copy.deepcopy(raw)
+    for e in planted["equations"]:
+        e.pop("corrected_latex", None)
+        e.pop("corrected_domain", None)
+    rep = build_report(parse_ledger(planted, str(DATA)))
+    forms = [f for c in rep.theory.corrections for f in c.corrected]
+    assert forms and all(not f.latex and "no corrected form" in f.domain for f in forms)
+    assert "no corrected form" in _section(render_html(rep), "corrections")

@@ -1,0 +1,34 @@
+"""Fill the corrected forms of the not_equal ``equations[]`` entries of tests/data/synthetic_ledger.json with
+the analysis layer's own output (:func:`analysis.checks.equation_verdicts`: the derived side of the first
+failing link, as sympy LaTeX), exactly the keys a ledger run writes. Only those keys are touched. Run from the
+repository root::
+
+    PYTHONPATH=. python tests/data/make_synthetic_corrections.py
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from analysis.checks import equation_verdicts
+from flexflock_base.atomic import write_text
+
+LEDGER = Path(__file__).resolve().parent / "synthetic_ledger.json"
+KEYS = ("corrected_link", "corrected_side", "corrected_latex", "corrected_domain")
+
+
+def main() -> None:
+    led = json.loads(LEDGER.read_text())
+    bad = [e for e in led["equations"] if e.get("verdict") == "not_equal"]
+    real = {(v.label, v.potential, v.convention): v.to_dict()
+            for v in equation_verdicts(labels={e["label"] for e in bad})}
+    for e in bad:
+        d = real.get((e["label"], e["potential"], e["convention"]))
+        if d is None or d.get("verdict") != "not_equal":
+            raise SystemExit(f"{e['label']}: the analysis layer does not find this entry not_equal")
+        e.update({k: d[k] for k in KEYS})
+    write_text(LEDGER, json.dumps(led, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
