@@ -43,13 +43,14 @@ class EquationCheck:
     corrected_latex: str = ""
     corrected_domain: str = ""
     corrected_side: str = ""
+    corrected_lines: tuple = ()   #: the corrected LaTeX cut into lines for a page
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in ("label", "ref", "potential", "instance", "convention", "link")}
         d.update(self.comparison.to_dict())
         if self.comparison.verdict == NOT_EQUAL:
             d.update(corrected_latex=self.corrected_latex, corrected_domain=self.corrected_domain,
-                     corrected_side=self.corrected_side)
+                     corrected_side=self.corrected_side, corrected_latex_lines=list(self.corrected_lines))
         return d
 
 
@@ -95,7 +96,7 @@ class EquationVerdict:
         if fix is not None:
             # the corrected form of the first failing link: its derived side, or why there is none
             d.update(corrected_link=fix.link, corrected_side=fix.corrected_side,
-                     corrected_latex=fix.corrected_latex,
+                     corrected_latex=fix.corrected_latex, corrected_latex_lines=list(fix.corrected_lines),
                      corrected_domain=fix.corrected_domain or "no corrected form was produced for this link")
         return d
 
@@ -134,7 +135,8 @@ def _check_from_dict(d: dict) -> EquationCheck:
     cmp_fields = Comparison.__dataclass_fields__
     return EquationCheck(d["label"], d["ref"], d["potential"], d["instance"], d["convention"], d["link"],
                          Comparison(**{k: d[k] for k in cmp_fields}), str(d.get("corrected_latex", "")),
-                         str(d.get("corrected_domain", "")), str(d.get("corrected_side", "")))
+                         str(d.get("corrected_domain", "")), str(d.get("corrected_side", "")),
+                         tuple(str(x) for x in d.get("corrected_latex_lines", [])))
 
 
 #: the "instance" of a check proved by structure (it holds for every graph)
@@ -166,7 +168,7 @@ def _check_equation(eq: PrintedEquation, potential: str, tol: CompareTolerances)
                     # the link's left side is the derived one (side 0, or what the earlier links equal)
                     fix = fix or corrected_form(n0, a, b, model, conv, instances[0])
                     out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, link, cmp,
-                                             fix.latex, fix.domain, fix.name))
+                                             fix.latex, fix.domain, fix.name, fix.lines))
                 else:
                     out.append(EquationCheck(eq.label, eq.ref, potential, inst.name, conv, link, cmp))
     return out

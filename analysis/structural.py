@@ -24,7 +24,15 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.polys.polyerrors import PolynomialError
 
-from .generic import ANY_INPUTS, CLOSED_LOOP, LEVEL_SCOPE, LEVELS, GenericPair, canonical_zero, numerically_nonzero
+from .generic import (
+    ANY_INPUTS,
+    CLOSED_LOOP,
+    LEVEL_SCOPE,
+    LEVELS,
+    GenericPair,
+    canonical_zero,
+    numerically_nonzero,
+)
 from .terms import Lin, PerAgent, PerPair, edge_term_is_local
 
 
@@ -167,6 +175,48 @@ class CorrectedForm:
     name: str
     latex: str
     domain: str
+    #: the same formula cut between top-level summands into lines of at most LINE_CHARS characters, for a
+    #: page (a TeX box is limited to about 5.7 m); their concatenation reads as ``latex``
+    lines: tuple = ()
+
+
+#: the longest LaTeX line of :attr:`CorrectedForm.lines` (a summand longer than this is a line of its own)
+LINE_CHARS = 700
+
+
+def _lines(parts, names) -> tuple:
+    """``parts``: ((opening, expr, closing), ...) -> LaTeX lines, the summands of each expr chunked."""
+    out = []
+    for k, (opening, expr, closing) in enumerate(parts):
+        cur = ("+ " if k else "") + opening
+        for t, term in enumerate(sp.Add.make_args(sp.sympify(expr))):
+            tex = sp.latex(term, symbol_names=names)
+            piece = tex if t == 0 or tex.startswith("-") else "+ " + tex
+            if len(cur) + len(piece) > LINE_CHARS and cur.strip() not in ("", "+", opening, "+ " + opening):
+                out.append(cur)
+                cur = ""
+            cur += " " + piece
+        out.append(cur + closing)
+    return tuple(out)
+
+
+def _generic_lines(side, value, names) -> tuple:
+    if isinstance(side, Lin):
+        pair = r"\{i,j\}\in\mathcal E"
+        parts = ([(rf"\sum_{{{pair}}}\Big[", value[0], r"\Big]")] if value[0] != 0 else []) + \
+                ([(r"\sum_{i\in\mathcal V}\Big[", value[1], r"\Big]")] if value[1] != 0 else [])
+        return _lines(parts, names)
+    own, nbr = value if len(value) == 2 else (value[0], None)
+    parts = []
+    for opening, part, closing in ((r"", own, ""), (r"\sum_{j\in\mathcal N_i}\Big[", nbr, r"\Big]")):
+        if part is None:
+            continue
+        comps = _vec(part)
+        for c, comp in enumerate(comps):   # a vector: one component after the other, "(a, b)"
+            o = (opening + (r"\Big(" if len(comps) > 1 and c == 0 else "")) if c == 0 else ""
+            e = (r",\ " if c < len(comps) - 1 else (r"\Big)" if len(comps) > 1 else "")) + (closing if c == len(comps) - 1 else "")
+            parts.append((o, comp, e))
+    return tuple(ln for p in parts for ln in _lines((p,), names)) or ("0",)
 
 
 def _generic_symbol_names(ctx: GenericPair) -> dict:
@@ -189,7 +239,7 @@ def _generic_symbol_names(ctx: GenericPair) -> dict:
 
 def _tex(expr, names) -> str:
     if isinstance(expr, (tuple, list)):
-        return r"\left(" + ",\ ".join(sp.latex(x, symbol_names=names) for x in expr) + r"\right)"
+        return r"\left(" + r",\ ".join(sp.latex(x, symbol_names=names) for x in expr) + r"\right)"
     return sp.latex(expr, symbol_names=names)
 
 
@@ -267,15 +317,18 @@ def corrected_form(name: str, side, other, model, conv: str, instance=None) -> C
             shape = {PerPair: "per ordered pair (i, j)", PerAgent: "per agent i"}.get(
                 type(side), "sum over the undirected edges {i, j} and the agents i"
                             + (f", edge sum over {conv} pairs" if conv != "n/a" else ""))
-            return CorrectedForm(name, _generic_latex(side, value, _generic_symbol_names(ctx), c),
+            names = _generic_symbol_names(ctx)
+            return CorrectedForm(name, _generic_latex(side, value, names, c),
                                  f"any graph, generic edge, {shape}; "
                                  + ("G_i = dP_i/dX_i = sum_(j in N_i) dp_ij/dX_i expanded (the side is linear in "
                                     "G_i)" if expanded else "G_i = dP_i/dX_i opaque")
-                                 + f", N_i = |N_i| opaque; {LEVEL_SCOPE[ctx.level]}")
+                                 + f", N_i = |N_i| opaque; {LEVEL_SCOPE[ctx.level]}",
+                                 _generic_lines(side, value, names))
         except (TypeError, ValueError, KeyError, AttributeError):
             pass  # the side is not expressible on one generic edge: fall back to the instance
     if instance is None:
         return CorrectedForm(name, "", "no corrected form: the side is not expressible on a generic edge and no "
                                        "instance was given")
     val = side.instance(instance, c)
-    return CorrectedForm(name, _tex(val, {}), f"instance {instance.name} only ({conv} edge sums)")
+    return CorrectedForm(name, _tex(val, {}), f"instance {instance.name} only ({conv} edge sums)",
+                         _lines(tuple(("", v, "") for v in _vec(val)), {}))

@@ -126,6 +126,7 @@ class CorrectedForm:
     latex: str
     mathml: str
     domain: str
+    lines: tuple = ()      #: the LaTeX cut between summands for the page (the ledger's; else (latex,))
 
 
 @dataclass(frozen=True)
@@ -424,7 +425,8 @@ def _corrected_forms(entries: list) -> tuple:
             str(e.get("corrected_domain") or "") or f"the ledger carries no corrected form of this link ({MISSING})")
         out.append(CorrectedForm(str(e.get("potential", "")), str(e.get("convention", "")),
                                  str(e.get("corrected_link", "")), str(e.get("corrected_side", "")), tex,
-                                 latex_mathml(tex) if tex else "", domain))
+                                 latex_mathml(tex) if tex else "", domain,
+                                 tuple(str(x) for x in e.get("corrected_latex_lines") or []) or ((tex,) if tex else ())))
     return tuple(out)
 
 

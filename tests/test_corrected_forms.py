@@ -30,6 +30,7 @@ def test_every_not_equal_equation_of_a_derive_carries_a_corrected_form():
         assert e["corrected_latex"], e["label"]
         assert e["corrected_domain"] and e["corrected_side"] and e["corrected_link"].startswith(e["corrected_side"])
         assert convert(e["corrected_latex"]).startswith("<math"), e["label"]
+        assert e["corrected_latex_lines"] and all(e["corrected_latex_lines"]), e["label"]
 
 
 def _eq(label):
@@ -66,3 +67,16 @@ def test_the_G_expansion_is_exact_where_the_printed_sum_is_right():
     (own, share), expanded = _expand_G(derived, _generic_value(derived, ctx, "ordered"), ctx)
     assert expanded and own is None
     assert all(canonical_zero(a - b) for a, b in zip(share, printed.nsum(ctx, 0, 1)))
+
+
+def test_page_lines_hold_every_summand_once():
+    from analysis.structural import LINE_CHARS, _lines
+
+    x = sp.symbols("x0:40", real=True)
+    expr = sum(sp.exp(v) * sp.sqrt(1 + v**2) for v in x[:-1]) - x[-1]
+    lines = _lines(((r"\Big[", expr, r"\Big]"),), {})
+    assert len(lines) > 1 and lines[0].startswith(r"\Big[") and lines[-1].endswith(r"\Big]")
+    joined = " ".join(lines)
+    for t in sp.Add.make_args(expr):
+        assert joined.count(sp.latex(t)) == 1
+    assert all(len(ln) <= LINE_CHARS + 100 for ln in lines)

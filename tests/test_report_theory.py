@@ -185,7 +185,7 @@ def test_every_slip_shows_its_corrected_form(raw, report, html):
         for f in c.corrected:
             assert f.latex in {e["corrected_latex"] for e in entries}   # the ledger's form, not re-typed
             assert f.mathml in sec
-            assert "\\fiteq{" + f.latex + "}" in tex
+            assert all("\\fiteq{" + ln + "}" in tex for ln in f.lines) and "".join(f.lines).strip()
 
 
 def test_a_slip_without_a_corrected_form_says_so(raw):

@@ -14,7 +14,7 @@ from analysis.checks import equation_verdicts
 from flexflock_base.atomic import write_text
 
 LEDGER = Path(__file__).resolve().parent / "synthetic_ledger.json"
-KEYS = ("corrected_link", "corrected_side", "corrected_latex", "corrected_domain")
+KEYS = ("corrected_link", "corrected_side", "corrected_latex", "corrected_latex_lines", "corrected_domain")
 
 
 def main() -> None:
