@@ -227,7 +227,7 @@ def _generic_symbol_names(ctx: GenericPair) -> dict:
             names[ctx.X[k][c]] = rf"X_{{{a},{x}}}"
             names[ctx.Gs[k][c]] = rf"G_{{{a},{x}}}"
         for h, sub in zip(ctx.Hm[k], ("xx", "xy", "yy")):
-            names[h] = rf"(\nabla^2 J_{a})_{{{sub}}}"
+            names[h] = rf"{{(\nabla^2 J_{a})}}_{{{sub}}}"
         names[ctx.th[k]] = rf"\theta_{a}"
         names[ctx.Nsym[k]] = rf"N_{a}"
         names[ctx.vin[k]] = rf"v_{a}"
