@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
 import signal
 import sys
+import threading
 
 from flexflock_base.errors import FlexflockError, InputError, InvalidArgument
 
@@ -113,7 +115,9 @@ def main(argv=None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    # only the main thread may set handlers; the previous one is restored for in-process callers
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() \
+        else None
     try:
         return int(importlib.import_module(args._module).run(args) or 0)
     except InputError as exc:
@@ -135,10 +139,12 @@ def main(argv=None) -> int:
         print(_line(f"flexflock {args.command}: {exc.filename or 'I/O'}: {exc.strerror or exc}"), file=sys.stderr)
         return 1
     except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours
-        import os
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":
