@@ -18,18 +18,23 @@ from .errors import InputError
 from .limits import LIMITS, Limits
 
 
-def read_text(path, *, what: str = "file", limits: Limits = LIMITS) -> str:
-    """The UTF-8 text of ``path`` (at most ``limits.max_text_bytes``)."""
-    p = Path(path)
-    src = str(path)
+def _check_file(p: Path, src: str, what: str, max_bytes: int) -> None:
+    """A readable regular file of at most ``max_bytes`` (checked before anything is read)."""
     if p.is_dir():
-        raise InputError(f"is a directory, expected a {what}", source=src)
+        raise InputError(f"is a directory, expected {what}", source=src)
     try:
         size = p.stat().st_size
     except OSError as exc:
         raise InputError(f"cannot read: {exc.strerror or exc}", source=src) from None
-    if size > limits.max_text_bytes:
-        raise InputError(f"{size} bytes, larger than the limit of {limits.max_text_bytes}", source=src)
+    if size > max_bytes:
+        raise InputError(f"{size} bytes, larger than the limit of {max_bytes}", source=src)
+
+
+def read_text(path, *, what: str = "file", limits: Limits = LIMITS) -> str:
+    """The UTF-8 text of ``path`` (at most ``limits.max_text_bytes``)."""
+    p = Path(path)
+    src = str(path)
+    _check_file(p, src, f"a {what}", limits.max_text_bytes)
     try:
         data = p.read_bytes()
     except OSError as exc:
@@ -117,14 +122,7 @@ def read_npz(path, *, limits: Limits = LIMITS) -> dict[str, np.ndarray]:
     """
     src = str(path)
     p = Path(path)
-    if p.is_dir():
-        raise InputError("is a directory, expected an NPZ file", source=src)
-    try:
-        size = p.stat().st_size
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror or exc}", source=src) from None
-    if size > limits.max_npz_bytes:
-        raise InputError(f"{size} bytes, larger than the limit of {limits.max_npz_bytes}", source=src)
+    _check_file(p, src, "an NPZ file", limits.max_npz_bytes)
     try:
         zf = zipfile.ZipFile(p)
     except (zipfile.BadZipFile, OSError, ValueError, NotImplementedError) as exc:
