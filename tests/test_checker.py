@@ -4,7 +4,6 @@ from __future__ import annotations
 import contextlib
 import importlib
 import io
-import json
 
 import pytest
 
@@ -12,6 +11,7 @@ from flexflock.cli import main
 from flexflock_ref import load_scenario, simulate
 from flexflock_ref.output import write_npz
 from tests.planted import scenarios
+from tests.planted.cli import run_check
 
 
 @pytest.fixture(scope="module")
@@ -30,12 +30,9 @@ def runs(toml):
 
 
 def _check(trace, scenario, tmp_path, *extra):
-    report = tmp_path / "report.json"
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(["check", str(trace), "--scenario", str(scenario), "--json", str(report), *extra])
-    assert "Traceback" not in err.getvalue()
-    return rc, out.getvalue(), json.loads(report.read_text())
+    rc, out, _err, rep = run_check(trace, scenario, tmp_path, *extra)
+    assert rep is not None, "check wrote no report"
+    return rc, out, rep
 
 
 def _write(runs, name, tmp_path, with_d):

@@ -9,7 +9,6 @@ from __future__ import annotations
 import contextlib
 import importlib
 import io
-import json
 
 import casadi as ca
 import numpy as np
@@ -23,6 +22,7 @@ from flexflock_ref.oracle.schemes import SCHEMES, step_function
 from flexflock_ref.oracle.stepping import reference_rollout
 from flexflock_ref.oracle.view import load_view
 from tests.planted import scenarios
+from tests.planted.cli import run_check as _check
 
 #: planted module -> the mistake the checker must name
 PLANTED = {"correct": None, "omega_sign": "omega_sign", "no_inv_n": "no_1_over_N", "s_exponent": "s_exponent_no_half"}
@@ -50,16 +50,6 @@ def traces(toml, tmp_path_factory):
                     sim.write_csv(p, t, Z, with_d=with_d)
                     out[name, scheme, dt, with_d] = p
     return out
-
-
-def _check(trace, scenario, tmp_path, *extra):
-    report = tmp_path / "report.json"
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(["check", str(trace), "--scenario", str(scenario), "--json", str(report), *extra])
-    assert "Traceback" not in err.getvalue()
-    rep = json.loads(report.read_text()) if report.exists() else None
-    return rc, out.getvalue(), err.getvalue(), rep
 
 
 def test_rk4_tableau_is_casadis_rk4_and_euler_is_one_rhs_step():
