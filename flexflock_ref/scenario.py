@@ -474,19 +474,20 @@ def load_scenario(spec: str | Path) -> Scenario:
 
 
 # ---- writing ----------------------------------------------------------------------------------------------
-def _toml_value(v) -> str:
+def toml_value(v) -> str:
+    """One value as TOML text (bool, str, int, float incl. inf/nan, list/tuple, dict as an inline table)."""
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, str):  # a basic string: backslash, quote and control characters escaped (else invalid TOML)
+        return '"' + "".join(f"\\u{ord(c):04x}" if ord(c) < 0x20 or c in '"\\\x7f' else c for c in v) + '"'
     if isinstance(v, int):
         return str(v)
     if isinstance(v, float):
         return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf") if not math.isnan(v) else "nan"
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(a) for a in v) + "]"
+        return "[" + ", ".join(toml_value(a) for a in v) + "]"
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(a)}" for k, a in v.items()) + " }"
+        return "{ " + ", ".join(f"{k} = {toml_value(a)}" for k, a in v.items()) + " }"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
@@ -496,7 +497,7 @@ def scenario_to_toml(sc: Scenario) -> str:
     for sec, body in sc.to_dict().items():
         lines.append(f"[{sec}]")
         for k, v in body.items():
-            lines.append(f"{k} = {_toml_value(v)}")
+            lines.append(f"{k} = {toml_value(v)}")
         lines.append("")
     return "\n".join(lines)
 

@@ -13,6 +13,8 @@ import json
 import zipfile
 from dataclasses import dataclass, field
 
+from flexflock_ref.scenario import toml_value  # the scenario writer's own value syntax
+
 #: a valid small scenario (static complete graph of three agents) that the cases break one key at a time
 BASE = {
     "scenario": {"name": "bad_input_base"},
@@ -34,20 +36,6 @@ class Case:
     timeout: float = 30.0
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(a) for a in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(a)}" for k, a in v.items()) + " }"
-    raise TypeError(type(v))
-
-
 def toml(d: dict, raw: dict | None = None) -> bytes:
     """TOML text of ``d``; ``raw`` maps 'section.key' to literal TOML text (for values JSON cannot express)."""
     raw = dict(raw or {})
@@ -56,7 +44,7 @@ def toml(d: dict, raw: dict | None = None) -> bytes:
         lines.append(f"[{sec}]")
         for k, v in body.items():
             lit = raw.pop(f"{sec}.{k}", None)
-            lines.append(f"{k} = {lit if lit is not None else _toml_value(v)}")
+            lines.append(f"{k} = {lit if lit is not None else toml_value(v)}")
         for rk in [r for r in raw if r.startswith(sec + ".")]:
             lines.append(f"{rk.split('.', 1)[1]} = {raw.pop(rk)}")
         lines.append("")

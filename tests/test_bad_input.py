@@ -4,7 +4,6 @@ generated scenarios. The last tests check that the harness itself catches a trac
 from __future__ import annotations
 
 import io
-import math
 import time
 from collections import Counter
 from contextlib import redirect_stderr, redirect_stdout
@@ -16,6 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexflock.cli import main
+from flexflock_ref.scenario import toml_value
 
 
 def _files(root: Path) -> set:
@@ -79,7 +79,7 @@ def test_generated_scenarios_never_crash(key, value, tmp_path_factory):
     d = json.loads(json.dumps(BASE))
     d[key[0]][key[1]] = value
     try:
-        content = toml(d, {f"{key[0]}.{key[1]}": _lit(value)})
+        content = toml(d, {f"{key[0]}.{key[1]}": toml_value(value)})
     except TypeError:
         return
     # the file's values are validated on load; the flags then cap the work of a scenario that is accepted
@@ -94,18 +94,6 @@ def test_generated_scenarios_never_crash(key, value, tmp_path_factory):
         assert _files(tmp) == {"s.toml"}
     else:
         assert rc in (0, 1), (rc, err)
-
-
-def _lit(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v == float("inf") else "-inf" if v == float("-inf") else repr(v))
-    if isinstance(v, list):
-        return "[" + ", ".join(_lit(a) for a in v) + "]"
-    if isinstance(v, str):  # a TOML basic string: escape backslash, quote and control characters only
-        return '"' + "".join(f"\\u{ord(c):04x}" if ord(c) < 0x20 or c in '"\\\x7f' else c for c in v) + '"'
-    return repr(v)
 
 
 def test_harness_catches_a_traceback(tmp_path, monkeypatch):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import copy
 import math
+import tomllib
 
 import numpy as np
 import pytest
@@ -173,3 +174,11 @@ def test_cli_bad_scenario_exit_code_2(tmp_path, capsys):
     assert "model.d_nom" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     p.write_text("not = [toml")
     assert cli_main(["simulate", str(p), "-o", str(tmp_path / "o.npz")]) == 2
+
+
+def test_toml_round_trip_of_text_with_control_characters():
+    """scenario_to_toml escapes control characters, quotes and backslashes: the text reloads equal (a witness
+    TOML whose description held a newline could not be read back before)."""
+    sc = load_scenario("paper_static_asp_cubic").with_overrides(description='two\nlines \x01 "q" back\\slash é')
+    again = Scenario.from_dict(tomllib.loads(scenario_to_toml(sc)), source=sc.source)
+    assert again.description == sc.description
