@@ -103,10 +103,9 @@ def finite_number(value, src: str, field: str, *, limits: Limits = LIMITS) -> fl
     """``value`` as a finite float of magnitude at most ``limits.max_abs_value``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"expected a number, got {type(value).__name__}", source=src, field=field)
-    try:
-        v = float(value)
-    except OverflowError:
-        raise InputError("number too large", source=src, field=field) from None
+    if isinstance(value, int) and abs(value) > limits.max_abs_value:  # before float(): 10**400 overflows it
+        raise InputError(f"magnitude above the limit {limits.max_abs_value:g}", source=src, field=field)
+    v = float(value)
     if not math.isfinite(v):
         raise InputError("must be finite", source=src, field=field)
     if abs(v) > limits.max_abs_value:

@@ -26,7 +26,7 @@ from analysis.model import Model
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base.errors import InputError
-from flexflock_base.inputs import read_text
+from flexflock_base.inputs import finite_number, read_text
 from flexflock_base.limits import LIMITS
 
 from .graph import gradient_points, initial_edges
@@ -229,33 +229,19 @@ def _check_types(d: dict, src: str) -> None:
                 raise _err(src, f"{sec}.{key}", f"expected {desc}, got {type(val).__name__}")
 
 
-def _float(v, src, key) -> float:
-    """One finite number of bounded magnitude (huge TOML integers and inf/nan are refused, not converted)."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _err(src, key, f"expected a number, got {type(v).__name__}")
-    if isinstance(v, int) and abs(v) > LIMITS.max_abs_value:
-        raise _err(src, key, f"magnitude above the limit {LIMITS.max_abs_value:g}")
-    out = float(v)
-    if not math.isfinite(out):
-        raise _err(src, key, "values must be finite")
-    if abs(out) > LIMITS.max_abs_value:
-        raise _err(src, key, f"magnitude {abs(out):.3g} above the limit {LIMITS.max_abs_value:g}")
-    return out
-
-
 def _floats(val, src, key, length=None) -> tuple:
     if not isinstance(val, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in val):
         raise _err(src, key, "expected a list of numbers")
     if len(val) > LIMITS.max_agents * LIMITS.max_agents:
         raise _err(src, key, f"{len(val)} values: above every limit")
-    out = tuple(_float(v, src, key) for v in val)
+    out = tuple(finite_number(v, src, key) for v in val)
     if length is not None and len(out) != length:
         raise _err(src, key, f"has {len(out)} values, expected {length}")
     return out
 
 
 def _positive(val, src, key) -> float:
-    v = _float(val, src, key)
+    v = finite_number(val, src, key)
     if v <= 0:
         raise _err(src, key, f"must be a positive finite number, got {val!r}")
     return v
@@ -388,11 +374,11 @@ def _parse(d: dict, src: str) -> Scenario:
         if join_d != "d_nom":
             raise _err(src, "run.join_d", f'expected "d_nom" or a number, got {join_d!r}')
     else:
-        join_d = _float(join_d, src, "run.join_d")
+        join_d = finite_number(join_d, src, "run.join_d")
     on_range = run.get("on_range_reached", "continue")
     if on_range not in RANGE_ACTIONS:
         raise _err(src, "run.on_range_reached", f"expected one of {', '.join(RANGE_ACTIONS)}, got {on_range!r}")
-    join_margin = _float(run.get("join_margin", 1e-3), src, "run.join_margin")
+    join_margin = finite_number(run.get("join_margin", 1e-3), src, "run.join_margin")
     if not (0 < join_margin < 1):
         raise _err(src, "run.join_margin", f"must lie in (0, 1), got {join_margin}")
     collision_mu = _positive(run.get("collision_mu", 1e-6), src, "run.collision_mu")
@@ -438,7 +424,7 @@ def _check_state(sc: Scenario, d_raw, fld, src) -> Scenario:
         if isinstance(d_raw, list):
             d0 = _floats(d_raw, src, "initial.d", len(edges0))
         else:
-            d0 = _float(d_raw, src, "initial.d")
+            d0 = finite_number(d_raw, src, "initial.d")
     return replace(sc, d0=d0)
 
 
