@@ -51,12 +51,15 @@ def plan(claim_ids, profile: str, seed: int, budget: int | None = None, reps: in
     profile = profile_named(profile).name
     prof = profile_named(profile).campaigns
     # an explicit ``reps`` / ``methods`` is taken as given; otherwise a claim's min_reps raises the profile's K
-    # and its extra_methods join the profile's methods (later claims only: earlier task ids do not move)
+    # where the profile runs the power study, and its extra_methods join the profile's methods (later claims
+    # only: earlier task ids do not move)
     def methods_of(c):
         return methods or tuple(dict.fromkeys(prof.methods + claim_named(c).search.extra_methods))
 
-    combos = [(c, m, k) for c in claim_ids for m in methods_of(c)
-              for k in range(reps or max(prof.reps, claim_named(c).search.min_reps))]
+    def reps_of(c):
+        return reps or max(prof.reps, claim_named(c).search.min_reps if prof.power_study else 0)
+
+    combos = [(c, m, k) for c in claim_ids for m in methods_of(c) for k in range(reps_of(c))]
     children = np.random.SeedSequence(seed).spawn(len(combos))
     return [SearchTask(i, c, m, k, int(budget or prof.budget(claim_named(c).search.profile_family)), profile, children[i], int(seed))
             for i, (c, m, k) in enumerate(combos)]

@@ -36,7 +36,12 @@ class Horizon:
 @dataclass(frozen=True)
 class CampaignProfile:
     """Campaign size: simulations per search run by space family (static runs cost ~0.03 s, radius-graph
-    runs with located switches ~0.3 s), replicates (seeds) K, methods, shrink budget, horizons."""
+    runs with located switches ~0.3 s), replicates (seeds) K, methods, shrink budget, horizons.
+
+    ``power_study``: a claim's ``min_reps`` (K >= 10 seeds per method, to measure the falsification power of
+    the searches: median simulations to the first witness) applies only where this is True. The quick
+    profile gives each claim its verdict at the profile's K; the power study is the full profile's (it was
+    two thirds of a quick campaign's simulations)."""
 
     budgets: tuple      # ((space family, simulations per run), ...)
     reps: int
@@ -44,6 +49,7 @@ class CampaignProfile:
     methods: tuple = ("nelder-mead", "random")
     shrink_sims: int = 12
     seed: int = 20240601
+    power_study: bool = True
 
     def budget(self, family: str) -> int:
         return dict(self.budgets)[family]
@@ -126,7 +132,7 @@ PROFILES: dict[str, RunProfile] = {
     "quick": RunProfile(
         "quick",
         SamplingProfile(pointwise_states=40, thm1_sims=3, thm2_sims=2, section_sims=4, hypothesis_examples=25),
-        CampaignProfile((("static", 40), ("radius", 16), ("compare", 16)), reps=3, shrink_sims=8,
+        CampaignProfile((("static", 40), ("radius", 16), ("compare", 16)), reps=3, shrink_sims=8, power_study=False,
                         horizons=(("static", Horizon(60.0, 121)), ("radius", Horizon(20.0, 41)),
                                   ("compare", Horizon(60.0, 601)))),
         CertificateProfile(3.0, (5.0, 20.0), (0.5, 4.0), 4.0, BranchAndBound(max_boxes=5_000, prec_bits=64)),

@@ -76,6 +76,9 @@ def repair_section(claims_out: list) -> list:
 #: where uniform random's per-simulation hit rate is below this, the optimiser should need >= POWER_GOAL x
 #: fewer simulations to its first confirmed witness (issue 12, item 6)
 POWER_HIT_RATE, POWER_GOAL = 0.05, 10.0
+#: the goal is judged only on at least this many seeds per method (the full profile's power study; the quick
+#: profile runs each search K = 3 times for the verdict, too few for a median)
+POWER_MIN_K = 10
 
 
 def _median_with_misses(sims: list, budget: int) -> float:
@@ -110,10 +113,15 @@ def falsification_power(stats: dict) -> dict:
     rate = rnd["hits_per_simulation"]
     applies = rate < POWER_HIT_RATE
     est = math.log(2) / rate if rate > 0 else math.inf
+    k_min = min(st["K"] for st in out.values())
+    judged = k_min >= POWER_MIN_K
     summary.update({"random_hit_rate": rate, "random_median_geometric_estimate": est if math.isfinite(est) else None,
-                    "goal_applies": applies,
+                    "goal_applies": applies, "goal_judged": judged,
                     "goal": f">= {POWER_GOAL:g}x fewer simulations than random when random's hit rate < "
                             f"{POWER_HIT_RATE:g}"})
+    if not judged:
+        summary["goal_not_judged_because"] = (f"K = {k_min} seeds per method, fewer than the {POWER_MIN_K} a median "
+                                              "needs (the power study runs in the full profile)")
     per = {}
     for opt in (m for m in out if m != "random"):
         a = out[opt]["median_sims_to_witness"]
@@ -123,7 +131,7 @@ def falsification_power(stats: dict) -> dict:
         ratio, kind = _ratio(a, b, rnd["budget"])
         per[opt] = {"ratio_random_over_optimiser": ratio, "ratio_kind": kind,
                     "ratio_vs_geometric_estimate": (est / a) if math.isfinite(a) and math.isfinite(est) else None,
-                    "goal_met": None if not applies else bool(ratio is not None and ratio >= POWER_GOAL)}
+                    "goal_met": None if not (applies and judged) else bool(ratio is not None and ratio >= POWER_GOAL)}
     summary["optimisers"] = per
     return summary
 

@@ -98,35 +98,49 @@ def chromium_path() -> str | None:
 
 def inspect_page(html: Path, screenshot: Path | None = None, opts: BrowserOptions = BrowserOptions()) -> PageReport:
     """Load ``html`` (a local file) and report console errors, requests and the in-page checks."""
+    return inspect_pages(html, [(screenshot, opts)])[0]
+
+
+def inspect_pages(html: Path, views) -> list[PageReport]:
+    """:func:`inspect_page` for several ``views`` ((screenshot path or None, :class:`BrowserOptions`), ...) of
+    one page, in one browser: every view starts loading before the first is awaited, so the loads (seconds
+    each for a report of large inline SVGs) overlap instead of queueing."""
     exe = chromium_path()
     if exe is None:
         raise FileNotFoundError("chromium is not installed")
-    console, failed, requests = [], [], []
+    uri = Path(html).resolve().as_uri()
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=list(FLAGS))
         try:
-            page = browser.new_page(viewport={"width": opts.width, "height": opts.height},
-                                    device_scale_factor=opts.scale, is_mobile=opts.mobile)
-            page.on("console", lambda m: console.append(m.text) if m.type in ("error", "assert") else None)
-            page.on("pageerror", lambda exc: console.append(f"page error: {exc}"))
-            page.on("request", lambda r: requests.append(r.url))
-            page.on("requestfailed", lambda r: failed.append(f"{r.url}: {r.failure}"))
-            page.goto(Path(html).resolve().as_uri(), wait_until="load", timeout=opts.load_timeout_s * 1000)
-            checks = page.evaluate(PAGE_CHECKS)
-            shot = None
-            if screenshot is not None:
-                shot = Path(screenshot)
-                with atomic_path(shot, suffix=".png") as tmp:
-                    page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
+            opened = []
+            for screenshot, opts in views:
+                console, failed, requests = [], [], []
+                page = browser.new_page(viewport={"width": opts.width, "height": opts.height},
+                                        device_scale_factor=opts.scale, is_mobile=opts.mobile)
+                page.on("console", lambda m, c=console: c.append(m.text) if m.type in ("error", "assert") else None)
+                page.on("pageerror", lambda exc, c=console: c.append(f"page error: {exc}"))
+                page.on("request", lambda r, q=requests: q.append(r.url))
+                page.on("requestfailed", lambda r, f=failed: f.append(f"{r.url}: {r.failure}"))
+                page.goto(uri, wait_until="commit", timeout=opts.load_timeout_s * 1000)
+                opened.append((page, screenshot, opts, console, failed, requests))
+            out = []
+            for page, screenshot, opts, console, failed, requests in opened:
+                page.wait_for_load_state("load", timeout=opts.load_timeout_s * 1000)
+                checks = page.evaluate(PAGE_CHECKS)
+                shot = None
+                if screenshot is not None:
+                    shot = Path(screenshot)
+                    with atomic_path(shot, suffix=".png") as tmp:
+                        page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
+                out.append(PageReport(tuple(console), tuple(failed), tuple(requests), checks, shot))
         finally:
             browser.close()
-    return PageReport(tuple(console), tuple(failed), tuple(requests), checks, shot)
+    return out
 
 
 def screenshots(html: Path, out_dir: Path) -> list[Path]:
     """``out_dir``/screenshot.png (top of the report, desktop) and screenshot-phone.png (phone width)."""
     out_dir = Path(out_dir)
     shots = [out_dir / "screenshot.png", out_dir / "screenshot-phone.png"]
-    inspect_page(html, shots[0])
-    inspect_page(html, shots[1], PHONE)
+    inspect_pages(html, [(shots[0], BrowserOptions()), (shots[1], PHONE)])
     return shots

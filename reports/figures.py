@@ -13,6 +13,9 @@ from dataclasses import dataclass
 import matplotlib
 
 matplotlib.use("Agg")
+import functools
+
+import matplotlib.mathtext as _mathtext
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -20,6 +23,28 @@ from flexflock_base.errors import InvalidArgument
 
 _STYLE = {"svg.fonttype": "path", "font.size": 9, "axes.grid": True, "grid.alpha": 0.3,
           "figure.dpi": 100, "axes.titlesize": 10, "mathtext.fontset": "cm"}
+# matplotlib caches parsed mathtext per parser object, and every savefig makes a new renderer with a new
+# parser, so each figure re-parsed every label and log-axis tick label (measured: 2199 parses of 181 distinct
+# strings, a third of the report's time). The parse is a pure function of the parser's output type and the
+# arguments, so one cache shared by all parsers returns the same objects; left alone if the internals differ.
+_MATHTEXT_CACHE = 2048
+
+
+def _share_mathtext_cache(parser_cls) -> bool:
+    parse = getattr(getattr(parser_cls, "_parse_cached", None), "__wrapped__", None)
+    if parse is None or not hasattr(parser_cls("path"), "_output_type"):
+        return False
+
+    @functools.lru_cache(_MATHTEXT_CACHE)
+    def shared(output_type, *args):
+        return parse(parser_cls("path" if output_type == "vector" else "agg"), *args)
+
+    parser_cls._parse_cached = lambda self, *args: shared(self._output_type, *args)
+    return True
+
+
+_share_mathtext_cache(_mathtext.MathTextParser)
+
 #: the paper's quantities carry no physical units (positions, time, field values are dimensionless)
 UNIT = "dimensionless"
 
@@ -86,6 +111,9 @@ def render(fig, name: str, caption: str) -> Figure:
         buf = io.StringIO()
         fig.savefig(buf, format="svg", metadata={"Date": None})
         svg = buf.getvalue()
+        # the layout of the first save is kept: both formats draw at 72 dpi on the same canvas size, so a
+        # second constrained-layout pass would compute the same positions (it was a quarter of the report)
+        fig.set_layout_engine("none")
         pbuf = io.BytesIO()
         fig.savefig(pbuf, format="pdf", metadata={"CreationDate": None, "ModDate": None})
     plt.close(fig)

@@ -15,6 +15,7 @@ import os
 import shutil
 import tempfile
 import traceback
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -188,8 +189,11 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
         (stage / "report.html").write_text(render_html(report), encoding="utf-8")
         pdfs, problems = {}, []
         if opts.pdf and pdflatex_available():
+            # the two documents are independent pdflatex processes: compiled side by side
+            with ThreadPoolExecutor(max_workers=len(docs)) as pool:
+                built = dict(zip(docs, pool.map(lambda doc: compile_pdf(stage / f"{doc}.tex"), docs)))
             for doc in docs:
-                pdfs[doc], probs = compile_pdf(stage / f"{doc}.tex")
+                pdfs[doc], probs = built[doc]
                 problems += [f"{doc}.tex: {p}" for p in probs]
         elif opts.pdf:
             notes.append("pdflatex not installed: report.pdf and appendix.pdf not built")

@@ -105,6 +105,21 @@ def test_falsification_power_goal_met_and_missed():
     assert not fp["goal_applies"] and o["goal_met"] is None and o["ratio_random_over_optimiser"] == 0.8
 
 
+def test_falsification_power_goal_not_judged_on_few_seeds():
+    # the same clear win on K = 3 seeds (the quick profile) is reported, not judged
+    fp = falsification_power(_stats([3] * 3, [None] * 3, 40))
+    assert fp["goal_applies"] and not fp["goal_judged"] and "K = 3" in fp["goal_not_judged_because"]
+    assert fp["optimisers"]["nelder-mead"]["goal_met"] is None
+    assert falsification_power(_stats([3] * 10, [None] * 10, 40))["goal_judged"]
+
+
+def test_only_the_full_profile_runs_the_power_study():
+    from proofs_numeric.campaign_tasks import plan
+    rid = "repair_thm2_rational_convergence"
+    k = {name: len({t.rep for t in plan([rid], name, seed=1)}) for name in ("quick", "full")}
+    assert k == {"quick": 3, "full": 10}
+
+
 def test_a_planted_false_thm2_repair_is_falsified():
     """A plausible but false repair: the rational barrier with lambda > lambda*_N / 2 (below the feasibility
     threshold the complete final graph cannot reach e = 0, so d drifts). On the static family's horizon (60, confirmed
@@ -152,13 +167,16 @@ def test_cma_es_method_finds_a_small_violation_region_within_budget():
 def test_plan_raises_K_and_adds_methods_for_the_repaired_claims_only():
     from proofs_numeric.campaign_tasks import plan
 
-    tasks = plan(["thm2_convergence", "repair_thm2_rational_convergence"], "quick", seed=0)
+    tasks = plan(["thm2_convergence", "repair_thm2_rational_convergence"], "full", seed=0)
     orig = [t for t in tasks if t.claim_id == "thm2_convergence"]
     rep = [t for t in tasks if t.claim_id == "repair_thm2_rational_convergence"]
-    assert {t.method for t in orig} == {"nelder-mead", "random"} and len(orig) == 2 * 3
+    assert {t.method for t in orig} == {"nelder-mead", "random"} and len(orig) == 2 * 10
     assert {t.method for t in rep} == {"nelder-mead", "random", "cma-es"} and len(rep) == 3 * 10
+    # quick: the extra method, not the power study's K
+    rep_q = [t for t in plan(["repair_thm2_rational_convergence"], "quick", seed=0)]
+    assert {t.method for t in rep_q} == {"nelder-mead", "random", "cma-es"} and len(rep_q) == 3 * 3
     # the original claim's tasks (hence seeds) are those of a plan without the repair
-    alone = plan(["thm2_convergence"], "quick", seed=0)
+    alone = plan(["thm2_convergence"], "full", seed=0)
     assert [t.seed.spawn_key for t in alone] == [t.seed.spawn_key for t in orig]
     # explicit reps / methods are taken as given
     assert len(plan(["repair_thm2_rational_convergence"], "quick", 0, reps=2, methods=("random",))) == 2
