@@ -11,6 +11,7 @@ import json
 import platform
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from datetime import UTC, datetime
 from pathlib import Path
@@ -34,6 +35,8 @@ from .theorem_ledger import add_repairs, theorem_sections
 from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
+#: checkers whose work runs in other processes (Dask workers): started first, overlapping the others
+BACKGROUND = frozenset({"campaigns"})
 _ANALYSIS_DIR = Path(analysis.model.__file__).resolve().parent
 
 
@@ -51,25 +54,49 @@ def needed_checkers(claim_ids=None) -> list[str]:
     return names
 
 
+def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verdict], dict]:
+    """Run the checkers ``names``; return their verdicts in checker order and the seconds each took.
+
+    The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
+    one: they start first, on a thread, and the others run here meanwhile, so both cores stay busy
+    (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that raises gives
+    an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
+    """
+    timings = {}
+
+    def run_one(name: str) -> list[Verdict]:
+        t = time.perf_counter()
+        try:
+            return CHECKERS[name](ctx)
+        except Exception as exc:
+            return [Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
+                            Evidence(method=name, summary="checker raised an exception",
+                                     reason=f"{type(exc).__name__}: {exc}"), name)]
+        finally:
+            timings[name] = round(time.perf_counter() - t, 2)
+
+    out: dict = {}
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        background = {n: pool.submit(run_one, n) for n in names if n in BACKGROUND}
+        for name in names:
+            if name in background:
+                continue
+            if progress:
+                progress(f"checker {name} ...")
+            out[name] = run_one(name)
+        for name, fut in background.items():
+            if progress:
+                progress(f"checker {name} ... (running since the start)")
+            out[name] = fut.result()
+    return [v for name in names for v in out[name]], {name: timings[name] for name in names}
+
+
 def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None, skip=()) -> dict:
     """Run every checker the selected claims need (except those in ``skip``) and build the ledger dict."""
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
-    verdicts: list[Verdict] = []
-    timings = {}
-    for name in needed_checkers(claim_ids):
-        if name in skip:
-            continue
-        t = time.perf_counter()
-        if progress:
-            progress(f"checker {name} ...")
-        try:
-            verdicts += CHECKERS[name](ctx)
-        except Exception as exc:  # a crashing checker is reported, never silently dropped
-            verdicts.append(Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
-                                    Evidence(method=name, summary="checker raised an exception",
-                                             reason=f"{type(exc).__name__}: {exc}"), name))
-        timings[name] = round(time.perf_counter() - t, 2)
+    names = [n for n in needed_checkers(claim_ids) if n not in skip]
+    verdicts, timings = run_checkers(ctx, names, progress)
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}

@@ -73,3 +73,40 @@ def test_verify_rejects_unknown_claims(capsys):
     assert main(["verify", "--claims", "no_such_claim"]) == 2
     err = capsys.readouterr().err
     assert "no_such_claim" in err and "Traceback" not in err
+
+
+
+def test_background_checkers_overlap_the_others_and_keep_checker_order(monkeypatch):
+    """The campaigns (work in Dask workers) start first on a thread while the other checkers run: a planted
+    campaign checker that waits for a later checker finishes only if they overlap; the verdicts still come in
+    checker order, and a crash in the background checker is reported like any other."""
+    import threading
+
+    from proofs_numeric import ledger
+
+    started = threading.Event()
+
+    def verdict(name):
+        return Verdict(f"checker:{name}", {}, Kind.SUPPORTED, Evidence(name, name), name)
+
+    def campaigns(ctx):
+        if not started.wait(timeout=30):
+            raise RuntimeError("not overlapped")
+        return [verdict("campaigns")]
+
+    def second(ctx):
+        started.set()
+        return [verdict("second")]
+
+    table = {"first": lambda ctx: [verdict("first")], "campaigns": campaigns, "second": second}
+    monkeypatch.setattr(ledger, "CHECKERS", table)
+    vs, timings = ledger.run_checkers(None, ["first", "campaigns", "second"])
+    assert [v.checker for v in vs] == ["first", "campaigns", "second"]
+    assert [v.kind for v in vs] == [Kind.SUPPORTED] * 3 and list(timings) == ["first", "campaigns", "second"]
+
+    def crashing(ctx):
+        raise ValueError("planted")
+
+    table["campaigns"] = crashing
+    vs, _t = ledger.run_checkers(None, ["first", "campaigns", "second"])
+    assert vs[1].kind == Kind.INCONCLUSIVE and "planted" in vs[1].evidence.reason
