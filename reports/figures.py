@@ -146,11 +146,12 @@ def _new(size=_SIZE):
 
 
 def _styled(builder):
+    # functools.wraps also sets __qualname__, so a builder is picklable by reference (figures are drawn in
+    # worker processes: reports.drawing)
+    @functools.wraps(builder)
     def wrapped(*a, **kw):
         with plt.rc_context(_STYLE):
             return builder(*a, **kw)
-    wrapped.__doc__ = builder.__doc__
-    wrapped.__name__ = builder.__name__
     return wrapped
 
 

@@ -24,6 +24,7 @@ from proofs_numeric.artifacts import load_trajectory
 
 from . import figures as F
 from .content import Report, build_report
+from .drawing import DrawingOptions, FigureQueue
 from .ledger import Ledger, load_ledger
 from .paperfigs import FIG1, FIG2, fig1, fig2
 from .witnessfigs import WitnessView, witness_figure
@@ -41,11 +42,14 @@ class RenderOptions:
         Fig. 1 and Fig. 2 from the trajectories the ledger run saved (the report simulates nothing).
     pdf : bool
         Run pdflatex when it is installed (main report and appendix).
+    drawing : DrawingOptions
+        Worker processes for the figures.
     """
 
     claim_figures: bool = True
     paper_figures: bool = True
     pdf: bool = True
+    drawing: DrawingOptions = field(default_factory=DrawingOptions)
 
 
 @dataclass(frozen=True)
@@ -72,16 +76,20 @@ def _load(ref) -> object:
     return load_trajectory(ref.path, ref.sha256)
 
 
-def attach_series_figures(report: Report) -> None:
-    """Each checker's numeric detail series, appended to its result's ``figures``."""
+def _append_drawn(target: list):
+    """place(): append a drawn figure to ``target`` (a builder's None -- nothing to draw -- is dropped)."""
+    return lambda fig: target.append(fig) if fig is not None else None
+
+
+def attach_series_figures(report: Report, queue: FigureQueue) -> None:
+    """Each checker's numeric detail series, queued for its result's ``figures``."""
     for c in report.claims:
         for res in c.results:
             for k, ch in enumerate(res.checkers):
                 if ch.series:
-                    fig = F.series_figure(f"{res.anchor}-{k}-series",
-                                          f"{c.id} ({res.params}): {ch.checker} detail series.", ch.series)
-                    if fig is not None:
-                        res.figures.append(fig)
+                    queue.add(F.series_figure, f"{res.anchor}-{k}-series",
+                              f"{c.id} ({res.params}): {ch.checker} detail series.", ch.series,
+                              place=_append_drawn(res.figures))
 
 
 def _witness_context(report: Report, ref):
@@ -98,8 +106,8 @@ def _witness_context(report: Report, ref):
     return None
 
 
-def attach_witness_figures(report: Report, ledger: Ledger) -> list[str]:
-    """One figure per saved witness trajectory, appended to its claim's ``figures`` (most informative first)."""
+def attach_witness_figures(report: Report, ledger: Ledger, queue: FigureQueue) -> list[str]:
+    """One figure per saved witness trajectory, queued for its claim's ``figures`` (most informative first)."""
     idx = ledger.artifacts
     if not idx.present:
         note = _NO_ARTIFACTS.format(what="witness figures")
@@ -123,14 +131,16 @@ def attach_witness_figures(report: Report, ledger: Ledger) -> list[str]:
             comp = standard.get((ref.claim_id, json.dumps(ref.params, sort_keys=True), ref.checker))
             w = WitnessView(c.id, traj, ch.tolerance_values, _load(comp) if comp is not None else None)
             head = f"{c.id}, witness of {ch.checker} ({res.params}): scenario {ref.scenario}."
-            c.figures.append(witness_figure(f"{res.anchor}-w{k}", w, head))
+            queue.add(witness_figure, f"{res.anchor}-w{k}", w, head, place=_append_drawn(c.figures))
         except InputError as exc:
             c.notes.append(f"witness figure not drawn: {exc.one_line()}")
             notes.append(f"{c.id}: {exc.one_line()}")
     return notes
 
 
-def attach_paper_figures(report: Report, ledger: Ledger) -> list[str]:
+def attach_paper_figures(report: Report, ledger: Ledger, queue: FigureQueue) -> list[str]:
+    """The paper's Fig. 1 and Fig. 2 from the saved trajectories, queued for ``report.paper_figures``; the
+    notes of a figure that cannot be drawn are added when the queue is drawn."""
     idx = ledger.artifacts
     if not idx.present:
         notes = [_NO_ARTIFACTS.format(what="the paper's Fig. 1 and Fig. 2")]
@@ -143,15 +153,21 @@ def attach_paper_figures(report: Report, ledger: Ledger) -> list[str]:
             notes.append(f"{name} not reproduced: the ledger's artifacts have no {', '.join(missing)}")
             continue
         try:
-            report.paper_figures.append(build({r: _load(idx.figures[r]) for r in roles}))
+            trajs = {r: _load(idx.figures[r]) for r in roles}
         except InputError as exc:
             notes.append(f"{name} not reproduced: {exc.one_line()}")
-        except Exception as exc:  # noqa: BLE001  (a drawing bug is said in the report, not a crash)
-            if os.environ.get("FLEXFLOCK_DEBUG"):
-                traceback.print_exc()
-            notes.append(f"{name} not reproduced: {_why(exc)}")
+            continue
+        queue.add(build, trajs, place=report.paper_figures.append,
+                  on_error=lambda exc, name=name: _drawing_failed(report, f"{name} not reproduced", exc))
     report.figure_notes.extend(notes)
     return notes
+
+
+def _drawing_failed(report: Report, what: str, exc: BaseException) -> None:
+    """A drawing bug is said in the report (and in the command's notes), not a crash."""
+    if os.environ.get("FLEXFLOCK_DEBUG"):
+        traceback.print_exception(exc)
+    report.figure_notes.append(f"{what}: {_why(exc)}")
 
 
 def all_figures(report: Report) -> list:
@@ -168,13 +184,17 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
     ledger = load_ledger(ledger_path)
     report = build_report(ledger)
     notes = list(report.artifact_notes)
+    queue = FigureQueue(opts.drawing)
     if opts.claim_figures:
-        attach_series_figures(report)
-        notes += attach_witness_figures(report, ledger)
+        attach_series_figures(report, queue)
+        notes += attach_witness_figures(report, ledger, queue)
     if opts.paper_figures:
-        notes += attach_paper_figures(report, ledger)
+        notes += attach_paper_figures(report, ledger, queue)
     else:
         report.figure_notes.append("the paper's figures were not requested for this report (--no-paper-figures)")
+    before = len(report.figure_notes)
+    queue.draw()
+    notes += report.figure_notes[before:]   # figures whose drawing failed
     figs = all_figures(report)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
