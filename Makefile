@@ -36,8 +36,8 @@ REPORT_SOURCES := $(wildcard reports/*.py reports/templates/*)
 reports/out/report.html: out/ledger.json $(REPORT_SOURCES)
 	$(BIN)/flexflock report out/ledger.json --out reports/out --screenshots
 
-bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline)
-	$(BIN)/python benchmarks/bench_simulate.py
+bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline); the table also to out/bench.json
+	$(BIN)/python benchmarks/bench_simulate.py --json out/bench.json
 
 lint: $(STAMP)  ## ruff
 	$(BIN)/ruff check analysis flexflock_ref proofs_numeric reports tests benchmarks

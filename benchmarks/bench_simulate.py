@@ -1,17 +1,17 @@
 """Benchmark of the reference simulator against an event-restart numpy + solve_ivp baseline.
 
-Run: ``python benchmarks/bench_simulate.py [--quick] [--paper]`` (``make bench``). Prints a side-by-side
+Run: ``python benchmarks/bench_simulate.py [--quick] [--paper] [--json out/bench.json]`` (``make bench``). Prints a side-by-side
 table (time per run, per right-hand side, per event; joins, leaves, final E_asp; peak memory) for the
 jittered triangular lattice at N = 100, 1000 (T = 10) and 10 000 (T = 0.5 by default, stated in the
 table), each N in a fresh process with both implementations in it, and each target of issue 13 as met
-or not from the measured numbers. Nothing here asserts a time. ``--paper`` adds the N = 5 paper
+or not from the measured numbers. Nothing here asserts a time. ``--json FILE`` also writes the table's rows
+atomically (schema ``flexflock-bench/1``; ``flexflock report --bench FILE`` draws run time against N from it). ``--paper`` adds the N = 5 paper
 scenario against plain solve_ivp (target of team issue 3).
 """
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import resource
 import subprocess
 import sys
@@ -23,7 +23,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from baseline_numpy import EventRestartBaseline, NumpyFlock
 
-from flexflock_ref import Scenario, load_scenario, simulate
+from flexflock_base.atomic import write_json
+from flexflock_ref import load_scenario, simulate
+from flexflock_ref.families import (
+    lattice_scenario,  # the one lattice generator (scenario families: simulator layer)
+)
 
 
 def _timeit(fn, min_time=1.0, max_reps=200):
@@ -63,30 +67,6 @@ def bench_paper(min_time: float) -> None:
         extra = f", first call {setup:.2f} s" if setup is not None else ""
         print(f"  {label:50s} {1 / dt:8.1f} sims/s  ({dt * 1e3:8.2f} ms/run)  final-state error {err:.1e}"
               f"  ratio vs best baseline {best_base / dt:6.1f}x{extra}")
-
-
-def lattice_scenario(n: int, seed: int = 0, potential: str = "quadratic", spacing: float = 1.0,
-                     r: float = 3.8, lam: float = 0.5, t_end: float = 10.0) -> Scenario:
-    """Jittered triangular lattice, quadratic field (X = -2 (x, y), so mu = 2 x distance).
-
-    Default: physical spacing 1, i.e. nearest neighbours at mu = 2 = d_nom, and r = 3.8 between the
-    second shell (mu = 3.46) and the third (mu = 4): 12 neighbours inside, lambda = 0.5 < ln(r/d_nom)
-    (Theorem 2's hypothesis). The second shell pulls inwards, so the flock contracts and rearranges:
-    hundreds of joins and some leaves at N = 100 over T = 10.
-    ``spacing = 2.6, r = 10, lam = 1`` is the harsher setup measured before (mu = 5.2 to the nearest
-    neighbours: a violent contraction, a switch every few milliseconds).
-    """
-    rng = np.random.default_rng(seed)
-    side = math.ceil(math.sqrt(n))
-    pts = [(spacing * (i + 0.5 * (j % 2)), spacing * math.sqrt(3) / 2 * j) for j in range(side) for i in range(side)][:n]
-    P = np.array(pts) + rng.normal(0, 0.02 * spacing, (n, 2))
-    return Scenario.from_dict({
-        "scenario": {"name": f"lattice_{n}"},
-        "model": {"field": "quadratic", "policy": "asp", "potential": potential, "d_nom": 2.0, "lambda": lam,
-                  "r": r},
-        "graph": {"kind": "radius"},
-        "initial": {"x": P[:, 0].tolist(), "y": P[:, 1].tolist(), "theta": rng.uniform(-np.pi, np.pi, n).tolist()},
-        "run": {"t_end": t_end, "samples": max(2, round(t_end) + 1), "rtol": 1e-6, "atol": 1e-8}})
 
 
 def _rhs_times(sc, min_time: float) -> dict:
@@ -207,6 +187,15 @@ def run_cases(cases, potential: str, min_time: float) -> list[dict]:
     return rows
 
 
+BENCH_SCHEMA = "flexflock-bench/1"
+
+
+def bench_json(rows: list[dict], potential: str) -> dict:
+    """The table as data: one row per N with flexflock's (``ref_*``) and the baseline's (``base_*``) numbers."""
+    return {"schema": BENCH_SCHEMA, "scenario": "jittered triangular lattice (flexflock_ref.families.lattice_scenario)",
+            "potential": potential, "rows": rows}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter timing loops and horizons (T = 1 at N = 1000, "
@@ -216,6 +205,9 @@ def main(argv=None) -> int:
                     help="potential of the lattice benchmarks")
     ap.add_argument("--t-end-10000", type=float, default=0.5,
                     help="horizon at N = 10000 (default 0.5: the baseline needs hours for T = 10 there)")
+    ap.add_argument("--json", default=None, metavar="FILE",
+                    help="also write the table as JSON here, atomically (e.g. out/bench.json; read by "
+                         "`flexflock report --bench FILE`)")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--t-end", type=float, default=10.0, help=argparse.SUPPRESS)
     ap.add_argument("--min-time", type=float, default=1.0, help=argparse.SUPPRESS)
@@ -230,7 +222,11 @@ def main(argv=None) -> int:
     cases = [(100, 10.0, True), (1000, 1.0 if args.quick else 10.0, True)]
     if not args.quick:
         cases.append((10000, args.t_end_10000, True))
-    print_table(run_cases(cases, args.potential, mt))
+    rows = run_cases(cases, args.potential, mt)
+    print_table(rows)
+    if args.json:
+        write_json(Path(args.json), bench_json(rows, args.potential))
+        print(f"table written to {args.json}")
     return 0
 
 

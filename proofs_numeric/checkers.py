@@ -262,4 +262,6 @@ CHECKERS = {
     "simulation_section": _simulation_section,
     "properties": _properties,
     "campaigns": _lazy("proofs_numeric.campaign", "campaign_verdicts", scheduler="scheduler", out_dir="out_dir"),
+    # Theorem 2's claims at N = 10 ... 1000 on the seeded lattice, on Dask like the campaigns
+    "scale": _lazy("proofs_numeric.scale", "scale_verdicts", scheduler="scheduler", out_dir="out_dir"),
 }

@@ -133,20 +133,20 @@ _CLAIMS: list[Claim] = [
           "positive constant", _T1, "theorem1", ("feasibility",)),
     Claim("feasibility_threshold", "Sec. III-A (derived)", "smallest lambda admitting an e = 0 configuration "
           "(complete graph)", (), "theorem1", ("feasibility",)),
-    Claim("thm2_connectivity", "Theorem 2", "G(t) stays connected for all t", _T2, "theorem2", ("traces", "campaigns")),
+    Claim("thm2_connectivity", "Theorem 2", "G(t) stays connected for all t", _T2, "theorem2", ("traces", "campaigns", "scale")),
     Claim("thm2_edges_never_removed", "Thm 2 proof", "E(t_k) is a subset of E(t_k+1): no edge is ever removed", _T2,
-          "theorem2", ("traces", "campaigns")),
+          "theorem2", ("traces", "campaigns", "scale")),
     Claim("thm2_finite_switches", "Thm 2 proof", "finitely many switches; the graph becomes fixed at some t_p", _T2,
           "theorem2", ("traces",)),
     Claim("thm2_V_nonincreasing_between", "Thm 2 proof, eq. (V_dot_conn)", "V non-increasing on each [t_k, t_k+1)",
           _T2, "theorem2", ("traces",)),
     Claim("thm2_V_nonincreasing_across", "Thm 2 proof (boundedness of P_i over all t)", "V stays bounded by its "
           "initial value across switches (V non-increasing at switching times)", _T2, "theorem2",
-          ("traces", "campaigns")),
+          ("traces", "campaigns", "scale")),
     Claim("thm2_convergence", "Theorem 2", "flexible flocking cohesion: e_ij -> 0 on the final graph", _T2,
-          "theorem2", ("traces", "stationary", "campaigns")),
+          "theorem2", ("traces", "stationary", "campaigns", "scale")),
     Claim("lemma1_collision", "Lemma 1", "mu_ij(t) != 0 for all pairs and t (collision avoidance)", _T2, "lemma1",
-          ("traces", "campaigns")),
+          ("traces", "campaigns", "scale")),
     Claim("sim_E_values", "Sec. V, Fig. 1(f)", "final deviation energies E_f = 0.57 (flexible) and E_s = 0.33 "
           "(standard)", ("N = 5 complete, J = -y^3 - 2(x^2 + y), d_nom = 2, lambda = 1, d(t0) = 0",), "simulation",
           ("simulation_section",)),
@@ -180,7 +180,7 @@ _REPAIRS: list[Claim] = [
           "V(t) <= V(t0) + n_joins(t) x 2 p(r_join - D*_join, r_join): V, hence every P_i, stays bounded across "
           "switches when each join adds the finite potential of a joining edge (join at mu = r (1 - join_margin))",
           _T2 + ("join at mu = r (1 - join_margin) with d = join_d (finite join potential)",), "theorem2",
-          ("campaigns",)),
+          ("campaigns", "scale")),
     # Theorem 2's convergence: the log barrier's spurious critical points in mu (root cause) are replaced by a
     # barrier whose only critical point is e = 0 (certificate), then the same campaigns are run
     Claim("repair_thm2_barrier_critical_points", "Theorem 2 proof, repaired (step T2.8, the potential)",

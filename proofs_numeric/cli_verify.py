@@ -26,8 +26,9 @@ def add_arguments(p) -> None:
                         "artifacts/ beside it); without a path or with '-' print it on stdout instead of the table")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--out", default="out", help="directory for witnesses (default: out)")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address [tcp://]HOST:PORT for campaigns")
-    p.add_argument("--no-campaigns", action="store_true", help="skip the falsification campaigns")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address [tcp://]HOST:PORT for campaigns and the scale runs")
+    p.add_argument("--no-campaigns", action="store_true",
+                   help="skip the falsification campaigns and the Theorem-2 runs at scale (the Dask work)")
     p.add_argument("--no-cache", action="store_true", help="recompute even if an identical run is cached")
 
 
@@ -72,7 +73,7 @@ def run(args) -> int:
         print(f"(identical inputs: ledger reused from cache {key}; --no-cache recomputes)")
     else:
         ledger = run_ledger(ctx, ids, command=command, progress=progress,
-                            skip=("campaigns",) if args.no_campaigns else ())
+                            skip=("campaigns", "scale") if args.no_campaigns else ())
         cache.put("ledger", key, ledger)
     if target == STDOUT:  # the ledger itself is the output; no folder to save the trajectories into
         print(json.dumps(ledger, indent=2, sort_keys=True, default=str))

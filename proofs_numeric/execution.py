@@ -8,13 +8,46 @@ import logging
 import sys
 from contextlib import contextmanager
 
-__all__ = ["dask_client", "execute"]
+__all__ = ["dask_client", "dask_session", "execute"]
+
+#: clients kept open by the innermost :func:`dask_session` ((scheduler, n_workers) -> (context, client))
+_SESSION: dict = {}
+
+
+@contextmanager
+def dask_session():
+    """Within this block :func:`dask_client` opens each cluster once and reuses it (the ledger's campaigns and
+    scale runs share one LocalCluster, its start and the workers' imports paid once); closed on exit."""
+    if "open" in _SESSION:  # nested: the outer session owns the clients
+        yield
+        return
+    _SESSION["open"] = {}
+    try:
+        yield
+    finally:
+        opened = _SESSION.pop("open")
+        for cm, _client in reversed(list(opened.values())):
+            cm.__exit__(None, None, None)
 
 
 @contextmanager
 def dask_client(scheduler: str | None = None, n_workers: int = 2):
     """A ``dask.distributed.Client``: to ``scheduler`` if given, else a LocalCluster of ``n_workers``
-    single-threaded processes on loopback (closed on exit)."""
+    single-threaded processes on loopback (closed on exit, or at the end of the enclosing
+    :func:`dask_session`)."""
+    if "open" in _SESSION:
+        key = (scheduler, n_workers)
+        if key not in _SESSION["open"]:
+            cm = _new_client(scheduler, n_workers)
+            _SESSION["open"][key] = (cm, cm.__enter__())
+        yield _SESSION["open"][key][1]
+        return
+    with _new_client(scheduler, n_workers) as client:
+        yield client
+
+
+@contextmanager
+def _new_client(scheduler: str | None, n_workers: int):
     from dask.distributed import Client, LocalCluster
     if scheduler:
         with Client(scheduler) as client:

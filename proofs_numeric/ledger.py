@@ -23,6 +23,7 @@ from flexflock_base.cache import source_hash
 
 from .checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
 from .claims import CLAIMS
+from .execution import dask_session
 from .feasibility import DriftConfig, FeasibilityConfig
 from .interval import BranchAndBound
 from .invariants import TRACE_TOL
@@ -57,19 +58,20 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     t0 = time.perf_counter()
     verdicts: list[Verdict] = []
     timings = {}
-    for name in needed_checkers(claim_ids):
-        if name in skip:
-            continue
-        t = time.perf_counter()
-        if progress:
-            progress(f"checker {name} ...")
-        try:
-            verdicts += CHECKERS[name](ctx)
-        except Exception as exc:  # a crashing checker is reported, never silently dropped
-            verdicts.append(Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
-                                    Evidence(method=name, summary="checker raised an exception",
-                                             reason=f"{type(exc).__name__}: {exc}"), name))
-        timings[name] = round(time.perf_counter() - t, 2)
+    with dask_session():  # the Dask checkers (campaigns, scale) share one cluster
+        for name in needed_checkers(claim_ids):
+            if name in skip:
+                continue
+            t = time.perf_counter()
+            if progress:
+                progress(f"checker {name} ...")
+            try:
+                verdicts += CHECKERS[name](ctx)
+            except Exception as exc:  # a crashing checker is reported, never silently dropped
+                verdicts.append(Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
+                                        Evidence(method=name, summary="checker raised an exception",
+                                                 reason=f"{type(exc).__name__}: {exc}"), name))
+            timings[name] = round(time.perf_counter() - t, 2)
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
@@ -108,6 +110,9 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "implicit_hypotheses": theory["implicit_hypotheses"],
         "root_causes": theory["root_causes"],
     }
+    if "scale" in timings:
+        from .scale import scale_section
+        ledger["scale"] = scale_section(claims_out, ctx.settings)
     add_repairs(ledger)
     return ledger
 
@@ -189,9 +194,22 @@ def findings_by_tier(claims_out) -> dict:
     return out
 
 
+#: per-run timings recorded inside results (the scale runs' ``details.runs[].wall_s``, ``scale.runs[].wall_s``)
+TIMING_KEYS = ("wall_s",)
+
+
+def _drop_keys(obj, keys):
+    if isinstance(obj, dict):
+        return {k: _drop_keys(v, keys) for k, v in obj.items() if k not in keys}
+    if isinstance(obj, list):
+        return [_drop_keys(v, keys) for v in obj]
+    return obj
+
+
 def strip_timings(ledger: dict) -> dict:
-    """The ledger without the fields that legitimately differ between identical runs."""
+    """The ledger without the fields that legitimately differ between identical runs (the manifest's timing
+    fields and every ``wall_s``)."""
     led = json.loads(json.dumps(ledger, default=str))
     for k in ("started", "elapsed_s", "checker_seconds", "git"):
         led["manifest"].pop(k, None)
-    return led
+    return _drop_keys(led, TIMING_KEYS)

@@ -20,6 +20,7 @@ __all__ = [
     "Horizon",
     "RunProfile",
     "SamplingProfile",
+    "ScaleProfile",
     "StationaryProfile",
     "profile_named",
 ]
@@ -106,6 +107,35 @@ class SamplingProfile:
 
 
 @dataclass(frozen=True)
+class ScaleProfile:
+    """Theorem 2's claims at scale (:mod:`proofs_numeric.scale`): lattice runs per agent count.
+
+    Attributes
+    ----------
+    runs : tuple of (int, int)
+        (N, number of lattice seeds) pairs; seeds 0 .. k-1.
+    t_end : float
+        Horizon of every run (convergence candidates are confirmed on ``confirm_factor`` x it).
+    samples : int
+        Output samples per run.
+    potential : str
+        The paper's log barrier (another potential only in planted tests: outside Theorem 2's hypotheses).
+    engine : str
+        Simulator engine of every run and re-check. "compiled" (kernels compiled once per model, topology as
+        data), measured on this lattice with a fresh cache: N = 10 in 0.39 s against 9.3 s for "cvodes"
+        (whose native library is compiled per topology: 8-15 s for each new N, the cost of a cold run), the
+        same 8 joins; N = 100 in 1.9 s (what "auto" picks above 40 agents) against 34 s for "cvodes". The
+        lattice is not stiff for RK45 (2470 steps at N = 100); "auto" keeps N <= 40 on CVODES by policy.
+    """
+
+    runs: tuple
+    t_end: float
+    samples: int
+    potential: str = "log_barrier"
+    engine: str = "compiled"
+
+
+@dataclass(frozen=True)
 class RunProfile:
     """Everything a profile fixes."""
 
@@ -115,6 +145,7 @@ class RunProfile:
     certificates: CertificateProfile
     feasibility: FeasibilityProfile
     stationary: StationaryProfile
+    scale: ScaleProfile = ScaleProfile(((10, 2), (100, 1)), 10.0, 41)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -131,7 +162,9 @@ PROFILES: dict[str, RunProfile] = {
                                   ("compare", Horizon(60.0, 601)))),
         CertificateProfile(3.0, (5.0, 20.0), (0.5, 4.0), 4.0, BranchAndBound(max_boxes=5_000, prec_bits=64)),
         FeasibilityProfile(_NS, ("quadratic", "cubic"), 16, (("quadratic", 4), ("quadratic", 5), ("cubic", 5))),
-        StationaryProfile(n_starts=10, max_points=3, ns=(5,), radius_ns=(5,))),
+        StationaryProfile(n_starts=10, max_points=3, ns=(5,), radius_ns=(5,)),
+        # N = 100 costs about 6 s (one run, its tight re-run, the 3x tight convergence confirmation)
+        ScaleProfile(((10, 2), (100, 1)), 10.0, 41)),
     "full": RunProfile(
         "full",
         SamplingProfile(pointwise_states=400, thm1_sims=25, thm2_sims=20, section_sims=30, hypothesis_examples=300),
@@ -142,7 +175,8 @@ PROFILES: dict[str, RunProfile] = {
                            BranchAndBound(max_boxes=200_000, max_depth=60, prec_bits=128)),
         FeasibilityProfile(_NS, ("quadratic", "cubic"), 120,
                            (("quadratic", 4), ("quadratic", 5), ("cubic", 4), ("cubic", 5))),
-        StationaryProfile(n_starts=60, max_points=8, ns=_NS, radius_ns=(5, 6, 7, 8))),
+        StationaryProfile(n_starts=60, max_points=8, ns=_NS, radius_ns=(5, 6, 7, 8)),
+        ScaleProfile(((10, 10), (100, 3), (1000, 2)), 10.0, 41)),
 }
 
 

@@ -262,14 +262,15 @@ def run_claim(claim: Claim, sc: Scenario, *, tight: bool = False, horizon: float
     return MEASURES[claim.measure](tr, sc, rules)
 
 
-def confirm_nonconvergence(sc: Scenario, *, tight: bool = False, rules: Rules = RULES) -> dict:
+def confirm_nonconvergence(sc: Scenario, *, tight: bool = False, rules: Rules = RULES, engine: str = "auto") -> dict:
     """Rerun on ``confirm_factor`` x the horizon and apply the drift rule on [T, confirm_factor T].
 
     Returns the :class:`~proofs_numeric.rules.DriftAssessment` as a dict; ``status`` is "non_convergent"
-    only for a confirmed non-convergence ("converged" and "slow" are not counterexamples).
+    only for a confirmed non-convergence ("converged" and "slow" are not counterexamples). ``engine``: the
+    simulator's engine (the claims at scale use the one their runs use).
     """
     T = sc.t_end
-    tr = simulate(tightened(sc, tight, rules.replay.confirm_factor, rules))
+    tr = simulate(tightened(sc, tight, rules.replay.confirm_factor, rules), engine=engine)
     if tr.status == "failed":
         return {"status": "slow", "why": f"long run failed: {tr.message}"}
     return assess_drift(tr, T, rules.convergence, rules.drift).to_dict()

@@ -1,6 +1,7 @@
 """``flexflock report LEDGER.json [-o/--out DIR]``: the HTML and LaTeX/PDF reports from a claims ledger and the
 trajectories its run saved (no simulation). The ledger and the output folder are checked before anything is drawn.
-``--screenshots`` also photographs the HTML in headless Chromium."""
+``--screenshots`` also photographs the HTML in headless Chromium; ``--bench FILE`` adds the benchmark's baseline to
+the scale section's run-time figure."""
 from __future__ import annotations
 
 import sys
@@ -10,6 +11,7 @@ from flexflock_base.inputs import check_output, load_json, read_text
 
 from .ledger import parse_ledger
 from .render import RenderOptions, render_report
+from .scale import load_bench
 
 
 def add_arguments(parser) -> None:
@@ -20,6 +22,9 @@ def add_arguments(parser) -> None:
                         help="skip the paper's Fig. 1 and Fig. 2 (drawn from the ledger's saved trajectories)")
     parser.add_argument("--no-claim-figures", action="store_true",
                         help="skip figures of detail series and witness trajectories")
+    parser.add_argument("--bench", default=None, metavar="FILE",
+                        help="benchmark table (`make bench` writes out/bench.json): the scale section's numpy "
+                             "baseline curve; without it the section shows flexflock's runs only")
     parser.add_argument("--screenshots", action="store_true",
                         help="write DIR/screenshot.png (top of the report) and DIR/screenshot-phone.png")
 
@@ -33,8 +38,12 @@ def check_ledger(path) -> None:
 def run(args) -> int:
     check_output(args.out, flag="--out", is_dir=True)  # before any work: a file there, or no write permission
     check_ledger(args.ledger)
+    bench = None
+    if args.bench is not None:
+        load_bench(args.bench)   # validated as data before any work: malformed -> one line, exit 2
+        bench = Path(args.bench)
     opts = RenderOptions(claim_figures=not args.no_claim_figures, paper_figures=not args.no_paper_figures,
-                         pdf=not args.no_pdf)
+                         pdf=not args.no_pdf, bench=bench)
     res = render_report(args.ledger, args.out, opts)
     for note in res.notes:
         print(f"note: {note}", file=sys.stderr)

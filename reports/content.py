@@ -165,6 +165,7 @@ class Report:
     artifact_notes: tuple = ()                           #: what the ledger run could not save
     theory: Theory | None = None                         #: the theorem-level views (reports.theory)
     warnings: tuple = ()                                 #: consistency defects of the ledger (real ones only)
+    scale: object = None                                 #: reports.scale.ScaleView (set by reports.render)
 
     @property
     def witnessed_claims(self) -> list:

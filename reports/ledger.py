@@ -112,6 +112,8 @@ class Ledger:
     artifacts: ArtifactIndex = field(default_factory=ArtifactIndex)
     #: the theorem-level sections as written (key -> JSON value); a section the ledger lacks is absent
     theory: dict = field(default_factory=dict)
+    #: the ``scale`` object (Theorem 2's claims at scale, proofs_numeric.scale) as written; {} when absent
+    scale: dict = field(default_factory=dict)
 
 
 #: the theorem-level sections (docs/ledger.md, "Theorem-level verdicts") and their JSON types
@@ -262,7 +264,18 @@ def parse_ledger(data, source: str = "<ledger>", base: Path | None = None) -> Le
             ck.fail(f"findings[{k}]", "expected a string")
     base = Path(source).resolve().parent if base is None else Path(base)
     return Ledger(source, manifest, summary, claims, tuple(equations), derivations, tuple(findings),
-                  _artifacts(ck, data, base), _theory(ck, data))
+                  _artifacts(ck, data, base), _theory(ck, data), _scale(ck, data))
+
+
+def _scale(ck: _Checker, data: dict) -> dict:
+    """The ``scale`` object, type-checked where the report reads it (its per-N rows and run records)."""
+    sc = ck.get(data, "scale", "", dict, {}, required=False)
+    for key in ("results", "runs"):
+        for k, item in enumerate(ck.get(sc, key, "scale", list, [], required=False)):
+            if not isinstance(item, dict):
+                ck.fail(f"scale.{key}[{k}]", "expected an object")
+    ck.get(sc, "family", "scale", dict, {}, required=False)
+    return sc
 
 
 def _theory(ck: _Checker, data: dict) -> dict:

@@ -25,6 +25,7 @@ from . import figures as F
 from .content import Report, build_report
 from .ledger import Ledger, load_ledger
 from .paperfigs import FIG1, FIG2, fig1, fig2
+from .scale import build_scale, load_bench, scale_figure
 from .witnessfigs import WitnessView, witness_figure
 
 
@@ -40,11 +41,14 @@ class RenderOptions:
         Fig. 1 and Fig. 2 from the trajectories the ledger run saved (the report simulates nothing).
     pdf : bool
         Run pdflatex when it is installed (main report and appendix).
+    bench : Path or None
+        The benchmark table whose baseline curve the scale section draws (validated as data).
     """
 
     claim_figures: bool = True
     paper_figures: bool = True
     pdf: bool = True
+    bench: Path | None = None    #: benchmark table (bench_simulate.py --json) for the scale section's baseline
 
 
 @dataclass(frozen=True)
@@ -153,8 +157,25 @@ def attach_paper_figures(report: Report, ledger: Ledger) -> list[str]:
     return notes
 
 
+def attach_scale(report: Report, ledger: Ledger, bench: Path | None) -> list[str]:
+    """The scale section (verdicts against N, run time against N) when the ledger has results at scale."""
+    report.scale = build_scale(ledger, {c.id: c.anchor for c in report.claims},
+                               load_bench(bench) if bench is not None else None)
+    if report.scale is None:
+        return []
+    try:
+        report.scale.figure = scale_figure(report.scale)
+    except Exception as exc:  # noqa: BLE001  (a drawing bug is said in the report, not a crash)
+        if os.environ.get("FLEXFLOCK_DEBUG"):
+            traceback.print_exc()
+        report.scale.notes.append(f"run-time figure not drawn: {_why(exc)}")
+    return []
+
+
 def all_figures(report: Report) -> list:
     figs = [f for c in report.claims for r in c.results for f in r.figures]
+    if report.scale is not None and report.scale.figure is not None:
+        figs.append(report.scale.figure)
     figs += [f for c in report.claims for f in c.figures]
     return figs + [f for g in report.paper_figures for f in g.figures]
 
@@ -167,6 +188,7 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
     ledger = load_ledger(ledger_path)
     report = build_report(ledger)
     notes = list(report.artifact_notes)
+    notes += attach_scale(report, ledger, opts.bench)
     if opts.claim_figures:
         attach_series_figures(report)
         notes += attach_witness_figures(report, ledger)

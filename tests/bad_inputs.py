@@ -484,13 +484,52 @@ def ledger_cases() -> list[Case]:
     return out
 
 
+def bench_cases() -> list[Case]:
+    """``report LEDGER --bench FILE``: the benchmark table (``bench_simulate.py --json``) is data; the message
+    names the bench file and the field."""
+    ledger = json.dumps(_ledger()).encode()
+    good = {"schema": "flexflock-bench/1", "potential": "quadratic",
+            "rows": [{"n": 100, "t_end": 10.0, "ref_wall": 0.6, "base_wall": 1.9},
+                     {"n": 1000, "t_end": 10.0, "ref_wall": 5.6, "base_wall": None}]}
+
+    def bad(fn):
+        d = json.loads(json.dumps(good))
+        fn(d)
+        return json.dumps(d).encode()
+    variants = {
+        "not_json": (b"{rows: 1", ""), "empty": (b"", ""), "array": (b"[]", ""),
+        "nan": (json.dumps(good).replace("0.6", "NaN").encode(), ""),
+        "schema=other": (bad(lambda d: d.update(schema="flexflock-bench/9")), "schema"),
+        "schema=missing": (bad(lambda d: d.pop("schema")), "schema"),
+        "rows=missing": (bad(lambda d: d.pop("rows")), "rows"),
+        "rows=empty": (bad(lambda d: d.update(rows=[])), "rows"),
+        "rows=object": (bad(lambda d: d.update(rows={})), "rows"),
+        "rows[0]=number": (bad(lambda d: d["rows"].__setitem__(0, 3)), "rows[0]"),
+        "rows[0].n=missing": (bad(lambda d: d["rows"][0].pop("n")), "rows[0].n"),
+        "rows[0].n=zero": (bad(lambda d: d["rows"][0].update(n=0)), "rows[0].n"),
+        "rows[0].n=float": (bad(lambda d: d["rows"][0].update(n=100.5)), "rows[0].n"),
+        "rows[0].n=bool": (bad(lambda d: d["rows"][0].update(n=True)), "rows[0].n"),
+        "rows[0].ref_wall=missing": (bad(lambda d: d["rows"][0].pop("ref_wall")), "rows[0].ref_wall"),
+        "rows[0].ref_wall=text": (bad(lambda d: d["rows"][0].update(ref_wall="fast")), "rows[0].ref_wall"),
+        "rows[0].ref_wall=negative": (bad(lambda d: d["rows"][0].update(ref_wall=-1.0)), "rows[0].ref_wall"),
+        "rows[1].base_wall=text": (bad(lambda d: d["rows"][1].update(base_wall="x")), "rows[1].base_wall"),
+        "rows[0].t_end=zero": (bad(lambda d: d["rows"][0].update(t_end=0)), "rows[0].t_end"),
+    }
+    out = [Case(f"report/bench={vid}", "file", ("report", "{d}/l.json", "--bench", "{d}/b.json", "-o", "{d}/rep"),
+                {"l.json": ledger, "b.json": data}, ("b.json",) + ((fld,) if fld else ()))
+           for vid, (data, fld) in variants.items()]
+    out.append(Case("report/bench=missing_file", "file", ("report", "{d}/l.json", "--bench", "{d}/nope.json", "-o",
+                                                          "{d}/rep"), {"l.json": ledger}, ("nope.json",)))
+    return out
+
+
 _DROP = object()
 
 
 def all_cases() -> list[Case]:
     from bad_inputs_oracle import oracle_cases  # check / eval / golden / codegen (trace, NPZ, state, ...)
     cases = scenario_cases() + field_cases() + flag_cases() + output_cases() + oracle_cases()
-    cases += pn_flag_cases() + pn_output_cases() + witness_cases() + ledger_cases()
+    cases += pn_flag_cases() + pn_output_cases() + witness_cases() + ledger_cases() + bench_cases()
     ids = [c.id for c in cases]
     assert len(ids) == len(set(ids)), "duplicate case ids"
     return cases
