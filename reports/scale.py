@@ -193,7 +193,7 @@ def scale_figure(view: ScaleView, name: str = "scale-runtime"):
     from . import figures as F
     by_n = _runs_by_n(view)
     with plt.rc_context(F._STYLE):
-        fig, ax = plt.subplots(figsize=(5.2, 3.4), layout="constrained")
+        fig, ax = plt.subplots(figsize=(5.2, 3.0), layout="constrained")
         ns = sorted(by_n)
         if ns:
             for n in ns:
@@ -212,9 +212,9 @@ def scale_figure(view: ScaleView, name: str = "scale-runtime"):
         ax.set_yscale("log")
         ax.set(xlabel="number of agents $N$", ylabel="wall time per run (s)", title="Run time against N")
         ax.legend(fontsize=7)
-    caption = ("Wall time per simulation against N (log-log). Dots: each Theorem-2 run of the ledger (horizon as in "
-               "the scale domain); line: their mean." + (
+    caption = ("Wall time per simulation against N (log-log). Dots: each Theorem-2 run of the ledger (its "
+               "horizon); line: their mean." + (
                    f" Benchmark table {view.bench.source}: flexflock and the event-restart numpy baseline on the "
-                   "benchmark's lattice (its own horizon per N, see the table)." if view.bench is not None else
-                   " " + NO_BENCH + "."))
+                   "benchmark's lattice (its own horizon per N, see the appendix)." if view.bench is not None else
+                   " No baseline curve: it comes from `make bench` (see the note above)."))
     return F.render(fig, name, caption)

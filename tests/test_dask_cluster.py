@@ -1,7 +1,8 @@
 """A real multi-process Dask cluster: `dask scheduler` + two `dask worker` processes on loopback.
 
 `flexflock falsify --scheduler ADDRESS` must give the same campaign statistics and verdicts as the
-serial run (random choices come from the campaign seed, not from where a task runs).
+serial run (random choices come from the campaign seed, not from where a task runs); so must the
+Theorem-2 runs at scale (`proofs_numeric.scale.scale_verdicts(..., scheduler=ADDRESS)`).
 """
 from __future__ import annotations
 
@@ -45,9 +46,13 @@ def _comparable(summary: dict) -> dict:
                          for v in summary["verdicts"]]}
 
 
-@pytest.mark.skipif(not (DASK.exists() or shutil.which("dask")), reason="dask command line not installed")
-def test_falsify_on_a_two_worker_cluster_equals_the_serial_run(tmp_path):
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """A `dask scheduler` and two `dask worker` processes on loopback; yields the scheduler's address."""
+    if not (DASK.exists() or shutil.which("dask")):
+        pytest.skip("dask command line not installed")
     dask = str(DASK) if DASK.exists() else shutil.which("dask")
+    tmp_path = tmp_path_factory.mktemp("cluster")
     sched_file = tmp_path / "scheduler.json"
     procs = []
     try:
@@ -70,11 +75,7 @@ def test_falsify_on_a_two_worker_cluster_equals_the_serial_run(tmp_path):
         with distributed.Client(address, timeout=STARTUP_TIMEOUT) as client:
             client.wait_for_workers(2, timeout=STARTUP_TIMEOUT)
             assert len(client.scheduler_info()["workers"]) == 2
-        clustered = _falsify(tmp_path, ["--scheduler", address], "cluster")
-        with distributed.Client(address, timeout=STARTUP_TIMEOUT) as client:
-            # the campaign's tasks really ran in the worker processes
-            executed = client.run(lambda dask_worker: dask_worker.state.executed_count)
-            assert len(executed) == 2 and sum(executed.values()) > 0, executed
+        yield address
     finally:
         for p in reversed(procs):
             p.terminate()
@@ -83,6 +84,38 @@ def test_falsify_on_a_two_worker_cluster_equals_the_serial_run(tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+def _executed(address: str) -> dict:
+    with distributed.Client(address, timeout=STARTUP_TIMEOUT) as client:
+        return client.run(lambda dask_worker: dask_worker.state.executed_count)
+
+
+def test_falsify_on_a_two_worker_cluster_equals_the_serial_run(tmp_path, cluster):
+    clustered = _falsify(tmp_path, ["--scheduler", cluster], "cluster")
+    executed = _executed(cluster)   # the campaign's tasks really ran in the worker processes
+    assert len(executed) == 2 and sum(executed.values()) > 0, executed
     serial = _falsify(tmp_path, ["--serial"], "serial")
     assert _comparable(clustered) == _comparable(serial)
     assert clustered["statistics"]["thm1_convergence"]["nelder-mead"]["sims"] > 0
+
+
+def test_scale_runs_on_a_two_worker_cluster_equal_the_serial_run(tmp_path, cluster):
+    """The Theorem-2 runs at scale go through their own tasks (proofs_numeric.scale): same verdicts, counts and
+    run records (but wall times) on the cluster as in-process."""
+    from dataclasses import replace
+
+    from proofs_numeric.ledger import strip_timings
+    from proofs_numeric.profiles import ScaleProfile, profile_named
+    from proofs_numeric.scale import scale_verdicts
+    settings = replace(profile_named("quick"), scale=ScaleProfile(((10, 2), (12, 1)), 2.0, 9))
+    before = sum(_executed(cluster).values())
+    on_cluster = scale_verdicts(settings, scheduler=cluster, out_dir=tmp_path / "c")
+    assert sum(_executed(cluster).values()) >= before + 3   # one task per (N, seed), run by the workers
+    serial = scale_verdicts(settings, serial=True, out_dir=tmp_path / "s")
+
+    def comparable(vs):
+        return [strip_timings({"manifest": {}, "v": [v.claim_id, v.params, v.kind.value, v.evidence.summary,
+                                                       v.evidence.samples, v.evidence.details]})["v"] for v in vs]
+    assert comparable(on_cluster) == comparable(serial)
+    assert {v.params["n"] for v in on_cluster} == {10, 12}
