@@ -138,7 +138,8 @@ def run_scale_task(task: ScaleTask, rules: Rules = RULES) -> ScaleRun:
         else:
             m2 = tight[c.id]
             ok = m2.violated
-            out.append(ClaimOutcome(c.id, "violated" if ok else "not_reproduced", m2.robustness,
+            status = "violated" if ok else ("failed" if m2.status == "failed" else "not_reproduced")
+            out.append(ClaimOutcome(c.id, status, m2.robustness,
                                     m.values | {"tight": m2.values, "robustness_tight": m2.robustness},
                                     scenario_to_toml(tight_sc) if ok else ""))
     return ScaleRun(task, record, tuple(out))
@@ -155,7 +156,8 @@ def _domain(n: int, runs: list, prof: ScaleProfile) -> str:
     return (f"{len(runs)} run(s) of the jittered triangular lattice (flexflock_ref.families.theorem2_lattice), N = {n}, "
             f"lattice seeds 0..{len(runs) - 1}, jitter {f.jitter:g} x spacing {f.spacing:g}, quadratic field, "
             f"{prof.potential.replace('_', ' ')} potential, r = {f.r:g}, lambda = {f.lam:g}, d_nom = {f.d_nom:g}, t_end = {prof.t_end:g}, rtol {f.rtol:g}; "
-            "Theorem 2's hypotheses checked at t0 (connected, no pair within 2 % of r, lambda <= ln(r/d_nom))")
+            f"Theorem 2's hypotheses checked at t0 (connected, no pair within {100 * f.r_gap:g} % of r, "
+            "lambda <= ln(r/d_nom))")
 
 
 def _fold(cid: str, n: int, runs: list, prof: ScaleProfile, out_dir, rules: Rules) -> Verdict:

@@ -69,6 +69,7 @@ class ScaleView:
     details: tuple               #: (claim, N, verdict, summary) for the appendix
     bench: Bench | None
     domain: str
+    walls: tuple = ()            #: ((N, wall seconds), ...) of every run that records one (the figure)
     notes: list = field(default_factory=list)
     figure: object = None
 
@@ -167,7 +168,9 @@ def build_scale(ledger: Ledger, anchors: dict, bench: Bench | None = None) -> Sc
     domain = ("seeded jittered triangular lattice (flexflock_ref.families.theorem2_lattice), log barrier"
               + (f", r = {fam['r']}, lambda = {fam['lam']}, jitter {fam['jitter']} x spacing" if
                  {"r", "lam", "jitter"} <= set(fam) else ""))
-    view = ScaleView(ns, rows, run_rows, tuple(c for c, _ in _RUN_COLUMNS), tuple(details), bench, domain)
+    walls = tuple((k[0], float(runs[k]["wall_s"])) for k in sorted(runs, key=str)
+                  if isinstance(runs[k].get("wall_s"), (int, float)) and not isinstance(runs[k]["wall_s"], bool))
+    view = ScaleView(ns, rows, run_rows, tuple(c for c, _ in _RUN_COLUMNS), tuple(details), bench, domain, walls)
     if bench is None:
         view.notes.append(NO_BENCH)
     return view
@@ -175,13 +178,8 @@ def build_scale(ledger: Ledger, anchors: dict, bench: Bench | None = None) -> Sc
 
 def _runs_by_n(view: ScaleView) -> dict:
     out: dict = {}
-    cols = view.run_columns
-    for row in view.runs:
-        rec = dict(zip(cols, row))
-        try:
-            out.setdefault(int(rec["N"]), []).append(float(rec["wall s"]))
-        except ValueError:
-            continue
+    for n, wall in view.walls:
+        out.setdefault(n, []).append(wall)
     return out
 
 
