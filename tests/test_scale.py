@@ -128,7 +128,6 @@ def test_a_violation_that_vanishes_at_tight_tolerances_is_inconclusive(tmp_path,
 
 def test_report_scale_section_with_and_without_bench(tmp_path, small_ledger):
     from reports.render import RenderOptions, render_report
-    from reports.scale import NO_BENCH
     led = json.loads(json.dumps(small_ledger, default=str))
     led["manifest"]["profile"] = "quick"
     lp = tmp_path / "ledger.json"
@@ -137,7 +136,7 @@ def test_report_scale_section_with_and_without_bench(tmp_path, small_ledger):
     res = render_report(lp, tmp_path / "plain", opts)
     html = res.html.read_text()
     assert 'id="scale-table"' in html and "N = 12" in html and "fig-scale-runtime" in html
-    assert NO_BENCH.split(":")[0] in html and "numpy + solve_ivp baseline" not in html
+    assert "curve comes from the benchmark" in html and "numpy + solve_ivp baseline" not in html
     tex = res.tex.read_text()
     assert "Theorem 2 at scale" in tex and "scale-runtime.pdf" in tex
     assert "Theorem 2 at scale: runs and results" in res.appendix_tex.read_text()
@@ -147,7 +146,7 @@ def test_report_scale_section_with_and_without_bench(tmp_path, small_ledger):
                                           {"n": 1000, "t_end": 10.0, "ref_wall": 5.6, "base_wall": 60.3}]}))
     res2 = render_report(lp, tmp_path / "bench", replace(opts, bench=bench))
     html2 = res2.html.read_text()
-    assert "numpy + solve_ivp baseline" in html2 and NO_BENCH.split(":")[0] not in html2
+    assert "numpy + solve_ivp baseline" in html2 and "curve comes from the benchmark" not in html2
     # verdicts against N: one row per claim, one cell per N, with the run counts
     row = html2.split('data-id="thm2_V_nonincreasing_across"')[1].split("</tr>")[0]
     assert row.count('data-verdict="FALSIFIED"') == 2 and "1/1 violated" in row and "2/2 violated" in row
