@@ -165,6 +165,10 @@ def _fold(cid: str, n: int, runs: list, prof: ScaleProfile, out_dir, rules: Rule
     outs = [next(o for o in r.outcomes if o.claim_id == cid) for r in runs]
     details = {"runs": [r.record for r in runs], "outcomes": [o.status for o in outs],
                "robustness": [o.robustness for o in outs]}
+    if any(o.confirmation is not None for o in outs):   # the drift rule's numbers behind "slow" / "violated"
+        keys = ("status", "max_abs_e_at_T", "max_abs_e_at_end", "bounded_away", "steady_drift", "horizon")
+        details["confirmations"] = [{k: o.confirmation.get(k) for k in keys if k in o.confirmation}
+                                    if o.confirmation is not None else None for o in outs]
     tols = {"rtol": THEOREM2_LATTICE.rtol, "atol": THEOREM2_LATTICE.atol, "tight_factor": rules.replay.tight_factor,
             "confirm_factor": rules.replay.confirm_factor, "conv_tol": rules.convergence.conv_tol}
     engines = sorted({str(r.record["engine"]) for r in runs})
