@@ -24,6 +24,7 @@ from flexflock_base.cache import source_hash
 
 from .checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
 from .claims import CLAIMS
+from .execution import dask_session
 from .feasibility import DriftConfig, FeasibilityConfig
 from .interval import BranchAndBound
 from .invariants import TRACE_TOL
@@ -36,7 +37,7 @@ from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
 #: checkers whose work runs in other processes (Dask workers): started first, overlapping the others
-BACKGROUND = frozenset({"campaigns"})
+BACKGROUND = frozenset({"campaigns", "scale"})
 _ANALYSIS_DIR = Path(analysis.model.__file__).resolve().parent
 
 
@@ -58,7 +59,8 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
     """Run the checkers ``names``; return their verdicts in checker order and the seconds each took.
 
     The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
-    one: they start first, on a thread, and the others run here meanwhile, so both cores stay busy
+    one: they start first, one after the other on one thread (sharing the cluster of the enclosing
+    :func:`~proofs_numeric.execution.dask_session`), and the others run here meanwhile, so both cores stay busy
     (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that raises gives
     an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
     """
@@ -68,7 +70,7 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
         t = time.perf_counter()
         try:
             return CHECKERS[name](ctx)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001  (a crashing checker is reported, never silently dropped)
             return [Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
                             Evidence(method=name, summary="checker raised an exception",
                                      reason=f"{type(exc).__name__}: {exc}"), name)]
@@ -96,7 +98,8 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     names = [n for n in needed_checkers(claim_ids) if n not in skip]
-    verdicts, timings = run_checkers(ctx, names, progress)
+    with dask_session():  # the Dask checkers (campaigns, scale) share one cluster
+        verdicts, timings = run_checkers(ctx, names, progress)
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
@@ -135,6 +138,9 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "implicit_hypotheses": theory["implicit_hypotheses"],
         "root_causes": theory["root_causes"],
     }
+    if "scale" in timings:
+        from .scale import scale_section
+        ledger["scale"] = scale_section(claims_out, ctx.settings)
     add_repairs(ledger)
     return ledger
 
@@ -216,9 +222,22 @@ def findings_by_tier(claims_out) -> dict:
     return out
 
 
+#: per-run timings recorded inside results (the scale runs' ``details.runs[].wall_s``, ``scale.runs[].wall_s``)
+TIMING_KEYS = ("wall_s",)
+
+
+def _drop_keys(obj, keys):
+    if isinstance(obj, dict):
+        return {k: _drop_keys(v, keys) for k, v in obj.items() if k not in keys}
+    if isinstance(obj, list):
+        return [_drop_keys(v, keys) for v in obj]
+    return obj
+
+
 def strip_timings(ledger: dict) -> dict:
-    """The ledger without the fields that legitimately differ between identical runs."""
+    """The ledger without the fields that legitimately differ between identical runs (the manifest's timing
+    fields and every ``wall_s``)."""
     led = json.loads(json.dumps(ledger, default=str))
     for k in ("started", "elapsed_s", "checker_seconds", "git"):
         led["manifest"].pop(k, None)
-    return led
+    return _drop_keys(led, TIMING_KEYS)

@@ -27,6 +27,7 @@ from .content import Report, build_report
 from .drawing import DrawingOptions, FigureQueue
 from .ledger import Ledger, load_ledger
 from .paperfigs import FIG1, FIG2, fig1, fig2
+from .scale import build_scale, load_bench, scale_figure
 from .witnessfigs import WitnessView, witness_figure
 
 
@@ -44,12 +45,15 @@ class RenderOptions:
         Run pdflatex when it is installed (main report and appendix).
     drawing : DrawingOptions
         Worker processes for the figures.
+    bench : Path or None
+        The benchmark table whose baseline curve the scale section draws (validated as data).
     """
 
     claim_figures: bool = True
     paper_figures: bool = True
     pdf: bool = True
     drawing: DrawingOptions = field(default_factory=DrawingOptions)
+    bench: Path | None = None    #: benchmark table (bench_simulate.py --json) for the scale section's baseline
 
 
 @dataclass(frozen=True)
@@ -170,8 +174,25 @@ def _drawing_failed(report: Report, what: str, exc: BaseException) -> None:
     report.figure_notes.append(f"{what}: {_why(exc)}")
 
 
+def attach_scale(report: Report, ledger: Ledger, bench: Path | None) -> list[str]:
+    """The scale section (verdicts against N, run time against N) when the ledger has results at scale."""
+    report.scale = build_scale(ledger, {c.id: c.anchor for c in report.claims},
+                               load_bench(bench) if bench is not None else None)
+    if report.scale is None:
+        return []
+    try:
+        report.scale.figure = scale_figure(report.scale)
+    except Exception as exc:  # noqa: BLE001  (a drawing bug is said in the report, not a crash)
+        if os.environ.get("FLEXFLOCK_DEBUG"):
+            traceback.print_exc()
+        report.scale.notes.append(f"run-time figure not drawn: {_why(exc)}")
+    return []
+
+
 def all_figures(report: Report) -> list:
     figs = [f for c in report.claims for r in c.results for f in r.figures]
+    if report.scale is not None and report.scale.figure is not None:
+        figs.append(report.scale.figure)
     figs += [f for c in report.claims for f in c.figures]
     return figs + [f for g in report.paper_figures for f in g.figures]
 
@@ -184,6 +205,7 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
     ledger = load_ledger(ledger_path)
     report = build_report(ledger)
     notes = list(report.artifact_notes)
+    notes += attach_scale(report, ledger, opts.bench)
     queue = FigureQueue(opts.drawing)
     if opts.claim_figures:
         attach_series_figures(report, queue)
