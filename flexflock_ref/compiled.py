@@ -167,13 +167,14 @@ def cache_key(ode: ca.Function, flags=("-O2",)) -> str:
     return _key(_source(standard_dae(ode)), tuple(str(f) for f in flags))
 
 
-def _compile(src: str, out: Path, flags) -> float:
-    """Compile ``src`` into the shared library ``out`` (atomically); returns the seconds taken."""
+def _compile(src: str, out: Path, flags, libs=()) -> float:
+    """Compile ``src`` into the shared library ``out`` (atomically), linked against ``libs`` (e.g.
+    ``-lsundials_arkode``, after the source so that ``--as-needed`` keeps them); returns the seconds taken."""
     if not native_available():
         raise RuntimeError(f"native compilation unavailable: {COMPILER!r} not found on PATH")
     t0 = time.perf_counter()
     with atomic_path(out, suffix=".tmp") as tmp:
-        cmd = [COMPILER, "-shared", "-fPIC", *flags, "-x", "c", "-", "-o", str(tmp), "-lm"]
+        cmd = [COMPILER, "-shared", "-fPIC", *flags, "-x", "c", "-", "-o", str(tmp), *libs, "-lm"]
         try:
             proc = subprocess.run(cmd, input=src.encode(), capture_output=True, check=False)
         except OSError as exc:

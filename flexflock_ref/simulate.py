@@ -89,7 +89,7 @@ def hypothesis_facts(sc: Scenario, edges0: np.ndarray) -> dict:
 
 
 #: engine names (dispatch by name; "auto" resolved by :func:`resolve_engine`)
-ENGINES = ("auto", "cvodes", "compiled")
+ENGINES = ("auto", "cvodes", "compiled", "arkode")
 
 
 def resolve_engine(sc: Scenario, engine: str, tol: SimTolerances = SIM_TOL) -> str:
@@ -99,9 +99,12 @@ def resolve_engine(sc: Scenario, engine: str, tol: SimTolerances = SIM_TOL) -> s
         raise InvalidArgument(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if engine != "auto":
         return engine
-    from .compiled import native_available  # the compiled engine needs gcc once per machine and model
+    from .compiled import native_available  # the compiled engines need gcc once per machine and model
     big = sc.graph == "radius" and sc.n > tol.compiled_min_n
-    return "compiled" if big and native_available() else "cvodes"
+    if not (big and native_available()):
+        return "cvodes"
+    from .arkode_run import available  # ARKODE where libsundials is present, else the scipy stepping
+    return "arkode" if available(sc.model)[0] else "compiled"
 
 
 def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: float | None = None,
@@ -144,6 +147,10 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
             dense = DenseOptions(**(integrator or {}))
             out = run_dense(sc, tout, rtol, atol, tolerances, dense, bar)
             method = dense.method
+        elif chosen == "arkode":
+            from .arkode_run import METHOD, ArkodeOptions, run_arkode
+            out = run_arkode(sc, tout, rtol, atol, tolerances, ArkodeOptions(**(integrator or {})), bar)
+            method = METHOD
         else:
             opts = IntegratorOptions(rtol=rtol, atol=atol, method=sc.method, **(integrator or {}))
             out = run_located(sc, tout, opts, tolerances, bar)

@@ -1,0 +1,350 @@
+"""Engine "arkode": SUNDIALS ARKODE's explicit Dormand-Prince 5(4) stepping in C on the compiled kernels.
+
+The same event semantics as engines "compiled" and "cvodes" (:mod:`.events`), with the stepping
+loop, the dense output at the output times and the event location inside ARKODE (ERKStep with its
+root finding) and the switches applied in C (:mod:`.arkode_glue`). Python runs only at the start,
+at a Verlet refresh (the list is stale at a step's end: the step is redone from its start on a new
+list, as in :mod:`.dense_run`), at the end, and -- when the scenario stops on an event
+(``on_range_reached = "stop"``) or ``ArkodeOptions.apply = "python"`` -- at every event, where
+:func:`flexflock_ref.events.apply_events` applies it.
+
+The state at a located event: ARKODE's root time comes from its interpolant; at tight tolerances
+(rtol below ``verify_below_rtol``) the state there is re-integrated from the step's start to that
+time by a second ERKStep object (the verifying step) instead of interpolated.
+
+Availability: :func:`available` is False when gcc or the SUNDIALS libraries (Debian libsundials-dev)
+are missing, or when the glue library does not build; engine "auto" then keeps "compiled".
+"""
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .arkode_glue import CODES, FIELDS, GLUE, KINDS, SUNDIALS_LIBS
+from .candidates import build_candidates, carry_over
+from .events import EventRules, apply_events
+from .graph import gradient_points, initial_edges, join_condition
+from .storage import Block, RunOutcome, Segment
+from .topology_kernels import PairLoop, TopologyKernels
+
+#: the Butcher table used (ARKODE's name for it)
+METHOD = "ERKStep ARKODE_DORMAND_PRINCE_7_4_5"
+
+
+@dataclass(frozen=True)
+class ArkodeOptions:
+    """Choices of the ARKODE engine.
+
+    Attributes
+    ----------
+    max_steps : int
+        Accepted steps allowed in one run (a failure, not a hang).
+    verify : str
+        "on": the state at a located event is re-integrated from the step's start; "off": ARKODE's
+        interpolant; "auto": "on" when rtol < ``verify_below_rtol``.
+    apply : str
+        Where switches are applied: "c" (in the glue), "python" (return at every event, apply with
+        :func:`~flexflock_ref.events.apply_events`), "auto" ("python" only for stop conditions).
+    interp_degree : int
+        Degree of ARKODE's Hermite interpolant (-1: ARKODE's default).
+    max_err_test_fails : int
+        ARKODE's ``ERKStepSetMaxErrTestFails``: error-test failures allowed in one step. After a
+        switch the step restarts at the length it had, and a log-barrier edge that just joined near r
+        needs one a thousand times shorter: ARKODE's default (7 failures, each cutting h by at most
+        0.3) fails there where scipy's unlimited cuts do not (measured on the 12-agent lattice).
+    """
+
+    max_steps: int = 10_000_000
+    verify: str = "auto"
+    verify_below_rtol: float = 1e-8
+    apply: str = "auto"
+    interp_degree: int = -1
+    max_err_test_fails: int = 50
+
+    def __post_init__(self):
+        from flexflock_base.errors import InvalidArgument
+        for name, allowed in (("verify", ("auto", "on", "off")), ("apply", ("auto", "c", "python"))):
+            if getattr(self, name) not in allowed:
+                raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+
+
+class _Run(ctypes.Structure):
+    _fields_ = [(name, {"i": ctypes.c_longlong, "d": ctypes.c_double, "p": ctypes.c_void_p}[t]) for name, t in FIELDS]
+
+
+def sundials_present() -> bool:
+    """True when gcc and the SUNDIALS ARKODE library are on this machine (the cheap probe)."""
+    from .compiled import native_available
+    return native_available() and ctypes.util.find_library("sundials_arkode") is not None
+
+
+@lru_cache(maxsize=16)
+def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
+    """The model's kernels and the ARKODE glue in one library (built once per machine and model).
+
+    Raises RuntimeError when gcc, the SUNDIALS headers or libraries are missing or the build fails.
+    """
+    from .compiled import _compile, _key, default_cache_dir
+    from .simd_kernels import SIMD_FLAGS
+    from .topology_kernels import FLAGS, SIMD, _LOCK, _source
+    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    src = _source(model, simd=SIMD) if SIMD else _source(model)
+    simd = "ff_rhs_active_v" in src
+    flags = SIMD_FLAGS if simd else FLAGS
+    src = src + ("\n#define FF_HAVE_SIMD 1\n" if simd else "\n") + GLUE
+    path = root / f"arkode_{_key(src, (*flags, *SUNDIALS_LIBS))}.so"
+    with _LOCK:
+        if not path.exists():
+            _compile(src, path, flags, SUNDIALS_LIBS)
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError as exc:
+            raise RuntimeError(f"loading {path.name} failed: {exc}") from exc
+    ptr = ctypes.POINTER(_Run)
+    for name in ("ff_ark_new", "ff_ark_run", "ff_ark_restart"):
+        getattr(lib, name).restype = ctypes.c_longlong
+        getattr(lib, name).argtypes = [ptr]
+    lib.ff_ark_free.restype = None
+    lib.ff_ark_free.argtypes = [ptr]
+    lib.SUNDIALSGetVersion.restype = ctypes.c_int
+    lib.SUNDIALSGetVersion.argtypes = [ctypes.c_char_p, ctypes.c_int]
+    lib.simd = simd
+    return lib
+
+
+def available(model) -> tuple[bool, str]:
+    """(True, "") when the engine can run ``model`` here, else (False, why)."""
+    if not sundials_present():
+        return False, "gcc or libsundials_arkode not found"
+    try:
+        library(model)
+    except RuntimeError as exc:
+        return False, str(exc).splitlines()[0][:300]
+    return True, ""
+
+
+def sundials_version(lib) -> str:
+    buf = ctypes.create_string_buffer(64)
+    lib.SUNDIALSGetVersion(buf, 64)
+    return buf.value.decode()
+
+
+class _Failure(Exception):
+    pass
+
+
+#: counters summed over the integrators of a run (one per candidate list): meta name -> field
+_COUNTERS = {"steps": "steps", "step_attempts": "attempts", "rhs_evaluations": "nfe",
+             "root_function_evaluations": "nge", "root_returns": "nroot_returns", "resets": "resets",
+             "verifying_steps": "verify_steps", "error_test_failures": "netf"}
+
+
+class _ArkRun:
+    """State of one run of the ARKODE engine (internal)."""
+
+    def __init__(self, sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: ArkodeOptions):
+        self.sc, self.tout, self.rtol, self.atol, self.tol, self.opts = sc, tout, rtol, atol, tol, opts
+        self.rules = EventRules.of(sc)
+        self.lib = library(sc.model)
+        self.tk = TopologyKernels(sc.model, sc.n)  # for the Python side: lists, apply_events, metrics
+        self.p = np.ascontiguousarray(sc.params, dtype=float)
+        self.n = sc.n
+        self.events: list = []
+        self.segments: list = []
+        self.status, self.message = "ok", ""
+        self.counts = dict.fromkeys(_COUNTERS, 0)
+        self.verify = {"on": True, "off": False}.get(opts.verify, rtol < opts.verify_below_rtol)
+        self.in_c = {"c": True, "python": False}.get(opts.apply, not self.rules.stop_on_range)
+        x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
+        X0 = gradient_points(sc.model, x, y)
+        e0 = np.asarray(initial_edges(sc, X0), dtype=np.int64).reshape(-1, 2)
+        self.edges0 = e0
+        d0 = np.full(len(e0), sc.d_nom) if sc.d0 is None else np.broadcast_to(np.asarray(sc.d0, float), (len(e0),))
+        self.t, self.h = 0.0, 0.0
+        self.cand = build_candidates(sc, X0, e0, 0.0, tol.graph)
+        d, act = carry_over(e0, d0, np.ones(len(e0), bool), self.cand.pairs, self.rules.join_d)
+        self._set_list(self.cand)
+        self.z = np.concatenate([x, y, th, d])
+        self.active = act.astype(float)
+        self.next_out = 0
+
+    def _set_list(self, cand):
+        self.cand = cand
+        self.loop = PairLoop(self.tk, cand.pairs)
+        self.segments.append(Segment(self.loop))
+
+    def _keep_until(self, t: float):
+        """Samples at the remaining output times <= t, all at the current state (end, stop, failure)."""
+        k1 = int(np.searchsorted(self.tout, t, side="right"))
+        if k1 > self.next_out:
+            ts = self.tout[self.next_out:k1]
+            self.segments[-1].keep(ts, np.repeat(self.z[:, None], len(ts), axis=1), self.active != 0)
+            self.next_out = k1
+
+    def _refresh(self):
+        """New candidate list at the current state, d and activity carried over by pair."""
+        old = self.loop
+        X = self.tk.gradient_points(self.z.reshape(-1, 1))[0]
+        on = self.active != 0
+        cand = build_candidates(self.sc, X, old.pairs[on], self.t, self.tol.graph)
+        d, act = carry_over(old.pairs, self.z[3 * self.n:], on, cand.pairs, self.rules.join_d)
+        self._set_list(cand)
+        self.z = np.concatenate([self.z[:3 * self.n], d])
+        self.active = act.astype(float)
+
+    def _struct(self) -> _Run:
+        """The glue's run record for the current list; the arrays it points to are kept on self."""
+        sc, rules, n = self.sc, self.rules, self.n
+        pairs = self.loop.pairs
+        m, nz = len(pairs), len(self.z)
+        self._I = np.ascontiguousarray(pairs[:, 0])
+        self._J = np.ascontiguousarray(pairs[:, 1])
+        left = len(self.tout) - self.next_out
+        self._Zout, self._Aout = np.empty((max(left, 1), nz)), np.empty((max(left, 1), m))
+        cap = self.tol.max_events + 1 - len(self.events)
+        self._ev = np.empty((max(cap, 1), 6))
+        self._fired = np.empty(max(2 * m, 1), dtype=np.int64)
+        self._Xb = None if self.cand.X_build is None else np.ascontiguousarray(self.cand.X_build, dtype=float)
+        self._msg = ctypes.create_string_buffer(256)
+        nan0 = (lambda v: 0.0 if math.isnan(v) else v)
+        R = _Run(n=n, m=m, I=self._I.ctypes.data, J=self._J.ctypes.data, p=self.p.ctypes.data,
+                 z=self.z.ctypes.data, active=self.active.ctypes.data, t=self.t, t_end=float(sc.t_end), h=self.h,
+                 rtol=self.rtol, atol=self.atol, r=nan0(rules.r), r_join=nan0(rules.r_join),
+                 coll_mu=rules.collision_mu, join_d=rules.join_d, radius=int(rules.radius),
+                 has_range=int(rules.has_range), apply_events=int(self.in_c), verify=int(self.verify),
+                 interp_degree=self.opts.interp_degree, max_etf=self.opts.max_err_test_fails,
+                 Xb=None if self._Xb is None else self._Xb.ctypes.data,
+                 max_disp=0.5 * self.tol.graph.skin * (sc.r or 0.0),
+                 tout=self.tout.ctypes.data, ntout=len(self.tout), next_out=self.next_out,
+                 Zout=self._Zout.ctypes.data, Aout=self._Aout.ctypes.data, out_cap=max(left, 1), n_out=0,
+                 ev=self._ev.ctypes.data, ev_cap=max(cap, 0), n_ev=0, fired=self._fired.ctypes.data, n_fired=0,
+                 max_steps=self.opts.max_steps - self.counts["steps"], priv=None,
+                 msg=ctypes.cast(self._msg, ctypes.c_void_p))
+        return R
+
+    def _drain(self, R: _Run):
+        """Samples and logged events the glue wrote since the last call."""
+        if R.n_out:
+            k0 = self.next_out
+            ts = self.tout[k0:k0 + R.n_out]
+            self.segments[-1].blocks.append(Block(ts.copy(), self._Zout[:R.n_out].T.copy(),
+                                                  self._Aout[:R.n_out] != 0))
+            self.next_out = int(R.next_out)
+            R.n_out = 0
+        from .trajectory import Event
+        pairs = self.loop.pairs
+        for t, kind, q, mu, V0, V1 in self._ev[:R.n_ev].tolist():
+            kind = KINDS[int(kind)]
+            pair = tuple(int(v) for v in pairs[int(q)])
+            info = {"mu": mu}
+            if kind == "join":
+                info.update(threshold=self.rules.r_join, d=self.rules.join_d)
+            self.events.append(Event(t, kind, pair, info, V0, V1))
+        R.n_ev = 0
+        R.ev_cap = max(0, self.tol.max_events + 1 - len(self.events))  # the buffer is at least this long
+        if len(self.events) > self.tol.max_events:
+            raise _Failure(f"more than {self.tol.max_events} events (chattering?)")
+
+    def _python_events(self, R: _Run) -> bool:
+        """Apply the roots the glue returned (apply "python"); False when the run stops here."""
+        self.t = R.t
+        act = self.active != 0
+        fired = []
+        for k in self._fired[:R.n_fired].tolist():
+            q = k // 2
+            kind = "collision" if k % 2 else ("range_reached" if act[q] else "join")
+            fired.append((kind, q))
+        if not self._apply(fired):
+            return False
+        if self.rules.radius:  # level-triggered joins at the new state (a second batch)
+            mu = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
+            now = np.flatnonzero(join_condition(self.active != 0, mu, self.rules.r_join))
+            if now.size and not self._apply([("join", int(q)) for q in now]):
+                return False
+        return True
+
+    def _apply(self, fired: list) -> bool:
+        out = apply_events(self.rules, self.loop, self.p, self.t, self.z, self.active != 0, fired)
+        self.events.extend(out.events)
+        if len(self.events) > self.tol.max_events:
+            raise _Failure(f"more than {self.tol.max_events} events (chattering?)")
+        self.z[:] = out.z
+        self.active[:] = out.active
+        if out.stop_message:
+            self.status, self.message = "stopped", out.stop_message
+            self.segments[-1].keep(np.array([self.t]), self.z.reshape(-1, 1), self.active != 0)
+            return False
+        return True
+
+    def _one_list(self) -> str:
+        """Integrate on the current candidate list until the end, a stale list, a stop or a failure."""
+        if not self.in_c and self.rules.radius:  # initial level joins (the glue's own in mode "c")
+            mu = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
+            now = np.flatnonzero(join_condition(self.active != 0, mu, self.rules.r_join))
+            if now.size and not self._apply([("join", int(q)) for q in now]):
+                return "stopped"
+        R = self._struct()
+        try:
+            code = self.lib.ff_ark_new(ctypes.byref(R))
+            self._drain(R)
+            if code < 0:
+                raise _Failure(self._msg.value.decode())
+            while True:
+                code = CODES[int(self.lib.ff_ark_run(ctypes.byref(R)))]
+                self.t, self.h = R.t, R.h
+                self._drain(R)
+                if code != "event":
+                    break
+                if not self._python_events(R):
+                    return "stopped"
+                if self.lib.ff_ark_restart(ctypes.byref(R)):
+                    raise _Failure(f"ERKStepReset failed at t = {self.t:.10g}")
+            if code == "failed":
+                raise _Failure(self._msg.value.decode())
+            return code
+        finally:
+            for name, field in _COUNTERS.items():
+                self.counts[name] += int(getattr(R, field))
+            self.lib.ff_ark_free(ctypes.byref(R))
+
+    def run(self) -> None:
+        t_end = self.sc.t_end
+        self._keep_until(0.0)
+        while True:
+            code = self._one_list()
+            if code in ("end", "stopped"):
+                break
+            # stale: the glue handed back the state at the start of the step that made it stale
+            if self.cand.built_t == self.t:
+                self.h *= 0.5  # a list built here is stale after one step: a shorter step
+                if self.h <= 1e-12 * max(1.0, t_end):
+                    raise _Failure(f"the candidate list goes stale within {self.h:.3g} time units at "
+                                   f"t = {self.t:.10g} (gradient points move too fast)")
+            else:
+                self._refresh()
+        if self.status == "ok":
+            self._keep_until(t_end)
+
+
+def run_arkode(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: ArkodeOptions, progress) -> RunOutcome:
+    """Simulate ``sc`` with the ARKODE engine; samples at ``tout`` (T,)."""
+    run = _ArkRun(sc, np.ascontiguousarray(tout, dtype=float), rtol, atol, tol, opts)
+    try:
+        run.run()
+    except _Failure as exc:
+        run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
+        run._keep_until(run.t)
+    progress.update(run.t)
+    stats = {"engine": "arkode", "method_resolved": [METHOD], "backend": [f"sundials {sundials_version(run.lib)}"],
+             **run.counts, "n_candidate_rebuilds": len(run.segments) - 1,
+             "linear_algebra": "none (explicit method)", "event_location": "ARKODE root finding (ERKStepRootInit)",
+             "event_application": "C glue" if run.in_c else "python (events.apply_events)",
+             "event_state": "verifying step" if run.verify else "ARKODE interpolant",
+             "rhs_kernels": "simd (libmvec)" if run.lib.simd else "scalar"}
+    return RunOutcome(run.segments, run.events, run.status, run.message, run.edges0, stats)
