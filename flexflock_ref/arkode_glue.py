@@ -39,7 +39,7 @@ FIELDS = (
     ("z", "p"), ("active", "p"), ("t", "d"), ("t_end", "d"), ("h", "d"), ("rtol", "d"), ("atol", "d"),
     # event rules
     ("r", "d"), ("r_join", "d"), ("coll_mu", "d"), ("join_d", "d"), ("radius", "i"), ("has_range", "i"),
-    ("apply_events", "i"), ("verify", "i"), ("interp_degree", "i"), ("max_etf", "i"),
+    ("apply_events", "i"), ("verify", "i"), ("interp_degree", "i"), ("max_etf", "i"), ("fast_ops", "i"),
     # Verlet list: gradient points at build (2n interleaved) and the displacement allowed (NULL: none)
     ("Xb", "p"), ("max_disp", "d"),
     # output times and samples (rows of nz and of m)
@@ -69,6 +69,81 @@ GLUE = r"""
 #include <sundials/sundials_context.h>
 
 """ + _struct() + r"""
+
+/* Vector operations of the serial N_Vector, compiled with this library's flags and installed in the
+   vectors' operation tables (SUNDIALS' documented way of supplying vector kernels: ARKODE calls them
+   through the table, and its clones copy it). Why: Debian 12's libsundials is built without
+   optimisation (-O0 code: every operand through the stack), and its N_VLinearCombination took 2.3 ns
+   per element and vector, 45 % of an N = 100 run. Same arithmetic per element, in the same order
+   (sums accumulated sequentially, -ffp-contract=off): results equal the library's to rounding. */
+#define FFV(v) NV_DATA_S(v)
+#define FFN(v) NV_LENGTH_S(v)
+static void ffv_linearsum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+  double *restrict zd = FFV(z); const double *xd = FFV(x), *yd = FFV(y); long long n = FFN(z);
+  if (b == 1.0 && z == y) { for (long long j = 0; j < n; ++j) zd[j] += a * xd[j]; return; }
+  if (a == 1.0 && z == x) { for (long long j = 0; j < n; ++j) zd[j] += b * yd[j]; return; }
+  for (long long j = 0; j < n; ++j) zd[j] = a * xd[j] + b * yd[j];
+}
+static void ffv_const(realtype c, N_Vector z) { double* zd = FFV(z); for (long long j = 0; j < FFN(z); ++j) zd[j] = c; }
+static void ffv_prod(N_Vector x, N_Vector y, N_Vector z) {
+  double *zd = FFV(z), *xd = FFV(x), *yd = FFV(y); for (long long j = 0; j < FFN(z); ++j) zd[j] = xd[j] * yd[j];
+}
+static void ffv_div(N_Vector x, N_Vector y, N_Vector z) {
+  double *zd = FFV(z), *xd = FFV(x), *yd = FFV(y); for (long long j = 0; j < FFN(z); ++j) zd[j] = xd[j] / yd[j];
+}
+static void ffv_scale(realtype c, N_Vector x, N_Vector z) {
+  double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = c * xd[j];
+}
+static void ffv_abs(N_Vector x, N_Vector z) { double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = fabs(xd[j]); }
+static void ffv_inv(N_Vector x, N_Vector z) { double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = 1.0 / xd[j]; }
+static void ffv_addconst(N_Vector x, realtype b, N_Vector z) {
+  double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = xd[j] + b;
+}
+static realtype ffv_wsqrsum(N_Vector x, N_Vector w) {
+  const double *xd = FFV(x), *wd = FFV(w); double s = 0.0;
+  for (long long j = 0; j < FFN(x); ++j) { double q = xd[j] * wd[j]; s += q * q; }
+  return s;
+}
+static realtype ffv_wrmsnorm(N_Vector x, N_Vector w) { return sqrt(ffv_wsqrsum(x, w) / FFN(x)); }
+static realtype ffv_maxnorm(N_Vector x) {
+  const double* xd = FFV(x); double m = 0.0; for (long long j = 0; j < FFN(x); ++j) if (fabs(xd[j]) > m) m = fabs(xd[j]);
+  return m;
+}
+static realtype ffv_min(N_Vector x) {
+  const double* xd = FFV(x); double m = xd[0]; for (long long j = 1; j < FFN(x); ++j) if (xd[j] < m) m = xd[j];
+  return m;
+}
+/* z = sum_i c_i X_i, accumulated in the order of i (z may be X[0]); one pass per vector, so
+   that each loop vectorises */
+static int ffv_linearcombination(int nv, realtype* c, N_Vector* X, N_Vector z) {
+  double* restrict zd = FFV(z); long long n = FFN(z);
+  if (X[0] == z) { if (c[0] != 1.0) for (long long j = 0; j < n; ++j) zd[j] *= c[0]; }
+  else { const double* restrict x0 = FFV(X[0]); double c0 = c[0]; for (long long j = 0; j < n; ++j) zd[j] = c0 * x0[j]; }
+  for (int i = 1; i < nv; ++i) {
+    const double* restrict xi = FFV(X[i]); double ci = c[i];
+    for (long long j = 0; j < n; ++j) zd[j] += ci * xi[j];
+  }
+  return 0;
+}
+/* Z_i = a_i x + Y_i */
+static int ffv_scaleaddmulti(int nv, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
+  const double* xd = FFV(x); long long n = FFN(x);
+  for (int i = 0; i < nv; ++i) {
+    const double* yd = FFV(Y[i]); double* zd = FFV(Z[i]);
+    for (long long j = 0; j < n; ++j) zd[j] = a[i] * xd[j] + yd[j];
+  }
+  return 0;
+}
+static void ffv_install(N_Vector v, int fast) {
+  N_VEnableFusedOps_Serial(v, SUNTRUE);
+  if (!fast) return;
+  N_Vector_Ops o = v->ops;
+  o->nvlinearsum = ffv_linearsum; o->nvconst = ffv_const; o->nvprod = ffv_prod; o->nvdiv = ffv_div;
+  o->nvscale = ffv_scale; o->nvabs = ffv_abs; o->nvinv = ffv_inv; o->nvaddconst = ffv_addconst;
+  o->nvwrmsnorm = ffv_wrmsnorm; o->nvwsqrsumlocal = ffv_wsqrsum; o->nvmaxnorm = ffv_maxnorm; o->nvmin = ffv_min;
+  o->nvlinearcombination = ffv_linearcombination; o->nvscaleaddmulti = ffv_scaleaddmulti;
+}
+
 typedef struct {
   SUNContext sun;
   void *mem, *vmem;           /* the integrator with roots, and one without (the verifying step) */
@@ -77,7 +152,10 @@ typedef struct {
   const long long *I, *J;
   long long *act, *Ia, *Ja;   /* the active pairs (na) and their agents */
   double *mu, *ws, *X, *yold, *pv, *a0;  /* a0: the active set before a batch */
-  int *roots;
+  int *roots;                /* the functions that fired at a root (2m) */
+  char *armed;
+  double *gk;
+  long long n_disarmed;
   ffa_run* R;
 } ffa_ctx;
 
@@ -94,13 +172,12 @@ static int ffa_f(realtype t, N_Vector y, N_Vector ydot, void* ud) {
   return 0;
 }
 
-static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
-  ffa_ctx* c = (ffa_ctx*) ud;
+/* the event functions of every pair at state z into c->gk (2m): > 0 before the event, <= 0 at/after */
+static void ffa_gvals(ffa_ctx* c, const double* z) {
   ffa_run* R = c->R;
   const double* a = (const double*) R->active;
-  (void) t;
-  R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
-  ff_mu(c->n, c->m, 1, N_VGetArrayPointer(y), c->nz, c->I, c->J, c->mu, c->ws);
+  double* g = c->gk;
+  ff_mu(c->n, c->m, 1, z, c->nz, c->I, c->J, c->mu, c->ws);
   for (long long k = 0; k < c->m; ++k) {
     double mu = c->mu[k];
     if (a[k] != 0.0) {
@@ -111,6 +188,27 @@ static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
       g[2 * k + 1] = 1.0;
     }
   }
+}
+
+/* armed: the functions positive at z (a crossing is a change from > 0 to <= 0, as in
+   EventRules.conditions: a collided pair that stays close does not fire again) */
+static void ffa_arm(ffa_ctx* c, const double* z) {
+  ffa_gvals(c, z);
+  long long off = 0;
+  for (long long k = 0; k < 2 * c->m; ++k) { c->armed[k] = c->gk[k] > 0.0; off += !c->armed[k]; }
+  c->n_disarmed = off;
+}
+
+/* ARKODE's one root function: the smallest armed event function (continuous; it crosses zero
+   where the first pair does; the pairs that fired are read off c->gk at the root) */
+static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
+  ffa_ctx* c = (ffa_ctx*) ud;
+  (void) t;
+  c->R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
+  ffa_gvals(c, N_VGetArrayPointer(y));
+  double lo = 1.0;
+  for (long long k = 0; k < 2 * c->m; ++k) if (c->armed[k] && c->gk[k] < lo) lo = c->gk[k];
+  g[0] = lo;
   return 0;
 }
 
@@ -201,12 +299,8 @@ static int ffa_setup(ffa_ctx* c, void* mem, int roots) {
   if (ERKStepSetMaxErrTestFails(mem, (int) R->max_etf)) return -1;
   if (R->interp_degree >= 0 && ERKStepSetInterpolantDegree(mem, (int) R->interp_degree)) return -1;
   if (roots && c->m > 0) {
-    if (ERKStepRootInit(mem, (int) (2 * c->m), ffa_g)) return -1;
-    int* dir = (int*) malloc(sizeof(int) * 2 * c->m);
-    for (long long k = 0; k < 2 * c->m; ++k) dir[k] = -1;
-    int bad = ERKStepSetRootDirection(mem, dir);
-    free(dir);
-    if (bad) return -1;
+    int dir = -1;  /* only decreasing crossings */
+    if (ERKStepRootInit(mem, 1, ffa_g) || ERKStepSetRootDirection(mem, &dir)) return -1;
     ERKStepSetNoInactiveRootWarn(mem);
   }
   return 0;
@@ -220,7 +314,7 @@ void ff_ark_free(ffa_run* R) {
   N_Vector vs[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) if (vs[k]) N_VDestroy(vs[k]);
   free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->yold); free(c->pv); free(c->a0);
-  free(c->roots);
+  free(c->roots); free(c->armed); free(c->gk);
   if (c->sun) SUNContext_Free(&c->sun);
   free(c);
   R->priv = NULL;
@@ -230,6 +324,7 @@ void ff_ark_free(ffa_run* R) {
 static int ffa_reset(ffa_ctx* c) {
   ffa_run* R = c->R;
   ffa_active_list(c);
+  ffa_arm(c, (const double*) R->z);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * c->nz);
   if (R->h > 0.0) ERKStepSetInitStep(c->mem, R->h);
   R->resets++;
@@ -248,6 +343,8 @@ long long ff_ark_new(ffa_run* R) {
   c->Ja = malloc(sizeof(long long) * mm); c->mu = malloc(sizeof(double) * mm); c->pv = malloc(sizeof(double) * mm);
   c->a0 = malloc(sizeof(double) * mm);
   c->roots = calloc(2 * mm, sizeof(int));
+  c->armed = calloc(2 * mm, 1);
+  c->gk = calloc(2 * mm, sizeof(double));
   long long w = ff_ws_size(n);
 #ifdef FF_HAVE_SIMD
   if (ff_ws_size_v(n) > w) w = ff_ws_size_v(n);
@@ -256,10 +353,15 @@ long long ff_ark_new(ffa_run* R) {
   if (SUNContext_Create(NULL, &c->sun)) { snprintf((char*) R->msg, 256, "SUNContext_Create failed"); return -1; }
   c->y = N_VNew_Serial(nz, c->sun); c->yout = N_VNew_Serial(nz, c->sun);
   c->ytn = N_VNew_Serial(nz, c->sun); c->yv = N_VNew_Serial(nz, c->sun);
+  /* SUNDIALS' fused vector operations (one loop for a linear combination instead of one N_VLinearSum
+     per term: measured, 45 % of an N = 100 run went into the unfused path); ARKODE's clones inherit it */
+  N_Vector all[4] = {c->y, c->yout, c->ytn, c->yv};
+  for (int k = 0; k < 4; ++k) ffv_install(all[k], (int) R->fast_ops);
   if (R->apply_events && ffa_batch(c, R->t, (double*) R->z, 1) < 0) {
     snprintf((char*) R->msg, 256, "more events than the log holds (%lld)", R->ev_cap); return -1;
   }
   ffa_active_list(c);
+  ffa_arm(c, (const double*) R->z);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * nz);
   c->mem = ERKStepCreate(ffa_f, R->t, c->y, c->sun);
   c->vmem = R->verify ? ERKStepCreate(ffa_f, R->t, c->y, c->sun) : NULL;
@@ -286,6 +388,7 @@ static int ffa_samples(ffa_ctx* c, double t1, int incl, N_Vector at_t1) {
     if (tk == t1 && at_t1) memcpy(zk, N_VGetArrayPointer(at_t1), sizeof(double) * c->nz);
     else {
       N_Vector v = N_VMake_Serial(c->nz, zk, c->sun);
+      ffv_install(v, (int) R->fast_ops);
       int flag = ERKStepGetDky(c->mem, tk, 0, v);
       N_VDestroy(v);
       if (flag) return flag;
@@ -319,6 +422,7 @@ static int ffa_verify(ffa_ctx* c, double t0, double te, double* out) {
   ERKStepSetStopTime(c->vmem, te);
   double tr;
   N_Vector v = N_VMake_Serial(c->nz, out, c->sun);
+  ffv_install(v, (int) R->fast_ops);
   int flag = ERKStepEvolve(c->vmem, te, v, &tr, ARK_NORMAL);
   N_VDestroy(v);
   long int ns = 0;
@@ -364,16 +468,20 @@ long long ff_ark_run(ffa_run* R) {
       if (ffa_samples(c, tn, 1, end)) { snprintf((char*) R->msg, 256, "output failed"); code = -1; break; }
       R->t = tn;
       memcpy(R->z, ze, sizeof(double) * nz);
+      if (c->n_disarmed) ffa_arm(c, ze);  /* a function back above zero can fire again */
       continue;
     }
     /* a root at tret: samples before the switch, the state there, the batch */
     R->nroot_returns++;
     if (ffa_samples(c, tret, 0, NULL)) { snprintf((char*) R->msg, 256, "output failed"); code = -1; break; }
+    /* the pairs that fired: armed functions <= 0 on ARKODE's state at the root (the one its root
+       finder decided on) */
+    ffa_gvals(c, N_VGetArrayPointer(c->yout));
+    for (long long k = 0; k < 2 * c->m; ++k) c->roots[k] = c->armed[k] && c->gk[k] <= 0.0;
     double* z = (double*) R->z;
     if (R->verify) {
       if (ffa_verify(c, t0, tret, z)) { snprintf((char*) R->msg, 256, "verifying step failed at t = %.10g", tret); code = -1; break; }
     } else memcpy(z, N_VGetArrayPointer(c->yout), sizeof(double) * nz);
-    ERKStepGetRootInfo(c->mem, c->roots);
     R->t = tret;
     R->h = hl;
     if (!R->apply_events) {

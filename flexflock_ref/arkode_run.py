@@ -25,6 +25,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .arkode_glue import CODES, FIELDS, GLUE, KINDS, SUNDIALS_LIBS
 from .candidates import build_candidates, carry_over
@@ -52,7 +53,14 @@ class ArkodeOptions:
         Where switches are applied: "c" (in the glue), "python" (return at every event, apply with
         :func:`~flexflock_ref.events.apply_events`), "auto" ("python" only for stop conditions).
     interp_degree : int
-        Degree of ARKODE's Hermite interpolant (-1: ARKODE's default).
+        Degree of ARKODE's Hermite interpolant (-1: ARKODE's default, 5 for this table). 3 (cubic, from
+        the step's end values and slopes) needs no right-hand side; degrees 4 and 5 cost extra
+        right-hand sides at every evaluation, and the root finder evaluates it about ten times per
+        event (measured at N = 100: 11454 right-hand sides with 5, 4060 with 3, same events).
+    vector_ops : str
+        "compiled": the serial N_Vector's operations compiled with the glue (installed in the vectors'
+        operation tables; Debian's libsundials is built without optimisation, see arkode_glue);
+        "sundials": the library's own.
     max_err_test_fails : int
         ARKODE's ``ERKStepSetMaxErrTestFails``: error-test failures allowed in one step. After a
         switch the step restarts at the length it had, and a log-barrier edge that just joined near r
@@ -64,12 +72,14 @@ class ArkodeOptions:
     verify: str = "auto"
     verify_below_rtol: float = 1e-8
     apply: str = "auto"
-    interp_degree: int = -1
+    interp_degree: int = 3
     max_err_test_fails: int = 50
+    vector_ops: str = "compiled"
 
     def __post_init__(self):
         from flexflock_base.errors import InvalidArgument
-        for name, allowed in (("verify", ("auto", "on", "off")), ("apply", ("auto", "c", "python"))):
+        for name, allowed in (("verify", ("auto", "on", "off")), ("apply", ("auto", "c", "python")),
+                              ("vector_ops", ("compiled", "sundials"))):
             if getattr(self, name) not in allowed:
                 raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
 
@@ -219,6 +229,7 @@ class _ArkRun:
                  coll_mu=rules.collision_mu, join_d=rules.join_d, radius=int(rules.radius),
                  has_range=int(rules.has_range), apply_events=int(self.in_c), verify=int(self.verify),
                  interp_degree=self.opts.interp_degree, max_etf=self.opts.max_err_test_fails,
+                 fast_ops=int(self.opts.vector_ops == "compiled"),
                  Xb=None if self._Xb is None else self._Xb.ctypes.data,
                  max_disp=0.5 * self.tol.graph.skin * (sc.r or 0.0),
                  tout=self.tout.ctypes.data, ntout=len(self.tout), next_out=self.next_out,
@@ -336,7 +347,10 @@ def run_arkode(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: Arkode
     """Simulate ``sc`` with the ARKODE engine; samples at ``tout`` (T,)."""
     run = _ArkRun(sc, np.ascontiguousarray(tout, dtype=float), rtol, atol, tol, opts)
     try:
-        run.run()
+        # one BLAS thread: numpy's calls here are on short vectors, and idle OpenBLAS threads spin (as in
+        # dense_run; measured: 20 % of the CPU time of an N = 100 run in blas_thread_server)
+        with threadpool_limits(limits=1, user_api="blas"):
+            run.run()
     except _Failure as exc:
         run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
         run._keep_until(run.t)

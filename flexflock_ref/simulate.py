@@ -157,7 +157,12 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
             method = opts.method
     finally:
         bar.close()
-    arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
+    if chosen == "cvodes":
+        arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
+    else:  # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
+        from threadpoolctl import threadpool_limits
+        with threadpool_limits(limits=1, user_api="blas"):
+            arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     meta = {"scenario": sc.to_dict(), "source": sc.source, "model_key": sc.model.key, "model": sc.model.name,
             "hypotheses": hypothesis_facts(sc, out.edges0), "seed": None if sc.random is None else sc.random["seed"],
             "tolerances": {"rtol": rtol, "atol": atol, "method": method,
