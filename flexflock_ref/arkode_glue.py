@@ -154,7 +154,7 @@ typedef struct {
   double *mu, *ws, *X, *yold, *pv, *a0;  /* a0: the active set before a batch */
   int *roots;                /* the functions that fired at a root (2m) */
   char *armed;
-  double *gk;
+  double *gk, *gs, *gb;       /* event function values; their slopes and offsets in mu */
   long long n_disarmed;
   ffa_run* R;
 } ffa_ctx;
@@ -197,17 +197,41 @@ static void ffa_arm(ffa_ctx* c, const double* z) {
   long long off = 0;
   for (long long k = 0; k < 2 * c->m; ++k) { c->armed[k] = c->gk[k] > 0.0; off += !c->armed[k]; }
   c->n_disarmed = off;
+  const double* a = (const double*) c->R->active;
+  ffa_run* R = c->R;
+  for (long long k = 0; k < c->m; ++k) {
+    double *s = c->gs + 2 * k, *b = c->gb + 2 * k;
+    if (a[k] != 0.0) {
+      s[0] = R->has_range ? -1.0 : 0.0; b[0] = R->has_range ? R->r : 1.0;
+      s[1] = 1.0; b[1] = -R->coll_mu;
+    } else {
+      s[0] = R->radius ? 1.0 : 0.0; b[0] = R->radius ? -R->r_join : 1.0;
+      s[1] = 0.0; b[1] = 1.0;
+    }
+    for (int u = 0; u < 2; ++u) if (!c->armed[2 * k + u]) { s[u] = 0.0; b[u] = INFINITY; }
+  }
 }
 
 /* ARKODE's one root function: the smallest armed event function (continuous; it crosses zero
-   where the first pair does; the pairs that fired are read off c->gk at the root) */
+   where the first pair does; the pairs that fired are read off c->gk at the root). Each armed
+   function is written g = s mu + b (s = -1, b = r: r - mu; s = 1, b = -r_join: mu - r_join, the same
+   IEEE operations), a disarmed one s = 0, b = inf: one branch-free loop over the pairs. */
 static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
   ffa_ctx* c = (ffa_ctx*) ud;
   (void) t;
   c->R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
-  ffa_gvals(c, N_VGetArrayPointer(y));
+  ff_gradient_points(c->n, 1, N_VGetArrayPointer(y), c->nz, c->X, c->ws);
+  const double* X = c->X;
+  const double *s = c->gs, *b = c->gb;
+  const long long *I = c->I, *J = c->J;
   double lo = 1.0;
-  for (long long k = 0; k < 2 * c->m; ++k) if (c->armed[k] && c->gk[k] < lo) lo = c->gk[k];
+  for (long long k = 0; k < c->m; ++k) {
+    double dx = X[2 * J[k]] - X[2 * I[k]], dy = X[2 * J[k] + 1] - X[2 * I[k] + 1];
+    double mu = sqrt(dx * dx + dy * dy);  /* as ff_mu */
+    double g0 = s[2 * k] * mu + b[2 * k], g1 = s[2 * k + 1] * mu + b[2 * k + 1];
+    lo = g0 < lo ? g0 : lo;
+    lo = g1 < lo ? g1 : lo;
+  }
   g[0] = lo;
   return 0;
 }
@@ -314,7 +338,7 @@ void ff_ark_free(ffa_run* R) {
   N_Vector vs[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) if (vs[k]) N_VDestroy(vs[k]);
   free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->yold); free(c->pv); free(c->a0);
-  free(c->roots); free(c->armed); free(c->gk);
+  free(c->roots); free(c->armed); free(c->gk); free(c->gs); free(c->gb);
   if (c->sun) SUNContext_Free(&c->sun);
   free(c);
   R->priv = NULL;
@@ -345,6 +369,7 @@ long long ff_ark_new(ffa_run* R) {
   c->roots = calloc(2 * mm, sizeof(int));
   c->armed = calloc(2 * mm, 1);
   c->gk = calloc(2 * mm, sizeof(double));
+  c->gs = calloc(2 * mm, sizeof(double)); c->gb = calloc(2 * mm, sizeof(double));
   long long w = ff_ws_size(n);
 #ifdef FF_HAVE_SIMD
   if (ff_ws_size_v(n) > w) w = ff_ws_size_v(n);
