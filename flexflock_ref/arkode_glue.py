@@ -225,6 +225,8 @@ static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
   const double *s = c->gs, *b = c->gb;
   const long long *I = c->I, *J = c->J;
   double lo = 1.0;
+  /* a min reduction gcc vectorises only when told (the order of a min does not change its value) */
+#pragma omp simd reduction(min:lo)
   for (long long k = 0; k < c->m; ++k) {
     double dx = X[2 * J[k]] - X[2 * I[k]], dy = X[2 * J[k] + 1] - X[2 * I[k] + 1];
     double mu = sqrt(dx * dx + dy * dy);  /* as ff_mu */
