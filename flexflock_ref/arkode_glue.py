@@ -151,7 +151,7 @@ typedef struct {
   long long n, m, nz, na;
   const long long *I, *J;
   long long *act, *Ia, *Ja;   /* the active pairs (na) and their agents */
-  double *mu, *ws, *X, *yold, *pv, *a0;  /* a0: the active set before a batch */
+  double *mu, *ws, *X, *yold, *pv, *a0, *a_pre;  /* a0: the active set before a batch */
   int *roots;                /* the functions that fired at a root (2m) */
   char *armed;
   double *gk, *gs, *gb;       /* event function values; their slopes and offsets in mu */
@@ -192,10 +192,18 @@ static void ffa_gvals(ffa_ctx* c, const double* z) {
 
 /* armed: the functions positive at z (a crossing is a change from > 0 to <= 0, as in
    EventRules.conditions: a collided pair that stays close does not fire again) */
-static void ffa_arm(ffa_ctx* c, const double* z) {
+static void ffa_arm(ffa_ctx* c, const double* z, int after_batch) {
   ffa_gvals(c, z);
   long long off = 0;
-  for (long long k = 0; k < 2 * c->m; ++k) { c->armed[k] = c->gk[k] > 0.0; off += !c->armed[k]; }
+  const double* act = (const double*) c->R->active;
+  for (long long k = 0; k < 2 * c->m; ++k) {
+    c->armed[k] = c->gk[k] > 0.0;
+    /* a function that just fired on a pair whose activity it did not change (a collision, a range
+       reached on a fixed graph) has crossed: it must go back above zero before it fires again, even
+       where the state at the event (from the verifying step) puts it a rounding error above */
+    if (after_batch && c->roots[k] && act[k / 2] == c->a_pre[k / 2]) c->armed[k] = 0;
+    off += !c->armed[k];
+  }
   c->n_disarmed = off;
   const double* a = (const double*) c->R->active;
   ffa_run* R = c->R;
@@ -339,7 +347,7 @@ void ff_ark_free(ffa_run* R) {
   if (c->vmem) ERKStepFree(&c->vmem);
   N_Vector vs[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) if (vs[k]) N_VDestroy(vs[k]);
-  free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->yold); free(c->pv); free(c->a0);
+  free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->yold); free(c->pv); free(c->a0); free(c->a_pre);
   free(c->roots); free(c->armed); free(c->gk); free(c->gs); free(c->gb);
   if (c->sun) SUNContext_Free(&c->sun);
   free(c);
@@ -347,10 +355,10 @@ void ff_ark_free(ffa_run* R) {
 }
 
 /* restart at (R->t, R->z, R->active) with the first step R->h (0: ARKODE's estimate) */
-static int ffa_reset(ffa_ctx* c) {
+static int ffa_reset(ffa_ctx* c, int after_batch) {
   ffa_run* R = c->R;
   ffa_active_list(c);
-  ffa_arm(c, (const double*) R->z);
+  ffa_arm(c, (const double*) R->z, after_batch);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * c->nz);
   if (R->h > 0.0) ERKStepSetInitStep(c->mem, R->h);
   R->resets++;
@@ -367,7 +375,7 @@ long long ff_ark_new(ffa_run* R) {
   long long mm = m > 0 ? m : 1;
   c->act = malloc(sizeof(long long) * mm); c->Ia = malloc(sizeof(long long) * mm);
   c->Ja = malloc(sizeof(long long) * mm); c->mu = malloc(sizeof(double) * mm); c->pv = malloc(sizeof(double) * mm);
-  c->a0 = malloc(sizeof(double) * mm);
+  c->a0 = malloc(sizeof(double) * mm); c->a_pre = calloc(mm, sizeof(double));
   c->roots = calloc(2 * mm, sizeof(int));
   c->armed = calloc(2 * mm, 1);
   c->gk = calloc(2 * mm, sizeof(double));
@@ -388,7 +396,7 @@ long long ff_ark_new(ffa_run* R) {
     snprintf((char*) R->msg, 256, "more events than the log holds (%lld)", R->ev_cap); return -1;
   }
   ffa_active_list(c);
-  ffa_arm(c, (const double*) R->z);
+  ffa_arm(c, (const double*) R->z, 0);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * nz);
   c->mem = ERKStepCreate(ffa_f, R->t, c->y, c->sun);
   c->vmem = R->verify ? ERKStepCreate(ffa_f, R->t, c->y, c->sun) : NULL;
@@ -401,7 +409,7 @@ long long ff_ark_new(ffa_run* R) {
 
 /* restart after Python applied events (apply_events 0): R->t, R->z, R->active are the new state */
 long long ff_ark_restart(ffa_run* R) {
-  return ffa_reset((ffa_ctx*) R->priv);
+  return ffa_reset((ffa_ctx*) R->priv, 1);
 }
 
 /* samples at the output times in [t0, t1) (or [t0, t1] with incl) from the dense output of the last step */
@@ -495,7 +503,7 @@ long long ff_ark_run(ffa_run* R) {
       if (ffa_samples(c, tn, 1, end)) { snprintf((char*) R->msg, 256, "output failed"); code = -1; break; }
       R->t = tn;
       memcpy(R->z, ze, sizeof(double) * nz);
-      if (c->n_disarmed) ffa_arm(c, ze);  /* a function back above zero can fire again */
+      if (c->n_disarmed) ffa_arm(c, ze, 0);  /* a function back above zero can fire again */
       continue;
     }
     /* a root at tret: samples before the switch, the state there, the batch */
@@ -505,6 +513,7 @@ long long ff_ark_run(ffa_run* R) {
        finder decided on) */
     ffa_gvals(c, N_VGetArrayPointer(c->yout));
     for (long long k = 0; k < 2 * c->m; ++k) c->roots[k] = c->armed[k] && c->gk[k] <= 0.0;
+    memcpy(c->a_pre, R->active, sizeof(double) * c->m);
     double* z = (double*) R->z;
     if (R->verify) {
       if (ffa_verify(c, t0, tret, z)) { snprintf((char*) R->msg, 256, "verifying step failed at t = %.10g", tret); code = -1; break; }
@@ -521,7 +530,7 @@ long long ff_ark_run(ffa_run* R) {
     if (ffa_batch(c, tret, z, 0) < 0 || ffa_batch(c, tret, z, 1) < 0) {
       snprintf((char*) R->msg, 256, "more than %lld events (chattering?)", R->ev_cap); code = -1; break;
     }
-    if (ffa_reset(c)) { snprintf((char*) R->msg, 256, "ERKStepReset failed at t = %.10g", tret); code = -1; break; }
+    if (ffa_reset(c, 1)) { snprintf((char*) R->msg, 256, "ERKStepReset failed at t = %.10g", tret); code = -1; break; }
   }
   ffa_counters(c);
   return code;
