@@ -1,6 +1,6 @@
 """Simulation entry point: options, the choice of engine, the run's metadata.
 
-Two engines with the same event semantics (:mod:`.events`: joins level-triggered at
+Three engines with the same event semantics (:mod:`.events`: joins level-triggered at
 mu <= r (1 - join_margin), leaves when mu reaches r, collisions at ``collision_mu``; a new edge's d
 set to ``join_d``; V before and after every switch):
 
@@ -9,11 +9,15 @@ set to ``join_d``; V before and after every switch):
   -- the reference path (small graphs, tight tolerances, implicit BDF where stiff).
 * ``"compiled"`` (:mod:`.dense_run`): kernels compiled once per model and driven by the topology as
   data (:mod:`.topology_kernels`), scipy's explicit DOP853 stepped with events checked at every step
-  and located on its dense output -- the engine at scale.
+  and located on its dense output.
+* ``"arkode"`` (:mod:`.arkode_run`): the same kernels in one library with C glue to SUNDIALS ARKODE
+  (explicit Dormand-Prince 5(4), its root finding and dense output; switches applied in C) -- the
+  engine at scale where libsundials is installed.
 
-``"auto"`` takes "compiled" for radius graphs with more than ``SimTolerances.compiled_min_n`` agents
-when a C compiler is present, and "cvodes" otherwise (README 'Simulator speed'). The choice is recorded in the
-metadata (``engine``, ``method_resolved``, ``linear_algebra``).
+``"auto"`` takes "arkode" (or "compiled" where SUNDIALS is missing: ``engine_note`` in the metadata
+says so) for radius graphs with more than ``SimTolerances.compiled_min_n`` agents when a C compiler is
+present, and "cvodes" otherwise (README 'Simulator speed'). The choice is recorded in the metadata
+(``engine``, ``method_resolved``, ``linear_algebra``).
 """
 from __future__ import annotations
 
@@ -93,7 +97,7 @@ ENGINES = ("auto", "cvodes", "compiled", "arkode")
 
 
 def resolve_engine(sc: Scenario, engine: str, tol: SimTolerances = SIM_TOL) -> str:
-    """The engine ``engine`` ("auto" | "cvodes" | "compiled") means for ``sc``."""
+    """The engine ``engine`` ("auto" | "cvodes" | "compiled" | "arkode") means for ``sc``."""
     from flexflock_base.errors import InvalidArgument
     if engine not in ENGINES:
         raise InvalidArgument(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
@@ -105,6 +109,19 @@ def resolve_engine(sc: Scenario, engine: str, tol: SimTolerances = SIM_TOL) -> s
         return "cvodes"
     from .arkode_run import available  # ARKODE where libsundials is present, else the scipy stepping
     return "arkode" if available(sc.model)[0] else "compiled"
+
+
+def _engine_note(sc: Scenario, engine: str, chosen: str) -> str:
+    """Why "auto" took "compiled" (ARKODE unavailable here), for the metadata; an explicit "arkode"
+    that cannot run here is refused."""
+    from flexflock_base.errors import InvalidArgument
+    if chosen != "arkode" and not (engine == "auto" and chosen == "compiled"):
+        return ""
+    from .arkode_run import available
+    ok, why = available(sc.model)
+    if chosen == "arkode" and not ok:
+        raise InvalidArgument(f"engine 'arkode' is not available here: {why}")
+    return "" if ok else f"auto: engine 'arkode' unavailable ({why}); fell back to 'compiled'"
 
 
 def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: float | None = None,
@@ -126,9 +143,10 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     integrator : dict, optional
         Further options of the engine: :class:`~flexflock_ref.integrate.IntegratorOptions` fields
         (``max_num_steps``, ``jit``, ...) for "cvodes", :class:`~flexflock_ref.dense_run.DenseOptions`
-        fields (``method``) for "compiled".
+        fields (``method``) for "compiled", :class:`~flexflock_ref.arkode_run.ArkodeOptions` fields for
+        "arkode".
     engine : str
-        "auto", "cvodes" or "compiled" (see the module docstring).
+        "auto", "cvodes", "compiled" or "arkode" (see the module docstring).
     """
     from flexflock_base.errors import InvalidArgument
     if t_eval is None:
@@ -140,6 +158,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     rtol = sc.rtol if rtol is None else float(rtol)
     atol = sc.atol if atol is None else float(atol)
     chosen = resolve_engine(sc, engine, tolerances)
+    engine_note = _engine_note(sc, engine, chosen)
     wall = _time.perf_counter()
     bar = make_progress(progress, sc.t_end)
     try:
@@ -168,6 +187,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
             "tolerances": {"rtol": rtol, "atol": atol, "method": method,
                            "join_margin": sc.join_margin, "collision_mu": sc.collision_mu, **asdict(tolerances)},
             "versions": _versions(), "wall_time_s": _time.perf_counter() - wall, "native_error": "",
+            "engine_note": engine_note,
             **out.stats}
     meta.update(meta["hypotheses"])
     return Trajectory(**arrays, status=out.status, message=out.message or "completed", events=out.events, meta=meta)

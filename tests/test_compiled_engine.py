@@ -124,9 +124,11 @@ def test_auto_engine_choice_is_recorded():
     small = lattice_scenario(12, t_end=0.2)
     big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
     assert resolve_engine(small, "auto") == "cvodes"
-    assert resolve_engine(big, "auto") == "compiled"
+    from flexflock_ref.arkode_run import available  # "arkode" where SUNDIALS is installed (test_arkode_engine)
+    scale = "arkode" if available(big.model)[0] else "compiled"
+    assert resolve_engine(big, "auto") == scale
     tr = simulate(big)
-    assert tr.meta["engine"] == "compiled" and tr.meta["linear_algebra"].startswith("none")
+    assert tr.meta["engine"] == scale and tr.meta["linear_algebra"].startswith("none")
 
 
 @pytest.mark.parametrize("model", MODELS, ids=["/".join(m) for m in MODELS])

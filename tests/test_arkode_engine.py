@@ -1,0 +1,177 @@
+"""Engine "arkode": SUNDIALS ARKODE (ERKStep, root finding, dense output) in C on the compiled kernels.
+
+Exactness against the reference path (engine "cvodes", events located by re-integration): same event
+sequence (kinds, pairs, order), event times to 1e-8 and final state to 1e-6 at tight tolerances; the
+switches applied in the C glue equal those applied by :func:`flexflock_ref.events.apply_events`; the
+glue's compiled vector operations equal SUNDIALS' own; "auto" falls back to "compiled" where the
+library is missing.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexflock_ref import simulate
+from flexflock_ref.graph import GRAPH_TOL
+from flexflock_ref.simulate import SIM_TOL, resolve_engine
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from bench_simulate import lattice_scenario
+
+
+def _have_arkode() -> bool:
+    from flexflock_ref.arkode_run import available
+    from flexflock_ref.models import model_of
+    return available(model_of("quadratic", "asp", "quadratic"))[0]
+
+
+pytestmark = pytest.mark.skipif(not _have_arkode(), reason="no gcc or libsundials-dev on this machine")
+
+TIGHT = {"rtol": 1e-12, "atol": 1e-14}
+
+
+def _same_events(got, ref, t_tol=1e-8):
+    assert [(e.kind, e.pair) for e in got.events] == [(e.kind, e.pair) for e in ref.events]
+    np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], rtol=0, atol=t_tol)
+
+
+@pytest.mark.parametrize("potential", ["quadratic", "log_barrier"])
+def test_event_sequence_equals_the_located_path(potential):
+    """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
+    sc = lattice_scenario(12, potential=potential, t_end=3.0)
+    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    got = simulate(sc, engine="arkode", **TIGHT)
+    assert ref.status == got.status == "ok", (ref.message, got.message)
+    assert len(ref.events) >= 5  # the scenario switches: the comparison is not vacuous
+    _same_events(got, ref)
+    np.testing.assert_allclose(got.final_state(), ref.final_state(), rtol=0, atol=1e-6)
+    if potential == "quadratic":  # (log barrier: V just after a join near r is ill-conditioned in t)
+        for side in ("V_before", "V_after"):
+            np.testing.assert_allclose([getattr(e, side) for e in got.events],
+                                       [getattr(e, side) for e in ref.events], rtol=1e-8)
+    assert got.meta["engine"] == "arkode" and got.meta["event_application"] == "C glue"
+    assert got.meta["event_state"] == "verifying step" and got.meta["verifying_steps"] >= len(got.events) // 2
+    assert got.meta["root_returns"] >= 1 and got.meta["rhs_evaluations"] > got.meta["steps"]
+
+
+def test_collisions_fire_once_per_crossing():
+    """Collisions with "continue" (a threshold crossed and stayed below): each recorded once, as on the
+    located path (the glue once logged each twice: the verified state sat a rounding error above)."""
+    sc = lattice_scenario(12, t_end=3.0).with_overrides(collision_mu=1.95)
+    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    assert sum(e.kind == "collision" for e in ref.events) >= 5
+    for apply in ("c", "python"):
+        got = simulate(sc, engine="arkode", integrator={"apply": apply}, **TIGHT)
+        _same_events(got, ref)
+        np.testing.assert_allclose(got.final_state(), ref.final_state(), rtol=0, atol=1e-6)
+
+
+def test_stop_on_range_reached_equals_the_located_path():
+    """on_range_reached = "stop": the events go back to Python (apply_events) and the run stops at the
+    first range_reached, at the located path's time and state."""
+    sc = lattice_scenario(20, t_end=1.0).with_overrides(on_range_reached="stop")
+    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    got = simulate(sc, engine="arkode", **TIGHT)
+    assert ref.status == got.status == "stopped", (ref.message, got.message)
+    assert got.events[-1].kind == "range_reached"
+    assert got.meta["event_application"].startswith("python")
+    _same_events(got, ref)
+    np.testing.assert_allclose(got.t[-1], ref.t[-1], atol=1e-8)
+    np.testing.assert_allclose(got.final_state(), ref.final_state(), rtol=0, atol=1e-6)
+
+
+def test_switches_in_c_equal_apply_events():
+    """The glue's batches (order, d of a new edge, V before/after) equal events.apply_events."""
+    sc = lattice_scenario(60, t_end=1.0)
+    c = simulate(sc, engine="arkode")
+    py = simulate(sc, engine="arkode", integrator={"apply": "python"})
+    assert len(c.events) >= 20
+    assert [(e.kind, e.pair, e.time) for e in c.events] == [(e.kind, e.pair, e.time) for e in py.events]
+    np.testing.assert_array_equal(c.final_state(), py.final_state())
+    for side in ("V_before", "V_after"):  # the sums' order differs (C sequential, numpy pairwise)
+        np.testing.assert_allclose([getattr(e, side) for e in c.events], [getattr(e, side) for e in py.events],
+                                   rtol=1e-12)
+
+
+def test_compiled_vector_operations_equal_sundials_own():
+    """The N_Vector operations compiled with the glue give SUNDIALS' own results (to rounding)."""
+    sc = lattice_scenario(60, t_end=1.0)
+    fast = simulate(sc, engine="arkode")
+    lib = simulate(sc, engine="arkode", integrator={"vector_ops": "sundials"})
+    _same_events(fast, lib, t_tol=1e-12)
+    assert fast.meta["steps"] == lib.meta["steps"]
+    np.testing.assert_allclose(fast.final_state(), lib.final_state(), rtol=0, atol=1e-10)
+
+
+def test_static_graph_equals_the_located_path():
+    from flexflock_ref import load_scenario
+    sc = load_scenario("paper_static_asp_cubic").with_overrides(t_end=10.0, samples=11)
+    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    got = simulate(sc, engine="arkode", **TIGHT)
+    np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
+
+
+def test_verlet_refreshes_change_nothing():
+    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run."""
+    sc = lattice_scenario(12, t_end=2.0)
+    ref = simulate(sc, engine="arkode", **TIGHT)
+    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.01))
+    got = simulate(sc, engine="arkode", tolerances=tight, **TIGHT)
+    assert got.meta["n_candidate_rebuilds"] > 5
+    _same_events(got, ref)
+    np.testing.assert_allclose(got.final_state(), ref.final_state(), atol=1e-6)
+
+
+def test_agrees_with_the_compiled_engine_at_scale():
+    """N = 100 at the benchmark's tolerances: the same joins and leaves as the scipy engine's up to the
+    events that tolerance moves, and E_asp to the tolerance's level."""
+    sc = lattice_scenario(100, t_end=2.0)
+    a = simulate(sc, engine="arkode")
+    b = simulate(sc, engine="compiled")
+    ka = [(e.kind, e.pair) for e in a.events]
+    kb = [(e.kind, e.pair) for e in b.events]
+    assert len(ka) >= 100 and len(set(ka) ^ set(kb)) <= 0.05 * len(ka)
+    np.testing.assert_allclose(a.E_asp[-1], b.E_asp[-1], rtol=1e-2)
+
+
+def test_auto_takes_arkode_and_falls_back_to_compiled(monkeypatch):
+    """"auto" takes "arkode" for large radius graphs; with the library unavailable it takes "compiled"
+    and says why in the metadata; an explicit "arkode" is then refused."""
+    from flexflock_base.errors import InvalidArgument
+    from flexflock_ref import arkode_run
+    big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
+    assert resolve_engine(big, "auto") == "arkode"
+    tr = simulate(big)
+    assert tr.meta["engine"] == "arkode" and tr.meta["engine_note"] == ""
+    assert tr.meta["linear_algebra"] == "none (explicit method)"
+    monkeypatch.setattr(arkode_run, "available", lambda model: (False, "libsundials_arkode not found (test)"))
+    assert resolve_engine(big, "auto") == "compiled"
+    tr = simulate(big)
+    assert tr.meta["engine"] == "compiled" and "libsundials_arkode not found (test)" in tr.meta["engine_note"]
+    with pytest.raises(InvalidArgument, match="not available"):
+        simulate(big, engine="arkode")
+
+
+def test_missing_library_is_reported_not_raised(monkeypatch):
+    """The probe: no SUNDIALS on the library path means unavailable with a reason, not an exception."""
+    import ctypes.util
+
+    from flexflock_ref import arkode_run
+    from flexflock_ref.models import model_of
+    real = ctypes.util.find_library
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: None if "sundials" in name else real(name))
+    ok, why = arkode_run.available(model_of("quadratic", "asp", "quadratic"))
+    assert not ok and "sundials" in why
+
+
+def test_bad_options_are_refused():
+    from flexflock_base.errors import InvalidArgument
+    from flexflock_ref.arkode_run import ArkodeOptions
+    for kw in ({"verify": "maybe"}, {"apply": "fortran"}, {"vector_ops": "gpu"}):
+        with pytest.raises(InvalidArgument):
+            ArkodeOptions(**kw)
