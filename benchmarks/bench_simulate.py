@@ -108,20 +108,29 @@ def _rhs_times(sc, min_time: float) -> dict:
             "rhs_base": _timeit(lambda: nf.rhs(0.0, z_np), min_time)}
 
 
-def one_case(n: int, t_end: float, potential: str, min_time: float, run_baseline: bool) -> dict:
-    """Both implementations on the lattice scenario, in this process (flexflock first, so the peak
-    resident memory read after it is flexflock's)."""
+def one_case(n: int, t_end: float, potential: str, min_time: float, run_baseline: bool,
+             with_compiled: bool = True) -> dict:
+    """Both implementations on the lattice scenario, in this process: flexflock's engine "auto" (ARKODE
+    where libsundials is installed), its scipy-stepped engine "compiled" for comparison, and the
+    baseline (flexflock first, so the peak resident memory read after it is flexflock's)."""
     from threadpoolctl import threadpool_limits
     sc = lattice_scenario(n, potential=potential, t_end=t_end)
     row = {"n": n, "t_end": t_end, **_rhs_times(sc, min_time)}
-    w0, c0 = time.perf_counter(), time.process_time()
-    tr = simulate(sc)
-    row.update(ref_wall=time.perf_counter() - w0, ref_cpu=time.process_time() - c0, ref_status=tr.status,
-               ref_joins=sum(e.kind == "join" for e in tr.events), ref_leaves=sum(e.kind == "leave" for e in tr.events),
-               ref_E_asp=float(tr.E_asp[-1]), ref_nfev=tr.meta.get("rhs_evaluations"),
-               ref_engine=tr.meta["engine"], ref_method=tr.meta["method_resolved"],
-               ref_la=tr.meta["linear_algebra"], ref_kernels=tr.meta.get("rhs_kernels", "-"), ref_rebuilds=tr.meta["n_candidate_rebuilds"],
-               ref_peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    for tag, engine in (("ref", "auto"), ("cmp", "compiled")):  # "auto" first: the peak RSS is its own
+        if tag == "cmp" and not with_compiled:
+            continue
+        w0, c0 = time.perf_counter(), time.process_time()
+        tr = simulate(sc, engine=engine)
+        m = tr.meta
+        row.update({f"{tag}_wall": time.perf_counter() - w0, f"{tag}_cpu": time.process_time() - c0,
+                    f"{tag}_status": tr.status, f"{tag}_joins": sum(e.kind == "join" for e in tr.events),
+                    f"{tag}_leaves": sum(e.kind == "leave" for e in tr.events), f"{tag}_E_asp": float(tr.E_asp[-1]),
+                    f"{tag}_nfev": m.get("rhs_evaluations"), f"{tag}_steps": m.get("steps"),
+                    f"{tag}_nge": m.get("root_function_evaluations"), f"{tag}_roots": m.get("root_returns"),
+                    f"{tag}_engine": m["engine"], f"{tag}_method": m["method_resolved"],
+                    f"{tag}_la": m["linear_algebra"], f"{tag}_kernels": m.get("rhs_kernels", "-"),
+                    f"{tag}_rebuilds": m["n_candidate_rebuilds"], f"{tag}_note": m.get("engine_note", ""),
+                    f"{tag}_peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
     if run_baseline:
         b = EventRestartBaseline(n, np.array(sc.x), np.array(sc.y), np.array(sc.theta), field=sc.field,
                                  potential=sc.potential, d_nom=sc.d_nom, lam=sc.lam, r=sc.r,
@@ -135,38 +144,46 @@ def one_case(n: int, t_end: float, potential: str, min_time: float, run_baseline
     return row
 
 
-def _fmt_row(label: str, ref, base, fmt: str) -> str:
-    r = format(ref, fmt) if ref is not None else "-"
-    b = format(base, fmt) if base is not None else "-"
-    return f"  {label:26s} {r:>14s} {b:>14s}"
+def _fmt_row(label: str, values, fmt: str) -> str:
+    cells = [format(v, fmt) if v is not None else "-" for v in values]
+    return f"  {label:30s}" + "".join(f" {c:>16s}" for c in cells)
 
 
 def print_table(rows: list[dict]) -> None:
     print("== jittered triangular lattice, quadratic field, 12 neighbours, lambda 0.5, r 3.8, rtol 1e-6 ==")
-    print("   columns: flexflock (engine auto) | numpy + solve_ivp RK45 restarted at every event (same process, "
-          "same semantics, 1 BLAS thread)")
+    print("   columns: flexflock (engine auto) | flexflock engine compiled (scipy RK45 stepped from Python) | "
+          "numpy + solve_ivp RK45 restarted at every event (same process, same semantics, 1 BLAS thread)")
     for r in rows:
-        ev_ref = r["ref_joins"] + r["ref_leaves"]
-        ev_base = r.get("base_joins", 0) + r.get("base_leaves", 0) if "base_wall" in r else None
+        tags = ["ref"] + (["cmp"] if "cmp_cpu" in r else []) + (["base"] if "base_cpu" in r else [])
+        ev = {t: r[f"{t}_joins"] + r[f"{t}_leaves"] for t in tags}
         print(f"-- N = {r['n']}, T = {r['t_end']:g}: {r['edges0']} initial edges, {r['candidates']} candidate pairs; "
               f"flexflock engine {r['ref_engine']} {r['ref_method']}, linear algebra: {r['ref_la']}, "
               f"right-hand side kernels: {r.get('ref_kernels', '-')}, "
-              f"{r['ref_rebuilds']} Verlet refreshes, status {r['ref_status']}")
-        print(_fmt_row("", "flexflock", "baseline", "s"))
-        print(_fmt_row("time per run, wall [s]", r["ref_wall"], r.get("base_wall"), ".2f"))
-        print(_fmt_row("time per run, CPU [s]", r["ref_cpu"], r.get("base_cpu"), ".2f"))
-        print(_fmt_row("time per RHS [us]", r["rhs_ref"] * 1e6, r["rhs_base"] * 1e6, ".0f"))
-        print(_fmt_row("RHS evaluations", r["ref_nfev"], r.get("base_nfev"), "d"))
-        print(_fmt_row("time per event, CPU [ms]", 1e3 * r["ref_cpu"] / max(ev_ref, 1),
-                       1e3 * r["base_cpu"] / max(ev_base, 1) if ev_base is not None else None, ".2f"))
-        print(_fmt_row("joins", r["ref_joins"], r.get("base_joins"), "d"))
-        print(_fmt_row("leaves", r["ref_leaves"], r.get("base_leaves"), "d"))
-        print(_fmt_row("final E_asp", r["ref_E_asp"], r.get("base_E_asp"), ".4f"))
-        print(_fmt_row("peak RSS after [MiB]", r["ref_peak_mib"], r.get("base_peak_mib"), ".0f"))
+              f"{r['ref_rebuilds']} Verlet refreshes, status {r['ref_status']}"
+              + (f"; {r['ref_note']}" if r.get("ref_note") else ""))
+        names = {"ref": f"flexflock {r['ref_engine']}", "cmp": "flexflock compiled", "base": "baseline"}
+        print(_fmt_row("", [names[t] for t in tags], "s"))
+
+        def line(label, key, fmt, tags=tags, r=r):
+            print(_fmt_row(label, [r.get(f"{t}_{key}") for t in tags], fmt))
+        line("time per run, wall [s]", "wall", ".2f")
+        line("time per run, CPU [s]", "cpu", ".2f")
+        rhs = {"ref": r["rhs_ref"], "cmp": r["rhs_ref"], "base": r["rhs_base"]}
+        print(_fmt_row("time per RHS [us]", [rhs[t] * 1e6 for t in tags], ".0f"))
+        line("RHS evaluations", "nfev", "d")
+        line("steps", "steps", "d")
+        line("root function evaluations", "nge", "d")
+        line("root returns (event times)", "roots", "d")
+        print(_fmt_row("time per event, CPU [ms]", [1e3 * r[f"{t}_cpu"] / max(ev[t], 1) for t in tags], ".2f"))
+        line("joins", "joins", "d")
+        line("leaves", "leaves", "d")
+        line("final E_asp", "E_asp", ".4f")
+        line("peak RSS after [MiB]", "peak_mib", ".0f")
         if "base_cpu" in r:
-            print(f"  ratio baseline / flexflock: {r['base_cpu'] / r['ref_cpu']:.1f}x CPU, "
-                  f"{r['base_wall'] / r['ref_wall']:.1f}x wall")
-    print("== targets (issue 13) ==")
+            print(f"  ratio baseline / flexflock {r['ref_engine']}: {r['base_cpu'] / r['ref_cpu']:.1f}x CPU, "
+                  f"{r['base_wall'] / r['ref_wall']:.1f}x wall"
+                  + (f"; baseline / flexflock compiled: {r['base_cpu'] / r['cmp_cpu']:.1f}x CPU" if "cmp_cpu" in r else ""))
+    print("== targets (issue 13), flexflock engine auto ==")
     by_n = {r["n"]: r for r in rows}
     for n in (100, 1000):
         r = by_n.get(n)
@@ -189,15 +206,17 @@ def print_table(rows: list[dict]) -> None:
         for r in rows:
             share = r["ref_nfev"] * r["rhs_ref"] / r["ref_cpu"] if r.get("ref_nfev") else float("nan")
             print(f"  N = {r['n']}: right-hand sides {100 * share:.0f} % of flexflock's CPU time (RHS ratio "
-                  f"{r['rhs_base'] / r['rhs_ref']:.1f}x); the rest is Python per step and per event")
+                  f"{r['rhs_base'] / r['rhs_ref']:.1f}x, {r['ref_nfev'] / max(r['ref_steps'] or 1, 1):.1f} per step); "
+                  f"the rest is root finding, dense output, vector operations and Python per refresh and per run")
 
 
-def run_cases(cases, potential: str, min_time: float) -> list[dict]:
+def run_cases(cases, potential: str, min_time: float, with_compiled: bool = True) -> list[dict]:
     """Each N in a fresh process (peak memory per case), flexflock and the baseline inside it."""
     rows = []
     for n, t_end, with_base in cases:
         cmd = [sys.executable, __file__, "--one", str(n), "--t-end", str(t_end), "--potential", potential,
-               "--min-time", str(min_time)] + ([] if with_base else ["--no-baseline"])
+               "--min-time", str(min_time)] + ([] if with_base else ["--no-baseline"]) + \
+            ([] if with_compiled else ["--no-compiled"])
         out = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if out.returncode != 0:
             print(f"N = {n} failed:\n{out.stderr[-3000:]}")
@@ -220,9 +239,11 @@ def main(argv=None) -> int:
     ap.add_argument("--t-end", type=float, default=10.0, help=argparse.SUPPRESS)
     ap.add_argument("--min-time", type=float, default=1.0, help=argparse.SUPPRESS)
     ap.add_argument("--no-baseline", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--no-compiled", action="store_true", help="leave out the column of engine 'compiled'")
     args = ap.parse_args(argv)
     if args.one is not None:
-        print(json.dumps(one_case(args.one, args.t_end, args.potential, args.min_time, not args.no_baseline)))
+        print(json.dumps(one_case(args.one, args.t_end, args.potential, args.min_time, not args.no_baseline,
+                                  not args.no_compiled)))
         return 0
     mt = 0.3 if args.quick else 1.0
     if args.paper:
@@ -230,7 +251,7 @@ def main(argv=None) -> int:
     cases = [(100, 10.0, True), (1000, 1.0 if args.quick else 10.0, True)]
     if not args.quick:
         cases.append((10000, args.t_end_10000, True))
-    print_table(run_cases(cases, args.potential, mt))
+    print_table(run_cases(cases, args.potential, mt, not args.no_compiled))
     return 0
 
 
