@@ -57,7 +57,11 @@ def build_candidates(sc, X: np.ndarray, active_pairs: np.ndarray, t: float,
     if not uses_verlet(sc, tol):
         return CandidateList(all_pairs(sc.n))
     near = pairs_within(X, sc.r * (1.0 + tol.skin))
-    allp = np.unique(np.concatenate([near, np.asarray(active_pairs, dtype=np.int64).reshape(-1, 2)]), axis=0)
+    both = np.concatenate([near, np.asarray(active_pairs, dtype=np.int64).reshape(-1, 2)])
+    # sorted unique rows through the key i n + j (j < n): the same rows in the same (lexicographic)
+    # order as np.unique(axis=0), without its sort of structured rows (1 ms per refresh at N = 100)
+    keys = np.unique(both[:, 0] * sc.n + both[:, 1])
+    allp = np.stack([keys // sc.n, keys % sc.n], axis=1).astype(np.int64)
     return CandidateList(allp, X.copy(), float(t))
 
 
