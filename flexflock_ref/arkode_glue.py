@@ -1,14 +1,18 @@
 """C glue between SUNDIALS ARKODE (ERKStep) and the compiled topology kernels, built into one library.
 
 The stepping, error control, dense output and root finding are ARKODE's (explicit Dormand-Prince
-5(4), ``ARKODE_DORMAND_PRINCE_7_4_5``; ``ERKStepRootInit`` / ``ERKStepGetRootInfo``; ``ERKStepGetDky``;
+5(4), ``ARKODE_DORMAND_PRINCE_7_4_5``; ``ERKStepRootInit``; ``ERKStepGetDky``;
 ``ERKStepReset`` after a switch). This file only connects them to the generated kernels of
 :mod:`.topology_kernels` (the same C source, compiled into the same library, so a right-hand side
 is a C call) and applies the event rules of :mod:`.events` in C:
 
-* root functions, two per candidate pair k (direction -1: only decreasing crossings count):
-  ``g[2k] = r - mu`` for an active pair (``range_reached``), ``mu - r_join`` for an inactive one
-  (``join``), ``g[2k+1] = mu - collision_mu`` for an active pair (``collision``), 1 otherwise;
+* event functions, two per candidate pair k: ``g[2k] = r - mu`` for an active pair (``range_reached``),
+  ``mu - r_join`` for an inactive one (``join``), ``g[2k+1] = mu - collision_mu`` for an active pair
+  (``collision``), 1 otherwise. ARKODE gets one root function, the smallest *armed* one (direction -1:
+  decreasing crossings). A function is armed while it is above zero; one that fired stays disarmed
+  until it is back above zero (a crossing is a change from > 0 to <= 0, as in
+  ``EventRules.conditions``). One function instead of 2 Mc: ARKODE's root search then loops over one
+  value, not over every pair at each of its ~10 iterations per event (measured);
 * a batch of roots at one time is applied in the order of ``events.APPLY_ORDER`` (collisions, ranges
   reached with their leaves, joins; pairs ascending), V evaluated in full before the batch and
   changed by twice the entering / leaving edge's potential per switch, exactly as
@@ -21,6 +25,8 @@ the step's start is handed back: the step is redone on a new list), at every eve
 ``apply_events`` is 0 (Python applies them: stop conditions), or on a failure.
 """
 from __future__ import annotations
+
+from .arkode_vector_ops import VECTOR_OPS
 
 #: libraries the glue links against (Debian: libsundials-dev)
 SUNDIALS_LIBS = ("-lsundials_arkode", "-lsundials_nvecserial", "-lsundials_generic")
@@ -70,79 +76,7 @@ GLUE = r"""
 
 """ + _struct() + r"""
 
-/* Vector operations of the serial N_Vector, compiled with this library's flags and installed in the
-   vectors' operation tables (SUNDIALS' documented way of supplying vector kernels: ARKODE calls them
-   through the table, and its clones copy it). Why: Debian 12's libsundials is built without
-   optimisation (-O0 code: every operand through the stack), and its N_VLinearCombination took 2.3 ns
-   per element and vector, 45 % of an N = 100 run. Same arithmetic per element, in the same order
-   (sums accumulated sequentially, -ffp-contract=off): results equal the library's to rounding. */
-#define FFV(v) NV_DATA_S(v)
-#define FFN(v) NV_LENGTH_S(v)
-static void ffv_linearsum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
-  double *restrict zd = FFV(z); const double *xd = FFV(x), *yd = FFV(y); long long n = FFN(z);
-  if (b == 1.0 && z == y) { for (long long j = 0; j < n; ++j) zd[j] += a * xd[j]; return; }
-  if (a == 1.0 && z == x) { for (long long j = 0; j < n; ++j) zd[j] += b * yd[j]; return; }
-  for (long long j = 0; j < n; ++j) zd[j] = a * xd[j] + b * yd[j];
-}
-static void ffv_const(realtype c, N_Vector z) { double* zd = FFV(z); for (long long j = 0; j < FFN(z); ++j) zd[j] = c; }
-static void ffv_prod(N_Vector x, N_Vector y, N_Vector z) {
-  double *zd = FFV(z), *xd = FFV(x), *yd = FFV(y); for (long long j = 0; j < FFN(z); ++j) zd[j] = xd[j] * yd[j];
-}
-static void ffv_div(N_Vector x, N_Vector y, N_Vector z) {
-  double *zd = FFV(z), *xd = FFV(x), *yd = FFV(y); for (long long j = 0; j < FFN(z); ++j) zd[j] = xd[j] / yd[j];
-}
-static void ffv_scale(realtype c, N_Vector x, N_Vector z) {
-  double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = c * xd[j];
-}
-static void ffv_abs(N_Vector x, N_Vector z) { double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = fabs(xd[j]); }
-static void ffv_inv(N_Vector x, N_Vector z) { double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = 1.0 / xd[j]; }
-static void ffv_addconst(N_Vector x, realtype b, N_Vector z) {
-  double *zd = FFV(z), *xd = FFV(x); for (long long j = 0; j < FFN(z); ++j) zd[j] = xd[j] + b;
-}
-static realtype ffv_wsqrsum(N_Vector x, N_Vector w) {
-  const double *xd = FFV(x), *wd = FFV(w); double s = 0.0;
-  for (long long j = 0; j < FFN(x); ++j) { double q = xd[j] * wd[j]; s += q * q; }
-  return s;
-}
-static realtype ffv_wrmsnorm(N_Vector x, N_Vector w) { return sqrt(ffv_wsqrsum(x, w) / FFN(x)); }
-static realtype ffv_maxnorm(N_Vector x) {
-  const double* xd = FFV(x); double m = 0.0; for (long long j = 0; j < FFN(x); ++j) if (fabs(xd[j]) > m) m = fabs(xd[j]);
-  return m;
-}
-static realtype ffv_min(N_Vector x) {
-  const double* xd = FFV(x); double m = xd[0]; for (long long j = 1; j < FFN(x); ++j) if (xd[j] < m) m = xd[j];
-  return m;
-}
-/* z = sum_i c_i X_i, accumulated in the order of i (z may be X[0]); one pass per vector, so
-   that each loop vectorises */
-static int ffv_linearcombination(int nv, realtype* c, N_Vector* X, N_Vector z) {
-  double* restrict zd = FFV(z); long long n = FFN(z);
-  if (X[0] == z) { if (c[0] != 1.0) for (long long j = 0; j < n; ++j) zd[j] *= c[0]; }
-  else { const double* restrict x0 = FFV(X[0]); double c0 = c[0]; for (long long j = 0; j < n; ++j) zd[j] = c0 * x0[j]; }
-  for (int i = 1; i < nv; ++i) {
-    const double* restrict xi = FFV(X[i]); double ci = c[i];
-    for (long long j = 0; j < n; ++j) zd[j] += ci * xi[j];
-  }
-  return 0;
-}
-/* Z_i = a_i x + Y_i */
-static int ffv_scaleaddmulti(int nv, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
-  const double* xd = FFV(x); long long n = FFN(x);
-  for (int i = 0; i < nv; ++i) {
-    const double* yd = FFV(Y[i]); double* zd = FFV(Z[i]);
-    for (long long j = 0; j < n; ++j) zd[j] = a[i] * xd[j] + yd[j];
-  }
-  return 0;
-}
-static void ffv_install(N_Vector v, int fast) {
-  N_VEnableFusedOps_Serial(v, SUNTRUE);
-  if (!fast) return;
-  N_Vector_Ops o = v->ops;
-  o->nvlinearsum = ffv_linearsum; o->nvconst = ffv_const; o->nvprod = ffv_prod; o->nvdiv = ffv_div;
-  o->nvscale = ffv_scale; o->nvabs = ffv_abs; o->nvinv = ffv_inv; o->nvaddconst = ffv_addconst;
-  o->nvwrmsnorm = ffv_wrmsnorm; o->nvwsqrsumlocal = ffv_wsqrsum; o->nvmaxnorm = ffv_maxnorm; o->nvmin = ffv_min;
-  o->nvlinearcombination = ffv_linearcombination; o->nvscaleaddmulti = ffv_scaleaddmulti;
-}
+""" + VECTOR_OPS + r"""
 
 typedef struct {
   SUNContext sun;
@@ -262,10 +196,34 @@ static void ffa_active_list(ffa_ctx* c) {
    (as PairLoop.lyapunov) */
 static double ffa_lyapunov(ffa_ctx* c, const double* z) {
   ffa_active_list(c);
-  ff_pval_active(c->n, c->na, z, (const double*) c->R->p, c->I, c->J, c->act, c->pv, c->ws);
   double s = 0.0, h = 0.0;
+#ifdef FF_HAVE_EMET_V
+  /* the pair values vectorised like ff_rhs_active_v (chunks of gathered agents; the potentials summed
+     in list order): V in full is taken at every batch, 6000 edges at N = 1000 */
+  enum { CH = 256 };
+  double b[10 * CH];
+  double *xi0 = b, *xi1 = b + CH, *xj0 = b + 2 * CH, *xj1 = b + 3 * CH, *dk = b + 4 * CH;
+  const double* in[5] = {xi0, xi1, xj0, xj1, dk};
+  const double* un[1] = {(const double*) c->R->p};
+  double* out[5] = {b + 5 * CH, b + 6 * CH, b + 7 * CH, b + 8 * CH, b + 9 * CH};
+  ff_gradient_points(c->n, 1, z, c->nz, c->X, c->ws);
+  const double *X = c->X, *d = z + 3 * c->n;
+  for (long long a0 = 0; a0 < c->na; a0 += CH) {
+    long long cnt = c->na - a0 < CH ? c->na - a0 : CH;
+    for (long long u = 0; u < cnt; ++u) {
+      long long i = c->Ia[a0 + u], j = c->Ja[a0 + u];
+      xi0[u] = X[2 * i]; xi1[u] = X[2 * i + 1]; xj0[u] = X[2 * j]; xj1[u] = X[2 * j + 1]; dk[u] = d[c->act[a0 + u]];
+    }
+    ff_emet_v(cnt, in, un, out);
+    for (long long u = 0; u < cnt; ++u) s += out[4][u];
+  }
+#pragma omp simd reduction(+:h)
+  for (long long i = 0; i < c->n; ++i) { double th = z[2 * c->n + i]; h += cos(th) * cos(th) + sin(th) * sin(th); }
+#else
+  ff_pval_active(c->n, c->na, z, (const double*) c->R->p, c->I, c->J, c->act, c->pv, c->ws);
   for (long long a = 0; a < c->na; ++a) s += c->pv[a];
   for (long long i = 0; i < c->n; ++i) { double th = z[2 * c->n + i]; h += cos(th) * cos(th) + sin(th) * sin(th); }
+#endif
   return 2.0 * s + 0.5 * h;
 }
 

@@ -94,6 +94,19 @@ def sundials_present() -> bool:
     return native_available() and ctypes.util.find_library("sundials_arkode") is not None
 
 
+def _emet_loop(model) -> str:
+    """The pair values (mu, s, D*, e, p) as a vectorised chunk loop ``ff_emet_v`` for V at a switch
+    (:mod:`.simd_kernels`, the same rewrite as the right-hand side's); empty when the rewrite declines."""
+    from analysis.codegen import kernels
+
+    from .integrate import _slim
+    from .simd_kernels import chunk_loop
+    from .topology_kernels import _renamed
+    fn = _renamed(_slim(kernels(model).edge, ("mu", "s", "Dstar", "e", "pval")), "ff_emet")
+    loop = chunk_loop(fn, "ff_emet_v", (3,))
+    return "" if loop is None else loop + "#define FF_HAVE_EMET_V 1\n"
+
+
 @lru_cache(maxsize=16)
 def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
     """The model's kernels and the ARKODE glue in one library (built once per machine and model).
@@ -102,12 +115,14 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
     """
     from .compiled import _compile, _key, default_cache_dir
     from .simd_kernels import SIMD_FLAGS
-    from .topology_kernels import FLAGS, SIMD, _LOCK, _source
+    from .topology_kernels import _LOCK, FLAGS, SIMD, _source
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     src = _source(model, simd=SIMD) if SIMD else _source(model)
     simd = "ff_rhs_active_v" in src
     flags = SIMD_FLAGS if simd else FLAGS
-    src = src + ("\n#define FF_HAVE_SIMD 1\n" if simd else "\n") + GLUE
+    if simd:
+        src += "\n#define FF_HAVE_SIMD 1\n" + _emet_loop(model)
+    src += "\n" + GLUE
     path = root / f"arkode_{_key(src, (*flags, *SUNDIALS_LIBS))}.so"
     with _LOCK:
         if not path.exists():

@@ -124,7 +124,8 @@ def test_auto_engine_choice_is_recorded():
     small = lattice_scenario(12, t_end=0.2)
     big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
     assert resolve_engine(small, "auto") == "cvodes"
-    from flexflock_ref.arkode_run import available  # "arkode" where SUNDIALS is installed (test_arkode_engine)
+    from flexflock_ref.arkode_run import available
+    # "arkode" where SUNDIALS is installed (tests/test_arkode_engine.py), else "compiled"
     scale = "arkode" if available(big.model)[0] else "compiled"
     assert resolve_engine(big, "auto") == scale
     tr = simulate(big)
