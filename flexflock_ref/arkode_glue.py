@@ -85,7 +85,7 @@ typedef struct {
   long long n, m, nz, na;
   const long long *I, *J;
   long long *act, *Ia, *Ja;   /* the active pairs (na) and their agents */
-  double *mu, *ws, *X, *yold, *pv, *a0, *a_pre;  /* a0: the active set before a batch */
+  double *mu, *ws, *X, *Xs, *yold, *pv, *a0, *a_pre;  /* a0: the active set before a batch */
   int *roots;                /* the functions that fired at a root (2m) */
   char *armed;
   double *gk, *gs, *gb;       /* event function values; their slopes and offsets in mu */
@@ -106,12 +106,39 @@ static int ffa_f(realtype t, N_Vector y, N_Vector ydot, void* ud) {
   return 0;
 }
 
+/* gradient points X (2n, interleaved) at state z: the vectorised field kernel where the library has
+   it (one call for all agents instead of one per agent); every mu of the glue comes from here, so the
+   root function and the tests of which pairs fired see the same numbers */
+static void ffa_points(ffa_ctx* c, const double* z) {
+#ifdef FF_HAVE_SIMD
+  long long n = c->n;
+  double* w = c->Xs;
+  const double* in[2] = {z, z + n};
+  double* out[5] = {w, w + n, w + 2 * n, w + 3 * n, w + 4 * n};
+  ff_field_v(n, in, 0, out);
+  for (long long i = 0; i < n; ++i) { c->X[2 * i] = w[i]; c->X[2 * i + 1] = w[n + i]; }
+#else
+  ff_gradient_points(c->n, 1, z, c->nz, c->X, c->ws);
+#endif
+}
+
+/* mu of every candidate pair at z into c->mu (as ff_mu: ||X_j - X_i||) */
+static void ffa_mu(ffa_ctx* c, const double* z) {
+  ffa_points(c, z);
+  const double* X = c->X;
+  const long long *I = c->I, *J = c->J;
+  for (long long k = 0; k < c->m; ++k) {
+    double dx = X[2 * J[k]] - X[2 * I[k]], dy = X[2 * J[k] + 1] - X[2 * I[k] + 1];
+    c->mu[k] = sqrt(dx * dx + dy * dy);
+  }
+}
+
 /* the event functions of every pair at state z into c->gk (2m): > 0 before the event, <= 0 at/after */
 static void ffa_gvals(ffa_ctx* c, const double* z) {
   ffa_run* R = c->R;
   const double* a = (const double*) R->active;
   double* g = c->gk;
-  ff_mu(c->n, c->m, 1, z, c->nz, c->I, c->J, c->mu, c->ws);
+  ffa_mu(c, z);
   for (long long k = 0; k < c->m; ++k) {
     double mu = c->mu[k];
     if (a[k] != 0.0) {
@@ -162,7 +189,7 @@ static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
   ffa_ctx* c = (ffa_ctx*) ud;
   (void) t;
   c->R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
-  ff_gradient_points(c->n, 1, N_VGetArrayPointer(y), c->nz, c->X, c->ws);
+  ffa_points(c, N_VGetArrayPointer(y));
   const double* X = c->X;
   const double *s = c->gs, *b = c->gb;
   const long long *I = c->I, *J = c->J;
@@ -206,7 +233,7 @@ static double ffa_lyapunov(ffa_ctx* c, const double* z) {
   const double* in[5] = {xi0, xi1, xj0, xj1, dk};
   const double* un[1] = {(const double*) c->R->p};
   double* out[5] = {b + 5 * CH, b + 6 * CH, b + 7 * CH, b + 8 * CH, b + 9 * CH};
-  ff_gradient_points(c->n, 1, z, c->nz, c->X, c->ws);
+  ffa_points(c, z);
   const double *X = c->X, *d = z + 3 * c->n;
   for (long long a0 = 0; a0 < c->na; a0 += CH) {
     long long cnt = c->na - a0 < CH ? c->na - a0 : CH;
@@ -249,7 +276,7 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level) {
   long long n = c->n, m = c->m, count = 0;
   int have_V = 0;
   double V = 0.0;
-  ff_mu(n, m, 1, z, c->nz, c->I, c->J, c->mu, c->ws);
+  ffa_mu(c, z);
   memcpy(c->a0, a, sizeof(double) * m);  /* a pair's kind is decided by its activity before the batch */
   const double* a0 = c->a0;
   for (int kind = 0; kind < 3; ++kind) {          /* events.APPLY_ORDER: collision, range_reached, join */
@@ -305,7 +332,7 @@ void ff_ark_free(ffa_run* R) {
   if (c->vmem) ERKStepFree(&c->vmem);
   N_Vector vs[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) if (vs[k]) N_VDestroy(vs[k]);
-  free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->yold); free(c->pv); free(c->a0); free(c->a_pre);
+  free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->Xs); free(c->yold); free(c->pv); free(c->a0); free(c->a_pre);
   free(c->roots); free(c->armed); free(c->gk); free(c->gs); free(c->gb);
   if (c->sun) SUNContext_Free(&c->sun);
   free(c);
@@ -342,7 +369,7 @@ long long ff_ark_new(ffa_run* R) {
 #ifdef FF_HAVE_SIMD
   if (ff_ws_size_v(n) > w) w = ff_ws_size_v(n);
 #endif
-  c->ws = calloc(w, sizeof(double)); c->X = malloc(sizeof(double) * 2 * n); c->yold = malloc(sizeof(double) * nz);
+  c->ws = calloc(w, sizeof(double)); c->X = malloc(sizeof(double) * 2 * n); c->Xs = malloc(sizeof(double) * 5 * (n > 0 ? n : 1)); c->yold = malloc(sizeof(double) * nz);
   if (SUNContext_Create(NULL, &c->sun)) { snprintf((char*) R->msg, 256, "SUNContext_Create failed"); return -1; }
   c->y = N_VNew_Serial(nz, c->sun); c->yout = N_VNew_Serial(nz, c->sun);
   c->ytn = N_VNew_Serial(nz, c->sun); c->yv = N_VNew_Serial(nz, c->sun);
@@ -395,7 +422,7 @@ static int ffa_samples(ffa_ctx* c, double t1, int incl, N_Vector at_t1) {
 static int ffa_stale(ffa_ctx* c, const double* z) {
   ffa_run* R = c->R;
   if (!R->Xb) return 0;
-  ff_gradient_points(c->n, 1, z, c->nz, c->X, c->ws);
+  ffa_points(c, z);
   const double* Xb = (const double*) R->Xb;
   for (long long i = 0; i < c->n; ++i) {
     double dx = c->X[2 * i] - Xb[2 * i], dy = c->X[2 * i + 1] - Xb[2 * i + 1];

@@ -49,15 +49,19 @@ static realtype ffv_min(N_Vector x) {
   const double* xd = FFV(x); double m = xd[0]; for (long long j = 1; j < FFN(x); ++j) if (xd[j] < m) m = xd[j];
   return m;
 }
-/* z = sum_i c_i X_i, accumulated in the order of i (z may be X[0]); one pass per vector, so
-   that each loop vectorises */
+/* z = sum_i c_i X_i, accumulated in the order of i (z may be X[0]); in blocks of 512 elements, one
+   pass per vector inside a block (each inner loop vectorises; the block of z stays in L1) */
 static int ffv_linearcombination(int nv, realtype* c, N_Vector* X, N_Vector z) {
   double* restrict zd = FFV(z); long long n = FFN(z);
-  if (X[0] == z) { if (c[0] != 1.0) for (long long j = 0; j < n; ++j) zd[j] *= c[0]; }
-  else { const double* restrict x0 = FFV(X[0]); double c0 = c[0]; for (long long j = 0; j < n; ++j) zd[j] = c0 * x0[j]; }
-  for (int i = 1; i < nv; ++i) {
-    const double* restrict xi = FFV(X[i]); double ci = c[i];
-    for (long long j = 0; j < n; ++j) zd[j] += ci * xi[j];
+  int in_place = X[0] == z;
+  for (long long j0 = 0; j0 < n; j0 += 512) {
+    long long j1 = n - j0 < 512 ? n : j0 + 512;
+    if (in_place) { if (c[0] != 1.0) for (long long j = j0; j < j1; ++j) zd[j] *= c[0]; }
+    else { const double* restrict x0 = FFV(X[0]); double c0 = c[0]; for (long long j = j0; j < j1; ++j) zd[j] = c0 * x0[j]; }
+    for (int i = 1; i < nv; ++i) {
+      const double* restrict xi = FFV(X[i]); double ci = c[i];
+      for (long long j = j0; j < j1; ++j) zd[j] += ci * xi[j];
+    }
   }
   return 0;
 }
