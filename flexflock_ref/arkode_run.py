@@ -25,7 +25,6 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from .arkode_glue import CODES, FIELDS, GLUE, KINDS, SUNDIALS_LIBS
 from .candidates import build_candidates, carry_over
@@ -141,6 +140,20 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
     lib.SUNDIALSGetVersion.argtypes = [ctypes.c_char_p, ctypes.c_int]
     lib.simd = simd
     return lib
+
+
+@lru_cache(maxsize=1)
+def _blas_controller():
+    from threadpoolctl import ThreadpoolController
+    return ThreadpoolController()
+
+
+def one_blas_thread():
+    """A context with one BLAS thread: numpy's calls here are on short vectors, and idle OpenBLAS
+    threads spin (as in dense_run; measured: 20 % of the CPU time of an N = 100 run in
+    blas_thread_server). The controller is made once (its library scan costs 2 ms per
+    ``threadpool_limits``, 3 % of an N = 100 run)."""
+    return _blas_controller().limit(limits=1, user_api="blas")
 
 
 def available(model) -> tuple[bool, str]:
@@ -362,9 +375,7 @@ def run_arkode(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: Arkode
     """Simulate ``sc`` with the ARKODE engine; samples at ``tout`` (T,)."""
     run = _ArkRun(sc, np.ascontiguousarray(tout, dtype=float), rtol, atol, tol, opts)
     try:
-        # one BLAS thread: numpy's calls here are on short vectors, and idle OpenBLAS threads spin (as in
-        # dense_run; measured: 20 % of the CPU time of an N = 100 run in blas_thread_server)
-        with threadpool_limits(limits=1, user_api="blas"):
+        with one_blas_thread():
             run.run()
     except _Failure as exc:
         run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"

@@ -179,8 +179,8 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     if chosen == "cvodes":
         arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     else:  # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
-        from threadpoolctl import threadpool_limits
-        with threadpool_limits(limits=1, user_api="blas"):
+        from .arkode_run import one_blas_thread
+        with one_blas_thread():
             arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     meta = {"scenario": sc.to_dict(), "source": sc.source, "model_key": sc.model.key, "model": sc.model.name,
             "hypotheses": hypothesis_facts(sc, out.edges0), "seed": None if sc.random is None else sc.random["seed"],
