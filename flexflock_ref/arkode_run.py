@@ -87,10 +87,16 @@ class _Run(ctypes.Structure):
     _fields_ = [(name, {"i": ctypes.c_longlong, "d": ctypes.c_double, "p": ctypes.c_void_p}[t]) for name, t in FIELDS]
 
 
+@lru_cache(maxsize=1)
+def _find_arkode() -> str | None:
+    # find_library runs ldconfig (8 ms, twice per simulate with engine "auto"): once per process
+    return ctypes.util.find_library("sundials_arkode")
+
+
 def sundials_present() -> bool:
     """True when gcc and the SUNDIALS ARKODE library are on this machine (the cheap probe)."""
     from .compiled import native_available
-    return native_available() and ctypes.util.find_library("sundials_arkode") is not None
+    return native_available() and _find_arkode() is not None
 
 
 def _emet_loop(model) -> str:

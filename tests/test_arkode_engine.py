@@ -165,7 +165,11 @@ def test_missing_library_is_reported_not_raised(monkeypatch):
     from flexflock_ref.models import model_of
     real = ctypes.util.find_library
     monkeypatch.setattr(ctypes.util, "find_library", lambda name: None if "sundials" in name else real(name))
-    ok, why = arkode_run.available(model_of("quadratic", "asp", "quadratic"))
+    arkode_run._find_arkode.cache_clear()
+    try:
+        ok, why = arkode_run.available(model_of("quadratic", "asp", "quadratic"))
+    finally:
+        arkode_run._find_arkode.cache_clear()  # the next caller probes the real library path again
     assert not ok and "sundials" in why
 
 
