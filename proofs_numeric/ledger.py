@@ -59,8 +59,9 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
     """Run the checkers ``names``; return their verdicts in checker order and the seconds each took.
 
     The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
-    one: they start first, one after the other on one thread (sharing the cluster of the enclosing
-    :func:`~proofs_numeric.execution.dask_session`), and the others run here meanwhile, so both cores stay busy
+    one: they start first, one after the other on one thread and sharing one cluster (a
+    :func:`~proofs_numeric.execution.dask_session` on that thread), and the others run here meanwhile, so both
+    cores stay busy
     (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that raises gives
     an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
     """
@@ -77,19 +78,26 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
         finally:
             timings[name] = round(time.perf_counter() - t, 2)
 
+    def run_background(names_bg: list) -> dict:
+        # the cluster is opened, used and closed on this thread (a Dask client is bound to the context that
+        # entered it)
+        with dask_session():
+            return {name: run_one(name) for name in names_bg}
+
     out: dict = {}
+    background = [n for n in names if n in BACKGROUND]
     with ThreadPoolExecutor(max_workers=1) as pool:
-        background = {n: pool.submit(run_one, n) for n in names if n in BACKGROUND}
+        pending = pool.submit(run_background, background) if background else None
         for name in names:
             if name in background:
                 continue
             if progress:
                 progress(f"checker {name} ...")
             out[name] = run_one(name)
-        for name, fut in background.items():
+        if pending is not None:
             if progress:
-                progress(f"checker {name} ... (running since the start)")
-            out[name] = fut.result()
+                progress(f"checker {', '.join(background)} ... (running since the start)")
+            out.update(pending.result())
     return [v for name in names for v in out[name]], {name: timings[name] for name in names}
 
 
@@ -98,8 +106,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     names = [n for n in needed_checkers(claim_ids) if n not in skip]
-    with dask_session():  # the Dask checkers (campaigns, scale) share one cluster
-        verdicts, timings = run_checkers(ctx, names, progress)
+    verdicts, timings = run_checkers(ctx, names, progress)
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
