@@ -15,6 +15,7 @@ from analysis.field import BUILTIN_FIELDS, get_field
 from analysis.potential import POTENTIALS
 
 from .feasibility import REFERENCES
+from .root_causes import edge_potential_limit
 
 __all__ = ["IMPLICIT", "HypothesisCheck", "ImplicitHypothesis", "implicit_hypotheses"]
 
@@ -101,10 +102,7 @@ def _p_function_of_e(pot: str) -> HypothesisCheck:
 
 def _join_finite(pot: str) -> HypothesisCheck:
     """The exact model joins an edge when mu reaches r (c = r - mu changes sign): p there, for D* < r."""
-    mu, r = sp.symbols("mu r", positive=True)
-    q = sp.Symbol("q", positive=True)   # D* = q r with 0 < q < 1 (T2.4: D* < r)
-    p = POTENTIALS[pot].p(mu - q * r, mu, r)
-    lim = sp.limit(p.subs(r, 1), mu, 1, "-")
+    lim = edge_potential_limit(pot, "r")   # D* = q r with 0 < q < 1 (T2.4: D* < r)
     return HypothesisCheck(pot, bool(lim.is_finite), "sympy: limit of p(mu - D*, mu) as mu -> r-, D* = q r, r = 1",
                            f"limit = {lim}")
 

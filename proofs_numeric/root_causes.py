@@ -114,8 +114,7 @@ def join_cause(r: float, join_margin: float, d_nom: float, join_d_s: float = 1.0
                potential: str = "log_barrier") -> dict:
     """Potential of an edge at its join: exact model (mu -> r) and with the join margin (mu = r (1 - margin))."""
     pot = POTENTIALS[potential]
-    q = sp.Symbol("q", positive=True)
-    exact = sp.limit(pot.p(_MU - q, _MU, 1), _MU, 1, "-")   # r = 1, D* = q < 1 (scale-free)
+    exact = edge_potential_limit(potential, "r")
     mu_j = r * (1 - join_margin)
     D = d_nom * join_d_s
     e = mu_j - D
@@ -128,11 +127,17 @@ def join_cause(r: float, join_margin: float, d_nom: float, join_d_s: float = 1.0
                         "the edge in P_i and P_j) jumps by 2 p(join)"}
 
 
-def barrier_limits(potential: str = "log_barrier") -> dict:
-    """Limits of p(mu - D*, mu) at mu -> r- and mu -> 0+ for 0 < D* < r (D* = q r, r = 1: scale-free)."""
+def edge_potential_limit(potential: str, at: str) -> sp.Expr:
+    """lim p(mu - D*, mu) as mu -> r- (``at`` = "r") or mu -> 0+ ("0"), for 0 < D* < r: D* = q r with r = 1
+    (scale-free), refined on 0 < q < 1 (sympy alone leaves e.g. oo*sign((1 - q)**2), which is oo there)."""
     q = sp.Symbol("q", positive=True)
     p = POTENTIALS[potential].p(_MU - q, _MU, 1)
-    at_r = sp.limit(p, _MU, 1, "-")
-    at_0 = sp.limit(p, _MU, 0, "+")
+    point, side = {"r": (1, "-"), "0": (0, "+")}[at]
+    return sp.refine(sp.limit(p, _MU, point, side), sp.Q.lt(q, 1))
+
+
+def barrier_limits(potential: str = "log_barrier") -> dict:
+    """Limits of p(mu - D*, mu) at mu -> r- and mu -> 0+ for 0 < D* < r (D* = q r, r = 1: scale-free)."""
+    at_r, at_0 = edge_potential_limit(potential, "r"), edge_potential_limit(potential, "0")
     return {"potential": potential, "limit_mu_to_r": str(at_r), "limit_mu_to_0": str(at_0),
             "at_r": bool(at_r.is_infinite or at_r.has(sp.oo)), "at_0": bool(at_0.is_infinite or at_0.has(sp.oo))}
