@@ -34,7 +34,7 @@ verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out
 # screenshots are of this real report (the test fixture's stay in the tests' temporary folders)
 # (with the baseline curve of `make bench` in the scale section when out/bench.json exists)
 REPORT_SOURCES := $(wildcard reports/*.py reports/templates/*)
-reports/out/report.html: out/ledger.json $(REPORT_SOURCES)
+reports/out/report.html: out/ledger.json $(REPORT_SOURCES) $(wildcard out/bench.json)
 	$(BIN)/flexflock report out/ledger.json --out reports/out --screenshots $(if $(wildcard out/bench.json),--bench out/bench.json)
 
 bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline); the table also to out/bench.json
