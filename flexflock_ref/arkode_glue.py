@@ -133,12 +133,14 @@ static void ffa_mu(ffa_ctx* c, const double* z) {
   }
 }
 
-/* the event functions of every pair at state z into c->gk (2m): > 0 before the event, <= 0 at/after */
-static void ffa_gvals(ffa_ctx* c, const double* z) {
+/* the event functions of every pair at state z into c->gk (2m): > 0 before the event, <= 0 at/after.
+   have_mu: c->mu already holds mu at z's positions (the callers at a root: the batch, the level batch
+   and the re-arming all see the same x, y; only d and the activity change), not computed again */
+static void ffa_gvals(ffa_ctx* c, const double* z, int have_mu) {
   ffa_run* R = c->R;
   const double* a = (const double*) R->active;
   double* g = c->gk;
-  ffa_mu(c, z);
+  if (!have_mu) ffa_mu(c, z);
   for (long long k = 0; k < c->m; ++k) {
     double mu = c->mu[k];
     if (a[k] != 0.0) {
@@ -153,8 +155,8 @@ static void ffa_gvals(ffa_ctx* c, const double* z) {
 
 /* armed: the functions positive at z (a crossing is a change from > 0 to <= 0, as in
    EventRules.conditions: a collided pair that stays close does not fire again) */
-static void ffa_arm(ffa_ctx* c, const double* z, int after_batch) {
-  ffa_gvals(c, z);
+static void ffa_arm(ffa_ctx* c, const double* z, int after_batch, int have_mu) {
+  ffa_gvals(c, z, have_mu);
   long long off = 0;
   const double* act = (const double*) c->R->active;
   for (long long k = 0; k < 2 * c->m; ++k) {
@@ -269,14 +271,15 @@ static int ffa_log(ffa_ctx* c, double t, int kind, long long q, double mu, doubl
 }
 
 /* one batch at time t on the state z (in place): the roots flagged in c->roots, or (level == 1) the
-   inactive pairs with mu <= r_join; returns the number of events, -1 when the log is full */
-static long long ffa_batch(ffa_ctx* c, double t, double* z, int level) {
+   inactive pairs with mu <= r_join; returns the number of events, -1 when the log is full; have_mu as
+   in ffa_gvals (a batch changes no position: c->mu is mu at z afterwards either way) */
+static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_mu) {
   ffa_run* R = c->R;
   double* a = (double*) R->active;
   long long n = c->n, m = c->m, count = 0;
   int have_V = 0;
   double V = 0.0;
-  ffa_mu(c, z);
+  if (!have_mu) ffa_mu(c, z);
   memcpy(c->a0, a, sizeof(double) * m);  /* a pair's kind is decided by its activity before the batch */
   const double* a0 = c->a0;
   for (int kind = 0; kind < 3; ++kind) {          /* events.APPLY_ORDER: collision, range_reached, join */
@@ -340,10 +343,10 @@ void ff_ark_free(ffa_run* R) {
 }
 
 /* restart at (R->t, R->z, R->active) with the first step R->h (0: ARKODE's estimate) */
-static int ffa_reset(ffa_ctx* c, int after_batch) {
+static int ffa_reset(ffa_ctx* c, int after_batch, int have_mu) {
   ffa_run* R = c->R;
   ffa_active_list(c);
-  ffa_arm(c, (const double*) R->z, after_batch);
+  ffa_arm(c, (const double*) R->z, after_batch, have_mu);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * c->nz);
   if (R->h > 0.0) ERKStepSetInitStep(c->mem, R->h);
   R->resets++;
@@ -377,11 +380,11 @@ long long ff_ark_new(ffa_run* R) {
      per term: measured, 45 % of an N = 100 run went into the unfused path); ARKODE's clones inherit it */
   N_Vector all[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) ffv_install(all[k], (int) R->fast_ops);
-  if (R->apply_events && ffa_batch(c, R->t, (double*) R->z, 1) < 0) {
+  if (R->apply_events && ffa_batch(c, R->t, (double*) R->z, 1, 0) < 0) {
     snprintf((char*) R->msg, 256, "more events than the log holds (%lld)", R->ev_cap); return -1;
   }
   ffa_active_list(c);
-  ffa_arm(c, (const double*) R->z, 0);
+  ffa_arm(c, (const double*) R->z, 0, (int) R->apply_events);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * nz);
   c->mem = ERKStepCreate(ffa_f, R->t, c->y, c->sun);
   c->vmem = R->verify ? ERKStepCreate(ffa_f, R->t, c->y, c->sun) : NULL;
@@ -394,7 +397,7 @@ long long ff_ark_new(ffa_run* R) {
 
 /* restart after Python applied events (apply_events 0): R->t, R->z, R->active are the new state */
 long long ff_ark_restart(ffa_run* R) {
-  return ffa_reset((ffa_ctx*) R->priv, 1);
+  return ffa_reset((ffa_ctx*) R->priv, 1, 0);
 }
 
 /* samples at the output times in [t0, t1) (or [t0, t1] with incl) from the dense output of the last step */
@@ -488,7 +491,7 @@ long long ff_ark_run(ffa_run* R) {
       if (ffa_samples(c, tn, 1, end)) { snprintf((char*) R->msg, 256, "output failed"); code = -1; break; }
       R->t = tn;
       memcpy(R->z, ze, sizeof(double) * nz);
-      if (c->n_disarmed) ffa_arm(c, ze, 0);  /* a function back above zero can fire again */
+      if (c->n_disarmed) ffa_arm(c, ze, 0, 0);  /* a function back above zero can fire again */
       continue;
     }
     /* a root at tret: samples before the switch, the state there, the batch */
@@ -496,7 +499,7 @@ long long ff_ark_run(ffa_run* R) {
     if (ffa_samples(c, tret, 0, NULL)) { snprintf((char*) R->msg, 256, "output failed"); code = -1; break; }
     /* the pairs that fired: armed functions <= 0 on ARKODE's state at the root (the one its root
        finder decided on) */
-    ffa_gvals(c, N_VGetArrayPointer(c->yout));
+    ffa_gvals(c, N_VGetArrayPointer(c->yout), 0);
     for (long long k = 0; k < 2 * c->m; ++k) c->roots[k] = c->armed[k] && c->gk[k] <= 0.0;
     memcpy(c->a_pre, R->active, sizeof(double) * c->m);
     double* z = (double*) R->z;
@@ -512,10 +515,11 @@ long long ff_ark_run(ffa_run* R) {
       code = 2;
       break;
     }
-    if (ffa_batch(c, tret, z, 0) < 0 || ffa_batch(c, tret, z, 1) < 0) {
+    /* without the verifying step z is ARKODE's state at the root: its mu is the one just computed */
+    if (ffa_batch(c, tret, z, 0, !R->verify) < 0 || ffa_batch(c, tret, z, 1, 1) < 0) {
       snprintf((char*) R->msg, 256, "more than %lld events (chattering?)", R->ev_cap); code = -1; break;
     }
-    if (ffa_reset(c, 1)) { snprintf((char*) R->msg, 256, "ERKStepReset failed at t = %.10g", tret); code = -1; break; }
+    if (ffa_reset(c, 1, 1)) { snprintf((char*) R->msg, 256, "ERKStepReset failed at t = %.10g", tret); code = -1; break; }
   }
   ffa_counters(c);
   return code;
