@@ -54,6 +54,12 @@ PAIR_ARRAYS = ("d", "mu", "s", "Dstar", "e")
 SAMPLE_ARRAYS = ("V", "E", "E_asp", "lambda2", "min_mu", "max_mu", "min_dist")
 
 
+def _pair_keys(pairs: np.ndarray, n: int) -> np.ndarray:
+    """Pairs (M, 2) as the integers i n + j (M,) int64."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    return pairs[:, 0] * n + pairs[:, 1]
+
+
 def assemble(segments: list, n: int, p: np.ndarray, d_nom: float) -> dict:
     """Join the segments (each with its own candidate list) into arrays over the pairs ever active.
 
@@ -67,11 +73,12 @@ def assemble(segments: list, n: int, p: np.ndarray, d_nom: float) -> dict:
         Z = np.concatenate([b.Z for b in seg.blocks], axis=1)
         m = sample_metrics(seg.loop, Z, np.concatenate([b.masks for b in seg.blocks]), p, d_nom)
         parts.append((seg.loop, np.concatenate([b.times for b in seg.blocks]), m))
-    ever = set()
-    for loop, _t, m in parts:
-        ever.update(map(tuple, loop.pairs[m["active"].any(axis=0)].tolist()))
-    edges = np.array(sorted(ever), dtype=np.int64).reshape(-1, 2)
-    col = {e: k for k, e in enumerate(map(tuple, edges.tolist()))}
+    # a pair (i, j) as the integer i n + j (0 <= i, j < n): sorting the keys sorts the pairs as tuples,
+    # and a list's columns are found by one searchsorted (no Python tuple per pair and sample block)
+    keys = [_pair_keys(loop.pairs, n) for loop, _t, _m in parts]
+    ever = np.unique(np.concatenate([k[m["active"].any(axis=0)] for k, (_c, _t, m) in zip(keys, parts)])
+                     if parts else np.zeros(0, dtype=np.int64))
+    edges = np.stack([ever // n, ever % n], axis=1).astype(np.int64).reshape(-1, 2)
     T = sum(len(t) for _c, t, _m in parts)
     M = len(edges)
     out = {"t": np.concatenate([t for _c, t, _m in parts]) if parts else np.zeros(0),
@@ -83,9 +90,9 @@ def assemble(segments: list, n: int, p: np.ndarray, d_nom: float) -> dict:
     for key in SAMPLE_ARRAYS:
         out[key] = np.concatenate([m[key] for _c, _t, m in parts]) if parts else np.zeros(0)
     row = 0
-    for loop, t, m in parts:
-        idx = np.array([col.get(tuple(q), -1) for q in loop.pairs.tolist()], dtype=np.int64)
-        sel = idx >= 0
+    for kq, (_loop, t, m) in zip(keys, parts):
+        idx = np.minimum(np.searchsorted(ever, kq), max(len(ever) - 1, 0))
+        sel = ever[idx] == kq if len(ever) else np.zeros(len(kq), dtype=bool)
         rows = slice(row, row + len(t))
         out["active"][rows, idx[sel]] = m["active"][:, sel]
         for key in PAIR_ARRAYS:
