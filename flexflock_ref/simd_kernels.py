@@ -8,7 +8,7 @@ here) into a loop over a chunk of ``c`` elements in structure-of-arrays layout, 
 ``arg[k][i]`` -> ``in<k>_<i>[u]`` (or ``uni<k>[i]`` for an input shared by all elements, e.g. the
 parameters), output ``res[k][i]`` -> ``out<k>_<i>[u]``, under ``#pragma omp simd``. With
 ``-fopenmp-simd -fno-math-errno`` gcc then calls glibc's vector maths (libmvec: 4 doubles per call
-with AVX2) for the transcendental functions.
+with AVX2) for the transcendental functions (8 doubles per call with AVX-512, see SIMD_FLAGS).
 
 Floating-point semantics: no ``-ffast-math`` (which changes rounding process-wide); ``-ffp-contract=off``
 keeps every + and * rounded as written; ``-fno-math-errno`` only stops the maths functions setting
@@ -25,8 +25,16 @@ import re
 import casadi as ca
 
 #: gcc flags of the vectorised library: -march=native for the host's vector width (the cache key
-#: then includes the host CPU, see :func:`cpu_tag`)
-SIMD_FLAGS = ("-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno", "-fopenmp-simd")
+#: then includes the host CPU, see :func:`cpu_tag`). ``-mprefer-vector-width=512``: on a host with
+#: AVX-512 gcc otherwise keeps 256-bit vectors (libmvec's 4-wide calls); with it the 8-wide ones
+#: (no effect on a host without AVX-512). ``-fno-builtin-sin -fno-builtin-cos``: gcc otherwise merges
+#: a sin and a cos of one angle into a scalar ``sincos`` call, which keeps the agent loop from being
+#: vectorised; libmvec's sin and cos then run as for every other function here. Measured on the
+#: N = 1000 lattice's right-hand side (benchmarks/bench_simulate.py's per-RHS loop, same process
+#: load): 139 us -> 112 us with the first, -> 72 us with both. Rounding-level changes only (libmvec's
+#: 4 ulp, as the module docstring says).
+SIMD_FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=512", "-ffp-contract=off", "-fno-math-errno",
+              "-fopenmp-simd", "-fno-builtin-sin", "-fno-builtin-cos")
 
 #: glibc's libmvec functions (>= 2.35) given a SIMD declaration when a kernel calls them
 VECTOR_MATHS = ("exp", "log", "sin", "cos", "tan", "tanh", "sinh", "cosh", "atan", "atan2", "pow",
