@@ -283,14 +283,15 @@ class _ArkRun:
             self.next_out = int(R.next_out)
             R.n_out = 0
         from .trajectory import Event
-        pairs = self.loop.pairs
-        for t, kind, q, mu, V0, V1 in self._ev[:R.n_ev].tolist():
+        rows = self._ev[:R.n_ev]
+        # the pairs of all logged rows in one indexing (Python ints through tolist, as before)
+        pairs = self.loop.pairs[rows[:, 2].astype(np.int64)].tolist()
+        for (t, kind, _q, mu, V0, V1), (i, j) in zip(rows.tolist(), pairs):
             kind = KINDS[int(kind)]
-            pair = tuple(int(v) for v in pairs[int(q)])
             info = {"mu": mu}
             if kind == "join":
                 info.update(threshold=self.rules.r_join, d=self.rules.join_d)
-            self.events.append(Event(t, kind, pair, info, V0, V1))
+            self.events.append(Event(t, kind, (i, j), info, V0, V1))
         R.n_ev = 0
         R.ev_cap = max(0, self.tol.max_events + 1 - len(self.events))  # the buffer is at least this long
         if len(self.events) > self.tol.max_events:
