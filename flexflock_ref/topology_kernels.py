@@ -224,10 +224,14 @@ def _renamed(fn: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, ins, outs, fn.name_in(), fn.name_out())
 
 
+@lru_cache(maxsize=32)
 def _source(model: Model, simd: bool = False) -> str:
     """The library's C: the generated kernels and the driver; with ``simd``, also the vectorised
     right-hand side ``ff_rhs_active_v`` (:mod:`.simd_kernels`) when every kernel can be rewritten
-    (else the scalar source, and :func:`library` reports ``simd`` False)."""
+    (else the scalar source, and :func:`library` reports ``simd`` False).
+
+    Kept per process: this library and the ARKODE glue's (:mod:`.arkode_run`) both start from it, and
+    generating it (CasADi's code generator and cse) costs about 5 ms, on the first call of a run."""
     k = kernels(model)
     fns = {"ff_field": _renamed(k.field, "ff_field"),
            "ff_edge": _renamed(_slim(k.edge, ("F", "ddot")), "ff_edge"),
