@@ -8,19 +8,12 @@ library is missing.
 """
 from __future__ import annotations
 
-import dataclasses
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from flexflock_ref import simulate
-from flexflock_ref.graph import GRAPH_TOL
+from flexflock_ref.families import lattice_scenario
 from flexflock_ref.simulate import SIM_TOL, resolve_engine
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from bench_simulate import lattice_scenario
 
 
 def _have_arkode() -> bool:
@@ -39,20 +32,11 @@ def _same_events(got, ref, t_tol=1e-8):
     np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], rtol=0, atol=t_tol)
 
 
-@pytest.mark.parametrize("potential", ["quadratic", "log_barrier"])
-def test_event_sequence_equals_the_located_path(potential):
-    """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
-    sc = lattice_scenario(12, potential=potential, t_end=3.0)
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
-    got = simulate(sc, engine="arkode", **TIGHT)
-    assert ref.status == got.status == "ok", (ref.message, got.message)
-    assert len(ref.events) >= 5  # the scenario switches: the comparison is not vacuous
-    _same_events(got, ref)
-    np.testing.assert_allclose(got.final_state(), ref.final_state(), rtol=0, atol=1e-6)
-    if potential == "quadratic":  # (log barrier: V just after a join near r is ill-conditioned in t)
-        for side in ("V_before", "V_after"):
-            np.testing.assert_allclose([getattr(e, side) for e in got.events],
-                                       [getattr(e, side) for e in ref.events], rtol=1e-8)
+def test_run_metadata_records_the_c_path():
+    """The C glue applied the switches, a verifying step gave the event states at tight tolerances, and the
+    counters are filled (the exactness itself: test_engine_exactness.py)."""
+    got = simulate(lattice_scenario(12, t_end=3.0), engine="arkode", **TIGHT)
+    assert len(got.events) >= 5
     assert got.meta["engine"] == "arkode" and got.meta["event_application"] == "C glue"
     assert got.meta["event_state"] == "verifying step" and got.meta["verifying_steps"] >= len(got.events) // 2
     assert got.meta["root_returns"] >= 1 and got.meta["rhs_evaluations"] > got.meta["steps"]
@@ -105,26 +89,6 @@ def test_compiled_vector_operations_equal_sundials_own():
     _same_events(fast, lib, t_tol=1e-12)
     assert fast.meta["steps"] == lib.meta["steps"]
     np.testing.assert_allclose(fast.final_state(), lib.final_state(), rtol=0, atol=1e-10)
-
-
-def test_static_graph_equals_the_located_path():
-    from flexflock_ref import load_scenario
-    sc = load_scenario("paper_static_asp_cubic").with_overrides(t_end=10.0, samples=11)
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
-    got = simulate(sc, engine="arkode", **TIGHT)
-    np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
-
-
-def test_verlet_refreshes_change_nothing():
-    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run."""
-    sc = lattice_scenario(12, t_end=2.0)
-    ref = simulate(sc, engine="arkode", **TIGHT)
-    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.01))
-    got = simulate(sc, engine="arkode", tolerances=tight, **TIGHT)
-    assert got.meta["n_candidate_rebuilds"] > 5
-    _same_events(got, ref)
-    np.testing.assert_allclose(got.final_state(), ref.final_state(), atol=1e-6)
 
 
 def test_agrees_with_the_compiled_engine_at_scale():

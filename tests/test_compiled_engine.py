@@ -5,22 +5,16 @@ sequence (kinds, pairs, order), event times to 1e-8 and final state to 1e-6 at t
 """
 from __future__ import annotations
 
-import dataclasses
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from flexflock_ref import simulate
 from flexflock_ref.compiled import native_available
-from flexflock_ref.graph import GRAPH_TOL, all_pairs
+from flexflock_ref.families import lattice_scenario
+from flexflock_ref.graph import all_pairs
 from flexflock_ref.integrate import IntegratorOptions, closed_loop
 from flexflock_ref.models import model_of
 from flexflock_ref.simulate import SIM_TOL, resolve_engine
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from bench_simulate import lattice_scenario
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="no C compiler on this machine")
 
@@ -77,47 +71,6 @@ def test_topology_is_data_one_library_per_model():
     tr2 = simulate(sc, engine="compiled")
     assert library.cache_info().misses == after.misses
     np.testing.assert_array_equal(tr2.final_state(), tr.final_state())
-
-
-@pytest.mark.parametrize("potential", ["quadratic", "log_barrier"])
-def test_event_sequence_equals_the_located_path(potential):
-    """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
-    sc = lattice_scenario(12, potential=potential, t_end=3.0)
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
-    got = simulate(sc, engine="compiled", **TIGHT)
-    assert ref.status == got.status == "ok", (ref.message, got.message)
-    assert len(ref.events) >= 5  # the scenario switches: the comparison is not vacuous
-    assert [(e.kind, e.pair) for e in got.events] == [(e.kind, e.pair) for e in ref.events]
-    np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], rtol=0, atol=1e-8)
-    np.testing.assert_allclose(got.final_state(), ref.final_state(), rtol=0, atol=1e-6)
-    if potential == "quadratic":
-        # (the log barrier's potential of an edge at mu = r (1 - 1e-3), just joined, changes by ~4e3
-        # per unit of mu: V there is ill-conditioned in the event time, so it is not compared)
-        for side in ("V_before", "V_after"):
-            np.testing.assert_allclose([getattr(e, side) for e in got.events],
-                                       [getattr(e, side) for e in ref.events], rtol=1e-8)
-    assert got.meta["engine"] == "compiled" and ref.meta["engine"] == "cvodes"
-
-
-def test_static_graph_equals_the_located_path():
-    from flexflock_ref import load_scenario
-    sc = load_scenario("paper_static_asp_cubic").with_overrides(t_end=10.0, samples=11)
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
-    got = simulate(sc, engine="compiled", **TIGHT)
-    np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-6)
-    np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
-
-
-def test_verlet_refreshes_change_nothing():
-    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run."""
-    sc = lattice_scenario(12, t_end=2.0)
-    ref = simulate(sc, engine="compiled", **TIGHT)
-    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.01))
-    got = simulate(sc, engine="compiled", tolerances=tight, **TIGHT)
-    assert got.meta["n_candidate_rebuilds"] > 5
-    assert [(e.kind, e.pair) for e in got.events] == [(e.kind, e.pair) for e in ref.events]
-    np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], atol=1e-8)
-    np.testing.assert_allclose(got.final_state(), ref.final_state(), atol=1e-6)
 
 
 def test_auto_engine_choice_is_recorded():
