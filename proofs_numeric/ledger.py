@@ -144,6 +144,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "readings": theory["readings"],
         "implicit_hypotheses": theory["implicit_hypotheses"],
         "root_causes": theory["root_causes"],
+        "root_cause_steps": theory["root_cause_steps"],
     }
     if "scale" in timings:
         from .scale import scale_section

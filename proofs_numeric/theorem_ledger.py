@@ -15,7 +15,8 @@ from .implicit import implicit_hypotheses
 from .readings import evaluate_readings
 from .root_causes import barrier_limits, critical_points, feasibility_cause, join_cause
 
-__all__ = ["critical_point_summary", "falsification_power", "root_cause_section", "theorem_sections"]
+__all__ = ["critical_point_summary", "falsification_power", "root_cause_section", "root_cause_steps",
+           "theorem_sections"]
 
 
 def root_cause_section(d_nom: float = 2.0, r: float = 10.0, join_margin: float = 0.001) -> dict:
@@ -146,13 +147,43 @@ def _ratio(opt: float, rnd: float, budget: int) -> tuple:
     return None, "optimiser's median beyond the budget"
 
 
+#: which failing implicit hypothesis each closed-form root cause is about, per theorem (None: any): the
+#: feasibility threshold and the log barrier's spurious critical points at saturated D* are why d drifts
+#: (d_bounded); the barrier's limit at mu -> r is why a join's potential is infinite (join_potential_finite).
+#: Domain knowledge, like the claim registry; which steps it names comes from the ledger's verdicts.
+ROOT_CAUSE_HYPOTHESES = {
+    "feasibility": ((None, "d_bounded"),),
+    "log_barrier_critical_points": (("theorem2", "d_bounded"),),
+    "critical_point_certificates": (("theorem2", "d_bounded"),),
+    "join_potential": (("theorem2", "join_potential_finite"),),
+    "barrier_limits": (("theorem2", "join_potential_finite"),),
+}
+
+
+def root_cause_steps(theorems: list, causes: dict) -> dict:
+    """cause -> the invalid proof steps it explains, [{"step": "theorem:Tk", "hypothesis": id}, ...]: the steps
+    whose verdict is "invalid" and whose implicit hypotheses include one the cause is about."""
+    out = {}
+    for cause in causes:
+        hits = []
+        for thm, hyp in ROOT_CAUSE_HYPOTHESES.get(cause, ()):
+            for t in theorems:
+                if thm is not None and t["id"] != thm:
+                    continue
+                hits += [{"step": f"{t['id']}:{s['step']}", "hypothesis": hyp} for s in t["steps"]
+                         if s["verdict"] == "invalid" and hyp in s.get("implicit", [])]
+        out[cause] = hits
+    return out
+
+
 def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) -> dict:
     implicit = [h.to_dict() for h in implicit_hypotheses()]
     causes = root_cause_section()
     readings, per_claim_readings = evaluate_readings(claims_out, seed=seed, section_sims=section_sims)
     out = assess(claims_out, implicit, causes["barrier_limits"], per_claim_readings)
     return {"theorems": out["theorems"], "claim_verdicts": out["claim_verdicts"], "tier_counts": out["tier_counts"],
-            "readings": readings, "implicit_hypotheses": implicit, "root_causes": causes}
+            "readings": readings, "implicit_hypotheses": implicit, "root_causes": causes,
+            "root_cause_steps": root_cause_steps(out["theorems"], causes)}
 
 
 def add_repairs(ledger: dict) -> None:

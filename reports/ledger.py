@@ -118,7 +118,7 @@ class Ledger:
 
 #: the theorem-level sections (docs/ledger.md, "Theorem-level verdicts") and their JSON types
 THEORY_SECTIONS = {"theorems": list, "tier_counts": dict, "findings_by_tier": dict, "readings": list,
-                   "implicit_hypotheses": list, "root_causes": dict, "repairs": list}
+                   "implicit_hypotheses": list, "root_causes": dict, "root_cause_steps": dict, "repairs": list}
 
 
 class _Checker:

@@ -477,6 +477,10 @@ def _causes(ledger: Ledger) -> tuple:
                     + tuple(f"{len(x.get(k) or [])} ({sum(bool(p.get('certified')) for p in x.get(k) or [] if isinstance(p, dict))} certified)"
                             for k in nested) for x in items]
             tables.append((key, tuple(cols) + tuple(nested), tuple(rows)))
+        explains = [f"{x.get('step')} ({x.get('hypothesis')} fails)"
+                    for x in ledger.theory.get("root_cause_steps", {}).get(key, []) if isinstance(x, dict)]
+        if explains:  # the proof steps this cause explains (the ledger's join of its hypothesis and the steps)
+            entries.insert(0, ("explains", "; ".join(explains)))
         out.append(CauseBlock(f"cause-{_slug(key)}", key, tuple(entries), tuple(tables)))
     return tuple(out)
 

@@ -118,3 +118,20 @@ def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
     (v,) = verdicts_of(res)
     assert v.kind is Kind.FALSIFIED
     assert v.evidence.witness["confirmation"]["status"] == "non_convergent"
+
+
+def test_root_causes_name_the_invalid_steps_they_explain():
+    """A root cause names only invalid steps resting on its hypothesis, within its theorem."""
+    from proofs_numeric.theorem_ledger import root_cause_steps
+
+    def step(name, verdict, implicit):
+        return {"step": name, "verdict": verdict, "implicit": implicit}
+
+    theorems = [{"id": "theorem1", "steps": [step("T1.3", "invalid", ["d_bounded"]), step("T1.5", "valid", [])]},
+                {"id": "theorem2", "steps": [step("T2.2", "invalid", ["join_potential_finite"]),
+                                             step("T2.7", "valid", ["d_bounded"])]}]
+    causes = {"feasibility": [], "join_potential": {}, "log_barrier_critical_points": [], "unknown": {}}
+    got = root_cause_steps(theorems, causes)
+    assert got["feasibility"] == [{"step": "theorem1:T1.3", "hypothesis": "d_bounded"}]   # T2.7 is valid here
+    assert got["join_potential"] == [{"step": "theorem2:T2.2", "hypothesis": "join_potential_finite"}]
+    assert got["log_barrier_critical_points"] == [] and got["unknown"] == []   # theorem2 only; no table entry
