@@ -14,15 +14,9 @@ import pytest
 from flexflock_ref import simulate
 from flexflock_ref.families import lattice_scenario
 from flexflock_ref.simulate import SIM_TOL, resolve_engine
+from tests.planted.engines import have_arkode
 
-
-def _have_arkode() -> bool:
-    from flexflock_ref.arkode_run import available
-    from flexflock_ref.models import model_of
-    return available(model_of("quadratic", "asp", "quadratic"))[0]
-
-
-pytestmark = pytest.mark.skipif(not _have_arkode(), reason="no gcc or libsundials-dev on this machine")
+pytestmark = pytest.mark.skipif(not have_arkode(), reason="no gcc or libsundials-dev on this machine")
 
 TIGHT = {"rtol": 1e-12, "atol": 1e-14}
 

@@ -14,18 +14,13 @@ from flexflock_ref.compiled import native_available
 from flexflock_ref.families import lattice_scenario
 from flexflock_ref.graph import GRAPH_TOL
 from flexflock_ref.simulate import SIM_TOL
+from tests.planted.engines import have_arkode
 
 TIGHT = {"rtol": 1e-12, "atol": 1e-14}
 
 
-def _have_arkode() -> bool:
-    from flexflock_ref.arkode_run import available
-    from flexflock_ref.models import model_of
-    return available(model_of("quadratic", "asp", "quadratic"))[0]
-
-
 ENGINES = [pytest.param("compiled", marks=pytest.mark.skipif(not native_available(), reason="no C compiler")),
-           pytest.param("arkode", marks=pytest.mark.skipif(not _have_arkode(), reason="no gcc or libsundials-dev"))]
+           pytest.param("arkode", marks=pytest.mark.skipif(not have_arkode(), reason="no gcc or libsundials-dev"))]
 
 
 def _same_events(got, ref, t_tol=1e-8):
