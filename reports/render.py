@@ -174,19 +174,22 @@ def _drawing_failed(report: Report, what: str, exc: BaseException) -> None:
     report.figure_notes.append(f"{what}: {_why(exc)}")
 
 
-def attach_scale(report: Report, ledger: Ledger, bench: Path | None) -> list[str]:
-    """The scale section (verdicts against N, run time against N) when the ledger has results at scale."""
+def attach_scale(report: Report, ledger: Ledger, bench: Path | None, queue: FigureQueue) -> None:
+    """The scale section (verdicts against N, run time against N) when the ledger has results at scale; its
+    run-time figure is queued with the others."""
     report.scale = build_scale(ledger, {c.id: c.anchor for c in report.claims},
                                load_bench(bench) if bench is not None else None)
-    if report.scale is None:
-        return []
-    try:
-        report.scale.figure = scale_figure(report.scale)
-    except Exception as exc:  # noqa: BLE001  (a drawing bug is said in the report, not a crash)
-        if os.environ.get("FLEXFLOCK_DEBUG"):
-            traceback.print_exc()
-        report.scale.notes.append(f"run-time figure not drawn: {_why(exc)}")
-    return []
+    if report.scale is not None:
+        scale = report.scale
+        queue.add(scale_figure, scale, place=lambda fig: setattr(scale, "figure", fig),
+                  on_error=lambda exc: _scale_figure_failed(scale, exc))
+
+
+def _scale_figure_failed(scale, exc: BaseException) -> None:
+    """A drawing bug is said in the scale section, not a crash."""
+    if os.environ.get("FLEXFLOCK_DEBUG"):
+        traceback.print_exception(exc)
+    scale.notes.append(f"run-time figure not drawn: {_why(exc)}")
 
 
 def all_figures(report: Report) -> list:
@@ -205,8 +208,8 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
     ledger = load_ledger(ledger_path)
     report = build_report(ledger)
     notes = list(report.artifact_notes)
-    notes += attach_scale(report, ledger, opts.bench)
     queue = FigureQueue(opts.drawing)
+    attach_scale(report, ledger, opts.bench, queue)
     if opts.claim_figures:
         attach_series_figures(report, queue)
         notes += attach_witness_figures(report, ledger, queue)
