@@ -61,9 +61,8 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
     The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
     one: they start first, one after the other on one thread and sharing one cluster (a
     :func:`~proofs_numeric.execution.dask_session` on that thread), and the others run here meanwhile, so both
-    cores stay busy
-    (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that raises gives
-    an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
+    cores stay busy (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that
+    raises gives an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
     """
     timings = {}
 
