@@ -111,8 +111,9 @@ def render(fig, name: str, caption: str) -> Figure:
         buf = io.StringIO()
         fig.savefig(buf, format="svg", metadata={"Date": None})
         svg = buf.getvalue()
-        # the layout of the first save is kept: both formats draw at 72 dpi on the same canvas size, so a
-        # second constrained-layout pass would compute the same positions (it was a quarter of the report)
+        # the layout of the first save is kept for the second: both formats draw at 72 dpi on the same canvas,
+        # so the PDF gets exactly the SVG's positions (a second constrained-layout pass only nudged them, at a
+        # quarter of the report's drawing time)
         fig.set_layout_engine("none")
         pbuf = io.BytesIO()
         fig.savefig(pbuf, format="pdf", metadata={"CreationDate": None, "ModDate": None})
