@@ -1,6 +1,7 @@
 """Atomic file output: write to a temporary file in the target directory, then rename."""
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import tempfile
@@ -27,6 +28,28 @@ def atomic_path(path, suffix: str = ""):
         except FileNotFoundError:
             pass
         raise
+
+
+@contextmanager
+def exclusive(path):
+    """Hold an exclusive lock on the file ``path`` (created if missing) for the block, across processes.
+
+    For work that several processes may start at once on the same output (e.g. the same library built by
+    two Dask workers): the later ones wait, then find the output made (the block must check for it). The
+    lock is released when the block ends or the process dies (``flock`` on an open file), so a crash never
+    leaves it held. The lock file is removed at the end of the block: a process still waiting on the removed
+    file then holds a lock nobody else sees, which costs at most one duplicate of the work, never a wrong
+    output (the block's output is written atomically).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            path.unlink(missing_ok=True)
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def write_text(path, text: str) -> None:

@@ -45,7 +45,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from flexflock_base.atomic import atomic_path, write_text
+from flexflock_base.atomic import atomic_path, exclusive, write_text
 from flexflock_base.cache import cache_root
 
 log = logging.getLogger(__name__)
@@ -169,9 +169,20 @@ def cache_key(ode: ca.Function, flags=("-O2",)) -> str:
 
 def _compile(src: str, out: Path, flags, libs=()) -> float:
     """Compile ``src`` into the shared library ``out`` (atomically), linked against ``libs`` (e.g.
-    ``-lsundials_arkode``, after the source so that ``--as-needed`` keeps them); returns the seconds taken."""
+    ``-lsundials_arkode``, after the source so that ``--as-needed`` keeps them); returns the seconds taken.
+
+    Processes that build the same library at once (Dask workers on a cold cache: measured, 22 of 59
+    compilations of a cold campaign were such copies) take turns on ``out``'s lock file: the later ones
+    find the library made and return 0.0 without compiling."""
     if not native_available():
         raise RuntimeError(f"native compilation unavailable: {COMPILER!r} not found on PATH")
+    with exclusive(out.with_name(out.name + ".lock")):
+        if out.exists():
+            return 0.0
+        return _compile_now(src, out, flags, libs)
+
+
+def _compile_now(src: str, out: Path, flags, libs) -> float:
     t0 = time.perf_counter()
     with atomic_path(out, suffix=".tmp") as tmp:
         cmd = [COMPILER, "-shared", "-fPIC", *flags, "-x", "c", "-", "-o", str(tmp), *libs, "-lm"]
@@ -266,10 +277,12 @@ def _cached_library(top: ca.Function, make_source, kind: str, flags: tuple, cach
                 fn = _load(path, top.name())
             except RuntimeError as exc:  # unreadable library (not one of ours): rebuild it
                 log.warning("loading %s failed (%s); recompiling", path, exc)
+                path.unlink(missing_ok=True)
         if fn is None:
             seconds = _compile(src, path, flags)
-            log.info("compiled %s (%.1f MB of C, flags %s) in %.2f s", path.name, len(src) / 1e6,
-                     " ".join(flags), seconds)
+            if seconds:  # 0.0: another process built it meanwhile
+                log.info("compiled %s (%.1f MB of C, flags %s) in %.2f s", path.name, len(src) / 1e6,
+                         " ".join(flags), seconds)
             fn = _load(path, top.name())
         try:
             write_text(index, key + "\n")

@@ -154,3 +154,31 @@ def test_two_processes_racing(tmp_path):
     assert outs[0][0] == outs[1][0]
     assert len(list(tmp_path.glob("*.so"))) == 1
     assert not [q for q in tmp_path.iterdir() if q.suffix not in (".so", ".idx")]
+
+
+def test_racing_processes_compile_once(tmp_path):
+    """Two processes that need the same library at once: one runs the compiler, the other waits for it
+    (a compiler made slow so that the two requests overlap; without the lock both would compile)."""
+    log = tmp_path / "compiler.log"
+    slow = tmp_path / "slow-gcc"
+    slow.write_text(f"#!/bin/sh\necho run >> {log}\nsleep 2\nexec gcc \"$@\"\n")
+    slow.chmod(0o755)
+    cache = tmp_path / "cache"
+    code = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(ROOT)!r}); sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from pathlib import Path
+        from test_compiled import small_ode, X0, P0
+        from flexflock_ref import compiled
+        compiled.COMPILER = {str(slow)!r}
+        F = compiled.compiled_dae(small_ode(k=6.0), cache_dir=Path({str(cache)!r}))
+        print(float(F(x=X0, p=P0)["ode"][0]))
+    """)
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1].decode()[-2000:] for o in outs]
+    assert outs[0][0] == outs[1][0]
+    assert log.read_text().split() == ["run"]
+    assert len(list(cache.glob("*.so"))) == 1
+    assert not [q for q in cache.iterdir() if q.suffix not in (".so", ".idx")]  # no lock file left
