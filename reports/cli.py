@@ -43,20 +43,13 @@ def run(args) -> int:
         load_bench(args.bench)   # validated as data before any work: malformed -> one line, exit 2
         bench = Path(args.bench)
     opts = RenderOptions(claim_figures=not args.no_claim_figures, paper_figures=not args.no_paper_figures,
-                         pdf=not args.no_pdf, bench=bench)
+                         pdf=not args.no_pdf, bench=bench, screenshots=args.screenshots)
     res = render_report(args.ledger, args.out, opts)
     for note in res.notes:
         print(f"note: {note}", file=sys.stderr)
     for p in res.latex_problems:
         print(f"latex: {p}", file=sys.stderr)
-    for p in (res.html, res.tex, res.pdf, res.appendix_tex, res.appendix_pdf):
+    for p in (res.html, res.tex, res.pdf, res.appendix_tex, res.appendix_pdf, *res.screenshots):
         if p:
             print(p)
-    if args.screenshots:
-        from .browser import chromium_path, screenshots  # Playwright is needed only for this option
-        if chromium_path() is None:  # the report itself is complete; only its photographs need a browser
-            print("note: chromium is not installed: no screenshots (apt-get install chromium)", file=sys.stderr)
-        else:
-            for shot in screenshots(res.html, res.html.parent):
-                print(shot)
     return 1 if res.latex_problems else 0

@@ -47,6 +47,10 @@ class RenderOptions:
         Worker processes for the figures.
     bench : Path or None
         The benchmark table whose baseline curve the scale section draws (validated as data).
+    screenshots : bool
+        Also photograph the HTML in headless Chromium (``screenshot.png``, ``screenshot-phone.png``), while
+        pdflatex runs: the two wait on different programs (measured on the quick ledger: 5 s of screenshots
+        and 4.6 s of PDFs, one after the other before).
     """
 
     claim_figures: bool = True
@@ -54,6 +58,7 @@ class RenderOptions:
     pdf: bool = True
     drawing: DrawingOptions = field(default_factory=DrawingOptions)
     bench: Path | None = None    #: benchmark table (bench_simulate.py --json) for the scale section's baseline
+    screenshots: bool = False
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,7 @@ class RenderResult:
     latex_problems: tuple = ()                     #: undefined references etc. (empty when clean)
     appendix_tex: Path | None = None
     appendix_pdf: Path | None = None
+    screenshots: tuple = ()                        #: the PNGs written (RenderOptions.screenshots)
 
 
 def _why(exc: BaseException) -> str:
@@ -232,16 +238,19 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
         for doc in docs:
             (stage / f"{doc}.tex").write_text(render_latex(report, document=doc), encoding="utf-8")
         (stage / "report.html").write_text(render_html(report), encoding="utf-8")
-        pdfs, problems = {}, []
-        if opts.pdf and pdflatex_available():
-            # the two documents are independent pdflatex processes: compiled side by side
-            with ThreadPoolExecutor(max_workers=len(docs)) as pool:
-                built = dict(zip(docs, pool.map(lambda doc: compile_pdf(stage / f"{doc}.tex"), docs)))
-            for doc in docs:
-                pdfs[doc], probs = built[doc]
-                problems += [f"{doc}.tex: {p}" for p in probs]
-        elif opts.pdf:
+        pdfs, problems, shots = {}, [], []
+        want_pdf = opts.pdf and pdflatex_available()
+        if opts.pdf and not want_pdf:
             notes.append("pdflatex not installed: report.pdf and appendix.pdf not built")
+        # the two documents are independent pdflatex processes, and the screenshots a browser: all side by side
+        with ThreadPoolExecutor(max_workers=len(docs) + 1) as pool:
+            shooting = pool.submit(_screenshots, stage, notes) if opts.screenshots else None
+            built = dict(zip(docs, pool.map(lambda doc: compile_pdf(stage / f"{doc}.tex"), docs))) if want_pdf else {}
+            if shooting is not None:
+                shots = shooting.result()
+        for doc in built:
+            pdfs[doc], probs = built[doc]
+            problems += [f"{doc}.tex: {p}" for p in probs]
         (out / "figures").mkdir(exist_ok=True)
         for f in figs:
             os.replace(stage / "figures" / f"{f.name}.pdf", out / "figures" / f"{f.name}.pdf")
@@ -250,8 +259,19 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
             if doc in pdfs:
                 os.replace(pdfs[doc], out / f"{doc}.pdf")
         os.replace(stage / "report.html", out / "report.html")
+        for shot in shots:
+            os.replace(shot, out / shot.name)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return RenderResult(out / "report.html", out / "report.tex", out / "report.pdf" if "report" in pdfs else None,
                         tuple(f.name for f in figs), tuple(notes), tuple(problems), out / "appendix.tex",
-                        out / "appendix.pdf" if "appendix" in pdfs else None)
+                        out / "appendix.pdf" if "appendix" in pdfs else None, tuple(out / p.name for p in shots))
+
+
+def _screenshots(stage: Path, notes: list) -> list[Path]:
+    """The screenshots of ``stage``/report.html, written in ``stage`` (moved into place with the rest)."""
+    from .browser import chromium_path, screenshots  # Playwright is needed only for this option
+    if chromium_path() is None:  # the report itself is complete; only its photographs need a browser
+        notes.append("chromium is not installed: no screenshots (apt-get install chromium)")
+        return []
+    return screenshots(stage / "report.html", stage)

@@ -150,3 +150,20 @@ def test_overflow_and_console_checks_can_fail(tmp_path):
     assert rep.console_errors == ("planted",)
     assert rep.checks["broken_links"] == ["#nowhere"]
     assert any(g["w"] == 0 for g in rep.checks["graphics"])
+
+
+def test_report_cli_screenshots_are_taken_beside_the_pdfs(tmp_path):
+    """``flexflock report --screenshots``: both PNGs are written with the rest (taken while pdflatex runs), listed
+    on stdout, and nothing of the staging folder is left behind."""
+    import subprocess
+    import sys
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "flexflock", "report", str(DATA), "--out", str(out), "--screenshots",
+                           "--no-paper-figures", "--no-claim-figures"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode in (0, 1), proc.stderr[-2000:]   # 1: LaTeX problems only (the fixture is synthetic)
+    listed = proc.stdout.split()
+    for name in ("screenshot.png", "screenshot-phone.png"):
+        png = out / name
+        assert str(png) in listed
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not [p for p in out.iterdir() if p.name.startswith(".report-")]
