@@ -159,7 +159,8 @@ def test_report_cli_screenshots_are_taken_beside_the_pdfs(tmp_path):
     import sys
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "flexflock", "report", str(DATA), "--out", str(out), "--screenshots",
-                           "--no-paper-figures", "--no-claim-figures"], capture_output=True, text=True, timeout=300)
+                           "--no-paper-figures", "--no-claim-figures"], check=False, capture_output=True, text=True,
+                          timeout=300)
     assert proc.returncode in (0, 1), proc.stderr[-2000:]   # 1: LaTeX problems only (the fixture is synthetic)
     listed = proc.stdout.split()
     for name in ("screenshot.png", "screenshot-phone.png"):
