@@ -78,7 +78,10 @@ def run_campaign(claim_ids=None, *, profile: str = "quick", seed: int | None = N
     tasks = plan(claim_ids, profile, seed, budget, reps, methods)
 
     def body(client):
-        results = execute(run_task, tasks, client=client, progress=progress, desc="searches")
+        # a search's cost grows with its budget (the convergence claims' 40 simulations, each with a confirmation
+        # on a longer horizon, against 16): those go first
+        results = execute(run_task, tasks, client=client, progress=progress, desc="searches",
+                          weights=[t.budget for t in tasks])
         jobs = []
         for cid in claim_ids:
             first = next((r for r in results if r.claim_id == cid and r.outcome.falsified), None)

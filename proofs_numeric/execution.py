@@ -65,8 +65,12 @@ def _bar(total: int, desc: str, progress: bool):
     return None
 
 
-def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = "tasks") -> list:
-    """``[fn(item) for item in items]``, in-process (client None) or on ``client``; result order = item order."""
+def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = "tasks", weights=None) -> list:
+    """``[fn(item) for item in items]``, in-process (client None) or on ``client``; result order = item order.
+
+    ``weights`` (one number per item, larger = expected to take longer): on a cluster the heavier items are
+    started first, so that the run does not end on one long task with the other workers idle; the results and
+    their order do not depend on it (each task is pure, with its own seed)."""
     bar = _bar(len(items), desc, progress)
     try:
         if client is None:
@@ -77,7 +81,12 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
                     bar.update(1)
             return out
         from dask.distributed import as_completed
-        futures = client.map(fn, items, pure=False)
+        if weights is None:
+            futures = client.map(fn, items, pure=False)
+        else:
+            if len(weights) != len(items):
+                raise ValueError(f"{len(weights)} weights for {len(items)} items")
+            futures = [client.submit(fn, it, pure=False, priority=float(w)) for it, w in zip(items, weights)]
         for _f in as_completed(futures):
             if bar:
                 bar.update(1)

@@ -24,7 +24,7 @@ from flexflock_base.cache import source_hash
 
 from .checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
 from .claims import CLAIMS
-from .execution import dask_session
+from .execution import dask_client, dask_session
 from .feasibility import DriftConfig, FeasibilityConfig
 from .interval import BranchAndBound
 from .invariants import TRACE_TOL
@@ -59,8 +59,8 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
     """Run the checkers ``names``; return their verdicts in checker order and the seconds each took.
 
     The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
-    one: they start first, one after the other on one thread and sharing one cluster (a
-    :func:`~proofs_numeric.execution.dask_session` on that thread), and the others run here meanwhile, so both
+    one: they start first, side by side on threads of their own and sharing one cluster (a
+    :func:`~proofs_numeric.execution.dask_session` opened on one thread), and the others run here meanwhile, so both
     cores stay busy (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that
     raises gives an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
     """
@@ -78,10 +78,16 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
             timings[name] = round(time.perf_counter() - t, 2)
 
     def run_background(names_bg: list) -> dict:
-        # the cluster is opened, used and closed on this thread (a Dask client is bound to the context that
-        # entered it)
+        # the cluster is opened and closed on this thread (a Dask client is bound to the context that entered
+        # it); the background checkers then submit their tasks at the same time, each from a thread of its own,
+        # so that one's tasks fill the workers the other leaves idle (the end of the campaigns' searches waits on
+        # their longest task: measured, one worker idle for 6 s of a quick run while the other finished)
         with dask_session():
-            return {name: run_one(name) for name in names_bg}
+            if len(names_bg) < 2:
+                return {name: run_one(name) for name in names_bg}
+            with dask_client(ctx.scheduler), ThreadPoolExecutor(max_workers=len(names_bg)) as bg:
+                futures = {name: bg.submit(run_one, name) for name in names_bg}
+                return {name: f.result() for name, f in futures.items()}
 
     out: dict = {}
     background = [n for n in names if n in BACKGROUND]

@@ -110,3 +110,39 @@ def test_background_checkers_overlap_the_others_and_keep_checker_order(monkeypat
     table["campaigns"] = crashing
     vs, _t = ledger.run_checkers(None, ["first", "campaigns", "second"])
     assert vs[1].kind == Kind.INCONCLUSIVE and "planted" in vs[1].evidence.reason
+
+
+def test_the_background_checkers_run_side_by_side_on_one_cluster(monkeypatch):
+    """The campaigns and the scale runs submit their tasks at the same time (each waits here for the other to
+    have started: run one after the other, neither would finish), on the one cluster opened before both."""
+    import threading
+    from contextlib import contextmanager
+    from types import SimpleNamespace
+
+    from proofs_numeric import ledger
+
+    opened = []
+
+    @contextmanager
+    def fake_client(scheduler=None):
+        opened.append(scheduler)
+        yield None
+
+    monkeypatch.setattr(ledger, "dask_client", fake_client)
+    flags = {"campaigns": threading.Event(), "scale": threading.Event()}
+
+    def waits_for(me, other):
+        def checker(ctx):
+            flags[me].set()
+            if not flags[other].wait(timeout=30):
+                raise RuntimeError(f"{me} ran without {other}")
+            return [Verdict(f"checker:{me}", {}, Kind.SUPPORTED, Evidence(me, me), me)]
+        return checker
+
+    table = {"campaigns": waits_for("campaigns", "scale"), "scale": waits_for("scale", "campaigns"),
+             "main": lambda ctx: [Verdict("checker:main", {}, Kind.SUPPORTED, Evidence("main", "main"), "main")]}
+    monkeypatch.setattr(ledger, "CHECKERS", table)
+    vs, timings = ledger.run_checkers(SimpleNamespace(scheduler="tcp://planted:1"), ["campaigns", "main", "scale"])
+    assert [v.checker for v in vs] == ["campaigns", "main", "scale"]
+    assert [v.kind for v in vs] == [Kind.SUPPORTED] * 3
+    assert opened == ["tcp://planted:1"]
