@@ -52,6 +52,12 @@ log = logging.getLogger(__name__)
 
 #: C compiler run through ``subprocess`` (looked up on PATH)
 COMPILER = "gcc"
+#: default flags of the generated DAE and function libraries. -O1, not -O2: CasADi's generated code is
+#: straight-line arithmetic, which -O2 does not run faster (measured: a quick campaign of the rational barrier,
+#: 19.7 CPU-s at -O1 against 20.3 at -O2, the same results), while it compiles a quarter slower, and a cold
+#: campaign compiles some 40 libraries. Neither level reorders floating-point operations (no -ffast-math, no
+#: FMA contraction without -march), so the values are the same.
+FLAGS = ("-O1",)
 #: the Function-based DAE signature of CasADi's integrators (``ca.dyn_in()``, ``ca.dyn_out()``)
 DYN_IN = ("t", "x", "z", "p", "u")
 DYN_OUT = ("ode", "alg", "quad", "zero")
@@ -162,7 +168,7 @@ def _index_key(dae: ca.Function, flags, kind: str = "dae") -> str:
     return h.hexdigest()
 
 
-def cache_key(ode: ca.Function, flags=("-O2",)) -> str:
+def cache_key(ode: ca.Function, flags=FLAGS) -> str:
     """The sha256 under which :func:`compiled_dae` stores ``ode`` compiled with ``flags``."""
     return _key(_source(standard_dae(ode)), tuple(str(f) for f in flags))
 
@@ -206,7 +212,7 @@ def _load(path: Path, name: str) -> ca.Function:
     return hit
 
 
-def compiled_dae(ode: ca.Function, *, cache_dir: Path | None = None, flags=("-O2",)) -> ca.Function:
+def compiled_dae(ode: ca.Function, *, cache_dir: Path | None = None, flags=FLAGS) -> ca.Function:
     """``ode`` backed by a shared library compiled from its generated C code (cached on disk).
 
     Parameters
@@ -237,7 +243,7 @@ def compiled_dae(ode: ca.Function, *, cache_dir: Path | None = None, flags=("-O2
     return _cached_library(dae, lambda: _source(dae), "dae", flags, cache_dir)
 
 
-def compiled_function(fn: ca.Function, *, cache_dir: Path | None = None, flags=("-O2",)) -> ca.Function:
+def compiled_function(fn: ca.Function, *, cache_dir: Path | None = None, flags=FLAGS) -> ca.Function:
     """Any SX Function (e.g. a ``map`` of a kernel) backed by a compiled library, cached like
     :func:`compiled_dae` (no derivatives: for plain evaluation only).
 

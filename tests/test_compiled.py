@@ -106,7 +106,7 @@ def test_cache_hit_and_key(tmp_path, monkeypatch):
 
     g = small_ode(k=2.0)
     assert cache_key(g) != cache_key(f)
-    assert cache_key(f, flags=("-O1",)) != cache_key(f)
+    assert cache_key(f, flags=("-O2",)) != cache_key(f)
     compiled_dae(g, cache_dir=tmp_path)
     assert len(list(tmp_path.glob("*.so"))) == 2
     assert not [q for q in tmp_path.iterdir() if q.suffix not in (".so", ".idx")]
