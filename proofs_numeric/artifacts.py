@@ -247,22 +247,22 @@ def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "-" for ch in text).strip("-").lower()[:40] or "x"
 
 
-def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progress=None,
-                   figure_scenarios: dict = FIGURE_SCENARIOS) -> dict:
-    """Simulate the figure scenarios and the FALSIFIED results' witness scenarios; return the ``artifacts`` object.
+@dataclass(frozen=True)
+class FigureArtifacts:
+    """The figure scenarios simulated (:func:`figure_artifacts`), for :func:`save_artifacts` to complete."""
 
-    Parameters
-    ----------
-    ledger : dict
-        The ledger as written by :func:`proofs_numeric.ledger.run_ledger` (not modified).
-    ledger_dir : path
-        The folder of the ledger JSON; artifacts go to ``ledger_dir/artifacts``, paths are relative to it.
-    figure_scenarios : dict
-        role -> built-in scenario name, TOML path or ``Scenario`` (tests pass short runs).
-    """
+    ledger_dir: Path
+    grid: SampleGrid
+    runner: _Runner
+    figures: dict
+
+
+def figure_artifacts(ledger_dir, *, grid: SampleGrid = GRID, progress=None,
+                     figure_scenarios: dict = FIGURE_SCENARIOS) -> FigureArtifacts:
+    """Simulate the figure scenarios into ``ledger_dir/artifacts``: they depend on no verdict, so a ledger run
+    does this while it waits for its campaigns (:func:`proofs_numeric.ledger.run_ledger`'s ``meanwhile``)."""
     ledger_dir = Path(ledger_dir).resolve()
     run = _Runner(ledger_dir / "artifacts", ledger_dir, grid)
-    notes: list[str] = []
     scenarios = {role: run.load(str(spec)) if isinstance(spec, (str, Path)) else spec
                  for role, spec in figure_scenarios.items()}
     for group in (g for g in COMMON_HORIZON if all(r in scenarios for r in g)):
@@ -276,6 +276,30 @@ def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progres
         if progress:
             progress(f"artifact {role} ...")
         figures[role] = run.run(sc, role.replace("_", "-"))
+    return FigureArtifacts(ledger_dir, grid, run, figures)
+
+
+def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progress=None,
+                   figure_scenarios: dict = FIGURE_SCENARIOS, done: FigureArtifacts | None = None) -> dict:
+    """Simulate the figure scenarios and the FALSIFIED results' witness scenarios; return the ``artifacts`` object.
+
+    Parameters
+    ----------
+    ledger : dict
+        The ledger as written by :func:`proofs_numeric.ledger.run_ledger` (not modified).
+    ledger_dir : path
+        The folder of the ledger JSON; artifacts go to ``ledger_dir/artifacts``, paths are relative to it.
+    figure_scenarios : dict
+        role -> built-in scenario name, TOML path or ``Scenario`` (tests pass short runs).
+    done : FigureArtifacts, optional
+        The figure scenarios already simulated for this folder and grid (:func:`figure_artifacts`); otherwise
+        they are simulated here.
+    """
+    ledger_dir = Path(ledger_dir).resolve()
+    if done is None or done.ledger_dir != ledger_dir or done.grid != grid:
+        done = figure_artifacts(ledger_dir, grid=grid, progress=progress, figure_scenarios=figure_scenarios)
+    run, figures = done.runner, dict(done.figures)
+    notes: list[str] = []
     witnesses = []
     for cid, params, checker, role, spec in _witness_scenarios(ledger):
         src = f"{cid} witness ({checker})"
@@ -301,9 +325,11 @@ __all__ = [
     "FIGURE_SCENARIOS",
     "GRID",
     "SCHEMA",
+    "FigureArtifacts",
     "SampleGrid",
     "SavedTrajectory",
     "content_hash",
+    "figure_artifacts",
     "load_trajectory",
     "save_artifacts",
     "write_npz",

@@ -11,7 +11,7 @@ from flexflock_base import cache
 from flexflock_base.atomic import write_text
 from flexflock_base.errors import InputError
 
-from .artifacts import save_artifacts
+from .artifacts import figure_artifacts, save_artifacts
 from .checkers import RunContext
 from .claims import CLAIMS
 from .cli_args import SRC, STDOUT, claim_list, json_target, out_dir, scheduler_address, seed
@@ -69,17 +69,22 @@ def run(args) -> int:
     progress = (lambda m: print(m, file=sys.stderr)) if sys.stderr.isatty() else None
     key = _run_key(args)
     ledger = None if args.no_cache else cache.get("ledger", key)
+    early: dict = {}  # the figure trajectories, when simulated during the run
     if ledger is not None:
         print(f"(identical inputs: ledger reused from cache {key}; --no-cache recomputes)")
     else:
+        meanwhile = ()
+        if target not in (None, STDOUT):  # the figure trajectories depend on no verdict: simulated while waiting
+            meanwhile = (lambda: early.update(done=figure_artifacts(target.parent)),)
         ledger = run_ledger(ctx, ids, command=command, progress=progress,
-                            skip=("campaigns", "scale") if args.no_campaigns else ())
+                            skip=("campaigns", "scale") if args.no_campaigns else (), meanwhile=meanwhile)
         cache.put("ledger", key, ledger)
     if target == STDOUT:  # the ledger itself is the output; no folder to save the trajectories into
         print(json.dumps(ledger, indent=2, sort_keys=True, default=str))
         return 0
     if target is not None:  # the trajectories the report draws, saved beside the ledger (the report simulates nothing)
-        ledger = dict(ledger, artifacts=save_artifacts(ledger, target.parent, progress=progress))
+        ledger = dict(ledger, artifacts=save_artifacts(ledger, target.parent, progress=progress,
+                                                       done=early.get("done")))
     print_table(ledger)
     if target is not None:
         text = json.dumps(ledger, indent=2, sort_keys=True, default=str) + "\n"

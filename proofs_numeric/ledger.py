@@ -55,7 +55,7 @@ def needed_checkers(claim_ids=None) -> list[str]:
     return names
 
 
-def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verdict], dict]:
+def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> tuple[list[Verdict], dict]:
     """Run the checkers ``names``; return their verdicts in checker order and the seconds each took.
 
     The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
@@ -63,6 +63,10 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
     :func:`~proofs_numeric.execution.dask_session` opened on one thread), and the others run here meanwhile, so both
     cores stay busy (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that
     raises gives an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
+
+    ``meanwhile``: callables (no arguments) that depend on no verdict, run here after the other checkers while
+    the background ones still work (this process would only wait there: measured, 30 s of a quick run). The
+    caller keeps their results; one that raises is skipped here, for its caller to redo where the error belongs.
     """
     timings = {}
 
@@ -99,6 +103,11 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
             if progress:
                 progress(f"checker {name} ...")
             out[name] = run_one(name)
+        for fn in meanwhile:
+            try:
+                fn()
+            except Exception:  # noqa: BLE001,S110  (redone by the caller, which reports the error in its place)
+                pass
         if pending is not None:
             if progress:
                 progress(f"checker {', '.join(background)} ... (running since the start)")
@@ -106,12 +115,17 @@ def run_checkers(ctx: RunContext, names: list, progress=None) -> tuple[list[Verd
     return [v for name in names for v in out[name]], {name: timings[name] for name in names}
 
 
-def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None, skip=()) -> dict:
-    """Run every checker the selected claims need (except those in ``skip``) and build the ledger dict."""
+def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None, skip=(), meanwhile=()) -> dict:
+    """Run every checker the selected claims need (except those in ``skip``) and build the ledger dict.
+
+    ``meanwhile``: more work independent of the verdicts, for the wait on the background checkers
+    (:func:`run_checkers`); the derivations (sympy simplification, seconds) are done there too."""
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     names = [n for n in needed_checkers(claim_ids) if n not in skip]
-    verdicts, timings = run_checkers(ctx, names, progress)
+    derived: dict = {}
+    verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda: derived.update(_derivations()),
+                                                                      *meanwhile))
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
@@ -141,7 +155,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "summary": summary,
         "claims": claims_out,
         "equations": _equations() if "equations" in timings else [],
-        "derivations": _derivations(),
+        "derivations": derived or _derivations(),
         "findings": findings(claims_out),
         "theorems": theory["theorems"],
         "tier_counts": theory["tier_counts"],

@@ -142,7 +142,31 @@ def test_the_background_checkers_run_side_by_side_on_one_cluster(monkeypatch):
     table = {"campaigns": waits_for("campaigns", "scale"), "scale": waits_for("scale", "campaigns"),
              "main": lambda ctx: [Verdict("checker:main", {}, Kind.SUPPORTED, Evidence("main", "main"), "main")]}
     monkeypatch.setattr(ledger, "CHECKERS", table)
-    vs, timings = ledger.run_checkers(SimpleNamespace(scheduler="tcp://planted:1"), ["campaigns", "main", "scale"])
+    vs, _t = ledger.run_checkers(SimpleNamespace(scheduler="tcp://planted:1"), ["campaigns", "main", "scale"])
     assert [v.checker for v in vs] == ["campaigns", "main", "scale"]
     assert [v.kind for v in vs] == [Kind.SUPPORTED] * 3
     assert opened == ["tcp://planted:1"]
+
+
+def test_meanwhile_work_runs_while_the_background_checkers_wait(monkeypatch):
+    """``run_checkers(meanwhile=...)``: the work runs after the other checkers and before the wait on the
+    background (the planted campaigns finish only once it ran); one that raises is skipped, not fatal."""
+    import threading
+
+    from proofs_numeric import ledger
+
+    ran = threading.Event()
+
+    def campaigns(ctx):
+        if not ran.wait(timeout=30):
+            raise RuntimeError("meanwhile did not run during the wait")
+        return [Verdict("checker:campaigns", {}, Kind.SUPPORTED, Evidence("c", "c"), "campaigns")]
+
+    def boom():
+        raise ValueError("planted")
+
+    monkeypatch.setattr(ledger, "CHECKERS", {"campaigns": campaigns,
+                                             "main": lambda ctx: [Verdict("checker:main", {}, Kind.SUPPORTED,
+                                                                          Evidence("m", "m"), "main")]})
+    vs, _t = ledger.run_checkers(None, ["campaigns", "main"], meanwhile=(boom, ran.set))
+    assert [v.kind for v in vs] == [Kind.SUPPORTED, Kind.SUPPORTED]

@@ -137,3 +137,17 @@ def test_verify_hook_writes_artifacts_beside_the_ledger(tmp_path, witness_toml, 
     assert set(art["figures"]) == {"fig1_flexible", "fig1_standard"} and len(art["witnesses"]) == 1
     for e in (*art["figures"].values(), *art["witnesses"]):
         A.load_trajectory(target.parent / e["path"], e["sha256"])
+
+
+def test_figures_simulated_during_the_run_are_not_simulated_again(tmp_path, witness_toml, monkeypatch):
+    """``figure_artifacts`` (run by verify while its campaigns work) then ``save_artifacts(done=...)``: only the
+    witness is simulated at the end, and the artifacts object is the one a single call gives."""
+    done = A.figure_artifacts(tmp_path, grid=GRID, figure_scenarios=_figs())
+    stems = []
+    real = A._Runner.run
+    monkeypatch.setattr(A._Runner, "run", lambda self, sc, stem: stems.append(stem) or real(self, sc, stem))
+    art = A.save_artifacts(_ledger(witness_toml), tmp_path, grid=GRID, figure_scenarios=_figs(), done=done)
+    assert stems == ["c"]
+    monkeypatch.undo()
+    assert art == A.save_artifacts(_ledger(witness_toml), tmp_path, grid=GRID, figure_scenarios=_figs())
+    assert set(art["figures"]) == {"fig1_flexible", "fig1_standard"}
