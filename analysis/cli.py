@@ -29,7 +29,7 @@ def _latex_exprs(model) -> dict[str, str]:
     ed, ag = model.edge, model.agent
     gx, gy = model.field.grad
     named = {"J": model.field.J, "X_x": gx, "X_y": gy, "mu_ij": ed.mu, "s_ij": ed.s, "D^*_ij": ed.Dstar,
-             "e_ij": ed.e, r"\dot d_ij": ed.ddot, "p_ij": ed.p, "K_ij": sp.simplify(ed.K), "H_ij": ed.H,
+             "e_ij": ed.e, r"\dot d_ij": ed.ddot, "p_ij": ed.p, "K_ij": model.simplified["K_ij = ds/dd"], "H_ij": ed.H,
              "v_i": ag.v, r"\omega_i": ag.omega, "E_i": ag.E}
     return {k: sp.latex(v) for k, v in named.items()}
 

@@ -128,6 +128,12 @@ class Model:
         return AgentExprs(v=v, omega=omega, xdot=v * o[0], ydot=v * o[1], thdot=omega, E=E,
                           vdot_term=-(2 * K_F / NI) * E**2)
 
+    @cached_property
+    def simplified(self) -> dict:
+        """dp/de and ds/dd after ``sympy.simplify`` (a few tenths of a second each), under the names
+        :meth:`describe` gives them: the forms shown by ``flexflock derive`` and the report, simplified once."""
+        return {"dp/de": sp.simplify(self.edge.g_e), "K_ij = ds/dd": sp.simplify(self.edge.K)}
+
     def describe(self) -> dict[str, str]:
         """Human-readable derived expressions (sympy ``str``), for ``flexflock derive``."""
         ed, ag = self.edge, self.agent
@@ -137,7 +143,7 @@ class Model:
             "J": str(self.field.J), "X": f"({gx}, {gy})", "Hessian": f"[[{hxx}, {hxy}], [{hxy}, {hyy}]]",
             "mu_ij": str(ed.mu), "s_ij": str(ed.s), "D*_ij": str(ed.Dstar), "e_ij": str(ed.e),
             "d_ij_dot": str(ed.ddot), "c_ij": str(ed.c), "p_ij": str(ed.p),
-            "dp/de": str(sp.simplify(ed.g_e)), "K_ij = ds/dd": str(sp.simplify(ed.K)),
+            "dp/de": str(self.simplified["dp/de"]), "K_ij = ds/dd": str(self.simplified["K_ij = ds/dd"]),
             "H_ij": str(ed.H), "v_i": str(ag.v), "omega_i": str(ag.omega), "E_i": str(ag.E),
             "V": "sum_{ordered (i,j)} p_ij + (1/2) sum_i (cos^2 theta_i + sin^2 theta_i)",
             "V_dot": "sum_i -(2 k_f/N_i) E_i^2 - d_nom sum_{ordered (i,j)} (dp/de)_ij K_ij d'_ij",

@@ -50,7 +50,7 @@ def _trees(model) -> dict:
     return {
         "J": f.J, "X": sp.Tuple(*f.grad), "Hessian": sp.Matrix([[hxx, hxy], [hxy, hyy]]),
         "mu_ij": ed.mu, "s_ij": ed.s, "D*_ij": ed.Dstar, "e_ij": ed.e, "d_ij_dot": ed.ddot, "c_ij": ed.c,
-        "p_ij": ed.p, "dp/de": sp.simplify(ed.g_e), "K_ij = ds/dd": sp.simplify(ed.K), "H_ij": ed.H,
+        "p_ij": ed.p, **model.simplified, "H_ij": ed.H,
         "v_i": ag.v, "omega_i": ag.omega, "E_i": ag.E,
     }
 
