@@ -48,6 +48,21 @@ class FigureQueue:
     def __init__(self, opts: DrawingOptions = DrawingOptions()):
         self.opts = opts
         self._jobs: list[_Job] = []
+        self._pool: ProcessPoolExecutor | None = None
+
+    def warm(self) -> None:
+        """Start the worker processes now, for a caller that knows many figures will come: their start and
+        imports (about 1.5 s each, matplotlib) then overlap the caller's work before :meth:`draw`."""
+        if self.opts.workers > 1 and self._pool is None:
+            self._pool = _new_pool(self.opts.workers)
+            for _ in range(self.opts.workers):
+                self._pool.submit(_warm_up)
+
+    def close(self) -> None:
+        """Stop the worker processes (if any); :meth:`draw` does it too."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
     def add(self, fn: Callable, *args, place: Callable, on_error: Callable | None = None) -> None:
         """Queue ``fn(*args)`` (a module-level builder: it is sent to a worker by reference)."""
@@ -59,14 +74,16 @@ class FigureQueue:
     def draw(self) -> None:
         """Run every queued job; place each result (or report its error) in queue order."""
         jobs, self._jobs = self._jobs, []
-        if self.opts.workers > 1 and len(jobs) >= self.opts.min_jobs:
-            # spawn, not fork: the caller may hold threads (a fork would copy their locks mid-use)
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(min(self.opts.workers, len(jobs)), mp_context=ctx) as pool:
-                futures = [pool.submit(j.fn, *j.args) for j in jobs]
+        try:
+            if self._pool is None and self.opts.workers > 1 and len(jobs) >= self.opts.min_jobs:
+                self._pool = _new_pool(min(self.opts.workers, len(jobs)))
+            if self._pool is not None and jobs:
+                futures = [self._pool.submit(j.fn, *j.args) for j in jobs]
                 outcomes = [_outcome(f.result) for f in futures]
-        else:
-            outcomes = [_outcome(lambda j=j: j.fn(*j.args)) for j in jobs]
+            else:
+                outcomes = [_outcome(lambda j=j: j.fn(*j.args)) for j in jobs]
+        finally:
+            self.close()
         for job, (ok, value) in zip(jobs, outcomes):
             if ok:
                 job.place(value)
@@ -74,6 +91,18 @@ class FigureQueue:
                 job.on_error(value)
             else:
                 raise value
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    # spawn, not fork: the caller may hold threads (a fork would copy their locks mid-use)
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+def _warm_up() -> None:
+    """Import what the figure builders use (run once per worker by :meth:`FigureQueue.warm`)."""
+    import matplotlib.pyplot  # noqa: F401
+
+    from . import figures, paperfigs, scale, witnessfigs  # noqa: F401
 
 
 def _outcome(call) -> tuple[bool, object]:

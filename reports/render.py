@@ -212,19 +212,27 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
     from .latex import compile_pdf, pdflatex_available, render_latex
 
     ledger = load_ledger(ledger_path)
-    report = build_report(ledger)
-    notes = list(report.artifact_notes)
     queue = FigureQueue(opts.drawing)
-    attach_scale(report, ledger, opts.bench, queue)
-    if opts.claim_figures:
-        attach_series_figures(report, queue)
-        notes += attach_witness_figures(report, ledger, queue)
-    if opts.paper_figures:
-        notes += attach_paper_figures(report, ledger, queue)
-    else:
-        report.figure_notes.append("the paper's figures were not requested for this report (--no-paper-figures)")
-    before = len(report.figure_notes)
-    queue.draw()
+    arts = ledger.artifacts
+    if (opts.claim_figures * len(arts.witnesses) + opts.paper_figures * len(arts.figures)) >= queue.opts.min_jobs:
+        # the trajectory figures alone fill the workers: start them while the report is built (their imports
+        # overlap the typesetting, about 2 s each)
+        queue.warm()
+    try:
+        report = build_report(ledger)
+        notes = list(report.artifact_notes)
+        attach_scale(report, ledger, opts.bench, queue)
+        if opts.claim_figures:
+            attach_series_figures(report, queue)
+            notes += attach_witness_figures(report, ledger, queue)
+        if opts.paper_figures:
+            notes += attach_paper_figures(report, ledger, queue)
+        else:
+            report.figure_notes.append("the paper's figures were not requested for this report (--no-paper-figures)")
+        before = len(report.figure_notes)
+        queue.draw()
+    finally:
+        queue.close()   # the workers started early, when something failed before draw()
     notes += report.figure_notes[before:]   # figures whose drawing failed
     figs = all_figures(report)
     out = Path(out_dir)
