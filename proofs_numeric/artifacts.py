@@ -304,21 +304,41 @@ def save_artifacts(ledger: dict, ledger_dir, *, grid: SampleGrid = GRID, progres
     for cid, params, checker, role, spec in _witness_scenarios(ledger):
         src = f"{cid} witness ({checker})"
         try:
-            if "\n" in spec:
-                sc = run.scenario_from_text(spec, src)
-            else:
-                # a path (relative to the working folder or to the ledger's) or a built-in scenario name
-                beside = ledger_dir / spec
-                sc = run.load(str(beside) if not Path(spec).is_file() and beside.is_file() else spec)
             if progress:
                 progress(f"artifact {cid} ({checker}, {role}) ...")
-            entry = run.run(sc, _slug(cid))
+            entry = _run_witness(run, ledger_dir, cid, spec, src)
         except Exception as exc:  # noqa: BLE001  (a witness that cannot be replayed is a note in the ledger)
             notes.append(f"{src}, {role} scenario not saved: {type(exc).__name__}: {str(exc).splitlines()[0][:200]}")
             continue
         witnesses.append({"claim_id": cid, "params": params, "checker": checker, "key": role, **entry})
     return {"schema": SCHEMA, "simulator_source_hash": run.source, "figures": figures, "witnesses": witnesses,
             "notes": notes}
+
+
+def _run_witness(run: _Runner, ledger_dir: Path, cid: str, spec: str, src: str) -> dict:
+    if "\n" in spec:
+        sc = run.scenario_from_text(spec, src)
+    else:
+        # a path (relative to the working folder or to the ledger's) or a built-in scenario name
+        beside = ledger_dir / spec
+        sc = run.load(str(beside) if not Path(spec).is_file() and beside.is_file() else spec)
+    return run.run(sc, _slug(cid))
+
+
+def early_witnesses(done: FigureArtifacts, verdicts) -> None:
+    """Simulate, into ``done``'s folder, the witnesses of the FALSIFIED verdicts known so far (verdict dicts,
+    or objects with ``to_dict``): a FALSIFIED verdict makes its result FALSIFIED whatever comes later, so
+    :func:`save_artifacts` needs each of them and then finds it made. A witness that fails here is left for
+    :func:`save_artifacts` to redo and report."""
+    dicts = [v if isinstance(v, dict) else v.to_dict() for v in verdicts]
+    partial = {"claims": [{"id": d["claim_id"], "results": [{"params": d.get("params", {}), "verdict": d["kind"],
+                                                            "verdicts": [d]}]}
+                          for d in dicts if d.get("kind") == "FALSIFIED"]}
+    for cid, _params, checker, _role, spec in _witness_scenarios(partial):
+        try:
+            _run_witness(done.runner, done.ledger_dir, cid, spec, f"{cid} witness ({checker})")
+        except Exception:  # noqa: BLE001,S112  (redone, and reported, by save_artifacts)
+            continue
 
 
 __all__ = [
@@ -329,6 +349,7 @@ __all__ = [
     "SampleGrid",
     "SavedTrajectory",
     "content_hash",
+    "early_witnesses",
     "figure_artifacts",
     "load_trajectory",
     "save_artifacts",

@@ -11,7 +11,7 @@ from flexflock_base import cache
 from flexflock_base.atomic import write_text
 from flexflock_base.errors import InputError
 
-from .artifacts import figure_artifacts, save_artifacts
+from .artifacts import early_witnesses, figure_artifacts, save_artifacts
 from .checkers import RunContext
 from .claims import CLAIMS
 from .cli_args import SRC, STDOUT, claim_list, json_target, out_dir, scheduler_address, seed
@@ -74,8 +74,13 @@ def run(args) -> int:
         print(f"(identical inputs: ledger reused from cache {key}; --no-cache recomputes)")
     else:
         meanwhile = ()
-        if target not in (None, STDOUT):  # the figure trajectories depend on no verdict: simulated while waiting
-            meanwhile = (lambda: early.update(done=figure_artifacts(target.parent)),)
+        if target not in (None, STDOUT):
+            def early_artifacts(verdicts):
+                # the figure trajectories depend on no verdict, the witnesses of verdicts already FALSIFIED on
+                # nothing to come: simulated while the campaigns run
+                early["done"] = figure_artifacts(target.parent)
+                early_witnesses(early["done"], verdicts)
+            meanwhile = (early_artifacts,)
         ledger = run_ledger(ctx, ids, command=command, progress=progress,
                             skip=("campaigns", "scale") if args.no_campaigns else (), meanwhile=meanwhile)
         cache.put("ledger", key, ledger)

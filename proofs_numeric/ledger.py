@@ -64,9 +64,10 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
     cores stay busy (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that
     raises gives an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
 
-    ``meanwhile``: callables (no arguments) that depend on no verdict, run here after the other checkers while
-    the background ones still work (this process would only wait there: measured, 30 s of a quick run). The
-    caller keeps their results; one that raises is skipped here, for its caller to redo where the error belongs.
+    ``meanwhile``: callables ``fn(verdicts)`` of the verdicts so far (those of the checkers run here), run after
+    these checkers while the background ones still work (this process would only wait there: measured, 30 s of
+    a quick run). The caller keeps their results; one that raises is skipped here, for its caller to redo where
+    the error belongs.
     """
     timings = {}
 
@@ -103,9 +104,10 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
             if progress:
                 progress(f"checker {name} ...")
             out[name] = run_one(name)
+        so_far = [v for name in names if name in out for v in out[name]]
         for fn in meanwhile:
             try:
-                fn()
+                fn(so_far)
             except Exception:  # noqa: BLE001,S110  (redone by the caller, which reports the error in its place)
                 pass
         if pending is not None:
@@ -124,7 +126,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     t0 = time.perf_counter()
     names = [n for n in needed_checkers(claim_ids) if n not in skip]
     derived: dict = {}
-    verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda: derived.update(_derivations()),
+    verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda _vs: derived.update(_derivations()),
                                                                       *meanwhile))
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}

@@ -156,6 +156,7 @@ def test_meanwhile_work_runs_while_the_background_checkers_wait(monkeypatch):
     from proofs_numeric import ledger
 
     ran = threading.Event()
+    seen = []
 
     def campaigns(ctx):
         if not ran.wait(timeout=30):
@@ -168,5 +169,7 @@ def test_meanwhile_work_runs_while_the_background_checkers_wait(monkeypatch):
     monkeypatch.setattr(ledger, "CHECKERS", {"campaigns": campaigns,
                                              "main": lambda ctx: [Verdict("checker:main", {}, Kind.SUPPORTED,
                                                                           Evidence("m", "m"), "main")]})
-    vs, _t = ledger.run_checkers(None, ["campaigns", "main"], meanwhile=(boom, ran.set))
+    vs, _t = ledger.run_checkers(None, ["campaigns", "main"],
+                                 meanwhile=(lambda _vs: boom(), lambda vs: seen.extend(vs) or ran.set()))
+    assert [v.checker for v in seen] == ["main"]   # the verdicts so far: those of the checkers run here
     assert [v.kind for v in vs] == [Kind.SUPPORTED, Kind.SUPPORTED]

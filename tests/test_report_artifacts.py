@@ -151,3 +151,23 @@ def test_figures_simulated_during_the_run_are_not_simulated_again(tmp_path, witn
     monkeypatch.undo()
     assert art == A.save_artifacts(_ledger(witness_toml), tmp_path, grid=GRID, figure_scenarios=_figs())
     assert set(art["figures"]) == {"fig1_flexible", "fig1_standard"}
+
+
+def test_witnesses_of_verdicts_known_early_are_made_once(tmp_path, witness_toml, monkeypatch):
+    """``early_witnesses``: the witness of a FALSIFIED verdict known during the run is simulated then; at the end
+    ``save_artifacts`` finds it (no second simulation) and lists it; a SUPPORTED verdict's witness is not made."""
+    done = A.figure_artifacts(tmp_path, grid=GRID, figure_scenarios=_figs())
+    led = _ledger(witness_toml)
+    verdict = led["claims"][0]["results"][0]["verdicts"][0]
+    A.early_witnesses(done, [dict(verdict, kind="SUPPORTED")])
+    assert len(list((tmp_path / "artifacts").glob("c-*.npz"))) == 0
+    A.early_witnesses(done, [verdict])
+    assert len(list((tmp_path / "artifacts").glob("c-*.npz"))) == 1
+    stems = []
+    real = A._Runner.run
+    monkeypatch.setattr(A._Runner, "run", lambda self, sc, stem: stems.append(stem) or real(self, sc, stem))
+    def again(*a, **k):
+        raise AssertionError("simulated a second time")
+    monkeypatch.setattr(done.runner, "simulate", again)
+    art = A.save_artifacts(led, tmp_path, grid=GRID, figure_scenarios=_figs(), done=done)
+    assert stems == ["c"] and len(art["witnesses"]) == 1 and art["notes"] == []
