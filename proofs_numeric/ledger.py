@@ -32,7 +32,7 @@ from .lmi import LMITolerances
 from .rules import rules_manifest
 from .searchers import OPTIONS
 from .stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
-from .theorem_ledger import add_repairs, theorem_sections
+from .theorem_ledger import add_repairs, theorem_sections, verdict_free_sections
 from .verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
@@ -126,7 +126,9 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     t0 = time.perf_counter()
     names = [n for n in needed_checkers(claim_ids) if n not in skip]
     derived: dict = {}
+    ahead: dict = {}
     verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda _vs: derived.update(_derivations()),
+                                                                      lambda _vs: ahead.update(verdict_free_sections()),
                                                                       *meanwhile))
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
@@ -148,7 +150,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         results = _results([v for v in verdicts if v.claim_id == cid])
         claims_out.append({"id": cid, "location": "not a claim of the paper (comparison)", "statement": cid,
                            "hypotheses": [], "group": "extra", "results": results})
-    theory = theorem_sections(claims_out, seed=ctx.seed, section_sims=ctx.budget("section_sims"))
+    theory = theorem_sections(claims_out, seed=ctx.seed, section_sims=ctx.budget("section_sims"), ahead=ahead or None)
     for c in claims_out:
         c["claim_verdict"] = theory["claim_verdicts"][c["id"]]
     ledger = {

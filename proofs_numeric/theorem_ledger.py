@@ -176,9 +176,16 @@ def root_cause_steps(theorems: list, causes: dict) -> dict:
     return out
 
 
-def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4) -> dict:
-    implicit = [h.to_dict() for h in implicit_hypotheses()]
-    causes = root_cause_section()
+def verdict_free_sections() -> dict:
+    """The parts of :func:`theorem_sections` that depend on no verdict (sympy work, about 2 s cold): the
+    implicit hypotheses and the root causes, computed ahead (a ledger run does it while its campaigns run)."""
+    return {"implicit": [h.to_dict() for h in implicit_hypotheses()], "causes": root_cause_section()}
+
+
+def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4, ahead: dict | None = None) -> dict:
+    """The theorem-level sections of the ledger; ``ahead``: :func:`verdict_free_sections` computed earlier."""
+    ahead = ahead or verdict_free_sections()
+    implicit, causes = ahead["implicit"], ahead["causes"]
     readings, per_claim_readings = evaluate_readings(claims_out, seed=seed, section_sims=section_sims)
     out = assess(claims_out, implicit, causes["barrier_limits"], per_claim_readings)
     return {"theorems": out["theorems"], "claim_verdicts": out["claim_verdicts"], "tier_counts": out["tier_counts"],
