@@ -46,6 +46,8 @@ FIELDS = (
     # event rules
     ("r", "d"), ("r_join", "d"), ("coll_mu", "d"), ("join_d", "d"), ("radius", "i"), ("has_range", "i"),
     ("apply_events", "i"), ("verify", "i"), ("interp_degree", "i"), ("max_etf", "i"), ("fast_ops", "i"),
+    # the Butcher table (an ARKODE_ERKTableID)
+    ("table", "i"),
     # Verlet list: gradient points at build (2n interleaved) and the displacement allowed (NULL: none)
     ("Xb", "p"), ("max_disp", "d"),
     # output times and samples (rows of nz and of m)
@@ -70,6 +72,7 @@ def _struct() -> str:
 GLUE = r"""
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <arkode/arkode_erkstep.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -313,7 +316,7 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
 
 static int ffa_setup(ffa_ctx* c, void* mem, int roots) {
   ffa_run* R = c->R;
-  if (ERKStepSetTableNum(mem, ARKODE_DORMAND_PRINCE_7_4_5)) return -1;
+  if (ERKStepSetTableNum(mem, (ARKODE_ERKTableID) R->table)) return -1;
   if (ERKStepSStolerances(mem, R->rtol, R->atol)) return -1;
   if (ERKStepSetUserData(mem, c)) return -1;
   if (ERKStepSetMaxNumSteps(mem, -1)) return -1;  /* the step budget is counted here */
@@ -326,6 +329,18 @@ static int ffa_setup(ffa_ctx* c, void* mem, int roots) {
     ERKStepSetNoInactiveRootWarn(mem);
   }
   return 0;
+}
+
+/* ARKODE's explicit Butcher tables by name (the enum's values are the header's, not assumed here) */
+long long ff_ark_table_id(const char* name) {
+#define FFA_T(x) if (!strcmp(name, #x)) return (long long) x;
+  FFA_T(ARKODE_HEUN_EULER_2_1_2) FFA_T(ARKODE_BOGACKI_SHAMPINE_4_2_3) FFA_T(ARKODE_ARK324L2SA_ERK_4_2_3)
+  FFA_T(ARKODE_ZONNEVELD_5_3_4) FFA_T(ARKODE_ARK436L2SA_ERK_6_3_4) FFA_T(ARKODE_SAYFY_ABURUB_6_3_4)
+  FFA_T(ARKODE_CASH_KARP_6_4_5) FFA_T(ARKODE_FEHLBERG_6_4_5) FFA_T(ARKODE_DORMAND_PRINCE_7_4_5)
+  FFA_T(ARKODE_ARK548L2SA_ERK_8_4_5) FFA_T(ARKODE_VERNER_8_5_6) FFA_T(ARKODE_FEHLBERG_13_7_8)
+  FFA_T(ARKODE_ARK437L2SA_ERK_7_3_4) FFA_T(ARKODE_ARK548L2SAb_ERK_8_4_5)
+#undef FFA_T
+  return -1;
 }
 
 void ff_ark_free(ffa_run* R) {

@@ -33,8 +33,16 @@ from .graph import gradient_points, initial_edges, join_condition
 from .storage import Block, RunOutcome, Segment
 from .topology_kernels import PairLoop, TopologyKernels
 
-#: the Butcher table used (ARKODE's name for it)
+#: the Butcher table used at tight tolerances (ARKODE's name for it); meta["method_resolved"] names the one a run used
 METHOD = "ERKStep ARKODE_DORMAND_PRINCE_7_4_5"
+
+#: ARKODE's explicit tables ``ArkodeOptions.table`` accepts (names as in arkode/arkode_butcher_erk.h; the
+#: numbers after the name: stages, embedded order, order)
+TABLES = ("ARKODE_HEUN_EULER_2_1_2", "ARKODE_BOGACKI_SHAMPINE_4_2_3", "ARKODE_ARK324L2SA_ERK_4_2_3",
+          "ARKODE_ZONNEVELD_5_3_4", "ARKODE_ARK436L2SA_ERK_6_3_4", "ARKODE_SAYFY_ABURUB_6_3_4",
+          "ARKODE_CASH_KARP_6_4_5", "ARKODE_FEHLBERG_6_4_5", "ARKODE_DORMAND_PRINCE_7_4_5",
+          "ARKODE_ARK548L2SA_ERK_8_4_5", "ARKODE_VERNER_8_5_6", "ARKODE_FEHLBERG_13_7_8",
+          "ARKODE_ARK437L2SA_ERK_7_3_4", "ARKODE_ARK548L2SAb_ERK_8_4_5")
 
 
 @dataclass(frozen=True)
@@ -68,6 +76,9 @@ class ArkodeOptions:
     """
 
     max_steps: int = 10_000_000
+    table: str = "auto"
+    table_loose: str = "ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    tight_below_rtol: float = 1e-8
     verify: str = "auto"
     verify_below_rtol: float = 1e-8
     apply: str = "auto"
@@ -81,6 +92,15 @@ class ArkodeOptions:
                               ("vector_ops", ("compiled", "sundials"))):
             if getattr(self, name) not in allowed:
                 raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        for name, allowed in (("table", ("auto", *TABLES)), ("table_loose", TABLES)):
+            if getattr(self, name) not in allowed:
+                raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+
+    def resolve_table(self, rtol: float) -> str:
+        """The Butcher table a run at ``rtol`` uses."""
+        if self.table != "auto":
+            return self.table
+        return METHOD.split()[-1] if rtol < self.tight_below_rtol else self.table_loose
 
 
 class _Run(ctypes.Structure):
@@ -142,6 +162,8 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
         getattr(lib, name).argtypes = [ptr]
     lib.ff_ark_free.restype = None
     lib.ff_ark_free.argtypes = [ptr]
+    lib.ff_ark_table_id.restype = ctypes.c_longlong
+    lib.ff_ark_table_id.argtypes = [ctypes.c_char_p]
     lib.SUNDIALSGetVersion.restype = ctypes.c_int
     lib.SUNDIALSGetVersion.argtypes = [ctypes.c_char_p, ctypes.c_int]
     lib.simd = simd
@@ -204,6 +226,10 @@ class _ArkRun:
         self.status, self.message = "ok", ""
         self.counts = dict.fromkeys(_COUNTERS, 0)
         self.verify = {"on": True, "off": False}.get(opts.verify, rtol < opts.verify_below_rtol)
+        self.table = opts.resolve_table(rtol)
+        self.table_id = int(self.lib.ff_ark_table_id(self.table.encode()))
+        if self.table_id < 0:
+            raise RuntimeError(f"the ARKODE headers this library was built with have no table {self.table}")
         self.in_c = {"c": True, "python": False}.get(opts.apply, not self.rules.stop_on_range)
         x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
         X0 = gradient_points(sc.model, x, y)
@@ -263,7 +289,7 @@ class _ArkRun:
                  coll_mu=rules.collision_mu, join_d=rules.join_d, radius=int(rules.radius),
                  has_range=int(rules.has_range), apply_events=int(self.in_c), verify=int(self.verify),
                  interp_degree=self.opts.interp_degree, max_etf=self.opts.max_err_test_fails,
-                 fast_ops=int(self.opts.vector_ops == "compiled"),
+                 fast_ops=int(self.opts.vector_ops == "compiled"), table=self.table_id,
                  Xb=None if self._Xb is None else self._Xb.ctypes.data,
                  max_disp=0.5 * self.tol.graph.skin * (sc.r or 0.0),
                  tout=self.tout.ctypes.data, ntout=len(self.tout), next_out=self.next_out,
@@ -388,7 +414,7 @@ def run_arkode(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: Arkode
         run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
         run._keep_until(run.t)
     progress.update(run.t)
-    stats = {"engine": "arkode", "method_resolved": [METHOD], "backend": [f"sundials {sundials_version(run.lib)}"],
+    stats = {"engine": "arkode", "method_resolved": [f"ERKStep {run.table}"], "backend": [f"sundials {sundials_version(run.lib)}"],
              **run.counts, "n_candidate_rebuilds": len(run.segments) - 1,
              "linear_algebra": "none (explicit method)", "event_location": "ARKODE root finding (ERKStepRootInit)",
              "event_application": "C glue" if run.in_c else "python (events.apply_events)",

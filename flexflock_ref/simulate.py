@@ -167,9 +167,9 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
             out = run_dense(sc, tout, rtol, atol, tolerances, dense, bar)
             method = dense.method
         elif chosen == "arkode":
-            from .arkode_run import METHOD, ArkodeOptions, run_arkode
+            from .arkode_run import ArkodeOptions, run_arkode
             out = run_arkode(sc, tout, rtol, atol, tolerances, ArkodeOptions(**(integrator or {})), bar)
-            method = METHOD
+            method = out.stats["method_resolved"][0]  # the Butcher table depends on rtol (ArkodeOptions.table)
         else:
             opts = IntegratorOptions(rtol=rtol, atol=atol, method=sc.method, **(integrator or {}))
             out = run_located(sc, tout, opts, tolerances, bar)
