@@ -91,7 +91,8 @@ typedef struct {
   double *mu, *ws, *X, *Xs, *yold, *pv, *a0, *a_pre;  /* a0: the active set before a batch */
   int *roots;                /* the functions that fired at a root (2m) */
   char *armed;
-  double *gk, *gs, *gb;       /* event function values; their slopes and offsets in mu */
+  double *gk;                 /* event function values (2m) */
+  double *o_range, *o_join, *o_coll;  /* the root function's masks (m each, see ffa_arm) */
   long long n_disarmed;
   ffa_run* R;
 } ffa_ctx;
@@ -171,43 +172,49 @@ static void ffa_arm(ffa_ctx* c, const double* z, int after_batch, int have_mu) {
     off += !c->armed[k];
   }
   c->n_disarmed = off;
+  /* the root function's masks: an offset 0 where the function is armed (it takes part in the max or
+     min of ffa_g), -inf / +inf where it does not */
   const double* a = (const double*) c->R->active;
   ffa_run* R = c->R;
   for (long long k = 0; k < c->m; ++k) {
-    double *s = c->gs + 2 * k, *b = c->gb + 2 * k;
-    if (a[k] != 0.0) {
-      s[0] = R->has_range ? -1.0 : 0.0; b[0] = R->has_range ? R->r : 1.0;
-      s[1] = 1.0; b[1] = -R->coll_mu;
-    } else {
-      s[0] = R->radius ? 1.0 : 0.0; b[0] = R->radius ? -R->r_join : 1.0;
-      s[1] = 0.0; b[1] = 1.0;
-    }
-    for (int u = 0; u < 2; ++u) if (!c->armed[2 * k + u]) { s[u] = 0.0; b[u] = INFINITY; }
+    int on = a[k] != 0.0;
+    c->o_range[k] = on && R->has_range && c->armed[2 * k] ? 0.0 : -INFINITY;
+    c->o_join[k] = !on && R->radius && c->armed[2 * k] ? 0.0 : INFINITY;
+    c->o_coll[k] = on && c->armed[2 * k + 1] ? 0.0 : INFINITY;
   }
 }
 
 /* ARKODE's one root function: the smallest armed event function (continuous; it crosses zero
-   where the first pair does; the pairs that fired are read off c->gk at the root). Each armed
-   function is written g = s mu + b (s = -1, b = r: r - mu; s = 1, b = -r_join: mu - r_join, the same
-   IEEE operations), a disarmed one s = 0, b = inf: one branch-free loop over the pairs. */
+   where the first pair does; the pairs that fired are read off c->gk at the root). The armed functions
+   are r - mu (active, range), mu - r_join (inactive, join) and mu - coll_mu (active, collision); the
+   constant ones (1) and the disarmed ones do not count, and 1 bounds the value, as in c->gk. The min
+   of r - mu over a set is r - sqrt(max q) with q = mu^2 (sqrt and a subtraction are correctly rounded,
+   so monotone: the same double as the min of the pairs' r - mu), the mins of the others likewise:
+   one sqrt per function kind instead of one per pair, the same value. */
 static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
   ffa_ctx* c = (ffa_ctx*) ud;
+  ffa_run* R = c->R;
   (void) t;
-  c->R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
+  R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
   ffa_points(c, N_VGetArrayPointer(y));
   const double* X = c->X;
-  const double *s = c->gs, *b = c->gb;
+  const double *orr = c->o_range, *oj = c->o_join, *oc = c->o_coll;
   const long long *I = c->I, *J = c->J;
-  double lo = 1.0;
-  /* a min reduction gcc vectorises only when told (the order of a min does not change its value) */
-#pragma omp simd reduction(min:lo)
+  double hi = -INFINITY, lj = INFINITY, lc = INFINITY;
+  /* max / min reductions gcc vectorises only when told (their order does not change their value) */
+#pragma omp simd reduction(max:hi) reduction(min:lj, lc)
   for (long long k = 0; k < c->m; ++k) {
     double dx = X[2 * J[k]] - X[2 * I[k]], dy = X[2 * J[k] + 1] - X[2 * I[k] + 1];
-    double mu = sqrt(dx * dx + dy * dy);  /* as ff_mu */
-    double g0 = s[2 * k] * mu + b[2 * k], g1 = s[2 * k + 1] * mu + b[2 * k + 1];
-    lo = g0 < lo ? g0 : lo;
-    lo = g1 < lo ? g1 : lo;
+    double q = dx * dx + dy * dy;  /* as ff_mu, before its sqrt */
+    double ar = q + orr[k], aj = q + oj[k], ac = q + oc[k];  /* q or -inf / +inf: exact */
+    hi = ar > hi ? ar : hi;
+    lj = aj < lj ? aj : lj;
+    lc = ac < lc ? ac : lc;
   }
+  double lo = 1.0;
+  if (hi > -INFINITY) { double v = R->r - sqrt(hi); lo = v < lo ? v : lo; }
+  if (lj < INFINITY) { double v = sqrt(lj) - R->r_join; lo = v < lo ? v : lo; }
+  if (lc < INFINITY) { double v = sqrt(lc) - R->coll_mu; lo = v < lo ? v : lo; }
   g[0] = lo;
   return 0;
 }
@@ -351,7 +358,7 @@ void ff_ark_free(ffa_run* R) {
   N_Vector vs[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) if (vs[k]) N_VDestroy(vs[k]);
   free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->Xs); free(c->yold); free(c->pv); free(c->a0); free(c->a_pre);
-  free(c->roots); free(c->armed); free(c->gk); free(c->gs); free(c->gb);
+  free(c->roots); free(c->armed); free(c->gk); free(c->o_range); free(c->o_join); free(c->o_coll);
   if (c->sun) SUNContext_Free(&c->sun);
   free(c);
   R->priv = NULL;
@@ -382,7 +389,8 @@ long long ff_ark_new(ffa_run* R) {
   c->roots = calloc(2 * mm, sizeof(int));
   c->armed = calloc(2 * mm, 1);
   c->gk = calloc(2 * mm, sizeof(double));
-  c->gs = calloc(2 * mm, sizeof(double)); c->gb = calloc(2 * mm, sizeof(double));
+  c->o_range = calloc(mm, sizeof(double)); c->o_join = calloc(mm, sizeof(double));
+  c->o_coll = calloc(mm, sizeof(double));
   long long w = ff_ws_size(n);
 #ifdef FF_HAVE_SIMD
   if (ff_ws_size_v(n) > w) w = ff_ws_size_v(n);
