@@ -16,10 +16,19 @@ PACKAGES = ("flexflock", "sympy", "casadi", "cvxpy", "clarabel", "numpy", "scipy
 _ROOT = Path(__file__).resolve().parent.parent
 
 
+#: distributions whose imported module's ``__version__`` is their installed version (read from the
+#: module when it is imported: ``metadata.version`` scans the path, about 1 ms per package)
+_MODULE_VERSIONS = ("numpy", "scipy", "casadi", "sympy")
+
+
 @cache
 def _versions(packages: tuple) -> tuple:
     out = [("python", sys.version.split()[0])]
     for p in packages:
+        v = getattr(sys.modules.get(p), "__version__", None) if p in _MODULE_VERSIONS else None
+        if isinstance(v, str):
+            out.append((p, v))
+            continue
         try:
             out.append((p, metadata.version(p)))
         except metadata.PackageNotFoundError:

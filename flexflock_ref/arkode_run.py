@@ -109,8 +109,13 @@ class _Run(ctypes.Structure):
 
 @lru_cache(maxsize=1)
 def _find_arkode() -> str | None:
-    # find_library runs ldconfig (8 ms, twice per simulate with engine "auto"): once per process
-    return ctypes.util.find_library("sundials_arkode")
+    # the development link (libsundials-dev, whose headers the glue needs anyway) loads directly;
+    # find_library runs ldconfig in a subprocess (3 ms): only where that link is missing; once per process
+    try:
+        ctypes.CDLL("libsundials_arkode.so")
+        return "libsundials_arkode.so"
+    except OSError:
+        return ctypes.util.find_library("sundials_arkode")
 
 
 def sundials_present() -> bool:

@@ -29,6 +29,9 @@ import numpy as np
 
 from flexflock_base import provenance
 
+# the scale engine's module at import (its source is compiled in every fresh process where bytecode is
+# not cached: 5 ms of the first simulate otherwise)
+from .arkode_run import ArkodeOptions, one_blas_thread, run_arkode
 from .dense_run import DenseOptions, run_dense
 from .graph import GRAPH_TOL, GraphTolerances, is_connected
 from .integrate import IntegratorOptions
@@ -167,7 +170,6 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
             out = run_dense(sc, tout, rtol, atol, tolerances, dense, bar)
             method = dense.method
         elif chosen == "arkode":
-            from .arkode_run import ArkodeOptions, run_arkode
             out = run_arkode(sc, tout, rtol, atol, tolerances, ArkodeOptions(**(integrator or {})), bar)
             method = out.stats["method_resolved"][0]  # the Butcher table depends on rtol (ArkodeOptions.table)
         else:
@@ -179,7 +181,6 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     if chosen == "cvodes":
         arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     else:  # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
-        from .arkode_run import one_blas_thread
         with one_blas_thread():
             arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     meta = {"scenario": sc.to_dict(), "source": sc.source, "model_key": sc.model.key, "model": sc.model.name,

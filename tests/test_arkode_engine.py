@@ -123,6 +123,13 @@ def test_missing_library_is_reported_not_raised(monkeypatch):
     from flexflock_ref.models import model_of
     real = ctypes.util.find_library
     monkeypatch.setattr(ctypes.util, "find_library", lambda name: None if "sundials" in name else real(name))
+    real_cdll = ctypes.CDLL
+
+    def cdll(name, *a, **kw):  # the probe's direct load of the development link fails too
+        if "sundials" in str(name):
+            raise OSError(f"{name}: cannot open shared object file (test)")
+        return real_cdll(name, *a, **kw)
+    monkeypatch.setattr(ctypes, "CDLL", cdll)
     arkode_run._find_arkode.cache_clear()
     try:
         ok, why = arkode_run.available(model_of("quadratic", "asp", "quadratic"))
