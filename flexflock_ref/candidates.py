@@ -60,7 +60,9 @@ def build_candidates(sc, X: np.ndarray, active_pairs: np.ndarray, t: float,
     both = np.concatenate([near, np.asarray(active_pairs, dtype=np.int64).reshape(-1, 2)])
     # sorted unique rows through the key i n + j (j < n): the same rows in the same (lexicographic)
     # order as np.unique(axis=0), without its sort of structured rows (1 ms per refresh at N = 100)
-    keys = np.unique(both[:, 0] * sc.n + both[:, 1])
+    keys = np.sort(both[:, 0] * sc.n + both[:, 1])
+    keys = keys[np.concatenate([[True], keys[1:] != keys[:-1]])] if len(keys) else keys  # np.unique's rows, a
+    # sort and a comparison (numpy's hashing unique took 8x as long here, measured)
     allp = np.stack([keys // sc.n, keys % sc.n], axis=1).astype(np.int64)
     return CandidateList(allp, X.copy(), float(t))
 

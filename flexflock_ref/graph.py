@@ -77,11 +77,14 @@ def pairs_within(X: np.ndarray, radius: float) -> np.ndarray:
     pr = cKDTree(X).query_pairs(radius, output_type="ndarray")
     if len(pr) == 0:
         return np.zeros((0, 2), dtype=np.int64)
-    pr = np.sort(pr, axis=1).astype(np.int64)
-    mu = np.linalg.norm(X[pr[:, 1]] - X[pr[:, 0]], axis=1)
-    pr = pr[mu < radius]  # query_pairs uses <=; the paper's neighbour set is strict
-    order = np.lexsort((pr[:, 1], pr[:, 0]))
-    return pr[order]
+    i = np.minimum(pr[:, 0], pr[:, 1]).astype(np.int64)
+    j = np.maximum(pr[:, 0], pr[:, 1]).astype(np.int64)
+    dx, dy = X[j, 0] - X[i, 0], X[j, 1] - X[i, 1]
+    keep = np.sqrt(dx * dx + dy * dy) < radius  # (norm's arithmetic) query_pairs uses <=; the neighbour set is strict
+    # sorted as (i, j) tuples through the key i n + j (unique): one integer argsort, not a lexsort
+    i, j = i[keep], j[keep]
+    order = np.argsort(i * len(X) + j)
+    return np.stack([i[order], j[order]], axis=1)
 
 
 # ---- the switching rule of a radius graph (eq. neighbor, with the join margin) ---------------------
