@@ -10,6 +10,8 @@ Conventions (as in the paper and :mod:`analysis.system`):
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from .graph import GRAPH_TOL, lambda2, min_pair_distance
@@ -38,6 +40,14 @@ def lyapunov(cl: ClosedLoop, z: np.ndarray, p: np.ndarray, mask: np.ndarray) -> 
     return float(2.0 * pv[on].sum() + 0.5 * np.sum(np.cos(th) ** 2 + np.sin(th) ** 2))
 
 
+@lru_cache(maxsize=8)
+def _upper_pairs(n: int) -> tuple:
+    """``np.triu_indices(n, 1)``, read-only (kept: assemble asks once per candidate list, same n)."""
+    i, j = np.triu_indices(n, 1)
+    i.flags.writeable = j.flags.writeable = False
+    return i, j
+
+
 def min_distances(x: np.ndarray, y: np.ndarray, dense_max_n: int = GRAPH_TOL.dense_min_dist_max_n) -> np.ndarray:
     """Smallest physical distance over all pairs at each sample, x and y (T, N) -> (T,).
 
@@ -48,7 +58,7 @@ def min_distances(x: np.ndarray, y: np.ndarray, dense_max_n: int = GRAPH_TOL.den
     if n < 2:
         return np.full(T, np.nan)
     if n <= dense_max_n:
-        i, j = np.triu_indices(n, 1)
+        i, j = _upper_pairs(n)
         return np.hypot(x[:, j] - x[:, i], y[:, j] - y[:, i]).min(axis=1)
     return np.array([min_pair_distance(np.stack([x[k], y[k]], axis=1)) for k in range(T)])
 
