@@ -90,6 +90,7 @@ typedef struct {
   long long *act, *Ia, *Ja;   /* the active pairs (na) and their agents */
   double *mu, *ws, *X, *Xs, *yold, *pv, *a0, *a_pre;  /* a0: the active set before a batch */
   int *roots;                /* the functions that fired at a root (2m) */
+  long long *hitq;           /* the pairs of a batch (m) */
   char *armed;
   double *gk;                 /* event function values (2m) */
   double *o_range, *o_join, *o_coll;  /* the root function's masks (m each, see ffa_arm) */
@@ -158,30 +159,41 @@ static void ffa_gvals(ffa_ctx* c, const double* z, int have_mu) {
 }
 
 /* armed: the functions positive at z (a crossing is a change from > 0 to <= 0, as in
-   EventRules.conditions: a collided pair that stays close does not fire again) */
+   EventRules.conditions: a collided pair that stays close does not fire again); the values as in
+   ffa_gvals (c->gk), the arming and the root function's masks in the same pass over the pairs */
 static void ffa_arm(ffa_ctx* c, const double* z, int after_batch, int have_mu) {
-  ffa_gvals(c, z, have_mu);
+  ffa_run* R = c->R;
+  if (!have_mu) ffa_mu(c, z);
+  const double* a = (const double*) R->active;
+  double* g = c->gk;
   long long off = 0;
-  const double* act = (const double*) c->R->active;
-  for (long long k = 0; k < 2 * c->m; ++k) {
-    c->armed[k] = c->gk[k] > 0.0;
+  for (long long k = 0; k < c->m; ++k) {
+    double mu = c->mu[k];
+    int on = a[k] != 0.0;
+    if (on) {
+      g[2 * k] = R->has_range ? R->r - mu : 1.0;
+      g[2 * k + 1] = mu - R->coll_mu;
+    } else {
+      g[2 * k] = R->radius ? mu - R->r_join : 1.0;
+      g[2 * k + 1] = 1.0;
+    }
+    char arm0 = g[2 * k] > 0.0, arm1 = g[2 * k + 1] > 0.0;
     /* a function that just fired on a pair whose activity it did not change (a collision, a range
        reached on a fixed graph) has crossed: it must go back above zero before it fires again, even
        where the state at the event (from the verifying step) puts it a rounding error above */
-    if (after_batch && c->roots[k] && act[k / 2] == c->a_pre[k / 2]) c->armed[k] = 0;
-    off += !c->armed[k];
+    if (after_batch && a[k] == c->a_pre[k]) {
+      if (c->roots[2 * k]) arm0 = 0;
+      if (c->roots[2 * k + 1]) arm1 = 0;
+    }
+    c->armed[2 * k] = arm0; c->armed[2 * k + 1] = arm1;
+    off += !arm0 + !arm1;
+    /* the root function's masks: an offset 0 where the function is armed (it takes part in the max
+       or min of ffa_g), -inf / +inf where it does not */
+    c->o_range[k] = on && R->has_range && arm0 ? 0.0 : -INFINITY;
+    c->o_join[k] = !on && R->radius && arm0 ? 0.0 : INFINITY;
+    c->o_coll[k] = on && arm1 ? 0.0 : INFINITY;
   }
   c->n_disarmed = off;
-  /* the root function's masks: an offset 0 where the function is armed (it takes part in the max or
-     min of ffa_g), -inf / +inf where it does not */
-  const double* a = (const double*) c->R->active;
-  ffa_run* R = c->R;
-  for (long long k = 0; k < c->m; ++k) {
-    int on = a[k] != 0.0;
-    c->o_range[k] = on && R->has_range && c->armed[2 * k] ? 0.0 : -INFINITY;
-    c->o_join[k] = !on && R->radius && c->armed[2 * k] ? 0.0 : INFINITY;
-    c->o_coll[k] = on && c->armed[2 * k + 1] ? 0.0 : INFINITY;
-  }
 }
 
 /* ARKODE's one root function: the smallest armed event function (continuous; it crosses zero
@@ -290,10 +302,21 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
   int have_V = 0;
   double V = 0.0;
   if (!have_mu) ffa_mu(c, z);
+  /* the pairs that can take part, ascending, in one pass (a switch changes neither mu nor the roots
+     nor a0, so the set is the batch's from the start; the kinds below go over it in order) */
+  long long nh = 0, *hq = c->hitq;
+  if (level) {
+    if (R->radius)
+      for (long long q = 0; q < m; ++q) if (a[q] == 0.0 && c->mu[q] <= R->r_join) hq[nh++] = q;
+  } else {
+    for (long long q = 0; q < m; ++q) if (c->roots[2 * q] | c->roots[2 * q + 1]) hq[nh++] = q;
+  }
+  if (!nh) return 0;
   memcpy(c->a0, a, sizeof(double) * m);  /* a pair's kind is decided by its activity before the batch */
   const double* a0 = c->a0;
   for (int kind = 0; kind < 3; ++kind) {          /* events.APPLY_ORDER: collision, range_reached, join */
-    for (long long q = 0; q < m; ++q) {
+    for (long long u = 0; u < nh; ++u) {
+      long long q = hq[u];
       int hit;
       if (level) hit = kind == 2 && R->radius && a0[q] == 0.0 && c->mu[q] <= R->r_join;
       else if (kind == 0) hit = c->roots[2 * q + 1] != 0 && a0[q] != 0.0;
@@ -358,7 +381,7 @@ void ff_ark_free(ffa_run* R) {
   N_Vector vs[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) if (vs[k]) N_VDestroy(vs[k]);
   free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->Xs); free(c->yold); free(c->pv); free(c->a0); free(c->a_pre);
-  free(c->roots); free(c->armed); free(c->gk); free(c->o_range); free(c->o_join); free(c->o_coll);
+  free(c->roots); free(c->hitq); free(c->armed); free(c->gk); free(c->o_range); free(c->o_join); free(c->o_coll);
   if (c->sun) SUNContext_Free(&c->sun);
   free(c);
   R->priv = NULL;
@@ -387,6 +410,7 @@ long long ff_ark_new(ffa_run* R) {
   c->Ja = malloc(sizeof(long long) * mm); c->mu = malloc(sizeof(double) * mm); c->pv = malloc(sizeof(double) * mm);
   c->a0 = malloc(sizeof(double) * mm); c->a_pre = calloc(mm, sizeof(double));
   c->roots = calloc(2 * mm, sizeof(int));
+  c->hitq = malloc(sizeof(long long) * mm);
   c->armed = calloc(2 * mm, 1);
   c->gk = calloc(2 * mm, sizeof(double));
   c->o_range = calloc(mm, sizeof(double)); c->o_join = calloc(mm, sizeof(double));
@@ -506,9 +530,11 @@ long long ff_ark_run(ffa_run* R) {
       end = c->ytn;
     }
     const double* ze = N_VGetArrayPointer(end);
-    int finite = 1;
-    for (long long k = 0; k < nz; ++k) if (!isfinite(ze[k])) { finite = 0; break; }
-    if (!finite) { snprintf((char*) R->msg, 256, "non-finite state at t = %.10g", tn); code = -1; break; }
+    /* x * 0 is 0 for a finite x, NaN for inf or NaN: one vectorised pass instead of a branch per element */
+    double probe = 0.0;
+#pragma omp simd reduction(+:probe)
+    for (long long k = 0; k < nz; ++k) probe += ze[k] * 0.0;
+    if (probe != 0.0) { snprintf((char*) R->msg, 256, "non-finite state at t = %.10g", tn); code = -1; break; }
     if (ffa_stale(c, ze)) { R->h = hl; code = 1; break; }   /* R->t, R->z still the step's start */
     if (flag != ARK_ROOT_RETURN) {
       if (ffa_samples(c, tn, 1, end)) { snprintf((char*) R->msg, 256, "output failed"); code = -1; break; }
