@@ -1,7 +1,7 @@
 """C glue between SUNDIALS ARKODE (ERKStep) and the compiled topology kernels, built into one library.
 
-The stepping, error control, dense output and root finding are ARKODE's (explicit Dormand-Prince
-5(4), ``ARKODE_DORMAND_PRINCE_7_4_5``; ``ERKStepRootInit``; ``ERKStepGetDky``;
+The stepping, error control, dense output and root finding are ARKODE's (an explicit table chosen
+by name, ``ArkodeOptions.table``, looked up by ``ff_ark_table_id``; ``ERKStepRootInit``; ``ERKStepGetDky``;
 ``ERKStepReset`` after a switch). This file only connects them to the generated kernels of
 :mod:`.topology_kernels` (the same C source, compiled into the same library, so a right-hand side
 is a C call) and applies the event rules of :mod:`.events` in C:

@@ -1,4 +1,8 @@
-"""Engine "arkode": SUNDIALS ARKODE's explicit Dormand-Prince 5(4) stepping in C on the compiled kernels.
+"""Engine "arkode": SUNDIALS ARKODE's explicit Runge-Kutta stepping in C on the compiled kernels.
+
+The Butcher table: ``ArkodeOptions.table``; "auto" takes Bogacki-Shampine 3(2) at rtol >= 1e-8 (the
+steps are limited by the events there, not by accuracy: fewer stages, fewer right-hand sides) and
+Dormand-Prince 5(4) below.
 
 The same event semantics as engines "compiled" and "cvodes" (:mod:`.events`), with the stepping
 loop, the dense output at the output times and the event location inside ARKODE (ERKStep with its
@@ -33,7 +37,7 @@ from .graph import gradient_points, initial_edges, join_condition
 from .storage import Block, RunOutcome, Segment
 from .topology_kernels import PairLoop, TopologyKernels
 
-#: the Butcher table used at tight tolerances (ARKODE's name for it); meta["method_resolved"] names the one a run used
+#: the method at tight tolerances (``ArkodeOptions.tight_table``); meta["method_resolved"] names the one a run used
 METHOD = "ERKStep ARKODE_DORMAND_PRINCE_7_4_5"
 
 #: ARKODE's explicit tables ``ArkodeOptions.table`` accepts (names as in arkode/arkode_butcher_erk.h; the
@@ -60,7 +64,7 @@ class ArkodeOptions:
         Where switches are applied: "c" (in the glue), "python" (return at every event, apply with
         :func:`~flexflock_ref.events.apply_events`), "auto" ("python" only for stop conditions).
     interp_degree : int
-        Degree of ARKODE's Hermite interpolant (-1: ARKODE's default, 5 for this table). 3 (cubic, from
+        Degree of ARKODE's Hermite interpolant (-1: ARKODE's default, 5 for Dormand-Prince). 3 (cubic, from
         the step's end values and slopes) needs no right-hand side; degrees 4 and 5 cost extra
         right-hand sides at every evaluation, and the root finder evaluates it about ten times per
         event (measured at N = 100: 11454 right-hand sides with 5, 4060 with 3, same events).
@@ -73,11 +77,27 @@ class ArkodeOptions:
         switch the step restarts at the length it had, and a log-barrier edge that just joined near r
         needs one a thousand times shorter: ARKODE's default (7 failures, each cutting h by at most
         0.3) fails there where scipy's unlimited cuts do not (measured on the 12-agent lattice).
+    table : str
+        ARKODE's explicit Butcher table (a name of :data:`TABLES`), or "auto": ``loose_table`` at rtol >=
+        ``tight_below_rtol``, ``tight_table`` below. Why two: at the benchmark's rtol 1e-6 the step is
+        limited by the events (a reset after every switch; steps about equal to root returns), not by
+        accuracy, so a table with fewer stages takes nearly the same steps for fewer right-hand sides
+        (measured, lattice T = 10: N = 1000, Dormand-Prince 1736 steps, 12148 right-hand sides, 3.25 s
+        CPU; Bogacki-Shampine 1737 steps, 6958, 2.08 s; the same 1482 joins and 224 leaves as the
+        baseline. N = 100: 503 joins, 50 leaves and E_asp 0.19265 against 0.19264 at rtol 1e-9 and
+        1e-11, where Dormand-Prince at rtol 1e-6 had one join more and 0.19285). At tight tolerances
+        the fifth order needs far fewer steps. The table a run used is in ``meta["method_resolved"]``
+        and ``meta["tolerances"]["method"]``.
+    loose_table, tight_table : str
+        The tables of "auto" (names of :data:`TABLES`).
+    tight_below_rtol : float
+        "auto" takes ``tight_table`` at rtol below this.
     """
 
     max_steps: int = 10_000_000
     table: str = "auto"
-    table_loose: str = "ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    loose_table: str = "ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    tight_table: str = "ARKODE_DORMAND_PRINCE_7_4_5"
     tight_below_rtol: float = 1e-8
     verify: str = "auto"
     verify_below_rtol: float = 1e-8
@@ -92,15 +112,20 @@ class ArkodeOptions:
                               ("vector_ops", ("compiled", "sundials"))):
             if getattr(self, name) not in allowed:
                 raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
-        for name, allowed in (("table", ("auto", *TABLES)), ("table_loose", TABLES)):
+        for name, allowed in (("table", ("auto", *TABLES)), ("loose_table", TABLES), ("tight_table", TABLES)):
             if getattr(self, name) not in allowed:
-                raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+                raise InvalidArgument(f"{name} must be \"auto\" or an ARKODE ERK table name "
+                                      f"(arkode_run.TABLES), got {getattr(self, name)!r}"
+                                      if name == "table" else f"{name} must be an ARKODE ERK table name "
+                                      f"(arkode_run.TABLES), got {getattr(self, name)!r}")
+        if not (isinstance(self.tight_below_rtol, (int, float)) and 0.0 < self.tight_below_rtol < 1.0):
+            raise InvalidArgument(f"tight_below_rtol must be in (0, 1), got {self.tight_below_rtol!r}")
 
     def resolve_table(self, rtol: float) -> str:
         """The Butcher table a run at ``rtol`` uses."""
         if self.table != "auto":
             return self.table
-        return METHOD.split()[-1] if rtol < self.tight_below_rtol else self.table_loose
+        return self.tight_table if rtol < self.tight_below_rtol else self.loose_table
 
 
 class _Run(ctypes.Structure):

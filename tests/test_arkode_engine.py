@@ -141,6 +141,33 @@ def test_missing_library_is_reported_not_raised(monkeypatch):
 def test_bad_options_are_refused():
     from flexflock_base.errors import InvalidArgument
     from flexflock_ref.arkode_run import ArkodeOptions
-    for kw in ({"verify": "maybe"}, {"apply": "fortran"}, {"vector_ops": "gpu"}):
+    for kw in ({"verify": "maybe"}, {"apply": "fortran"}, {"vector_ops": "gpu"}, {"table": "RK4"},
+               {"table": "DORMAND_PRINCE_7_4_5"}, {"loose_table": "auto"}, {"tight_table": "x"},
+               {"tight_below_rtol": 0.0}, {"tight_below_rtol": float("nan")}):
         with pytest.raises(InvalidArgument):
             ArkodeOptions(**kw)
+
+
+def test_butcher_table_by_tolerance_recorded_and_used():
+    """"auto": Bogacki-Shampine 3(2) at the loose default rtol, Dormand-Prince 5(4) at tight ones; an
+    explicit table is taken; the run's metadata names it, and the right-hand sides per step show the C
+    side stepped with it (4 stages against 7)."""
+    from flexflock_ref.arkode_run import ArkodeOptions
+    assert ArkodeOptions().resolve_table(1e-6) == "ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    assert ArkodeOptions().resolve_table(1e-9) == "ARKODE_DORMAND_PRINCE_7_4_5"
+    sc = lattice_scenario(60, t_end=1.0)
+    loose = simulate(sc, engine="arkode")
+    dp = simulate(sc, engine="arkode", integrator={"table": "ARKODE_DORMAND_PRINCE_7_4_5"})
+    tight = simulate(sc, engine="arkode", **TIGHT)
+    assert loose.meta["method_resolved"] == ["ERKStep ARKODE_BOGACKI_SHAMPINE_4_2_3"]
+    assert loose.meta["tolerances"]["method"] == "ERKStep ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    assert dp.meta["method_resolved"] == tight.meta["method_resolved"] == ["ERKStep ARKODE_DORMAND_PRINCE_7_4_5"]
+    per_step = {k: tr.meta["rhs_evaluations"] / tr.meta["step_attempts"] for k, tr in (("bs", loose), ("dp", dp))}
+    assert per_step["bs"] <= 4.5 < 6.0 <= per_step["dp"], per_step
+    # the two tables at the loose rtol: the same switches (the events the tolerance moves aside)
+    # and E_asp at the tolerance's level, both against the tight run
+    ref = [(e.kind, e.pair) for e in tight.events]
+    for tr in (loose, dp):
+        got = [(e.kind, e.pair) for e in tr.events]
+        assert len(ref) >= 20 and len(set(got) ^ set(ref)) <= max(2, 0.03 * len(ref))
+        np.testing.assert_allclose(tr.E_asp[-1], tight.E_asp[-1], rtol=1e-4)

@@ -237,3 +237,28 @@ def test_threads_share_cached_closed_loops_safely():
             par = list(ex.map(lambda sc: simulate(sc).final_state(), scs))
             for a, b in zip(par, serial):
                 np.testing.assert_array_equal(a, b)
+
+
+def test_lambda2_decides_connectivity_as_the_edge_search():
+    """lambda_2 (dense below GraphTolerances.dense_lambda2_max_n, where the eigenvalue itself decides
+    connectivity; sparse above): exactly 0 on every disconnected graph, the full spectrum's second
+    eigenvalue on connected ones, paths (the smallest lambda_2 of a connected graph) included."""
+    from scipy.linalg import eigvalsh
+
+    from flexflock_ref.graph import is_connected, lambda2, laplacian, pairs_within
+    rng = np.random.default_rng(7)
+    seen = {True: 0, False: 0}
+    for trial in range(60):
+        n = int(rng.choice([2, 3, 12, 100, 300, 301, 420]))
+        if trial % 6 == 0:
+            e = np.stack([np.arange(n - 1), np.arange(1, n)], axis=1)  # a path
+        else:
+            e = pairs_within(rng.uniform(0.0, 1.3 * np.sqrt(n), (n, 2)), float(rng.uniform(0.8, 2.2)))
+        lam, conn = lambda2(n, e), is_connected(n, e)
+        seen[conn] += 1
+        if not conn:
+            assert lam == 0.0
+            continue
+        full = eigvalsh(laplacian(n, e).toarray())[1]
+        np.testing.assert_allclose(lam, full, rtol=1e-9, atol=1e-12)
+    assert seen[True] >= 10 and seen[False] >= 10
