@@ -255,6 +255,7 @@ class _ArkRun:
         self.segments: list = []
         self.status, self.message = "ok", ""
         self.counts = dict.fromkeys(_COUNTERS, 0)
+        self._ev = None
         self.verify = {"on": True, "off": False}.get(opts.verify, rtol < opts.verify_below_rtol)
         self.table = opts.resolve_table(rtol)
         self.table_id = int(self.lib.ff_ark_table_id(self.table.encode()))
@@ -308,7 +309,8 @@ class _ArkRun:
         left = len(self.tout) - self.next_out
         self._Zout, self._Aout = np.empty((max(left, 1), nz)), np.empty((max(left, 1), m))
         cap = self.tol.max_events + 1 - len(self.events)
-        self._ev = np.empty((max(cap, 1), 6))
+        if self._ev is None:  # one event log per run (rows from 0 after each drain): 4.8 MB at the default
+            self._ev = np.empty((max(cap, 1), 6))  # max_events, once instead of once per list
         self._fired = np.empty(max(2 * m, 1), dtype=np.int64)
         self._Xb = None if self.cand.X_build is None else np.ascontiguousarray(self.cand.X_build, dtype=float)
         self._msg = ctypes.create_string_buffer(256)
