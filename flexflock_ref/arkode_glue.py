@@ -95,6 +95,7 @@ typedef struct {
   double *gk;                 /* event function values (2m) */
   double *o_range, *o_join, *o_coll;  /* the root function's masks (m each, see ffa_arm) */
   long long n_disarmed;
+  int act_dirty;              /* the active list (act, Ia, Ja) is not that of R->active */
   ffa_run* R;
 } ffa_ctx;
 
@@ -236,6 +237,7 @@ static void ffa_msg(ffa_run* R, const char* what, long long flag) {
 }
 
 static void ffa_active_list(ffa_ctx* c) {
+  c->act_dirty = 0;
   const double* a = (const double*) c->R->active;
   long long na = 0;
   for (long long k = 0; k < c->m; ++k)
@@ -244,9 +246,9 @@ static void ffa_active_list(ffa_ctx* c) {
 }
 
 /* V at z with the current active set: 2 sum of the active pairs' potentials + the heading term
-   (as PairLoop.lyapunov) */
+   (as PairLoop.lyapunov); c->X holds the gradient points at z (the batch's caller computed them) */
 static double ffa_lyapunov(ffa_ctx* c, const double* z) {
-  ffa_active_list(c);
+  if (c->act_dirty) ffa_active_list(c);
   double s = 0.0, h = 0.0;
 #ifdef FF_HAVE_EMET_V
   /* the pair values vectorised like ff_rhs_active_v (chunks of gathered agents; the potentials summed
@@ -257,7 +259,6 @@ static double ffa_lyapunov(ffa_ctx* c, const double* z) {
   const double* in[5] = {xi0, xi1, xj0, xj1, dk};
   const double* un[1] = {(const double*) c->R->p};
   double* out[5] = {b + 5 * CH, b + 6 * CH, b + 7 * CH, b + 8 * CH, b + 9 * CH};
-  ffa_points(c, z);
   const double *X = c->X, *d = z + 3 * c->n;
   for (long long a0 = 0; a0 < c->na; a0 += CH) {
     long long cnt = c->na - a0 < CH ? c->na - a0 : CH;
@@ -327,7 +328,7 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
       double V0 = V, mu = c->mu[q];
       ++count;
       if (kind == 2) {
-        a[q] = 1.0;
+        a[q] = 1.0; c->act_dirty = 1;
         z[3 * n + q] = R->join_d;
         V = V0 + 2.0 * ffa_pval(c, z, q);
         if (ffa_log(c, t, 2, q, mu, V0, V)) return -1;
@@ -336,7 +337,7 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
       if (ffa_log(c, t, kind, q, mu, V0, V0)) return -1;
       if (kind == 1 && R->radius) {
         V = V0 - 2.0 * ffa_pval(c, z, q);
-        a[q] = 0.0;
+        a[q] = 0.0; c->act_dirty = 1;
         if (ffa_log(c, t, 3, q, mu, V0, V)) return -1;
       }
     }
@@ -390,7 +391,7 @@ void ff_ark_free(ffa_run* R) {
 /* restart at (R->t, R->z, R->active) with the first step R->h (0: ARKODE's estimate) */
 static int ffa_reset(ffa_ctx* c, int after_batch, int have_mu) {
   ffa_run* R = c->R;
-  ffa_active_list(c);
+  if (c->act_dirty) ffa_active_list(c);
   ffa_arm(c, (const double*) R->z, after_batch, have_mu);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * c->nz);
   if (R->h > 0.0) ERKStepSetInitStep(c->mem, R->h);
@@ -403,7 +404,7 @@ long long ff_ark_new(ffa_run* R) {
   ffa_ctx* c = (ffa_ctx*) calloc(1, sizeof(ffa_ctx));
   long long n = R->n, m = R->m, nz = 3 * n + m;
   R->priv = c;
-  c->R = R; c->n = n; c->m = m; c->nz = nz;
+  c->R = R; c->n = n; c->m = m; c->nz = nz; c->act_dirty = 1;
   c->I = (const long long*) R->I; c->J = (const long long*) R->J;
   long long mm = m > 0 ? m : 1;
   c->act = malloc(sizeof(long long) * mm); c->Ia = malloc(sizeof(long long) * mm);
@@ -444,6 +445,7 @@ long long ff_ark_new(ffa_run* R) {
 
 /* restart after Python applied events (apply_events 0): R->t, R->z, R->active are the new state */
 long long ff_ark_restart(ffa_run* R) {
+  ((ffa_ctx*) R->priv)->act_dirty = 1;  /* Python changed the activity */
   return ffa_reset((ffa_ctx*) R->priv, 1, 0);
 }
 
