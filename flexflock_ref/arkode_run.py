@@ -1,8 +1,8 @@
 """Engine "arkode": SUNDIALS ARKODE's explicit Runge-Kutta stepping in C on the compiled kernels.
 
-The Butcher table: ``ArkodeOptions.table``; "auto" takes Bogacki-Shampine 3(2) at rtol >= 1e-8 (the
-steps are limited by the events there, not by accuracy: fewer stages, fewer right-hand sides) and
-Dormand-Prince 5(4) below.
+The Butcher table: ``ArkodeOptions.table``; "auto" takes the 4-stage third-order explicit table of
+ARK3(2)4L[2]SA at rtol >= 1e-8 (the steps are limited by the events there, not by accuracy: fewer
+stages, fewer right-hand sides) and Dormand-Prince 5(4) below.
 
 The same event semantics as engines "compiled" and "cvodes" (:mod:`.events`), with the stepping
 loop, the dense output at the output times and the event location inside ARKODE (ERKStep with its
@@ -82,12 +82,15 @@ class ArkodeOptions:
         ``tight_below_rtol``, ``tight_table`` below. Why two: at the benchmark's rtol 1e-6 the step is
         limited by the events (a reset after every switch; steps about equal to root returns), not by
         accuracy, so a table with fewer stages takes nearly the same steps for fewer right-hand sides
-        (measured, lattice T = 10: N = 1000, Dormand-Prince 1736 steps, 12148 right-hand sides, 3.25 s
-        CPU; Bogacki-Shampine 1737 steps, 6958, 2.08 s; the same 1482 joins and 224 leaves as the
-        baseline. N = 100: 503 joins, 50 leaves and E_asp 0.19265 against 0.19264 at rtol 1e-9 and
-        1e-11, where Dormand-Prince at rtol 1e-6 had one join more and 0.19285). At tight tolerances
-        the fifth order needs far fewer steps. The table a run used is in ``meta["method_resolved"]``
-        and ``meta["tolerances"]["method"]``.
+        (measured, lattice T = 10, N = 1000: Dormand-Prince 1736 steps, 12148 right-hand sides, 3.25 s
+        CPU; ARK3(2)4L[2]SA's explicit table 1737 steps, 6953, 2.00 s). Which 4-stage third-order
+        table: measured against rtol 1e-10 runs on 12 lattices (N = 100 seeds 0-7, N = 300 seeds 0-2,
+        N = 1000 seed 0), in events of the tight run's sequence missing or added at rtol 1e-6:
+        ARK324L2SA mean 1.0, worst 8 (final E_asp off by at most 2.6 %), Dormand-Prince mean 1.3,
+        worst 9 (1.4 %), Bogacki-Shampine mean 8.0, worst 47 (8 %; 29 at N = 1000, apart from
+        t = 2.8 on). At rtol 1e-6 no table fixes this system's near-tie switches; the fifth order
+        needs far fewer steps at tight tolerances. The table a run used is in
+        ``meta["method_resolved"]`` and ``meta["tolerances"]["method"]``.
     loose_table, tight_table : str
         The tables of "auto" (names of :data:`TABLES`).
     tight_below_rtol : float
@@ -96,7 +99,7 @@ class ArkodeOptions:
 
     max_steps: int = 10_000_000
     table: str = "auto"
-    loose_table: str = "ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    loose_table: str = "ARKODE_ARK324L2SA_ERK_4_2_3"
     tight_table: str = "ARKODE_DORMAND_PRINCE_7_4_5"
     tight_below_rtol: float = 1e-8
     verify: str = "auto"

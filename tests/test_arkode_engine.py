@@ -149,18 +149,18 @@ def test_bad_options_are_refused():
 
 
 def test_butcher_table_by_tolerance_recorded_and_used():
-    """"auto": Bogacki-Shampine 3(2) at the loose default rtol, Dormand-Prince 5(4) at tight ones; an
+    """"auto": ARK3(2)4L[2]SA's explicit table at the loose default rtol, Dormand-Prince 5(4) at tight ones; an
     explicit table is taken; the run's metadata names it, and the right-hand sides per step show the C
     side stepped with it (4 stages against 7)."""
     from flexflock_ref.arkode_run import ArkodeOptions
-    assert ArkodeOptions().resolve_table(1e-6) == "ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    assert ArkodeOptions().resolve_table(1e-6) == "ARKODE_ARK324L2SA_ERK_4_2_3"
     assert ArkodeOptions().resolve_table(1e-9) == "ARKODE_DORMAND_PRINCE_7_4_5"
     sc = lattice_scenario(60, t_end=1.0)
     loose = simulate(sc, engine="arkode")
     dp = simulate(sc, engine="arkode", integrator={"table": "ARKODE_DORMAND_PRINCE_7_4_5"})
     tight = simulate(sc, engine="arkode", **TIGHT)
-    assert loose.meta["method_resolved"] == ["ERKStep ARKODE_BOGACKI_SHAMPINE_4_2_3"]
-    assert loose.meta["tolerances"]["method"] == "ERKStep ARKODE_BOGACKI_SHAMPINE_4_2_3"
+    assert loose.meta["method_resolved"] == ["ERKStep ARKODE_ARK324L2SA_ERK_4_2_3"]
+    assert loose.meta["tolerances"]["method"] == "ERKStep ARKODE_ARK324L2SA_ERK_4_2_3"
     assert dp.meta["method_resolved"] == tight.meta["method_resolved"] == ["ERKStep ARKODE_DORMAND_PRINCE_7_4_5"]
     per_step = {k: tr.meta["rhs_evaluations"] / tr.meta["step_attempts"] for k, tr in (("bs", loose), ("dp", dp))}
     assert per_step["bs"] <= 4.5 < 6.0 <= per_step["dp"], per_step
