@@ -1,7 +1,7 @@
 """C glue between SUNDIALS ARKODE (ERKStep) and the compiled topology kernels, built into one library.
 
-The stepping, error control, dense output and root finding are ARKODE's (explicit Dormand-Prince
-5(4), ``ARKODE_DORMAND_PRINCE_7_4_5``; ``ERKStepRootInit``; ``ERKStepGetDky``;
+The stepping, error control, dense output and root finding are ARKODE's (an explicit table chosen
+by name, ``ArkodeOptions.table``, looked up by ``ff_ark_table_id``; ``ERKStepRootInit``; ``ERKStepGetDky``;
 ``ERKStepReset`` after a switch). This file only connects them to the generated kernels of
 :mod:`.topology_kernels` (the same C source, compiled into the same library, so a right-hand side
 is a C call) and applies the event rules of :mod:`.events` in C:
@@ -46,6 +46,8 @@ FIELDS = (
     # event rules
     ("r", "d"), ("r_join", "d"), ("coll_mu", "d"), ("join_d", "d"), ("radius", "i"), ("has_range", "i"),
     ("apply_events", "i"), ("verify", "i"), ("interp_degree", "i"), ("max_etf", "i"), ("fast_ops", "i"),
+    # the Butcher table (an ARKODE_ERKTableID)
+    ("table", "i"),
     # Verlet list: gradient points at build (2n interleaved) and the displacement allowed (NULL: none)
     ("Xb", "p"), ("max_disp", "d"),
     # output times and samples (rows of nz and of m)
@@ -70,6 +72,7 @@ def _struct() -> str:
 GLUE = r"""
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <arkode/arkode_erkstep.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -87,9 +90,12 @@ typedef struct {
   long long *act, *Ia, *Ja;   /* the active pairs (na) and their agents */
   double *mu, *ws, *X, *Xs, *yold, *pv, *a0, *a_pre;  /* a0: the active set before a batch */
   int *roots;                /* the functions that fired at a root (2m) */
+  long long *hitq;           /* the pairs of a batch (m) */
   char *armed;
-  double *gk, *gs, *gb;       /* event function values; their slopes and offsets in mu */
+  double *gk;                 /* event function values (2m) */
+  double *o_range, *o_join, *o_coll;  /* the root function's masks (m each, see ffa_arm) */
   long long n_disarmed;
+  int act_dirty;              /* the active list (act, Ia, Ja) is not that of R->active */
   ffa_run* R;
 } ffa_ctx;
 
@@ -154,57 +160,74 @@ static void ffa_gvals(ffa_ctx* c, const double* z, int have_mu) {
 }
 
 /* armed: the functions positive at z (a crossing is a change from > 0 to <= 0, as in
-   EventRules.conditions: a collided pair that stays close does not fire again) */
+   EventRules.conditions: a collided pair that stays close does not fire again); the values as in
+   ffa_gvals (c->gk), the arming and the root function's masks in the same pass over the pairs */
 static void ffa_arm(ffa_ctx* c, const double* z, int after_batch, int have_mu) {
-  ffa_gvals(c, z, have_mu);
+  ffa_run* R = c->R;
+  if (!have_mu) ffa_mu(c, z);
+  const double* a = (const double*) R->active;
+  double* g = c->gk;
   long long off = 0;
-  const double* act = (const double*) c->R->active;
-  for (long long k = 0; k < 2 * c->m; ++k) {
-    c->armed[k] = c->gk[k] > 0.0;
+  for (long long k = 0; k < c->m; ++k) {
+    double mu = c->mu[k];
+    int on = a[k] != 0.0;
+    if (on) {
+      g[2 * k] = R->has_range ? R->r - mu : 1.0;
+      g[2 * k + 1] = mu - R->coll_mu;
+    } else {
+      g[2 * k] = R->radius ? mu - R->r_join : 1.0;
+      g[2 * k + 1] = 1.0;
+    }
+    char arm0 = g[2 * k] > 0.0, arm1 = g[2 * k + 1] > 0.0;
     /* a function that just fired on a pair whose activity it did not change (a collision, a range
        reached on a fixed graph) has crossed: it must go back above zero before it fires again, even
        where the state at the event (from the verifying step) puts it a rounding error above */
-    if (after_batch && c->roots[k] && act[k / 2] == c->a_pre[k / 2]) c->armed[k] = 0;
-    off += !c->armed[k];
+    if (after_batch && a[k] == c->a_pre[k]) {
+      if (c->roots[2 * k]) arm0 = 0;
+      if (c->roots[2 * k + 1]) arm1 = 0;
+    }
+    c->armed[2 * k] = arm0; c->armed[2 * k + 1] = arm1;
+    off += !arm0 + !arm1;
+    /* the root function's masks: an offset 0 where the function is armed (it takes part in the max
+       or min of ffa_g), -inf / +inf where it does not */
+    c->o_range[k] = on && R->has_range && arm0 ? 0.0 : -INFINITY;
+    c->o_join[k] = !on && R->radius && arm0 ? 0.0 : INFINITY;
+    c->o_coll[k] = on && arm1 ? 0.0 : INFINITY;
   }
   c->n_disarmed = off;
-  const double* a = (const double*) c->R->active;
-  ffa_run* R = c->R;
-  for (long long k = 0; k < c->m; ++k) {
-    double *s = c->gs + 2 * k, *b = c->gb + 2 * k;
-    if (a[k] != 0.0) {
-      s[0] = R->has_range ? -1.0 : 0.0; b[0] = R->has_range ? R->r : 1.0;
-      s[1] = 1.0; b[1] = -R->coll_mu;
-    } else {
-      s[0] = R->radius ? 1.0 : 0.0; b[0] = R->radius ? -R->r_join : 1.0;
-      s[1] = 0.0; b[1] = 1.0;
-    }
-    for (int u = 0; u < 2; ++u) if (!c->armed[2 * k + u]) { s[u] = 0.0; b[u] = INFINITY; }
-  }
 }
 
 /* ARKODE's one root function: the smallest armed event function (continuous; it crosses zero
-   where the first pair does; the pairs that fired are read off c->gk at the root). Each armed
-   function is written g = s mu + b (s = -1, b = r: r - mu; s = 1, b = -r_join: mu - r_join, the same
-   IEEE operations), a disarmed one s = 0, b = inf: one branch-free loop over the pairs. */
+   where the first pair does; the pairs that fired are read off c->gk at the root). The armed functions
+   are r - mu (active, range), mu - r_join (inactive, join) and mu - coll_mu (active, collision); the
+   constant ones (1) and the disarmed ones do not count, and 1 bounds the value, as in c->gk. The min
+   of r - mu over a set is r - sqrt(max q) with q = mu^2 (sqrt and a subtraction are correctly rounded,
+   so monotone: the same double as the min of the pairs' r - mu), the mins of the others likewise:
+   one sqrt per function kind instead of one per pair, the same value. */
 static int ffa_g(realtype t, N_Vector y, realtype* g, void* ud) {
   ffa_ctx* c = (ffa_ctx*) ud;
+  ffa_run* R = c->R;
   (void) t;
-  c->R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
+  R->nge++;  /* counted here: ARKODE's own counter restarts at each ERKStepReset */
   ffa_points(c, N_VGetArrayPointer(y));
   const double* X = c->X;
-  const double *s = c->gs, *b = c->gb;
+  const double *orr = c->o_range, *oj = c->o_join, *oc = c->o_coll;
   const long long *I = c->I, *J = c->J;
-  double lo = 1.0;
-  /* a min reduction gcc vectorises only when told (the order of a min does not change its value) */
-#pragma omp simd reduction(min:lo)
+  double hi = -INFINITY, lj = INFINITY, lc = INFINITY;
+  /* max / min reductions gcc vectorises only when told (their order does not change their value) */
+#pragma omp simd reduction(max:hi) reduction(min:lj, lc)
   for (long long k = 0; k < c->m; ++k) {
     double dx = X[2 * J[k]] - X[2 * I[k]], dy = X[2 * J[k] + 1] - X[2 * I[k] + 1];
-    double mu = sqrt(dx * dx + dy * dy);  /* as ff_mu */
-    double g0 = s[2 * k] * mu + b[2 * k], g1 = s[2 * k + 1] * mu + b[2 * k + 1];
-    lo = g0 < lo ? g0 : lo;
-    lo = g1 < lo ? g1 : lo;
+    double q = dx * dx + dy * dy;  /* as ff_mu, before its sqrt */
+    double ar = q + orr[k], aj = q + oj[k], ac = q + oc[k];  /* q or -inf / +inf: exact */
+    hi = ar > hi ? ar : hi;
+    lj = aj < lj ? aj : lj;
+    lc = ac < lc ? ac : lc;
   }
+  double lo = 1.0;
+  if (hi > -INFINITY) { double v = R->r - sqrt(hi); lo = v < lo ? v : lo; }
+  if (lj < INFINITY) { double v = sqrt(lj) - R->r_join; lo = v < lo ? v : lo; }
+  if (lc < INFINITY) { double v = sqrt(lc) - R->coll_mu; lo = v < lo ? v : lo; }
   g[0] = lo;
   return 0;
 }
@@ -214,6 +237,7 @@ static void ffa_msg(ffa_run* R, const char* what, long long flag) {
 }
 
 static void ffa_active_list(ffa_ctx* c) {
+  c->act_dirty = 0;
   const double* a = (const double*) c->R->active;
   long long na = 0;
   for (long long k = 0; k < c->m; ++k)
@@ -222,9 +246,9 @@ static void ffa_active_list(ffa_ctx* c) {
 }
 
 /* V at z with the current active set: 2 sum of the active pairs' potentials + the heading term
-   (as PairLoop.lyapunov) */
+   (as PairLoop.lyapunov); c->X holds the gradient points at z (the batch's caller computed them) */
 static double ffa_lyapunov(ffa_ctx* c, const double* z) {
-  ffa_active_list(c);
+  if (c->act_dirty) ffa_active_list(c);
   double s = 0.0, h = 0.0;
 #ifdef FF_HAVE_EMET_V
   /* the pair values vectorised like ff_rhs_active_v (chunks of gathered agents; the potentials summed
@@ -235,7 +259,6 @@ static double ffa_lyapunov(ffa_ctx* c, const double* z) {
   const double* in[5] = {xi0, xi1, xj0, xj1, dk};
   const double* un[1] = {(const double*) c->R->p};
   double* out[5] = {b + 5 * CH, b + 6 * CH, b + 7 * CH, b + 8 * CH, b + 9 * CH};
-  ffa_points(c, z);
   const double *X = c->X, *d = z + 3 * c->n;
   for (long long a0 = 0; a0 < c->na; a0 += CH) {
     long long cnt = c->na - a0 < CH ? c->na - a0 : CH;
@@ -280,10 +303,21 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
   int have_V = 0;
   double V = 0.0;
   if (!have_mu) ffa_mu(c, z);
+  /* the pairs that can take part, ascending, in one pass (a switch changes neither mu nor the roots
+     nor a0, so the set is the batch's from the start; the kinds below go over it in order) */
+  long long nh = 0, *hq = c->hitq;
+  if (level) {
+    if (R->radius)
+      for (long long q = 0; q < m; ++q) if (a[q] == 0.0 && c->mu[q] <= R->r_join) hq[nh++] = q;
+  } else {
+    for (long long q = 0; q < m; ++q) if (c->roots[2 * q] | c->roots[2 * q + 1]) hq[nh++] = q;
+  }
+  if (!nh) return 0;
   memcpy(c->a0, a, sizeof(double) * m);  /* a pair's kind is decided by its activity before the batch */
   const double* a0 = c->a0;
   for (int kind = 0; kind < 3; ++kind) {          /* events.APPLY_ORDER: collision, range_reached, join */
-    for (long long q = 0; q < m; ++q) {
+    for (long long u = 0; u < nh; ++u) {
+      long long q = hq[u];
       int hit;
       if (level) hit = kind == 2 && R->radius && a0[q] == 0.0 && c->mu[q] <= R->r_join;
       else if (kind == 0) hit = c->roots[2 * q + 1] != 0 && a0[q] != 0.0;
@@ -294,7 +328,7 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
       double V0 = V, mu = c->mu[q];
       ++count;
       if (kind == 2) {
-        a[q] = 1.0;
+        a[q] = 1.0; c->act_dirty = 1;
         z[3 * n + q] = R->join_d;
         V = V0 + 2.0 * ffa_pval(c, z, q);
         if (ffa_log(c, t, 2, q, mu, V0, V)) return -1;
@@ -303,7 +337,7 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
       if (ffa_log(c, t, kind, q, mu, V0, V0)) return -1;
       if (kind == 1 && R->radius) {
         V = V0 - 2.0 * ffa_pval(c, z, q);
-        a[q] = 0.0;
+        a[q] = 0.0; c->act_dirty = 1;
         if (ffa_log(c, t, 3, q, mu, V0, V)) return -1;
       }
     }
@@ -313,7 +347,7 @@ static long long ffa_batch(ffa_ctx* c, double t, double* z, int level, int have_
 
 static int ffa_setup(ffa_ctx* c, void* mem, int roots) {
   ffa_run* R = c->R;
-  if (ERKStepSetTableNum(mem, ARKODE_DORMAND_PRINCE_7_4_5)) return -1;
+  if (ERKStepSetTableNum(mem, (ARKODE_ERKTableID) R->table)) return -1;
   if (ERKStepSStolerances(mem, R->rtol, R->atol)) return -1;
   if (ERKStepSetUserData(mem, c)) return -1;
   if (ERKStepSetMaxNumSteps(mem, -1)) return -1;  /* the step budget is counted here */
@@ -328,6 +362,18 @@ static int ffa_setup(ffa_ctx* c, void* mem, int roots) {
   return 0;
 }
 
+/* ARKODE's explicit Butcher tables by name (the enum's values are the header's, not assumed here) */
+long long ff_ark_table_id(const char* name) {
+#define FFA_T(x) if (!strcmp(name, #x)) return (long long) x;
+  FFA_T(ARKODE_HEUN_EULER_2_1_2) FFA_T(ARKODE_BOGACKI_SHAMPINE_4_2_3) FFA_T(ARKODE_ARK324L2SA_ERK_4_2_3)
+  FFA_T(ARKODE_ZONNEVELD_5_3_4) FFA_T(ARKODE_ARK436L2SA_ERK_6_3_4) FFA_T(ARKODE_SAYFY_ABURUB_6_3_4)
+  FFA_T(ARKODE_CASH_KARP_6_4_5) FFA_T(ARKODE_FEHLBERG_6_4_5) FFA_T(ARKODE_DORMAND_PRINCE_7_4_5)
+  FFA_T(ARKODE_ARK548L2SA_ERK_8_4_5) FFA_T(ARKODE_VERNER_8_5_6) FFA_T(ARKODE_FEHLBERG_13_7_8)
+  FFA_T(ARKODE_ARK437L2SA_ERK_7_3_4) FFA_T(ARKODE_ARK548L2SAb_ERK_8_4_5)
+#undef FFA_T
+  return -1;
+}
+
 void ff_ark_free(ffa_run* R) {
   ffa_ctx* c = (ffa_ctx*) R->priv;
   if (!c) return;
@@ -336,7 +382,7 @@ void ff_ark_free(ffa_run* R) {
   N_Vector vs[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) if (vs[k]) N_VDestroy(vs[k]);
   free(c->act); free(c->Ia); free(c->Ja); free(c->mu); free(c->ws); free(c->X); free(c->Xs); free(c->yold); free(c->pv); free(c->a0); free(c->a_pre);
-  free(c->roots); free(c->armed); free(c->gk); free(c->gs); free(c->gb);
+  free(c->roots); free(c->hitq); free(c->armed); free(c->gk); free(c->o_range); free(c->o_join); free(c->o_coll);
   if (c->sun) SUNContext_Free(&c->sun);
   free(c);
   R->priv = NULL;
@@ -345,7 +391,7 @@ void ff_ark_free(ffa_run* R) {
 /* restart at (R->t, R->z, R->active) with the first step R->h (0: ARKODE's estimate) */
 static int ffa_reset(ffa_ctx* c, int after_batch, int have_mu) {
   ffa_run* R = c->R;
-  ffa_active_list(c);
+  if (c->act_dirty) ffa_active_list(c);
   ffa_arm(c, (const double*) R->z, after_batch, have_mu);
   memcpy(N_VGetArrayPointer(c->y), R->z, sizeof(double) * c->nz);
   if (R->h > 0.0) ERKStepSetInitStep(c->mem, R->h);
@@ -358,16 +404,18 @@ long long ff_ark_new(ffa_run* R) {
   ffa_ctx* c = (ffa_ctx*) calloc(1, sizeof(ffa_ctx));
   long long n = R->n, m = R->m, nz = 3 * n + m;
   R->priv = c;
-  c->R = R; c->n = n; c->m = m; c->nz = nz;
+  c->R = R; c->n = n; c->m = m; c->nz = nz; c->act_dirty = 1;
   c->I = (const long long*) R->I; c->J = (const long long*) R->J;
   long long mm = m > 0 ? m : 1;
   c->act = malloc(sizeof(long long) * mm); c->Ia = malloc(sizeof(long long) * mm);
   c->Ja = malloc(sizeof(long long) * mm); c->mu = malloc(sizeof(double) * mm); c->pv = malloc(sizeof(double) * mm);
   c->a0 = malloc(sizeof(double) * mm); c->a_pre = calloc(mm, sizeof(double));
   c->roots = calloc(2 * mm, sizeof(int));
+  c->hitq = malloc(sizeof(long long) * mm);
   c->armed = calloc(2 * mm, 1);
   c->gk = calloc(2 * mm, sizeof(double));
-  c->gs = calloc(2 * mm, sizeof(double)); c->gb = calloc(2 * mm, sizeof(double));
+  c->o_range = calloc(mm, sizeof(double)); c->o_join = calloc(mm, sizeof(double));
+  c->o_coll = calloc(mm, sizeof(double));
   long long w = ff_ws_size(n);
 #ifdef FF_HAVE_SIMD
   if (ff_ws_size_v(n) > w) w = ff_ws_size_v(n);
@@ -397,6 +445,7 @@ long long ff_ark_new(ffa_run* R) {
 
 /* restart after Python applied events (apply_events 0): R->t, R->z, R->active are the new state */
 long long ff_ark_restart(ffa_run* R) {
+  ((ffa_ctx*) R->priv)->act_dirty = 1;  /* Python changed the activity */
   return ffa_reset((ffa_ctx*) R->priv, 1, 0);
 }
 
@@ -483,9 +532,11 @@ long long ff_ark_run(ffa_run* R) {
       end = c->ytn;
     }
     const double* ze = N_VGetArrayPointer(end);
-    int finite = 1;
-    for (long long k = 0; k < nz; ++k) if (!isfinite(ze[k])) { finite = 0; break; }
-    if (!finite) { snprintf((char*) R->msg, 256, "non-finite state at t = %.10g", tn); code = -1; break; }
+    /* x * 0 is 0 for a finite x, NaN for inf or NaN: one vectorised pass instead of a branch per element */
+    double probe = 0.0;
+#pragma omp simd reduction(+:probe)
+    for (long long k = 0; k < nz; ++k) probe += ze[k] * 0.0;
+    if (probe != 0.0) { snprintf((char*) R->msg, 256, "non-finite state at t = %.10g", tn); code = -1; break; }
     if (ffa_stale(c, ze)) { R->h = hl; code = 1; break; }   /* R->t, R->z still the step's start */
     if (flag != ARK_ROOT_RETURN) {
       if (ffa_samples(c, tn, 1, end)) { snprintf((char*) R->msg, 256, "output failed"); code = -1; break; }

@@ -1,4 +1,8 @@
-"""Engine "arkode": SUNDIALS ARKODE's explicit Dormand-Prince 5(4) stepping in C on the compiled kernels.
+"""Engine "arkode": SUNDIALS ARKODE's explicit Runge-Kutta stepping in C on the compiled kernels.
+
+The Butcher table: ``ArkodeOptions.table``; "auto" takes the 4-stage third-order explicit table of
+ARK3(2)4L[2]SA at rtol >= 1e-8 (the steps are limited by the events there, not by accuracy: fewer
+stages, fewer right-hand sides) and Dormand-Prince 5(4) below.
 
 The same event semantics as engines "compiled" and "cvodes" (:mod:`.events`), with the stepping
 loop, the dense output at the output times and the event location inside ARKODE (ERKStep with its
@@ -33,8 +37,16 @@ from .graph import gradient_points, initial_edges, join_condition
 from .storage import Block, RunOutcome, Segment
 from .topology_kernels import PairLoop, TopologyKernels
 
-#: the Butcher table used (ARKODE's name for it)
+#: the method at tight tolerances (``ArkodeOptions.tight_table``); meta["method_resolved"] names the one a run used
 METHOD = "ERKStep ARKODE_DORMAND_PRINCE_7_4_5"
+
+#: ARKODE's explicit tables ``ArkodeOptions.table`` accepts (names as in arkode/arkode_butcher_erk.h; the
+#: numbers after the name: stages, embedded order, order)
+TABLES = ("ARKODE_HEUN_EULER_2_1_2", "ARKODE_BOGACKI_SHAMPINE_4_2_3", "ARKODE_ARK324L2SA_ERK_4_2_3",
+          "ARKODE_ZONNEVELD_5_3_4", "ARKODE_ARK436L2SA_ERK_6_3_4", "ARKODE_SAYFY_ABURUB_6_3_4",
+          "ARKODE_CASH_KARP_6_4_5", "ARKODE_FEHLBERG_6_4_5", "ARKODE_DORMAND_PRINCE_7_4_5",
+          "ARKODE_ARK548L2SA_ERK_8_4_5", "ARKODE_VERNER_8_5_6", "ARKODE_FEHLBERG_13_7_8",
+          "ARKODE_ARK437L2SA_ERK_7_3_4", "ARKODE_ARK548L2SAb_ERK_8_4_5")
 
 
 @dataclass(frozen=True)
@@ -52,7 +64,7 @@ class ArkodeOptions:
         Where switches are applied: "c" (in the glue), "python" (return at every event, apply with
         :func:`~flexflock_ref.events.apply_events`), "auto" ("python" only for stop conditions).
     interp_degree : int
-        Degree of ARKODE's Hermite interpolant (-1: ARKODE's default, 5 for this table). 3 (cubic, from
+        Degree of ARKODE's Hermite interpolant (-1: ARKODE's default, 5 for Dormand-Prince). 3 (cubic, from
         the step's end values and slopes) needs no right-hand side; degrees 4 and 5 cost extra
         right-hand sides at every evaluation, and the root finder evaluates it about ten times per
         event (measured at N = 100: 11454 right-hand sides with 5, 4060 with 3, same events).
@@ -65,9 +77,31 @@ class ArkodeOptions:
         switch the step restarts at the length it had, and a log-barrier edge that just joined near r
         needs one a thousand times shorter: ARKODE's default (7 failures, each cutting h by at most
         0.3) fails there where scipy's unlimited cuts do not (measured on the 12-agent lattice).
+    table : str
+        ARKODE's explicit Butcher table (a name of :data:`TABLES`), or "auto": ``loose_table`` at rtol >=
+        ``tight_below_rtol``, ``tight_table`` below. Why two: at the benchmark's rtol 1e-6 the step is
+        limited by the events (a reset after every switch; steps about equal to root returns), not by
+        accuracy, so a table with fewer stages takes nearly the same steps for fewer right-hand sides
+        (measured, lattice T = 10, N = 1000: Dormand-Prince 1736 steps, 12148 right-hand sides, 3.25 s
+        CPU; ARK3(2)4L[2]SA's explicit table 1737 steps, 6953, 2.00 s). Which 4-stage third-order
+        table: measured against rtol 1e-10 runs on 12 lattices (N = 100 seeds 0-7, N = 300 seeds 0-2,
+        N = 1000 seed 0), in events of the tight run's sequence missing or added at rtol 1e-6:
+        ARK324L2SA mean 1.0, worst 8 (final E_asp off by at most 2.6 %), Dormand-Prince mean 1.3,
+        worst 9 (1.4 %), Bogacki-Shampine mean 8.0, worst 47 (8 %; 29 at N = 1000, apart from
+        t = 2.8 on). At rtol 1e-6 no table fixes this system's near-tie switches; the fifth order
+        needs far fewer steps at tight tolerances. The table a run used is in
+        ``meta["method_resolved"]`` and ``meta["tolerances"]["method"]``.
+    loose_table, tight_table : str
+        The tables of "auto" (names of :data:`TABLES`).
+    tight_below_rtol : float
+        "auto" takes ``tight_table`` at rtol below this.
     """
 
     max_steps: int = 10_000_000
+    table: str = "auto"
+    loose_table: str = "ARKODE_ARK324L2SA_ERK_4_2_3"
+    tight_table: str = "ARKODE_DORMAND_PRINCE_7_4_5"
+    tight_below_rtol: float = 1e-8
     verify: str = "auto"
     verify_below_rtol: float = 1e-8
     apply: str = "auto"
@@ -81,6 +115,20 @@ class ArkodeOptions:
                               ("vector_ops", ("compiled", "sundials"))):
             if getattr(self, name) not in allowed:
                 raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        for name, allowed in (("table", ("auto", *TABLES)), ("loose_table", TABLES), ("tight_table", TABLES)):
+            if getattr(self, name) not in allowed:
+                raise InvalidArgument(f"{name} must be \"auto\" or an ARKODE ERK table name "
+                                      f"(arkode_run.TABLES), got {getattr(self, name)!r}"
+                                      if name == "table" else f"{name} must be an ARKODE ERK table name "
+                                      f"(arkode_run.TABLES), got {getattr(self, name)!r}")
+        if not (isinstance(self.tight_below_rtol, (int, float)) and 0.0 < self.tight_below_rtol < 1.0):
+            raise InvalidArgument(f"tight_below_rtol must be in (0, 1), got {self.tight_below_rtol!r}")
+
+    def resolve_table(self, rtol: float) -> str:
+        """The Butcher table a run at ``rtol`` uses."""
+        if self.table != "auto":
+            return self.table
+        return self.tight_table if rtol < self.tight_below_rtol else self.loose_table
 
 
 class _Run(ctypes.Structure):
@@ -89,8 +137,13 @@ class _Run(ctypes.Structure):
 
 @lru_cache(maxsize=1)
 def _find_arkode() -> str | None:
-    # find_library runs ldconfig (8 ms, twice per simulate with engine "auto"): once per process
-    return ctypes.util.find_library("sundials_arkode")
+    # the development link (libsundials-dev, whose headers the glue needs anyway) loads directly;
+    # find_library runs ldconfig in a subprocess (3 ms): only where that link is missing; once per process
+    try:
+        ctypes.CDLL("libsundials_arkode.so")
+        return "libsundials_arkode.so"
+    except OSError:
+        return ctypes.util.find_library("sundials_arkode")
 
 
 def sundials_present() -> bool:
@@ -142,6 +195,8 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
         getattr(lib, name).argtypes = [ptr]
     lib.ff_ark_free.restype = None
     lib.ff_ark_free.argtypes = [ptr]
+    lib.ff_ark_table_id.restype = ctypes.c_longlong
+    lib.ff_ark_table_id.argtypes = [ctypes.c_char_p]
     lib.SUNDIALSGetVersion.restype = ctypes.c_int
     lib.SUNDIALSGetVersion.argtypes = [ctypes.c_char_p, ctypes.c_int]
     lib.simd = simd
@@ -203,7 +258,12 @@ class _ArkRun:
         self.segments: list = []
         self.status, self.message = "ok", ""
         self.counts = dict.fromkeys(_COUNTERS, 0)
+        self._ev = None
         self.verify = {"on": True, "off": False}.get(opts.verify, rtol < opts.verify_below_rtol)
+        self.table = opts.resolve_table(rtol)
+        self.table_id = int(self.lib.ff_ark_table_id(self.table.encode()))
+        if self.table_id < 0:
+            raise RuntimeError(f"the ARKODE headers this library was built with have no table {self.table}")
         self.in_c = {"c": True, "python": False}.get(opts.apply, not self.rules.stop_on_range)
         x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
         X0 = gradient_points(sc.model, x, y)
@@ -252,7 +312,8 @@ class _ArkRun:
         left = len(self.tout) - self.next_out
         self._Zout, self._Aout = np.empty((max(left, 1), nz)), np.empty((max(left, 1), m))
         cap = self.tol.max_events + 1 - len(self.events)
-        self._ev = np.empty((max(cap, 1), 6))
+        if self._ev is None:  # one event log per run (rows from 0 after each drain): 4.8 MB at the default
+            self._ev = np.empty((max(cap, 1), 6))  # max_events, once instead of once per list
         self._fired = np.empty(max(2 * m, 1), dtype=np.int64)
         self._Xb = None if self.cand.X_build is None else np.ascontiguousarray(self.cand.X_build, dtype=float)
         self._msg = ctypes.create_string_buffer(256)
@@ -263,7 +324,7 @@ class _ArkRun:
                  coll_mu=rules.collision_mu, join_d=rules.join_d, radius=int(rules.radius),
                  has_range=int(rules.has_range), apply_events=int(self.in_c), verify=int(self.verify),
                  interp_degree=self.opts.interp_degree, max_etf=self.opts.max_err_test_fails,
-                 fast_ops=int(self.opts.vector_ops == "compiled"),
+                 fast_ops=int(self.opts.vector_ops == "compiled"), table=self.table_id,
                  Xb=None if self._Xb is None else self._Xb.ctypes.data,
                  max_disp=0.5 * self.tol.graph.skin * (sc.r or 0.0),
                  tout=self.tout.ctypes.data, ntout=len(self.tout), next_out=self.next_out,
@@ -388,7 +449,7 @@ def run_arkode(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: Arkode
         run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
         run._keep_until(run.t)
     progress.update(run.t)
-    stats = {"engine": "arkode", "method_resolved": [METHOD], "backend": [f"sundials {sundials_version(run.lib)}"],
+    stats = {"engine": "arkode", "method_resolved": [f"ERKStep {run.table}"], "backend": [f"sundials {sundials_version(run.lib)}"],
              **run.counts, "n_candidate_rebuilds": len(run.segments) - 1,
              "linear_algebra": "none (explicit method)", "event_location": "ARKODE root finding (ERKStepRootInit)",
              "event_application": "C glue" if run.in_c else "python (events.apply_events)",
