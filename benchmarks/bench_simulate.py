@@ -3,7 +3,8 @@
 Run: ``python benchmarks/bench_simulate.py [--quick] [--paper] [--json out/bench.json]`` (``make bench``). Prints a side-by-side
 table (time per run, per right-hand side, per event; joins, leaves, final E_asp; peak memory) for the
 jittered triangular lattice at N = 100, 1000 (T = 10) and 10 000 (T = 0.5 by default, stated in the
-table), each N in a fresh process with both implementations in it, and each target of issue 13 as met
+table), each N in a fresh process with both implementations in it (for N <= 100 also the steady state: the
+median of further runs of each in the same process), and each target of issue 13 as met
 or not from the measured numbers. Nothing here asserts a time. ``--json FILE`` also writes the table's rows
 atomically (schema ``flexflock-bench/1``; ``flexflock report --bench FILE`` draws run time against N from it). ``--paper`` adds the N = 5 paper
 scenario against plain solve_ivp (target of team issue 3).
@@ -115,13 +116,34 @@ def one_case(n: int, t_end: float, potential: str, min_time: float, run_baseline
         b = EventRestartBaseline(n, np.array(sc.x), np.array(sc.y), np.array(sc.theta), field=sc.field,
                                  potential=sc.potential, d_nom=sc.d_nom, lam=sc.lam, r=sc.r,
                                  join_margin=sc.join_margin)
+
+        def base_run():
+            with threadpool_limits(limits=1, user_api="blas"):  # the same BLAS setting as flexflock's engine
+                return b.run(t_end, np.linspace(0.0, t_end, sc.samples), rtol=sc.rtol, atol=sc.atol)
         w0, c0 = time.perf_counter(), time.process_time()
-        with threadpool_limits(limits=1, user_api="blas"):  # the same BLAS setting as flexflock's engine
-            out = b.run(t_end, np.linspace(0.0, t_end, sc.samples), rtol=sc.rtol, atol=sc.atol)
+        out = base_run()
         row.update(base_wall=time.perf_counter() - w0, base_cpu=time.process_time() - c0, base_joins=out["joins"],
                    base_leaves=out["leaves"], base_E_asp=float(out["E_asp"][-1]), base_nfev=out["nfev"],
                    base_peak_mib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+        if n <= STEADY_MAX_N:
+            # a campaign runs many simulations in one process: the time per run once each side's one-time
+            # costs (library loading, first calls) are paid, median of STEADY_REPS further runs of each
+            row.update(ref_cpu_steady=_median_cpu(lambda: simulate(sc, engine="auto")), base_cpu_steady=_median_cpu(base_run))
     return row
+
+
+#: N up to which the benchmark also measures the steady state (repeated runs in the same process)
+STEADY_MAX_N = 100
+STEADY_REPS = 3
+
+
+def _median_cpu(fn) -> float:
+    times = []
+    for _ in range(STEADY_REPS):
+        c0 = time.process_time()
+        fn()
+        times.append(time.process_time() - c0)
+    return float(np.median(times))
 
 
 def _fmt_row(label: str, values, fmt: str) -> str:
@@ -148,6 +170,8 @@ def print_table(rows: list[dict]) -> None:
             print(_fmt_row(label, [r.get(f"{t}_{key}") for t in tags], fmt))
         line("time per run, wall [s]", "wall", ".2f")
         line("time per run, CPU [s]", "cpu", ".2f")
+        if "ref_cpu_steady" in r:
+            print(_fmt_row(f"  steady state (median of {STEADY_REPS})", [r.get(f"{t}_cpu_steady") for t in tags], ".3f"))
         rhs = {"ref": r["rhs_ref"], "cmp": r["rhs_ref"], "base": r["rhs_base"]}
         print(_fmt_row("time per RHS [us]", [rhs[t] * 1e6 for t in tags], ".0f"))
         line("RHS evaluations", "nfev", "d")
@@ -169,7 +193,12 @@ def print_table(rows: list[dict]) -> None:
         r = by_n.get(n)
         if r and "base_cpu" in r:
             ratio = r["base_cpu"] / r["ref_cpu"]
-            print(f"  >= 20x the baseline at N = {n}: {ratio:.1f}x CPU -> {'met' if ratio >= 20 else 'NOT met'}")
+            print(f"  >= 20x the baseline at N = {n}: {ratio:.1f}x CPU (first run of each) -> "
+                  f"{'met' if ratio >= 20 else 'NOT met'}")
+            if "ref_cpu_steady" in r:
+                st = r["base_cpu_steady"] / r["ref_cpu_steady"]
+                print(f"    steady state (median of {STEADY_REPS} further runs of each): {st:.1f}x CPU -> "
+                      f"{'met' if st >= 20 else 'NOT met'}")
     r = by_n.get(1000)
     if r and r["t_end"] == 10.0:
         print(f"  N = 1000, T = 10 within 5 s: {r['ref_wall']:.1f} s wall, {r['ref_cpu']:.1f} s CPU -> "
