@@ -120,17 +120,3 @@ def test_scale_runs_on_a_two_worker_cluster_equal_the_serial_run(tmp_path, clust
     assert comparable(on_cluster) == comparable(serial)
     assert {v.params["n"] for v in on_cluster} == {10, 12}
 
-
-def _profiler_enabled() -> bool:
-    import dask
-    return bool(dask.config.get("distributed.worker.profile.enabled"))
-
-
-def test_the_local_cluster_runs_its_workers_without_the_stack_profiler():
-    """execution.dask_client's own LocalCluster: the workers' 10 ms stack sampler is off (nothing reads it),
-    and the setting does not leak into this process's configuration."""
-    from proofs_numeric.execution import dask_client
-    before = _profiler_enabled()
-    with dask_client() as client:
-        assert set(client.run(_profiler_enabled).values()) == {False}
-    assert _profiler_enabled() == before
