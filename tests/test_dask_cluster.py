@@ -119,4 +119,3 @@ def test_scale_runs_on_a_two_worker_cluster_equal_the_serial_run(tmp_path, clust
                                                        v.evidence.samples, v.evidence.details]})["v"] for v in vs]
     assert comparable(on_cluster) == comparable(serial)
     assert {v.params["n"] for v in on_cluster} == {10, 12}
-
