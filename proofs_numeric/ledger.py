@@ -120,8 +120,9 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
 def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=None, skip=(), meanwhile=()) -> dict:
     """Run every checker the selected claims need (except those in ``skip``) and build the ledger dict.
 
-    ``meanwhile``: more work independent of the verdicts, for the wait on the background checkers
-    (:func:`run_checkers`); the derivations (sympy simplification, seconds) are done there too."""
+    ``meanwhile``: more work for the wait on the background checkers, each ``fn(verdicts so far)`` (see
+    :func:`run_checkers`); the derivations and the verdict-free theorem sections (sympy, seconds) are done
+    there too."""
     started = datetime.now(UTC).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     names = [n for n in needed_checkers(claim_ids) if n not in skip]

@@ -38,3 +38,25 @@ def test_a_failing_job_goes_to_on_error_or_propagates(opts):
     q.add(F.curves_figure, "c", "c", [("a", np.arange(3.0), np.arange(3.0), None)], place=placed.append)
     with pytest.raises(InvalidArgument):
         q.draw()
+
+
+def test_a_warmed_queue_draws_the_same_figures_and_stops_its_workers():
+    """``warm()`` starts the workers before any job is queued (a queue below ``min_jobs`` then still uses
+    them); the figures are the same bytes, and the workers are gone after ``draw()`` or ``close()``."""
+    serial = _queue_series(DrawingOptions(workers=1), n=3)
+    q, out = FigureQueue(DrawingOptions(workers=2, min_jobs=100)), []
+    q.warm()
+    pool = q._pool
+    assert pool is not None
+    t = np.linspace(0.0, 1.0, 11)
+    for k in range(3):
+        q.add(F.series_figure, f"s{k}", f"series {k}", {"t": t, "V": (k + 1) * np.exp(-t)}, place=out.append)
+    q.draw()
+    assert [(f.svg, f.pdf) for f in out] == [(f.svg, f.pdf) for f in serial]
+    assert q._pool is None
+    with pytest.raises(RuntimeError):   # a shut-down executor refuses work
+        pool.submit(int)
+    idle = FigureQueue(DrawingOptions(workers=2))
+    idle.warm()
+    idle.close()
+    assert idle._pool is None
