@@ -8,6 +8,8 @@ import logging
 import sys
 from contextlib import contextmanager
 
+from flexflock_base.errors import InvalidArgument
+
 __all__ = ["dask_client", "dask_session", "execute"]
 
 #: clients kept open by the innermost :func:`dask_session` ((scheduler, n_workers) -> (context, client))
@@ -89,7 +91,7 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
             futures = client.map(fn, items, pure=False)
         else:
             if len(weights) != len(items):
-                raise ValueError(f"{len(weights)} weights for {len(items)} items")
+                raise InvalidArgument(f"execute: {len(weights)} weights for {len(items)} items")
             futures = [client.submit(fn, it, pure=False, priority=float(w)) for it, w in zip(items, weights)]
         for _f in as_completed(futures):
             if bar:

@@ -19,3 +19,14 @@ def test_the_local_cluster_runs_its_workers_without_the_stack_profiler():
     with dask_client() as client:
         assert set(client.run(_profiler_enabled).values()) == {False}
     assert _profiler_enabled() == before
+
+
+def test_weights_must_match_the_items():
+    from flexflock_base.errors import InvalidArgument
+    from proofs_numeric.execution import execute
+
+    class NoClient:  # the check comes before any submission
+        def submit(self, *a, **k):
+            raise AssertionError("submitted")
+    with pytest.raises(InvalidArgument, match="2 weights for 3 items"):
+        execute(abs, [1, 2, 3], client=NoClient(), progress=False, weights=[1, 2])
