@@ -11,11 +11,10 @@ import argparse
 import importlib
 import os
 import re
-import signal
 import sys
-import threading
 
 from flexflock_base.errors import FlexflockError, InputError, InvalidArgument
+from flexflock_base.interrupts import handling
 
 #: subcommand -> (module, one-line help, example shown at the end of its --help); the module belongs to the
 #: layer that owns the work
@@ -82,10 +81,6 @@ def _line(text) -> str:
     return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in str(text))
 
 
-def _on_sigterm(signum, frame):  # turn SIGTERM into SystemExit so staged outputs are removed on the way out
-    raise SystemExit(128 + signum)
-
-
 def _chosen(argv) -> str | None:
     """The subcommand named in ``argv`` (its first word that is not an option), if any."""
     for a in argv:
@@ -115,9 +110,10 @@ def main(argv=None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    # only the main thread may set handlers; the previous one is restored for in-process callers
-    previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() \
-        else None
+    # SIGINT/SIGTERM: one line, exit 130/143, nothing written, no child left (flexflock_base.interrupts; only
+    # on the main thread, the previous handlers restored for in-process callers)
+    signals = handling(f"flexflock {args.command}")
+    signals.__enter__()
     try:
         return int(importlib.import_module(args._module).run(args) or 0)
     except InputError as exc:
@@ -143,8 +139,7 @@ def main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        signals.__exit__(None, None, None)
 
 
 if __name__ == "__main__":

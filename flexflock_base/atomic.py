@@ -1,32 +1,88 @@
-"""Atomic file output: write to a temporary file in the target directory, then rename."""
+"""Atomic file output: write to a temporary file in the target directory, then rename.
+
+The temporary files of writes in progress are registered, and each rename is done under
+:func:`flexflock_base.interrupts.committing`: once a SIGINT/SIGTERM has arrived nothing is renamed into place
+any more, and the interrupt removes the registered temporary files (:func:`remove_pending`) before it exits.
+"""
 from __future__ import annotations
 
 import fcntl
 import json
 import os
 import tempfile
+import threading
+import time
 from contextlib import contextmanager
 from pathlib import Path
+
+from .interrupts import committing
+
+#: temporary files of the writes in progress in this process (removed by an interrupt)
+_PENDING: set[str] = set()
+_PENDING_LOCK = threading.Lock()
+
+
+def _temp_beside(path: Path, suffix: str) -> Path:
+    """A new empty temporary file beside ``path`` with the mode a plain ``open()`` would give, registered."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    with _PENDING_LOCK:
+        _PENDING.add(tmp)
+    os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600
+    return Path(tmp)
+
+
+def _discard(tmp: Path) -> None:
+    try:
+        os.unlink(tmp)
+    except FileNotFoundError:
+        pass
+    with _PENDING_LOCK:
+        _PENDING.discard(str(tmp))
+
+
+def _publish(pairs) -> None:
+    """Rename each temporary file onto its target, unless the process is being interrupted (then the
+    thread waits for the interrupt to end the process: nothing of this write appears)."""
+    with committing() as allowed:
+        if allowed:
+            for tmp, target in pairs:
+                os.replace(tmp, target)
+                with _PENDING_LOCK:
+                    _PENDING.discard(str(tmp))
+            return
+    while True:  # interrupted: the watchdog removes the temporary files and ends the process
+        time.sleep(1.0)
+
+
+def remove_pending() -> int:
+    """Remove the temporary files of every write in progress; returns how many were removed."""
+    with _PENDING_LOCK:
+        pending = list(_PENDING)
+        _PENDING.clear()
+    n = 0
+    for tmp in pending:
+        try:
+            os.unlink(tmp)
+            n += 1
+        except OSError:
+            pass
+    return n
 
 
 @contextmanager
 def atomic_path(path, suffix: str = ""):
     """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix, dir=path.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file the mode a plain open() would
+    tmp = _temp_beside(path, suffix or path.suffix)
     try:
-        yield Path(tmp)
-        os.replace(tmp, path)
+        yield tmp
+        _publish([(tmp, path)])
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        _discard(tmp)
         raise
 
 
@@ -76,20 +132,10 @@ def staged(*paths):
     tmps = []
     try:
         for t in targets:
-            t.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{t.name}.", suffix=t.suffix, dir=t.parent)
-            os.close(fd)
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
-            tmps.append(Path(tmp))
+            tmps.append(_temp_beside(t, t.suffix))
         yield list(tmps)
-        for tmp, t in zip(tmps, targets):
-            os.replace(tmp, t)
+        _publish(list(zip(tmps, targets)))
     except BaseException:
         for tmp in tmps:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
+            _discard(tmp)
         raise

@@ -57,8 +57,11 @@ def _new_client(scheduler: str | None, n_workers: int):
         return
     import dask
     # no statistical profiler in the workers: it samples every thread's stack every 10 ms, with the GIL, for
-    # a dashboard this cluster does not have (the config reaches the workers through their nannies)
-    with dask.config.set({"distributed.worker.profile.enabled": False}), \
+    # a dashboard this cluster does not have (the config reaches the workers through their nannies); the
+    # workers ignore SIGINT (a Ctrl-C reaches the whole process group; this process ends them, without a
+    # traceback from each: flexflock_base.interrupts)
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "distributed.worker.preload": ["flexflock_base.interrupts"]}), \
             LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                          dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client

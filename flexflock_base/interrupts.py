@@ -1,0 +1,219 @@
+"""Ctrl-C and SIGTERM end a command at once: one line, exit 130 / 143, nothing further written, no child left.
+
+:func:`handling` (used by the command line around one subcommand) installs handlers for SIGINT and SIGTERM.
+A signal is acted on by a watchdog thread, not by unwinding the main thread: unwinding waits on every
+``with`` block on the way out (a ``ThreadPoolExecutor`` joining a thread that waits on a Dask cluster; a
+``LocalCluster`` closing its workers) and runs nothing while the main thread is inside a long C call (a
+compiled integrator), which is how a Ctrl-C used to leave ``verify`` hanging. The interpreter's C-level
+handler writes the signal number to a pipe (:func:`signal.set_wakeup_fd`) even while the main thread is in C;
+the watchdog reads it and
+
+1. marks the process interrupted, so that no atomic write commits from here on (:func:`committing`, held by
+   :mod:`.atomic` around each rename, also makes a rename in progress finish before the exit);
+2. stops, then kills every descendant process (the Dask nannies' workers and their compilers): stopped first,
+   rescanned until no new one appears, so that none is spawned behind the scan and left orphaned;
+3. removes the temporary files of writes in progress (:mod:`.atomic` registers them);
+4. prints ``flexflock CMD: interrupted; nothing written`` on stderr and ends the process with
+   ``os._exit(128 + signum)`` (threads are not joined; the outputs of earlier runs were never touched).
+
+The Python-level handler only wakes the watchdog and then holds the main thread, so that it starts no new
+work. Dask workers of a LocalCluster ignore SIGINT (:func:`dask_setup`, a worker preload), so a Ctrl-C at the
+terminal, which reaches the whole process group, prints no traceback from them.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import time
+from contextlib import contextmanager
+
+__all__ = ["committing", "dask_setup", "handling", "interrupted"]
+
+#: signals handled, and the exit code of each (the shell's 128 + signal number)
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: seconds the watchdog waits for a rename in progress before it ends the process anyway
+COMMIT_GRACE_S = 2.0
+#: rounds of stop-and-rescan of the descendants (a nanny may start a new worker while the scan runs)
+SCAN_ROUNDS = 20
+
+#: the ``-W`` filter that silences the resource tracker's leak warning (it cleans up all the same)
+_TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
+
+_STATE: dict = {"signum": None}
+_COMMIT = threading.RLock()
+_FINISH = threading.Lock()
+
+
+def interrupted() -> bool:
+    """True once a handled signal has arrived (no atomic write commits after that)."""
+    return _STATE["signum"] is not None
+
+
+@contextmanager
+def committing():
+    """Held around the rename that publishes an output; yields False when the process is being interrupted
+    (the caller then publishes nothing)."""
+    with _COMMIT:
+        yield not interrupted()
+
+
+@contextmanager
+def handling(command: str = "flexflock"):
+    """Within this block SIGINT and SIGTERM end the process as described in the module docstring.
+
+    Only the main thread can install handlers; elsewhere (or when ``signal.set_wakeup_fd`` is taken) the
+    block changes nothing. The previous handlers are restored at the end of the block.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    try:
+        old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    except ValueError:
+        os.close(r)
+        os.close(w)
+        yield
+        return
+    previous = {s: signal.signal(s, _python_handler(w)) for s in SIGNALS}
+    # the resource tracker (started later, inheriting the environment) would warn about the semaphores of the
+    # workers an interrupt killed; it unlinks them all the same
+    old_warnings = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = ",".join(f for f in (old_warnings, _TRACKER_QUIET) if f)
+    stop = threading.Event()
+    watchdog = threading.Thread(target=_watch, args=(r, command, stop), name="flexflock-interrupts", daemon=True)
+    watchdog.start()
+    try:
+        yield
+    finally:
+        if old_warnings is None:
+            os.environ.pop("PYTHONWARNINGS", None)
+        else:
+            os.environ["PYTHONWARNINGS"] = old_warnings
+        for s, h in previous.items():
+            signal.signal(s, h)
+        signal.set_wakeup_fd(old_fd)
+        stop.set()
+        os.write(w, b"\0")  # wakes the watchdog, which sees ``stop`` and ends
+        watchdog.join(timeout=1.0)
+        os.close(w)
+
+
+def _python_handler(w: int):
+    def handler(signum, frame):  # the C handler already wrote to the pipe; this runs once the main thread can
+        _STATE["signum"] = _STATE["signum"] or signum
+        try:
+            os.write(w, bytes([signum]))
+        except OSError:
+            pass
+        while True:  # hold the main thread: the watchdog ends the process
+            time.sleep(1.0)
+    return handler
+
+
+def _watch(r: int, command: str, stop: threading.Event) -> None:
+    try:
+        while True:
+            data = os.read(r, 64)
+            if stop.is_set() or not data:
+                return
+            sig = next((b for b in data if b in SIGNALS), None)
+            if sig is not None:
+                finish(sig, command)
+    finally:
+        os.close(r)
+
+
+def finish(signum: int, command: str = "flexflock") -> None:
+    """End the process now for ``signum`` (see the module docstring); never returns."""
+    _STATE["signum"] = _STATE["signum"] or signum
+    with _FINISH:
+        import logging
+        logging.disable(logging.CRITICAL)  # a nanny seeing its worker die logs nothing now
+        got = _COMMIT.acquire(timeout=COMMIT_GRACE_S)  # a rename in progress completes, none starts
+        kill_descendants()
+        from . import atomic
+        atomic.remove_pending()
+        try:
+            sys.stdout.flush()
+        except (OSError, ValueError):
+            pass
+        try:
+            os.write(2, f"{command}: interrupted; nothing written\n".encode())
+        except OSError:
+            pass
+        del got
+        os._exit(128 + _STATE["signum"])
+
+
+def descendants(pid: int | None = None) -> list[int]:
+    """Process ids of every descendant of ``pid`` (default: this process), from ``/proc``."""
+    root = os.getpid() if pid is None else pid
+    children: dict[int, list[int]] = {}
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return []
+    for d in entries:
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/stat", "rb") as fh:
+                stat = fh.read()
+        except OSError:
+            continue  # gone meanwhile
+        ppid = int(stat.rsplit(b")", 1)[1].split()[1])
+        children.setdefault(ppid, []).append(int(d))
+    out, stack = [], [root]
+    while stack:
+        for c in children.get(stack.pop(), ()):
+            out.append(c)
+            stack.append(c)
+    return out
+
+
+def _is_resource_tracker(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as fh:
+            return b"multiprocessing.resource_tracker" in fh.read()
+    except OSError:
+        return False
+
+
+def kill_descendants() -> None:
+    """Stop every descendant (rescanning until no new one appears), then kill them all.
+
+    multiprocessing's resource tracker is left alone: it ends by itself once this process and the workers
+    are gone, unlinking the semaphores they left (killed, it would leave them in /dev/shm); its warning
+    about them is silenced by :func:`handling` (``PYTHONWARNINGS``)."""
+    stopped: set[int] = set()
+    spared: set[int] = set()
+    for _ in range(SCAN_ROUNDS):
+        new = [p for p in descendants() if p not in stopped and p not in spared]
+        spared.update(p for p in new if _is_resource_tracker(p))
+        new = [p for p in new if p not in spared]
+        if not new:
+            break
+        for p in new:
+            _send(p, signal.SIGSTOP)
+            stopped.add(p)
+        time.sleep(0.02)
+    for p in stopped:
+        _send(p, signal.SIGKILL)
+
+
+def _send(pid: int, sig: int) -> None:
+    try:
+        os.kill(pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def dask_setup(worker=None) -> None:
+    """Dask worker preload (``distributed.worker.preload``): the worker ignores SIGINT, which a Ctrl-C at the
+    terminal sends to the whole process group; the command that started it ends it."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
