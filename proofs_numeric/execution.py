@@ -63,7 +63,10 @@ def _new_client(scheduler: str | None, n_workers: int):
     with dask.config.set({"distributed.worker.profile.enabled": False,
                           "distributed.worker.preload": ["flexflock_base.interrupts"]}), \
             LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                         dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                         dashboard_address=None, silence_logs=logging.ERROR,
+                         # the scheduler's HTTP server (health, metrics) on a free port: on 8787, taken by any
+                         # other cluster of the machine, it warned on stderr at every start
+                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster, Client(cluster) as client:
         yield client
 
 
