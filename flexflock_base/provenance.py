@@ -54,6 +54,26 @@ def git_revision() -> str:
     return (rev + ("-dirty" if dirty else "")) if rev else "unknown"
 
 
+@lru_cache(maxsize=1)
+def machine_identity() -> dict:
+    """What compiled code depends on besides its source: the machine (host name, architecture, the CPU's
+    feature flags, which decide the SIMD kernels), the system and its C library, and the C compiler."""
+    flags = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            flags = next((line.split(":", 1)[1].strip() for line in fh if line.startswith(("flags", "Features"))), "")
+    except OSError:
+        pass
+    try:
+        cc = subprocess.run(["gcc", "--version"], capture_output=True, text=True, timeout=10,
+                            check=False).stdout.splitlines()[:1]
+    except (OSError, subprocess.SubprocessError):
+        cc = []
+    return {"node": platform.node(), "machine": platform.machine(), "system": platform.system(),
+            "release": platform.release(), "libc": " ".join(platform.libc_ver()), "cpu_flags": flags,
+            "compiler": cc[0] if cc else "none"}
+
+
 def platform_info() -> dict:
     return {"platform": platform.platform(), "machine": platform.machine(), "python": sys.version.split()[0]}
 

@@ -171,6 +171,8 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
 
     Raises RuntimeError when gcc, the SUNDIALS headers or libraries are missing or the build fails.
     """
+    from flexflock_base.cache import load_native
+
     from .compiled import _compile, _key, default_cache_dir
     from .simd_kernels import SIMD_FLAGS
     from .topology_kernels import _LOCK, FLAGS, SIMD, _source
@@ -182,11 +184,9 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
         src += "\n#define FF_HAVE_SIMD 1\n" + _emet_loop(model)
     src += "\n" + GLUE
     path = root / f"arkode_{_key(src, (*flags, *SUNDIALS_LIBS))}.so"
-    with _LOCK:
-        if not path.exists():
-            _compile(src, path, flags, SUNDIALS_LIBS)
+    with _LOCK:  # verified before it is loaded (a private copy), rebuilt when missing or damaged
         try:
-            lib = ctypes.CDLL(str(path))
+            lib = load_native(path, build=lambda out: _compile(src, out, flags, SUNDIALS_LIBS), load=ctypes.CDLL)
         except OSError as exc:
             raise RuntimeError(f"loading {path.name} failed: {exc}") from exc
     ptr = ctypes.POINTER(_Run)

@@ -20,11 +20,12 @@ The integrator's stats show the native Jacobian in use: ``n_call_jacF`` > 0, and
 ``integrator.get_function("jacF").class_name() == "External"``.
 
 Cache layout (``cache_dir``): ``<key>.so``, ``key`` = sha256 of the generated C source, the gcc
-flags, the CasADi version and the platform; and ``<index>.idx``, a small text file naming the ``key``
-built from a DAE whose serialization hashes to ``index``, so that a cache hit needs neither code
-generation nor gcc. Libraries are written to a temporary file in ``cache_dir`` and renamed into
-place, so processes racing on one key are safe (each may compile; the last rename wins, with the same
-code). Nothing is written to the working directory.
+flags, the CasADi version and the platform, with its record ``<key>.so.sha256`` (size and sha256, checked
+before every load: :func:`flexflock_base.cache.load_native`, which loads a private copy of the verified
+bytes); and ``<index>.idx``, a small record naming the ``key`` built from a DAE whose serialization hashes
+to ``index``, so that a cache hit needs neither code generation nor gcc. Libraries are written to a
+temporary file in ``cache_dir`` and renamed into place under the library's lock, so processes racing on one
+key compile it once. A damaged entry is rebuilt. Nothing is written to the working directory.
 
 Only forward integration is covered: sensitivities of the integrator (its ``forward``/``reverse``
 derivatives) would need derivatives of the DAE that the library does not contain, and fail to build.
@@ -45,8 +46,8 @@ from pathlib import Path
 
 import casadi as ca
 
-from flexflock_base.atomic import atomic_path, exclusive, write_text
-from flexflock_base.cache import cache_root
+from flexflock_base.atomic import atomic_path
+from flexflock_base.cache import cache_root, load_native, read_record, write_record
 
 log = logging.getLogger(__name__)
 
@@ -177,18 +178,11 @@ def _compile(src: str, out: Path, flags, libs=()) -> float:
     """Compile ``src`` into the shared library ``out`` (atomically), linked against ``libs`` (e.g.
     ``-lsundials_arkode``, after the source so that ``--as-needed`` keeps them); returns the seconds taken.
 
-    Processes that build the same library at once (Dask workers on a cold cache: measured, 22 of 59
-    compilations of a cold campaign were such copies) take turns on ``out``'s lock file: the later ones
-    find the library made and return 0.0 without compiling."""
+    Called as the ``build`` of :func:`flexflock_base.cache.load_native`, under ``out``'s lock: processes that
+    need the same library at once (Dask workers on a cold cache: measured, 22 of 59 compilations of a cold
+    campaign were such copies) take turns, and the later ones find the library made and verified."""
     if not native_available():
         raise RuntimeError(f"native compilation unavailable: {COMPILER!r} not found on PATH")
-    with exclusive(out.with_name(out.name + ".lock")):
-        if out.exists():
-            return 0.0
-        return _compile_now(src, out, flags, libs)
-
-
-def _compile_now(src: str, out: Path, flags, libs) -> float:
     t0 = time.perf_counter()
     with atomic_path(out, suffix=".tmp") as tmp:
         cmd = [COMPILER, "-shared", "-fPIC", *flags, "-x", "c", "-", "-o", str(tmp), *libs, "-lm"]
@@ -203,11 +197,20 @@ def _compile_now(src: str, out: Path, flags, libs) -> float:
     return time.perf_counter() - t0
 
 
-def _load(path: Path, name: str) -> ca.Function:
+class _NotBuilt(Exception):
+    """The fast path found no verified library (the full path generates the source and builds it)."""
+
+
+def _no_build(path: Path) -> None:
+    raise _NotBuilt(path.name)
+
+
+def _load(path: Path, name: str, build=_no_build) -> ca.Function:
+    """The function ``name`` of the verified library at ``path`` (built with ``build`` when missing or damaged)."""
     key = (str(path), name)
     hit = _LOADED.get(key)
     if hit is None:
-        hit = ca.external(name, str(path))
+        hit = load_native(path, build=build, load=lambda file: ca.external(name, file))
         _LOADED[key] = hit
     return hit
 
@@ -267,31 +270,25 @@ def _cached_library(top: ca.Function, make_source, kind: str, flags: tuple, cach
     """Load ``top`` from the library of its generated source, compiling it first if needed."""
     cache_dir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     index = cache_dir / f"{_index_key(top, flags, kind)}.idx"
-    with _LOCK:  # one compile per library in this process; other processes are safe by os.replace
-        try:  # fast path: a library built earlier from this very function
-            key = index.read_text().strip()
-            if re.fullmatch(r"[0-9a-f]{64}", key) and (cache_dir / f"{key}.so").exists():
+    with _LOCK:  # one compile per library in this process; other processes wait on the library's lock
+        key = read_record(index)
+        if isinstance(key, str) and re.fullmatch(r"[0-9a-f]{64}", key):
+            try:  # fast path: a library built earlier from this very function
                 return _load(cache_dir / f"{key}.so", top.name())
-        except (OSError, RuntimeError):
-            pass  # no index, or an unloadable library: take the full path
+            except (_NotBuilt, RuntimeError):
+                pass  # no verified library, or an unloadable one: take the full path
         src = make_source()
         key = _key(src, flags)
         path = cache_dir / f"{key}.so"
-        fn = None
-        if path.exists():
-            try:
-                fn = _load(path, top.name())
-            except RuntimeError as exc:  # unreadable library (not one of ours): rebuild it
-                log.warning("loading %s failed (%s); recompiling", path, exc)
-                path.unlink(missing_ok=True)
-        if fn is None:
-            seconds = _compile(src, path, flags)
-            if seconds:  # 0.0: another process built it meanwhile
-                log.info("compiled %s (%.1f MB of C, flags %s) in %.2f s", path.name, len(src) / 1e6,
-                         " ".join(flags), seconds)
-            fn = _load(path, top.name())
+
+        def build(out: Path) -> None:
+            seconds = _compile(src, out, flags)
+            log.info("compiled %s (%.1f MB of C, flags %s) in %.2f s", out.name, len(src) / 1e6, " ".join(flags),
+                     seconds)
+
+        fn = _load(path, top.name(), build)
         try:
-            write_text(index, key + "\n")
+            write_record(index, key)
         except OSError as exc:  # a read-only cache still works, just without the fast path
             log.debug("could not write %s: %s", index, exc)
         return fn

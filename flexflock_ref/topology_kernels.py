@@ -29,6 +29,7 @@ import numpy as np
 
 from analysis.codegen import kernels
 from analysis.model import Model
+from flexflock_base.cache import load_native
 
 from .compiled import _compile, _key, default_cache_dir
 from .integrate import _slim
@@ -262,10 +263,8 @@ _LL = ctypes.c_longlong
 
 def _load(src: str, flags, root: Path) -> ctypes.CDLL:
     path = root / f"topology_{_key(src, flags)}.so"
-    with _LOCK:
-        if not path.exists():
-            _compile(src, path, flags)
-        return ctypes.CDLL(str(path))
+    with _LOCK:  # verified before it is loaded (a private copy), rebuilt when missing or damaged
+        return load_native(path, build=lambda out: _compile(src, out, flags), load=ctypes.CDLL)
 
 
 @lru_cache(maxsize=16)

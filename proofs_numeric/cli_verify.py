@@ -7,7 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from flexflock_base import cache
+from flexflock_base import cache, provenance
 from flexflock_base.atomic import write_text
 from flexflock_base.errors import InputError
 
@@ -102,13 +102,16 @@ def run(args) -> int:
 
 
 def _run_key(args) -> str:
-    """Content hash of everything a ledger run depends on: all source files, the scenarios, the options."""
+    """Content hash of everything a ledger run depends on: all source files, the scenarios, the options, the
+    versions of the libraries that compute it (CasADi, SciPy, numpy, python-flint, cvxpy, Clarabel, ...) and,
+    as it runs compiled code, the machine's identity (:func:`flexflock_base.provenance.machine_identity`)."""
     root = Path(__file__).resolve().parent.parent
     files = [f for pkg in ("flexflock_base", "analysis", "flexflock_ref", "proofs_numeric")
              for f in sorted((root / pkg).rglob("*"))
              if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts]
     options = (args.profile, args.seed, args.claims, args.no_campaigns, args.scheduler, args.out)
-    return cache.key(cache.files_hash(files, root=root), repr(options))
+    return cache.key(cache.files_hash(files, root=root), repr(options), provenance.versions(),
+                     provenance.machine_identity())
 
 
 def _argv_of(args) -> list[str]:

@@ -109,7 +109,7 @@ def test_cache_hit_and_key(tmp_path, monkeypatch):
     assert cache_key(f, flags=("-O2",)) != cache_key(f)
     compiled_dae(g, cache_dir=tmp_path)
     assert len(list(tmp_path.glob("*.so"))) == 2
-    assert not [q for q in tmp_path.iterdir() if q.suffix not in (".so", ".idx")]
+    assert not [q for q in tmp_path.iterdir() if q.suffix not in (".so", ".idx", ".sha256")]
 
 
 def test_nothing_left_in_cwd_and_default_dir(tmp_path, monkeypatch):
@@ -153,7 +153,7 @@ def test_two_processes_racing(tmp_path):
     assert all(p.returncode == 0 for p in procs), [o[1].decode()[-2000:] for o in outs]
     assert outs[0][0] == outs[1][0]
     assert len(list(tmp_path.glob("*.so"))) == 1
-    assert not [q for q in tmp_path.iterdir() if q.suffix not in (".so", ".idx")]
+    assert not [q for q in tmp_path.iterdir() if q.suffix not in (".so", ".idx", ".sha256")]
 
 
 def test_racing_processes_compile_once(tmp_path):
@@ -181,4 +181,4 @@ def test_racing_processes_compile_once(tmp_path):
     assert outs[0][0] == outs[1][0]
     assert log.read_text().split() == ["run"]
     assert len(list(cache.glob("*.so"))) == 1
-    assert not [q for q in cache.iterdir() if q.suffix not in (".so", ".idx")]  # no lock file left
+    assert not [q for q in cache.iterdir() if q.suffix not in (".so", ".idx", ".sha256")]  # no lock file left
