@@ -7,6 +7,7 @@ nothing) and every node is checked against a whitelist before a sympy tree is bu
 from __future__ import annotations
 
 import ast
+import math
 
 import sympy as sp
 
@@ -29,6 +30,9 @@ MAX_DEPTH = LIMITS.max_expr_depth
 MAX_INT_EXPONENT = LIMITS.max_expr_power  # keeps 9**9**9 (and (x**12)**12**...) from being expanded
 MAX_CONSTANT = LIMITS.max_expr_constant
 MAX_DEGREE = LIMITS.max_expr_degree
+MAX_DIGITS = LIMITS.max_expr_constant_digits
+#: functions whose value at a constant grows like exp(|c|): the size of the result is predicted from c
+_EXPONENTIAL = frozenset({"exp", "sinh", "cosh"})
 #: points of the plane where J, grad J and Hess J must be real and finite (a refusal names the point)
 PROBE = tuple((a, b) for a in (-3, -1, -0.5, 0, 0.5, 1, 3) for b in (-3, -1, -0.5, 0, 0.5, 1, 3)) + (
     (10, 10), (-10, 10), (10, -10), (-10, -10))
@@ -139,6 +143,43 @@ def check_real_field(expr: sp.Expr, *, source: str = "<field>") -> None:
                                  "twice differentiable function on the whole plane", source=source)
 
 
+def _is_constant(e: sp.Expr) -> bool:
+    return not e.free_symbols
+
+
+def _number(c: sp.Expr) -> float:
+    """The value of a constant already bounded by :func:`_bounded` (so its evaluation is cheap and finite)."""
+    v = complex(c.evalf(20))
+    return v.real if v.imag == 0 else abs(v)
+
+
+def _digits(c: sp.Expr) -> float:
+    """Decimal digits of the constant ``c``: of its numerator and denominator when it is an exact fraction,
+    else the decimal exponent of its value (0 for zero)."""
+    if c.is_Rational:
+        return max(math.log10(abs(int(c.p))), math.log10(int(c.q))) if c != 0 else 0.0
+    v = abs(_number(c))
+    return abs(math.log10(v)) if v > 0 else 0.0
+
+
+def _bound(digits: float, what: str, source: str) -> None:
+    if not digits <= MAX_DIGITS:  # also NaN
+        raise InputError(f"{_short(what)} would have about {min(digits, 1e300):.3g} digits (limit {MAX_DIGITS}): a "
+                         "constant sub-expression is bounded before it is computed", source=source)
+
+
+def _bounded(e: sp.Expr, source: str) -> sp.Expr:
+    """``e``, refused when it is a constant of more than :data:`MAX_DIGITS` digits (its operands were bounded,
+    so computing it was cheap; the bound keeps the next operation on it cheap too)."""
+    if _is_constant(e) and not e.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+        _bound(_digits(e), f"the constant {e}", source)
+    return e
+
+
+def _short(text: str, n: int = 60) -> str:
+    return text if len(text) <= n else text[: n - 1] + "…"
+
+
 def _build(node: ast.AST, source: str) -> sp.Expr:
     if isinstance(node, ast.Constant):
         v = node.value
@@ -173,7 +214,9 @@ def _build(node: ast.AST, source: str) -> sp.Expr:
             raise InputError(f"exponent {right} exceeds {MAX_INT_EXPONENT}", source=source)
         if isinstance(node.op, ast.Div) and right == 0:
             raise InputError("division by zero", source=source)
-        return op(left, right)
+        if isinstance(node.op, ast.Pow) and _is_constant(left) and _is_constant(right):
+            _bound(abs(_number(right)) * _digits(left), f"the constant power ({left})**({right})", source)
+        return _bounded(op(left, right), source)
     if isinstance(node, ast.Call):
         if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
             what = node.func.id if isinstance(node.func, ast.Name) else type(node.func).__name__
@@ -184,5 +227,8 @@ def _build(node: ast.AST, source: str) -> sp.Expr:
         fn, arity = FUNCTIONS[node.func.id]
         if len(node.args) != arity:
             raise InputError(f"{node.func.id} takes {arity} argument(s)", source=source)
-        return fn(*[_build(a, source) for a in node.args])
+        args = [_build(a, source) for a in node.args]
+        if node.func.id in _EXPONENTIAL and _is_constant(args[0]):
+            _bound(abs(_number(args[0])) / math.log(10), f"{node.func.id}({args[0]})", source)
+        return _bounded(fn(*args), source)
     raise InputError(f"construct {type(node).__name__} is not allowed in a field expression", source=source)

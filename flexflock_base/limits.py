@@ -55,6 +55,15 @@ class Limits:
     max_expr_degree: int = 64
     #: magnitude of a constant in a field expression
     max_expr_constant: float = 1e9
+    #: decimal digits of the value of any constant sub-expression of a field expression (numerator and
+    #: denominator of an exact fraction, the decimal exponent of any other number), bounded before it is computed
+    max_expr_constant_digits: int = 30
+    #: smallest spacing of a trace's sample times (seconds): a finer grid is below what finite differences of
+    #: double-precision samples resolve (the checker's rates would be rounding noise)
+    min_trace_dt: float = 1e-9
+    #: smallest spacing of a trace's sample times relative to the time itself (|t| times this; double precision
+    #: resolves about 2e-16 |t|, a finite difference needs a few thousand times more)
+    min_trace_dt_rel: float = 1e-12
     #: simulations of a falsification campaign
     max_budget: int = 1_000_000
     #: starts of a multistart search (feasibility, stationary points)

@@ -14,7 +14,8 @@ and, optionally, the auxiliary spacing states ``d`` (T, M) of M undirected edges
 
 Both are read through :mod:`flexflock_base.inputs` (UTF-8 text within the size limit; NPZ members checked
 before they are allocated, never unpickled), within :data:`flexflock_base.limits.LIMITS`: at most
-``max_samples`` samples, times finite, strictly increasing and in [0, ``max_t_end``], positions,
+``max_samples`` samples, times finite, strictly increasing (spaced at least ``min_trace_dt`` and ``min_trace_dt_rel``
+times ``|t|`` apart) and in [0, ``max_t_end``], positions,
 headings and d of magnitude at most ``max_abs_value``. Every problem raises
 :class:`flexflock_base.errors.InputError` naming the file and the line / sample, column or array.
 """
@@ -57,6 +58,9 @@ class TraceLimits:
         Largest sample time (``LIMITS.max_t_end``: the reference is integrated up to the last one).
     max_abs_value : float
         Largest magnitude of a position, heading or d (``LIMITS.max_abs_value``).
+    min_dt, min_dt_rel : float
+        Smallest spacing of the sample times, absolute and relative to ``|t|`` (``LIMITS.min_trace_dt``,
+        ``LIMITS.min_trace_dt_rel``): a finer grid makes the finite differences rounding noise.
     """
 
     min_samples: int = 2
@@ -64,6 +68,8 @@ class TraceLimits:
     max_values: int = BASE_LIMITS.max_output_values
     max_t: float = BASE_LIMITS.max_t_end
     max_abs_value: float = BASE_LIMITS.max_abs_value
+    min_dt: float = BASE_LIMITS.min_trace_dt
+    min_dt_rel: float = BASE_LIMITS.min_trace_dt_rel
 
 
 LIMITS = TraceLimits()
@@ -355,6 +361,12 @@ def _check_common(tr: Trace, nan_d: bool) -> None:
         k = int(np.argmax(dt <= 0)) + 1
         raise InputError(f"time is not increasing (t = {float(tr.t[k])!r} after {float(tr.t[k - 1])!r})",
                          source=src, field=tr.where(k, "t"))
+    floor = np.maximum(LIMITS.min_dt, LIMITS.min_dt_rel * np.abs(tr.t[1:]))
+    if np.any(dt < floor):
+        k = int(np.argmax(dt < floor)) + 1
+        raise InputError(f"samples {float(dt[k - 1]):.3g} s apart (t = {float(tr.t[k])!r} after "
+                         f"{float(tr.t[k - 1])!r}); the spacing must be at least {LIMITS.min_dt:g} s and "
+                         f"{LIMITS.min_dt_rel:g} |t| (docs/limits.md)", source=src, field=tr.where(k, "t"))
     # nan marks an absent switching edge; it must not hide a present one (active says present)
     if tr.d is not None and tr.active is not None and np.any(np.isnan(tr.d)):
         bad = np.argwhere(np.isnan(tr.d) & tr.active)
