@@ -16,6 +16,7 @@ read-only home) costs the speed-up, never the run: :func:`put` then says so once
 from __future__ import annotations
 
 import atexit
+import errno
 import hashlib
 import json
 import os
@@ -156,11 +157,11 @@ def _clear_in_the_way(path: Path) -> None:
 _UNWRITABLE: list = []
 
 
-def _unwritable(exc: OSError) -> None:
+def _unwritable(exc: Exception) -> None:
     if not _UNWRITABLE:  # once per process: the run goes on without storing
         _UNWRITABLE.append(exc)
-        print(f"flexflock: the cache {cache_root()} cannot be written ({exc.strerror or exc}); going on without it",
-              file=sys.stderr)
+        why = getattr(exc, "strerror", None) or next((t for t in _NO_ROOM_TEXT if t in str(exc)), str(exc)[:80])
+        print(f"flexflock: the cache {cache_root()} cannot be written ({why}); going on without it", file=sys.stderr)
 
 
 # ---- native libraries ------------------------------------------------------------------------------------------
@@ -194,7 +195,13 @@ def load_native(path, *, build, load):
         data = verified_bytes(path)
         if data is None:
             _remove_quietly(path)
-            build(path)
+            try:
+                build(path)
+            except (OSError, RuntimeError) as exc:
+                if not _no_room(exc, path.parent):
+                    raise
+                _unwritable(exc)  # a full or read-only cache: built where this process can, used, not kept
+                return _load_private(_private_path(path.name), build, load)
             data = path.read_bytes()
             try:
                 write_record(_record_path(path), {"name": path.name, "size": len(data),
@@ -205,10 +212,35 @@ def load_native(path, *, build, load):
             copy = private_copy(data, path.name)
         except OSError:  # no room for the copy: load the file just verified, still under its lock
             return load(str(path))
+    return _load_private(copy, None, load)
+
+
+def _load_private(copy: str, build, load):
+    """``load(copy)`` of a file in this process's private folder (built there first when ``build`` is given),
+    removed once loaded (the library stays mapped; the name is never used again in this process)."""
     try:
+        if build is not None:
+            build(Path(copy))
         return load(copy)
-    finally:  # the loaded library stays mapped; the copy's name is never used again in this process
+    finally:
         Path(copy).unlink(missing_ok=True)
+
+
+#: errors that say the cache cannot hold a file (rather than that the build itself failed)
+_NO_ROOM_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM})
+_NO_ROOM_TEXT = ("No space left on device", "Disk quota exceeded", "Read-only file system", "Permission denied")
+
+
+def _no_room(exc: Exception, folder: Path) -> bool:
+    if isinstance(exc, OSError) and exc.errno in _NO_ROOM_ERRNOS:
+        return True
+    if any(t in str(exc) for t in _NO_ROOM_TEXT):
+        return True
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return True
+    return st.f_bavail * st.f_frsize < 2**20
 
 
 def _record_path(path: Path) -> Path:
@@ -259,15 +291,19 @@ def _remove_quietly(path: Path) -> None:
         pass
 
 
-def private_copy(data: bytes, name: str) -> str:
-    """A new file of this process's private temporary folder holding ``data``, named ``N_name`` (a path
-    not used before in this process)."""
+def _private_path(name: str) -> str:
+    """A path in this process's private temporary folder (mode 0700), ``N_name``, never used before here."""
     with _PRIVATE_LOCK:
         if _PRIVATE["dir"] is None or not os.path.isdir(_PRIVATE["dir"]):
-            _PRIVATE["dir"] = tempfile.mkdtemp(prefix="flexflock-lib-")  # mode 0700: no other user swaps the file
+            _PRIVATE["dir"] = tempfile.mkdtemp(prefix="flexflock-lib-")  # no other user can swap a file in it
             atexit.register(shutil.rmtree, _PRIVATE["dir"], True)
         _PRIVATE["n"] += 1
-        target = os.path.join(_PRIVATE["dir"], f"{_PRIVATE['n']}_{name}")
+        return os.path.join(_PRIVATE["dir"], f"{_PRIVATE['n']}_{name}")
+
+
+def private_copy(data: bytes, name: str) -> str:
+    """A new file of this process's private temporary folder holding ``data`` (see :func:`_private_path`)."""
+    target = _private_path(name)
     fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o700)
     try:
         view = memoryview(data)
