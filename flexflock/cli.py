@@ -105,15 +105,19 @@ def build_parser(argv=()) -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    # SIGINT/SIGTERM from the first line on (the subcommand's imports included): one line, exit 130/143, nothing
+    # written, no child left (flexflock_base.interrupts; only on the main thread, the previous handlers restored
+    # for in-process callers)
+    with handling(" ".join(w for w in ("flexflock", _chosen(argv)) if w)):
+        return _main(argv)
+
+
+def _main(argv: list) -> int:
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    # SIGINT/SIGTERM: one line, exit 130/143, nothing written, no child left (flexflock_base.interrupts; only
-    # on the main thread, the previous handlers restored for in-process callers)
-    signals = handling(f"flexflock {args.command}")
-    signals.__enter__()
     try:
         return int(importlib.import_module(args._module).run(args) or 0)
     except InputError as exc:
@@ -138,8 +142,6 @@ def main(argv=None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
-    finally:
-        signals.__exit__(None, None, None)
 
 
 if __name__ == "__main__":

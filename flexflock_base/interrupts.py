@@ -212,6 +212,37 @@ def _send(pid: int, sig: int) -> None:
         pass
 
 
+_WRAPPER: dict = {}
+
+
+def sigint_ignoring_executable() -> str | None:
+    """A Python executable for spawned worker processes that starts with SIGINT ignored, or ``None``.
+
+    A Ctrl-C at the terminal reaches the whole process group; a worker still starting (importing Dask) when it
+    arrives would print a KeyboardInterrupt traceback before any Python code of ours could run in it. A signal
+    ignored at ``exec`` stays ignored (and Python then installs no SIGINT handler of its own), so the workers
+    are started through a two-line shell wrapper (``trap '' INT; exec python``) in a private temporary folder;
+    the command that started them ends them (:func:`kill_descendants`). For
+    :func:`multiprocessing.set_executable`, around the start of a LocalCluster."""
+    if "path" not in _WRAPPER:
+        import atexit
+        import shlex
+        import shutil
+        import tempfile
+        sh = shutil.which("sh")
+        if sh is None:
+            _WRAPPER["path"] = None
+        else:
+            folder = tempfile.mkdtemp(prefix="flexflock-spawn-")
+            atexit.register(shutil.rmtree, folder, True)
+            path = os.path.join(folder, "python")
+            with open(path, "w") as fh:
+                fh.write(f"#!{sh}\ntrap '' INT\nexec {shlex.quote(sys.executable)} \"$@\"\n")
+            os.chmod(path, 0o700)
+            _WRAPPER["path"] = path
+    return _WRAPPER["path"]
+
+
 def dask_setup(worker=None) -> None:
     """Dask worker preload (``distributed.worker.preload``): the worker ignores SIGINT, which a Ctrl-C at the
     terminal sends to the whole process group; the command that started it ends it."""

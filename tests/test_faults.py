@@ -1,0 +1,267 @@
+"""Faults lose nothing: Ctrl-C / SIGTERM in the middle of verify, falsify and simulate; a Dask worker killed in
+the middle of a campaign; a full disk at the output path and under the cache.
+
+Interrupts run the real command line in a subprocess of its own session, send the signal mid-run (to the
+whole process group, as a terminal's Ctrl-C does, or to the command's process alone, as ``kill`` does) and
+check: exit 130 (SIGINT) / 143 (SIGTERM) within seconds, exactly one line on stderr and no traceback from any
+process, the earlier outputs byte for byte as they were and nothing else in the output folder (no temporary
+file), and no process of the command's tree left alive.
+"""
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from flexflock_base.interrupts import descendants
+
+ROOT = Path(__file__).resolve().parents[1]
+#: seconds the command may take to end after the signal (the target is "within a few seconds")
+EXIT_WITHIN_S = 10.0
+INTERRUPTED = "interrupted; nothing written"
+
+
+def _env(cache_dir: Path) -> dict:
+    env = dict(os.environ)
+    env["FLEXFLOCK_CACHE"] = str(cache_dir)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    env.pop("PYTHONWARNINGS", None)
+    return env
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rsplit(b")", 1)[1].split()[0] != b"Z"  # a zombie has ended
+    except OSError:
+        return False
+
+
+def _tree(root: Path) -> dict:
+    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None) for p in sorted(root.rglob("*"))}
+
+
+def _lattice(tmp_path: Path, n: int, t_end: float) -> Path:
+    from flexflock_ref.families import lattice_scenario
+    from flexflock_ref.scenario import scenario_to_toml
+    path = tmp_path / f"lattice{n}.toml"
+    path.write_text(scenario_to_toml(lattice_scenario(n, t_end=t_end)))
+    return path
+
+
+def _workers_up(pid: int) -> bool:
+    """The LocalCluster's two worker processes (and multiprocessing's resource tracker) are running."""
+    return len(descendants(pid)) >= 3
+
+
+def _running_for(seconds: float):
+    t0 = time.monotonic()
+    return lambda pid: time.monotonic() - t0 >= seconds
+
+
+def _interrupt(tmp_path, args, *, sig, group, ready, out: Path, settle: float = 1.0, ready_timeout: float = 300.0):
+    """Run ``flexflock ARGS``, wait until ``ready(pid)`` (then ``settle`` s more: mid-run), send ``sig``; return
+    (exit code, stderr, the processes of its tree at the signal)."""
+    before = _tree(out)
+    err_path = tmp_path / "stderr.txt"
+    with open(err_path, "wb") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "flexflock", *args], stdout=subprocess.DEVNULL, stderr=err,
+                                env=_env(tmp_path / "cache"), cwd=tmp_path, start_new_session=True)
+    try:
+        deadline = time.monotonic() + ready_timeout
+        while not ready(proc.pid):
+            assert proc.poll() is None, f"ended before the signal: {err_path.read_text()[-2000:]}"
+            assert time.monotonic() < deadline, "never got ready"
+            time.sleep(0.1)
+        time.sleep(settle)
+        tree = descendants(proc.pid)
+        assert proc.poll() is None, "ended before the signal"
+        (os.killpg if group else os.kill)(proc.pid, sig)
+        t0 = time.monotonic()
+        rc = proc.wait(timeout=EXIT_WITHIN_S + 60)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert took < EXIT_WITHIN_S, f"took {took:.1f} s to end"
+    time.sleep(1.0)
+    left = [p for p in tree if _alive(p)]
+    for p in left:
+        os.kill(p, signal.SIGKILL)
+    assert not left, f"processes left alive after the exit: {left}"
+    stderr = err_path.read_text(errors="replace")
+    assert _tree(out) == before, "the output folder changed"
+    return rc, stderr, tree
+
+
+def _one_line(stderr: str, command: str) -> None:
+    assert "Traceback" not in stderr, stderr[-3000:]
+    assert stderr.strip().splitlines() == [f"flexflock {command}: {INTERRUPTED}"], stderr[-3000:]
+
+
+@pytest.mark.parametrize("sig,group", [(signal.SIGINT, True), (signal.SIGTERM, False)],
+                         ids=["ctrl-c-to-group", "sigterm-to-pid"])
+def test_verify_interrupted_with_its_cluster(tmp_path, sig, group):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "ledger.json").write_text('{"old": "ledger"}\n')
+    rc, stderr, tree = _interrupt(tmp_path, ["verify", "--profile", "quick", "--claims", "thm1_convergence",
+                                             "--json", str(out / "ledger.json"), "-o", str(out), "--no-cache"],
+                                  sig=sig, group=group, ready=_workers_up, out=out)
+    assert rc == 128 + sig
+    assert len(tree) >= 2  # the cluster's workers were there, and were ended
+    _one_line(stderr, "verify")
+
+
+def test_falsify_interrupted_with_its_cluster(tmp_path):
+    out = tmp_path / "campaign"
+    out.mkdir()
+    (out / "campaign_quick.json").write_text("previous\n")
+    rc, stderr, tree = _interrupt(tmp_path, ["falsify", "thm1_convergence", "--budget", "200", "--reps", "2",
+                                             "-o", str(out)], sig=signal.SIGINT, group=True, ready=_workers_up,
+                                  out=out)
+    assert rc == 130 and len(tree) >= 2
+    _one_line(stderr, "falsify")
+
+
+@pytest.mark.parametrize("sig,group", [(signal.SIGINT, True), (signal.SIGTERM, False)],
+                         ids=["ctrl-c-to-group", "sigterm-to-pid"])
+def test_simulate_interrupted_in_compiled_code(tmp_path, sig, group):
+    """A compiled run (the main thread inside C for seconds, or waiting on gcc on a cold cache) ends at once."""
+    scen = _lattice(tmp_path, 100, t_end=500.0)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.npz").write_bytes(b"previous run")
+    rc, stderr, _tree_at_signal = _interrupt(tmp_path, ["simulate", str(scen), "-o", str(out / "run.npz"),
+                                                        "--csv", str(out / "run.csv")],
+                                             sig=sig, group=group, ready=_running_for(6.0), out=out, settle=0.0)
+    assert rc == 128 + sig
+    _one_line(stderr, "simulate")
+
+
+# ---- a worker killed in the middle of a campaign -------------------------------------------------------------
+distributed = pytest.importorskip("distributed")
+sys.path.insert(0, str(Path(__file__).parent))
+from test_dask_cluster import _comparable, cluster  # noqa: E402,F401  (the fixture: a scheduler, two workers)
+
+KILL_ARGS = ["thm1_convergence", "--budget", "20", "--reps", "2", "--seed", "5", "--json"]
+
+
+def test_a_worker_killed_mid_campaign_gives_the_serial_result(tmp_path, cluster):  # noqa: F811
+    with distributed.Client(cluster, timeout=60) as client:
+        pids = client.run(os.getpid)  # worker address -> process id
+        proc = subprocess.Popen([sys.executable, "-m", "flexflock", "falsify", *KILL_ARGS, "--scheduler", cluster,
+                                 "--out", str(tmp_path / "cluster")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=_env(tmp_path / "cache"), cwd=tmp_path)
+        deadline = time.monotonic() + 300
+        busy = []
+        while not busy:  # a worker holds campaign tasks: kill it in the middle of them
+            assert proc.poll() is None, proc.stderr.read()[-2000:]
+            assert time.monotonic() < deadline, "the campaign never reached the workers"
+            busy = [w for w, tasks in client.processing().items() if tasks]
+            time.sleep(0.05)
+        time.sleep(0.5)
+        os.kill(pids[busy[0]], signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=600)
+    assert proc.returncode == 0, stderr[-2000:]
+    serial = subprocess.run([sys.executable, "-m", "flexflock", "falsify", *KILL_ARGS, "--serial",
+                             "--out", str(tmp_path / "serial")], capture_output=True, text=True,
+                            env=_env(tmp_path / "cache"), cwd=tmp_path, timeout=600, check=False)
+    assert serial.returncode == 0, serial.stderr[-2000:]
+    assert _comparable(json.loads(stdout)) == _comparable(json.loads(serial.stdout))
+
+
+# ---- a full disk --------------------------------------------------------------------------------------------------
+@contextmanager
+def small_disk(where: Path, size_kb: int = 256, leave_kb: int = 8):
+    """A tmpfs of ``size_kb`` at ``where``, filled up to ``leave_kb`` free; yields True, or False where the
+    machine does not allow mounting (the tests then inject ENOSPC instead)."""
+    where.mkdir(parents=True, exist_ok=True)
+    ok = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(where)],
+                        capture_output=True, check=False).returncode == 0 if shutil.which("mount") else False
+    try:
+        if ok:
+            (where / "filler").write_bytes(b"\0" * ((size_kb - leave_kb) * 1024))
+        yield ok
+    finally:
+        if ok:
+            subprocess.run(["umount", "-l", str(where)], capture_output=True, check=False)
+
+
+@contextmanager
+def injected_enospc(monkeypatch, under: Path):
+    """Every atomic write under ``under`` fails with ENOSPC (its temporary file is a link to /dev/full)."""
+    from flexflock_base import atomic
+    real = tempfile.mkstemp
+
+    def mkstemp(*a, dir=None, **k):
+        fd, tmp = real(*a, dir=dir, **k)
+        if dir is not None and Path(dir).resolve().is_relative_to(under.resolve()):
+            os.close(fd)
+            os.unlink(tmp)
+            os.symlink("/dev/full", tmp)
+            fd = os.open(tmp, os.O_WRONLY)
+        return fd, tmp
+
+    monkeypatch.setattr(atomic.tempfile, "mkstemp", mkstemp)
+    yield
+
+
+def test_full_disk_at_the_output_path(tmp_path, monkeypatch, capsys):
+    disk = tmp_path / "disk"
+    with small_disk(disk) as mounted:
+        (disk / "run.npz").write_bytes(b"previous run")
+        before = _tree(disk)
+        args = ["simulate", "paper_static_asp_cubic", "-o", str(disk / "run.npz"), "--csv", str(disk / "run.csv")]
+        if mounted:
+            res = subprocess.run([sys.executable, "-m", "flexflock", *args], capture_output=True, text=True,
+                                 env=_env(tmp_path / "cache"), cwd=tmp_path, timeout=600, check=False)
+            rc, err = res.returncode, res.stderr
+        else:
+            from flexflock.cli import main
+            with injected_enospc(monkeypatch, disk):
+                rc = main(args)
+            err = capsys.readouterr().err
+        assert rc == 1 and "Traceback" not in err
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and os.strerror(errno.ENOSPC) in lines[0], err
+        assert _tree(disk) == before  # nothing written, no temporary file left, the old output intact
+
+
+def test_full_disk_under_the_cache(tmp_path, monkeypatch, capsys):
+    """The run finishes and says once that the cache cannot be written: JSON entries and compiled libraries."""
+    from flexflock_base import cache
+    disk = tmp_path / "disk"
+    with small_disk(disk) as mounted:
+        monkeypatch.setenv("FLEXFLOCK_CACHE", str(disk / "cache"))
+        monkeypatch.setattr(cache, "_UNWRITABLE", [])
+        with injected_enospc(monkeypatch, disk) if not mounted else _nothing():
+            cache.put("ledger", cache.key("big"), {"payload": list(range(20000))})
+            cache.put("equations", cache.key("small"), [1])
+        err = capsys.readouterr().err
+        assert err.count("cannot be written") == 1 and "Traceback" not in err, err
+        assert cache.get("ledger", cache.key("big")) is None
+        if mounted:  # a compiled run with a full cache: libraries built privately and used, not kept
+            scen = _lattice(tmp_path, 45, t_end=0.2)
+            res = subprocess.run([sys.executable, "-m", "flexflock", "simulate", str(scen), "-o",
+                                  str(tmp_path / "run.npz")], capture_output=True, text=True,
+                                 env=_env(disk / "cache"), cwd=tmp_path, timeout=600, check=False)
+            assert res.returncode == 0, res.stderr[-2000:]
+            assert "Traceback" not in res.stderr and res.stderr.count("cannot be written") == 1, res.stderr
+            assert (tmp_path / "run.npz").stat().st_size > 0
+
+
+@contextmanager
+def _nothing():
+    yield
