@@ -1,7 +1,8 @@
 """The ground layer: plumbing shared by every flexflock package, importing no project package.
 
 Modules: :mod:`.errors` (the exception hierarchy), :mod:`.atomic` (atomic file output, staged groups of
-files), :mod:`.cache` (the per-user content-hash cache), :mod:`.provenance` (versions, git revision, platform,
+files), :mod:`.interrupts` (SIGINT/SIGTERM: one line, exit 130/143, nothing written, no child left),
+:mod:`.cache` (the per-user content-hash cache, every entry verified before use), :mod:`.provenance` (versions, git revision, platform,
 the rerun command), :mod:`.limits` (the documented size limits of every input) and :mod:`.inputs` (reading
 user files as data within those limits). Only :mod:`.inputs` needs numpy; the modules the command line loads
 at start (errors) import nothing heavy.

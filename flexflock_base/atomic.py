@@ -15,7 +15,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from .interrupts import committing
+from .interrupts import committing, on_interrupt
 
 #: temporary files of the writes in progress in this process (removed by an interrupt)
 _PENDING: set[str] = set()
@@ -139,3 +139,6 @@ def staged(*paths):
         for tmp in tmps:
             _discard(tmp)
         raise
+
+
+on_interrupt(remove_pending)

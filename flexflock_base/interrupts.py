@@ -12,7 +12,8 @@ the watchdog reads it and
    :mod:`.atomic` around each rename, also makes a rename in progress finish before the exit);
 2. stops, then kills every descendant process (the Dask nannies' workers and their compilers): stopped first,
    rescanned until no new one appears, so that none is spawned behind the scan and left orphaned;
-3. removes the temporary files of writes in progress (:mod:`.atomic` registers them);
+3. runs the cleanups registered with :func:`on_interrupt` (:mod:`.atomic` removes the temporary files of the
+   writes in progress);
 4. prints ``flexflock CMD: interrupted; nothing written`` on stderr and ends the process with
    ``os._exit(128 + signum)`` (threads are not joined; the outputs of earlier runs were never touched).
 
@@ -29,7 +30,7 @@ import threading
 import time
 from contextlib import contextmanager
 
-__all__ = ["committing", "dask_setup", "handling", "interrupted"]
+__all__ = ["committing", "dask_setup", "handling", "interrupted", "on_interrupt"]
 
 #: signals handled, and the exit code of each (the shell's 128 + signal number)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -42,8 +43,16 @@ SCAN_ROUNDS = 20
 _TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
 
 _STATE: dict = {"signum": None}
+#: callables run by :func:`finish` after the descendants are gone (:func:`on_interrupt`)
+_CLEANUPS: list = []
 _COMMIT = threading.RLock()
 _FINISH = threading.Lock()
+
+
+def on_interrupt(fn) -> None:
+    """Run ``fn()`` when an interrupt ends the process (after the child processes are gone, before the exit)."""
+    if fn not in _CLEANUPS:
+        _CLEANUPS.append(fn)
 
 
 def interrupted() -> bool:
@@ -133,10 +142,14 @@ def finish(signum: int, command: str = "flexflock") -> None:
     with _FINISH:
         import logging
         logging.disable(logging.CRITICAL)  # a nanny seeing its worker die logs nothing now
-        got = _COMMIT.acquire(timeout=COMMIT_GRACE_S)  # a rename in progress completes, none starts
+        # a rename in progress completes, none starts (never released: the process ends here)
+        _COMMIT.acquire(timeout=COMMIT_GRACE_S)
         kill_descendants()
-        from . import atomic
-        atomic.remove_pending()
+        for fn in _CLEANUPS:  # e.g. the temporary files of atomic writes in progress
+            try:
+                fn()
+            except Exception:  # noqa: BLE001,S110  (ending the process matters more than one cleanup)
+                pass
         try:
             sys.stdout.flush()
         except (OSError, ValueError):
@@ -145,7 +158,6 @@ def finish(signum: int, command: str = "flexflock") -> None:
             os.write(2, f"{command}: interrupted; nothing written\n".encode())
         except OSError:
             pass
-        del got
         os._exit(128 + _STATE["signum"])
 
 

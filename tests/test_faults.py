@@ -265,3 +265,31 @@ def test_full_disk_under_the_cache(tmp_path, monkeypatch, capsys):
 @contextmanager
 def _nothing():
     yield
+
+
+def test_a_write_in_progress_at_the_signal_leaves_nothing(tmp_path):
+    """Deterministic: the signal arrives while staged outputs are being written; exit 143 at once, the old files
+    as they were, no temporary file."""
+    code = f"""
+import os, signal, sys, time
+sys.path.insert(0, {str(ROOT)!r})
+from pathlib import Path
+from flexflock_base.atomic import staged
+from flexflock_base.interrupts import handling
+out = Path({str(tmp_path / "out")!r})
+with handling("flexflock test"):
+    with staged(out / "a.txt", out / "meta.json") as tmps:
+        tmps[0].write_text("new a")
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+        tmps[1].write_text("new meta")
+print("not reached")
+"""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "a.txt").write_text("old a")
+    before = _tree(out)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
+    assert res.returncode == 143, res.stderr
+    assert res.stderr == "flexflock test: interrupted; nothing written\n" and res.stdout == ""
+    assert _tree(out) == before
