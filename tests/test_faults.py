@@ -293,3 +293,50 @@ print("not reached")
     assert res.returncode == 143, res.stderr
     assert res.stderr == "flexflock test: interrupted; nothing written\n" and res.stdout == ""
     assert _tree(out) == before
+
+
+# ---- the last bad inputs ------------------------------------------------------------------------------------------
+TOWERS = ["((((2**64)**64)**64)**64)**64*x**2 + y**2", "(2**64)**64*x", "2**(2**(2**(2**6)))*x", "(2**-64)**64*x",
+          "exp(exp(exp(exp(10))))*x**2 + y**2", "cosh(cosh(cosh(30)))*x", "sinh(exp(exp(5)))*y",
+          "(exp(20)*exp(20))**40*x", "(1e9*1e9*1e9*1e9)*x + y**2", "(pi**60)**60*x"]
+
+
+@pytest.mark.parametrize("text", TOWERS)
+def test_towers_of_constants_are_refused_before_they_are_computed(text):
+    from analysis._parse import parse_field_expr
+    from flexflock_base.errors import InputError
+    t0 = time.perf_counter()
+    with pytest.raises(InputError, match="constant|exceeds"):
+        parse_field_expr(text)
+    assert time.perf_counter() - t0 < 5.0  # refused at once (a tower used to hang, or overflow in mpmath)
+
+
+def test_bounded_constants_still_parse():
+    from analysis._parse import parse_field_expr
+    for text in ("x**2 + 2**20*y**2", "exp(3)*x**2 + y**2 + sin(pi/3)", "(1/3)**5*x**2 - 0.5**10*y**2",
+                 "cosh(2)*x**2 + y**2"):
+        parse_field_expr(text)
+
+
+def test_a_tower_on_the_command_line_is_one_line_exit_2(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "flexflock", "derive", "--field", TOWERS[0]], capture_output=True,
+                         text=True, env=_env(tmp_path / "cache"), timeout=120, check=False)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    (line,) = res.stderr.strip().splitlines()
+    assert "--field" in line and "digits" in line
+
+
+@pytest.mark.parametrize("spacing", [1e-300, 1e-12])
+def test_a_trace_sampled_too_finely_is_refused(tmp_path, spacing):
+    n = 5
+    cols = ["t"] + [f"{q}_{i}" for q in ("x", "y", "theta") for i in range(n)]
+    rows = [",".join([repr(k * spacing)] + [f"{1.0 + i + 1e-3 * k:g}" for i in range(n)] + ["1.5"] * n
+                     + ["0.1"] * n) for k in range(5)]
+    trace = tmp_path / "trace.csv"
+    trace.write_text("\n".join([",".join(cols), *rows]) + "\n")
+    res = subprocess.run([sys.executable, "-m", "flexflock", "check", str(trace), "--scenario",
+                          "paper_static_asp_cubic"], capture_output=True, text=True, env=_env(tmp_path / "cache"),
+                         timeout=120, check=False)
+    assert res.returncode == 2 and "Traceback" not in res.stderr and "Warning" not in res.stderr, res.stderr
+    (line,) = res.stderr.strip().splitlines()
+    assert "column t" in line and "apart" in line and str(trace) in line
