@@ -48,11 +48,13 @@ __all__ = ["DETAILS", "INVARIANTS", "REPORT_FORMAT", "REPORT_VERSION", "Candidat
 
 
 def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANCES, scheme: str | None = None,
-          dt: float | None = None) -> CheckReport:
+          dt: float | None = None, *, logged: bool = False, source_info=None) -> CheckReport:
     """Compare, diagnose (only when the comparison fails) and check the invariants.
 
     With ``scheme`` the trace is also replayed under the fixed-step maps (:mod:`.fixedstep`), whose
-    outcome is the verdict; the continuous comparison is then reported for information.
+    outcome is the verdict; the continuous comparison is then reported for information. ``logged``: the
+    replay steps on the trace's logged periods (a robot's log, e.g. a bag). ``source_info``: what the trace's
+    reader adds to the report (a :class:`.bag.BagTrace`: topics, types, periods).
     """
     notes = []
     ref = reference_at(view, tr.t, tol)
@@ -64,7 +66,7 @@ def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANC
     first, maxes = compare(view, tr, ref, tol)
     fs = diag = None
     if scheme is not None:
-        fs = fixed_step_check(view, tr, ref, scheme, dt, tol)
+        fs = fixed_step_check(view, tr, ref, scheme, dt, tol, logged=logged)
         notes.append(f"under --scheme the verdict is the fixed-step replay's; the comparison with the continuous "
                      f"reference (rtol {tol.rtol:g}, atol {tol.atol:g}) is for information")
     elif first is not None:
@@ -72,7 +74,7 @@ def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANC
     return CheckReport(tr.source, view.name, view.n, tr.n_samples, (float(tr.t[0]), float(tr.t[-1])),
                        first is None, tol, first, maxes, diag, invariants(view, tr, ref, tol),
                        ref.status, tuple(notes), fs, compared=compared, reference_message=ref.message,
-                       t_compared=float(tr.t[compared - 1]) if compared else None)
+                       t_compared=float(tr.t[compared - 1]) if compared else None, source_info=source_info)
 
 
 def _with_scheme_hint(view: ScenarioView, tr: Trace, diag: Diagnosis, tol: CheckTolerances) -> Diagnosis:

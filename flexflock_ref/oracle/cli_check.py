@@ -1,5 +1,8 @@
 """``flexflock check [TRACE] --scenario SCENARIO [--scheme S [--dt DT]] [--advise-dt TOL] [--json REPORT]``.
 
+TRACE is a wide CSV, an NPZ, or a ROS 2 bag (``--topic '/robot_{i}/odom'`` or ``--topic-map FILE``; read by
+:mod:`.bag`, whose trace is replayed on its logged periods under ``--scheme``).
+
 Exit codes (docs/oracle.md): 0 the trace matches the reference (under ``--scheme``: it is the reference's
 fixed-step map), 1 it diverges (the first divergence and a diagnosis are printed), 2 the trace, scenario,
 an option or an output path is malformed (one line naming file or flag and the field; checked before any
@@ -19,6 +22,7 @@ from flexflock_base.inputs import check_output
 from flexflock_base.limits import LIMITS
 
 from .advise import advise_dt
+from .bag import is_bag, read_bag_source
 from .checker import check
 from .replay import step_grid
 from .report import DEFAULT_TOLERANCES, CheckTolerances
@@ -50,6 +54,13 @@ def add_arguments(parser) -> None:
                         help="print the largest dt at which --scheme (default: every scheme) stays within TOL "
                              "(fraction of each quantity's scale) of the continuous reference over the horizon")
     parser.add_argument("--horizon", type=float, help="--advise-dt: horizon (default the scenario's t_end)")
+    parser.add_argument("--topic", help="TRACE is a ROS 2 bag (folder, .mcap or .db3): agent i's topic, {i} the "
+                                        "0-based index, e.g. '/robot_{i}/odom'")
+    parser.add_argument("--topic-map", metavar="FILE", help="TRACE is a ROS 2 bag: a TOML/JSON file with "
+                                                            "topics = [one topic per agent] (and optionally t0)")
+    parser.add_argument("--logged-periods", action="store_true",
+                        help="--scheme: replay each sample interval as one period with dt = its length (implied "
+                             "for a bag)")
 
 
 @dataclass(frozen=True)
@@ -93,6 +104,8 @@ def _validate_flags(args) -> None:
     if args.horizon is not None and args.advise_dt is None:
         raise InputError("needs --advise-dt (the horizon of the step-size advice)", source="command line",
                          field="--horizon")
+    if args.logged_periods and args.scheme is None:
+        raise InputError("needs --scheme (the replay's periods)", source="command line", field="--logged-periods")
     if args.trace is None and args.advise_dt is None:
         raise InputError("a trace file is required (or --advise-dt TOL for step-size advice only)",
                          source="command line", field="TRACE")
@@ -103,7 +116,7 @@ def _report_path(args):
     if not args.json:
         return None
     out = check_output(args.json, flag="--json", suffix=".json")
-    for flag, other in (("TRACE", args.trace), ("--scenario", args.scenario)):
+    for flag, other in (("TRACE", args.trace), ("--scenario", args.scenario), ("--topic-map", args.topic_map)):
         if other and Path(other).exists() and Path(other).resolve() == out.resolve():
             raise InputError(f"is the {flag} input itself; give another name", source=args.json, field="--json")
     return out
@@ -114,11 +127,15 @@ def run(args) -> int:
     report_path = _report_path(args)
     view = load_view(args.scenario)
     tol = CheckTolerances(rtol=args.rtol, atol=args.atol, replay_tol=args.replay_tol)
-    trace = None
+    trace = bag = None
     if args.trace is not None:  # read and validated before any work (advice, reference run, replay)
-        trace = read_trace(args.trace, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
+        if is_bag(args.trace) or args.topic is not None or args.topic_map is not None:
+            bag = read_bag_source(args.trace, view.n, topic=args.topic, topic_map=args.topic_map)
+            trace = bag.trace
+        else:
+            trace = read_trace(args.trace, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
         if args.scheme is not None:
-            step_grid(trace, args.dt, tol)
+            step_grid(trace, args.dt, tol, logged=bag is not None or args.logged_periods)
     advice = ()
     if args.advise_dt is not None:
         schemes = [args.scheme] if args.scheme else sorted(SCHEMES, key=lambda s: SCHEMES[s].order)
@@ -129,7 +146,8 @@ def run(args) -> int:
             write_json(report_path, {"format": "flexflock-advice", "version": 1, "scenario": view.name,
                                      "advice": [a.to_json() for a in advice]})
         return 0 if all(a.dt is not None for a in advice) else 1
-    report = check(view, trace, tol, scheme=args.scheme, dt=args.dt)
+    report = check(view, trace, tol, scheme=args.scheme, dt=args.dt, logged=bag is not None or args.logged_periods,
+                   source_info=bag)
     if advice:
         report = replace(report, advice=advice)
     print("\n".join(report.lines()))

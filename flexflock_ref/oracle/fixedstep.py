@@ -7,6 +7,7 @@ Outcomes (exit codes in :data:`OUTCOME_EXIT`):
   the continuous reference, and the reference map's distance at dt/2, giving the observed order.
 * ``known_mistake`` (3): a candidate mistake's discrete map reproduces the trace instead.
 * ``neither`` (1): the first divergence from the reference's map, and the closest candidate.
+* ``unchecked`` (4): a log of jittered periods none of whose intervals could be checked (all span drops).
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from .trace import Trace
 from .view import ScenarioView
 
 #: exit code of each outcome (2 stays "malformed input")
-OUTCOME_EXIT = {"reference_map": 0, "neither": 1, "known_mistake": 3}
+OUTCOME_EXIT = {"reference_map": 0, "neither": 1, "known_mistake": 3, "unchecked": 4}
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,20 @@ class FixedStepResult:
     reference_worst: float          #: largest one-step error / tolerance of the reference's map
     candidates: tuple               #: Candidate per applicable candidate, by median one-step residual
     continuous: ContinuousDistance | None
+    #: logged periods (a bag): the grid, with the intervals checked / spanning drops / left unchecked
+    grid: StepGrid | None = None
+    checked: int | None = None      #: intervals compared (None: all)
+    split: int = 0                  #: of them, intervals spanning drops replayed with the split solved for
+
+    def details(self) -> tuple:
+        """Lines under the verdict: the logged periods and what was checked."""
+        if self.grid is None or self.grid.periods is None:
+            return ()
+        st = self.grid.periods
+        left = st.n_intervals - (st.n_intervals if self.checked is None else self.checked)
+        return (st.line(), f"intervals checked: {self.checked} of {st.n_intervals} ({self.split} spanning drops "
+                           f"replayed with their inner stamps solved for; {left} left unchecked: a gap of more than "
+                           f"the solvable periods, or after it while the replay carries d)")
 
     @property
     def exit_code(self) -> int:
@@ -83,7 +98,11 @@ class FixedStepResult:
             "dt": self.continuous.dt, "distance": self.continuous.distance,
             "distance_half": self.continuous.distance_half, "observed_order": self.continuous.observed_order,
             "scheme_order": self.continuous.scheme_order}
-        return {"scheme": self.scheme, "dt": self.dt, "dt_detected": self.dt_detected, "substeps": self.substeps,
+        logged = None if self.grid is None or self.grid.periods is None else {
+            **self.grid.periods.to_json(), "checked": self.checked, "split_solved": self.split,
+            "unchecked": self.grid.periods.n_intervals - self.checked, "steps_per_period": self.grid.per_period}
+        return {"logged_periods": logged,
+                "scheme": self.scheme, "dt": self.dt, "dt_detected": self.dt_detected, "substeps": self.substeps,
                 "outcome": self.outcome, "mistake": self.mistake, "exit_code": self.exit_code,
                 "verdict": self.verdict, "first_divergence": div, "reference_worst_ratio": self.reference_worst,
                 "candidates": [{"name": c.name, "description": c.description, "residual": c.residual}
@@ -91,6 +110,9 @@ class FixedStepResult:
 
 
 def _dt_text(grid: StepGrid) -> str:
+    if not grid.constant_dt:
+        sub = "" if grid.per_period == 1 else f", {grid.per_period} steps per period"
+        return f"dt = each logged period (nominal {grid.periods.nominal:.6g} s){sub}"
     sub = "" if grid.uniform and grid.substeps[0] == 1 else f", {int(grid.substeps.max())} steps per sample"
     return f"dt = {grid.dt:g}{' (from the trace)' if grid.detected else ''}{sub}"
 
@@ -107,7 +129,7 @@ def continuous_distance(view: ScenarioView, tr: Trace, ref: Reference, grid: Ste
                         scheme: str) -> ContinuousDistance | None:
     """The trace's distance from the continuous reference and the reference map's at dt/2 (None when the
     trace does not start at t = 0 on a uniform grid, where the reference map starts)."""
-    if not grid.uniform or abs(float(tr.t[0])) > 0 or len(ref.t) < tr.n_samples:
+    if not grid.uniform or not grid.constant_dt or abs(float(tr.t[0])) > 0 or len(ref.t) < tr.n_samples:
         return None
     found = Samples(tr.t, tr.x, tr.y, tr.theta)
     cont = Samples(ref.t, ref.x, ref.y, ref.theta)
@@ -119,10 +141,11 @@ def continuous_distance(view: ScenarioView, tr: Trace, ref: Reference, grid: Ste
 
 
 def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str, dt: float | None,
-                     tol: CheckTolerances) -> FixedStepResult:
-    """Replay ``tr`` under the reference's and every applicable mistake's map of ``scheme``."""
+                     tol: CheckTolerances, *, logged: bool = False) -> FixedStepResult:
+    """Replay ``tr`` under the reference's and every applicable mistake's map of ``scheme`` (``logged``: on the
+    trace's logged periods, :func:`.replay.logged_grid`)."""
     get_scheme(scheme)
-    grid = step_grid(tr, dt, tol)
+    grid = step_grid(tr, dt, tol, logged=logged)
     path = trace_path(view, tr)
     ref_rep = replay(view, tr, path, grid, scheme, "reference", tol)
     reps = {"reference": ref_rep}
@@ -134,21 +157,28 @@ def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str,
     cands = tuple(sorted((Candidate(k, MUTATIONS[k].description, r.residual) for k, r in reps.items()),
                          key=lambda c: c.residual))
     sub, dtt = int(grid.substeps.max()), _dt_text(grid)
-    steps = tr.n_samples - 1
+    steps = tr.n_samples - 1 - len(ref_rep.unchecked)
+    extra = {} if grid.constant_dt else {"grid": grid, "checked": steps, "split": ref_rep.split}
+    what = "steps" if grid.constant_dt else "checked intervals"
+    if steps == 0:  # nothing compared: never a verdict on the equations
+        verdict = (f"INCOMPLETE: no interval of the trace could be checked under {scheme} at {dtt} (every one spans "
+                   f"dropped messages whose split is not determined, or follows one while the replay carries d)")
+        return FixedStepResult(scheme, grid.dt, grid.detected, sub, "unchecked", None, verdict, None,
+                               ref_rep.worst_ratio, cands, None, **extra)
     if ref_rep.matches:
         cont = continuous_distance(view, tr, ref, grid, scheme)
         verdict = (f"REFERENCE MAP: the trace is the reference equations stepped by {scheme} at {dtt} (all {steps} "
-                   f"steps within {tol.replay_tol:g} of scale; largest error/tolerance {ref_rep.worst_ratio:.3g})")
+                   f"{what} within {tol.replay_tol:g} of scale; largest error/tolerance {ref_rep.worst_ratio:.3g})")
         return FixedStepResult(scheme, grid.dt, grid.detected, sub, "reference_map", None, verdict, None,
-                               ref_rep.worst_ratio, cands, cont)
+                               ref_rep.worst_ratio, cands, cont, **extra)
     fits = [k for k, r in reps.items() if k != "reference" and r.matches]
     if fits:
         best = min(fits, key=lambda k: reps[k].worst_ratio)
         verdict = (f"KNOWN MISTAKE {best}: the trace is {scheme} at {dtt} of the equations with this mistake: "
-                   f"{MUTATIONS[best].description} (all {steps} steps within {tol.replay_tol:g} of scale); the "
+                   f"{MUTATIONS[best].description} (all {steps} {what} within {tol.replay_tol:g} of scale); the "
                    f"reference's map first misses at {_divergence_text(ref_rep.divergence)}")
         return FixedStepResult(scheme, grid.dt, grid.detected, sub, "known_mistake", best, verdict,
-                               ref_rep.divergence, ref_rep.worst_ratio, cands, None)
+                               ref_rep.divergence, ref_rep.worst_ratio, cands, None, **extra)
     close = cands[0]
     other = next((s for s in SCHEMES if s != scheme and replay(view, tr, path, grid, s, "reference", tol).matches),
                  None)  # the right equations under another scheme: say so
@@ -157,7 +187,7 @@ def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str,
                f"trace; first divergence from the reference's map at {_divergence_text(ref_rep.divergence)}; "
                f"closest: {close.name} (median one-step residual {close.residual:.3g}){tail}")
     return FixedStepResult(scheme, grid.dt, grid.detected, sub, "neither", None, verdict, ref_rep.divergence,
-                           ref_rep.worst_ratio, cands, None)
+                           ref_rep.worst_ratio, cands, None, **extra)
 
 
 def scheme_hint(view: ScenarioView, tr: Trace, exact_residual: float, tol: CheckTolerances) -> str | None:

@@ -21,8 +21,10 @@ from flexflock_base.limits import LIMITS
 
 from .compare import Samples, first_divergence, wrap_angle
 from .graphpath import Path, has_full_d
+from .periods import PeriodStats, period_stats
 from .report import CheckTolerances, Divergence
 from .schemes import replay_function
+from .splits import identifiable, run_periods, solve_split
 from .stepping import advance
 from .trace import Trace
 from .view import ScenarioView
@@ -48,20 +50,53 @@ class StepGrid:
     dt: float
     substeps: np.ndarray
     detected: bool
+    #: logged periods: the step of each interval (T-1,) (its length / substeps; None: ``dt`` everywhere)
+    step_dt: np.ndarray | None = None
+    #: logged periods: their distribution and the intervals spanning dropped messages
+    periods: PeriodStats | None = None
+    #: logged periods: steps per period (``--dt``: round(nominal period / dt), else 1)
+    per_period: int = 1
 
     @property
     def uniform(self) -> bool:
         return bool(np.all(self.substeps == self.substeps[0]))
 
+    @property
+    def constant_dt(self) -> bool:
+        """One step size over the whole trace (not a log of jittered periods)."""
+        return self.step_dt is None
 
-def step_grid(tr: Trace, dt: float | None, tol: CheckTolerances) -> StepGrid:
-    """The step grid of ``tr``: ``dt`` given (every interval a whole number of steps) or detected.
+    def spans(self, k: int) -> int:
+        """Nominal periods interval ``k`` spans (1 unless logged periods with a drop)."""
+        return 1 if self.periods is None else int(self.periods.periods[k])
+
+    def step_of(self, k: int) -> float:
+        return self.dt if self.step_dt is None else float(self.step_dt[k])
+
+
+def logged_grid(tr: Trace, dt: float | None) -> StepGrid:
+    """The grid of a robot's log: each interval one period of the scheme with dt = its length (``dt`` given:
+    ``round(nominal / dt)`` equal steps per period); an interval spanning dropped messages is k periods."""
+    stats = period_stats(tr.t)
+    per = 1 if dt is None else max(1, int(round(stats.nominal / dt)))
+    m = stats.periods * per
+    if int(np.sum(m)) > MAX_REPLAY_STEPS:
+        raise InputError(f"{int(np.sum(m))} steps of dt = {dt!r} over the trace, above the limit of "
+                         f"{MAX_REPLAY_STEPS}", source="command line", field="--dt")
+    return StepGrid(stats.nominal / per, m, dt is None, np.diff(np.asarray(tr.t, dtype=float)) / m, stats, per)
+
+
+def step_grid(tr: Trace, dt: float | None, tol: CheckTolerances, *, logged: bool = False) -> StepGrid:
+    """The step grid of ``tr``: ``dt`` given (every interval a whole number of steps) or detected; with
+    ``logged`` the logged periods themselves (:func:`logged_grid`).
 
     Raises
     ------
     InputError
         A non-uniform grid without ``dt``, or an interval that is not a whole number of steps.
     """
+    if logged:
+        return logged_grid(tr, dt)
     t = np.asarray(tr.t, dtype=float)
     h = np.diff(t)
     slack = tol.grid_rtol * max(1.0, float(np.max(np.abs(t))))
@@ -110,6 +145,10 @@ class Replay:
     divergence: Divergence | None
     max_errors: dict
     residual: float
+    #: intervals not compared (a gap of too many periods, or after it when the replay carries changing d)
+    unchecked: tuple = ()
+    #: intervals spanning drops replayed with their inner stamps solved for
+    split: int = 0
 
     @property
     def matches(self) -> bool:
@@ -135,6 +174,8 @@ def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: st
     pd = np.full((T, len(view.pairs)), np.nan)
     pd[0] = path.d[0] if full_d else np.where(path.masks[0], view.d0, np.nan)
     carried = view.d0.copy()
+    skip = unchecked_intervals(view, grid, full_d, tol)
+    split = 0
     fast = view.graph_kind != "radius" and grid.uniform  # one graph, one step count: one CasADi call
     with np.errstate(all="ignore"):  # a mistaken map may blow up: the comparison then fails
         if fast:
@@ -149,24 +190,52 @@ def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: st
                 if k > 0:
                     carried = np.where(path.masks[k] & ~path.masks[k - 1], view.join_d, carried)
                 d_k = carried
-            out = advance(view, mutation, scheme, grid.dt, tr.x[k], tr.y[k], tr.theta[k], d_k, path.masks[k],
-                           int(grid.substeps[k]))
+            start = (tr.x[k], tr.y[k], tr.theta[k], d_k, path.masks[k])
+            span = grid.spans(k)
+            if span == 1:
+                out = advance(view, mutation, scheme, grid.step_of(k), *start, int(grid.substeps[k]))
+            elif k in skip:  # left unchecked: equal periods carry the internal states on
+                out = run_periods(view, mutation, scheme, np.full(span, grid.step_of(k) * grid.per_period),
+                                  grid.per_period, *start)
+            else:
+                d_next = np.where(path.masks[k + 1], path.d[k + 1], np.nan) if full_d else None
+                solved = solve_split(view, mutation, scheme, float(tr.t[k + 1] - tr.t[k]), span, grid.per_period,
+                                     start, (tr.x[k + 1], tr.y[k + 1], tr.theta[k + 1], d_next))
+                out = None if solved is None else solved[0]
+                split += 1
             if out is None:
                 return None
             px[k + 1], py[k + 1], pth[k + 1], dk1, act = out
             carried = dk1
             pd[k + 1] = np.where(act, dk1, np.nan)
     # a trace that starts at t = 0 must start at the scenario's initial state (the map says nothing about it)
-    rows = np.arange(1, T)
+    rows = np.array([k + 1 for k in range(T - 1) if k not in skip], dtype=int)
     if float(tr.t[0]) == 0.0:
         px[0], py[0], pth[0] = view.x0, view.y0, view.theta0
         pd[0] = np.where(path.masks[0], view.d0, np.nan)
-        rows = np.arange(T)
+        rows = np.concatenate([[0], rows])
     d_cols = [view.pairs.index(e) for e in tr.d_edges]
     found = Samples(tr.t, tr.x, tr.y, tr.theta, tr.d)
     expected = Samples(tr.t, px, py, pth, pd[:, d_cols] if tr.d is not None else None)
     div, maxes = first_divergence(view, found, expected, tr.d_edges, tol.replay_tol, rows=rows)
-    return Replay(mutation, div, maxes, _median_residual(view, tr, px, py, pth, tol))
+    return Replay(mutation, div, maxes, _median_residual(view, tr, px, py, pth, tol, rows), tuple(sorted(skip)),
+                  split)
+
+
+def unchecked_intervals(view: ScenarioView, grid: StepGrid, full_d: bool, tol: CheckTolerances) -> frozenset:
+    """Intervals the replay cannot check: a gap of dropped messages whose split is not determined
+    (:func:`.splits.identifiable`), and -- when the replay carries d that changes (ASP, no d in the trace) --
+    every interval after such a gap, since d is not known there any more."""
+    if grid.periods is None:
+        return frozenset()
+    spans = grid.periods.periods
+    gaps = [k for k in range(len(spans)) if spans[k] > 1
+            and not identifiable(int(spans[k]), view.n, tol.max_split_periods)]
+    if not gaps:
+        return frozenset()
+    if not full_d and view.model.policy.adaptive:
+        return frozenset(range(gaps[0], len(spans)))
+    return frozenset(gaps)
 
 
 def _replay_static(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: str, mutation: str,
@@ -177,16 +246,17 @@ def _replay_static(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, sc
     if R is None:
         return None
     Q = np.concatenate([tr.x[:-1], tr.y[:-1], tr.theta[:-1]], axis=1).T    # (3N, T-1)
+    dt = grid.dt if grid.step_dt is None else grid.step_dt[None, :]  # logged periods: one dt per interval
     if full_d:
-        Z = np.asarray(R(np.concatenate([Q, path.d[:-1].T]), view.params, grid.dt), dtype=float)
+        Z = np.asarray(R(np.concatenate([Q, path.d[:-1].T]), view.params, dt), dtype=float)
         Qn, Dn = Z[:3 * n], Z[3 * n:]
     else:
-        Dn, Qn = (np.asarray(a, dtype=float) for a in R(view.d0, Q, view.params, grid.dt))
+        Dn, Qn = (np.asarray(a, dtype=float) for a in R(view.d0, Q, view.params, dt))
     return Qn[:n].T, Qn[n:2 * n].T, Qn[2 * n:].T, Dn.T
 
 
-def _median_residual(view: ScenarioView, tr: Trace, px, py, pth, tol: CheckTolerances) -> float:
-    """Median over intervals of |predicted - trace| / |trace step| (positions / L, angles / pi)."""
+def _median_residual(view: ScenarioView, tr: Trace, px, py, pth, tol: CheckTolerances, rows=None) -> float:
+    """Median over the compared intervals of |predicted - trace| / |trace step| (positions / L, angles / pi)."""
     L = view.length_scale
     step = np.concatenate([np.diff(tr.x, axis=0) / L, np.diff(tr.y, axis=0) / L,
                            wrap_angle(np.diff(tr.theta, axis=0)) / np.pi], axis=1)
@@ -195,4 +265,6 @@ def _median_residual(view: ScenarioView, tr: Trace, px, py, pth, tol: CheckToler
     with np.errstate(all="ignore"):
         r = np.linalg.norm(miss, axis=1) / (np.linalg.norm(step, axis=1) + tol.atol)
     r = np.where(np.isfinite(r), r, math.inf)
+    if rows is not None:
+        r = r[np.asarray([q - 1 for q in rows if q > 0], dtype=int)]
     return float(np.median(r)) if r.size else math.inf

@@ -45,6 +45,9 @@ class CheckTolerances:
     scheme_hint_ratio : float
         Without ``--scheme``: a fixed-step map of the reference is suggested when its median one-step
         residual is below this fraction of the exact flow's (CVODES) residual on the trace.
+    max_split_periods : int
+        Logged periods (a bag): an interval spanning dropped messages of at most this many periods is replayed
+        with its inner stamps solved for; a longer one is left unchecked (and counted).
     """
 
     rtol: float = 1e-4
@@ -59,6 +62,7 @@ class CheckTolerances:
     replay_tol: float = 1e-9
     grid_rtol: float = 1e-9
     scheme_hint_ratio: float = 0.5
+    max_split_periods: int = 4
 
 
 #: the defaults of ``flexflock check``
@@ -130,6 +134,8 @@ class CheckReport:
     t_compared: float | None = None
     #: the reference run's message (why it stopped, when it stopped early)
     reference_message: str = ""
+    #: what the trace's reader adds (a bag: :class:`.bag.BagTrace`, with ``line()`` and ``to_json()``)
+    source_info: object | None = None
 
     @property
     def complete(self) -> bool:
@@ -168,15 +174,19 @@ class CheckReport:
                 "reference_message": self.reference_message,
                 "notes": list(self.notes),
                 "fixed_step": None if self.fixed_step is None else self.fixed_step.to_json(),
-                "advice": [a.to_json() for a in self.advice], "exit_code": self.exit_code}
+                "advice": [a.to_json() for a in self.advice], "exit_code": self.exit_code,
+                "bag": None if self.source_info is None else self.source_info.to_json()}
 
     def lines(self) -> list[str]:
         out = [(f"trace {self.trace} vs scenario {self.scenario!r}: N = {self.n}, {self.n_samples} samples, "
                f"t in [{self.t_range[0]:g}, {self.t_range[1]:g}]")]
+        if self.source_info is not None:
+            out.append(self.source_info.line())
         tol = self.tolerances
         fs = self.fixed_step
         if fs is not None:
             out.append(f"verdict: {fs.verdict}")
+            out.extend(f"  {line}" for line in fs.details())
             if fs.continuous is not None:
                 out.append(f"  {fs.continuous.line(fs.scheme)}")
         worst = max((v["ratio"] for v in self.max_errors.values()), default=0.0)

@@ -363,3 +363,9 @@ def _check_common(tr: Trace, nan_d: bool) -> None:
             raise InputError("d is nan on an edge marked active", source=src,
                              field=tr.where(r, f"d_{tr.d_edges[c][0]}_{tr.d_edges[c][1]}"))
 
+
+
+def validate_trace(tr: Trace, *, nan_d_allowed: bool = False) -> None:
+    """The checks every container's trace passes (sample count, time and value bounds, increasing times),
+    for a trace built by another reader (e.g. :mod:`.bag`)."""
+    _check_common(tr, nan_d_allowed)
