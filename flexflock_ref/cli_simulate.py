@@ -1,4 +1,5 @@
-"""``flexflock simulate SCENARIO -o OUT.npz [--csv OUT.csv]``: run a scenario, write NPZ + JSON (+ CSV).
+"""``flexflock simulate SCENARIO -o OUT.npz [--csv OUT.csv] [--bag OUT]``: run a scenario, write NPZ + JSON (+ CSV,
++ a ROS 2 bag folder, :mod:`.bagout`).
 
 The outputs appear together or not at all (staged beside their targets, renamed at the end, the JSON
 metadata last). Command-line overrides are validated by the same rules as the TOML keys they replace.
@@ -6,6 +7,7 @@ metadata last). Command-line overrides are validated by the same rules as the TO
 from __future__ import annotations
 
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 
 from flexflock_base.atomic import staged
@@ -13,6 +15,7 @@ from flexflock_base.errors import InputError
 from flexflock_base.inputs import check_output
 from flexflock_base.provenance import rerun_command
 
+from .bagout import check_bag_output, staged_bag, write_bag
 from .output import write_csv, write_json_meta, write_npz
 from .scenario import load_scenario
 from .simulate import simulate
@@ -25,6 +28,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("scenario", help="built-in scenario name (see `flexflock scenarios`) or a TOML file")
     parser.add_argument("-o", "--out", "--output", dest="output", required=True, help="output NPZ path; metadata goes to the same stem .json")
     parser.add_argument("--csv", help="also write the wide CSV (t, x_i, y_i, theta_i) for the trace checker")
+    parser.add_argument("--bag", metavar="OUT", help="also write the run as a ROS 2 bag folder (MCAP): "
+                                                     "nav_msgs/Odometry on /robot_{i}/odom, the graph's edges as "
+                                                     "a MarkerArray on /flexflock/edges")
     parser.add_argument("--t-end", type=float, help="override run.t_end")
     parser.add_argument("--samples", type=int, help="override run.samples")
     parser.add_argument("--rtol", type=float, help="override run.rtol")
@@ -53,12 +59,18 @@ def run(args) -> int:
         if csv.resolve() in (out.resolve(), meta_path.resolve()):
             raise InputError("must differ from the NPZ and its metadata JSON", source=args.csv, field="--csv")
         paths.append(csv)
+    bag = check_bag_output(args.bag) if args.bag else None
+    if bag is not None and bag.resolve() in {q.resolve() for q in (*paths, meta_path)}:
+        raise InputError("must differ from the other outputs", source=args.bag, field="--bag")
     sc = _with_flags(load_scenario(args.scenario), args)
     traj = simulate(sc, progress=not args.no_progress)
     failed = traj.status == "failed"
     if failed:
         traj.meta["partial"] = True  # what a failed run still writes is marked as such
-    with staged(*paths, meta_path) as tmps:
+    with staged(*paths, meta_path) as tmps, (staged_bag(bag) if bag else nullcontext()) as bag_tmp:
+        if bag is not None:  # renamed onto --bag before the files above (their metadata JSON last)
+            from .oracle.view import view_of
+            write_bag(bag_tmp, traj, view_of(sc))
         write_npz(tmps[0], traj)
         if args.csv:
             write_csv(tmps[1], traj)
