@@ -98,7 +98,7 @@ class BagTrace:
     messages : tuple of int
         Messages read per agent.
     partial : int
-        Stamps that not every agent had (left out of the trace).
+        Messages left out of the trace: their sample is not on every topic (another agent's message was dropped).
     spread : float
         Largest spread of the stamps within one sample (s).
     """
@@ -114,12 +114,12 @@ class BagTrace:
     def line(self) -> str:
         kinds = ", ".join(sorted(set(self.types)))
         return (f"bag: {len(self.topics)} topics ({kinds}), {sum(self.messages)} messages, "
-                f"{self.trace.n_samples} complete samples ({self.partial} stamps not on every topic left out), "
+                f"{self.trace.n_samples} complete samples ({self.partial} messages of samples not on every topic left out), "
                 f"largest stamp spread within a sample {self.spread:.3g} s")
 
     def to_json(self) -> dict:
         return {"topics": list(self.topics), "types": list(self.types), "messages": list(self.messages),
-                "partial_stamps": self.partial, "stamp_spread": self.spread, "periods": self.periods.to_json()}
+                "messages_left_out": self.partial, "stamp_spread": self.spread, "periods": self.periods.to_json()}
 
 
 # ---- topics -------------------------------------------------------------------------------------
@@ -350,6 +350,8 @@ def read_bag(path, topics: tuple, *, t0: float | None = None,
     st, x, y, th = cols
     base = int(st[0].min()) if t0 is None else int(round(t0 * 1e9))
     t = (st - base).astype(float).mean(axis=1) / 1e9  # integer offsets first: epoch stamps keep their ns
+    if t0 is None:
+        t = t - t[0]  # the first sample's mean stamp is t = 0 exactly
     h = np.diff(t)
     if np.any(h <= 2 * options.align_tol):
         k = int(np.argmax(h <= 2 * options.align_tol))
