@@ -316,6 +316,9 @@ def read_bag(path, topics: tuple, *, t0: float | None = None,
         raise InputError("no such file or folder", source=src)
     if p.is_file() and p.stat().st_size == 0:
         raise InputError("empty file", source=src)
+    if p.is_dir() and not (p / "metadata.yaml").exists():
+        raise InputError("a folder without metadata.yaml: not a ROS 2 bag (give the bag's folder or its .mcap / "
+                         ".db3 file)", source=src)
     try:  # rosbags only here: a CSV / NPZ check never imports it
         from rosbags.rosbag2 import Reader
         from rosbags.typesys import Stores, get_typestore

@@ -70,21 +70,22 @@ def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANC
         notes.append(f"under --scheme the verdict is the fixed-step replay's; the comparison with the continuous "
                      f"reference (rtol {tol.rtol:g}, atol {tol.atol:g}) is for information")
     elif first is not None:
-        diag = _with_scheme_hint(view, tr, diagnose(view, tr, ref, tol), tol)
+        diag = _with_scheme_hint(view, tr, diagnose(view, tr, ref, tol), tol, logged)
     return CheckReport(tr.source, view.name, view.n, tr.n_samples, (float(tr.t[0]), float(tr.t[-1])),
                        first is None, tol, first, maxes, diag, invariants(view, tr, ref, tol),
                        ref.status, tuple(notes), fs, compared=compared, reference_message=ref.message,
                        t_compared=float(tr.t[compared - 1]) if compared else None, source_info=source_info)
 
 
-def _with_scheme_hint(view: ScenarioView, tr: Trace, diag: Diagnosis, tol: CheckTolerances) -> Diagnosis:
+def _with_scheme_hint(view: ScenarioView, tr: Trace, diag: Diagnosis, tol: CheckTolerances,
+                      logged: bool = False) -> Diagnosis:
     """When no mistake explains the trace, try the reference's fixed-step maps (see :func:`.fixedstep.scheme_hint`)."""
     if diag.best not in ("none", "reference"):
         return diag
     exact = {c.name: c.residual for c in diag.candidates}.get("reference")
     if exact is None:
         return diag
-    hint = scheme_hint(view, tr, exact, tol)
+    hint = scheme_hint(view, tr, exact, tol, logged=logged)
     if hint is None:
         return diag
     if diag.best == "reference":

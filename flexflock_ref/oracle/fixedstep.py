@@ -190,14 +190,16 @@ def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str,
                            ref_rep.worst_ratio, cands, None, **extra)
 
 
-def scheme_hint(view: ScenarioView, tr: Trace, exact_residual: float, tol: CheckTolerances) -> str | None:
+def scheme_hint(view: ScenarioView, tr: Trace, exact_residual: float, tol: CheckTolerances, *,
+                logged: bool = False) -> str | None:
     """Without ``--scheme``: the reference's fixed-step map that explains the trace's steps, as a hint.
 
-    Tried only on a uniform time grid. A scheme is named when its replay reproduces the trace, or when
-    its median one-step residual is below ``scheme_hint_ratio`` times the exact flow's (CVODES).
+    Tried only on a uniform time grid, or on the logged periods of a robot's log (``logged``). A scheme is named
+    when its replay reproduces the trace, or when its median one-step residual is below ``scheme_hint_ratio``
+    times the exact flow's (CVODES).
     """
     try:
-        grid = step_grid(tr, None, tol)
+        grid = step_grid(tr, None, tol, logged=logged)
     except InputError:  # a non-uniform grid: no fixed-step hint
         return None
     path = trace_path(view, tr)
@@ -208,12 +210,13 @@ def scheme_hint(view: ScenarioView, tr: Trace, exact_residual: float, tol: Check
         if best is None or key < best[0]:
             best = (key, name, rep)
     _, name, rep = best
+    at = f"dt = {grid.dt:g}" if grid.constant_dt else "dt = each logged period"
     if rep.matches:
-        how = f"every step of the trace is the reference's {name} map at dt = {grid.dt:g}"
+        how = f"every step of the trace is the reference's {name} map at {at}"
     elif rep.residual <= tol.scheme_hint_ratio * exact_residual:
-        how = (f"the trace's steps are close to the reference's {name} map at dt = {grid.dt:g} (median one-step "
+        how = (f"the trace's steps are close to the reference's {name} map at {at} (median one-step "
                f"residual {rep.residual:.3g} vs {exact_residual:.3g} for the exact flow)")
     else:
         return None
     return (f"the equations look right: {how}; the mismatch is the fixed step's. Rerun with --scheme {name} "
-            f"(dt = {grid.dt:g} is taken from the trace)")
+            f"({at} is taken from the trace)")
