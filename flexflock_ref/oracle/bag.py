@@ -256,8 +256,9 @@ def _read_topics(reader, topics: tuple, store, src: str):
         back = np.flatnonzero(np.diff(st) <= 0)
         if back.size:
             k = int(back[0]) + 1
-            raise InputError(f"header stamps run backwards at message {k} ({st[k] / 1e9!r} s after "
-                             f"{st[k - 1] / 1e9!r} s)", source=src, field=f"topic {topic}")
+            how = "repeat" if st[k] == st[k - 1] else "run backwards"
+            raise InputError(f"header stamps {how} at message {k} ({st[k] / 1e9!r} s after {st[k - 1] / 1e9!r} s)",
+                             source=src, field=f"topic {topic}")
         vals = [np.array(a, dtype=float) for a in (xs, ys, hs)]
         for q, a in zip(("x", "y", "heading"), vals):
             if not np.all(np.isfinite(a)):
