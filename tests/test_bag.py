@@ -12,12 +12,10 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("rosbags")
-
-from flexflock_ref.oracle.bag import read_bag, read_topic_map, topics_from_pattern  # noqa: E402
-from flexflock_ref.oracle.periods import period_stats  # noqa: E402
-from tests.planted import correct, omega_sign, robot_bag, scenarios  # noqa: E402
-from tests.planted.cli import run_check  # noqa: E402
+from flexflock_ref.oracle.bag import read_bag, read_topic_map, topics_from_pattern
+from flexflock_ref.oracle.periods import period_stats
+from tests.planted import correct, omega_sign, robot_bag, scenarios
+from tests.planted.cli import run_check
 
 TOPIC = "/robot_{i}/odom"
 SEED = 3
@@ -96,8 +94,10 @@ def test_without_solving_the_splits_the_drops_would_not_fit(bags, toml, tmp_path
     equal = splits.run_periods(view, "reference", "euler", [h / 2, h / 2], 1, *start)
     solved, lengths = splits.solve_split(view, "reference", "euler", h, 2, 1, start,
                                          (tr.x[k + 1], tr.y[k + 1], tr.theta[k + 1], None))
-    miss = lambda o: float(np.max(np.abs(np.concatenate([o[0] - tr.x[k + 1], o[1] - tr.y[k + 1]]))))  # noqa: E731
-    assert miss(equal) > 1e-7 > 1e-12 > miss(solved)
+    def miss(o):
+        return float(np.max(np.abs(np.concatenate([o[0] - tr.x[k + 1], o[1] - tr.y[k + 1]]))))
+    assert miss(equal) > 1e-7
+    assert miss(solved) < 1e-12
     true_inner = (stamps[j + 1] - stamps[j]) / 1e9
     assert abs(lengths[0] - true_inner) < 1e-6
 
@@ -223,8 +223,6 @@ def test_wrong_type(runs, toml, tmp_path):
 def test_a_definition_that_is_not_ros2s(runs, toml, tmp_path):
     """A topic that calls itself Pose2D but whose definition (in the bag) has other fields."""
     from rosbags.rosbag2 import Writer
-    from rosbags.typesys import Stores, get_typestore
-    ts = get_typestore(Stores.ROS2_HUMBLE)
     with Writer(tmp_path / "b", version=9) as w:
         for i in range(4):
             c = w.add_connection(f"/robot_{i}/odom", "geometry_msgs/msg/Pose2D", msgdef="float32 x\nfloat32 y\n",

@@ -190,7 +190,7 @@ def _check_definition(conn, store, src: str) -> None:
     try:
         parsed = (get_types_from_msg(text, conn.msgtype) if fmt == MessageDefinitionFormat.MSG
                   else get_types_from_idl(text.split("\nIDL: ", 1)[-1].split("\n", 1)[-1]))
-    except Exception as exc:  # the grammar's errors: a damaged definition
+    except Exception as exc:  # noqa: BLE001  (the grammar's errors: a damaged definition)
         raise InputError(f"the bag's definition of {conn.msgtype} does not parse: {_one_line(exc)}", source=src,
                          field=fld) from None
     for name, fields in parsed.items():
@@ -233,7 +233,7 @@ def _read_topics(reader, topics: tuple, store, src: str):
         try:
             msg = store.deserialize_cdr(raw, conn.msgtype)
             x, y, heading, header = MESSAGE_TYPES[conn.msgtype](msg)
-        except Exception as exc:  # a truncated or damaged message
+        except Exception as exc:  # noqa: BLE001  (a truncated or damaged message)
             raise InputError(f"cannot decode: {_one_line(exc)}", source=src, field=where) from None
         if header is not None:
             if not _quat_ok(heading):
@@ -331,20 +331,20 @@ def read_bag(path, topics: tuple, *, t0: float | None = None,
         reader.open()
     except InputError:
         raise
-    except Exception as exc:  # the library's many ways of saying "not a bag" (ReaderError, sqlite3, struct, ...)
+    except Exception as exc:  # noqa: BLE001  (rosbags' ways of saying "not a bag": ReaderError, sqlite3, struct)
         raise InputError(f"not a readable ROS 2 bag: {_one_line(exc)}", source=src) from None
     try:
         per_agent = _read_topics(reader, topics, store, src)
     except InputError:
         raise
-    except Exception as exc:  # a damaged chunk or index found while reading
+    except Exception as exc:  # noqa: BLE001  (a damaged chunk or index found while reading)
         raise InputError(f"not a readable ROS 2 bag: {_one_line(exc)}", source=src) from None
     finally:
         try:
             reader.close()
-        except Exception:  # noqa: S110 -- closing a damaged file may fail again; the first error is the one
+        except Exception:  # noqa: BLE001, S110  (closing a damaged file may fail again; the first error counts)
             pass
-    align_ns = int(round(options.align_tol * 1e9))
+    align_ns = round(options.align_tol * 1e9)
     idx, partial, spread = _align(per_agent, topics, align_ns, src)
     if len(idx) < LIMITS.min_samples:
         raise InputError(f"{len(idx)} sample(s) that every topic has (stamps within {options.align_tol:g} s), need "
@@ -352,7 +352,7 @@ def read_bag(path, topics: tuple, *, t0: float | None = None,
     n = len(topics)
     cols = [np.stack([per_agent[i][q][idx[:, i]] for i in range(n)], axis=1) for q in range(4)]
     st, x, y, th = cols
-    base = int(st[0].min()) if t0 is None else int(round(t0 * 1e9))
+    base = int(st[0].min()) if t0 is None else round(t0 * 1e9)
     t = (st - base).astype(float).mean(axis=1) / 1e9  # integer offsets first: epoch stamps keep their ns
     if t0 is None:
         t = t - t[0]  # the first sample's mean stamp is t = 0 exactly

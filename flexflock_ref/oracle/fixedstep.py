@@ -83,9 +83,10 @@ class FixedStepResult:
             return ()
         st = self.grid.periods
         left = st.n_intervals - (st.n_intervals if self.checked is None else self.checked)
-        return (st.line(), f"intervals checked: {self.checked} of {st.n_intervals} ({self.split} spanning drops "
-                           f"replayed with their inner stamps solved for; {left} left unchecked: a gap of more than "
-                           f"the solvable periods, or after it while the replay carries d)")
+        checked = (f"intervals checked: {self.checked} of {st.n_intervals} ({self.split} spanning drops replayed "
+                   f"with their inner stamps solved for; {left} left unchecked: a gap of more than the solvable "
+                   f"periods, or after it while the replay carries d)")
+        return st.line(), checked
 
     @property
     def exit_code(self) -> int:

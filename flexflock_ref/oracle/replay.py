@@ -78,7 +78,7 @@ def logged_grid(tr: Trace, dt: float | None) -> StepGrid:
     """The grid of a robot's log: each interval one period of the scheme with dt = its length (``dt`` given:
     ``round(nominal / dt)`` equal steps per period); an interval spanning dropped messages is k periods."""
     stats = period_stats(tr.t)
-    per = 1 if dt is None else max(1, int(round(stats.nominal / dt)))
+    per = 1 if dt is None else max(1, round(stats.nominal / dt))
     m = stats.periods * per
     if int(np.sum(m)) > MAX_REPLAY_STEPS:
         raise InputError(f"{int(np.sum(m))} steps of dt = {dt!r} over the trace, above the limit of "
