@@ -11,6 +11,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as hst
 
 from flexflock_ref.oracle.bag import read_bag, read_topic_map, topics_from_pattern
 from flexflock_ref.oracle.periods import period_stats
@@ -318,3 +320,43 @@ def test_simulate_bag_round_trip(toml, tmp_path):
     assert main(["simulate", str(toml), "-o", str(tmp_path / "run.npz"), "--bag", str(other), "--no-progress"]) == 2
     assert (other / "notes.txt").read_text() == "mine"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".ref.")]  # no staging folder left behind
+
+
+def test_an_interrupted_bag_write_leaves_nothing(tmp_path):
+    """staged_bag: an exception (Ctrl-C, SIGTERM as SystemExit) inside the write leaves neither a partial bag nor
+    the staging folder, and an existing bag keeps its files."""
+    from flexflock_ref.bagout import staged_bag
+    target = tmp_path / "ref"
+    for exc in (KeyboardInterrupt, SystemExit):
+        with pytest.raises(exc), staged_bag(target) as tmp:
+            tmp.mkdir()
+            (tmp / "metadata.yaml").write_text("partial")
+            raise exc()
+        assert not target.exists() and list(tmp_path.iterdir()) == []
+    target.mkdir()
+    (target / "metadata.yaml").write_text("old")
+    with pytest.raises(KeyboardInterrupt), staged_bag(target) as tmp:
+        tmp.mkdir()
+        raise KeyboardInterrupt
+    assert (target / "metadata.yaml").read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["ref"]
+
+
+@settings(deadline=None)
+@given(seed=hst.integers(0, 2**31 - 1), drop=hst.sampled_from([0.0, 0.05, 0.2]))
+def test_alignment_keeps_exactly_the_complete_samples(tmp_path_factory, seed, drop):
+    """Any pattern of lost messages: the trace holds exactly the samples every robot has, at their stamps, and
+    the intervals' period counts are the gaps between them."""
+    rng = np.random.default_rng(seed)
+    k = 24
+    stamps = robot_bag.EPOCH_NS + np.concatenate([[0], np.cumsum(rng.integers(30_000_000, 36_000_000, k - 1))])
+    Z = rng.normal(size=(k, 12))
+    lost = robot_bag.dropped(k, 4, drop, seed)
+    keep = ~lost.any(axis=1)
+    if keep.sum() < 2:
+        return
+    d = tmp_path_factory.mktemp("h")
+    b = read_bag(robot_bag.write_bag(d / "b", stamps, Z, 4, lost=lost), topics_from_pattern(TOPIC, 4))
+    np.testing.assert_array_equal(b.trace.x, Z[keep, :4])
+    np.testing.assert_allclose(b.trace.t, (stamps[keep] - stamps[0]) / 1e9, atol=1e-15, rtol=0)
+    assert b.periods.periods.tolist() == period_stats(b.trace.t).periods.tolist()
+    assert b.partial == int(np.sum(4 - lost[~keep].sum(axis=1)))
