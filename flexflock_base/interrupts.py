@@ -30,7 +30,7 @@ import threading
 import time
 from contextlib import contextmanager
 
-__all__ = ["committing", "dask_setup", "handling", "interrupted", "on_interrupt"]
+__all__ = ["committing", "dask_setup", "handling", "interrupted", "on_interrupt", "spawn_with_sigint_ignored"]
 
 #: signals handled, and the exit code of each (the shell's 128 + signal number)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -95,9 +95,12 @@ def handling(command: str = "flexflock"):
     stop = threading.Event()
     watchdog = threading.Thread(target=_watch, args=(r, command, stop), name="flexflock-interrupts", daemon=True)
     watchdog.start()
+    _STATE["active"] = True
     try:
         yield
     finally:
+        _STATE.pop("active", None)
+        _restore_spawn()
         if old_warnings is None:
             os.environ.pop("PYTHONWARNINGS", None)
         else:
@@ -227,6 +230,26 @@ def _send(pid: int, sig: int) -> None:
 _WRAPPER: dict = {}
 
 
+def spawn_with_sigint_ignored() -> None:
+    """Until the end of the enclosing :func:`handling` block, the Python processes multiprocessing spawns (Dask
+    nannies' workers, their restarts, process pools) start with SIGINT ignored (:func:`sigint_ignoring_executable`):
+    a Ctrl-C to the process group then prints nothing from them, and the handler ends them. Outside a
+    :func:`handling` block (nobody would end them) it does nothing. Idempotent; call it before starting them."""
+    if not _STATE.get("active") or "spawn_exe" in _STATE:
+        return
+    from multiprocessing import spawn
+    wrapper = sigint_ignoring_executable()
+    if wrapper:
+        _STATE["spawn_exe"] = spawn.get_executable()
+        spawn.set_executable(wrapper)
+
+
+def _restore_spawn() -> None:
+    if "spawn_exe" in _STATE:
+        from multiprocessing import spawn
+        spawn.set_executable(_STATE.pop("spawn_exe"))
+
+
 def sigint_ignoring_executable() -> str | None:
     """A Python executable for spawned worker processes that starts with SIGINT ignored, or ``None``.
 
@@ -234,8 +257,8 @@ def sigint_ignoring_executable() -> str | None:
     arrives would print a KeyboardInterrupt traceback before any Python code of ours could run in it. A signal
     ignored at ``exec`` stays ignored (and Python then installs no SIGINT handler of its own), so the workers
     are started through a two-line shell wrapper (``trap '' INT; exec python``) in a private temporary folder;
-    the command that started them ends them (:func:`kill_descendants`). For
-    :func:`multiprocessing.set_executable`, around the start of a LocalCluster."""
+    the command that started them ends them (:func:`kill_descendants`). Used by
+    :func:`spawn_with_sigint_ignored`."""
     if "path" not in _WRAPPER:
         import atexit
         import shlex

@@ -50,32 +50,17 @@ def dask_client(scheduler: str | None = None, n_workers: int = 2):
 
 @contextmanager
 def _new_client(scheduler: str | None, n_workers: int):
+    from dask.distributed import Client, LocalCluster
     if scheduler:
-        from dask.distributed import Client
         with Client(scheduler) as client:
             yield client
         return
-    import multiprocessing
-    from multiprocessing import spawn
-
-    from flexflock_base.interrupts import sigint_ignoring_executable
-    # the nannies spawn their workers (restarts too) through an executable that starts them with SIGINT ignored:
-    # a Ctrl-C reaches the whole process group, and this process ends them, without a traceback from each
-    # (flexflock_base.interrupts)
-    previous_exe, wrapper = spawn.get_executable(), sigint_ignoring_executable()
-    if wrapper:
-        multiprocessing.set_executable(wrapper)
-    try:
-        with _local_cluster(n_workers) as client:
-            yield client
-    finally:
-        multiprocessing.set_executable(previous_exe)
-
-
-@contextmanager
-def _local_cluster(n_workers: int):
     import dask
-    from dask.distributed import Client, LocalCluster
+
+    from flexflock_base.interrupts import spawn_with_sigint_ignored
+    # under the command line the nannies spawn their workers (restarts too) with SIGINT ignored: a Ctrl-C reaches
+    # the whole process group, and the command ends them, without a traceback from each (flexflock_base.interrupts)
+    spawn_with_sigint_ignored()
     # no statistical profiler in the workers: it samples every thread's stack every 10 ms, with the GIL, for
     # a dashboard this cluster does not have (the config reaches the workers through their nannies); the
     # preload makes a worker ignore SIGINT should it have been started otherwise

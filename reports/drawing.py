@@ -15,6 +15,8 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
+from flexflock_base.interrupts import spawn_with_sigint_ignored
+
 __all__ = ["DrawingOptions", "FigureQueue"]
 
 
@@ -94,7 +96,9 @@ class FigureQueue:
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
-    # spawn, not fork: the caller may hold threads (a fork would copy their locks mid-use)
+    # spawn, not fork: the caller may hold threads (a fork would copy their locks mid-use); under the command
+    # line the workers start with SIGINT ignored (a Ctrl-C ends the command, which ends them: no traceback each)
+    spawn_with_sigint_ignored()
     return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
 
 
