@@ -211,3 +211,25 @@ def test_truncated_libraries_of_a_compiled_run_are_rebuilt_not_sigbus(tmp_path):
     assert len(removed) == len(libs) and all("truncated" in line for line in removed), again.stderr
     with np.load(tmp_path / "a.npz") as a, np.load(tmp_path / "b.npz") as b:
         np.testing.assert_array_equal(a["x"], b["x"])
+
+
+def test_the_ledger_key_covers_library_versions_and_the_machine(monkeypatch):
+    """A ledger computed by other numeric libraries, or on another machine (its compiled code), is not reused."""
+    from types import SimpleNamespace
+
+    from flexflock_base import provenance
+    from proofs_numeric import cli_verify
+    args = SimpleNamespace(profile="quick", seed=0, claims=None, no_campaigns=False, scheduler=None, out="out")
+    base = cli_verify._run_key(args)
+    assert cli_verify._run_key(args) == base
+    versions = provenance.versions()
+    for lib in ("casadi", "scipy", "numpy", "python-flint", "cvxpy", "clarabel"):
+        assert lib in versions
+        monkeypatch.setattr(provenance, "versions", lambda lib=lib: dict(versions, **{lib: "0.0-other"}))
+        assert cli_verify._run_key(args) != base, lib
+        monkeypatch.undo()
+    machine = provenance.machine_identity()
+    for field in ("node", "machine", "cpu_flags", "compiler"):
+        monkeypatch.setattr(provenance, "machine_identity", lambda field=field: dict(machine, **{field: "other"}))
+        assert cli_verify._run_key(args) != base, field
+        monkeypatch.undo()
