@@ -36,6 +36,8 @@ __all__ = ["committing", "dask_setup", "handling", "interrupted", "on_interrupt"
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: seconds the watchdog waits for a rename in progress before it ends the process anyway
 COMMIT_GRACE_S = 2.0
+#: seconds after which the main thread ends the process itself should the watchdog not have
+LAST_RESORT_S = 10.0
 #: rounds of stop-and-rescan of the descendants (a nanny may start a new worker while the scan runs)
 SCAN_ROUNDS = 20
 
@@ -87,7 +89,9 @@ def handling(command: str = "flexflock"):
         os.close(w)
         yield
         return
-    previous = {s: signal.signal(s, _python_handler(w)) for s in SIGNALS}
+    # a signal ignored by whoever started us stays ignored (a job started with ``&`` by a shell without job
+    # control ignores SIGINT; that is the shell's decision)
+    previous = {s: signal.signal(s, _python_handler(w)) for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
     # the resource tracker (started later, inheriting the environment) would warn about the semaphores of the
     # workers an interrupt killed; it unlinks them all the same
     old_warnings = os.environ.get("PYTHONWARNINGS")
@@ -121,8 +125,10 @@ def _python_handler(w: int):
             os.write(w, bytes([signum]))
         except OSError:
             pass
-        while True:  # hold the main thread: the watchdog ends the process
-            time.sleep(1.0)
+        deadline = time.monotonic() + LAST_RESORT_S
+        while time.monotonic() < deadline:  # hold the main thread: the watchdog ends the process
+            time.sleep(0.5)
+        os._exit(128 + signum)  # the watchdog did not (it cannot fail to, but a hang here is worse than this)
     return handler
 
 
@@ -180,7 +186,10 @@ def descendants(pid: int | None = None) -> list[int]:
                 stat = fh.read()
         except OSError:
             continue  # gone meanwhile
-        ppid = int(stat.rsplit(b")", 1)[1].split()[1])
+        try:
+            ppid = int(stat.rsplit(b")", 1)[1].split()[1])
+        except (IndexError, ValueError):
+            continue
         children.setdefault(ppid, []).append(int(d))
     out, stack = [], [root]
     while stack:
