@@ -137,7 +137,6 @@ def _damaged(path: Path, reason: str, ident, quiet: bool = False) -> None:
             path.unlink(missing_ok=True)
     except OSError:
         pass
-    return None
 
 
 def _same_file(path: Path, ident) -> bool:
@@ -278,7 +277,6 @@ def _damaged_library(path: Path, record: Path, reason: str) -> None:
     print(f"flexflock: cache entry {path} {reason}; removed, rebuilding", file=sys.stderr)
     _remove_quietly(path)
     _remove_quietly(record)
-    return None
 
 
 def _remove_quietly(path: Path) -> None:

@@ -59,6 +59,12 @@ def _lattice(tmp_path: Path, n: int, t_end: float) -> Path:
     return path
 
 
+#: ``python -m flexflock ARGS`` with SIGINT handled as at a terminal, even when the test run itself was started
+#: with SIGINT ignored (a background job of a shell without job control), which the command would respect
+_AS_AT_A_TERMINAL = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                     "sys.argv[0] = 'flexflock'; runpy.run_module('flexflock', run_name='__main__', alter_sys=True)")
+
+
 def _workers_up(pid: int) -> bool:
     """The LocalCluster's two worker processes (and multiprocessing's resource tracker) are running."""
     return len(descendants(pid)) >= 3
@@ -75,8 +81,8 @@ def _interrupt(tmp_path, args, *, sig, group, ready, out: Path, settle: float = 
     before = _tree(out)
     err_path = tmp_path / "stderr.txt"
     with open(err_path, "wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "flexflock", *args], stdout=subprocess.DEVNULL, stderr=err,
-                                env=_env(tmp_path / "cache"), cwd=tmp_path, start_new_session=True)
+        proc = subprocess.Popen([sys.executable, "-c", _AS_AT_A_TERMINAL, *args], stdout=subprocess.DEVNULL,
+                                stderr=err, env=_env(tmp_path / "cache"), cwd=tmp_path, start_new_session=True)
     try:
         deadline = time.monotonic() + ready_timeout
         while not ready(proc.pid):
@@ -153,7 +159,7 @@ def test_simulate_interrupted_in_compiled_code(tmp_path, sig, group):
 # ---- a worker killed in the middle of a campaign -------------------------------------------------------------
 distributed = pytest.importorskip("distributed")
 sys.path.insert(0, str(Path(__file__).parent))
-from test_dask_cluster import _comparable, cluster  # noqa: E402,F401  (the fixture: a scheduler, two workers)
+from test_dask_cluster import _comparable, cluster  # noqa: F401  (the fixture: a scheduler, two workers)
 
 KILL_ARGS = ["thm1_convergence", "--budget", "20", "--reps", "2", "--seed", "5", "--json"]
 
