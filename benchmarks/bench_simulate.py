@@ -75,7 +75,7 @@ def _rhs_times(sc, min_time: float) -> dict:
     list the run starts with, and the baseline's numpy on the initial edges."""
     from flexflock_ref.candidates import build_candidates
     from flexflock_ref.graph import gradient_points, pairs_within
-    from flexflock_ref.topology_kernels import TopologyKernels
+    from flexflock_ref.native.topology_kernels import TopologyKernels
     X = gradient_points(sc.model, np.array(sc.x), np.array(sc.y))
     e0 = pairs_within(X, sc.r_join)
     cand = build_candidates(sc, X, e0, 0.0).pairs

@@ -264,7 +264,7 @@ class ClosedLoop:
         if self.sym is not ca.SX:
             self.native_error = "the right-hand side is an MX graph (too many pairs to expand)"
             return False
-        from .compiled import compiled_dae
+        from .native.build import compiled_dae
         d = self._dae()
         try:
             self._native_dae = compiled_dae(ca.Function("flexflock_closed_loop", [d["x"], d["p"]], [d["ode"]],
@@ -343,7 +343,7 @@ class ClosedLoop:
             return fn
         hit = self._native_fns.get(name)
         if hit is None:
-            from .compiled import compiled_function
+            from .native.build import compiled_function
             try:
                 hit = compiled_function(fn)
             except RuntimeError as exc:  # keep the SX function: same values, slower

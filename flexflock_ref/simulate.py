@@ -31,11 +31,11 @@ from flexflock_base import provenance
 
 # the scale engine's module at import (its source is compiled in every fresh process where bytecode is
 # not cached: 5 ms of the first simulate otherwise)
-from .arkode_run import ArkodeOptions, one_blas_thread, run_arkode
-from .dense_run import DenseOptions, run_dense
+from .engines.arkode import ArkodeOptions, one_blas_thread, run_arkode
+from .engines.compiled import DenseOptions, run_dense
+from .engines.cvodes import run_located
 from .graph import GRAPH_TOL, GraphTolerances, is_connected
 from .integrate import IntegratorOptions
-from .located_run import run_located
 from .progress import make_progress
 from .scenario import Scenario
 from .storage import assemble
@@ -106,11 +106,11 @@ def resolve_engine(sc: Scenario, engine: str, tol: SimTolerances = SIM_TOL) -> s
         raise InvalidArgument(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if engine != "auto":
         return engine
-    from .compiled import native_available  # the compiled engines need gcc once per machine and model
+    from .native.build import native_available  # the compiled engines need gcc once per machine and model
     big = sc.graph == "radius" and sc.n > tol.compiled_min_n
     if not (big and native_available()):
         return "cvodes"
-    from .arkode_run import available  # ARKODE where libsundials is present, else the scipy stepping
+    from .engines.arkode import available  # ARKODE where libsundials is present, else the scipy stepping
     return "arkode" if available(sc.model)[0] else "compiled"
 
 
@@ -120,7 +120,7 @@ def _engine_note(sc: Scenario, engine: str, chosen: str) -> str:
     from flexflock_base.errors import InvalidArgument
     if chosen != "arkode" and not (engine == "auto" and chosen == "compiled"):
         return ""
-    from .arkode_run import available
+    from .engines.arkode import available
     ok, why = available(sc.model)
     if chosen == "arkode" and not ok:
         raise InvalidArgument(f"engine 'arkode' is not available here: {why}")

@@ -90,7 +90,7 @@ def plan_scale(prof: ScaleProfile, claims: tuple = SCALE_CLAIMS) -> list[ScaleTa
 
 def _engine(requested: str) -> str:
     """The requested engine; "compiled" falls back to "cvodes" on a machine without a C compiler."""
-    from flexflock_ref.compiled import native_available
+    from flexflock_ref.native.build import native_available
     return "cvodes" if requested == "compiled" and not native_available() else requested
 
 

@@ -101,7 +101,7 @@ def test_auto_takes_arkode_and_falls_back_to_compiled(monkeypatch):
     """"auto" takes "arkode" for large radius graphs; with the library unavailable it takes "compiled"
     and says why in the metadata; an explicit "arkode" is then refused."""
     from flexflock_base.errors import InvalidArgument
-    from flexflock_ref import arkode_run
+    from flexflock_ref.engines import arkode as arkode_run
     big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
     assert resolve_engine(big, "auto") == "arkode"
     tr = simulate(big)
@@ -119,7 +119,7 @@ def test_missing_library_is_reported_not_raised(monkeypatch):
     """The probe: no SUNDIALS on the library path means unavailable with a reason, not an exception."""
     import ctypes.util
 
-    from flexflock_ref import arkode_run
+    from flexflock_ref.engines import arkode as arkode_run
     from flexflock_ref.models import model_of
     real = ctypes.util.find_library
     monkeypatch.setattr(ctypes.util, "find_library", lambda name: None if "sundials" in name else real(name))
@@ -140,7 +140,7 @@ def test_missing_library_is_reported_not_raised(monkeypatch):
 
 def test_bad_options_are_refused():
     from flexflock_base.errors import InvalidArgument
-    from flexflock_ref.arkode_run import ArkodeOptions
+    from flexflock_ref.engines.arkode import ArkodeOptions
     for kw in ({"verify": "maybe"}, {"apply": "fortran"}, {"vector_ops": "gpu"}, {"table": "RK4"},
                {"table": "DORMAND_PRINCE_7_4_5"}, {"loose_table": "auto"}, {"tight_table": "x"},
                {"tight_below_rtol": 0.0}, {"tight_below_rtol": float("nan")}):
@@ -152,7 +152,7 @@ def test_butcher_table_by_tolerance_recorded_and_used():
     """"auto": ARK3(2)4L[2]SA's explicit table at the loose default rtol, Dormand-Prince 5(4) at tight ones; an
     explicit table is taken; the run's metadata names it, and the right-hand sides per step show the C
     side stepped with it (4 stages against 7)."""
-    from flexflock_ref.arkode_run import ArkodeOptions
+    from flexflock_ref.engines.arkode import ArkodeOptions
     assert ArkodeOptions().resolve_table(1e-6) == "ARKODE_ARK324L2SA_ERK_4_2_3"
     assert ArkodeOptions().resolve_table(1e-9) == "ARKODE_DORMAND_PRINCE_7_4_5"
     sc = lattice_scenario(60, t_end=1.0)

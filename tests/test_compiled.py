@@ -10,8 +10,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from flexflock_ref import compiled
-from flexflock_ref.compiled import cache_key, compiled_dae, native_available
+from flexflock_ref.native import build as compiled
+from flexflock_ref.native.build import cache_key, compiled_dae, native_available
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="gcc not on PATH")
 
@@ -143,7 +143,7 @@ def test_two_processes_racing(tmp_path):
         sys.path.insert(0, {str(ROOT)!r}); sys.path.insert(0, {str(Path(__file__).parent)!r})
         from pathlib import Path
         from test_compiled import small_ode, X0, P0
-        from flexflock_ref.compiled import compiled_dae
+        from flexflock_ref.native.build import compiled_dae
         F = compiled_dae(small_ode(k=5.0), cache_dir=Path({str(tmp_path)!r}))
         print(float(F(x=X0, p=P0)["ode"][0]))
     """)
@@ -169,7 +169,7 @@ def test_racing_processes_compile_once(tmp_path):
         sys.path.insert(0, {str(ROOT)!r}); sys.path.insert(0, {str(Path(__file__).parent)!r})
         from pathlib import Path
         from test_compiled import small_ode, X0, P0
-        from flexflock_ref import compiled
+        from flexflock_ref.native import build as compiled
         compiled.COMPILER = {str(slow)!r}
         F = compiled.compiled_dae(small_ode(k=6.0), cache_dir=Path({str(cache)!r}))
         print(float(F(x=X0, p=P0)["ode"][0]))

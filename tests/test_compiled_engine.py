@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from flexflock_ref import simulate
-from flexflock_ref.compiled import native_available
 from flexflock_ref.families import lattice_scenario
 from flexflock_ref.graph import all_pairs
 from flexflock_ref.integrate import IntegratorOptions, closed_loop
 from flexflock_ref.models import model_of
+from flexflock_ref.native.build import native_available
 from flexflock_ref.simulate import SIM_TOL, resolve_engine
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="no C compiler on this machine")
@@ -25,7 +25,7 @@ TIGHT = {"rtol": 1e-12, "atol": 1e-14}
 @pytest.mark.parametrize("model", MODELS, ids=["/".join(m) for m in MODELS])
 def test_kernels_equal_the_casadi_closed_loop(model):
     """Right-hand side, mu, pair values and gradient points equal the CasADi graph's (to rounding)."""
-    from flexflock_ref.topology_kernels import PairLoop, TopologyKernels
+    from flexflock_ref.native.topology_kernels import PairLoop, TopologyKernels
     rng = np.random.default_rng(7)
     n = 6
     pairs = all_pairs(n)
@@ -54,7 +54,7 @@ def test_kernels_equal_the_casadi_closed_loop(model):
 
 def test_topology_is_data_one_library_per_model():
     """Other pair lists and masks use the same compiled library: no rebuild, no regeneration."""
-    from flexflock_ref.topology_kernels import TopologyKernels, library
+    from flexflock_ref.native.topology_kernels import TopologyKernels, library
     m = model_of("quadratic", "asp", "quadratic")
     tk = TopologyKernels(m, 8)
     before = library.cache_info()
@@ -77,7 +77,7 @@ def test_auto_engine_choice_is_recorded():
     small = lattice_scenario(12, t_end=0.2)
     big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
     assert resolve_engine(small, "auto") == "cvodes"
-    from flexflock_ref.arkode_run import available
+    from flexflock_ref.engines.arkode import available
     # "arkode" where SUNDIALS is installed (tests/test_arkode_engine.py), else "compiled"
     scale = "arkode" if available(big.model)[0] else "compiled"
     assert resolve_engine(big, "auto") == scale
@@ -91,8 +91,8 @@ def test_simd_rewrite_covers_every_model(model):
     the CasADi graph, runs the vectorised driver); the library built here has it."""
     from analysis.codegen import kernels
     from flexflock_ref.integrate import _slim
-    from flexflock_ref.simd_kernels import chunk_loop
-    from flexflock_ref.topology_kernels import SIMD, TopologyKernels, _renamed
+    from flexflock_ref.native.simd_kernels import chunk_loop
+    from flexflock_ref.native.topology_kernels import SIMD, TopologyKernels, _renamed
     k = kernels(model_of(*model))
     src = chunk_loop(_renamed(_slim(k.edge, ("F", "ddot")), "e"), "ff_edge_v", (3,))
     assert src is not None and "#pragma omp simd" in src and "arg[" not in src and "res[" not in src
@@ -105,7 +105,7 @@ def test_simd_rewrite_refuses_unknown_code():
     to the scalar driver."""
     import casadi as ca
 
-    from flexflock_ref.simd_kernels import chunk_loop
+    from flexflock_ref.native.simd_kernels import chunk_loop
     x = ca.SX.sym("x", ca.Sparsity.lower(2))
     assert chunk_loop(ca.Function("f", [x], [ca.sum1(ca.sum2(x))]), "f_v", ()) is None
     y = ca.SX.sym("y", 2)

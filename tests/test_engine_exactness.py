@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from flexflock_ref import load_scenario, simulate
-from flexflock_ref.compiled import native_available
 from flexflock_ref.families import lattice_scenario
 from flexflock_ref.graph import GRAPH_TOL
+from flexflock_ref.native.build import native_available
 from flexflock_ref.simulate import SIM_TOL
 from tests.planted.engines import have_arkode
 

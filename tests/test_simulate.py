@@ -214,7 +214,7 @@ def test_pointwise_helpers_match_per_column_evaluation():
 
 def test_native_backend_matches_sx():
     """The compiled right-hand side, Jacobian and mapped metrics give the SX path's trajectory."""
-    from flexflock_ref.compiled import native_available
+    from flexflock_ref.native.build import native_available
     if not native_available():
         pytest.skip("no C compiler on this machine")
     sc = load_scenario("paper_switching_asp_cubic").with_overrides(t_end=1.0, samples=6)

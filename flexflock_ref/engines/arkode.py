@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .arkode_glue import CODES, FIELDS, GLUE, KINDS, SUNDIALS_LIBS
-from .candidates import build_candidates, carry_over
-from .events import EventRules, apply_events
-from .graph import gradient_points, initial_edges, join_condition
-from .storage import Block, RunOutcome, Segment
-from .topology_kernels import PairLoop, TopologyKernels
+from ..candidates import build_candidates, carry_over
+from ..events import EventRules, apply_events
+from ..graph import gradient_points, initial_edges, join_condition
+from ..native.arkode_glue import CODES, FIELDS, GLUE, KINDS, SUNDIALS_LIBS
+from ..native.topology_kernels import PairLoop, TopologyKernels
+from ..storage import Block, RunOutcome, Segment
 
 #: the method at tight tolerances (``ArkodeOptions.tight_table``); meta["method_resolved"] names the one a run used
 METHOD = "ERKStep ARKODE_DORMAND_PRINCE_7_4_5"
@@ -148,7 +148,7 @@ def _find_arkode() -> str | None:
 
 def sundials_present() -> bool:
     """True when gcc and the SUNDIALS ARKODE library are on this machine (the cheap probe)."""
-    from .compiled import native_available
+    from ..native.build import native_available
     return native_available() and _find_arkode() is not None
 
 
@@ -157,9 +157,9 @@ def _emet_loop(model) -> str:
     (:mod:`.simd_kernels`, the same rewrite as the right-hand side's); empty when the rewrite declines."""
     from analysis.codegen import kernels
 
-    from .integrate import _slim
-    from .simd_kernels import chunk_loop
-    from .topology_kernels import _renamed
+    from ..integrate import _slim
+    from ..native.simd_kernels import chunk_loop
+    from ..native.topology_kernels import _renamed
     fn = _renamed(_slim(kernels(model).edge, ("mu", "s", "Dstar", "e", "pval")), "ff_emet")
     loop = chunk_loop(fn, "ff_emet_v", (3,))
     return "" if loop is None else loop + "#define FF_HAVE_EMET_V 1\n"
@@ -171,9 +171,9 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
 
     Raises RuntimeError when gcc, the SUNDIALS headers or libraries are missing or the build fails.
     """
-    from .compiled import _compile, _key, default_cache_dir
-    from .simd_kernels import SIMD_FLAGS
-    from .topology_kernels import _LOCK, FLAGS, SIMD, _source
+    from ..native.build import _compile, _key, default_cache_dir
+    from ..native.simd_kernels import SIMD_FLAGS
+    from ..native.topology_kernels import _LOCK, FLAGS, SIMD, _source
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     src = _source(model, simd=SIMD) if SIMD else _source(model)
     simd = "ff_rhs_active_v" in src
@@ -343,7 +343,7 @@ class _ArkRun:
                                                   self._Aout[:R.n_out] != 0))
             self.next_out = int(R.next_out)
             R.n_out = 0
-        from .trajectory import Event
+        from ..trajectory import Event
         rows = self._ev[:R.n_ev]
         # the pairs of all logged rows in one indexing (Python ints through tolist, as before)
         pairs = self.loop.pairs[rows[:, 2].astype(np.int64)].tolist()

@@ -18,12 +18,12 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .candidates import build_candidates, carry_over
-from .events import EventRules, apply_events, first_hit, hits_at
-from .graph import gradient_points, initial_edges, join_condition
-from .grid import DetectionGrid
-from .integrate import ClosedLoop, IntegratorOptions, closed_loop
-from .storage import RunOutcome, Segment
+from ..candidates import build_candidates, carry_over
+from ..events import EventRules, apply_events, first_hit, hits_at
+from ..graph import gradient_points, initial_edges, join_condition
+from ..grid import DetectionGrid
+from ..integrate import ClosedLoop, IntegratorOptions, closed_loop
+from ..storage import RunOutcome, Segment
 
 
 class _Failure(Exception):

@@ -27,11 +27,11 @@ from scipy.integrate import DOP853, RK23, RK45
 from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
-from .candidates import build_candidates, carry_over
-from .events import EventRules, apply_events, hits_at
-from .graph import gradient_points, initial_edges, join_condition
-from .storage import RunOutcome, Segment
-from .topology_kernels import PairLoop, TopologyKernels
+from ..candidates import build_candidates, carry_over
+from ..events import EventRules, apply_events, hits_at
+from ..graph import gradient_points, initial_edges, join_condition
+from ..native.topology_kernels import PairLoop, TopologyKernels
+from ..storage import RunOutcome, Segment
 
 #: scipy's explicit Runge-Kutta methods with dense output (dispatch by name)
 METHODS = {"dop853": DOP853, "rk45": RK45, "rk23": RK23}

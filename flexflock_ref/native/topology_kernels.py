@@ -30,8 +30,8 @@ import numpy as np
 from analysis.codegen import kernels
 from analysis.model import Model
 
-from .compiled import _compile, _key, default_cache_dir
-from .integrate import _slim
+from ..integrate import _slim
+from .build import _compile, _key, default_cache_dir
 from .simd_kernels import SIMD_FLAGS, chunk_loop, cpu_tag, simd_declarations
 
 #: gcc flags of the kernel library (part of the cache key); no -ffast-math: results stay IEEE

@@ -1,0 +1,1 @@
+"""The simulation engines (one module each; the protocol and the table: see flexflock_ref.simulate)."""
