@@ -30,21 +30,16 @@ from analysis.model import Model
 
 
 @dataclass(frozen=True)
-class IntegratorOptions:
-    """How CVODES is run.
+class CvodesOptions:
+    """Options of the CVODES engine (:class:`~flexflock_ref.engines.cvodes.CvodesEngine`).
 
     Attributes
     ----------
-    rtol, atol : float
-        CVODES relative / absolute tolerances (from the scenario).
-    method : str
-        "bdf" (stiff: Newton iterations with the AD Jacobian), "adams" (non-stiff, functional
-        iteration, no Jacobian) or "auto": BDF up to ``auto_bdf_max_states`` states, Adams above --
+    auto_bdf_max_states : int
+        Method "auto" (the scenario's ``run.method``): BDF up to this many states, Adams above --
         CVODES factorises the Jacobian densely, which costs about 15 ms per setup at 1000 states and is
         out of reach at 10^4, while Adams needs no Jacobian (a stiff large system is then slow, not
         wrong: the error control is the same).
-    auto_bdf_max_states : int
-        Threshold of "auto".
     max_num_steps : int
         CVODES steps allowed between two outputs before it gives up (a failure, not a hang).
     sx_max_pairs : int
@@ -55,7 +50,7 @@ class IntegratorOptions:
         4x faster per step, but seconds of compilation per integrator; for repeated runs.
     native : str
         "on": the right-hand side and its Jacobian come from a shared library compiled once per machine
-        (:mod:`flexflock_ref.compiled`, cached on disk by content); "off": CasADi's SX virtual machine;
+        (:mod:`flexflock_ref.native.build`, cached on disk by content); "off": CasADi's SX virtual machine;
         "auto": switch to the library after ``native_after`` integrations of the same closed loop, for
         systems of at most ``native_max_states`` states (gcc time grows fast with size: about 1 s at 25
         states, minutes at 1000). Results are bit-identical; a failed compile falls back to SX.
@@ -63,9 +58,6 @@ class IntegratorOptions:
         Thresholds of "auto".
     """
 
-    rtol: float = 1e-9
-    atol: float = 1e-11
-    method: str = "auto"
     auto_bdf_max_states: int = 400
     max_num_steps: int = 200_000
     sx_max_pairs: int = 2000
@@ -76,10 +68,32 @@ class IntegratorOptions:
 
     def __post_init__(self):
         from flexflock_base.errors import InvalidArgument
-        if self.method not in ("auto", "bdf", "adams"):
-            raise InvalidArgument(f"method must be 'auto', 'bdf' or 'adams', got {self.method!r}")
         if self.native not in ("auto", "on", "off"):
             raise InvalidArgument(f"native must be 'auto', 'on' or 'off', got {self.native!r}")
+
+
+@dataclass(frozen=True)
+class IntegratorOptions(CvodesOptions):
+    """How CVODES is run on one closed loop: the engine's options and the run's tolerances and method.
+
+    Attributes
+    ----------
+    rtol, atol : float
+        CVODES relative / absolute tolerances (from the scenario, or simulate's overrides).
+    method : str
+        "bdf" (stiff: Newton iterations with the AD Jacobian), "adams" (non-stiff, functional
+        iteration, no Jacobian) or "auto" (see ``auto_bdf_max_states``).
+    """
+
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    method: str = "auto"
+
+    def __post_init__(self):
+        from flexflock_base.errors import InvalidArgument
+        super().__post_init__()
+        if self.method not in ("auto", "bdf", "adams"):
+            raise InvalidArgument(f"method must be 'auto', 'bdf' or 'adams', got {self.method!r}")
 
 
 def _incidence(n: int, pairs: np.ndarray) -> sps.csc_matrix:
@@ -134,7 +148,7 @@ class Evaluator:
             return [r.reshape(sh, order="F").copy(order="F") for r, sh in zip(self._res, self._shape)]
 
 
-def _slim(fn: ca.Function, names: tuple) -> ca.Function:
+def slim_kernel(fn: ca.Function, names: tuple) -> ca.Function:
     """The generated kernel ``fn`` restricted to the outputs ``names``.
 
     A Function call is atomic inside an MX graph, so unused outputs would still be computed for every
@@ -200,7 +214,7 @@ class ClosedLoop:
         B = _dm(_incidence(n, self.pairs))                    # (Mc, N)
         Babs = _dm(abs(_incidence(n, self.pairs)))
         if m:
-            F, ddot = _slim(k.edge, ("F", "ddot")).map(m)(Xi, Xj_safe, d.T, p)
+            F, ddot = slim_kernel(k.edge, ("F", "ddot")).map(m)(Xi, Xj_safe, d.T, p)
             Fm = F * ca.repmat(mrow, 2, 1)                    # (2, Mc)
             G = ca.mtimes(Fm, B)                              # (2, N): +F to i, -F to j
             deg = ca.mtimes(mrow, Babs)                       # (1, N)
@@ -208,13 +222,13 @@ class ClosedLoop:
         else:
             G, deg, dd = S.zeros(2, n), S.zeros(1, n), S(0, 1)
         Ni = ca.fmax(deg, 1)  # an isolated agent has G = 0 and does not move (see analysis.system)
-        v, w, xd, yd, thd = _slim(k.agent, ("v", "omega", "xdot", "ydot", "thdot")).map(n)(th.T, H, G, Ni, p[2])
+        v, w, xd, yd, thd = slim_kernel(k.agent, ("v", "omega", "xdot", "ydot", "thdot")).map(n)(th.T, H, G, Ni, p[2])
         f = ca.vertcat(xd.T, yd.T, thd.T, dd)
         self.rhs = ca.Function("closed_loop_rhs", [z, p, mask], [f], ["z", "p", "mask"], ["f"])
         self.v_omega = ca.Function("v_omega", [z, p, mask], [v.T, w.T], ["z", "p", "mask"], ["v", "omega"])
         # true (unmasked) pair quantities, for metrics and event functions
         if m:
-            outs = [o.T for o in _slim(k.edge, ("mu", "s", "Dstar", "e", "pval")).map(m)(Xi, Xj, d.T, p)]
+            outs = [o.T for o in slim_kernel(k.edge, ("mu", "s", "Dstar", "e", "pval")).map(m)(Xi, Xj, d.T, p)]
         else:
             outs = [S(0, 1)] * 5
         self.edges = ca.Function("pair_metrics", [z, p], outs, ["z", "p"], ["mu", "s", "Dstar", "e", "pval"])

@@ -1,23 +1,24 @@
 """Simulation entry point: options, the choice of engine, the run's metadata.
 
-Three engines with the same event semantics (:mod:`.events`: joins level-triggered at
-mu <= r (1 - join_margin), leaves when mu reaches r, collisions at ``collision_mu``; a new edge's d
-set to ``join_d``; V before and after every switch):
+The engines (:mod:`flexflock_ref.engines`, one protocol: :mod:`flexflock_ref.engines.base`) have the
+same event semantics (:mod:`.events`: joins level-triggered at mu <= r (1 - join_margin), leaves when
+mu reaches r, collisions at ``collision_mu``; a new edge's d set to ``join_d``; V before and after
+every switch). The table (:data:`flexflock_ref.engines.table.ENGINE_TABLE`):
 
-* ``"cvodes"`` (:mod:`.located_run`): CVODES on a closed loop built per candidate list, events
+* ``"cvodes"`` (:mod:`.engines.cvodes`): CVODES on a closed loop built per candidate list, events
   detected on a grid of ``detect_substeps`` points per output interval and located by re-integration
   -- the reference path (small graphs, tight tolerances, implicit BDF where stiff).
-* ``"compiled"`` (:mod:`.dense_run`): kernels compiled once per model and driven by the topology as
-  data (:mod:`.topology_kernels`), scipy's explicit DOP853 stepped with events checked at every step
-  and located on its dense output.
-* ``"arkode"`` (:mod:`.arkode_run`): the same kernels in one library with C glue to SUNDIALS ARKODE
-  (explicit Dormand-Prince 5(4), its root finding and dense output; switches applied in C) -- the
-  engine at scale where libsundials is installed.
+* ``"compiled"`` (:mod:`.engines.compiled`): kernels compiled once per model and driven by the
+  topology as data (:mod:`.native.topology_kernels`), scipy's explicit Runge-Kutta stepped with events
+  checked at every step and located on its dense output.
+* ``"arkode"`` (:mod:`.engines.arkode`): the same kernels in one library with C glue to SUNDIALS
+  ARKODE (explicit tables, its root finding and dense output; switches applied in C) -- the engine at
+  scale where libsundials is installed.
 
-``"auto"`` takes "arkode" (or "compiled" where SUNDIALS is missing: ``engine_note`` in the metadata
-says so) for radius graphs with more than ``SimTolerances.compiled_min_n`` agents when a C compiler is
-present, and "cvodes" otherwise (README 'Simulator speed'). The choice is recorded in the metadata
-(``engine``, ``method_resolved``, ``linear_algebra``).
+``"auto"`` ranks the engines available here by estimated cost (:func:`.engines.table.auto_order`), for
+every graph kind, and takes the first whose native library builds; ``engine_note`` in the metadata
+says which cheaper one was unavailable and why. The choice is recorded in the metadata (``engine``,
+``method_resolved``, ``linear_algebra``: the same fields and types for every engine).
 """
 from __future__ import annotations
 
@@ -29,13 +30,9 @@ import numpy as np
 
 from flexflock_base import provenance
 
-# the scale engine's module at import (its source is compiled in every fresh process where bytecode is
-# not cached: 5 ms of the first simulate otherwise)
-from .engines.arkode import ArkodeOptions, one_blas_thread, run_arkode
-from .engines.compiled import DenseOptions, run_dense
-from .engines.cvodes import run_located
+from .engines.base import Engine, EngineUnavailable, one_blas_thread
+from .engines.table import ENGINE_NAMES, ENGINE_TABLE, auto_order
 from .graph import GRAPH_TOL, GraphTolerances, is_connected
-from .integrate import IntegratorOptions
 from .progress import make_progress
 from .scenario import Scenario
 from .storage import assemble
@@ -60,10 +57,10 @@ class SimTolerances:
     max_events : int
         A run with more located events than this fails (guard against chattering).
     compiled_min_n : int
-        Engine "auto" takes "compiled" for radius graphs above this many agents. Not a measured
-        crossover (the compiled engine was already 90x faster on a 20-agent lattice, and 200x slower on
-        the stiff 5-agent paper switching scenario): it keeps the paper's small scenarios on the
-        reference path.
+        Engine "auto" keeps scenarios of at most this many agents on "cvodes", whatever their graph.
+        Not a measured crossover (the compiled engine was already 90x faster on a 20-agent lattice,
+        and 200x slower on the stiff 5-agent paper switching scenario): it keeps the paper's small,
+        stiff scenarios on the implicit reference path, where a per-right-hand-side cost misleads.
     graph : GraphTolerances
         Candidate lists (Verlet skin, all-pairs threshold) and graph facts.
     """
@@ -95,41 +92,73 @@ def hypothesis_facts(sc: Scenario, edges0: np.ndarray) -> dict:
     return facts
 
 
-#: engine names (dispatch by name; "auto" resolved by :func:`resolve_engine`)
-ENGINES = ("auto", "cvodes", "compiled", "arkode")
+#: engine names simulate accepts ("auto" resolved by :func:`resolve_engine`)
+ENGINES = ENGINE_NAMES
 
 
-def resolve_engine(sc: Scenario, engine: str, tol: SimTolerances = SIM_TOL) -> str:
-    """The engine ``engine`` ("auto" | "cvodes" | "compiled" | "arkode") means for ``sc``."""
+def _named(engine: str) -> Engine:
     from flexflock_base.errors import InvalidArgument
-    if engine not in ENGINES:
-        raise InvalidArgument(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine not in ENGINE_TABLE:
+        raise InvalidArgument(f"engine must be an Engine or one of {', '.join(ENGINES)}, got {engine!r}")
+    return ENGINE_TABLE[engine]
+
+
+def resolve_engine(sc: Scenario, engine: str | Engine, tol: SimTolerances = SIM_TOL) -> str:
+    """The name of the engine ``engine`` (a name of :data:`ENGINES` or an engine object) means for ``sc``.
+
+    For "auto": the cheapest engine available here by the probe (nothing is compiled; the run itself
+    may still fall back when a library does not build, see :func:`choose_engine`).
+    """
+    if isinstance(engine, Engine):
+        return engine.name
     if engine != "auto":
-        return engine
-    from .native.build import native_available  # the compiled engines need gcc once per machine and model
-    big = sc.graph == "radius" and sc.n > tol.compiled_min_n
-    if not (big and native_available()):
-        return "cvodes"
-    from .engines.arkode import available  # ARKODE where libsundials is present, else the scipy stepping
-    return "arkode" if available(sc.model)[0] else "compiled"
+        return _named(engine).name
+    return next(e for e in auto_order(sc, tol) if e.available(sc.model)[0]).name
 
 
-def _engine_note(sc: Scenario, engine: str, chosen: str) -> str:
-    """Why "auto" took "compiled" (ARKODE unavailable here), for the metadata; an explicit "arkode"
-    that cannot run here is refused."""
-    from flexflock_base.errors import InvalidArgument
-    if chosen != "arkode" and not (engine == "auto" and chosen == "compiled"):
-        return ""
-    from .engines.arkode import available
-    ok, why = available(sc.model)
-    if chosen == "arkode" and not ok:
-        raise InvalidArgument(f"engine 'arkode' is not available here: {why}")
-    return "" if ok else f"auto: engine 'arkode' unavailable ({why}); fell back to 'compiled'"
+def choose_engine(sc: Scenario, engine: str | Engine = "auto", tol: SimTolerances = SIM_TOL,
+                  integrator: dict | None = None) -> tuple[Engine, str]:
+    """The engine object a run of ``sc`` uses, prepared (its native library built), and the note the
+    metadata records ("" unless "auto" passed over a cheaper engine that is unavailable here).
+
+    An explicit engine that cannot run here is an :class:`~flexflock_base.errors.InvalidArgument`.
+    ``integrator`` (legacy): option changes applied to the chosen engine's options.
+    """
+    if engine == "auto":
+        skipped = []
+        for candidate in auto_order(sc, tol):
+            ok, why = candidate.available(sc.model)
+            try:
+                if not ok:
+                    raise EngineUnavailable(why)
+                candidate.prepare(sc.model)
+            except EngineUnavailable as exc:
+                skipped.append(f"engine {candidate.name!r} unavailable ({_reason(candidate, exc)})")
+                continue
+            chosen, note = candidate, ""
+            if skipped:
+                note = f"auto: {'; '.join(skipped)}; fell back to {candidate.name!r}"
+            break
+    else:
+        chosen = engine if isinstance(engine, Engine) else _named(engine)
+        ok, why = chosen.available(sc.model)
+        if not ok:
+            raise EngineUnavailable(f"engine {chosen.name!r} is not available here: {why}")
+        chosen.prepare(sc.model)
+        note = ""
+    return (chosen.configured(**integrator) if integrator else chosen), note
+
+
+def _reason(engine: Engine, exc: Exception) -> str:
+    """The reason of an EngineUnavailable without the "engine ... is not available here: " prefix."""
+    prefix = f"engine {engine.name!r} is not available here: "
+    msg = str(exc)
+    return msg.removeprefix(prefix)
 
 
 def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: float | None = None,
              progress=None, tolerances: SimTolerances = SIM_TOL, integrator: dict | None = None,
-             engine: str = "auto") -> Trajectory:
+             engine: str | Engine = "auto") -> Trajectory:
     """Simulate ``sc`` and return a :class:`Trajectory`.
 
     Parameters
@@ -144,12 +173,13 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     tolerances : SimTolerances
         Event-loop choices (detection and location of events).
     integrator : dict, optional
-        Further options of the engine: :class:`~flexflock_ref.integrate.IntegratorOptions` fields
-        (``max_num_steps``, ``jit``, ...) for "cvodes", :class:`~flexflock_ref.dense_run.DenseOptions`
-        fields (``method``) for "compiled", :class:`~flexflock_ref.arkode_run.ArkodeOptions` fields for
-        "arkode".
-    engine : str
-        "auto", "cvodes", "compiled" or "arkode" (see the module docstring).
+        Kept for compatibility: changes to the chosen engine's options (fields of
+        :class:`~flexflock_ref.integrate.CvodesOptions`, :class:`~flexflock_ref.engines.compiled.CompiledOptions`
+        or :class:`~flexflock_ref.engines.arkode.ArkodeOptions`); prefer an engine object, e.g.
+        ``engine=CvodesEngine(CvodesOptions(native="off"))``.
+    engine : str or Engine
+        An engine object (:mod:`flexflock_ref.engines`), or "auto" or a name of the engine table
+        (see the module docstring).
     """
     from flexflock_base.errors import InvalidArgument
     if t_eval is None:
@@ -160,35 +190,25 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
             raise InvalidArgument("t_eval must be increasing within [0, t_end]")
     rtol = sc.rtol if rtol is None else float(rtol)
     atol = sc.atol if atol is None else float(atol)
-    chosen = resolve_engine(sc, engine, tolerances)
-    engine_note = _engine_note(sc, engine, chosen)
+    chosen, engine_note = choose_engine(sc, engine, tolerances, integrator)
     wall = _time.perf_counter()
     bar = make_progress(progress, sc.t_end)
     try:
-        if chosen == "compiled":
-            dense = DenseOptions(**(integrator or {}))
-            out = run_dense(sc, tout, rtol, atol, tolerances, dense, bar)
-            method = dense.method
-        elif chosen == "arkode":
-            out = run_arkode(sc, tout, rtol, atol, tolerances, ArkodeOptions(**(integrator or {})), bar)
-            method = out.stats["method_resolved"][0]  # the Butcher table depends on rtol (ArkodeOptions.table)
-        else:
-            opts = IntegratorOptions(rtol=rtol, atol=atol, method=sc.method, **(integrator or {}))
-            out = run_located(sc, tout, opts, tolerances, bar)
-            method = opts.method
+        out = chosen.run(sc, tout, rtol=rtol, atol=atol, tolerances=tolerances, progress=bar)
     finally:
         bar.close()
-    if chosen == "cvodes":
+    if chosen.name == "cvodes":
         arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     else:  # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
         with one_blas_thread():
             arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
+    method = out.meta.method
     meta = {"scenario": sc.to_dict(), "source": sc.source, "model_key": sc.model.key, "model": sc.model.name,
             "hypotheses": hypothesis_facts(sc, out.edges0), "seed": None if sc.random is None else sc.random["seed"],
             "tolerances": {"rtol": rtol, "atol": atol, "method": method,
                            "join_margin": sc.join_margin, "collision_mu": sc.collision_mu, **asdict(tolerances)},
             "versions": _versions(), "wall_time_s": _time.perf_counter() - wall, "native_error": "",
             "engine_note": engine_note,
-            **out.stats}
+            **out.meta.as_dict()}
     meta.update(meta["hypotheses"])
     return Trajectory(**arrays, status=out.status, message=out.message or "completed", events=out.events, meta=meta)

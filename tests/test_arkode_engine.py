@@ -12,13 +12,17 @@ import numpy as np
 import pytest
 
 from flexflock_ref import simulate
+from flexflock_ref.engines.arkode import ArkodeEngine
+from flexflock_ref.engines.cvodes import CvodesEngine
 from flexflock_ref.families import lattice_scenario
+from flexflock_ref.integrate import CvodesOptions
 from flexflock_ref.simulate import SIM_TOL, resolve_engine
 from tests.planted.engines import have_arkode
 
 pytestmark = pytest.mark.skipif(not have_arkode(), reason="no gcc or libsundials-dev on this machine")
 
 TIGHT = {"rtol": 1e-12, "atol": 1e-14}
+REFERENCE = CvodesEngine(CvodesOptions(native="off"))
 
 
 def _same_events(got, ref, t_tol=1e-8):
@@ -40,7 +44,7 @@ def test_collisions_fire_once_per_crossing():
     """Collisions with "continue" (a threshold crossed and stayed below): each recorded once, as on the
     located path (the glue once logged each twice: the verified state sat a rounding error above)."""
     sc = lattice_scenario(12, t_end=3.0).with_overrides(collision_mu=1.95)
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    ref = simulate(sc, engine=REFERENCE, **TIGHT)
     assert sum(e.kind == "collision" for e in ref.events) >= 5
     for apply in ("c", "python"):
         got = simulate(sc, engine="arkode", integrator={"apply": apply}, **TIGHT)
@@ -52,7 +56,7 @@ def test_stop_on_range_reached_equals_the_located_path():
     """on_range_reached = "stop": the events go back to Python (apply_events) and the run stops at the
     first range_reached, at the located path's time and state."""
     sc = lattice_scenario(20, t_end=1.0).with_overrides(on_range_reached="stop")
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    ref = simulate(sc, engine=REFERENCE, **TIGHT)
     got = simulate(sc, engine="arkode", **TIGHT)
     assert ref.status == got.status == "stopped", (ref.message, got.message)
     assert got.events[-1].kind == "range_reached"
@@ -101,13 +105,12 @@ def test_auto_takes_arkode_and_falls_back_to_compiled(monkeypatch):
     """"auto" takes "arkode" for large radius graphs; with the library unavailable it takes "compiled"
     and says why in the metadata; an explicit "arkode" is then refused."""
     from flexflock_base.errors import InvalidArgument
-    from flexflock_ref.engines import arkode as arkode_run
     big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
     assert resolve_engine(big, "auto") == "arkode"
     tr = simulate(big)
     assert tr.meta["engine"] == "arkode" and tr.meta["engine_note"] == ""
-    assert tr.meta["linear_algebra"] == "none (explicit method)"
-    monkeypatch.setattr(arkode_run, "available", lambda model: (False, "libsundials_arkode not found (test)"))
+    assert tr.meta["linear_algebra"] == ["none (explicit method)"]
+    monkeypatch.setattr(ArkodeEngine, "available", lambda self, model: (False, "libsundials_arkode not found (test)"))
     assert resolve_engine(big, "auto") == "compiled"
     tr = simulate(big)
     assert tr.meta["engine"] == "compiled" and "libsundials_arkode not found (test)" in tr.meta["engine_note"]
@@ -119,8 +122,8 @@ def test_missing_library_is_reported_not_raised(monkeypatch):
     """The probe: no SUNDIALS on the library path means unavailable with a reason, not an exception."""
     import ctypes.util
 
-    from flexflock_ref.engines import arkode as arkode_run
     from flexflock_ref.models import model_of
+    from flexflock_ref.native import arkode_library
     real = ctypes.util.find_library
     monkeypatch.setattr(ctypes.util, "find_library", lambda name: None if "sundials" in name else real(name))
     real_cdll = ctypes.CDLL
@@ -130,11 +133,11 @@ def test_missing_library_is_reported_not_raised(monkeypatch):
             raise OSError(f"{name}: cannot open shared object file (test)")
         return real_cdll(name, *a, **kw)
     monkeypatch.setattr(ctypes, "CDLL", cdll)
-    arkode_run._find_arkode.cache_clear()
+    arkode_library.find_arkode.cache_clear()
     try:
-        ok, why = arkode_run.available(model_of("quadratic", "asp", "quadratic"))
+        ok, why = ArkodeEngine().available(model_of("quadratic", "asp", "quadratic"))
     finally:
-        arkode_run._find_arkode.cache_clear()  # the next caller probes the real library path again
+        arkode_library.find_arkode.cache_clear()  # the next caller probes the real library path again
     assert not ok and "sundials" in why
 
 

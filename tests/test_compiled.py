@@ -1,4 +1,4 @@
-"""The natively compiled DAE (flexflock_ref.compiled): same values, same CVODES run, disk cache."""
+"""The natively compiled DAE (flexflock_ref.native.build): same values, same CVODES run, disk cache."""
 from __future__ import annotations
 
 import subprocess

@@ -77,12 +77,12 @@ def test_auto_engine_choice_is_recorded():
     small = lattice_scenario(12, t_end=0.2)
     big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
     assert resolve_engine(small, "auto") == "cvodes"
-    from flexflock_ref.engines.arkode import available
+    from flexflock_ref.engines.arkode import ArkodeEngine
     # "arkode" where SUNDIALS is installed (tests/test_arkode_engine.py), else "compiled"
-    scale = "arkode" if available(big.model)[0] else "compiled"
+    scale = "arkode" if ArkodeEngine().available(big.model)[0] else "compiled"
     assert resolve_engine(big, "auto") == scale
     tr = simulate(big)
-    assert tr.meta["engine"] == scale and tr.meta["linear_algebra"].startswith("none")
+    assert tr.meta["engine"] == scale and tr.meta["linear_algebra"] == ["none (explicit method)"]
 
 
 @pytest.mark.parametrize("model", MODELS, ids=["/".join(m) for m in MODELS])
@@ -90,11 +90,11 @@ def test_simd_rewrite_covers_every_model(model):
     """Every model's kernels are rewritten into SIMD chunk loops (so bound_rhs, tested above against
     the CasADi graph, runs the vectorised driver); the library built here has it."""
     from analysis.codegen import kernels
-    from flexflock_ref.integrate import _slim
+    from flexflock_ref.integrate import slim_kernel
     from flexflock_ref.native.simd_kernels import chunk_loop
-    from flexflock_ref.native.topology_kernels import SIMD, TopologyKernels, _renamed
+    from flexflock_ref.native.topology_kernels import SIMD, TopologyKernels, renamed
     k = kernels(model_of(*model))
-    src = chunk_loop(_renamed(_slim(k.edge, ("F", "ddot")), "e"), "ff_edge_v", (3,))
+    src = chunk_loop(renamed(slim_kernel(k.edge, ("F", "ddot")), "e"), "ff_edge_v", (3,))
     assert src is not None and "#pragma omp simd" in src and "arg[" not in src and "res[" not in src
     if SIMD:
         assert TopologyKernels(model_of(*model), 3).simd

@@ -1,7 +1,10 @@
-"""The two engines at scale ("compiled": scipy stepping; "arkode": SUNDIALS ARKODE in C) against the reference
-path (engine "cvodes", events located by re-integration), at tight tolerances: the same event sequence
-(kinds, pairs, order), event times to 1e-8, final state to 1e-6 (issue 13 item 4). Engine-specific checks
-stay in test_compiled_engine.py and test_arkode_engine.py."""
+"""The suite every engine of the engine table must pass (parametrised over ``ENGINE_TABLE``; an engine not
+available on this machine is skipped with its reason): against the reference path (engine "cvodes" on
+CasADi's SX virtual machine, events located by re-integration), at tight tolerances, the same event
+sequence (kinds, pairs, order), event times to 1e-8, final state to 1e-6 (issue 13 item 4); the protocol
+(options type, side-effect-free probe, one metadata type). "cvodes" itself runs the suite too (on its
+default options, which switch to the compiled library). Engine-specific checks stay in
+test_compiled_engine.py and test_arkode_engine.py."""
 from __future__ import annotations
 
 import dataclasses
@@ -10,17 +13,26 @@ import numpy as np
 import pytest
 
 from flexflock_ref import load_scenario, simulate
+from flexflock_ref.engines.base import Engine, EngineMeta
+from flexflock_ref.engines.cvodes import CvodesEngine
+from flexflock_ref.engines.table import ENGINE_TABLE
 from flexflock_ref.families import lattice_scenario
 from flexflock_ref.graph import GRAPH_TOL
-from flexflock_ref.native.build import native_available
+from flexflock_ref.integrate import CvodesOptions
+from flexflock_ref.models import model_of
 from flexflock_ref.simulate import SIM_TOL
-from tests.planted.engines import have_arkode
 
 TIGHT = {"rtol": 1e-12, "atol": 1e-14}
+#: the reference: CVODES on the SX virtual machine (no native library)
+REFERENCE = CvodesEngine(CvodesOptions(native="off"))
 
 
-ENGINES = [pytest.param("compiled", marks=pytest.mark.skipif(not native_available(), reason="no C compiler")),
-           pytest.param("arkode", marks=pytest.mark.skipif(not have_arkode(), reason="no gcc or libsundials-dev"))]
+def _skip_unless_available(engine: Engine):
+    ok, why = engine.available(model_of("quadratic", "asp", "quadratic"))
+    return pytest.mark.skipif(not ok, reason=f"engine {engine.name!r} unavailable here: {why}")
+
+
+ENGINES = [pytest.param(name, marks=_skip_unless_available(e), id=name) for name, e in ENGINE_TABLE.items()]
 
 
 def _same_events(got, ref, t_tol=1e-8):
@@ -33,7 +45,7 @@ def _same_events(got, ref, t_tol=1e-8):
 def test_event_sequence_equals_the_located_path(engine, potential):
     """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
     sc = lattice_scenario(12, potential=potential, t_end=3.0)
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    ref = simulate(sc, engine=REFERENCE, **TIGHT)
     got = simulate(sc, engine=engine, **TIGHT)
     assert ref.status == got.status == "ok", (ref.message, got.message)
     assert len(ref.events) >= 5  # the scenario switches: the comparison is not vacuous
@@ -51,7 +63,7 @@ def test_event_sequence_equals_the_located_path(engine, potential):
 @pytest.mark.parametrize("engine", ENGINES)
 def test_static_graph_equals_the_located_path(engine):
     sc = load_scenario("paper_static_asp_cubic").with_overrides(t_end=10.0, samples=11)
-    ref = simulate(sc, engine="cvodes", integrator={"native": "off"}, **TIGHT)
+    ref = simulate(sc, engine=REFERENCE, **TIGHT)
     got = simulate(sc, engine=engine, **TIGHT)
     np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-6)
     np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
@@ -67,3 +79,44 @@ def test_verlet_refreshes_change_nothing(engine):
     assert got.meta["n_candidate_rebuilds"] > 5
     _same_events(got, ref)
     np.testing.assert_allclose(got.final_state(), ref.final_state(), atol=1e-6)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_engine_object_equals_its_name(engine):
+    """simulate(engine=<object>) and simulate(engine=<name>) are the same run; the options are the engine's
+    own frozen type, and the metadata has the protocol's types."""
+    obj = ENGINE_TABLE[engine]
+    assert dataclasses.is_dataclass(obj.options) and isinstance(obj.options, obj.options_type)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        obj.options.__setattr__(dataclasses.fields(obj.options)[0].name, None)
+    sc = lattice_scenario(12, t_end=1.0)
+    by_name, by_object = simulate(sc, engine=engine), simulate(sc, engine=obj)
+    np.testing.assert_array_equal(by_name.final_state(), by_object.final_state())
+    assert [(e.kind, e.pair, e.time) for e in by_name.events] == [(e.kind, e.pair, e.time) for e in by_object.events]
+    meta = by_object.meta
+    assert meta["engine"] == engine
+    common = {f.name for f in dataclasses.fields(EngineMeta)} - {"counters", "notes", "method"}
+    for key in common:
+        want = list if key in ("method_resolved", "backend", "linear_algebra") else (int if key == "n_candidate_rebuilds"
+                                                                                       else str)
+        assert isinstance(meta[key], want), (key, meta[key])
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_an_unknown_option_is_refused(engine):
+    from flexflock_base.errors import InvalidArgument
+    with pytest.raises(InvalidArgument, match="no option 'no_such_option'"):
+        ENGINE_TABLE[engine].configured(no_such_option=1)
+
+
+def test_the_probe_compiles_nothing(tmp_path, monkeypatch):
+    """available() of every engine of the table builds no library (none is even looked up) and writes
+    nothing to the cache."""
+    from flexflock_ref.native import arkode_library, topology_kernels
+    monkeypatch.setenv("FLEXFLOCK_CACHE", str(tmp_path))
+    libraries = (topology_kernels.library, arkode_library.library)
+    before = [f.cache_info()[:2] for f in libraries]
+    for engine in ENGINE_TABLE.values():
+        engine.available(model_of("cubic", "fixed", "log_barrier"))
+    assert [f.cache_info()[:2] for f in libraries] == before
+    assert not any(tmp_path.iterdir())

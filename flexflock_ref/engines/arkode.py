@@ -4,11 +4,11 @@ The Butcher table: ``ArkodeOptions.table``; "auto" takes the 4-stage third-order
 ARK3(2)4L[2]SA at rtol >= 1e-8 (the steps are limited by the events there, not by accuracy: fewer
 stages, fewer right-hand sides) and Dormand-Prince 5(4) below.
 
-The same event semantics as engines "compiled" and "cvodes" (:mod:`.events`), with the stepping
+The same event semantics as engines "compiled" and "cvodes" (:mod:`flexflock_ref.events`), with the stepping
 loop, the dense output at the output times and the event location inside ARKODE (ERKStep with its
-root finding) and the switches applied in C (:mod:`.arkode_glue`). Python runs only at the start,
+root finding) and the switches applied in C (:mod:`flexflock_ref.native.arkode_glue`; the library: :mod:`flexflock_ref.native.arkode_library`). Python runs only at the start,
 at a Verlet refresh (the list is stale at a step's end: the step is redone from its start on a new
-list, as in :mod:`.dense_run`), at the end, and -- when the scenario stops on an event
+list, as in :mod:`.compiled`), at the end, and -- when the scenario stops on an event
 (``on_range_reached = "stop"``) or ``ArkodeOptions.apply = "python"`` -- at every event, where
 :func:`flexflock_ref.events.apply_events` applies it.
 
@@ -16,26 +16,35 @@ The state at a located event: ARKODE's root time comes from its interpolant; at 
 (rtol below ``verify_below_rtol``) the state there is re-integrated from the step's start to that
 time by a second ERKStep object (the verifying step) instead of interpolated.
 
-Availability: :func:`available` is False when gcc or the SUNDIALS libraries (Debian libsundials-dev)
-are missing, or when the glue library does not build; engine "auto" then keeps "compiled".
+Availability: :meth:`ArkodeEngine.available` (a probe, nothing built) is False when gcc or the SUNDIALS
+library (Debian libsundials-dev) is missing; :meth:`ArkodeEngine.prepare` builds the library and refuses
+the engine when the build fails. Engine "auto" then takes the next engine by cost ("compiled").
 """
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import math
-from dataclasses import dataclass
-from functools import lru_cache
-from pathlib import Path
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from ..candidates import build_candidates, carry_over
-from ..events import EventRules, apply_events
-from ..graph import gradient_points, initial_edges, join_condition
-from ..native.arkode_glue import CODES, FIELDS, GLUE, KINDS, SUNDIALS_LIBS
+from ..graph import join_condition
+from ..native.arkode_glue import CODES, KINDS
+from ..native.arkode_library import RunRecord, library, sundials_present, sundials_version
 from ..native.topology_kernels import PairLoop, TopologyKernels
-from ..storage import Block, RunOutcome, Segment
+from ..storage import Block, Segment
+from .base import (
+    COSTS,
+    Engine,
+    EngineCosts,
+    EngineFailure,
+    EngineMeta,
+    EngineOutcome,
+    EngineUnavailable,
+    EventRun,
+    system_size,
+)
 
 #: the method at tight tolerances (``ArkodeOptions.tight_table``); meta["method_resolved"] names the one a run used
 METHOD = "ERKStep ARKODE_DORMAND_PRINCE_7_4_5"
@@ -118,9 +127,9 @@ class ArkodeOptions:
         for name, allowed in (("table", ("auto", *TABLES)), ("loose_table", TABLES), ("tight_table", TABLES)):
             if getattr(self, name) not in allowed:
                 raise InvalidArgument(f"{name} must be \"auto\" or an ARKODE ERK table name "
-                                      f"(arkode_run.TABLES), got {getattr(self, name)!r}"
+                                      f"(flexflock_ref.engines.arkode.TABLES), got {getattr(self, name)!r}"
                                       if name == "table" else f"{name} must be an ARKODE ERK table name "
-                                      f"(arkode_run.TABLES), got {getattr(self, name)!r}")
+                                      f"(flexflock_ref.engines.arkode.TABLES), got {getattr(self, name)!r}")
         if not (isinstance(self.tight_below_rtol, (int, float)) and 0.0 < self.tight_below_rtol < 1.0):
             raise InvalidArgument(f"tight_below_rtol must be in (0, 1), got {self.tight_below_rtol!r}")
 
@@ -131,111 +140,6 @@ class ArkodeOptions:
         return self.tight_table if rtol < self.tight_below_rtol else self.loose_table
 
 
-class _Run(ctypes.Structure):
-    _fields_ = [(name, {"i": ctypes.c_longlong, "d": ctypes.c_double, "p": ctypes.c_void_p}[t]) for name, t in FIELDS]
-
-
-@lru_cache(maxsize=1)
-def _find_arkode() -> str | None:
-    # the development link (libsundials-dev, whose headers the glue needs anyway) loads directly;
-    # find_library runs ldconfig in a subprocess (3 ms): only where that link is missing; once per process
-    try:
-        ctypes.CDLL("libsundials_arkode.so")
-        return "libsundials_arkode.so"
-    except OSError:
-        return ctypes.util.find_library("sundials_arkode")
-
-
-def sundials_present() -> bool:
-    """True when gcc and the SUNDIALS ARKODE library are on this machine (the cheap probe)."""
-    from ..native.build import native_available
-    return native_available() and _find_arkode() is not None
-
-
-def _emet_loop(model) -> str:
-    """The pair values (mu, s, D*, e, p) as a vectorised chunk loop ``ff_emet_v`` for V at a switch
-    (:mod:`.simd_kernels`, the same rewrite as the right-hand side's); empty when the rewrite declines."""
-    from analysis.codegen import kernels
-
-    from ..integrate import _slim
-    from ..native.simd_kernels import chunk_loop
-    from ..native.topology_kernels import _renamed
-    fn = _renamed(_slim(kernels(model).edge, ("mu", "s", "Dstar", "e", "pval")), "ff_emet")
-    loop = chunk_loop(fn, "ff_emet_v", (3,))
-    return "" if loop is None else loop + "#define FF_HAVE_EMET_V 1\n"
-
-
-@lru_cache(maxsize=16)
-def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
-    """The model's kernels and the ARKODE glue in one library (built once per machine and model).
-
-    Raises RuntimeError when gcc, the SUNDIALS headers or libraries are missing or the build fails.
-    """
-    from ..native.build import _compile, _key, default_cache_dir
-    from ..native.simd_kernels import SIMD_FLAGS
-    from ..native.topology_kernels import _LOCK, FLAGS, SIMD, _source
-    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    src = _source(model, simd=SIMD) if SIMD else _source(model)
-    simd = "ff_rhs_active_v" in src
-    flags = SIMD_FLAGS if simd else FLAGS
-    if simd:
-        src += "\n#define FF_HAVE_SIMD 1\n" + _emet_loop(model)
-    src += "\n" + GLUE
-    path = root / f"arkode_{_key(src, (*flags, *SUNDIALS_LIBS))}.so"
-    with _LOCK:
-        if not path.exists():
-            _compile(src, path, flags, SUNDIALS_LIBS)
-        try:
-            lib = ctypes.CDLL(str(path))
-        except OSError as exc:
-            raise RuntimeError(f"loading {path.name} failed: {exc}") from exc
-    ptr = ctypes.POINTER(_Run)
-    for name in ("ff_ark_new", "ff_ark_run", "ff_ark_restart"):
-        getattr(lib, name).restype = ctypes.c_longlong
-        getattr(lib, name).argtypes = [ptr]
-    lib.ff_ark_free.restype = None
-    lib.ff_ark_free.argtypes = [ptr]
-    lib.ff_ark_table_id.restype = ctypes.c_longlong
-    lib.ff_ark_table_id.argtypes = [ctypes.c_char_p]
-    lib.SUNDIALSGetVersion.restype = ctypes.c_int
-    lib.SUNDIALSGetVersion.argtypes = [ctypes.c_char_p, ctypes.c_int]
-    lib.simd = simd
-    return lib
-
-
-@lru_cache(maxsize=1)
-def _blas_controller():
-    from threadpoolctl import ThreadpoolController
-    return ThreadpoolController()
-
-
-def one_blas_thread():
-    """A context with one BLAS thread: numpy's calls here are on short vectors, and idle OpenBLAS
-    threads spin (as in dense_run; measured: 20 % of the CPU time of an N = 100 run in
-    blas_thread_server). The controller is made once (its library scan costs 2 ms per
-    ``threadpool_limits``, 3 % of an N = 100 run)."""
-    return _blas_controller().limit(limits=1, user_api="blas")
-
-
-def available(model) -> tuple[bool, str]:
-    """(True, "") when the engine can run ``model`` here, else (False, why)."""
-    if not sundials_present():
-        return False, "gcc or libsundials_arkode not found"
-    try:
-        library(model)
-    except RuntimeError as exc:
-        return False, str(exc).splitlines()[0][:300]
-    return True, ""
-
-
-def sundials_version(lib) -> str:
-    buf = ctypes.create_string_buffer(64)
-    lib.SUNDIALSGetVersion(buf, 64)
-    return buf.value.decode()
-
-
-class _Failure(Exception):
-    pass
 
 
 #: counters summed over the integrators of a run (one per candidate list): meta name -> field
@@ -244,19 +148,15 @@ _COUNTERS = {"steps": "steps", "step_attempts": "attempts", "rhs_evaluations": "
              "verifying_steps": "verify_steps", "error_test_failures": "netf"}
 
 
-class _ArkRun:
-    """State of one run of the ARKODE engine (internal)."""
+class ArkodeRun(EventRun):
+    """State of one run of the ARKODE engine: the shared run state and the glue's run record."""
 
     def __init__(self, sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: ArkodeOptions):
-        self.sc, self.tout, self.rtol, self.atol, self.tol, self.opts = sc, tout, rtol, atol, tol, opts
-        self.rules = EventRules.of(sc)
+        super().__init__(sc, tout, tol)
+        self.rtol, self.atol, self.opts = rtol, atol, opts
         self.lib = library(sc.model)
         self.tk = TopologyKernels(sc.model, sc.n)  # for the Python side: lists, apply_events, metrics
         self.p = np.ascontiguousarray(sc.params, dtype=float)
-        self.n = sc.n
-        self.events: list = []
-        self.segments: list = []
-        self.status, self.message = "ok", ""
         self.counts = dict.fromkeys(_COUNTERS, 0)
         self._ev = None
         self.verify = {"on": True, "off": False}.get(opts.verify, rtol < opts.verify_below_rtol)
@@ -265,44 +165,33 @@ class _ArkRun:
         if self.table_id < 0:
             raise RuntimeError(f"the ARKODE headers this library was built with have no table {self.table}")
         self.in_c = {"c": True, "python": False}.get(opts.apply, not self.rules.stop_on_range)
-        x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
-        X0 = gradient_points(sc.model, x, y)
-        e0 = np.asarray(initial_edges(sc, X0), dtype=np.int64).reshape(-1, 2)
-        self.edges0 = e0
-        d0 = np.full(len(e0), sc.d_nom) if sc.d0 is None else np.broadcast_to(np.asarray(sc.d0, float), (len(e0),))
-        self.t, self.h = 0.0, 0.0
-        self.cand = build_candidates(sc, X0, e0, 0.0, tol.graph)
-        d, act = carry_over(e0, d0, np.ones(len(e0), bool), self.cand.pairs, self.rules.join_d)
-        self._set_list(self.cand)
-        self.z = np.concatenate([x, y, th, d])
-        self.active = act.astype(float)
-        self.next_out = 0
+        self.h = 0.0
+        self.start()
+
+    # the glue reads and writes z and active in place (float 0/1 active set)
+    def _active_of(self, act: np.ndarray) -> np.ndarray:
+        return act.astype(float)
+
+    def active_mask(self) -> np.ndarray:
+        return self.active != 0
+
+    def _take(self, z: np.ndarray, active: np.ndarray) -> None:
+        self.z[:] = z
+        self.active[:] = active
 
     def _set_list(self, cand):
         self.cand = cand
         self.loop = PairLoop(self.tk, cand.pairs)
         self.segments.append(Segment(self.loop))
 
-    def _keep_until(self, t: float):
-        """Samples at the remaining output times <= t, all at the current state (end, stop, failure)."""
-        k1 = int(np.searchsorted(self.tout, t, side="right"))
-        if k1 > self.next_out:
-            ts = self.tout[self.next_out:k1]
-            self.segments[-1].keep(ts, np.repeat(self.z[:, None], len(ts), axis=1), self.active != 0)
-            self.next_out = k1
-
     def _refresh(self):
         """New candidate list at the current state, d and activity carried over by pair."""
-        old = self.loop
-        X = self.tk.gradient_points(self.z.reshape(-1, 1))[0]
-        on = self.active != 0
-        cand = build_candidates(self.sc, X, old.pairs[on], self.t, self.tol.graph)
-        d, act = carry_over(old.pairs, self.z[3 * self.n:], on, cand.pairs, self.rules.join_d)
+        cand, d, act = self._carried(self.tk.gradient_points(self.z.reshape(-1, 1))[0])
         self._set_list(cand)
         self.z = np.concatenate([self.z[:3 * self.n], d])
-        self.active = act.astype(float)
+        self.active = self._active_of(act)
 
-    def _struct(self) -> _Run:
+    def _struct(self) -> RunRecord:
         """The glue's run record for the current list; the arrays it points to are kept on self."""
         sc, rules, n = self.sc, self.rules, self.n
         pairs = self.loop.pairs
@@ -318,7 +207,7 @@ class _ArkRun:
         self._Xb = None if self.cand.X_build is None else np.ascontiguousarray(self.cand.X_build, dtype=float)
         self._msg = ctypes.create_string_buffer(256)
         nan0 = (lambda v: 0.0 if math.isnan(v) else v)
-        R = _Run(n=n, m=m, I=self._I.ctypes.data, J=self._J.ctypes.data, p=self.p.ctypes.data,
+        R = RunRecord(n=n, m=m, I=self._I.ctypes.data, J=self._J.ctypes.data, p=self.p.ctypes.data,
                  z=self.z.ctypes.data, active=self.active.ctypes.data, t=self.t, t_end=float(sc.t_end), h=self.h,
                  rtol=self.rtol, atol=self.atol, r=nan0(rules.r), r_join=nan0(rules.r_join),
                  coll_mu=rules.collision_mu, join_d=rules.join_d, radius=int(rules.radius),
@@ -334,7 +223,7 @@ class _ArkRun:
                  msg=ctypes.cast(self._msg, ctypes.c_void_p))
         return R
 
-    def _drain(self, R: _Run):
+    def _drain(self, R: RunRecord):
         """Samples and logged events the glue wrote since the last call."""
         if R.n_out:
             k0 = self.next_out
@@ -356,9 +245,9 @@ class _ArkRun:
         R.n_ev = 0
         R.ev_cap = max(0, self.tol.max_events + 1 - len(self.events))  # the buffer is at least this long
         if len(self.events) > self.tol.max_events:
-            raise _Failure(f"more than {self.tol.max_events} events (chattering?)")
+            raise EngineFailure(f"more than {self.tol.max_events} events (chattering?)")
 
-    def _python_events(self, R: _Run) -> bool:
+    def _python_events(self, R: RunRecord) -> bool:
         """Apply the roots the glue returned (apply "python"); False when the run stops here."""
         self.t = R.t
         act = self.active != 0
@@ -367,26 +256,13 @@ class _ArkRun:
             q = k // 2
             kind = "collision" if k % 2 else ("range_reached" if act[q] else "join")
             fired.append((kind, q))
-        if not self._apply(fired):
+        if not self.apply(self.t, self.z, fired):
             return False
         if self.rules.radius:  # level-triggered joins at the new state (a second batch)
             mu = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
             now = np.flatnonzero(join_condition(self.active != 0, mu, self.rules.r_join))
-            if now.size and not self._apply([("join", int(q)) for q in now]):
+            if now.size and not self.apply(self.t, self.z, [("join", int(q)) for q in now]):
                 return False
-        return True
-
-    def _apply(self, fired: list) -> bool:
-        out = apply_events(self.rules, self.loop, self.p, self.t, self.z, self.active != 0, fired)
-        self.events.extend(out.events)
-        if len(self.events) > self.tol.max_events:
-            raise _Failure(f"more than {self.tol.max_events} events (chattering?)")
-        self.z[:] = out.z
-        self.active[:] = out.active
-        if out.stop_message:
-            self.status, self.message = "stopped", out.stop_message
-            self.segments[-1].keep(np.array([self.t]), self.z.reshape(-1, 1), self.active != 0)
-            return False
         return True
 
     def _one_list(self) -> str:
@@ -394,14 +270,14 @@ class _ArkRun:
         if not self.in_c and self.rules.radius:  # initial level joins (the glue's own in mode "c")
             mu = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
             now = np.flatnonzero(join_condition(self.active != 0, mu, self.rules.r_join))
-            if now.size and not self._apply([("join", int(q)) for q in now]):
+            if now.size and not self.apply(self.t, self.z, [("join", int(q)) for q in now]):
                 return "stopped"
         R = self._struct()
         try:
             code = self.lib.ff_ark_new(ctypes.byref(R))
             self._drain(R)
             if code < 0:
-                raise _Failure(self._msg.value.decode())
+                raise EngineFailure(self._msg.value.decode())
             while True:
                 code = CODES[int(self.lib.ff_ark_run(ctypes.byref(R)))]
                 self.t, self.h = R.t, R.h
@@ -411,18 +287,18 @@ class _ArkRun:
                 if not self._python_events(R):
                     return "stopped"
                 if self.lib.ff_ark_restart(ctypes.byref(R)):
-                    raise _Failure(f"ERKStepReset failed at t = {self.t:.10g}")
+                    raise EngineFailure(f"ERKStepReset failed at t = {self.t:.10g}")
             if code == "failed":
-                raise _Failure(self._msg.value.decode())
+                raise EngineFailure(self._msg.value.decode())
             return code
         finally:
-            for name, field in _COUNTERS.items():
-                self.counts[name] += int(getattr(R, field))
+            for name, slot in _COUNTERS.items():
+                self.counts[name] += int(getattr(R, slot))
             self.lib.ff_ark_free(ctypes.byref(R))
 
-    def run(self) -> None:
+    def run(self, progress) -> None:
         t_end = self.sc.t_end
-        self._keep_until(0.0)
+        self.keep_until(0.0)
         while True:
             code = self._one_list()
             if code in ("end", "stopped"):
@@ -431,28 +307,56 @@ class _ArkRun:
             if self.cand.built_t == self.t:
                 self.h *= 0.5  # a list built here is stale after one step: a shorter step
                 if self.h <= 1e-12 * max(1.0, t_end):
-                    raise _Failure(f"the candidate list goes stale within {self.h:.3g} time units at "
+                    raise EngineFailure(f"the candidate list goes stale within {self.h:.3g} time units at "
                                    f"t = {self.t:.10g} (gradient points move too fast)")
             else:
                 self._refresh()
         if self.status == "ok":
-            self._keep_until(t_end)
+            self.keep_until(t_end)
 
 
-def run_arkode(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: ArkodeOptions, progress) -> RunOutcome:
-    """Simulate ``sc`` with the ARKODE engine; samples at ``tout`` (T,)."""
-    run = _ArkRun(sc, np.ascontiguousarray(tout, dtype=float), rtol, atol, tol, opts)
-    try:
-        with one_blas_thread():
-            run.run()
-    except _Failure as exc:
-        run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
-        run._keep_until(run.t)
-    progress.update(run.t)
-    stats = {"engine": "arkode", "method_resolved": [f"ERKStep {run.table}"], "backend": [f"sundials {sundials_version(run.lib)}"],
-             **run.counts, "n_candidate_rebuilds": len(run.segments) - 1,
-             "linear_algebra": "none (explicit method)", "event_location": "ARKODE root finding (ERKStepRootInit)",
-             "event_application": "C glue" if run.in_c else "python (events.apply_events)",
-             "event_state": "verifying step" if run.verify else "ARKODE interpolant",
-             "rhs_kernels": "simd (libmvec)" if run.lib.simd else "scalar"}
-    return RunOutcome(run.segments, run.events, run.status, run.message, run.edges0, stats)
+    def execute(self, progress) -> EngineOutcome:
+        out = super().execute(progress)
+        progress.update(self.t)  # Python sees the time only between lists
+        return out
+
+    def meta(self) -> EngineMeta:
+        return EngineMeta(
+            engine="arkode", method=f"ERKStep {self.table}", method_resolved=(f"ERKStep {self.table}",),
+            backend=(f"sundials {sundials_version(self.lib)}",), linear_algebra=("none (explicit method)",),
+            n_candidate_rebuilds=len(self.segments) - 1, counters=dict(self.counts),
+            notes={"event_location": "ARKODE root finding (ERKStepRootInit)",
+                   "event_application": "C glue" if self.in_c else "python (events.apply_events)",
+                   "event_state": "verifying step" if self.verify else "ARKODE interpolant",
+                   "rhs_kernels": "simd (libmvec)" if self.lib.simd else "scalar"})
+
+
+@dataclass(frozen=True)
+class ArkodeEngine(Engine):
+    """SUNDIALS ARKODE's explicit stepping in C (the engine at scale); ``options``: :class:`ArkodeOptions`."""
+
+    options: ArkodeOptions = field(default_factory=ArkodeOptions)
+    name: ClassVar[str] = "arkode"
+    options_type: ClassVar[type] = ArkodeOptions
+
+    def available(self, model) -> tuple[bool, str]:
+        if not sundials_present():
+            return False, "gcc or libsundials_arkode not found"
+        return True, ""
+
+    def prepare(self, model) -> None:
+        ok, why = self.available(model)
+        if ok:
+            try:
+                library(model)
+                return
+            except RuntimeError as exc:
+                why = str(exc).splitlines()[0][:300]
+        raise EngineUnavailable(f"engine 'arkode' is not available here: {why}")
+
+    def rhs_cost(self, sc, costs: EngineCosts = COSTS) -> float:
+        return costs.kernels_per_call + costs.kernels_per_state * system_size(sc)[0]
+
+    def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:
+        tout = np.ascontiguousarray(tout, dtype=float)
+        return ArkodeRun(sc, tout, rtol, atol, tolerances, self.options).execute(progress)

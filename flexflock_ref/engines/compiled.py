@@ -3,7 +3,7 @@
 The right-hand side is :class:`~flexflock_ref.topology_kernels.TopologyKernels` (compiled once per
 model; the candidate pairs and the active mask are arrays passed per call), integrated by scipy's
 ``DOP853`` (or ``RK45``) one step at a time. After every accepted step the event conditions of
-:mod:`.events` are evaluated on all candidate pairs at the step's end (one compiled call); when some
+:mod:`flexflock_ref.events` are evaluated on all candidate pairs at the step's end (one compiled call); when some
 hold, each flagged pair's crossing is found by Brent's method on the step's dense output (the
 interpolant of the step, no new integration) restricted to the pair's two agents, to
 ``event_time_tol``. All flagged pairs whose condition holds at the earliest crossing are applied
@@ -20,25 +20,36 @@ the step's start, where it was valid, and the step is redone on the new list.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from scipy.integrate import DOP853, RK23, RK45
 from scipy.optimize import brentq
-from threadpoolctl import threadpool_limits
 
-from ..candidates import build_candidates, carry_over
-from ..events import EventRules, apply_events, hits_at
-from ..graph import gradient_points, initial_edges, join_condition
-from ..native.topology_kernels import PairLoop, TopologyKernels
-from ..storage import RunOutcome, Segment
+from ..events import hits_at
+from ..graph import join_condition
+from ..native.build import native_available
+from ..native.topology_kernels import PairLoop, TopologyKernels, library
+from ..storage import Segment
+from .base import (
+    COSTS,
+    Engine,
+    EngineCosts,
+    EngineFailure,
+    EngineMeta,
+    EngineOutcome,
+    EngineUnavailable,
+    EventRun,
+    system_size,
+)
 
 #: scipy's explicit Runge-Kutta methods with dense output (dispatch by name)
 METHODS = {"dop853": DOP853, "rk45": RK45, "rk23": RK23}
 
 
 @dataclass(frozen=True)
-class DenseOptions:
+class CompiledOptions:
     """Choices of the compiled engine.
 
     Attributes
@@ -66,10 +77,6 @@ class DenseOptions:
             raise InvalidArgument(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
 
 
-class _Failure(Exception):
-    pass
-
-
 #: the dense output of one step restricted to some components (scipy's two interpolant layouts)
 _SUB_INTERPOLANT = {
     "RkDenseOutput": lambda sol, idx: type(sol)(sol.t_old, sol.t, sol.y_old[idx], sol.Q[idx]),
@@ -94,7 +101,7 @@ class _SubState:
         self.local = np.searchsorted(self.agents, pairs).astype(np.int64)
         self._z = np.zeros(3 * a)  # [x(a), y(a), theta(a)]: theta is not read by mu
         self._out = np.zeros(1)
-        self._ws = tk._ws.ctypes.data
+        self._ws = tk.workspace.ctypes.data
 
     def mu(self, ts) -> np.ndarray:
         ts = np.atleast_1d(np.asarray(ts, dtype=float))
@@ -110,33 +117,17 @@ class _SubState:
         return float(self._out[0])
 
 
-class _DenseRun:
-    """State of one run of the compiled engine (internal)."""
+class CompiledRun(EventRun):
+    """State of one run of the compiled engine: the shared run state and scipy's stepper."""
 
-    def __init__(self, sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: DenseOptions):
-        self.sc, self.tout, self.rtol, self.atol, self.tol, self.opts = sc, tout, rtol, atol, tol, opts
-        self.rules = EventRules.of(sc)
-        self.p = sc.params
-        self.n = sc.n
+    def __init__(self, sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: CompiledOptions):
+        super().__init__(sc, tout, tol)
+        self.rtol, self.atol, self.opts = rtol, atol, opts
         self.tk = TopologyKernels(sc.model, sc.n)
-        self.events: list = []
-        self.segments: list = []
-        self.status, self.message = "ok", ""
         self.steps = self.restarts = self.verify_steps = 0
         self.verify = {"on": True, "off": False}.get(opts.verify, rtol < opts.verify_below_rtol)
-        x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
-        X0 = gradient_points(sc.model, x, y)
-        e0 = np.asarray(initial_edges(sc, X0), dtype=np.int64).reshape(-1, 2)
-        self.edges0 = e0
-        d0 = np.full(len(e0), sc.d_nom) if sc.d0 is None else np.broadcast_to(np.asarray(sc.d0, float), (len(e0),))
-        self.t = 0.0
-        self.cand = build_candidates(sc, X0, e0, 0.0, tol.graph)
-        d, act = carry_over(e0, d0, np.ones(len(e0), bool), self.cand.pairs, self.rules.join_d)
-        self._set_list(self.cand)
-        self.z = np.concatenate([x, y, th, d])
-        self.active = act
         self.h = None
-        self.next_out = 0  # index of the first output time not yet recorded
+        self.start()
 
     def _set_list(self, cand):
         self.cand = cand
@@ -145,10 +136,7 @@ class _DenseRun:
 
     def _refresh(self):
         """New candidate list at the current state, d and activity carried over by pair."""
-        old = self.loop
-        X = self.tk.gradient_points(self.z.reshape(-1, 1))[0]
-        cand = build_candidates(self.sc, X, old.pairs[self.active], self.t, self.tol.graph)
-        d, act = carry_over(old.pairs, self.z[3 * self.n:], self.active, cand.pairs, self.rules.join_d)
+        cand, d, act = self._carried(self.tk.gradient_points(self.z.reshape(-1, 1))[0])
         self._set_list(cand)
         self.z = np.concatenate([self.z[:3 * self.n], d])
         self.active = act
@@ -178,18 +166,7 @@ class _DenseRun:
         mu = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
         now = np.flatnonzero(join_condition(self.active, mu, self.rules.r_join))
         if now.size:
-            self._apply(self.t, self.z, [("join", int(q)) for q in now])
-
-    def _apply(self, te: float, ze: np.ndarray, fired: list) -> bool:
-        out = apply_events(self.rules, self.loop, self.p, te, ze, self.active, fired)
-        self.events.extend(out.events)
-        if len(self.events) > self.tol.max_events:
-            raise _Failure(f"more than {self.tol.max_events} events (chattering?)")
-        self.t, self.z, self.active = te, out.z, out.active
-        if out.stop_message:
-            self.status, self.message = "stopped", out.stop_message
-            return False
-        return True
+            self.apply(self.t, self.z, [("join", int(q)) for q in now])
 
     def _locate(self, sol, conds: dict, z_end: np.ndarray) -> tuple[float, np.ndarray, list]:
         """Earliest crossing in the step of ``sol`` among the flagged pairs; the batch firing there.
@@ -257,25 +234,25 @@ class _DenseRun:
             solver.step()
             self.verify_steps += 1
         if solver.status == "failed":
-            raise _Failure(f"verifying step failed at t = {t:.10g}")
+            raise EngineFailure(f"verifying step failed at t = {t:.10g}")
         return solver.y.copy()
 
     def run(self, progress) -> None:
         t_end = self.sc.t_end
-        self._record(None, 0.0, True)
+        self.keep_until(0.0)
         self._level_joins()
         solver = self._solver()
         mu_prev = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
         while self.t < t_end:
             if self.steps >= self.opts.max_steps:
-                raise _Failure(f"more than {self.opts.max_steps} steps")
+                raise EngineFailure(f"more than {self.opts.max_steps} steps")
             msg = solver.step()
             self.steps += 1
             if solver.status == "failed":
-                raise _Failure(f"{self.opts.method.upper()} failed at t = {self.t:.10g}: {msg}")
+                raise EngineFailure(f"{self.opts.method.upper()} failed at t = {self.t:.10g}: {msg}")
             t1, z1 = solver.t, solver.y
             if not np.all(np.isfinite(z1)):
-                raise _Failure(f"non-finite state at t = {t1:.10g}")
+                raise EngineFailure(f"non-finite state at t = {t1:.10g}")
             if self.cand.verlet:
                 X1 = self.tk.gradient_points(z1.reshape(-1, 1))
                 stale = self.cand.stale_column(X1, self.sc.r, self.tol.graph)
@@ -285,7 +262,7 @@ class _DenseRun:
                         # again at the same state would change nothing)
                         self.h = 0.5 * solver.step_size
                         if self.h <= 1e-12 * max(1.0, t_end):
-                            raise _Failure(f"the candidate list goes stale within {self.h:.3g} time units at "
+                            raise EngineFailure(f"the candidate list goes stale within {self.h:.3g} time units at "
                                            f"t = {self.t:.10g} (gradient points move too fast)")
                     else:  # redo the step from its start, where the old list was valid, on a new one
                         self.h = solver.step_size
@@ -308,30 +285,48 @@ class _DenseRun:
             te, ze, fired = self._locate(sol, conds, z1)
             self._record(sol, te, False)  # samples before the switch; a sample at te sees the new edges
             self.h = solver.step_size
-            if not self._apply(te, ze, fired):
-                self.segments[-1].keep(np.array([self.t]), self.z.reshape(-1, 1), self.active)
+            if not self.apply(te, ze, fired):
                 return
             self._level_joins()
             solver = self._solver()
             mu_prev = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
             progress.update(self.t)
-        self._record(None, t_end, True)
+        self.keep_until(t_end)
 
 
-def run_dense(sc, tout: np.ndarray, rtol: float, atol: float, tol, opts: DenseOptions, progress) -> RunOutcome:
-    """Simulate ``sc`` with the compiled engine; samples at ``tout`` (T,)."""
-    run = _DenseRun(sc, tout, rtol, atol, tol, opts)
-    try:
-        # one BLAS thread: scipy's steps make BLAS calls on vectors of 10^4 entries, where waking
-        # threads costs more than it saves, and on a busy machine a call waits for a descheduled
-        # thread (measured: 15 ms per 12000-entry dot product at N = 1000 instead of 40 us)
-        with threadpool_limits(limits=1, user_api="blas"):
-            run.run(progress)
-    except _Failure as exc:
-        run.status, run.message = "failed", f"{exc} (after t = {run.t:.10g})"
-        run._record(None, run.t, True)
-    stats = {"engine": "compiled", "method_resolved": [opts.method], "backend": ["topology-kernels"],
-             "steps": run.steps, "restarts": run.restarts, "verifying_steps": run.verify_steps, "rhs_evaluations": run.tk.nfev,
-             "n_candidate_rebuilds": len(run.segments) - 1, "linear_algebra": "none (explicit method)",
-             "rhs_kernels": "simd (libmvec)" if run.tk.simd else "scalar"}
-    return RunOutcome(run.segments, run.events, run.status, run.message, run.edges0, stats)
+    def meta(self) -> EngineMeta:
+        return EngineMeta(
+            engine="compiled", method=self.opts.method, method_resolved=(self.opts.method,),
+            backend=("topology-kernels",), linear_algebra=("none (explicit method)",),
+            n_candidate_rebuilds=len(self.segments) - 1,
+            counters={"steps": self.steps, "restarts": self.restarts, "verifying_steps": self.verify_steps,
+                      "rhs_evaluations": self.tk.nfev},
+            notes={"rhs_kernels": "simd (libmvec)" if self.tk.simd else "scalar"})
+
+
+@dataclass(frozen=True)
+class CompiledEngine(Engine):
+    """scipy's explicit Runge-Kutta stepping on the compiled topology kernels; ``options``: :class:`CompiledOptions`."""
+
+    options: CompiledOptions = field(default_factory=CompiledOptions)
+    name: ClassVar[str] = "compiled"
+    options_type: ClassVar[type] = CompiledOptions
+
+    def available(self, model) -> tuple[bool, str]:
+        return (True, "") if native_available() else (False, "no C compiler (gcc) found")
+
+    def prepare(self, model) -> None:
+        ok, why = self.available(model)
+        if ok:
+            try:
+                library(model)
+                return
+            except RuntimeError as exc:
+                why = str(exc).splitlines()[0][:300]
+        raise EngineUnavailable(f"engine 'compiled' is not available here: {why}")
+
+    def rhs_cost(self, sc, costs: EngineCosts = COSTS) -> float:
+        return costs.scipy_per_call + costs.kernels_per_state * system_size(sc)[0]
+
+    def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:
+        return CompiledRun(sc, tout, rtol, atol, tolerances, self.options).execute(progress)

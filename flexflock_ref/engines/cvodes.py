@@ -1,94 +1,82 @@
 """Engine "cvodes": CVODES between events on a detection grid, switches located by re-integration.
 
 CVODES integrates blocks of detection points (:class:`~flexflock_ref.grid.DetectionGrid`) in one call.
-At every detection point the event conditions (:mod:`.events`) are evaluated on the candidate pairs.
+At every detection point the event conditions (:mod:`flexflock_ref.events`) are evaluated on the candidate pairs.
 The first detection interval containing a condition is re-integrated densely (``locate_substeps``
 points); the first sub-interval with a condition is bracketed and the crossing time is found by
 Brent's method on the event function of the re-integrated state (each evaluation a CVODES run from
 the bracket's left end at the scenario's tolerances, memoised by time), to ``event_time_tol``.
 The state at the located time becomes the new initial state.
 
-A Verlet list (:mod:`.candidates`) is refreshed at the last detection point before it goes stale;
+A Verlet list (:mod:`flexflock_ref.candidates`) is refreshed at the last detection point before it goes stale;
 one that is stale before the first point shortens the step instead.
 """
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from scipy.optimize import brentq
 
-from ..candidates import build_candidates, carry_over
-from ..events import EventRules, apply_events, first_hit, hits_at
-from ..graph import gradient_points, initial_edges, join_condition
+from ..events import first_hit, hits_at
+from ..graph import join_condition
 from ..grid import DetectionGrid
-from ..integrate import ClosedLoop, IntegratorOptions, closed_loop
-from ..storage import RunOutcome, Segment
+from ..integrate import ClosedLoop, CvodesOptions, IntegratorOptions, closed_loop
+from ..storage import Segment
+from .base import COSTS, Engine, EngineCosts, EngineFailure, EngineMeta, EngineOutcome, EventRun, system_size
 
 
-class _Failure(Exception):
-    pass
+class CvodesRun(EventRun):
+    """State of one run of the CVODES engine: the shared run state, the block schedule, the closed loops."""
 
-
-class _LocatedRun:
-    """State of one run of the CVODES engine (internal): loop state, the block schedule, storage."""
+    failure_keeps_samples = False  # a failed block is re-run point by point instead (_fail_in_block)
 
     def __init__(self, sc, tout: np.ndarray, opts: IntegratorOptions, tol):
-        self.sc, self.tol, self.opts = sc, tol, opts
-        self.rules = EventRules.of(sc)
-        self.p, self.n = sc.params, sc.n
-        self.events: list = []
-        self.segments: list[Segment] = []
-        self.status, self.message = "ok", ""
-        self.t = 0.0
+        super().__init__(sc, tout, tol)
+        self.opts = opts
         self.cap = None        # max step while the Verlet list is stale
         self.block_len = 1     # detection points of the next block (see _block)
         self.grid = DetectionGrid.of(tout, tol.detect_substeps)
-        x, y, th = (np.asarray(v, float) for v in (sc.x, sc.y, sc.theta))
-        X0 = gradient_points(sc.model, x, y)
-        e0 = np.asarray(initial_edges(sc, X0), dtype=np.int64).reshape(-1, 2)
-        self.edges0 = e0
-        d0 = np.full(len(e0), sc.d_nom) if sc.d0 is None else np.broadcast_to(np.asarray(sc.d0, float), (len(e0),))
-        cand = build_candidates(sc, X0, e0, 0.0, tol.graph)
-        d, act = carry_over(e0, d0, np.ones(len(e0), bool), cand.pairs, self.rules.join_d)
-        self._new_loop(cand)
-        self.z = np.concatenate([x, y, th, d])
-        self.active = act
+        self.start()
+
+    def threads(self):
+        return contextlib.nullcontext()  # CasADi's own loops: no numpy BLAS on the stepping path
 
     # ---- candidate lists --------------------------------------------------------------------------
-    def _new_loop(self, cand):
+    def _set_list(self, cand):
         if self.segments:
             # a refreshed Verlet list is never seen again: keep it out of the shared cache, and free the
             # integrators of the one it replaces (its metrics functions are still needed by assemble)
             self.segments[-1].loop.release_integrators()
-            self.cl = ClosedLoop(self.sc.model, self.n, cand.pairs, self.opts)
+            self.loop = ClosedLoop(self.sc.model, self.n, cand.pairs, self.opts)
         else:
-            self.cl = closed_loop(self.sc.model, self.n, cand.pairs, self.opts)
+            self.loop = closed_loop(self.sc.model, self.n, cand.pairs, self.opts)
         self.cand = cand
-        self.segments.append(Segment(self.cl))
+        self.segments.append(Segment(self.loop))
 
-    def _rebuild(self, z: np.ndarray):
-        """Refresh the candidate list at state z, carrying d and the active set over by pair."""
-        old = self.cl
-        X = old.X_many(z.reshape(-1, 1))[0]
-        cand = build_candidates(self.sc, X, old.pairs[self.active], self.t, self.tol.graph)
-        d, act = carry_over(old.pairs, z[3 * self.n:], self.active, cand.pairs, self.rules.join_d)
-        self._new_loop(cand)
+    def _rebuild(self):
+        """Refresh the candidate list at the current state, carrying d and the active set over by pair."""
+        cand, d, act = self._carried(self.loop.X_many(self.z.reshape(-1, 1))[0])
+        self._set_list(cand)
         self.active = act
-        self.z = np.concatenate([z[:3 * self.n], d])
+        self.z = np.concatenate([self.z[:3 * self.n], d])
 
     # ---- integration ------------------------------------------------------------------------------
     def _integrate(self, z0, dt, n_out):
         try:
-            return self.cl.integrate(z0, self.p, self.active.astype(float), dt, n_out)
+            return self.loop.integrate(z0, self.p, self.active.astype(float), dt, n_out)
         except RuntimeError as exc:
-            raise _Failure(f"CVODES failed: {str(exc).strip().splitlines()[-1][:300]}") from None
+            raise EngineFailure(f"CVODES failed: {str(exc).strip().splitlines()[-1][:300]}") from None
 
     def _shorten(self, dt: float):
         """Cap the next steps at half of ``dt`` (Verlet list stale within one detection interval)."""
         self.cap = 0.5 * dt
         if self.cap <= 1e-12 * max(1.0, self.grid.t_end):
-            raise _Failure(f"the candidate list goes stale within {dt:.3g} time units at t = {self.t:.10g} "
+            raise EngineFailure(f"the candidate list goes stale within {dt:.3g} time units at t = {self.t:.10g} "
                            "(gradient points move too fast)")
 
     def _block(self, k0: int) -> tuple[np.ndarray, np.ndarray]:
@@ -104,7 +92,7 @@ class _LocatedRun:
         if not self.grid.at(self.t, k0):
             times = tf[k0 + 1:k0 + 2]
             return times, self._integrate(self.z, times[0] - self.t, 1)
-        n_uni = self.grid.uniform_run(k0, max(1, self.tol.max_block_values // self.cl.nz))
+        n_uni = self.grid.uniform_run(k0, max(1, self.tol.max_block_values // self.loop.nz))
         if k0 == 0 and not self.rules.radius:
             # the first block of a static graph is the whole stretch: a run without events is one
             # CVODES call, and the integrator for this length is cached with the closed loop
@@ -120,17 +108,17 @@ class _LocatedRun:
     def _verlet_stale(self, Z: np.ndarray) -> int | None:
         if not self.cand.verlet:
             return None
-        return self.cand.stale_column(self.cl.X_many(Z), self.sc.r, self.tol.graph)
+        return self.cand.stale_column(self.loop.X_many(Z), self.sc.r, self.tol.graph)
 
     def _mu_at(self, z: np.ndarray) -> np.ndarray:
-        return self.cl.mu_many(z.reshape(-1, 1))[:, 0]
+        return self.loop.mu_many(z.reshape(-1, 1))[:, 0]
 
     # ---- event location ---------------------------------------------------------------------------
     def _locate(self, ta: float, za: np.ndarray, tb: float) -> tuple[float, np.ndarray, list]:
         """Earliest event in (ta, tb]: time, state there, list of (kind, pair index)."""
         L = self.tol.locate_substeps
         Z = self._integrate(za, tb - ta, L)
-        conds = self.rules.conditions(self.active, self._mu_at(za), self.cl.mu_many(Z))
+        conds = self.rules.conditions(self.active, self._mu_at(za), self.loop.mu_many(Z))
         k = first_hit(conds)
         if k is None:   # the coarse detection saw it but the fine grid does not (rounding): take tb
             k = L - 1
@@ -177,18 +165,6 @@ class _LocatedRun:
             fired = [(kind, q) for kind, q in hits if self.rules.g(kind, float(mu_e[q])) <= 0]
         return te, ze, fired
 
-    def _apply(self, te: float, ze: np.ndarray, fired: list) -> bool:
-        """Apply located events at te; returns False if the run must stop."""
-        out = apply_events(self.rules, self.cl, self.p, te, ze, self.active, fired)
-        self.events.extend(out.events)
-        if len(self.events) > self.tol.max_events:
-            raise _Failure(f"more than {self.tol.max_events} events (chattering?)")
-        self.z, self.t, self.active = out.z, te, out.active
-        if out.stop_message:
-            self.status, self.message = "stopped", out.stop_message
-            return False
-        return True
-
     def _store(self, times, Z, keep=None):
         self.segments[-1].keep(times, Z, self.active, keep)
 
@@ -203,10 +179,10 @@ class _LocatedRun:
             if self.rules.radius:
                 now = np.flatnonzero(join_condition(self.active, self._mu_at(self.z), self.rules.r_join))
                 if now.size:
-                    self._apply(self.t, self.z.copy(), [("join", int(q)) for q in now])
+                    self.apply(self.t, self.z.copy(), [("join", int(q)) for q in now])
             try:
                 times, Z = self._block(k)
-            except _Failure as exc:
+            except EngineFailure as exc:
                 self._fail_in_block(k, str(exc))
                 return
             bad = np.flatnonzero(~np.all(np.isfinite(Z), axis=0))
@@ -214,7 +190,7 @@ class _LocatedRun:
                 self._store(times[:bad[0]], Z[:, :bad[0]], rec[k + 1:k + 1 + bad[0]])
                 self.status, self.message = "failed", f"non-finite state at t = {times[bad[0]]:.10g}"
                 return
-            conds = self.rules.conditions(self.active, self._mu_at(self.z), self.cl.mu_many(Z))
+            conds = self.rules.conditions(self.active, self._mu_at(self.z), self.loop.mu_many(Z))
             hit = first_hit(conds)
             stale = self._verlet_stale(Z)
             if stale is not None and (hit is None or stale <= hit):
@@ -228,7 +204,7 @@ class _LocatedRun:
                 self._store(times[:j + 1], Z[:, :j + 1], rec[k + 1:k + 2 + j])
                 if j >= 0:
                     self.t, self.z, k = float(times[j]), Z[:, j].copy(), k + 1 + j
-                self._rebuild(self.z)
+                self._rebuild()
                 continue
             if self.cap is not None:
                 self.cap *= 2.0  # a step was accepted: let the short steps grow back
@@ -247,13 +223,12 @@ class _LocatedRun:
             k = k + hit
             try:
                 te, ze, fired = self._locate(ta, za, float(times[hit]))
-            except _Failure as exc:
+            except EngineFailure as exc:
                 self.status, self.message = "failed", str(exc)
                 return
             if not fired:
                 self.t, self.z = te, ze.copy()
-            elif not self._apply(te, ze.copy(), fired):
-                self._store([self.t], self.z.reshape(-1, 1))  # the state at the stopping event is the last sample
+            elif not self.apply(te, ze.copy(), fired):
                 return
             if self.grid.at(self.t, k + 1) or self.t > tf[k + 1]:
                 k += 1
@@ -268,7 +243,7 @@ class _LocatedRun:
         while k < len(tf) - 1:
             try:
                 Z = self._integrate(self.z, tf[k + 1] - self.t, 1)
-            except _Failure as exc:
+            except EngineFailure as exc:
                 msg = str(exc)
                 break
             if not np.all(np.isfinite(Z)):
@@ -281,19 +256,39 @@ class _LocatedRun:
         self.status = "failed"
         self.message = f"{msg} (after t = {self.t:.10g})"
 
+    def meta(self) -> EngineMeta:
+        loops = [seg.loop for seg in self.segments]
+        return EngineMeta(
+            engine="cvodes", method=self.opts.method, method_resolved=tuple(sorted({cl.method for cl in loops})),
+            backend=tuple(sorted({cl.backend for cl in loops})), n_candidate_rebuilds=len(self.segments) - 1,
+            native_error=next((cl.native_error for cl in loops if cl.native_error), ""),
+            linear_algebra=tuple(sorted({LINEAR_ALGEBRA[cl.method] for cl in loops})))
 
-def run_located(sc, tout: np.ndarray, opts: IntegratorOptions, tol, progress) -> RunOutcome:
-    """Simulate ``sc`` with the CVODES engine; samples at ``tout`` (T,)."""
-    run = _LocatedRun(sc, tout, opts, tol)
-    try:
-        run.run(progress)
-    except _Failure as exc:
-        run.status, run.message = "failed", str(exc)
-    loops = [seg.loop for seg in run.segments]
-    stats = {"engine": "cvodes", "n_candidate_rebuilds": len(run.segments) - 1,
-             "method_resolved": sorted({cl.method for cl in loops}),
-             "backend": sorted({cl.backend for cl in loops}),
-             "native_error": next((cl.native_error for cl in loops if cl.native_error), ""),
-             "linear_algebra": sorted({"dense (CVODES BDF, Newton)" if cl.method == "bdf"
-                                       else "none (CVODES Adams, functional iteration)" for cl in loops})}
-    return RunOutcome(run.segments, run.events, run.status, run.message, run.edges0, stats)
+
+#: what each CVODES method solves linear systems with
+LINEAR_ALGEBRA = {"bdf": "dense (CVODES BDF, Newton)", "adams": "none (CVODES Adams, functional iteration)"}
+
+
+@dataclass(frozen=True)
+class CvodesEngine(Engine):
+    """CVODES between events on a detection grid (the reference path); ``options``: :class:`CvodesOptions`.
+
+    The method (BDF / Adams / "auto") is the scenario's ``run.method``; rtol and atol are the run's.
+    """
+
+    options: CvodesOptions = field(default_factory=CvodesOptions)
+    name: ClassVar[str] = "cvodes"
+    options_type: ClassVar[type] = CvodesOptions
+
+    def rhs_cost(self, sc, costs: EngineCosts = COSTS) -> float:
+        nz, pairs = system_size(sc)
+        o = self.options
+        if o.native == "on" or (o.native == "auto" and nz <= o.native_max_states):
+            per = costs.cvodes_native_per_state
+        else:
+            per = costs.cvodes_sx_per_state if pairs <= o.sx_max_pairs else costs.cvodes_mx_per_state
+        return costs.cvodes_per_call + per * nz
+
+    def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:
+        opts = IntegratorOptions(rtol=rtol, atol=atol, method=sc.method, **dataclasses.asdict(self.options))
+        return CvodesRun(sc, tout, opts, tolerances).execute(progress)

@@ -4,7 +4,7 @@ The stepping, error control, dense output and root finding are ARKODE's (an expl
 by name, ``ArkodeOptions.table``, looked up by ``ff_ark_table_id``; ``ERKStepRootInit``; ``ERKStepGetDky``;
 ``ERKStepReset`` after a switch). This file only connects them to the generated kernels of
 :mod:`.topology_kernels` (the same C source, compiled into the same library, so a right-hand side
-is a C call) and applies the event rules of :mod:`.events` in C:
+is a C call) and applies the event rules of :mod:`flexflock_ref.events` in C:
 
 * event functions, two per candidate pair k: ``g[2k] = r - mu`` for an active pair (``range_reached``),
   ``mu - r_join`` for an inactive one (``join``), ``g[2k+1] = mu - collision_mu`` for an active pair
@@ -31,13 +31,13 @@ from .arkode_vector_ops import VECTOR_OPS
 #: libraries the glue links against (Debian: libsundials-dev)
 SUNDIALS_LIBS = ("-lsundials_arkode", "-lsundials_nvecserial", "-lsundials_generic")
 
-#: return codes of ``ff_ark_run`` (dispatch table in :mod:`.arkode_run`)
+#: return codes of ``ff_ark_run`` (dispatch table in :mod:`flexflock_ref.engines.arkode`)
 CODES = {0: "end", 1: "stale", 2: "event", -1: "failed"}
 #: event kinds of the log rows (``events.APPLY_ORDER`` numbering, plus the leave)
 KINDS = {0: "collision", 1: "range_reached", 2: "join", 3: "leave"}
 
 # The fields of ``ffa_run`` in order; every one 8 bytes (long long, double or a pointer), so the ctypes
-# mirror in arkode_run has no padding questions.
+# mirror in arkode_library has no padding questions.
 FIELDS = (
     # sizes and topology (caller's arrays)
     ("n", "i"), ("m", "i"), ("I", "p"), ("J", "p"), ("p", "p"),

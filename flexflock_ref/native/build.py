@@ -1,4 +1,9 @@
-"""A DAE right-hand side compiled to native code once per machine, for CasADi's CVODES.
+"""Native builds: the shared machinery, and a DAE right-hand side compiled once per machine for CVODES.
+
+The machinery every native library uses (:mod:`.topology_kernels`, :mod:`.arkode_library`):
+:func:`native_available` (is gcc here), :func:`content_key` (the cache key of a C source and its flags),
+:func:`compile_library` (gcc into the cache, one process at a time per library) and
+:func:`default_cache_dir`.
 
 CasADi's ``"jit"`` option recompiles for every integrator object (seconds each, leaving temporary
 files in the working directory). Here the DAE and the two derivative functions CVODES asks for are
@@ -143,7 +148,7 @@ def _env() -> bytes:
                        "system": platform.system()}, sort_keys=True).encode()
 
 
-def _key(src: str, flags) -> str:
+def content_key(src: str, flags) -> str:
     """The content key: sha256 of the generated C source, the flags and the toolchain identity."""
     h = hashlib.sha256(_env())
     h.update(json.dumps(list(flags)).encode())
@@ -170,10 +175,10 @@ def _index_key(dae: ca.Function, flags, kind: str = "dae") -> str:
 
 def cache_key(ode: ca.Function, flags=FLAGS) -> str:
     """The sha256 under which :func:`compiled_dae` stores ``ode`` compiled with ``flags``."""
-    return _key(_source(standard_dae(ode)), tuple(str(f) for f in flags))
+    return content_key(_source(standard_dae(ode)), tuple(str(f) for f in flags))
 
 
-def _compile(src: str, out: Path, flags, libs=()) -> float:
+def compile_library(src: str, out: Path, flags, libs=()) -> float:
     """Compile ``src`` into the shared library ``out`` (atomically), linked against ``libs`` (e.g.
     ``-lsundials_arkode``, after the source so that ``--as-needed`` keeps them); returns the seconds taken.
 
@@ -275,7 +280,7 @@ def _cached_library(top: ca.Function, make_source, kind: str, flags: tuple, cach
         except (OSError, RuntimeError):
             pass  # no index, or an unloadable library: take the full path
         src = make_source()
-        key = _key(src, flags)
+        key = content_key(src, flags)
         path = cache_dir / f"{key}.so"
         fn = None
         if path.exists():
@@ -285,7 +290,7 @@ def _cached_library(top: ca.Function, make_source, kind: str, flags: tuple, cach
                 log.warning("loading %s failed (%s); recompiling", path, exc)
                 path.unlink(missing_ok=True)
         if fn is None:
-            seconds = _compile(src, path, flags)
+            seconds = compile_library(src, path, flags)
             if seconds:  # 0.0: another process built it meanwhile
                 log.info("compiled %s (%.1f MB of C, flags %s) in %.2f s", path.name, len(src) / 1e6,
                          " ".join(flags), seconds)

@@ -4,7 +4,7 @@ The generated kernels of :mod:`analysis.codegen` (``field``, ``edge``, ``agent``
 equation written again) are emitted as C by ``ca.CodeGenerator`` and linked with a small driver that
 loops over agents and over a pair list given *at call time*: pair index arrays ``I, J`` (Mc,), the
 active mask (Mc,) and the state. A Verlet refresh or a graph switch changes these arrays, never the
-compiled code: one shared library per model (cached on disk by content, like :mod:`.compiled`), loaded
+compiled code: one shared library per model (cached on disk by content, like :mod:`.build`), loaded
 through ``ctypes``.
 
 Driver semantics equal :class:`flexflock_ref.integrate.ClosedLoop` for masks in {0, 1}: an active pair
@@ -30,8 +30,8 @@ import numpy as np
 from analysis.codegen import kernels
 from analysis.model import Model
 
-from ..integrate import _slim
-from .build import _compile, _key, default_cache_dir
+from ..integrate import slim_kernel
+from .build import compile_library, content_key, default_cache_dir
 from .simd_kernels import SIMD_FLAGS, chunk_loop, cpu_tag, simd_declarations
 
 #: gcc flags of the kernel library (part of the cache key); no -ffast-math: results stay IEEE
@@ -216,7 +216,7 @@ int ff_rhs_active_v(long long n, long long m, long long na, const double* z, con
 """
 
 
-def _renamed(fn: ca.Function, name: str) -> ca.Function:
+def renamed(fn: ca.Function, name: str) -> ca.Function:
     """``fn`` under the C name ``name``, common subexpressions merged (the sympy lowering repeats the
     shared factors of each output: three tanh and three exp per edge before, one each after)."""
     ins = fn.sx_in()
@@ -225,18 +225,18 @@ def _renamed(fn: ca.Function, name: str) -> ca.Function:
 
 
 @lru_cache(maxsize=32)
-def _source(model: Model, simd: bool = False) -> str:
+def kernel_source(model: Model, simd: bool = False) -> str:
     """The library's C: the generated kernels and the driver; with ``simd``, also the vectorised
     right-hand side ``ff_rhs_active_v`` (:mod:`.simd_kernels`) when every kernel can be rewritten
     (else the scalar source, and :func:`library` reports ``simd`` False).
 
-    Kept per process: this library and the ARKODE glue's (:mod:`.arkode_run`) both start from it, and
+    Kept per process: this library and the ARKODE glue's (:mod:`.arkode_library`) both start from it, and
     generating it (CasADi's code generator and cse) costs about 5 ms, on the first call of a run."""
     k = kernels(model)
-    fns = {"ff_field": _renamed(k.field, "ff_field"),
-           "ff_edge": _renamed(_slim(k.edge, ("F", "ddot")), "ff_edge"),
-           "ff_agent": _renamed(_slim(k.agent, ("xdot", "ydot", "thdot")), "ff_agent"),
-           "ff_emet": _renamed(_slim(k.edge, ("mu", "s", "Dstar", "e", "pval")), "ff_emet")}
+    fns = {"ff_field": renamed(k.field, "ff_field"),
+           "ff_edge": renamed(slim_kernel(k.edge, ("F", "ddot")), "ff_edge"),
+           "ff_agent": renamed(slim_kernel(k.agent, ("xdot", "ydot", "thdot")), "ff_agent"),
+           "ff_emet": renamed(slim_kernel(k.edge, ("mu", "s", "Dstar", "e", "pval")), "ff_emet")}
     cg = ca.CodeGenerator("ff_topology", {"with_header": False})
     for fn in fns.values():
         cg.add(fn)
@@ -252,7 +252,7 @@ def _source(model: Model, simd: bool = False) -> str:
 
 
 _LIBS: dict = {}
-_LOCK = threading.Lock()
+BUILD_LOCK = threading.Lock()
 
 # pointers are passed as plain addresses (``ndarray.ctypes.data``): ``data_as`` costs a microsecond
 # per argument, more than a small kernel call
@@ -261,10 +261,10 @@ _LL = ctypes.c_longlong
 
 
 def _load(src: str, flags, root: Path) -> ctypes.CDLL:
-    path = root / f"topology_{_key(src, flags)}.so"
-    with _LOCK:
+    path = root / f"topology_{content_key(src, flags)}.so"
+    with BUILD_LOCK:
         if not path.exists():
-            _compile(src, path, flags)
+            compile_library(src, path, flags)
         return ctypes.CDLL(str(path))
 
 
@@ -277,13 +277,13 @@ def library(model: Model, cache_dir: str | None = None) -> ctypes.CDLL:
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     lib = None
     if SIMD:
-        src = _source(model, simd=True)
+        src = kernel_source(model, simd=True)
         if "ff_rhs_active_v" in src:
             try:
                 lib = _load(src, SIMD_FLAGS, root)
             except (RuntimeError, OSError):  # e.g. a glibc without libmvec's tanh: the scalar library
                 lib = None
-    lib = lib if lib is not None else _load(_source(model), FLAGS, root)
+    lib = lib if lib is not None else _load(kernel_source(model), FLAGS, root)
     lib.simd = hasattr(lib, "ff_rhs_active_v")
     if lib.simd:
         lib.ff_ws_size_v.restype = _LL
@@ -350,6 +350,11 @@ class TopologyKernels:
         self.nfev = 0
         self._I = self._J = None
         self._pairs_id = None
+
+    @property
+    def workspace(self) -> np.ndarray:
+        """The kernels' scratch buffer (callers of the library's functions pass its address)."""
+        return self._ws
 
     def _index(self, pairs: np.ndarray):
         # the I, J arrays of the current pair list, cached by identity (the engine keeps one array per list)
