@@ -107,6 +107,19 @@ def measure_costs(sizes=(100, 1000)) -> None:
     while solver.status == "running" and calls[0] < 2000:
         solver.step()
     print(f"  scipy RK45 overhead per right-hand side at {nz} states: {(time.process_time() - c0) / calls[0]:.3g} s")
+    # the CVODES engine's event work on a switching graph, relative to engine "compiled"
+    from flexflock_ref.engines.base import COSTS
+    from flexflock_ref.engines.table import ENGINE_TABLE
+    sw = lattice_scenario(41, t_end=3.0)
+    cpu = {}
+    for name in ("compiled", "cvodes"):
+        simulate(sw, engine=name)  # libraries and closed loops built: the second run is the steady state
+        tr, _wall, cpu[name] = _timed(lambda name=name: simulate(sw, engine=name))
+        print(f"  lattice N = 41 (radius, T = 3, {len(tr.events)} events), engine {name}: CPU {cpu[name]:.3f} s")
+    per_rhs = {"compiled": ENGINE_TABLE["compiled"].cost(sw),
+               "cvodes": ENGINE_TABLE["cvodes"].cost(sw) / COSTS.cvodes_event_work}
+    print(f"  cvodes_event_work (right-hand sides of cvodes per one of compiled): "
+          f"{cpu['cvodes'] / cpu['compiled'] * per_rhs['compiled'] / per_rhs['cvodes']:.3g}")
 
 
 def main(argv=None) -> int:

@@ -354,7 +354,7 @@ class ArkodeEngine(Engine):
                 why = str(exc).splitlines()[0][:300]
         raise EngineUnavailable(f"engine 'arkode' is not available here: {why}")
 
-    def rhs_cost(self, sc, costs: EngineCosts = COSTS) -> float:
+    def cost(self, sc, costs: EngineCosts = COSTS) -> float:
         return costs.kernels_per_call + costs.kernels_per_state * system_size(sc)[0]
 
     def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:

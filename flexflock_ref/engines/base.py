@@ -102,22 +102,45 @@ class EngineOutcome:
 
 @dataclass(frozen=True)
 class EngineCosts:
-    """CPU seconds of one right-hand side, per state of the system (3N + candidate pairs) and per call.
+    """CPU seconds of one right-hand side, per state of the system (3N + pairs) and per call.
 
-    Measured by ``benchmarks/bench_static.py --costs`` (the static lattice at N = 100 and 1000): the
-    CVODES closed loop in CasADi's SX virtual machine, as an MX graph of mapped kernels and as the
-    compiled library; the compiled topology kernels; scipy's stepper per right-hand side (the Python
-    around each call of engine "compiled"; ARKODE's calls are C). The estimates rank engines for
+    Measured by ``benchmarks/bench_static.py --costs`` on the static lattice (N = 12, 100, 1000; the
+    values vary by about a third between runs on a shared machine). The estimates rank engines for
     "auto"; they are not predictions of run time.
+
+    Attributes
+    ----------
+    cvodes_sx_per_state, cvodes_mx_per_state : float
+        The CVODES closed loop in CasADi's SX virtual machine (the slope between N = 12 and N = 100) and
+        as an MX graph of mapped kernels (N = 1000, above ``CvodesOptions.sx_max_pairs``).
+    cvodes_native_per_state : float
+        The closed loop as a compiled library (used up to ``CvodesOptions.native_max_states``): not
+        resolved by the measurement at that size (the call dominates), taken as the compiled kernels'
+        (the same generated expressions, compiled by gcc).
+    cvodes_per_call : float
+        CVODES calls its right-hand side from C: no Python per call.
+    kernels_per_state : float
+        The compiled topology kernels (the slope between N = 100 and N = 1000).
+    kernels_per_call : float
+        Per call from the ARKODE glue: a C call (not measured: negligible beside the states).
+    scipy_per_call : float
+        Engine "compiled": scipy's RK45 work per right-hand side (measured on a right-hand side that
+        does almost nothing, 8656 states) plus the Python call of the kernels (their intercept).
+    cvodes_event_work : float
+        On a switching (radius) graph the CVODES engine evaluates this many right-hand sides per one of
+        an explicit engine (events detected on a grid and located by re-integration, a restart per
+        switch): the CPU ratio cvodes / compiled divided by their per-right-hand-side costs on the
+        41-agent lattice (T = 3, 127 events; 14 to 17 in repeated runs).
     """
 
-    cvodes_sx_per_state: float = 2.0e-7
-    cvodes_mx_per_state: float = 2.0e-6
-    cvodes_native_per_state: float = 3.0e-8
-    cvodes_per_call: float = 2.0e-6
+    cvodes_sx_per_state: float = 1.7e-7
+    cvodes_mx_per_state: float = 3.3e-7
+    cvodes_native_per_state: float = 1.5e-8
+    cvodes_per_call: float = 0.0
     kernels_per_state: float = 1.5e-8
-    kernels_per_call: float = 1.0e-6
-    scipy_per_call: float = 6.0e-5
+    kernels_per_call: float = 0.0
+    scipy_per_call: float = 6.8e-5
+    cvodes_event_work: float = 15.0
 
 
 COSTS = EngineCosts()
@@ -152,8 +175,9 @@ class Engine(ABC):
         """Build what a run of ``model`` needs (native libraries, cached); raises :class:`EngineUnavailable`."""
 
     @abstractmethod
-    def rhs_cost(self, sc, costs: EngineCosts = COSTS) -> float:
-        """Estimated CPU seconds of one right-hand side of ``sc``'s system (what "auto" ranks by)."""
+    def cost(self, sc, costs: EngineCosts = COSTS) -> float:
+        """Estimated CPU seconds of one right-hand side's worth of work on ``sc``'s system (what "auto"
+        ranks by: the right-hand side and the work the engine does around each one)."""
 
     @abstractmethod
     def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:

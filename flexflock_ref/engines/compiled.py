@@ -325,7 +325,7 @@ class CompiledEngine(Engine):
                 why = str(exc).splitlines()[0][:300]
         raise EngineUnavailable(f"engine 'compiled' is not available here: {why}")
 
-    def rhs_cost(self, sc, costs: EngineCosts = COSTS) -> float:
+    def cost(self, sc, costs: EngineCosts = COSTS) -> float:
         return costs.scipy_per_call + costs.kernels_per_state * system_size(sc)[0]
 
     def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:

@@ -280,14 +280,15 @@ class CvodesEngine(Engine):
     name: ClassVar[str] = "cvodes"
     options_type: ClassVar[type] = CvodesOptions
 
-    def rhs_cost(self, sc, costs: EngineCosts = COSTS) -> float:
+    def cost(self, sc, costs: EngineCosts = COSTS) -> float:
         nz, pairs = system_size(sc)
         o = self.options
         if o.native == "on" or (o.native == "auto" and nz <= o.native_max_states):
             per = costs.cvodes_native_per_state
         else:
             per = costs.cvodes_sx_per_state if pairs <= o.sx_max_pairs else costs.cvodes_mx_per_state
-        return costs.cvodes_per_call + per * nz
+        events = costs.cvodes_event_work if sc.graph == "radius" else 1.0
+        return events * (costs.cvodes_per_call + per * nz)
 
     def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:
         opts = IntegratorOptions(rtol=rtol, atol=atol, method=sc.method, **dataclasses.asdict(self.options))
