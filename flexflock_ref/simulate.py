@@ -22,6 +22,7 @@ says which cheaper one was unavailable and why. The choice is recorded in the me
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import time as _time
 from dataclasses import asdict, dataclass
@@ -139,6 +140,8 @@ def choose_engine(sc: Scenario, engine: str | Engine = "auto", tol: SimTolerance
             if skipped:
                 note = f"auto: {'; '.join(skipped)}; fell back to {candidate.name!r}"
             break
+        else:
+            raise EngineUnavailable(f"no engine can run this scenario here: {'; '.join(skipped)}")
     else:
         chosen = engine if isinstance(engine, Engine) else _named(engine)
         ok, why = chosen.available(sc.model)
@@ -166,7 +169,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     t_eval : array (T,), optional
         Output times, increasing, in [0, t_end]; default ``linspace(0, t_end, samples)``.
     rtol, atol : float, optional
-        Override the scenario's CVODES tolerances.
+        Override the scenario's tolerances (of every engine).
     progress : None | bool | callable(t, t_end)
         True: a tqdm bar on a TTY for runs longer than about a second; a callable is called with
         the current time; None/False: silent.
@@ -197,11 +200,9 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
         out = chosen.run(sc, tout, rtol=rtol, atol=atol, tolerances=tolerances, progress=bar)
     finally:
         bar.close()
-    if chosen.name == "cvodes":
+    # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
+    with one_blas_thread() if chosen.single_blas_thread else contextlib.nullcontext():
         arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
-    else:  # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
-        with one_blas_thread():
-            arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     method = out.meta.method
     meta = {"scenario": sc.to_dict(), "source": sc.source, "model_key": sc.model.key, "model": sc.model.name,
             "hypotheses": hypothesis_facts(sc, out.edges0), "seed": None if sc.random is None else sc.random["seed"],

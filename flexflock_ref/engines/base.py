@@ -162,6 +162,8 @@ class Engine(ABC):
 
     name: ClassVar[str]
     options_type: ClassVar[type]
+    #: the run (and the assembly of its arrays) with one BLAS thread (numpy on short vectors)
+    single_blas_thread: ClassVar[bool] = True
     options: object
 
     def available(self, model) -> tuple[bool, str]:

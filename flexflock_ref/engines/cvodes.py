@@ -279,6 +279,7 @@ class CvodesEngine(Engine):
     options: CvodesOptions = field(default_factory=CvodesOptions)
     name: ClassVar[str] = "cvodes"
     options_type: ClassVar[type] = CvodesOptions
+    single_blas_thread: ClassVar[bool] = False  # CasADi's own loops: no numpy BLAS on the stepping path
 
     def cost(self, sc, costs: EngineCosts = COSTS) -> float:
         nz, pairs = system_size(sc)
