@@ -33,7 +33,7 @@ from ..graph import join_condition
 from ..native.arkode_glue import CODES, KINDS
 from ..native.arkode_library import RunRecord, library, sundials_present, sundials_version
 from ..native.topology_kernels import PairLoop, TopologyKernels
-from ..storage import Block, Segment
+from ..storage import Block
 from .base import (
     COSTS,
     Engine,
@@ -179,17 +179,11 @@ class ArkodeRun(EventRun):
         self.z[:] = z
         self.active[:] = active
 
-    def _set_list(self, cand):
-        self.cand = cand
-        self.loop = PairLoop(self.tk, cand.pairs)
-        self.segments.append(Segment(self.loop))
+    def _new_loop(self, pairs: np.ndarray) -> PairLoop:
+        return PairLoop(self.tk, pairs)
 
-    def _refresh(self):
-        """New candidate list at the current state, d and activity carried over by pair."""
-        cand, d, act = self._carried(self.tk.gradient_points(self.z.reshape(-1, 1))[0])
-        self._set_list(cand)
-        self.z = np.concatenate([self.z[:3 * self.n], d])
-        self.active = self._active_of(act)
+    def _gradient_points(self) -> np.ndarray:
+        return self.tk.gradient_points(self.z.reshape(-1, 1))[0]
 
     def _struct(self) -> RunRecord:
         """The glue's run record for the current list; the arrays it points to are kept on self."""
@@ -310,7 +304,7 @@ class ArkodeRun(EventRun):
                     raise EngineFailure(f"the candidate list goes stale within {self.h:.3g} time units at "
                                    f"t = {self.t:.10g} (gradient points move too fast)")
             else:
-                self._refresh()
+                self.refresh()
         if self.status == "ok":
             self.keep_until(t_end)
 

@@ -27,6 +27,7 @@ from flexflock_base.errors import InvalidArgument
 from ..candidates import build_candidates, carry_over
 from ..events import EventRules, apply_events
 from ..graph import gradient_points, initial_edges
+from ..storage import Segment
 
 
 class EngineFailure(Exception):
@@ -212,8 +213,8 @@ class EventRun:
     """The state of one run that every engine shares.
 
     A subclass sets what its candidate lists need, then calls :meth:`start`; it provides
-    ``_set_list(cand)`` (a new candidate list: ``self.loop`` and a new storage ``Segment``), ``run(progress)``
-    and ``meta()``. ``self.active`` is the active set as the engine keeps it (bool, or float for the C glue);
+    ``_new_loop(pairs)`` (the evaluator of a candidate list: ``mu_many``, ``pair_values``, ...),
+    ``_gradient_points()`` (N, 2) at the current state, ``run(progress)`` and ``meta()``. ``self.active`` is the active set as the engine keeps it (bool, or float for the C glue);
     :meth:`active_mask` is its bool view.
     """
 
@@ -246,6 +247,15 @@ class EventRun:
         self.active = self._active_of(act)
 
     def _set_list(self, cand) -> None:
+        """A new candidate list: its loop becomes ``self.loop``, its samples a new segment."""
+        self.cand = cand
+        self.loop = self._new_loop(cand.pairs)
+        self.segments.append(Segment(self.loop))
+
+    def _new_loop(self, pairs: np.ndarray):
+        raise NotImplementedError
+
+    def _gradient_points(self) -> np.ndarray:
         raise NotImplementedError
 
     def _active_of(self, act: np.ndarray) -> np.ndarray:
@@ -255,13 +265,14 @@ class EventRun:
     def active_mask(self) -> np.ndarray:
         return self.active
 
-    def _carried(self, X: np.ndarray):
-        """A new candidate list at gradient points X (N, 2) and the current state, d and activity carried
-        over by pair: (cand, d, act)."""
+    def refresh(self) -> None:
+        """A new candidate list at the current state, d and the active set carried over by pair."""
         old, on = self.loop, self.active_mask()
-        cand = build_candidates(self.sc, X, old.pairs[on], self.t, self.tol.graph)
+        cand = build_candidates(self.sc, self._gradient_points(), old.pairs[on], self.t, self.tol.graph)
         d, act = carry_over(old.pairs, self.z[3 * self.n:], on, cand.pairs, self.rules.join_d)
-        return cand, d, act
+        self._set_list(cand)
+        self.z = np.concatenate([self.z[:3 * self.n], d])
+        self.active = self._active_of(act)
 
     # ---- events -----------------------------------------------------------------------------------
     def apply(self, te: float, ze: np.ndarray, fired: list) -> bool:

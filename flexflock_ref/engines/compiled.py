@@ -31,7 +31,6 @@ from ..events import hits_at
 from ..graph import join_condition
 from ..native.build import native_available
 from ..native.topology_kernels import PairLoop, TopologyKernels, library
-from ..storage import Segment
 from .base import (
     COSTS,
     Engine,
@@ -129,17 +128,11 @@ class CompiledRun(EventRun):
         self.h = None
         self.start()
 
-    def _set_list(self, cand):
-        self.cand = cand
-        self.loop = PairLoop(self.tk, cand.pairs)
-        self.segments.append(Segment(self.loop))
+    def _new_loop(self, pairs: np.ndarray) -> PairLoop:
+        return PairLoop(self.tk, pairs)
 
-    def _refresh(self):
-        """New candidate list at the current state, d and activity carried over by pair."""
-        cand, d, act = self._carried(self.tk.gradient_points(self.z.reshape(-1, 1))[0])
-        self._set_list(cand)
-        self.z = np.concatenate([self.z[:3 * self.n], d])
-        self.active = act
+    def _gradient_points(self) -> np.ndarray:
+        return self.tk.gradient_points(self.z.reshape(-1, 1))[0]
 
     def _record(self, sol, t_hi: float, inclusive: bool):
         """Samples at the output times up to ``t_hi`` from the dense output ``sol`` of the last step."""
@@ -266,7 +259,7 @@ class CompiledRun(EventRun):
                                            f"t = {self.t:.10g} (gradient points move too fast)")
                     else:  # redo the step from its start, where the old list was valid, on a new one
                         self.h = solver.step_size
-                        self._refresh()
+                        self.refresh()
                     solver = self._solver()
                     mu_prev = self.loop.mu_many(self.z.reshape(-1, 1))[:, 0]
                     continue

@@ -26,7 +26,6 @@ from ..events import first_hit, hits_at
 from ..graph import join_condition
 from ..grid import DetectionGrid
 from ..integrate import ClosedLoop, CvodesOptions, IntegratorOptions, closed_loop
-from ..storage import Segment
 from .base import COSTS, Engine, EngineCosts, EngineFailure, EngineMeta, EngineOutcome, EventRun, system_size
 
 
@@ -47,23 +46,16 @@ class CvodesRun(EventRun):
         return contextlib.nullcontext()  # CasADi's own loops: no numpy BLAS on the stepping path
 
     # ---- candidate lists --------------------------------------------------------------------------
-    def _set_list(self, cand):
+    def _new_loop(self, pairs: np.ndarray) -> ClosedLoop:
         if self.segments:
             # a refreshed Verlet list is never seen again: keep it out of the shared cache, and free the
             # integrators of the one it replaces (its metrics functions are still needed by assemble)
             self.segments[-1].loop.release_integrators()
-            self.loop = ClosedLoop(self.sc.model, self.n, cand.pairs, self.opts)
-        else:
-            self.loop = closed_loop(self.sc.model, self.n, cand.pairs, self.opts)
-        self.cand = cand
-        self.segments.append(Segment(self.loop))
+            return ClosedLoop(self.sc.model, self.n, pairs, self.opts)
+        return closed_loop(self.sc.model, self.n, pairs, self.opts)
 
-    def _rebuild(self):
-        """Refresh the candidate list at the current state, carrying d and the active set over by pair."""
-        cand, d, act = self._carried(self.loop.X_many(self.z.reshape(-1, 1))[0])
-        self._set_list(cand)
-        self.active = act
-        self.z = np.concatenate([self.z[:3 * self.n], d])
+    def _gradient_points(self) -> np.ndarray:
+        return self.loop.X_many(self.z.reshape(-1, 1))[0]
 
     # ---- integration ------------------------------------------------------------------------------
     def _integrate(self, z0, dt, n_out):
@@ -204,7 +196,7 @@ class CvodesRun(EventRun):
                 self._store(times[:j + 1], Z[:, :j + 1], rec[k + 1:k + 2 + j])
                 if j >= 0:
                     self.t, self.z, k = float(times[j]), Z[:, j].copy(), k + 1 + j
-                self._rebuild()
+                self.refresh()
                 continue
             if self.cap is not None:
                 self.cap *= 2.0  # a step was accepted: let the short steps grow back
