@@ -1,1 +1,1 @@
-"""The simulation engines (one module each; the protocol and the table: see flexflock_ref.simulate)."""
+"""The simulation engines, one module each; the protocol in :mod:`.base`, the table of engines in :mod:`.table`."""
