@@ -1,0 +1,169 @@
+"""What a threshold search runs: a *problem* screens many points at one lambda and replays a witness.
+
+A problem has ``dim`` (points u live in [0, 1]^dim), ``horizon`` T (the screening horizon) and
+
+* ``evaluate(lam, U) -> (scores (K,), statuses (K,))``: the score of each point at T, log10 max|e|(T)
+  (higher = closer to failing; not flat where the runs converge, since a run near a trapping basin converges
+  slowly; NaN for a failed run), and its status: "converged" at T, else the trap rule on [T, horizon_factor T]
+  at the screening tolerances (batched): "trapped" (a candidate), "undecided" or "failed";
+* ``replay(lam, u) -> TrapAssessment`` the decider: the reference path at tight tolerances on the long
+  horizon;
+* ``describe() -> dict`` what the ledger records (claim, graph, n, field, potential, sampling).
+
+:class:`StaticProblem` is Theorem 1's repaired claim on the complete graph (:class:`~.batch.StaticBatch`).
+:class:`FrozenEdgeProblem` is the planted one of the tests: the ASP law on edges whose mu is frozen at a
+value drawn uniformly in [mu_lo, mu_hi] (positions do not move), so e -> 0 iff |ln(mu/d_nom)| < lambda and
+lambda_c = max(|ln(mu_lo/d_nom)|, |ln(mu_hi/d_nom)|) in closed form, with the failure probability at each
+lambda known too.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..feasibility import reference_lambda
+from ..profiles import Horizon
+from ..spaces import static_space
+from ..search_space import Variant
+from .batch import StaticBatch
+from .trapping import TRAP, TrapRule, assess_trap, confirm_trapped
+
+__all__ = ["FrozenEdgeProblem", "StaticProblem"]
+
+_FLOOR = 1e-12  # log10 of a zero error is taken at this floor
+
+
+def _score(maxe_T: np.ndarray) -> np.ndarray:
+    return np.log10(np.maximum(maxe_T, _FLOOR))
+
+
+def _long_assess(times, maxe, T, rule: TrapRule) -> list:
+    """The trap rule on each row of maxe (K, S) sampled at ``times`` (S,)."""
+    ends = rule.sample_times(T)
+    idx = [int(np.argmin(np.abs(times - t))) for t in ends]
+    win = times >= T - 1e-9 * T
+    return [assess_trap(row[idx], float(np.min(row[win])), float(times[-1]), rule) for row in maxe]
+
+
+@dataclass(frozen=True)
+class StaticProblem:
+    """Repaired Theorem 1 (``repair_thm1_feasible``): complete graph on ``n`` agents, ASP, quadratic potential,
+    d(0) = d_nom, initial x, y uniform in the static space's box and theta uniform in [-pi, pi)."""
+
+    n: int
+    field: str
+    horizon: Horizon
+    rule: TrapRule = TRAP
+    claim: str = "repair_thm1_feasible"
+
+    @cached_property
+    def batch(self) -> StaticBatch:
+        from dataclasses import replace
+        sp = replace(static_space(self.horizon), variants=(Variant(self.n, self.field),), lam_above=())
+        return StaticBatch(sp)
+
+    @property
+    def dim(self) -> int:
+        return 3 * self.n
+
+    @property
+    def T(self) -> float:
+        return self.horizon.t_end
+
+    @property
+    def lambda_star(self) -> float:
+        return reference_lambda(self.n)
+
+    def evaluate(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list]:
+        """(scores (K,), statuses (K,)): the screen at T; the runs not converged there are continued from their
+        state at T to horizon_factor T (outputs every T/2, on which the window ends fall) and judged by the
+        trap rule ("failed" for a failed run)."""
+        res = self.batch.run(U, lam, self.T, 1)
+        scores = np.where(res.failed, np.nan, _score(res.max_abs_e[:, -1]))
+        status = np.where(res.failed, "failed", "converged").astype(object)
+        cand = np.flatnonzero(~res.failed & (res.max_abs_e[:, -1] >= self.rule.conv_tol))
+        if cand.size:
+            steps = int(round(2 * (self.rule.horizon_factor - 1)))
+            cont = self.batch.run(None, lam, (self.rule.horizon_factor - 1) * self.T, steps,
+                                  Z0=res.final_states[:, cand])
+            times = np.concatenate([[self.T], self.T + cont.times])
+            maxe = np.hstack([res.max_abs_e[cand, -1:], cont.max_abs_e])
+            for j, (k, a) in enumerate(zip(cand, _long_assess(times, maxe, self.T, self.rule))):
+                status[k] = "failed" if cont.failed[j] else a.status
+        return scores, status
+
+    def replay(self, lam: float, u) -> object:
+        return confirm_trapped(self.batch.scenario(u, lam), self.T, self.rule)
+
+    def describe(self) -> dict:
+        box = self.batch.space.variants[0].box
+        return {"claim": self.claim, "graph": "complete", "n": self.n, "field": self.field, "potential": "quadratic",
+                "sampling": f"x uniform in {list(box[0])}, y uniform in {list(box[1])}, theta uniform in [-pi, pi), "
+                            f"d(0) = d_nom = {self.batch.base.d_nom}, independent per agent (the campaigns' static space)"}
+
+
+@dataclass(frozen=True)
+class FrozenEdgeProblem:
+    """Planted threshold: K independent edges with frozen mu = mu_lo + (mu_hi - mu_lo) u[0] and the ASP law
+    d' = tanh(e/2), e = mu - d_nom exp(lambda tanh((d - d_nom)/2)), d(0) = d_nom (u[1:] are ignored)."""
+
+    mu_lo: float = 2.0
+    mu_hi: float = 2.0 * math.exp(0.3)
+    d_nom: float = 2.0
+    horizon: Horizon = field(default=Horizon(60.0, 2))
+    rule: TrapRule = TRAP
+    dim: int = 2
+    rtol: float = 1e-9
+
+    @property
+    def T(self) -> float:
+        return self.horizon.t_end
+
+    @property
+    def lambda_c(self) -> float:
+        return max(abs(math.log(self.mu_lo / self.d_nom)), abs(math.log(self.mu_hi / self.d_nom)))
+
+    @property
+    def lambda_star(self) -> float:
+        return 0.0
+
+    def failure_probability(self, lam: float) -> float:
+        """P(|ln(mu/d_nom)| >= lambda) for mu uniform in [mu_lo, mu_hi] (closed form)."""
+        lo, hi = max(self.mu_lo, self.d_nom * math.exp(-lam)), min(self.mu_hi, self.d_nom * math.exp(lam))
+        return 1.0 - max(hi - lo, 0.0) / (self.mu_hi - self.mu_lo)
+
+    def _mu(self, U) -> np.ndarray:
+        U = np.clip(np.asarray(U, float).reshape(-1, self.dim), 0.0, 1.0)
+        return self.mu_lo + (self.mu_hi - self.mu_lo) * U[:, 0]
+
+    def _maxe(self, lam, U, times, rtol) -> np.ndarray:
+        mu = self._mu(U)
+
+        def e_of(d):
+            return mu - self.d_nom * np.exp(lam * np.tanh((d - self.d_nom) / 2))
+
+        sol = solve_ivp(lambda _t, d: np.tanh(e_of(d) / 2), (0.0, times[-1]), np.full(len(mu), self.d_nom),
+                        t_eval=times, rtol=rtol, atol=rtol * 1e-2, method="LSODA")
+        # (K, S): one edge per run, max|e| = |e|
+        return np.abs(mu[:, None] - self.d_nom * np.exp(lam * np.tanh((sol.y - self.d_nom) / 2)))
+
+    def evaluate(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list]:
+        times = np.linspace(0.0, self.rule.horizon_factor * self.T, int(round(2 * self.rule.horizon_factor)) + 1)
+        maxe = self._maxe(lam, U, times, self.rtol)
+        k_T = int(np.argmin(np.abs(times - self.T)))
+        status = np.array([a.status for a in _long_assess(times, maxe, self.T, self.rule)], dtype=object)
+        status[maxe[:, k_T] < self.rule.conv_tol] = "converged"
+        return _score(maxe[:, k_T]), status
+
+    def replay(self, lam: float, u) -> object:
+        times = np.linspace(0.0, self.rule.horizon_factor * self.T, int(round(2 * self.rule.horizon_factor)) + 1)
+        row = self._maxe(lam, np.atleast_2d(u), times, self.rtol / self.rule.tight_factor)
+        return _long_assess(times, row, self.T, self.rule)[0]
+
+    def describe(self) -> dict:
+        return {"claim": "planted_frozen_edge", "graph": "single edge, mu frozen", "n": 2, "field": "none",
+                "potential": "none", "sampling": f"mu uniform in [{self.mu_lo:.6g}, {self.mu_hi:.6g}]"}

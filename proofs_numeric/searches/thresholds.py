@@ -1,0 +1,192 @@
+"""lambda_c of a repaired claim by bisection on lambda, each side decided by a stated rule.
+
+lambda_c = inf { lambda : no start converges to a trapping state } (the runs fail, i.e. e does not -> 0,
+for lambda below it). The search keeps a bracket [lo, hi]:
+
+* **lo** starts at lambda*_N, the closed-form feasibility threshold (below it and at it no configuration with
+  e = 0 exists: every start fails; :mod:`proofs_numeric.feasibility`); it moves up only to a lambda with a
+  **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
+  10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
+  tolerances on [0, 10 T] passes it again.
+* **hi** starts at ``lam_hi`` (which must itself be decided "no hit", else the result is INCONCLUSIVE); it
+  moves down to a lambda where ``n_uniform`` independent uniform starts (the claim's sampling distribution)
+  plus the targeted search (:mod:`.targeted`, seeded with the witnesses found so far at lower lambda) gave no
+  witness. The failure probability there is bounded by the one-sided Clopper-Pearson bound at
+  ``confidence`` with the *undecided* uniform starts (not converged by 10 T, not trapped) counted as
+  failures: 1 - 0.05^(1/n) ~ 3/n at 95 % when none is undecided.
+
+Bisection assumes the failure set shrinks as lambda grows (stated in every result's ``rule``); the bound holds
+at lambda = hi for the stated distribution, and above hi only under that assumption. A statement
+"convergence for lambda >= hi" is therefore SUPPORTED with that bound, never PROVED.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.stats import beta
+
+from flexflock_base.errors import InvalidArgument
+
+from .targeted import CrossEntropy, targeted_search
+
+__all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
+
+
+@dataclass(frozen=True)
+class DecisionRule:
+    """How one lambda is decided (module docstring).
+
+    Attributes
+    ----------
+    n_uniform : int
+        Independent uniform starts per lambda.
+    rel_width : float
+        Stop when (hi - lo) <= rel_width x hi.
+    confidence : float
+        Of the failure-probability bound.
+    max_replays : int
+        Candidates replayed at tight tolerances per lambda (highest score first) before giving up on them.
+    targeted : CrossEntropy or None
+        The targeted search run at each lambda when the uniform starts found no witness (None: none).
+    max_steps : int
+    """
+
+    n_uniform: int = 48
+    rel_width: float = 0.02
+    confidence: float = 0.95
+    max_replays: int = 3
+    targeted: CrossEntropy | None = field(default_factory=CrossEntropy)
+    max_steps: int = 40
+
+    def __post_init__(self):
+        if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
+            raise InvalidArgument(f"DecisionRule: bad settings {asdict(self)}")
+
+    def text(self) -> str:
+        t = self.targeted
+        return (f"hit: a start not converged at T whose continuation to 10 T and whose replay at 100x tighter "
+                f"tolerances on [0, 10 T] both pass the trap rule (decay bound on max|e|); no hit: {self.n_uniform} "
+                f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
+                                                  f"at the witnesses of lower lambda" if t else "")
+                + f" without a hit, bound = one-sided Clopper-Pearson at {self.confidence:.0%} with undecided starts "
+                "counted as failures; bisection assumes the failure set shrinks as lambda grows")
+
+
+def failure_bound(failures: int, n: int, confidence: float = 0.95) -> float:
+    """One-sided Clopper-Pearson upper bound on a probability after ``failures`` in ``n`` (1 - a^(1/n) at 0)."""
+    if n <= 0:
+        return 1.0
+    if failures >= n:
+        return 1.0
+    return float(beta.ppf(confidence, failures + 1, n - failures))
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One lambda decided: ``hit`` (a replayed witness) or not, with what it cost."""
+
+    lam: float
+    hit: bool
+    n_uniform: int
+    n_undecided: int
+    n_failed: int
+    n_targeted: int
+    simulations: int
+    witness_u: list | None = None
+    witness: dict | None = None
+
+    def bound(self, confidence: float) -> float:
+        return failure_bound(self.n_undecided, self.n_uniform - self.n_failed, confidence)
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """Outcome of :func:`bisect_threshold`: the bracket [lo, hi] of lambda_c, its evidence and its cost.
+
+    ``status`` "bracketed" or "inconclusive" (``reason`` says why). ``lo_source``: "feasibility theorem" or
+    "witness". ``simulations``: every simulation spent (screens, continuations, replays, targeted search).
+    """
+
+    status: str
+    lo: float
+    hi: float
+    lo_source: str
+    decisions: tuple
+    simulations: int
+    failure_bound: float
+    confidence: float
+    rule: str
+    reason: str = ""
+
+    @property
+    def hi_decision(self) -> Decision | None:
+        return next((d for d in self.decisions if not d.hit and d.lam == self.hi), None)
+
+    def to_dict(self) -> dict:
+        return {"status": self.status, "lambda_c_lo": self.lo, "lambda_c_hi": self.hi, "lo_source": self.lo_source,
+                "simulations": self.simulations, "failure_bound": self.failure_bound, "confidence": self.confidence,
+                "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
+
+
+def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list) -> Decision:
+    """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``."""
+    U = rng.uniform(size=(rule.n_uniform, problem.dim))
+    scores, status = problem.evaluate(lam, U)
+    # the screens, plus one continuation to 10 T for each start not converged at T
+    sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
+    hit = _replay_best(problem, lam, U, scores, status, rule)
+    sims += hit[1]
+    n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
+    if hit[0] is not None:
+        return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2])
+    n_t = 0
+    if rule.targeted is not None and seeds:
+        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: problem.replay(lam, u))
+        n_t = out.n_sims
+        sims += out.n_sims + out.n_replays
+        if out.witness_u is not None:
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
+    return Decision(lam, False, len(U), n_und, n_fail, n_t, sims)
+
+
+def _replay_best(problem, lam, U, scores, status, rule):
+    """(witness u or None, replays spent, replay assessment) over the trapped candidates, best score first."""
+    cand = [k for k in np.argsort(-np.nan_to_num(scores, nan=-np.inf)) if status[k] == "trapped"][:rule.max_replays]
+    for j, k in enumerate(cand):
+        a = problem.replay(lam, U[k])
+        if a.status == "trapped":
+            return U[k], j + 1, a.to_dict()
+    return None, len(cand), None
+
+
+def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule(), *, seed: int = 0) -> Threshold:
+    """Bracket lambda_c of ``problem`` between its lambda_star and ``lam_hi`` (module docstring)."""
+    lo = float(problem.lambda_star)
+    if not lam_hi > lo:
+        raise InvalidArgument(f"lam_hi = {lam_hi} must exceed lambda* = {lo}")
+    rng = np.random.default_rng(seed)
+    seeds: list = []
+    decisions = []
+    d = decide(problem, lam_hi, rule, rng, seeds)
+    decisions.append(d)
+    if d.hit:
+        return Threshold("inconclusive", d.lam, math.inf, "witness", tuple(decisions), d.simulations, 1.0,
+                         rule.confidence, rule.text(), reason=f"a witness at the upper end lambda = {lam_hi:.6g}")
+    hi, hi_d, lo_source = float(lam_hi), d, "feasibility theorem"
+    for _ in range(rule.max_steps):
+        if hi - lo <= rule.rel_width * hi:
+            break
+        mid = 0.5 * (lo + hi)
+        d = decide(problem, mid, rule, rng, seeds)
+        decisions.append(d)
+        if d.hit:
+            lo, lo_source = mid, "witness"
+            seeds.append(np.asarray(d.witness_u, float))
+        else:
+            hi, hi_d = mid, d
+    sims = sum(x.simulations for x in decisions)
+    status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
+    return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, hi_d.bound(rule.confidence), rule.confidence,
+                     rule.text(), reason="" if status == "bracketed" else f"{rule.max_steps} steps without the width")

@@ -1,0 +1,128 @@
+"""When is a run *trapped* (max|e| bounded away from 0 for ever) rather than slowly converging?
+
+The rule (:class:`TrapRule`) looks at the samples of m(t) = max_ij |e_ij(t)| on a long window
+[T, horizon_factor x T] (T: the screening horizon), cut into ``windows`` equal windows with end values
+m_0 = m(T), m_1, ..., m_W. With the decrements delta_k = m_{k-1} - m_k and their largest ratio
+
+    q = max_k delta_{k+1} / delta_k      (over k with delta_k > 0; q = 0 when m never decreases)
+
+a run whose decrements shrink at least geometrically (q <= q_max < 1) has the limit
+
+    m_inf >= L = m_W - max(delta_W, 0) q / (1 - q)           (the decay bound)
+
+and it is **trapped** when L >= max(``margin`` x conv_tol, ``settle_fraction`` x m_W), with m staying >= conv_tol on the whole window. A
+run with m_W < conv_tol is **converged**; anything else (decrements not shrinking geometrically, or L too
+small: an exponential decay to 0 has L ~ 0) is **undecided** -- never a witness. The geometric-decay
+premise is observed on the window, not proved: a trapped verdict is evidence checked on a horizon ten times
+the screening one, at tight tolerances when it decides a witness (:func:`confirm_trapped`), not a proof.
+Today's 10 % drift rule (``proofs_numeric.rules.DriftRule``) compared only two samples (t = T and 3T).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from flexflock_base.errors import InvalidArgument
+
+from ..rules import CONVERGENCE, max_abs_e_series
+
+__all__ = ["TRAP", "TrapAssessment", "TrapRule", "assess_trap", "confirm_trapped"]
+
+
+@dataclass(frozen=True)
+class TrapRule:
+    """Named tolerances of the trapped-run rule (module docstring).
+
+    Attributes
+    ----------
+    conv_tol : float
+        max|e| below this at the end of the window counts as converged (the campaigns' rule).
+    horizon_factor : float
+        The window is [T, horizon_factor T].
+    windows : int
+        Number of equal windows the decay bound is computed on.
+    q_max : float
+        Largest accepted decrement ratio (geometric decay premise).
+    margin : float
+        The decay bound must reach margin x conv_tol.
+    settle_fraction : float
+        ... and settle_fraction x m_W (the run has nearly settled: a decay that is still large against its
+        level is an extrapolation too far).
+    tight_factor : float
+        A witness is replayed at rtol / tight_factor, atol / tight_factor.
+    """
+
+    conv_tol: float = CONVERGENCE.conv_tol
+    horizon_factor: float = 10.0
+    windows: int = 6
+    q_max: float = 0.95
+    margin: float = 2.0
+    settle_fraction: float = 0.5
+    tight_factor: float = 100.0
+
+    def __post_init__(self):
+        if not (self.horizon_factor > 1 and self.windows >= 2 and 0 < self.q_max < 1 and self.margin >= 1):
+            raise InvalidArgument(f"TrapRule: bad settings {asdict(self)}")
+
+    def sample_times(self, T: float) -> np.ndarray:
+        """(windows + 1,) window ends on [T, horizon_factor T]."""
+        return np.linspace(T, self.horizon_factor * T, self.windows + 1)
+
+
+TRAP = TrapRule()
+
+
+@dataclass(frozen=True)
+class TrapAssessment:
+    """The rule applied to one run: status "trapped" | "converged" | "undecided", with its numbers."""
+
+    status: str
+    m_start: float
+    m_end: float
+    m_min: float
+    q: float
+    limit_bound: float
+    horizon: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def assess_trap(m_ends: np.ndarray, m_min: float, horizon: float, rule: TrapRule = TRAP) -> TrapAssessment:
+    """Apply the rule to the window-end values ``m_ends`` (W + 1,) of max|e| and its minimum on the window."""
+    m = np.asarray(m_ends, dtype=float)
+    if m.size < 3 or not np.all(np.isfinite(m)):
+        return TrapAssessment("undecided", float(m[0]), float(m[-1]), float(m_min), math.inf, -math.inf, horizon)
+    delta = m[:-1] - m[1:]
+    ratios = [max(delta[k + 1], 0.0) / delta[k] for k in range(len(delta) - 1) if delta[k] > 0]
+    q = max(ratios, default=0.0)
+    if any(delta[k] <= 0 < delta[k + 1] for k in range(len(delta) - 1)):
+        q = math.inf  # a decrease after a stall or a rise: no geometric premise
+    tail = max(delta[-1], 0.0)
+    bound = float(m[-1] - tail * q / (1 - q)) if q < 1 else -math.inf
+    if m[-1] < rule.conv_tol:
+        status = "converged"
+    elif q <= rule.q_max and bound >= max(rule.margin * rule.conv_tol, rule.settle_fraction * m[-1]) and m_min >= rule.conv_tol:
+        status = "trapped"
+    else:
+        status = "undecided"
+    return TrapAssessment(status, float(m[0]), float(m[-1]), float(m_min), float(q), bound, float(horizon))
+
+
+def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
+    """Replay the scenario ``sc`` with the reference simulator on [0, horizon_factor T] at tight tolerances
+    and apply the rule to its samples at the window ends (the decider of a witness)."""
+    from flexflock_ref import simulate
+
+    times = rule.sample_times(T)
+    long = sc.with_overrides(t_end=float(times[-1]), samples=int(round(rule.horizon_factor * 20)) + 1,
+                             rtol=sc.rtol / rule.tight_factor, atol=sc.atol / rule.tight_factor)
+    tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times])))
+    if tr.status == "failed":
+        return TrapAssessment("undecided", math.nan, math.nan, math.nan, math.inf, -math.inf, float(times[-1]))
+    series = max_abs_e_series(tr)
+    idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]
+    window = tr.t >= T - 1e-9 * T
+    return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule)
