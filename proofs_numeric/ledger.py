@@ -128,8 +128,13 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     names = [n for n in needed_checkers(claim_ids) if n not in skip]
     derived: dict = {}
     ahead: dict = {}
+    thresholds: list = []
+    # lambda_c of the repaired Theorem 1 (issue 22): batched runs in this process, during the campaigns' wait
+    want_thresholds = "campaigns" in names and (claim_ids is None or "repair_thm1_feasible" in claim_ids)
     verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda _vs: derived.update(_derivations()),
                                                                       lambda _vs: ahead.update(verdict_free_sections()),
+                                                                      lambda _vs: want_thresholds and thresholds.extend(
+                                                                          _thresholds(ctx)),
                                                                       *meanwhile))
     verdicts += compose_proofs(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
@@ -170,11 +175,22 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "root_causes": theory["root_causes"],
         "root_cause_steps": theory["root_cause_steps"],
     }
+    if want_thresholds:
+        ledger["thresholds"] = thresholds or _thresholds(ctx)
     if "scale" in timings:
         from .scale import scale_section
         ledger["scale"] = scale_section(claims_out, ctx.settings)
     add_repairs(ledger)
     return ledger
+
+
+def _thresholds(ctx) -> list:
+    """The ``"thresholds"`` section (docs/ledger.md); an error becomes one entry saying so, never a lost ledger."""
+    try:
+        from .searches.section import threshold_section
+        return threshold_section(ctx.settings)
+    except Exception as exc:  # noqa: BLE001  (reported in the section, as a crashing checker is)
+        return [{"status": "inconclusive", "reason": f"{type(exc).__name__}: {exc}"}]
 
 
 def _results(verdicts: list[Verdict]) -> list[dict]:

@@ -125,8 +125,11 @@ class Threshold:
         return next((d for d in self.decisions if not d.hit and d.lam == self.hi), None)
 
     def to_dict(self) -> dict:
+        hd = self.hi_decision
         return {"status": self.status, "lambda_c_lo": self.lo, "lambda_c_hi": self.hi, "lo_source": self.lo_source,
                 "simulations": self.simulations, "failure_bound": self.failure_bound, "confidence": self.confidence,
+                "failure_bound_trapped": failure_bound(0, hd.n_uniform - hd.n_failed, self.confidence) if hd else 1.0,
+                "uniform_at_hi": hd.n_uniform if hd else 0, "undecided_at_hi": hd.n_undecided if hd else 0,
                 "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
 
 

@@ -1,0 +1,59 @@
+"""The ledger's ``"thresholds"`` section: lambda_c(N) beside lambda*(N) for the repaired claims (the phase
+diagram of issue 22), per profile.
+
+Quick: Theorem 1's repair (``repair_thm1_feasible``) on K_4 and K_5, quadratic field, bracket <= 2 %
+relative, 32 uniform starts per lambda. Full: K_4 ... K_8, quadratic and cubic fields, <= 0.5 %, 200 starts.
+Theorem 2's rational-barrier repair is not bracketed here: its runs switch (radius graph), which the batched
+runs of :mod:`.batch` do not cover.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+from ..profiles import profile_named
+from .problems import StaticProblem
+from .targeted import CrossEntropy
+from .thresholds import DecisionRule, bisect_threshold
+
+__all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
+
+
+@dataclass(frozen=True)
+class ThresholdProfile:
+    """Which thresholds a profile brackets and how (``lam_hi``: upper end of the first bracket)."""
+
+    cases: tuple                       # ((N, field), ...)
+    rule: DecisionRule
+    lam_hi: float = 0.6
+    seed: int = 20261219
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+THRESHOLD_PROFILES = {
+    "quick": ThresholdProfile(((4, "quadratic"), (5, "quadratic")),
+                              DecisionRule(n_uniform=32, rel_width=0.02, targeted=CrossEntropy(budget=48)), lam_hi=0.6),
+    "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
+                             DecisionRule(n_uniform=200, rel_width=0.005, targeted=CrossEntropy(budget=160)), lam_hi=1.2),
+}
+
+
+def threshold_entry(n: int, field_name: str, tp: ThresholdProfile, horizon) -> dict:
+    """One ledger entry (schema in docs/ledger.md)."""
+    t0 = time.perf_counter()
+    problem = StaticProblem(n, field_name, horizon)
+    th = bisect_threshold(problem, tp.lam_hi, tp.rule, seed=tp.seed + 1000 * n + (field_name == "cubic"))
+    out = {**problem.describe(), "lambda_star": problem.lambda_star, "horizon": horizon.t_end,
+           "trap_rule": asdict(problem.rule), "decision": asdict(tp.rule), **th.to_dict()}
+    out["wall_s"] = round(time.perf_counter() - t0, 2)
+    return out
+
+
+def threshold_section(profile) -> list:
+    """The thresholds of ``profile`` (name or RunProfile), in case order."""
+    prof = profile_named(profile)
+    tp = THRESHOLD_PROFILES[prof.name]
+    horizon = prof.campaigns.horizon("static")
+    return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases]
