@@ -27,8 +27,8 @@ from scipy.integrate import solve_ivp
 
 from ..feasibility import reference_lambda
 from ..profiles import Horizon
-from ..spaces import static_space
 from ..search_space import Variant
+from ..spaces import static_space
 from .batch import StaticBatch
 from .trapping import TRAP, TrapRule, assess_trap, confirm_trapped
 
@@ -87,7 +87,7 @@ class StaticProblem:
         status = np.where(res.failed, "failed", "converged").astype(object)
         cand = np.flatnonzero(~res.failed & (res.max_abs_e[:, -1] >= self.rule.conv_tol))
         if cand.size:
-            steps = int(round(2 * (self.rule.horizon_factor - 1)))
+            steps = round(2 * (self.rule.horizon_factor - 1))
             cont = self.batch.run(None, lam, (self.rule.horizon_factor - 1) * self.T, steps,
                                   Z0=res.final_states[:, cand])
             times = np.concatenate([[self.T], self.T + cont.times])
@@ -152,7 +152,7 @@ class FrozenEdgeProblem:
         return np.abs(mu[:, None] - self.d_nom * np.exp(lam * np.tanh((sol.y - self.d_nom) / 2)))
 
     def evaluate(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list]:
-        times = np.linspace(0.0, self.rule.horizon_factor * self.T, int(round(2 * self.rule.horizon_factor)) + 1)
+        times = np.linspace(0.0, self.rule.horizon_factor * self.T, round(2 * self.rule.horizon_factor) + 1)
         maxe = self._maxe(lam, U, times, self.rtol)
         k_T = int(np.argmin(np.abs(times - self.T)))
         status = np.array([a.status for a in _long_assess(times, maxe, self.T, self.rule)], dtype=object)
@@ -160,7 +160,7 @@ class FrozenEdgeProblem:
         return _score(maxe[:, k_T]), status
 
     def replay(self, lam: float, u) -> object:
-        times = np.linspace(0.0, self.rule.horizon_factor * self.T, int(round(2 * self.rule.horizon_factor)) + 1)
+        times = np.linspace(0.0, self.rule.horizon_factor * self.T, round(2 * self.rule.horizon_factor) + 1)
         row = self._maxe(lam, np.atleast_2d(u), times, self.rtol / self.rule.tight_factor)
         return _long_assess(times, row, self.T, self.rule)[0]
 

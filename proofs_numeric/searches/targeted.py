@@ -92,7 +92,7 @@ def targeted_search(problem, lam: float, seeds, rng: np.random.Generator, ce: Cr
     sigma = ce.sigma0
     while hits.n_sims < ce.budget and hits.found is None:
         k = min(ce.population, ce.budget - hits.n_sims)
-        n_uni = max(int(round(ce.explore * k)), 0 if centres else k)
+        n_uni = max(round(ce.explore * k), 0 if centres else k)
         X = rng.uniform(size=(k, problem.dim))
         if centres:
             picks = rng.integers(len(centres), size=k - n_uni)

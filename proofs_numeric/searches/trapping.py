@@ -117,7 +117,7 @@ def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
     from flexflock_ref import simulate
 
     times = rule.sample_times(T)
-    long = sc.with_overrides(t_end=float(times[-1]), samples=int(round(rule.horizon_factor * 20)) + 1,
+    long = sc.with_overrides(t_end=float(times[-1]), samples=round(rule.horizon_factor * 20) + 1,
                              rtol=sc.rtol / rule.tight_factor, atol=sc.atol / rule.tight_factor)
     tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times])))
     if tr.status == "failed":
