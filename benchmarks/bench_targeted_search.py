@@ -51,13 +51,20 @@ def row(n, lam, k, budget, offset, seed):
     def mean_to_hit(runs):
         return float(np.mean([r.sims_to_hit if r.sims_to_hit is not None else budget for r in runs]))
 
+    def per_hit(runs):  # geometric maximum likelihood of the simulations per hit (inf without a hit)
+        hits = sum(r.sims_to_hit is not None for r in runs)
+        spent = sum(r.sims_to_hit if r.sims_to_hit is not None else budget for r in runs)
+        return spent / hits if hits else float("inf")
+
     hits_r = sum(r.sims_to_hit is not None for r in rnd)
     # geometric maximum likelihood: hits over the simulations up to each hit (or the whole budget on a miss)
     rate = hits_r / sum(r.sims_to_hit if r.sims_to_hit is not None else budget for r in rnd)
     return {"n": n, "lambda": lam, "k": k, "budget": budget, "random_hit_rate": rate,
             "random_hits": hits_r, "random_mean_sims_to_hit": mean_to_hit(rnd),
             "targeted_hits": sum(r.sims_to_hit is not None for r in tgt), "targeted_mean_sims_to_hit": mean_to_hit(tgt),
-            "ratio": mean_to_hit(rnd) / mean_to_hit(tgt), "seconds_random": round(t1 - t0, 1),
+            "ratio": mean_to_hit(rnd) / mean_to_hit(tgt), "random_sims_per_hit": per_hit(rnd),
+            "targeted_sims_per_hit": per_hit(tgt), "ratio_per_hit": per_hit(rnd) / per_hit(tgt),
+            "seconds_random": round(t1 - t0, 1),
             "seconds_targeted": round(t2 - t1, 1)}
 
 
@@ -72,16 +79,17 @@ def main() -> None:
     a = ap.parse_args()
     rows = []
     print(f"{'N':>2} {'lambda':>7} {'rand hit rate':>13} {'rand hits':>9} {'rand sims':>9} {'tgt hits':>8} "
-          f"{'tgt sims':>8} {'ratio':>6}")
+          f"{'tgt sims':>8} {'ratio':>6} {'rand/hit':>8} {'tgt/hit':>8} {'ratio/hit':>9}")
     for item in a.band.split(","):
         n, lam = item.split(":")
         r = row(int(n), float(lam), a.k, a.budget, a.offset, a.seed)
         rows.append(r)
         print(f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>13.4f} {r['random_hits']:>6}/{a.k:<2} "
               f"{r['random_mean_sims_to_hit']:>9.1f} {r['targeted_hits']:>5}/{a.k:<2} {r['targeted_mean_sims_to_hit']:>8.1f} "
-              f"{r['ratio']:>6.2f}", flush=True)
-    print("sims to hit: mean over K seeds, a miss counted at the budget (so both means are lower bounds);"
-          " ratio = random / targeted")
+              f"{r['ratio']:>6.2f} {r['random_sims_per_hit']:>8.1f} {r['targeted_sims_per_hit']:>8.1f} "
+              f"{r['ratio_per_hit']:>9.2f}", flush=True)
+    print("sims: mean simulations to the first hit over K seeds, a miss counted at the budget (both means are lower"
+          " bounds); /hit: simulations spent per hit (geometric maximum likelihood); ratios = random / targeted")
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(rows, fh, indent=1)

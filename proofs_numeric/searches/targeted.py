@@ -32,9 +32,9 @@ class CrossEntropy:
     budget: int = 48
     population: int = 16
     elite: int = 4
-    sigma0: float = 0.08
+    sigma0: float = 0.03
     shrink: float = 0.7
-    sigma_min: float = 0.01
+    sigma_min: float = 0.005
     explore: float = 0.125
     max_replays: int = 6
 

@@ -8,6 +8,8 @@ for lambda below it). The search keeps a bracket [lo, hi]:
   **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
   10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
   tolerances on [0, 10 T] passes it again.
+* the search gallops up from lambda* (steps doubling while each lambda has a witness, each step's trapped
+  starts seeding the targeted search of the next) and bisects from the first lambda without one;
 * **hi** starts at ``lam_hi`` (which must itself be decided "no hit", else the result is INCONCLUSIVE); it
   moves down to a lambda where ``n_uniform`` independent uniform starts (the claim's sampling distribution)
   plus the targeted search (:mod:`.targeted`, seeded with the witnesses found so far at lower lambda) gave no
@@ -51,6 +53,13 @@ class DecisionRule:
     targeted : CrossEntropy or None
         The targeted search run at each lambda when the uniform starts found no witness (None: none).
     max_steps : int
+    max_undecided : float
+        A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
+        starts is undecided; otherwise it is *undecided* and moves neither end.
+    seed_fraction : float
+        The first lambda decided after the upper end is lo + seed_fraction (hi - lo), close to lambda* where
+        failures are common; the steps then double while each has a witness (galloping), and bisection
+        starts at the first without.
     """
 
     n_uniform: int = 48
@@ -59,6 +68,8 @@ class DecisionRule:
     max_replays: int = 3
     targeted: CrossEntropy | None = field(default_factory=CrossEntropy)
     max_steps: int = 40
+    seed_fraction: float = 0.02
+    max_undecided: float = 0.25
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
@@ -67,10 +78,10 @@ class DecisionRule:
     def text(self) -> str:
         t = self.targeted
         return (f"hit: a start not converged at T whose continuation to 10 T and whose replay at 100x tighter "
-                f"tolerances on [0, 10 T] both pass the trap rule (decay bound on max|e|); no hit: {self.n_uniform} "
+                f"tolerances on [0, 10 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
                 f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
-                                                  f"at the witnesses of lower lambda" if t else "")
-                + f" without a hit, bound = one-sided Clopper-Pearson at {self.confidence:.0%} with undecided starts "
+                                                  f"at the trapped starts of lower lambda" if t else "")
+                + f" without a hit and at most {self.max_undecided:.0%} of them undecided, bound = one-sided Clopper-Pearson at {self.confidence:.0%} with undecided starts "
                 "counted as failures; bisection assumes the failure set shrinks as lambda grows")
 
 
@@ -134,9 +145,12 @@ class Threshold:
 
 
 def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list) -> Decision:
-    """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``."""
+    """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
+    starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
+    search at higher lambda only: a seed is never a witness until it is replayed)."""
     U = rng.uniform(size=(rule.n_uniform, problem.dim))
     scores, status = problem.evaluate(lam, U)
+    seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
     # the screens, plus one continuation to 10 T for each start not converged at T
     sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
     hit = _replay_best(problem, lam, U, scores, status, rule)
@@ -145,7 +159,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     if hit[0] is not None:
         return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2])
     n_t = 0
-    if rule.targeted is not None and seeds:
+    if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
         out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: problem.replay(lam, u))
         n_t = out.n_sims
         sims += out.n_sims + out.n_replays
@@ -178,18 +192,30 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         return Threshold("inconclusive", d.lam, math.inf, "witness", tuple(decisions), d.simulations, 1.0,
                          rule.confidence, rule.text(), reason=f"a witness at the upper end lambda = {lam_hi:.6g}")
     hi, hi_d, lo_source = float(lam_hi), d, "feasibility theorem"
+    # galloping, then bisection: climb from lambda* in steps that double while every step has a witness (each
+    # step's trapped starts seed the targeted search of the next, a short way up), bisect once one is clear. An
+    # undecided lambda (too many slow starts) moves neither end: the search goes on above it ("floor")
+    step, climbing, floor = rule.seed_fraction * (hi - lo), True, lo
     for _ in range(rule.max_steps):
-        if hi - lo <= rule.rel_width * hi:
+        if hi - floor <= rule.rel_width * hi:
             break
-        mid = 0.5 * (lo + hi)
+        mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
         d = decide(problem, mid, rule, rng, seeds)
         decisions.append(d)
         if d.hit:
-            lo, lo_source = mid, "witness"
+            lo, floor, lo_source, step = mid, mid, "witness", 2 * step
             seeds.append(np.asarray(d.witness_u, float))
+            del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
+        elif d.n_undecided > rule.max_undecided * d.n_uniform:
+            floor, step = mid, 2 * step
         else:
-            hi, hi_d = mid, d
+            hi, hi_d, climbing = mid, d, False
     sims = sum(x.simulations for x in decisions)
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
+    undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
+    reason = "" if status == "bracketed" else (
+        f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor trapped by 10 T) "
+        f"between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}" if undecided
+        else f"{rule.max_steps} steps without the width")
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, hi_d.bound(rule.confidence), rule.confidence,
-                     rule.text(), reason="" if status == "bracketed" else f"{rule.max_steps} steps without the width")
+                     rule.text(), reason=reason)
