@@ -19,7 +19,7 @@ lambda known too.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -62,7 +62,6 @@ class StaticProblem:
 
     @cached_property
     def batch(self) -> StaticBatch:
-        from dataclasses import replace
         sp = replace(static_space(self.horizon), variants=(Variant(self.n, self.field),), lam_above=())
         return StaticBatch(sp)
 
@@ -160,9 +159,10 @@ class FrozenEdgeProblem:
         return _score(maxe[:, k_T]), status
 
     def replay(self, lam: float, u) -> object:
-        times = np.linspace(0.0, self.rule.horizon_factor * self.T, round(2 * self.rule.horizon_factor) + 1)
-        row = self._maxe(lam, np.atleast_2d(u), times, self.rtol / self.rule.tight_factor)
-        return _long_assess(times, row, self.T, self.rule)[0]
+        rule = replace(self.rule, horizon_factor=self.rule.replay_factor)
+        times = np.linspace(0.0, rule.horizon_factor * self.T, round(2 * rule.horizon_factor) + 1)
+        row = self._maxe(lam, np.atleast_2d(u), times, self.rtol / rule.tight_factor)
+        return _long_assess(times, row, self.T, rule)[0]
 
     def describe(self) -> dict:
         return {"claim": "planted_frozen_edge", "graph": "single edge, mu frozen", "n": 2, "field": "none",

@@ -34,7 +34,7 @@ class ThresholdProfile:
 
 THRESHOLD_PROFILES = {
     "quick": ThresholdProfile(((4, "quadratic"), (5, "quadratic")),
-                              DecisionRule(n_uniform=32, rel_width=0.02, targeted=CrossEntropy(budget=32)), lam_hi=0.6),
+                              DecisionRule(n_uniform=32, rel_width=0.02, max_replays=2, targeted=CrossEntropy(budget=16, max_replays=2)), lam_hi=0.6),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, rel_width=0.005, targeted=CrossEntropy(budget=160)), lam_hi=1.2),
 }

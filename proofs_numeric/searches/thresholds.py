@@ -7,7 +7,7 @@ for lambda below it). The search keeps a bracket [lo, hi]:
   e = 0 exists: every start fails; :mod:`proofs_numeric.feasibility`); it moves up only to a lambda with a
   **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
   10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
-  tolerances on [0, 10 T] passes it again.
+  tolerances on [0, 30 T] passes it again.
 * the search gallops up from lambda* (steps doubling while each lambda has a witness, each step's trapped
   starts seeding the targeted search of the next) and bisects from the first lambda without one;
 * **hi** starts at ``lam_hi`` (which must itself be decided "no hit", else the result is INCONCLUSIVE); it
@@ -78,7 +78,7 @@ class DecisionRule:
     def text(self) -> str:
         t = self.targeted
         return (f"hit: a start not converged at T whose continuation to 10 T and whose replay at 100x tighter "
-                f"tolerances on [0, 10 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
+                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
                 f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
                                                   f"at the trapped starts of lower lambda" if t else "")
                 + f" without a hit and at most {self.max_undecided:.0%} of them undecided, bound = one-sided Clopper-Pearson at {self.confidence:.0%} with undecided starts "

@@ -10,7 +10,8 @@ a run whose decrements shrink at least geometrically (q <= q_max < 1) has the li
 
     m_inf >= L = m_W - max(delta_W, 0) q / (1 - q)           (the decay bound)
 
-and it is **trapped** when L >= max(``margin`` x conv_tol, ``settle_fraction`` x m_W), with m staying >= conv_tol on the whole window. A
+and it is **trapped** when L >= max(``margin`` x conv_tol, ``settle_fraction`` x m_W), m stays >= conv_tol on the
+whole window and falls by at most ``flat_tol`` over its second half (a plateau). A
 run with m_W < conv_tol is **converged**; anything else (decrements not shrinking geometrically, or L too
 small: an exponential decay to 0 has L ~ 0) is **undecided** -- never a witness. The geometric-decay
 premise is observed on the window, not proved: a trapped verdict is evidence checked on a horizon ten times
@@ -50,8 +51,13 @@ class TrapRule:
     settle_fraction : float
         ... and settle_fraction x m_W (the run has nearly settled: a decay that is still large against its
         level is an extrapolation too far).
+    flat_tol : float
+        ... and m falls by at most this fraction over the second half of the windows (a plateau).
     tight_factor : float
-        A witness is replayed at rtol / tight_factor, atol / tight_factor.
+        A witness is replayed at rtol / tight_factor, atol / tight_factor ...
+    replay_factor : float
+        ... on [0, replay_factor T], the rule applied on [T, replay_factor T] (metastable states: a run that
+        sat at max|e| = 0.02 until t = 20 T and converged later was seen at N = 5, lambda = 0.334).
     """
 
     conv_tol: float = CONVERGENCE.conv_tol
@@ -59,11 +65,14 @@ class TrapRule:
     windows: int = 6
     q_max: float = 0.95
     margin: float = 2.0
-    settle_fraction: float = 0.5
+    settle_fraction: float = 0.8
+    flat_tol: float = 0.1
     tight_factor: float = 100.0
+    replay_factor: float = 30.0
 
     def __post_init__(self):
-        if not (self.horizon_factor > 1 and self.windows >= 2 and 0 < self.q_max < 1 and self.margin >= 1):
+        if not (1 < self.horizon_factor <= self.replay_factor and self.windows >= 2 and 0 < self.q_max < 1
+                and self.margin >= 1 and 0 <= self.flat_tol < 1):
             raise InvalidArgument(f"TrapRule: bad settings {asdict(self)}")
 
     def sample_times(self, T: float) -> np.ndarray:
@@ -104,7 +113,8 @@ def assess_trap(m_ends: np.ndarray, m_min: float, horizon: float, rule: TrapRule
     bound = float(m[-1] - tail * q / (1 - q)) if q < 1 else -math.inf
     if m[-1] < rule.conv_tol:
         status = "converged"
-    elif q <= rule.q_max and bound >= max(rule.margin * rule.conv_tol, rule.settle_fraction * m[-1]) and m_min >= rule.conv_tol:
+    elif (q <= rule.q_max and bound >= max(rule.margin * rule.conv_tol, rule.settle_fraction * m[-1])
+          and m_min >= rule.conv_tol and m[-1] >= (1 - rule.flat_tol) * m[len(m) // 2]):
         status = "trapped"
     else:
         status = "undecided"
@@ -112,12 +122,16 @@ def assess_trap(m_ends: np.ndarray, m_min: float, horizon: float, rule: TrapRule
 
 
 def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
-    """Replay the scenario ``sc`` with the reference simulator on [0, horizon_factor T] at tight tolerances
-    and apply the rule to its samples at the window ends (the decider of a witness)."""
+    """Replay the scenario ``sc`` with the reference simulator on [0, replay_factor T] at tight tolerances
+    and apply the rule (windows on [T, replay_factor T]) to its samples at the window ends (the decider of a
+    witness)."""
+    from dataclasses import replace
+
     from flexflock_ref import simulate
 
+    rule = replace(rule, horizon_factor=rule.replay_factor)
     times = rule.sample_times(T)
-    long = sc.with_overrides(t_end=float(times[-1]), samples=round(rule.horizon_factor * 20) + 1,
+    long = sc.with_overrides(t_end=float(times[-1]), samples=round(rule.horizon_factor * 4) + 1,
                              rtol=sc.rtol / rule.tight_factor, atol=sc.atol / rule.tight_factor)
     tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times])))
     if tr.status == "failed":
