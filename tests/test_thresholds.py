@@ -61,8 +61,12 @@ def test_the_trap_rule_tells_a_plateau_from_a_decay():
     a = assess_trap(decay, decay.min(), t[-1])
     assert a.status == "undecided" and a.limit_bound < 1e-9
     assert assess_trap(decay * 1e-3, 0.0, t[-1]).status == "converged"
-    stall = np.array([0.2, 0.2, 0.2, 0.1, 0.05, 0.04, 0.039])   # a fall after a stall: no geometric premise
+    stall = np.array([0.2, 0.2, 0.2, 0.1, 0.05, 0.04, 0.039])   # the second half falls more than the first
     assert assess_trap(stall, stall.min(), t[-1]).status == "undecided"
+    wander = np.array([0.1886, 0.1599, 0.1619, 0.1565, 0.1513, 0.1524, 0.1523])  # a trapped run (N = 5, 30 T)
+    assert assess_trap(wander, wander.min(), t[-1]).status == "trapped"
+    escape = np.array([0.0704, 0.0239, 0.0229, 0.0226, 0.0220, 0.0212, 0.0201])  # metastable: converged by 100 T
+    assert assess_trap(escape, escape.min(), t[-1]).status == "undecided"
 
 
 def test_targeted_search_seeded_near_a_failure_beats_uniform():

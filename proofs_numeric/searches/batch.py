@@ -99,14 +99,15 @@ class StaticBatch:
         return np.vstack([(xlo + (xhi - xlo) * U[:, :n]).T, (ylo + (yhi - ylo) * U[:, n:2 * n]).T,
                           (tlo + (thi - tlo) * U[:, 2 * n:]).T, np.full((m, len(U)), d0)])
 
-    def run(self, U: np.ndarray, lam: float, t_end: float, n_out: int, Z0: np.ndarray | None = None) -> BatchResult:
-        """Integrate the points U (K, 3N) (or the states Z0 (nz, K)) at ``lam`` to ``t_end`` with ``n_out``
-        equally spaced outputs."""
+    def run(self, U: np.ndarray, lam, t_end: float, n_out: int, Z0: np.ndarray | None = None) -> BatchResult:
+        """Integrate the points U (K, 3N) (or the states Z0 (nz, K)) at ``lam`` (a number, or one per run (K,))
+        to ``t_end`` with ``n_out`` equally spaced outputs."""
         Z0 = self.initial_states(U) if Z0 is None else np.asarray(Z0, float)
         K, loop = Z0.shape[1], self.loop
-        p = self.base.params.copy()
-        p[1] = lam
-        P = np.concatenate([p, np.ones(loop.m), [t_end]])
+        lams = np.broadcast_to(np.asarray(lam, float), (K,))
+        p = np.tile(self.base.params[:, None], (1, K))         # (4, K): one parameter column per run
+        p[1] = lams
+        P = np.vstack([p, np.ones((loop.m, K)), np.full((1, K), t_end)])
         F = loop.integrator(n_out)
         maxe = np.full((K, n_out), np.nan)
         final = np.full((loop.nz, K), np.nan)
@@ -114,11 +115,11 @@ class StaticBatch:
             cols = slice(a, min(a + self.chunk, K))
             k = cols.stop - cols.start
             try:
-                xf = np.asarray(F.map(k)(x0=Z0[:, cols], p=np.tile(P[:, None], (1, k)))["xf"])
+                xf = np.asarray(F.map(k)(x0=Z0[:, cols], p=P[:, cols])["xf"])
             except RuntimeError:  # one column failed: redo them one by one to keep the others
-                xf = np.hstack([self._one(F, Z0[:, j], P, n_out) for j in range(cols.start, cols.stop)])
+                xf = np.hstack([self._one(F, Z0[:, j], P[:, j], n_out) for j in range(cols.start, cols.stop)])
             Z = xf.reshape(loop.nz, k * n_out)                 # column j n_out + s: run j, output s
-            vals = loop.pair_values_many(Z, p)
+            vals = loop.pair_values_many(Z, np.repeat(p[:, cols], n_out, axis=1))
             e = np.abs(vals["e"]).reshape(k, n_out, loop.m)
             maxe[cols] = e.max(axis=2)
             final[:, cols] = Z[:, n_out - 1::n_out]

@@ -5,7 +5,8 @@ A problem has ``dim`` (points u live in [0, 1]^dim), ``horizon`` T (the screenin
 * ``evaluate(lam, U) -> (scores (K,), statuses (K,))``: the score of each point at T, log10 max|e|(T)
   (higher = closer to failing; not flat where the runs converge, since a run near a trapping basin converges
   slowly; NaN for a failed run), and its status: "converged" at T, else the trap rule on [T, horizon_factor T]
-  at the screening tolerances (batched): "trapped" (a candidate), "undecided" or "failed";
+  at the screening tolerances (batched; for the static problem an undecided run is judged again on
+  [T, replay_factor T]): "trapped" (a candidate), "undecided" or "failed";
 * ``replay(lam, u) -> TrapAssessment`` the decider: the reference path at tight tolerances on the long
   horizon;
 * ``describe() -> dict`` what the ledger records (claim, graph, n, field, potential, sampling).
@@ -80,19 +81,27 @@ class StaticProblem:
     def evaluate(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list]:
         """(scores (K,), statuses (K,)): the screen at T; the runs not converged there are continued from their
         state at T to horizon_factor T (outputs every T/2, on which the window ends fall) and judged by the
-        trap rule ("failed" for a failed run)."""
-        res = self.batch.run(U, lam, self.T, 1)
+        trap rule ("failed" for a failed run); those still undecided are continued to replay_factor T and
+        judged again (slow convergence near lambda_c is common: many runs settle between 10 T and 20 T)."""
+        lams = np.broadcast_to(np.asarray(lam, float), (len(U),))   # a number or one per point
+        res = self.batch.run(U, lams, self.T, 1)
         scores = np.where(res.failed, np.nan, _score(res.max_abs_e[:, -1]))
         status = np.where(res.failed, "failed", "converged").astype(object)
         cand = np.flatnonzero(~res.failed & (res.max_abs_e[:, -1] >= self.rule.conv_tol))
-        if cand.size:
-            steps = round(2 * (self.rule.horizon_factor - 1))
-            cont = self.batch.run(None, lam, (self.rule.horizon_factor - 1) * self.T, steps,
-                                  Z0=res.final_states[:, cand])
-            times = np.concatenate([[self.T], self.T + cont.times])
-            maxe = np.hstack([res.max_abs_e[cand, -1:], cont.max_abs_e])
-            for j, (k, a) in enumerate(zip(cand, _long_assess(times, maxe, self.T, self.rule))):
-                status[k] = "failed" if cont.failed[j] else a.status
+        times, maxe, Z = np.array([self.T]), res.max_abs_e[cand, -1:], res.final_states[:, cand]
+        for factor in (self.rule.horizon_factor, self.rule.replay_factor):
+            if not cand.size:
+                break
+            rule = replace(self.rule, horizon_factor=factor)
+            span = factor * self.T - times[-1]
+            cont = self.batch.run(None, lams[cand], span, round(2 * span / self.T), Z0=Z)
+            times = np.concatenate([times, times[-1] + cont.times])
+            maxe = np.hstack([maxe, cont.max_abs_e])
+            verdicts = _long_assess(times, maxe, self.T, rule)
+            for j, k in enumerate(cand):
+                status[k] = "failed" if cont.failed[j] else verdicts[j].status
+            keep = np.array([status[k] == "undecided" for k in cand], dtype=bool)
+            cand, maxe, Z = cand[keep], maxe[keep], cont.final_states[:, keep]
         return scores, status
 
     def replay(self, lam: float, u) -> object:
@@ -141,6 +150,7 @@ class FrozenEdgeProblem:
 
     def _maxe(self, lam, U, times, rtol) -> np.ndarray:
         mu = self._mu(U)
+        lam = np.broadcast_to(np.asarray(lam, float), mu.shape)   # a number or one per run
 
         def e_of(d):
             return mu - self.d_nom * np.exp(lam * np.tanh((d - self.d_nom) / 2))
@@ -148,7 +158,7 @@ class FrozenEdgeProblem:
         sol = solve_ivp(lambda _t, d: np.tanh(e_of(d) / 2), (0.0, times[-1]), np.full(len(mu), self.d_nom),
                         t_eval=times, rtol=rtol, atol=rtol * 1e-2, method="LSODA")
         # (K, S): one edge per run, max|e| = |e|
-        return np.abs(mu[:, None] - self.d_nom * np.exp(lam * np.tanh((sol.y - self.d_nom) / 2)))
+        return np.abs(mu[:, None] - self.d_nom * np.exp(lam[:, None] * np.tanh((sol.y - self.d_nom) / 2)))
 
     def evaluate(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list]:
         times = np.linspace(0.0, self.rule.horizon_factor * self.T, round(2 * self.rule.horizon_factor) + 1)

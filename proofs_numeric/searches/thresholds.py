@@ -17,8 +17,9 @@ for lambda below it). The search keeps a bracket [lo, hi]:
   ``confidence`` with the *undecided* uniform starts (not converged by 10 T, not trapped) counted as
   failures: 1 - 0.05^(1/n) ~ 3/n at 95 % when none is undecided.
 
-Bisection assumes the failure set shrinks as lambda grows (stated in every result's ``rule``); the bound holds
-at lambda = hi for the stated distribution, and above hi only under that assumption. A statement
+Bisection assumes the failure set shrinks as lambda grows (stated in every result's ``rule``). The reported
+bound does not: it comes from a final sample of ``n_above`` starts, each with lambda uniform in [hi, lam_hi] and a
+uniform initial state (a witness there makes the result inconclusive, with lo moved to it). A statement
 "convergence for lambda >= hi" is therefore SUPPORTED with that bound, never PROVED.
 """
 from __future__ import annotations
@@ -56,6 +57,8 @@ class DecisionRule:
     max_undecided : float
         A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
         starts is undecided; otherwise it is *undecided* and moves neither end.
+    n_above : int
+        Starts of the final sample above the bracket (lambda uniform in [hi, lam_hi]).
     seed_fraction : float
         The first lambda decided after the upper end is lo + seed_fraction (hi - lo), close to lambda* where
         failures are common; the steps then double while each has a witness (galloping), and bisection
@@ -69,6 +72,7 @@ class DecisionRule:
     targeted: CrossEntropy | None = field(default_factory=CrossEntropy)
     max_steps: int = 40
     seed_fraction: float = 0.02
+    n_above: int = 48
     max_undecided: float = 0.25
 
     def __post_init__(self):
@@ -81,8 +85,10 @@ class DecisionRule:
                 f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
                 f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
                                                   f"at the trapped starts of lower lambda" if t else "")
-                + f" without a hit and at most {self.max_undecided:.0%} of them undecided, bound = one-sided Clopper-Pearson at {self.confidence:.0%} with undecided starts "
-                "counted as failures; bisection assumes the failure set shrinks as lambda grows")
+                + f" without a hit and at most {self.max_undecided:.0%} of them undecided (bisection assumes the failure "
+                f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
+                f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
+                "with undecided starts counted as failures (a hit there makes the result inconclusive)")
 
 
 def failure_bound(failures: int, n: int, confidence: float = 0.95) -> float:
@@ -130,6 +136,7 @@ class Threshold:
     confidence: float
     rule: str
     reason: str = ""
+    above: Decision | None = None
 
     @property
     def hi_decision(self) -> Decision | None:
@@ -139,8 +146,11 @@ class Threshold:
         hd = self.hi_decision
         return {"status": self.status, "lambda_c_lo": self.lo, "lambda_c_hi": self.hi, "lo_source": self.lo_source,
                 "simulations": self.simulations, "failure_bound": self.failure_bound, "confidence": self.confidence,
-                "failure_bound_trapped": failure_bound(0, hd.n_uniform - hd.n_failed, self.confidence) if hd else 1.0,
+                "failure_bound_trapped": (failure_bound(0, self.above.n_uniform - self.above.n_failed, self.confidence)
+                                          if self.above else 1.0),
                 "uniform_at_hi": hd.n_uniform if hd else 0, "undecided_at_hi": hd.n_undecided if hd else 0,
+                "failure_bound_at_hi": hd.bound(self.confidence) if hd else 1.0,
+                "above": asdict(self.above) if self.above else None,
                 "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
 
 
@@ -151,7 +161,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     U = rng.uniform(size=(rule.n_uniform, problem.dim))
     scores, status = problem.evaluate(lam, U)
     seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
-    # the screens, plus one continuation to 10 T for each start not converged at T
+    # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
     sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
     hit = _replay_best(problem, lam, U, scores, status, rule)
     sims += hit[1]
@@ -169,13 +179,15 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
 
 
 def _replay_best(problem, lam, U, scores, status, rule):
-    """(witness u or None, replays spent, replay assessment) over the trapped candidates, best score first."""
+    """(witness u or None, replays spent, replay assessment, its lambda) over the trapped candidates, best score
+    first (``lam``: a number or one per point)."""
+    lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
     cand = [k for k in np.argsort(-np.nan_to_num(scores, nan=-np.inf)) if status[k] == "trapped"][:rule.max_replays]
     for j, k in enumerate(cand):
-        a = problem.replay(lam, U[k])
+        a = problem.replay(float(lams[k]), U[k])
         if a.status == "trapped":
-            return U[k], j + 1, a.to_dict()
-    return None, len(cand), None
+            return U[k], j + 1, a.to_dict(), float(lams[k])
+    return None, len(cand), None, None
 
 
 def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule(), *, seed: int = 0) -> Threshold:
@@ -191,7 +203,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     if d.hit:
         return Threshold("inconclusive", d.lam, math.inf, "witness", tuple(decisions), d.simulations, 1.0,
                          rule.confidence, rule.text(), reason=f"a witness at the upper end lambda = {lam_hi:.6g}")
-    hi, hi_d, lo_source = float(lam_hi), d, "feasibility theorem"
+    hi, lo_source = float(lam_hi), "feasibility theorem"
     # galloping, then bisection: climb from lambda* in steps that double while every step has a witness (each
     # step's trapped starts seed the targeted search of the next, a short way up), bisect once one is clear. An
     # undecided lambda (too many slow starts) moves neither end: the search goes on above it ("floor")
@@ -209,13 +221,33 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         elif d.n_undecided > rule.max_undecided * d.n_uniform:
             floor, step = mid, 2 * step
         else:
-            hi, hi_d, climbing = mid, d, False
+            hi, climbing = mid, False
     sims = sum(x.simulations for x in decisions)
+    above = verify_above(problem, hi, lam_hi, rule, rng)
+    sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
     undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
     reason = "" if status == "bracketed" else (
-        f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor trapped by 10 T) "
+        f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor trapped) "
         f"between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}" if undecided
         else f"{rule.max_steps} steps without the width")
-    return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, hi_d.bound(rule.confidence), rule.confidence,
-                     rule.text(), reason=reason)
+    if above.hit:
+        status, reason = "inconclusive", (f"a witness above the bracket, at lambda = {above.lam:.6g} (lambda drawn "
+                                          f"uniformly in [hi, {lam_hi:.6g}]): the failure set does not shrink "
+                                          "monotonically here, lambda_c >= that value")
+        lo, lo_source = above.lam, "witness above the bracket"
+    return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
+                     rule.text(), reason=reason, above=above)
+
+
+def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator) -> Decision:
+    """``n_above`` starts, each with its own lambda uniform in [hi, lam_hi] and a uniform initial state: the sample
+    the bound "above lambda_c_hi" rests on (no monotonicity assumed). ``lam`` of a hit is the witness's."""
+    U = rng.uniform(size=(rule.n_above, problem.dim))
+    lams = rng.uniform(hi, lam_hi, size=rule.n_above)
+    scores, status = problem.evaluate(lams, U)
+    sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
+    u, n_rep, w, lam_w = _replay_best(problem, lams, U, scores, status, rule)
+    n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
+    return Decision(hi if lam_w is None else lam_w, u is not None, len(U), n_und, n_fail, 0, sims + n_rep,
+                    None if u is None else u.tolist(), w)

@@ -1,21 +1,22 @@
 """When is a run *trapped* (max|e| bounded away from 0 for ever) rather than slowly converging?
 
 The rule (:class:`TrapRule`) looks at the samples of m(t) = max_ij |e_ij(t)| on a long window
-[T, horizon_factor x T] (T: the screening horizon), cut into ``windows`` equal windows with end values
-m_0 = m(T), m_1, ..., m_W. With the decrements delta_k = m_{k-1} - m_k and their largest ratio
+[T, horizon_factor x T] (T: the screening horizon) at ``windows`` + 1 equally spaced ends m_0 = m(T), ..., m_W,
+split into two halves at m_h (h = W/2). With the net falls D1 = m_0 - m_h and D2 = m_h - m_W of the two halves
+and their ratio q = D2 / D1 (0 when D2 <= 0), a run whose fall shrinks at least geometrically from half to half
+(q <= q_max < 1) has the limit
 
-    q = max_k delta_{k+1} / delta_k      (over k with delta_k > 0; q = 0 when m never decreases)
-
-a run whose decrements shrink at least geometrically (q <= q_max < 1) has the limit
-
-    m_inf >= L = m_W - max(delta_W, 0) q / (1 - q)           (the decay bound)
+    m_inf >= L = m_W - max(D2, 0) q / (1 - q)           (the decay bound)
 
 and it is **trapped** when L >= max(``margin`` x conv_tol, ``settle_fraction`` x m_W), m stays >= conv_tol on the
-whole window and falls by at most ``flat_tol`` over its second half (a plateau). A
-run with m_W < conv_tol is **converged**; anything else (decrements not shrinking geometrically, or L too
-small: an exponential decay to 0 has L ~ 0) is **undecided** -- never a witness. The geometric-decay
-premise is observed on the window, not proved: a trapped verdict is evidence checked on a horizon ten times
-the screening one, at tight tolerances when it decides a witness (:func:`confirm_trapped`), not a proof.
+whole window and falls by at most ``flat_tol`` x m_W over the second half (a plateau). Net falls over half
+windows, not per-window decrements: a trapped state's max|e| wanders by a percent or two while its positions
+still move (seen at N = 5, lambda = 0.26: 0.1513, 0.1524, 0.1523), which a monotone premise would reject. A run
+with m_W < conv_tol is **converged**; anything else (a second-half fall above flat_tol, or L too small: an
+exponential decay to 0 has L ~ 0) is **undecided** -- never a witness. The geometric premise is observed on
+the window, not proved: a trapped verdict is evidence on a horizon ten times the screening one (thirty at
+tight tolerances when it decides a witness, :func:`confirm_trapped`), not a proof; a metastable state that
+escapes later than that would pass it.
 Today's 10 % drift rule (``proofs_numeric.rules.DriftRule``) compared only two samples (t = T and 3T).
 """
 from __future__ import annotations
@@ -104,17 +105,14 @@ def assess_trap(m_ends: np.ndarray, m_min: float, horizon: float, rule: TrapRule
     m = np.asarray(m_ends, dtype=float)
     if m.size < 3 or not np.all(np.isfinite(m)):
         return TrapAssessment("undecided", float(m[0]), float(m[-1]), float(m_min), math.inf, -math.inf, horizon)
-    delta = m[:-1] - m[1:]
-    ratios = [max(delta[k + 1], 0.0) / delta[k] for k in range(len(delta) - 1) if delta[k] > 0]
-    q = max(ratios, default=0.0)
-    if any(delta[k] <= 0 < delta[k + 1] for k in range(len(delta) - 1)):
-        q = math.inf  # a decrease after a stall or a rise: no geometric premise
-    tail = max(delta[-1], 0.0)
-    bound = float(m[-1] - tail * q / (1 - q)) if q < 1 else -math.inf
+    h = (len(m) - 1) // 2
+    d1, d2 = float(m[0] - m[h]), float(m[h] - m[-1])
+    q = 0.0 if d2 <= 0 else (d2 / d1 if d1 > 0 else math.inf)
+    bound = float(m[-1] - max(d2, 0.0) * q / (1 - q)) if q < 1 else -math.inf
     if m[-1] < rule.conv_tol:
         status = "converged"
     elif (q <= rule.q_max and bound >= max(rule.margin * rule.conv_tol, rule.settle_fraction * m[-1])
-          and m_min >= rule.conv_tol and m[-1] >= (1 - rule.flat_tol) * m[len(m) // 2]):
+          and m_min >= rule.conv_tol and d2 <= rule.flat_tol * m[-1]):
         status = "trapped"
     else:
         status = "undecided"
