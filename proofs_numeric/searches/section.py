@@ -2,7 +2,8 @@
 diagram of issue 22), per profile.
 
 Quick: Theorem 1's repair (``repair_thm1_feasible``) on K_4 and K_5, quadratic field, bracket <= 2 %
-relative, 32 uniform starts per lambda. Full: K_4 ... K_8, quadratic and cubic fields, <= 0.5 %, 200 starts.
+relative, 64 uniform starts per lambda and 96 above the bracket. Full: K_4 ... K_8, quadratic and cubic
+fields, <= 0.5 %, 200 starts per lambda and 400 above.
 Theorem 2's rational-barrier repair is not bracketed here: its runs switch (radius graph), which the batched
 runs of :mod:`.batch` do not cover.
 """
@@ -34,9 +35,11 @@ class ThresholdProfile:
 
 THRESHOLD_PROFILES = {
     "quick": ThresholdProfile(((4, "quadratic"), (5, "quadratic")),
-                              DecisionRule(n_uniform=32, rel_width=0.02, max_replays=2, targeted=CrossEntropy(budget=16, max_replays=2)), lam_hi=0.6),
+                              DecisionRule(n_uniform=64, n_above=96, rel_width=0.02, max_replays=2,
+                                           targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
-                             DecisionRule(n_uniform=200, rel_width=0.005, targeted=CrossEntropy(budget=160)), lam_hi=1.2),
+                             DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,
+                                          targeted=CrossEntropy(budget=160)), lam_hi=1.2),
 }
 
 
