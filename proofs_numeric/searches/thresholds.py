@@ -1,6 +1,6 @@
 """lambda_c of a repaired claim by bisection on lambda, each side decided by a stated rule.
 
-lambda_c = inf { lambda : no start converges to a trapping state } (the runs fail, i.e. e does not -> 0,
+lambda_c = inf { lambda : no start converges to a trapping state } (some runs fail, i.e. e does not -> 0,
 for lambda below it). The search keeps a bracket [lo, hi]:
 
 * **lo** starts at lambda*_N, the closed-form feasibility threshold (below it and at it no configuration with
@@ -12,9 +12,10 @@ for lambda below it). The search keeps a bracket [lo, hi]:
   starts seeding the targeted search of the next) and bisects from the first lambda without one;
 * **hi** starts at ``lam_hi`` (which must itself be decided "no hit", else the result is INCONCLUSIVE); it
   moves down to a lambda where ``n_uniform`` independent uniform starts (the claim's sampling distribution)
-  plus the targeted search (:mod:`.targeted`, seeded with the witnesses found so far at lower lambda) gave no
-  witness. The failure probability there is bounded by the one-sided Clopper-Pearson bound at
-  ``confidence`` with the *undecided* uniform starts (not converged by 10 T, not trapped) counted as
+  plus the targeted search (:mod:`.targeted`, seeded with the trapped starts of lower lambda) gave no witness
+  and at most ``max_undecided`` of the starts are *undecided* (neither converged nor trapped by 30 T); a lambda
+  with more undecided starts moves neither end ("floor": the search goes on above it). Failure probabilities are
+  bounded by the one-sided Clopper-Pearson bound at ``confidence`` with the undecided starts counted as
   failures: 1 - 0.05^(1/n) ~ 3/n at 95 % when none is undecided.
 
 Bisection assumes the failure set shrinks as lambda grows (stated in every result's ``rule``). The reported
