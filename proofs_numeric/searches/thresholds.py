@@ -1,0 +1,254 @@
+"""lambda_c of a repaired claim by bisection on lambda, each side decided by a stated rule.
+
+lambda_c = inf { lambda : no start converges to a trapping state } (some runs fail, i.e. e does not -> 0,
+for lambda below it). The search keeps a bracket [lo, hi]:
+
+* **lo** starts at lambda*_N, the closed-form feasibility threshold (below it and at it no configuration with
+  e = 0 exists: every start fails; :mod:`proofs_numeric.feasibility`); it moves up only to a lambda with a
+  **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
+  10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
+  tolerances on [0, 30 T] passes it again.
+* the search gallops up from lambda* (steps doubling while each lambda has a witness, each step's trapped
+  starts seeding the targeted search of the next) and bisects from the first lambda without one;
+* **hi** starts at ``lam_hi`` (which must itself be decided "no hit", else the result is INCONCLUSIVE); it
+  moves down to a lambda where ``n_uniform`` independent uniform starts (the claim's sampling distribution)
+  plus the targeted search (:mod:`.targeted`, seeded with the trapped starts of lower lambda) gave no witness
+  and at most ``max_undecided`` of the starts are *undecided* (neither converged nor trapped by 30 T); a lambda
+  with more undecided starts moves neither end ("floor": the search goes on above it). Failure probabilities are
+  bounded by the one-sided Clopper-Pearson bound at ``confidence`` with the undecided starts counted as
+  failures: 1 - 0.05^(1/n) ~ 3/n at 95 % when none is undecided.
+
+Bisection assumes the failure set shrinks as lambda grows (stated in every result's ``rule``). The reported
+bound does not: it comes from a final sample of ``n_above`` starts, each with lambda uniform in [hi, lam_hi] and a
+uniform initial state (a witness there makes the result inconclusive, with lo moved to it). A statement
+"convergence for lambda >= hi" is therefore SUPPORTED with that bound, never PROVED.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.stats import beta
+
+from flexflock_base.errors import InvalidArgument
+
+from .targeted import CrossEntropy, targeted_search
+
+__all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
+
+
+@dataclass(frozen=True)
+class DecisionRule:
+    """How one lambda is decided (module docstring).
+
+    Attributes
+    ----------
+    n_uniform : int
+        Independent uniform starts per lambda.
+    rel_width : float
+        Stop when (hi - lo) <= rel_width x hi.
+    confidence : float
+        Of the failure-probability bound.
+    max_replays : int
+        Candidates replayed at tight tolerances per lambda (highest score first) before giving up on them.
+    targeted : CrossEntropy or None
+        The targeted search run at each lambda when the uniform starts found no witness (None: none).
+    max_steps : int
+    max_undecided : float
+        A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
+        starts is undecided; otherwise it is *undecided* and moves neither end.
+    n_above : int
+        Starts of the final sample above the bracket (lambda uniform in [hi, lam_hi]).
+    seed_fraction : float
+        The first lambda decided after the upper end is lo + seed_fraction (hi - lo), close to lambda* where
+        failures are common; the steps then double while each has a witness (galloping), and bisection
+        starts at the first without.
+    """
+
+    n_uniform: int = 48
+    rel_width: float = 0.02
+    confidence: float = 0.95
+    max_replays: int = 3
+    targeted: CrossEntropy | None = field(default_factory=CrossEntropy)
+    max_steps: int = 40
+    seed_fraction: float = 0.02
+    n_above: int = 48
+    max_undecided: float = 0.25
+
+    def __post_init__(self):
+        if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
+            raise InvalidArgument(f"DecisionRule: bad settings {asdict(self)}")
+
+    def text(self) -> str:
+        t = self.targeted
+        return (f"hit: a start not converged at T whose continuation to 10 T and whose replay at 100x tighter "
+                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
+                f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
+                                                  f"at the trapped starts of lower lambda" if t else "")
+                + f" without a hit and at most {self.max_undecided:.0%} of them undecided (bisection assumes the failure "
+                f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
+                f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
+                "with undecided starts counted as failures (a hit there makes the result inconclusive)")
+
+
+def failure_bound(failures: int, n: int, confidence: float = 0.95) -> float:
+    """One-sided Clopper-Pearson upper bound on a probability after ``failures`` in ``n`` (1 - a^(1/n) at 0)."""
+    if n <= 0:
+        return 1.0
+    if failures >= n:
+        return 1.0
+    return float(beta.ppf(confidence, failures + 1, n - failures))
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One lambda decided: ``hit`` (a replayed witness) or not, with what it cost."""
+
+    lam: float
+    hit: bool
+    n_uniform: int
+    n_undecided: int
+    n_failed: int
+    n_targeted: int
+    simulations: int
+    witness_u: list | None = None
+    witness: dict | None = None
+
+    def bound(self, confidence: float) -> float:
+        return failure_bound(self.n_undecided, self.n_uniform - self.n_failed, confidence)
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """Outcome of :func:`bisect_threshold`: the bracket [lo, hi] of lambda_c, its evidence and its cost.
+
+    ``status`` "bracketed" or "inconclusive" (``reason`` says why). ``lo_source``: "feasibility theorem" or
+    "witness". ``simulations``: every simulation spent (screens, continuations, replays, targeted search).
+    """
+
+    status: str
+    lo: float
+    hi: float
+    lo_source: str
+    decisions: tuple
+    simulations: int
+    failure_bound: float
+    confidence: float
+    rule: str
+    reason: str = ""
+    above: Decision | None = None
+
+    @property
+    def hi_decision(self) -> Decision | None:
+        return next((d for d in self.decisions if not d.hit and d.lam == self.hi), None)
+
+    def to_dict(self) -> dict:
+        hd = self.hi_decision
+        return {"status": self.status, "lambda_c_lo": self.lo, "lambda_c_hi": self.hi, "lo_source": self.lo_source,
+                "simulations": self.simulations, "failure_bound": self.failure_bound, "confidence": self.confidence,
+                "failure_bound_trapped": (failure_bound(0, self.above.n_uniform - self.above.n_failed, self.confidence)
+                                          if self.above else 1.0),
+                "uniform_at_hi": hd.n_uniform if hd else 0, "undecided_at_hi": hd.n_undecided if hd else 0,
+                "failure_bound_at_hi": hd.bound(self.confidence) if hd else 1.0,
+                "above": asdict(self.above) if self.above else None,
+                "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
+
+
+def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list) -> Decision:
+    """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
+    starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
+    search at higher lambda only: a seed is never a witness until it is replayed)."""
+    U = rng.uniform(size=(rule.n_uniform, problem.dim))
+    scores, status = problem.evaluate(lam, U)
+    seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
+    # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
+    sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
+    hit = _replay_best(problem, lam, U, scores, status, rule)
+    sims += hit[1]
+    n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
+    if hit[0] is not None:
+        return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2])
+    n_t = 0
+    if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
+        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: problem.replay(lam, u))
+        n_t = out.n_sims
+        sims += out.n_sims + out.n_replays
+        if out.witness_u is not None:
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
+    return Decision(lam, False, len(U), n_und, n_fail, n_t, sims)
+
+
+def _replay_best(problem, lam, U, scores, status, rule):
+    """(witness u or None, replays spent, replay assessment, its lambda) over the trapped candidates, best score
+    first (``lam``: a number or one per point)."""
+    lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
+    cand = [k for k in np.argsort(-np.nan_to_num(scores, nan=-np.inf)) if status[k] == "trapped"][:rule.max_replays]
+    for j, k in enumerate(cand):
+        a = problem.replay(float(lams[k]), U[k])
+        if a.status == "trapped":
+            return U[k], j + 1, a.to_dict(), float(lams[k])
+    return None, len(cand), None, None
+
+
+def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule(), *, seed: int = 0) -> Threshold:
+    """Bracket lambda_c of ``problem`` between its lambda_star and ``lam_hi`` (module docstring)."""
+    lo = float(problem.lambda_star)
+    if not lam_hi > lo:
+        raise InvalidArgument(f"lam_hi = {lam_hi} must exceed lambda* = {lo}")
+    rng = np.random.default_rng(seed)
+    seeds: list = []
+    decisions = []
+    d = decide(problem, lam_hi, rule, rng, seeds)
+    decisions.append(d)
+    if d.hit:
+        return Threshold("inconclusive", d.lam, math.inf, "witness", tuple(decisions), d.simulations, 1.0,
+                         rule.confidence, rule.text(), reason=f"a witness at the upper end lambda = {lam_hi:.6g}")
+    hi, lo_source = float(lam_hi), "feasibility theorem"
+    # galloping, then bisection: climb from lambda* in steps that double while every step has a witness (each
+    # step's trapped starts seed the targeted search of the next, a short way up), bisect once one is clear. An
+    # undecided lambda (too many slow starts) moves neither end: the search goes on above it ("floor")
+    step, climbing, floor = rule.seed_fraction * (hi - lo), True, lo
+    for _ in range(rule.max_steps):
+        if hi - floor <= rule.rel_width * hi:
+            break
+        mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
+        d = decide(problem, mid, rule, rng, seeds)
+        decisions.append(d)
+        if d.hit:
+            lo, floor, lo_source, step = mid, mid, "witness", 2 * step
+            seeds.append(np.asarray(d.witness_u, float))
+            del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
+        elif d.n_undecided > rule.max_undecided * d.n_uniform:
+            floor, step = mid, 2 * step
+        else:
+            hi, climbing = mid, False
+    sims = sum(x.simulations for x in decisions)
+    above = verify_above(problem, hi, lam_hi, rule, rng)
+    sims += above.simulations
+    status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
+    undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
+    reason = "" if status == "bracketed" else (
+        f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor trapped) "
+        f"between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}" if undecided
+        else f"{rule.max_steps} steps without the width")
+    if above.hit:
+        status, reason = "inconclusive", (f"a witness above the bracket, at lambda = {above.lam:.6g} (lambda drawn "
+                                          f"uniformly in [hi, {lam_hi:.6g}]): the failure set does not shrink "
+                                          "monotonically here, lambda_c >= that value")
+        lo, lo_source = above.lam, "witness above the bracket"
+    return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
+                     rule.text(), reason=reason, above=above)
+
+
+def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator) -> Decision:
+    """``n_above`` starts, each with its own lambda uniform in [hi, lam_hi] and a uniform initial state: the sample
+    the bound "above lambda_c_hi" rests on (no monotonicity assumed). ``lam`` of a hit is the witness's."""
+    U = rng.uniform(size=(rule.n_above, problem.dim))
+    lams = rng.uniform(hi, lam_hi, size=rule.n_above)
+    scores, status = problem.evaluate(lams, U)
+    sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
+    u, n_rep, w, lam_w = _replay_best(problem, lams, U, scores, status, rule)
+    n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
+    return Decision(hi if lam_w is None else lam_w, u is not None, len(U), n_und, n_fail, 0, sims + n_rep,
+                    None if u is None else u.tolist(), w)
