@@ -10,7 +10,6 @@ The walker :func:`to_casadi` maps a sympy tree node by node onto CasADi SX opera
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
@@ -21,6 +20,7 @@ from flexflock_base.errors import InvalidArgument
 from . import model as M
 from ._parse import X as SX_X
 from ._parse import Y as SX_Y
+from .kernelset import Kernels
 
 _FUNCS = {
     sp.exp: ca.exp, sp.log: ca.log, sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan,
@@ -76,16 +76,6 @@ def to_casadi(expr: sp.Expr, symbols: dict) -> ca.SX:
 EDGE_OUT = ("mu", "s", "Dstar", "e", "ddot", "pval", "F", "g_e", "K", "H")
 AGENT_OUT = ("v", "omega", "xdot", "ydot", "thdot", "E", "vdot_term")
 FIELD_OUT = ("X", "H")
-
-
-@dataclass(frozen=True)
-class Kernels:
-    """The generated CasADi functions of one model."""
-
-    field: ca.Function
-    edge: ca.Function
-    agent: ca.Function
-    model_key: str
 
 
 def _param_syms():

@@ -27,6 +27,8 @@ import sympy as sp
 
 from flexflock_base.errors import InvalidArgument
 
+from .catalog import PARAM_NAMES  # noqa: F401 (re-exported: the names of PARAMS)
+
 from .field import Field, get_field
 from .potential import POTENTIALS, Potential
 from .spacing import POLICIES, SpacingPolicy
@@ -34,7 +36,6 @@ from .spacing import POLICIES, SpacingPolicy
 #: model parameters, in the order of the parameter vector p of every generated function
 D_NOM, LAM, K_F, R = sp.symbols("d_nom lambda k_f r", positive=True)
 PARAMS = (D_NOM, LAM, K_F, R)
-PARAM_NAMES = ("d_nom", "lambda", "k_f", "r")
 
 # per-edge inputs
 XIX, XIY, XJX, XJY = sp.symbols("X_ix X_iy X_jx X_jy", real=True)
@@ -91,6 +92,27 @@ class Model:
     @property
     def name(self) -> str:
         return f"{self.field.name}/{self.policy.name}/{self.potential.name}"
+
+    # the facts the simulator asks of a model, also answered by analysis.lowered.LoweredModel without sympy
+    @property
+    def field_name(self) -> str:
+        return self.field.name
+
+    @property
+    def policy_name(self) -> str:
+        return self.policy.name
+
+    @property
+    def potential_name(self) -> str:
+        return self.potential.name
+
+    @property
+    def needs_r(self) -> bool:
+        return self.potential.needs_r
+
+    @property
+    def adaptive(self) -> bool:
+        return self.policy.adaptive
 
     @cached_property
     def key(self) -> str:

@@ -11,14 +11,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from flexflock_base.errors import InvalidArgument
 
-from .codegen import kernels
-from .model import Model
+from .lowered import kernels_of as kernels
+
+if TYPE_CHECKING:
+    from .model import Model
 
 
 @dataclass(frozen=True)

@@ -155,7 +155,7 @@ def sundials_present() -> bool:
 def _emet_loop(model) -> str:
     """The pair values (mu, s, D*, e, p) as a vectorised chunk loop ``ff_emet_v`` for V at a switch
     (:mod:`.simd_kernels`, the same rewrite as the right-hand side's); empty when the rewrite declines."""
-    from analysis.codegen import kernels
+    from analysis.lowered import kernels_of as kernels
 
     from .integrate import _slim
     from .simd_kernels import chunk_loop

@@ -13,9 +13,7 @@ from flexflock_base.errors import InputError
 from flexflock_base.inputs import check_output
 from flexflock_base.provenance import rerun_command
 
-from .output import write_csv, write_json_meta, write_npz
 from .scenario import load_scenario
-from .simulate import simulate
 
 #: command-line flag -> the scenario field it overrides (validated as that TOML key)
 OVERRIDES = {"--t-end": "t_end", "--samples": "samples", "--rtol": "rtol", "--atol": "atol"}
@@ -54,6 +52,8 @@ def run(args) -> int:
             raise InputError("must differ from the NPZ and its metadata JSON", source=args.csv, field="--csv")
         paths.append(csv)
     sc = _with_flags(load_scenario(args.scenario), args)
+    from .output import write_csv, write_json_meta, write_npz  # the run's parts, after the input is valid
+    from .simulate import simulate
     traj = simulate(sc, progress=not args.no_progress)
     failed = traj.status == "failed"
     if failed:

@@ -8,25 +8,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
-import scipy.sparse.csgraph as csg
-from scipy.linalg import eigvalsh
-from scipy.sparse.linalg import LinearOperator, eigsh, splu
-from scipy.spatial import cKDTree
 
-from analysis.codegen import kernels
-from analysis.model import Model
+if TYPE_CHECKING:  # SciPy's parts are imported where they are used: a small scenario needs none of them
+    import scipy.sparse as sps
 
-from .models import model_of
+    from analysis.model import Model
 
 
 @dataclass(frozen=True)
 class GraphTolerances:
     """Named choices of the graph computations.
 
-    ``dense_lambda2_max_n``: up to this N, lambda_2 comes from a dense ``eigvalsh``; above, from
+    ``dense_lambda2_max_n``: up to this N, lambda_2 comes from a dense ``numpy.linalg.eigvalsh``; above, from
     sparse shift-invert ``eigsh`` near ``lambda2_shift`` (just below 0, so the factorisation of the
     singular Laplacian exists). ``all_pairs_max``: up to this many pairs, every pair is a candidate
     (no neighbour list to refresh). ``skin``: candidate radius is r (1 + skin) in X-space.
@@ -49,7 +45,8 @@ GRAPH_TOL = GraphTolerances()
 
 @lru_cache(maxsize=64)
 def _field_map(model: Model, n: int):
-    return kernels(model).field.map(n)
+    from analysis.lowered import kernels_of  # CasADi: not needed to refuse a malformed scenario
+    return kernels_of(model).field.map(n)
 
 
 def gradient_points(field: Model | str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -60,6 +57,7 @@ def gradient_points(field: Model | str, x: np.ndarray, y: np.ndarray) -> np.ndar
     :func:`flexflock_ref.models.model_of`, so the field is not rebuilt per call).
     """
     if isinstance(field, str):
+        from .models import model_of
         field = model_of(field, "asp", "quadratic")
     n = len(x)
     X, _H = _field_map(field, n)(np.asarray(x, float).reshape(1, -1), np.asarray(y, float).reshape(1, -1))
@@ -74,6 +72,7 @@ def all_pairs(n: int) -> np.ndarray:
 
 def pairs_within(X: np.ndarray, radius: float) -> np.ndarray:
     """Pairs (i < j) with ||X_j - X_i|| < radius, sorted, shape (M, 2) (cKDTree, O(N log N))."""
+    from scipy.spatial import cKDTree
     pr = cKDTree(X).query_pairs(radius, output_type="ndarray")
     if len(pr) == 0:
         return np.zeros((0, 2), dtype=np.int64)
@@ -142,12 +141,15 @@ def is_connected(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) ->
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     if len(edges) <= tol.union_find_max_edges:
         return _connected_small(n, edges)
+    import scipy.sparse as sps
+    import scipy.sparse.csgraph as csg
     A = sps.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
     ncomp, _ = csg.connected_components(A, directed=False)
     return ncomp == 1
 
 
 def laplacian(n: int, edges: np.ndarray) -> sps.csr_matrix:
+    import scipy.sparse as sps
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     A = sps.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
     A = (A + A.T).tocsr()
@@ -173,7 +175,7 @@ def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> floa
         np.add.at(L, (e[:, 0], e[:, 1]), -1.0)
         np.add.at(L, (e[:, 1], e[:, 0]), -1.0)
         L[np.diag_indices(n)] = -L.sum(axis=1)
-        lam = float(eigvalsh(L, subset_by_index=[1, 1])[0])
+        lam = float(np.linalg.eigvalsh(L)[1])  # numpy's LAPACK: no SciPy import for a small graph
         bound = 4.0 / (n * (n - 1))
         if lam >= 0.5 * bound:
             return lam
@@ -182,6 +184,8 @@ def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> floa
         return lam
     if not is_connected(n, edges, tol):
         return 0.0  # exact: a disconnected graph has a repeated zero eigenvalue
+    import scipy.sparse as sps
+    from scipy.sparse.linalg import LinearOperator, eigsh, splu
     L = laplacian(n, edges).tocsc()
     # the factorisation eigsh would make itself, with the ordering for symmetric matrices (MMD on
     # A^T + A, diagonal pivots): 30 % less time at N = 1000 than its default COLAMD (measured)
@@ -196,5 +200,6 @@ def min_pair_distance(P: np.ndarray) -> float:
     """Smallest physical distance over all pairs of the (N, 2) points (cKDTree nearest neighbour)."""
     if len(P) < 2:
         return float("nan")
+    from scipy.spatial import cKDTree
     dist, _ = cKDTree(P).query(P, k=2)
     return float(dist[:, 1].min())

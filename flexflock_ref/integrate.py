@@ -20,13 +20,15 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sps
 
-from analysis.codegen import kernels
-from analysis.model import Model
+from analysis.lowered import kernels_of as kernels
+
+if TYPE_CHECKING:
+    from analysis.model import Model
 
 
 @dataclass(frozen=True)
@@ -82,19 +84,13 @@ class IntegratorOptions:
             raise InvalidArgument(f"native must be 'auto', 'on' or 'off', got {self.native!r}")
 
 
-def _incidence(n: int, pairs: np.ndarray) -> sps.csc_matrix:
-    """(Mc, N) matrix with +1 at (k, i) and -1 at (k, j) for pair k = (i, j)."""
+def _incidence(n: int, pairs: np.ndarray, absolute: bool = False) -> ca.DM:
+    """(Mc, N) sparse matrix with +1 at (k, i) and -1 (``absolute``: +1) at (k, j) for pair k = (i, j)."""
     m = len(pairs)
-    rows = np.repeat(np.arange(m), 2)
-    cols = pairs.reshape(-1)
-    vals = np.tile([1.0, -1.0], m)
-    return sps.csc_matrix((vals, (rows, cols)), shape=(m, n))
-
-
-def _dm(mat: sps.spmatrix) -> ca.DM:
-    mat = sps.csc_matrix(mat)
-    sp_ = ca.Sparsity(mat.shape[0], mat.shape[1], mat.indptr.tolist(), mat.indices.tolist())
-    return ca.DM(sp_, mat.data.tolist())
+    rows = np.repeat(np.arange(m), 2).tolist()
+    cols = np.asarray(pairs, dtype=np.int64).reshape(-1).tolist()
+    vals = np.tile([1.0, 1.0 if absolute else -1.0], m).tolist()
+    return ca.DM.triplet(rows, cols, ca.DM(vals), m, n)
 
 
 class Evaluator:
@@ -197,8 +193,8 @@ class ClosedLoop:
         standin = ca.vertcat(ca.fmin(p[0], p[3] / 2), 0)  # inside (0, r) for any r
         mrow = mask.T
         Xj_safe = Xi + ca.repmat(mrow, 2, 1) * (Xj - Xi) + ca.repmat(1 - mrow, 2, 1) * ca.repmat(standin, 1, m)
-        B = _dm(_incidence(n, self.pairs))                    # (Mc, N)
-        Babs = _dm(abs(_incidence(n, self.pairs)))
+        B = _incidence(n, self.pairs)                         # (Mc, N)
+        Babs = _incidence(n, self.pairs, absolute=True)
         if m:
             F, ddot = _slim(k.edge, ("F", "ddot")).map(m)(Xi, Xj_safe, d.T, p)
             Fm = F * ca.repmat(mrow, 2, 1)                    # (2, Mc)

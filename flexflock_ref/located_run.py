@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .candidates import build_candidates, carry_over
 from .events import EventRules, apply_events, first_hit, hits_at
@@ -154,6 +153,7 @@ class _LocatedRun:
         def g_at(t, kind, q):
             return self.rules.g(kind, float(self._mu_at(z_at(t))[q]))
 
+        from scipy.optimize import brentq  # SciPy's root finder only when an event is located
         roots = []
         for kind, q in hits:
             if g_at(ta2, kind, q) > 0 and g_at(tb2, kind, q) <= 0:

@@ -2,13 +2,11 @@
 graph helpers can use it without importing the scenario module)."""
 from __future__ import annotations
 
-from functools import lru_cache
-
-from analysis.model import Model, build_model
+from analysis.lowered import LoweredModel, lowered_model
 
 
-@lru_cache(maxsize=64)
-def model_of(field: str, policy: str, potential: str) -> Model:
-    """One :class:`analysis.model.Model` per (field, policy, potential) and process: every layer that needs
-    a scenario's model takes it from here instead of rebuilding the field from its string."""
-    return build_model(field, policy, potential)
+def model_of(field: str, policy: str, potential: str) -> LoweredModel:
+    """The model of (field, policy, potential), once per process: its lowered kernels from the per-user
+    cache (:mod:`analysis.lowered`; sympy only derives a model not yet cached). Every layer that needs a
+    scenario's model takes it from here instead of rebuilding the field from its string."""
+    return lowered_model(field, policy, potential)

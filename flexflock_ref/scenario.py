@@ -18,19 +18,22 @@ from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
-from scipy.spatial import cKDTree
+from typing import TYPE_CHECKING
 
-from analysis.field import get_field
-from analysis.model import Model
-from analysis.potential import POTENTIALS
-from analysis.spacing import POLICIES
+import numpy as np
+
+from analysis.catalog import POLICY_ADAPTIVE as POLICIES
+from analysis.catalog import POTENTIAL_NEEDS_R as NEEDS_R
 from flexflock_base.errors import InputError
 from flexflock_base.inputs import finite_number, read_text
 from flexflock_base.limits import LIMITS
 
-from .graph import gradient_points, initial_edges
-from .models import model_of  # re-exported: scenario.model_of is the documented place
+if TYPE_CHECKING:
+    from analysis.lowered import LoweredModel
+
+# Everything a malformed file can be refused for is checked from the names (analysis.catalog) and plain
+# numbers; the model (CasADi, from the per-user cache) is loaded only for the checks that need the field
+# (graph and models are imported there), and sympy only when the model is not cached yet.
 
 GRAPH_KINDS = ("complete", "radius", "edges")
 RANGE_ACTIONS = ("continue", "stop")
@@ -60,10 +63,12 @@ class ScenarioTolerances:
     """Named thresholds of scenario validation.
 
     ``coincide_mu``: two agents whose gradient difference mu_ij is at most this at t0 are refused
-    (the controller divides by mu_ij).
+    (the controller divides by mu_ij). ``dense_coincide_max_n``: up to this N the pairs are compared
+    densely (no SciPy import), above through a k-d tree (no N x N matrix: N may be 10 000).
     """
 
     coincide_mu: float = 1e-12
+    dense_coincide_max_n: int = 200
 
 
 TOL = ScenarioTolerances()
@@ -170,8 +175,10 @@ class Scenario:
         return len(self.x)
 
     @property
-    def model(self) -> Model:
-        """The scenario's model (field, policy, potential), built once per process and shared."""
+    def model(self) -> LoweredModel:
+        """The scenario's model (field, policy, potential): loaded (or derived) once per process and shared
+        (:func:`flexflock_ref.models.model_of`)."""
+        from .models import model_of
         return model_of(self.field, self.policy, self.potential)
 
     @property
@@ -289,17 +296,13 @@ def _parse(d: dict, src: str) -> Scenario:
     meta, model, graph = d.get("scenario", {}), d.get("model", {}), d.get("graph", {})
     init, run = d.get("initial", {}), d.get("run", {})
 
-    field_spec = model.get("field", "cubic")
-    try:
-        fld = get_field(field_spec)
-    except InputError as exc:
-        raise _err(src, "model.field", exc.problem) from None
+    field_spec = model.get("field", "cubic")  # a field text is parsed (whitelist) where the model is loaded
     policy = model.get("policy", "asp")
     if policy not in POLICIES:
         raise _err(src, "model.policy", f"unknown policy {policy!r} (known: {', '.join(POLICIES)})")
     potential = model.get("potential", "quadratic")
-    if potential not in POTENTIALS:
-        raise _err(src, "model.potential", f"unknown potential {potential!r} (known: {', '.join(POTENTIALS)})")
+    if potential not in NEEDS_R:
+        raise _err(src, "model.potential", f"unknown potential {potential!r} (known: {', '.join(NEEDS_R)})")
     d_nom = _positive(model.get("d_nom", 2.0), src, "model.d_nom")
     lam = _positive(model.get("lambda", 1.0), src, "model.lambda")
     k_f = _positive(model.get("k_f", 1.0), src, "model.k_f")
@@ -308,7 +311,7 @@ def _parse(d: dict, src: str) -> Scenario:
     kind = graph.get("kind", "complete")
     if kind not in GRAPH_KINDS:
         raise _err(src, "graph.kind", f"unknown graph kind {kind!r} (known: {', '.join(GRAPH_KINDS)})")
-    if (kind == "radius" or POTENTIALS[potential].needs_r) and r is None:
+    if (kind == "radius" or NEEDS_R[potential]) and r is None:
         why = "a radius graph" if kind == "radius" else f"the {potential} potential"
         raise _err(src, "model.r", f"missing: required by {why}")
 
@@ -392,17 +395,31 @@ def _parse(d: dict, src: str) -> Scenario:
                   x=x, y=y, theta=th, d0=None, random=random, t_end=t_end, samples=int(samples), rtol=rtol,
                   atol=atol, join_d=join_d, on_range_reached=on_range, join_margin=join_margin,
                   collision_mu=collision_mu, method=method)
-    sc = _check_state(sc, init.get("d"), fld, src)
+    sc = _check_state(sc, init.get("d"), src)
     return sc
 
 
-def _check_state(sc: Scenario, d_raw, fld, src) -> Scenario:
+def _coinciding(X: np.ndarray, tol: ScenarioTolerances) -> list:
+    """Pairs (i < j) of rows of X (N, 2) at most ``tol.coincide_mu`` apart, sorted."""
+    if len(X) <= tol.dense_coincide_max_n:
+        i, j = np.triu_indices(len(X), 1)
+        close = np.hypot(*(X[j] - X[i]).T) <= tol.coincide_mu
+        return sorted(zip(i[close].tolist(), j[close].tolist()))
+    from scipy.spatial import cKDTree
+    return sorted(cKDTree(X).query_pairs(tol.coincide_mu))
+
+
+def _check_state(sc: Scenario, d_raw, src) -> Scenario:
     """Checks that need the field: coinciding gradients, initial edges outside the barrier, d length."""
-    X = gradient_points(sc.model, np.array(sc.x), np.array(sc.y))
+    from .graph import gradient_points, initial_edges
+    try:
+        model = sc.model
+    except InputError as exc:  # a field text the whitelist parser refuses (parsed when first derived)
+        raise _err(src, "model.field", exc.problem) from None
+    X = gradient_points(model, np.array(sc.x), np.array(sc.y))
     if not np.all(np.isfinite(X)):
         raise _err(src, "initial", "field gradient is not finite at an initial position")
-    # pairs closer than coincide_mu from a k-d tree: no N x N matrix (N may be 10 000)
-    close = sorted(cKDTree(X).query_pairs(TOL.coincide_mu))
+    close = _coinciding(X, TOL)
     if close:
         i, j = close[0]
         mu_ij = float(np.linalg.norm(X[j] - X[i]))
@@ -413,7 +430,7 @@ def _check_state(sc: Scenario, d_raw, fld, src) -> Scenario:
     def mu(i, j):
         return float(np.linalg.norm(X[j] - X[i]))
 
-    if POTENTIALS[sc.potential].needs_r and sc.graph != "radius":  # a barrier at mu = r
+    if NEEDS_R[sc.potential] and sc.graph != "radius":  # a barrier at mu = r
         far = [(i, j) for i, j in edges0 if mu(i, j) >= sc.r]
         if far:
             i, j = far[0]

@@ -29,16 +29,10 @@ import numpy as np
 
 from flexflock_base import provenance
 
-# the scale engine's module at import (its source is compiled in every fresh process where bytecode is
-# not cached: 5 ms of the first simulate otherwise)
-from .arkode_run import ArkodeOptions, one_blas_thread, run_arkode
-from .dense_run import DenseOptions, run_dense
+# the engines are imported by the run that uses one (each brings its own part of SciPy or native code)
 from .graph import GRAPH_TOL, GraphTolerances, is_connected
-from .integrate import IntegratorOptions
-from .located_run import run_located
 from .progress import make_progress
 from .scenario import Scenario
-from .storage import assemble
 from .trajectory import Trajectory
 
 
@@ -164,15 +158,20 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     engine_note = _engine_note(sc, engine, chosen)
     wall = _time.perf_counter()
     bar = make_progress(progress, sc.t_end)
+    from .storage import assemble
     try:
         if chosen == "compiled":
+            from .dense_run import DenseOptions, run_dense
             dense = DenseOptions(**(integrator or {}))
             out = run_dense(sc, tout, rtol, atol, tolerances, dense, bar)
             method = dense.method
         elif chosen == "arkode":
+            from .arkode_run import ArkodeOptions, run_arkode
             out = run_arkode(sc, tout, rtol, atol, tolerances, ArkodeOptions(**(integrator or {})), bar)
             method = out.stats["method_resolved"][0]  # the Butcher table depends on rtol (ArkodeOptions.table)
         else:
+            from .integrate import IntegratorOptions
+            from .located_run import run_located
             opts = IntegratorOptions(rtol=rtol, atol=atol, method=sc.method, **(integrator or {}))
             out = run_located(sc, tout, opts, tolerances, bar)
             method = opts.method
@@ -181,6 +180,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     if chosen == "cvodes":
         arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     else:  # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
+        from .arkode_run import one_blas_thread
         with one_blas_thread():
             arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     meta = {"scenario": sc.to_dict(), "source": sc.source, "model_key": sc.model.key, "model": sc.model.name,

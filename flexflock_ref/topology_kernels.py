@@ -23,16 +23,19 @@ import threading
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from analysis.codegen import kernels
-from analysis.model import Model
+from analysis.lowered import kernels_of as kernels
 
 from .compiled import _compile, _key, default_cache_dir
 from .integrate import _slim
 from .simd_kernels import SIMD_FLAGS, chunk_loop, cpu_tag, simd_declarations
+
+if TYPE_CHECKING:
+    from analysis.model import Model
 
 #: gcc flags of the kernel library (part of the cache key); no -ffast-math: results stay IEEE
 FLAGS = ("-O2",)

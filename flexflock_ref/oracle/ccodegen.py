@@ -30,7 +30,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from analysis.codegen import kernels
+from analysis.lowered import kernels_of as kernels
 from analysis.system import build_system
 
 from .outputs import write_tree

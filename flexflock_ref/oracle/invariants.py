@@ -6,12 +6,9 @@ kernel and the limits of the model's s(d)), not from a formula typed here.
 """
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
-import sympy as sp
 
-from analysis.model import D_NOM, E_ARG, LAM, D, Model
+from analysis.lowered import spacing_facts
 
 from .compare import Reference
 from .graphpath import edge_masks
@@ -38,25 +35,17 @@ def spacing_scale(view: ScenarioView, d: np.ndarray) -> np.ndarray:
     return np.asarray(s, dtype=float).reshape(d.shape)
 
 
-@lru_cache(maxsize=16)
-def _s_limits(model: Model) -> tuple:
-    """(lim s as d -> -oo, lim s as d -> +oo) of the model's s(d), symbolically."""
-    s = model.edge.s
-    return sp.limit(s, D, -sp.oo), sp.limit(s, D, sp.oo)
-
-
-@lru_cache(maxsize=16)
-def ddot_bound(model: Model) -> float:
+def ddot_bound(model) -> float:
     """sup |d-dot| of the model's policy, as the larger |limit| of ddot(e) for e -> +-oo (d-dot is
-    monotone in e for the registered policies: tanh(e/2) and 0)."""
-    dd = model.policy.ddot(E_ARG)
-    return float(max(abs(sp.limit(dd, E_ARG, sp.oo)), abs(sp.limit(dd, E_ARG, -sp.oo))))
+    monotone in e for the registered policies: tanh(e/2) and 0); sympy's limits, computed when the model
+    was derived (:func:`analysis.lowered.spacing_facts`)."""
+    return spacing_facts(model)[1]
 
 
 def spacing_bounds(view: ScenarioView) -> tuple[float, float]:
-    """The open interval s(d) lies in: its limits as d -> -oo, +oo (the paper's (e^-lambda, e^lambda) for ASP)."""
-    sub = {D_NOM: float(view.params[0]), LAM: float(view.params[1])}
-    lo, hi = (float(v.subs(sub)) for v in _s_limits(view.model))
+    """The open interval s(d) lies in: its limits as d -> -oo, +oo (the paper's (e^-lambda, e^lambda) for ASP),
+    sympy's limits lowered to a function of the parameters when the model was derived."""
+    lo, hi = (float(v) for v in spacing_facts(view.model)[0](view.params))
     return min(lo, hi), max(lo, hi)
 
 
@@ -86,7 +75,7 @@ def _inv_mu_below_r(view, tr, ref, tol, ctx):
                                                    f"{view.r:g} at t = {tr.t[k + 1]:g} (mu = {mu[k + 1, c]:.6g}): "
                                                    "connectivity of that edge not preserved")
         return Invariant("mu_below_r", "pass", f"no edge left the range r = {view.r:g}")
-    if view.model.potential.needs_r:
+    if view.model.needs_r:
         top = float(mu.max()) if mu.size else 0.0
         return Invariant("mu_below_r", "pass" if top < view.r else "fail",
                          f"largest mu_ij {top:.6g} vs barrier r = {view.r:g}")
@@ -96,7 +85,7 @@ def _inv_mu_below_r(view, tr, ref, tol, ctx):
 def _inv_s_bounds(view, tr, ref, tol, ctx):
     if tr.d is None:
         return Invariant("s_bounds", "not_applicable", "trace has no d columns")
-    if not view.model.policy.adaptive:
+    if not view.model.adaptive:
         return Invariant("s_bounds", "not_applicable", "fixed spacing policy (s = 1)")
     d = tr.d[~np.isnan(tr.d)]
     s = spacing_scale(view, d)

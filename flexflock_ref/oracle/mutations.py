@@ -10,10 +10,17 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
-import sympy as sp
+from analysis.lowered import LoweredModel, lowered_variant
+from flexflock_base.cache import files_hash
 
-from analysis.model import Model
+if TYPE_CHECKING:
+    from analysis.model import Model
+
+#: what a changed model's cache entry depends on besides the model: the mistakes as written here
+_SALT = files_hash([Path(__file__)])
 
 
 # Each mistake is written as a change of the reference's own builders (model.policy.s / .ddot), so the
@@ -23,6 +30,7 @@ def _policy_variant(name: str, s_from_reference) -> Callable[[Model], Model | No
     def transform(model: Model) -> Model | None:
         if not model.policy.adaptive:
             return None  # s is constant: the mistake cannot show
+        from analysis.model import Model  # sympy: only when a changed model is derived
         pol = dataclasses.replace(model.policy, name=f"{model.policy.name}~{name}",
                                   s=s_from_reference(model.policy.s))
         return Model(model.field, pol, model.potential)
@@ -33,10 +41,15 @@ def _ddot_variant(name: str, ddot_from_reference) -> Callable[[Model], Model | N
     def transform(model: Model) -> Model | None:
         if not model.policy.adaptive:
             return None
+        from analysis.model import Model
         pol = dataclasses.replace(model.policy, name=f"{model.policy.name}~{name}",
                                   ddot=ddot_from_reference(model.policy.ddot))
         return Model(model.field, pol, model.potential)
     return transform
+
+
+def _unchanged(model):
+    return model
 
 
 @dataclass(frozen=True)
@@ -56,7 +69,7 @@ class Mutation:
 
     name: str
     description: str
-    model: Callable[[Model], Model | None] = lambda m: m
+    model: Callable[[Model], Model | None] = _unchanged
     gains: Callable = lambda ni: (1.0, 1.0)
 
 
@@ -72,8 +85,19 @@ MUTATIONS: dict[str, Mutation] = {m.name: m for m in (
     Mutation("s_exponent_sign", "s_ij = exp(-lambda tanh((d - d_nom)/2)) (exponent sign flipped)",
              model=_policy_variant("s_sign", lambda s: lambda d, dn, lam: s(d, dn, -lam))),
     Mutation("s_exponent_no_lambda", "s_ij = exp(tanh((d - d_nom)/2)) (lambda is missing)",
-             model=_policy_variant("s_no_lambda", lambda s: lambda d, dn, lam: s(d, dn, sp.Integer(1)))),
+             model=_policy_variant("s_no_lambda", lambda s: lambda d, dn, lam: s(d, dn, 1))),
     Mutation("ddot_no_half", "d_ij' = tanh(e_ij) (the /2 is missing)",
              model=_ddot_variant("ddot_no_half", lambda dd: lambda e: dd(2 * e))),
 )}
 
+
+
+def mutated_model(model, name: str):
+    """``model`` with the mistake ``name`` (None: it cannot show for this model). A lowered model's changed
+    model comes from the per-user cache (:func:`analysis.lowered.lowered_variant`; derived with sympy once)."""
+    mut = MUTATIONS[name]
+    if mut.model is _unchanged:
+        return model
+    if isinstance(model, LoweredModel):
+        return lowered_variant(model, name, mut.model, salt=_SALT)
+    return mut.model(model)

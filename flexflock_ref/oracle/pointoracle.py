@@ -8,19 +8,22 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from analysis.model import Model
 from analysis.system import System, ad_vdot, build_system
 from flexflock_base.errors import InputError
 
 from ..graph import pairs_within
 from ..scenario import TOL as SCENARIO_TOL
-from .mutations import MUTATIONS, Mutation
+from .mutations import MUTATIONS, Mutation, mutated_model
 from .state import STATE_FORMAT, STATE_VERSION, State, read_state, state_from_dict
 from .view import ScenarioView, gradients_of, load_view, view_of
+
+if TYPE_CHECKING:
+    from analysis.model import Model
 
 __all__ = [
     "EVAL_FORMAT",
@@ -87,7 +90,7 @@ def rhs_function_of(model: Model, n: int, edges: tuple, mutation: str) -> ca.Fun
     """Closed-loop vector field ``f(z, p)`` of ``model`` with ``n`` agents on ``edges`` under ``mutation``
     (None: the mistake cannot show for this model)."""
     mut = MUTATIONS[mutation]
-    mmodel = mut.model(model)
+    mmodel = mutated_model(model, mutation)
     if mmodel is None:
         return None
     sysm = build_system(mmodel, n, edges)
@@ -147,7 +150,7 @@ class PointOracle:
     gradients_many = gradients
 
     def system(self, edges: tuple, mutation: str = "reference") -> tuple[System, Model] | None:
-        model = MUTATIONS[mutation].model(self.scenario.model)
+        model = mutated_model(self.scenario.model, mutation)
         if model is None:
             return None
         return build_system(model, self.scenario.n, edges), model
@@ -233,7 +236,7 @@ def check_state_domain(orc: PointOracle, state: State, src: str) -> tuple:
             raise InputError(f"agents {i} and {j} of edge ({i}, {j}) have coinciding field gradients "
                              f"(mu = {mu[close[0]]:.3g}): the controller is undefined", source=src, field=fld)
         sc = orc.scenario
-        if sc.model.potential.needs_r:
+        if sc.model.needs_r:
             far = np.flatnonzero(mu >= sc.r)
             if far.size:
                 i, j = edges[int(far[0])]
@@ -309,7 +312,7 @@ def random_states(sc: ScenarioView, count: int, seed: int, max_tries: int = 1000
     """
     rng = np.random.default_rng(seed)
     orc = PointOracle(sc)
-    barrier = sc.model.potential.needs_r and sc.graph_kind != "radius"
+    barrier = sc.model.needs_r and sc.graph_kind != "radius"
     out = []
     for _ in range(count):
         for _try in range(max_tries):

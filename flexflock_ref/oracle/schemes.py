@@ -15,13 +15,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 
-from analysis.model import Model
 from flexflock_base.errors import InvalidArgument
 
 from .pointoracle import rhs_function_of
+
+if TYPE_CHECKING:
+    from analysis.model import Model
 
 
 @dataclass(frozen=True)

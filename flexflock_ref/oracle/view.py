@@ -10,13 +10,18 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from analysis.codegen import kernels
-from analysis.model import PARAM_NAMES, Model
+from analysis.catalog import PARAM_NAMES
+from analysis.lowered import kernels_of
 
 from ..graph import all_pairs, initial_edges
 from ..scenario import load_scenario
+
+if TYPE_CHECKING:
+    from analysis.model import Model
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,7 @@ class ScenarioView:
 
     @property
     def kernels(self):
-        return kernels(self.model)
+        return kernels_of(self.model)
 
     @property
     def length_scale(self) -> float:
@@ -78,8 +83,8 @@ class ScenarioView:
         return max(float(self.params[0]), spread)
 
     def model_json(self) -> dict:
-        return {"field": self.model.field.name, "policy": self.model.policy.name,
-                "potential": self.model.potential.name, "key": self.model.key}
+        return {"field": self.model.field_name, "policy": self.model.policy_name,
+                "potential": self.model.potential_name, "key": self.model.key}
 
     def params_json(self) -> dict:
         """Parameters as JSON (r = null when the scenario has no range)."""
@@ -129,7 +134,7 @@ def gradients_of(model: Model, x, y) -> np.ndarray:
     flat_x, flat_y = x.reshape(1, -1), y.reshape(1, -1)
     if flat_x.shape[1] == 0:
         return np.zeros((*x.shape, 2))
-    X = np.asarray(kernels(model).field.map(flat_x.shape[1])(flat_x, flat_y)[0], dtype=float)  # (2, T*N)
+    X = np.asarray(kernels_of(model).field.map(flat_x.shape[1])(flat_x, flat_y)[0], dtype=float)  # (2, T*N)
     return X.T.reshape(*x.shape, 2)
 
 
