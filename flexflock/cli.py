@@ -119,7 +119,13 @@ def main(argv=None) -> int:
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() \
         else None
     try:
-        return int(importlib.import_module(args._module).run(args) or 0)
+        code = int(importlib.import_module(args._module).run(args) or 0)
+        sys.stdout.flush()  # a reader that went away shows here, inside the handlers below
+        return code
+    except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours (before OSError,
+        devnull = os.open(os.devnull, os.O_WRONLY)  # its base class); later writes go nowhere
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except InputError as exc:
         print(_line(f"flexflock {args.command}: {exc.one_line()}"), file=sys.stderr)
         return 2
@@ -138,10 +144,6 @@ def main(argv=None) -> int:
     except OSError as exc:  # disk full, I/O error: the run failed, its staged outputs were removed
         print(_line(f"flexflock {args.command}: {exc.filename or 'I/O'}: {exc.strerror or exc}"), file=sys.stderr)
         return 1
-    except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

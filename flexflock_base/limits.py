@@ -63,6 +63,8 @@ class Limits:
     max_search_agents: int = 100
     #: a seed (numpy's generators take non-negative integers)
     max_seed: int = 2**63 - 1
+    #: trace files of one ``flexflock check`` call (each is read before any is checked)
+    max_traces: int = 10_000
 
 
 LIMITS = Limits()

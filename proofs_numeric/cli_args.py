@@ -7,37 +7,33 @@ is checked by the scenario's own rule (:func:`toml_rule` builds a two-agent prob
 and parses it), so a value refused in a TOML file is refused on the command line with the same words. Flags
 without a counterpart (search budgets, the number of starts) are bounded by :data:`flexflock_base.limits.LIMITS`.
 
-The output conventions shared by these subcommands live here too: ``-o/--out DIR`` (:func:`out_dir`) and
-``--json [PATH]`` (:func:`add_json`, :func:`json_target`, :func:`emit_json`): with a PATH the JSON is written
-there atomically, without one (or with ``-``) it is printed on stdout.
+The output conventions (``-o/--out DIR``, ``--json [PATH]``, ranges, the output is not an input) are every
+subcommand's: :mod:`flexflock_base.commandline`, re-exported here for these subcommands.
 """
 from __future__ import annotations
 
 import json
-import math
 import re
-import sys
-from pathlib import Path
 
-from flexflock_base.atomic import write_text
+from flexflock_base.commandline import (
+    SRC,
+    STDOUT,
+    add_json,
+    emit_json,
+    integer,
+    json_target,
+    out_dir,
+    positive,
+)
+from flexflock_base.commandline import refuse as _refuse
 from flexflock_base.errors import InputError
-from flexflock_base.inputs import check_output
 from flexflock_base.limits import LIMITS
 
 __all__ = ["SRC", "STDOUT", "add_json", "claim_list", "emit_json", "field_expr", "integer", "json_target",
            "out_dir", "positive", "scheduler_address", "search_agents", "seed", "toml_rule"]
 
-#: the ``source`` of every command-line error (the flag is its ``field``)
-SRC = "command line"
-#: :func:`json_target`'s value for "print the JSON on stdout"
-STDOUT = "-"
-
 #: the smallest valid scenario; :func:`toml_rule` puts one value into it and lets the scenario parser judge it
 _PROBE = {"initial": {"x": [0.0, 3.0], "y": [0.0, 0.5], "theta": [0.0, 0.0]}}
-
-
-def _refuse(flag: str, problem: str):
-    return InputError(problem, source=SRC, field=flag)
 
 
 def toml_rule(flag: str, key: str, value, *, context: dict | None = None):
@@ -73,21 +69,6 @@ def field_expr(flag: str, text: str) -> str:
     except InputError as exc:
         raise _refuse(flag, f"{exc.problem} (the rule of model.field)") from None
     return text
-
-
-def integer(flag: str, value: int, lo: int, hi: int, *, why: str = "") -> int:
-    """An integer in [lo, hi] (``why`` names the limit)."""
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        shown = repr(value) if not isinstance(value, int) or abs(value) < 10**15 else f"a {len(str(value))}-digit integer"
-        raise _refuse(flag, f"must be an integer in [{lo}, {hi}]{f' ({why})' if why else ''}, got {shown}")
-    return value
-
-
-def positive(flag: str, value: float, *, hi: float = LIMITS.max_abs_value) -> float:
-    """A positive finite number of magnitude at most ``hi``."""
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 < value <= hi):
-        raise _refuse(flag, f"must be a positive finite number at most {hi:g}, got {value!r}")
-    return float(value)
 
 
 def seed(flag: str, value: int | None) -> int | None:
@@ -142,31 +123,3 @@ def scheduler_address(flag: str, value: str | None) -> str | None:
     if not m or (m.group(1) is not None and not 1 <= int(m.group(1)) <= 65535):
         raise _refuse(flag, f"not a Dask scheduler address ([tcp://]HOST:PORT with a port in 1..65535), got {value!r}")
     return value
-
-
-def out_dir(flag: str, value) -> Path | None:
-    """An output directory: refused when it is a file or its first existing parent is not writable."""
-    return None if value is None else check_output(value, flag=flag, is_dir=True)
-
-
-def add_json(parser, what: str) -> None:
-    """``--json [PATH]``: the same option everywhere (PATH: write there; no PATH or '-': stdout)."""
-    parser.add_argument("--json", nargs="?", const=STDOUT, default=None, metavar="PATH",
-                        help=f"{what} as JSON: written to PATH (atomically), or printed on stdout without PATH "
-                             "or with '-'")
-
-
-def json_target(value, flag: str = "--json") -> str | Path | None:
-    """None (no JSON), :data:`STDOUT`, or a checked ``.json`` output path."""
-    if value is None or value == STDOUT:
-        return value
-    return check_output(value, flag=flag, suffix=".json")
-
-
-def emit_json(obj, target) -> None:
-    """Print ``obj`` as JSON (``target`` is :data:`STDOUT`) or write it atomically to ``target``."""
-    text = json.dumps(obj, indent=2, default=str) + "\n"
-    if target == STDOUT:
-        sys.stdout.write(text)
-    elif target is not None:
-        write_text(target, text)

@@ -1,4 +1,4 @@
-"""``flexflock check [TRACE] --scenario SCENARIO [--scheme S [--dt DT]] [--advise-dt TOL] [--json REPORT]``.
+"""``flexflock check [TRACE ...] --scenario SCENARIO [--scheme S [--dt DT]] [--advise-dt TOL] [--json [REPORT]]``.
 
 Exit codes (docs/oracle.md): 0 the trace matches the reference (under ``--scheme``: it is the reference's
 fixed-step map), 1 it diverges (the first divergence and a diagnosis are printed), 2 the trace, scenario,
@@ -6,34 +6,32 @@ an option or an output path is malformed (one line naming file or flag and the f
 work), 3 (``--scheme`` only) it is a known mistake's fixed-step map, 4 incomplete: no divergence in the
 samples compared, but the reference run ended before the trace's last sample (never reported as a match).
 ``--advise-dt TOL`` without a trace prints step-size advice and exits 0 (1 if no tried dt meets TOL).
+
+Many traces in one call (files, folders, glob patterns: :mod:`.batch`): every trace is read and validated
+first, then each is checked in turn by :func:`check_loaded` (one loaded :class:`.trace.Trace`, whatever
+file format it came from); one verdict line per trace and a summary table are printed, ``--json`` gives one
+record per trace, and the exit code is the worst outcome (:data:`.batch.SEVERITY`). One trace prints its
+full report and its ``--json`` is that report, as before.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import replace
 
-from flexflock_base.atomic import write_json
-from flexflock_base.errors import InputError
-from flexflock_base.inputs import check_output
+from flexflock_base.commandline import Range, add_json, check_ranges, emit_json, json_target, refuse
 from flexflock_base.limits import LIMITS
 
-from .advise import advise_dt
-from .checker import check
-from .replay import step_grid
 from .report import DEFAULT_TOLERANCES, CheckTolerances
 from .schemes import SCHEMES
-from .trace import read_trace
-from .view import load_view
 
 _DEFAULT = DEFAULT_TOLERANCES
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("trace", nargs="?", help="trace file: wide CSV (t, x_i, y_i, theta_i[, d_i_j]) or NPZ "
-                                                 "(optional with --advise-dt)")
+    parser.add_argument("trace", nargs="*", metavar="TRACE",
+                        help="trace files: wide CSV (t, x_i, y_i, theta_i[, d_i_j]) or NPZ, folders of them or glob "
+                             "patterns (none with --advise-dt alone)")
     parser.add_argument("--scenario", required=True, help="built-in scenario name or scenario TOML file")
-    parser.add_argument("--json", metavar="REPORT", help="also write the report as JSON")
+    add_json(parser, "the report (one record per trace)", metavar="REPORT")
     parser.add_argument("--rtol", type=float, default=_DEFAULT.rtol,
                         help=f"relative tolerance of the comparison (default {_DEFAULT.rtol:g})")
     parser.add_argument("--atol", type=float, default=_DEFAULT.atol,
@@ -52,87 +50,77 @@ def add_arguments(parser) -> None:
     parser.add_argument("--horizon", type=float, help="--advise-dt: horizon (default the scenario's t_end)")
 
 
-@dataclass(frozen=True)
-class FlagRule:
-    """A numeric flag's valid range: ``lo < v`` (``lo <= v`` if ``lo_closed``) and ``v <= hi`` (``<`` if not
-    ``hi_closed``); nan and inf never pass."""
-
-    lo: float
-    hi: float
-    lo_closed: bool = True
-    hi_closed: bool = True
-
-    def text(self) -> str:
-        return f"{'[' if self.lo_closed else '('}{self.lo:g}, {self.hi:g}{']' if self.hi_closed else ')'}"
-
-    def ok(self, v: float) -> bool:
-        return (math.isfinite(v) and (v >= self.lo if self.lo_closed else v > self.lo)
-                and (v <= self.hi if self.hi_closed else v < self.hi))
-
-
 #: every numeric flag of ``check`` and its range. The comparison bands are fractions of each quantity's scale
 #: (a band of a whole scale accepts anything); the tightest are the simulator's (run.rtol / run.atol); times and
 #: steps are bounded as run.t_end is
 FLAG_RULES = {
-    "--rtol": FlagRule(LIMITS.min_rtol, 1.0, hi_closed=False),
-    "--atol": FlagRule(LIMITS.min_atol, 1.0, hi_closed=False),
-    "--replay-tol": FlagRule(LIMITS.min_rtol, 1.0, hi_closed=False),
-    "--dt": FlagRule(0.0, LIMITS.max_t_end, lo_closed=False),
-    "--advise-dt": FlagRule(0.0, 1.0, lo_closed=False),
-    "--horizon": FlagRule(0.0, LIMITS.max_t_end, lo_closed=False),
+    "--rtol": Range(LIMITS.min_rtol, 1.0, hi_closed=False),
+    "--atol": Range(LIMITS.min_atol, 1.0, hi_closed=False),
+    "--replay-tol": Range(LIMITS.min_rtol, 1.0, hi_closed=False),
+    "--dt": Range(0.0, LIMITS.max_t_end, lo_closed=False),
+    "--advise-dt": Range(0.0, 1.0, lo_closed=False),
+    "--horizon": Range(0.0, LIMITS.max_t_end, lo_closed=False),
 }
 
 
 def _validate_flags(args) -> None:
-    for flag, rule in FLAG_RULES.items():
-        v = getattr(args, flag[2:].replace("-", "_"))
-        if v is not None and not rule.ok(v):
-            raise InputError(f"must lie in {rule.text()}, got {v!r}", source="command line", field=flag)
+    check_ranges(args, FLAG_RULES)
     if args.dt is not None and args.scheme is None:
-        raise InputError("needs --scheme (the step of a fixed-step scheme)", source="command line", field="--dt")
+        raise refuse("--dt", "needs --scheme (the step of a fixed-step scheme)")
     if args.horizon is not None and args.advise_dt is None:
-        raise InputError("needs --advise-dt (the horizon of the step-size advice)", source="command line",
-                         field="--horizon")
-    if args.trace is None and args.advise_dt is None:
-        raise InputError("a trace file is required (or --advise-dt TOL for step-size advice only)",
-                         source="command line", field="TRACE")
+        raise refuse("--horizon", "needs --advise-dt (the horizon of the step-size advice)")
+    if not args.trace and args.advise_dt is None:
+        raise refuse("TRACE", "a trace file is required (or --advise-dt TOL for step-size advice only)")
 
 
-def _report_path(args):
-    """``--json``: a .json file in a writable folder, not one of the inputs (checked before the check runs)."""
-    if not args.json:
-        return None
-    out = check_output(args.json, flag="--json", suffix=".json")
-    for flag, other in (("TRACE", args.trace), ("--scenario", args.scenario)):
-        if other and Path(other).exists() and Path(other).resolve() == out.resolve():
-            raise InputError(f"is the {flag} input itself; give another name", source=args.json, field="--json")
-    return out
+def load_traces(paths, view, args, tol: CheckTolerances) -> list:
+    """Every trace, read and validated (for ``--scheme`` also its step grid) before any is checked."""
+    from .replay import step_grid
+    from .trace import read_trace
+    traces = []
+    for path in paths:
+        trace = read_trace(path, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
+        if args.scheme is not None:
+            step_grid(trace, args.dt, tol)
+        traces.append(trace)
+    return traces
+
+
+def check_loaded(view, trace, tol: CheckTolerances, *, scheme: str | None = None, dt: float | None = None,
+                 advice: tuple = ()):
+    """The report on one loaded trace (the per-trace work of the call, whatever format the trace came from)."""
+    from .checker import check
+    report = check(view, trace, tol, scheme=scheme, dt=dt)
+    return replace(report, advice=advice) if advice else report
 
 
 def run(args) -> int:
+    from .batch import expand_traces
     _validate_flags(args)
-    report_path = _report_path(args)
+    paths = expand_traces(args.trace)
+    report_path = json_target(args.json, inputs={"TRACE": paths, "--scenario": args.scenario})
+    from .view import load_view  # the numeric part, after every flag and path is valid
     view = load_view(args.scenario)
     tol = CheckTolerances(rtol=args.rtol, atol=args.atol, replay_tol=args.replay_tol)
-    trace = None
-    if args.trace is not None:  # read and validated before any work (advice, reference run, replay)
-        trace = read_trace(args.trace, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
-        if args.scheme is not None:
-            step_grid(trace, args.dt, tol)
+    traces = load_traces(paths, view, args, tol)
     advice = ()
     if args.advise_dt is not None:
+        from .advise import advise_dt
         schemes = [args.scheme] if args.scheme else sorted(SCHEMES, key=lambda s: SCHEMES[s].order)
         advice = tuple(advise_dt(view, s, args.advise_dt, args.horizon, tol) for s in schemes)
-    if trace is None:
+    if not traces:
         print("\n".join(f"step-size advice: {a.line()}" for a in advice))
-        if report_path is not None:
-            write_json(report_path, {"format": "flexflock-advice", "version": 1, "scenario": view.name,
-                                     "advice": [a.to_json() for a in advice]})
+        emit_json({"format": "flexflock-advice", "version": 1, "scenario": view.name,
+                   "advice": [a.to_json() for a in advice]}, report_path)
         return 0 if all(a.dt is not None for a in advice) else 1
-    report = check(view, trace, tol, scheme=args.scheme, dt=args.dt)
-    if advice:
-        report = replace(report, advice=advice)
-    print("\n".join(report.lines()))
-    if report_path is not None:
-        write_json(report_path, report.to_json())
-    return report.exit_code
+    reports = [check_loaded(view, tr, tol, scheme=args.scheme, dt=args.dt, advice=advice) for tr in traces]
+    if len(reports) == 1:
+        lines, record, code = reports[0].lines(), reports[0].to_json(), reports[0].exit_code
+    else:
+        from .batch import BatchResult
+        batch = BatchResult(view.name, tuple(reports))
+        lines, record, code = batch.lines(), batch.to_json(), batch.exit_code
+    if report_path != "-":  # JSON on stdout replaces the text
+        print("\n".join(lines))
+    emit_json(record, report_path)
+    return code
