@@ -88,8 +88,8 @@ def test_json_output_is_refused_before_the_check_runs(stopping, tmp_path, monkey
 
     _, full, trace, _ = stopping
     ran = []
-    monkeypatch.setattr(cli, "check", lambda *a, **k: ran.append(1))
-    monkeypatch.setattr(cli, "read_trace", lambda *a, **k: ran.append(2))
+    monkeypatch.setattr(cli, "check_loaded", lambda *a, **k: ran.append(1))
+    monkeypatch.setattr(cli, "load_traces", lambda *a, **k: ran.append(2))
     (tmp_path / "dir").mkdir()
     rc, _, err = _run("check", trace, "--scenario", full, "--json", tmp_path / "dir")
     assert rc == 2 and "--json" in err and not ran
