@@ -41,6 +41,7 @@ from .report import (
     Invariant,
 )
 from .trace import Trace
+from .view import per_view
 
 __all__ = ["DETAILS", "INVARIANTS", "REPORT_FORMAT", "REPORT_VERSION", "Candidate", "CheckReport", "CheckTolerances",
            "Diagnosis", "Divergence", "Invariant", "Reference", "check", "compare", "diagnose", "first_divergence",
@@ -55,7 +56,9 @@ def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANC
     outcome is the verdict; the continuous comparison is then reported for information.
     """
     notes = []
-    ref = reference_at(view, tr.t, tol)
+    # traces logged at the same times (one scenario, one logging rate) share one reference run
+    ref = per_view(view, ("reference", tr.t.tobytes(), tol.ref_rtol, tol.ref_atol),
+                   lambda: reference_at(view, tr.t, tol))
     compared = min(len(ref.t), tr.n_samples)  # the reference may stop early (failed / stopped run)
     if compared < tr.n_samples:
         why = f"{ref.status}: {ref.message}" if ref.message else ref.status

@@ -17,7 +17,7 @@ from .mutations import MUTATIONS
 from .pointoracle import PointOracle, random_states
 from .report import Candidate, CheckTolerances, Diagnosis
 from .trace import Trace
-from .view import ScenarioView
+from .view import ScenarioView, per_view
 
 
 def one_step(orc: PointOracle, z0: np.ndarray, edges: tuple, mutation: str, t0: float, t1: float):
@@ -111,7 +111,7 @@ def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances
     full_d = has_full_d(path)
     if not full_d:  # d is carried along by each candidate's own dynamics, over the first intervals
         iv = np.arange(min(tr.n_samples - 1, tol.carry_intervals))
-    cands = distinguishable(orc, MUTATIONS)
+    cands = dict(per_view(view, "distinguishable", lambda: distinguishable(orc, MUTATIONS)))
     for name in list(cands):
         errs = _step_errors(orc, path, iv, name, L, tol.atol, carry_d=not full_d)
         cands[name] = Candidate(name, MUTATIONS[name].description, float(np.median(errs))) if errs else None

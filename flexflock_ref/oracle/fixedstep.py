@@ -25,7 +25,7 @@ from .report import Candidate, CheckTolerances, Divergence
 from .schemes import SCHEMES, get_scheme
 from .stepping import reference_rollout
 from .trace import Trace
-from .view import ScenarioView
+from .view import ScenarioView, per_view
 
 #: exit code of each outcome (2 stays "malformed input")
 OUTCOME_EXIT = {"reference_map": 0, "neither": 1, "known_mistake": 3}
@@ -112,7 +112,8 @@ def continuous_distance(view: ScenarioView, tr: Trace, ref: Reference, grid: Ste
     found = Samples(tr.t, tr.x, tr.y, tr.theta)
     cont = Samples(ref.t, ref.x, ref.y, ref.theta)
     _, m_trace = first_divergence(view, found, cont, (), 1.0)
-    half = reference_rollout(view, scheme, grid.dt / 2, 2 * int(grid.substeps[0]), tr.n_samples - 1)
+    args = (scheme, grid.dt / 2, 2 * int(grid.substeps[0]), tr.n_samples - 1)  # from the scenario's initial state
+    half = per_view(view, ("rollout", *args), lambda: reference_rollout(view, *args))
     _, m_half = first_divergence(view, Samples(tr.t, half.x, half.y, half.theta), cont, (), 1.0)
     worst = (lambda m: max(v["ratio"] for v in m.values()))  # band 1: ratio = error / scale
     return ContinuousDistance(grid.dt, worst(m_trace), worst(m_half), get_scheme(scheme).order)
@@ -126,7 +127,8 @@ def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str,
     path = trace_path(view, tr)
     ref_rep = replay(view, tr, path, grid, scheme, "reference", tol)
     reps = {"reference": ref_rep}
-    for name in distinguishable(PointOracle(view), MUTATIONS):
+    # which mistakes can show depends on the scenario alone: decided once per scenario and process
+    for name in per_view(view, "distinguishable", lambda: distinguishable(PointOracle(view), MUTATIONS)):
         if name != "reference":
             rep = replay(view, tr, path, grid, scheme, name, tol)
             if rep is not None:

@@ -14,7 +14,7 @@ from .compare import Reference
 from .graphpath import edge_masks
 from .report import CheckTolerances, Invariant
 from .trace import Trace
-from .view import ScenarioView
+from .view import ScenarioView, mapped
 
 
 def _rates(t: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -31,7 +31,7 @@ def spacing_scale(view: ScenarioView, d: np.ndarray) -> np.ndarray:
     if flat.shape[1] == 0:
         return np.zeros_like(d)
     zero = np.zeros((2, flat.shape[1]))  # s depends on d and p only; mu is irrelevant here
-    s = view.kernels.edge.map(flat.shape[1])(zero, zero, flat, view.params)[1]
+    s = mapped(view.model, "edge", flat.shape[1])(zero, zero, flat, view.params)[1]
     return np.asarray(s, dtype=float).reshape(d.shape)
 
 

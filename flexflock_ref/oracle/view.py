@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 from typing import TYPE_CHECKING
 
@@ -74,7 +76,7 @@ class ScenarioView:
     def kernels(self):
         return kernels_of(self.model)
 
-    @property
+    @cached_property
     def length_scale(self) -> float:
         """L = max(d_nom, largest initial pairwise distance): the unit of position tolerances."""
         pts = np.stack([self.x0, self.y0], axis=1)
@@ -124,8 +126,15 @@ class ScenarioView:
         Xi, Xj = X[..., I, :].reshape(-1, 2), X[..., J, :].reshape(-1, 2)
         count = Xi.shape[0]
         # mu does not depend on d or p; d = d_nom keeps the other outputs finite where they can be
-        mu = self.kernels.edge.map(count)(Xi.T, Xj.T, np.full((1, count), self.params[0]), self.params)[0]
+        mu = mapped(self.model, "edge", count)(Xi.T, Xj.T, np.full((1, count), self.params[0]), self.params)[0]
         return np.asarray(mu, dtype=float).reshape(*lead, len(pairs))
+
+
+@lru_cache(maxsize=256)
+def mapped(model, kernel: str, count: int):
+    """The model's generated ``kernel`` ("field", "edge", "agent") mapped over ``count`` points (built once per
+    count: traces of one length share it)."""
+    return getattr(kernels_of(model), kernel).map(count)
 
 
 def gradients_of(model: Model, x, y) -> np.ndarray:
@@ -134,8 +143,29 @@ def gradients_of(model: Model, x, y) -> np.ndarray:
     flat_x, flat_y = x.reshape(1, -1), y.reshape(1, -1)
     if flat_x.shape[1] == 0:
         return np.zeros((*x.shape, 2))
-    X = np.asarray(kernels_of(model).field.map(flat_x.shape[1])(flat_x, flat_y)[0], dtype=float)  # (2, T*N)
+    X = np.asarray(mapped(model, "field", flat_x.shape[1])(flat_x, flat_y)[0], dtype=float)  # (2, T*N)
     return X.T.reshape(*x.shape, 2)
+
+
+#: (id(view), key) -> (view, value), least recently used first; the view is held with its value, so its id is
+#: not reused while the entry lives
+_PER_VIEW: OrderedDict = OrderedDict()
+PER_VIEW_ENTRIES = 256
+
+
+def per_view(view: ScenarioView, key, compute):
+    """``compute()`` once per view and ``key`` in this process (many traces of one scenario in one ``check``
+    call share what depends on the scenario alone, or on the sample times alone: the work is deterministic)."""
+    k = (id(view), key)
+    hit = _PER_VIEW.get(k)
+    if hit is not None and hit[0] is view:
+        _PER_VIEW.move_to_end(k)
+        return hit[1]
+    value = compute()
+    _PER_VIEW[k] = (view, value)
+    while len(_PER_VIEW) > PER_VIEW_ENTRIES:
+        _PER_VIEW.popitem(last=False)
+    return value
 
 
 def load_view(spec) -> ScenarioView:
