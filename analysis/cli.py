@@ -7,8 +7,8 @@ import sys
 import sympy as sp
 
 from flexflock_base.atomic import write_text
+from flexflock_base.commandline import add_json, json_target
 from flexflock_base.errors import InputError
-from flexflock_base.inputs import check_output
 
 from .checks import bound_checks, equation_verdicts
 from .model import build_model
@@ -20,8 +20,7 @@ def add_arguments(p) -> None:
     p.add_argument("--potential", default="quadratic", choices=list(POTENTIALS))  # every registered potential
     p.add_argument("--policy", default="asp", choices=["asp", "fixed"])
     p.add_argument("--format", default="text", choices=["text", "latex", "json"])
-    p.add_argument("--json", nargs="?", const="-", default=None, metavar="PATH",
-                   help="the --format json output written to PATH (atomically), or on stdout without PATH or with '-'")
+    add_json(p, "the --format json output")
     p.add_argument("--no-cache", action="store_true", help="recompute the checks (results are cached by content hash)")
 
 
@@ -41,7 +40,7 @@ def _json_target(args):
     if args.format not in ("text", "json"):
         raise InputError(f"--json gives JSON; it cannot be combined with --format {args.format}",
                          source="command line", field="--json")
-    return args.json if args.json == "-" else check_output(args.json, flag="--json", suffix=".json")
+    return json_target(args.json)
 
 
 def _progress():

@@ -28,7 +28,6 @@ import sympy as sp
 from flexflock_base.errors import InvalidArgument
 
 from .catalog import PARAM_NAMES  # noqa: F401 (re-exported: the names of PARAMS)
-
 from .field import Field, get_field
 from .potential import POTENTIALS, Potential
 from .spacing import POLICIES, SpacingPolicy

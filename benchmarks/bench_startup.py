@@ -10,13 +10,16 @@ wall time (over ``--repeat`` runs, after one warm-up run so the per-user cache i
   are measured on ``--separate`` of them and scaled up, stated in the table; ``--separate`` = ``--traces``
   measures them all);
 
-each ratio beside its target (issue 24), and the top entries of ``python -X importtime`` (cumulative) of the
-simulate and check commands. Nothing here asserts a time. The traces are the reference's own forward-Euler
+each ratio beside its target (issue 24; judged on the wall times), with the CPU seconds (user + system of the
+child process) beside them: on a machine shared with other work the wall time includes waiting for a core, the
+CPU time does not. Then the top entries of ``python -X importtime`` (cumulative) of the simulate and check
+commands. Nothing here asserts a time. The traces are the reference's own forward-Euler
 map of the scenario (``flexflock_ref.oracle.stepping.reference_rollout``), written as wide CSV.
 """
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import subprocess
 import sys
@@ -32,10 +35,21 @@ TARGETS = {"malformed": (2.0, "within"), "simulate": (3.0, "within"), "check1": 
            "many": (20.0, "faster")}
 
 
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+#: CPU seconds (user + system) of the last :func:`_run`: on a machine shared with other work the wall time
+#: waits for a core, the CPU time does not
+LAST_CPU = [0.0]
+
+
 def _run(cmd, expect=None, code=None) -> float:
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu()
     p = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False)
     dt = time.perf_counter() - t0
+    LAST_CPU[0] = _cpu() - c0
     if expect is not None and p.returncode not in expect:
         raise SystemExit(f"bench_startup: {' '.join(map(str, cmd[:6]))} ... exited {p.returncode}: "
                          f"{p.stderr.strip()[-400:]}")
@@ -44,10 +58,15 @@ def _run(cmd, expect=None, code=None) -> float:
     return dt
 
 
-def timed(cmd, repeat, expect=(0,), warm=True) -> float:
+def timed(cmd, repeat, expect=(0,), warm=True) -> tuple[float, float]:
+    """Median wall and median CPU seconds of ``repeat`` runs (after one warm-up run)."""
     if warm:
         _run(cmd, expect)
-    return statistics.median(_run(cmd, expect) for _ in range(repeat))
+    walls, cpus = [], []
+    for _ in range(repeat):
+        walls.append(_run(cmd, expect))
+        cpus.append(LAST_CPU[0])
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def write_traces(folder: Path, count: int) -> list[Path]:
@@ -78,7 +97,7 @@ def _parse_importtime(stderr: str) -> list[tuple[float, int, str]]:
         if not line.startswith("import time:") or "cumulative" in line:
             continue
         body = line[len("import time:"):]
-        self_us, cum_us, name = body.split("|")
+        _self_us, cum_us, name = body.split("|")
         out.append((int(cum_us) / 1e6, len(name) - len(name.lstrip()), name.strip()))
     return out
 
@@ -118,22 +137,24 @@ def main():
         }
         many_cmd = [*ff, "check", *map(str, traces), "--scenario", SCENARIO, "--scheme", "euler"]
         codes: list = []
-        many = _run(many_cmd, expect=(0, 2), code=codes)  # exit 2: a version of check that takes one trace only
+        many = (_run(many_cmd, expect=(0, 2), code=codes), LAST_CPU[0])  # exit 2: a check of one trace only
         k = max(1, min(args.separate, args.traces))
-        sep = [_run([*ff, "check", str(p), "--scenario", SCENARIO, "--scheme", "euler"], (0,)) for p in traces[:k]]
-        separate = statistics.median(sep) * args.traces
-        print(f"{'command':<40} {'wall s':>8} {'yardstick s':>12} {'ratio':>7}  target")
-        for label, t in (('python -c "import numpy"', numpy_t), ('python -c "import numpy, casadi"', casadi_t)):
-            print(f"{label:<40} {t:8.3f}")
-        for key, (label, t, base) in rows.items():
+        sep = [(_run([*ff, "check", str(p), "--scenario", SCENARIO, "--scheme", "euler"], (0,)), LAST_CPU[0])
+               for p in traces[:k]]
+        separate = tuple(statistics.median(s[i] for s in sep) * args.traces for i in (0, 1))
+        print(f"{'command':<40} {'wall s':>8} {'yardstick':>10} {'ratio':>7} | {'CPU s':>7} {'yardstick':>10} "
+              f"{'ratio':>7}  target (on the wall ratio)")
+        for label, (t, c) in (('python -c "import numpy"', numpy_t), ('python -c "import numpy, casadi"', casadi_t)):
+            print(f"{label:<40} {t:8.3f} {'':>10} {'':>7} | {c:7.3f}")
+        for key, (label, (t, c), (base, cbase)) in rows.items():
             target, _ = TARGETS[key]
-            print(f"{label:<40} {t:8.3f} {base:12.3f} {t / base:6.2f}x  <= {target:g}x: "
-                  f"{'met' if t <= target * base else 'NOT met'}")
-        speed = separate / many
+            print(f"{label:<40} {t:8.3f} {base:10.3f} {t / base:6.2f}x | {c:7.3f} {cbase:10.3f} {c / cbase:6.2f}x  "
+                  f"<= {target:g}x: {'met' if t <= target * base else 'NOT met'}")
+        speed, cspeed = separate[0] / many[0], separate[1] / max(many[1], 1e-9)
         label = f"check of {args.traces} traces in one call"
-        print(f"{label:<40} {many:8.3f} {separate:12.3f} {speed:6.1f}x  >= {TARGETS['many'][0]:g}x faster than "
-              f"{args.traces} separate calls ({k} timed, median x {args.traces}): "
-              f"{'met' if speed >= TARGETS['many'][0] and codes[0] == 0 else 'NOT met'}"
+        print(f"{label:<40} {many[0]:8.3f} {separate[0]:10.3f} {speed:6.1f}x | {many[1]:7.3f} {separate[1]:10.3f} "
+              f"{cspeed:6.1f}x  >= {TARGETS['many'][0]:g}x faster than {args.traces} separate calls ({k} timed, "
+              f"median x {args.traces}): {'met' if speed >= TARGETS['many'][0] and codes[0] == 0 else 'NOT met'}"
               f"{'' if codes[0] == 0 else f' (the call exited {codes[0]}: many traces per call not supported)'}")
         for label, cmd in (("simulate", simulate_cmd), ("check", check1_cmd)):
             print(f"python -X importtime, {label}: largest cumulative imports")

@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from flexflock_base.atomic import staged
+from flexflock_base.commandline import distinct_outputs, out_file
 from flexflock_base.errors import InputError
-from flexflock_base.inputs import check_output
 from flexflock_base.provenance import rerun_command
 
 from .scenario import load_scenario
@@ -43,13 +43,13 @@ def _with_flags(sc, args):
 
 
 def run(args) -> int:
-    out = check_output(args.output, flag="-o", suffix=".npz")
-    meta_path = out.with_suffix(".json")
+    inputs = {"SCENARIO": args.scenario}
+    out = out_file("-o", args.output, suffix=".npz", inputs=inputs)
+    meta_path = out_file("-o", out.with_suffix(".json"), inputs=inputs)  # the metadata beside the NPZ: an output too
     paths = [out]
     if args.csv:
-        csv = check_output(args.csv, flag="--csv", suffix=".csv")
-        if csv.resolve() in (out.resolve(), meta_path.resolve()):
-            raise InputError("must differ from the NPZ and its metadata JSON", source=args.csv, field="--csv")
+        csv = out_file("--csv", args.csv, suffix=".csv", inputs=inputs)
+        distinct_outputs({"-o": out, "-o (its metadata JSON)": meta_path, "--csv": csv})
         paths.append(csv)
     sc = _with_flags(load_scenario(args.scenario), args)
     from .output import write_csv, write_json_meta, write_npz  # the run's parts, after the input is valid

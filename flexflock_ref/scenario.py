@@ -17,7 +17,6 @@ import tomllib
 from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 import numpy as np

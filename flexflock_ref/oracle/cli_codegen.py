@@ -4,10 +4,7 @@ The folder is checked before any work; the sources appear all together or not at
 """
 from __future__ import annotations
 
-from flexflock_base.inputs import check_output
-
-from .ccodegen import generate_c
-from .pointoracle import load_view
+from flexflock_base.commandline import out_dir
 
 
 def add_arguments(parser) -> None:
@@ -17,7 +14,9 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    out = check_output(args.c, flag="--c", is_dir=True)
+    out = out_dir("--c", args.c)
+    from .ccodegen import generate_c  # the numeric part, after the folder is valid
+    from .view import load_view
     res = generate_c(load_view(args.scenario), out)
     print(f"wrote {len(res.files)} files to {res.directory} (N = {res.n}, M = {len(res.edges)}; functions "
           f"{', '.join(res.functions)}); build with: make -C {res.directory}")

@@ -8,13 +8,10 @@ an edge, log-barrier edges inside mu < r) are checked before anything is evaluat
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 from flexflock_base.atomic import write_text
+from flexflock_base.commandline import out_file
 from flexflock_base.errors import InputError
-from flexflock_base.inputs import check_output
-
-from .pointoracle import PointOracle, check_state_domain, load_view, read_state, values_to_json
 
 
 def add_arguments(parser) -> None:
@@ -24,9 +21,9 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    out = check_output(args.output, flag="-o", suffix=".json") if args.output else None
-    if out is not None and out.resolve() == _resolved(args.state):
-        raise InputError("is the --state file itself; give another name", source=args.output, field="-o")
+    out = out_file("-o", args.output, suffix=".json", inputs={"--state": args.state, "--scenario": args.scenario}) \
+        if args.output else None
+    from .pointoracle import PointOracle, check_state_domain, load_view, read_state, values_to_json
     state = read_state(args.state)
     view = load_view(args.scenario)
     if state.n != view.n:
@@ -42,6 +39,3 @@ def run(args) -> int:
         print(text, end="")
     return 0
 
-
-def _resolved(path):
-    return Path(path).resolve()

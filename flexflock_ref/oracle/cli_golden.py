@@ -5,9 +5,7 @@ appear all together or not at all (MANIFEST.json last).
 """
 from __future__ import annotations
 
-from flexflock_base.inputs import check_output
-
-from .golden import GOLDEN_VERSION, write_suite
+from flexflock_base.commandline import out_dir
 
 
 def add_arguments(parser) -> None:
@@ -15,7 +13,8 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    out = check_output(args.out, flag="--out", is_dir=True)
+    out = out_dir("--out", args.out)
+    from .golden import GOLDEN_VERSION, write_suite  # the numeric part, after the folder is valid
     files = write_suite(out)
     print(f"golden suite version {GOLDEN_VERSION}: {len(files)} files in {args.out}")
     return 0

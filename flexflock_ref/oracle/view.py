@@ -11,7 +11,6 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
-
 from typing import TYPE_CHECKING
 
 import numpy as np
