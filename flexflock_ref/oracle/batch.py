@@ -1,7 +1,8 @@
 """Many traces per ``flexflock check`` call: which files the arguments name, and the batch's verdicts.
 
-An argument is a trace file, a folder (its ``*.csv`` and ``*.npz`` files, sorted by name, not recursive) or
-a glob pattern (``runs/*.csv``; sorted); a folder or pattern that names no trace file is malformed input.
+An argument is a trace file, a ROS 2 bag (a folder with ``metadata.yaml``, an ``.mcap`` or ``.db3`` file), a
+folder (its trace files and bags, sorted by name, not recursive) or a glob pattern (``runs/*.csv``; sorted); a
+folder or pattern that names no trace is malformed input.
 Every trace gets one verdict line and the call one summary table; the exit code is the worst outcome of any
 trace, in the order of :data:`SEVERITY` (a failure that names a mistake is less bad than one that does not,
 and both worse than a comparison cut short by the reference).
@@ -18,7 +19,7 @@ from flexflock_base.limits import LIMITS
 
 from .report import CheckReport
 
-#: suffixes of the trace files a folder or a pattern contributes
+#: suffixes of the trace files a folder or a pattern contributes (besides bags: :func:`.bag.is_bag`)
 TRACE_SUFFIXES = (".csv", ".npz")
 #: exit code -> rank: the batch exits with the highest-ranked code of its traces (2, malformed input, stops a
 #: call before any trace is checked)
@@ -37,19 +38,23 @@ def expand_traces(specs) -> list[str]:
         A folder or pattern with no trace file, a name that is none of the three, or more files than
         ``LIMITS.max_traces``.
     """
+    from .bag import is_bag
+
+    def trace_like(f: Path) -> bool:
+        return is_bag(f) or (f.is_file() and f.suffix.lower() in TRACE_SUFFIXES)
+
     out: list[str] = []
     for spec in specs:
         p = Path(spec)
-        if p.is_dir():
-            found = sorted(str(f) for f in p.iterdir() if f.suffix.lower() in TRACE_SUFFIXES and f.is_file())
+        if p.is_dir() and not is_bag(p):
+            found = sorted(str(f) for f in p.iterdir() if trace_like(f))
             if not found:
-                raise InputError(f"folder holds no trace file ({', '.join(TRACE_SUFFIXES)})", source=str(spec),
-                                 field="TRACE")
+                raise InputError(f"folder holds no trace file ({', '.join(TRACE_SUFFIXES)}) or bag",
+                                 source=str(spec), field="TRACE")
         elif p.exists() or not glob.has_magic(str(spec)):
-            found = [str(spec)]  # a file (or a missing name: the reader says so, naming it)
+            found = [str(spec)]  # a file or a bag (or a missing name: the reader says so, naming it)
         else:
-            found = sorted(f for f in glob.glob(str(spec)) if Path(f).suffix.lower() in TRACE_SUFFIXES
-                           and Path(f).is_file())
+            found = sorted(f for f in glob.glob(str(spec)) if trace_like(Path(f)))
             if not found:
                 raise InputError("pattern matches no trace file", source=str(spec), field="TRACE")
         out.extend(f for f in found if f not in out)

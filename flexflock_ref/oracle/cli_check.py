@@ -1,5 +1,8 @@
 """``flexflock check [TRACE ...] --scenario SCENARIO [--scheme S [--dt DT]] [--advise-dt TOL] [--json [REPORT]]``.
 
+TRACE is a wide CSV, an NPZ, or a ROS 2 bag (``--topic '/robot_{i}/odom'`` or ``--topic-map FILE``; read by
+:mod:`.bag`, whose trace is replayed on its logged periods under ``--scheme``).
+
 Exit codes (docs/oracle.md): 0 the trace matches the reference (under ``--scheme``: it is the reference's
 fixed-step map), 1 it diverges (the first divergence and a diagnosis are printed), 2 the trace, scenario,
 an option or an output path is malformed (one line naming file or flag and the field; checked before any
@@ -7,7 +10,7 @@ work), 3 (``--scheme`` only) it is a known mistake's fixed-step map, 4 incomplet
 samples compared, but the reference run ended before the trace's last sample (never reported as a match).
 ``--advise-dt TOL`` without a trace prints step-size advice and exits 0 (1 if no tried dt meets TOL).
 
-Many traces in one call (files, folders, glob patterns: :mod:`.batch`): every trace is read and validated
+Many traces in one call (files, bags, folders, glob patterns: :mod:`.batch`): every trace is read and validated
 first, then each is checked in turn by :func:`check_loaded` (one loaded :class:`.trace.Trace`, whatever
 file format it came from); one verdict line per trace and a summary table are printed, ``--json`` gives one
 record per trace, and the exit code is the worst outcome (:data:`.batch.SEVERITY`). One trace prints its
@@ -15,7 +18,7 @@ full report and its ``--json`` is that report, as before.
 """
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from flexflock_base.commandline import Range, add_json, check_ranges, emit_json, json_target, refuse
 from flexflock_base.limits import LIMITS
@@ -48,6 +51,13 @@ def add_arguments(parser) -> None:
                         help="print the largest dt at which --scheme (default: every scheme) stays within TOL "
                              "(fraction of each quantity's scale) of the continuous reference over the horizon")
     parser.add_argument("--horizon", type=float, help="--advise-dt: horizon (default the scenario's t_end)")
+    parser.add_argument("--topic", help="TRACE is a ROS 2 bag (folder, .mcap or .db3): agent i's topic, {i} the "
+                                        "0-based index, e.g. '/robot_{i}/odom'")
+    parser.add_argument("--topic-map", metavar="FILE", help="TRACE is a ROS 2 bag: a TOML/JSON file with "
+                                                            "topics = [one topic per agent] (and optionally t0)")
+    parser.add_argument("--logged-periods", action="store_true",
+                        help="--scheme: replay each sample interval as one period with dt = its length (implied "
+                             "for a bag)")
 
 
 #: every numeric flag of ``check`` and its range. The comparison bands are fractions of each quantity's scale
@@ -69,28 +79,46 @@ def _validate_flags(args) -> None:
         raise refuse("--dt", "needs --scheme (the step of a fixed-step scheme)")
     if args.horizon is not None and args.advise_dt is None:
         raise refuse("--horizon", "needs --advise-dt (the horizon of the step-size advice)")
+    if args.logged_periods and args.scheme is None:
+        raise refuse("--logged-periods", "needs --scheme (the replay's periods)")
     if not args.trace and args.advise_dt is None:
         raise refuse("TRACE", "a trace file is required (or --advise-dt TOL for step-size advice only)")
 
 
-def load_traces(paths, view, args, tol: CheckTolerances) -> list:
+@dataclass(frozen=True)
+class LoadedTrace:
+    """One trace as read (any format), with what its reader adds to the report and how it is replayed."""
+
+    trace: object            #: :class:`.trace.Trace`
+    logged: bool = False     #: ``--scheme`` replays it on its logged periods (a bag, or ``--logged-periods``)
+    source_info: object = None  #: a bag's :class:`.bag.BagTrace` (topics, types, periods), else None
+
+
+def load_traces(paths, view, args, tol: CheckTolerances) -> list[LoadedTrace]:
     """Every trace, read and validated (for ``--scheme`` also its step grid) before any is checked."""
+    from .bag import is_bag, read_bag_source
     from .replay import step_grid
     from .trace import read_trace
-    traces = []
+    out = []
     for path in paths:
-        trace = read_trace(path, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
+        if is_bag(path) or args.topic is not None or args.topic_map is not None:
+            bag = read_bag_source(path, view.n, topic=args.topic, topic_map=args.topic_map)
+            one = LoadedTrace(bag.trace, True, bag)
+        else:
+            trace = read_trace(path, view.n, view.pairs, nan_d_allowed=view.graph_kind == "radius")
+            one = LoadedTrace(trace, bool(args.logged_periods))
         if args.scheme is not None:
-            step_grid(trace, args.dt, tol)
-        traces.append(trace)
-    return traces
+            step_grid(one.trace, args.dt, tol, logged=one.logged)
+        out.append(one)
+    return out
 
 
-def check_loaded(view, trace, tol: CheckTolerances, *, scheme: str | None = None, dt: float | None = None,
-                 advice: tuple = ()):
+def check_loaded(view, loaded: LoadedTrace, tol: CheckTolerances, *, scheme: str | None = None,
+                 dt: float | None = None, advice: tuple = ()):
     """The report on one loaded trace (the per-trace work of the call, whatever format the trace came from)."""
     from .checker import check
-    report = check(view, trace, tol, scheme=scheme, dt=dt)
+    report = check(view, loaded.trace, tol, scheme=scheme, dt=dt, logged=loaded.logged,
+                   source_info=loaded.source_info)
     return replace(report, advice=advice) if advice else report
 
 
@@ -98,7 +126,8 @@ def run(args) -> int:
     from .batch import expand_traces
     _validate_flags(args)
     paths = expand_traces(args.trace)
-    report_path = json_target(args.json, inputs={"TRACE": paths, "--scenario": args.scenario})
+    report_path = json_target(args.json, inputs={"TRACE": paths, "--scenario": args.scenario,
+                                                 "--topic-map": args.topic_map})
     from .view import load_view  # the numeric part, after every flag and path is valid
     view = load_view(args.scenario)
     tol = CheckTolerances(rtol=args.rtol, atol=args.atol, replay_tol=args.replay_tol)
