@@ -10,7 +10,8 @@ wall time (over ``--repeat`` runs, after one warm-up run so the per-user cache i
   are measured on ``--separate`` of them and scaled up, stated in the table; ``--separate`` = ``--traces``
   measures them all);
 
-each ratio beside its target (issue 24; judged on the wall times), with the CPU seconds (user + system of the
+each ratio beside its target (issue 24; judged on the wall times; children run with bytecode caching, as an
+installed copy does, whatever ``PYTHONDONTWRITEBYTECODE`` says), with the CPU seconds (user + system of the
 child process) beside them: on a machine shared with other work the wall time includes waiting for a core, the
 CPU time does not. Then the top entries of ``python -X importtime`` (cumulative) of the simulate and check
 commands. Nothing here asserts a time. The traces are the reference's own forward-Euler
@@ -19,6 +20,7 @@ map of the scenario (``flexflock_ref.oracle.stepping.reference_rollout``), writt
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import subprocess
@@ -45,9 +47,14 @@ def _cpu() -> float:
 LAST_CPU = [0.0]
 
 
+#: the children run as on a user's machine: with bytecode caching (an environment that turns it off makes every
+#: process compile the project's sources again, a cost no installed copy pays)
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _run(cmd, expect=None, code=None) -> float:
     t0, c0 = time.perf_counter(), _cpu()
-    p = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False)
+    p = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, check=False, env=ENV)
     dt = time.perf_counter() - t0
     LAST_CPU[0] = _cpu() - c0
     if expect is not None and p.returncode not in expect:
@@ -103,7 +110,7 @@ def _parse_importtime(stderr: str) -> list[tuple[float, int, str]]:
 
 
 def top_imports(cmd, top: int) -> list[str]:
-    p = subprocess.run([cmd[0], "-X", "importtime", *cmd[1:]], capture_output=True, text=True, check=False)
+    p = subprocess.run([cmd[0], "-X", "importtime", *cmd[1:]], capture_output=True, text=True, check=False, env=ENV)
     rows = _parse_importtime(p.stderr)
     heavy = [r for r in rows if r[2].split(".")[0] in ("sympy", "scipy", "casadi", "numpy", "analysis",
                                                        "flexflock_ref", "proofs_numeric", "matplotlib")]
