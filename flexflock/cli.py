@@ -54,6 +54,17 @@ DESCRIPTION = ("flexflock: computed verdicts (proved, supported, falsified, inco
                "and a reference simulator and oracle for implementations of its controller.")
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the installed version, looked up only when asked (importlib.metadata is slow to import)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0,
+                         help=help or "show the program's version number and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.exit(message=f"flexflock {_version()}\n")
+
+
 def _version() -> str:
     from importlib import metadata
     try:
@@ -97,7 +108,7 @@ def _chosen(argv) -> str | None:
 def build_parser(argv=()) -> argparse.ArgumentParser:
     """The parser; only the subcommand chosen in ``argv`` gets its arguments (and its module imported)."""
     parser = _Parser(prog="flexflock", description=DESCRIPTION)
-    parser.add_argument("--version", action="version", version=f"flexflock {_version()}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     chosen = _chosen(argv)
     for name, (mod, helptext, example) in COMMANDS.items():

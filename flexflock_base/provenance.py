@@ -1,13 +1,13 @@
 """Provenance of a run: package versions, git revision, platform, the command that reruns it."""
 from __future__ import annotations
 
-import platform
 import shlex
-import subprocess
 import sys
 from functools import cache, lru_cache
-from importlib import metadata
 from pathlib import Path
+
+# importlib.metadata, subprocess and platform are imported where they are used: every command imports this
+# module, few of them record a manifest
 
 #: distributions whose versions every manifest records
 PACKAGES = ("flexflock", "sympy", "casadi", "cvxpy", "clarabel", "numpy", "scipy", "hypothesis", "python-flint",
@@ -23,6 +23,7 @@ _MODULE_VERSIONS = ("numpy", "scipy", "casadi", "sympy")
 
 @cache
 def _versions(packages: tuple) -> tuple:
+    from importlib import metadata
     out = [("python", sys.version.split()[0])]
     for p in packages:
         v = getattr(sys.modules.get(p), "__version__", None) if p in _MODULE_VERSIONS else None
@@ -44,6 +45,7 @@ def versions(packages=PACKAGES) -> dict:
 @lru_cache(maxsize=1)
 def git_revision() -> str:
     """Short hash of the checkout's HEAD (``-dirty`` when the tree has changes), or ``"unknown"``."""
+    import subprocess
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5, check=False,
                              cwd=_ROOT).stdout.strip()
@@ -55,6 +57,7 @@ def git_revision() -> str:
 
 
 def platform_info() -> dict:
+    import platform
     return {"platform": platform.platform(), "machine": platform.machine(), "python": sys.version.split()[0]}
 
 

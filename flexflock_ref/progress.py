@@ -4,8 +4,6 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
-from tqdm import tqdm
-
 
 @dataclass(frozen=True)
 class ProgressOptions:
@@ -35,6 +33,7 @@ class _Callback(_Silent):
 
 class _Bar(_Silent):
     def __init__(self, t_end: float, opts: ProgressOptions):
+        from tqdm import tqdm  # only when a bar is shown
         self.bar = tqdm(total=t_end, unit="t", delay=opts.delay_s, file=sys.stderr, leave=False,
                         bar_format="{l_bar}{bar}| t = {n:.3g}/{total:.3g} [{elapsed}<{remaining}]")
         self.last = 0.0
