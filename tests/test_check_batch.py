@@ -87,7 +87,7 @@ def test_json_without_a_path_prints_the_records_on_stdout(robot):
     assert rc == 0 and len(json.loads(out)["records"]) == 2
 
 
-@pytest.mark.parametrize("spec, problem", [("empty", "folder holds no trace file"),
+@pytest.mark.parametrize("spec, problem", [("empty", "is a directory without trace files"),
                                            ("none_*.csv", "pattern matches no trace file")])
 def test_a_folder_or_pattern_without_traces_is_malformed_input(robot, tmp_path, spec, problem):
     toml, _ = robot

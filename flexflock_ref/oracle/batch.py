@@ -49,7 +49,7 @@ def expand_traces(specs) -> list[str]:
         if p.is_dir() and not is_bag(p):
             found = sorted(str(f) for f in p.iterdir() if trace_like(f))
             if not found:
-                raise InputError(f"folder holds no trace file ({', '.join(TRACE_SUFFIXES)}) or bag",
+                raise InputError(f"is a directory without trace files ({', '.join(TRACE_SUFFIXES)}) or ROS 2 bags",
                                  source=str(spec), field="TRACE")
         elif p.exists() or not glob.has_magic(str(spec)):
             found = [str(spec)]  # a file or a bag (or a missing name: the reader says so, naming it)
