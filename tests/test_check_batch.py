@@ -138,3 +138,20 @@ def test_a_reader_that_goes_away_is_not_an_error():
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 0, err
     assert err == ""
+
+
+def test_a_folder_of_ros2_bags_is_a_batch_of_bags(robot, tmp_path):
+    """Each bag (a folder with metadata.yaml) is one trace of the batch, replayed on its logged periods."""
+    from tests.planted import correct as correct_mod
+    from tests.planted import omega_sign, robot_bag
+    toml, _ = robot
+    bags = tmp_path / "bags"
+    bags.mkdir()
+    for name, mod in (("a_correct", correct_mod), ("b_omega", omega_sign)):
+        sim = mod.Simulator(toml)
+        st, Z = robot_bag.jittered_run(sim, t_end=1.0, seed=3)
+        robot_bag.write_bag(bags / name, st, Z, 4)
+    assert [p.rsplit("/", 1)[1] for p in expand_traces([str(bags)])] == ["a_correct", "b_omega"]
+    rc, out, _ = _cli("check", bags, "--scenario", toml, "--topic", "/robot_{i}/odom", "--scheme", "euler")
+    assert rc == 3, out
+    assert "a_correct: MATCH (exit 0)" in out and "b_omega: KNOWN MISTAKE (exit 3): omega_sign" in out

@@ -24,7 +24,8 @@ TRACE_SUFFIXES = (".csv", ".npz")
 #: exit code -> rank: the batch exits with the highest-ranked code of its traces (2, malformed input, stops a
 #: call before any trace is checked)
 SEVERITY = {0: 0, 4: 1, 3: 2, 1: 3}
-#: exit code -> the word of the summary table
+#: exit code -> the word of the summary table (4: the reference stopped early, or under ``--scheme`` a log none of
+#: whose intervals could be checked)
 OUTCOME_WORD = {0: "match", 4: "incomplete", 3: "known mistake", 1: "mismatch"}
 BATCH_FORMAT, BATCH_VERSION = "flexflock-check-batch", 1
 
@@ -71,7 +72,8 @@ def verdict_line(report: CheckReport) -> str:
         what = {"reference_map": f"the reference's {fs.scheme} map at dt = {fs.dt:g}",
                 "known_mistake": f"{fs.mistake} ({fs.scheme} at dt = {fs.dt:g})",
                 "neither": (f"neither the reference's nor a known mistake's {fs.scheme} map; first miss at "
-                            f"t = {fs.divergence.t:.6g}" if fs.divergence is not None else "no map fits")}[fs.outcome]
+                            f"t = {fs.divergence.t:.6g}" if fs.divergence is not None else "no map fits"),
+                "unchecked": "no logged interval could be checked (every one spans drops)"}.get(fs.outcome, fs.outcome)
     elif report.outcome == "mismatch":
         d = report.first_divergence
         what = f"first divergence at t = {d.t:.6g}: {d.where} {d.quantity}"
