@@ -24,7 +24,7 @@ from flexflock_base.commandline import Range, add_json, check_ranges, emit_json,
 from flexflock_base.limits import LIMITS
 
 from .report import DEFAULT_TOLERANCES, CheckTolerances
-from .schemes import SCHEMES
+from .tableaus import SCHEMES
 
 _DEFAULT = DEFAULT_TOLERANCES
 

@@ -4,7 +4,7 @@ Robot code runs the controller at a fixed rate, with forward Euler (the Robotari
 or a Runge-Kutta method. The discrete map of a scheme is composed here, symbolically in CasADi, from
 the closed loop's generated right-hand side (:func:`analysis.system.build_system`, or a mistake's
 variant of it from :mod:`.pointoracle`): the equations are not written again, only the scheme's
-Butcher tableau is data. ``rk4`` agrees with CasADi's own ``simpleRK`` (tested).
+Butcher tableau is data (:mod:`.tableaus`). ``rk4`` agrees with CasADi's own ``simpleRK`` (tested).
 
     k_s = f(z + dt sum_{q<s} a_sq k_q, p),   z_next = z + dt sum_s b_s k_s
 
@@ -13,60 +13,19 @@ per (model, N, edges, mistake, scheme).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
 import casadi as ca
 
-from flexflock_base.errors import InvalidArgument
-
 from .pointoracle import rhs_function_of
+from .tableaus import SCHEMES, Scheme, get_scheme
+
+__all__ = ["SCHEMES", "Scheme", "discrete_map", "get_scheme", "replay_function", "rollout_function",
+           "step_function"]
 
 if TYPE_CHECKING:
     from analysis.model import Model
-
-
-@dataclass(frozen=True)
-class Scheme:
-    """An explicit Runge-Kutta scheme (Butcher tableau).
-
-    Attributes
-    ----------
-    name, description : str
-    order : int
-        Global order of accuracy: the distance from the continuous solution scales like dt^order.
-    a : tuple of tuple of float
-        Strictly lower-triangular stage coefficients (row s has s entries).
-    b : tuple of float
-        Weights of the stages.
-    """
-
-    name: str
-    description: str
-    order: int
-    a: tuple
-    b: tuple
-
-    @property
-    def stages(self) -> int:
-        return len(self.b)
-
-
-SCHEMES: dict[str, Scheme] = {s.name: s for s in (
-    Scheme("euler", "forward Euler: z + dt f(z)", 1, ((),), (1.0,)),
-    Scheme("midpoint", "explicit midpoint: z + dt f(z + dt/2 f(z))", 2, ((), (0.5,)), (0.0, 1.0)),
-    Scheme("heun", "Heun (explicit trapezoid): z + dt/2 (f(z) + f(z + dt f(z)))", 2, ((), (1.0,)), (0.5, 0.5)),
-    Scheme("rk4", "classical Runge-Kutta of order 4", 4, ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
-           (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
-)}
-
-
-def get_scheme(name: str) -> Scheme:
-    """The scheme called ``name`` (InvalidArgument naming the known ones otherwise)."""
-    if name not in SCHEMES:
-        raise InvalidArgument(f"unknown scheme {name!r} (known: {', '.join(SCHEMES)})")
-    return SCHEMES[name]
 
 
 def discrete_map(rhs: ca.Function, scheme: Scheme, name: str = "step") -> ca.Function:
