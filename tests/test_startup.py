@@ -148,3 +148,9 @@ def test_a_lowered_model_matches_the_derived_one_and_pickles_by_name():
                for a, b in zip(low.kernels.edge(*args), kernels(sym).edge(*args)))
     assert pickle.loads(pickle.dumps(low)) == low
     assert low.field.J == sym.field.J  # the symbolic side is still there when asked for
+
+
+def test_a_bad_check_flag_is_refused_before_casadi(tmp_path):
+    got = _run(["check", tmp_path / "t.csv", "--scenario", SCENARIO, "--dt", "0.1"], tmp_path / "cache")
+    assert got["code"] == 2 and "--dt" in got["stderr"]
+    assert got["loaded"] == [], got["loaded"]
