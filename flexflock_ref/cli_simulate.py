@@ -11,14 +11,12 @@ from contextlib import nullcontext
 from pathlib import Path
 
 from flexflock_base.atomic import staged
+from flexflock_base.commandline import distinct_outputs, out_file
 from flexflock_base.errors import InputError
-from flexflock_base.inputs import check_output
 from flexflock_base.provenance import rerun_command
 
 from .bagout import check_bag_output, staged_bag, write_bag
-from .output import write_csv, write_json_meta, write_npz
 from .scenario import load_scenario
-from .simulate import simulate
 
 #: command-line flag -> the scenario field it overrides (validated as that TOML key)
 OVERRIDES = {"--t-end": "t_end", "--samples": "samples", "--rtol": "rtol", "--atol": "atol"}
@@ -51,18 +49,19 @@ def _with_flags(sc, args):
 
 
 def run(args) -> int:
-    out = check_output(args.output, flag="-o", suffix=".npz")
-    meta_path = out.with_suffix(".json")
+    inputs = {"SCENARIO": args.scenario}
+    out = out_file("-o", args.output, suffix=".npz", inputs=inputs)
+    meta_path = out_file("-o", out.with_suffix(".json"), inputs=inputs)  # the metadata beside the NPZ: an output too
     paths = [out]
     if args.csv:
-        csv = check_output(args.csv, flag="--csv", suffix=".csv")
-        if csv.resolve() in (out.resolve(), meta_path.resolve()):
-            raise InputError("must differ from the NPZ and its metadata JSON", source=args.csv, field="--csv")
+        csv = out_file("--csv", args.csv, suffix=".csv", inputs=inputs)
         paths.append(csv)
     bag = check_bag_output(args.bag) if args.bag else None
-    if bag is not None and bag.resolve() in {q.resolve() for q in (*paths, meta_path)}:
-        raise InputError("must differ from the other outputs", source=args.bag, field="--bag")
+    distinct_outputs({"-o": out, "-o (its metadata JSON)": meta_path, "--csv": paths[1] if args.csv else None,
+                      "--bag": bag})
     sc = _with_flags(load_scenario(args.scenario), args)
+    from .output import write_csv, write_json_meta, write_npz  # the run's parts, after the input is valid
+    from .simulate import simulate
     traj = simulate(sc, progress=not args.no_progress)
     failed = traj.status == "failed"
     if failed:

@@ -36,7 +36,6 @@ from .engines.table import ENGINE_NAMES, ENGINE_TABLE, auto_order
 from .graph import GRAPH_TOL, GraphTolerances, is_connected
 from .progress import make_progress
 from .scenario import Scenario
-from .storage import assemble
 from .trajectory import Trajectory
 
 
@@ -196,6 +195,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     chosen, engine_note = choose_engine(sc, engine, tolerances, integrator)
     wall = _time.perf_counter()
     bar = make_progress(progress, sc.t_end)
+    from .storage import assemble
     try:
         out = chosen.run(sc, tout, rtol=rtol, atol=atol, tolerances=tolerances, progress=bar)
     finally:

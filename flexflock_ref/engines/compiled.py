@@ -24,8 +24,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy.integrate import DOP853, RK23, RK45
-from scipy.optimize import brentq
 
 from ..events import hits_at
 from ..graph import join_condition
@@ -43,8 +41,9 @@ from .base import (
     system_size,
 )
 
-#: scipy's explicit Runge-Kutta methods with dense output (dispatch by name)
-METHODS = {"dop853": DOP853, "rk45": RK45, "rk23": RK23}
+#: scipy's explicit Runge-Kutta methods with dense output (dispatch by name: the class's name in
+#: scipy.integrate, imported when a run starts, so that choosing an engine loads no SciPy)
+METHODS = {"dop853": "DOP853", "rk45": "RK45", "rk23": "RK23"}
 
 
 @dataclass(frozen=True)
@@ -150,7 +149,8 @@ class CompiledRun(EventRun):
         fun = self.tk.bound_rhs(self.p, self.cand.pairs, self.active.astype(float))
         kw = {} if self.h is None else {"first_step": min(self.h, self.sc.t_end - self.t)}
         self.restarts += 1
-        return METHODS[self.opts.method](fun, self.t, self.z, self.sc.t_end, rtol=self.rtol, atol=self.atol,
+        import scipy.integrate
+        return getattr(scipy.integrate, METHODS[self.opts.method])(fun, self.t, self.z, self.sc.t_end, rtol=self.rtol, atol=self.atol,
                                          **kw)
 
     def _level_joins(self):
@@ -178,6 +178,7 @@ class CompiledRun(EventRun):
         below = G[:, 1:] <= 0
         first = np.where(below.any(axis=1), below.argmax(axis=1) + 1, len(ts) - 1)
         c = int(first.min())
+        from scipy.optimize import brentq  # only at an event: a run without one loads no scipy.optimize
         roots = []
         for r in np.flatnonzero(first == c):
             def g(t, r=r):

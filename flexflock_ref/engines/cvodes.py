@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..events import first_hit, hits_at
 from ..graph import join_condition
@@ -134,6 +133,7 @@ class CvodesRun(EventRun):
         def g_at(t, kind, q):
             return self.rules.g(kind, float(self._mu_at(z_at(t))[q]))
 
+        from scipy.optimize import brentq  # SciPy's root finder only when an event is located
         roots = []
         for kind, q in hits:
             if g_at(ta2, kind, q) > 0 and g_at(tb2, kind, q) <= 0:
