@@ -1,6 +1,6 @@
 """A damaged cache entry is a miss: removed, recomputed, one line on stderr -- never a wrong value, a traceback or
 a crash. Each kind of damage (truncated, flipped bytes, another entry's file, empty, a directory in its place)
-on each namespace: the JSON namespaces (equations, bounds, ledger) and the compiled libraries (the CasADi DAE
+on each namespace: the JSON namespaces (equations, bounds, ledger, lowered) and the compiled libraries (the CasADi DAE
 library and its index, the topology kernels, the ARKODE library), plus the end-to-end case of the issue: every
 library of a run truncated to half its size (which used to kill `flexflock simulate` with SIGBUS)."""
 from __future__ import annotations
@@ -19,7 +19,7 @@ from flexflock_base import cache
 
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("truncated", "flipped", "wrong_file", "empty", "directory")
-JSON_NAMESPACES = ("equations", "bounds", "ledger")
+JSON_NAMESPACES = ("equations", "bounds", "ledger", "lowered")
 
 
 def damage(path: Path, kind: str, other: Path | None = None) -> None:
@@ -94,7 +94,7 @@ def test_damaged_equation_entry_is_recomputed_through_the_checks(tmp_path, monke
 
 
 # ---- compiled libraries -----------------------------------------------------------------------------------------
-compiled = pytest.importorskip("flexflock_ref.compiled")
+compiled = pytest.importorskip("flexflock_ref.native.build")
 needs_gcc = pytest.mark.skipif(not compiled.native_available(), reason="gcc not on PATH")
 
 
@@ -147,7 +147,7 @@ def test_damaged_library_of_another_loader_is_rebuilt(tmp_path, capsys, kind):
     def build(src):
         def make(out: Path) -> None:
             built.append(out.name)
-            compiled._compile(src, out, ("-O0",))
+            compiled.compile_library(src, out, ("-O0",))
         return make
 
     src_a = "int ff_answer(void) { return 42; }\n"
