@@ -60,6 +60,8 @@ def git_revision() -> str:
 def machine_identity() -> dict:
     """What compiled code depends on besides its source: the machine (host name, architecture, the CPU's
     feature flags, which decide the SIMD kernels), the system and its C library, and the C compiler."""
+    import platform
+    import subprocess
     flags = ""
     try:
         with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
