@@ -65,7 +65,7 @@ def test_a_cold_cache_derives_the_model_and_stores_it(warm):
     assert first["code"] == 0, first["stderr"]
     assert "sympy" in first["loaded"]  # derived: the cache was empty
     entries = list((cache / "lowered").glob("*.json"))
-    assert len(entries) == 1 and json.loads(entries[0].read_text())["names"] == ["cubic", "asp", "quadratic"]
+    assert len(entries) == 1 and json.loads(entries[0].read_text())["value"]["names"] == ["cubic", "asp", "quadratic"]
     assert (out / "cold.npz").is_file()
 
 
@@ -114,13 +114,14 @@ def test_a_damaged_cache_entry_is_derived_again(warm, tmp_path):
     own.mkdir()
     (own / "lowered").mkdir()
     entry = next((cache / "lowered").glob("*.json"))
-    data = json.loads(entry.read_text())
+    record = json.loads(entry.read_text())  # the cache's record (flexflock_base.cache) around the entry
+    data = record["value"]
     data["functions"]["edge"] = data["functions"]["edge"][:-40]  # torn: its SHA-256 no longer matches
-    (own / "lowered" / entry.name).write_text(json.dumps(data))
+    (own / "lowered" / entry.name).write_text(json.dumps(record))
     got = _run(["simulate", SCENARIO, "-o", tmp_path / "r.npz", "--no-progress"], own)
     assert got["code"] == 0, got["stderr"]
     assert "sympy" in got["loaded"]  # a miss: derived again ...
-    assert json.loads((own / "lowered" / entry.name).read_text())["sha256"] == data["sha256"]  # ... and rewritten
+    assert json.loads((own / "lowered" / entry.name).read_text())["value"]["sha256"] == data["sha256"]  # rewritten
 
 
 def test_the_catalog_names_the_tables_of_the_equations():
