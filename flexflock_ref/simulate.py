@@ -26,17 +26,19 @@ import contextlib
 import math
 import time as _time
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flexflock_base import provenance
 
-from .engines.base import Engine, EngineUnavailable, one_blas_thread
-from .engines.table import ENGINE_NAMES, ENGINE_TABLE, auto_order
 from .graph import GRAPH_TOL, GraphTolerances, is_connected
 from .progress import make_progress
 from .scenario import Scenario
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from .engines.base import Engine
 
 
 @dataclass(frozen=True)
@@ -92,23 +94,24 @@ def hypothesis_facts(sc: Scenario, edges0: np.ndarray) -> dict:
     return facts
 
 
-#: engine names simulate accepts ("auto" resolved by :func:`resolve_engine`)
-ENGINES = ENGINE_NAMES
-
-
 def _named(engine: str) -> Engine:
     from flexflock_base.errors import InvalidArgument
+
+    from .engines.table import ENGINE_NAMES, ENGINE_TABLE
     if engine not in ENGINE_TABLE:
-        raise InvalidArgument(f"engine must be an Engine or one of {', '.join(ENGINES)}, got {engine!r}")
+        raise InvalidArgument(f"engine must be an Engine or one of {', '.join(ENGINE_NAMES)}, got {engine!r}")
     return ENGINE_TABLE[engine]
 
 
 def resolve_engine(sc: Scenario, engine: str | Engine, tol: SimTolerances = SIM_TOL) -> str:
-    """The name of the engine ``engine`` (a name of :data:`ENGINES` or an engine object) means for ``sc``.
+    """The name of the engine ``engine`` (a name of ``engines.table.ENGINE_NAMES`` or an engine object)
+    means for ``sc``.
 
     For "auto": the cheapest engine available here by the probe (nothing is compiled; the run itself
     may still fall back when a library does not build, see :func:`choose_engine`).
     """
+    from .engines.base import Engine
+    from .engines.table import auto_order
     if isinstance(engine, Engine):
         return engine.name
     if engine != "auto":
@@ -124,6 +127,10 @@ def choose_engine(sc: Scenario, engine: str | Engine = "auto", tol: SimTolerance
     An explicit engine that cannot run here is an :class:`~flexflock_base.errors.InvalidArgument`.
     ``integrator`` (legacy): option changes applied to the chosen engine's options.
     """
+    # the engines are imported by the run that uses one (they bring CasADi, SciPy or native code): a
+    # scenario is validated, and a malformed one refused, without them
+    from .engines.base import Engine, EngineUnavailable
+    from .engines.table import auto_order
     if engine == "auto":
         skipped = []
         for candidate in auto_order(sc, tol):
@@ -201,6 +208,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     finally:
         bar.close()
     # the engines at scale: one BLAS thread for the metrics too (idle OpenBLAS threads spin)
+    from .engines.base import one_blas_thread
     with one_blas_thread() if chosen.single_blas_thread else contextlib.nullcontext():
         arrays = assemble(out.segments, sc.n, sc.params, sc.d_nom)
     method = out.meta.method

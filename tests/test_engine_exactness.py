@@ -113,10 +113,11 @@ def test_the_probe_compiles_nothing(tmp_path, monkeypatch):
     """available() of every engine of the table builds no library (none is even looked up) and writes
     nothing to the cache."""
     from flexflock_ref.native import arkode_library, topology_kernels
+    model = model_of("cubic", "fixed", "log_barrier")  # the model itself is cached (lowered) when it is made
     monkeypatch.setenv("FLEXFLOCK_CACHE", str(tmp_path))
     libraries = (topology_kernels.library, arkode_library.library)
     before = [f.cache_info()[:2] for f in libraries]
     for engine in ENGINE_TABLE.values():
-        engine.available(model_of("cubic", "fixed", "log_barrier"))
+        engine.available(model)
     assert [f.cache_info()[:2] for f in libraries] == before
     assert not any(tmp_path.iterdir())

@@ -46,6 +46,12 @@ from .base import (
 METHODS = {"dop853": "DOP853", "rk45": "RK45", "rk23": "RK23"}
 
 
+def stepper(method: str):
+    """The scipy.integrate class of ``method`` (a key of :data:`METHODS`)."""
+    import scipy.integrate
+    return getattr(scipy.integrate, METHODS[method])
+
+
 @dataclass(frozen=True)
 class CompiledOptions:
     """Choices of the compiled engine.
@@ -149,8 +155,7 @@ class CompiledRun(EventRun):
         fun = self.tk.bound_rhs(self.p, self.cand.pairs, self.active.astype(float))
         kw = {} if self.h is None else {"first_step": min(self.h, self.sc.t_end - self.t)}
         self.restarts += 1
-        import scipy.integrate
-        return getattr(scipy.integrate, METHODS[self.opts.method])(fun, self.t, self.z, self.sc.t_end, rtol=self.rtol, atol=self.atol,
+        return stepper(self.opts.method)(fun, self.t, self.z, self.sc.t_end, rtol=self.rtol, atol=self.atol,
                                          **kw)
 
     def _level_joins(self):
@@ -222,7 +227,7 @@ class CompiledRun(EventRun):
         if t <= sol.t_old:
             return sol.y_old.copy()
         fun = self.tk.bound_rhs(self.p, self.cand.pairs, self.active.astype(float))
-        solver = METHODS[self.opts.method](fun, sol.t_old, sol.y_old, t, rtol=self.rtol, atol=self.atol,
+        solver = stepper(self.opts.method)(fun, sol.t_old, sol.y_old, t, rtol=self.rtol, atol=self.atol,
                                            first_step=t - sol.t_old)
         while solver.status == "running":
             solver.step()
