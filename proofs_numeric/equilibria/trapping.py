@@ -1,0 +1,341 @@
+"""Trapping states of the non-convergence witnesses: the asymptotic state, classes by structure, their lambda range.
+
+Per witness trajectory (:func:`asymptotic_state`): the final edges, each edge's mode (+1: e > 0, so d drifts up
+and s goes to its upper bound e^lambda; -1: e < 0, s to e^-lambda; 0: |e| below ``rest_tol``, at rest), the
+sorted pairwise distance ratios mu_ij / min mu, and the drift rates of d (per edge, on the last third of the
+run) and of V. Then (:func:`classify`) each state is polished into the constrained critical point of its modes
+(:mod:`proofs_numeric.equilibria.critical`, Newton in X-space at the witness's lambda); states whose critical
+points have the same labelled graph (modes as edge labels, up to relabelling the agents) and the same ratios
+form one class. Each class gets an arb (Krawczyk) certificate at its representative lambda and the lambda at
+which its branch stops existing, compared with the feasibility threshold lambda*_N = ln(rho_N)/2.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from analysis.field import get_field
+
+from ..feasibility import reference_lambda
+from .critical import (HI, LO, REST, TOL, CriticalTolerances, TrapProblem, conditions, follow, gauge, krawczyk, solve,
+                       vanishing_lambda)
+
+__all__ = ["AsymptoticState", "TrapClass", "TrapTolerances", "asymptotic_state", "canonical_key", "classify"]
+
+
+@dataclass(frozen=True)
+class TrapTolerances:
+    """Named thresholds of the extraction and the grouping.
+
+    Attributes
+    ----------
+    rest_tol : float
+        |e_ij| at the end below this (units of mu; the convergence rule's conv_tol) counts as at rest.
+    window : float
+        Drift rates are fitted on the last ``window`` fraction of the run.
+    ratio_decimals : int
+        Ratios are compared rounded to this many decimals when grouping.
+    match_tol : float
+        The polished critical point belongs to the witness when max|mu* - mu(T)| <= match_tol x d_nom.
+    """
+
+    rest_tol: float = 1e-3
+    window: float = 1.0 / 3.0
+    ratio_decimals: int = 4
+    match_tol: float = 0.25
+
+
+TRAP = TrapTolerances()
+NAMES = {HI: "upper", LO: "lower", REST: "rest"}
+
+
+@dataclass(frozen=True)
+class AsymptoticState:
+    """The end of one witness run.
+
+    Attributes
+    ----------
+    source : dict
+        claim, params, artifact path, checker.
+    n, lam, d_nom, r, join_mu : numbers of the scenario
+    field, potential, graph : str
+    edges : tuple of (i, j)
+        Active at the end.
+    modes : tuple of int
+    X : ndarray, shape (N, 2)
+        Gradient points grad J(p_i) at the end.
+    mu, e, s_log_frac : ndarray, shape (M,)
+        Per final edge: mu, e and ln(s)/lambda (+-1 at the bounds).
+    d_rate : ndarray, shape (M,)
+        Mean d' on the last window (tanh(e/2) at saturation).
+    V_rate, V_end : float
+    max_abs_e : float
+    """
+
+    source: dict
+    n: int
+    lam: float
+    d_nom: float
+    r: float
+    join_mu: float | None
+    field: str
+    potential: str
+    graph: str
+    edges: tuple
+    modes: tuple
+    X: np.ndarray
+    mu: np.ndarray
+    e: np.ndarray
+    s_log_frac: np.ndarray
+    d_rate: np.ndarray
+    V_rate: float
+    V_end: float
+    max_abs_e: float
+
+    def to_dict(self) -> dict:
+        return {**self.source, "n": self.n, "lambda": self.lam, "field": self.field, "potential": self.potential,
+                "graph": self.graph, "max_abs_e_end": self.max_abs_e, "V_end": self.V_end,
+                "V_rate": self.V_rate, "modes": {NAMES[m]: int(sum(1 for x in self.modes if x == m))
+                                                 for m in (HI, LO, REST)},
+                "d_rate_saturated": [float(v) for v, m in zip(self.d_rate, self.modes) if m != REST],
+                "ln_s_over_lambda_saturated": [float(v) for v, m in zip(self.s_log_frac, self.modes) if m != REST],
+                "ratios": _ratios(self.mu)}
+
+
+def _ratios(mu) -> list:
+    mu = np.sort(np.asarray(mu, float))
+    return [float(v) for v in mu / mu[0]] if len(mu) else []
+
+
+def _gradient_points(field_name: str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    f = get_field(field_name)
+    gx, gy = (sp.lambdify(f.symbols, g, "numpy") for g in f.grad)
+    return np.column_stack([np.broadcast_to(gx(x, y), x.shape), np.broadcast_to(gy(x, y), x.shape)]).astype(float)
+
+
+def asymptotic_state(traj, params: dict, source: dict, tol: TrapTolerances = TRAP) -> AsymptoticState | None:
+    """The asymptotic state of a saved trajectory (``traj``: arrays t, x, y, edges, active, d, mu, s, e, V), or None
+    when the run ends converged (max|e| < rest_tol) or has no active edge at the end.
+
+    ``params``: the scenario's scalars (``lambda``/``lam``, ``d_nom``, ``r``, ``join_margin``, ``field``,
+    ``potential``, ``graph``) as the artifacts record them.
+    """
+    t = np.asarray(traj.t, float)
+    act = np.asarray(traj.active, bool)[-1]
+    if not act.any():
+        return None
+    e_end = np.asarray(traj.e, float)[-1][act]
+    if not np.all(np.isfinite(e_end)) or float(np.max(np.abs(e_end))) < tol.rest_tol:
+        return None
+    lam = float(params.get("lam", params.get("lambda")))
+    d_nom, r = float(params.get("d_nom", 2.0)), float(params.get("r", 10.0))
+    graph = str(params.get("graph", "complete"))
+    margin = params.get("join_margin")
+    join_mu = r * (1 - float(margin)) if (margin is not None and graph == "radius") else None
+    edges = tuple(tuple(int(v) for v in p) for p in np.asarray(traj.edges)[act])
+    modes = tuple(int(np.sign(v)) if abs(v) >= tol.rest_tol else REST for v in e_end)
+    w = t >= t[-1] - tol.window * (t[-1] - t[0])
+    d = np.asarray(traj.d, float)[:, act]
+    span = t[w][-1] - t[w][0]
+    d_rate = (d[w][-1] - d[w][0]) / span if span > 0 else np.zeros(len(edges))
+    V = np.asarray(traj.V, float)
+    V_rate = float((V[w][-1] - V[w][0]) / span) if span > 0 else 0.0
+    X = _gradient_points(str(params.get("field", "quadratic")), np.asarray(traj.x, float)[-1],
+                         np.asarray(traj.y, float)[-1])
+    s = np.asarray(traj.s, float)[-1][act]
+    return AsymptoticState(source, X.shape[0], lam, d_nom, r, join_mu, str(params.get("field", "quadratic")),
+                           str(params.get("potential", "quadratic")), graph, edges, modes, X,
+                           np.asarray(traj.mu, float)[-1][act], e_end, np.log(s) / lam, d_rate, V_rate,
+                           float(V[-1]), float(np.max(np.abs(e_end))))
+
+
+# ---- structure up to relabelling -------------------------------------------------------------------
+
+def canonical_key(n: int, edges, modes) -> tuple:
+    """The labelled graph (label 2: no edge, else the mode) minimised over all relabellings of the agents,
+    as the upper triangle read row by row; also returns the permutation that attains it."""
+    L = np.full((n, n), 2, dtype=np.int8)
+    for (i, j), m in zip(edges, modes):
+        L[i, j] = L[j, i] = m
+    iu = np.triu_indices(n, 1)
+    best, best_p = None, None
+    for chunk in _perm_chunks(n):
+        tri = L[chunk[:, :, None], chunk[:, None, :]][:, iu[0], iu[1]]
+        k = np.lexsort(tri.T[::-1])[0]
+        cand = tuple(int(v) for v in tri[k])
+        if best is None or cand < best:
+            best, best_p = cand, tuple(int(v) for v in chunk[k])
+    return best, best_p
+
+
+def _perm_chunks(n: int, size: int = 5040):
+    it = itertools.permutations(range(n))
+    while True:
+        block = list(itertools.islice(it, size))
+        if not block:
+            return
+        yield np.array(block, dtype=np.int16)
+
+
+# ---- classes ----------------------------------------------------------------------------------------
+
+@dataclass
+class TrapClass:
+    """One class: the problem in the canonical labelling, its critical point, certificate and lambda range."""
+
+    id: str
+    problem: TrapProblem
+    lam: float
+    u: np.ndarray
+    states: list = field(default_factory=list)
+    match: list = field(default_factory=list)
+    certificate: dict = field(default_factory=dict)
+    vanish: dict = field(default_factory=dict)
+    fields: set = field(default_factory=set)
+
+    def mu(self) -> np.ndarray:
+        from .critical import _numeric
+        return np.asarray(_numeric(self.problem)[2](self.u, self.lam), float)
+
+    def to_dict(self) -> dict:
+        p = self.problem
+        mu = self.mu()
+        groups = {NAMES[m]: [list(e) for e, mm in zip(p.edges, p.modes) if mm == m] for m in (HI, LO, REST)}
+        lam_star = reference_lambda(p.n) if p.join_mu is None and len(p.edges) == p.n * (p.n - 1) // 2 else None
+        return {"id": self.id, "description": describe(p, mu, self.vanish, lam_star), "n": p.n,
+                "field": sorted(self.fields), "potential": p.potential,
+                "graph": "complete" if len(p.edges) == p.n * (p.n - 1) // 2 else "incomplete",
+                "active_bounds": groups | {"counts": {k: len(v) for k, v in groups.items()}},
+                "ratios": _ratios(mu), "lambda": self.lam, "critical_point_X": _X_of(self.u, p.n),
+                "lambda_vanish": self.vanish, "lambda_star": lam_star,
+                "explains": explains(self.vanish, lam_star),
+                "witnesses": [dict(s.to_dict(), distance_to_critical_point=m) for s, m in zip(self.states, self.match)],
+                "certificate": self.certificate}
+
+
+def _X_of(u, n) -> list:
+    from .critical import _positions
+    return [[float(a), float(b)] for a, b in _positions(list(u), n)]
+
+
+def describe(p: TrapProblem, mu: np.ndarray, vanish: dict, lam_star: float | None) -> str:
+    """One sentence: which edges sit at which bound, the geometry when recognised, where the class ends."""
+    nh, nl = sum(m == HI for m in p.modes), sum(m == LO for m in p.modes)
+    nr = len(p.modes) - nh - nl
+    shape = _shape(p, mu)
+    hi_mu = [v for v, m in zip(mu, p.modes) if m == HI]
+    lo_mu = [v for v, m in zip(mu, p.modes) if m == LO]
+    order = ("the longest edges at the upper bound, the shortest at the lower"
+             if hi_mu and lo_mu and min(hi_mu) > max(lo_mu) else "bounds not ordered by length")
+    end = (f"exists for lambda up to {vanish['lambda_vanish_lo']:.6g} ({vanish['reason']})"
+           if vanish.get("lambda_vanish_hi") is not None else vanish.get("reason", ""))
+    return (f"N = {p.n}, {p.potential} potential: {nh} edge(s) with s at e^lambda (e > 0), {nl} at e^-lambda "
+            f"(e < 0), {nr} at rest; {order}; {shape}; critical point of the saturated edges' potential with D* "
+            f"frozen at its bounds; {end}")
+
+
+def _shape(p: TrapProblem, mu: np.ndarray) -> str:
+    """Closed-form recognition of the geometries whose classes have one (the square of N = 4, the regular
+    pentagon of N = 5); anything else is described by its ratios."""
+    r = np.sort(np.asarray(mu) / np.min(mu))
+    m = len(p.edges)
+    if p.n == 4 and m == 6 and np.allclose(r, [1, 1, 1, 1, math.sqrt(2), math.sqrt(2)], atol=1e-8):
+        return ("a square (sides at the lower bound, diagonals at the upper; closed form: side a = (D_hi + sqrt2 "
+                "D_lo)/(2 sqrt2), e_diag = (sqrt2 D_lo - D_hi)/2 > 0 iff lambda < ln(sqrt2)/2)")
+    phi = (1 + math.sqrt(5)) / 2
+    if p.n == 5 and m == 10 and np.allclose(r, [1] * 5 + [phi] * 5, atol=1e-8):
+        return ("a regular pentagon (sides at the lower bound, diagonals at the upper; closed form from the radial "
+                "force balance: e_diag = cos54 (phi D_lo - D_hi)/(cos54 + phi cos18) > 0 iff lambda < ln(phi)/2)")
+    return "distance ratios " + ", ".join(f"{v:.4f}" for v in r)
+
+
+def explains(vanish: dict, lam_star: float | None) -> str:
+    """What the class's end says about the thresholds."""
+    lo, hi = vanish.get("lambda_vanish_lo"), vanish.get("lambda_vanish_hi")
+    if hi is None:
+        return "the class persists over the whole computed lambda range: no threshold in that range removes it"
+    if lam_star is not None and abs(hi - lam_star) <= 1e-6 * max(1.0, lam_star) + (hi - lo):
+        return (f"vanishes at the feasibility threshold lambda*_N = {lam_star:.6g}: this class is the failure mode "
+                "that lambda > lambda*_N removes")
+    if lam_star is not None and lo > lam_star:
+        return (f"survives above lambda*_N = {lam_star:.6g} up to {lo:.6g}: where it is reached from an open set "
+                f"of starts, lambda_c >= {lo:.6g} (the repaired 'lambda > lambda*_N' is too weak there)")
+    return f"vanishes at lambda in [{lo:.6g}, {hi:.6g}]"
+
+
+def _problem_of(st: AsymptoticState) -> TrapProblem:
+    return TrapProblem(st.n, st.edges, st.modes, st.potential, st.d_nom, st.r, st.join_mu)
+
+
+def _relabel(prob: TrapProblem, perm: tuple, X: np.ndarray):
+    """The problem and X in the canonical labelling: new agent k is old agent perm[k]."""
+    inv = {old: new for new, old in enumerate(perm)}
+    pairs = []
+    for (i, j), m in zip(prob.edges, prob.modes):
+        a, b = sorted((inv[i], inv[j]))
+        pairs.append(((a, b), m))
+    pairs.sort()
+    return (TrapProblem(prob.n, tuple(e for e, _ in pairs), tuple(m for _, m in pairs), prob.potential, prob.d_nom,
+                        prob.r, prob.join_mu), np.asarray(X)[list(perm)])
+
+
+def _same_branch(peers: list, prob: TrapProblem, u: np.ndarray, lam: float, tol: TrapTolerances,
+                 ctol: CriticalTolerances):
+    """The class among ``peers`` (same labelled graph) whose critical point, carried to ``lam``, has the same
+    sorted distances as ``u`` (one branch seen at two lambdas), or None."""
+    from .critical import _numeric
+    mine = np.sort(np.asarray(_numeric(prob)[2](u, lam), float))
+    for c in peers:
+        v = follow(c.problem, c.u, c.lam, lam, ctol)
+        if v is None:
+            continue
+        theirs = np.sort(np.asarray(_numeric(c.problem)[2](v, lam), float))
+        if np.allclose(mine, theirs, atol=10.0 ** -tol.ratio_decimals * prob.d_nom):
+            return c
+    return None
+
+
+def classify(states: list, tol: TrapTolerances = TRAP, ctol: CriticalTolerances = TOL) -> tuple[list, list]:
+    """Group the states into classes; returns (classes, notes on states that did not polish into one)."""
+    classes: dict = {}
+    notes = []
+    for st in states:
+        prob0 = _problem_of(st)
+        key, perm = canonical_key(st.n, st.edges, st.modes)
+        prob, X = _relabel(prob0, perm, st.X)
+        u = solve(prob, gauge(X), st.lam, ctol)
+        if u is None:
+            notes.append(f"{st.source.get('claim')}: Newton found no critical point with the run's modes")
+            continue
+        ok, why = conditions(prob, u, st.lam, ctol)
+        if not ok:
+            notes.append(f"{st.source.get('claim')}: the critical point of the run's modes fails: {why}")
+            continue
+        from .critical import _numeric
+        mu_star = np.asarray(_numeric(prob)[2](u, st.lam), float)
+        mu_run = np.array([st.mu[prob0.edges.index((perm[a], perm[b]) if perm[a] < perm[b] else (perm[b], perm[a]))]
+                           for a, b in prob.edges])
+        dist = float(np.max(np.abs(mu_star - mu_run)))
+        if dist > tol.match_tol * st.d_nom:
+            notes.append(f"{st.source.get('claim')}: the run ends {dist:.3g} from the critical point of its modes "
+                         "(not yet at its trapping state)")
+        c = _same_branch(classes.get((st.n, st.potential, key), []), prob, u, st.lam, tol, ctol)
+        if c is None:
+            peers = classes.setdefault((st.n, st.potential, key), [])
+            tag = hashlib.sha256(repr((st.n, st.potential, key, len(peers))).encode()).hexdigest()[:8]
+            c = TrapClass(f"trap-N{st.n}-{st.potential}-{tag}", prob, st.lam, u)
+            peers.append(c)
+        c.states.append(st)
+        c.match.append(dist)
+        c.fields.add(st.field)
+    out = []
+    for c in (c for peers in classes.values() for c in peers):
+        c.certificate = krawczyk(c.problem, c.u, c.lam, ctol).to_dict()
+        c.vanish = vanishing_lambda(c.problem, c.u, c.lam, ctol).to_dict()
+        out.append(c)
+    return out, notes
