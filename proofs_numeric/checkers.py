@@ -264,4 +264,6 @@ CHECKERS = {
     "campaigns": _lazy("proofs_numeric.campaign", "campaign_verdicts", scheduler="scheduler", out_dir="out_dir"),
     # Theorem 2's claims at N = 10 ... 1000 on the seeded lattice, on Dask like the campaigns
     "scale": _lazy("proofs_numeric.scale", "scale_verdicts", scheduler="scheduler", out_dir="out_dir"),
+    # toolkit proposals (issue 22): the self-contained parts; the composed proofs follow compose_proofs
+    "proposals": _lazy("proofs_numeric.proofs.surviving", "proposal_verdicts"),
 }

@@ -17,7 +17,7 @@ from .profiles import profile_named
 from .search_space import SearchSpace
 from .spaces import SPACES
 
-__all__ = ["CLAIMS", "SEARCHABLE", "Claim", "ClaimSearch", "claim_named"]
+__all__ = ["CLAIMS", "PROPOSALS", "SEARCHABLE", "Claim", "ClaimSearch", "claim_named"]
 
 
 @dataclass(frozen=True)
@@ -209,6 +209,52 @@ _REPAIRS: list[Claim] = [
           _T2_RATIONAL, "theorem2", ("campaigns",)),
 ]
 
+#: toolkit proposals (issue 22 item 4): the strongest repaired statements that survive, each with a short proof
+#: composed from PROVED facts (proofs_numeric.proofs.surviving) -- NOT claims of the paper. Their location says
+#: so; their group is the theorem they repair, listed in PROPOSALS.
+_PROPOSAL = "toolkit proposal, not the paper's claim: "
+_PROPOSALS: list[Claim] = [
+    Claim("proposal_thm1_dichotomy", _PROPOSAL + "Theorem 1 repaired (proved by Barbalat's lemma)",
+          "static graph, quadratic field, ASP, quadratic potential, any lambda > 0, the run defined for all t (no "
+          "collision): on every edge H(e_ij) K(s_ij) -> 0, i.e. each edge is asymptotically at rest (e -> 0) or "
+          "saturated (s at e^+-lambda, d -> +-inf)",
+          _T1 + ("quadratic field (constant Hessian)", "no collision: mu_ij(t) > 0 for all t"), "theorem1",
+          ("equations", "structured", "certificates")),
+    Claim("proposal_thm1_saturation_below_threshold", _PROPOSAL + "Theorem 1's failure below lambda*_N, proved",
+          "as proposal_thm1_dichotomy on the complete graph with lambda < lambda*_N: at every large t some edge "
+          "with |e| >= d_nom (rho_N e^-lambda - e^lambda)/(1 + rho_N) has s at a bound: e cannot converge",
+          _T1 + ("complete graph, N = 4 or 5", "lambda < lambda*_N"), "theorem1",
+          ("equations", "structured", "certificates")),
+    Claim("proposal_thm2_finite_join", _PROPOSAL + "Theorem 2 steps T2.2-T2.6 repaired (finite join rule), proved",
+          "G(t0) connected, radius graph, 0 < lambda <= ln(r/d_nom), barrier potential (log or rational), join at "
+          "mu = r (1 - m) with d = join_d: no edge ever leaves, G(t) stays connected, at most N(N-1)/2 - |E(t0)| "
+          "switches, no collision, V(t) <= V(t0) + n_joins(t) 2 p_join",
+          _T2[:3] + ("barrier potential: p -> inf as mu -> 0 or r (log barrier or rational barrier)",
+                     "join at mu = r (1 - join_margin) with d = join_d (finite join potential)"), "theorem2",
+          ("equations", "structured", "certificates", "proposals")),
+    Claim("proposal_thm2_dichotomy", _PROPOSAL + "Theorem 2's convergence repaired (dichotomy on the final graph), "
+          "proved", "as proposal_thm2_finite_join in the quadratic field: on the final graph every edge is "
+          "asymptotically at rest (e -> 0) or saturated (s at a bound)",
+          _T2[:3] + ("barrier potential (log or rational)", "finite join rule", "quadratic field"), "theorem2",
+          ("equations", "structured", "certificates", "proposals")),
+    Claim("proposal_thm2_join_e0", _PROPOSAL + "the referee's next repair of T2.2: a joining edge's d chosen so that "
+          "it joins with e = 0", "a new edge's d is chosen with D*(d) = mu_join, so e = 0 at the join and V does "
+          "not jump", _T2[:3] + ("join at mu = r (1 - join_margin) with D*(join_d) = mu_join",), "theorem2",
+          ("proposals",)),
+    Claim("proposal_thm2_log_barrier_region", _PROPOSAL + "Theorem 2 with the paper's log barrier: where spurious "
+          "resting edges exist", "the region of (lambda, r, d_nom) in which a saturated edge of the log barrier has "
+          "a critical point of p with e != 0 of the sign that keeps s at its bound; is any admissible lambda safe?",
+          ("potential eq. (potential_constr)", "0 < lambda <= ln(r/d_nom)"), "theorem2", ("proposals",)),
+]
+
+#: proposal id -> (theorem, what it repairs)
+PROPOSALS = {"proposal_thm1_dichotomy": ("theorem1", "statement: conclusion weakened to the LaSalle/Barbalat dichotomy"),
+             "proposal_thm1_saturation_below_threshold": ("theorem1", "statement: why it fails below lambda*_N"),
+             "proposal_thm2_finite_join": ("theorem2", "T2.2-T2.6 with a finite join rule"),
+             "proposal_thm2_dichotomy": ("theorem2", "statement (convergence) weakened to the dichotomy"),
+             "proposal_thm2_join_e0": ("theorem2", "T2.2: join with e = 0"),
+             "proposal_thm2_log_barrier_region": ("theorem2", "T2.8: the log barrier's spurious critical points")}
+
 _SEARCHES = {
     "thm1_convergence": ClaimSearch(
         "Theorem 1: static connected graph, ASP, any lambda > 0: every e_ij -> 0",
@@ -259,7 +305,7 @@ _SEARCHES = {
 }
 
 CLAIMS: dict[str, Claim] = {c.id: (Claim(c.id, c.location, c.statement, c.hypotheses, c.group, c.checkers,
-                                         _SEARCHES[c.id]) if c.id in _SEARCHES else c) for c in _CLAIMS + _REPAIRS}
+                                         _SEARCHES[c.id]) if c.id in _SEARCHES else c) for c in _CLAIMS + _REPAIRS + _PROPOSALS}
 
 #: the claims a falsification campaign searches, in registry order
 SEARCHABLE: tuple = tuple(_SEARCHES)  # the campaign's task order (and so its seeds) follows this order

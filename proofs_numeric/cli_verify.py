@@ -90,6 +90,7 @@ def run(args) -> int:
     if target is not None:  # the trajectories the report draws, saved beside the ledger (the report simulates nothing)
         ledger = dict(ledger, artifacts=save_artifacts(ledger, target.parent, progress=progress,
                                                        done=early.get("done")))
+        ledger["trapping_classes"] = _trapping(ledger, target.parent)
     print_table(ledger)
     if target is not None:
         text = json.dumps(ledger, indent=2, sort_keys=True, default=str) + "\n"
@@ -99,6 +100,17 @@ def run(args) -> int:
             write_text(target, text)
             print(f"ledger written to {args.json}")
     return 0
+
+
+def _trapping(ledger: dict, folder: Path) -> list:
+    """The trapping classes of the witnesses, from the trajectories just saved (proofs_numeric.equilibria)."""
+    from .equilibria.section import trapping_section
+    try:
+        sec = trapping_section(ledger, folder)
+    except Exception as exc:  # noqa: BLE001  (the section is an analysis of saved runs: its failure is a note)
+        sec = {"classes": [], "notes": [f"trapping classes not computed: {type(exc).__name__}: {exc}"]}
+    ledger["trapping_notes"] = sec["notes"]
+    return sec["classes"]
 
 
 def _run_key(args) -> str:

@@ -132,6 +132,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
                                                                       lambda _vs: ahead.update(verdict_free_sections()),
                                                                       *meanwhile))
     verdicts += compose_proofs(verdicts)
+    verdicts += _compose_proposals(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
     checker_errors = [v for v in verdicts if v.claim_id.startswith("checker:")]
@@ -175,6 +176,12 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         ledger["scale"] = scale_section(claims_out, ctx.settings)
     add_repairs(ledger)
     return ledger
+
+
+def _compose_proposals(verdicts: list[Verdict]) -> list[Verdict]:
+    """The toolkit proposals' short proofs, from the verdicts of this run (proofs_numeric.proofs.surviving)."""
+    from .proofs.surviving import compose_proposals
+    return compose_proposals(verdicts)
 
 
 def _results(verdicts: list[Verdict]) -> list[dict]:

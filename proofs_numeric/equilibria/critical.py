@@ -14,17 +14,23 @@ the pairs that are not edges. W depends on the X_i only, so the state is field-i
 the two built-in fields every X configuration is reachable up to a translation (quadratic: X = -2 p; cubic:
 X_y <= -2, a half-plane), so one class serves both.
 
-Gauge: W is invariant under rigid motions, so X_0 = 0 and X_1 = (u_0, 0); the unknowns are u = (X_1x, X_kx,
-X_ky for k >= 2), 2N - 3 of them, and the equations G_1x = 0, G_k = 0 (k >= 2). The dropped three follow from
-sum_i G_i = 0 and the torque identity when X_1x != 0.
+Each saturated edge pushes its agents with f = phi(mu) Delta/mu, Delta = X_i - X_j, phi(mu) = d/dmu p(mu - D, mu),
+and df/dDelta = phi' Delta Delta^T/mu^2 + (phi/mu)(I - Delta Delta^T/mu^2): G and its Jacobian are assembled from
+these 2 x 2 blocks (floats with numpy, balls with python-flint arb), so only phi and phi' are symbolic.
 
-* :func:`solve` -- Newton (scipy ``root``) from a witness's final state;
-* :func:`krawczyk` -- python-flint arb: the Krawczyk operator K(B) inside the interior of a box B around the
-  float solution proves a unique zero of the gauge-fixed system in B; the sign conditions are then checked
-  on enclosures over B, so every point of B is a trapping state of the class (a certificate, not sampling);
-* :func:`vanishing_lambda` -- continuation of the branch in lambda from the witness's lambda upward, then
-  bisection of the first lambda where a condition fails (a saturated edge's e reaches 0, a rest edge's mu
-  leaves its range, Newton loses the branch at a fold) or the admissible range ends.
+Gauge: W is invariant under rigid motions, so X_a = 0 and X_b = (u_0, 0) for two agents a, b; the unknowns are
+the other coordinates, 2N - 3 of them, with the matching components of G as equations (the dropped three follow
+from sum_i G_i = 0 and the torque identity when u_0 != 0).
+
+* :func:`solve` -- Newton (scipy ``root``: MINPACK hybrid, then Levenberg-Marquardt) from a witness's state;
+* :func:`krawczyk` -- the certificate: saturated edges whose force vanishes at the solution (a lone edge at a
+  spurious critical point of the barrier) are certified one by one by interval Newton on phi(mu) = 0 and their
+  far agents placed at the certified distance; the agents the remaining forces join are certified together by
+  the Krawczyk operator (K(B) inside the interior of B: a unique zero in B); then every sign and range
+  condition is checked on the enclosures. PROVED means every point of the boxes is a trapping state of the class;
+* :func:`vanishing_lambda` -- continuation in lambda upward from the witness's lambda and bisection of the first
+  lambda where a condition fails (a saturated edge's e reaches 0, a rest edge's mu leaves its range, mu reaches
+  r) or Newton loses the branch (a fold), or the admissible range ends (floats).
 """
 from __future__ import annotations
 
@@ -42,10 +48,9 @@ from flexflock_base.errors import InvalidArgument
 
 from ..interval import ArbExpr, ball, precision
 
-__all__ = ["Certificate", "CriticalTolerances", "TrapProblem", "Vanishing", "conditions", "gauge", "follow",
-           "krawczyk", "residual", "solve", "vanishing_lambda"]
+__all__ = ["Certificate", "CriticalTolerances", "TrapProblem", "Vanishing", "conditions", "edge_mu", "follow",
+           "family_dimension", "gauge", "krawczyk", "positions", "residual", "solve", "vanishing_lambda"]
 
-LAM = sp.Symbol("lam", positive=True)
 HI, REST, LO = 1, 0, -1
 
 
@@ -61,8 +66,15 @@ class CriticalTolerances:
         Half-width of the Krawczyk box around the float solution, relative to max(1, |u|).
     prec_bits : int
         arb working precision.
+    zero_force : float
+        A saturated edge with |phi(mu)| below this (relative to max(1, max|phi|)) has zero force at the solution
+        (certified separately, by interval Newton on phi).
+    cond_max : float
+        The Jacobian counts as singular above this condition number.
     lam_step : float
-        Continuation step in lambda.
+        Continuation step in lambda (with a secant predictor from the last two solutions).
+    max_fev : int
+        Newton's evaluation budget per unknown (a point past a fold should fail fast).
     bisect_iters : int
         Bisections of the bracket [last lambda with the class, first without].
     sign_margin : float
@@ -74,8 +86,11 @@ class CriticalTolerances:
     newton_tol: float = 1e-11
     box_radius: float = 1e-7
     prec_bits: int = 128
-    lam_step: float = 0.004
-    bisect_iters: int = 36
+    zero_force: float = 1e-7
+    cond_max: float = 1e12
+    lam_step: float = 0.01
+    bisect_iters: int = 30
+    max_fev: int = 20
     sign_margin: float = 1e-9
     lam_cap: float = 3.0
 
@@ -122,84 +137,142 @@ class TrapProblem:
         """The admissible maximum of lambda: ln(r/d_nom) for the barriers (Theorem 2), none for quadratic."""
         return math.log(self.r / self.d_nom) if POTENTIALS[self.potential].needs_r else TOL.lam_cap
 
+    @property
+    def saturated(self) -> tuple:
+        return tuple(k for k, m in enumerate(self.modes) if m != REST)
 
-def _positions(u, n):
-    """X_0 = 0, X_1 = (u_0, 0), X_k = (u_{2k-3}, u_{2k-2})."""
-    pts = [(0, 0), (u[0], 0)]
-    pts += [(u[2 * k - 3], u[2 * k - 2]) for k in range(2, n)]
-    return pts
+    def others(self) -> tuple:
+        es = set(self.edges)
+        return tuple((i, j) for i in range(self.n) for j in range(i + 1, self.n) if (i, j) not in es)
 
 
-@lru_cache(maxsize=64)
-def _system(prob: TrapProblem):
-    """(symbols u, G(u, lam) as sympy list, Jacobian, mu list, e list) of the gauge-fixed system."""
+# ---- phi(mu; D) = d/dmu p(mu - D, mu; r), symbolic once per potential --------------------------------------
+
+_MU, _D, _R = sp.symbols("mu D r", positive=True)
+
+
+@lru_cache(maxsize=16)
+def _phi(potential: str, r: float):
+    """(phi, phi') as numpy callables of (mu, D) and as ArbExpr over (mu, D)."""
+    p = POTENTIALS[potential].p(_MU - _D, _MU, _R).subs(_R, sp.Float(r) if POTENTIALS[potential].needs_r else _R)
+    f = sp.diff(p, _MU)
+    f1 = sp.diff(f, _MU)
+    return (sp.lambdify((_MU, _D), f, "numpy"), sp.lambdify((_MU, _D), f1, "numpy"),
+            ArbExpr(f, (_MU, _D)), ArbExpr(f1, (_MU, _D)))
+
+
+# ---- gauge ------------------------------------------------------------------------------------------
+
+def _layout(n: int, a: int, b: int) -> list:
+    """(agent, coordinate) of each unknown: agent a is the origin, agent b's x is u_0, its y is 0."""
+    return [(b, 0)] + [(k, c) for k in range(n) if k not in (a, b) for c in (0, 1)]
+
+
+def gauge(X: np.ndarray, a: int = 0, b: int = 1) -> np.ndarray:
+    """Gauge coordinates u of X (shape (N, 2)): X_a to the origin, X_b onto the positive x-axis."""
+    return _unknowns(gauge_frame(X, a, b), a, b)
+
+
+def gauge_frame(X: np.ndarray, a: int = 0, b: int = 1) -> np.ndarray:
+    Y = np.asarray(X, float) - X[a]
+    ang = math.atan2(Y[b, 1], Y[b, 0])
+    c, s = math.cos(ang), math.sin(ang)
+    return Y @ np.array([[c, -s], [s, c]])
+
+
+def _unknowns(Y, a, b):
+    return np.array([Y[k, c] for k, c in _layout(len(Y), a, b)])
+
+
+def positions(u, n: int, a: int = 0, b: int = 1) -> np.ndarray:
+    """X (shape (N, 2)) of gauge coordinates u."""
+    X = np.zeros((n, 2))
+    for v, (k, c) in zip(u, _layout(n, a, b)):
+        X[k, c] = v
+    return X
+
+
+# ---- floats -----------------------------------------------------------------------------------------
+
+def _forces(prob: TrapProblem, X: np.ndarray, lam: float, edges_idx=None):
+    """G (N, 2) and the full Jacobian dG/dX (2N, 2N) of the saturated edges (or of ``edges_idx``)."""
+    f0, f1, _a0, _a1 = _phi(prob.potential, prob.r)
     n = prob.n
-    # u_0 = X_1x > 0 by the gauge (positive: sqrt(u_0^2) stays u_0, no Abs/sign in the derivatives)
-    u = (sp.Symbol("u0", positive=True),) + sp.symbols(f"u1:{2 * n - 3}", real=True)
-    X = _positions(u, n)
-    pot = POTENTIALS[prob.potential]
-    G = [[sp.Integer(0), sp.Integer(0)] for _ in range(n)]
-    mus, es = [], []
-    for (i, j), m in zip(prob.edges, prob.modes):
-        dx, dy = X[i][0] - X[j][0], X[i][1] - X[j][1]
-        mu = sp.sqrt(dx ** 2 + dy ** 2)
-        mus.append(mu)
-        if m == REST:
-            es.append(sp.Integer(0))
-            continue
-        D = prob.d_nom * sp.exp(m * LAM)
-        es.append(mu - D)
-        mm = sp.Symbol("mm", positive=True)
-        phi = sp.diff(pot.p(mm - D, mm, prob.r), mm).subs(mm, mu)
-        G[i][0] += phi * dx / mu
-        G[i][1] += phi * dy / mu
-        G[j][0] -= phi * dx / mu
-        G[j][1] -= phi * dy / mu
-    eqs = [G[1][0]] + [G[k][c] for k in range(2, n) for c in (0, 1)]
-    jac = sp.Matrix(eqs).jacobian(sp.Matrix(u))
-    others = [(i, j) for i in range(n) for j in range(i + 1, n) if (i, j) not in set(prob.edges)]
-    other_mu = [sp.sqrt((X[i][0] - X[j][0]) ** 2 + (X[i][1] - X[j][1]) ** 2) for i, j in others]
-    return u, eqs, jac, mus, es, other_mu
+    idx = np.asarray(prob.saturated if edges_idx is None else edges_idx, int)
+    G = np.zeros((n, 2))
+    H = np.zeros((n, 2, n, 2))
+    if not len(idx):
+        return G, H.reshape(2 * n, 2 * n)
+    E = np.asarray(prob.edges)[idx]
+    D = prob.d_nom * np.exp(np.asarray(prob.modes)[idx] * lam)
+    dl = X[E[:, 0]] - X[E[:, 1]]
+    mu = np.hypot(dl[:, 0], dl[:, 1])
+    ph, ph1 = np.asarray(f0(mu, D), float) * np.ones_like(mu), np.asarray(f1(mu, D), float) * np.ones_like(mu)
+    w = dl / mu[:, None]
+    ww = w[:, :, None] * w[:, None, :]
+    B = ph1[:, None, None] * ww + (ph / mu)[:, None, None] * (np.eye(2)[None] - ww)
+    f = ph[:, None] * w
+    np.add.at(G, E[:, 0], f)
+    np.add.at(G, E[:, 1], -f)
+    for (i, j), b in zip(E, B):     # m <= N(N-1)/2 small blocks
+        H[i, :, i, :] += b
+        H[j, :, j, :] += b
+        H[i, :, j, :] -= b
+        H[j, :, i, :] -= b
+    return G, H.reshape(2 * n, 2 * n)
 
 
-@lru_cache(maxsize=64)
-def _numeric(prob: TrapProblem):
-    u, eqs, jac, mus, es, other = _system(prob)
-    args = (u, LAM)
-    return (sp.lambdify(args, eqs, "numpy"), sp.lambdify(args, jac, "numpy"), sp.lambdify(args, mus, "numpy"),
-            sp.lambdify(args, other, "numpy"))
+def _sel(n, a, b):
+    return [2 * k + c for k, c in _layout(n, a, b)]
 
 
-def gauge(X: np.ndarray) -> np.ndarray:
-    """Gauge coordinates u of X (shape (N, 2)): X_0 to the origin, X_1 onto the positive x-axis."""
-    Y = np.asarray(X, float) - X[0]
-    a = math.atan2(Y[1, 1], Y[1, 0])
-    c, s = math.cos(-a), math.sin(-a)
-    Y = Y @ np.array([[c, s], [-s, c]])
-    return np.concatenate([[Y[1, 0]], Y[2:].ravel()])
+def _F(prob, u, lam, a=0, b=1):
+    G, _H = _forces(prob, positions(u, prob.n, a, b), lam)
+    return G.ravel()[_sel(prob.n, a, b)]
+
+
+def _J(prob, u, lam, a=0, b=1):
+    _G, H = _forces(prob, positions(u, prob.n, a, b), lam)
+    s = _sel(prob.n, a, b)
+    return H[np.ix_(s, s)]
+
+
+def edge_mu(prob: TrapProblem, u, a: int = 0, b: int = 1) -> np.ndarray:
+    X = positions(u, prob.n, a, b)
+    return np.array([math.hypot(*(X[i] - X[j])) for i, j in prob.edges])
+
+
+def family_dimension(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> int:
+    """Rank deficiency of the gauge-fixed Jacobian at ``u`` (0: an isolated critical point)."""
+    if not len(u):
+        return 0
+    sv = np.linalg.svd(_J(prob, u, lam), compute_uv=False)
+    return int(np.sum(sv <= sv[0] / tol.cond_max)) if sv[0] > 0 else len(u)
 
 
 def residual(prob: TrapProblem, u: np.ndarray, lam: float) -> float:
-    F, _J, _m, _o = _numeric(prob)
-    return float(np.max(np.abs(np.asarray(F(u, lam), float))))
+    return float(np.max(np.abs(_F(prob, u, lam)))) if len(u) else 0.0
 
 
 def solve(prob: TrapProblem, u0: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> np.ndarray | None:
-    """Newton (scipy ``root``, hybrid method) from ``u0``; None unless max|G| < tol.newton_tol."""
-    F, J, _m, _o = _numeric(prob)
-    with np.errstate(all="ignore"):
-        sol = root(lambda v: np.asarray(F(v, lam), float), np.asarray(u0, float),
-                   jac=lambda v: np.asarray(J(v, lam), float), method="hybr", options={"xtol": 1e-14})
-    u = np.asarray(sol.x, float)
-    if not np.all(np.isfinite(u)) or residual(prob, u, lam) >= tol.newton_tol:
-        return None
-    return u
+    """Newton from ``u0`` (MINPACK hybrid, then Levenberg-Marquardt for rank-deficient families); None unless
+    max|G| < tol.newton_tol."""
+    u = np.asarray(u0, float)
+    k = max(1, len(u))
+    for method in ("hybr", "lm"):
+        opts = ({"xtol": 1e-14, "maxfev": tol.max_fev * k} if method == "hybr"
+                else {"xtol": 1e-15, "ftol": 1e-15, "maxiter": tol.max_fev * k})
+        with np.errstate(all="ignore"):
+            sol = root(lambda v: _F(prob, v, lam), u, jac=lambda v: _J(prob, v, lam), method=method, options=opts)
+        v = np.asarray(sol.x, float)
+        if np.all(np.isfinite(v)) and residual(prob, v, lam) < tol.newton_tol:
+            return v
+    return None
 
 
 def conditions(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> tuple[bool, str]:
     """Do the class's sign and range conditions hold at ``u`` (floats, with ``sign_margin``)? (ok, what fails)."""
-    _F, _J, M, O = _numeric(prob)
-    mu = np.asarray(M(u, lam), float)
+    mu = edge_mu(prob, u)
     lo, hi = prob.d_nom * math.exp(-lam), prob.d_nom * math.exp(lam)
     mg = tol.sign_margin * prob.d_nom
     for (i, j), m, v in zip(prob.edges, prob.modes, mu):
@@ -213,19 +286,19 @@ def conditions(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolera
             return False, f"e of edge ({i}, {j}) at the lower bound reaches 0"
         if m == REST and not (lo + mg < v < hi - mg):
             return False, f"mu of rest edge ({i}, {j}) leaves (d_nom e^-lambda, d_nom e^lambda)"
-    if prob.join_mu is not None and len(O(u, lam)) and np.min(np.asarray(O(u, lam), float)) <= prob.join_mu:
-        return False, "a pair that is not an edge comes within the join distance"
+    if prob.join_mu is not None:
+        X = positions(u, prob.n)
+        for i, j in prob.others():
+            if math.hypot(*(X[i] - X[j])) <= prob.join_mu:
+                return False, f"the pair ({i}, {j}), not an edge, comes within the join distance"
     return True, ""
 
 
+# ---- the certificate ------------------------------------------------------------------------------
+
 @dataclass(frozen=True)
 class Certificate:
-    """The arb certificate of one class at one lambda.
-
-    ``status`` "PROVED": the Krawczyk operator maps the box into its interior (a unique zero of the
-    gauge-fixed G in the box) and every sign/range condition holds on the enclosures over the box;
-    "INCONCLUSIVE" otherwise, with ``reason``.
-    """
+    """The arb certificate of one class at one lambda ("PROVED" or "INCONCLUSIVE" with ``reason``)."""
 
     status: str
     lam: float
@@ -233,77 +306,182 @@ class Certificate:
     prec_bits: int
     reason: str
     margins: dict
+    zero_force_edges: tuple = ()
+    krawczyk_agents: tuple = ()
 
     def to_dict(self) -> dict:
         return {"status": self.status, "lambda": self.lam, "box_radius": self.box_radius,
                 "prec_bits": self.prec_bits, "reason": self.reason, "margins": self.margins,
-                "method": "Krawczyk operator in arb (python-flint) on the gauge-fixed G_i = 0, then the sign and "
-                          "range conditions on enclosures over the box"}
+                "zero_force_edges": [list(e) for e in self.zero_force_edges],
+                "krawczyk_agents": list(self.krawczyk_agents),
+                "method": "arb (python-flint): interval Newton on phi(mu) = 0 for the edges whose force vanishes, "
+                          "Krawczyk operator on the gauge-fixed G = 0 of the agents the other saturated edges "
+                          "join, then the sign and range conditions on the enclosures"}
 
 
 def _lower(val: arb) -> float:
-    """A float at or below the ball's lower end (rounded outward by one ulp)."""
+    """A float at or below the ball's lower end."""
     return float(np.nextafter(float(val.mid() - val.rad()), -np.inf))
 
 
-@lru_cache(maxsize=64)
-def _arb_system(prob: TrapProblem):
-    u, eqs, jac, mus, _es, other = _system(prob)
-    syms = tuple(u) + (LAM,)
-    return ([ArbExpr(e, syms) for e in eqs], [[ArbExpr(jac[a, b], syms) for b in range(jac.shape[1])]
-                                              for a in range(jac.shape[0])],
-            [ArbExpr(m, syms) for m in mus], [ArbExpr(m, syms) for m in other])
+def _b(v: float) -> arb:
+    return ball(float(v), float(v))
+
+
+def _root_1d(prob, k, mu0, lam, tol) -> arb | None:
+    """Interval Newton on phi(mu; D_k) = 0 around mu0: a ball holding its unique root, or None."""
+    _f0, _f1, fa, fa1 = _phi(prob.potential, prob.r)
+    D = prob.d_nom * _b(lam * prob.modes[k]).exp()
+    rad = tol.box_radius * max(1.0, mu0)
+    B = ball(mu0 - rad, mu0 + rad)
+    m = _b(mu0)
+    N = m - fa([m, D]) / fa1([B, D])
+    return N if (N.is_finite() and B.contains_interior(N)) else None
+
+
+def _arb_forces(prob, Xb, lam_b, idx):
+    """G (list of 2 balls per agent) and the Jacobian blocks of the edges ``idx`` at ball positions Xb."""
+    _f0, _f1, fa, fa1 = _phi(prob.potential, prob.r)
+    n = prob.n
+    G = [[arb(0), arb(0)] for _ in range(n)]
+    H = [[arb(0) for _ in range(2 * n)] for _ in range(2 * n)]
+    for k in idx:
+        i, j = prob.edges[k]
+        D = prob.d_nom * (lam_b * prob.modes[k]).exp()
+        dl = [Xb[i][0] - Xb[j][0], Xb[i][1] - Xb[j][1]]
+        mu = (dl[0] * dl[0] + dl[1] * dl[1]).sqrt()
+        ph, ph1 = fa([mu, D]), fa1([mu, D])
+        w = [dl[0] / mu, dl[1] / mu]
+        for c in (0, 1):
+            G[i][c] += ph * w[c]
+            G[j][c] -= ph * w[c]
+        for c in (0, 1):
+            for d in (0, 1):
+                blk = ph1 * w[c] * w[d] + ph / mu * ((1 if c == d else 0) - w[c] * w[d])
+                for p_, q_, sg in ((i, i, 1), (j, j, 1), (i, j, -1), (j, i, -1)):
+                    H[2 * p_ + c][2 * q_ + d] += sg * blk
+    return G, H
+
+
+def _fail(lam, rad, tol, why, margins=None, zf=(), ka=()):
+    return Certificate("INCONCLUSIVE", lam, rad, tol.prec_bits, why, margins or {}, zf, ka)
 
 
 def krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> Certificate:
-    """Prove, in arb, a unique zero of the gauge-fixed system near ``u`` at ``lam`` and the class conditions."""
-    Fa, Ja, Ma, Oa = _arb_system(prob)
-    _F, J, _M, _O = _numeric(prob)
-    k = len(u)
-    rad = tol.box_radius * max(1.0, float(np.max(np.abs(u))))
-    Jm = np.asarray(J(u, lam), float)
-    if not np.all(np.isfinite(Jm)) or np.linalg.cond(Jm) > 1e12:
-        return Certificate("INCONCLUSIVE", lam, rad, tol.prec_bits, "Jacobian singular at the solution (a fold or "
-                           "a degenerate gauge)", {})
-    Y = np.linalg.inv(Jm)
+    """Prove, in arb, a trapping state of the class near ``u`` at ``lam`` (see the module docstring)."""
+    X = positions(u, prob.n)
+    f0 = _phi(prob.potential, prob.r)[0]
+    phis = {k: float(f0(math.hypot(*(X[prob.edges[k][0]] - X[prob.edges[k][1]])),
+                        prob.d_nom * math.exp(prob.modes[k] * lam))) for k in prob.saturated}
+    scale = max(1.0, max(abs(v) for v in phis.values()))
+    zero = tuple(k for k, v in phis.items() if abs(v) <= tol.zero_force * scale)
+    force = tuple(k for k in prob.saturated if k not in zero)
+    agents = tuple(sorted({a for k in force for a in prob.edges[k]}))
+    rad = tol.box_radius * max(1.0, float(np.max(np.abs(X))))
+    zf = tuple(prob.edges[k] for k in zero)
     with precision(tol.prec_bits):
-        lam_b = ball(lam, lam)
-        pt = [ball(float(v), float(v)) for v in u]
-        box = [ball(float(v) - rad, float(v) + rad) for v in u]
-        f_pt = arb_mat([[f(pt + [lam_b])] for f in Fa])
-        j_box = arb_mat([[Ja[a][b](box + [lam_b]) for b in range(k)] for a in range(k)])
-        Ya = arb_mat([[arb(float(Y[a, b])) for b in range(k)] for a in range(k)])
-        eye = arb_mat([[arb(1 if a == b else 0) for b in range(k)] for a in range(k)])
-        dx = arb_mat([[box[a] - pt[a]] for a in range(k)])
-        K = arb_mat([[pt[a]] for a in range(k)]) - Ya * f_pt + (eye - Ya * j_box) * dx
-        inside = all(box[a].contains_interior(K[a, 0]) for a in range(k))
-        if not inside:
-            return Certificate("INCONCLUSIVE", lam, rad, tol.prec_bits, "the Krawczyk image is not inside the box",
-                               {})
-        lo_b, hi_b = prob.d_nom * (-lam_b).exp(), prob.d_nom * lam_b.exp()
-        margins = {"sat_e_min": math.inf, "rest_range_min": math.inf, "nonedge_min": math.inf}
-        for (i, j), m, f in zip(prob.edges, prob.modes, Ma):
-            mu = f(box + [lam_b])
-            checks = {HI: [("sat_e_min", mu - hi_b)], LO: [("sat_e_min", lo_b - mu)],
-                      REST: [("rest_range_min", mu - lo_b), ("rest_range_min", hi_b - mu)]}[m]
-            checks.append(("mu_positive", mu))
-            if POTENTIALS[prob.potential].needs_r:
-                checks.append(("below_r", prob.r - mu))
-            for name, val in checks:
-                if not (val > 0):
-                    return Certificate("INCONCLUSIVE", lam, rad, tol.prec_bits,
-                                       f"{name} not proved on edge ({i}, {j}): enclosure {val.str(radius=True)}",
-                                       margins)
-                margins[name] = min(margins.get(name, math.inf), _lower(val))
-        if prob.join_mu is not None:
-            for f in Oa:
-                val = f(box + [lam_b]) - prob.join_mu
-                if not (val > 0):
-                    return Certificate("INCONCLUSIVE", lam, rad, tol.prec_bits,
-                                       "a pair that is not an edge is not proved beyond the join distance", margins)
-                margins["nonedge_min"] = min(margins["nonedge_min"], _lower(val))
-    return Certificate("PROVED", lam, rad, tol.prec_bits, "", {k: v for k, v in margins.items() if math.isfinite(v)})
+        lam_b = _b(lam)
+        Xb: dict = {}
+        if agents:
+            a, b = agents[0], agents[1]
+            Y = gauge_frame(X, a, b)
+            sub = [(k, c) for k, c in _layout(prob.n, a, b) if k in agents]
+            uu = np.array([Y[k, c] for k, c in sub])
+            _G, H = _forces(prob, Y, lam, force)
+            sidx = [2 * k + c for k, c in sub]
+            Jm = H[np.ix_(sidx, sidx)]
+            if not np.all(np.isfinite(Jm)) or np.linalg.cond(Jm) > tol.cond_max:
+                return _fail(lam, rad, tol, "Jacobian of the force-carrying agents singular: a family of critical "
+                             "points (free rotation or translation of a sub-configuration), no isolated zero to "
+                             "certify", zf=zf, ka=agents)
+            Yinv = np.linalg.inv(Jm)
+            box = [ball(v - rad, v + rad) for v in uu]
+            pt = [_b(v) for v in uu]
 
+            def place(vals):
+                out = {a: [arb(0), arb(0)], b: [arb(0), arb(0)]}
+                for (k, c), v in zip(sub, vals):
+                    out.setdefault(k, [arb(0), arb(0)])[c] = v
+                return out
+            Gp, _Hp = _arb_forces(prob, place(pt), lam_b, force)
+            _Gb, Hb = _arb_forces(prob, place(box), lam_b, force)
+            m = len(sub)
+            Fp = arb_mat([[Gp[k][c]] for k, c in sub])
+            Jb = arb_mat([[Hb[si][sj] for sj in sidx] for si in sidx])
+            Ya = arb_mat([[arb(float(Yinv[p_, q_])) for q_ in range(m)] for p_ in range(m)])
+            eye = arb_mat([[arb(1 if p_ == q_ else 0) for q_ in range(m)] for p_ in range(m)])
+            K = arb_mat([[v] for v in pt]) - Ya * Fp + (eye - Ya * Jb) * arb_mat([[box[q_] - pt[q_]] for q_ in range(m)])
+            if not all(box[q_].contains_interior(K[q_, 0]) for q_ in range(m)):
+                return _fail(lam, rad, tol, "the Krawczyk image is not inside the box", zf=zf, ka=agents)
+            Xb = place(box)
+        else:
+            a, b = 0, 1
+            Y = gauge_frame(X, a, b)
+        roots = {}
+        for k in zero:
+            i, j = prob.edges[k]
+            rt = _root_1d(prob, k, math.hypot(*(Y[i] - Y[j])), lam, tol)
+            if rt is None:
+                return _fail(lam, rad, tol, f"interval Newton did not isolate the root of dp/dmu on edge ({i}, {j})",
+                             zf=zf, ka=agents)
+            roots[k] = rt
+        # agents outside the force system: reached through zero-force edges (at the certified distance, along the
+        # float direction) or free (at the float position)
+        pending = [k for k in zero]
+        progress = True
+        while pending and progress:
+            progress = False
+            for k in list(pending):
+                i, j = prob.edges[k]
+                if i in Xb and j in Xb:
+                    return _fail(lam, rad, tol, f"zero-force edge ({i}, {j}) closes a cycle: its length is an extra "
+                                 "equation not certified here", zf=zf, ka=agents)
+                if i in Xb or j in Xb:
+                    src, dst = (i, j) if i in Xb else (j, i)
+                    dx = [_b(Y[dst, 0] - Y[src, 0]), _b(Y[dst, 1] - Y[src, 1])]
+                    nr = (dx[0] * dx[0] + dx[1] * dx[1]).sqrt()
+                    Xb[dst] = [Xb[src][0] + roots[k] * dx[0] / nr, Xb[src][1] + roots[k] * dx[1] / nr]
+                    pending.remove(k)
+                    progress = True
+            if pending and not progress:   # a component without a placed agent: anchor one at its float position
+                i = prob.edges[pending[0]][0]
+                Xb[i] = [_b(Y[i, 0]), _b(Y[i, 1])]
+                progress = True
+        for k in range(prob.n):
+            Xb.setdefault(k, [_b(Y[k, 0]), _b(Y[k, 1])])
+        return _check_all(prob, Xb, lam_b, roots, rad, tol, zf, agents, lam)
+
+
+def _check_all(prob, Xb, lam_b, roots, rad, tol, zf, agents, lam) -> Certificate:
+    lo_b, hi_b = prob.d_nom * (-lam_b).exp(), prob.d_nom * lam_b.exp()
+    margins: dict = {}
+
+    def mu_of(i, j):
+        dx, dy = Xb[i][0] - Xb[j][0], Xb[i][1] - Xb[j][1]
+        return (dx * dx + dy * dy).sqrt()
+    for k, ((i, j), m) in enumerate(zip(prob.edges, prob.modes)):
+        mu = roots.get(k, mu_of(i, j))
+        checks = {HI: [("sat_e_min", mu - hi_b)], LO: [("sat_e_min", lo_b - mu)],
+                  REST: [("rest_range_min", mu - lo_b), ("rest_range_min", hi_b - mu)]}[m]
+        checks.append(("mu_positive", mu))
+        if POTENTIALS[prob.potential].needs_r:
+            checks.append(("below_r", prob.r - mu))
+        for name, val in checks:
+            if not (val > 0):
+                return _fail(lam, rad, tol, f"{name} not proved on edge ({i}, {j}): enclosure {val.str(radius=True)}",
+                             margins, zf, agents)
+            margins[name] = min(margins.get(name, math.inf), _lower(val))
+    if prob.join_mu is not None:
+        for i, j in prob.others():
+            val = mu_of(i, j) - prob.join_mu
+            if not (val > 0):
+                return _fail(lam, rad, tol, f"the pair ({i}, {j}) is not proved beyond the join distance", margins,
+                             zf, agents)
+            margins["nonedge_min"] = min(margins.get("nonedge_min", math.inf), _lower(val))
+    return Certificate("PROVED", lam, rad, tol.prec_bits, "", margins, zf, agents)
+
+
+# ---- the branch in lambda -------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class Vanishing:
@@ -323,14 +501,6 @@ class Vanishing:
                           "lambda where a class condition fails or Newton loses the branch (floats)"}
 
 
-def _alive(prob, u, lam, tol):
-    v = solve(prob, u, lam, tol)
-    if v is None:
-        return None, "Newton loses the branch (a fold: the critical point merges with another)"
-    ok, why = conditions(prob, v, lam, tol)
-    return (v, "") if ok else (None, why)
-
-
 def follow(prob: TrapProblem, u: np.ndarray, lam_from: float, lam_to: float,
            tol: CriticalTolerances = TOL) -> np.ndarray | None:
     """The branch through ``u`` at ``lam_from`` carried to ``lam_to`` in steps of ``lam_step`` (None if lost)."""
@@ -343,20 +513,31 @@ def follow(prob: TrapProblem, u: np.ndarray, lam_from: float, lam_to: float,
     return v
 
 
+def _alive(prob, u, lam, tol):
+    v = solve(prob, u, lam, tol)
+    if v is None:
+        return None, "Newton loses the branch (a fold: the critical point merges with another)"
+    ok, why = conditions(prob, v, lam, tol)
+    return (v, "") if ok else (None, why)
+
+
 def vanishing_lambda(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> Vanishing:
     """Follow the class from ``lam`` (where ``u`` solves it) upward; bracket the lambda where it stops existing."""
     lam_max = prob.lam_max
     good_lam, good_u, steps = lam, np.asarray(u, float), 0
     bad_lam, reason = None, ""
-    step = tol.lam_step
+    prev = None      # (lambda, u) before good: the secant predictor
     while good_lam < lam_max:
-        nxt = min(good_lam + step, lam_max)
-        v, why = _alive(prob, good_u, nxt, tol)
+        nxt = min(good_lam + tol.lam_step, lam_max)
+        guess = good_u if prev is None else good_u + (good_u - prev[1]) * (nxt - good_lam) / (good_lam - prev[0])
+        v, why = _alive(prob, guess, nxt, tol)
+        if v is None and prev is not None:
+            v, why = _alive(prob, good_u, nxt, tol)
         steps += 1
         if v is None:
             bad_lam, reason = nxt, why
             break
-        good_lam, good_u = nxt, v
+        prev, good_lam, good_u = (good_lam, good_u), nxt, v
     if bad_lam is None:
         return Vanishing(lam, good_lam, None, f"persists up to the admissible maximum lambda = {lam_max:.6g}", steps,
                          tuple(good_u))

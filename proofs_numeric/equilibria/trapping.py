@@ -22,8 +22,23 @@ import sympy as sp
 from analysis.field import get_field
 
 from ..feasibility import reference_lambda
-from .critical import (HI, LO, REST, TOL, CriticalTolerances, TrapProblem, conditions, follow, gauge, krawczyk, solve,
-                       vanishing_lambda)
+from .critical import (
+    HI,
+    LO,
+    REST,
+    TOL,
+    CriticalTolerances,
+    TrapProblem,
+    conditions,
+    edge_mu,
+    family_dimension,
+    follow,
+    gauge,
+    krawczyk,
+    positions,
+    solve,
+    vanishing_lambda,
+)
 
 __all__ = ["AsymptoticState", "TrapClass", "TrapTolerances", "asymptotic_state", "canonical_key", "classify"]
 
@@ -42,12 +57,20 @@ class TrapTolerances:
         Ratios are compared rounded to this many decimals when grouping.
     match_tol : float
         The polished critical point belongs to the witness when max|mu* - mu(T)| <= match_tol x d_nom.
+    mode_rounds : int
+        Active-set rounds on the edge modes (an edge with the wrong sign at the critical point goes to rest).
+    flow_time, flow_sat : float
+        Horizon of the compactified flow that carries a run still on its way to its rest point, and how close
+        ln(s)/lambda must be to +-1 there to count as saturated.
     """
 
     rest_tol: float = 1e-3
     window: float = 1.0 / 3.0
     ratio_decimals: int = 4
     match_tol: float = 0.25
+    mode_rounds: int = 4
+    flow_time: float = 5000.0
+    flow_sat: float = 1e-3
 
 
 TRAP = TrapTolerances()
@@ -197,30 +220,29 @@ class TrapClass:
     certificate: dict = field(default_factory=dict)
     vanish: dict = field(default_factory=dict)
     fields: set = field(default_factory=set)
+    family_dim: int = 0
 
     def mu(self) -> np.ndarray:
-        from .critical import _numeric
-        return np.asarray(_numeric(self.problem)[2](self.u, self.lam), float)
+        return edge_mu(self.problem, self.u)
 
     def to_dict(self) -> dict:
         p = self.problem
         mu = self.mu()
         groups = {NAMES[m]: [list(e) for e, mm in zip(p.edges, p.modes) if mm == m] for m in (HI, LO, REST)}
-        lam_star = reference_lambda(p.n) if p.join_mu is None and len(p.edges) == p.n * (p.n - 1) // 2 else None
+        lam_star = reference_lambda(p.n) if len(p.edges) == p.n * (p.n - 1) // 2 else None
         return {"id": self.id, "description": describe(p, mu, self.vanish, lam_star), "n": p.n,
                 "field": sorted(self.fields), "potential": p.potential,
                 "graph": "complete" if len(p.edges) == p.n * (p.n - 1) // 2 else "incomplete",
                 "active_bounds": groups | {"counts": {k: len(v) for k, v in groups.items()}},
                 "ratios": _ratios(mu), "lambda": self.lam, "critical_point_X": _X_of(self.u, p.n),
-                "lambda_vanish": self.vanish, "lambda_star": lam_star,
+                "lambda_vanish": self.vanish, "lambda_star": lam_star, "family_dimension": self.family_dim,
                 "explains": explains(self.vanish, lam_star),
                 "witnesses": [dict(s.to_dict(), distance_to_critical_point=m) for s, m in zip(self.states, self.match)],
                 "certificate": self.certificate}
 
 
 def _X_of(u, n) -> list:
-    from .critical import _positions
-    return [[float(a), float(b)] for a, b in _positions(list(u), n)]
+    return [[float(a), float(b)] for a, b in positions(u, n)]
 
 
 def describe(p: TrapProblem, mu: np.ndarray, vanish: dict, lam_star: float | None) -> str:
@@ -247,6 +269,10 @@ def _shape(p: TrapProblem, mu: np.ndarray) -> str:
     if p.n == 4 and m == 6 and np.allclose(r, [1, 1, 1, 1, math.sqrt(2), math.sqrt(2)], atol=1e-8):
         return ("a square (sides at the lower bound, diagonals at the upper; closed form: side a = (D_hi + sqrt2 "
                 "D_lo)/(2 sqrt2), e_diag = (sqrt2 D_lo - D_hi)/2 > 0 iff lambda < ln(sqrt2)/2)")
+    if p.n == 4 and m == 6 and np.allclose(r, [1, 1, 1] + [math.sqrt(3)] * 3, atol=1e-8):
+        return ("an equilateral triangle with its centre (spokes at the lower bound, sides at the upper; closed form "
+                "from the force balance at a vertex e_spoke + sqrt3 e_side = 0: spoke a = (D_lo + sqrt3 D_hi)/4, "
+                "e_side = (sqrt3 D_lo - D_hi)/4 > 0 iff lambda < ln(sqrt3)/2 = ln(3)/4)")
     phi = (1 + math.sqrt(5)) / 2
     if p.n == 5 and m == 10 and np.allclose(r, [1] * 5 + [phi] * 5, atol=1e-8):
         return ("a regular pentagon (sides at the lower bound, diagonals at the upper; closed form from the radial "
@@ -284,17 +310,110 @@ def _relabel(prob: TrapProblem, perm: tuple, X: np.ndarray):
                         prob.r, prob.join_mu), np.asarray(X)[list(perm)])
 
 
+def _modes_fixed(prob: TrapProblem, u: np.ndarray, lam: float) -> tuple:
+    """One active-set step: a saturated edge whose e has the wrong sign goes to rest, a rest edge whose mu left
+    (d_nom e^-lambda, d_nom e^lambda) goes to the bound it crossed."""
+    lo, hi = prob.d_nom * math.exp(-lam), prob.d_nom * math.exp(lam)
+    out = []
+    for m, v in zip(prob.modes, edge_mu(prob, u)):
+        if (m == HI and v <= hi) or (m == LO and v >= lo):
+            out.append(REST)
+        elif m == REST and v >= hi:
+            out.append(HI)
+        elif m == REST and v <= lo:
+            out.append(LO)
+        else:
+            out.append(m)
+    return tuple(out)
+
+
+def _flow_modes(st: AsymptoticState, tol: TrapTolerances) -> tuple[tuple, np.ndarray]:
+    """Modes and X at the end of the compactified gradient flow from the run's final state (X_i' = -G_i/N_i,
+    s' = K(s) tanh(e/2) with K(s) = (lambda/2) s (1 - (ln s/lambda)^2), every edge with its force): a run that
+    ends near the threshold is still on its way (s not yet at its bound, |e| of a few 1e-2), the flow carries it
+    to the rest point it approaches. Stiff (BDF); only the end point is used, as the start of the Newton polish."""
+    from scipy.integrate import solve_ivp
+
+    from .critical import _phi
+    f0 = _phi(st.potential, st.r)[0]
+    n, m, lam, dn = st.n, len(st.edges), st.lam, st.d_nom
+    I = np.array([e[0] for e in st.edges])
+    J = np.array([e[1] for e in st.edges])
+    deg = np.bincount(np.r_[I, J], minlength=n).astype(float)
+
+    def rhs(_t, z):
+        X, s = z[:2 * n].reshape(n, 2), np.clip(z[2 * n:], math.exp(-lam), math.exp(lam))
+        dl = X[I] - X[J]
+        mu = np.hypot(dl[:, 0], dl[:, 1])
+        f = (f0(mu, dn * s) / mu)[:, None] * dl
+        G = np.zeros((n, 2))
+        np.add.at(G, I, f)
+        np.add.at(G, J, -f)
+        u = np.log(s) / lam
+        ds = lam / 2 * s * (1 - u * u) * np.tanh((mu - dn * s) / 2)
+        return np.r_[(-G / deg[:, None]).ravel(), ds]
+    z0 = np.r_[st.X.ravel(), np.exp(lam * np.clip(st.s_log_frac, -1, 1))]
+    sol = solve_ivp(rhs, (0.0, tol.flow_time), z0, method="BDF", rtol=1e-9, atol=1e-11)
+    z = sol.y[:, -1]
+    X, s = z[:2 * n].reshape(n, 2), z[2 * n:]
+    mu = np.hypot(*(X[I] - X[J]).T)
+    e = mu - dn * s
+    frac = np.log(np.clip(s, math.exp(-lam), math.exp(lam))) / lam
+    modes = tuple(HI if (fr > 1 - tol.flow_sat and ev > 0) else LO if (fr < -1 + tol.flow_sat and ev < 0) else REST
+                  for fr, ev in zip(frac, e))
+    return modes, X
+
+
+def _polish(st: AsymptoticState, tol: TrapTolerances, ctol: CriticalTolerances):
+    """(problem in the canonical labelling, u, key, distance of the run's mu to mu*, rounds) or why not.
+
+    Starts from the run's own modes; when they give no consistent critical point, from the modes and positions
+    of the compactified flow's end (:func:`_flow_modes`); then active-set steps."""
+    got = _polish_from(st, st.modes, st.X, tol, ctol)
+    if not isinstance(got, str):
+        return got
+    modes, X = _flow_modes(st, tol)
+    if not any(m != REST for m in modes):
+        return got + "; the compactified flow from the run's end converges (every edge at rest)"
+    again = _polish_from(st, modes, X, tol, ctol)
+    return again if not isinstance(again, str) else f"{got}; from the flow's end: {again}"
+
+
+def _polish_from(st: AsymptoticState, modes: tuple, X0: np.ndarray, tol: TrapTolerances, ctol: CriticalTolerances):
+    prob = _problem_of(st)
+    for rounds in range(1, tol.mode_rounds + 1):
+        if not any(m != REST for m in modes):
+            return "every edge goes to rest under the active-set steps: no trapping state with these edges"
+        prob = TrapProblem(st.n, st.edges, modes, st.potential, st.d_nom, st.r, st.join_mu)
+        key, perm = canonical_key(st.n, st.edges, modes)
+        cprob, X = _relabel(prob, perm, X0)
+        u = solve(cprob, gauge(X), st.lam, ctol)
+        if u is None:
+            return "Newton found no critical point with the run's modes"
+        ok, why = conditions(cprob, u, st.lam, ctol)
+        if ok:
+            inv = {old: new for new, old in enumerate(perm)}
+            mu_run = {tuple(sorted((inv[i], inv[j]))): v for (i, j), v in zip(st.edges, st.mu)}
+            dist = float(np.max(np.abs(edge_mu(cprob, u) - np.array([mu_run[e] for e in cprob.edges]))))
+            return cprob, u, key, dist, rounds
+        new = _modes_fixed(cprob, u, st.lam)
+        if new == cprob.modes:
+            return f"the critical point of the run's modes fails: {why}"
+        back = {tuple(sorted((perm[a], perm[b]))): m for (a, b), m in zip(cprob.edges, new)}
+        modes = tuple(back[e] for e in st.edges)
+    return f"no consistent modes after {tol.mode_rounds} active-set rounds"
+
+
 def _same_branch(peers: list, prob: TrapProblem, u: np.ndarray, lam: float, tol: TrapTolerances,
                  ctol: CriticalTolerances):
     """The class among ``peers`` (same labelled graph) whose critical point, carried to ``lam``, has the same
     sorted distances as ``u`` (one branch seen at two lambdas), or None."""
-    from .critical import _numeric
-    mine = np.sort(np.asarray(_numeric(prob)[2](u, lam), float))
+    mine = np.sort(edge_mu(prob, u))
     for c in peers:
         v = follow(c.problem, c.u, c.lam, lam, ctol)
         if v is None:
             continue
-        theirs = np.sort(np.asarray(_numeric(c.problem)[2](v, lam), float))
+        theirs = np.sort(edge_mu(c.problem, v))
         if np.allclose(mine, theirs, atol=10.0 ** -tol.ratio_decimals * prob.d_nom):
             return c
     return None
@@ -305,22 +424,11 @@ def classify(states: list, tol: TrapTolerances = TRAP, ctol: CriticalTolerances 
     classes: dict = {}
     notes = []
     for st in states:
-        prob0 = _problem_of(st)
-        key, perm = canonical_key(st.n, st.edges, st.modes)
-        prob, X = _relabel(prob0, perm, st.X)
-        u = solve(prob, gauge(X), st.lam, ctol)
-        if u is None:
-            notes.append(f"{st.source.get('claim')}: Newton found no critical point with the run's modes")
+        got = _polish(st, tol, ctol)
+        if isinstance(got, str):
+            notes.append(f"{st.source.get('claim')} ({st.source.get('artifact')}): {got}")
             continue
-        ok, why = conditions(prob, u, st.lam, ctol)
-        if not ok:
-            notes.append(f"{st.source.get('claim')}: the critical point of the run's modes fails: {why}")
-            continue
-        from .critical import _numeric
-        mu_star = np.asarray(_numeric(prob)[2](u, st.lam), float)
-        mu_run = np.array([st.mu[prob0.edges.index((perm[a], perm[b]) if perm[a] < perm[b] else (perm[b], perm[a]))]
-                           for a, b in prob.edges])
-        dist = float(np.max(np.abs(mu_star - mu_run)))
+        prob, u, key, dist, rounds = got
         if dist > tol.match_tol * st.d_nom:
             notes.append(f"{st.source.get('claim')}: the run ends {dist:.3g} from the critical point of its modes "
                          "(not yet at its trapping state)")
@@ -336,6 +444,11 @@ def classify(states: list, tol: TrapTolerances = TRAP, ctol: CriticalTolerances 
     out = []
     for c in (c for peers in classes.values() for c in peers):
         c.certificate = krawczyk(c.problem, c.u, c.lam, ctol).to_dict()
+        c.family_dim = family_dimension(c.problem, c.u, c.lam, ctol)
         c.vanish = vanishing_lambda(c.problem, c.u, c.lam, ctol).to_dict()
+        if c.family_dim:
+            c.vanish["caveat"] = (f"the critical points form a {c.family_dim}-dimensional family here (free agents or "
+                                  "rotations on rest or zero-force edges): the continuation follows one member, so "
+                                  "this lambda is that member's, not the family's")
         out.append(c)
     return out, notes
