@@ -175,6 +175,8 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         from .scale import scale_section
         ledger["scale"] = scale_section(claims_out, ctx.settings)
     add_repairs(ledger)
+    from .proofs.surviving import proposal_section
+    ledger["proposals"] = proposal_section(ledger["claims"])
     return ledger
 
 

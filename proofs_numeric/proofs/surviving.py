@@ -39,7 +39,7 @@ from pathlib import Path
 
 import sympy as sp
 
-import analysis
+import analysis.model
 
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
@@ -50,7 +50,8 @@ from ..root_causes import barrier_limits
 from ..verdict import Evidence, Kind, Verdict
 from .barrier_region import barrier_region
 
-__all__ = ["CHECKER", "K_of_s", "compose_proposals", "join_with_e0", "proposal_verdicts", "rational_identity"]
+__all__ = ["CHECKER", "K_of_s", "compose_proposals", "join_with_e0", "proposal_section", "proposal_verdicts",
+           "rational_identity"]
 
 CHECKER = "proofs_numeric.proofs"
 BARRIERS = ("log_barrier", "rational_barrier")
@@ -80,7 +81,7 @@ def rational_identity() -> list[Verdict]:
     """The closed form of V' (eq. V_dot_final~agent_sum) proved by structure for the repaired potential, as
     :func:`proofs_numeric.checkers.check_structured` does for the paper's two (cached: sympy, ~10 s cold)."""
     from analysis.structured import prove_vdot_closed_form
-    k = cache.key("structured", "rational_barrier", cache.source_hash(Path(analysis.__file__).parent))
+    k = cache.key("structured", "rational_barrier", cache.source_hash(Path(analysis.model.__file__).parent))
     hit = cache.get("proofs", k)
     if hit is None:
         lemmas = prove_vdot_closed_form("rational_barrier")
@@ -251,3 +252,28 @@ def compose_proposals(verdicts: list) -> list[Verdict]:
                             arg + " on [t_p, inf); mu stays in a compact subset of (0, r) by the bounded V",
                             {"K_of_s": K}))
     return out
+
+
+def proposal_section(claims_out: list) -> list:
+    """The ledger's ``proposals``: each toolkit proposal with what it repairs, its verdict and its evidence."""
+    from ..claims import PROPOSALS
+    by_id = {c["id"]: c for c in claims_out}
+    out = []
+    for pid, (thm, repairs) in PROPOSALS.items():
+        c = by_id.get(pid)
+        if c is None:
+            continue
+        verdict = (c.get("claim_verdict") or {}).get("verdict") or _fold([r["verdict"] for r in c["results"]])
+        out.append({"id": pid, "theorem": thm, "repairs": repairs, "not_the_papers_claim": True,
+                    "statement": c["statement"], "hypotheses": c["hypotheses"], "verdict": verdict,
+                    "results": [{"params": r["params"], "verdict": r["verdict"], "summary": r["summary"],
+                                 "method": next((v["evidence"]["method"] for v in r["verdicts"]), "")}
+                                for r in c["results"]]})
+    return out
+
+
+def _fold(kinds: list) -> str:
+    for k in ("FALSIFIED", "PROVED", "INCONCLUSIVE", "SUPPORTED"):
+        if k in kinds:
+            return k
+    return "INCONCLUSIVE"
