@@ -13,6 +13,8 @@
   a 2x horizon.
 * ``eps`` -- "E <= eps^2 d_nom^2 with eps << 1": read as eps <= 0.1 (an order of magnitude) or eps < 1, on
   the paper's own E values and on ours.
+* ``d_initial``, ``join_d``, ``initial_positions`` -- the set-up's quantities the paper fixes twice or not at
+  all (:mod:`proofs_numeric.setup_readings`).
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from flexflock_ref import load_scenario, simulate
 
 from .robustness import standard_of, tightened
 from .rules import CONVERGENCE, DRIFT, REPLAY, SETTLING, settling_time
+from .setup_readings import SETUP_READINGS, evaluate_setup_readings
 from .trace_checks import PAPER_E_F, PAPER_E_S, _draw
 from .verdict import Kind
 
@@ -54,7 +57,7 @@ READINGS = (
         ("E_f/relative", "settling of E_f vs E_s, band 2 % of each curve's excursion")), ("sim_faster_convergence",)),
     Reading("eps", "Sec. V", "E <= eps^2 d_nom^2 with eps << 1", (
         ("eps<=0.1", "eps at most an order of magnitude below 1"), ("eps<1", "eps below 1")), ("sim_E_small",)),
-)
+) + tuple(Reading(*r) for r in SETUP_READINGS)   # the set-up's quantities: d(t0), join d, initial positions
 
 
 def _fold(kinds) -> str:
@@ -192,16 +195,25 @@ def _eps(claims_out) -> dict:
                             "depends_on_reading": len(set(verdicts.values())) > 1}}
 
 
-def evaluate_readings(claims_out, *, seed: int = 0, section_sims: int = 4) -> tuple[list, dict]:
-    """(the readings for the ledger, claim id -> its per-reading verdicts)."""
+def evaluate_readings(claims_out, *, seed: int = 0, section_sims: int = 4,
+                      setup_runs: dict | None = None) -> tuple[list, dict]:
+    """(the readings for the ledger, claim id -> its per-reading verdicts). A claim several readings bear on keeps
+    one entry in the second (a reading-dependent one first: the claim-level note names it); the first lists all.
+    ``setup_runs``: :func:`proofs_numeric.setup_readings.setup_runs`, simulated ahead (else here)."""
     per_claim = {}
     per_claim |= _edge_sum(claims_out)
     per_claim |= _thm1_conclusion(claims_out)
     per_claim |= _faster(claims_out, seed, section_sims)
     per_claim |= _eps(claims_out)
+    entries = list(per_claim.items())
+    for cid, es in evaluate_setup_readings(claims_out, setup_runs).items():
+        for e in es:
+            entries.append((cid, e))
+            if cid not in per_claim or (e["depends_on_reading"] and not per_claim[cid]["depends_on_reading"]):
+                per_claim[cid] = e
     listed = []
     for rd in READINGS:
-        affected = {cid: v for cid, v in per_claim.items() if v["reading"] == rd.id}
+        affected = {cid: v for cid, v in entries if v["reading"] == rd.id}
         listed.append({"id": rd.id, "location": rd.location, "text": rd.text,
                        "options": [{"name": n, "description": d} for n, d in rd.options],
                        "claims": affected,

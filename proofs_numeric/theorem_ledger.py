@@ -177,16 +177,20 @@ def root_cause_steps(theorems: list, causes: dict) -> dict:
 
 
 def verdict_free_sections() -> dict:
-    """The parts of :func:`theorem_sections` that depend on no verdict (sympy work, about 2 s cold): the
-    implicit hypotheses and the root causes, computed ahead (a ledger run does it while its campaigns run)."""
-    return {"implicit": [h.to_dict() for h in implicit_hypotheses()], "causes": root_cause_section()}
+    """The parts of :func:`theorem_sections` that depend on no verdict (sympy work, about 2 s cold; the set-up
+    readings' simulations, about 5 s): the implicit hypotheses, the root causes and the runs of the set-up
+    readings, computed ahead (a ledger run does it while its campaigns run)."""
+    from .setup_readings import setup_runs
+    return {"implicit": [h.to_dict() for h in implicit_hypotheses()], "causes": root_cause_section(),
+            "setup_runs": setup_runs()}
 
 
 def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4, ahead: dict | None = None) -> dict:
     """The theorem-level sections of the ledger; ``ahead``: :func:`verdict_free_sections` computed earlier."""
     ahead = ahead or verdict_free_sections()
     implicit, causes = ahead["implicit"], ahead["causes"]
-    readings, per_claim_readings = evaluate_readings(claims_out, seed=seed, section_sims=section_sims)
+    readings, per_claim_readings = evaluate_readings(claims_out, seed=seed, section_sims=section_sims,
+                                                     setup_runs=ahead.get("setup_runs"))
     out = assess(claims_out, implicit, causes["barrier_limits"], per_claim_readings)
     return {"theorems": out["theorems"], "claim_verdicts": out["claim_verdicts"], "tier_counts": out["tier_counts"],
             "readings": readings, "implicit_hypotheses": implicit, "root_causes": causes,
