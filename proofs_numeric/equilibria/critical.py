@@ -49,7 +49,7 @@ from flexflock_base.errors import InvalidArgument
 from ..interval import ArbExpr, ball, precision
 
 __all__ = ["Certificate", "CriticalTolerances", "TrapProblem", "Vanishing", "conditions", "edge_mu", "follow",
-           "family_dimension", "gauge", "krawczyk", "positions", "residual", "solve", "vanishing_lambda"]
+           "family_dimension", "gauge", "hessian_min_eig", "krawczyk", "positions", "residual", "solve", "vanishing_lambda"]
 
 HI, REST, LO = 1, 0, -1
 
@@ -62,8 +62,9 @@ class CriticalTolerances:
     ----------
     newton_tol : float
         Accept a Newton solution with max |G| below this.
-    box_radius : float
-        Half-width of the Krawczyk box around the float solution, relative to max(1, |u|).
+    box_radii : tuple of float
+        Half-widths of the Krawczyk box around the float solution, relative to max(1, |X|), tried in turn (a
+        wide box proves uniqueness in more room; an ill-conditioned one needs a narrow box).
     prec_bits : int
         arb working precision.
     zero_force : float
@@ -84,7 +85,7 @@ class CriticalTolerances:
     """
 
     newton_tol: float = 1e-11
-    box_radius: float = 1e-7
+    box_radii: tuple = (1e-7, 1e-9, 1e-11)
     prec_bits: int = 128
     zero_force: float = 1e-7
     cond_max: float = 1e12
@@ -250,6 +251,16 @@ def family_dimension(prob: TrapProblem, u: np.ndarray, lam: float, tol: Critical
     return int(np.sum(sv <= sv[0] / tol.cond_max)) if sv[0] > 0 else len(u)
 
 
+def hessian_min_eig(prob: TrapProblem, u: np.ndarray, lam: float) -> float:
+    """Smallest eigenvalue of the gauge-fixed Hessian of W (the Jacobian of G, symmetric) at ``u``: > 0 means a
+    strict local minimum of W with D* frozen at its bounds (rest edges not counted), a necessary sign of a trap
+    that attracts, not a proof of it."""
+    if not len(u):
+        return 0.0
+    Jm = _J(prob, u, lam)
+    return float(np.min(np.linalg.eigvalsh(0.5 * (Jm + Jm.T))))
+
+
 def residual(prob: TrapProblem, u: np.ndarray, lam: float) -> float:
     return float(np.max(np.abs(_F(prob, u, lam)))) if len(u) else 0.0
 
@@ -332,7 +343,7 @@ def _root_1d(prob, k, mu0, lam, tol) -> arb | None:
     """Interval Newton on phi(mu; D_k) = 0 around mu0: a ball holding its unique root, or None."""
     _f0, _f1, fa, fa1 = _phi(prob.potential, prob.r)
     D = prob.d_nom * _b(lam * prob.modes[k]).exp()
-    rad = tol.box_radius * max(1.0, mu0)
+    rad = tol.box_radii[0] * max(1.0, mu0)
     B = ball(mu0 - rad, mu0 + rad)
     m = _b(mu0)
     N = m - fa([m, D]) / fa1([B, D])
@@ -368,7 +379,17 @@ def _fail(lam, rad, tol, why, margins=None, zf=(), ka=()):
 
 
 def krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> Certificate:
-    """Prove, in arb, a trapping state of the class near ``u`` at ``lam`` (see the module docstring)."""
+    """Prove, in arb, a trapping state of the class near ``u`` at ``lam`` (see the module docstring); the box
+    radii of ``tol.box_radii`` are tried in turn, the first proof (or the last failure) is returned."""
+    cert = None
+    for rad in tol.box_radii:
+        cert = _krawczyk(prob, u, lam, tol, rad)
+        if cert.status == "PROVED":
+            break
+    return cert
+
+
+def _krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances, rel: float) -> Certificate:
     X = positions(u, prob.n)
     f0 = _phi(prob.potential, prob.r)[0]
     phis = {k: float(f0(math.hypot(*(X[prob.edges[k][0]] - X[prob.edges[k][1]])),
@@ -377,7 +398,7 @@ def krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalToleranc
     zero = tuple(k for k, v in phis.items() if abs(v) <= tol.zero_force * scale)
     force = tuple(k for k in prob.saturated if k not in zero)
     agents = tuple(sorted({a for k in force for a in prob.edges[k]}))
-    rad = tol.box_radius * max(1.0, float(np.max(np.abs(X))))
+    rad = rel * max(1.0, float(np.max(np.abs(X))))
     zf = tuple(prob.edges[k] for k in zero)
     with precision(tol.prec_bits):
         lam_b = _b(lam)

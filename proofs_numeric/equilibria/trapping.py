@@ -32,6 +32,7 @@ from .critical import (
     conditions,
     edge_mu,
     family_dimension,
+    hessian_min_eig,
     follow,
     gauge,
     krawczyk,
@@ -236,6 +237,7 @@ class TrapClass:
                 "active_bounds": groups | {"counts": {k: len(v) for k, v in groups.items()}},
                 "ratios": _ratios(mu), "lambda": self.lam, "critical_point_X": _X_of(self.u, p.n),
                 "lambda_vanish": self.vanish, "lambda_star": lam_star, "family_dimension": self.family_dim,
+                "W_hessian_min_eig": hessian_min_eig(p, self.u, self.lam),
                 "explains": explains(self.vanish, lam_star),
                 "witnesses": [dict(s.to_dict(), distance_to_critical_point=m) for s, m in zip(self.states, self.match)],
                 "certificate": self.certificate}
