@@ -48,8 +48,23 @@ from flexflock_base.errors import InvalidArgument
 
 from ..interval import ArbExpr, ball, precision
 
-__all__ = ["Certificate", "CriticalTolerances", "TrapProblem", "Vanishing", "conditions", "edge_mu", "follow",
-           "family_dimension", "gauge", "hessian_min_eig", "krawczyk", "positions", "residual", "solve", "vanishing_lambda"]
+__all__ = [
+    "Certificate",
+    "CriticalTolerances",
+    "TrapProblem",
+    "Vanishing",
+    "conditions",
+    "edge_mu",
+    "family_dimension",
+    "follow",
+    "gauge",
+    "hessian_min_eig",
+    "krawczyk",
+    "positions",
+    "residual",
+    "solve",
+    "vanishing_lambda",
+]
 
 HI, REST, LO = 1, 0, -1
 

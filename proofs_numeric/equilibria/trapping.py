@@ -32,9 +32,9 @@ from .critical import (
     conditions,
     edge_mu,
     family_dimension,
-    hessian_min_eig,
     follow,
     gauge,
+    hessian_min_eig,
     krawczyk,
     positions,
     solve,
@@ -338,7 +338,7 @@ def _flow_modes(st: AsymptoticState, tol: TrapTolerances) -> tuple[tuple, np.nda
 
     from .critical import _phi
     f0 = _phi(st.potential, st.r)[0]
-    n, m, lam, dn = st.n, len(st.edges), st.lam, st.d_nom
+    n, lam, dn = st.n, st.lam, st.d_nom
     I = np.array([e[0] for e in st.edges])
     J = np.array([e[1] for e in st.edges])
     deg = np.bincount(np.r_[I, J], minlength=n).astype(float)
@@ -430,7 +430,7 @@ def classify(states: list, tol: TrapTolerances = TRAP, ctol: CriticalTolerances 
         if isinstance(got, str):
             notes.append(f"{st.source.get('claim')} ({st.source.get('artifact')}): {got}")
             continue
-        prob, u, key, dist, rounds = got
+        prob, u, key, dist, _rounds = got
         if dist > tol.match_tol * st.d_nom:
             notes.append(f"{st.source.get('claim')}: the run ends {dist:.3g} from the critical point of its modes "
                          "(not yet at its trapping state)")

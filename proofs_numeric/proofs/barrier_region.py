@@ -22,6 +22,7 @@ representatives are certified with arb by :func:`proofs_numeric.root_causes.crit
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -59,7 +60,7 @@ def _pieces(r: float) -> list[tuple[float, float]]:
         d = math.sqrt(1 - 4 / r ** 2)
         cuts += [(1 - d) / 2, (1 + d) / 2]
     cuts = sorted(set(cuts))
-    return list(zip(cuts[:-1], cuts[1:]))
+    return list(itertools.pairwise(cuts))
 
 
 def spurious_sets(r: float, tol: RegionTolerances = REGION) -> dict:

@@ -40,7 +40,6 @@ from pathlib import Path
 import sympy as sp
 
 import analysis.model
-
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base import cache
@@ -122,7 +121,7 @@ def join_with_e0(r: float = 10.0, d_nom: float = 2.0, margin: float = 0.001) -> 
                                      "check": "d_nom e^lambda < r (1 - join_margin)"},
                             details={"lambda_e0": lam_e0, "lambda_max": lam_max, "paper_lambda_sup_D": sup_D}),
                    CHECKER)]
-    d_e0 = f"d_nom + 2 atanh(ln(mu_join/d_nom)/lambda)"
+    d_e0 = "d_nom + 2 atanh(ln(mu_join/d_nom)/lambda)"
     out.append(Verdict("proposal_thm2_join_e0", base | {"lambda": f"({lam_e0:.6g}, {lam_max:.6g}]"}, Kind.PROVED,
                        Evidence(method="closed form: p(0, mu) = 0 for every potential of the registry",
                                 summary=(f"for lambda in ({lam_e0:.6g}, {lam_max:.6g}] the join d = {d_e0} gives "
