@@ -282,11 +282,33 @@ def _shape(p: TrapProblem, mu: np.ndarray) -> str:
     return "distance ratios " + ", ".join(f"{v:.4f}" for v in r)
 
 
+#: ln(rho)/2 for distance ratios rho of simple planar configurations: a class's lambda_vanish that matches one
+#: (within its bracket and a 1e-8 margin for the sign margin) is reported as a numerical match, not a proof
+CLOSED_FORM_CANDIDATES = {"ln(sqrt2)/2 (square)": math.sqrt(2), "ln(phi)/2 (regular pentagon)": (1 + math.sqrt(5)) / 2,
+                          "ln(sqrt3)/2 (triangle with centre)": math.sqrt(3),
+                          "ln(2 cos(pi/9))/2": 2 * math.cos(math.pi / 9), "ln(2)/2": 2.0,
+                          "ln(2 sin(72 deg))/2 (pentagon with centre)": 2 * math.sin(math.radians(72))}
+
+
+def closed_form_match(lo: float, hi: float) -> str | None:
+    for name, rho in CLOSED_FORM_CANDIDATES.items():
+        v = 0.5 * math.log(rho)
+        if lo - 1e-8 <= v <= hi + 1e-8:
+            return name
+    return None
+
+
 def explains(vanish: dict, lam_star: float | None) -> str:
     """What the class's end says about the thresholds."""
     lo, hi = vanish.get("lambda_vanish_lo"), vanish.get("lambda_vanish_hi")
     if hi is None:
         return "the class persists over the whole computed lambda range: no threshold in that range removes it"
+    match = closed_form_match(lo, hi)
+    tail = f" (numerically equal to {match}; not proved)" if match else ""
+    return _explains(lo, hi, lam_star) + tail
+
+
+def _explains(lo: float, hi: float, lam_star: float | None) -> str:
     if lam_star is not None and abs(hi - lam_star) <= 1e-6 * max(1.0, lam_star) + (hi - lo):
         return (f"vanishes at the feasibility threshold lambda*_N = {lam_star:.6g}: this class is the failure mode "
                 "that lambda > lambda*_N removes")
