@@ -104,8 +104,8 @@ class CriticalTolerances:
     prec_bits: int = 128
     zero_force: float = 1e-7
     cond_max: float = 1e12
-    lam_step: float = 0.01
-    bisect_iters: int = 30
+    lam_step: float = 0.02
+    bisect_iters: int = 24
     max_fev: int = 20
     sign_margin: float = 1e-9
     lam_cap: float = 3.0

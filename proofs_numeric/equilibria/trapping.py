@@ -238,7 +238,8 @@ class TrapClass:
                 "ratios": _ratios(mu), "lambda": self.lam, "critical_point_X": _X_of(self.u, p.n),
                 "lambda_vanish": self.vanish, "lambda_star": lam_star, "family_dimension": self.family_dim,
                 "W_hessian_min_eig": hessian_min_eig(p, self.u, self.lam),
-                "explains": explains(self.vanish, lam_star),
+                "explains": explains(self.vanish, lam_star, isolated=self.family_dim == 0,
+                                     strict_min=hessian_min_eig(p, self.u, self.lam) > 0),
                 "witnesses": [dict(s.to_dict(), distance_to_critical_point=m) for s, m in zip(self.states, self.match)],
                 "certificate": self.certificate}
 
@@ -298,13 +299,19 @@ def closed_form_match(lo: float, hi: float) -> str | None:
     return None
 
 
-def explains(vanish: dict, lam_star: float | None) -> str:
-    """What the class's end says about the thresholds."""
+def explains(vanish: dict, lam_star: float | None, *, isolated: bool = True, strict_min: bool = True) -> str:
+    """What the class's end says about the thresholds (a bound on lambda_c only for an isolated critical point
+    that is a strict local minimum of W: a family's continuation follows one member)."""
     lo, hi = vanish.get("lambda_vanish_lo"), vanish.get("lambda_vanish_hi")
     if hi is None:
         return "the class persists over the whole computed lambda range: no threshold in that range removes it"
+    if not isolated:
+        return (f"a family of critical points (see lambda_vanish.caveat): the member followed ends in [{lo:.6g}, "
+                f"{hi:.6g}]; no bound on lambda_c is drawn from it")
     match = closed_form_match(lo, hi)
     tail = f" (numerically equal to {match}; not proved)" if match else ""
+    if not strict_min:
+        return f"vanishes at lambda in [{lo:.6g}, {hi:.6g}]; not a strict local minimum of W: no bound on lambda_c" + tail
     return _explains(lo, hi, lam_star) + tail
 
 
