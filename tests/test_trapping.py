@@ -60,6 +60,9 @@ def test_planted_triangle_with_centre_survives_above_lambda_star():
     assert abs(c["lambda_vanish"]["lambda_vanish_lo"] - TRI) < 1e-6
     assert c["lambda_vanish"]["lambda_vanish_lo"] > SQ          # above lambda*_4: the 'lambda > lambda*' repair fails
     assert c["certificate"]["status"] == "PROVED"
+    lin = c["linearisation"]
+    assert lin["at_lambda"]["attracting_holonomic"] and lin["near_vanish"]["attracting_holonomic"]
+    assert lin["at_lambda"]["n_zero"] == 3 and "lambda_c >=" in c["explains"]
 
 
 def test_converged_run_has_no_trapping_state():

@@ -40,6 +40,7 @@ from .critical import (
     solve,
     vanishing_lambda,
 )
+from .flow import flow_end, linearisation
 
 __all__ = ["AsymptoticState", "TrapClass", "TrapTolerances", "asymptotic_state", "canonical_key", "classify"]
 
@@ -63,6 +64,9 @@ class TrapTolerances:
     flow_time, flow_sat : float
         Horizon of the compactified flow that carries a run still on its way to its rest point, and how close
         ln(s)/lambda must be to +-1 there to count as saturated.
+    near_vanish : float
+        The class is also linearised this far below its lambda_vanish (a bound on lambda_c needs it to attract
+        up there).
     """
 
     rest_tol: float = 1e-3
@@ -72,6 +76,7 @@ class TrapTolerances:
     mode_rounds: int = 4
     flow_time: float = 5000.0
     flow_sat: float = 1e-3
+    near_vanish: float = 1e-3
 
 
 TRAP = TrapTolerances()
@@ -222,6 +227,7 @@ class TrapClass:
     vanish: dict = field(default_factory=dict)
     fields: set = field(default_factory=set)
     family_dim: int = 0
+    linear: dict = field(default_factory=dict)
 
     def mu(self) -> np.ndarray:
         return edge_mu(self.problem, self.u)
@@ -238,8 +244,11 @@ class TrapClass:
                 "ratios": _ratios(mu), "lambda": self.lam, "critical_point_X": _X_of(self.u, p.n),
                 "lambda_vanish": self.vanish, "lambda_star": lam_star, "family_dimension": self.family_dim,
                 "W_hessian_min_eig": hessian_min_eig(p, self.u, self.lam),
+                "linearisation": self.linear,
                 "explains": explains(self.vanish, lam_star, isolated=self.family_dim == 0,
-                                     strict_min=hessian_min_eig(p, self.u, self.lam) > 0),
+                                     strict_min=hessian_min_eig(p, self.u, self.lam) > 0,
+                                     attracting=all(x.get("attracting_holonomic") for x in self.linear.values()
+                                                    if isinstance(x, dict))),
                 "witnesses": [dict(s.to_dict(), distance_to_critical_point=m) for s, m in zip(self.states, self.match)],
                 "certificate": self.certificate}
 
@@ -299,7 +308,8 @@ def closed_form_match(lo: float, hi: float) -> str | None:
     return None
 
 
-def explains(vanish: dict, lam_star: float | None, *, isolated: bool = True, strict_min: bool = True) -> str:
+def explains(vanish: dict, lam_star: float | None, *, isolated: bool = True, strict_min: bool = True,
+             attracting: bool = True) -> str:
     """What the class's end says about the thresholds (a bound on lambda_c only for an isolated critical point
     that is a strict local minimum of W: a family's continuation follows one member)."""
     lo, hi = vanish.get("lambda_vanish_lo"), vanish.get("lambda_vanish_hi")
@@ -310,8 +320,9 @@ def explains(vanish: dict, lam_star: float | None, *, isolated: bool = True, str
                 f"{hi:.6g}]; no bound on lambda_c is drawn from it")
     match = closed_form_match(lo, hi)
     tail = f" (numerically equal to {match}; not proved)" if match else ""
-    if not strict_min:
-        return f"vanishes at lambda in [{lo:.6g}, {hi:.6g}]; not a strict local minimum of W: no bound on lambda_c" + tail
+    if not (strict_min and attracting):
+        return (f"vanishes at lambda in [{lo:.6g}, {hi:.6g}]; not a strict local minimum of W or not attracting for "
+                "the holonomic reduction: no bound on lambda_c" + tail)
     return _explains(lo, hi, lam_star) + tail
 
 
@@ -320,8 +331,10 @@ def _explains(lo: float, hi: float, lam_star: float | None) -> str:
         return (f"vanishes at the feasibility threshold lambda*_N = {lam_star:.6g}: this class is the failure mode "
                 "that lambda > lambda*_N removes")
     if lam_star is not None and lo > lam_star:
-        return (f"survives above lambda*_N = {lam_star:.6g} up to {lo:.6g}: where it is reached from an open set "
-                f"of starts, lambda_c >= {lo:.6g} (the repaired 'lambda > lambda*_N' is too weak there)")
+        return (f"survives above lambda*_N = {lam_star:.6g} up to {lo:.6g} and attracts there (linearisation of the "
+                f"holonomic reduction at the witness's lambda and {TRAP.near_vanish:g} below the end): an open set of "
+                f"starts is trapped, so lambda_c >= {lo - TRAP.near_vanish:.6g} for the holonomic reduction; the "
+                "repaired 'lambda > lambda*_N' is too weak")
     return f"vanishes at lambda in [{lo:.6g}, {hi:.6g}]"
 
 
@@ -358,52 +371,15 @@ def _modes_fixed(prob: TrapProblem, u: np.ndarray, lam: float) -> tuple:
     return tuple(out)
 
 
-def _flow_modes(st: AsymptoticState, tol: TrapTolerances) -> tuple[tuple, np.ndarray]:
-    """Modes and X at the end of the compactified gradient flow from the run's final state (X_i' = -G_i/N_i,
-    s' = K(s) tanh(e/2) with K(s) = (lambda/2) s (1 - (ln s/lambda)^2), every edge with its force): a run that
-    ends near the threshold is still on its way (s not yet at its bound, |e| of a few 1e-2), the flow carries it
-    to the rest point it approaches. Stiff (BDF); only the end point is used, as the start of the Newton polish."""
-    from scipy.integrate import solve_ivp
-
-    from .critical import _phi
-    f0 = _phi(st.potential, st.r)[0]
-    n, lam, dn = st.n, st.lam, st.d_nom
-    I = np.array([e[0] for e in st.edges])
-    J = np.array([e[1] for e in st.edges])
-    deg = np.bincount(np.r_[I, J], minlength=n).astype(float)
-
-    def rhs(_t, z):
-        X, s = z[:2 * n].reshape(n, 2), np.clip(z[2 * n:], math.exp(-lam), math.exp(lam))
-        dl = X[I] - X[J]
-        mu = np.hypot(dl[:, 0], dl[:, 1])
-        f = (f0(mu, dn * s) / mu)[:, None] * dl
-        G = np.zeros((n, 2))
-        np.add.at(G, I, f)
-        np.add.at(G, J, -f)
-        u = np.log(s) / lam
-        ds = lam / 2 * s * (1 - u * u) * np.tanh((mu - dn * s) / 2)
-        return np.r_[(-G / deg[:, None]).ravel(), ds]
-    z0 = np.r_[st.X.ravel(), np.exp(lam * np.clip(st.s_log_frac, -1, 1))]
-    sol = solve_ivp(rhs, (0.0, tol.flow_time), z0, method="BDF", rtol=1e-9, atol=1e-11)
-    z = sol.y[:, -1]
-    X, s = z[:2 * n].reshape(n, 2), z[2 * n:]
-    mu = np.hypot(*(X[I] - X[J]).T)
-    e = mu - dn * s
-    frac = np.log(np.clip(s, math.exp(-lam), math.exp(lam))) / lam
-    modes = tuple(HI if (fr > 1 - tol.flow_sat and ev > 0) else LO if (fr < -1 + tol.flow_sat and ev < 0) else REST
-                  for fr, ev in zip(frac, e))
-    return modes, X
-
-
 def _polish(st: AsymptoticState, tol: TrapTolerances, ctol: CriticalTolerances):
     """(problem in the canonical labelling, u, key, distance of the run's mu to mu*, rounds) or why not.
 
     Starts from the run's own modes; when they give no consistent critical point, from the modes and positions
-    of the compactified flow's end (:func:`_flow_modes`); then active-set steps."""
+    of the compactified flow's end (:func:`proofs_numeric.equilibria.flow.flow_end`); then active-set steps."""
     got = _polish_from(st, st.modes, st.X, tol, ctol)
     if not isinstance(got, str):
         return got
-    modes, X = _flow_modes(st, tol)
+    modes, X = flow_end(st, tol.flow_time, tol.flow_sat)
     if not any(m != REST for m in modes):
         return got + "; the compactified flow from the run's end converges (every edge at rest)"
     again = _polish_from(st, modes, X, tol, ctol)
@@ -477,6 +453,11 @@ def classify(states: list, tol: TrapTolerances = TRAP, ctol: CriticalTolerances 
         c.certificate = krawczyk(c.problem, c.u, c.lam, ctol).to_dict()
         c.family_dim = family_dimension(c.problem, c.u, c.lam, ctol)
         c.vanish = vanishing_lambda(c.problem, c.u, c.lam, ctol).to_dict()
+        c.linear = {"at_lambda": linearisation(c.problem, c.u, c.lam)}
+        lam_near = c.vanish["lambda_vanish_lo"] - tol.near_vanish
+        v = follow(c.problem, c.u, c.lam, lam_near, ctol) if lam_near > c.lam else None
+        if v is not None:
+            c.linear["near_vanish"] = {"lambda": lam_near, **linearisation(c.problem, v, lam_near)}
         if c.family_dim:
             c.vanish["caveat"] = (f"the critical points form a {c.family_dim}-dimensional family here (free agents or "
                                   "rotations on rest or zero-force edges): the continuation follows one member, so "
