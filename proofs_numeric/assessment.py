@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from .attribution import Attribution, attribute, facts_of, in_scope
-from .claims import REPAIRS_OF
+from .claims import PROPOSALS, REPAIRS_OF
 from .theorems import THEOREMS, Step, Theorem
 from .verdict import Kind, combine
 
@@ -57,7 +57,7 @@ def claim_roles(claims_out) -> dict:
         cid = c["id"]
         if c["group"] == "equations":
             out[cid] = "printed"
-        elif c["group"] == "extra":
+        elif c["group"] == "extra" or cid in PROPOSALS:   # a toolkit proposal is no finding about the paper
             out[cid] = "extra"
         elif cid in statements or c["group"] == "simulation" or cid in REPAIRS_OF:
             out[cid] = "statement"
