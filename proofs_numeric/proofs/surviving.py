@@ -109,7 +109,7 @@ def join_with_e0(r: float = 10.0, d_nom: float = 2.0, margin: float = 0.001) -> 
     lam_max = math.log(r / d_nom)
     base = {"r": r, "d_nom": d_nom, "join_margin": margin}
     sup_D = d_nom * math.exp(1.0)
-    lam_w = min(1.0, 0.5 * lam_e0)
+    lam_w = 1.0 if lam_e0 >= 1.0 else 0.5 * lam_e0   # the paper's Fig. 2 lambda where it lies in the range
     out = [Verdict("proposal_thm2_join_e0", base | {"lambda": f"(0, {lam_e0:.6g}]"}, Kind.FALSIFIED,
                    Evidence(method="closed form: D* = d_nom s(d) < d_nom e^lambda for every real d",
                             summary=(f"no real d gives e = 0 at the join for lambda <= ln(r (1 - m)/d_nom) = "
