@@ -168,8 +168,9 @@ _MU, _D, _R = sp.symbols("mu D r", positive=True)
 
 
 @lru_cache(maxsize=16)
-def _phi(potential: str, r: float):
-    """(phi, phi') as numpy callables of (mu, D) and as ArbExpr over (mu, D)."""
+def edge_force(potential: str, r: float):
+    """The edge force phi = dp/dmu and phi' = d2p/dmu2 as numpy callables of (mu, D) and as ArbExpr over (mu, D):
+    (phi, phi', phi_arb, phi'_arb)."""
     p = POTENTIALS[potential].p(_MU - _D, _MU, _R).subs(_R, sp.Float(r) if POTENTIALS[potential].needs_r else _R)
     f = sp.diff(p, _MU)
     f1 = sp.diff(f, _MU)
@@ -212,7 +213,7 @@ def positions(u, n: int, a: int = 0, b: int = 1) -> np.ndarray:
 
 def _forces(prob: TrapProblem, X: np.ndarray, lam: float, edges_idx=None):
     """G (N, 2) and the full Jacobian dG/dX (2N, 2N) of the saturated edges (or of ``edges_idx``)."""
-    f0, f1, _a0, _a1 = _phi(prob.potential, prob.r)
+    f0, f1, _a0, _a1 = edge_force(prob.potential, prob.r)
     n = prob.n
     idx = np.asarray(prob.saturated if edges_idx is None else edges_idx, int)
     G = np.zeros((n, 2))
@@ -356,7 +357,7 @@ def _b(v: float) -> arb:
 
 def _root_1d(prob, k, mu0, lam, tol) -> arb | None:
     """Interval Newton on phi(mu; D_k) = 0 around mu0: a ball holding its unique root, or None."""
-    _f0, _f1, fa, fa1 = _phi(prob.potential, prob.r)
+    _f0, _f1, fa, fa1 = edge_force(prob.potential, prob.r)
     D = prob.d_nom * _b(lam * prob.modes[k]).exp()
     rad = tol.box_radii[0] * max(1.0, mu0)
     B = ball(mu0 - rad, mu0 + rad)
@@ -367,7 +368,7 @@ def _root_1d(prob, k, mu0, lam, tol) -> arb | None:
 
 def _arb_forces(prob, Xb, lam_b, idx):
     """G (list of 2 balls per agent) and the Jacobian blocks of the edges ``idx`` at ball positions Xb."""
-    _f0, _f1, fa, fa1 = _phi(prob.potential, prob.r)
+    _f0, _f1, fa, fa1 = edge_force(prob.potential, prob.r)
     n = prob.n
     G = [[arb(0), arb(0)] for _ in range(n)]
     H = [[arb(0) for _ in range(2 * n)] for _ in range(2 * n)]
@@ -406,7 +407,7 @@ def krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalToleranc
 
 def _krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances, rel: float) -> Certificate:
     X = positions(u, prob.n)
-    f0 = _phi(prob.potential, prob.r)[0]
+    f0 = edge_force(prob.potential, prob.r)[0]
     phis = {k: float(f0(math.hypot(*(X[prob.edges[k][0]] - X[prob.edges[k][1]])),
                         prob.d_nom * math.exp(prob.modes[k] * lam))) for k in prob.saturated}
     scale = max(1.0, max(abs(v) for v in phis.values()))

@@ -19,14 +19,14 @@ import math
 
 import numpy as np
 
-from .critical import HI, LO, REST, TrapProblem, _phi, positions
+from .critical import HI, LO, REST, TrapProblem, edge_force, positions
 
 __all__ = ["compact_rhs", "flow_end", "linearisation"]
 
 
 def compact_rhs(n: int, edges, lam: float, d_nom: float, potential: str, r: float):
     """rhs(z) of the compactified flow, z = (X.ravel() (2N), s (M))."""
-    f0 = _phi(potential, r)[0]
+    f0 = edge_force(potential, r)[0]
     I = np.array([e[0] for e in edges])
     J = np.array([e[1] for e in edges])
     deg = np.bincount(np.r_[I, J], minlength=n).astype(float)
