@@ -169,8 +169,8 @@ _MU, _D, _R = sp.symbols("mu D r", positive=True)
 
 @lru_cache(maxsize=16)
 def edge_force(potential: str, r: float):
-    """The edge force phi = dp/dmu and phi' = d2p/dmu2 as numpy callables of (mu, D) and as ArbExpr over (mu, D):
-    (phi, phi', phi_arb, phi'_arb)."""
+    """The edge force phi = dp/dmu and phi' = d2p/dmu2, as numpy callables of (mu, D) and as ArbExpr over
+    (mu, D): ``(phi, phi', phi_arb, phi'_arb)``."""
     p = POTENTIALS[potential].p(_MU - _D, _MU, _R).subs(_R, sp.Float(r) if POTENTIALS[potential].needs_r else _R)
     f = sp.diff(p, _MU)
     f1 = sp.diff(f, _MU)
