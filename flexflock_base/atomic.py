@@ -15,16 +15,45 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from .interrupts import committing, on_interrupt
+from .interrupts import active, committing, on_interrupt
 
 #: temporary files of the writes in progress in this process (removed by an interrupt)
 _PENDING: set[str] = set()
 _PENDING_LOCK = threading.Lock()
+#: under the command line's interrupt handling: the files this command created (targets that did not exist
+#: before their rename) and the top-most folders it created, removed by an interrupt so that an interrupted
+#: command leaves nothing of its own (files it replaced keep their new content: each rename is atomic)
+_CREATED: list[str] = []
+_CREATED_DIRS: list[str] = []
+#: predicates ``path -> bool`` of what an interrupt keeps (the per-user cache: :mod:`.cache` registers it)
+_KEEP: list = []
+
+
+def keep_on_interrupt(predicate) -> None:
+    """Files and folders for which ``predicate(path)`` holds are not removed by an interrupt."""
+    _KEEP.append(predicate)
+
+
+def _kept(path: str) -> bool:
+    return any(k(path) for k in _KEEP)
+
+
+def _mkdir(folder: Path) -> None:
+    """``folder.mkdir(parents=True)``, remembering the top-most folder it creates (see :data:`_CREATED_DIRS`)."""
+    if folder.is_dir():
+        return
+    top = folder
+    while not top.parent.exists() and top.parent != top:
+        top = top.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    if active() and not _kept(str(top)):
+        with _PENDING_LOCK:
+            _CREATED_DIRS.append(str(top))
 
 
 def _temp_beside(path: Path, suffix: str) -> Path:
     """A new empty temporary file beside ``path`` with the mode a plain ``open()`` would give, registered."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    _mkdir(path.parent)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     with _PENDING_LOCK:
         _PENDING.add(tmp)
@@ -49,27 +78,41 @@ def _publish(pairs) -> None:
     thread waits for the interrupt to end the process: nothing of this write appears)."""
     with committing() as allowed:
         if allowed:
+            record = active()
             for tmp, target in pairs:
+                new = record and not os.path.lexists(target) and not _kept(str(target))
                 os.replace(tmp, target)
                 with _PENDING_LOCK:
                     _PENDING.discard(str(tmp))
+                    if new:
+                        _CREATED.append(str(target))
             return
     while True:  # interrupted: the watchdog removes the temporary files and ends the process
         time.sleep(1.0)
 
 
 def remove_pending() -> int:
-    """Remove the temporary files of every write in progress; returns how many were removed."""
+    """Remove the temporary files of every write in progress and what this command created (files, then the
+    folders it made, where empty); returns how many files were removed."""
     with _PENDING_LOCK:
-        pending = list(_PENDING)
+        files = list(_PENDING) + _CREATED
+        dirs = list(reversed(_CREATED_DIRS))
         _PENDING.clear()
+        _CREATED.clear()
+        _CREATED_DIRS.clear()
     n = 0
-    for tmp in pending:
+    for f in files:
         try:
-            os.unlink(tmp)
+            os.unlink(f)
             n += 1
         except OSError:
             pass
+    for d in dirs:  # deepest first; a folder holding anything else (another process's output) stays
+        for sub, _dirs, _files in sorted(os.walk(d, topdown=False), key=lambda w: -len(w[0])):
+            try:
+                os.rmdir(sub)
+            except OSError:
+                pass
     return n
 
 

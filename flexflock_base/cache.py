@@ -27,8 +27,15 @@ import tempfile
 import threading
 from pathlib import Path
 
-from .atomic import exclusive, write_text
+from .atomic import exclusive, keep_on_interrupt, write_text
 from .errors import InputError
+
+def _in_cache(path: str) -> bool:
+    try:
+        return Path(path).resolve().is_relative_to(cache_root())
+    except (OSError, ValueError):
+        return False
+
 
 #: the format of an entry's record; an entry without it (or of another format) is foreign
 FORMAT = "flexflock-cache/2"
@@ -343,3 +350,6 @@ def clear(namespace: str | None = None) -> int:
     n = sum(1 for f in target.rglob("*") if f.is_file())
     shutil.rmtree(target, ignore_errors=True)
     return n
+
+
+keep_on_interrupt(_in_cache)  # what a run stored in the cache stays useful after an interrupt

@@ -13,7 +13,7 @@ the watchdog reads it and
 2. stops, then kills every descendant process (the Dask nannies' workers and their compilers): stopped first,
    rescanned until no new one appears, so that none is spawned behind the scan and left orphaned;
 3. runs the cleanups registered with :func:`on_interrupt` (:mod:`.atomic` removes the temporary files of the
-   writes in progress);
+   writes in progress and the files and folders this command created, except in the per-user cache);
 4. prints ``flexflock CMD: interrupted; nothing written`` on stderr and ends the process with
    ``os._exit(128 + signum)`` (threads are not joined; the outputs of earlier runs were never touched).
 
@@ -30,7 +30,7 @@ import threading
 import time
 from contextlib import contextmanager
 
-__all__ = ["committing", "dask_setup", "handling", "interrupted", "on_interrupt", "spawn_with_sigint_ignored"]
+__all__ = ["active", "committing", "dask_setup", "handling", "interrupted", "on_interrupt", "spawn_with_sigint_ignored"]
 
 #: signals handled, and the exit code of each (the shell's 128 + signal number)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -55,6 +55,11 @@ def on_interrupt(fn) -> None:
     """Run ``fn()`` when an interrupt ends the process (after the child processes are gone, before the exit)."""
     if fn not in _CLEANUPS:
         _CLEANUPS.append(fn)
+
+
+def active() -> bool:
+    """True within a :func:`handling` block (the command line's run)."""
+    return bool(_STATE.get("active"))
 
 
 def interrupted() -> bool:

@@ -274,16 +274,20 @@ def _nothing():
 
 
 def test_a_write_in_progress_at_the_signal_leaves_nothing(tmp_path):
-    """Deterministic: the signal arrives while staged outputs are being written; exit 143 at once, the old files
-    as they were, no temporary file."""
+    """Deterministic: the signal arrives while staged outputs are being written, after the run created and
+    replaced other files; exit 143 at once, no temporary file, nothing of the run's own left."""
     code = f"""
 import os, signal, sys, time
 sys.path.insert(0, {str(ROOT)!r})
 from pathlib import Path
-from flexflock_base.atomic import staged
+from flexflock_base import cache
+from flexflock_base.atomic import staged, write_text
 from flexflock_base.interrupts import handling
 out = Path({str(tmp_path / "out")!r})
 with handling("flexflock test"):
+    write_text(out / "witnesses" / "w1.json", "written by this run before the signal")
+    write_text(out / "b.txt", "replaced by this run before the signal")
+    cache.put("ns", "entry", "kept: the cache is not an output")
     with staged(out / "a.txt", out / "meta.json") as tmps:
         tmps[0].write_text("new a")
         os.kill(os.getpid(), signal.SIGTERM)
@@ -294,11 +298,17 @@ print("not reached")
     out = tmp_path / "out"
     out.mkdir()
     (out / "a.txt").write_text("old a")
+    (out / "b.txt").write_text("old b")
     before = _tree(out)
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False,
+                         env=_env(tmp_path / "cache"))
     assert res.returncode == 143, res.stderr
     assert res.stderr == "flexflock test: interrupted; nothing written\n" and res.stdout == ""
-    assert _tree(out) == before
+    # what the run created is gone (its folder too); what it replaced keeps the new content (an atomic rename
+    # cannot be undone); the staged set never appeared; the cache keeps what was stored
+    assert _tree(out) == dict(before, **{"b.txt": b"replaced by this run before the signal"})
+    from flexflock_base.cache import read_record
+    assert read_record(tmp_path / "cache" / "ns" / "entry.json") == "kept: the cache is not an output"
 
 
 # ---- the last bad inputs ------------------------------------------------------------------------------------------
