@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .profiles import RunProfile, profile_named
-from .verdict import Evidence, Kind, Verdict
+from .verdict import Evidence, Kind, Verdict, as_kind
 
 
 @dataclass(frozen=True)
@@ -43,14 +43,12 @@ class RunContext:
 
 # ---- printed equations and bounds (analysis/) ---------------------------------------------------------
 
-_EQ_KIND = {"equal": Kind.PROVED, "not_equal": Kind.FALSIFIED, "undecided": Kind.INCONCLUSIVE}
-
 
 def check_equations(ctx: RunContext) -> list[Verdict]:
     from analysis.checks import equation_verdicts
     out = []
     for v in equation_verdicts():
-        kind = _EQ_KIND[v.verdict]
+        kind = as_kind("equation", v.verdict)
         if kind is Kind.PROVED and not v.symbolic:
             kind = Kind.SUPPORTED  # equality seen only numerically: evidence, not proof
         pts = sum(c.comparison.points for c in v.checks)

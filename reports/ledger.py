@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexflock_base.errors import InputError
-from proofs_numeric.verdict import Kind
+from proofs_numeric.verdict import Kind, fold_claim
 
 SCHEMA = "flexflock-ledger/1"
 VERDICTS = tuple(k.value for k in Kind)
@@ -60,22 +60,10 @@ class ClaimRecord:
         return not self.recorded_verdict
 
 
-#: claim-level fold over parameter sets, first match wins. A claim quantified over its parameter sets is
-#: FALSIFIED when one set is; PROVED only when every set is; INCONCLUSIVE when some set is undecided; else
-#: SUPPORTED (some set rests on sampling). Not :func:`proofs_numeric.verdict.combine`, which folds several
-#: checkers on *one* parameter set, where a proof settles the set whatever a sampler says.
-_FOLD = ((Kind.FALSIFIED.value, any), (Kind.INCONCLUSIVE.value, any), (Kind.PROVED.value, all))
-
-
 def fold_results(verdicts) -> str:
-    """The claim-level verdict of result verdicts (strings of :data:`VERDICTS`); INCONCLUSIVE when empty."""
-    vs = list(verdicts)
-    if not vs:
-        return Kind.INCONCLUSIVE.value
-    for kind, quant in _FOLD:
-        if quant(v == kind for v in vs):
-            return kind
-    return Kind.SUPPORTED.value
+    """The claim-level verdict of result verdicts (strings of :data:`VERDICTS`): the project's one claim-level
+    fold, :func:`proofs_numeric.verdict.fold_claim` (INCONCLUSIVE when empty)."""
+    return fold_claim(verdicts).value
 
 
 @dataclass(frozen=True)
