@@ -13,7 +13,19 @@ Tiers (per claim):
              or a claim whose conclusion is observed while a step its proof rests on is invalid);
   slip       a printed error that changes no conclusion (a printed equation FALSIFIED; the proof steps are
              checked on the derived form);
-  none       nothing wrong was found.
+  not reproduced  a simulation claim FALSIFIED on a set-up the paper does not print (its initial states were
+             chosen by us): a failure to reproduce, not a refutation;
+  none       nothing wrong was found;
+  n/a        not a claim of the paper (comparisons; re-readings ``eq:X~r`` are evidence under eq. X).
+
+What a claim's verdict is charged with: its results, except a printed equation's results under a reading the
+paper's definitions exclude (:data:`PAPER_READINGS`) or outside the hypotheses of the theorem whose proof
+prints it (:data:`PRINTED_IN`), and a proof-step claim's results whose witnesses were charged to another step.
+Those are kept as evidence (``not_charged``, with the reason), never folded. The fold over the charged
+results is :func:`proofs_numeric.verdict.fold_claim` (docs/ledger.md, "Two folds").
+
+Every claim has an ``origin``: "paper" (the paper's own claims), or a toolkit proposal: "repair" (``repair_*``),
+"reading" (``eq:X~r``, our re-reading of a printed equation) or "extra" (comparisons outside the paper).
 """
 from __future__ import annotations
 
@@ -22,9 +34,9 @@ from dataclasses import asdict, dataclass
 from .attribution import Attribution, attribute, facts_of, in_scope
 from .claims import REPAIRS_OF
 from .theorems import THEOREMS, Step, Theorem
-from .verdict import Kind, combine
+from .verdict import Kind, fold_claim
 
-__all__ = ["StepVerdict", "assess", "claim_roles"]
+__all__ = ["PAPER_READINGS", "PRINTED_IN", "StepVerdict", "assess", "claim_origin", "claim_roles", "not_charged"]
 
 VALID, INVALID, UNVERIFIED = "valid", "invalid", "unverified"
 
@@ -82,12 +94,43 @@ def _proved_methods(results) -> list[str]:
 
 
 def _folded(results) -> str:
-    return combine([_KindHolder(Kind(r["verdict"])) for r in results]).value if results else "none"
+    return fold_claim(r["verdict"] for r in results).value if results else "none"
 
 
-@dataclass(frozen=True)
-class _KindHolder:   # combine() folds objects with a .kind
-    kind: Kind
+#: the readings the paper's definitions fix (param -> the value they fix): V = sum_i P_i counts every
+#: undirected edge in P_i and in P_j, so the proofs' "sum over (i,j) in E" is over ordered pairs. A printed
+#: equation's result under another value is a re-reading's evidence, not charged to the paper.
+PAPER_READINGS = {"edge_sum": ("ordered", "n/a")}
+#: the theorem whose proof prints each equation (default theorem1: every printed equation but these);
+#: its scope (the potential of its hypothesis H3, "P_i a function of e_ij") bounds what the printed form claims
+PRINTED_IN = {"V_dot_conn": "theorem2", "potential_constr": "theorem2"}
+
+
+def claim_origin(cid: str, group: str) -> str:
+    """"paper", or the kind of toolkit proposal: "repair", "reading" (``eq:X~r``) or "extra"."""
+    if group == "extra":
+        return "extra"
+    if cid in REPAIRS_OF or cid.startswith("repair_"):
+        return "repair"
+    if "~" in cid:
+        return "reading"
+    return "paper"
+
+
+def not_charged(cid: str, role: str, params: dict) -> str:
+    """Why a result of a printed equation is not charged to the paper ('' when it is)."""
+    if role != "printed":
+        return ""
+    for key, fixed in PAPER_READINGS.items():
+        if key in params and str(params[key]) not in fixed:
+            return f"{key} = {params[key]}: a reading the paper's definitions exclude (they fix {fixed[0]})"
+    label = cid[3:].split("~")[0] if cid.startswith("eq:") else cid
+    thm = THEOREMS[PRINTED_IN.get(label, "theorem1")]
+    pot = dict(thm.scope).get("potential")
+    if pot and "potential" in params and not in_scope(thm, {"potential": params["potential"]}):
+        return (f"potential {params['potential']}: outside the hypotheses of {thm.location}, whose proof prints "
+                f"it (potential {', '.join(pot)})")
+    return ""
 
 
 def _rule_proved(thm, step, claims, charged, ctx):
@@ -232,26 +275,34 @@ def _claim_level(c: dict, role: str, attributions, step_verdicts: dict, readings
         counts[r["verdict"]] += 1
     moved_out = [a for a in attributions if a.claim_id == c["id"] and not _charged_to_own_step(a, c["id"])]
     moved_in = [a for a in attributions if a.claim_id != c["id"] and _step_names_claim(a, c["id"])]
-    kept = []   # a proof-step claim's FALSIFIED results whose witnesses escape are charged elsewhere: dropped here
+    kept, uncharged = [], []   # results the claim's verdict is not charged with: kept as evidence, with why
     for r in c["results"]:
         out_here = [a for a in moved_out if a.params == r["params"]]
-        if not (r["verdict"] == "FALSIFIED" and out_here and role == "proof_step"):
+        why = not_charged(c["id"], role, r["params"])
+        if r["verdict"] == "FALSIFIED" and out_here and role == "proof_step":
+            why = "its witness escapes to infinity: charged to " + ", ".join(
+                sorted({f"{a.theorem}:{a.step}" for a in out_here}))
+        if why:
+            uncharged.append({"params": r["params"], "verdict": r["verdict"], "why": why})
+        else:
             kept.append(r["verdict"])
     kinds = [Kind(k) for k in kept] + ([Kind.FALSIFIED] if moved_in else [])
     steps = [v for v in step_verdicts.values() if c["id"] in THEOREMS[v.theorem].step(v.step).evidence
              and THEOREMS[v.theorem].step(v.step).evidence[0] == c["id"]]
     # a valid step whose premises are not shown invalid proves its conclusion (the claim) on finite states
-    if role == "proof_step" and any(v.verdict == VALID and not v.broken_premises for v in steps) \
-            and Kind.FALSIFIED not in kinds:
-        kinds.append(Kind.PROVED)
-    verdict = combine([_KindHolder(k) for k in kinds]).value if kinds else "INCONCLUSIVE"
+    proved_by = [f"{v.theorem}:{v.step}" for v in steps if v.verdict == VALID and not v.broken_premises] \
+        if role == "proof_step" else []
+    verdict = fold_claim(kinds, proved_whole=bool(proved_by)).value
     broken = [f"{v.theorem}:{v.step}" for v in steps if v.verdict == "invalid"] + \
              [p for v in steps for p in _broken_of(v)]
     reading = readings.get(c["id"])
-    if role == "extra":
+    origin = claim_origin(c["id"], c["group"])
+    if role == "extra" or origin == "reading":
         tier = "n/a"
     elif role == "printed":
         tier = "slip" if verdict == "FALSIFIED" else "none"
+    elif role == "statement" and c["group"] == "simulation":
+        tier = "not reproduced" if verdict == "FALSIFIED" else ("proof gap" if broken else "none")
     elif role == "statement":
         tier = "fatal" if verdict == "FALSIFIED" else ("proof gap" if broken else "none")
     elif role == "proof_step":
@@ -270,7 +321,12 @@ def _claim_level(c: dict, role: str, attributions, step_verdicts: dict, readings
     if reading is not None and reading["depends_on_reading"]:
         note += f"; verdict depends on the reading ({reading['reading']}): " + ", ".join(
             f"{k}: {v}" for k, v in reading["verdicts"].items())
-    return {"verdict": verdict, "tier": tier, "role": role, "counts": counts,
+    charged = {k.value: 0 for k in Kind}
+    for k in kept:
+        charged[k] += 1
+    return {"verdict": verdict, "tier": tier, "role": role, "origin": origin,
+            "counts": counts, "charged_counts": charged, "not_charged": uncharged[:20],
+            "n_not_charged": len(uncharged), "proved_by": proved_by,
             "reattributed_out": len(moved_out), "attributed_in": [asdict(a) for a in moved_in[:3]],
             "n_attributed_in": len(moved_in), "broken_steps": sorted(set(broken)), "note": note.lstrip("; ")}
 
@@ -293,8 +349,7 @@ def _statement_verdict(thm: Theorem, claims: dict, step_verdicts: dict) -> dict:
     for cid in thm.statement_claims:
         res = _results_in_scope(claims, cid, thm)
         per[cid] = _folded(res)
-    verdict = "FALSIFIED" if "FALSIFIED" in per.values() else combine(
-        [_KindHolder(Kind(v)) for v in per.values() if v != "none"]).value
+    verdict = fold_claim(v for v in per.values() if v != "none").value   # the statement: all its claims
     mine = [s for s in step_verdicts.values() if s.theorem == thm.id]
     broken = sorted({f"{thm.id}:{s.step}" for s in mine if s.verdict == INVALID}
                     | {p for s in mine for p in s.broken_premises})
