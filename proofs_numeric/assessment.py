@@ -34,9 +34,9 @@ from dataclasses import asdict, dataclass
 from .attribution import Attribution, attribute, facts_of, in_scope
 from .claims import REPAIRS_OF
 from .theorems import THEOREMS, Step, Theorem
-from .verdict import Kind, fold_claim
+from .verdict import Kind, claim_origin, fold_claim
 
-__all__ = ["PAPER_READINGS", "PRINTED_IN", "StepVerdict", "assess", "claim_origin", "claim_roles", "not_charged"]
+__all__ = ["PAPER_READINGS", "PRINTED_IN", "StepVerdict", "assess", "claim_roles", "not_charged"]
 
 VALID, INVALID, UNVERIFIED = "valid", "invalid", "unverified"
 
@@ -104,17 +104,6 @@ PAPER_READINGS = {"edge_sum": ("ordered", "n/a")}
 #: the theorem whose proof prints each equation (default theorem1: every printed equation but these);
 #: its scope (the potential of its hypothesis H3, "P_i a function of e_ij") bounds what the printed form claims
 PRINTED_IN = {"V_dot_conn": "theorem2", "potential_constr": "theorem2"}
-
-
-def claim_origin(cid: str, group: str) -> str:
-    """"paper", or the kind of toolkit proposal: "repair", "reading" (``eq:X~r``) or "extra"."""
-    if group == "extra":
-        return "extra"
-    if cid in REPAIRS_OF or cid.startswith("repair_"):
-        return "repair"
-    if "~" in cid:
-        return "reading"
-    return "paper"
 
 
 def not_charged(cid: str, role: str, params: dict) -> str:
@@ -374,8 +363,10 @@ def assess(claims_out: list, implicit: list, barrier_limits: dict, readings: dic
                       "statement_verdict": _statement_verdict(thm, claims, sv),
                       "steps": [sv[(thm.id, s.id)].to_dict() | {"role": s.role, "evidence": list(s.evidence),
                                                               "implicit": list(s.implicit)} for s in thm.steps]})
-    tiers = {}
+    tiers, by_origin = {}, {"paper": {}, "proposal": {}}
     for v in per_claim.values():
         tiers[v["tier"]] = tiers.get(v["tier"], 0) + 1
-    return {"theorems": trees, "claim_verdicts": per_claim, "tier_counts": tiers,
+        side = by_origin["paper" if v["origin"] == "paper" else "proposal"]
+        side[v["tier"]] = side.get(v["tier"], 0) + 1
+    return {"theorems": trees, "claim_verdicts": per_claim, "tier_counts": tiers, "tier_counts_by_origin": by_origin,
             "attributions": len(attributions)}

@@ -164,7 +164,9 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "findings": findings(claims_out),
         "theorems": theory["theorems"],
         "tier_counts": theory["tier_counts"],
+        "tier_counts_by_origin": theory["tier_counts_by_origin"],
         "findings_by_tier": findings_by_tier(claims_out),
+        "proposal_findings_by_tier": findings_by_tier(claims_out, origin="proposal"),
         "readings": theory["readings"],
         "implicit_hypotheses": theory["implicit_hypotheses"],
         "root_causes": theory["root_causes"],
@@ -241,16 +243,32 @@ def findings(claims_out) -> list[str]:
     return out
 
 
-def findings_by_tier(claims_out) -> dict:
-    """tier -> one sentence per claim of that tier (fatal, proof gap, slip), from the claim-level verdicts."""
-    out: dict = {"fatal": [], "proof gap": [], "slip": []}
+#: the tiers findings are listed under, most severe first
+FINDING_TIERS = ("fatal", "proof gap", "slip", "not reproduced")
+
+
+def _finding(c: dict) -> str:
+    """One sentence: the claim's verdict and the results that carry it (charged, attributed in, not charged)."""
+    cv = c["claim_verdict"]
+    n = cv.get("charged_counts") or cv["counts"]
+    parts = [f"{n['FALSIFIED']} falsified / {sum(n.values())} charged results"]
+    if cv.get("n_attributed_in"):
+        parts.append(f"{cv['n_attributed_in']} witness(es) of other claims charged here")
+    if cv.get("n_not_charged"):
+        parts.append(f"{cv['n_not_charged']} not charged")
+    return (f"{c['id']} ({c['location']}): {cv['verdict']} [{'; '.join(parts)}]"
+            + (f"; {cv['note']}" if cv.get("note") else ""))
+
+
+def findings_by_tier(claims_out, *, origin: str = "paper") -> dict:
+    """tier -> one sentence per claim of that tier (fatal, proof gap, slip, not reproduced), from the
+    claim-level verdicts; ``origin`` "paper": the paper's claims only, "proposal": the toolkit's proposals."""
+    out: dict = {t: [] for t in FINDING_TIERS}
     for c in claims_out:
         cv = c.get("claim_verdict", {})
-        if cv.get("tier") in out:
-            n = cv["counts"]
-            out[cv["tier"]].append(f"{c['id']} ({c['location']}): {cv['verdict']} "
-                                   f"[{n['FALSIFIED']} falsified / {sum(n.values())} results]"
-                                   + (f"; {cv['note']}" if cv.get("note") else ""))
+        mine = (cv.get("origin", "paper") == "paper") == (origin == "paper")
+        if mine and cv.get("tier") in out:
+            out[cv["tier"]].append(_finding(c))
     return out
 
 

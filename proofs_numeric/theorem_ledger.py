@@ -189,6 +189,7 @@ def theorem_sections(claims_out: list, *, seed: int = 0, section_sims: int = 4, 
     readings, per_claim_readings = evaluate_readings(claims_out, seed=seed, section_sims=section_sims)
     out = assess(claims_out, implicit, causes["barrier_limits"], per_claim_readings)
     return {"theorems": out["theorems"], "claim_verdicts": out["claim_verdicts"], "tier_counts": out["tier_counts"],
+            "tier_counts_by_origin": out["tier_counts_by_origin"],
             "readings": readings, "implicit_hypotheses": implicit, "root_causes": causes,
             "root_cause_steps": root_cause_steps(out["theorems"], causes)}
 

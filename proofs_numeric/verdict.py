@@ -137,3 +137,19 @@ def as_kind(vocabulary: str, value) -> Kind:
     except KeyError:
         raise InvalidArgument(f"{value!r} is not a verdict of the {vocabulary!r} vocabulary "
                               f"({', '.join(map(str, VOCABULARIES.get(vocabulary, {})))})") from None
+
+
+#: where a claim comes from: the paper's own claims, or the toolkit's proposals (counted apart everywhere)
+ORIGINS = ("paper", "repair", "reading", "extra")
+
+
+def claim_origin(cid: str, group: str) -> str:
+    """"paper", or the kind of toolkit proposal: "repair" (ids ``repair_*``), "reading" (``eq:X~r``, our re-reading
+    of a printed equation) or "extra" (group "extra", comparisons outside the paper)."""
+    if group == "extra":
+        return "extra"
+    if cid.startswith("repair_"):
+        return "repair"
+    if "~" in cid:
+        return "reading"
+    return "paper"

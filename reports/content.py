@@ -91,6 +91,8 @@ class ClaimRow:
     n_results: int
     evidence: str              #: the summary of a result with the claim's verdict
     evidence_short: str = ""   #: the same, cut to one line of the first-screen table
+    origin: str = "paper"      #: "paper" or the kind of toolkit proposal (repair, reading, extra)
+    n_not_charged: int = 0     #: results kept as evidence, not folded into the verdict (the ledger's)
 
 
 @dataclass(frozen=True)
@@ -145,8 +147,8 @@ class Report:
     title: str
     source: str
     synthetic: bool
-    claim_counts: dict         #: claim-level verdicts over the paper's claims (comparisons excluded)
-    counts: dict               #: over (claim, parameter set) results of the paper's claims
+    claim_counts: dict         #: claim-level verdicts over the paper's own claims (origin "paper")
+    counts: dict               #: over (claim, parameter set) results of the paper's own claims
     n_paper_claims: int
     extra_counts: dict         #: claim-level verdicts of the comparisons (group "extra")
     count_warning: str
@@ -166,6 +168,8 @@ class Report:
     theory: Theory | None = None                         #: the theorem-level views (reports.theory)
     warnings: tuple = ()                                 #: consistency defects of the ledger (real ones only)
     scale: object = None                                 #: reports.scale.ScaleView (set by reports.render)
+    #: claim-level verdicts of the toolkit's proposals, per kind: "repair", "reading", "extra" -> {verdict: n}
+    proposal_counts: dict = field(default_factory=dict)
 
     @property
     def witnessed_claims(self) -> list:
@@ -242,11 +246,19 @@ class FirstScreen:
 
 FIRST_SCREEN = FirstScreen()
 #: first-screen table sections, in order: (title, groups)
-TABLE_GROUPS = (("Theorems, lemma and their proof steps", ("theorem1", "theorem2", "lemma1")),
-                ("Simulation claims (Sec. V)", ("simulation",)),
-                ("Bounds used by the proofs", ("bounds",)),
-                ("Printed equations", ("equations",)),
-                ("Comparisons (not claims of the paper)", ("extra",)))
+#: (title, groups, origins): the paper's claims first, then the toolkit's proposals, each labelled as one
+TABLE_GROUPS = (("Theorems, lemma and their proof steps", ("theorem1", "theorem2", "lemma1"), ("paper",)),
+                ("Simulation claims (Sec. V)", ("simulation",), ("paper",)),
+                ("Bounds used by the proofs", ("bounds",), ("paper",)),
+                ("Printed equations", ("equations",), ("paper",)),
+                ("Proposal (toolkit): repaired statements, not the paper's", ("theorem1", "theorem2", "lemma1"),
+                 ("repair",)),
+                ("Proposal (toolkit): re-readings of printed equations (evidence under the printed equation)",
+                 ("equations",), ("reading",)),
+                ("Comparisons (not claims of the paper)", ("extra",), ("extra",)))
+#: how each kind of proposal is named on the page
+PROPOSAL_NAMES = {"repair": "repaired statements", "reading": "re-readings of printed equations",
+                  "extra": "comparisons"}
 
 
 @dataclass(frozen=True)
@@ -281,12 +293,13 @@ def _counts(verdicts) -> dict:
 
 
 def _claim_row(c: ClaimRecord, anchor: str, tier: str) -> ClaimRow:
-    counts = Counter(r.verdict for r in c.results)
+    counts = c.charged_counts    # the results that carry the verdict (the others are listed with the claim)
     lead = next((r for r in c.results if r.verdict == c.verdict), c.results[0] if c.results else None)
     return ClaimRow(anchor, c.id, c.location, c.statement, tier, c.verdict, c.computed_verdict,
-                    tuple((k, counts[k]) for k in VERDICTS if counts.get(k)), len(c.results),
+                    tuple((k, counts[k]) for k in VERDICTS if counts.get(k)), sum(counts.values()),
                     lead.summary if lead is not None else "",
-                    shorten(lead.summary, FIRST_SCREEN.evidence_chars) if lead is not None else "")
+                    shorten(lead.summary, FIRST_SCREEN.evidence_chars) if lead is not None else "",
+                    c.origin, int(c.claim_verdict.get("n_not_charged", 0) or 0))
 
 
 def _tiers(ledger: Ledger) -> tuple[dict, str, callable]:
@@ -338,12 +351,13 @@ def build_report(ledger: Ledger) -> Report:
                  for cs in claims for r in cs.results)
     tiers, tier_source, rank = _tiers(ledger)
     groups = []
-    for title, names in TABLE_GROUPS:
+    for title, names, origins in TABLE_GROUPS:
         # statements first, then proof steps (stable: registry order within a tier)
-        members = sorted((c for c in ledger.claims if c.group in names), key=lambda c: rank(tiers[c.id]))
+        members = sorted((c for c in ledger.claims if c.group in names and c.origin in origins),
+                         key=lambda c: rank(tiers[c.id]))
         if members:
             groups.append(ClaimGroup(title, tuple(_claim_row(c, by_id[c.id].anchor, tiers[c.id]) for c in members)))
-    paper = [c for c in ledger.claims if c.group != "extra"]
+    paper = [c for c in ledger.claims if not c.proposal]
     eqs = tuple(_equation_view(e, anchors) for e in ledger.equations)
     eq_counts = Counter(e.verdict for e in eqs)
     derivations = tuple(typeset_derivations(ledger.derivations))
@@ -358,7 +372,8 @@ def build_report(ledger: Ledger) -> Report:
         title="flexflock: verification report for \u201cFlexible Distributed Flocking Control for Multi-agent "
               "Unicycle Systems\u201d (Li & Jayawardhana)",
         source=ledger.source, synthetic=bool(man.get("synthetic", False)),
-        claim_counts=_counts(c.verdict for c in paper), counts=_counts(r.verdict for r in rows if r.group != "extra"),
+        claim_counts=_counts(c.verdict for c in paper),
+        counts=_counts(r.verdict for c in paper for r in c.results),
         n_paper_claims=len(paper), extra_counts=_counts(c.verdict for c in ledger.claims if c.group == "extra"),
         count_warning=count_warning, groups=tuple(groups),
         findings=_findings(ledger, {c.id: c.anchor for c in claims}, tiers, rank), tier_source=tier_source,
@@ -366,7 +381,9 @@ def build_report(ledger: Ledger) -> Report:
         equation_counts={k: eq_counts.get(k, 0) for k in EQUATION_VERDICTS},
         derivations=derivations, manifest=manifest,
         rerun=str(man.get("command", "")), artifact_notes=ledger.artifacts.notes, theory=theory,
-        warnings=((count_warning,) if count_warning else ()) + theory.warnings)
+        warnings=((count_warning,) if count_warning else ()) + theory.warnings,
+        proposal_counts={o: _counts(c.verdict for c in ledger.claims if c.origin == o) for o in PROPOSAL_NAMES
+                         if any(c.origin == o for c in ledger.claims)})
 
 
 __all__ = [

@@ -10,7 +10,7 @@ from importlib import resources
 
 import jinja2
 
-from .content import Report, fmt_value
+from .content import PROPOSAL_NAMES, Report, fmt_value
 
 
 def _env() -> jinja2.Environment:
@@ -21,4 +21,5 @@ def _env() -> jinja2.Environment:
 
 def render_html(report: Report) -> str:
     css = resources.files("reports").joinpath("templates/report.css").read_text(encoding="utf-8")
-    return _env().get_template("report.html.j2").render(r=report, css=css, fmt=fmt_value)
+    return _env().get_template("report.html.j2").render(r=report, css=css, fmt=fmt_value,
+                                                         proposal_names=PROPOSAL_NAMES)

@@ -17,7 +17,7 @@ import jinja2
 
 from flexflock_base.errors import InvalidArgument
 
-from .content import Report, fmt_value, shorten
+from .content import PROPOSAL_NAMES, Report, fmt_value, shorten
 from .texescape import Tex, tex_breakable, tex_escape, verbatim_block
 
 #: lines of a pdflatex log that mean the document is wrong, not merely ugly
@@ -59,7 +59,7 @@ def render_latex(report: Report, *, document: str = "report", figdir: str = "fig
     tmpl = _env().get_template(DOCUMENTS[document])
     return tmpl.render(r=report, figdir=figdir, date=date, raw=Tex, brk=lambda s: Tex(tex_breakable(s)),
                        short=shorten, vd=_verdict,
-                       verb=verbatim_block, fmt=fmt_value)
+                       verb=verbatim_block, fmt=fmt_value, proposal_names=PROPOSAL_NAMES)
 
 
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexflock_base.errors import InputError
-from proofs_numeric.verdict import Kind, fold_claim
+from proofs_numeric.verdict import Kind, claim_origin, fold_claim
 
 SCHEMA = "flexflock-ledger/1"
 VERDICTS = tuple(k.value for k in Kind)
@@ -58,6 +58,24 @@ class ClaimRecord:
     @property
     def computed_verdict(self) -> bool:
         return not self.recorded_verdict
+
+    @property
+    def origin(self) -> str:
+        """"paper", or the kind of toolkit proposal ("repair", "reading", "extra"): the ledger's, else the rule."""
+        return str(self.claim_verdict.get("origin") or claim_origin(self.id, self.group))
+
+    @property
+    def proposal(self) -> bool:
+        return self.origin != "paper"
+
+    @property
+    def charged_counts(self) -> dict:
+        """The results the claim-level verdict is folded from (the ledger's ``charged_counts``; else every
+        result)."""
+        cc = self.claim_verdict.get("charged_counts")
+        if isinstance(cc, dict) and cc:
+            return {k: int(cc.get(k, 0)) for k in VERDICTS}
+        return {k: sum(r.verdict == k for r in self.results) for k in VERDICTS}
 
 
 def fold_results(verdicts) -> str:
@@ -106,7 +124,10 @@ class Ledger:
 
 #: the theorem-level sections (docs/ledger.md, "Theorem-level verdicts") and their JSON types
 THEORY_SECTIONS = {"theorems": list, "tier_counts": dict, "findings_by_tier": dict, "readings": list,
-                   "implicit_hypotheses": list, "root_causes": dict, "root_cause_steps": dict, "repairs": list}
+                   "implicit_hypotheses": list, "root_causes": dict, "root_cause_steps": dict, "repairs": list,
+                   "tier_counts_by_origin": dict, "proposal_findings_by_tier": dict,
+                   # written by the threshold and trapping-state checkers (optional; docs/ledger.md)
+                   "thresholds": list, "trapping_classes": list}
 
 
 class _Checker:
@@ -289,9 +310,10 @@ def _theory(ck: _Checker, data: dict) -> dict:
             ck.get(st, "step", f"{w}.steps[{j}]", str)
             for key in ("premises", "counterexamples", "evidence", "implicit"):
                 ck.get(st, key, f"{w}.steps[{j}]", list, [], required=False)
-    for tier, items in out.get("findings_by_tier", {}).items():
-        if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
-            ck.fail(f"findings_by_tier.{tier}", "expected a list of strings")
+    for key in ("findings_by_tier", "proposal_findings_by_tier"):
+        for tier, items in out.get(key, {}).items():
+            if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
+                ck.fail(f"{key}.{tier}", "expected a list of strings")
     for k, r in enumerate(out.get("repairs", [])):
         ck.get(r, "repair", f"repairs[{k}]", str)
         ck.choice(ck.get(r, "verdict", f"repairs[{k}]", str), VERDICTS, f"repairs[{k}].verdict")

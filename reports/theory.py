@@ -193,10 +193,19 @@ class Theory:
     causes: tuple                    #: of CauseBlock
     missing: tuple                   #: names of the theorem-level sections the ledger lacks
     warnings: tuple                  #: consistency defects (empty for a consistent ledger)
+    tiers_paper: tuple = ()          #: ((tier, n), ...) over the paper's claims (``tier_counts_by_origin``)
+    tiers_proposal: tuple = ()       #: the same over the toolkit's proposals
+    proposal_findings: tuple = ()    #: of TieredFinding: the proposals' findings (``proposal_findings_by_tier``)
 
 
 #: first-screen findings order (docs/ledger.md, "Tiers")
-TIER_ORDER = ("fatal", "proof gap", "slip")
+TIER_ORDER = ("fatal", "proof gap", "slip", "not reproduced")
+#: every tier, in the order the counts are said
+ALL_TIERS = TIER_ORDER + ("none", "n/a")
+
+
+def _tier_items(counts: dict) -> tuple:
+    return tuple((t, counts[t]) for t in ALL_TIERS + tuple(sorted(set(counts) - set(ALL_TIERS))) if counts.get(t))
 
 
 def step_anchor(theorem: str, step: str) -> str:
@@ -353,9 +362,9 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
     return tuple(rows)
 
 
-def _findings(ledger: Ledger, idx: _Index) -> tuple:
-    """``findings_by_tier`` in tier order; each sentence links to the claim whose id it starts with."""
-    fb = ledger.theory.get("findings_by_tier", {})
+def _findings(ledger: Ledger, idx: _Index, key: str = "findings_by_tier") -> tuple:
+    """``findings_by_tier`` (or ``key``) in tier order; each sentence links to the claim whose id it starts with."""
+    fb = ledger.theory.get(key, {})
     ids = sorted((c.id for c in ledger.claims), key=len, reverse=True)   # longest id first: eq:X~y before eq:X
     out = []
     for tier in TIER_ORDER + tuple(t for t in fb if t not in TIER_ORDER):
@@ -512,6 +521,7 @@ def consistency_warnings(ledger: Ledger) -> tuple:
 def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> Theory:
     """The theorem-level views; ``claim_anchors``: claim id -> anchor of its detail section."""
     idx = _Index(ledger, claim_anchors)
+    by_origin = ledger.theory.get("tier_counts_by_origin") or {}
     repairs = tuple(_repair_view(r, idx) for r in ledger.theory.get("repairs", []))
     theorems = _theorem_views(ledger, idx, repairs)
     missing = tuple(k for k in ("theorems", "tier_counts", "findings_by_tier", "readings", "implicit_hypotheses",
@@ -519,7 +529,9 @@ def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> The
     return Theory(_rows(ledger, idx, theorems, repairs), _findings(ledger, idx),
                   tuple(ledger.theory.get("tier_counts", {}).items()), theorems,
                   _corrections(ledger, idx, derivations), repairs, _readings(ledger, idx),
-                  _implicit(ledger, idx), _causes(ledger), missing, consistency_warnings(ledger))
+                  _implicit(ledger, idx), _causes(ledger), missing, consistency_warnings(ledger),
+                  _tier_items(by_origin.get("paper", {})), _tier_items(by_origin.get("proposal", {})),
+                  _findings(ledger, idx, "proposal_findings_by_tier"))
 
 
 __all__ = [

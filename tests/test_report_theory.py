@@ -111,7 +111,7 @@ def test_consistency_warning_only_for_a_planted_defect(raw, report):
 
 def test_findings_html_ordered_by_tier_with_links(raw, html):
     sec = _section(html, "findings")
-    tiers = re.findall(r'<ol class="findings" data-tier="([^"]+)">', sec)
+    tiers = re.findall(r'<ol class="findings" data-tier="([^"]+)" data-origin="paper">', sec)
     assert tiers == ["fatal", "proof gap", "slip"]
     for tier in tiers:
         for text in raw["findings_by_tier"][tier]:
