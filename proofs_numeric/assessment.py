@@ -29,10 +29,12 @@ Every claim has an ``origin``: "paper" (the paper's own claims), or a toolkit pr
 """
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass
 
 from .attribution import Attribution, attribute, facts_of, in_scope
 from .claims import REPAIRS_OF
+from .root_causes import MECHANISMS, witness_mechanism
 from .theorems import THEOREMS, Step, Theorem
 from .verdict import Kind, claim_origin, fold_claim
 
@@ -55,6 +57,10 @@ class StepVerdict:
     broken_premises: tuple = ()  # invalid steps among the premises, transitively ("theorem2:T2.2", ...)
     conclusion_observed: str = ""  # the evidence claims' folded verdict, when the step concludes a claim
     note: str = ""
+    #: per mechanism of root_causes.MECHANISMS, how many witnesses charged here exhibit it, and one's numbers:
+    #: (name, n, detail), most frequent first; ``root_cause`` is the first (the cause that explains the witnesses)
+    mechanisms: tuple = ()
+    root_cause: str = ""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -237,8 +243,36 @@ def _premise_chain_broken(thm: Theorem, step: Step, verdicts: dict, seen=None) -
     return out
 
 
+def _witnesses(claims: dict) -> dict:
+    """(claim id, params key, checker) -> the FALSIFIED verdict's witness."""
+    out = {}
+    for cid, c in claims.items():
+        for r in c["results"]:
+            for v in r["verdicts"]:
+                if v["kind"] == "FALSIFIED" and v["evidence"].get("witness"):
+                    out.setdefault((cid, json.dumps(r["params"], sort_keys=True, default=str), v["checker"]),
+                                   v["evidence"]["witness"])
+    return out
+
+
+def _mechanisms(charged, witnesses: dict) -> tuple:
+    """(name, n, detail) per mechanism the witnesses charged to a step exhibit, most frequent first (ties in the
+    order of MECHANISMS), each witness checked on its own numbers (root_causes.witness_mechanism)."""
+    seen: dict = {}
+    for a in charged:
+        w = witnesses.get((a.claim_id, json.dumps(a.params, sort_keys=True, default=str), a.checker))
+        if w is None:
+            continue
+        m = witness_mechanism(a.params, w, escapes="escapes" in a.reason)
+        n, detail = seen.get(m.name, (0, m.detail))
+        seen[m.name] = (n + 1, detail)
+    order = list(MECHANISMS)
+    return tuple((k, n, d) for k, (n, d) in sorted(seen.items(), key=lambda kv: (-kv[1][0], order.index(kv[0]))))
+
+
 def _step_verdicts(claims: dict, attributions, ctx) -> dict:
     verdicts: dict = {}
+    witnesses = _witnesses(claims)
     for thm in THEOREMS.values():       # trees are ordered: premises come before the steps that use them
         for step in thm.steps:
             charged = [a for a in attributions if a.theorem == thm.id and a.step == step.id]
@@ -246,9 +280,11 @@ def _step_verdicts(claims: dict, attributions, ctx) -> dict:
             observed = [c for c in step.evidence if c in claims]
             concl = _folded([r for c in observed[:1] for r in _results_in_scope(claims, c, thm)
                              if not _charged_elsewhere(r, c, thm.id, step.id, attributions)]) if observed else ""
+            mech = _mechanisms(charged, witnesses) if kind == INVALID else ()
             verdicts[(thm.id, step.id)] = StepVerdict(thm.id, step.id, step.text, step.premises, step.conclusion,
                                                       kind, method, tuple(asdict(a) for a in charged[:3]),
-                                                      conclusion_observed=concl, note=note)
+                                                      conclusion_observed=concl, note=note, mechanisms=mech,
+                                                      root_cause=mech[0][0] if mech else "")
     for (tid, sid), v in list(verdicts.items()):
         broken = _premise_chain_broken(THEOREMS[tid], THEOREMS[tid].step(sid), verdicts)
         status = f"premise(s) invalid: {broken}" if broken else "no premise shown invalid"

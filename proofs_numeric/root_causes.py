@@ -16,6 +16,8 @@
 from __future__ import annotations
 
 import math
+import re
+import tomllib
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -23,10 +25,11 @@ import sympy as sp
 
 from analysis.potential import POTENTIALS
 
-from .feasibility import REFERENCES, error_lower_bound
+from .feasibility import REFERENCES, error_lower_bound, reference_lambda
 from .interval import enclose
 
-__all__ = ["CriticalPoint", "CriticalPoints", "critical_points", "feasibility_cause", "join_cause"]
+__all__ = ["MECHANISMS", "CriticalPoint", "CriticalPoints", "Mechanism", "MechanismRule", "critical_points",
+           "feasibility_cause", "join_cause", "witness_mechanism"]
 
 _MU, _D, _R = sp.symbols("mu D r", positive=True)
 
@@ -141,3 +144,122 @@ def barrier_limits(potential: str = "log_barrier") -> dict:
     at_r, at_0 = edge_potential_limit(potential, "r"), edge_potential_limit(potential, "0")
     return {"potential": potential, "limit_mu_to_r": str(at_r), "limit_mu_to_0": str(at_0),
             "at_r": bool(at_r.is_infinite or at_r.has(sp.oo)), "at_0": bool(at_0.is_infinite or at_0.has(sp.oo))}
+
+
+# ---- which mechanism a witness exhibits (the root cause of the step it is charged to) ---------------------
+
+#: the mechanisms a witness charged to a step can exhibit, in the order they are tested, and what each means
+MECHANISMS = {
+    "infeasible_lambda": "lambda below the feasibility threshold lambda*_N = ln(rho_N)/2 of the complete graph: "
+                         "no state has e = 0, so some d_ij drifts for ever",
+    "spurious_critical_point": "the log barrier's spurious critical points: an edge rests with e != 0 at a "
+                               "certified root of dp/dmu while s_ij sits at its bound and d_ij drifts",
+    "saturation_drift": "s_ij saturated at a bound (D* cannot reach mu) with d_ij drifting at a steady rate",
+    "finite_state": "a finite state that violates the step's conclusion",
+}
+
+
+@dataclass(frozen=True)
+class Mechanism:
+    """The mechanism one witness exhibits, with the numbers that show it."""
+
+    name: str                 #: a key of MECHANISMS
+    detail: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class MechanismRule:
+    """Named tolerances of :func:`witness_mechanism` and the set-up values a witness may not record."""
+
+    e_match_rtol: float = 0.02     #: |e| of the witness within this of a certified spurious root's |e|
+    d_nom: float = 2.0             #: the paper's d_nom (Sec. V), when the witness has no scenario
+    r: float = 10.0                #: the paper's range r (Sec. V), when neither the witness nor its params say
+
+
+MECHANISM_RULE = MechanismRule()
+
+
+def _model(params: dict, witness: dict, rule: MechanismRule) -> dict:
+    """lambda, d_nom, r, potential, n and graph of the witness: its scenario TOML when it has one, else params."""
+    out = {"lambda": params.get("lambda"), "d_nom": rule.d_nom, "r": None, "potential": params.get("potential"),
+           "n": params.get("n"), "graph": str(params.get("graph", ""))}
+    m = re.search(r"r=([0-9.]+)", out["graph"])
+    if m:
+        out["r"] = float(m.group(1))
+    toml = witness.get("scenario_toml")
+    if isinstance(toml, str) and toml.strip():
+        try:
+            sc = tomllib.loads(toml)
+        except tomllib.TOMLDecodeError:
+            sc = {}
+        mod, ini = sc.get("model", {}), sc.get("initial", {})
+        out.update({k: mod[k] for k in ("lambda", "d_nom", "r", "potential") if k in mod})
+        if isinstance(ini.get("x"), list):
+            out["n"] = len(ini["x"])
+        out["graph"] = str(sc.get("graph", {}).get("kind", out["graph"]))
+    if out["r"] is None:
+        out["r"] = rule.r
+    return out
+
+
+def _abs_e(witness: dict) -> float | None:
+    """The witness's final max|e| (the quantity that stays away from 0), wherever its checker put it."""
+    for path in (("values", "final_max_abs_e"), ("confirmation", "max_abs_e_at_end")):
+        v = witness.get(path[0])
+        if isinstance(v, dict) and isinstance(v.get(path[1]), (int, float)):
+            return abs(float(v[path[1]]))
+    hz = (witness.get("attraction") or {}).get("horizons") if isinstance(witness.get("attraction"), dict) else None
+    if hz and isinstance(hz[-1], dict) and isinstance(hz[-1].get("max_abs_e"), (int, float)):
+        return abs(float(hz[-1]["max_abs_e"]))
+    for key in ("result", "check"):
+        m = re.search(r"final max\|e(?:_ij)?\| = ([0-9.eE+-]+)", str(witness.get(key, "")))
+        if m:
+            return abs(float(m.group(1)))
+    return None
+
+
+def _saturated(witness: dict, escapes: bool) -> bool:
+    conf = witness.get("confirmation") if isinstance(witness.get("confirmation"), dict) else {}
+    return escapes or bool(conf.get("steady_drift")) or "drift" in str(witness.get("check", ""))
+
+
+_ROOTS: dict = {}
+
+
+def _spurious_roots(D: float, r: float, potential: str) -> tuple:
+    key = (round(D, 12), round(r, 12), potential)
+    if key not in _ROOTS:
+        _ROOTS[key] = tuple(p for p in critical_points(D, r, potential).spurious if p.certified)
+    return _ROOTS[key]
+
+
+def witness_mechanism(params: dict, witness: dict, *, escapes: bool = False,
+                      rule: MechanismRule = MECHANISM_RULE) -> Mechanism:
+    """Which mechanism of :data:`MECHANISMS` the witness exhibits, checked on the witness's own numbers.
+
+    ``escapes``: the attribution found that the witness runs off to infinity (s_ij at a bound, d_ij drifting).
+    """
+    m = _model(params, witness, rule)
+    lam, n = m["lambda"], m["n"]
+    lam_star = reference_lambda(int(n)) if isinstance(n, int) else None
+    if lam_star is not None and isinstance(lam, (int, float)) and m["graph"].startswith("complete") \
+            and lam < lam_star:
+        return Mechanism("infeasible_lambda", f"lambda = {lam:.4g} < lambda*_{n} = {lam_star:.4g} (complete graph)")
+    e = _abs_e(witness)
+    if m["potential"] == "log_barrier" and isinstance(lam, (int, float)) and e is not None:
+        for sign in (1, -1):
+            D = float(m["d_nom"]) * math.exp(sign * float(lam))
+            for p in _spurious_roots(D, float(m["r"]), "log_barrier"):
+                if abs(abs(p.e) - e) <= rule.e_match_rtol * max(e, 1e-12):
+                    return Mechanism("spurious_critical_point",
+                                     f"max|e| = {e:.4g} at the certified spurious root e = {p.e:.4g}, "
+                                     f"mu in [{p.lo:.6g}, {p.hi:.6g}], of dp/dmu with s at its "
+                                     f"{'upper' if sign > 0 else 'lower'} bound (D* = {D:.4g}, r = {m['r']:g})")
+    if _saturated(witness, escapes):
+        return Mechanism("saturation_drift", f"s_ij at a bound with d_ij drifting (max|e| = "
+                                             f"{'?' if e is None else f'{e:.4g}'}, lambda = {lam}, potential "
+                                             f"{m['potential']})")
+    return Mechanism("finite_state", "a finite state violating the step's conclusion")

@@ -198,6 +198,16 @@ class Theory:
     proposal_findings: tuple = ()    #: of TieredFinding: the proposals' findings (``proposal_findings_by_tier``)
 
 
+#: the mechanisms of proofs_numeric.root_causes.MECHANISMS in plain words (the ledger stores their names)
+MECHANISM_PHRASES = {
+    "infeasible_lambda": "lambda below the feasibility threshold lambda*_N",
+    "spurious_critical_point": "the log barrier's spurious critical points (certified in the root causes)",
+    "saturation_drift": "s_ij saturated at a bound while d_ij drifts",
+    "finite_state": "a finite counterexample",
+}
+#: where each mechanism's closed form is in the root-causes section
+_CAUSE_ANCHORS = {"infeasible_lambda": "cause-feasibility", "spurious_critical_point": "cause-log-barrier-critical-points"}
+
 #: first-screen findings order (docs/ledger.md, "Tiers")
 TIER_ORDER = ("fatal", "proof gap", "slip", "not reproduced")
 #: every tier, in the order the counts are said
@@ -232,6 +242,7 @@ class _Index:
         self.implicit = {h.get("id", ""): f"implicit-{_slug(str(h.get('id', '')))}"
                          for h in th.get("implicit_hypotheses", [])}
         self.repairs = {r["repair"]: f"repair-{_slug(r['repair'])}" for r in th.get("repairs", [])}
+        self.causes = {f"cause-{_slug(k)}" for k in th.get("root_causes", {})}
 
     def claim(self, cid: str) -> Link:
         return Link(cid, self.claims.get(cid, ""))
@@ -278,7 +289,15 @@ def _cause_links(refs, steps_by_ref: dict, implicit: dict, idx: _Index, theorem:
             out.append(Link(f"{label}: step {MISSING}"))
             continue
         fails = _failed_implicit(st, implicit, idx)
-        if fails:
+        mech = [m for m in st.get("mechanisms") or [] if isinstance(m, list) and len(m) == 3]
+        if mech:   # the cause the witnesses charged to the step exhibit (checked per witness by the ledger)
+            total = sum(int(m[1]) for m in mech)
+            name, n, detail = mech[0]
+            others = "; ".join(f"{k}: {MECHANISM_PHRASES.get(x, x)}" for x, k, _ in mech[1:])
+            out.append(Link(f"{label}: {MECHANISM_PHRASES.get(name, name)} ({n} of {total} witnesses: {detail})"
+                            + (f"; other witnesses {others}" if others else ""),
+                            a if (a := _CAUSE_ANCHORS.get(name, "")) in idx.causes else idx.step(ref, theorem).anchor))
+        elif fails:
             out += [Link(f"{label}: {f.text}", f.anchor) for f in fails]
         elif st.get("counterexamples"):
             cx = st["counterexamples"][0]
