@@ -13,6 +13,7 @@ from .ledger import EQUATION_VERDICTS, VERDICTS, ClaimRecord, Ledger
 from .math import ModelDerivation, latex_mathml, printed_latex, typeset_derivations
 from .text import fmt_params, fmt_value, shorten, slug
 from .theory import Theory, build_theory
+from .truth import bottom_line, thresholds, trapping_classes
 
 
 @dataclass(frozen=True)
@@ -170,6 +171,9 @@ class Report:
     scale: object = None                                 #: reports.scale.ScaleView (set by reports.render)
     #: claim-level verdicts of the toolkit's proposals, per kind: "repair", "reading", "extra" -> {verdict: n}
     proposal_counts: dict = field(default_factory=dict)
+    bottom_line: object = None         #: reports.truth.BottomLine (what is false, what holds, what is open)
+    thresholds: tuple | None = None    #: reports.truth.ThresholdRow rows; None when the ledger has none
+    trapping: tuple | None = None      #: reports.truth.TrappingRow rows; None when the ledger has none
 
     @property
     def witnessed_claims(self) -> list:
@@ -343,7 +347,8 @@ def build_report(ledger: Ledger) -> Report:
     anchors = _Anchors()
     for fixed in ("summary", "ledger", "claims", "derivations", "equations", "figures", "witnesses", "manifest",
                   "findings", "claim-table", "appendix", "theorems", "corrections", "readings", "implicit",
-                  "root-causes", "repairs", "all-claims", "theorem-table"):
+                  "root-causes", "repairs", "all-claims", "theorem-table", "bottom-line", "thresholds",
+                  "trapping-classes"):
         anchors.used.add(fixed)
     claims = tuple(_claim_section(c, anchors) for c in ledger.claims)
     by_id = {cs.id: cs for cs in claims}
@@ -383,7 +388,8 @@ def build_report(ledger: Ledger) -> Report:
         rerun=str(man.get("command", "")), artifact_notes=ledger.artifacts.notes, theory=theory,
         warnings=((count_warning,) if count_warning else ()) + theory.warnings,
         proposal_counts={o: _counts(c.verdict for c in ledger.claims if c.origin == o) for o in PROPOSAL_NAMES
-                         if any(c.origin == o for c in ledger.claims)})
+                         if any(c.origin == o for c in ledger.claims)},
+        bottom_line=bottom_line(ledger), thresholds=thresholds(ledger), trapping=trapping_classes(ledger))
 
 
 __all__ = [

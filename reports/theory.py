@@ -290,7 +290,7 @@ def _cause_links(refs, steps_by_ref: dict, implicit: dict, idx: _Index, theorem:
             continue
         fails = _failed_implicit(st, implicit, idx)
         mech = [m for m in st.get("mechanisms") or [] if isinstance(m, list) and len(m) == 3]
-        if mech:   # the cause the witnesses charged to the step exhibit (checked per witness by the ledger)
+        if mech and mech[0][0] != "finite_state":   # the cause the witnesses charged to the step exhibit (checked per witness by the ledger)
             total = sum(int(m[1]) for m in mech)
             name, n, detail = mech[0]
             others = "; ".join(f"{k}: {MECHANISM_PHRASES.get(x, x)}" for x, k, _ in mech[1:])
