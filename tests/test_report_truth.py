@@ -1,0 +1,83 @@
+"""'What is true, first' (issue 27 item 6): the bottom line, and the optional ``thresholds`` and
+``trapping_classes`` sections rendered from a small fixture ledger and skipped when absent."""
+from __future__ import annotations
+
+import copy
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from reports.content import build_report
+from reports.html import render_html
+from reports.latex import render_latex
+from reports.ledger import parse_ledger
+
+DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
+
+THRESHOLDS = [
+    {"claim": "thm1_convergence", "graph": "complete", "n": 4, "field": "quadratic", "potential": "quadratic",
+     "lambda_star": 0.1733, "lambda_c_lo": 0.17, "lambda_c_hi": 0.19, "simulations": 40, "failure_bound": 0.072,
+     "confidence": 0.95, "sampling": "uniform initial states", "rule": "drift rule"},
+    {"claim": "thm1_convergence", "graph": "complete", "n": 5, "field": "quadratic", "potential": "quadratic",
+     "lambda_star": 0.2406, "lambda_c_lo": 0.23, "lambda_c_hi": 0.26, "simulations": 40, "failure_bound": 0.072,
+     "confidence": 0.95, "sampling": "uniform initial states", "rule": "drift rule"},
+]
+TRAPS = [{"id": "square-diagonals", "description": "square with both diagonals saturated", "n": 4,
+          "field": "quadratic", "potential": "quadratic", "active_bounds": ["upper", "lower"], "ratios": [1.414],
+          "lambda_vanish": 0.1733, "witnesses": [{"seed": 1}, {"seed": 2}], "certificate": {"status": "PROVED"}}]
+
+
+@pytest.fixture(scope="module")
+def raw():
+    return json.loads(DATA.read_text())
+
+
+def _with(raw, **keys):
+    led = copy.deepcopy(raw)
+    led.update(keys)
+    return build_report(parse_ledger(led, "fixture.json"))
+
+
+def _section(html: str, sid: str) -> str:
+    m = re.search(rf'<section id="{sid}".*?</section>', html, re.S)
+    return m.group(0) if m else ""
+
+
+def test_sections_are_rendered_when_present(raw):
+    rep = _with(raw, thresholds=THRESHOLDS, trapping_classes=TRAPS)
+    html = render_html(rep)
+    th = _section(html, "thresholds")
+    assert th and th.count('<tr data-n=') == 2
+    assert "[0.17, 0.19]" in th and "0.1733" in th and "0.072 at confidence 0.95" in th
+    tr = _section(html, "trapping-classes")
+    assert 'data-id="square-diagonals"' in tr and ">2<" in tr and "PROVED" in tr
+    tex = render_latex(rep)
+    assert "square with both diagonals saturated" in tex and "0.17, 0.19" in tex and "Trapping classes" in tex
+
+
+def test_sections_are_skipped_when_absent(raw):
+    raw = {k: v for k, v in raw.items() if k not in ("thresholds", "trapping_classes")}
+    rep = _with(raw)
+    assert rep.thresholds is None and rep.trapping is None
+    html = render_html(rep)
+    assert 'id="thresholds"' not in html and 'id="trapping-classes"' not in html
+
+
+def test_a_malformed_row_is_an_input_error(raw):
+    from flexflock_base.errors import InputError
+    bad = copy.deepcopy(raw)
+    bad["thresholds"] = ["not an object"]
+    with pytest.raises(InputError, match=r"thresholds\[0\]"):
+        parse_ledger(bad, "fixture.json")
+
+
+def test_bottom_line_says_what_is_false_from_the_theorems(raw):
+    rep = _with(raw)
+    false = [t["location"].split(" (")[0] for t in raw["theorems"] if t["statement_verdict"]["verdict"] == "FALSIFIED"]
+    bl = rep.bottom_line
+    assert all(name in bl.false for name in false)
+    n_paper = sum(1 for c in rep.claims if not c.id.startswith("repair_") and "~" not in c.id and c.group != "extra")
+    assert f"of the paper's {n_paper} claims are proved" in bl.holds
+    assert 'id="bottom-line"' in render_html(rep)
