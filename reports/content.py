@@ -13,6 +13,7 @@ from .ledger import EQUATION_VERDICTS, VERDICTS, ClaimRecord, Ledger
 from .math import ModelDerivation, latex_mathml, printed_latex, typeset_derivations
 from .text import fmt_params, fmt_value, shorten, slug
 from .theory import Theory, build_theory
+from .erratum import ERRATUM_RULE, erratum
 from .truth import bottom_line, thresholds, trapping_classes
 
 
@@ -174,6 +175,11 @@ class Report:
     bottom_line: object = None         #: reports.truth.BottomLine (what is false, what holds, what is open)
     thresholds: tuple | None = None    #: reports.truth.ThresholdRow rows; None when the ledger has none
     trapping: tuple | None = None      #: reports.truth.TrappingRow rows; None when the ledger has none
+    erratum: tuple = ()                #: reports.erratum.ErratumEntry, numbered
+
+    @property
+    def erratum_rule(self):
+        return ERRATUM_RULE
 
     @property
     def witnessed_claims(self) -> list:
@@ -347,7 +353,7 @@ def build_report(ledger: Ledger) -> Report:
     anchors = _Anchors()
     for fixed in ("summary", "ledger", "claims", "derivations", "equations", "figures", "witnesses", "manifest",
                   "findings", "claim-table", "appendix", "theorems", "corrections", "readings", "implicit",
-                  "root-causes", "repairs", "all-claims", "theorem-table", "bottom-line", "thresholds",
+                  "root-causes", "repairs", "all-claims", "theorem-table", "bottom-line", "thresholds", "erratum",
                   "trapping-classes"):
         anchors.used.add(fixed)
     claims = tuple(_claim_section(c, anchors) for c in ledger.claims)
@@ -389,7 +395,7 @@ def build_report(ledger: Ledger) -> Report:
         warnings=((count_warning,) if count_warning else ()) + theory.warnings,
         proposal_counts={o: _counts(c.verdict for c in ledger.claims if c.origin == o) for o in PROPOSAL_NAMES
                          if any(c.origin == o for c in ledger.claims)},
-        bottom_line=bottom_line(ledger), thresholds=thresholds(ledger), trapping=trapping_classes(ledger))
+        erratum=erratum(ledger, {c.id: c.anchor for c in claims}), bottom_line=bottom_line(ledger), thresholds=thresholds(ledger), trapping=trapping_classes(ledger))
 
 
 __all__ = [

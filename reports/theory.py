@@ -9,6 +9,7 @@ mismatch.
 """
 from __future__ import annotations
 
+import re
 from collections import Counter
 from dataclasses import dataclass, replace
 
@@ -265,6 +266,11 @@ def _params(p) -> str:
     return fmt_params(p) if isinstance(p, dict) else str(p)
 
 
+def _plain(text: str) -> str:
+    """sympy's spellings in words: ``oo`` is infinity."""
+    return re.sub(r"(?<![A-Za-z_])-oo(?![A-Za-z_])", "-\u221e", re.sub(r"(?<![A-Za-z_])oo(?![A-Za-z_])", "\u221e", text))
+
+
 def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
     """The step's implicit hypotheses whose checks fail, one Link each ("id fails on instances: detail")."""
     out = []
@@ -276,7 +282,7 @@ def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
         bad = [c for c in h.get("checks", []) if c.get("holds") is False]
         if bad:
             # the instances are in the implicit-hypotheses section; the line keeps the first failure's detail
-            out.append(Link(f"{hid} fails: {bad[0].get('detail', '')}", idx.implicit.get(hid, "")))
+            out.append(Link(f"{hid} fails: {_plain(str(bad[0].get('detail', '')))}", idx.implicit.get(hid, "")))
     return out
 
 

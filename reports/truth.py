@@ -61,7 +61,7 @@ def bottom_line(ledger: Ledger) -> BottomLine:
         v = t["statement_verdict"]["verdict"]
         name = str(t.get("location") or t["id"]).split(" (")[0]
         {"FALSIFIED": false, "INCONCLUSIVE": open_}.get(v, held).append(
-            name if v != "SUPPORTED" else f"{name} (on the cases tried)")
+            f"{name} (proved)" if v == "PROVED" else f"{name} (supported on the cases tried, not proved)")
     sims = [c for c in ledger.claims if c.group == "simulation" and not c.proposal]
     not_rep = [c.id for c in sims if c.tier == "not reproduced"]
     paper = [c for c in ledger.claims if not c.proposal]
@@ -74,7 +74,7 @@ def bottom_line(ledger: Ledger) -> BottomLine:
         f += f" Not reproduced on our set-up (the paper prints no initial states): {len(not_rep)} simulation claim(s)."
     h = f"{n_proved} of the paper's {len(paper)} claims are proved."
     if held:
-        h = f"{_names(held)} hold{'s' if len(held) == 1 else ''}. " + h
+        h = f"Holds: {_names(held)}. " + h
     if survivors:
         h += (" Proposed repairs (the toolkit's, not the paper's) that survive: "
               + "; ".join(f"{r['repair']} ({r['verdict']}: {r.get('change', '')})" for r in survivors) + ".")
