@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from .ledger import EQUATION_VERDICTS, VERDICTS, ClaimRecord, Ledger
 from .math import ModelDerivation, latex_mathml, printed_latex, typeset_derivations
-from .text import fmt_params, fmt_value, shorten, slug
+from .text import fmt_params, fmt_value, phrase, shorten, slug
 from .theory import Theory, build_theory
 from .erratum import ERRATUM_RULE, erratum
 from .truth import bottom_line, thresholds, trapping_classes
@@ -302,13 +302,28 @@ def _counts(verdicts) -> dict:
     return {k: c.get(k, 0) for k in VERDICTS}
 
 
+def carrying_evidence(c: ClaimRecord) -> str:
+    """The evidence that carries the claim's verdict: the valid step behind a PROVED that covers every set,
+    the witnesses of other claims behind a FALSIFIED none of its own results carries, else the summary of a
+    result with the claim's verdict."""
+    cv = c.claim_verdict
+    if c.verdict == "PROVED" and cv.get("proved_by"):
+        return (f"proved by the valid proof step(s) {', '.join(cv['proved_by'])} on every finite state "
+                f"(the claim's own results: " + ", ".join(f"{n} {k}" for k, n in c.charged_counts.items() if n) + ")")
+    if c.verdict == "FALSIFIED" and not c.charged_counts.get("FALSIFIED") and cv.get("n_attributed_in"):
+        who = sorted({str(a.get("claim_id", "")) for a in cv.get("attributed_in") or []})
+        return (f"{cv['n_attributed_in']} witness(es) of other claims charged here ({', '.join(who)}): "
+                "they escape to infinity")
+    lead = next((r for r in c.results if r.verdict == c.verdict), c.results[0] if c.results else None)
+    return lead.summary if lead is not None else ""
+
+
 def _claim_row(c: ClaimRecord, anchor: str, tier: str) -> ClaimRow:
     counts = c.charged_counts    # the results that carry the verdict (the others are listed with the claim)
-    lead = next((r for r in c.results if r.verdict == c.verdict), c.results[0] if c.results else None)
+    ev = carrying_evidence(c)
     return ClaimRow(anchor, c.id, c.location, c.statement, tier, c.verdict, c.computed_verdict,
                     tuple((k, counts[k]) for k in VERDICTS if counts.get(k)), sum(counts.values()),
-                    lead.summary if lead is not None else "",
-                    shorten(lead.summary, FIRST_SCREEN.evidence_chars) if lead is not None else "",
+                    ev, phrase(ev, FIRST_SCREEN.evidence_chars),
                     c.origin, int(c.claim_verdict.get("n_not_charged", 0) or 0))
 
 

@@ -37,8 +37,26 @@ def shorten(text: str, n: int) -> str:
     return text if len(text) <= n else text[: n - 3].rstrip() + "..."
 
 
+def phrase(text: str, n: int) -> str:
+    """A whole phrase of ``text`` of at most ``n`` characters for a table cell: its first clause (up to "; "),
+    else its words up to the last ", " or " " boundary before ``n``, never a cut word; the cell links to the
+    whole text."""
+    text = " ".join(str(text).split())
+    if len(text) <= n:
+        return text
+    first = text.split("; ")[0]
+    if len(first) <= n:
+        return first
+    cut = text[:n]
+    for sep in (", ", " "):
+        k = cut.rfind(sep)
+        if k > n // 3:
+            return cut[:k]
+    return cut
+
+
 def fmt_params(params: dict) -> str:
     return ", ".join(f"{k} = {fmt_value(v)}" for k, v in params.items()) if params else "(none)"
 
 
-__all__ = ["fmt_params", "fmt_value", "shorten", "slug"]
+__all__ = ["fmt_params", "fmt_value", "phrase", "shorten", "slug"]

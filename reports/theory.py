@@ -27,6 +27,7 @@ class Link:
 
     text: str
     anchor: str = ""
+    short: str = ""        #: a whole short phrase for a table cell ('' when ``text`` is short already)
 
 
 @dataclass(frozen=True)
@@ -206,6 +207,20 @@ MECHANISM_PHRASES = {
     "saturation_drift": "s_ij saturated at a bound while d_ij drifts",
     "finite_state": "a finite counterexample",
 }
+#: the implicit hypotheses in plain words (for a table cell; the full check is in its section)
+IMPLICIT_PHRASES = {
+    "V_radially_unbounded": "V's sublevel sets are bounded (V is invariant under translating every agent)",
+    "d_bounded": "every d_ij stays bounded",
+    "join_potential_finite": "a joining edge's potential is finite (it is infinite at mu = r)",
+    "hessian_nonsingular": "the field's Hessian is nonsingular",
+    "P_function_of_e_only": "P_i is a function of e_ij only (the log barrier also depends on mu_ij)",
+}
+#: checkers in words, for the body of the report (their module names stay in the appendix)
+CHECKER_NAMES = {"proofs_numeric.campaign": "falsification campaign", "proofs_numeric.stationary":
+                 "stationary-point search", "traces": "trace checks on simulations", "scale": "runs at scale",
+                 "analysis.checks": "printed equation vs derivation", "proofs_numeric.feasibility":
+                 "feasibility search", "hypothesis": "property-based search"}
+
 #: where each mechanism's closed form is in the root-causes section
 _CAUSE_ANCHORS = {"infeasible_lambda": "cause-feasibility", "spurious_critical_point": "cause-log-barrier-critical-points"}
 
@@ -282,7 +297,8 @@ def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
         bad = [c for c in h.get("checks", []) if c.get("holds") is False]
         if bad:
             # the instances are in the implicit-hypotheses section; the line keeps the first failure's detail
-            out.append(Link(f"{hid} fails: {_plain(str(bad[0].get('detail', '')))}", idx.implicit.get(hid, "")))
+            out.append(Link(f"{hid} fails: {_plain(str(bad[0].get('detail', '')))}", idx.implicit.get(hid, ""),
+                            f"{IMPLICIT_PHRASES.get(hid, hid)} fails"))
     return out
 
 
@@ -302,13 +318,14 @@ def _cause_links(refs, steps_by_ref: dict, implicit: dict, idx: _Index, theorem:
             others = "; ".join(f"{k}: {MECHANISM_PHRASES.get(x, x)}" for x, k, _ in mech[1:])
             out.append(Link(f"{label}: {MECHANISM_PHRASES.get(name, name)} ({n} of {total} witnesses: {detail})"
                             + (f"; other witnesses {others}" if others else ""),
-                            a if (a := _CAUSE_ANCHORS.get(name, "")) in idx.causes else idx.step(ref, theorem).anchor))
+                            a if (a := _CAUSE_ANCHORS.get(name, "")) in idx.causes else idx.step(ref, theorem).anchor,
+                            f"{label}: {MECHANISM_PHRASES.get(name, name)} ({n} of {total} witnesses)"))
         elif fails:
-            out += [Link(f"{label}: {f.text}", f.anchor) for f in fails]
+            out += [Link(f"{label}: {f.text}", f.anchor, f"{label}: {f.short}") for f in fails]
         elif st.get("counterexamples"):
             cx = st["counterexamples"][0]
             out.append(Link(f"{label}: counterexample from {cx.get('claim_id', '?')} ({cx.get('reason', '')})",
-                            idx.step(ref, theorem).anchor))
+                            idx.step(ref, theorem).anchor, f"{label}: a counterexample from {cx.get('claim_id', '?')}"))
         else:
             out.append(Link(f"{label}: no root cause named in the ledger", idx.step(ref, theorem).anchor))
     return tuple(out)
@@ -328,7 +345,8 @@ def _step_view(t: dict, st: dict, idx: _Index) -> StepView:
     hyp_ids = {h.get("id") for h in t.get("hypotheses", [])}
     prem = tuple(Link(p, f"hyp-{_slug(t['id'])}-{_slug(p)}") if p in hyp_ids else idx.step(p, t["id"])
                  for p in st.get("premises", []))
-    cx = tuple(Counterexample(idx.claim(str(c.get("claim_id", ""))), str(c.get("checker", "")),
+    cx = tuple(Counterexample(idx.claim(str(c.get("claim_id", ""))),
+                              CHECKER_NAMES.get(str(c.get("checker", "")), str(c.get("checker", ""))),
                               _params(c.get("params", {})), str(c.get("reason", "")))
                for c in st.get("counterexamples", []))
     return StepView(step_anchor(t["id"], st["step"]), st["step"], str(st.get("text", "")), prem,
@@ -367,8 +385,9 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             c = claims.get(link.text)
             tiers.append(Link(f"{c.tier or MISSING} ({c.id})", link.anchor) if c
                          else Link(f"claim {link.text} {MISSING}"))
-            if c is not None:
-                counts.append((link, _counts(c.claim_verdict), len(c.results)))
+            if c is not None:   # the results that carry the verdict (charged), not the raw ones
+                cc = c.charged_counts
+                counts.append((link, tuple((k, n) for k, n in cc.items() if n), sum(cc.values())))
         rows.append(TheoremRow(
             "theorem", tv.id, tv.anchor, tv.location, tv.statement, tv.verdict, tuple(tiers), tv.broken,
             _cause_links(sv.get("broken_steps", []), steps_by_ref, implicit, idx, t["id"]),
@@ -383,7 +402,8 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             "simulation", c.id, idx.claims.get(c.id, ""), c.location, c.statement, c.verdict,
             (Link(c.tier or MISSING),), broken,
             _cause_links(cv.get("broken_steps", []), steps_by_ref, implicit, idx, "") if broken else (),
-            (), ((idx.claim(c.id), _counts(cv), len(c.results)),), str(cv.get("note", ""))))
+            (), ((idx.claim(c.id), tuple((k, n) for k, n in c.charged_counts.items() if n),
+                  sum(c.charged_counts.values())),), str(cv.get("note", ""))))
     return tuple(rows)
 
 
