@@ -38,10 +38,19 @@ PAGE_CHECKS = r"""
       const a = tr.querySelector('a.rowlink'); const h = a ? a.getAttribute('href') : null;
       return {href: h, target: !!(h && h.startsWith('#') && document.getElementById(h.slice(1)))}; });
   out.claim_rows = [...document.querySelectorAll('#claim-table tr.claimrow')].map(tr => ({
-      claim: tr.dataset.claim, verdict: tr.dataset.verdict, extra: tr.dataset.extra === 'yes',
+      claim: tr.dataset.claim, verdict: tr.dataset.verdict, extra: tr.dataset.extra === 'yes', origin: tr.dataset.origin,
       shown: tr.querySelector('td:nth-child(3)').innerText.trim()}));
   out.claim_counts = Object.fromEntries([...document.querySelectorAll('#claim-counts li')].map(li =>
       [li.dataset.verdict, parseInt(li.querySelector('.n').innerText, 10)]));
+  out.proposal_counts = Object.fromEntries([...document.querySelectorAll('#proposal-counts li[data-origin]')].map(li =>
+      [li.dataset.origin, Object.fromEntries([...li.querySelectorAll('[data-verdict]')].map(s =>
+          [s.dataset.verdict, parseInt(s.dataset.n, 10)]))]));
+  out.paper_total = [...document.querySelectorAll('#claim-counts li .n')].reduce((a, e) => a + parseInt(e.innerText, 10), 0);
+  out.erratum = [...document.querySelectorAll('li.erratum-entry')].map(li => {
+      const c = li.querySelector('.corrected');
+      return {number: parseInt(li.id.replace('erratum-', ''), 10), label: li.dataset.label, method: li.dataset.method,
+              shown: li.dataset.shown === 'yes', chars: c ? c.textContent.replace(/\s+/g, '').length : 0,
+              reason: li.innerText.includes('Not shown:') || li.dataset.shown === 'yes'}; });
   const table = document.getElementById('claim-table');
   out.claim_table_top = table ? table.getBoundingClientRect().top + window.scrollY : null;
   out.theorem_rows = [...document.querySelectorAll('#theorem-table tr.theoremrow')].map(tr => ({

@@ -209,11 +209,11 @@ MECHANISM_PHRASES = {
 }
 #: the implicit hypotheses in plain words (for a table cell; the full check is in its section)
 IMPLICIT_PHRASES = {
-    "V_radially_unbounded": "V's sublevel sets are bounded (V is invariant under translating every agent)",
-    "d_bounded": "every d_ij stays bounded",
-    "join_potential_finite": "a joining edge's potential is finite (it is infinite at mu = r)",
-    "hessian_nonsingular": "the field's Hessian is nonsingular",
-    "P_function_of_e_only": "P_i is a function of e_ij only (the log barrier also depends on mu_ij)",
+    "V_radially_unbounded": "V's sublevel sets are unbounded (V is invariant under translating every agent)",
+    "d_bounded": "some d_ij grows without bound",
+    "join_potential_finite": "a joining edge's potential is infinite (at mu = r)",
+    "hessian_nonsingular": "the field's Hessian can be singular",
+    "P_function_of_e_only": "the log barrier depends on mu_ij, not on e_ij only",
 }
 #: checkers in words, for the body of the report (their module names stay in the appendix)
 CHECKER_NAMES = {"proofs_numeric.campaign": "falsification campaign", "proofs_numeric.stationary":
@@ -298,7 +298,7 @@ def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
         if bad:
             # the instances are in the implicit-hypotheses section; the line keeps the first failure's detail
             out.append(Link(f"{hid} fails: {_plain(str(bad[0].get('detail', '')))}", idx.implicit.get(hid, ""),
-                            f"{IMPLICIT_PHRASES.get(hid, hid)} fails"))
+                            IMPLICIT_PHRASES.get(hid, f"{hid} fails")))
     return out
 
 

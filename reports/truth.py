@@ -60,8 +60,12 @@ def bottom_line(ledger: Ledger) -> BottomLine:
     for t in th.get("theorems", []):
         v = t["statement_verdict"]["verdict"]
         name = str(t.get("location") or t["id"]).split(" (")[0]
-        {"FALSIFIED": false, "INCONCLUSIVE": open_}.get(v, held).append(
-            f"{name} (proved)" if v == "PROVED" else f"{name} (supported on the cases tried, not proved)")
+        if v == "FALSIFIED":
+            false.append(name)
+        elif v == "INCONCLUSIVE":
+            open_.append(name)
+        else:
+            held.append(f"{name} (proved)" if v == "PROVED" else f"{name} (on the cases tried, not proved)")
     sims = [c for c in ledger.claims if c.group == "simulation" and not c.proposal]
     not_rep = [c.id for c in sims if c.tier == "not reproduced"]
     paper = [c for c in ledger.claims if not c.proposal]
@@ -71,13 +75,13 @@ def bottom_line(ledger: Ledger) -> BottomLine:
                  and r.get("repair") in claims]
     f = (f"False as stated: {_names(false)}." if false else "")
     if not_rep:
-        f += f" Not reproduced on our set-up (the paper prints no initial states): {len(not_rep)} simulation claim(s)."
+        f += f" {len(not_rep)} simulation claim(s) not reproduced on our set-up (the paper prints no initial states)."
     h = f"{n_proved} of the paper's {len(paper)} claims are proved."
     if held:
         h = f"Holds: {_names(held)}. " + h
     if survivors:
-        h += (" Proposed repairs (the toolkit's, not the paper's) that survive: "
-              + "; ".join(f"{r['repair']} ({r['verdict']}: {r.get('change', '')})" for r in survivors) + ".")
+        h += (f" {len(survivors)} of the toolkit's {len(th.get('repairs', []))} proposed repairs survive: "
+              + ", ".join(f"{r['repair']} ({r['verdict']})" for r in survivors) + ".")
     o = (f"Open: {_names(open_)}" + (f"; {n_open} claim(s) undecided." if n_open else ".")) if open_ else (
         f"Open: {n_open} of the paper's claims are undecided (INCONCLUSIVE)." if n_open else "")
     return BottomLine(f.strip(), h, o)

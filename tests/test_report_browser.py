@@ -168,3 +168,63 @@ def test_report_cli_screenshots_are_taken_beside_the_pdfs(tmp_path):
         assert str(png) in listed
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in out.iterdir() if p.name.startswith(".report-")]
+
+
+def _with_proposals(raw: dict) -> dict:
+    """The fixture plus a repaired statement and a re-reading of a printed equation (toolkit proposals)."""
+    led = copy.deepcopy(raw)
+    base = next(c for c in led["claims"] if c["group"] == "theorem1")
+    eq = next(c for c in led["claims"] if c["group"] == "equations")
+    for cid, src, verdict in (("repair_thm1_planted", base, "SUPPORTED"), (eq["id"] + "~planted", eq, "PROVED")):
+        c = copy.deepcopy(src)
+        c["id"] = cid
+        for r in c["results"]:
+            r["verdict"] = verdict
+            for v in r["verdicts"]:
+                v["claim_id"], v["kind"] = cid, verdict
+        c["claim_verdict"] = {**c.get("claim_verdict", {}), "verdict": verdict, "tier": "none",
+                              "counts": {k: sum(r["verdict"] == k for r in c["results"])
+                                         for k in ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE")},
+                              "origin": "repair" if cid.startswith("repair_") else "reading"}
+        led["claims"].append(c)
+    return led
+
+
+def test_first_screen_counts_are_split_paper_and_proposals(tmp_path):
+    """The first screen's counts equal the ledger's claim-level verdicts, the paper's claims apart from the
+    toolkit's proposals (repairs, re-readings, comparisons), each counted once."""
+    raw = _with_proposals(json.loads(DATA.read_text()))
+    p = tmp_path / "ledger.json"
+    p.write_text(json.dumps(raw))
+    res = render_report(p, tmp_path / "out", RenderOptions(pdf=False, claim_figures=False, paper_figures=False))
+    checks = inspect_page(res.html).checks
+
+    def origin(c):
+        return ("extra" if c["group"] == "extra" else "repair" if c["id"].startswith("repair_")
+                else "reading" if "~" in c["id"] else "paper")   # written out: the test does not trust the rule
+
+    kinds = ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE")
+    want = {o: {k: sum(_claim_verdict(c) == k for c in raw["claims"] if origin(c) == o) for k in kinds}
+            for o in ("paper", "repair", "reading", "extra")}
+    assert checks["claim_counts"] == want["paper"]
+    got = checks["proposal_counts"]
+    assert set(got) == {o for o in ("repair", "reading", "extra") if sum(want[o].values())}
+    for o, cs in got.items():
+        assert {k: cs.get(k, 0) for k in kinds} == want[o], o
+    assert checks["paper_total"] == sum(want["paper"].values())
+    shown = {r["claim"]: r["origin"] for r in checks["claim_rows"]}
+    assert shown["repair_thm1_planted"] == "repair" and all(
+        shown[c["id"]] == origin(c) for c in raw["claims"])
+
+
+def test_erratum_corrections_are_short_and_carry_the_provers_method(desktop):
+    from reports.erratum import ERRATUM_RULE
+    entries = desktop.checks["erratum"]
+    assert entries, "no erratum entry on the page"
+    assert [e["number"] for e in entries] == list(range(1, len(entries) + 1))
+    shown = [e for e in entries if e["shown"]]
+    assert shown
+    for e in shown:
+        assert 0 < e["chars"] <= ERRATUM_RULE.max_shown_chars, e
+        assert e["method"].strip(), e
+    assert all(e["reason"] for e in entries if not e["shown"])
