@@ -91,6 +91,7 @@ class BrowserOptions:
     mobile: bool = False
     scale: float = 1.0
     full_page: bool = False        #: screenshot the whole page instead of the first screen
+    element: str = ""              #: CSS selector: screenshot only this element (e.g. the erratum block)
     load_timeout_s: float = 120.0  #: page load (large inline SVGs take a moment on 2 shared cores)
 
 
@@ -140,16 +141,24 @@ def inspect_pages(html: Path, views) -> list[PageReport]:
                 if screenshot is not None:
                     shot = Path(screenshot)
                     with atomic_path(shot, suffix=".png") as tmp:
-                        page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
+                        if opts.element:
+                            page.locator(opts.element).first.screenshot(path=str(tmp), type="png")
+                        else:
+                            page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
                 out.append(PageReport(tuple(console), tuple(failed), tuple(requests), checks, shot))
         finally:
             browser.close()
     return out
 
 
+#: the erratum block, photographed on its own (desktop width)
+ERRATUM_VIEW = BrowserOptions(element="#erratum-block")
+
+
 def screenshots(html: Path, out_dir: Path) -> list[Path]:
-    """``out_dir``/screenshot.png (top of the report, desktop) and screenshot-phone.png (phone width)."""
+    """``out_dir``/screenshot.png (top of the report, desktop), screenshot-phone.png (phone width) and
+    screenshot-erratum.png (the erratum block)."""
     out_dir = Path(out_dir)
-    shots = [out_dir / "screenshot.png", out_dir / "screenshot-phone.png"]
-    inspect_pages(html, [(shots[0], BrowserOptions()), (shots[1], PHONE)])
+    shots = [out_dir / "screenshot.png", out_dir / "screenshot-phone.png", out_dir / "screenshot-erratum.png"]
+    inspect_pages(html, [(shots[0], BrowserOptions()), (shots[1], PHONE), (shots[2], ERRATUM_VIEW)])
     return shots

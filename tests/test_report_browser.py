@@ -163,7 +163,7 @@ def test_report_cli_screenshots_are_taken_beside_the_pdfs(tmp_path):
                           timeout=300)
     assert proc.returncode in (0, 1), proc.stderr[-2000:]   # 1: LaTeX problems only (the fixture is synthetic)
     listed = proc.stdout.split()
-    for name in ("screenshot.png", "screenshot-phone.png"):
+    for name in ("screenshot.png", "screenshot-phone.png", "screenshot-erratum.png"):
         png = out / name
         assert str(png) in listed
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
