@@ -141,8 +141,9 @@ def inspect_pages(html: Path, views) -> list[PageReport]:
                 if screenshot is not None:
                     shot = Path(screenshot)
                     with atomic_path(shot, suffix=".png") as tmp:
-                        if opts.element:
-                            page.locator(opts.element).first.screenshot(path=str(tmp), type="png")
+                        box = page.evaluate(_BOX, opts.element) if opts.element else None
+                        if box:   # the element's box on the full page (a clip, no waiting for stability)
+                            page.screenshot(path=str(tmp), full_page=True, clip=box, type="png")
                         else:
                             page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
                 out.append(PageReport(tuple(console), tuple(failed), tuple(requests), checks, shot))
@@ -151,6 +152,9 @@ def inspect_pages(html: Path, views) -> list[PageReport]:
     return out
 
 
+#: the page box of the element a selector names (None when the page has none)
+_BOX = """sel => { const e = document.querySelector(sel); if (!e) return null; const r = e.getBoundingClientRect();
+  return {x: r.left + window.scrollX, y: r.top + window.scrollY, width: r.width, height: r.height}; }"""
 #: the erratum block, photographed on its own (desktop width)
 ERRATUM_VIEW = BrowserOptions(element="#erratum-block")
 
