@@ -92,6 +92,7 @@ class BrowserOptions:
     scale: float = 1.0
     full_page: bool = False        #: screenshot the whole page instead of the first screen
     element: str = ""              #: CSS selector: screenshot only this element (e.g. the erratum block)
+    max_element_height: int = 4000  #: px: an element taller than this is cut at its first 4000 px
     load_timeout_s: float = 120.0  #: page load (large inline SVGs take a moment on 2 shared cores)
 
 
@@ -142,8 +143,14 @@ def inspect_pages(html: Path, views) -> list[PageReport]:
                     shot = Path(screenshot)
                     with atomic_path(shot, suffix=".png") as tmp:
                         box = page.evaluate(_BOX, opts.element) if opts.element else None
-                        if box:   # the element's box on the full page (a clip, no waiting for stability)
-                            page.screenshot(path=str(tmp), full_page=True, clip=box, type="png")
+                        if box:   # the element in a viewport as tall as it is (a full-page shot of the real
+                            # report's inline SVGs takes longer than the timeout on shared cores)
+                            h = min(int(box["height"]) + 1, opts.max_element_height)
+                            page.set_viewport_size({"width": opts.width, "height": h})
+                            top = page.evaluate(_SCROLL_TO, opts.element)
+                            page.screenshot(path=str(tmp), clip={"x": box["x"], "y": top, "width": box["width"],
+                                                                 "height": h}, type="png",
+                                            timeout=opts.load_timeout_s * 1000)
                         else:
                             page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
                 out.append(PageReport(tuple(console), tuple(failed), tuple(requests), checks, shot))
@@ -155,6 +162,9 @@ def inspect_pages(html: Path, views) -> list[PageReport]:
 #: the page box of the element a selector names (None when the page has none)
 _BOX = """sel => { const e = document.querySelector(sel); if (!e) return null; const r = e.getBoundingClientRect();
   return {x: r.left + window.scrollX, y: r.top + window.scrollY, width: r.width, height: r.height}; }"""
+#: scroll the element to the top of the viewport; its top in viewport coordinates
+_SCROLL_TO = """sel => { const e = document.querySelector(sel); window.scrollTo(0, e.getBoundingClientRect().top
+  + window.scrollY); return e.getBoundingClientRect().top; }"""
 #: the erratum block, photographed on its own (desktop width)
 ERRATUM_VIEW = BrowserOptions(element="#erratum-block")
 
