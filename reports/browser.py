@@ -51,6 +51,8 @@ PAGE_CHECKS = r"""
       return {number: parseInt(li.id.replace('erratum-', ''), 10), label: li.dataset.label, method: li.dataset.method,
               shown: li.dataset.shown === 'yes', chars: c ? c.textContent.replace(/\s+/g, '').length : 0,
               reason: li.innerText.includes('Not shown:') || li.dataset.shown === 'yes'}; });
+  out.corrected_chars = [...document.querySelectorAll('.mathbox.corrected')].map(b =>
+      b.textContent.replace(/\s+/g, '').length);
   const table = document.getElementById('claim-table');
   out.claim_table_top = table ? table.getBoundingClientRect().top + window.scrollY : null;
   out.theorem_rows = [...document.querySelectorAll('#theorem-table tr.theoremrow')].map(tr => ({

@@ -228,3 +228,5 @@ def test_erratum_corrections_are_short_and_carry_the_provers_method(desktop):
         assert 0 < e["chars"] <= ERRATUM_RULE.max_shown_chars, e
         assert e["method"].strip(), e
     assert all(e["reason"] for e in entries if not e["shown"])
+    # every corrected form anywhere on the page (erratum and corrections in detail) keeps the bound
+    assert desktop.checks["corrected_chars"] and max(desktop.checks["corrected_chars"]) <= ERRATUM_RULE.max_shown_chars
