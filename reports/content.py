@@ -176,6 +176,7 @@ class Report:
     thresholds: tuple | None = None    #: reports.truth.ThresholdRow rows; None when the ledger has none
     trapping: tuple | None = None      #: reports.truth.TrappingRow rows; None when the ledger has none
     erratum: tuple = ()                #: reports.erratum.ErratumEntry, numbered
+    phase_figure: object = None        #: reports.figures.Figure of lambda*(N), lambda_c(N) (set by reports.render)
 
     @property
     def erratum_rule(self):

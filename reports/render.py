@@ -28,6 +28,7 @@ from .drawing import DrawingOptions, FigureQueue
 from .ledger import Ledger, load_ledger
 from .paperfigs import FIG1, FIG2, fig1, fig2
 from .scale import build_scale, load_bench, scale_figure
+from .truth import phase_data, phase_figure
 from .witnessfigs import WitnessView, witness_figure
 
 
@@ -198,8 +199,18 @@ def _scale_figure_failed(scale, exc: BaseException) -> None:
     scale.notes.append(f"run-time figure not drawn: {_why(exc)}")
 
 
+def attach_phase(report: Report, ledger: Ledger, queue: FigureQueue) -> None:
+    """The phase diagram of the ``thresholds`` key, queued with the other figures (nothing when absent)."""
+    data = phase_data(ledger)
+    if data:
+        queue.add(phase_figure, data, place=lambda fig: setattr(report, "phase_figure", fig),
+                  on_error=lambda exc: report.figure_notes.append(f"phase diagram not drawn: {_why(exc)}"))
+
+
 def all_figures(report: Report) -> list:
     figs = [f for c in report.claims for r in c.results for f in r.figures]
+    if report.phase_figure is not None:
+        figs.append(report.phase_figure)
     if report.scale is not None and report.scale.figure is not None:
         figs.append(report.scale.figure)
     figs += [f for c in report.claims for f in c.figures]
@@ -222,6 +233,7 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
         report = build_report(ledger)
         notes = list(report.artifact_notes)
         attach_scale(report, ledger, opts.bench, queue)
+        attach_phase(report, ledger, queue)
         if opts.claim_figures:
             attach_series_figures(report, queue)
             notes += attach_witness_figures(report, ledger, queue)

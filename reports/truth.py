@@ -125,4 +125,35 @@ def trapping_classes(ledger: Ledger) -> tuple | None:
     return tuple(out)
 
 
-__all__ = ["BottomLine", "ThresholdRow", "TrappingRow", "bottom_line", "thresholds", "trapping_classes"]
+def _num(v):
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+
+def phase_data(ledger: Ledger) -> tuple:
+    """The phase diagram's curves from ``thresholds``: per (graph, field, potential), lambda*(N) and the
+    bracket [lambda_c lo, hi](N), as ((label, (N, ...), (value, ...)), ...); () when there is nothing to draw."""
+    groups: dict = {}
+    for r in ledger.theory.get("thresholds") or []:
+        n = _num(r.get("n"))
+        if n is None:
+            continue
+        key = f"{r.get('graph', '')}, {r.get('field', '')}, {r.get('potential', '')}"
+        for what, field in (("lambda*", "lambda_star"), ("lambda_c lo", "lambda_c_lo"), ("lambda_c hi", "lambda_c_hi")):
+            v = _num(r.get(field))
+            if v is not None:
+                groups.setdefault(f"{what} ({key})", []).append((n, v))
+    return tuple((lab, tuple(p[0] for p in sorted(pts)), tuple(p[1] for p in sorted(pts)))
+                 for lab, pts in groups.items() if len(pts) >= 1)
+
+
+def phase_figure(data: tuple):
+    """lambda*(N) and lambda_c(N) against N (a reports.figures.Figure)."""
+    from .figures import curves_figure
+    curves = [(lab, list(ns), list(vs), None) for lab, ns, vs in data]
+    return curves_figure("phase-diagram", "Phase diagram: the feasibility threshold lambda*(N) and the bracket "
+                         "of the critical lambda_c(N) found by bisection, against the number of agents N.",
+                         curves, xlabel="$N$ (agents)", ylabel="$\\lambda$ (dimensionless)")
+
+
+__all__ = ["BottomLine", "ThresholdRow", "TrappingRow", "bottom_line", "phase_data", "phase_figure", "thresholds",
+           "trapping_classes"]

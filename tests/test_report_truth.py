@@ -81,3 +81,16 @@ def test_bottom_line_says_what_is_false_from_the_theorems(raw):
     n_paper = sum(1 for c in rep.claims if not c.id.startswith("repair_") and "~" not in c.id and c.group != "extra")
     assert f"of the paper's {n_paper} claims are proved" in bl.holds
     assert 'id="bottom-line"' in render_html(rep)
+
+
+def test_phase_diagram_is_drawn_from_the_thresholds(raw, tmp_path):
+    from reports.render import RenderOptions, render_report
+    led = copy.deepcopy(raw)
+    led["thresholds"] = THRESHOLDS
+    led.pop("artifacts", None)
+    p = tmp_path / "ledger.json"
+    p.write_text(json.dumps(led))
+    res = render_report(p, tmp_path / "out", RenderOptions(pdf=False, claim_figures=False, paper_figures=False))
+    html = res.html.read_text()
+    assert 'id="fig-phase-diagram"' in _section(html, "thresholds") and "<svg" in _section(html, "thresholds")
+    assert (tmp_path / "out" / "figures" / "phase-diagram.pdf").exists()
