@@ -125,6 +125,43 @@ def draw_settling(ax, w: WitnessView) -> str:
     return "; ".join(said) if said else "settling band not recorded"
 
 
+def draw_saturation(ax, w: WitnessView) -> str:
+    """s_ij(t) on the active edges against the bounds e^(+-lambda): the claimed mechanism is an s_ij that
+    saturates at a bound (so D* cannot follow mu)."""
+    tr = w.traj
+    s = np.where(np.asarray(tr.active, bool), np.asarray(tr.s, float), np.nan)
+    t = np.asarray(tr.t, float)
+    for k in range(s.shape[1]):
+        ax.plot(t, s[:, k], lw=0.9)
+    lam = tr.params.get("lambda")
+    said = "lambda not recorded"
+    if isinstance(lam, (int, float)):
+        for b, name in ((np.exp(lam), "e^{\\lambda}"), (np.exp(-lam), "e^{-\\lambda}")):
+            ax.axhline(b, color="k", ls="--", lw=0.8)
+            ax.text(0.99, b, f"${name}$", transform=ax.get_yaxis_transform(), ha="right", va="bottom", fontsize=7)
+        end = s[-1][np.isfinite(s[-1])]
+        near = int(np.sum(np.minimum(np.abs(end - np.exp(lam)), np.abs(end - np.exp(-lam))) < 1e-2 * np.exp(lam)))
+        said = f"{near} of {end.size} active edges end with s_ij within 1 % of a bound"
+    ax.set(xlabel=label("t"), ylabel=label("s_{ij}", "scaling factor"), title="$s_{ij}$: saturation")
+    return said
+
+
+def draw_drift(ax, w: WitnessView) -> str:
+    """d_ij(t): with s_ij saturated, d_ij keeps drifting at tanh(e_ij/2)."""
+    tr = w.traj
+    d = np.asarray(tr.d, float)
+    t = np.asarray(tr.t, float)
+    for k in range(d.shape[1]):
+        ax.plot(t, d[:, k], lw=0.9)
+    third = t >= t[-1] * 2 / 3
+    rate = float(np.nanmax(np.abs(np.polyfit(t[third], d[third], 1)[0]))) if third.sum() > 2 else float("nan")
+    ax.set(xlabel=label("t"), ylabel=label("d_{ij}", "auxiliary state"), title="$d_{ij}$: drift")
+    return f"fastest d_ij drift over the last third {rate:.3g} per unit time"
+
+
+#: drawers whose witnesses also get the s_ij and d_ij panels (the claimed mechanism: saturation and drift)
+MECHANISM_PANELS = frozenset(("thm1_convergence", "thm2_convergence", "sim_switching_converges"))
+
 #: claim id -> drawer of the violated quantity (default: spacing-error convergence)
 QUANTITIES = {
     "thm1_convergence": draw_convergence,
@@ -144,7 +181,10 @@ def witness_figure(name: str, w: WitnessView, caption_head: str):
     def quantity(ax):
         said.append(drawer(ax, w))
 
-    fig = F.panels_figure(name, caption_head, [lambda ax: F.draw_trajectory(ax, w.traj, "witness trajectory"),
-                                               quantity])
-    # the caption states the number the panel shows (computed while drawing)
-    return type(fig)(fig.name, f"{caption_head} {said[0]}.", fig.svg, fig.pdf)
+    draws = [lambda ax: F.draw_trajectory(ax, w.traj, "witness trajectory"), quantity]
+    extra = w.claim_id in MECHANISM_PANELS and "s" in w.traj.arrays and "d" in w.traj.arrays
+    if extra:   # the mechanism the root cause names: s_ij at a bound, d_ij drifting
+        draws += [lambda ax: said.append(draw_saturation(ax, w)), lambda ax: said.append(draw_drift(ax, w))]
+    fig = F.panels_figure(name, caption_head, draws, size=(14.4, 3.6) if extra else (9.6, 3.8))
+    # the caption states the numbers the panels show (computed while drawing)
+    return type(fig)(fig.name, f"{caption_head} {'; '.join(said)}.", fig.svg, fig.pdf)
