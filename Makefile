@@ -28,7 +28,7 @@ verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out
 	@$(MAKE) --no-print-directory reports/out/report.html
 	@echo "ledger:  out/ledger.json (trajectories: out/artifacts/)"
 	@echo "reports: reports/out/report.html  reports/out/report.pdf  reports/out/appendix.pdf"
-	@echo "screenshots: reports/out/screenshot.png  reports/out/screenshot-phone.png"
+	@echo "screenshots: reports/out/screenshot.png  reports/out/screenshot-phone.png  reports/out/screenshot-erratum.png"
 
 # the report is drawn from the ledger and the artifacts it references (it runs no simulation); the
 # screenshots are of this real report (the test fixture's stay in the tests' temporary folders)
