@@ -54,6 +54,17 @@ DESCRIPTION = ("flexflock: computed verdicts (proved, supported, falsified, inco
                "and a reference simulator and oracle for implementations of its controller.")
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the installed version, looked up only when asked (importlib.metadata is slow to import)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0,
+                         help=help or "show the program's version number and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.exit(message=f"flexflock {_version()}\n")
+
+
 def _version() -> str:
     from importlib import metadata
     try:
@@ -97,7 +108,7 @@ def _chosen(argv) -> str | None:
 def build_parser(argv=()) -> argparse.ArgumentParser:
     """The parser; only the subcommand chosen in ``argv`` gets its arguments (and its module imported)."""
     parser = _Parser(prog="flexflock", description=DESCRIPTION)
-    parser.add_argument("--version", action="version", version=f"flexflock {_version()}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     chosen = _chosen(argv)
     for name, (mod, helptext, example) in COMMANDS.items():
@@ -119,7 +130,13 @@ def main(argv=None) -> int:
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() \
         else None
     try:
-        return int(importlib.import_module(args._module).run(args) or 0)
+        code = int(importlib.import_module(args._module).run(args) or 0)
+        sys.stdout.flush()  # a reader that went away shows here, inside the handlers below
+        return code
+    except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours (before OSError,
+        devnull = os.open(os.devnull, os.O_WRONLY)  # its base class); later writes go nowhere
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except InputError as exc:
         print(_line(f"flexflock {args.command}: {exc.one_line()}"), file=sys.stderr)
         return 2
@@ -138,10 +155,6 @@ def main(argv=None) -> int:
     except OSError as exc:  # disk full, I/O error: the run failed, its staged outputs were removed
         print(_line(f"flexflock {args.command}: {exc.filename or 'I/O'}: {exc.strerror or exc}"), file=sys.stderr)
         return 1
-    except BrokenPipeError:  # `flexflock ... | head`: the reader went away; not an error of ours
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)

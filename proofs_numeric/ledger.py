@@ -137,6 +137,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
                                                                           _thresholds(ctx)),
                                                                       *meanwhile))
     verdicts += compose_proofs(verdicts)
+    verdicts += _compose_proposals(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
     checker_errors = [v for v in verdicts if v.claim_id.startswith("checker:")]
@@ -183,7 +184,15 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         from .scale import scale_section
         ledger["scale"] = scale_section(claims_out, ctx.settings)
     add_repairs(ledger)
+    from .proofs.surviving import proposal_section
+    ledger["proposals"] = proposal_section(ledger["claims"])
     return ledger
+
+
+def _compose_proposals(verdicts: list[Verdict]) -> list[Verdict]:
+    """The toolkit proposals' short proofs, from the verdicts of this run (proofs_numeric.proofs.surviving)."""
+    from .proofs.surviving import compose_proposals
+    return compose_proposals(verdicts)
 
 
 def _thresholds(ctx) -> list:

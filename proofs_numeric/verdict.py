@@ -140,16 +140,19 @@ def as_kind(vocabulary: str, value) -> Kind:
 
 
 #: where a claim comes from: the paper's own claims, or the toolkit's proposals (counted apart everywhere)
-ORIGINS = ("paper", "repair", "reading", "extra")
+ORIGINS = ("paper", "repair", "proposal", "reading", "extra")
 
 
 def claim_origin(cid: str, group: str) -> str:
-    """"paper", or the kind of toolkit proposal: "repair" (ids ``repair_*``), "reading" (``eq:X~r``, our re-reading
-    of a printed equation) or "extra" (group "extra", comparisons outside the paper)."""
+    """"paper", or the kind of toolkit proposal: "repair" (ids ``repair_*``), "proposal" (``proposal_*``: the
+    strongest statements that survive), "reading" (``eq:X~r``, our re-reading of a printed equation) or "extra"
+    (group "extra", comparisons outside the paper)."""
     if group == "extra":
         return "extra"
     if cid.startswith("repair_"):
         return "repair"
+    if cid.startswith("proposal_"):
+        return "proposal"
     if "~" in cid:
         return "reading"
     return "paper"

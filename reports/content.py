@@ -264,11 +264,14 @@ TABLE_GROUPS = (("Theorems, lemma and their proof steps", ("theorem1", "theorem2
                 ("Printed equations", ("equations",), ("paper",)),
                 ("Proposal (toolkit): repaired statements, not the paper's", ("theorem1", "theorem2", "lemma1"),
                  ("repair",)),
+                ("Proposal (toolkit): the strongest surviving statements, not the paper's",
+                 ("theorem1", "theorem2", "lemma1"), ("proposal",)),
                 ("Proposal (toolkit): re-readings of printed equations (evidence under the printed equation)",
                  ("equations",), ("reading",)),
                 ("Comparisons (not claims of the paper)", ("extra",), ("extra",)))
 #: how each kind of proposal is named on the page
-PROPOSAL_NAMES = {"repair": "repaired statements", "reading": "re-readings of printed equations",
+PROPOSAL_NAMES = {"repair": "repaired statements", "proposal": "surviving statements",
+                  "reading": "re-readings of printed equations",
                   "extra": "comparisons"}
 
 

@@ -40,6 +40,7 @@ def test_simulation_claims_on_our_set_up_are_not_reproduced_not_fatal():
 def test_origins():
     assert claim_origin("thm1_convergence", "theorem1") == "paper"
     assert claim_origin("repair_thm1_feasible", "theorem1") == "repair"
+    assert claim_origin("proposal_thm1_dichotomy", "theorem1") == "proposal"
     assert claim_origin("eq:E_i~summed", "equations") == "reading"
     assert claim_origin("extra:standard_law_invariant_set", "extra") == "extra"
     cv = _claim_level(_claim("eq:E_i~summed", "equations", ["FALSIFIED"]), "printed", [], {}, {})

@@ -201,14 +201,15 @@ def test_first_screen_counts_are_split_paper_and_proposals(tmp_path):
 
     def origin(c):
         return ("extra" if c["group"] == "extra" else "repair" if c["id"].startswith("repair_")
+                else "proposal" if c["id"].startswith("proposal_")
                 else "reading" if "~" in c["id"] else "paper")   # written out: the test does not trust the rule
 
     kinds = ("PROVED", "SUPPORTED", "FALSIFIED", "INCONCLUSIVE")
     want = {o: {k: sum(_claim_verdict(c) == k for c in raw["claims"] if origin(c) == o) for k in kinds}
-            for o in ("paper", "repair", "reading", "extra")}
+            for o in ("paper", "repair", "proposal", "reading", "extra")}
     assert checks["claim_counts"] == want["paper"]
     got = checks["proposal_counts"]
-    assert set(got) == {o for o in ("repair", "reading", "extra") if sum(want[o].values())}
+    assert set(got) == {o for o in ("repair", "proposal", "reading", "extra") if sum(want[o].values())}
     for o, cs in got.items():
         assert {k: cs.get(k, 0) for k in kinds} == want[o], o
     assert checks["paper_total"] == sum(want["paper"].values())
