@@ -38,10 +38,21 @@ PAGE_CHECKS = r"""
       const a = tr.querySelector('a.rowlink'); const h = a ? a.getAttribute('href') : null;
       return {href: h, target: !!(h && h.startsWith('#') && document.getElementById(h.slice(1)))}; });
   out.claim_rows = [...document.querySelectorAll('#claim-table tr.claimrow')].map(tr => ({
-      claim: tr.dataset.claim, verdict: tr.dataset.verdict, extra: tr.dataset.extra === 'yes',
+      claim: tr.dataset.claim, verdict: tr.dataset.verdict, extra: tr.dataset.extra === 'yes', origin: tr.dataset.origin,
       shown: tr.querySelector('td:nth-child(3)').innerText.trim()}));
   out.claim_counts = Object.fromEntries([...document.querySelectorAll('#claim-counts li')].map(li =>
       [li.dataset.verdict, parseInt(li.querySelector('.n').innerText, 10)]));
+  out.proposal_counts = Object.fromEntries([...document.querySelectorAll('#proposal-counts li[data-origin]')].map(li =>
+      [li.dataset.origin, Object.fromEntries([...li.querySelectorAll('[data-verdict]')].map(s =>
+          [s.dataset.verdict, parseInt(s.dataset.n, 10)]))]));
+  out.paper_total = [...document.querySelectorAll('#claim-counts li .n')].reduce((a, e) => a + parseInt(e.innerText, 10), 0);
+  out.erratum = [...document.querySelectorAll('li.erratum-entry')].map(li => {
+      const c = li.querySelector('.corrected');
+      return {number: parseInt(li.id.replace('erratum-', ''), 10), label: li.dataset.label, method: li.dataset.method,
+              shown: li.dataset.shown === 'yes', chars: c ? c.textContent.replace(/\s+/g, '').length : 0,
+              reason: li.innerText.includes('Not shown:') || li.dataset.shown === 'yes'}; });
+  out.corrected_chars = [...document.querySelectorAll('.mathbox.corrected')].map(b =>
+      b.textContent.replace(/\s+/g, '').length);
   const table = document.getElementById('claim-table');
   out.claim_table_top = table ? table.getBoundingClientRect().top + window.scrollY : null;
   out.theorem_rows = [...document.querySelectorAll('#theorem-table tr.theoremrow')].map(tr => ({
@@ -82,6 +93,8 @@ class BrowserOptions:
     mobile: bool = False
     scale: float = 1.0
     full_page: bool = False        #: screenshot the whole page instead of the first screen
+    element: str = ""              #: CSS selector: screenshot only this element (e.g. the erratum block)
+    max_element_height: int = 4000  #: px: an element taller than this is cut at its first 4000 px
     load_timeout_s: float = 120.0  #: page load (large inline SVGs take a moment on 2 shared cores)
 
 
@@ -131,16 +144,37 @@ def inspect_pages(html: Path, views) -> list[PageReport]:
                 if screenshot is not None:
                     shot = Path(screenshot)
                     with atomic_path(shot, suffix=".png") as tmp:
-                        page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
+                        box = page.evaluate(_BOX, opts.element) if opts.element else None
+                        if box:   # the element in a viewport as tall as it is (a full-page shot of the real
+                            # report's inline SVGs takes longer than the timeout on shared cores)
+                            h = min(int(box["height"]) + 1, opts.max_element_height)
+                            page.set_viewport_size({"width": opts.width, "height": h})
+                            top = page.evaluate(_SCROLL_TO, opts.element)
+                            page.screenshot(path=str(tmp), clip={"x": box["x"], "y": top, "width": box["width"],
+                                                                 "height": h}, type="png",
+                                            timeout=opts.load_timeout_s * 1000)
+                        else:
+                            page.screenshot(path=str(tmp), full_page=opts.full_page, type="png")
                 out.append(PageReport(tuple(console), tuple(failed), tuple(requests), checks, shot))
         finally:
             browser.close()
     return out
 
 
+#: the page box of the element a selector names (None when the page has none)
+_BOX = """sel => { const e = document.querySelector(sel); if (!e) return null; const r = e.getBoundingClientRect();
+  return {x: r.left + window.scrollX, y: r.top + window.scrollY, width: r.width, height: r.height}; }"""
+#: scroll the element to the top of the viewport; its top in viewport coordinates
+_SCROLL_TO = """sel => { const e = document.querySelector(sel); window.scrollTo(0, e.getBoundingClientRect().top
+  + window.scrollY); return e.getBoundingClientRect().top; }"""
+#: the erratum block, photographed on its own (desktop width)
+ERRATUM_VIEW = BrowserOptions(element="#erratum-block")
+
+
 def screenshots(html: Path, out_dir: Path) -> list[Path]:
-    """``out_dir``/screenshot.png (top of the report, desktop) and screenshot-phone.png (phone width)."""
+    """``out_dir``/screenshot.png (top of the report, desktop), screenshot-phone.png (phone width) and
+    screenshot-erratum.png (the erratum block)."""
     out_dir = Path(out_dir)
-    shots = [out_dir / "screenshot.png", out_dir / "screenshot-phone.png"]
-    inspect_pages(html, [(shots[0], BrowserOptions()), (shots[1], PHONE)])
+    shots = [out_dir / "screenshot.png", out_dir / "screenshot-phone.png", out_dir / "screenshot-erratum.png"]
+    inspect_pages(html, [(shots[0], BrowserOptions()), (shots[1], PHONE), (shots[2], ERRATUM_VIEW)])
     return shots

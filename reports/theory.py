@@ -9,6 +9,7 @@ mismatch.
 """
 from __future__ import annotations
 
+import re
 from collections import Counter
 from dataclasses import dataclass, replace
 
@@ -26,6 +27,7 @@ class Link:
 
     text: str
     anchor: str = ""
+    short: str = ""        #: a whole short phrase for a table cell ('' when ``text`` is short already)
 
 
 @dataclass(frozen=True)
@@ -193,10 +195,43 @@ class Theory:
     causes: tuple                    #: of CauseBlock
     missing: tuple                   #: names of the theorem-level sections the ledger lacks
     warnings: tuple                  #: consistency defects (empty for a consistent ledger)
+    tiers_paper: tuple = ()          #: ((tier, n), ...) over the paper's claims (``tier_counts_by_origin``)
+    tiers_proposal: tuple = ()       #: the same over the toolkit's proposals
+    proposal_findings: tuple = ()    #: of TieredFinding: the proposals' findings (``proposal_findings_by_tier``)
 
+
+#: the mechanisms of proofs_numeric.root_causes.MECHANISMS in plain words (the ledger stores their names)
+MECHANISM_PHRASES = {
+    "infeasible_lambda": "lambda below the feasibility threshold lambda*_N",
+    "spurious_critical_point": "the log barrier's spurious critical points (certified in the root causes)",
+    "saturation_drift": "s_ij saturated at a bound while d_ij drifts",
+    "finite_state": "a finite counterexample",
+}
+#: the implicit hypotheses in plain words (for a table cell; the full check is in its section)
+IMPLICIT_PHRASES = {
+    "V_radially_unbounded": "V's sublevel sets are unbounded (V is invariant under translating every agent)",
+    "d_bounded": "some d_ij grows without bound",
+    "join_potential_finite": "a joining edge's potential is infinite (at mu = r)",
+    "hessian_nonsingular": "the field's Hessian can be singular",
+    "P_function_of_e_only": "the log barrier depends on mu_ij, not on e_ij only",
+}
+#: checkers in words, for the body of the report (their module names stay in the appendix)
+CHECKER_NAMES = {"proofs_numeric.campaign": "falsification campaign", "proofs_numeric.stationary":
+                 "stationary-point search", "traces": "trace checks on simulations", "scale": "runs at scale",
+                 "analysis.checks": "printed equation vs derivation", "proofs_numeric.feasibility":
+                 "feasibility search", "hypothesis": "property-based search"}
+
+#: where each mechanism's closed form is in the root-causes section
+_CAUSE_ANCHORS = {"infeasible_lambda": "cause-feasibility", "spurious_critical_point": "cause-log-barrier-critical-points"}
 
 #: first-screen findings order (docs/ledger.md, "Tiers")
-TIER_ORDER = ("fatal", "proof gap", "slip")
+TIER_ORDER = ("fatal", "proof gap", "slip", "not reproduced")
+#: every tier, in the order the counts are said
+ALL_TIERS = TIER_ORDER + ("none", "n/a")
+
+
+def _tier_items(counts: dict) -> tuple:
+    return tuple((t, counts[t]) for t in ALL_TIERS + tuple(sorted(set(counts) - set(ALL_TIERS))) if counts.get(t))
 
 
 def step_anchor(theorem: str, step: str) -> str:
@@ -223,6 +258,7 @@ class _Index:
         self.implicit = {h.get("id", ""): f"implicit-{_slug(str(h.get('id', '')))}"
                          for h in th.get("implicit_hypotheses", [])}
         self.repairs = {r["repair"]: f"repair-{_slug(r['repair'])}" for r in th.get("repairs", [])}
+        self.causes = {f"cause-{_slug(k)}" for k in th.get("root_causes", {})}
 
     def claim(self, cid: str) -> Link:
         return Link(cid, self.claims.get(cid, ""))
@@ -245,6 +281,11 @@ def _params(p) -> str:
     return fmt_params(p) if isinstance(p, dict) else str(p)
 
 
+def _plain(text: str) -> str:
+    """sympy's spellings in words: ``oo`` is infinity."""
+    return re.sub(r"(?<![A-Za-z_])-oo(?![A-Za-z_])", "-\u221e", re.sub(r"(?<![A-Za-z_])oo(?![A-Za-z_])", "\u221e", text))
+
+
 def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
     """The step's implicit hypotheses whose checks fail, one Link each ("id fails on instances: detail")."""
     out = []
@@ -256,7 +297,8 @@ def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
         bad = [c for c in h.get("checks", []) if c.get("holds") is False]
         if bad:
             # the instances are in the implicit-hypotheses section; the line keeps the first failure's detail
-            out.append(Link(f"{hid} fails: {bad[0].get('detail', '')}", idx.implicit.get(hid, "")))
+            out.append(Link(f"{hid} fails: {_plain(str(bad[0].get('detail', '')))}", idx.implicit.get(hid, ""),
+                            IMPLICIT_PHRASES.get(hid, f"{hid} fails")))
     return out
 
 
@@ -269,12 +311,21 @@ def _cause_links(refs, steps_by_ref: dict, implicit: dict, idx: _Index, theorem:
             out.append(Link(f"{label}: step {MISSING}"))
             continue
         fails = _failed_implicit(st, implicit, idx)
-        if fails:
-            out += [Link(f"{label}: {f.text}", f.anchor) for f in fails]
+        mech = [m for m in st.get("mechanisms") or [] if isinstance(m, list) and len(m) == 3]
+        if mech and mech[0][0] != "finite_state":   # the cause the witnesses charged to the step exhibit (checked per witness by the ledger)
+            total = sum(int(m[1]) for m in mech)
+            name, n, detail = mech[0]
+            others = "; ".join(f"{k}: {MECHANISM_PHRASES.get(x, x)}" for x, k, _ in mech[1:])
+            out.append(Link(f"{label}: {MECHANISM_PHRASES.get(name, name)} ({n} of {total} witnesses: {detail})"
+                            + (f"; other witnesses {others}" if others else ""),
+                            a if (a := _CAUSE_ANCHORS.get(name, "")) in idx.causes else idx.step(ref, theorem).anchor,
+                            f"{label}: {MECHANISM_PHRASES.get(name, name)} ({n} of {total} witnesses)"))
+        elif fails:
+            out += [Link(f"{label}: {f.text}", f.anchor, f"{label}: {f.short}") for f in fails]
         elif st.get("counterexamples"):
             cx = st["counterexamples"][0]
             out.append(Link(f"{label}: counterexample from {cx.get('claim_id', '?')} ({cx.get('reason', '')})",
-                            idx.step(ref, theorem).anchor))
+                            idx.step(ref, theorem).anchor, f"{label}: a counterexample from {cx.get('claim_id', '?')}"))
         else:
             out.append(Link(f"{label}: no root cause named in the ledger", idx.step(ref, theorem).anchor))
     return tuple(out)
@@ -294,7 +345,8 @@ def _step_view(t: dict, st: dict, idx: _Index) -> StepView:
     hyp_ids = {h.get("id") for h in t.get("hypotheses", [])}
     prem = tuple(Link(p, f"hyp-{_slug(t['id'])}-{_slug(p)}") if p in hyp_ids else idx.step(p, t["id"])
                  for p in st.get("premises", []))
-    cx = tuple(Counterexample(idx.claim(str(c.get("claim_id", ""))), str(c.get("checker", "")),
+    cx = tuple(Counterexample(idx.claim(str(c.get("claim_id", ""))),
+                              CHECKER_NAMES.get(str(c.get("checker", "")), str(c.get("checker", ""))),
                               _params(c.get("params", {})), str(c.get("reason", "")))
                for c in st.get("counterexamples", []))
     return StepView(step_anchor(t["id"], st["step"]), st["step"], str(st.get("text", "")), prem,
@@ -333,8 +385,9 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             c = claims.get(link.text)
             tiers.append(Link(f"{c.tier or MISSING} ({c.id})", link.anchor) if c
                          else Link(f"claim {link.text} {MISSING}"))
-            if c is not None:
-                counts.append((link, _counts(c.claim_verdict), len(c.results)))
+            if c is not None:   # the results that carry the verdict (charged), not the raw ones
+                cc = c.charged_counts
+                counts.append((link, tuple((k, n) for k, n in cc.items() if n), sum(cc.values())))
         rows.append(TheoremRow(
             "theorem", tv.id, tv.anchor, tv.location, tv.statement, tv.verdict, tuple(tiers), tv.broken,
             _cause_links(sv.get("broken_steps", []), steps_by_ref, implicit, idx, t["id"]),
@@ -349,13 +402,14 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             "simulation", c.id, idx.claims.get(c.id, ""), c.location, c.statement, c.verdict,
             (Link(c.tier or MISSING),), broken,
             _cause_links(cv.get("broken_steps", []), steps_by_ref, implicit, idx, "") if broken else (),
-            (), ((idx.claim(c.id), _counts(cv), len(c.results)),), str(cv.get("note", ""))))
+            (), ((idx.claim(c.id), tuple((k, n) for k, n in c.charged_counts.items() if n),
+                  sum(c.charged_counts.values())),), str(cv.get("note", ""))))
     return tuple(rows)
 
 
-def _findings(ledger: Ledger, idx: _Index) -> tuple:
-    """``findings_by_tier`` in tier order; each sentence links to the claim whose id it starts with."""
-    fb = ledger.theory.get("findings_by_tier", {})
+def _findings(ledger: Ledger, idx: _Index, key: str = "findings_by_tier") -> tuple:
+    """``findings_by_tier`` (or ``key``) in tier order; each sentence links to the claim whose id it starts with."""
+    fb = ledger.theory.get(key, {})
     ids = sorted((c.id for c in ledger.claims), key=len, reverse=True)   # longest id first: eq:X~y before eq:X
     out = []
     for tier in TIER_ORDER + tuple(t for t in fb if t not in TIER_ORDER):
@@ -512,6 +566,7 @@ def consistency_warnings(ledger: Ledger) -> tuple:
 def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> Theory:
     """The theorem-level views; ``claim_anchors``: claim id -> anchor of its detail section."""
     idx = _Index(ledger, claim_anchors)
+    by_origin = ledger.theory.get("tier_counts_by_origin") or {}
     repairs = tuple(_repair_view(r, idx) for r in ledger.theory.get("repairs", []))
     theorems = _theorem_views(ledger, idx, repairs)
     missing = tuple(k for k in ("theorems", "tier_counts", "findings_by_tier", "readings", "implicit_hypotheses",
@@ -519,7 +574,9 @@ def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> The
     return Theory(_rows(ledger, idx, theorems, repairs), _findings(ledger, idx),
                   tuple(ledger.theory.get("tier_counts", {}).items()), theorems,
                   _corrections(ledger, idx, derivations), repairs, _readings(ledger, idx),
-                  _implicit(ledger, idx), _causes(ledger), missing, consistency_warnings(ledger))
+                  _implicit(ledger, idx), _causes(ledger), missing, consistency_warnings(ledger),
+                  _tier_items(by_origin.get("paper", {})), _tier_items(by_origin.get("proposal", {})),
+                  _findings(ledger, idx, "proposal_findings_by_tier"))
 
 
 __all__ = [
