@@ -11,11 +11,10 @@ import argparse
 import importlib
 import os
 import re
-import signal
 import sys
-import threading
 
 from flexflock_base.errors import FlexflockError, InputError, InvalidArgument
+from flexflock_base.interrupts import handling
 
 #: subcommand -> (module, one-line help, example shown at the end of its --help); the module belongs to the
 #: layer that owns the work
@@ -93,10 +92,6 @@ def _line(text) -> str:
     return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in str(text))
 
 
-def _on_sigterm(signum, frame):  # turn SIGTERM into SystemExit so staged outputs are removed on the way out
-    raise SystemExit(128 + signum)
-
-
 def _chosen(argv) -> str | None:
     """The subcommand named in ``argv`` (its first word that is not an option), if any."""
     for a in argv:
@@ -121,14 +116,19 @@ def build_parser(argv=()) -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    # SIGINT/SIGTERM from the first line on (the subcommand's imports included): one line, exit 130/143, nothing
+    # written, no child left (flexflock_base.interrupts; only on the main thread, the previous handlers restored
+    # for in-process callers)
+    with handling(" ".join(w for w in ("flexflock", _chosen(argv)) if w)):
+        return _main(argv)
+
+
+def _main(argv: list) -> int:
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    # only the main thread may set handlers; the previous one is restored for in-process callers
-    previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() \
-        else None
     try:
         code = int(importlib.import_module(args._module).run(args) or 0)
         sys.stdout.flush()  # a reader that went away shows here, inside the handlers below
@@ -155,9 +155,6 @@ def main(argv=None) -> int:
     except OSError as exc:  # disk full, I/O error: the run failed, its staged outputs were removed
         print(_line(f"flexflock {args.command}: {exc.filename or 'I/O'}: {exc.strerror or exc}"), file=sys.stderr)
         return 1
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -56,11 +56,21 @@ def _new_client(scheduler: str | None, n_workers: int):
             yield client
         return
     import dask
+
+    from flexflock_base.interrupts import spawn_with_sigint_ignored
+    # under the command line the nannies spawn their workers (restarts too) with SIGINT ignored: a Ctrl-C reaches
+    # the whole process group, and the command ends them, without a traceback from each (flexflock_base.interrupts)
+    spawn_with_sigint_ignored()
     # no statistical profiler in the workers: it samples every thread's stack every 10 ms, with the GIL, for
-    # a dashboard this cluster does not have (the config reaches the workers through their nannies)
-    with dask.config.set({"distributed.worker.profile.enabled": False}), \
+    # a dashboard this cluster does not have (the config reaches the workers through their nannies); the
+    # preload makes a worker ignore SIGINT should it have been started otherwise
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "distributed.worker.preload": ["flexflock_base.interrupts"]}), \
             LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                         dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                         dashboard_address=None, silence_logs=logging.ERROR,
+                         # the scheduler's HTTP server (health, metrics) on a free port: on 8787, taken by any
+                         # other cluster of the machine, it warned on stderr at every start
+                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster, Client(cluster) as client:
         yield client
 
 

@@ -12,6 +12,8 @@ import ctypes.util
 from functools import lru_cache
 from pathlib import Path
 
+from flexflock_base.cache import load_native
+
 from .arkode_glue import FIELDS, GLUE, SUNDIALS_LIBS
 from .build import compile_library, content_key, default_cache_dir, native_available
 from .simd_kernels import SIMD_FLAGS, chunk_loop
@@ -66,11 +68,10 @@ def library(model, cache_dir: str | None = None) -> ctypes.CDLL:
         src += "\n#define FF_HAVE_SIMD 1\n" + _emet_loop(model)
     src += "\n" + GLUE
     path = root / f"arkode_{content_key(src, (*flags, *SUNDIALS_LIBS))}.so"
-    with BUILD_LOCK:
-        if not path.exists():
-            compile_library(src, path, flags, SUNDIALS_LIBS)
+    with BUILD_LOCK:  # verified before it is loaded (a private copy), rebuilt when missing or damaged
         try:
-            lib = ctypes.CDLL(str(path))
+            lib = load_native(path, build=lambda out: compile_library(src, out, flags, SUNDIALS_LIBS),
+                              load=ctypes.CDLL)
         except OSError as exc:
             raise RuntimeError(f"loading {path.name} failed: {exc}") from exc
     ptr = ctypes.POINTER(RunRecord)

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from analysis.lowered import kernels_of as kernels
+from flexflock_base.cache import load_native
 
 from ..integrate import slim_kernel
 from .build import compile_library, content_key, default_cache_dir
@@ -265,10 +266,8 @@ _LL = ctypes.c_longlong
 
 def _load(src: str, flags, root: Path) -> ctypes.CDLL:
     path = root / f"topology_{content_key(src, flags)}.so"
-    with BUILD_LOCK:
-        if not path.exists():
-            compile_library(src, path, flags)
-        return ctypes.CDLL(str(path))
+    with BUILD_LOCK:  # verified before it is loaded (a private copy), rebuilt when missing or damaged
+        return load_native(path, build=lambda out: compile_library(src, out, flags), load=ctypes.CDLL)
 
 
 @lru_cache(maxsize=16)
