@@ -47,7 +47,7 @@ POTENTIALS: dict[str, Potential] = {
 # mu = r/2). dp/dmu = r^2 (mu - D*) (mu (r - 2 D*) + D* r) / (2 mu^2 (r - mu)^2), whose second factor is
 # affine in mu and positive at mu = 0 (D* r) and at mu = r (r (r - D*)); p is infinite at mu -> 0 and
 # mu -> r for e != 0 (rules 1-2 of the paper). The log barrier's factor ln^2((r - mu) mu) + 1 has a minimum
-# at (r - mu) mu = 1, which creates its spurious critical points (proofs_numeric.root_causes).
+# at (r - mu) mu = 1, which creates its spurious critical points (proofs_numeric.equilibria.root_causes).
 POTENTIALS["rational_barrier"] = Potential(
     "rational_barrier",
     lambda e, mu, r: r**2 * e**2 / (2 * mu * (r - mu)),

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from proofs_numeric.profiles import Horizon
+from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy, SearchResult, targeted_search, uniform_search
 

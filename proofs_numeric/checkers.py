@@ -1,4 +1,4 @@
-"""Checkers: each turns computation into :class:`~proofs_numeric.verdict.Verdict` objects.
+"""Checkers: each turns computation into :class:`~proofs_numeric.core.verdict.Verdict` objects.
 
 ``CHECKERS`` is the dispatch table used by the ledger; every entry is ``fn(ctx) -> list[Verdict]``.
 Checkers owned by other modules (certificates, feasibility, stationary search, campaigns) are imported
@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .profiles import RunProfile, profile_named
-from .verdict import Evidence, Kind, Verdict, as_kind
+from proofs_numeric.core.profiles import RunProfile, profile_named
+from proofs_numeric.core.verdict import Evidence, Kind, Verdict, as_kind
 
 
 @dataclass(frozen=True)
@@ -22,7 +22,7 @@ class RunContext:
     """Options shared by the checkers of one ledger run.
 
     ``profile`` is the profile's name; it is decoded once, here, into ``settings`` (a
-    :class:`~proofs_numeric.profiles.RunProfile`) which the checkers read. ``budgets`` overrides sample
+    :class:`~proofs_numeric.core.profiles.RunProfile`) which the checkers read. ``budgets`` overrides sample
     counts of ``settings.sampling`` by name.
     """
 
@@ -117,7 +117,7 @@ _STATIONARY_IDS = {("asp",): "thm1_invariant_set_only_e0", ("fixed",): "extra:st
 
 def check_stationary(ctx: RunContext) -> list[Verdict]:
     out = []
-    for v in _lazy("proofs_numeric.stationary", "stationary_verdicts")(ctx):
+    for v in _lazy("proofs_numeric.equilibria.stationary", "stationary_verdicts")(ctx):
         if v.claim_id == "invariant_set_only_e0":
             cid = _STATIONARY_IDS.get((v.params.get("policy"),), "thm1_invariant_set_only_e0")
             v = Verdict(cid, v.params, v.kind, v.evidence, v.checker)
@@ -212,7 +212,7 @@ def compose_proofs(verdicts: list[Verdict]) -> list[Verdict]:
         parts = ident + K + H
         if not (ident and K and H):
             continue
-        from .verdict import combine
+        from proofs_numeric.core.verdict import combine
         ident_kind = combine(ident)  # a symbolic proof of the identity settles it even if sampling also ran
         kinds = {ident_kind} | {v.kind for v in K + H}
         # the composite is as strong as its weakest part: all proved -> PROVED; proved/supported -> SUPPORTED
@@ -234,17 +234,17 @@ def compose_proofs(verdicts: list[Verdict]) -> list[Verdict]:
 
 
 def _traces(ctx):
-    from .trace_checks import trace_verdicts
+    from proofs_numeric.measures.trace_checks import trace_verdicts
     return trace_verdicts(ctx)
 
 
 def _simulation_section(ctx):
-    from .trace_checks import simulation_section_verdicts
+    from proofs_numeric.measures.trace_checks import simulation_section_verdicts
     return simulation_section_verdicts(ctx)
 
 
 def _properties(ctx):
-    from .properties import property_verdicts
+    from proofs_numeric.sampling.properties import property_verdicts
     return property_verdicts(ctx)
 
 
@@ -252,16 +252,16 @@ CHECKERS = {
     "equations": check_equations,
     "bounds": check_bounds,
     "structured": check_structured,
-    "certificates": _lazy("proofs_numeric.certificates", "certificate_verdicts"),
-    "feasibility": _lazy("proofs_numeric.feasibility", "feasibility_verdicts"),
+    "certificates": _lazy("proofs_numeric.proofs.certificates", "certificate_verdicts"),
+    "feasibility": _lazy("proofs_numeric.equilibria.feasibility", "feasibility_verdicts"),
     "stationary": check_stationary,
     "pointwise": check_pointwise,
     "traces": _traces,
     "simulation_section": _simulation_section,
     "properties": _properties,
-    "campaigns": _lazy("proofs_numeric.campaign", "campaign_verdicts", scheduler="scheduler", out_dir="out_dir"),
+    "campaigns": _lazy("proofs_numeric.searches.campaign", "campaign_verdicts", scheduler="scheduler", out_dir="out_dir"),
     # Theorem 2's claims at N = 10 ... 1000 on the seeded lattice, on Dask like the campaigns
-    "scale": _lazy("proofs_numeric.scale", "scale_verdicts", scheduler="scheduler", out_dir="out_dir"),
+    "scale": _lazy("proofs_numeric.sampling.scale", "scale_verdicts", scheduler="scheduler", out_dir="out_dir"),
     # toolkit proposals (issue 22): the self-contained parts; the composed proofs follow compose_proofs
     "proposals": _lazy("proofs_numeric.proofs.surviving", "proposal_verdicts"),
 }

@@ -2,7 +2,7 @@
 
 JSON schema ``flexflock-ledger/1`` (documented in docs/ledger.md): manifest, summary, claims[].results[],
 claims[].claim_verdict, equations[], derivations, findings, and the theorem-level sections (theorems,
-tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes; :mod:`proofs_numeric.theorem_ledger`). Two runs with the same seed and profile give identical JSON apart from
+tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes; :mod:`proofs_numeric.assessment.theorem_ledger`). Two runs with the same seed and profile give identical JSON apart from
 the manifest's timing fields (``started``, ``elapsed_s``, ``checker_seconds``).
 """
 from __future__ import annotations
@@ -22,18 +22,18 @@ from analysis.tolerances import CODEGEN, COMPARE
 from flexflock_base import provenance
 from flexflock_base.cache import source_hash
 
-from .checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
-from .claims import CLAIMS
-from .execution import dask_client, dask_session
-from .feasibility import DriftConfig, FeasibilityConfig
-from .interval import BranchAndBound
-from .invariants import TRACE_TOL
-from .lmi import LMITolerances
-from .rules import rules_manifest
-from .searchers import OPTIONS
-from .stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
-from .theorem_ledger import add_repairs, theorem_sections, verdict_free_sections
-from .verdict import Evidence, Kind, Verdict, combine
+from proofs_numeric.checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
+from proofs_numeric.model.claims import CLAIMS
+from proofs_numeric.core.execution import dask_client, dask_session
+from proofs_numeric.equilibria.feasibility import DriftConfig, FeasibilityConfig
+from proofs_numeric.core.interval import BranchAndBound
+from proofs_numeric.measures.invariants import TRACE_TOL
+from proofs_numeric.core.lmi import LMITolerances
+from proofs_numeric.core.rules import rules_manifest
+from proofs_numeric.core.searchers import OPTIONS
+from proofs_numeric.equilibria.stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
+from proofs_numeric.assessment.theorem_ledger import add_repairs, theorem_sections, verdict_free_sections
+from proofs_numeric.core.verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
 #: checkers whose work runs in other processes (Dask workers): started first, overlapping the others
@@ -60,7 +60,7 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
 
     The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
     one: they start first, side by side on threads of their own and sharing one cluster (a
-    :func:`~proofs_numeric.execution.dask_session` opened on one thread), and the others run here meanwhile, so both
+    :func:`~proofs_numeric.core.execution.dask_session` opened on one thread), and the others run here meanwhile, so both
     cores stay busy (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that
     raises gives an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
 
@@ -181,24 +181,24 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     if want_thresholds:
         ledger["thresholds"] = thresholds or _thresholds(ctx)
     if "scale" in timings:
-        from .scale import scale_section
+        from proofs_numeric.sampling.scale import scale_section
         ledger["scale"] = scale_section(claims_out, ctx.settings)
     add_repairs(ledger)
-    from .proofs.surviving import proposal_section
+    from proofs_numeric.proofs.surviving import proposal_section
     ledger["proposals"] = proposal_section(ledger["claims"])
     return ledger
 
 
 def _compose_proposals(verdicts: list[Verdict]) -> list[Verdict]:
     """The toolkit proposals' short proofs, from the verdicts of this run (proofs_numeric.proofs.surviving)."""
-    from .proofs.surviving import compose_proposals
+    from proofs_numeric.proofs.surviving import compose_proposals
     return compose_proposals(verdicts)
 
 
 def _thresholds(ctx) -> list:
     """The ``"thresholds"`` section (docs/ledger.md); an error becomes one entry saying so, never a lost ledger."""
     try:
-        from .searches.section import threshold_section
+        from proofs_numeric.searches.section import threshold_section
         return threshold_section(ctx.settings)
     except Exception as exc:  # noqa: BLE001  (reported in the section, as a crashing checker is)
         return [{"status": "inconclusive", "reason": f"{type(exc).__name__}: {exc}"}]

@@ -33,7 +33,7 @@ class ErratumRule:
 
 
 ERRATUM_RULE = ErratumRule()
-#: the theorem whose proof prints an equation -> the potential of its hypotheses (as proofs_numeric.assessment)
+#: the theorem whose proof prints an equation -> the potential of its hypotheses (as proofs_numeric.assessment.assessment)
 _SCOPE_POTENTIAL = {"V_dot_conn": "log_barrier", "potential_constr": "log_barrier"}
 
 

@@ -1,6 +1,6 @@
 """Read and validate a claims ledger (schema ``flexflock-ledger/1``) into frozen, read-only views.
 
-The one claim type of the project is :class:`proofs_numeric.claims.Claim` (the registry entry). What the
+The one claim type of the project is :class:`proofs_numeric.model.claims.Claim` (the registry entry). What the
 report reads is its record in the ledger JSON, :class:`ClaimRecord`: the registry fields as written plus
 the results, and the claim-level verdict (the ledger's own ``verdict`` field when present, else the fold
 :func:`fold_results` of its results). The ``artifacts`` object (trajectories saved by the ledger run,
@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexflock_base.errors import InputError
-from proofs_numeric.verdict import Kind, claim_origin, fold_claim
+from proofs_numeric.core.verdict import Kind, claim_origin, fold_claim
 
 SCHEMA = "flexflock-ledger/1"
 VERDICTS = tuple(k.value for k in Kind)
@@ -38,7 +38,7 @@ class Result:
 @dataclass(frozen=True)
 class ClaimRecord:
     """Read-only view of one ``claims[k]`` object of the ledger JSON (not a second Claim type: the registry's
-    claim is :class:`proofs_numeric.claims.Claim`; this is what the ledger recorded about it)."""
+    claim is :class:`proofs_numeric.model.claims.Claim`; this is what the ledger recorded about it)."""
 
     id: str
     location: str
@@ -80,7 +80,7 @@ class ClaimRecord:
 
 def fold_results(verdicts) -> str:
     """The claim-level verdict of result verdicts (strings of :data:`VERDICTS`): the project's one claim-level
-    fold, :func:`proofs_numeric.verdict.fold_claim` (INCONCLUSIVE when empty)."""
+    fold, :func:`proofs_numeric.core.verdict.fold_claim` (INCONCLUSIVE when empty)."""
     return fold_claim(verdicts).value
 
 
@@ -118,7 +118,7 @@ class Ledger:
     artifacts: ArtifactIndex = field(default_factory=ArtifactIndex)
     #: the theorem-level sections as written (key -> JSON value); a section the ledger lacks is absent
     theory: dict = field(default_factory=dict)
-    #: the ``scale`` object (Theorem 2's claims at scale, proofs_numeric.scale) as written; {} when absent
+    #: the ``scale`` object (Theorem 2's claims at scale, proofs_numeric.sampling.scale) as written; {} when absent
     scale: dict = field(default_factory=dict)
 
 

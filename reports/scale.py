@@ -19,7 +19,7 @@ from .ledger import Ledger
 __all__ = ["BENCH_SCHEMA", "SCALE_SCOPE", "BenchRow", "ScaleView", "build_scale", "load_bench", "scale_figure"]
 
 BENCH_SCHEMA = "flexflock-bench/1"
-#: the ``scope`` parameter of the scale results (proofs_numeric.scale.SCALE_SCOPE; spelled out here: the
+#: the ``scope`` parameter of the scale results (proofs_numeric.sampling.scale.SCALE_SCOPE; spelled out here: the
 #: report does not import the checker)
 SCALE_SCOPE = "at scale: seeded jittered triangular lattice"
 NO_BENCH = ("the numpy baseline's curve comes from the benchmark: run `make bench` (it writes out/bench.json) "

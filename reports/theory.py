@@ -200,7 +200,7 @@ class Theory:
     proposal_findings: tuple = ()    #: of TieredFinding: the proposals' findings (``proposal_findings_by_tier``)
 
 
-#: the mechanisms of proofs_numeric.root_causes.MECHANISMS in plain words (the ledger stores their names)
+#: the mechanisms of proofs_numeric.equilibria.root_causes.MECHANISMS in plain words (the ledger stores their names)
 MECHANISM_PHRASES = {
     "infeasible_lambda": "lambda below the feasibility threshold lambda*_N",
     "spurious_critical_point": "the log barrier's spurious critical points (certified in the root causes)",
@@ -216,9 +216,9 @@ IMPLICIT_PHRASES = {
     "P_function_of_e_only": "the log barrier depends on mu_ij, not on e_ij only",
 }
 #: checkers in words, for the body of the report (their module names stay in the appendix)
-CHECKER_NAMES = {"proofs_numeric.campaign": "falsification campaign", "proofs_numeric.stationary":
+CHECKER_NAMES = {"proofs_numeric.searches.campaign": "falsification campaign", "proofs_numeric.equilibria.stationary":
                  "stationary-point search", "traces": "trace checks on simulations", "scale": "runs at scale",
-                 "analysis.checks": "printed equation vs derivation", "proofs_numeric.feasibility":
+                 "analysis.checks": "printed equation vs derivation", "proofs_numeric.equilibria.feasibility":
                  "feasibility search", "hypothesis": "property-based search"}
 
 #: where each mechanism's closed form is in the root-causes section

@@ -1,8 +1,8 @@
 """Attribution and theorem-level verdicts: planted witnesses of both kinds, tiers, step verdicts."""
-from proofs_numeric.assessment import assess
-from proofs_numeric.attribution import attribute, facts_of
-from proofs_numeric.implicit import implicit_hypotheses
-from proofs_numeric.root_causes import barrier_limits
+from proofs_numeric.assessment.assessment import assess
+from proofs_numeric.assessment.attribution import attribute, facts_of
+from proofs_numeric.proofs.implicit import implicit_hypotheses
+from proofs_numeric.equilibria.root_causes import barrier_limits
 
 
 def _verdict(claim, witness, params, checker="planted", kind="FALSIFIED"):
@@ -99,11 +99,11 @@ def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
     """A plausible but false repair of Theorem 1 (lambda > lambda*_N / 2 instead of lambda > lambda*_N)."""
     from dataclasses import replace
 
-    from proofs_numeric.campaign import run_campaign, verdicts_of
-    from proofs_numeric.claims import Claim, ClaimSearch, register_claim
-    from proofs_numeric.feasibility import reference_lambda
-    from proofs_numeric.spaces import static_space
-    from proofs_numeric.verdict import Kind
+    from proofs_numeric.searches.campaign import run_campaign, verdicts_of
+    from proofs_numeric.model.claims import Claim, ClaimSearch, register_claim
+    from proofs_numeric.equilibria.feasibility import reference_lambda
+    from proofs_numeric.model.spaces import static_space
+    from proofs_numeric.core.verdict import Kind
 
     def half_floor(h):
         sp = static_space(h, lam=(0.01, 0.3))
@@ -122,7 +122,7 @@ def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
 
 def test_root_causes_name_the_invalid_steps_they_explain():
     """A root cause names only invalid steps resting on its hypothesis, within its theorem."""
-    from proofs_numeric.theorem_ledger import root_cause_steps
+    from proofs_numeric.assessment.theorem_ledger import root_cause_steps
 
     def step(name, verdict, implicit):
         return {"step": name, "verdict": verdict, "implicit": implicit}

@@ -218,7 +218,7 @@ def test_the_ledger_key_covers_library_versions_and_the_machine(monkeypatch):
     from types import SimpleNamespace
 
     from flexflock_base import provenance
-    from proofs_numeric import cli_verify
+    from proofs_numeric.cli import verify as cli_verify
     args = SimpleNamespace(profile="quick", seed=0, claims=None, no_campaigns=False, scheduler=None, out="out")
     base = cli_verify._run_key(args)
     assert cli_verify._run_key(args) == base

@@ -7,9 +7,9 @@ import sympy as sp
 from analysis import model as M
 from analysis.potential import POTENTIALS
 from flexflock_base.errors import InvalidArgument
-from proofs_numeric import certificates as C
-from proofs_numeric.interval import Status, prove
-from proofs_numeric.verdict import Kind
+from proofs_numeric.proofs import certificates as C
+from proofs_numeric.core.interval import Status, prove
+from proofs_numeric.core.verdict import Kind
 
 QUICK = C.PROFILES["quick"]
 

@@ -1,8 +1,8 @@
 """What a claim's verdict is charged with (issue 27 item 3) and where a claim comes from (item 1)."""
 from __future__ import annotations
 
-from proofs_numeric.assessment import _claim_level, not_charged
-from proofs_numeric.verdict import claim_origin
+from proofs_numeric.assessment.assessment import _claim_level, not_charged
+from proofs_numeric.core.verdict import claim_origin
 
 
 def test_readings_the_paper_fixes_and_theorem_scope():

@@ -58,7 +58,7 @@ def test_default_field_is_cubic_everywhere():
 def test_a_flag_is_refused_with_the_words_of_its_toml_key(key, value):
     """The flag's message is the scenario parser's own problem for that key (one rule, two spellings)."""
     from flexflock_ref.scenario import Scenario
-    from proofs_numeric.cli_args import toml_rule
+    from proofs_numeric.cli.args import toml_rule
     d = {"initial": {"x": [0.0, 3.0], "y": [0.0, 0.5], "theta": [0.0, 0.0]}}
     if key.startswith("initial.random."):
         d["initial"] = {"random": {"n": 2, "seed": value, "box": [0.0, 5.0]}}
@@ -84,7 +84,7 @@ def test_feasibility_json_to_stdout_and_to_a_file(tmp_path, capsys):
 
 def test_stationary_files_appear_together_or_not_at_all(tmp_path, monkeypatch):
     """A failure in the second problem leaves no file of the first behind."""
-    from proofs_numeric import cli_stationary
+    from proofs_numeric.cli import stationary as cli_stationary
     real = cli_stationary.analyse_problem
     calls = []
 
@@ -127,7 +127,10 @@ _VALUES = st.one_of(st.integers(-10**40, 10**40).map(str), st.floats(allow_nan=T
 @given(case=st.sampled_from(_FLAGS), value=_VALUES)
 def test_generated_flag_values_are_refused_naming_the_flag_or_accepted(case, value, monkeypatch):
     """Any value of any flag: exit 2 with one line naming the flag, or the work starts; never a traceback."""
-    from proofs_numeric import cli_falsify, cli_feasibility, cli_stationary, cli_verify
+    from proofs_numeric.cli import falsify as cli_falsify
+    from proofs_numeric.cli import feasibility as cli_feasibility
+    from proofs_numeric.cli import stationary as cli_stationary
+    from proofs_numeric.cli import verify as cli_verify
     for mod, name in ((cli_feasibility, "min_lambda"), (cli_stationary, "make_problem"),
                       (cli_falsify, "run_campaign"), (cli_verify, "run_ledger")):
         monkeypatch.setattr(mod, name, _accept)
@@ -148,7 +151,7 @@ def test_generated_flag_values_are_refused_naming_the_flag_or_accepted(case, val
 
 def test_verify_json_without_a_path_prints_the_ledger(tmp_path, monkeypatch, capsys):
     """verify --json: the ledger on stdout instead of the table; nothing saved (no folder to save it in)."""
-    from proofs_numeric import cli_verify
+    from proofs_numeric.cli import verify as cli_verify
     tiny = {"schema": "flexflock-ledger/1", "summary": {"PROVED": 1}, "manifest": {},
             "claims": [{"id": "c", "results": [{"params": {}, "verdict": "PROVED", "summary": "s"}]}]}
     monkeypatch.setattr(cli_verify, "run_ledger", lambda *a, **k: json.loads(json.dumps(tiny)))

@@ -2,7 +2,7 @@
 
 `flexflock falsify --scheduler ADDRESS` must give the same campaign statistics and verdicts as the
 serial run (random choices come from the campaign seed, not from where a task runs); so must the
-Theorem-2 runs at scale (`proofs_numeric.scale.scale_verdicts(..., scheduler=ADDRESS)`).
+Theorem-2 runs at scale (`proofs_numeric.sampling.scale.scale_verdicts(..., scheduler=ADDRESS)`).
 """
 from __future__ import annotations
 
@@ -101,13 +101,13 @@ def test_falsify_on_a_two_worker_cluster_equals_the_serial_run(tmp_path, cluster
 
 
 def test_scale_runs_on_a_two_worker_cluster_equal_the_serial_run(tmp_path, cluster):
-    """The Theorem-2 runs at scale go through their own tasks (proofs_numeric.scale): same verdicts, counts and
+    """The Theorem-2 runs at scale go through their own tasks (proofs_numeric.sampling.scale): same verdicts, counts and
     run records (but wall times) on the cluster as in-process."""
     from dataclasses import replace
 
     from proofs_numeric.ledger import strip_timings
-    from proofs_numeric.profiles import ScaleProfile, profile_named
-    from proofs_numeric.scale import scale_verdicts
+    from proofs_numeric.core.profiles import ScaleProfile, profile_named
+    from proofs_numeric.sampling.scale import scale_verdicts
     settings = replace(profile_named("quick"), scale=ScaleProfile(((10, 2), (12, 1)), 2.0, 9))
     before = sum(_executed(cluster).values())
     on_cluster = scale_verdicts(settings, scheduler=cluster, out_dir=tmp_path / "c")

@@ -1,4 +1,4 @@
-"""proofs_numeric.execution: the LocalCluster that verify and falsify open when no scheduler is given."""
+"""proofs_numeric.core.execution: the LocalCluster that verify and falsify open when no scheduler is given."""
 from __future__ import annotations
 
 import pytest
@@ -14,7 +14,7 @@ def _profiler_enabled() -> bool:
 def test_the_local_cluster_runs_its_workers_without_the_stack_profiler():
     """execution.dask_client's own LocalCluster: the workers' 10 ms stack sampler is off (nothing reads it),
     and the setting does not leak into this process's configuration."""
-    from proofs_numeric.execution import dask_client
+    from proofs_numeric.core.execution import dask_client
     before = _profiler_enabled()
     with dask_client() as client:
         assert set(client.run(_profiler_enabled).values()) == {False}
@@ -23,7 +23,7 @@ def test_the_local_cluster_runs_its_workers_without_the_stack_profiler():
 
 def test_weights_must_match_the_items():
     from flexflock_base.errors import InvalidArgument
-    from proofs_numeric.execution import execute
+    from proofs_numeric.core.execution import execute
 
     class NoClient:  # the check comes before any submission
         def submit(self, *a, **k):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from analysis.model import build_model
-from proofs_numeric.feasibility import (
+from proofs_numeric.equilibria.feasibility import (
     REFERENCES,
     DriftConfig,
     FeasibilityConfig,
@@ -17,7 +17,7 @@ from proofs_numeric.feasibility import (
     reference_lambda,
     threshold_verdict,
 )
-from proofs_numeric.verdict import Kind
+from proofs_numeric.core.verdict import Kind
 
 CFG = FeasibilityConfig(n_starts=8)
 

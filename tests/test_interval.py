@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from flexflock_base.errors import InvalidArgument
-from proofs_numeric.interval import (
+from proofs_numeric.core.interval import (
     BranchAndBound,
     Relation,
     Status,

@@ -92,6 +92,27 @@ def upward(g) -> list[str]:
                   if RANK[b.split(".")[0]] > RANK[a.split(".")[0]])
 
 
+#: the rooms of proofs_numeric, in pipeline order: a subpackage imports only those to its left (and itself);
+#: the package's top-level modules (the checkers table, the ledger, the artifacts) sit above every room but
+#: the command line
+SUBLAYERS = ("core", "equilibria", "model", "measures", "proofs", "sampling", "searches", "assessment", "cli")
+SUBRANK = {name: i for i, name in enumerate(SUBLAYERS)}
+_TOP = SUBRANK["cli"] - 0.5
+
+
+def _subrank(mod: str) -> float | None:
+    parts = mod.split(".")
+    if parts[0] != "proofs_numeric" or len(parts) < 2:
+        return None
+    return SUBRANK.get(parts[1], _TOP)
+
+
+def upward_inside(g) -> list[str]:
+    """Imports between proofs_numeric's subpackages against :data:`SUBLAYERS`."""
+    return sorted(f"{a} -> {b}" for a, deps in g.items() for b in deps
+                  if _subrank(a) is not None and _subrank(b) is not None and _subrank(b) > _subrank(a))
+
+
 def cycles(g) -> list[list[str]]:
     """Strongly connected components with more than one module (Tarjan)."""
     index, low, stack, on, out = {}, {}, [], set(), []
@@ -125,16 +146,31 @@ def cycles(g) -> list[list[str]]:
 
 def test_detector_finds_planted_arrows():
     src = ("def f():\n    from proofs_numeric import ledger\n    importlib.import_module('reports.cli')\n"
-           "    importlib.import_module('flexflock')\n    TABLE = {'x': 'proofs_numeric.cli_verify'}\n"
+           "    importlib.import_module('flexflock')\n    TABLE = {'x': 'proofs_numeric.cli.verify'}\n"
            "    version('flexflock')\n")
     deps = imports_of(src, "analysis.fake")
-    assert {"proofs_numeric.ledger", "reports.cli", "flexflock", "proofs_numeric.cli_verify"} <= deps
+    assert {"proofs_numeric.ledger", "reports.cli", "flexflock", "proofs_numeric.cli.verify"} <= deps
     assert set(upward({"analysis.fake": deps})) >= {"analysis.fake -> proofs_numeric.ledger",
                                                     "analysis.fake -> reports.cli", "analysis.fake -> flexflock"}
     assert imports_of("version('flexflock')\nx = 'flexflock'\ny = 'flexflock.c'\n", "analysis.fake") == set()
     rel = imports_of("from ..graph import x\nfrom . import checker\n", "flexflock_ref.oracle.golden")
     assert {"flexflock_ref.graph", "flexflock_ref.oracle.checker"} <= rel
     assert cycles({"a.x": {"a.y"}, "a.y": {"a.z"}, "a.z": {"a.x"}, "a.w": {"a.x"}}) == [["a.x", "a.y", "a.z"]]
+
+
+def test_detector_finds_planted_arrows_inside_proofs_numeric():
+    g = {"proofs_numeric.core.verdict": {"proofs_numeric.searches.campaign"},
+         "proofs_numeric.model.claims": {"proofs_numeric.ledger", "proofs_numeric.core.rules"},
+         "proofs_numeric.cli.verify": {"proofs_numeric.ledger"}}
+    assert upward_inside(g) == ["proofs_numeric.core.verdict -> proofs_numeric.searches.campaign",
+                                "proofs_numeric.model.claims -> proofs_numeric.ledger"]
+
+
+def test_proofs_numeric_rooms_in_pipeline_order():
+    found = {m.split(".")[1] for m in graph() if m.startswith("proofs_numeric.") and m.count(".") >= 2}
+    assert found <= set(SUBLAYERS), f"subpackages missing from SUBLAYERS: {sorted(found - set(SUBLAYERS))}"
+    bad = upward_inside(graph())
+    assert not bad, "imports of a later room of proofs_numeric:\n" + "\n".join(bad)
 
 
 def test_no_upward_imports():

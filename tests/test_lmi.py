@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from proofs_numeric.lmi import lyapunov_certificate
+from proofs_numeric.core.lmi import lyapunov_certificate
 
 
 def _independent_check(A, cert):

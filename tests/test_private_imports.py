@@ -11,7 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("flexflock_base", "analysis", "flexflock_ref", "proofs_numeric", "reports", "flexflock")
 #: known, left to the restructuring of proofs_numeric (issue 23 item 2): (module path, name)
-KNOWN = {("proofs_numeric/properties.py", "_write_witness"), ("proofs_numeric/readings.py", "_draw")}
+KNOWN = {("proofs_numeric/sampling/properties.py", "_write_witness"), ("proofs_numeric/assessment/readings.py", "_draw")}
 
 
 def private_imports(source: str) -> list[str]:

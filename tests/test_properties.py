@@ -2,7 +2,7 @@
 import tomllib
 
 from flexflock_ref import load_scenario, scenario_to_toml
-from proofs_numeric.properties import search, static_scenarios
+from proofs_numeric.sampling.properties import search, static_scenarios
 
 
 def test_search_finds_and_shrinks_non_convergence_below_the_feasibility_threshold(tmp_path):

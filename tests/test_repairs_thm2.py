@@ -6,12 +6,12 @@ import pytest
 import sympy as sp
 
 from analysis.potential import POTENTIALS, Potential
-from proofs_numeric import certificates as C
-from proofs_numeric.critical_certificate import critical_point_certificate
-from proofs_numeric.interval import Status
-from proofs_numeric.root_causes import critical_points
-from proofs_numeric.theorem_ledger import falsification_power
-from proofs_numeric.verdict import Kind
+from proofs_numeric.proofs import certificates as C
+from proofs_numeric.proofs.critical_certificate import critical_point_certificate
+from proofs_numeric.core.interval import Status
+from proofs_numeric.equilibria.root_causes import critical_points
+from proofs_numeric.assessment.theorem_ledger import falsification_power
+from proofs_numeric.core.verdict import Kind
 
 QUICK = C.PROFILES["quick"]
 
@@ -66,9 +66,9 @@ def test_certificate_verdicts_include_the_repair_and_the_new_potential():
 def test_repaired_spaces_use_the_rational_barrier_and_the_floor():
     import numpy as np
 
-    from proofs_numeric.claims import claim_named
-    from proofs_numeric.feasibility import reference_lambda
-    from proofs_numeric.search_space import Invalid
+    from proofs_numeric.model.claims import claim_named
+    from proofs_numeric.equilibria.feasibility import reference_lambda
+    from proofs_numeric.core.search_space import Invalid
 
     sp_conv = claim_named("repair_thm2_rational_convergence").space("quick")
     assert dict(sp_conv.overrides)["potential"] == "rational_barrier"
@@ -114,7 +114,7 @@ def test_falsification_power_goal_not_judged_on_few_seeds():
 
 
 def test_only_the_full_profile_runs_the_power_study():
-    from proofs_numeric.campaign_tasks import plan
+    from proofs_numeric.searches.campaign_tasks import plan
     rid = "repair_thm2_rational_convergence"
     k = {name: len({t.rep for t in plan([rid], name, seed=1)}) for name in ("quick", "full")}
     assert k == {"quick": 3, "full": 10}
@@ -126,10 +126,10 @@ def test_a_planted_false_thm2_repair_is_falsified():
     on 180): near the threshold the drift is slow and the radius horizon (20) cannot confirm it."""
     from dataclasses import replace
 
-    from proofs_numeric.campaign import run_campaign, verdicts_of
-    from proofs_numeric.claims import Claim, ClaimSearch, register_claim
-    from proofs_numeric.feasibility import reference_lambda
-    from proofs_numeric.spaces import radius_rational_space
+    from proofs_numeric.searches.campaign import run_campaign, verdicts_of
+    from proofs_numeric.model.claims import Claim, ClaimSearch, register_claim
+    from proofs_numeric.equilibria.feasibility import reference_lambda
+    from proofs_numeric.model.spaces import radius_rational_space
 
     def half_floor(h):
         sp_ = replace(radius_rational_space(h), lam=(0.01, 0.24))
@@ -150,7 +150,7 @@ def test_cma_es_method_finds_a_small_violation_region_within_budget():
     """The CMA-ES search method (cma library) on a planted objective: violated only in a small ball."""
     import numpy as np
 
-    from proofs_numeric.searchers import OPTIONS, run_search
+    from proofs_numeric.core.searchers import OPTIONS, run_search
 
     centre = np.array([0.8, 0.2, 0.6])
 
@@ -165,7 +165,7 @@ def test_cma_es_method_finds_a_small_violation_region_within_budget():
 
 
 def test_plan_raises_K_and_adds_methods_for_the_repaired_claims_only():
-    from proofs_numeric.campaign_tasks import plan
+    from proofs_numeric.searches.campaign_tasks import plan
 
     tasks = plan(["thm2_convergence", "repair_thm2_rational_convergence"], "full", seed=0)
     orig = [t for t in tasks if t.claim_id == "thm2_convergence"]

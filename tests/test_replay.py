@@ -31,8 +31,8 @@ def test_replay_bad_input(tmp_path):
 def test_trace_check_names_are_those_of_check_trace():
     """replay refuses a record naming no trace check before it simulates; its list must be check_trace's."""
     from flexflock_ref import simulate
-    from proofs_numeric.cli_replay import TRACE_CHECKS
-    from proofs_numeric.invariants import check_trace
+    from proofs_numeric.cli.replay import TRACE_CHECKS
+    from proofs_numeric.measures.invariants import check_trace
     sc = load_scenario("paper_static_asp_quadratic").with_overrides(t_end=0.5, samples=6)
     assert set(check_trace(simulate(sc), sc)) == set(TRACE_CHECKS)
 

@@ -117,7 +117,7 @@ def test_verify_hook_writes_artifacts_beside_the_ledger(tmp_path, witness_toml, 
     import argparse
     import json
 
-    from proofs_numeric import cli_verify
+    from proofs_numeric.cli import verify as cli_verify
 
     tiny = dict(_ledger(witness_toml), schema="flexflock-ledger/1", summary={}, manifest={})
     for c in tiny["claims"]:

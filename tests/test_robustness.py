@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from flexflock_ref import load_scenario
-from proofs_numeric.campaign import TaskResult, method_statistics, search_objective
-from proofs_numeric.claims import CLAIMS, Claim, ClaimSearch
-from proofs_numeric.robustness import Measurement, confirm_nonconvergence, run_claim, settling_time
-from proofs_numeric.rules import ConvergenceRule, ReplayRule, Rules
-from proofs_numeric.search_space import Invalid, SearchSpace, Variant
-from proofs_numeric.searchers import run_search
+from proofs_numeric.searches.campaign import TaskResult, method_statistics, search_objective
+from proofs_numeric.model.claims import CLAIMS, Claim, ClaimSearch
+from proofs_numeric.measures.robustness import Measurement, confirm_nonconvergence, run_claim, settling_time
+from proofs_numeric.core.rules import ConvergenceRule, ReplayRule, Rules
+from proofs_numeric.core.search_space import Invalid, SearchSpace, Variant
+from proofs_numeric.core.searchers import run_search
 
 
 def test_settling_time_definition():

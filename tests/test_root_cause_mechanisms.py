@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from proofs_numeric.assessment import _mechanisms, _witnesses
-from proofs_numeric.attribution import Attribution
-from proofs_numeric.root_causes import MECHANISMS, critical_points, witness_mechanism
+from proofs_numeric.assessment.assessment import _mechanisms, _witnesses
+from proofs_numeric.assessment.attribution import Attribution
+from proofs_numeric.equilibria.root_causes import MECHANISMS, critical_points, witness_mechanism
 
 TOML = """[model]
 field = "quadratic"

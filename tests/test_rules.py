@@ -3,8 +3,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from proofs_numeric.profiles import PROFILES, profile_named
-from proofs_numeric.rules import CONVERGENCE, assess_drift, rules_manifest
+from proofs_numeric.core.profiles import PROFILES, profile_named
+from proofs_numeric.core.rules import CONVERGENCE, assess_drift, rules_manifest
 
 
 def _traj(e_of_t, d_of_t, s_end=2.0):

@@ -11,10 +11,10 @@ import pytest
 from flexflock_base.errors import InvalidArgument
 from flexflock_ref.families import THEOREM2_LATTICE, LatticeFamily, theorem2_facts, theorem2_lattice
 from proofs_numeric import checkers, scale
-from proofs_numeric.attribution import attribute, facts_of
+from proofs_numeric.assessment.attribution import attribute, facts_of
 from proofs_numeric.checkers import RunContext
 from proofs_numeric.ledger import run_ledger, strip_timings
-from proofs_numeric.profiles import ScaleProfile, profile_named
+from proofs_numeric.core.profiles import ScaleProfile, profile_named
 
 #: small and short: two agent counts, the second with two seeds
 SMALL = ScaleProfile(((10, 1), (12, 2)), 3.0, 13)
@@ -111,7 +111,7 @@ def test_a_planted_violation_at_scale_is_falsified_and_charged_to_no_theorem2_st
 
 def test_a_violation_that_vanishes_at_tight_tolerances_is_inconclusive(tmp_path, monkeypatch):
     """Planted checker input: the first run's measure says violated, the tight re-run's says it holds."""
-    from proofs_numeric.robustness import MEASURES, Measurement
+    from proofs_numeric.measures.robustness import MEASURES, Measurement
     calls = {"n": 0}
     real = MEASURES["connectivity"]
 

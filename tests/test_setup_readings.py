@@ -1,6 +1,6 @@
 """Readings of the set-up (issue 22 item 5): a claim is reading-dependent exactly when its verdicts differ."""
-from proofs_numeric.readings import READINGS
-from proofs_numeric.setup_readings import evaluate_setup_readings
+from proofs_numeric.assessment.readings import READINGS
+from proofs_numeric.assessment.setup_readings import evaluate_setup_readings
 
 
 def _sw(safe, conv, jump):

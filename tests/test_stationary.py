@@ -7,8 +7,8 @@ from analysis.field import get_field
 from analysis.model import Model, build_model
 from analysis.potential import Potential
 from analysis.spacing import POLICIES
-from proofs_numeric.feasibility import reference_lambda
-from proofs_numeric.stationary import (
+from proofs_numeric.equilibria.feasibility import reference_lambda
+from proofs_numeric.equilibria.stationary import (
     AnalysisConfig,
     SearchConfig,
     StationaryProblem,
@@ -19,7 +19,7 @@ from proofs_numeric.stationary import (
     search,
     verdict_from_analysis,
 )
-from proofs_numeric.verdict import Kind
+from proofs_numeric.core.verdict import Kind
 
 A_WELL = 0.5
 ACFG = AnalysisConfig(horizons=(100.0, 200.0))

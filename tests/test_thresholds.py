@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from proofs_numeric.profiles import Horizon
+from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.searches import section
 from proofs_numeric.searches.problems import FrozenEdgeProblem, StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search, uniform_search
@@ -85,7 +85,7 @@ def test_targeted_search_seeded_near_a_failure_beats_uniform():
 
 def test_batched_runs_equal_the_reference_simulator():
     from flexflock_ref import simulate
-    from proofs_numeric.rules import max_abs_e_series
+    from proofs_numeric.core.rules import max_abs_e_series
 
     pr = StaticProblem(4, "quadratic", Horizon(20.0, 41))
     U = np.random.default_rng(5).uniform(size=(3, pr.dim))

@@ -6,7 +6,7 @@ import itertools
 import pytest
 
 from flexflock_base.errors import InvalidArgument
-from proofs_numeric.verdict import VOCABULARIES, Evidence, Kind, Verdict, as_kind, combine, fold_claim
+from proofs_numeric.core.verdict import VOCABULARIES, Evidence, Kind, Verdict, as_kind, combine, fold_claim
 from reports.ledger import fold_results
 
 P, S, F, I = Kind.PROVED, Kind.SUPPORTED, Kind.FALSIFIED, Kind.INCONCLUSIVE

@@ -46,7 +46,7 @@ from scipy.optimize import root
 from analysis.potential import POTENTIALS
 from flexflock_base.errors import InvalidArgument
 
-from ..interval import ArbExpr, ball, precision
+from proofs_numeric.core.interval import ArbExpr, ball, precision
 
 __all__ = [
     "Certificate",

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .critical import HI, LO, REST, TrapProblem, edge_force, positions
+from proofs_numeric.equilibria.critical import HI, LO, REST, TrapProblem, edge_force, positions
 
 __all__ = ["compact_rhs", "flow_end", "linearisation"]
 

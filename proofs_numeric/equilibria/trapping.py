@@ -21,8 +21,8 @@ import sympy as sp
 
 from analysis.field import get_field
 
-from ..feasibility import reference_lambda
-from .critical import (
+from proofs_numeric.equilibria.feasibility import reference_lambda
+from proofs_numeric.equilibria.critical import (
     HI,
     LO,
     REST,
@@ -40,7 +40,7 @@ from .critical import (
     solve,
     vanishing_lambda,
 )
-from .flow import flow_end, linearisation
+from proofs_numeric.equilibria.flow import flow_end, linearisation
 
 __all__ = ["AsymptoticState", "TrapClass", "TrapTolerances", "asymptotic_state", "canonical_key", "classify"]
 

@@ -18,7 +18,7 @@ B changes sign only at t = 1/2 and at the roots t1 < t2 of r^2 t (1 - t) = 1 (r 
 of q on at most two open t-intervals: each image is an interval (continuity), computed here from q on a fine
 grid of each piece (the sampled hull is inside the true image; an extremum between grid points can widen it by
 O(h^2)). Each point of the curve is a spurious critical point by construction; the ones the region reports as
-representatives are certified with arb by :func:`proofs_numeric.root_causes.critical_points`.
+representatives are certified with arb by :func:`proofs_numeric.equilibria.root_causes.critical_points`.
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..root_causes import critical_points
+from proofs_numeric.equilibria.root_causes import critical_points
 
 __all__ = ["BarrierRegion", "RegionTolerances", "barrier_region", "safe_lambdas", "spurious_sets"]
 

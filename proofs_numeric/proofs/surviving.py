@@ -19,7 +19,7 @@ Proof skeletons (the parts computed here are marked [computed]):
   or saturated (s at a bound). Hypothesis added besides the theorem's: the run exists for all t (no
   collision; the quadratic potential does not exclude mu -> 0) and a bounded Hessian.
 * **Below the feasibility threshold** (complete graph, N = 4, 5): every state has max|e| >= c_N(lambda) > 0
-  [cited: the elementary lower bound of :mod:`proofs_numeric.feasibility`], so with the dichotomy some edge
+  [cited: the elementary lower bound of :mod:`proofs_numeric.equilibria.feasibility`], so with the dichotomy some edge
   with |e| >= c_N has K(s) -> 0 at every large t: saturation is unavoidable.
 * **Join budget, connectivity, finite switching** (Theorem 2 with a finite join rule: join at mu = r (1 - m),
   d = join_d). Between switches V' <= 0 [cited]; a join adds 2 p(mu_j - D*_j, mu_j) to V (the edge enters P_i and
@@ -44,10 +44,10 @@ from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base import cache
 
-from ..feasibility import REFERENCES, error_lower_bound
-from ..root_causes import barrier_limits
-from ..verdict import Evidence, Kind, Verdict
-from .barrier_region import barrier_region
+from proofs_numeric.equilibria.feasibility import REFERENCES, error_lower_bound
+from proofs_numeric.equilibria.root_causes import barrier_limits
+from proofs_numeric.core.verdict import Evidence, Kind, Verdict
+from proofs_numeric.proofs.barrier_region import barrier_region
 
 __all__ = ["CHECKER", "K_of_s", "compose_proposals", "join_with_e0", "proposal_section", "proposal_verdicts",
            "rational_identity"]
@@ -175,7 +175,7 @@ def proposal_verdicts(profile="quick") -> list[Verdict]:
 
 def _kind_of(verdicts, cid: str, **params) -> tuple[Kind, str]:
     """The folded kind of claim ``cid`` restricted to verdicts whose params contain ``params``."""
-    from ..verdict import combine
+    from proofs_numeric.core.verdict import combine
     sel = [v for v in verdicts if v.claim_id == cid and all(v.params.get(k) == val for k, val in params.items())]
     if not sel:
         return Kind.INCONCLUSIVE, f"{cid} {params}: no verdict in this run"
@@ -255,7 +255,7 @@ def compose_proposals(verdicts: list) -> list[Verdict]:
 
 def proposal_section(claims_out: list) -> list:
     """The ledger's ``proposals``: each toolkit proposal with what it repairs, its verdict and its evidence."""
-    from ..claims import PROPOSALS
+    from proofs_numeric.model.claims import PROPOSALS
     by_id = {c["id"]: c for c in claims_out}
     out = []
     for pid, (thm, repairs) in PROPOSALS.items():

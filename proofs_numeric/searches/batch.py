@@ -22,7 +22,7 @@ import numpy as np
 from analysis.system import complete_edges
 from flexflock_ref.integrate import ClosedLoop, IntegratorOptions
 
-from ..search_space import SearchSpace
+from proofs_numeric.core.search_space import SearchSpace
 
 __all__ = ["BatchResult", "StaticBatch"]
 

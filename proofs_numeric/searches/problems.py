@@ -26,12 +26,12 @@ from functools import cached_property
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..feasibility import reference_lambda
-from ..profiles import Horizon
-from ..search_space import Variant
-from ..spaces import static_space
-from .batch import StaticBatch
-from .trapping import TRAP, TrapRule, assess_trap, confirm_trapped
+from proofs_numeric.equilibria.feasibility import reference_lambda
+from proofs_numeric.core.profiles import Horizon
+from proofs_numeric.core.search_space import Variant
+from proofs_numeric.model.spaces import static_space
+from proofs_numeric.searches.batch import StaticBatch
+from proofs_numeric.searches.trapping import TRAP, TrapRule, assess_trap, confirm_trapped
 
 __all__ = ["FrozenEdgeProblem", "StaticProblem"]
 

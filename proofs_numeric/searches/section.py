@@ -12,10 +12,10 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 
-from ..profiles import profile_named
-from .problems import StaticProblem
-from .targeted import CrossEntropy
-from .thresholds import DecisionRule, bisect_threshold
+from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.searches.problems import StaticProblem
+from proofs_numeric.searches.targeted import CrossEntropy
+from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
 
 __all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
 

@@ -4,7 +4,7 @@ lambda_c = inf { lambda : no start converges to a trapping state } (some runs fa
 for lambda below it). The search keeps a bracket [lo, hi]:
 
 * **lo** starts at lambda*_N, the closed-form feasibility threshold (below it and at it no configuration with
-  e = 0 exists: every start fails; :mod:`proofs_numeric.feasibility`); it moves up only to a lambda with a
+  e = 0 exists: every start fails; :mod:`proofs_numeric.equilibria.feasibility`); it moves up only to a lambda with a
   **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
   10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
   tolerances on [0, 30 T] passes it again.
@@ -33,7 +33,7 @@ from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
 
-from .targeted import CrossEntropy, targeted_search
+from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 
 __all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
 

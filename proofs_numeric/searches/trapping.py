@@ -17,7 +17,7 @@ exponential decay to 0 has L ~ 0) is **undecided** -- never a witness. The geome
 the window, not proved: a trapped verdict is evidence on a horizon ten times the screening one (thirty at
 tight tolerances when it decides a witness, :func:`confirm_trapped`), not a proof; a metastable state that
 escapes later than that would pass it.
-Today's 10 % drift rule (``proofs_numeric.rules.DriftRule``) compared only two samples (t = T and 3T).
+Today's 10 % drift rule (``proofs_numeric.core.rules.DriftRule``) compared only two samples (t = T and 3T).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ import numpy as np
 
 from flexflock_base.errors import InvalidArgument
 
-from ..rules import CONVERGENCE, max_abs_e_series
+from proofs_numeric.core.rules import CONVERGENCE, max_abs_e_series
 
 __all__ = ["TRAP", "TrapAssessment", "TrapRule", "assess_trap", "confirm_trapped"]
 

@@ -1,8 +1,8 @@
 """Re-create the theorem-level sections of tests/data/synthetic_ledger.json with the real producer.
 
 The fixture's claims carry the registry's ids (thm1_convergence, eq:K_ij, ...), so the ledger's own code
-(:func:`proofs_numeric.theorem_ledger.theorem_sections`, :func:`proofs_numeric.ledger.findings_by_tier`,
-:func:`proofs_numeric.theorem_ledger.add_repairs`) computes ``theorems``, every ``claim_verdict``,
+(:func:`proofs_numeric.assessment.theorem_ledger.theorem_sections`, :func:`proofs_numeric.ledger.findings_by_tier`,
+:func:`proofs_numeric.assessment.theorem_ledger.add_repairs`) computes ``theorems``, every ``claim_verdict``,
 ``tier_counts``, ``findings_by_tier``, ``readings``, ``implicit_hypotheses`` and ``root_causes`` from the
 fixture's results, exactly as a ledger run does (no reading simulation: ``section_sims = 0``). Claims
 the theorem trees cite but the fixture lacks are simply absent, as in a ledger run on a claim subset.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from flexflock_base.atomic import write_text
 from proofs_numeric.ledger import findings_by_tier
-from proofs_numeric.theorem_ledger import theorem_sections
+from proofs_numeric.assessment.theorem_ledger import theorem_sections
 
 HERE = Path(__file__).resolve().parent
 LEDGER = HERE / "synthetic_ledger.json"

@@ -1,0 +1,2 @@
+"""Assessment and attribution: readings of the paper, claim-level verdicts, theorem trees, root causes.
+"""

@@ -1,0 +1,2 @@
+"""Measures on trajectories: invariants, robustness margins, the trace checks of simulated runs.
+"""

@@ -1,0 +1,2 @@
+"""Sampling checks: property checks over sampled states and the scale runs. Never PROVED.
+"""
