@@ -2,29 +2,35 @@
 
 The temporary files of writes in progress are registered, and each rename is done under
 :func:`flexflock_base.interrupts.committing`: once a SIGINT/SIGTERM has arrived nothing is renamed into place
-any more, and the interrupt removes the registered temporary files (:func:`remove_pending`) before it exits.
+any more, and the interrupt removes the registered temporary files (:func:`remove_pending`) before it exits,
+together with the files the command created, and puts back the previous content of the files it replaced.
 """
 from __future__ import annotations
 
 import fcntl
 import json
 import os
+import secrets
 import tempfile
 import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from .interrupts import active, committing, on_interrupt
+from .interrupts import active, committing, on_exit, on_interrupt
 
 #: temporary files of the writes in progress in this process (removed by an interrupt)
 _PENDING: set[str] = set()
 _PENDING_LOCK = threading.Lock()
 #: under the command line's interrupt handling: the files this command created (targets that did not exist
 #: before their rename) and the top-most folders it created, removed by an interrupt so that an interrupted
-#: command leaves nothing of its own (files it replaced keep their new content: each rename is atomic)
+#: command leaves nothing of its own
 _CREATED: list[str] = []
 _CREATED_DIRS: list[str] = []
+#: ... and the files it replaced: target -> a hard link to its previous content (``.NAME.*.prev`` beside it),
+#: put back by an interrupt and removed when the command ends without one. The first replacement's link is
+#: kept, so a file written twice comes back as it was before the command.
+_REPLACED: dict[str, str] = {}
 #: predicates ``path -> bool`` of what an interrupt keeps (the per-user cache: :mod:`.cache` registers it)
 _KEEP: list = []
 
@@ -80,7 +86,10 @@ def _publish(pairs) -> None:
         if allowed:
             record = active()
             for tmp, target in pairs:
-                new = record and not os.path.lexists(target) and not _kept(str(target))
+                tracked = record and not _kept(str(target))
+                new = tracked and not os.path.lexists(target)
+                if tracked and not new and str(target) not in _REPLACED:
+                    _keep_previous(Path(target))
                 os.replace(tmp, target)
                 with _PENDING_LOCK:
                     _PENDING.discard(str(tmp))
@@ -91,15 +100,47 @@ def _publish(pairs) -> None:
         time.sleep(1.0)
 
 
+def _keep_previous(target: Path) -> None:
+    """Hard-link ``target``'s current content beside it (no copy: the rename then only moves the name)."""
+    if not target.is_file():
+        return
+    prev = str(target.parent / f".{target.name}.{secrets.token_hex(6)}.prev")
+    try:
+        os.link(target, prev)
+    except OSError:  # a file system without hard links: the replaced file keeps its new content
+        return
+    with _PENDING_LOCK:
+        _REPLACED[str(target)] = prev
+
+
+def drop_previous() -> None:
+    """The command ended without an interrupt: its replacements stand; remove the links to the old contents."""
+    with _PENDING_LOCK:
+        prevs = list(_REPLACED.values())
+        _REPLACED.clear()
+    for prev in prevs:
+        try:
+            os.unlink(prev)
+        except OSError:
+            pass
+
+
 def remove_pending() -> int:
     """Remove the temporary files of every write in progress and what this command created (files, then the
     folders it made, where empty); returns how many files were removed."""
     with _PENDING_LOCK:
         files = list(_PENDING) + _CREATED
         dirs = list(reversed(_CREATED_DIRS))
+        replaced = dict(_REPLACED)
         _PENDING.clear()
         _CREATED.clear()
         _CREATED_DIRS.clear()
+        _REPLACED.clear()
+    for target, prev in replaced.items():  # the previous contents back in place (one rename each)
+        try:
+            os.replace(prev, target)
+        except OSError:
+            pass
     n = 0
     for f in files:
         try:
@@ -185,3 +226,4 @@ def staged(*paths):
 
 
 on_interrupt(remove_pending)
+on_exit(drop_previous)

@@ -13,7 +13,8 @@ the watchdog reads it and
 2. stops, then kills every descendant process (the Dask nannies' workers and their compilers): stopped first,
    rescanned until no new one appears, so that none is spawned behind the scan and left orphaned;
 3. runs the cleanups registered with :func:`on_interrupt` (:mod:`.atomic` removes the temporary files of the
-   writes in progress and the files and folders this command created, except in the per-user cache);
+   writes in progress and the files and folders this command created, except in the per-user cache, and puts
+   back the previous content of the files it replaced);
 4. prints ``flexflock CMD: interrupted; nothing written`` on stderr and ends the process with
    ``os._exit(128 + signum)`` (threads are not joined; the outputs of earlier runs were never touched).
 
@@ -30,7 +31,8 @@ import threading
 import time
 from contextlib import contextmanager
 
-__all__ = ["active", "committing", "dask_setup", "handling", "interrupted", "on_interrupt", "spawn_with_sigint_ignored"]
+__all__ = ["active", "committing", "dask_setup", "handling", "interrupted", "on_exit", "on_interrupt",
+           "spawn_with_sigint_ignored"]
 
 #: signals handled, and the exit code of each (the shell's 128 + signal number)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -47,8 +49,16 @@ _TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
 _STATE: dict = {"signum": None}
 #: callables run by :func:`finish` after the descendants are gone (:func:`on_interrupt`)
 _CLEANUPS: list = []
+#: callables run when a :func:`handling` block ends without an interrupt (:func:`on_exit`)
+_EXITS: list = []
 _COMMIT = threading.RLock()
 _FINISH = threading.Lock()
+
+
+def on_exit(fn) -> None:
+    """Run ``fn()`` when a :func:`handling` block ends without an interrupt (normally or by an exception)."""
+    if fn not in _EXITS:
+        _EXITS.append(fn)
 
 
 def on_interrupt(fn) -> None:
@@ -108,6 +118,9 @@ def handling(command: str = "flexflock"):
     try:
         yield
     finally:
+        if not interrupted():
+            for fn in _EXITS:
+                fn()
         _STATE.pop("active", None)
         _restore_spawn()
         if old_warnings is None:

@@ -275,7 +275,8 @@ def _nothing():
 
 def test_a_write_in_progress_at_the_signal_leaves_nothing(tmp_path):
     """Deterministic: the signal arrives while staged outputs are being written, after the run created and
-    replaced other files; exit 143 at once, no temporary file, nothing of the run's own left."""
+    replaced other files; exit 143 at once, no temporary file, nothing of the run's own left, and what it
+    replaced is back as it was."""
     code = f"""
 import os, signal, sys, time
 sys.path.insert(0, {str(ROOT)!r})
@@ -287,6 +288,7 @@ out = Path({str(tmp_path / "out")!r})
 with handling("flexflock test"):
     write_text(out / "witnesses" / "w1.json", "written by this run before the signal")
     write_text(out / "b.txt", "replaced by this run before the signal")
+    write_text(out / "b.txt", "replaced twice")
     cache.put("ns", "entry", "kept: the cache is not an output")
     with staged(out / "a.txt", out / "meta.json") as tmps:
         tmps[0].write_text("new a")
@@ -304,11 +306,23 @@ print("not reached")
                          env=_env(tmp_path / "cache"))
     assert res.returncode == 143, res.stderr
     assert res.stderr == "flexflock test: interrupted; nothing written\n" and res.stdout == ""
-    # what the run created is gone (its folder too); what it replaced keeps the new content (an atomic rename
-    # cannot be undone); the staged set never appeared; the cache keeps what was stored
-    assert _tree(out) == dict(before, **{"b.txt": b"replaced by this run before the signal"})
+    # what the run created is gone (its folder too); what it replaced has its previous content back (no
+    # .prev link left); the staged set never appeared; the cache keeps what was stored
+    assert _tree(out) == before
     from flexflock_base.cache import read_record
     assert read_record(tmp_path / "cache" / "ns" / "entry.json") == "kept: the cache is not an output"
+
+
+def test_a_run_that_ends_normally_keeps_its_replacements_and_no_links(tmp_path):
+    """Without an interrupt the replaced files keep their new content and the links to the old ones go."""
+    from flexflock_base.atomic import write_text
+    from flexflock_base.interrupts import handling
+    (tmp_path / "b.txt").write_text("old b")
+    with handling("flexflock test"):
+        write_text(tmp_path / "b.txt", "new b")
+        assert len(list(tmp_path.glob(".b.txt.*.prev"))) == 1  # the old content is held while the run lasts
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.txt"]
+    assert (tmp_path / "b.txt").read_text() == "new b"
 
 
 # ---- the last bad inputs ------------------------------------------------------------------------------------------

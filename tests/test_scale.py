@@ -10,7 +10,8 @@ import pytest
 
 from flexflock_base.errors import InvalidArgument
 from flexflock_ref.families import THEOREM2_LATTICE, LatticeFamily, theorem2_facts, theorem2_lattice
-from proofs_numeric import checkers, scale
+from proofs_numeric import checkers
+from proofs_numeric.sampling import scale
 from proofs_numeric.assessment.attribution import attribute, facts_of
 from proofs_numeric.checkers import RunContext
 from proofs_numeric.ledger import run_ledger, strip_timings
