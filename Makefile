@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
 
 test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci')
-	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q tests
+	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q --durations=15 tests
 
 verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out/artifacts/, then the reports -> reports/out/
 	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json
