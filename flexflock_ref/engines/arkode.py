@@ -36,13 +36,12 @@ from ..native.topology_kernels import PairLoop, TopologyKernels
 from ..storage import Block
 from .base import (
     COSTS,
-    Engine,
     EngineCosts,
     EngineFailure,
     EngineMeta,
     EngineOutcome,
-    EngineUnavailable,
     EventRun,
+    NativeEngine,
     system_size,
 )
 
@@ -326,7 +325,7 @@ class ArkodeRun(EventRun):
 
 
 @dataclass(frozen=True)
-class ArkodeEngine(Engine):
+class ArkodeEngine(NativeEngine):
     """SUNDIALS ARKODE's explicit stepping in C (the engine at scale); ``options``: :class:`ArkodeOptions`."""
 
     options: ArkodeOptions = field(default_factory=ArkodeOptions)
@@ -338,15 +337,8 @@ class ArkodeEngine(Engine):
             return False, "gcc or libsundials_arkode not found"
         return True, ""
 
-    def prepare(self, model) -> None:
-        ok, why = self.available(model)
-        if ok:
-            try:
-                library(model)
-                return
-            except RuntimeError as exc:
-                why = str(exc).splitlines()[0][:300]
-        raise EngineUnavailable(f"engine 'arkode' is not available here: {why}")
+    def build(self, model) -> None:
+        library(model)
 
     def cost(self, sc, costs: EngineCosts = COSTS) -> float:
         return costs.kernels_per_call + costs.kernels_per_state * system_size(sc)[0]

@@ -196,6 +196,25 @@ class Engine(ABC):
         return dataclasses.replace(self, options=dataclasses.replace(self.options, **changes))
 
 
+class NativeEngine(Engine):
+    """An engine whose runs need one native library per model: :meth:`prepare` builds it through
+    :meth:`build` (cached by content) and turns a failed build into :class:`EngineUnavailable`."""
+
+    @abstractmethod
+    def build(self, model) -> None:
+        """Build (or load from the cache) the model's library; raises RuntimeError when that fails."""
+
+    def prepare(self, model) -> None:
+        ok, why = self.available(model)
+        if ok:
+            try:
+                self.build(model)
+                return
+            except RuntimeError as exc:
+                why = str(exc).splitlines()[0][:300]
+        raise EngineUnavailable(f"engine {self.name!r} is not available here: {why}")
+
+
 @lru_cache(maxsize=1)
 def _blas_controller():
     from threadpoolctl import ThreadpoolController

@@ -31,13 +31,12 @@ from ..native.build import native_available
 from ..native.topology_kernels import PairLoop, TopologyKernels, library
 from .base import (
     COSTS,
-    Engine,
     EngineCosts,
     EngineFailure,
     EngineMeta,
     EngineOutcome,
-    EngineUnavailable,
     EventRun,
+    NativeEngine,
     system_size,
 )
 
@@ -304,7 +303,7 @@ class CompiledRun(EventRun):
 
 
 @dataclass(frozen=True)
-class CompiledEngine(Engine):
+class CompiledEngine(NativeEngine):
     """scipy's explicit Runge-Kutta stepping on the compiled topology kernels; ``options``: :class:`CompiledOptions`."""
 
     options: CompiledOptions = field(default_factory=CompiledOptions)
@@ -314,15 +313,8 @@ class CompiledEngine(Engine):
     def available(self, model) -> tuple[bool, str]:
         return (True, "") if native_available() else (False, "no C compiler (gcc) found")
 
-    def prepare(self, model) -> None:
-        ok, why = self.available(model)
-        if ok:
-            try:
-                library(model)
-                return
-            except RuntimeError as exc:
-                why = str(exc).splitlines()[0][:300]
-        raise EngineUnavailable(f"engine 'compiled' is not available here: {why}")
+    def build(self, model) -> None:
+        library(model)
 
     def cost(self, sc, costs: EngineCosts = COSTS) -> float:
         return costs.scipy_per_call + costs.kernels_per_state * system_size(sc)[0]
