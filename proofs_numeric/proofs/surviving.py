@@ -43,10 +43,9 @@ import analysis.model
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_base import cache
-
-from proofs_numeric.equilibria.feasibility import REFERENCES, error_lower_bound
+from proofs_numeric.core.verdict import Evidence, Kind, Verdict, fold_claim
+from proofs_numeric.equilibria.feasibility import LOWER_BOUND_PROOFS, REFERENCES, error_lower_bound
 from proofs_numeric.equilibria.root_causes import barrier_limits
-from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 from proofs_numeric.proofs.barrier_region import barrier_region
 
 __all__ = ["CHECKER", "K_of_s", "compose_proposals", "join_with_e0", "proposal_section", "proposal_verdicts",
@@ -110,7 +109,10 @@ def join_with_e0(r: float = 10.0, d_nom: float = 2.0, margin: float = 0.001) -> 
     base = {"r": r, "d_nom": d_nom, "join_margin": margin}
     sup_D = d_nom * math.exp(1.0)
     lam_w = 1.0 if lam_e0 >= 1.0 else 0.5 * lam_e0   # the paper's Fig. 2 lambda where it lies in the range
-    out = [Verdict("proposal_thm2_join_e0", base | {"lambda": f"(0, {lam_e0:.6g}]"}, Kind.FALSIFIED,
+    # the witness's check, computed: the largest D* any real d reaches stays below the join distance
+    below = d_nom * math.exp(lam_w) < mu_j
+    out = [Verdict("proposal_thm2_join_e0", base | {"lambda": f"(0, {lam_e0:.6g}]"},
+                   Kind.FALSIFIED if below else Kind.INCONCLUSIVE,
                    Evidence(method="closed form: D* = d_nom s(d) < d_nom e^lambda for every real d",
                             summary=(f"no real d gives e = 0 at the join for lambda <= ln(r (1 - m)/d_nom) = "
                                      f"{lam_e0:.6g}: sup D* = d_nom e^lambda < mu_join = {mu_j:g} (e.g. lambda = "
@@ -122,15 +124,22 @@ def join_with_e0(r: float = 10.0, d_nom: float = 2.0, margin: float = 0.001) -> 
                             details={"lambda_e0": lam_e0, "lambda_max": lam_max, "paper_lambda_sup_D": sup_D}),
                    CHECKER)]
     d_e0 = "d_nom + 2 atanh(ln(mu_join/d_nom)/lambda)"
-    out.append(Verdict("proposal_thm2_join_e0", base | {"lambda": f"({lam_e0:.6g}, {lam_max:.6g}]"}, Kind.PROVED,
+    mu, r_ = sp.Symbol("mu", positive=True), sp.Symbol("r", positive=True)
+    p_at_0 = {k: sp.simplify(POTENTIALS[k].p(0, mu, r_)) for k in POTENTIALS}
+    # the join d of the repair, evaluated inside the range: it must give D* = mu_join (e = 0) there
+    lam_mid = 0.5 * (lam_e0 + lam_max)
+    d_mid = d_nom + 2 * math.atanh(math.log(mu_j / d_nom) / lam_mid)
+    e_mid = mu_j - d_nom * math.exp(lam_mid * math.tanh((d_mid - d_nom) / 2))
+    holds = lam_e0 < lam_max and all(v.is_zero for v in p_at_0.values()) and abs(e_mid) <= 1e-9 * mu_j
+    out.append(Verdict("proposal_thm2_join_e0", base | {"lambda": f"({lam_e0:.6g}, {lam_max:.6g}]"},
+                       Kind.PROVED if holds else Kind.INCONCLUSIVE,
                        Evidence(method="closed form: p(0, mu) = 0 for every potential of the registry",
                                 summary=(f"for lambda in ({lam_e0:.6g}, {lam_max:.6g}] the join d = {d_e0} gives "
                                          "e = 0, so a join adds p(0, mu_join) = 0 to V: V never increases at a "
                                          "switch (together with V' <= 0 between switches)"),
                                 domain=f"{lam_e0:.6g} < lambda <= {lam_max:.6g}",
-                                details={"p(0, mu)": {k: str(sp.simplify(POTENTIALS[k].p(0, sp.Symbol('mu'),
-                                                                                           sp.Symbol('r'))))
-                                                      for k in POTENTIALS}}), CHECKER))
+                                details={"p(0, mu)": {k: str(v) for k, v in p_at_0.items()},
+                                         "e_at_join": {"lambda": lam_mid, "d": d_mid, "e": e_mid}}), CHECKER))
     return out
 
 
@@ -223,7 +232,10 @@ def compose_proposals(verdicts: list) -> list[Verdict]:
                             {"field": "quadratic", "potential": "quadratic", "graph": "complete", "n": n,
                              "lambda": f"(0, {lam_star:.6g})"},
                             [identity["quadratic"], H["quadratic"], ks,
-                             (Kind.PROVED, f"rho_{n} = {ref.ratio:.6g}: {ref.status}")],
+                             # the lower bound on rho_N is a proof only where one is written out (N = 4, 5)
+                             (Kind.PROVED if n in LOWER_BOUND_PROOFS else Kind.INCONCLUSIVE,
+                              f"rho_{n} = {ref.ratio:.6g}: {ref.status}"),
+                             _computed(c > 0, f"max|e| lower bound {c:.4g} > 0 at lambda = {lam_w:g}")],
                             f"complete graph N = {n}, lambda < lambda*_{n} = {lam_star:.6g}: max|e| >= d_nom (rho e^-lambda "
                             f"- e^lambda)/(1 + rho) > 0 at every state (e.g. {c:.4g} at lambda = {lam_w:g}), so at every "
                             "large t some edge with that |e| has K(s) -> 0: an edge saturates, e cannot converge",
@@ -262,7 +274,8 @@ def proposal_section(claims_out: list) -> list:
         c = by_id.get(pid)
         if c is None:
             continue
-        verdict = (c.get("claim_verdict") or {}).get("verdict") or _fold([r["verdict"] for r in c["results"]])
+        verdict = ((c.get("claim_verdict") or {}).get("verdict")
+                   or fold_claim([r["verdict"] for r in c["results"]]).value)
         out.append({"id": pid, "theorem": thm, "repairs": repairs, "not_the_papers_claim": True,
                     "statement": c["statement"], "hypotheses": c["hypotheses"], "verdict": verdict,
                     "results": [{"params": r["params"], "verdict": r["verdict"], "summary": r["summary"],
@@ -270,9 +283,3 @@ def proposal_section(claims_out: list) -> list:
                                 for r in c["results"]]})
     return out
 
-
-def _fold(kinds: list) -> str:
-    for k in ("FALSIFIED", "PROVED", "INCONCLUSIVE", "SUPPORTED"):
-        if k in kinds:
-            return k
-    return "INCONCLUSIVE"
