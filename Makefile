@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
 
-test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci')
+test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci'; prints the 15 slowest tests)
 	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q --durations=15 tests
 
 verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out/artifacts/, then the reports -> reports/out/
