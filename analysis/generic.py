@@ -28,7 +28,8 @@ from .mpeval import MP_FUNCS, mp_eval
 ANY_INPUTS, CLOSED_LOOP = "any inputs", "closed loop"
 LEVELS = (ANY_INPUTS, CLOSED_LOOP)
 #: what a lemma proved at a level holds for (appears in the verdict's method)
-LEVEL_SCOPE = {ANY_INPUTS: "any inputs v_i, omega_i, d_ij'", CLOSED_LOOP: "closed loop, G_i opaque"}
+LEVEL_SCOPE = {ANY_INPUTS: "for any inputs v_i, omega_i and any rate of d_ij",
+               CLOSED_LOOP: "along the closed loop, dP_i/dX_i left unspecified"}
 
 
 class GenericPair(Geometry):

@@ -46,10 +46,14 @@ def _u(inst, i, j):
     return inst.d(i, j) - M.D_NOM
 
 
-def _s_dot_printed_1(inst, i, j):
+def _ds_dd_printed(inst, i, j):
+    """ds_ij/dd_ij as eq. (sij_dot) prints it (the factor before d_ij-dot)."""
     u = _u(inst, i, j)
-    return (sp.exp(M.LAM * sp.tanh(u / 2)) * 2 * M.LAM * sp.exp(-u) / (1 + sp.exp(-u)) ** 2
-            * inst.rates[inst.d(i, j)])
+    return sp.exp(M.LAM * sp.tanh(u / 2)) * 2 * M.LAM * sp.exp(-u) / (1 + sp.exp(-u)) ** 2
+
+
+def _s_dot_printed_1(inst, i, j):
+    return _ds_dd_printed(inst, i, j) * inst.rates[inst.d(i, j)]
 
 
 def _s_dot_printed_2(inst, i, j):
@@ -94,6 +98,12 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
          ("printed K_ij", PerPair(_K_printed))),
         note="the printed exponent has tanh((d_nom - d)/2), the opposite sign of eq. (sij)"),
     PrintedEquation(
+        "K_ij~sign", "eq. after (term_1): K_ij with the exponent of eq. (sij)",
+        r"K_{ij} = \frac{ds_{ij}}{dd_{ij}} = e^{\lambda\tanh(\frac{d_{ij}-d_{nom}}{2})}"
+        r"\frac{2\lambda e^{-(d_{ij}-d_{nom})}}{(1+e^{-(d_{ij}-d_{nom})})^2}",
+        (("derived ds/dd", PerPair(lambda inst, i, j: _ed(inst, "K", i, j))),
+         ("K_ij as eq. (sij_dot) line 1", PerPair(_ds_dd_printed)))),
+    PrintedEquation(
         "H_ij", "eq. after (term_1): H_ij",
         r"H_{ij} = \frac{\partial P_i}{\partial e_{ij}}\dot d_{ij} = \frac{\partial P_i}{\partial e_{ij}}\tanh(\frac{e_{ij}}{2})",
         (("dP/de . derived d-dot", PerPair(lambda inst, i, j: _ed(inst, "g_e", i, j) * inst.rates[inst.d(i, j)])),
@@ -111,6 +121,13 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
              sp.cos(sp.atan((inst.X[j][1] - inst.X[i][1]) / (inst.X[j][0] - inst.X[i][0]))),
              sp.sin(sp.atan((inst.X[j][1] - inst.X[i][1]) / (inst.X[j][0] - inst.X[i][0]))))))),
         note="tan^-1 of a quotient loses the quadrant; atan2 would be exact"),
+    PrintedEquation(
+        "beta~atan2", "eq. (beta) with the two-argument inverse tangent",
+        r"\vec o_{\mu_{ij}} = [\cos\beta_{ij}, \sin\beta_{ij}],\ "
+        r"\beta_{ij} = \mathrm{atan2}(X_{j,y}-X_{i,y},\, X_{j,x}-X_{i,x})",
+        (("(X_j - X_i)/mu_ij", PerPair(lambda inst, i, j: inst.o_mu(i, j))),
+         ("(cos beta, sin beta), beta = atan2", PerPair(lambda inst, i, j: (lambda b: (sp.cos(b), sp.sin(b)))(
+             sp.atan2(inst.X[j][1] - inst.X[i][1], inst.X[j][0] - inst.X[i][0])))))),
     PrintedEquation(
         "e_dot", "eq. (e_dot)",
         r"\dot e_{ij} = \frac{\partial e_{ij}}{\partial\mu_{ij}}\dot\mu_{ij} + \frac{\partial e_{ij}}{\partial s_{ij}}\dot s_{ij}"
@@ -137,7 +154,14 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         r"\dot z_{i3} = -\cos\theta_i\sin\theta_i\dot\theta_i,\ \dot z_{i4} = \cos\theta_i\sin\theta_i\dot\theta_i",
         (("derived d/dt (cos th, sin th)", PerAgent(lambda inst, i: (inst.ddt(sp.cos(inst.th[i])), inst.ddt(sp.sin(inst.th[i]))))),
          ("printed", PerAgent(lambda inst, i: (-sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i],
-                                                 sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i]))))),
+                                                 sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i])))),
+        note="d/dt cos(theta_i) = -sin(theta_i) theta_i-dot: the printed entries carry an extra factor cos(theta_i), "
+             "resp. sin(theta_i)"),
+    PrintedEquation(
+        "state_z_dot~chain_rule", "eq. (state_z_dot) differentiated by the chain rule",
+        r"\dot z_{i3} = -\sin\theta_i\,\dot\theta_i,\ \dot z_{i4} = \cos\theta_i\,\dot\theta_i",
+        (("derived d/dt (cos th, sin th)", PerAgent(lambda inst, i: (inst.ddt(sp.cos(inst.th[i])), inst.ddt(sp.sin(inst.th[i]))))),
+         ("chain rule", PerAgent(lambda inst, i: (-sp.sin(inst.th[i]) * inst.omega[i], sp.cos(inst.th[i]) * inst.omega[i]))))),
     PrintedEquation(
         "v_dot_expres", "eq. (v_dot_expres)",
         r"\dot V = \sum_i\dot P_i + \sum_i(-\cos\theta_i\sin\theta_i\dot\theta + \cos\theta_i\sin\theta_i\dot\theta)"
@@ -171,7 +195,8 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         (("line 1", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _mu_dot_printed(inst, i, j))),
          ("line 2", -2 * esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _dot(inst.o_mu(i, j), inst.Xdot[i]))),
          ("line 3", 2 * esum(lambda inst, i, j: _dot(inst.G[i], inst.Xdot[i])))),
-        uses_convention=True),
+        uses_convention=True,
+        note="summed over edges, the last line counts each agent's term N_i times; it is a sum over agents"),
     PrintedEquation(
         "term_1_1~agent_sum", "eq. (term_1_1), last sum read over agents",
         r"\dots = 2\sum_{i\in\mathcal V}\frac{\partial P_i}{\partial X_i}\dot X_i",
@@ -194,11 +219,27 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         potentials=("quadratic", "log_barrier"), uses_convention=True,
         note="the summand depends on i only; summed over edges it is counted N_i times"),
     PrintedEquation(
+        "term_1~agent_sum", "eq. (term_1) with the right-hand sum over agents",
+        r"\sum_{(i,j)}\frac{\partial P_i}{\partial\mu_{ij}}\vec o_{\mu_{ij}}(\dot X_j-\dot X_i) = -\sum_{i\in\mathcal V}\frac{2K_f}{N_i}"
+        r"(\frac{\partial P_i}{\partial X_i}\nabla^2J_i\vec o_i^\top)^2",
+        (("line 1", esum(lambda inst, i, j: _ed(inst, "g_mu", i, j) * _mu_dot_printed(inst, i, j))),
+         ("agent sum", _term1_agent_sum())),
+        potentials=("quadratic", "log_barrier"), uses_convention=True),
+    PrintedEquation(
         "term_2", "eq. (term_2) and the line before it",
         r"\sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}\dot s_{ij} = \sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}\frac{ds_{ij}}{dd_{ij}}\dot d_{ij} = \sum_{(i,j)} H_{ij}K_{ij}",
         (("derived", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _s_dot(inst, i, j))),
          ("chain rule", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _ed(inst, "K", i, j) * inst.rates[inst.d(i, j)])),
          ("printed H K", esum(lambda inst, i, j: _H_printed(inst, i, j) * _K_printed(inst, i, j)))),
+        potentials=("quadratic", "log_barrier"), uses_convention=True,
+        note="K_ij here is the printed expression of K_ij, whose exponent has the wrong sign; with K_ij = ds_ij/dd_ij it holds"),
+    PrintedEquation(
+        "term_2~K_is_ds_dd", "eq. (term_2) with K_ij = ds_ij/dd_ij, the first equality of its definition",
+        r"\sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}\dot s_{ij} = \sum_{(i,j)}\frac{\partial P_i}{\partial e_{ij}}"
+        r"\frac{ds_{ij}}{dd_{ij}}\dot d_{ij} = \sum_{(i,j)} H_{ij}\frac{ds_{ij}}{dd_{ij}}",
+        (("derived", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _s_dot(inst, i, j))),
+         ("chain rule", esum(lambda inst, i, j: _ed(inst, "g_e", i, j) * _ed(inst, "K", i, j) * inst.rates[inst.d(i, j)])),
+         ("H ds/dd", esum(lambda inst, i, j: _H_printed(inst, i, j) * _ed(inst, "K", i, j)))),
         potentials=("quadratic", "log_barrier"), uses_convention=True),
     PrintedEquation(
         "V_dot_final", "eq. (V_dot_final)",
@@ -206,7 +247,8 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         (("derived dV/dt", VDOT),
          ("printed", -esum(lambda inst, i, j: 2 * M.K_F / inst.N(i) * inst.E[i] ** 2)
           - M.D_NOM * esum(lambda inst, i, j: _H_printed(inst, i, j) * _K_printed(inst, i, j)))),
-        potentials=("quadratic", "log_barrier"), uses_convention=True),
+        potentials=("quadratic", "log_barrier"), uses_convention=True,
+        note="it inherits the slips of eqs. (term_1) and (K_ij): the first sum is over agents and K_ij is ds_ij/dd_ij"),
     PrintedEquation(
         "V_dot_final~K_from_sij_dot", "eq. (V_dot_final) with K_ij = ds/dd as in eq. (sij_dot)",
         r"\dots - d_{nom}\sum H_{ij}\,ds_{ij}/dd_{ij}",

@@ -58,8 +58,8 @@ def _pair(a: PerPair, b: PerPair, ctx) -> StructuralResult | None:
     if len(da) != len(db):
         return None
     if _all_zero(x - y for x, y in zip(da, db)):
-        return StructuralResult(True, f"symbolic, per-pair lemma on a generic edge, any graph "
-                                      f"({LEVEL_SCOPE[ctx.level]})")
+        return StructuralResult(True, f"symbolic proof for one edge (i, j) of an arbitrary graph, "
+                                      f"{LEVEL_SCOPE[ctx.level]}")
     return None
 
 
@@ -86,8 +86,8 @@ def _agent(a: PerAgent, b: PerAgent, ctx) -> StructuralResult | None:
     d_nbr = [x - y for x, y in zip(nbr[0] or zero, nbr[1] or zero)]
     scope = LEVEL_SCOPE[ctx.level]
     if _all_zero(d_own) and _all_zero(d_nbr):
-        how = "per-agent lemma" if a.nsum is None and b.nsum is None else "per-agent and per-neighbour lemmas"
-        return StructuralResult(True, f"symbolic, {how} on a generic agent, any graph ({scope})")
+        who = "one agent i" if a.nsum is None and b.nsum is None else "one agent i and each neighbour j"
+        return StructuralResult(True, f"symbolic proof for {who} of an arbitrary graph, {scope}")
     # d_own linear in G_0: d_own(G_0) = sum_j d_own(dp_0j/dX_0), so each neighbour's share must cancel d_nbr
     F = ctx.edge("F", 0, 1)
     shares = []
@@ -97,8 +97,8 @@ def _agent(a: PerAgent, b: PerAgent, ctx) -> StructuralResult | None:
             return None
         shares.append(c[0] * F[0] + c[1] * F[1])
     if _all_zero(s + dn for s, dn in zip(shares, d_nbr)):
-        return StructuralResult(True, "symbolic, per-neighbour lemma on a generic edge with G_i = sum_j dp_ij/dX_i "
-                                      f"expanded (the difference is linear in G_i), any graph ({scope})")
+        return StructuralResult(True, "symbolic proof for each neighbour j, with dP_i/dX_i written as the sum "
+                                      f"over j in N_i of dp_ij/dX_i, arbitrary graph, {scope}")
     return None
 
 
@@ -128,8 +128,8 @@ def _sums(a: Lin, b: Lin, ctx, conv) -> StructuralResult | None:
     dU, dA = ua - ub, aa - ab
     scope = LEVEL_SCOPE[ctx.level]
     if canonical_zero(dA) and canonical_zero(dU):
-        return StructuralResult(True, f"symbolic, per-edge and per-agent lemmas over a generic edge set, any graph "
-                                      f"({scope})")
+        return StructuralResult(True, "symbolic proof: both sides, written as a sum over edges plus a sum over "
+                                      f"agents, agree term by term, arbitrary graph, {scope}")
     W = _euler_w(dA, ctx.G[0])
     if W is None:
         return None
@@ -139,9 +139,9 @@ def _sums(a: Lin, b: Lin, ctx, conv) -> StructuralResult | None:
     F01, F10 = ctx.edge("F", 0, 1), ctx.edge("F", 1, 0)
     collected = dU + sum(F01[c] * W[c] + F10[c] * W1[c] for c in range(2))
     if canonical_zero(collected):
-        return StructuralResult(True, "symbolic, per-edge and per-agent lemmas over a generic edge set, with "
-                                      "sum_i G_i.W_i = sum_(i,j) dp_ij/dX_i.W_i (definition of G_i), any graph "
-                                      f"({scope})")
+        return StructuralResult(True, "symbolic proof: both sides, written as a sum over edges plus a sum over "
+                                      "agents, agree term by term once the agent terms are moved onto the edges "
+                                      f"(dP_i/dX_i is the sum over j in N_i of dp_ij/dX_i), arbitrary graph, {scope}")
     return None
 
 
@@ -159,8 +159,8 @@ def prove_link(a, b, model, conv: str) -> StructuralResult:
         res = _sums(a, b, ctx, conv) if isinstance(a, Lin) else _PROVERS[type(a)](a, b, ctx)
         if res is not None:
             return res
-    return StructuralResult(False, reason="the generic-edge difference was not reduced to 0 at any level "
-                                          "(G_i opaque, per-edge and per-agent terms)")
+    return StructuralResult(False, reason="no symbolic proof for an arbitrary graph was found (one edge, "
+                                          "dP_i/dX_i left unspecified)")
 
 
 # ---- the corrected form of a failing link: the other side, typeset on the generic edge -----------------------

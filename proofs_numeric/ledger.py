@@ -272,16 +272,34 @@ def findings(claims_out) -> list[str]:
 FINDING_TIERS = ("fatal", "proof gap", "slip", "not reproduced")
 
 
-def _finding(c: dict) -> str:
-    """One sentence: the claim's verdict and the results that carry it (charged, attributed in, not charged)."""
-    cv = c["claim_verdict"]
+_KIND_ORDER = ("FALSIFIED", "PROVED", "SUPPORTED", "INCONCLUSIVE")
+
+
+def _carriers(cv: dict) -> list[str]:
+    """What carries the claim's verdict, first: the proof steps behind a PROVED, the witnesses charged to a
+    FALSIFIED (its own and those of other claims); then its own charged results, and what was not charged."""
     n = cv.get("charged_counts") or cv["counts"]
-    parts = [f"{n['FALSIFIED']} falsified / {sum(n.values())} charged results"]
-    if cv.get("n_attributed_in"):
-        parts.append(f"{cv['n_attributed_in']} witness(es) of other claims charged here")
+    v = cv["verdict"]
+    parts = []
+    if v == "PROVED" and cv.get("proved_by"):
+        parts.append("proved by the valid proof step(s) " + ", ".join(cv["proved_by"]))
+    if v == "FALSIFIED":
+        if n.get("FALSIFIED"):
+            parts.append(f"{n['FALSIFIED']} of its {sum(n.values())} charged results falsified")
+        if cv.get("n_attributed_in"):
+            parts.append(f"{cv['n_attributed_in']} witness(es) of other claims charged here")
+    own = ", ".join(f"{n[k]} {k}" for k in _KIND_ORDER if n.get(k))
+    if own and not (v == "FALSIFIED" and n.get("FALSIFIED") and not parts[1:]):
+        parts.append(f"its own charged results: {own}")
     if cv.get("n_not_charged"):
         parts.append(f"{cv['n_not_charged']} not charged")
-    return (f"{c['id']} ({c['location']}): {cv['verdict']} [{'; '.join(parts)}]"
+    return parts
+
+
+def _finding(c: dict) -> str:
+    """One sentence: the claim's verdict and the evidence that carries it (:func:`_carriers`)."""
+    cv = c["claim_verdict"]
+    return (f"{c['id']} ({c['location']}): {cv['verdict']} [{'; '.join(_carriers(cv))}]"
             + (f"; {cv['note']}" if cv.get("note") else ""))
 
 
