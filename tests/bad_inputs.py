@@ -14,6 +14,7 @@ import zipfile
 from dataclasses import dataclass, field
 
 from flexflock_ref.scenario import toml_value  # the scenario writer's own value syntax
+from tests.paths import DATA
 
 #: a valid small scenario (static complete graph of three agents) that the cases break one key at a time
 BASE = {
@@ -419,8 +420,7 @@ def witness_cases() -> list[Case]:
 
 
 def _ledger() -> dict:
-    from pathlib import Path
-    d = json.loads((Path(__file__).resolve().parent / "data" / "synthetic_ledger.json").read_text())
+    d = json.loads((DATA / "synthetic_ledger.json").read_text())
     d.pop("artifacts", None)  # its NPZ files are not in the scratch folder; artifacts are the report's own checks
     return d
 
@@ -527,7 +527,7 @@ _DROP = object()
 
 
 def all_cases() -> list[Case]:
-    from bad_inputs_oracle import oracle_cases  # check / eval / golden / codegen (trace, NPZ, state, ...)
+    from tests.bad_inputs_oracle import oracle_cases  # check / eval / golden / codegen (trace, NPZ, ...)
     cases = scenario_cases() + field_cases() + flag_cases() + output_cases() + oracle_cases()
     cases += pn_flag_cases() + pn_output_cases() + witness_cases() + ledger_cases() + bench_cases()
     ids = [c.id for c in cases]

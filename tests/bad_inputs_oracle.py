@@ -14,7 +14,8 @@ import zipfile
 import zlib
 
 import numpy as np
-from bad_inputs import BASE, HUGE_INT, Case, toml
+
+from tests.bad_inputs import BASE, HUGE_INT, Case, toml
 
 #: the built-in scenario the trace and state cases are checked against (N = 5, complete graph)
 SCENARIO = "paper_static_asp_cubic"

@@ -7,7 +7,6 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import sympy as sp
 from latex2mathml.converter import convert
@@ -16,8 +15,7 @@ from analysis.generic import ANY_INPUTS, GenericPair
 from analysis.model import build_model
 from analysis.printed import EQUATIONS
 from analysis.structural import _generic_symbol_names, corrected_form
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.paths import ROOT
 
 
 def test_every_not_equal_equation_of_a_derive_carries_a_corrected_form():

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import copy
 import json
-from pathlib import Path
 
 import pytest
 
@@ -17,8 +16,7 @@ pytest.importorskip("playwright.sync_api", reason="playwright not installed (pip
 
 from reports.browser import PHONE, BrowserOptions, chromium_path, inspect_page
 from reports.render import RenderOptions, render_report
-
-DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
+from tests.paths import SYNTHETIC_LEDGER as DATA
 
 pytestmark = pytest.mark.skipif(chromium_path() is None, reason="chromium not installed (apt-get install chromium)")
 

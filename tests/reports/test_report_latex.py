@@ -11,9 +11,7 @@ import pytest
 
 from reports.latex import compile_pdf
 from reports.render import RenderOptions, render_report
-
-DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import SYNTHETIC_LEDGER as DATA
 
 pytestmark = pytest.mark.skipif(shutil.which("pdflatex") is None,
                                 reason="pdflatex not installed (apt-get install texlive-latex-base)")

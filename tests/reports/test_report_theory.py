@@ -8,7 +8,6 @@ import copy
 import json
 import re
 from html import escape
-from pathlib import Path
 
 import pytest
 
@@ -17,8 +16,7 @@ from reports.html import render_html
 from reports.latex import render_latex
 from reports.ledger import parse_ledger
 from reports.theory import MISSING
-
-DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
+from tests.paths import SYNTHETIC_LEDGER as DATA
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,6 @@ from __future__ import annotations
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -15,7 +14,7 @@ from flexflock_ref.native.build import cache_key, compiled_dae, native_available
 
 pytestmark = pytest.mark.skipif(not native_available(), reason="gcc not on PATH")
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.paths import ROOT
 
 
 def small_ode(k: float = 1.0) -> ca.Function:
@@ -140,9 +139,9 @@ def test_compiler_missing_or_failing(tmp_path, monkeypatch):
 def test_two_processes_racing(tmp_path):
     code = textwrap.dedent(f"""
         import sys
-        sys.path.insert(0, {str(ROOT)!r}); sys.path.insert(0, {str(Path(__file__).parent)!r})
+        sys.path.insert(0, {str(ROOT)!r})
         from pathlib import Path
-        from test_compiled import small_ode, X0, P0
+        from tests.flexflock_ref.native.test_compiled import small_ode, X0, P0
         from flexflock_ref.native.build import compiled_dae
         F = compiled_dae(small_ode(k=5.0), cache_dir=Path({str(tmp_path)!r}))
         print(float(F(x=X0, p=P0)["ode"][0]))
@@ -166,9 +165,9 @@ def test_racing_processes_compile_once(tmp_path):
     cache = tmp_path / "cache"
     code = textwrap.dedent(f"""
         import sys
-        sys.path.insert(0, {str(ROOT)!r}); sys.path.insert(0, {str(Path(__file__).parent)!r})
+        sys.path.insert(0, {str(ROOT)!r})
         from pathlib import Path
-        from test_compiled import small_ode, X0, P0
+        from tests.flexflock_ref.native.test_compiled import small_ode, X0, P0
         from flexflock_ref.native import build as compiled
         compiled.COMPILER = {str(slow)!r}
         F = compiled.compiled_dae(small_ode(k=6.0), cache_dir=Path({str(cache)!r}))

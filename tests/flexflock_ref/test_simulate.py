@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +14,9 @@ from flexflock_ref import Scenario, load_scenario, simulate
 from flexflock_ref.integrate import IntegratorOptions, closed_loop
 from flexflock_ref.metrics import lyapunov
 from flexflock_ref.output import csv_text, write_csv, write_json_meta, write_npz
+from tests.paths import ROOT
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 from baseline_numpy import NumpyFlock
 
 MODELS = [(f, p, q) for f in ("quadratic", "cubic") for p in ("asp", "fixed") for q in ("quadratic", "log_barrier")]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 import json
 import re
-from pathlib import Path
 
 import pytest
 
@@ -13,8 +12,7 @@ from reports.content import build_report
 from reports.html import render_html
 from reports.latex import render_latex
 from reports.ledger import parse_ledger
-
-DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
+from tests.paths import SYNTHETIC_LEDGER as DATA
 
 THRESHOLDS = [
     {"claim": "thm1_convergence", "graph": "complete", "n": 4, "field": "quadratic", "potential": "quadratic",

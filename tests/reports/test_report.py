@@ -22,9 +22,8 @@ from reports.latex import render_latex
 from reports.ledger import EQUATION_VERDICTS, VERDICTS, fold_results, load_ledger, parse_ledger
 from reports.render import RenderOptions, render_report
 from reports.texescape import tex_escape, verbatim_block
-
-DATA = Path(__file__).parent / "data" / "synthetic_ledger.json"
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
+from tests.paths import SYNTHETIC_LEDGER as DATA
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,7 @@ from pathlib import Path
 import pytest
 
 from flexflock_base import cache
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 
 
 def _python(code: str, cwd, env_extra: dict) -> str:

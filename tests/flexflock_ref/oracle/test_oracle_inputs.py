@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bad_inputs import BASE, toml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -17,6 +16,7 @@ from flexflock.cli import main
 from flexflock_ref import load_scenario, simulate
 from flexflock_ref.oracle import outputs
 from flexflock_ref.oracle.report import CHECK_EXIT
+from tests.bad_inputs import BASE, toml
 
 
 def _run(*argv) -> tuple[int, str, str]:
@@ -190,7 +190,7 @@ def _first_scenario(settings):
 def test_oracle_corpus_size():
     from collections import Counter
 
-    from bad_inputs import CASES
+    from tests.bad_inputs import CASES
     oracle = [c for c in CASES if c.argv and c.argv[0] in ("check", "eval", "golden", "codegen")]
     counts = Counter(c.category for c in oracle)
     assert len(oracle) >= 150 and set(counts) >= {"trace", "trace_npz", "state", "output", "flag"}, counts
@@ -209,7 +209,7 @@ _JUNK = st.one_of(st.text(max_size=8), st.integers(min_value=-10**40, max_value=
 def test_generated_states_never_crash(key, value, tmp_path_factory):
     """A random value for a random key of a valid state: refused naming the file (and the key, or the agents
     for a domain refusal), or evaluated to strict JSON; never a traceback."""
-    from bad_inputs_oracle import EVAL, STATE
+    from tests.bad_inputs_oracle import EVAL, STATE
 
     tmp = tmp_path_factory.mktemp("st")
     s = dict(STATE, **{key: value})

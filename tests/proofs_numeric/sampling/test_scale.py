@@ -11,11 +11,12 @@ import pytest
 from flexflock_base.errors import InvalidArgument
 from flexflock_ref.families import THEOREM2_LATTICE, LatticeFamily, theorem2_facts, theorem2_lattice
 from proofs_numeric import checkers
-from proofs_numeric.sampling import scale
 from proofs_numeric.assessment.attribution import attribute, facts_of
 from proofs_numeric.checkers import RunContext
-from proofs_numeric.ledger import run_ledger, strip_timings
 from proofs_numeric.core.profiles import ScaleProfile, profile_named
+from proofs_numeric.ledger import run_ledger, strip_timings
+from proofs_numeric.sampling import scale
+from tests.paths import DATA
 
 #: small and short: two agent counts, the second with two seeds
 SMALL = ScaleProfile(((10, 1), (12, 2)), 3.0, 13)
@@ -155,7 +156,7 @@ def test_report_scale_section_with_and_without_bench(tmp_path, small_ledger):
 
 def test_a_ledger_without_scale_results_has_no_scale_section(tmp_path):
     from reports.render import RenderOptions, render_report
-    src = Path(__file__).resolve().parent / "data" / "synthetic_ledger.json"
+    src = DATA / "synthetic_ledger.json"
     d = json.loads(src.read_text())
     d.pop("artifacts", None)
     lp = tmp_path / "l.json"

@@ -10,12 +10,13 @@ from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
-from bad_inputs import BASE, CASES, Case, toml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexflock.cli import main
 from flexflock_ref.scenario import toml_value
+from tests.bad_inputs import BASE, CASES, Case, toml
+from tests.paths import ROOT
 
 
 def _files(root: Path) -> set:
@@ -121,6 +122,6 @@ def test_limits_are_documented():
     import dataclasses
 
     from flexflock_base.limits import LIMITS, Limits
-    doc = (Path(__file__).resolve().parent.parent / "docs" / "limits.md").read_text()
+    doc = (ROOT / "docs" / "limits.md").read_text()
     for f in dataclasses.fields(Limits):
         assert f"| `{f.name}` | {getattr(LIMITS, f.name)!r} |" in doc, f"docs/limits.md: {f.name} missing or stale"

@@ -24,8 +24,8 @@ from pathlib import Path
 import pytest
 
 from flexflock_base.interrupts import descendants
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 #: seconds the command may take to end after the signal (the target is "within a few seconds")
 EXIT_WITHIN_S = 10.0
 INTERRUPTED = "interrupted; nothing written"
@@ -158,8 +158,7 @@ def test_simulate_interrupted_in_compiled_code(tmp_path, sig, group):
 
 # ---- a worker killed in the middle of a campaign -------------------------------------------------------------
 distributed = pytest.importorskip("distributed")
-sys.path.insert(0, str(Path(__file__).parent))
-from test_dask_cluster import _comparable, cluster  # noqa: F401  (the fixture: a scheduler, two workers)
+from tests.proofs_numeric.sampling.test_dask_cluster import _comparable, cluster  # noqa: F401  (the fixture: a scheduler, two workers)
 
 KILL_ARGS = ["thm1_convergence", "--budget", "20", "--reps", "2", "--seed", "5", "--json"]
 

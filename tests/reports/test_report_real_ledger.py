@@ -14,8 +14,9 @@ import pytest
 from reports.content import build_report
 from reports.ledger import load_ledger
 from reports.render import RenderOptions, render_report
+from tests.paths import ROOT
 
-LEDGER = Path(__file__).resolve().parent.parent / "out" / "ledger.json"
+LEDGER = ROOT / "out" / "ledger.json"
 #: the real report's page budget: the first-screen table, findings, theorems, erratum, figures
 MAX_MAIN_PAGES = 40
 

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from flexflock_base import cache
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("truncated", "flipped", "wrong_file", "empty", "directory")
 JSON_NAMESPACES = ("equations", "bounds", "ledger", "lowered")
 

@@ -18,7 +18,8 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
+
 DASK = Path(sys.executable).with_name("dask")
 CLAIM_ARGS = ["thm1_convergence", "--budget", "2", "--reps", "2", "--seed", "5", "--json"]
 #: seconds allowed for the scheduler file to appear and both workers to register
@@ -105,8 +106,8 @@ def test_scale_runs_on_a_two_worker_cluster_equal_the_serial_run(tmp_path, clust
     run records (but wall times) on the cluster as in-process."""
     from dataclasses import replace
 
-    from proofs_numeric.ledger import strip_timings
     from proofs_numeric.core.profiles import ScaleProfile, profile_named
+    from proofs_numeric.ledger import strip_timings
     from proofs_numeric.sampling.scale import scale_verdicts
     settings = replace(profile_named("quick"), scale=ScaleProfile(((10, 2), (12, 1)), 2.0, 9))
     before = sum(_executed(cluster).values())
