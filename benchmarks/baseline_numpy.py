@@ -1,7 +1,7 @@
 """Independent plain-numpy closed loop, written from the paper's equations (not from analysis/).
 
 Used twice: as the benchmark baseline (vectorised numpy + ``scipy.integrate.solve_ivp``, as a careful
-user would write it) and by tests/test_simulate.py as an independent check of the CasADi RHS.
+user would write it) and by tests/flexflock_ref/test_simulate.py as an independent check of the CasADi RHS.
 
 Equations (paper numbering): X_i = grad J(x_i, y_i) (two fields hand-differentiated below),
 mu_ij = ||X_j - X_i|| (eq. muij), s_ij = exp(lambda tanh((d_ij - d_nom)/2)) (eq. sij),

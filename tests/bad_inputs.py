@@ -4,8 +4,8 @@ A :class:`Case` is data: the command line (``{d}`` stands for the case's scratch
 there, and the strings the one-line message must contain (the file or flag, and the field). Every case must
 end with exit code 2, one line on stderr, no traceback and no file left behind. ``CASES`` is built by the
 generators below and those of the oracle subcommands in ``tests/bad_inputs_oracle.py`` (traces, NPZ,
-STATE.json, output paths and flags of check / eval / golden / codegen); ``tests/test_bad_input.py`` runs them
-(and adds Hypothesis-generated ones).
+STATE.json, output paths and flags of check / eval / golden / codegen); ``tests/flexflock/test_bad_input.py``
+runs them (and adds Hypothesis-generated ones).
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 :data:`ENGINE_TABLE` maps each engine's name to its default object; a new engine is one module in this
 package (an :class:`~flexflock_ref.engines.base.Engine` subclass with its options type, ``available``,
 ``prepare``, ``run`` and ``cost``) and one entry here, and then has to pass
-``tests/test_engine_exactness.py``, which runs over this table.
+``tests/flexflock_ref/engines/test_engine_exactness.py``, which runs over this table.
 
 "auto" (:func:`auto_order`) ranks the engines that are available here (:meth:`Engine.available`: a probe,
 nothing is compiled) by the estimated cost of one right-hand side's worth of work on the scenario's

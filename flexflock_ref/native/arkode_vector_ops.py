@@ -6,7 +6,7 @@ SUNDIALS documents the N_Vector operation table as the place where a user suppli
 (-O0 code, every operand through the stack); its ``N_VLinearCombination`` took 2.3 ns per element and
 vector, 45 % of an N = 100 run. Each operation computes what SUNDIALS documents for it, per element
 in the same order (sums accumulated sequentially; -ffp-contract=off): results equal the library's to
-rounding (tests/test_arkode_engine.py).
+rounding (tests/flexflock_ref/engines/test_arkode_engine.py).
 """
 from __future__ import annotations
 

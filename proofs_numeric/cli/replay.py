@@ -88,8 +88,9 @@ def _not_confirmed(r: InvariantResult) -> InvariantResult:
     return InvariantResult(r.name, True, r.margin, r.detail + " (slow: not confirmed by the drift rule)", r.where)
 
 
-#: the names :func:`proofs_numeric.measures.invariants.check_trace` returns (tests/test_replay.py keeps them in sync), so a
-#: record naming none of them is refused before the run
+#: the names :func:`proofs_numeric.measures.invariants.check_trace` returns
+#: (tests/proofs_numeric/cli/test_replay.py keeps them in sync), so a record naming none of them is refused
+#: before the run
 TRACE_CHECKS = ("V_nonincreasing_between", "V_nonincreasing_across", "mu_in_range", "no_edge_lost", "s_in_bounds",
                 "converged", "bounded_growth", "positions_settled", "d_settled")
 

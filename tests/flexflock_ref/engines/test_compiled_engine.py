@@ -78,7 +78,7 @@ def test_auto_engine_choice_is_recorded():
     big = lattice_scenario(SIM_TOL.compiled_min_n + 1, t_end=0.2)
     assert resolve_engine(small, "auto") == "cvodes"
     from flexflock_ref.engines.arkode import ArkodeEngine
-    # "arkode" where SUNDIALS is installed (tests/test_arkode_engine.py), else "compiled"
+    # "arkode" where SUNDIALS is installed (tests/flexflock_ref/engines/test_arkode_engine.py), else "compiled"
     scale = "arkode" if ArkodeEngine().available(big.model)[0] else "compiled"
     assert resolve_engine(big, "auto") == scale
     tr = simulate(big)
