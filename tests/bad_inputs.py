@@ -4,8 +4,8 @@ A :class:`Case` is data: the command line (``{d}`` stands for the case's scratch
 there, and the strings the one-line message must contain (the file or flag, and the field). Every case must
 end with exit code 2, one line on stderr, no traceback and no file left behind. ``CASES`` is built by the
 generators below and those of the oracle subcommands in ``tests/bad_inputs_oracle.py`` (traces, NPZ,
-STATE.json, output paths and flags of check / eval / golden / codegen); ``tests/test_bad_input.py`` runs them
-(and adds Hypothesis-generated ones).
+STATE.json, output paths and flags of check / eval / golden / codegen); ``tests/flexflock/test_bad_input.py``
+runs them (and adds Hypothesis-generated ones).
 """
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import zipfile
 from dataclasses import dataclass, field
 
 from flexflock_ref.scenario import toml_value  # the scenario writer's own value syntax
+from tests.paths import DATA
 
 #: a valid small scenario (static complete graph of three agents) that the cases break one key at a time
 BASE = {
@@ -419,8 +420,7 @@ def witness_cases() -> list[Case]:
 
 
 def _ledger() -> dict:
-    from pathlib import Path
-    d = json.loads((Path(__file__).resolve().parent / "data" / "synthetic_ledger.json").read_text())
+    d = json.loads((DATA / "synthetic_ledger.json").read_text())
     d.pop("artifacts", None)  # its NPZ files are not in the scratch folder; artifacts are the report's own checks
     return d
 
@@ -527,7 +527,7 @@ _DROP = object()
 
 
 def all_cases() -> list[Case]:
-    from bad_inputs_oracle import oracle_cases  # check / eval / golden / codegen (trace, NPZ, state, ...)
+    from tests.bad_inputs_oracle import oracle_cases  # check / eval / golden / codegen (trace, NPZ, ...)
     cases = scenario_cases() + field_cases() + flag_cases() + output_cases() + oracle_cases()
     cases += pn_flag_cases() + pn_output_cases() + witness_cases() + ledger_cases() + bench_cases()
     ids = [c.id for c in cases]
