@@ -79,7 +79,7 @@ class EquationVerdict:
     def domain(self) -> str:
         """Where the verdict holds, for the ledger's evidence."""
         if self.proof == STRUCTURAL:
-            return "every graph and every C^2 field (generic edge, per-agent terms G_i and N_i opaque)"
+            return "every graph and every C^2 field (one edge of an arbitrary graph; dP_i/dX_i and N_i left unspecified)"
         return ("generic C^2 field; instances path P3, triangle K3; random points X,H in [-3,3], theta in [-pi,pi], "
                 "d in d_nom+[-3,3]")
 

@@ -315,14 +315,14 @@ def corrected_form(name: str, side, other, model, conv: str, instance=None) -> C
                 value = _generic_value(side, ctx, c)
             value, expanded = _expand_G(side, value, ctx)
             shape = {PerPair: "per ordered pair (i, j)", PerAgent: "per agent i"}.get(
-                type(side), "sum over the undirected edges {i, j} and the agents i"
-                            + (f", edge sum over {conv} pairs" if conv != "n/a" else ""))
+                type(side), "as a sum over the undirected edges {i, j} plus a sum over the agents i"
+                            + (f", edge sums over {conv} pairs" if conv != "n/a" else ""))
             names = _generic_symbol_names(ctx)
             return CorrectedForm(name, _generic_latex(side, value, names, c),
-                                 f"any graph, generic edge, {shape}; "
-                                 + ("G_i = dP_i/dX_i = sum_(j in N_i) dp_ij/dX_i expanded (the side is linear in "
-                                    "G_i)" if expanded else "G_i = dP_i/dX_i opaque")
-                                 + f", N_i = |N_i| opaque; {LEVEL_SCOPE[ctx.level]}",
+                                 f"one edge of an arbitrary graph, {shape}; "
+                                 + ("dP_i/dX_i written as the sum over j in N_i of dp_ij/dX_i (the side is linear "
+                                    "in it)" if expanded else "G_i = dP_i/dX_i left unspecified")
+                                 + f", N_i = |N_i| left unspecified; {LEVEL_SCOPE[ctx.level]}",
                                  _generic_lines(side, value, names))
         except (TypeError, ValueError, KeyError, AttributeError):
             pass  # the side is not expressible on one generic edge: fall back to the instance

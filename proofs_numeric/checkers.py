@@ -64,7 +64,7 @@ def check_equations(ctx: RunContext) -> list[Verdict]:
             summary = v.method
             witness = {}
         out.append(Verdict(f"eq:{v.label}", {"potential": v.potential, "edge_sum": v.convention, "field": "generic"},
-                           kind, Evidence(method=f"sympy derivation vs printed form ({v.method})", summary=summary,
+                           kind, Evidence(method=f"the derivation compared with the printed form ({v.method})", summary=summary,
                                           samples=pts, domain=v.domain,
                                           witness=witness, details={"note": v.note}), "analysis.checks"))
     return out

@@ -4,13 +4,16 @@ Each entry gives the printed form, **one** corrected form in the paper's notatio
 whether the slip changes a conclusion. A corrected form is shown only when the structural prover confirmed
 it equal to the derivation, and only when it is short (:class:`ErratumRule`):
 
-* a re-reading ``X~r`` of the equation that the ledger proved equal under the paper's readings (ordered edge
-  sums, the potential of the theorem whose proof prints it), by a structural lemma (its ``method``), or
-* the derived side of the failing link on a generic edge of any graph (the ledger's ``corrected_latex``, equal
-  to the derivation by construction), when it is written in the paper's symbols (no coordinates, no roots).
+* a re-reading ``X~r`` of the equation (analysis.printed: the printed form with the slip mended) that the
+  ledger proved equal under the paper's readings (ordered edge sums, the potential of the theorem whose proof
+  prints it) by a symbolic proof for an arbitrary graph (its ``method``), or
+* the derived side of the failing link on one edge of an arbitrary graph (the ledger's ``corrected_latex``,
+  equal to the derivation by construction), when it is written in the paper's symbols (no coordinates, no
+  roots).
 
 Anything else is listed with the reason no correction is shown (a rewriting the prover cannot confirm is not
-shown). Everything is read from the ledger.
+shown). Whether a slip changes a conclusion is read from the ledger too: the claims (or proof steps) that the
+conclusion rests on (:data:`CONCLUSION_RESTS_ON`) and their verdicts. Everything is read from the ledger.
 """
 from __future__ import annotations
 
@@ -29,12 +32,31 @@ class ErratumRule:
     #: LaTeX that is not the paper's notation (coordinates of X_i, square roots of the expanded mu_ij)
     foreign: tuple = ("X_{i,x}", "X_{j,x}", "X_{i,y}", "X_{j,y}", "\\sqrt")
     paper_readings: tuple = ("ordered", "n/a")
-    structural_prefix: str = "symbolic, per-"   #: methods of the structural prover (analysis.structural)
+    structural_prefix: str = "symbolic proof"   #: methods of the structural prover (analysis.structural)
 
 
 ERRATUM_RULE = ErratumRule()
 #: the theorem whose proof prints an equation -> the potential of its hypotheses (as proofs_numeric.assessment.assessment)
 _SCOPE_POTENTIAL = {"V_dot_conn": "log_barrier", "potential_constr": "log_barrier"}
+
+#: slip -> (what the paper's conclusion needs of it, the claims or ``theorem:step`` ids whose verdicts show
+#: that need is met by the corrected form). "No" is said only when every one of them is PROVED (valid).
+CONCLUSION_RESTS_ON = {
+    "K_ij": ("the proof uses only K_ij > 0, and ds_ij/dd_ij > 0", ("K_ij_positive",)),
+    "beta": ("the proof uses only o_mu_ij = (X_j - X_i)/mu_ij (eq. after (sij_dot)), never beta_ij",
+             ("eq:mu_dot",)),
+    "state_z_dot": ("the theta-part of dV/dt is still 0 with the corrected derivative", ("eq:v_dot_expres",)),
+    "term_1_1": ("summed over agents, the first term of dV/dt is still <= 0",
+                 ("eq:term_1_1~agent_sum", "eq:V_dot_final~agent_sum")),
+    "term_1": ("summed over agents, the first term of dV/dt is still <= 0",
+               ("eq:term_1~agent_sum", "eq:V_dot_final~agent_sum")),
+    "term_2": ("the sum of H_ij K_ij is still >= 0: H_ij >= 0 and K_ij = ds_ij/dd_ij > 0",
+               ("H_ij_nonneg", "K_ij_positive")),
+    "V_dot_final": ("both terms of the corrected dV/dt are <= 0, so dV/dt <= 0 (step T1.1) stands",
+                    ("eq:V_dot_final~agent_sum", "theorem1:T1.1")),
+    "E_i": ("the case analysis on E_i is not needed: at a finite state H_ij K_ij = 0 already forces e_ij = 0 "
+            "(step T1.5)", ("theorem1:T1.5",)),
+}
 
 
 @dataclass(frozen=True)
@@ -67,7 +89,7 @@ def _in_scope(label: str, e: dict, rule: ErratumRule) -> bool:
 
 
 def _proved_reading(label: str, by_label: dict, rule: ErratumRule):
-    """(reading label, latex, method) of a re-reading proved equal by structure under the paper's readings."""
+    """(reading label, latex, method, ref) of a re-reading proved equal by structure under the paper's readings."""
     for lab, es in by_label.items():
         if not lab.startswith(label + "~"):
             continue
@@ -88,9 +110,36 @@ def _derived_side(label: str, es: list, rule: ErratumRule):
     return None, ""
 
 
+def _verdicts(ledger: Ledger) -> dict:
+    """claim id -> claim-level verdict, and ``theorem:step`` -> step verdict (valid / invalid / unverified)."""
+    out = {c.id: c.verdict for c in ledger.claims}
+    for t in ledger.theory.get("theorems", []):
+        for s in t.get("steps", []):
+            out[f"{t.get('id', '')}:{s.get('step', '')}"] = str(s.get("verdict", ""))
+    return out
+
+
+def _conclusion(label: str, verdicts: dict) -> str:
+    """Whether the slip changes a conclusion, from the verdicts of what the conclusion rests on."""
+    if label not in CONCLUSION_RESTS_ON:
+        return "Not assessed: the toolkit records no claim that this conclusion rests on."
+    need, ids = CONCLUSION_RESTS_ON[label]
+    got = [(i, verdicts.get(i, "")) for i in ids]
+    ok = all(v in ("PROVED", "valid") for _, v in got)
+    shown = ", ".join(f"{i}: {v or 'not in the ledger'}" for i, v in got)
+    return (f"No: {need} ({shown})." if ok else
+            f"Not shown: {need} is what the conclusion needs, and the ledger does not prove it ({shown}).")
+
+
+def _methods(method: str) -> str:
+    """The method of each link, said once each (a reading of several links proved the same way)."""
+    return "; ".join(dict.fromkeys(m.strip() for m in method.split("; ") if m.strip()))
+
+
 def erratum(ledger: Ledger, claim_anchors: dict, *, rule: ErratumRule = ERRATUM_RULE) -> tuple:
     """The numbered entries, one per printed equation of the paper whose claim is a slip (registry order)."""
     by_label = _entries(ledger)
+    verdicts = _verdicts(ledger)
     out = []
     for c in ledger.claims:
         if c.tier != "slip" or c.proposal or not c.id.startswith("eq:"):
@@ -105,14 +154,15 @@ def erratum(ledger: Ledger, claim_anchors: dict, *, rule: ErratumRule = ERRATUM_
         hit = _proved_reading(label, by_label, rule)
         if hit is not None and len(hit[1]) <= rule.max_latex_chars:
             _, corrected, method, ref = hit
+            method = _methods(method)
             why = why or ("it holds " + ref[ref.index("with"):] if "with" in ref else f"it holds as {ref}")
         else:
             e, tex = _derived_side(label, es, rule)
             if tex and len(tex) <= rule.max_latex_chars and not any(f in tex for f in rule.foreign):
                 lhs = printed.split("=")[0].strip() if "=" in printed and ",\\ " not in printed else ""
                 corrected = f"{lhs} = {tex}" if lhs else tex
-                method = (f"the derived side ({e.get('corrected_side', '')}) on a generic edge of any graph: "
-                          "equal to the derivation by construction")
+                method = (f"the derivation itself ({e.get('corrected_side', '')}), computed for one edge of an "
+                          "arbitrary graph, so equal to it by construction")
             elif tex:
                 not_shown = (f"the derivation is {len(tex)} characters of LaTeX in coordinates; no form in the "
                              f"paper's notation within {rule.max_latex_chars} characters is confirmed by the prover")
@@ -123,9 +173,8 @@ def erratum(ledger: Ledger, claim_anchors: dict, *, rule: ErratumRule = ERRATUM_
             latex_mathml(printed) if printed else "", corrected, latex_mathml(corrected) if corrected else "",
             method, (why[:1].upper() + why[1:] + ("" if why.endswith(".") else ".")) if why else
             "The printed form differs from the derivation (witness in the claim's section).",
-            "No: every proof step is checked on the derived form, so no step's verdict rests on the printed one.",
-            not_shown))
+            _conclusion(label, verdicts), not_shown))
     return tuple(out)
 
 
-__all__ = ["ERRATUM_RULE", "ErratumEntry", "ErratumRule", "erratum"]
+__all__ = ["CONCLUSION_RESTS_ON", "ERRATUM_RULE", "ErratumEntry", "ErratumRule", "erratum"]

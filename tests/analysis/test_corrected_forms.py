@@ -43,7 +43,7 @@ def test_the_corrected_form_is_the_derived_side_not_the_printed_one():
     names = _generic_symbol_names(ctx)
     assert fix.latex == sp.latex(ctx.edge("K", 0, 1), symbol_names=names)
     assert fix.latex != sp.latex(printed.f(ctx, 0, 1), symbol_names=names)
-    assert "any graph" in fix.domain and "d_{ij}" in fix.latex
+    assert "arbitrary graph" in fix.domain and "d_{ij}" in fix.latex
 
 
 def test_a_sum_side_is_typeset_in_its_normal_form():

@@ -40,7 +40,7 @@ def test_the_issue_17_identities_are_proved_for_every_graph(label, pot, conv):
     for (_, a), (_, b) in _links(eq):
         res = prove_link(a, b, _model(pot), conv)
         assert res.proved, (label, pot, res.reason)
-        assert res.method.startswith("symbolic") and "any graph" in res.method
+        assert res.method.startswith("symbolic proof") and "arbitrary graph" in res.method
 
 
 @pytest.mark.parametrize("pot", ["quadratic", "log_barrier"])
@@ -77,7 +77,7 @@ def test_every_equal_verdict_names_its_method():
             assert v.proof in ("structural", "instances", "numeric")
             assert v.method.startswith(("symbolic", "numeric only: ")), v.method
             if v.proof == STRUCTURAL:
-                assert all(c.instance == GENERIC for c in v.checks) and "any graph" in v.method
+                assert all(c.instance == GENERIC for c in v.checks) and "arbitrary graph" in v.method
                 assert v.symbolic and "every graph" in v.domain
 
 
