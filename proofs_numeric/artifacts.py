@@ -168,7 +168,11 @@ def _scalar_params(sc) -> dict:
     return out
 
 
-def _grid(sc, grid: SampleGrid) -> np.ndarray:
+def sample_times(sc, grid: SampleGrid = GRID) -> np.ndarray:
+    """Output times of an artifact run of ``sc``: its uniform grid plus the log-spaced early samples of ``grid``.
+
+    A checker whose numbers the figures also show (the switching run's min/max mu_ij) samples its run on these
+    times, so the ledger and the figure give one number from the same run."""
     uniform = np.linspace(0.0, sc.t_end, sc.samples)
     early = np.geomspace(grid.early_from, sc.t_end, grid.early_count)
     return np.unique(np.concatenate([uniform, early]))
@@ -201,7 +205,7 @@ class _Runner:
         path = self.folder / f"{stem}-{key}.npz"
         entry = self._reuse(path, key)
         if entry is None:
-            traj = self.simulate(sc, t_eval=_grid(sc, self.grid))
+            traj = self.simulate(sc, t_eval=sample_times(sc, self.grid))
             meta = {"run_key": key, "scenario": sc.name, "params": _scalar_params(sc), "status": traj.status,
                     "message": traj.message, "scenario_toml": toml}
             sha = write_npz(path, _arrays_of(traj), meta)

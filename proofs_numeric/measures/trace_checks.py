@@ -162,15 +162,18 @@ def _fold(ctx, cid, params, items):
     if cid == "lemma1_collision":
         worst = min(v for _, _, v in items)
         kind = Kind.SUPPORTED if worst > 0 else Kind.FALSIFIED
-        return Verdict(cid, params, kind, Evidence("simulation (CVODES)", f"min mu over active edges and time {worst:.4g} "
+        return Verdict(cid, params, kind, Evidence("simulation (CVODES)", f"smallest mu over active edges, times and all "
+                       f"{n} runs: {worst:.4g} "
                        f"(non-edges have mu >= r by definition of the radius graph)", samples=n, domain=dom,
                        tolerances=tol), "traces")
     bad = [(sc, tr, r) for sc, tr, r in items if not r.holds]
     margins = [r.margin for _, _, r in items]
     if not bad:
+        # the run that carries the smallest margin is the one shown (not an arbitrary example)
+        tightest = min(items, key=lambda it: it[2].margin)[2]
         return Verdict(cid, params, Kind.SUPPORTED, Evidence("simulation (CVODES) + trace invariant",
-                       f"holds in {n}/{n} runs; smallest margin {min(margins):.3g}; e.g. {items[0][2].detail[:120]}",
-                       samples=n, domain=dom, tolerances=tol), "traces")
+                       f"holds in {n}/{n} runs; smallest margin {min(margins):.3g}, in the run with "
+                       f"{tightest.detail[:120]}", samples=n, domain=dom, tolerances=tol), "traces")
     sc, _tr, r = min(bad, key=lambda b: b[2].margin)
     name = r.name
     if name in ("bounded_growth", "positions_settled", "d_settled"):  # finite horizon: growth, never unboundedness
@@ -292,8 +295,10 @@ def simulation_section_verdicts(ctx) -> list:
 
 def _switching_run(ctx) -> list:
     from flexflock_ref import load_scenario
-    sc = load_scenario("paper_switching_asp_cubic")
-    tr = _run(sc)
+    from proofs_numeric.artifacts import FIGURE_SCENARIOS, sample_times
+    sc = load_scenario(FIGURE_SCENARIOS["fig2_switching"])
+    # sampled as the Fig. 2 artifact is: its min / max mu_ij are the numbers the figure shows (one run, one number)
+    tr = _run(sc, t_eval=sample_times(sc))
     res = check_trace(tr, sc)
     params = {"field": "cubic", "n": 5, "graph": "radius r=10", "lambda": sc.lam, "potential": "log_barrier",
               "initial": "built-in (paper's positions not printed)"}
@@ -302,7 +307,8 @@ def _switching_run(ctx) -> list:
     if safe:
         out.append(Verdict("sim_switching_safe", params, Kind.SUPPORTED, Evidence(
             "simulation (CVODES)", f"{res['mu_in_range'].detail}; {res['no_edge_lost'].detail}", samples=1,
-            domain="built-in paper_switching_asp_cubic"), "simulation_section"))
+            domain="built-in paper_switching_asp_cubic, sampled as the Fig. 2 artifact",
+            details=dict(res["mu_in_range"].where)), "simulation_section"))
     else:
         bad = "mu_in_range" if not res["mu_in_range"].holds else "no_edge_lost"
         still, r2, _, _ = confirm(sc, bad)

@@ -48,7 +48,7 @@ def test_saved_arrays_equal_a_direct_simulation(saved, witness_toml):
     assert w["claim_id"] == "c" and w["params"] == {"n": 3} and w["checker"] == "traces"
     tr = A.load_trajectory(d / w["path"], w["sha256"])
     sc = A._Runner(d / "x", d, GRID).scenario_from_text(witness_toml, "w")
-    direct = simulate(sc, t_eval=A._grid(sc, GRID))
+    direct = simulate(sc, t_eval=A.sample_times(sc, GRID))
     assert np.array_equal(tr.t, direct.t) and np.allclose(tr.x, direct.x, rtol=0, atol=0)
     assert tr.meta["scenario"] == sc.name and tr.params["d_nom"] == sc.d_nom
     assert tr.t[1] < 1e-4     # the log-spaced early samples are there (switches happen early)
