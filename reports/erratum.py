@@ -126,9 +126,9 @@ def _conclusion(label: str, verdicts: dict) -> str:
     need, ids = CONCLUSION_RESTS_ON[label]
     got = [(i, verdicts.get(i, "")) for i in ids]
     ok = all(v in ("PROVED", "valid") for _, v in got)
-    shown = ", ".join(f"{i}: {v or 'not in the ledger'}" for i, v in got)
+    shown = "; ".join(f"{'step' if ':' in i else 'claim'} {i} {v or 'not in the ledger'}" for i, v in got)
     return (f"No: {need} ({shown})." if ok else
-            f"Not shown: {need} is what the conclusion needs, and the ledger does not prove it ({shown}).")
+            f"Not decided: {need}, but the ledger does not prove it ({shown}).")
 
 
 def _methods(method: str) -> str:

@@ -225,7 +225,9 @@ def test_erratum_corrections_are_short_and_carry_the_provers_method(desktop):
     assert shown
     for e in shown:
         assert 0 < e["chars"] <= ERRATUM_RULE.max_shown_chars, e
-        assert e["method"].strip(), e
+        # the prover's method, in words: a symbolic proof for an arbitrary graph, or the derivation itself
+        assert e["method"].startswith((ERRATUM_RULE.structural_prefix, "the derivation itself")), e
+        assert "arbitrary graph" in e["method"] and "sympy" not in e["method"], e
     assert all(e["reason"] for e in entries if not e["shown"])
     # every corrected form anywhere on the page (erratum and corrections in detail) keeps the bound
     assert desktop.checks["corrected_chars"] and max(desktop.checks["corrected_chars"]) <= ERRATUM_RULE.max_shown_chars
