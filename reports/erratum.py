@@ -131,9 +131,17 @@ def _conclusion(label: str, verdicts: dict) -> str:
             f"Not decided: {need}, but the ledger does not prove it ({shown}).")
 
 
+_SCOPE_AT = "arbitrary graph, "
+
+
 def _methods(method: str) -> str:
-    """The method of each link, said once each (a reading of several links proved the same way)."""
-    return "; ".join(dict.fromkeys(m.strip() for m in method.split("; ") if m.strip()))
+    """The method of each link, said once each; links proved the same way at different scopes (any inputs, the
+    closed loop) are said as one method with both scopes."""
+    ms = list(dict.fromkeys(m.strip() for m in method.split("; ") if m.strip()))
+    heads = {m.rsplit(_SCOPE_AT, 1)[0] for m in ms if _SCOPE_AT in m}
+    if len(ms) > 1 and len(heads) == 1 and all(_SCOPE_AT in m for m in ms):
+        return heads.pop() + _SCOPE_AT + ", then ".join(m.rsplit(_SCOPE_AT, 1)[1] for m in ms)
+    return "; ".join(ms)
 
 
 def erratum(ledger: Ledger, claim_anchors: dict, *, rule: ErratumRule = ERRATUM_RULE) -> tuple:
