@@ -155,8 +155,8 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         (("derived d/dt (cos th, sin th)", PerAgent(lambda inst, i: (inst.ddt(sp.cos(inst.th[i])), inst.ddt(sp.sin(inst.th[i]))))),
          ("printed", PerAgent(lambda inst, i: (-sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i],
                                                  sp.cos(inst.th[i]) * sp.sin(inst.th[i]) * inst.omega[i])))),
-        note="d/dt cos(theta_i) = -sin(theta_i) theta_i-dot: the printed entries carry an extra factor cos(theta_i), "
-             "resp. sin(theta_i)"),
+        note="the time derivative of cos(theta_i) is -sin(theta_i) theta_i-dot: the printed entries carry an extra "
+             "factor cos(theta_i), resp. sin(theta_i)"),
     PrintedEquation(
         "state_z_dot~chain_rule", "eq. (state_z_dot) differentiated by the chain rule",
         r"\dot z_{i3} = -\sin\theta_i\,\dot\theta_i,\ \dot z_{i4} = \cos\theta_i\,\dot\theta_i",

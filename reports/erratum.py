@@ -52,10 +52,10 @@ CONCLUSION_RESTS_ON = {
                ("eq:term_1~agent_sum", "eq:V_dot_final~agent_sum")),
     "term_2": ("the sum of H_ij K_ij is still >= 0: H_ij >= 0 and K_ij = ds_ij/dd_ij > 0",
                ("H_ij_nonneg", "K_ij_positive")),
-    "V_dot_final": ("both terms of the corrected dV/dt are <= 0, so dV/dt <= 0 (step T1.1) stands",
+    "V_dot_final": ("both terms of the corrected dV/dt are <= 0, so dV/dt <= 0 stands",
                     ("eq:V_dot_final~agent_sum", "theorem1:T1.1")),
-    "E_i": ("the case analysis on E_i is not needed: at a finite state H_ij K_ij = 0 already forces e_ij = 0 "
-            "(step T1.5)", ("theorem1:T1.5",)),
+    "E_i": ("the case analysis on E_i is not needed: at a finite state H_ij K_ij = 0 already forces e_ij = 0",
+            ("theorem1:T1.5",)),
 }
 
 
@@ -111,11 +111,12 @@ def _derived_side(label: str, es: list, rule: ErratumRule):
 
 
 def _verdicts(ledger: Ledger) -> dict:
-    """claim id -> claim-level verdict, and ``theorem:step`` -> step verdict (valid / invalid / unverified)."""
-    out = {c.id: c.verdict for c in ledger.claims}
+    """id -> (kind, verdict): claim id -> ("claim", claim-level verdict), ``theorem:step`` -> ("step", step
+    verdict: valid / invalid / unverified)."""
+    out = {c.id: ("claim", c.verdict) for c in ledger.claims}
     for t in ledger.theory.get("theorems", []):
         for s in t.get("steps", []):
-            out[f"{t.get('id', '')}:{s.get('step', '')}"] = str(s.get("verdict", ""))
+            out[f"{t.get('id', '')}:{s.get('step', '')}"] = ("step", str(s.get("verdict", "")))
     return out
 
 
@@ -124,9 +125,9 @@ def _conclusion(label: str, verdicts: dict) -> str:
     if label not in CONCLUSION_RESTS_ON:
         return "Not assessed: the toolkit records no claim that this conclusion rests on."
     need, ids = CONCLUSION_RESTS_ON[label]
-    got = [(i, verdicts.get(i, "")) for i in ids]
-    ok = all(v in ("PROVED", "valid") for _, v in got)
-    shown = "; ".join(f"{'step' if ':' in i else 'claim'} {i} {v or 'not in the ledger'}" for i, v in got)
+    got = [(i, *verdicts.get(i, ("step" if i.startswith(("theorem", "lemma")) else "claim", ""))) for i in ids]
+    ok = all(v in ("PROVED", "valid") for _, _, v in got)
+    shown = "; ".join(f"{kind} {i} {v or 'not in the ledger'}" for i, kind, v in got)
     return (f"No: {need} ({shown})." if ok else
             f"Not decided: {need}, but the ledger does not prove it ({shown}).")
 

@@ -151,6 +151,6 @@ def test_real_switching_run_gives_one_mu_range_everywhere():
     from proofs_numeric.artifacts import load_trajectory
     led = load_ledger(REAL)
     ref = led.artifacts.figures[FIG2]
-    row = next(r for r in fig2({FIG2: load_trajectory(ref.path)}).rows if r.item.startswith("0 < mu_ij < r"))
+    row = next(r for r in fig2({FIG2: load_trajectory(ref.path)}).comparisons if r.item.startswith("0 < mu_ij < r"))
     lo, hi = (float(x) for x in re.findall(r"[-+0-9.e]+", row.ours.replace("min", "").replace("max", ""))[:2])
     assert f"{ev['details']['min_mu']:.4g}" == f"{lo:.4g}" and f"{ev['details']['max_mu']:.4g}" == f"{hi:.4g}"
