@@ -75,6 +75,12 @@ def _mu_dot_printed(inst, i, j):
     return _dot(inst.o_mu(i, j), _sub(inst.Xdot[j], inst.Xdot[i]))
 
 
+def _cos_sin_atan2(inst, i, j):
+    """(cos beta_ij, sin beta_ij) with beta_ij = atan2(X_j,y - X_i,y, X_j,x - X_i,x), the quadrant kept."""
+    b = sp.atan2(inst.X[j][1] - inst.X[i][1], inst.X[j][0] - inst.X[i][0])
+    return sp.cos(b), sp.sin(b)
+
+
 def _s_dot(inst, i, j):
     return inst.ddt(_ed(inst, "s", i, j))
 
@@ -126,8 +132,7 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         r"\vec o_{\mu_{ij}} = [\cos\beta_{ij}, \sin\beta_{ij}],\ "
         r"\beta_{ij} = \mathrm{atan2}(X_{j,y}-X_{i,y},\, X_{j,x}-X_{i,x})",
         (("(X_j - X_i)/mu_ij", PerPair(lambda inst, i, j: inst.o_mu(i, j))),
-         ("(cos beta, sin beta), beta = atan2", PerPair(lambda inst, i, j: (lambda b: (sp.cos(b), sp.sin(b)))(
-             sp.atan2(inst.X[j][1] - inst.X[i][1], inst.X[j][0] - inst.X[i][0])))))),
+         ("(cos beta, sin beta), beta = atan2", PerPair(_cos_sin_atan2)))),
     PrintedEquation(
         "e_dot", "eq. (e_dot)",
         r"\dot e_{ij} = \frac{\partial e_{ij}}{\partial\mu_{ij}}\dot\mu_{ij} + \frac{\partial e_{ij}}{\partial s_{ij}}\dot s_{ij}"

@@ -33,34 +33,19 @@ import numpy as np
 from flexflock_base.atomic import atomic_path
 from flexflock_base.cache import files_hash
 from flexflock_base.errors import InputError, InvalidArgument
+from proofs_numeric.core.figure_runs import FIGURE_SCENARIOS, GRID, SampleGrid, sample_times
 
 SCHEMA = "flexflock-artifacts/1"
 #: trajectory arrays saved (flexflock_ref.Trajectory.ARRAYS) and the event arrays added beside them
 TRAJECTORY_ARRAYS = ("t", "x", "y", "theta", "edges", "active", "d", "mu", "s", "Dstar", "e", "V", "E", "E_asp",
                      "lambda2", "min_mu", "max_mu", "min_dist")
 EVENT_ARRAYS = ("event_time", "event_kind", "event_pair", "event_V_before", "event_V_after")
-#: the paper's figure runs: role -> built-in scenario
-FIGURE_SCENARIOS = {"fig1_flexible": "paper_static_asp_cubic", "fig1_standard": "paper_static_fixed_cubic",
-                    "fig2_switching": "paper_switching_asp_cubic"}
 #: roles simulated on one common horizon (the longest of the group): compared laws share the time axis
 COMMON_HORIZON = (("fig1_flexible", "fig1_standard"),)
 #: witness role -> keys that may hold its replayable scenario (TOML text, or a path to one), first present wins
 WITNESS_SCENARIO_KEYS = {"scenario": ("scenario_toml", "scenario"), "standard": ("scenario_path_standard",)}
 
 
-@dataclass(frozen=True)
-class SampleGrid:
-    """Output times of an artifact run: the scenario's uniform grid plus log-spaced early samples.
-
-    Switches of the radius graph happen within the first 1e-2 time units (the V jumps of Theorem 2's
-    witnesses), far below the uniform spacing; the log-spaced samples resolve them on a log time axis.
-    """
-
-    early_from: float = 1e-6     #: first log-spaced sample (t_end units are the scenario's)
-    early_count: int = 240
-
-
-GRID = SampleGrid()
 
 
 @dataclass(frozen=True)
@@ -166,16 +151,6 @@ def _scalar_params(sc) -> dict:
             if isinstance(v, (int, float, str, bool)):
                 out.setdefault(str(k), v)
     return out
-
-
-def sample_times(sc, grid: SampleGrid = GRID) -> np.ndarray:
-    """Output times of an artifact run of ``sc``: its uniform grid plus the log-spaced early samples of ``grid``.
-
-    A checker whose numbers the figures also show (the switching run's min/max mu_ij) samples its run on these
-    times, so the ledger and the figure give one number from the same run."""
-    uniform = np.linspace(0.0, sc.t_end, sc.samples)
-    early = np.geomspace(grid.early_from, sc.t_end, grid.early_count)
-    return np.unique(np.concatenate([uniform, early]))
 
 
 class _Runner:

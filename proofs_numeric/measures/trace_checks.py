@@ -295,7 +295,7 @@ def simulation_section_verdicts(ctx) -> list:
 
 def _switching_run(ctx) -> list:
     from flexflock_ref import load_scenario
-    from proofs_numeric.artifacts import FIGURE_SCENARIOS, sample_times
+    from proofs_numeric.core.figure_runs import FIGURE_SCENARIOS, sample_times
     sc = load_scenario(FIGURE_SCENARIOS["fig2_switching"])
     # sampled as the Fig. 2 artifact is: its min / max mu_ij are the numbers the figure shows (one run, one number)
     tr = _run(sc, t_eval=sample_times(sc))

@@ -146,9 +146,9 @@ def test_real_switching_run_gives_one_mu_range_everywhere():
     ev = safe["results"][0]["verdicts"][0]["evidence"]
     if safe["results"][0]["verdict"] != "SUPPORTED":
         pytest.skip("the switching run is not safe in this ledger")
+    from proofs_numeric.artifacts import load_trajectory
     from reports.ledger import load_ledger
     from reports.paperfigs import FIG2, fig2
-    from proofs_numeric.artifacts import load_trajectory
     led = load_ledger(REAL)
     ref = led.artifacts.figures[FIG2]
     row = next(r for r in fig2({FIG2: load_trajectory(ref.path)}).comparisons if r.item.startswith("0 < mu_ij < r"))
