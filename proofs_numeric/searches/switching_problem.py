@@ -1,0 +1,58 @@
+"""Theorem 2's repaired claim as a threshold problem: the radius graph with the rational barrier.
+
+:class:`SwitchingProblem` is ``repair_thm2_rational_feasible`` for one (N, field): the radius graph r = 10,
+d_nom = 2, rational barrier p = r^2 e^2 / (2 mu (r - mu)), joins at mu = r (1 - join_margin) with d = join_d
+(the finite join rule of ``proposal_thm2_finite_join``), d(0) = d_nom, x, y uniform in the campaigns' radius
+box, theta uniform in [-pi, pi), **conditioned on G(t0) connected** (the theorem's hypothesis): a start whose
+initial graph is not connected is "failed" (rejected, neither a witness nor evidence; the count is recorded).
+lambda* is that of the complete graph on N agents (every final graph is a subgraph of K_N). Screening and
+continuations are batched (:class:`~.switching_batch.SwitchingBatch`); the decider of a witness is the reference
+simulator with its own event location at tight tolerances (:func:`.trapping.confirm_trapped`), as for Theorem 1.
+
+:class:`PlantedSwitchingProblem` is the planted threshold of the tests: a switching problem whose lambda_c is
+known in closed form (:mod:`.planted_switching`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+from proofs_numeric.core.search_space import Variant
+from proofs_numeric.model.spaces import radius_rational_space
+from proofs_numeric.searches.problems import StaticProblem
+from proofs_numeric.searches.switching_batch import SwitchingBatch
+
+__all__ = ["SwitchingProblem"]
+
+#: the radius boxes of the campaigns (proofs_numeric.model.spaces.radius_space), by (N, field)
+_BOXES = {v_n_f: box for v_n_f, box in (((5, "quadratic"), ((-3.0, 3.0), (-3.0, 3.0))),
+                                        ((4, "quadratic"), ((-3.0, 3.0), (-3.0, 3.0))),
+                                        ((5, "cubic"), ((-2.5, 2.5), (-2.2, 2.2))))}
+
+
+@dataclass(frozen=True)
+class SwitchingProblem(StaticProblem):
+    """Repaired Theorem 2 (``repair_thm2_rational_feasible``) on N agents (see the module docstring)."""
+
+    claim: str = "repair_thm2_rational_feasible"
+
+    @cached_property
+    def batch(self) -> SwitchingBatch:
+        sp = radius_rational_space(self.horizon)
+        box = next((v.box for v in sp.variants if (v.n, v.field) == (self.n, self.field)),
+                   _BOXES.get((self.n, self.field), ((-3.0, 3.0), (-3.0, 3.0))))
+        return SwitchingBatch(replace(sp, variants=(Variant(self.n, self.field, box),), lam_above=()))
+
+    def describe(self) -> dict:
+        b = self.batch
+        box = b.space.variants[0].box
+        sc = b.base
+        return {"claim": self.claim, "graph": f"radius r = {sc.r:g} (switching)", "n": self.n, "field": self.field,
+                "potential": "rational_barrier",
+                "sampling": f"x uniform in {list(box[0])}, y uniform in {list(box[1])}, theta uniform in [-pi, pi), "
+                            f"d(0) = d_nom = {sc.d_nom}, independent per agent, conditioned on G(t0) connected "
+                            f"(rejection: a disconnected start counts as failed, not as evidence); joins at mu <= "
+                            f"{sc.r_join:g} with d = {sc.join_d_value:g}",
+                "join_rule": {"r": sc.r, "join_margin": sc.join_margin, "join_d": sc.join_d_value},
+                "batch": {"detect_dt": b.detect_dt, "segment_points": b.segment_points,
+                          "locate_substeps": b.locate_substeps, "locate_levels": b.locate_levels}}

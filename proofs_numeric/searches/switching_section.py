@@ -1,0 +1,71 @@
+"""Theorem 2's thresholds for the ledger's ``"thresholds"`` section: ``repair_thm2_rational_feasible`` (radius
+graph, rational barrier, finite join rule) bracketed by the same bisection and the same hit rule as Theorem 1's
+(:mod:`.thresholds`), the runs batched with their switches (:mod:`.switching_batch`), the lower end's witness
+shrunk (:mod:`.threshold_witness`).
+
+Quick: N = 4 and 5, quadratic field, bracket <= 4 % relative (a switching run costs about 5x a static one: the
+joining edge's potential sets off stiff, fast motion), 24 uniform starts per lambda, 48 above the bracket, a
+cross-entropy search of 16 simulations per clear lambda. Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.searches.shrink import ShrinkSettings
+from proofs_numeric.searches.switching_problem import SwitchingProblem
+from proofs_numeric.searches.targeted import CrossEntropy
+from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
+from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
+
+__all__ = ["SWITCHING_PROFILES", "SwitchingThresholdProfile", "switching_entry", "switching_threshold_section"]
+
+
+@dataclass(frozen=True)
+class SwitchingThresholdProfile:
+    """Which switching thresholds a profile brackets and how (``lam_hi``: upper end of the first bracket, below
+    ln(r/d_nom) = 1.609 as the claim requires)."""
+
+    cases: tuple                       # ((N, field), ...)
+    rule: DecisionRule
+    lam_hi: float = 0.6
+    seed: int = 20261220
+    shrink: ShrinkSettings = field(default_factory=ShrinkSettings)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+SWITCHING_PROFILES = {
+    "quick": SwitchingThresholdProfile(((4, "quadratic"), (5, "quadratic")),
+                                       DecisionRule(n_uniform=24, n_above=48, rel_width=0.04, max_replays=2,
+                                                    targeted=CrossEntropy(budget=16, population=8, elite=2,
+                                                                          max_replays=2)),
+                                       shrink=ShrinkSettings(max_checks=4)),
+    "full": SwitchingThresholdProfile(tuple((n, "quadratic") for n in range(4, 7)),
+                                      DecisionRule(n_uniform=96, n_above=192, rel_width=0.01,
+                                                   targeted=CrossEntropy(budget=64)), lam_hi=1.2),
+}
+
+
+def switching_entry(n: int, field_name: str, tp: SwitchingThresholdProfile, horizon) -> dict:
+    """One ledger entry (schema in docs/ledger.md), with the shrunk lower-end witness under ``witness_shrunk``."""
+    t0 = time.perf_counter()
+    problem = SwitchingProblem(n, field_name, horizon)
+    th = bisect_threshold(problem, tp.lam_hi, tp.rule, seed=tp.seed + 1000 * n + (field_name == "cubic")).to_dict()
+    out = {**problem.describe(), "lambda_star": problem.lambda_star, "horizon": horizon.t_end,
+           "trap_rule": asdict(problem.rule), "decision": asdict(tp.rule), **th}
+    out["witness_shrunk"] = shrink_threshold_witness(problem, th, tp.shrink)
+    if out["witness_shrunk"]:
+        out["simulations"] += out["witness_shrunk"]["checks"]
+    out["wall_s"] = round(time.perf_counter() - t0, 2)
+    return out
+
+
+def switching_threshold_section(profile) -> list:
+    """Theorem 2's thresholds of ``profile`` (name or RunProfile), in case order."""
+    prof = profile_named(profile)
+    tp = SWITCHING_PROFILES[prof.name]
+    horizon = prof.campaigns.horizon("static")
+    return [switching_entry(n, f, tp, horizon) for n, f in tp.cases]

@@ -1,0 +1,62 @@
+"""The witness a threshold rests on (the hit at lambda_c_lo), shrunk (:mod:`.shrink`) and re-checked by the same
+decider: the tight-tolerance replay on [0, replay_factor T] with the trap rule (:func:`.trapping.confirm_trapped`).
+
+For a switching problem a candidate must still satisfy the claim's hypothesis G(t0) connected (rounded positions
+can disconnect the initial radius graph); one that does not is "invalid" and not kept.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from flexflock_ref.graph import gradient_points, initial_edges, is_connected
+
+from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
+from proofs_numeric.searches.trapping import TrapAssessment, confirm_trapped
+
+__all__ = ["lo_witness", "shrink_threshold_witness"]
+
+
+def lo_witness(problem, th: dict) -> dict | None:
+    """{x, y, theta, lam} of the replayed hit at ``th["lambda_c_lo"]`` (a :meth:`Threshold.to_dict`), or None when
+    the lower end is the feasibility theorem's."""
+    if th.get("lo_source") != "witness":
+        return None
+    lo = th["lambda_c_lo"]
+    hit = th.get("above") if (th.get("above") or {}).get("hit") else None
+    step = hit or next((s for s in th.get("steps", []) if s["hit"] and s["lam"] == lo and s.get("witness_u")), None)
+    if step is None or not step.get("witness_u"):
+        return None
+    sc = problem.batch.scenario(step["witness_u"], lo)
+    return {"x": list(sc.x), "y": list(sc.y), "theta": list(sc.theta), "lam": float(lo)}
+
+
+def _scenario(problem, w: dict):
+    return problem.batch.base.with_overrides(lam=float(w["lam"]), x=list(w["x"]), y=list(w["y"]),
+                                             theta=list(w["theta"]))
+
+
+def _invalid() -> TrapAssessment:
+    return TrapAssessment("invalid: initial graph not connected", math.nan, math.nan, math.nan, math.inf,
+                          -math.inf, 0.0)
+
+
+def _check(problem):
+    def check(w: dict):
+        sc = _scenario(problem, w)
+        if sc.graph == "radius":
+            e0 = initial_edges(sc, gradient_points(sc.field, np.asarray(sc.x), np.asarray(sc.y)))
+            if not e0 or not is_connected(sc.n, np.asarray(e0)):
+                return _invalid()
+        return confirm_trapped(sc, problem.T, problem.rule)
+    return check
+
+
+def shrink_threshold_witness(problem, th: dict, settings: ShrinkSettings = ShrinkSettings()) -> dict | None:
+    """The lo witness of ``th`` shrunk (lambda rounded up only below ``lambda_c_hi``); None without one."""
+    w = lo_witness(problem, th)
+    if w is None:
+        return None
+    out = shrink_witness(w, _check(problem), lam_max=th["lambda_c_hi"], settings=settings)
+    return out.to_dict()
