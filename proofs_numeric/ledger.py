@@ -130,7 +130,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     ahead: dict = {}
     thresholds: list = []
     # lambda_c of the repaired Theorem 1 (issue 22): batched runs in this process, during the campaigns' wait
-    want_thresholds = "campaigns" in names and (claim_ids is None or "repair_thm1_feasible" in claim_ids)
+    want_thresholds = "campaigns" in names and (claim_ids is None or bool(set(claim_ids) & _THRESHOLD_IDS))
     verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda _vs: derived.update(_derivations()),
                                                                       lambda _vs: ahead.update(verdict_free_sections()),
                                                                       lambda _vs: want_thresholds and thresholds.extend(
@@ -138,6 +138,9 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
                                                                       *meanwhile))
     verdicts += compose_proofs(verdicts)
     verdicts += _compose_proposals(verdicts)
+    if want_thresholds and not thresholds:
+        thresholds.extend(_thresholds(ctx))
+    verdicts += _threshold_verdicts(thresholds)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
     checker_errors = [v for v in verdicts if v.claim_id.startswith("checker:")]
@@ -179,7 +182,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "root_cause_steps": theory["root_cause_steps"],
     }
     if want_thresholds:
-        ledger["thresholds"] = thresholds or _thresholds(ctx)
+        ledger["thresholds"] = thresholds
     if "scale" in timings:
         from proofs_numeric.sampling.scale import scale_section
         ledger["scale"] = scale_section(claims_out, ctx.settings)
@@ -193,6 +196,18 @@ def _compose_proposals(verdicts: list[Verdict]) -> list[Verdict]:
     """The toolkit proposals' short proofs, from the verdicts of this run (proofs_numeric.proofs.surviving)."""
     from proofs_numeric.proofs.surviving import compose_proposals
     return compose_proposals(verdicts)
+
+
+def _threshold_verdicts(thresholds: list) -> list[Verdict]:
+    """The combined statements "convergence for lambda >= lambda_c(N)" (proofs_numeric.proofs.threshold_claims)."""
+    from proofs_numeric.proofs.threshold_claims import threshold_verdicts
+    return threshold_verdicts(thresholds)
+
+
+#: claims whose verdicts need the "thresholds" section
+_THRESHOLD_IDS = frozenset({"repair_thm1_feasible", "repair_thm2_rational_feasible", "proposal_thm1_threshold",
+                            "proposal_thm1_threshold_lowered", "proposal_thm2_threshold",
+                            "proposal_thm2_threshold_lowered"})
 
 
 def _thresholds(ctx) -> list:

@@ -110,6 +110,8 @@ def _trapping(ledger: dict, folder: Path) -> list:
     except Exception as exc:  # noqa: BLE001  (the section is an analysis of saved runs: its failure is a note)
         sec = {"classes": [], "notes": [f"trapping classes not computed: {type(exc).__name__}: {exc}"]}
     ledger["trapping_notes"] = sec["notes"]
+    from proofs_numeric.proofs.threshold_claims import relate_classes
+    relate_classes(ledger.get("thresholds"), sec["classes"])  # where each class ends against each bracket
     return sec["classes"]
 
 

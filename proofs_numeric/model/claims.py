@@ -245,6 +245,25 @@ _PROPOSALS: list[Claim] = [
           "resting edges exist", "the region of (lambda, r, d_nom) in which a saturated edge of the log barrier has "
           "a critical point of p with e != 0 of the sign that keeps s at its bound; is any admissible lambda safe?",
           ("potential eq. (potential_constr)", "0 < lambda <= ln(r/d_nom)"), "theorem2", ("proposals",)),
+    # the combined statements with the computed thresholds (proofs_numeric.proofs.threshold_claims): their
+    # verdicts come from the "thresholds" section, computed with the campaigns
+    Claim("proposal_thm1_threshold", _PROPOSAL + "Theorem 1 repaired with the computed threshold lambda_c(N)",
+          "complete graph on N agents, ASP, quadratic potential, d(0) = d_nom: from every (sampled) initial state "
+          "e_ij -> 0 for lambda >= lambda_c_hi(N), the upper end of the computed bracket (N = 4, 5)",
+          _T1 + ("complete graph, N = 4 or 5", "lambda >= lambda_c_hi(N) (computed)"), "theorem1", ("campaigns",)),
+    Claim("proposal_thm1_threshold_lowered", _PROPOSAL + "Theorem 1 with the threshold lowered to lambda_c_lo(N) "
+          "(the 'fails below' part of proposal_thm1_threshold)",
+          "as proposal_thm1_threshold with lambda >= lambda_c_lo(N), the lower end of the bracket",
+          _T1 + ("complete graph, N = 4 or 5", "lambda >= lambda_c_lo(N) (computed)"), "theorem1", ("campaigns",)),
+    Claim("proposal_thm2_threshold", _PROPOSAL + "Theorem 2 repaired (rational barrier, finite join rule) with the "
+          "computed threshold lambda_c(N)",
+          "radius graph, G(t0) connected, rational barrier, joins at mu = r (1 - join_margin) with d = join_d: from "
+          "every (sampled) initial state e_ij -> 0 on the final graph for lambda_c_hi(N) <= lambda (N = 4, 5)",
+          _T2_RATIONAL + ("lambda >= lambda_c_hi(N) (computed)",), "theorem2", ("campaigns",)),
+    Claim("proposal_thm2_threshold_lowered", _PROPOSAL + "Theorem 2 repaired with the threshold lowered to "
+          "lambda_c_lo(N) (the 'fails below' part of proposal_thm2_threshold)",
+          "as proposal_thm2_threshold with lambda >= lambda_c_lo(N), the lower end of the bracket",
+          _T2_RATIONAL + ("lambda >= lambda_c_lo(N) (computed)",), "theorem2", ("campaigns",)),
 ]
 
 #: proposal id -> (theorem, what it repairs)
@@ -253,7 +272,11 @@ PROPOSALS = {"proposal_thm1_dichotomy": ("theorem1", "statement: conclusion weak
              "proposal_thm2_finite_join": ("theorem2", "T2.2-T2.6 with a finite join rule"),
              "proposal_thm2_dichotomy": ("theorem2", "statement (convergence) weakened to the dichotomy"),
              "proposal_thm2_join_e0": ("theorem2", "T2.2: join with e = 0"),
-             "proposal_thm2_log_barrier_region": ("theorem2", "T2.8: the log barrier's spurious critical points")}
+             "proposal_thm2_log_barrier_region": ("theorem2", "T2.8: the log barrier's spurious critical points"),
+             "proposal_thm1_threshold": ("theorem1", "statement: lambda >= lambda_c(N), computed"),
+             "proposal_thm1_threshold_lowered": ("theorem1", "statement: why lambda_c(N) cannot be lowered"),
+             "proposal_thm2_threshold": ("theorem2", "statement (convergence): lambda >= lambda_c(N), computed"),
+             "proposal_thm2_threshold_lowered": ("theorem2", "statement: why lambda_c(N) cannot be lowered")}
 
 _SEARCHES = {
     "thm1_convergence": ClaimSearch(

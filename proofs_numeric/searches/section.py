@@ -4,8 +4,8 @@ diagram of issue 22), per profile.
 Quick: Theorem 1's repair (``repair_thm1_feasible``) on K_4 and K_5, quadratic field, bracket <= 2 %
 relative, 64 uniform starts per lambda and 96 above the bracket. Full: K_4 ... K_8, quadratic and cubic
 fields, <= 0.5 %, 200 starts per lambda and 400 above.
-Theorem 2's rational-barrier repair is not bracketed here: its runs switch (radius graph), which the batched
-runs of :mod:`.batch` do not cover.
+Theorem 2's rational-barrier repair (switching radius graph) follows, from :mod:`.switching_section`. Each
+entry's lower-end witness is shrunk (``witness_shrunk``, :mod:`.threshold_witness`).
 """
 from __future__ import annotations
 
@@ -14,8 +14,14 @@ from dataclasses import asdict, dataclass
 
 from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.searches.problems import StaticProblem
+from proofs_numeric.searches.shrink import ShrinkSettings
+from proofs_numeric.searches.switching_section import switching_threshold_section
 from proofs_numeric.searches.targeted import CrossEntropy
+from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
+
+#: how the lower-end witness of each Theorem 1 threshold is shrunk (each check a tight replay on 30 T)
+SHRINK = ShrinkSettings(max_checks=4)
 
 __all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
 
@@ -50,6 +56,8 @@ def threshold_entry(n: int, field_name: str, tp: ThresholdProfile, horizon) -> d
     th = bisect_threshold(problem, tp.lam_hi, tp.rule, seed=tp.seed + 1000 * n + (field_name == "cubic"))
     out = {**problem.describe(), "lambda_star": problem.lambda_star, "horizon": horizon.t_end,
            "trap_rule": asdict(problem.rule), "decision": asdict(tp.rule), **th.to_dict()}
+    out["witness_shrunk"] = shrink_threshold_witness(problem, out, SHRINK)
+    out["simulations"] += (out["witness_shrunk"] or {}).get("checks", 0)
     out["wall_s"] = round(time.perf_counter() - t0, 2)
     return out
 
@@ -59,4 +67,4 @@ def threshold_section(profile) -> list:
     prof = profile_named(profile)
     tp = THRESHOLD_PROFILES[prof.name]
     horizon = prof.campaigns.horizon("static")
-    return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases]
+    return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases] + switching_threshold_section(prof)
