@@ -1,0 +1,109 @@
+"""Witness shrinking and the combined statements "convergence for lambda >= lambda_c(N)" (issue 22 items 1, 4):
+a shrunk planted witness still fails by the same check and is simpler, the original kept; the combined claims'
+verdicts and bounds follow the computed brackets."""
+import copy
+
+import pytest
+
+from proofs_numeric.core.verdict import Kind
+from proofs_numeric.model.claims import CLAIMS, PROPOSALS
+from proofs_numeric.proofs.threshold_claims import THRESHOLD_CLAIMS, relate_classes, threshold_verdicts
+from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness, simplicity
+from proofs_numeric.searches.thresholds import failure_bound
+from proofs_numeric.searches.trapping import TrapAssessment
+
+
+def _planted_check(calls):
+    """Trapped iff every x_i is within 0.04 of 1.2345 and lambda < 0.3 (headings do not matter)."""
+    def check(w):
+        calls.append(w)
+        ok = all(abs(x - 1.2345) < 0.04 for x in w["x"]) and w["lam"] < 0.3
+        return TrapAssessment("trapped" if ok else "converged", 0.1, 0.1, 0.1, 0.0, 0.1, 1800.0)
+    return check
+
+
+def test_shrinking_keeps_a_planted_witness_failing_and_makes_it_simpler():
+    w = {"x": [1.2345678912, 1.2212345678], "y": [0.123456789, -2.71828182], "theta": [2.9145897, -0.41035],
+         "lam": 0.27143083225778947}
+    calls = []
+    out = shrink_witness(w, _planted_check(calls), lam_max=0.2757, settings=ShrinkSettings(max_checks=8))
+    assert out.original == w                                   # the original is kept alongside
+    s = out.shrunk
+    assert _planted_check([])(s).status == "trapped"           # the same check still fails it
+    assert out.simplicity_after < out.simplicity_before == simplicity(w)
+    assert s["theta"] == [0.0, 0.0]                            # fewer non-zero components
+    assert all(abs(v - round(v, 2)) < 1e-12 for v in s["x"] + s["y"])   # rounded coordinates
+    assert w["lam"] <= s["lam"] < 0.2757 and s["lam"] == 0.272  # lambda rounded up, smallest distance, in bracket
+    assert out.checks == len(calls) <= 8 and out.assessment["status"] == "trapped"
+
+
+def test_shrinking_never_keeps_a_step_the_check_rejects():
+    w = {"x": [1.26], "y": [0.5], "theta": [1.0], "lam": 0.2999}
+    out = shrink_witness(w, _planted_check([]), lam_max=0.31)
+    # rounding x to 1 decimal (1.3) leaves the basin, lambda rounded up to 0.3 too: neither is kept
+    assert abs(out.shrunk["x"][0] - 1.3) > 1e-9 and out.shrunk["lam"] < 0.3
+    assert all(t["status"] == "trapped" for t in out.tried if t["step"] in out.steps)
+
+
+def _entry(**kw):
+    above = {"hit": False, "lam": 0.2757, "n_uniform": 96, "n_failed": 0, "n_undecided": 0, "n_targeted": 0,
+             "simulations": 100, "witness": None, "witness_u": None}
+    t = {"claim": "repair_thm1_feasible", "graph": "complete", "n": 4, "field": "quadratic", "potential": "quadratic",
+         "lambda_star": 0.1733, "lambda_c_lo": 0.2714, "lambda_c_hi": 0.2757, "lo_source": "witness",
+         "status": "bracketed", "confidence": 0.95, "failure_bound": failure_bound(0, 96), "simulations": 1371,
+         "sampling": "x, y uniform", "rule": "r", "above": above,
+         "steps": [{"lam": 0.6, "hit": False}, {"lam": 0.2714, "hit": True, "witness_u": [0.5] * 12,
+                                                  "witness": {"status": "trapped", "limit_bound": 0.2}}]}
+    t.update(kw)
+    return t
+
+
+def _by_claim(vs):
+    return {v.claim_id: v for v in vs}
+
+
+def test_the_combined_claims_are_toolkit_proposals():
+    for pair in THRESHOLD_CLAIMS.values():
+        for cid in pair:
+            assert cid in PROPOSALS and CLAIMS[cid].location.startswith("toolkit proposal, not the paper's claim")
+
+
+def test_the_combined_verdict_comes_from_the_bracket():
+    v = _by_claim(threshold_verdicts([_entry()]))
+    up, low = v["proposal_thm1_threshold"], v["proposal_thm1_threshold_lowered"]
+    assert up.kind is Kind.SUPPORTED and up.evidence.samples == 96           # never PROVED: sampling
+    assert up.evidence.details["failure_bound"] == pytest.approx(1 - 0.05 ** (1 / 96))
+    assert "0.2757" in up.params["lambda"] and "0.6" in up.params["lambda"]
+    assert low.kind is Kind.FALSIFIED and low.evidence.witness["lambda"] == 0.2714
+    # a smaller final sample, or undecided starts in it: a weaker bound
+    t = _entry()
+    t["above"] = dict(t["above"], n_uniform=48, n_undecided=2)
+    t["failure_bound"] = failure_bound(2, 48)
+    up2 = _by_claim(threshold_verdicts([t]))["proposal_thm1_threshold"]
+    assert up2.kind is Kind.SUPPORTED and up2.evidence.details["failure_bound"] > up.evidence.details["failure_bound"]
+    # a witness above the bracket falsifies the statement at lambda_c_hi
+    t = _entry(lo_source="witness above the bracket", status="inconclusive", lambda_c_lo=0.31)
+    t["above"] = dict(t["above"], hit=True, lam=0.31, witness_u=[0.1] * 12, witness={"status": "trapped"})
+    v3 = _by_claim(threshold_verdicts([t]))
+    assert v3["proposal_thm1_threshold"].kind is Kind.FALSIFIED
+    assert v3["proposal_thm1_threshold_lowered"].evidence.witness["lambda"] == 0.31
+    # no witness above lambda*: the lowered statement is not decided here
+    t = _entry(lo_source="feasibility theorem", lambda_c_lo=0.1733)
+    assert _by_claim(threshold_verdicts([t]))["proposal_thm1_threshold_lowered"].kind is Kind.INCONCLUSIVE
+    # Theorem 2's entries feed Theorem 2's claims
+    t = _entry(claim="repair_thm2_rational_feasible", potential="rational_barrier", n=5)
+    assert set(_by_claim(threshold_verdicts([t]))) == set(THRESHOLD_CLAIMS["repair_thm2_rational_feasible"])
+
+
+def test_the_classes_are_related_to_each_bracket():
+    t = [_entry(), _entry(n=5)]
+    classes = [{"id": "tri", "n": 4, "field": ["quadratic"], "potential": "quadratic",
+                "lambda_vanish": {"lambda_vanish_hi": 0.27465}, "certificate": {"lambda": 0.17}},
+               {"id": "sq", "n": 4, "field": ["quadratic"], "potential": "quadratic",
+                "lambda_vanish": {"lambda_vanish_hi": 0.1733}},
+               {"id": "other", "n": 4, "field": ["quadratic"], "potential": "rational_barrier",
+                "lambda_vanish": {"lambda_vanish_hi": 0.27}}]
+    relate_classes(t, copy.deepcopy(classes))
+    rel = {c["id"]: c["relation"] for c in t[0]["classes"]}
+    assert set(rel) == {"tri", "sq"} and "explains" in rel["tri"] and "below" in rel["sq"]
+    assert t[1]["classes"] == []
