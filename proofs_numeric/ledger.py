@@ -183,6 +183,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     }
     if want_thresholds:
         ledger["thresholds"] = thresholds
+        ledger["witnesses_shrunk"] = _shrunk_repair_witnesses(claims_out, ctx)
     if "scale" in timings:
         from proofs_numeric.sampling.scale import scale_section
         ledger["scale"] = scale_section(claims_out, ctx.settings)
@@ -202,6 +203,16 @@ def _threshold_verdicts(thresholds: list) -> list[Verdict]:
     """The combined statements "convergence for lambda >= lambda_c(N)" (proofs_numeric.proofs.threshold_claims)."""
     from proofs_numeric.proofs.threshold_claims import threshold_verdicts
     return threshold_verdicts(thresholds)
+
+
+def _shrunk_repair_witnesses(claims_out: list, ctx) -> list:
+    """The repaired claims' witnesses re-checked by the trap rule and shrunk (docs/ledger.md); an error is one
+    entry saying so."""
+    try:
+        from proofs_numeric.searches.repair_witnesses import shrink_repair_witnesses
+        return shrink_repair_witnesses(claims_out, ctx.settings)
+    except Exception as exc:  # noqa: BLE001  (reported in the section, as a crashing checker is)
+        return [{"claim": "", "reason": f"{type(exc).__name__}: {exc}"}]
 
 
 #: claims whose verdicts need the "thresholds" section

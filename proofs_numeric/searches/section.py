@@ -21,7 +21,7 @@ from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
 
 #: how the lower-end witness of each Theorem 1 threshold is shrunk (each check a tight replay on 30 T)
-SHRINK = ShrinkSettings(max_checks=4)
+SHRINK = ShrinkSettings(max_checks=3)
 
 __all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
 

@@ -3,9 +3,9 @@ graph, rational barrier, finite join rule) bracketed by the same bisection and t
 (:mod:`.thresholds`), the runs batched with their switches (:mod:`.switching_batch`), the lower end's witness
 shrunk (:mod:`.threshold_witness`).
 
-Quick: N = 4 and 5, quadratic field, bracket <= 4 % relative (a switching run costs about 5x a static one: the
-joining edge's potential sets off stiff, fast motion), 24 uniform starts per lambda, 48 above the bracket, a
-cross-entropy search of 16 simulations per clear lambda. Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192.
+Quick: N = 4 and 5, quadratic field, bracket <= 4 % relative (a switching run costs about 3-5x a static one:
+the joining edge's potential sets off stiff, fast motion), 24 uniform starts per lambda and 48 above the bracket
+(N = 4: 48 and 64), a cross-entropy search of 16 simulations per clear lambda. Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192.
 """
 from __future__ import annotations
 
@@ -32,6 +32,10 @@ class SwitchingThresholdProfile:
     lam_hi: float = 0.6
     seed: int = 20261220
     shrink: ShrinkSettings = field(default_factory=ShrinkSettings)
+    rule_by_n: tuple = ()              # ((N, DecisionRule), ...): a case's own rule where the default is too weak
+
+    def rule_of(self, n: int) -> DecisionRule:
+        return dict(self.rule_by_n).get(n, self.rule)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -42,7 +46,13 @@ SWITCHING_PROFILES = {
                                        DecisionRule(n_uniform=24, n_above=48, rel_width=0.04, max_replays=2,
                                                     targeted=CrossEntropy(budget=16, population=8, elite=2,
                                                                           max_replays=2)),
-                                       shrink=ShrinkSettings(max_checks=4)),
+                                       shrink=ShrinkSettings(max_checks=3),
+                                       # N = 4 fails rarely between 0.2 and lambda_c (a few per cent of the starts):
+                                       # twice the starts, at a third of N = 5's cost per start
+                                       rule_by_n=((4, DecisionRule(n_uniform=48, n_above=64, rel_width=0.04,
+                                                                   max_replays=2,
+                                                                   targeted=CrossEntropy(budget=16, population=8,
+                                                                                         elite=2, max_replays=2))),)),
     "full": SwitchingThresholdProfile(tuple((n, "quadratic") for n in range(4, 7)),
                                       DecisionRule(n_uniform=96, n_above=192, rel_width=0.01,
                                                    targeted=CrossEntropy(budget=64)), lam_hi=1.2),
@@ -53,9 +63,10 @@ def switching_entry(n: int, field_name: str, tp: SwitchingThresholdProfile, hori
     """One ledger entry (schema in docs/ledger.md), with the shrunk lower-end witness under ``witness_shrunk``."""
     t0 = time.perf_counter()
     problem = SwitchingProblem(n, field_name, horizon)
-    th = bisect_threshold(problem, tp.lam_hi, tp.rule, seed=tp.seed + 1000 * n + (field_name == "cubic")).to_dict()
+    rule = tp.rule_of(n)
+    th = bisect_threshold(problem, tp.lam_hi, rule, seed=tp.seed + 1000 * n + (field_name == "cubic")).to_dict()
     out = {**problem.describe(), "lambda_star": problem.lambda_star, "horizon": horizon.t_end,
-           "trap_rule": asdict(problem.rule), "decision": asdict(tp.rule), **th}
+           "trap_rule": asdict(problem.rule), "decision": asdict(rule), **th}
     out["witness_shrunk"] = shrink_threshold_witness(problem, th, tp.shrink)
     if out["witness_shrunk"]:
         out["simulations"] += out["witness_shrunk"]["checks"]

@@ -15,7 +15,7 @@ from flexflock_ref.graph import gradient_points, initial_edges, is_connected
 from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
 from proofs_numeric.searches.trapping import TrapAssessment, confirm_trapped
 
-__all__ = ["lo_witness", "shrink_threshold_witness"]
+__all__ = ["admissible", "lo_witness", "shrink_threshold_witness"]
 
 
 def lo_witness(problem, th: dict) -> dict | None:
@@ -42,14 +42,21 @@ def _invalid() -> TrapAssessment:
                           -math.inf, 0.0)
 
 
+def admissible(sc) -> TrapAssessment | None:
+    """None when ``sc`` satisfies the switching claim's hypothesis G(t0) connected (always for other graphs), else
+    the "invalid" assessment."""
+    if sc.graph == "radius":
+        e0 = initial_edges(sc, gradient_points(sc.field, np.asarray(sc.x), np.asarray(sc.y)))
+        if not e0 or not is_connected(sc.n, np.asarray(e0)):
+            return _invalid()
+    return None
+
+
 def _check(problem):
     def check(w: dict):
         sc = _scenario(problem, w)
-        if sc.graph == "radius":
-            e0 = initial_edges(sc, gradient_points(sc.field, np.asarray(sc.x), np.asarray(sc.y)))
-            if not e0 or not is_connected(sc.n, np.asarray(e0)):
-                return _invalid()
-        return confirm_trapped(sc, problem.T, problem.rule)
+        bad = admissible(sc)
+        return bad if bad is not None else confirm_trapped(sc, problem.T, problem.rule)
     return check
 
 
