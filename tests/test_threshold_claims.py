@@ -107,3 +107,33 @@ def test_the_classes_are_related_to_each_bracket():
     rel = {c["id"]: c["relation"] for c in t[0]["classes"]}
     assert set(rel) == {"tri", "sq"} and "explains" in rel["tri"] and "below" in rel["sq"]
     assert t[1]["classes"] == []
+
+
+def _ledger_with_witness(cid):
+    from flexflock_ref import load_scenario, scenario_to_toml
+    toml = scenario_to_toml(load_scenario("paper_static_asp_quadratic").with_overrides(rtol=1e-11, atol=1e-13))
+    return [{"id": cid, "results": [{"verdicts": [{"kind": "FALSIFIED", "evidence": {"witness": {"scenario_toml": toml}}}]}]}]
+
+
+@pytest.mark.parametrize("status", ["trapped", "undecided"])
+def test_a_repair_witness_is_rechecked_by_the_trap_rule_before_shrinking(monkeypatch, status):
+    """The campaign witness is re-checked by the thresholds' decider (here planted): confirmed -> shrunk with that
+    decider; not confirmed -> reported as resting on the drift rule only, not shrunk."""
+    from proofs_numeric.searches import repair_witnesses as rw
+    seen = []
+
+    def planted(sc, T, rule):
+        seen.append((sc.rtol, T))
+        ok = status == "trapped" and all(abs(v - round(v, 1)) < 0.06 for v in sc.x)
+        return TrapAssessment("trapped" if ok else status, 0.1, 0.1, 0.1, 0.0, 0.1, 30 * T)
+
+    monkeypatch.setattr(rw, "confirm_trapped", planted)
+    out = rw.shrink_repair_witnesses(_ledger_with_witness("repair_thm1_feasible"), "quick")
+    assert len(out) == 1 and out[0]["claim"] == "repair_thm1_feasible"
+    assert seen[0][0] == pytest.approx(1e-9)          # the decider gets the screening tolerances (it tightens them)
+    if status == "trapped":
+        s = out[0]["shrunk"]
+        assert s is not None and s["simplicity_after"] <= s["simplicity_before"] and out[0]["reason"] == ""
+        assert out[0]["checks"] == 1 + s["checks"]
+    else:
+        assert out[0]["shrunk"] is None and "drift rule" in out[0]["reason"] and out[0]["checks"] == 1
