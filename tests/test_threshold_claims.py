@@ -137,3 +137,30 @@ def test_a_repair_witness_is_rechecked_by_the_trap_rule_before_shrinking(monkeyp
         assert out[0]["checks"] == 1 + s["checks"]
     else:
         assert out[0]["shrunk"] is None and "drift rule" in out[0]["reason"] and out[0]["checks"] == 1
+
+
+@pytest.mark.slow
+def test_the_ledger_carries_theorem_2_thresholds_and_the_combined_claims(monkeypatch):
+    """run_ledger with the campaigns stubbed and tiny planted profiles: a Theorem 2 entry (switching) with the
+    agreed keys, its shrunk witness slot, and the combined claims' verdicts computed from it."""
+    from proofs_numeric import ledger
+    from proofs_numeric.checkers import RunContext
+    from proofs_numeric.searches import section, switching_section
+    from proofs_numeric.searches.thresholds import DecisionRule
+
+    tiny = DecisionRule(n_uniform=4, n_above=4, rel_width=0.5, targeted=None, max_replays=1)
+    monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", section.ThresholdProfile((), tiny))
+    monkeypatch.setitem(switching_section.SWITCHING_PROFILES, "quick", switching_section.SwitchingThresholdProfile(
+        ((4, "quadratic"),), tiny, shrink=ShrinkSettings(max_checks=1)))
+    monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
+    monkeypatch.setitem(ledger.CHECKERS, "campaigns", lambda ctx: [])
+    out = ledger.run_ledger(RunContext("quick"), ["proposal_thm2_threshold", "proposal_thm2_threshold_lowered"],
+                            command="test")
+    (entry,) = out["thresholds"]
+    assert entry["claim"] == "repair_thm2_rational_feasible" and entry["potential"] == "rational_barrier"
+    assert "switching" in entry["graph"] and "connected" in entry["sampling"] and "witness_shrunk" in entry
+    verdicts = {c["id"]: c["results"][0] for c in out["claims"]}
+    up = verdicts["proposal_thm2_threshold"]
+    assert up["verdict"] == threshold_verdicts([entry])[0].kind.value
+    assert up["params"]["n"] == 4 and up["verdict"] in ("SUPPORTED", "FALSIFIED", "INCONCLUSIVE")
+    assert out["witnesses_shrunk"] == []                   # the stubbed campaigns found no repair witness

@@ -110,6 +110,9 @@ def test_the_quick_ledger_carries_thresholds(monkeypatch):
 
     small = section.ThresholdProfile(((4, "quadratic"),), DecisionRule(n_uniform=6, rel_width=0.3, targeted=None))
     monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", small)
+    from proofs_numeric.searches import switching_section   # Theorem 2's entries: tests/test_threshold_claims.py
+    monkeypatch.setitem(switching_section.SWITCHING_PROFILES, "quick",
+                        switching_section.SwitchingThresholdProfile((), small.rule))
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
     monkeypatch.setitem(ledger.CHECKERS, "campaigns", lambda ctx: [])
     out = ledger.run_ledger(RunContext("quick"), ["repair_thm1_feasible"], command="test")
