@@ -13,7 +13,6 @@ import tempfile
 from pathlib import Path
 
 from flexflock_ref import load_scenario
-
 from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
@@ -44,7 +43,11 @@ def _scenario_of(toml: str):
         return load_scenario(p)
 
 
-def shrink_repair_witnesses(claims_out: list, profile="quick", settings: ShrinkSettings = ShrinkSettings(max_checks=3),
+#: each repair witness: the original's check by the trap rule, then at most 3 shrinking checks
+REPAIR_SHRINK = ShrinkSettings(max_checks=3)
+
+
+def shrink_repair_witnesses(claims_out: list, profile="quick", settings: ShrinkSettings = REPAIR_SHRINK,
                             rule=TRAP) -> list:
     """One entry per repaired claim's first witness: {claim, n, trap_rule_check, shrunk (or None), reason}."""
     prof = profile_named(profile)

@@ -23,7 +23,7 @@ from :attr:`BatchResult.final_states` carries the graph with it. What a run of t
 exactly: joins are detected at the grid points only (an inactive pair that dips below the join threshold and
 leaves it again between two points is missed, as in the reference engine with its own grid), and event times are
 interpolated, not root-found (max|e| at T agrees with the reference to about 1e-8 on the runs compared in
-tests/searches/test_switching_thresholds.py).
+tests/proofs_numeric/searches/test_switching_thresholds.py).
 A witness is never decided here: it is replayed by the reference simulator (:func:`.trapping.confirm_trapped`).
 """
 from __future__ import annotations
@@ -35,7 +35,6 @@ import numpy as np
 
 from flexflock_ref.events import EventRules, apply_events
 from flexflock_ref.graph import is_connected
-
 from proofs_numeric.searches.batch import BatchResult, StaticBatch
 
 __all__ = ["SwitchingBatch"]
@@ -86,7 +85,7 @@ class SwitchingBatch(StaticBatch):
         to ``t_end`` with ``n_out`` equally spaced outputs; max|e| is over the active pairs. A start whose initial
         graph is not connected is "failed" (outside the claim's hypotheses)."""
         S0 = self.initial_states(U) if Z0 is None else np.asarray(Z0, float)
-        loop, nz, m = self.loop, self.loop.nz, self.loop.m
+        nz = self.loop.nz
         K = S0.shape[1]
         sub = max(1, math.ceil(t_end / n_out / self.detect_dt))       # detection points per output interval
         n_g, h = sub * n_out, t_end / (sub * n_out)

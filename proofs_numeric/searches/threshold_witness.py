@@ -11,11 +11,12 @@ import math
 import numpy as np
 
 from flexflock_ref.graph import gradient_points, initial_edges, is_connected
-
 from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
 from proofs_numeric.searches.trapping import TrapAssessment, confirm_trapped
 
 __all__ = ["admissible", "lo_witness", "shrink_threshold_witness"]
+
+SHRINK_DEFAULT = ShrinkSettings()
 
 
 def lo_witness(problem, th: dict) -> dict | None:
@@ -60,7 +61,7 @@ def _check(problem):
     return check
 
 
-def shrink_threshold_witness(problem, th: dict, settings: ShrinkSettings = ShrinkSettings()) -> dict | None:
+def shrink_threshold_witness(problem, th: dict, settings: ShrinkSettings = SHRINK_DEFAULT) -> dict | None:
     """The lo witness of ``th`` shrunk (lambda rounded up only below ``lambda_c_hi``); None without one."""
     w = lo_witness(problem, th)
     if w is None:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from proofs_numeric.core.profiles import Horizon
-from proofs_numeric.searches import section
+from proofs_numeric.searches import section, switching_section
 from proofs_numeric.searches.problems import FrozenEdgeProblem, StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search, uniform_search
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold, decide, failure_bound
@@ -110,7 +110,7 @@ def test_the_quick_ledger_carries_thresholds(monkeypatch):
 
     small = section.ThresholdProfile(((4, "quadratic"),), DecisionRule(n_uniform=6, rel_width=0.3, targeted=None))
     monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", small)
-    from proofs_numeric.searches import switching_section   # Theorem 2's entries: tests/test_threshold_claims.py
+    # Theorem 2's entries are tested in tests/proofs_numeric/proofs/test_threshold_claims.py
     monkeypatch.setitem(switching_section.SWITCHING_PROFILES, "quick",
                         switching_section.SwitchingThresholdProfile((), small.rule))
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
