@@ -249,16 +249,18 @@ _PROPOSALS: list[Claim] = [
     # verdicts come from the "thresholds" section, computed with the campaigns
     Claim("proposal_thm1_threshold", _PROPOSAL + "Theorem 1 repaired with the computed threshold lambda_c(N)",
           "complete graph on N agents, ASP, quadratic potential, d(0) = d_nom: from every (sampled) initial state "
-          "e_ij -> 0 for lambda >= lambda_c_hi(N), the upper end of the computed bracket (N = 4, 5)",
+          "e_ij -> 0 for lambda_c_hi(N) <= lambda <= lambda_up, lambda_c_hi(N) the upper end of the computed bracket "
+          "and lambda_up the upper end of the sampled range (N = 4, 5)",
           _T1 + ("complete graph, N = 4 or 5", "lambda >= lambda_c_hi(N) (computed)"), "theorem1", ("campaigns",)),
     Claim("proposal_thm1_threshold_lowered", _PROPOSAL + "Theorem 1 with the threshold lowered to lambda_c_lo(N) "
           "(the 'fails below' part of proposal_thm1_threshold)",
-          "as proposal_thm1_threshold with lambda >= lambda_c_lo(N), the lower end of the bracket",
+          "as proposal_thm1_threshold with lambda_c_lo(N) <= lambda, the lower end of the bracket",
           _T1 + ("complete graph, N = 4 or 5", "lambda >= lambda_c_lo(N) (computed)"), "theorem1", ("campaigns",)),
     Claim("proposal_thm2_threshold", _PROPOSAL + "Theorem 2 repaired (rational barrier, finite join rule) with the "
           "computed threshold lambda_c(N)",
           "radius graph, G(t0) connected, rational barrier, joins at mu = r (1 - join_margin) with d = join_d: from "
-          "every (sampled) initial state e_ij -> 0 on the final graph for lambda_c_hi(N) <= lambda (N = 4, 5)",
+          "every (sampled) initial state e_ij -> 0 on the final graph for lambda_c_hi(N) <= lambda <= lambda_up (the "
+          "sampled range, below ln(r/d_nom)) (N = 4, 5)",
           _T2_RATIONAL + ("lambda >= lambda_c_hi(N) (computed)",), "theorem2", ("campaigns",)),
     Claim("proposal_thm2_threshold_lowered", _PROPOSAL + "Theorem 2 repaired with the threshold lowered to "
           "lambda_c_lo(N) (the 'fails below' part of proposal_thm2_threshold)",

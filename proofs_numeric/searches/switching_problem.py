@@ -9,8 +9,7 @@ lambda* is that of the complete graph on N agents (every final graph is a subgra
 continuations are batched (:class:`~.switching_batch.SwitchingBatch`); the decider of a witness is the reference
 simulator with its own event location at tight tolerances (:func:`.trapping.confirm_trapped`), as for Theorem 1.
 
-:class:`PlantedSwitchingProblem` is the planted threshold of the tests: a switching problem whose lambda_c is
-known in closed form (:mod:`.planted_switching`).
+The planted switching threshold (lambda_c in closed form) of the tests is ``tests/planted/joining_edge.py``.
 """
 from __future__ import annotations
 
@@ -24,10 +23,8 @@ from proofs_numeric.searches.switching_batch import SwitchingBatch
 
 __all__ = ["SwitchingProblem"]
 
-#: the radius boxes of the campaigns (proofs_numeric.model.spaces.radius_space), by (N, field)
-_BOXES = {v_n_f: box for v_n_f, box in (((5, "quadratic"), ((-3.0, 3.0), (-3.0, 3.0))),
-                                        ((4, "quadratic"), ((-3.0, 3.0), (-3.0, 3.0))),
-                                        ((5, "cubic"), ((-2.5, 2.5), (-2.2, 2.2))))}
+#: the box of an N the campaigns' radius space has no variant for
+DEFAULT_BOX = ((-3.0, 3.0), (-3.0, 3.0))
 
 
 @dataclass(frozen=True)
@@ -39,8 +36,7 @@ class SwitchingProblem(StaticProblem):
     @cached_property
     def batch(self) -> SwitchingBatch:
         sp = radius_rational_space(self.horizon)
-        box = next((v.box for v in sp.variants if (v.n, v.field) == (self.n, self.field)),
-                   _BOXES.get((self.n, self.field), ((-3.0, 3.0), (-3.0, 3.0))))
+        box = next((v.box for v in sp.variants if (v.n, v.field) == (self.n, self.field)), DEFAULT_BOX)
         return SwitchingBatch(replace(sp, variants=(Variant(self.n, self.field, box),), lam_above=()))
 
     def describe(self) -> dict:
