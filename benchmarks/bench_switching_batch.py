@@ -18,7 +18,6 @@ import time
 import numpy as np
 
 from flexflock_ref import simulate
-
 from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.core.rules import max_abs_e_series
 from proofs_numeric.searches.switching_problem import SwitchingProblem
