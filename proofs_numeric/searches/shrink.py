@@ -109,7 +109,7 @@ def shrink_witness(w: dict, check, *, lam_max: float = math.inf,
         return ok
 
     def rounded(d):
-        return {**cur, **{k: [round(v, d) for v in cur[k]] for k in ("x", "y", "theta")}}
+        return {**cur, **{k: [round(v, d) + 0.0 for v in cur[k]] for k in ("x", "y", "theta")}}   # no -0.0
 
     # 1. every coordinate rounded to d decimals: start in the middle of the ladder, go coarser on success and
     # finer on failure (near lambda_c the trapping basin is small: coarse rounding often leaves it)
