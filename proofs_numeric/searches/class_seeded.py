@@ -1,0 +1,222 @@
+"""A search that starts where a trapping class lives: initial positions drawn near the class's critical point.
+
+Near lambda_c uniform starts rarely fail: the basin of a trapping class (:mod:`proofs_numeric.equilibria.trapping`)
+is a small part of the box. A class is a constrained critical point X* (N x 2, gradient points, up to a rigid
+motion) of the saturated edges' potential; :meth:`ClassSeed.at` carries it to the target lambda by Newton
+continuation (:func:`proofs_numeric.equilibria.critical.follow`: no simulation) and checks the class's sign and
+range conditions there. A candidate start (:func:`class_starts`) is that configuration
+
+* scaled by c (mu_ij -> c mu_ij; c is a search variable: every start has s = 1, d = d_nom, so the positions
+  move while s travels to its bounds, and the scale from which the run lands on the trap is not c = 1),
+* turned by a uniform angle, moved to a uniform point of the box that keeps every agent inside,
+* perturbed by a Gaussian of ``jitter`` x (box half-width) per coordinate, headings uniform,
+
+then mapped back to positions p (grad J(p_i) = X_i, Newton per agent) and to the unit cube of the claim's
+sampling space, so a hit is a start of the claim's own domain. :func:`class_search` runs generations of
+``population`` such starts: the first draws c uniformly in [scale_lo, scale_hi]; then c and the jitter are
+drawn around the elite (cross-entropy on the two numbers, score log10 max|e|(T) as in :mod:`.targeted`, or
+the negative distance to the class's saturated mu when ``score`` is "distance"). Every simulation counts,
+the first hit (a start the problem's trap rule calls trapped and whose replay at tight tolerances confirms
+it, :class:`~.targeted._Hits`) ends the search. Newton continuations cost no simulation; building a class
+from a witness costs the simulations that found that witness (charged by the caller).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+from scipy.optimize import root
+
+from analysis.field import get_field
+from flexflock_base.errors import InvalidArgument
+
+from proofs_numeric.equilibria.critical import TrapProblem, conditions, follow, gauge, positions
+from proofs_numeric.searches.targeted import SearchResult, _Hits
+
+__all__ = ["ClassSearch", "ClassSeed", "class_search", "class_starts"]
+
+
+@dataclass(frozen=True)
+class ClassSeed:
+    """One trapping class as the search uses it: its problem (edges, modes, potential) and a critical point.
+
+    Attributes
+    ----------
+    id : str
+    problem : TrapProblem
+    lam : float
+        The lambda at which ``X`` solves the class.
+    X : tuple of (x, y)
+        Gradient points of the critical point, shape (N, 2) as nested tuples (any rigid motion).
+    """
+
+    id: str
+    problem: TrapProblem
+    lam: float
+    X: tuple
+
+    @classmethod
+    def from_ledger(cls, entry: dict) -> ClassSeed:
+        """The class of a ledger ``"trapping_classes"`` entry (its critical point and active bounds)."""
+        n = int(entry["n"])
+        try:
+            groups = entry["active_bounds"]
+            modes = {(int(i), int(j)): m for name, m in (("upper", 1), ("lower", -1), ("rest", 0))
+                     for i, j in groups.get(name, [])}
+            X = tuple(tuple(float(v) for v in p) for p in entry["critical_point_X"])
+            lam = float(entry["lambda"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InvalidArgument(f"trapping class {entry.get('id')!r}: malformed entry ({exc})") from None
+        edges = tuple(sorted(modes))
+        if len(X) != n:
+            raise InvalidArgument(f"trapping class {entry.get('id')!r}: {len(X)} points for n = {n}")
+        return cls(str(entry["id"]), TrapProblem(n, edges, tuple(modes[e] for e in edges), str(entry["potential"])),
+                   lam, X)
+
+    @property
+    def n(self) -> int:
+        return self.problem.n
+
+    def at(self, lam: float) -> np.ndarray | None:
+        """X (N, 2) of the class's critical point at ``lam`` (continuation; None where the class does not
+        exist there: Newton loses the branch or a sign or range condition fails)."""
+        u = follow(self.problem, gauge(np.asarray(self.X, float)), self.lam, float(lam))
+        if u is None or not conditions(self.problem, u, float(lam))[0]:
+            return None
+        return positions(u, self.n)
+
+
+@dataclass(frozen=True)
+class ClassSearch:
+    """Settings of :func:`class_search` (module docstring).
+
+    Attributes
+    ----------
+    budget, population, elite : int
+        Simulations in all, per generation, and the best starts the next generation is drawn around.
+    scale_lo, scale_hi : float
+        Range of the scale c of the first generation.
+    jitter : float
+        Initial perturbation, a fraction of the box's half-width per coordinate.
+    spread_min : float
+        Smallest spread of c and of the jitter's logarithm in later generations.
+    max_replays : int
+        Candidates replayed at tight tolerances before the search gives up on replays.
+    score : str
+        "error": log10 max|e|(T) (the problem's score); only this one is implemented for every problem.
+    """
+
+    budget: int = 48
+    population: int = 8
+    elite: int = 3
+    scale_lo: float = 0.7
+    scale_hi: float = 1.5
+    jitter: float = 0.05
+    spread_min: float = 0.03
+    max_replays: int = 6
+    score: str = "error"
+
+    def __post_init__(self):
+        if not (self.budget >= self.population >= self.elite >= 1 and 0 < self.scale_lo <= self.scale_hi
+                and self.jitter >= 0 and self.spread_min > 0 and self.score in ("error",)):
+            raise InvalidArgument(f"ClassSearch: bad settings {self}")
+
+
+@lru_cache(maxsize=8)
+def _gradient(field_name: str):
+    f = get_field(field_name)
+    g = sp.lambdify(f.symbols, list(f.grad), "numpy")
+    h = sp.lambdify(f.symbols, [list(r) for r in sp.Matrix(f.grad).jacobian(f.symbols).tolist()], "numpy")
+    return (lambda p: np.asarray(g(*p), float)), (lambda p: np.asarray(h(*p), float).reshape(2, 2))
+
+
+def _invert(field_name: str, X: np.ndarray, p0: np.ndarray) -> np.ndarray | None:
+    """Positions p (N, 2) with grad J(p_i) = X_i (Newton per agent from p0), None where one fails."""
+    g, h = _gradient(field_name)
+    out = np.empty_like(X)
+    for i, (x, q) in enumerate(zip(X, p0)):
+        sol = root(lambda p: g(p) - x, q, jac=h, method="hybr")
+        if not sol.success or np.max(np.abs(g(sol.x) - x)) > 1e-9 * max(1.0, float(np.max(np.abs(x)))):
+            return None
+        out[i] = sol.x
+    return out
+
+
+def class_starts(X: np.ndarray, field_name: str, box, theta_range, rng: np.random.Generator, scales, jitters,
+                 *, tries: int = 20) -> np.ndarray:
+    """Unit-cube points (K, 3N) of starts near the configuration X (N, 2) of gradient points (module docstring),
+    one per (scale, jitter) pair; a draw that leaves the box is redrawn (``tries`` times, then clipped)."""
+    (xlo, xhi), (ylo, yhi) = box
+    lo, hi = np.array([xlo, ylo]), np.array([xhi, yhi])
+    half = 0.5 * (hi - lo)
+    n = len(X)
+    g, _h = _gradient(field_name)
+    centre_X = np.asarray(X, float) - np.mean(X, axis=0)
+    out = []
+    for c, jit in zip(scales, jitters):
+        for _ in range(tries):
+            a = rng.uniform(0, 2 * math.pi)
+            R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+            p_mid = rng.uniform(lo, hi)
+            Xc = g(p_mid) + c * centre_X @ R.T          # the rigid motion acts on gradient points
+            p = _invert(field_name, Xc, np.tile(p_mid, (n, 1)))
+            if p is None:
+                continue
+            p = p + jit * half * rng.standard_normal(p.shape)
+            if np.all(p >= lo) and np.all(p <= hi):
+                break
+        p = np.clip(p if p is not None else np.tile(p_mid, (n, 1)), lo, hi)
+        th = rng.uniform(*theta_range, size=n)
+        out.append(np.concatenate([(p[:, 0] - xlo) / (xhi - xlo), (p[:, 1] - ylo) / (yhi - ylo),
+                                   (th - theta_range[0]) / (theta_range[1] - theta_range[0])]))
+    return np.clip(np.asarray(out), 0.0, 1.0)
+
+
+@dataclass
+class _Population:
+    """(scale, log jitter) of every start seen, with its score: the cross-entropy state of the two numbers."""
+
+    params: list = field(default_factory=list)
+    scores: list = field(default_factory=list)
+
+    def draw(self, ce: ClassSearch, rng: np.random.Generator, k: int) -> np.ndarray:
+        if not self.params:
+            return np.column_stack([rng.uniform(ce.scale_lo, ce.scale_hi, k), np.full(k, math.log(max(ce.jitter, 1e-9)))])
+        best = np.asarray(self.params)[np.argsort(-np.asarray(self.scores))[:ce.elite]]
+        spread = np.maximum(best.std(axis=0), ce.spread_min)
+        picks = best[rng.integers(len(best), size=k)]
+        P = picks + spread * rng.standard_normal((k, 2))
+        P[:, 0] = np.clip(P[:, 0], 0.5 * ce.scale_lo, 2.0 * ce.scale_hi)
+        P[:, 1] = np.minimum(P[:, 1], math.log(0.5))
+        return P
+
+
+def class_search(problem, lam: float, classes, rng: np.random.Generator, ce: ClassSearch = ClassSearch(), *,
+                 replay=None) -> SearchResult:
+    """Starts near the classes that exist at ``lam`` until a replayed witness or the budget (module docstring).
+
+    ``problem``: a :class:`~.problems.StaticProblem` (its ``batch.space`` gives the box, field and heading range);
+    ``classes``: :class:`ClassSeed` of the problem's N. Without a class alive at ``lam`` the search spends its
+    budget on uniform starts (the same as :func:`~.targeted.uniform_search`)."""
+    replay = replay or (lambda u: problem.replay(lam, u))
+    hits = _Hits(problem, lam, replay, ce.max_replays)
+    configs = [X for X in (c.at(lam) for c in classes if c.n == problem.n) if X is not None]
+    space = problem.batch.space
+    var = space.variants[0]
+    pop = _Population()
+    while hits.n_sims < ce.budget and hits.found is None:
+        k = min(ce.population, ce.budget - hits.n_sims)
+        if not configs:
+            hits(rng.uniform(size=(k, problem.dim)))
+            continue
+        P = pop.draw(ce, rng, k)
+        which = rng.integers(len(configs), size=k)
+        U = np.vstack([class_starts(configs[w], var.field, var.box, space.theta_range, rng, [p[0]], [math.exp(p[1])])
+                       for w, p in zip(which, P)])
+        scores = hits(U)
+        pop.params.extend(P.tolist())
+        pop.scores.extend(np.nan_to_num(scores, nan=-np.inf).tolist())
+    return hits.result()
