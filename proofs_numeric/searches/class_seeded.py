@@ -34,9 +34,10 @@ from analysis.field import get_field
 from flexflock_base.errors import InvalidArgument
 
 from proofs_numeric.equilibria.critical import TrapProblem, conditions, follow, gauge, positions
-from proofs_numeric.searches.targeted import SearchResult, _Hits
+from proofs_numeric.equilibria.trapping import asymptotic_state, classify
+from proofs_numeric.searches.targeted import SearchResult, _Hits, uniform_search
 
-__all__ = ["ClassSearch", "ClassSeed", "class_search", "class_starts"]
+__all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_search", "class_starts", "discover_classes"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,53 @@ class ClassSeed:
         if u is None or not conditions(self.problem, u, float(lam))[0]:
             return None
         return positions(u, self.n)
+
+
+@dataclass(frozen=True)
+class Discovery:
+    """Classes found by :func:`discover_classes`, what they cost, the witnesses' lambda."""
+
+    classes: tuple
+    simulations: int
+    lam: float
+    notes: tuple = ()
+
+
+def discover_classes(problem, lam: float, rng: np.random.Generator, *, budget: int, witnesses: int = 2,
+                     alive_at: float | None = None, horizon_factor: float = 30.0) -> Discovery:
+    """Classes from uniform starts at ``lam`` (where failures are common, e.g. below the band): uniform
+    search to a replayed witness (:func:`~.targeted.uniform_search`), one reference run of it on
+    [0, horizon_factor T] whose end is classified (:func:`proofs_numeric.equilibria.trapping.classify`: Newton
+    polish, no simulation), repeated until ``witnesses`` witnesses or a class alive at ``alive_at`` (when given)
+    or the budget. ``simulations`` counts every screened start, replay and reference run."""
+    from flexflock_ref import simulate
+
+    found: list = []
+    notes: list = []
+    sims = 0
+    for _ in range(witnesses):
+        if sims >= budget:
+            break
+        out = uniform_search(problem, lam, rng, budget - sims)
+        sims += out.n_sims + out.n_replays
+        if out.witness_u is None:
+            break
+        sc = problem.batch.scenario(out.witness_u, lam)
+        tr = simulate(sc.with_overrides(t_end=horizon_factor * problem.T, samples=round(10 * horizon_factor) + 1))
+        sims += 1
+        params = {"lam": lam, "d_nom": sc.d_nom, "r": sc.r if sc.r is not None else 10.0, "field": problem.field,
+                  "potential": "quadratic", "graph": "complete"}
+        st = asymptotic_state(tr, params, {"claim": problem.describe()["claim"], "artifact": "discovery"})
+        if st is None:
+            notes.append("a witness's reference run ends converged")
+            continue
+        classes, more = classify([st])
+        notes.extend(more)
+        found.extend(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n))))
+                     for c in classes)
+        if alive_at is not None and any(c.at(alive_at) is not None for c in found):
+            break
+    return Discovery(tuple(found), sims, lam, tuple(notes))
 
 
 @dataclass(frozen=True)

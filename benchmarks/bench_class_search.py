@@ -1,0 +1,132 @@
+"""Falsification power near lambda_c: starts near a trapping class against uniform random, same budget.
+
+For each (N, lambda) of the band (repaired Theorem 1, complete graph, quadratic field; lambda just below the
+quick ledger's lambda_c bracket), K seeds of each method get the same budget and stop at the first witness (a
+start the batched trap rule calls trapped on [T, 10 T] (30 T if undecided) whose replay by the reference
+simulator at 100x tighter tolerances on [0, 30 T] passes the decay bound again: the thresholds' rule).
+A method's cost to the first hit counts every simulation: screened starts up to the hit, every replay, and
+for ``discovered`` the whole discovery:
+
+* ``random``: uniform starts (:func:`~proofs_numeric.searches.targeted.uniform_search`);
+* ``discovered``: uniform starts at ``lambda - offset`` until a witness, one reference run of it on [0, 30 T]
+  classified into its trapping class (Newton, no simulation; repeated up to 3 witnesses until a class exists at
+  lambda), then :func:`~proofs_numeric.searches.class_seeded.class_search` at lambda with the rest of the
+  budget. Nothing is carried between seeds or rows: each seed discovers its own class.
+* ``ledger`` (with ``--ledger``): the same search seeded with the classes of a ledger's ``trapping_classes``
+  (precomputed: their cost is the ledger's, not counted here).
+
+Prints per row random's hit rate (hits over the simulations spent, a miss counting the budget: geometric
+maximum likelihood), per method the hits and the median and mean cost to the first hit over K seeds (a miss
+counted at the budget, so random's mean is a lower bound), and the ratios random / method.
+
+    python benchmarks/bench_class_search.py [--k 10] [--budget 300] [--band 4:0.271,4:0.2715,5:0.341]
+        [--offset 0.01] [--ledger out/ledger.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from proofs_numeric.core.profiles import Horizon
+from proofs_numeric.searches.class_seeded import ClassSearch, ClassSeed, class_search, discover_classes
+from proofs_numeric.searches.problems import StaticProblem
+from proofs_numeric.searches.targeted import uniform_search
+
+
+def cost(res, budget: int, extra: int = 0) -> tuple[bool, int]:
+    """(hit?, simulations to the first hit: screened starts + replays + extra; the budget on a miss)."""
+    if res.sims_to_hit is None:
+        return False, budget
+    return True, min(budget, extra + res.sims_to_hit + res.n_replays)
+
+
+def discovered(problem, lam, offset, rng, budget, ce):
+    disc = discover_classes(problem, lam - offset, rng, budget=budget // 2, witnesses=3, alive_at=lam)
+    if disc.simulations >= budget:
+        return False, budget, disc
+    rest = class_search(problem, lam, list(disc.classes), rng,
+                        ClassSearch(**{**ce.__dict__, "budget": max(budget - disc.simulations, ce.population)}))
+    return (*cost(rest, budget, disc.simulations), disc)
+
+
+def summary(runs, budget) -> dict:
+    c = np.array([r[1] for r in runs], float)
+    hits = sum(r[0] for r in runs)
+    return {"hits": hits, "median": float(np.median(c)), "mean": float(c.mean()),
+            "per_hit": float(c.sum() / hits) if hits else float("inf")}
+
+
+def row(n, lam, k, budget, offset, seed, ledger_classes):
+    problem = StaticProblem(n, "quadratic", Horizon(60.0, 121))
+    ce = ClassSearch(budget=budget)
+    t0 = time.perf_counter()
+    rnd = [cost(uniform_search(problem, lam, np.random.default_rng([seed, n, j]), budget), budget) for j in range(k)]
+    t1 = time.perf_counter()
+    dis = [discovered(problem, lam, offset, np.random.default_rng([seed, n, j, 1]), budget, ce) for j in range(k)]
+    t2 = time.perf_counter()
+    out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset,
+           "random": summary(rnd, budget), "discovered": summary(dis, budget),
+           "discovery_sims_mean": float(np.mean([d[2].simulations for d in dis])),
+           "discovered_alive": sum(any(c.at(lam) is not None for c in d[2].classes) for d in dis),
+           "seconds": {"random": round(t1 - t0, 1), "discovered": round(t2 - t1, 1)}}
+    if ledger_classes is not None:
+        led = [cost(class_search(problem, lam, ledger_classes, np.random.default_rng([seed, n, j, 2]), ce), budget)
+               for j in range(k)]
+        out["ledger"] = summary(led, budget)
+        out["seconds"]["ledger"] = round(time.perf_counter() - t2, 1)
+    r = out["random"]
+    out["random_hit_rate"] = r["hits"] / sum(x[1] for x in rnd)
+    for m in ("discovered", "ledger"):
+        if m in out:
+            out[m]["ratio_median"] = r["median"] / out[m]["median"]
+            out[m]["ratio_mean"] = r["mean"] / out[m]["mean"]
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--k", type=int, default=10)
+    ap.add_argument("--budget", type=int, default=300)
+    ap.add_argument("--band", default="4:0.271,4:0.2715,5:0.341")
+    ap.add_argument("--offset", type=float, default=0.01, help="lambda offset of the discovery (below the band)")
+    ap.add_argument("--ledger", default=None, help="a ledger JSON whose trapping_classes seed the 'ledger' method")
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args()
+    classes = None
+    if a.ledger:
+        with open(a.ledger) as fh:
+            classes = [ClassSeed.from_ledger(c) for c in json.load(fh).get("trapping_classes", [])
+                       if c.get("potential") == "quadratic"]
+    methods = ["discovered"] + (["ledger"] if classes is not None else [])
+    head = f"{'N':>2} {'lambda':>7} {'rand rate':>9} {'random hits med mean':>21}"
+    for m in methods:
+        head += f" | {m + ' hits med mean':>24} {'ratio med':>9} {'mean':>6}"
+    print(head)
+    rows = []
+    for item in a.band.split(","):
+        n, lam = item.split(":")
+        r = row(int(n), float(lam), a.k, a.budget, a.offset, a.seed,
+                None if classes is None else [c for c in classes if c.n == int(n)])
+        rows.append(r)
+        x = r["random"]
+        line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.4f} {x['hits']:>5}/{a.k:<2} "
+                f"{x['median']:>6.1f} {x['mean']:>6.1f}")
+        for m in methods:
+            y = r[m]
+            line += (f" | {y['hits']:>8}/{a.k:<2} {y['median']:>6.1f} {y['mean']:>6.1f} {y['ratio_median']:>9.2f}"
+                     f" {y['ratio_mean']:>6.2f}")
+        print(line, flush=True)
+    print("cost to the first hit: screened starts + replays (+ discovery: uniform starts at lambda - offset, their "
+          "replays, one reference run per witness), a miss counted at the budget; med/mean over K seeds; ratio = "
+          "random / method (random's mean is a lower bound when it misses); rand rate: random's hits / simulations")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(rows, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
