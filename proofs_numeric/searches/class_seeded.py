@@ -162,7 +162,7 @@ class ClassSearch:
     elite: int = 3
     scale_lo: float = 0.7
     scale_hi: float = 1.5
-    jitter: float = 0.05
+    jitter: float = 0.01
     spread_min: float = 0.03
     max_replays: int = 6
     score: str = "error"
@@ -252,14 +252,14 @@ def class_search(problem, lam: float, classes, rng: np.random.Generator, ce: Cla
     replay = replay or (lambda u: problem.replay(lam, u))
     hits = _Hits(problem, lam, replay, ce.max_replays)
     configs = [X for X in (c.at(lam) for c in classes if c.n == problem.n) if X is not None]
-    space = problem.batch.space
-    var = space.variants[0]
     pop = _Population()
     while hits.n_sims < ce.budget and hits.found is None:
         k = min(ce.population, ce.budget - hits.n_sims)
-        if not configs:
+        if not configs:      # the same draws as uniform_search(batch=population): no advantage without a class
             hits(rng.uniform(size=(k, problem.dim)))
             continue
+        space = problem.batch.space
+        var = space.variants[0]
         P = pop.draw(ce, rng, k)
         which = rng.integers(len(configs), size=k)
         U = np.vstack([class_starts(configs[w], var.field, var.box, space.theta_range, rng, [p[0]], [math.exp(p[1])])
