@@ -55,13 +55,13 @@ def discovered(problem, lam, offset, rng, budget, ce):
 def summary(runs, budget) -> dict:
     c = np.array([r[1] for r in runs], float)
     hits = sum(r[0] for r in runs)
-    return {"hits": hits, "median": float(np.median(c)), "mean": float(c.mean()),
+    return {"hits": hits, "costs": c.tolist(), "median": float(np.median(c)), "mean": float(c.mean()),
             "per_hit": float(c.sum() / hits) if hits else float("inf")}
 
 
-def row(n, lam, k, budget, offset, seed, ledger_classes):
+def row(n, lam, k, budget, offset, seed, ledger_classes, adapt=True):
     problem = StaticProblem(n, "quadratic", Horizon(60.0, 121))
-    ce = ClassSearch(budget=budget)
+    ce = ClassSearch(budget=budget, adapt=adapt)
     t0 = time.perf_counter()
     rnd = [cost(uniform_search(problem, lam, np.random.default_rng([seed, n, j]), budget), budget) for j in range(k)]
     t1 = time.perf_counter()
@@ -95,6 +95,7 @@ def main() -> None:
     ap.add_argument("--ledger", default=None, help="a ledger JSON whose trapping_classes seed the 'ledger' method")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--no-adapt", action="store_true", help="no cross-entropy on scale and jitter")
     a = ap.parse_args()
     classes = None
     if a.ledger:
@@ -110,7 +111,7 @@ def main() -> None:
     for item in a.band.split(","):
         n, lam = item.split(":")
         r = row(int(n), float(lam), a.k, a.budget, a.offset, a.seed,
-                None if classes is None else [c for c in classes if c.n == int(n)])
+                None if classes is None else [c for c in classes if c.n == int(n)], adapt=not a.no_adapt)
         rows.append(r)
         x = r["random"]
         line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.4f} {x['hits']:>5}/{a.k:<2} "

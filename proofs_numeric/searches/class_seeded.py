@@ -155,6 +155,8 @@ class ClassSearch:
         Candidates replayed at tight tolerances before the search gives up on replays.
     score : str
         "error": log10 max|e|(T) (the problem's score); only this one is implemented for every problem.
+    adapt : bool
+        False: every generation is drawn like the first (no cross-entropy on scale and jitter).
     """
 
     budget: int = 48
@@ -166,6 +168,7 @@ class ClassSearch:
     spread_min: float = 0.03
     max_replays: int = 6
     score: str = "error"
+    adapt: bool = True
 
     def __post_init__(self):
         if not (self.budget >= self.population >= self.elite >= 1 and 0 < self.scale_lo <= self.scale_hi
@@ -231,7 +234,7 @@ class _Population:
     scores: list = field(default_factory=list)
 
     def draw(self, ce: ClassSearch, rng: np.random.Generator, k: int) -> np.ndarray:
-        if not self.params:
+        if not self.params or not ce.adapt:
             return np.column_stack([rng.uniform(ce.scale_lo, ce.scale_hi, k), np.full(k, math.log(max(ce.jitter, 1e-9)))])
         best = np.asarray(self.params)[np.argsort(-np.asarray(self.scores))[:ce.elite]]
         spread = np.maximum(best.std(axis=0), ce.spread_min)
