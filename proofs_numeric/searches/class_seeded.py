@@ -154,7 +154,14 @@ class ClassSearch:
     max_replays : int
         Candidates replayed at tight tolerances before the search gives up on replays.
     score : str
-        "error": log10 max|e|(T) (the problem's score); only this one is implemented for every problem.
+        "error": log10 max|e|(T) (the problem's score); "distance": minus the distance of the state at T to the
+        class in the reduced coordinates, max_ij |mu_ij - mu*_ij| / d_nom + max over saturated edges of
+        (1 - mode tanh((d - d_nom)/2)) (ln s / lambda short of its bound): the slow variable of a trap near its
+        end is s, and a run that reaches the trap with s still far from its bound is undecided on 30 T.
+    refine : float
+        Share of each later generation drawn as Gaussian perturbations (``sigma_u`` in the unit cube) of the
+        best starts seen (the rest from the scale and jitter distribution).
+    sigma_u : float
     adapt : bool
         False: every generation is drawn like the first (no cross-entropy on scale and jitter).
     """
@@ -167,12 +174,15 @@ class ClassSearch:
     jitter: float = 0.01
     spread_min: float = 0.03
     max_replays: int = 6
-    score: str = "error"
+    score: str = "distance"
     adapt: bool = True
+    refine: float = 0.5
+    sigma_u: float = 0.01
 
     def __post_init__(self):
         if not (self.budget >= self.population >= self.elite >= 1 and 0 < self.scale_lo <= self.scale_hi
-                and self.jitter >= 0 and self.spread_min > 0 and self.score in ("error",)):
+                and self.jitter >= 0 and self.spread_min > 0 and self.score in ("error", "distance")
+                and 0 <= self.refine <= 1 and self.sigma_u > 0):
             raise InvalidArgument(f"ClassSearch: bad settings {self}")
 
 
@@ -254,8 +264,10 @@ def class_search(problem, lam: float, classes, rng: np.random.Generator, ce: Cla
     budget on uniform starts (the same as :func:`~.targeted.uniform_search`)."""
     replay = replay or (lambda u: problem.replay(lam, u))
     hits = _Hits(problem, lam, replay, ce.max_replays)
-    configs = [X for X in (c.at(lam) for c in classes if c.n == problem.n) if X is not None]
+    alive = [(c, X) for c, X in ((c, c.at(lam)) for c in classes if c.n == problem.n) if X is not None]
+    configs = [X for _c, X in alive]
     pop = _Population()
+    seen_u, seen_w = [], []
     while hits.n_sims < ce.budget and hits.found is None:
         k = min(ce.population, ce.budget - hits.n_sims)
         if not configs:      # the same draws as uniform_search(batch=population): no advantage without a class
@@ -267,7 +279,40 @@ def class_search(problem, lam: float, classes, rng: np.random.Generator, ce: Cla
         which = rng.integers(len(configs), size=k)
         U = np.vstack([class_starts(configs[w], var.field, var.box, space.theta_range, rng, [p[0]], [math.exp(p[1])])
                        for w, p in zip(which, P)])
+        n_ref = round(ce.refine * k) if (pop.scores and ce.adapt) else 0
+        if n_ref:            # perturb the best starts seen (keeping their class: the labelling is the class's)
+            best = np.argsort(-np.asarray(pop.scores))[:ce.elite]
+            picks = best[rng.integers(len(best), size=n_ref)]
+            U[:n_ref] = np.clip(np.asarray(seen_u)[picks] + ce.sigma_u * rng.standard_normal((n_ref, problem.dim)), 0, 1)
+            which[:n_ref] = np.asarray(seen_w)[picks]
+        if ce.score == "distance":
+            hits.evaluate = lambda X, w=which: _distance_scores(problem, lam, alive, w, X)
         scores = hits(U)
         pop.params.extend(P.tolist())
         pop.scores.extend(np.nan_to_num(scores, nan=-np.inf).tolist())
+        seen_u.extend(U)
+        seen_w.extend(which)
     return hits.result()
+
+
+def _distance_scores(problem, lam: float, alive, which, U) -> tuple[np.ndarray, list]:
+    """(minus the distance of each run's state at T to its class (ClassSearch.score), statuses)."""
+    _scores, status, Z = problem.evaluate_states(lam, U)
+    n = problem.n
+    g, _h = _gradient(problem.field)
+    d_nom = problem.batch.base.d_nom
+    out = np.full(len(U), -np.inf)
+    for k, w in enumerate(which):
+        cls, Xs = alive[w]
+        pr = cls.problem
+        X = np.array([g(np.array([Z[i, k], Z[n + i, k]])) for i in range(n)])
+        I, J = np.array(pr.edges).T
+        mu, mu_s = np.hypot(*(X[I] - X[J]).T), np.hypot(*(Xs[I] - Xs[J]).T)
+        # the batch's edges are the complete graph's in sorted order, as the class's are
+        d = Z[3 * n:, k]
+        modes = np.asarray(pr.modes)
+        sat = modes != 0
+        short = 1.0 - modes[sat] * np.tanh((d[sat] - d_nom) / 2)
+        if np.all(np.isfinite(mu)) and np.all(np.isfinite(short)):
+            out[k] = -(float(np.max(np.abs(mu - mu_s))) / d_nom + float(np.max(short)))
+    return out, status

@@ -79,7 +79,11 @@ class StaticProblem:
         return reference_lambda(self.n)
 
     def evaluate(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list]:
-        """(scores (K,), statuses (K,)): the screen at T; the runs not converged there are continued from their
+        """(scores (K,), statuses (K,)) of :meth:`evaluate_states`."""
+        return self.evaluate_states(lam, U)[:2]
+
+    def evaluate_states(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list, np.ndarray]:
+        """(scores (K,), statuses (K,), states at T (nz, K)): the screen at T; the runs not converged there are continued from their
         state at T to horizon_factor T (outputs every T/2, on which the window ends fall) and judged by the
         trap rule ("failed" for a failed run); those still undecided are continued to replay_factor T and
         judged again (slow convergence near lambda_c is common: many runs settle between 10 T and 20 T)."""
@@ -102,7 +106,7 @@ class StaticProblem:
                 status[k] = "failed" if cont.failed[j] else verdicts[j].status
             keep = np.array([status[k] == "undecided" for k in cand], dtype=bool)
             cand, maxe, Z = cand[keep], maxe[keep], cont.final_states[:, keep]
-        return scores, status
+        return scores, status, res.final_states
 
     def replay(self, lam: float, u) -> object:
         return confirm_trapped(self.batch.scenario(u, lam), self.T, self.rule)

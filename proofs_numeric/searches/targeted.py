@@ -58,13 +58,14 @@ class SearchResult:
 class _Hits:
     """Evaluate batches, replay trapped candidates, stop at the first witness."""
 
-    def __init__(self, problem, lam, replay, max_replays):
+    def __init__(self, problem, lam, replay, max_replays, evaluate=None):
         self.problem, self.lam, self.replay, self.max_replays = problem, lam, replay, max_replays
+        self.evaluate = evaluate or (lambda X: problem.evaluate(lam, X))   # X -> (scores, statuses)
         self.n_sims = self.n_replays = 0
         self.found = None
 
     def __call__(self, X) -> np.ndarray:
-        scores, status = self.problem.evaluate(self.lam, X)
+        scores, status = self.evaluate(X)
         for k in np.argsort(-np.nan_to_num(scores, nan=-np.inf)):
             if status[k] == "trapped" and self.n_replays < self.max_replays:
                 self.n_replays += 1
