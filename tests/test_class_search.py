@@ -65,3 +65,18 @@ def test_finds_a_planted_trap_on_the_real_model_with_a_small_budget():
                        ClassSearch(budget=16, population=8), replay=counted)
     assert res.sims_to_hit is not None and res.sims_to_hit <= res.n_sims <= 16
     assert res.witness["status"] == "trapped" and res.n_replays == len(calls)
+
+
+@pytest.mark.slow
+def test_the_thresholds_decision_runs_it_from_a_class_and_counts_it():
+    from dataclasses import replace
+
+    from proofs_numeric.searches.thresholds import DecisionRule, decide
+    pr = StaticProblem(4, "quadratic", Horizon(60.0, 121))
+    rule = DecisionRule(n_uniform=1, targeted=None, classes=ClassSearch(budget=16, population=8))
+    cls = [triangle_with_centre(0.2)]
+    # a seed whose one uniform start is no witness (without the class option that is the whole decision)
+    seed = next(k for k in range(20)
+                if not decide(pr, 0.262, replace(rule, classes=None), np.random.default_rng(k), [], cls).hit)
+    d = decide(pr, 0.262, rule, np.random.default_rng(seed), [], cls)
+    assert d.hit and d.n_targeted > 0 and d.simulations >= d.n_uniform + d.n_targeted

@@ -13,12 +13,18 @@ range conditions there. A candidate start (:func:`class_starts`) is that configu
 
 then mapped back to positions p (grad J(p_i) = X_i, Newton per agent) and to the unit cube of the claim's
 sampling space, so a hit is a start of the claim's own domain. :func:`class_search` runs generations of
-``population`` such starts: the first draws c uniformly in [scale_lo, scale_hi]; then c and the jitter are
-drawn around the elite (cross-entropy on the two numbers, score log10 max|e|(T) as in :mod:`.targeted`, or
-the negative distance to the class's saturated mu when ``score`` is "distance"). Every simulation counts,
-the first hit (a start the problem's trap rule calls trapped and whose replay at tight tolerances confirms
-it, :class:`~.targeted._Hits`) ends the search. Newton continuations cost no simulation; building a class
-from a witness costs the simulations that found that witness (charged by the caller).
+``population`` such starts: the first draws c uniformly in [scale_lo, scale_hi]; later ones draw c and the
+jitter around the elite (cross-entropy on the two numbers) and perturb the best starts seen in the unit cube
+(a share ``refine``). The score is the distance of the state at T to the class in the reduced coordinates
+(``score`` "distance", :class:`ClassSearch`) or log10 max|e|(T) as in :mod:`.targeted` ("error"). Every
+simulation counts; the first hit (a start the problem's trap rule calls trapped and whose replay at tight
+tolerances confirms it, :class:`~.targeted._Hits`) ends the search. Newton continuations cost no simulation;
+building a class from a witness (:func:`discover_classes`) costs the simulations that found the witness plus
+one reference run, and they are counted there.
+
+What limits it (measured, ``benchmarks/bench_class_search.py``): near the end of a class (N = 4: ln(3)/4) its
+e* is small and s approaches its bound at a rate ~ |e*|/2, so most starts that land on the trap are still
+falling by more than the rule's plateau tolerance on [T, 30 T] and stay *undecided*; the rule is not loosened.
 """
 from __future__ import annotations
 
@@ -37,7 +43,8 @@ from proofs_numeric.equilibria.critical import TrapProblem, conditions, follow, 
 from proofs_numeric.equilibria.trapping import asymptotic_state, classify
 from proofs_numeric.searches.targeted import SearchResult, _Hits, uniform_search
 
-__all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_search", "class_starts", "discover_classes"]
+__all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_search", "class_starts", "discover_classes",
+           "witness_classes"]
 
 
 @dataclass(frozen=True)
@@ -100,15 +107,29 @@ class Discovery:
     notes: tuple = ()
 
 
+def witness_classes(problem, lam: float, u, *, horizon_factor: float = 30.0) -> tuple[list, int, list]:
+    """(classes, simulations, notes) of one witness u at ``lam``: one reference run on [0, horizon_factor T]
+    whose end is classified (:func:`proofs_numeric.equilibria.trapping.classify`: Newton polish, no
+    simulation)."""
+    from flexflock_ref import simulate
+
+    sc = problem.batch.scenario(u, lam)
+    tr = simulate(sc.with_overrides(t_end=horizon_factor * problem.T, samples=round(10 * horizon_factor) + 1))
+    params = {"lam": lam, "d_nom": sc.d_nom, "r": sc.r if sc.r is not None else 10.0, "field": problem.field,
+              "potential": "quadratic", "graph": "complete"}
+    st = asymptotic_state(tr, params, {"claim": problem.describe()["claim"], "artifact": "discovery"})
+    if st is None:
+        return [], 1, ["a witness's reference run ends converged"]
+    classes, notes = classify([st])
+    return [ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n)))) for c in classes], 1, notes
+
+
 def discover_classes(problem, lam: float, rng: np.random.Generator, *, budget: int, witnesses: int = 2,
                      alive_at: float | None = None, horizon_factor: float = 30.0) -> Discovery:
     """Classes from uniform starts at ``lam`` (where failures are common, e.g. below the band): uniform
-    search to a replayed witness (:func:`~.targeted.uniform_search`), one reference run of it on
-    [0, horizon_factor T] whose end is classified (:func:`proofs_numeric.equilibria.trapping.classify`: Newton
-    polish, no simulation), repeated until ``witnesses`` witnesses or a class alive at ``alive_at`` (when given)
-    or the budget. ``simulations`` counts every screened start, replay and reference run."""
-    from flexflock_ref import simulate
-
+    search to a replayed witness (:func:`~.targeted.uniform_search`) and its classes (:func:`witness_classes`),
+    repeated until ``witnesses`` witnesses or a class alive at ``alive_at`` (when given) or the budget.
+    ``simulations`` counts every screened start, replay and reference run."""
     found: list = []
     notes: list = []
     sims = 0
@@ -119,19 +140,10 @@ def discover_classes(problem, lam: float, rng: np.random.Generator, *, budget: i
         sims += out.n_sims + out.n_replays
         if out.witness_u is None:
             break
-        sc = problem.batch.scenario(out.witness_u, lam)
-        tr = simulate(sc.with_overrides(t_end=horizon_factor * problem.T, samples=round(10 * horizon_factor) + 1))
-        sims += 1
-        params = {"lam": lam, "d_nom": sc.d_nom, "r": sc.r if sc.r is not None else 10.0, "field": problem.field,
-                  "potential": "quadratic", "graph": "complete"}
-        st = asymptotic_state(tr, params, {"claim": problem.describe()["claim"], "artifact": "discovery"})
-        if st is None:
-            notes.append("a witness's reference run ends converged")
-            continue
-        classes, more = classify([st])
+        got, n_ref, more = witness_classes(problem, lam, out.witness_u, horizon_factor=horizon_factor)
+        sims += n_ref
+        found.extend(got)
         notes.extend(more)
-        found.extend(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n))))
-                     for c in classes)
         if alive_at is not None and any(c.at(alive_at) is not None for c in found):
             break
     return Discovery(tuple(found), sims, lam, tuple(notes))

@@ -33,6 +33,7 @@ from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
 
+from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 
 __all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
@@ -55,6 +56,10 @@ class DecisionRule:
     targeted : CrossEntropy or None
         The targeted search run at each lambda when the uniform starts found no witness (None: none).
     max_steps : int
+    classes : ClassSearch or None
+        The class-seeded search (:mod:`.class_seeded`) run at each lambda still without a witness, from the
+        trapping classes of the witnesses of lower lambda (each witness classified once, its reference run
+        counted) that exist at that lambda (None: none).
     max_undecided : float
         A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
         starts is undecided; otherwise it is *undecided* and moves neither end.
@@ -75,6 +80,7 @@ class DecisionRule:
     seed_fraction: float = 0.02
     n_above: int = 48
     max_undecided: float = 0.25
+    classes: ClassSearch | None = None
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
@@ -86,6 +92,8 @@ class DecisionRule:
                 f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
                 f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
                                                   f"at the trapped starts of lower lambda" if t else "")
+                + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
+                   "that exist at lambda" if self.classes else "")
                 + f" without a hit and at most {self.max_undecided:.0%} of them undecided (bisection assumes the failure "
                 f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
@@ -155,7 +163,7 @@ class Threshold:
                 "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
 
 
-def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list) -> Decision:
+def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list, classes=()) -> Decision:
     """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
     starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
     search at higher lambda only: a seed is never a witness until it is replayed)."""
@@ -173,6 +181,13 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
         out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: problem.replay(lam, u))
         n_t = out.n_sims
+        sims += out.n_sims + out.n_replays
+        if out.witness_u is not None:
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
+    alive = [c for c in classes if c.at(lam) is not None] if rule.classes is not None else []
+    if alive:
+        out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: problem.replay(lam, u))
+        n_t += out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
             return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
@@ -198,6 +213,8 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         raise InvalidArgument(f"lam_hi = {lam_hi} must exceed lambda* = {lo}")
     rng = np.random.default_rng(seed)
     seeds: list = []
+    classes: list = []
+    class_sims = [0]      # reference runs of the witnesses classified for the class-seeded search
     decisions = []
     d = decide(problem, lam_hi, rule, rng, seeds)
     decisions.append(d)
@@ -213,17 +230,18 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         if hi - floor <= rule.rel_width * hi:
             break
         mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
-        d = decide(problem, mid, rule, rng, seeds)
+        d = decide(problem, mid, rule, rng, seeds, classes)
         decisions.append(d)
         if d.hit:
             lo, floor, lo_source, step = mid, mid, "witness", 2 * step
+            _add_classes(problem, d, rule, classes, class_sims)
             seeds.append(np.asarray(d.witness_u, float))
             del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
         elif d.n_undecided > rule.max_undecided * d.n_uniform:
             floor, step = mid, 2 * step
         else:
             hi, climbing = mid, False
-    sims = sum(x.simulations for x in decisions)
+    sims = sum(x.simulations for x in decisions) + class_sims[0]
     above = verify_above(problem, hi, lam_hi, rule, rng)
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
@@ -239,6 +257,16 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         lo, lo_source = above.lam, "witness above the bracket"
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
                      rule.text(), reason=reason, above=above)
+
+
+def _add_classes(problem, d: Decision, rule: DecisionRule, classes: list, cost: list) -> None:
+    """Add the classes of the witness of ``d`` (one reference run, added to ``cost[0]``), as long as no known
+    class exists at its lambda (a class alive there already seeds the search)."""
+    if rule.classes is None or not hasattr(problem, "batch") or any(c.at(d.lam) is not None for c in classes):
+        return
+    got, n_ref, _notes = witness_classes(problem, d.lam, d.witness_u)
+    cost[0] += n_ref
+    classes.extend(got)
 
 
 def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator) -> Decision:
