@@ -18,7 +18,7 @@ jitter around the elite (cross-entropy on the two numbers) and perturb the best 
 (a share ``refine``). The score is the distance of the state at T to the class in the reduced coordinates
 (``score`` "distance", :class:`ClassSearch`) or log10 max|e|(T) as in :mod:`.targeted` ("error"). Every
 simulation counts; the first hit (a start the problem's trap rule calls trapped and whose replay at tight
-tolerances confirms it, :class:`~.targeted._Hits`) ends the search. Newton continuations cost no simulation;
+tolerances confirms it, :class:`~.targeted.FirstHit`) ends the search. Newton continuations cost no simulation;
 building a class from a witness (:func:`discover_classes`) costs the simulations that found the witness plus
 one reference run, and they are counted there.
 
@@ -41,7 +41,7 @@ from flexflock_base.errors import InvalidArgument
 
 from proofs_numeric.equilibria.critical import TrapProblem, conditions, follow, gauge, positions
 from proofs_numeric.equilibria.trapping import asymptotic_state, classify
-from proofs_numeric.searches.targeted import SearchResult, _Hits, uniform_search
+from proofs_numeric.searches.targeted import SearchResult, FirstHit, uniform_search
 
 __all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_search", "class_starts", "discover_classes",
            "witness_classes"]
@@ -275,7 +275,7 @@ def class_search(problem, lam: float, classes, rng: np.random.Generator, ce: Cla
     ``classes``: :class:`ClassSeed` of the problem's N. Without a class alive at ``lam`` the search spends its
     budget on uniform starts (the same as :func:`~.targeted.uniform_search`)."""
     replay = replay or (lambda u: problem.replay(lam, u))
-    hits = _Hits(problem, lam, replay, ce.max_replays)
+    hits = FirstHit(problem, lam, replay, ce.max_replays)
     alive = [(c, X) for c, X in ((c, c.at(lam)) for c in classes if c.n == problem.n) if X is not None]
     configs = [X for _c, X in alive]
     pop = _Population()

@@ -22,7 +22,7 @@ import numpy as np
 
 from flexflock_base.errors import InvalidArgument
 
-__all__ = ["CrossEntropy", "SearchResult", "targeted_search", "uniform_search"]
+__all__ = ["CrossEntropy", "FirstHit", "SearchResult", "targeted_search", "uniform_search"]
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ class SearchResult:
     witness: dict | None = None
 
 
-class _Hits:
+class FirstHit:
     """Evaluate batches, replay trapped candidates, stop at the first witness."""
 
     def __init__(self, problem, lam, replay, max_replays, evaluate=None):
@@ -86,7 +86,7 @@ def targeted_search(problem, lam: float, seeds, rng: np.random.Generator, ce: Cr
                     replay=None) -> SearchResult:
     """Cross-entropy search at ``lam`` from ``seeds`` (list of points (dim,); empty: uniform start)."""
     replay = replay or (lambda u: problem.replay(lam, u))
-    hits = _Hits(problem, lam, replay, ce.max_replays)
+    hits = FirstHit(problem, lam, replay, ce.max_replays)
     centres = [np.asarray(s, float) for s in seeds]
     seen_u: list = []
     seen_s: list = []
@@ -110,7 +110,7 @@ def targeted_search(problem, lam: float, seeds, rng: np.random.Generator, ce: Cr
 def uniform_search(problem, lam: float, rng: np.random.Generator, budget: int, *, batch: int = 16,
                    max_replays: int = 6) -> SearchResult:
     """The baseline: uniform starts in batches of ``batch`` until a replayed witness or the budget."""
-    hits = _Hits(problem, lam, lambda u: problem.replay(lam, u), max_replays)
+    hits = FirstHit(problem, lam, lambda u: problem.replay(lam, u), max_replays)
     while hits.n_sims < budget and hits.found is None:
         hits(rng.uniform(size=(min(batch, budget - hits.n_sims), problem.dim)))
     return hits.result()
