@@ -69,8 +69,8 @@ class ClassSeed:
     @classmethod
     def from_ledger(cls, entry: dict) -> ClassSeed:
         """The class of a ledger ``"trapping_classes"`` entry (its critical point and active bounds)."""
-        n = int(entry["n"])
         try:
+            n = int(entry["n"])
             groups = entry["active_bounds"]
             modes = {(int(i), int(j)): m for name, m in (("upper", 1), ("lower", -1), ("rest", 0))
                      for i, j in groups.get(name, [])}
@@ -115,9 +115,11 @@ def witness_classes(problem, lam: float, u, *, horizon_factor: float = 30.0) -> 
 
     sc = problem.batch.scenario(u, lam)
     tr = simulate(sc.with_overrides(t_end=horizon_factor * problem.T, samples=round(10 * horizon_factor) + 1))
+    desc = problem.describe()
+    # r matters only for the barrier potentials; the static problem has none (the extraction's default then)
     params = {"lam": lam, "d_nom": sc.d_nom, "r": sc.r if sc.r is not None else 10.0, "field": problem.field,
-              "potential": "quadratic", "graph": "complete"}
-    st = asymptotic_state(tr, params, {"claim": problem.describe()["claim"], "artifact": "discovery"})
+              "potential": desc["potential"], "graph": desc["graph"]}
+    st = asymptotic_state(tr, params, {"claim": desc["claim"], "artifact": "discovery"})
     if st is None:
         return [], 1, ["a witness's reference run ends converged"]
     classes, notes = classify([st])
