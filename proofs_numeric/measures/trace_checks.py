@@ -326,8 +326,10 @@ def _switching_run(ctx) -> list:
         still, r2, tr2, longer = confirm(sc, "converged")
         if still:
             rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "invariant": "converged",
-                   "result": r2.detail, "final_graph_complete": bool(tr2.active[-1].all()), "min_mu": float(np.nanmin(tr2.min_mu)),
-                   "max_mu": float(np.nanmax(tr2.max_mu))}
+                   "result": r2.detail, "final_graph_complete": bool(tr2.active[-1].all()),
+                   # of the confirming run (3x horizon, tighter tolerances): not the numbers of sim_switching_safe
+                   "confirming_run_min_mu": float(np.nanmin(tr2.min_mu)),
+                   "confirming_run_max_mu": float(np.nanmax(tr2.max_mu))}
             w = _write_witness(ctx, "sim_switching_converges", longer, rec) | rec
             out.append(Verdict("sim_switching_converges", params, Kind.FALSIFIED, Evidence(
                 "simulation (CVODES), 3x horizon at 100x tighter tolerances",
