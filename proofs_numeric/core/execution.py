@@ -81,8 +81,12 @@ def _bar(total: int, desc: str, progress: bool):
     return None
 
 
-def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = "tasks", weights=None) -> list:
+def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = "tasks", weights=None,
+            on_result=None) -> list:
     """``[fn(item) for item in items]``, in-process (client None) or on ``client``; result order = item order.
+
+    ``on_result(index, result)``, when given, is called as each task finishes (completion order), e.g. to save
+    the work done so far before a long run ends.
 
     ``weights`` (one number per item, larger = expected to take longer): on a cluster the heavier items are
     started first, so that the run does not end on one long task with the other workers idle; the results and
@@ -91,8 +95,10 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
     try:
         if client is None:
             out = []
-            for it in items:
+            for i, it in enumerate(items):
                 out.append(fn(it))
+                if on_result is not None:
+                    on_result(i, out[-1])
                 if bar:
                     bar.update(1)
             return out
@@ -103,7 +109,10 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
             if len(weights) != len(items):
                 raise InvalidArgument(f"execute: {len(weights)} weights for {len(items)} items")
             futures = [client.submit(fn, it, pure=False, priority=float(w)) for it, w in zip(items, weights)]
-        for _f in as_completed(futures):
+        index = {f.key: i for i, f in enumerate(futures)}
+        for f in as_completed(futures):
+            if on_result is not None:
+                on_result(index[f.key], f.result())
             if bar:
                 bar.update(1)
         return client.gather(futures)

@@ -43,11 +43,13 @@ def _score(maxe_T: np.ndarray) -> np.ndarray:
 
 
 def _long_assess(times, maxe, T, rule: TrapRule) -> list:
-    """The trap rule on each row of maxe (K, S) sampled at ``times`` (S,)."""
-    ends = rule.sample_times(T)
-    idx = [int(np.argmin(np.abs(times - t))) for t in ends]
+    """The trap rule on each row of maxe (K, S) sampled at ``times`` (S,); m at the window ends is interpolated
+    linearly in (log t, log m), exact for the power laws the rule must tell from a plateau."""
+    ends = np.log(rule.sample_times(T))
     win = times >= T - 1e-9 * T
-    return [assess_trap(row[idx], float(np.min(row[win])), float(times[-1]), rule) for row in maxe]
+    lt = np.log(times[win])
+    return [assess_trap(np.exp(np.interp(ends, lt, np.log(np.maximum(row[win], _FLOOR)))), float(np.min(row[win])),
+                        float(times[-1]), rule) for row in maxe]
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,9 @@ diagram of issue 22), per profile.
 
 Quick: Theorem 1's repair (``repair_thm1_feasible``) on K_4 and K_5, quadratic field, bracket <= 2 %
 relative, 64 uniform starts per lambda and 96 above the bracket. Full: K_4 ... K_8, quadratic and cubic
-fields, <= 0.5 %, 200 starts per lambda and 400 above.
+fields, <= 0.5 %, 200 starts per lambda and 400 above, on the quick screening horizon (T = 60: the trap rule's
+windows scale with T, so the full campaigns' T = 150 would cost 2.5x per run for the same rule). The full profile
+runs on its own, on Dask (:mod:`.threshold_run`, ``flexflock thresholds``).
 Theorem 2's rational-barrier repair is not bracketed here: its runs switch (radius graph), which the batched
 runs of :mod:`.batch` do not cover.
 """
@@ -12,7 +14,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 
-from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.core.profiles import Horizon, profile_named
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
@@ -22,12 +24,20 @@ __all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
 
 @dataclass(frozen=True)
 class ThresholdProfile:
-    """Which thresholds a profile brackets and how (``lam_hi``: upper end of the first bracket)."""
+    """Which thresholds a profile brackets and how (``lam_hi``: upper end of the first bracket; ``horizon``: the
+    screening horizon T, None for the profile's static campaign horizon)."""
 
     cases: tuple                       # ((N, field), ...)
     rule: DecisionRule
     lam_hi: float = 0.6
     seed: int = 20261219
+    horizon: Horizon | None = None
+
+    def screening_horizon(self, prof) -> Horizon:
+        return self.horizon or prof.campaigns.horizon("static")
+
+    def case_seed(self, n: int, field_name: str) -> int:
+        return self.seed + 1000 * n + (field_name == "cubic")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -39,7 +49,8 @@ THRESHOLD_PROFILES = {
                                            targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,
-                                          targeted=CrossEntropy(budget=160)), lam_hi=1.2),
+                                          targeted=CrossEntropy(budget=160)), lam_hi=1.2,
+                             horizon=Horizon(60.0, 121)),
 }
 
 
@@ -47,8 +58,9 @@ def threshold_entry(n: int, field_name: str, tp: ThresholdProfile, horizon) -> d
     """One ledger entry (schema in docs/ledger.md)."""
     t0 = time.perf_counter()
     problem = StaticProblem(n, field_name, horizon)
-    th = bisect_threshold(problem, tp.lam_hi, tp.rule, seed=tp.seed + 1000 * n + (field_name == "cubic"))
+    th = bisect_threshold(problem, tp.lam_hi, tp.rule, seed=tp.case_seed(n, field_name))
     out = {**problem.describe(), "lambda_star": problem.lambda_star, "horizon": horizon.t_end,
+           "seed": tp.case_seed(n, field_name),
            "trap_rule": asdict(problem.rule), "decision": asdict(tp.rule), **th.to_dict()}
     out["wall_s"] = round(time.perf_counter() - t0, 2)
     return out
@@ -58,5 +70,5 @@ def threshold_section(profile) -> list:
     """The thresholds of ``profile`` (name or RunProfile), in case order."""
     prof = profile_named(profile)
     tp = THRESHOLD_PROFILES[prof.name]
-    horizon = prof.campaigns.horizon("static")
+    horizon = tp.screening_horizon(prof)
     return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases]

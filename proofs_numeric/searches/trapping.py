@@ -1,8 +1,12 @@
 """When is a run *trapped* (max|e| bounded away from 0 for ever) rather than slowly converging?
 
 The rule (:class:`TrapRule`) looks at the samples of m(t) = max_ij |e_ij(t)| on a long window
-[T, horizon_factor x T] (T: the screening horizon) at ``windows`` + 1 equally spaced ends m_0 = m(T), ..., m_W,
-split into two halves at m_h (h = W/2). With the net falls D1 = m_0 - m_h and D2 = m_h - m_W of the two halves
+[T, horizon_factor x T] (T: the screening horizon) at ``windows`` + 1 geometrically spaced ends
+m_0 = m(T), ..., m_W (t_k = T r^k), split into two halves at m_h (h = W/2). Geometric, not equal, spacing: a
+power-law decay to 0 (m ~ c t^-p, the slow convergence seen near lambda_c) is exactly geometric on such ends,
+so its bound below is 0 and it is never called trapped; on equally spaced ends its falls shrink faster than
+geometrically and the bound came out close to m_W (an N = 5 witness at lambda = 0.3412, with m still falling
+at 100 T, passed that way; the brackets then depended on the seed). With the net falls D1 = m_0 - m_h and D2 = m_h - m_W of the two halves
 and their ratio q = D2 / D1 (0 when D2 <= 0), a run whose fall shrinks at least geometrically from half to half
 (q <= q_max < 1) has the limit
 
@@ -77,8 +81,8 @@ class TrapRule:
             raise InvalidArgument(f"TrapRule: bad settings {asdict(self)}")
 
     def sample_times(self, T: float) -> np.ndarray:
-        """(windows + 1,) window ends on [T, horizon_factor T]."""
-        return np.linspace(T, self.horizon_factor * T, self.windows + 1)
+        """(windows + 1,) window ends on [T, horizon_factor T], geometrically spaced (module docstring)."""
+        return np.geomspace(T, self.horizon_factor * T, self.windows + 1)
 
 
 TRAP = TrapRule()

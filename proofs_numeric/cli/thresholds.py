@@ -1,0 +1,105 @@
+"""``flexflock thresholds [--profile quick|full] [--cases 4:quadratic,5:cubic] [--seed S] [--scheduler ADDRESS |
+--workers K | --serial] [--json PATH] [--into LEDGER.json]``: the ledger's thresholds section on its own.
+
+One Dask task per (N, field) case (:mod:`proofs_numeric.searches.threshold_run`). ``--json`` is rewritten
+(atomically) after every finished case, so a run stopped early keeps what it finished; ``--into`` puts the
+entries into that ledger's ``"thresholds"`` key when the run ends (the report's phase diagram reads them).
+"""
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from flexflock_base.atomic import write_json
+from flexflock_base.errors import InputError
+
+from proofs_numeric.cli.args import SRC, STDOUT, integer, json_target, scheduler_address, seed
+from proofs_numeric.core.profiles import PROFILES
+from proofs_numeric.searches.section import THRESHOLD_PROFILES
+from proofs_numeric.searches.threshold_run import FIELDS, into_ledger, plan_thresholds, run_thresholds
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--profile", choices=tuple(PROFILES), default="quick")
+    parser.add_argument("--cases", default=None,
+                        help="comma-separated N:field cases, e.g. 4:quadratic,5:cubic (default: the profile's)")
+    parser.add_argument("--seed", type=int, default=None, help="base seed (default: the profile's)")
+    parser.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    parser.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes, 1..8 (default 2)")
+    parser.add_argument("--serial", action="store_true", help="run in this process, no Dask")
+    parser.add_argument("--json", default=None, metavar="PATH",
+                        help="write the entries here, after every finished case (default out/thresholds_PROFILE.json)")
+    parser.add_argument("--into", default=None, metavar="LEDGER.json",
+                        help="at the end, replace this ledger's \"thresholds\" with the entries")
+
+
+def _cases(text: str | None):
+    """``"4:quadratic,5:cubic"`` -> ((4, "quadratic"), (5, "cubic")); integers and field names only."""
+    if text is None:
+        return None
+    out = []
+    for item in (s.strip() for s in text.split(",")):
+        n, sep, f = item.partition(":")
+        n = n.strip()
+        if not sep or not (n.isascii() and n.isdigit() and len(n) <= 2) or f.strip() not in FIELDS:
+            raise InputError(f"bad case {item!r} (expected N:field with N in 3..12 and a field in {FIELDS})",
+                             source=SRC, field="--cases")
+        integer("--cases", int(n), 3, 12, why="complete graphs K_3 ... K_12")
+        out.append((int(n), f.strip()))
+    if len(set(out)) != len(out):
+        raise InputError("a case is listed twice", source=SRC, field="--cases")
+    return tuple(out)
+
+
+def _check(args):
+    """Every flag, before any work."""
+    cases = _cases(args.cases)
+    seed("--seed", args.seed)
+    scheduler_address("--scheduler", args.scheduler)
+    integer("--workers", args.workers, 1, 8, why="processes of a LocalCluster")
+    if args.serial and args.scheduler:
+        raise InputError("--serial runs in this process; a scheduler would be ignored", source=SRC, field="--scheduler")
+    target = json_target(args.json or f"out/thresholds_{args.profile}.json")
+    if target == STDOUT:
+        raise InputError("needs a file (it is rewritten after every case)", source=SRC, field="--json")
+    ledger = None
+    if args.into is not None:
+        path = Path(args.into)
+        try:
+            ledger = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise InputError(f"cannot read a ledger: {exc}", source=str(path), field="--into") from None
+        if not isinstance(ledger, dict) or "claims" not in ledger:
+            raise InputError("not a ledger (no \"claims\")", source=str(path), field="--into")
+    return cases, target, ledger
+
+
+def run(args) -> int:
+    cases, target, ledger = _check(args)
+    tasks = plan_thresholds(args.profile, cases, args.seed)
+    flags = {"--profile": args.profile, "--cases": args.cases, "--seed": args.seed, "--scheduler": args.scheduler,
+             "--workers": None if args.serial else args.workers, "--json": str(target), "--into": args.into}
+    command = " ".join(["flexflock thresholds", *(f"{k} {shlex.quote(str(v))}" for k, v in flags.items() if v is not None),
+                        *(["--serial"] if args.serial else [])])
+    done: dict = {}
+    t0 = time.perf_counter()
+
+    def save(i, entry):
+        done[i] = entry
+        write_json(target, {"profile": args.profile, "command": command, "settings": THRESHOLD_PROFILES[args.profile].to_dict(),
+                            "finished": len(done), "cases": len(tasks), "elapsed_s": round(time.perf_counter() - t0, 1),
+                            "thresholds": [done[k] for k in sorted(done)]})
+        print(f"N = {entry['n']} {entry['field']}: {entry['status']} [{entry['lambda_c_lo']:.5g}, "
+              f"{entry['lambda_c_hi']:.5g}], {entry['simulations']} simulations, {entry['wall_s']:.0f} s "
+              f"({len(done)}/{len(tasks)})", flush=True)
+
+    entries = run_thresholds(tasks, scheduler=args.scheduler, serial=args.serial, n_workers=args.workers,
+                             on_entry=save, progress=sys.stderr.isatty())
+    print(f"thresholds written to {target}")
+    if ledger is not None:
+        write_json(Path(args.into), into_ledger(ledger, entries, command=command))
+        print(f"thresholds put into {args.into}")
+    return 0

@@ -1,0 +1,77 @@
+"""The thresholds section on its own: every (N, field) case of a profile as one task, in-process or on Dask.
+
+The ledger computes the quick profile's thresholds in-process during the campaigns' wait
+(:func:`.section.threshold_section`); the full profile (K_4 ... K_8, both fields, 0.5 %) is an hour of work, run
+by ``flexflock thresholds --profile full`` as one Dask task per case (:func:`run_thresholds`). Each case's
+entry is handed to ``on_entry`` as soon as it is done, so a run stopped before the end keeps every case it
+finished. The entries are those of the ledger's ``"thresholds"`` key (docs/ledger.md), each with its seed and
+its wall time; :func:`into_ledger` puts them into a ledger file's ``"thresholds"`` key.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from flexflock_base.errors import InvalidArgument
+
+from proofs_numeric.core.execution import dask_client, execute
+from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.searches.section import THRESHOLD_PROFILES, threshold_entry
+
+__all__ = ["ThresholdTask", "into_ledger", "plan_thresholds", "run_threshold_task", "run_thresholds"]
+
+FIELDS = ("quadratic", "cubic")
+
+
+@dataclass(frozen=True)
+class ThresholdTask:
+    """One case of a profile's thresholds (what a worker receives: a profile name, not its objects).
+
+    ``seed``: the base seed of the profile's :class:`~.section.ThresholdProfile` (None: the profile's own); the
+    case's seed is derived from it and (N, field) as in the ledger."""
+
+    profile: str
+    n: int
+    field: str
+    seed: int | None = None
+
+
+def plan_thresholds(profile, cases=None, seed: int | None = None) -> list[ThresholdTask]:
+    """The tasks of ``profile``'s thresholds: ``cases`` ((N, field), ...) or the profile's, in that order."""
+    prof = profile_named(profile)
+    tp = THRESHOLD_PROFILES[prof.name]
+    cases = tuple(tp.cases if cases is None else cases)
+    for n, f in cases:
+        if f not in FIELDS or not (isinstance(n, int) and 3 <= n <= 12):
+            raise InvalidArgument(f"threshold case ({n!r}, {f!r}): N in 3..12 and a field in {FIELDS}")
+    return [ThresholdTask(prof.name, int(n), f, seed) for n, f in cases]
+
+
+def run_threshold_task(task: ThresholdTask) -> dict:
+    """The ledger entry of one case (pure: its seed is the task's)."""
+    prof = profile_named(task.profile)
+    tp = THRESHOLD_PROFILES[prof.name]
+    if task.seed is not None:
+        tp = replace(tp, seed=int(task.seed))
+    return {**threshold_entry(task.n, task.field, tp, tp.screening_horizon(prof)), "profile": prof.name}
+
+
+def run_thresholds(tasks: list[ThresholdTask], *, scheduler: str | None = None, serial: bool = False,
+                   n_workers: int = 2, on_entry=None, progress: bool = True) -> list[dict]:
+    """Run ``tasks`` (in-process with ``serial``, else on Dask: ``scheduler`` or a LocalCluster of ``n_workers``)
+    and return their entries in task order; ``on_entry(index, entry)`` as each finishes. The larger N go first
+    on a cluster (they take longest)."""
+    if serial:
+        return execute(run_threshold_task, tasks, progress=progress, desc="thresholds", on_result=on_entry)
+    with dask_client(scheduler, n_workers) as client:
+        return execute(run_threshold_task, tasks, client=client, progress=progress, desc="thresholds",
+                       weights=[t.n for t in tasks], on_result=on_entry)
+
+
+def into_ledger(ledger: dict, entries: list[dict], *, command: str) -> dict:
+    """A copy of ``ledger`` whose ``"thresholds"`` are ``entries`` (the manifest says by which command and
+    profile, since the rest of the ledger may come from another profile)."""
+    manifest = dict(ledger.get("manifest") or {})
+    manifest["thresholds_run"] = {"command": command,
+                                  "profiles": sorted({e.get("profile", "?") for e in entries}),
+                                  "cases": [[e.get("n"), e.get("field")] for e in entries]}
+    return {**ledger, "thresholds": list(entries), "manifest": manifest}

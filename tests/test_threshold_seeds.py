@@ -1,0 +1,112 @@
+"""Seed robustness of the threshold rule (issue 22 item 6): a slow power-law decay to 0 is not a trapped run,
+so two seeds bracket a planted lambda_c with overlapping brackets even where slow runs exist above it; and
+the thresholds section runs on its own (``flexflock thresholds``)."""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
+from proofs_numeric.searches.trapping import TRAP, TrapRule, assess_trap
+
+
+def _slow(t, T):
+    """m(t) of a run converging like a power law (20 % per decade of t): to 0, never trapped."""
+    return 0.05 * (t / T) ** -0.1
+
+
+def _plateau(t, T):
+    return 0.05 + 0.05 * np.exp(-2 * (t - T) / T)
+
+
+@dataclass(frozen=True)
+class SlowBandProblem:
+    """Planted: below lambda_c = 0.3 half the starts (u[0] < 0.5) are trapped on a plateau; in the band
+    [lambda_c, 0.45) the starts with u[0] < 0.05 converge slowly (power law); all others converge (m = 1e-4)."""
+
+    lambda_c: float = 0.3
+    band: float = 0.45
+    slow_fraction: float = 0.05
+    T: float = 60.0
+    rule: TrapRule = TRAP
+    dim: int = 2
+    lambda_star: float = 0.0
+    calls: list = field(default_factory=list)
+
+    def _m(self, lam, u, times):
+        if lam < self.lambda_c and u[0] < 0.5:
+            return _plateau(times, self.T)
+        if lam < self.band and u[0] < self.slow_fraction:
+            return _slow(times, self.T)
+        return np.full_like(times, 1e-4)
+
+    def _assess(self, lam, u, factor):
+        ends = np.geomspace(self.T, factor * self.T, self.rule.windows + 1)
+        m = self._m(lam, u, ends)
+        if m[0] < self.rule.conv_tol:
+            return None
+        return assess_trap(m, float(m.min()), ends[-1], self.rule)
+
+    def evaluate(self, lam, U):
+        lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
+        scores = np.array([math.log10(self._m(la, u, np.array([self.T]))[0]) for la, u in zip(lams, U)])
+        status = []
+        for la, u in zip(lams, U):
+            a = self._assess(la, u, self.rule.horizon_factor)
+            status.append("converged" if a is None else a.status)
+        return scores, np.array(status, dtype=object)
+
+    def replay(self, lam, u):
+        return self._assess(lam, u, self.rule.replay_factor)
+
+    def describe(self):
+        return {"claim": "planted_slow_band"}
+
+
+def test_a_power_law_decay_to_zero_is_not_trapped():
+    """On geometrically spaced ends the slow run's bound is 0 (undecided); on the equally spaced ends of the
+    previous rule the same run was called trapped -- the hit that moved lambda_c_lo with the seed."""
+    T = 60.0
+    geo = TRAP.sample_times(T)
+    assert np.allclose(np.diff(np.log(geo)), np.log(10) / TRAP.windows)
+    a = assess_trap(_slow(geo, T), _slow(geo, T).min(), geo[-1])
+    assert a.status == "undecided" and abs(a.limit_bound) < 1e-9
+    lin = np.linspace(T, 10 * T, TRAP.windows + 1)
+    assert assess_trap(_slow(lin, T), _slow(lin, T).min(), lin[-1]).status == "trapped"
+    assert assess_trap(_plateau(geo, T), _plateau(geo, T).min(), geo[-1]).status == "trapped"
+    # a power law to a positive limit is trapped, with the limit as its bound
+    m = 0.03 + _slow(geo, T)
+    b = assess_trap(m, m.min(), geo[-1], TrapRule(settle_fraction=0.3))
+    assert b.status == "trapped" and b.limit_bound == pytest.approx(0.03, rel=1e-6)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_two_seeds_give_overlapping_brackets_that_hold_lambda_c(seed):
+    pr = SlowBandProblem()
+    th = bisect_threshold(pr, 1.0, DecisionRule(n_uniform=64, rel_width=0.01, targeted=None, n_above=64), seed=seed)
+    assert th.status == "bracketed"
+    assert th.lo < pr.lambda_c <= th.hi <= pr.lambda_c * 1.01 + 1e-12
+
+
+def test_the_thresholds_command_writes_each_case(tmp_path, monkeypatch):
+    """``flexflock thresholds`` runs only the thresholds section (a small planted profile, in-process) and
+    puts the entries into a ledger with --into."""
+    import json
+
+    from flexflock.cli import main
+    from proofs_numeric.searches import section
+
+    small = section.ThresholdProfile(((4, "quadratic"),), DecisionRule(n_uniform=6, rel_width=0.3, targeted=None,
+                                                                       n_above=6))
+    monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", small)
+    ledger = tmp_path / "ledger.json"
+    ledger.write_text(json.dumps({"claims": [], "manifest": {"profile": "quick"}}))
+    out = tmp_path / "th.json"
+    assert main(["thresholds", "--serial", "--json", str(out), "--into", str(ledger)]) == 0
+    got = json.loads(out.read_text())
+    assert got["finished"] == got["cases"] == 1 and got["thresholds"][0]["n"] == 4
+    led = json.loads(ledger.read_text())
+    assert led["thresholds"][0]["lambda_c_hi"] == got["thresholds"][0]["lambda_c_hi"]
+    assert led["manifest"]["thresholds_run"]["cases"] == [[4, "quadratic"]]
+    assert main(["thresholds", "--cases", "4:quartic"]) == 2
