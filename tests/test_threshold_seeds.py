@@ -17,7 +17,7 @@ def _slow(t, T):
 
 
 def _plateau(t, T):
-    return 0.05 + 0.05 * np.exp(-2 * (t - T) / T)
+    return 0.05 + 0.05 * np.exp(-(t - T) / T)
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,8 @@ class SlowBandProblem:
         m = self._m(lam, u, ends)
         if m[0] < self.rule.conv_tol:
             return None
-        return assess_trap(m, float(m.min()), ends[-1], self.rule)
+        m_plateau = float(self._m(lam, u, np.array([0.5 * (1 + factor) * self.T]))[0])
+        return assess_trap(m, float(m.min()), ends[-1], self.rule, m_plateau=m_plateau)
 
     def evaluate(self, lam, U):
         lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
@@ -74,7 +75,9 @@ def test_a_power_law_decay_to_zero_is_not_trapped():
     assert a.status == "undecided" and abs(a.limit_bound) < 1e-9
     lin = np.linspace(T, 10 * T, TRAP.windows + 1)
     assert assess_trap(_slow(lin, T), _slow(lin, T).min(), lin[-1]).status == "trapped"
-    assert assess_trap(_plateau(geo, T), _plateau(geo, T).min(), geo[-1]).status == "trapped"
+    mid = TRAP.plateau_start(T)
+    assert assess_trap(_plateau(geo, T), _plateau(geo, T).min(), geo[-1],
+                       m_plateau=float(_plateau(mid, T))).status == "trapped"
     # a power law to a positive limit is trapped, with the limit as its bound
     m = 0.03 + _slow(geo, T)
     b = assess_trap(m, m.min(), geo[-1], TrapRule(settle_fraction=0.3))

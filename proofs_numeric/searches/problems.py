@@ -45,11 +45,14 @@ def _score(maxe_T: np.ndarray) -> np.ndarray:
 def _long_assess(times, maxe, T, rule: TrapRule) -> list:
     """The trap rule on each row of maxe (K, S) sampled at ``times`` (S,); m at the window ends is interpolated
     linearly in (log t, log m), exact for the power laws the rule must tell from a plateau."""
-    ends = np.log(rule.sample_times(T))
+    ends = np.log(np.append(rule.sample_times(T), rule.plateau_start(T)))
     win = times >= T - 1e-9 * T
     lt = np.log(times[win])
-    return [assess_trap(np.exp(np.interp(ends, lt, np.log(np.maximum(row[win], _FLOOR)))), float(np.min(row[win])),
-                        float(times[-1]), rule) for row in maxe]
+    out = []
+    for row in maxe:
+        m = np.exp(np.interp(ends, lt, np.log(np.maximum(row[win], _FLOOR))))
+        out.append(assess_trap(m[:-1], float(np.min(row[win])), float(times[-1]), rule, m_plateau=float(m[-1])))
+    return out
 
 
 @dataclass(frozen=True)

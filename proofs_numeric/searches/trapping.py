@@ -13,7 +13,10 @@ and their ratio q = D2 / D1 (0 when D2 <= 0), a run whose fall shrinks at least 
     m_inf >= L = m_W - max(D2, 0) q / (1 - q)           (the decay bound)
 
 and it is **trapped** when L >= max(``margin`` x conv_tol, ``settle_fraction`` x m_W), m stays >= conv_tol on the
-whole window and falls by at most ``flat_tol`` x m_W over the second half (a plateau). Net falls over half
+whole window and falls by at most ``flat_tol`` x m_W over the second half of the window in time,
+[(1 + horizon_factor) T / 2, horizon_factor T] (a plateau; on the geometric ends that second half would start
+at sqrt(horizon_factor) T, which rejects the slow approach to the weakly attracting trapped states just below
+the end of their class, e.g. N = 4 at lambda = 0.2714 with m_inf = 0.0087). Net falls over half
 windows, not per-window decrements: a trapped state's max|e| wanders by a percent or two while its positions
 still move (seen at N = 5, lambda = 0.26: 0.1513, 0.1524, 0.1523), which a monotone premise would reject. A run
 with m_W < conv_tol is **converged**; anything else (a second-half fall above flat_tol, or L too small: an
@@ -80,6 +83,10 @@ class TrapRule:
                 and self.margin >= 1 and 0 <= self.flat_tol < 1):
             raise InvalidArgument(f"TrapRule: bad settings {asdict(self)}")
 
+    def plateau_start(self, T: float) -> float:
+        """Start of the plateau test, the middle of [T, horizon_factor T] in time (module docstring)."""
+        return 0.5 * (1.0 + self.horizon_factor) * T
+
     def sample_times(self, T: float) -> np.ndarray:
         """(windows + 1,) window ends on [T, horizon_factor T], geometrically spaced (module docstring)."""
         return np.geomspace(T, self.horizon_factor * T, self.windows + 1)
@@ -104,8 +111,10 @@ class TrapAssessment:
         return asdict(self)
 
 
-def assess_trap(m_ends: np.ndarray, m_min: float, horizon: float, rule: TrapRule = TRAP) -> TrapAssessment:
-    """Apply the rule to the window-end values ``m_ends`` (W + 1,) of max|e| and its minimum on the window."""
+def assess_trap(m_ends: np.ndarray, m_min: float, horizon: float, rule: TrapRule = TRAP, *,
+                m_plateau: float | None = None) -> TrapAssessment:
+    """Apply the rule to the window-end values ``m_ends`` (W + 1,) of max|e|, its minimum on the window and its
+    value ``m_plateau`` at ``rule.plateau_start(T)`` (None: at the middle end)."""
     m = np.asarray(m_ends, dtype=float)
     if m.size < 3 or not np.all(np.isfinite(m)):
         return TrapAssessment("undecided", float(m[0]), float(m[-1]), float(m_min), math.inf, -math.inf, horizon)
@@ -113,10 +122,11 @@ def assess_trap(m_ends: np.ndarray, m_min: float, horizon: float, rule: TrapRule
     d1, d2 = float(m[0] - m[h]), float(m[h] - m[-1])
     q = 0.0 if d2 <= 0 else (d2 / d1 if d1 > 0 else math.inf)
     bound = float(m[-1] - max(d2, 0.0) * q / (1 - q)) if q < 1 else -math.inf
+    plateau_fall = float((m[h] if m_plateau is None else m_plateau) - m[-1])
     if m[-1] < rule.conv_tol:
         status = "converged"
     elif (q <= rule.q_max and bound >= max(rule.margin * rule.conv_tol, rule.settle_fraction * m[-1])
-          and m_min >= rule.conv_tol and d2 <= rule.flat_tol * m[-1]):
+          and m_min >= rule.conv_tol and plateau_fall <= rule.flat_tol * m[-1]):
         status = "trapped"
     else:
         status = "undecided"
@@ -135,10 +145,13 @@ def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
     times = rule.sample_times(T)
     long = sc.with_overrides(t_end=float(times[-1]), samples=round(rule.horizon_factor * 4) + 1,
                              rtol=sc.rtol / rule.tight_factor, atol=sc.atol / rule.tight_factor)
-    tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times])))
+    t_plateau = rule.plateau_start(T)
+    tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times,
+                                                         [t_plateau]])))
     if tr.status == "failed":
         return TrapAssessment("undecided", math.nan, math.nan, math.nan, math.inf, -math.inf, float(times[-1]))
     series = max_abs_e_series(tr)
     idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]
     window = tr.t >= T - 1e-9 * T
-    return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule)
+    m_plateau = float(series[int(np.argmin(np.abs(tr.t - t_plateau)))])
+    return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule, m_plateau=m_plateau)
