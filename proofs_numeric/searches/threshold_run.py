@@ -58,13 +58,13 @@ def run_threshold_task(task: ThresholdTask) -> dict:
 def run_thresholds(tasks: list[ThresholdTask], *, scheduler: str | None = None, serial: bool = False,
                    n_workers: int = 2, on_entry=None, progress: bool = True) -> list[dict]:
     """Run ``tasks`` (in-process with ``serial``, else on Dask: ``scheduler`` or a LocalCluster of ``n_workers``)
-    and return their entries in task order; ``on_entry(index, entry)`` as each finishes. The larger N go first
-    on a cluster (they take longest)."""
+    and return their entries in task order; ``on_entry(index, entry)`` as each finishes. The smaller N go first
+    on a cluster (they finish soonest: a run stopped early keeps the most cases)."""
     if serial:
         return execute(run_threshold_task, tasks, progress=progress, desc="thresholds", on_result=on_entry)
     with dask_client(scheduler, n_workers) as client:
         return execute(run_threshold_task, tasks, client=client, progress=progress, desc="thresholds",
-                       weights=[t.n for t in tasks], on_result=on_entry)
+                       weights=[-t.n for t in tasks], on_result=on_entry)
 
 
 def into_ledger(ledger: dict, entries: list[dict], *, command: str) -> dict:

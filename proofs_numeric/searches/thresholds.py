@@ -55,6 +55,11 @@ class DecisionRule:
     targeted : CrossEntropy or None
         The targeted search run at each lambda when the uniform starts found no witness (None: none).
     max_steps : int
+    n_carried : int
+        The latest this many trapped points of lower lambda (witnesses and starts the screen called trapped) are
+        run again at each lambda before its uniform starts: a trapping basin shrinks as lambda grows, and a rare
+        failure a fresh sample misses is found where it was last seen (without this two seeds bracketed N = 4 at
+        [0.2672, 0.2714] and [0.2714, 0.2757]: one cleared the lambda the other had a witness at).
     max_undecided : float
         A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
         starts is undecided; otherwise it is *undecided* and moves neither end.
@@ -75,6 +80,7 @@ class DecisionRule:
     seed_fraction: float = 0.02
     n_above: int = 48
     max_undecided: float = 0.25
+    n_carried: int = 8
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
@@ -83,8 +89,8 @@ class DecisionRule:
     def text(self) -> str:
         t = self.targeted
         return (f"hit: a start not converged at T whose continuation to 10 T and whose replay at 100x tighter "
-                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
-                f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
+                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): the latest {self.n_carried} trapped points of "
+                f"lower lambda run again and {self.n_uniform} independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
                                                   f"at the trapped starts of lower lambda" if t else "")
                 + f" without a hit and at most {self.max_undecided:.0%} of them undecided (bisection assumes the failure "
                 f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
@@ -159,11 +165,20 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
     starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
     search at higher lambda only: a seed is never a witness until it is replayed)."""
+    carried_sims = 0
+    if seeds and rule.n_carried:
+        C = np.asarray(seeds[-rule.n_carried:], float)
+        c_scores, c_status = problem.evaluate(lam, C)
+        carried_sims = len(C) + int(np.sum(~(c_scores < math.log10(problem.rule.conv_tol))))
+        u, n_rep, w, _lam = _replay_best(problem, lam, C, c_scores, c_status, rule)
+        if u is not None:
+            return Decision(lam, True, 0, 0, 0, 0, carried_sims + n_rep, u.tolist(), w)
+        carried_sims += n_rep
     U = rng.uniform(size=(rule.n_uniform, problem.dim))
     scores, status = problem.evaluate(lam, U)
     seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
     # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
-    sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
+    sims = carried_sims + len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
     hit = _replay_best(problem, lam, U, scores, status, rule)
     sims += hit[1]
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
