@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= quick
 export HYPOTHESIS_PROFILE ?= ci
 
-.PHONY: help venv test verify bench lint clean
+.PHONY: help venv test verify thresholds bench lint clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
@@ -36,6 +36,9 @@ verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out
 REPORT_SOURCES := $(wildcard reports/*.py reports/templates/*)
 reports/out/report.html: out/ledger.json $(REPORT_SOURCES) $(wildcard out/bench.json)
 	$(BIN)/flexflock report out/ledger.json --out reports/out --screenshots $(if $(wildcard out/bench.json),--bench out/bench.json)
+
+thresholds: $(STAMP)  ## the full profile's lambda_c brackets alone, on Dask at low priority -> out/thresholds_full.json (an hour or more)
+	nice -n 19 $(BIN)/flexflock thresholds --profile full --workers 2 --json out/thresholds_full.json
 
 bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline); the table also to out/bench.json
 	$(BIN)/python benchmarks/bench_simulate.py --json out/bench.json

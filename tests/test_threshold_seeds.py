@@ -113,3 +113,9 @@ def test_the_thresholds_command_writes_each_case(tmp_path, monkeypatch):
     assert led["thresholds"][0]["lambda_c_hi"] == got["thresholds"][0]["lambda_c_hi"]
     assert led["manifest"]["thresholds_run"]["cases"] == [[4, "quadratic"]]
     assert main(["thresholds", "--cases", "4:quartic"]) == 2
+    led2 = tmp_path / "ledger2.json"
+    led2.write_text(json.dumps({"claims": []}))
+    assert main(["thresholds", "--from", str(out), "--into", str(led2)]) == 0      # a partial run's file, no run
+    assert json.loads(led2.read_text())["thresholds"] == got["thresholds"]
+    assert main(["thresholds", "--from", str(led2), "--into", str(led2)]) == 0    # a ledger has "thresholds" too
+    assert main(["thresholds", "--from", str(ledger)]) == 2                       # --from needs --into

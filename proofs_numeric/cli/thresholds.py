@@ -34,6 +34,9 @@ def add_arguments(parser) -> None:
                         help="write the entries here, after every finished case (default out/thresholds_PROFILE.json)")
     parser.add_argument("--into", default=None, metavar="LEDGER.json",
                         help="at the end, replace this ledger's \"thresholds\" with the entries")
+    parser.add_argument("--from", dest="source", default=None, metavar="THRESHOLDS.json",
+                        help="run nothing: take the entries of an earlier run's --json file (finished cases only; "
+                             "with --into)")
 
 
 def _cases(text: str | None):
@@ -54,6 +57,25 @@ def _cases(text: str | None):
     return tuple(out)
 
 
+def _read(path: Path, what: str, flag: str, key: str) -> dict:
+    try:
+        obj = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot read {what}: {exc}", source=str(path), field=flag) from None
+    if not isinstance(obj, dict) or key not in obj:
+        raise InputError(f"not {what} (no \"{key}\")", source=str(path), field=flag)
+    return obj
+
+
+def _entries(path: Path) -> list:
+    got = _read(path, "a thresholds file", "--from", "thresholds")["thresholds"]
+    if not isinstance(got, list) or not all(isinstance(e, dict) and {"n", "field", "lambda_c_lo", "lambda_c_hi"} <= set(e)
+                                            for e in got):
+        raise InputError("\"thresholds\" must be a list of entries with n, field, lambda_c_lo, lambda_c_hi",
+                         source=str(path), field="--from")
+    return got
+
+
 def _check(args):
     """Every flag, before any work."""
     cases = _cases(args.cases)
@@ -65,20 +87,20 @@ def _check(args):
     target = json_target(args.json or f"out/thresholds_{args.profile}.json")
     if target == STDOUT:
         raise InputError("needs a file (it is rewritten after every case)", source=SRC, field="--json")
-    ledger = None
-    if args.into is not None:
-        path = Path(args.into)
-        try:
-            ledger = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise InputError(f"cannot read a ledger: {exc}", source=str(path), field="--into") from None
-        if not isinstance(ledger, dict) or "claims" not in ledger:
-            raise InputError("not a ledger (no \"claims\")", source=str(path), field="--into")
+    ledger = None if args.into is None else _read(Path(args.into), "a ledger", "--into", "claims")
+    if args.source is not None and ledger is None:
+        raise InputError("--from only feeds --into (nothing is run)", source=SRC, field="--from")
     return cases, target, ledger
 
 
 def run(args) -> int:
     cases, target, ledger = _check(args)
+    if args.source is not None:
+        entries = _entries(Path(args.source))
+        write_json(Path(args.into), into_ledger(ledger, entries, command=f"flexflock thresholds --from {args.source} "
+                                                                          f"--into {args.into}"))
+        print(f"{len(entries)} thresholds from {args.source} put into {args.into}")
+        return 0
     tasks = plan_thresholds(args.profile, cases, args.seed)
     flags = {"--profile": args.profile, "--cases": args.cases, "--seed": args.seed, "--scheduler": args.scheduler,
              "--workers": None if args.serial else args.workers, "--json": str(target), "--into": args.into}
