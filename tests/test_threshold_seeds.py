@@ -2,7 +2,7 @@
 so two seeds bracket a planted lambda_c with overlapping brackets even where slow runs exist above it; and
 the thresholds section runs on its own (``flexflock thresholds``)."""
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
@@ -28,6 +28,7 @@ class SlowBandProblem:
     lambda_c: float = 0.3
     band: float = 0.45
     slow_fraction: float = 0.05
+    escape_at: float | None = None     # the slow runs instead sit at m = 0.05 until escape_at x T, then converge
     T: float = 60.0
     rule: TrapRule = TRAP
     dim: int = 2
@@ -38,6 +39,8 @@ class SlowBandProblem:
         if lam < self.lambda_c and u[0] < 0.5:
             return _plateau(times, self.T)
         if lam < self.band and u[0] < self.slow_fraction:
+            if self.escape_at is not None:
+                return np.where(times < self.escape_at * self.T, 0.05, 1e-4)
             return _slow(times, self.T)
         return np.full_like(times, 1e-4)
 
@@ -119,3 +122,14 @@ def test_the_thresholds_command_writes_each_case(tmp_path, monkeypatch):
     assert json.loads(led2.read_text())["thresholds"] == got["thresholds"]
     assert main(["thresholds", "--from", str(led2), "--into", str(led2)]) == 0    # a ledger has "thresholds" too
     assert main(["thresholds", "--from", str(ledger)]) == 2                       # --from needs --into
+
+
+def test_a_witness_that_escapes_after_30T_does_not_set_lambda_c_lo():
+    """Slow runs above lambda_c sit on a plateau until 50 T (the 30 T replay calls them trapped), then converge:
+    the confirmation of lambda_c_lo on 100 T drops them; without it lo lands above lambda_c."""
+    pr = SlowBandProblem(escape_at=50.0, slow_fraction=0.2)
+    rule = DecisionRule(n_uniform=64, rel_width=0.01, targeted=None, n_above=64)
+    th = bisect_threshold(pr, 1.0, rule, seed=0)
+    assert th.lo < pr.lambda_c and any(c["status"] != "trapped" for c in th.confirmations)
+    unconfirmed = bisect_threshold(pr, 1.0, replace(rule, confirm_factor=0.0), seed=0)
+    assert unconfirmed.lo > pr.lambda_c

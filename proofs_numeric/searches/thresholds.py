@@ -26,7 +26,7 @@ uniform initial state (a witness there makes the result inconclusive, with lo mo
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy.stats import beta
@@ -60,6 +60,12 @@ class DecisionRule:
         run again at each lambda before its uniform starts: a trapping basin shrinks as lambda grows, and a rare
         failure a fresh sample misses is found where it was last seen (without this two seeds bracketed N = 4 at
         [0.2672, 0.2714] and [0.2714, 0.2757]: one cleared the lambda the other had a witness at).
+    confirm_factor : float
+        The witness lambda_c_lo rests on is replayed once more, on [0, confirm_factor T] (the rule's windows on
+        [T, confirm_factor T]); one that fails it is dropped and lo falls back to the next lower witness
+        (at most ``max_confirmations`` tried, then lambda*). 0: no such check. (An N = 5 witness at 0.3412 passed
+        the rule on 30 T with m = 0.0084 and fell to 0.0063 by 100 T.)
+    max_confirmations : int
     max_undecided : float
         A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
         starts is undecided; otherwise it is *undecided* and moves neither end.
@@ -81,6 +87,8 @@ class DecisionRule:
     n_above: int = 48
     max_undecided: float = 0.25
     n_carried: int = 8
+    confirm_factor: float = 100.0
+    max_confirmations: int = 3
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
@@ -95,7 +103,9 @@ class DecisionRule:
                 + f" without a hit and at most {self.max_undecided:.0%} of them undecided (bisection assumes the failure "
                 f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
-                "with undecided starts counted as failures (a hit there makes the result inconclusive)")
+                "with undecided starts counted as failures (a hit there makes the result inconclusive)"
+                + (f"; the witness of lambda_c_lo replayed on [0, {self.confirm_factor:g} T] must pass the trap rule "
+                   "again (else the next lower witness)" if self.confirm_factor else ""))
 
 
 def failure_bound(failures: int, n: int, confidence: float = 0.95) -> float:
@@ -144,6 +154,7 @@ class Threshold:
     rule: str
     reason: str = ""
     above: Decision | None = None
+    confirmations: tuple = ()
 
     @property
     def hi_decision(self) -> Decision | None:
@@ -158,6 +169,7 @@ class Threshold:
                 "uniform_at_hi": hd.n_uniform if hd else 0, "undecided_at_hi": hd.n_undecided if hd else 0,
                 "failure_bound_at_hi": hd.bound(self.confidence) if hd else 1.0,
                 "above": asdict(self.above) if self.above else None,
+                "lo_confirmations": list(self.confirmations),
                 "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
 
 
@@ -238,22 +250,45 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
             floor, step = mid, 2 * step
         else:
             hi, climbing = mid, False
-    sims = sum(x.simulations for x in decisions)
+    lo, lo_source, confirmations = _confirm_lo(problem, decisions, lo, lo_source, rule)
+    sims = sum(x.simulations for x in decisions) + len(confirmations)
     above = verify_above(problem, hi, lam_hi, rule, rng)
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
     undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
-    reason = "" if status == "bracketed" else (
-        f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor trapped) "
-        f"between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}" if undecided
-        else f"{rule.max_steps} steps without the width")
+    dropped = [c["lam"] for c in confirmations if c["status"] != "trapped"]
+    if status == "bracketed":
+        reason = ""
+    elif dropped:
+        reason = (f"the witnesses at lambda = {', '.join(f'{x:.6g}' for x in dropped)} were not trapped on "
+                  f"[T, {rule.confirm_factor:g} T]")
+    elif undecided:
+        reason = (f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor "
+                  f"trapped) between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}")
+    else:
+        reason = f"{rule.max_steps} steps without the width"
     if above.hit:
         status, reason = "inconclusive", (f"a witness above the bracket, at lambda = {above.lam:.6g} (lambda drawn "
                                           f"uniformly in [hi, {lam_hi:.6g}]): the failure set does not shrink "
                                           "monotonically here, lambda_c >= that value")
         lo, lo_source = above.lam, "witness above the bracket"
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
-                     rule.text(), reason=reason, above=above)
+                     rule.text(), reason=reason, above=above, confirmations=tuple(confirmations))
+
+
+def _confirm_lo(problem, decisions, lo: float, lo_source: str, rule: DecisionRule):
+    """(lo, lo_source, confirmations): the witnesses of the hits, highest lambda first, replayed on
+    [0, confirm_factor T] until one stays trapped (``rule.confirm_factor``; at most ``max_confirmations``)."""
+    if not rule.confirm_factor or lo_source != "witness":
+        return lo, lo_source, []
+    long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
+    checks = []
+    for d in sorted((x for x in decisions if x.hit), key=lambda x: -x.lam)[:rule.max_confirmations]:
+        a = long.replay(d.lam, np.asarray(d.witness_u, float))
+        checks.append({"lam": d.lam, **a.to_dict()})
+        if a.status == "trapped":
+            return d.lam, "witness", checks
+    return float(problem.lambda_star), "feasibility theorem", checks
 
 
 def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator) -> Decision:
