@@ -126,10 +126,10 @@ def test_the_thresholds_command_writes_each_case(tmp_path, monkeypatch):
 
 def test_a_witness_that_escapes_after_30T_does_not_set_lambda_c_lo():
     """Slow runs above lambda_c sit on a plateau until 50 T (the 30 T replay calls them trapped), then converge:
-    the confirmation of lambda_c_lo on 100 T drops them; without it lo lands above lambda_c."""
+    the replay on 300 T that a witness must also pass drops them; without it lo lands above lambda_c."""
     pr = SlowBandProblem(escape_at=50.0, slow_fraction=0.2)
     rule = DecisionRule(n_uniform=64, rel_width=0.01, targeted=None, n_above=64)
     th = bisect_threshold(pr, 1.0, rule, seed=0)
-    assert th.lo < pr.lambda_c and any(c["status"] != "trapped" for c in th.confirmations)
+    assert th.status == "bracketed" and th.lo < pr.lambda_c <= th.hi
     unconfirmed = bisect_threshold(pr, 1.0, replace(rule, confirm_factor=0.0), seed=0)
     assert unconfirmed.lo > pr.lambda_c

@@ -61,11 +61,12 @@ class DecisionRule:
         failure a fresh sample misses is found where it was last seen (without this two seeds bracketed N = 4 at
         [0.2672, 0.2714] and [0.2714, 0.2757]: one cleared the lambda the other had a witness at).
     confirm_factor : float
-        The witness lambda_c_lo rests on is replayed once more, on [0, confirm_factor T] (the rule's windows on
-        [T, confirm_factor T]); one that fails it is dropped and lo falls back to the next lower witness
-        (at most ``max_confirmations`` tried, then lambda*). 0: no such check. (An N = 5 witness at 0.3412 passed
-        the rule on 30 T with m = 0.0084 and fell to 0.0063 by 100 T.)
-    max_confirmations : int
+        A candidate the tight replay on [0, replay_factor T] calls trapped is a witness only if a replay on
+        [0, confirm_factor T] does too (the rule's windows on [T, confirm_factor T]); else it counts as
+        undecided. 0: no such check. Why 300: an N = 5 witness at
+        lambda = 0.3412 passed the rule on 30 T (m = 0.0089 at 28 T), sat at 0.0087 until 72 T and converged by
+        116 T (a metastable state); an N = 4 witness at 0.2714 moved from m = 0.0095 to a second plateau at
+        0.0075 between 45 T and 72 T and stayed there to 300 T, which the plateau test on [50 T, 100 T] rejects.
     max_undecided : float
         A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
         starts is undecided; otherwise it is *undecided* and moves neither end.
@@ -87,8 +88,7 @@ class DecisionRule:
     n_above: int = 48
     max_undecided: float = 0.25
     n_carried: int = 8
-    confirm_factor: float = 100.0
-    max_confirmations: int = 3
+    confirm_factor: float = 300.0
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
@@ -104,8 +104,8 @@ class DecisionRule:
                 f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
                 "with undecided starts counted as failures (a hit there makes the result inconclusive)"
-                + (f"; the witness of lambda_c_lo replayed on [0, {self.confirm_factor:g} T] must pass the trap rule "
-                   "again (else the next lower witness)" if self.confirm_factor else ""))
+                + (f"; a witness must also pass the trap rule on a replay on [0, {self.confirm_factor:g} T] (metastable "
+                   "states)" if self.confirm_factor else ""))
 
 
 def failure_bound(failures: int, n: int, confidence: float = 0.95) -> float:
@@ -154,7 +154,6 @@ class Threshold:
     rule: str
     reason: str = ""
     above: Decision | None = None
-    confirmations: tuple = ()
 
     @property
     def hi_decision(self) -> Decision | None:
@@ -169,7 +168,6 @@ class Threshold:
                 "uniform_at_hi": hd.n_uniform if hd else 0, "undecided_at_hi": hd.n_undecided if hd else 0,
                 "failure_bound_at_hi": hd.bound(self.confidence) if hd else 1.0,
                 "above": asdict(self.above) if self.above else None,
-                "lo_confirmations": list(self.confirmations),
                 "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
 
 
@@ -198,12 +196,24 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
         return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2])
     n_t = 0
     if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
-        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: problem.replay(lam, u))
+        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: _decide_witness(problem, lam, u, rule))
         n_t = out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
             return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
     return Decision(lam, False, len(U), n_und, n_fail, n_t, sims)
+
+
+def _decide_witness(problem, lam: float, u, rule: DecisionRule):
+    """The decider of a witness: the problem's tight replay on [0, replay_factor T] and, when that says trapped,
+    the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict."""
+    a = problem.replay(lam, u)
+    if a.status != "trapped" or not rule.confirm_factor:
+        return a
+    # a copy of the problem whose trap rule replays longer (a frozen dataclass with a ``rule``; building the
+    # copy compiles nothing: the scenario of u is all a replay needs)
+    long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
+    return long.replay(lam, u)
 
 
 def _replay_best(problem, lam, U, scores, status, rule):
@@ -212,7 +222,7 @@ def _replay_best(problem, lam, U, scores, status, rule):
     lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
     cand = [k for k in np.argsort(-np.nan_to_num(scores, nan=-np.inf)) if status[k] == "trapped"][:rule.max_replays]
     for j, k in enumerate(cand):
-        a = problem.replay(float(lams[k]), U[k])
+        a = _decide_witness(problem, float(lams[k]), U[k], rule)
         if a.status == "trapped":
             return U[k], j + 1, a.to_dict(), float(lams[k])
     return None, len(cand), None, None
@@ -250,18 +260,13 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
             floor, step = mid, 2 * step
         else:
             hi, climbing = mid, False
-    lo, lo_source, confirmations = _confirm_lo(problem, decisions, lo, lo_source, rule)
-    sims = sum(x.simulations for x in decisions) + len(confirmations)
+    sims = sum(x.simulations for x in decisions)
     above = verify_above(problem, hi, lam_hi, rule, rng)
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
     undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
-    dropped = [c["lam"] for c in confirmations if c["status"] != "trapped"]
     if status == "bracketed":
         reason = ""
-    elif dropped:
-        reason = (f"the witnesses at lambda = {', '.join(f'{x:.6g}' for x in dropped)} were not trapped on "
-                  f"[T, {rule.confirm_factor:g} T]")
     elif undecided:
         reason = (f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor "
                   f"trapped) between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}")
@@ -273,22 +278,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
                                           "monotonically here, lambda_c >= that value")
         lo, lo_source = above.lam, "witness above the bracket"
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
-                     rule.text(), reason=reason, above=above, confirmations=tuple(confirmations))
-
-
-def _confirm_lo(problem, decisions, lo: float, lo_source: str, rule: DecisionRule):
-    """(lo, lo_source, confirmations): the witnesses of the hits, highest lambda first, replayed on
-    [0, confirm_factor T] until one stays trapped (``rule.confirm_factor``; at most ``max_confirmations``)."""
-    if not rule.confirm_factor or lo_source != "witness":
-        return lo, lo_source, []
-    long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
-    checks = []
-    for d in sorted((x for x in decisions if x.hit), key=lambda x: -x.lam)[:rule.max_confirmations]:
-        a = long.replay(d.lam, np.asarray(d.witness_u, float))
-        checks.append({"lam": d.lam, **a.to_dict()})
-        if a.status == "trapped":
-            return d.lam, "witness", checks
-    return float(problem.lambda_star), "feasibility theorem", checks
+                     rule.text(), reason=reason, above=above)
 
 
 def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator) -> Decision:
