@@ -45,7 +45,7 @@ class ThresholdProfile:
 
 THRESHOLD_PROFILES = {
     "quick": ThresholdProfile(((4, "quadratic"), (5, "quadratic")),
-                              DecisionRule(n_uniform=64, n_above=96, rel_width=0.02, max_replays=2,
+                              DecisionRule(n_uniform=64, n_above=96, rel_width=0.02, max_replays=8,
                                            targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,

@@ -51,7 +51,8 @@ class DecisionRule:
     confidence : float
         Of the failure-probability bound.
     max_replays : int
-        Candidates replayed at tight tolerances per lambda (highest score first) before giving up on them.
+        Candidates replayed at tight tolerances per lambda before giving up on them: the screen's trapped starts,
+        then its undecided ones (on the long replay alone), highest score first.
     targeted : CrossEntropy or None
         The targeted search run at each lambda when the uniform starts found no witness (None: none).
     max_steps : int
@@ -81,7 +82,7 @@ class DecisionRule:
     n_uniform: int = 48
     rel_width: float = 0.02
     confidence: float = 0.95
-    max_replays: int = 3
+    max_replays: int = 16
     targeted: CrossEntropy | None = field(default_factory=CrossEntropy)
     max_steps: int = 40
     seed_fraction: float = 0.02
@@ -204,12 +205,14 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     return Decision(lam, False, len(U), n_und, n_fail, n_t, sims)
 
 
-def _decide_witness(problem, lam: float, u, rule: DecisionRule):
+def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False):
     """The decider of a witness: the problem's tight replay on [0, replay_factor T] and, when that says trapped,
-    the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict."""
-    a = problem.replay(lam, u)
-    if a.status != "trapped" or not rule.confirm_factor:
-        return a
+    the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict
+    (``long_only``: that replay alone, for a start the screen left undecided)."""
+    if not long_only or not rule.confirm_factor:
+        a = problem.replay(lam, u)
+        if a.status != "trapped" or not rule.confirm_factor:
+            return a
     # a copy of the problem whose trap rule replays longer (a frozen dataclass with a ``rule``; building the
     # copy compiles nothing: the scenario of u is all a replay needs)
     long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
@@ -220,9 +223,13 @@ def _replay_best(problem, lam, U, scores, status, rule):
     """(witness u or None, replays spent, replay assessment, its lambda) over the trapped candidates, best score
     first (``lam``: a number or one per point)."""
     lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
-    cand = [k for k in np.argsort(-np.nan_to_num(scores, nan=-np.inf)) if status[k] == "trapped"][:rule.max_replays]
+    order = np.argsort(-np.nan_to_num(scores, nan=-np.inf))
+    # the screen's trapped points first, then its undecided ones (a metastable-looking start that is trapped
+    # after all: at N = 5, lambda = 0.3233 the screen of 64 had 9 trapped and 14 undecided, and replaying only
+    # the best 2 cleared a lambda below a confirmed witness of another seed); both best score first
+    cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if status[k] == "undecided"])[:rule.max_replays]
     for j, k in enumerate(cand):
-        a = _decide_witness(problem, float(lams[k]), U[k], rule)
+        a = _decide_witness(problem, float(lams[k]), U[k], rule, long_only=status[k] == "undecided")
         if a.status == "trapped":
             return U[k], j + 1, a.to_dict(), float(lams[k])
     return None, len(cand), None, None
