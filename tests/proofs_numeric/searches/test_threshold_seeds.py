@@ -16,8 +16,8 @@ def _slow(t, T):
     return 0.05 * (t / T) ** -0.1
 
 
-def _plateau(t, T):
-    return 0.05 + 0.05 * np.exp(-(t - T) / T)
+def _plateau(t, T, tau=1.0):
+    return 0.05 + 0.05 * np.exp(-(t - T) / (tau * T))
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,8 @@ class SlowBandProblem:
     band: float = 0.45
     slow_fraction: float = 0.05
     escape_at: float | None = None     # the slow runs instead sit at m = 0.05 until escape_at x T, then converge
+    trap_fraction: float = 0.5
+    trap_tau: float = 1.0              # the trapped runs' approach to their plateau, in units of T
     T: float = 60.0
     rule: TrapRule = TRAP
     dim: int = 2
@@ -36,8 +38,8 @@ class SlowBandProblem:
     calls: list = field(default_factory=list)
 
     def _m(self, lam, u, times):
-        if lam < self.lambda_c and u[0] < 0.5:
-            return _plateau(times, self.T)
+        if lam < self.lambda_c and u[0] > 1 - self.trap_fraction:
+            return _plateau(times, self.T, self.trap_tau)
         if lam < self.band and u[0] < self.slow_fraction:
             if self.escape_at is not None:
                 return np.where(times < self.escape_at * self.T, 0.05, 1e-4)
@@ -104,3 +106,15 @@ def test_a_witness_that_escapes_after_30T_does_not_set_lambda_c_lo():
     assert th.status == "bracketed" and th.lo < pr.lambda_c <= th.hi
     unconfirmed = bisect_threshold(pr, 1.0, replace(rule, confirm_factor=0.0), seed=0)
     assert unconfirmed.lo > pr.lambda_c
+
+
+def test_rare_slowly_settling_traps_below_lambda_c_are_found():
+    """Below lambda_c only 10 % of the starts are trapped and they settle slowly (the screen on 10 T leaves them
+    undecided, fewer than the 25 % that would stop a lambda from being clear): the undecided starts are replayed
+    on 300 T, so no seed clears a lambda below lambda_c."""
+    pr = SlowBandProblem(trap_fraction=0.1, trap_tau=5.0)
+    screen = pr.evaluate(0.2, np.random.default_rng(0).uniform(size=(64, 2)))[1]
+    assert "trapped" not in set(screen) and 0 < np.sum(screen == "undecided") <= 0.25 * 64
+    for seed in (0, 1):
+        th = bisect_threshold(pr, 1.0, DecisionRule(n_uniform=64, rel_width=0.01, targeted=None, n_above=64), seed=seed)
+        assert th.status == "bracketed" and th.lo < pr.lambda_c <= th.hi
