@@ -2,7 +2,7 @@
 --workers K | --serial] [--json PATH] [--into LEDGER.json]``: the ledger's thresholds section on its own.
 
 One Dask task per (N, field) case (:mod:`proofs_numeric.searches.threshold_run`). ``--json`` is rewritten
-(atomically) after every finished case, so a run stopped early keeps what it finished; ``--into`` puts the
+(atomically) after every finished case and kept by an interrupt, so a run stopped early keeps what it finished; ``--into`` puts the
 entries into that ledger's ``"thresholds"`` key when the run ends (the report's phase diagram reads them).
 """
 from __future__ import annotations
@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from flexflock_base.atomic import write_json
+from flexflock_base.atomic import keep_on_interrupt, write_json
 from flexflock_base.errors import InputError
 
 from proofs_numeric.cli.args import SRC, STDOUT, integer, json_target, scheduler_address, seed
@@ -108,6 +108,9 @@ def run(args) -> int:
                         *(["--serial"] if args.serial else [])])
     done: dict = {}
     t0 = time.perf_counter()
+    # the finished cases survive a Ctrl-C / SIGTERM (an interrupt otherwise puts back what this command replaced)
+    kept = Path(target).resolve()
+    keep_on_interrupt(lambda p: kept == Path(p).resolve() or Path(p).resolve() in kept.parents)
 
     def save(i, entry):
         done[i] = entry
