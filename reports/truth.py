@@ -6,6 +6,7 @@ the repairs' verdicts. A section whose key the ledger lacks is absent (``None``)
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .ledger import Ledger
@@ -102,6 +103,8 @@ def thresholds(ledger: Ledger) -> tuple | None:
         ev = (f"{_s(r.get('simulations'))} simulations; P(failure above λ_c hi) ≤ {_s(r.get('failure_bound'))}"
               + (f" at confidence {_s(conf)}" if conf is not None else "")
               + (f"; {r['sampling']}" if r.get("sampling") else "") + (f"; {r['rule']}" if r.get("rule") else ""))
+        if r.get("status") == "inconclusive":  # a bracket wider than the profile asks, or without a clear end
+            ev = f"inconclusive: {r.get('reason') or 'no reason given'}; " + ev
         out.append(ThresholdRow(str(r.get("claim", "")), str(r.get("graph", "")), _s(r.get("n")),
                                 str(r.get("field", "")), str(r.get("potential", "")), _s(r.get("lambda_star")),
                                 f"[{_s(r.get('lambda_c_lo'))}, {_s(r.get('lambda_c_hi'))}]", ev))
@@ -140,7 +143,7 @@ def phase_data(ledger: Ledger) -> tuple:
         key = f"{r.get('graph', '')}, {r.get('field', '')}, {r.get('potential', '')}"
         for what, field in (("lambda*", "lambda_star"), ("lambda_c lo", "lambda_c_lo"), ("lambda_c hi", "lambda_c_hi")):
             v = _num(r.get(field))
-            if v is not None:
+            if v is not None and math.isfinite(v):  # hi = inf: a witness at the first upper end (nothing to draw)
                 groups.setdefault(f"{what} ({key})", []).append((n, v))
     return tuple((lab, tuple(p[0] for p in sorted(pts)), tuple(p[1] for p in sorted(pts)))
                  for lab, pts in groups.items() if len(pts) >= 1)
