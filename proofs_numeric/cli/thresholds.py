@@ -15,7 +15,6 @@ from pathlib import Path
 
 from flexflock_base.atomic import keep_on_interrupt, write_json
 from flexflock_base.errors import InputError
-
 from proofs_numeric.cli.args import SRC, STDOUT, integer, json_target, scheduler_address, seed
 from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.searches.section import THRESHOLD_PROFILES

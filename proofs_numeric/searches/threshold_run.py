@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from flexflock_base.errors import InvalidArgument
-
 from proofs_numeric.core.execution import dask_client, execute
 from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.searches.section import THRESHOLD_PROFILES, threshold_entry

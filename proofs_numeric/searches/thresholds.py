@@ -7,7 +7,9 @@ for lambda below it). The search keeps a bracket [lo, hi]:
   e = 0 exists: every start fails; :mod:`proofs_numeric.equilibria.feasibility`); it moves up only to a lambda with a
   **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
   10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
-  tolerances on [0, 30 T] passes it again.
+  tolerances on [0, 30 T] passes it again, as does a replay on [0, 300 T] (``confirm_factor``: metastable states
+  sat near max|e| = 0.009 past 30 T and converged by 116 T). The candidates of a lambda are the latest trapped
+  points of lower lambda (``n_carried``), then its screen's trapped starts, then its undecided ones.
 * the search gallops up from lambda* (steps doubling while each lambda has a witness, each step's trapped
   starts seeding the targeted search of the next) and bisects from the first lambda without one;
 * **hi** starts at ``lam_hi`` (which must itself be decided "no hit", else the result is INCONCLUSIVE); it
@@ -97,16 +99,19 @@ class DecisionRule:
 
     def text(self) -> str:
         t = self.targeted
+        long = (f" and a replay on [0, {self.confirm_factor:g} T] passes it too (metastable states)"
+                if self.confirm_factor else "")
         return (f"hit: a start not converged at T whose continuation to 10 T and whose replay at 100x tighter "
-                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): the latest {self.n_carried} trapped points of "
-                f"lower lambda run again and {self.n_uniform} independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
-                                                  f"at the trapped starts of lower lambda" if t else "")
-                + f" without a hit and at most {self.max_undecided:.0%} of them undecided (bisection assumes the failure "
-                f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
+                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e| at geometrically spaced "
+                f"times){long}; up to {self.max_replays} candidates per lambda are replayed, the screen's trapped "
+                f"starts first, then its undecided ones; clear (no hit): the latest {self.n_carried} trapped points "
+                f"of lower lambda run again, {self.n_uniform} independent uniform starts"
+                + (f" and a cross-entropy search of {t.budget} simulations seeded at the trapped starts of lower "
+                   "lambda" if t else "")
+                + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided (bisection assumes "
+                f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
-                "with undecided starts counted as failures (a hit there makes the result inconclusive)"
-                + (f"; a witness must also pass the trap rule on a replay on [0, {self.confirm_factor:g} T] (metastable "
-                   "states)" if self.confirm_factor else ""))
+                "with undecided starts counted as failures (a hit there makes the result inconclusive)")
 
 
 def failure_bound(failures: int, n: int, confidence: float = 0.95) -> float:
