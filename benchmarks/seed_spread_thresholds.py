@@ -14,7 +14,6 @@ from dataclasses import replace
 from pathlib import Path
 
 from flexflock_base.atomic import write_json
-
 from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.searches.section import THRESHOLD_PROFILES, threshold_entry
 
