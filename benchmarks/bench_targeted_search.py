@@ -3,7 +3,7 @@
 For each (N, lambda) of the band (the quadratic field, complete graph, repaired Theorem 1; lambda just below
 the lambda_c bracket of the quick ledger, where uniform starts rarely fail), K seeds of each method get the
 same budget of simulations and stop at the first witness (a start whose continuation to 10 T and whose replay
-at 100x tighter tolerances on [0, 30 T] both pass the trap rule, :mod:`proofs_numeric.searches.trapping`):
+at 100x tighter tolerances on [0, 30 T] both pass the trap rule, :mod:`proofs_numeric.searches.trapped_runs`):
 
 * ``random``: uniform starts (:func:`~proofs_numeric.searches.targeted.uniform_search`);
 * ``targeted``: uniform starts at ``lambda - seed_offset`` until a first witness there (their simulations are

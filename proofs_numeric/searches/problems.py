@@ -31,7 +31,7 @@ from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.core.search_space import Variant
 from proofs_numeric.model.spaces import static_space
 from proofs_numeric.searches.batch import StaticBatch
-from proofs_numeric.searches.trapping import TRAP, TrapRule, assess_trap, confirm_trapped
+from proofs_numeric.searches.trapped_runs import TRAP, TrapRule, assess_trap, confirm_trapped
 
 __all__ = ["FrozenEdgeProblem", "StaticProblem"]
 

@@ -6,7 +6,7 @@ for lambda below it). The search keeps a bracket [lo, hi]:
 * **lo** starts at lambda*_N, the closed-form feasibility threshold (below it and at it no configuration with
   e = 0 exists: every start fails; :mod:`proofs_numeric.equilibria.feasibility`); it moves up only to a lambda with a
   **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
-  10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
+  10 T passes the trap rule (:mod:`.trapped_runs`), and whose replay by the reference simulator at 100x tighter
   tolerances on [0, 30 T] passes it again.
 * the search gallops up from lambda* (steps doubling while each lambda has a witness, each step's trapped
   starts seeding the targeted search of the next) and bisects from the first lambda without one;
