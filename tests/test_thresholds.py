@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from proofs_numeric.core.profiles import Horizon
+from proofs_numeric.core.rules import TRAP, assess_trap
 from proofs_numeric.searches import section
 from proofs_numeric.searches.problems import FrozenEdgeProblem, StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search, uniform_search
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold, decide, failure_bound
-from proofs_numeric.searches.trapped_runs import TRAP, assess_trap
 
 KEYS = {"claim", "graph", "n", "field", "potential", "lambda_star", "lambda_c_lo", "lambda_c_hi", "simulations",
         "failure_bound", "confidence", "sampling", "rule"}
