@@ -10,8 +10,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("flexflock_base", "analysis", "flexflock_ref", "proofs_numeric", "reports", "flexflock")
-#: known, left to the restructuring of proofs_numeric (issue 23 item 2): (module path, name)
-KNOWN = {("proofs_numeric/sampling/properties.py", "_write_witness"), ("proofs_numeric/assessment/readings.py", "_draw")}
+#: known exceptions (module path, name): none
+KNOWN: set = set()
 
 
 def private_imports(source: str) -> list[str]:

@@ -28,7 +28,7 @@ from flexflock_ref import load_scenario, simulate
 from proofs_numeric.measures.robustness import standard_of, tightened
 from proofs_numeric.core.rules import CONVERGENCE, DRIFT, REPLAY, SETTLING, settling_time
 from proofs_numeric.assessment.setup_readings import SETUP_READINGS, evaluate_setup_readings
-from proofs_numeric.measures.trace_checks import PAPER_E_F, PAPER_E_S, _draw
+from proofs_numeric.measures.trace_checks import PAPER_E_F, PAPER_E_S, draw_initial
 from proofs_numeric.core.verdict import Kind
 
 __all__ = ["READINGS", "Reading", "evaluate_readings"]
@@ -141,7 +141,7 @@ def _faster(claims_out, seed: int, k: int) -> dict:
     states = [("built-in", base)]
     rng = np.random.default_rng(seed + 202)   # the simulation section's draws
     for i in range(k):
-        x, y, th = _draw(rng, "cubic", 5, ((-2, 2), (0.3, 2.5)))
+        x, y, th = draw_initial(rng, 5, ((-2, 2), (0.3, 2.5)))
         states.append((f"random {i}", base.with_overrides(x=x, y=y, theta=th)))
     c = next((c for c in claims_out if c["id"] == "sim_faster_convergence"), None)
     for r in (c or {}).get("results", []):

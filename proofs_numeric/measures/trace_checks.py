@@ -39,14 +39,13 @@ def _connected(sc):
     return is_connected(sc.n, np.array(initial_edges(sc, X))), min_pair_distance(X)
 
 
-def _draw(rng, field_name, n, box):
+def draw_initial(rng, n: int, box) -> tuple[list, list, list]:
+    """A random initial state of ``n`` agents: x, y uniform in ``box`` = ((x_lo, x_hi), (y_lo, y_hi)), theta
+    uniform in [-pi, pi), each rounded to 3 decimals.
+    Returns the lists x, y, theta, each of length n."""
     (xl, xh), (yl, yh) = box
     return (np.round(rng.uniform(xl, xh, n), 3).tolist(), np.round(rng.uniform(yl, yh, n), 3).tolist(),
             np.round(rng.uniform(-math.pi, math.pi, n), 3).tolist())
-
-
-def _write_witness(ctx, claim, sc, record=None):
-    return write_scenario_witness(ctx.out_dir, claim, sc, record or {})
 
 
 def _run(sc, **kw):
@@ -81,7 +80,7 @@ def _thm1_domain(ctx, rng):
         for n in (4, 5):
             box = ((-2, 2), (-2, 2)) if field_name == "quadratic" else ((-2, 2), (0.3, 2.5))
             for _ in range(k):
-                x, y, th = _draw(rng, field_name, n, box)
+                x, y, th = draw_initial(rng, n, box)
                 sc = _scenario(base, name=f"thm1_{field_name}_n{n}", x=x, y=y, theta=th, d=2.0, graph="complete",
                                t_end=150.0, samples=301)
                 yield {"field": field_name, "n": n, "graph": "complete", "lambda": 1.0, "potential": "quadratic"}, sc
@@ -96,7 +95,7 @@ def _thm2_domain(ctx, rng):
         for lam in (1.0, round(math.log(5.0), 6)):
             got = 0
             while got < k:
-                x, y, th = _draw(rng, field_name, 5, box)
+                x, y, th = draw_initial(rng, 5, box)
                 try:
                     sc = _scenario(base, name=f"thm2_{field_name}", field=field_name, x=x, y=y, theta=th, lam=lam,
                                    t_end=60.0, samples=301)
@@ -190,7 +189,7 @@ def _fold(ctx, cid, params, items):
                            "so none is a counterexample"), "traces")
         rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "invariant": "converged",
                "result": r2.detail, "robustness": r2.margin, "params": params}
-        w = _write_witness(ctx, cid, longer, rec) | rec
+        w = write_scenario_witness(ctx.out_dir, cid, longer, rec) | rec
         return Verdict(cid, params, Kind.FALSIFIED, Evidence("simulation (CVODES), confirmed at 100x tighter tolerances "
                        "on a 3x horizon", f"{len(bad)}/{n} runs do not converge; {r2.detail[:150]}", samples=n, domain=dom,
                        tolerances=tol, witness=w), "traces")
@@ -200,7 +199,7 @@ def _fold(ctx, cid, params, items):
                        domain=dom, tolerances=tol, reason="violation vanished at tighter tolerances"), "traces")
     rec = {"check": name, "invariant": name, "result": r2.detail, "robustness": r2.margin, "where": r2.where,
            "params": params}
-    w = _write_witness(ctx, cid, sc, rec) | rec
+    w = write_scenario_witness(ctx.out_dir, cid, sc, rec) | rec
     return Verdict(cid, params, Kind.FALSIFIED, Evidence("simulation (CVODES), confirmed at 100x tighter tolerances",
                    f"{len(bad)}/{n} runs violate it; {r2.detail[:160]}", samples=n, domain=dom, tolerances=tol,
                    witness=w), "traces")
@@ -229,7 +228,7 @@ def _pair(rng, k):
     flex, std = load_scenario("paper_static_asp_cubic"), load_scenario("paper_static_fixed_cubic")
     yield "built-in", flex, std
     for i in range(k):
-        x, y, th = _draw(rng, "cubic", 5, ((-2, 2), (0.3, 2.5)))
+        x, y, th = draw_initial(rng, 5, ((-2, 2), (0.3, 2.5)))
         yield f"random {i}", flex.with_overrides(x=x, y=y, theta=th), std.with_overrides(x=x, y=y, theta=th)
 
 
@@ -274,8 +273,8 @@ def simulation_section_verdicts(ctx) -> list:
         t_asp, t_s = settling_time(tf.t, tf.E_asp), settling_time(ts.t, ts.E)
         if t_asp >= t_s:
             rec = {"check": "T_settle(E_asp) < T_settle(E_s)", "T_asp": t_asp, "T_s": t_s, "robustness": t_s - t_asp}
-            w = _write_witness(ctx, "sim_faster_convergence_flexible", flex, rec)
-            w["standard_scenario_path"] = _write_witness(ctx, "sim_faster_convergence_standard", std,
+            w = write_scenario_witness(ctx.out_dir, "sim_faster_convergence_flexible", flex, rec)
+            w["standard_scenario_path"] = write_scenario_witness(ctx.out_dir, "sim_faster_convergence_standard", std,
                                                          rec)["scenario_path"]
             w |= rec
             out.append(Verdict("sim_faster_convergence", params, Kind.FALSIFIED, Evidence(
@@ -309,7 +308,7 @@ def _switching_run(ctx) -> list:
         kind = Kind.FALSIFIED if still else Kind.INCONCLUSIVE
         out.append(Verdict("sim_switching_safe", params, kind, Evidence(
             "simulation (CVODES)", r2.detail, samples=1, domain="built-in paper_switching_asp_cubic",
-            witness=(_write_witness(ctx, "sim_switching_safe", sc, {"check": bad, "invariant": bad}) | {"check": bad}) if still else {},
+            witness=(write_scenario_witness(ctx.out_dir, "sim_switching_safe", sc, {"check": bad, "invariant": bad}) | {"check": bad}) if still else {},
             reason="" if still else "vanished at tighter tolerances"), "simulation_section"))
     conv = res["converged"]
     final_complete = bool(tr.active[-1].all() and tr.active.shape[1] == sc.n * (sc.n - 1) // 2)
@@ -322,7 +321,7 @@ def _switching_run(ctx) -> list:
             rec = {"check": "final max|e| >= conv_tol with d drifting at a steady rate", "invariant": "converged",
                    "result": r2.detail, "final_graph_complete": bool(tr2.active[-1].all()), "min_mu": float(np.nanmin(tr2.min_mu)),
                    "max_mu": float(np.nanmax(tr2.max_mu))}
-            w = _write_witness(ctx, "sim_switching_converges", longer, rec) | rec
+            w = write_scenario_witness(ctx.out_dir, "sim_switching_converges", longer, rec) | rec
             out.append(Verdict("sim_switching_converges", params, Kind.FALSIFIED, Evidence(
                 "simulation (CVODES), 3x horizon at 100x tighter tolerances",
                 f"final graph complete: {final_complete}; {r2.detail[:170]}", samples=1, witness=w), "simulation_section"))

@@ -88,7 +88,8 @@ def search(invariant: str, strategy, *, max_examples: int, seed: int) -> Propert
 
 def property_verdicts(ctx) -> list:
     """Theorem 1 convergence over lambda in (0, 2] (the paper: 'lambda can be any positive constant')."""
-    from proofs_numeric.measures.trace_checks import _write_witness, confirm
+    from proofs_numeric.core.witnesses import write_scenario_witness
+    from proofs_numeric.measures.trace_checks import confirm
     budget = ctx.budget("hypothesis_examples")
     res = search("converged", static_scenarios(), max_examples=budget, seed=ctx.seed)
     params = {"graph": "complete", "n": "3..5", "lambda": "(0, 2]", "field": "quadratic|cubic",
@@ -109,7 +110,7 @@ def property_verdicts(ctx) -> list:
            "result": detail,
            "n": sc.n, "lambda": sc.lam, "field": sc.field,
            "feasibility_threshold_hint": "complete graph: lambda* = ln(rho_N)/2 (N=4: 0.173, N=5: 0.241)"}
-    w = _write_witness(ctx, "thm1_convergence_shrunk", sc_long, rec) | rec
+    w = write_scenario_witness(ctx.out_dir, "thm1_convergence_shrunk", sc_long, rec) | rec
     ev = Evidence("hypothesis.find + shrinking, confirmed at 100x tighter tolerances on a 3x horizon",
                   f"shrunk to N={sc.n}, lambda={sc.lam}, field={sc.field}: {detail[:140]}", samples=res.examples,
                   domain=dom, witness=w)
