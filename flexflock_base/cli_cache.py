@@ -1,9 +1,8 @@
 """``flexflock cache``: where the per-user cache is, what it holds, and clearing it."""
 from __future__ import annotations
 
-import json
-
 from . import cache
+from .commandline import STDOUT, add_json, emit_json, json_target, refuse
 
 
 def add_arguments(p) -> None:
@@ -11,17 +10,20 @@ def add_arguments(p) -> None:
     g.add_argument("--info", action="store_true", help="print the location and the entries per namespace (default)")
     g.add_argument("--clear", nargs="?", const="", metavar="NAMESPACE",
                    help="remove the whole cache, or one namespace (equations, ledger, compiled, ...)")
-    p.add_argument("--json", action="store_true", help="print the info as JSON")
+    add_json(p, "the info (location, entries per namespace)")
 
 
 def run(args) -> int:
+    target = json_target(args.json)
     if args.clear is not None:
+        if target is not None:
+            raise refuse("--json", "the JSON is the info; with --clear it would not be written")
         n = cache.clear(args.clear or None)
         print(f"removed {n} files from {cache.cache_root() / (args.clear or '')}")
         return 0
     info = cache.info()
-    if args.json:
-        print(json.dumps(info, indent=2, sort_keys=True))
+    emit_json(info, target)  # nothing without --json; with a PATH the table below is printed as well
+    if target == STDOUT:
         return 0
     print(f"cache: {info['root']}  (set FLEXFLOCK_CACHE to move it)")
     for name, s in info["namespaces"].items():

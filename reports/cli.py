@@ -7,7 +7,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from flexflock_base.inputs import check_output, load_json, read_text
+from flexflock_base.commandline import out_dir
+from flexflock_base.inputs import load_json, read_text
 
 from .ledger import parse_ledger
 from .render import RenderOptions, render_report
@@ -36,7 +37,7 @@ def check_ledger(path) -> None:
 
 
 def run(args) -> int:
-    check_output(args.out, flag="--out", is_dir=True)  # before any work: a file there, or no write permission
+    out_dir("--out", args.out)  # before any work: a file there, or no write permission
     check_ledger(args.ledger)
     bench = None
     if args.bench is not None:

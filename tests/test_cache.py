@@ -118,7 +118,7 @@ def test_info_and_clear(tmp_path, monkeypatch, capsys):
     assert {n: s["entries"] for n, s in info["namespaces"].items()} == {"a": 2, "b": 1}
 
     class Args:
-        clear, json = None, True
+        clear, json = None, "-"   # --json without a path: stdout
 
     assert cli_cache.run(Args()) == 0
     assert json.loads(capsys.readouterr().out)["namespaces"]["a"]["entries"] == 2

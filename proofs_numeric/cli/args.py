@@ -1,4 +1,4 @@
-"""Validation of the command-line flags of verify, feasibility, stationary, falsify and replay.
+"""Validation of the command-line flags of verify, feasibility, stationary and falsify.
 
 Every check runs before any work and raises :class:`flexflock_base.errors.InputError` with
 ``source = "command line"`` and ``field`` = the flag, so the dispatcher prints one line and exits 2. A flag that
@@ -8,29 +8,19 @@ and parses it), so a value refused in a TOML file is refused on the command line
 without a counterpart (search budgets, the number of starts) are bounded by :data:`flexflock_base.limits.LIMITS`.
 
 The output conventions (``-o/--out DIR``, ``--json [PATH]``, ranges, the output is not an input) are every
-subcommand's: :mod:`flexflock_base.commandline`, re-exported here for these subcommands.
+subcommand's, in :mod:`flexflock_base.commandline`, which the subcommands import themselves; this module holds
+only the flags of the ledger's subcommands.
 """
 from __future__ import annotations
 
 import json
 import re
 
-from flexflock_base.commandline import (
-    SRC,
-    STDOUT,
-    add_json,
-    emit_json,
-    integer,
-    json_target,
-    out_dir,
-    positive,
-)
-from flexflock_base.commandline import refuse as _refuse
+from flexflock_base.commandline import SRC, integer, refuse
 from flexflock_base.errors import InputError
 from flexflock_base.limits import LIMITS
 
-__all__ = ["SRC", "STDOUT", "add_json", "claim_list", "emit_json", "field_expr", "integer", "json_target",
-           "out_dir", "positive", "scheduler_address", "search_agents", "seed", "toml_rule"]
+__all__ = ["claim_list", "field_expr", "scheduler_address", "search_agents", "seed", "toml_rule"]
 
 #: the smallest valid scenario; :func:`toml_rule` puts one value into it and lets the scenario parser judge it
 _PROBE = {"initial": {"x": [0.0, 3.0], "y": [0.0, 0.5], "theta": [0.0, 0.0]}}
@@ -55,7 +45,7 @@ def toml_rule(flag: str, key: str, value, *, context: dict | None = None):
         Scenario.from_dict(d, source=SRC)
     except InputError as exc:
         if exc.field and exc.field.startswith(key):
-            raise _refuse(flag, f"{exc.problem} (the rule of {key})") from None
+            raise refuse(flag, f"{exc.problem} (the rule of {key})") from None
         raise
     return value
 
@@ -67,7 +57,7 @@ def field_expr(flag: str, text: str) -> str:
     try:
         get_field(text)
     except InputError as exc:
-        raise _refuse(flag, f"{exc.problem} (the rule of model.field)") from None
+        raise refuse(flag, f"{exc.problem} (the rule of model.field)") from None
     return text
 
 
@@ -88,13 +78,13 @@ def claim_list(flag: str, ids, known) -> list[str]:
     """Claim ids (each known, none twice, at least one when the flag was given)."""
     ids = list(ids)
     if not ids:
-        raise _refuse(flag, "no claim id given")
+        raise refuse(flag, "no claim id given")
     for c in ids:
         if c not in known:
-            raise _refuse(flag, f"unknown claim id {c!r:.60} ({_known(c, known)})")
+            raise refuse(flag, f"unknown claim id {c!r:.60} ({_known(c, known)})")
     dup = sorted({c for c in ids if ids.count(c) > 1})
     if dup:
-        raise _refuse(flag, f"claim id(s) listed twice: {', '.join(dup)}")
+        raise refuse(flag, f"claim id(s) listed twice: {', '.join(dup)}")
     return ids
 
 
@@ -121,5 +111,5 @@ def scheduler_address(flag: str, value: str | None) -> str | None:
         return None
     m = _ADDRESS.match(value)
     if not m or (m.group(1) is not None and not 1 <= int(m.group(1)) <= 65535):
-        raise _refuse(flag, f"not a Dask scheduler address ([tcp://]HOST:PORT with a port in 1..65535), got {value!r}")
+        raise refuse(flag, f"not a Dask scheduler address ([tcp://]HOST:PORT with a port in 1..65535), got {value!r}")
     return value

@@ -1,21 +1,11 @@
 """``flexflock feasibility``: multi-start upper bound on the smallest lambda admitting e = 0."""
 from __future__ import annotations
 
+from flexflock_base.commandline import SRC, STDOUT, add_json, emit_json, integer, json_target
 from flexflock_base.errors import InputError
 from flexflock_base.limits import LIMITS
 
-from proofs_numeric.cli.args import (
-    SRC,
-    STDOUT,
-    add_json,
-    emit_json,
-    field_expr,
-    integer,
-    json_target,
-    search_agents,
-    seed,
-    toml_rule,
-)
+from proofs_numeric.cli.args import field_expr, search_agents, seed, toml_rule
 from proofs_numeric.equilibria.feasibility import (
     REFERENCES,
     DriftConfig,

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from flexflock_base.commandline import SRC, STDOUT, add_json, emit_json, json_target
 from flexflock_base.errors import InputError
 from flexflock_base.inputs import load_json, read_text
 from flexflock_ref import load_scenario, simulate
 
 from proofs_numeric.searches.campaign_tasks import violation_confirmed
 from proofs_numeric.model.claims import CLAIMS
-from proofs_numeric.cli.args import SRC, STDOUT, add_json, emit_json, json_target
 from proofs_numeric.measures.invariants import InvariantResult, check_trace, convergence
 from proofs_numeric.measures.robustness import run_claim
 from proofs_numeric.core.rules import REPLAY

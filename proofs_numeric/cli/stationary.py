@@ -7,23 +7,20 @@ import numpy as np
 
 from analysis.potential import POTENTIALS
 from flexflock_base.atomic import staged, write_json
-from flexflock_base.errors import InputError
-from flexflock_base.limits import LIMITS
-
-from proofs_numeric.cli.args import (
+from flexflock_base.commandline import (
     SRC,
     STDOUT,
     add_json,
     emit_json,
-    field_expr,
     integer,
     json_target,
     out_dir,
     positive,
-    search_agents,
-    seed,
-    toml_rule,
 )
+from flexflock_base.errors import InputError
+from flexflock_base.limits import LIMITS
+
+from proofs_numeric.cli.args import field_expr, search_agents, seed, toml_rule
 from proofs_numeric.equilibria.stationary import (
     AnalysisConfig,
     SearchConfig,

@@ -9,12 +9,13 @@ from pathlib import Path
 
 from flexflock_base import cache, provenance
 from flexflock_base.atomic import write_text
+from flexflock_base.commandline import SRC, STDOUT, json_target, out_dir
 from flexflock_base.errors import InputError
 
 from proofs_numeric.artifacts import early_witnesses, figure_artifacts, save_artifacts
 from proofs_numeric.checkers import RunContext
 from proofs_numeric.model.claims import CLAIMS
-from proofs_numeric.cli.args import SRC, STDOUT, claim_list, json_target, out_dir, scheduler_address, seed
+from proofs_numeric.cli.args import claim_list, scheduler_address, seed
 from proofs_numeric.ledger import run_ledger
 
 
