@@ -1,19 +1,25 @@
 """Checkers: each turns computation into :class:`~proofs_numeric.core.verdict.Verdict` objects.
 
-``CHECKERS`` is the dispatch table used by the ledger; every entry is ``fn(ctx) -> list[Verdict]``.
-Checkers owned by other modules (certificates, feasibility, stationary search, campaigns) are imported
-lazily so that one missing optional piece makes its claims INCONCLUSIVE instead of breaking the ledger.
+:data:`CHECKERS` is the table the ledger runs: one :class:`Checker` row per checker (its name, its function,
+the tolerance objects it is given, what it takes from the run, the checkers whose verdicts it composes, whether
+its work runs on Dask in the background), in the style of CVXPY's solver and canonicalisation tables. A new
+checker is one row; :func:`proofs_numeric.ledger.needed_checkers` and :func:`~proofs_numeric.ledger.run_checkers`
+read nothing else. Functions of other modules are named by their dotted path and imported when the row runs,
+so that one missing optional piece makes its claims INCONCLUSIVE instead of breaking the ledger.
 """
 from __future__ import annotations
 
 import importlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from flexflock_base.errors import InvalidArgument
 from proofs_numeric.core.profiles import RunProfile, profile_named
+from proofs_numeric.core.rules import RULES
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, as_kind
 
 
@@ -101,23 +107,15 @@ def check_bounds(ctx: RunContext) -> list[Verdict]:
                     Evidence(method=b.method, summary=b.detail), "analysis.bound_checks") for b in bound_checks()]
 
 
-def _lazy(module: str, fn: str, **kw):
-    def run(ctx: RunContext) -> list[Verdict]:
-        try:
-            mod = importlib.import_module(module)
-        except ImportError as exc:
-            return [Verdict(f"checker:{module}", {}, Kind.INCONCLUSIVE,
-                            Evidence(method=module, summary="checker not available", reason=str(exc)), module)]
-        return getattr(mod, fn)(ctx.settings, **{k: getattr(ctx, v) for k, v in kw.items()})
-    return run
-
-
 _STATIONARY_IDS = {("asp",): "thm1_invariant_set_only_e0", ("fixed",): "extra:standard_law_invariant_set"}
 
 
-def check_stationary(ctx: RunContext) -> list[Verdict]:
+def check_stationary(settings: RunProfile) -> list[Verdict]:
+    """The stationary-set search's verdicts, each filed under the claim of its policy (ASP: Theorem 1's
+    invariant set; the fixed spacing: the standard law's, an extra)."""
+    from proofs_numeric.equilibria.stationary import stationary_verdicts
     out = []
-    for v in _lazy("proofs_numeric.equilibria.stationary", "stationary_verdicts")(ctx):
+    for v in stationary_verdicts(settings):
         if v.claim_id == "invariant_set_only_e0":
             cid = _STATIONARY_IDS.get((v.params.get("policy"),), "thm1_invariant_set_only_e0")
             v = Verdict(cid, v.params, v.kind, v.evidence, v.checker)
@@ -154,13 +152,12 @@ class PointwiseTolerances:
 
 POINTWISE = PointwiseTolerances()
 
-def check_pointwise(ctx: RunContext) -> list[Verdict]:
+def check_pointwise(ctx: RunContext, *, tol: PointwiseTolerances = POINTWISE) -> list[Verdict]:
     """Closed-form dV/dt against CasADi AD, and the sign of each term of eq. (V_dot_final), at random states."""
     from analysis.model import build_model
     from analysis.system import ad_vdot, build_system
     rng = np.random.default_rng(ctx.seed + 11)
     n_states = ctx.budget("pointwise_states")
-    tol = POINTWISE
     out = []
     for field_name in ("quadratic", "cubic"):
         for pot in ("quadratic", "log_barrier"):
@@ -233,35 +230,103 @@ def compose_proofs(verdicts: list[Verdict]) -> list[Verdict]:
     return out
 
 
-def _traces(ctx):
-    from proofs_numeric.measures.trace_checks import trace_verdicts
-    return trace_verdicts(ctx)
+# ---- the table ---------------------------------------------------------------------------------------------
 
-
-def _simulation_section(ctx):
-    from proofs_numeric.measures.trace_checks import simulation_section_verdicts
-    return simulation_section_verdicts(ctx)
-
-
-def _properties(ctx):
-    from proofs_numeric.sampling.properties import property_verdicts
-    return property_verdicts(ctx)
-
-
-CHECKERS = {
-    "equations": check_equations,
-    "bounds": check_bounds,
-    "structured": check_structured,
-    "certificates": _lazy("proofs_numeric.proofs.certificates", "certificate_verdicts"),
-    "feasibility": _lazy("proofs_numeric.equilibria.feasibility", "feasibility_verdicts"),
-    "stationary": check_stationary,
-    "pointwise": check_pointwise,
-    "traces": _traces,
-    "simulation_section": _simulation_section,
-    "properties": _properties,
-    "campaigns": _lazy("proofs_numeric.searches.campaign", "campaign_verdicts", scheduler="scheduler", out_dir="out_dir"),
-    # Theorem 2's claims at N = 10 ... 1000 on the seeded lattice, on Dask like the campaigns
-    "scale": _lazy("proofs_numeric.sampling.scale", "scale_verdicts", scheduler="scheduler", out_dir="out_dir"),
-    # toolkit proposals (issue 22): the self-contained parts; the composed proofs follow compose_proofs
-    "proposals": _lazy("proofs_numeric.proofs.surviving", "proposal_verdicts"),
+#: what a row can take from the run: name -> fn(run context, verdicts of the checkers before it)
+INPUTS: dict[str, Callable] = {
+    "context": lambda ctx, verdicts: ctx,                 # the whole RunContext
+    "settings": lambda ctx, verdicts: ctx.settings,       # its RunProfile
+    "scheduler": lambda ctx, verdicts: ctx.scheduler,     # a Dask scheduler address, or None
+    "out_dir": lambda ctx, verdicts: ctx.out_dir,         # where witnesses go
+    "verdicts": lambda ctx, verdicts: verdicts,           # what a composition composes
 }
+
+
+@dataclass(frozen=True)
+class Checker:
+    """One row of :data:`CHECKERS`.
+
+    Attributes
+    ----------
+    name : str
+        What claims list in ``Claim.checkers``; the key of its seconds in the manifest's ``checker_seconds``.
+    function : callable or str
+        ``fn(first, **keywords) -> list[Verdict]``, or its dotted path ``"package.module.function"``, imported
+        when the row runs (an import that fails gives one INCONCLUSIVE verdict ``checker:NAME``).
+    tolerances : dict
+        keyword -> the object of named tolerances the function is given (by that keyword); empty when the
+        function reads only its own module's defaults and the profile.
+    takes : tuple of str
+        What it takes from the run (:data:`INPUTS`): the first positionally, the others by keyword.
+    needs : tuple of str
+        The checkers whose verdicts it composes; with ``"verdicts"`` in ``takes`` only. They run whenever it
+        runs, and it runs after every checker that is not a composition.
+    background : bool
+        Its work runs in other processes (Dask workers): it starts first and overlaps the others.
+    """
+
+    name: str
+    function: Callable | str
+    tolerances: dict = field(default_factory=dict)
+    takes: tuple = ("context",)
+    needs: tuple = ()
+    background: bool = False
+
+    def __post_init__(self):
+        unknown = [t for t in self.takes if t not in INPUTS]
+        if not self.takes or unknown:
+            raise InvalidArgument(f"checker {self.name!r}: takes {self.takes!r}; known inputs: {', '.join(INPUTS)}")
+        if bool(self.needs) and not self.composes:
+            raise InvalidArgument(f"checker {self.name!r} needs {self.needs!r} but does not take their verdicts")
+        if self.composes and self.background:
+            raise InvalidArgument(f"checker {self.name!r}: a composition runs here, on the verdicts, not on Dask")
+
+    @property
+    def composes(self) -> bool:
+        """It composes the verdicts of other checkers (runs after them)."""
+        return "verdicts" in self.takes
+
+    def resolve(self) -> Callable:
+        """The function (imported now when the row names it by its dotted path)."""
+        if callable(self.function):
+            return self.function
+        module, _, name = self.function.rpartition(".")
+        return getattr(importlib.import_module(module), name)
+
+    def run(self, ctx, verdicts: tuple = ()) -> list[Verdict]:
+        """The row's verdicts for run context ``ctx`` (``verdicts``: those of the checkers run before it)."""
+        try:
+            fn = self.resolve()
+        except ImportError as exc:
+            return [Verdict(f"checker:{self.name}", {}, Kind.INCONCLUSIVE,
+                            Evidence(method=str(self.function), summary="checker not available", reason=str(exc)),
+                            self.name)]
+        first, *rest = self.takes
+        return fn(INPUTS[first](ctx, verdicts), **{k: INPUTS[k](ctx, verdicts) for k in rest}, **self.tolerances)
+
+
+#: the checker table: name -> row (order: the order rows of one kind run in)
+CHECKERS: dict[str, Checker] = {row.name: row for row in (
+    Checker("equations", check_equations),
+    Checker("bounds", check_bounds),
+    Checker("structured", check_structured),
+    Checker("certificates", "proofs_numeric.proofs.certificates.certificate_verdicts", takes=("settings",)),
+    Checker("feasibility", "proofs_numeric.equilibria.feasibility.feasibility_verdicts", takes=("settings",)),
+    Checker("stationary", check_stationary, takes=("settings",)),
+    Checker("pointwise", check_pointwise, {"tol": POINTWISE}),
+    Checker("traces", "proofs_numeric.measures.trace_checks.trace_verdicts"),
+    Checker("simulation_section", "proofs_numeric.measures.trace_checks.simulation_section_verdicts"),
+    Checker("properties", "proofs_numeric.sampling.properties.property_verdicts"),
+    Checker("campaigns", "proofs_numeric.searches.campaign.campaign_verdicts",
+            takes=("settings", "scheduler", "out_dir"), background=True),
+    # Theorem 2's claims at N = 10 ... 1000 on the seeded lattice, on Dask like the campaigns
+    Checker("scale", "proofs_numeric.sampling.scale.scale_verdicts", {"rules": RULES},
+            takes=("settings", "scheduler", "out_dir"), background=True),
+    # toolkit proposals (issue 22): the self-contained parts ...
+    Checker("proposals", "proofs_numeric.proofs.surviving.proposal_verdicts", takes=("settings",)),
+    # ... and the proofs composed from PROVED verdicts of this run
+    Checker("composed_proofs", compose_proofs, takes=("verdicts",),
+            needs=("equations", "structured", "certificates")),
+    Checker("composed_proposals", "proofs_numeric.proofs.surviving.compose_proposals", takes=("verdicts",),
+            needs=("equations", "structured", "certificates", "bounds", "proposals")),
+)}

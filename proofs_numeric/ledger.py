@@ -22,7 +22,7 @@ from analysis.tolerances import CODEGEN, COMPARE
 from flexflock_base import provenance
 from flexflock_base.cache import source_hash
 
-from proofs_numeric.checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
+from proofs_numeric.checkers import CHECKERS, POINTWISE, RunContext
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.core.execution import dask_client, dask_session
 from proofs_numeric.equilibria.feasibility import DriftConfig, FeasibilityConfig
@@ -36,33 +36,37 @@ from proofs_numeric.assessment.theorem_ledger import add_repairs, theorem_sectio
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
-#: checkers whose work runs in other processes (Dask workers): started first, overlapping the others
-BACKGROUND = frozenset({"campaigns", "scale"})
 _ANALYSIS_DIR = Path(analysis.model.__file__).resolve().parent
 
 
 def needed_checkers(claim_ids=None) -> list[str]:
+    """The rows of :data:`~proofs_numeric.checkers.CHECKERS` the claims ``claim_ids`` (default: all) name, each
+    after the checkers it needs, in the order the claims name them; the compositions last, in table order."""
     ids = CLAIMS if claim_ids is None else claim_ids
-    names = []
+    names: list = []
+
+    def add(name: str) -> None:
+        if name not in names:
+            for dep in CHECKERS[name].needs:
+                add(dep)
+            names.append(name)
+
     for cid in ids:
         for ch in CLAIMS[cid].checkers:
-            if ch not in names:
-                names.append(ch)
-    if claim_ids is None or "thm1_V_nonincreasing" in ids:  # the composed proof needs these
-        for ch in ("equations", "structured", "certificates"):
-            if ch not in names:
-                names.append(ch)
-    return names
+            add(ch)
+    return [n for n in names if not CHECKERS[n].composes] + [n for n in CHECKERS if n in names and CHECKERS[n].composes]
 
 
 def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> tuple[list[Verdict], dict]:
-    """Run the checkers ``names``; return their verdicts in checker order and the seconds each took.
+    """Run the rows ``names`` of :data:`~proofs_numeric.checkers.CHECKERS`; return their verdicts in the order
+    of ``names`` and the seconds each took.
 
-    The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
+    The rows marked ``background`` do their work in other processes (Dask workers) and only wait in this
     one: they start first, side by side on threads of their own and sharing one cluster (a
-    :func:`~proofs_numeric.core.execution.dask_session` opened on one thread), and the others run here meanwhile, so both
-    cores stay busy (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that
-    raises gives an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
+    :func:`~proofs_numeric.core.execution.dask_session` opened on one thread), and the others run here meanwhile,
+    so both cores stay busy. The compositions (rows that take ``"verdicts"``) run last, each on the verdicts of
+    the rows before it in ``names``. A checker that raises gives an INCONCLUSIVE verdict on ``checker:NAME``
+    with the exception, never a silent gap.
 
     ``meanwhile``: callables ``fn(verdicts)`` of the verdicts so far (those of the checkers run here), run after
     these checkers while the background ones still work (this process would only wait there: measured, 30 s of
@@ -71,10 +75,10 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
     """
     timings = {}
 
-    def run_one(name: str) -> list[Verdict]:
+    def run_one(name: str, verdicts: tuple = ()) -> list[Verdict]:
         t = time.perf_counter()
         try:
-            return CHECKERS[name](ctx)
+            return CHECKERS[name].run(ctx, verdicts)
         except Exception as exc:  # noqa: BLE001  (a crashing checker is reported, never silently dropped)
             return [Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
                             Evidence(method=name, summary="checker raised an exception",
@@ -95,11 +99,12 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
                 return {name: f.result() for name, f in futures.items()}
 
     out: dict = {}
-    background = [n for n in names if n in BACKGROUND]
+    background = [n for n in names if CHECKERS[n].background]
+    composed = [n for n in names if CHECKERS[n].composes]
     with ThreadPoolExecutor(max_workers=1) as pool:
         pending = pool.submit(run_background, background) if background else None
         for name in names:
-            if name in background:
+            if name in background or name in composed:
                 continue
             if progress:
                 progress(f"checker {name} ...")
@@ -114,6 +119,10 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
             if progress:
                 progress(f"checker {', '.join(background)} ... (running since the start)")
             out.update(pending.result())
+    for name in composed:
+        if progress:
+            progress(f"checker {name} ...")
+        out[name] = run_one(name, [v for before in names if before in out for v in out[before]])
     return [v for name in names for v in out[name]], {name: timings[name] for name in names}
 
 
@@ -136,8 +145,6 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
                                                                       lambda _vs: want_thresholds and thresholds.extend(
                                                                           _thresholds(ctx)),
                                                                       *meanwhile))
-    verdicts += compose_proofs(verdicts)
-    verdicts += _compose_proposals(verdicts)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
     checker_errors = [v for v in verdicts if v.claim_id.startswith("checker:")]
@@ -187,12 +194,6 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     from proofs_numeric.proofs.surviving import proposal_section
     ledger["proposals"] = proposal_section(ledger["claims"])
     return ledger
-
-
-def _compose_proposals(verdicts: list[Verdict]) -> list[Verdict]:
-    """The toolkit proposals' short proofs, from the verdicts of this run (proofs_numeric.proofs.surviving)."""
-    from proofs_numeric.proofs.surviving import compose_proposals
-    return compose_proposals(verdicts)
 
 
 def _thresholds(ctx) -> list:

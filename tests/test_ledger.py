@@ -98,7 +98,10 @@ def test_background_checkers_overlap_the_others_and_keep_checker_order(monkeypat
         started.set()
         return [verdict("second")]
 
-    table = {"first": lambda ctx: [verdict("first")], "campaigns": campaigns, "second": second}
+    from proofs_numeric.checkers import Checker
+
+    table = {"first": Checker("first", lambda ctx: [verdict("first")]),
+             "campaigns": Checker("campaigns", campaigns, background=True), "second": Checker("second", second)}
     monkeypatch.setattr(ledger, "CHECKERS", table)
     vs, timings = ledger.run_checkers(None, ["first", "campaigns", "second"])
     assert [v.checker for v in vs] == ["first", "campaigns", "second"]
@@ -107,7 +110,7 @@ def test_background_checkers_overlap_the_others_and_keep_checker_order(monkeypat
     def crashing(ctx):
         raise ValueError("planted")
 
-    table["campaigns"] = crashing
+    table["campaigns"] = Checker("campaigns", crashing, background=True)
     vs, _t = ledger.run_checkers(None, ["first", "campaigns", "second"])
     assert vs[1].kind == Kind.INCONCLUSIVE and "planted" in vs[1].evidence.reason
 
@@ -139,8 +142,12 @@ def test_the_background_checkers_run_side_by_side_on_one_cluster(monkeypatch):
             return [Verdict(f"checker:{me}", {}, Kind.SUPPORTED, Evidence(me, me), me)]
         return checker
 
-    table = {"campaigns": waits_for("campaigns", "scale"), "scale": waits_for("scale", "campaigns"),
-             "main": lambda ctx: [Verdict("checker:main", {}, Kind.SUPPORTED, Evidence("main", "main"), "main")]}
+    from proofs_numeric.checkers import Checker
+
+    table = {"campaigns": Checker("campaigns", waits_for("campaigns", "scale"), background=True),
+             "scale": Checker("scale", waits_for("scale", "campaigns"), background=True),
+             "main": Checker("main", lambda ctx: [Verdict("checker:main", {}, Kind.SUPPORTED, Evidence("main", "main"),
+                                                          "main")])}
     monkeypatch.setattr(ledger, "CHECKERS", table)
     vs, _t = ledger.run_checkers(SimpleNamespace(scheduler="tcp://planted:1"), ["campaigns", "main", "scale"])
     assert [v.checker for v in vs] == ["campaigns", "main", "scale"]
@@ -166,9 +173,12 @@ def test_meanwhile_work_runs_while_the_background_checkers_wait(monkeypatch):
     def boom():
         raise ValueError("planted")
 
-    monkeypatch.setattr(ledger, "CHECKERS", {"campaigns": campaigns,
-                                             "main": lambda ctx: [Verdict("checker:main", {}, Kind.SUPPORTED,
-                                                                          Evidence("m", "m"), "main")]})
+    from proofs_numeric.checkers import Checker
+
+    monkeypatch.setattr(ledger, "CHECKERS", {"campaigns": Checker("campaigns", campaigns, background=True),
+                                             "main": Checker("main", lambda ctx: [Verdict("checker:main", {},
+                                                                                          Kind.SUPPORTED,
+                                                                                          Evidence("m", "m"), "main")])})
     vs, _t = ledger.run_checkers(None, ["campaigns", "main"],
                                  meanwhile=(lambda _vs: boom(), lambda vs: seen.extend(vs) or ran.set()))
     assert [v.checker for v in seen] == ["main"]   # the verdicts so far: those of the checkers run here

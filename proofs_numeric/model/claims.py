@@ -120,7 +120,7 @@ _CLAIMS: list[Claim] = [
     Claim("Vdot_closed_form", "eqs. (V_dot)-(V_dot_final), derived",
           "closed-form dV/dt equals grad V . f (CasADi AD) along the closed loop", (), "theorem1", ("pointwise",)),
     Claim("thm1_V_nonincreasing", "Thm 1 proof, eq. (V_dot_final)", "dV/dt <= 0 along the closed loop: both terms of "
-          "eq. (V_dot_final) are non-positive", _T1, "theorem1", ("pointwise", "traces")),
+          "eq. (V_dot_final) are non-positive", _T1, "theorem1", ("pointwise", "traces", "composed_proofs")),
     Claim("thm1_z_bounded", "Thm 1 proof, after (V_dot_final)", "the state z = (x, y, cos, sin) is bounded for all t",
           _T1, "theorem1", ("traces",)),
     Claim("thm1_full_state_bounded", "Thm 1 proof (LaSalle needs it)", "all state trajectories are bounded, "
@@ -219,24 +219,24 @@ _PROPOSALS: list[Claim] = [
           "collision): on every edge H(e_ij) K(s_ij) -> 0, i.e. each edge is asymptotically at rest (e -> 0) or "
           "saturated (s at e^+-lambda, d -> +-inf)",
           _T1 + ("quadratic field (constant Hessian)", "no collision: mu_ij(t) > 0 for all t"), "theorem1",
-          ("equations", "structured", "certificates")),
+          ("composed_proposals",)),
     Claim("proposal_thm1_saturation_below_threshold", _PROPOSAL + "Theorem 1's failure below lambda*_N, proved",
           "as proposal_thm1_dichotomy on the complete graph with lambda < lambda*_N: at every large t some edge "
           "with |e| >= d_nom (rho_N e^-lambda - e^lambda)/(1 + rho_N) has s at a bound: e cannot converge",
           _T1 + ("complete graph, N = 4 or 5", "lambda < lambda*_N"), "theorem1",
-          ("equations", "structured", "certificates")),
+          ("composed_proposals",)),
     Claim("proposal_thm2_finite_join", _PROPOSAL + "Theorem 2 steps T2.2-T2.6 repaired (finite join rule), proved",
           "G(t0) connected, radius graph, 0 < lambda <= ln(r/d_nom), barrier potential (log or rational), join at "
           "mu = r (1 - m) with d = join_d: no edge ever leaves, G(t) stays connected, at most N(N-1)/2 - |E(t0)| "
           "switches, no collision, V(t) <= V(t0) + n_joins(t) 2 p_join",
           _T2[:3] + ("barrier potential: p -> inf as mu -> 0 or r (log barrier or rational barrier)",
                      "join at mu = r (1 - join_margin) with d = join_d (finite join potential)"), "theorem2",
-          ("equations", "structured", "certificates", "proposals")),
+          ("composed_proposals",)),
     Claim("proposal_thm2_dichotomy", _PROPOSAL + "Theorem 2's convergence repaired (dichotomy on the final graph), "
           "proved", "as proposal_thm2_finite_join in the quadratic field: on the final graph every edge is "
           "asymptotically at rest (e -> 0) or saturated (s at a bound)",
           _T2[:3] + ("barrier potential (log or rational)", "finite join rule", "quadratic field"), "theorem2",
-          ("equations", "structured", "certificates", "proposals")),
+          ("composed_proposals",)),
     Claim("proposal_thm2_join_e0", _PROPOSAL + "the referee's next repair of T2.2: a joining edge's d chosen so that "
           "it joins with e = 0", "a new edge's d is chosen with D*(d) = mu_join, so e = 0 at the join and V does "
           "not jump", _T2[:3] + ("join at mu = r (1 - join_margin) with D*(join_d) = mu_join",), "theorem2",
