@@ -10,7 +10,7 @@ equations) with ``solve_ivp(method="LSODA")`` at the scenario's rtol/atol and th
 in this process, with one BLAS thread as the scale engines use. Printed per engine: CPU and wall time,
 the final-state difference to the baseline, and the ratio flexflock / baseline (above 1: flexflock is
 slower). ``--costs`` first measures the right-hand-side costs behind engine "auto"'s ranking
-(``flexflock_ref.engines.table.EngineCosts``). Nothing here asserts a time.
+(``flexflock_ref.engines.base.EngineCosts``). Nothing here asserts a time.
 """
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def _per_call(fn, min_time: float = 0.3) -> float:
 
 
 def measure_costs(sizes=(100, 1000)) -> None:
-    """The right-hand-side costs behind ``flexflock_ref.engines.table.EngineCosts``, measured here.
+    """The right-hand-side costs behind ``flexflock_ref.engines.base.EngineCosts``, measured here.
 
     At each size (the static lattice): one right-hand side of the CVODES closed loop (SX virtual machine
     when the pairs allow it, else the MX graph; the compiled library at the smallest size), and of the
@@ -65,7 +65,7 @@ def measure_costs(sizes=(100, 1000)) -> None:
 
     from flexflock_ref.integrate import ClosedLoop, IntegratorOptions
     from flexflock_ref.native.topology_kernels import TopologyKernels
-    print("== right-hand-side costs (CPU seconds) for flexflock_ref.engines.table.EngineCosts ==")
+    print("== right-hand-side costs (CPU seconds) for flexflock_ref.engines.base.EngineCosts ==")
     kern = []
     for n in sizes:
         sc = static_scenario(n, 1.0)

@@ -17,7 +17,7 @@ _ROOT = Path(__file__).resolve().parent.parent
 
 
 #: distributions whose imported module's ``__version__`` is their installed version (read from the
-#: module when it is imported: ``metadata.version`` scans the path, about 1 ms per package)
+#: module when it is imported: ``metadata.version`` scans the path for every package)
 _MODULE_VERSIONS = ("numpy", "scipy", "casadi", "sympy")
 
 

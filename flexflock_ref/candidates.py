@@ -60,7 +60,7 @@ def build_candidates(sc, X: np.ndarray, active_pairs: np.ndarray, t: float,
     both = np.concatenate([near, np.asarray(active_pairs, dtype=np.int64).reshape(-1, 2)])
     # sorted unique rows through the key i n + j (j < n): the same rows in the same (lexicographic)
     # order as np.unique(axis=0), by one sort and a comparison of neighbours (np.unique(axis=0) sorts
-    # structured rows, 1 ms per refresh at N = 100; numpy's hashing unique of the keys took 8x as long)
+    # structured rows, and numpy's hashing unique of the keys is slower still)
     keys = np.sort(both[:, 0] * sc.n + both[:, 1])
     keys = keys[np.concatenate([[True], keys[1:] != keys[:-1]])] if len(keys) else keys
     allp = np.stack([keys // sc.n, keys % sc.n], axis=1).astype(np.int64)

@@ -188,7 +188,7 @@ def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> floa
     from scipy.sparse.linalg import LinearOperator, eigsh, splu
     L = laplacian(n, edges).tocsc()
     # the factorisation eigsh would make itself, with the ordering for symmetric matrices (MMD on
-    # A^T + A, diagonal pivots): 30 % less time at N = 1000 than its default COLAMD (measured)
+    # A^T + A, diagonal pivots): faster on these Laplacians than its default COLAMD
     shifted = (L - tol.lambda2_shift * sps.identity(n, format="csc")).tocsc()
     lu = splu(shifted, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
     op = LinearOperator((n, n), matvec=lu.solve, dtype=float)

@@ -39,8 +39,8 @@ class CvodesOptions:
     ----------
     auto_bdf_max_states : int
         Method "auto" (the scenario's ``run.method``): BDF up to this many states, Adams above --
-        CVODES factorises the Jacobian densely, which costs about 15 ms per setup at 1000 states and is
-        out of reach at 10^4, while Adams needs no Jacobian (a stiff large system is then slow, not
+        CVODES factorises the Jacobian densely, which grows with the cube of the size and is out of
+        reach at 10^4 states, while Adams needs no Jacobian (a stiff large system is then slow, not
         wrong: the error control is the same).
     max_num_steps : int
         CVODES steps allowed between two outputs before it gives up (a failure, not a hang).
@@ -48,14 +48,13 @@ class CvodesOptions:
         Up to this many candidate pairs the right-hand side is one expanded SX graph (fastest for
         small N); above it an MX graph of mapped kernels (built in O(1) Python calls).
     jit : bool
-        Compile the integrator's functions to C with the system compiler (CasADi "shell" JIT): about
-        4x faster per step, but seconds of compilation per integrator; for repeated runs.
+        Compile the integrator's functions to C with the system compiler (CasADi "shell" JIT): faster
+        per step, but a compilation per integrator; for repeated runs.
     native : str
         "on": the right-hand side and its Jacobian come from a shared library compiled once per machine
         (:mod:`flexflock_ref.native.build`, cached on disk by content); "off": CasADi's SX virtual machine;
         "auto": switch to the library after ``native_after`` integrations of the same closed loop, for
-        systems of at most ``native_max_states`` states (gcc time grows fast with size: about 1 s at 25
-        states, minutes at 1000). Results are bit-identical; a failed compile falls back to SX.
+        systems of at most ``native_max_states`` states (gcc's time grows fast with the system's size). Results are bit-identical; a failed compile falls back to SX.
     native_max_states, native_after : int
         Thresholds of "auto".
     """
@@ -306,7 +305,7 @@ class ClosedLoop:
         self._tier_up()
         # one integrator with SHARED_OUTPUTS outputs serves every n_out dividing it (take every
         # (SHARED_OUTPUTS / n_out)-th column): CVODES interpolates output points without changing its
-        # steps, and building an integrator (it generates the Jacobian) costs ~1 s at 1000 states
+        # steps, and building an integrator (it generates the Jacobian) is costly at 1000 states
         stride = SHARED_OUTPUTS // n_out if n_out <= SHARED_OUTPUTS and SHARED_OUTPUTS % n_out == 0 else 1
         n_int = n_out * stride
         ev = self._evaluator(("integrator", n_int), lambda: self.integrator(n_int))
@@ -340,7 +339,7 @@ class ClosedLoop:
         return self._mapped("mu", K)(Z)[0].reshape(self.m, K)
 
     def _mapped(self, name: str, K: int) -> Evaluator:
-        """Buffered ``getattr(self, name).map(K)``, cached (building a map costs about a millisecond).
+        """Buffered ``getattr(self, name).map(K)``, cached (building a map costs more than calling it).
 
         With the native backend the mapped function is the compiled one (one library per function,
         whatever K: CasADi loops over the columns).

@@ -60,9 +60,9 @@ class SimTolerances:
         A run with more located events than this fails (guard against chattering).
     compiled_min_n : int
         Engine "auto" keeps scenarios of at most this many agents on "cvodes", whatever their graph.
-        Not a measured crossover (the compiled engine was already 90x faster on a 20-agent lattice,
-        and 200x slower on the stiff 5-agent paper switching scenario): it keeps the paper's small,
-        stiff scenarios on the implicit reference path, where a per-right-hand-side cost misleads.
+        Not a cost crossover (on small scenarios the compiled engine is far faster on a lattice and far
+        slower on the stiff 5-agent paper switching scenario): it keeps the paper's small, stiff
+        scenarios on the implicit reference path, where a per-right-hand-side cost misleads.
     graph : GraphTolerances
         Candidate lists (Verlet skin, all-pairs threshold) and graph facts.
     """

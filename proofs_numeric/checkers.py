@@ -305,7 +305,7 @@ class Checker:
         return fn(INPUTS[first](ctx, verdicts), **{k: INPUTS[k](ctx, verdicts) for k in rest}, **self.tolerances)
 
 
-#: the checker table: name -> row (order: the order rows of one kind run in)
+#: the checker table: name -> row (the compositions run in this order, after every other row)
 CHECKERS: dict[str, Checker] = {row.name: row for row in (
     Checker("equations", check_equations),
     Checker("bounds", check_bounds),

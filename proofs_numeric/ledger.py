@@ -69,8 +69,7 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
     with the exception, never a silent gap.
 
     ``meanwhile``: callables ``fn(verdicts)`` of the verdicts so far (those of the checkers run here), run after
-    these checkers while the background ones still work (this process would only wait there: measured, 30 s of
-    a quick run). The caller keeps their results; one that raises is skipped here, for its caller to redo where
+    these checkers while the background ones still work (this process would only wait there). The caller keeps their results; one that raises is skipped here, for its caller to redo where
     the error belongs.
     """
     timings = {}
@@ -90,7 +89,7 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
         # the cluster is opened and closed on this thread (a Dask client is bound to the context that entered
         # it); the background checkers then submit their tasks at the same time, each from a thread of its own,
         # so that one's tasks fill the workers the other leaves idle (the end of the campaigns' searches waits on
-        # their longest task: measured, one worker idle for 6 s of a quick run while the other finished)
+        # their longest task, with one worker idle while the other finishes it)
         with dask_session():
             if len(names_bg) < 2:
                 return {name: run_one(name) for name in names_bg}

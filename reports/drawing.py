@@ -1,8 +1,7 @@
 """Figures drawn side by side: the report's figure builders queued as jobs, run in worker processes, and their
 results put where the report expects them, in queue order.
 
-Drawing is most of a report's time (measured on the quick ledger: 47 figures, about 20 s of 30 s, all in
-matplotlib's layout and text), and every figure is a pure function of arrays the main process already
+Drawing is most of a report's time (matplotlib's layout and text), and every figure is a pure function of arrays the main process already
 loaded, so the jobs run in a process pool. Below :attr:`DrawingOptions.min_jobs` jobs (a test's small
 ledger) they run here: starting workers would cost more than it saves. Either way the figures are the same
 bytes (each builder is deterministic and sets its own style).
@@ -54,7 +53,7 @@ class FigureQueue:
 
     def warm(self) -> None:
         """Start the worker processes now, for a caller that knows many figures will come: their start and
-        imports (about 1.5 s each, matplotlib) then overlap the caller's work before :meth:`draw`."""
+        imports (matplotlib) then overlap the caller's work before :meth:`draw`."""
         if self.opts.workers > 1 and self._pool is None:
             self._pool = _new_pool(self.opts.workers)
             for _ in range(self.opts.workers):

@@ -24,8 +24,8 @@ from flexflock_base.errors import InvalidArgument
 _STYLE = {"svg.fonttype": "path", "font.size": 9, "axes.grid": True, "grid.alpha": 0.3,
           "figure.dpi": 100, "axes.titlesize": 10, "mathtext.fontset": "cm"}
 # matplotlib caches parsed mathtext per parser object, and every savefig makes a new renderer with a new
-# parser, so each figure re-parsed every label and log-axis tick label (measured: 2199 parses of 181 distinct
-# strings, a third of the report's time). The parse is a pure function of the parser's output type and the
+# parser, so each figure re-parsed every label and log-axis tick label (the same few strings, again and
+# again: a large part of the report's time). The parse is a pure function of the parser's output type and the
 # arguments, so one cache shared by all parsers returns the same objects; left alone if the internals differ.
 _MATHTEXT_CACHE = 2048
 

@@ -50,8 +50,7 @@ class RenderOptions:
         The benchmark table whose baseline curve the scale section draws (validated as data).
     screenshots : bool
         Also photograph the HTML in headless Chromium (``screenshot.png``, ``screenshot-phone.png``), while
-        pdflatex runs: the two wait on different programs (measured on the quick ledger: 5 s of screenshots
-        and 4.6 s of PDFs, one after the other before).
+        pdflatex runs: the two wait on different programs.
     """
 
     claim_figures: bool = True
@@ -227,7 +226,7 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
     arts = ledger.artifacts
     if (opts.claim_figures * len(arts.witnesses) + opts.paper_figures * len(arts.figures)) >= queue.opts.min_jobs:
         # the trajectory figures alone fill the workers: start them while the report is built (their imports
-        # overlap the typesetting, about 2 s each)
+        # overlap the typesetting)
         queue.warm()
     try:
         report = build_report(ledger)

@@ -75,7 +75,7 @@ class ArkodeOptions:
         Degree of ARKODE's Hermite interpolant (-1: ARKODE's default, 5 for Dormand-Prince). 3 (cubic, from
         the step's end values and slopes) needs no right-hand side; degrees 4 and 5 cost extra
         right-hand sides at every evaluation, and the root finder evaluates it about ten times per
-        event (measured at N = 100: 11454 right-hand sides with 5, 4060 with 3, same events).
+        event (degree 5 costs nearly three times the right-hand sides of degree 3 for the same events).
     vector_ops : str
         "compiled": the serial N_Vector's operations compiled with the glue (installed in the vectors'
         operation tables; Debian's libsundials is built without optimisation, see arkode_glue);
@@ -84,15 +84,15 @@ class ArkodeOptions:
         ARKODE's ``ERKStepSetMaxErrTestFails``: error-test failures allowed in one step. After a
         switch the step restarts at the length it had, and a log-barrier edge that just joined near r
         needs one a thousand times shorter: ARKODE's default (7 failures, each cutting h by at most
-        0.3) fails there where scipy's unlimited cuts do not (measured on the 12-agent lattice).
+        0.3) fails there where scipy's unlimited cuts do not (seen on the 12-agent lattice).
     table : str
         ARKODE's explicit Butcher table (a name of :data:`TABLES`), or "auto": ``loose_table`` at rtol >=
         ``tight_below_rtol``, ``tight_table`` below. Why two: at the benchmark's rtol 1e-6 the step is
         limited by the events (a reset after every switch; steps about equal to root returns), not by
         accuracy, so a table with fewer stages takes nearly the same steps for fewer right-hand sides
-        (measured, lattice T = 10, N = 1000: Dormand-Prince 1736 steps, 12148 right-hand sides, 3.25 s
-        CPU; ARK3(2)4L[2]SA's explicit table 1737 steps, 6953, 2.00 s). Which 4-stage third-order
-        table: measured against rtol 1e-10 runs on 12 lattices (N = 100 seeds 0-7, N = 300 seeds 0-2,
+        (on the 1000-agent lattice ARK3(2)4L[2]SA's explicit table takes as many steps as Dormand-Prince
+        with little more than half its right-hand sides). Which 4-stage third-order table: compared with
+        rtol 1e-10 runs on 12 lattices (N = 100 seeds 0-7, N = 300 seeds 0-2,
         N = 1000 seed 0), in events of the tight run's sequence missing or added at rtol 1e-6:
         ARK324L2SA mean 1.0, worst 8 (final E_asp off by at most 2.6 %), Dormand-Prince mean 1.3,
         worst 9 (1.4 %), Bogacki-Shampine mean 8.0, worst 47 (8 %; 29 at N = 1000, apart from

@@ -11,7 +11,7 @@ there together (simultaneous events in one batch), and the method restarts from 
 state with the step size it had (a one-step method carries no other history, so a restart costs one
 right-hand side).
 
-Why an explicit method (measured, see README 'Simulator speed'): at the benchmark's tolerances the
+Why an explicit method (README, 'Simulator speed'): at the benchmark's tolerances the
 closed loop is not stiff (a stiff solver takes as many steps) and an implicit method would need a
 Jacobian of 3N + Mc states at every candidate-list change.
 

@@ -12,7 +12,7 @@ is a C call) and applies the event rules of :mod:`flexflock_ref.events` in C:
   decreasing crossings). A function is armed while it is above zero; one that fired stays disarmed
   until it is back above zero (a crossing is a change from > 0 to <= 0, as in
   ``EventRules.conditions``). One function instead of 2 Mc: ARKODE's root search then loops over one
-  value, not over every pair at each of its ~10 iterations per event (measured);
+  value, not over every pair at each of its ~10 iterations per event;
 * a batch of roots at one time is applied in the order of ``events.APPLY_ORDER`` (collisions, ranges
   reached with their leaves, joins; pairs ascending), V evaluated in full before the batch and
   changed by twice the entering / leaving edge's potential per switch, exactly as
@@ -425,7 +425,7 @@ long long ff_ark_new(ffa_run* R) {
   c->y = N_VNew_Serial(nz, c->sun); c->yout = N_VNew_Serial(nz, c->sun);
   c->ytn = N_VNew_Serial(nz, c->sun); c->yv = N_VNew_Serial(nz, c->sun);
   /* SUNDIALS' fused vector operations (one loop for a linear combination instead of one N_VLinearSum
-     per term: measured, 45 % of an N = 100 run went into the unfused path); ARKODE's clones inherit it */
+     per term, where an unfused run spends much of its time); ARKODE's clones inherit it */
   N_Vector all[4] = {c->y, c->yout, c->ytn, c->yv};
   for (int k = 0; k < 4; ++k) ffv_install(all[k], (int) R->fast_ops);
   if (R->apply_events && ffa_batch(c, R->t, (double*) R->z, 1, 0) < 0) {

@@ -59,9 +59,8 @@ log = logging.getLogger(__name__)
 #: C compiler run through ``subprocess`` (looked up on PATH)
 COMPILER = "gcc"
 #: default flags of the generated DAE and function libraries. -O1, not -O2: CasADi's generated code is
-#: straight-line arithmetic, which -O2 does not run faster (measured: a quick campaign of the rational barrier,
-#: 19.7 CPU-s at -O1 against 20.3 at -O2, the same results), while it compiles a quarter slower, and a cold
-#: campaign compiles some 40 libraries. Neither level reorders floating-point operations (no -ffast-math, no
+#: straight-line arithmetic, which -O2 does not run faster (a campaign gives the same results in the same
+#: time), while it compiles slower, and a cold campaign compiles dozens of libraries. Neither level reorders floating-point operations (no -ffast-math, no
 #: FMA contraction without -march), so the values are the same.
 FLAGS = ("-O1",)
 #: the Function-based DAE signature of CasADi's integrators (``ca.dyn_in()``, ``ca.dyn_out()``)
@@ -166,7 +165,7 @@ def _module_bytes() -> bytes:
 def _index_key(dae: ca.Function, flags, kind: str = "dae") -> str:
     """Fast pre-key: sha256 of the DAE's serialization (deterministic across processes), the flags,
     the toolchain and this module's source (how the C is generated). ``<index>.idx`` names the
-    content key of a library already built, so a cache hit skips code generation (3 s at N = 100)."""
+    content key of a library already built, so a cache hit skips code generation."""
     h = hashlib.sha256(_env())
     h.update(json.dumps([kind, *flags]).encode())
     h.update(hashlib.sha256(_module_bytes()).digest())
@@ -184,8 +183,8 @@ def compile_library(src: str, out: Path, flags, libs=()) -> float:
     ``-lsundials_arkode``, after the source so that ``--as-needed`` keeps them); returns the seconds taken.
 
     Called as the ``build`` of :func:`flexflock_base.cache.load_native`, under ``out``'s lock: processes that
-    need the same library at once (Dask workers on a cold cache: measured, 22 of 59 compilations of a cold
-    campaign were such copies) take turns, and the later ones find the library made and verified."""
+    need the same library at once (Dask workers on a cold cache, where many compilations of a campaign
+    would be such copies) take turns, and the later ones find the library made and verified."""
     if not native_available():
         raise RuntimeError(f"native compilation unavailable: {COMPILER!r} not found on PATH")
     t0 = time.perf_counter()

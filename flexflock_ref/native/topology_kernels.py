@@ -235,7 +235,7 @@ def kernel_source(model: Model, simd: bool = False) -> str:
     (else the scalar source, and :func:`library` reports ``simd`` False).
 
     Kept per process: this library and the ARKODE glue's (:mod:`.arkode_library`) both start from it, and
-    generating it (CasADi's code generator and cse) costs about 5 ms, on the first call of a run."""
+    generating it (CasADi's code generator and cse) is paid on the first call of a run."""
     k = kernels(model)
     fns = {"ff_field": renamed(k.field, "ff_field"),
            "ff_edge": renamed(slim_kernel(k.edge, ("F", "ddot")), "ff_edge"),

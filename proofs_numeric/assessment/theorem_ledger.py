@@ -177,9 +177,9 @@ def root_cause_steps(theorems: list, causes: dict) -> dict:
 
 
 def verdict_free_sections() -> dict:
-    """The parts of :func:`theorem_sections` that depend on no verdict (sympy work, about 2 s cold; the set-up
-    readings' simulations, about 5 s): the implicit hypotheses, the root causes and the runs of the set-up
-    readings, computed ahead (a ledger run does it while its campaigns run)."""
+    """The parts of :func:`theorem_sections` that depend on no verdict (sympy work and the set-up readings'
+    simulations): the implicit hypotheses, the root causes and the runs of the set-up readings, computed
+    ahead (a ledger run does it while its campaigns run)."""
     from proofs_numeric.assessment.setup_readings import setup_runs
     return {"implicit": [h.to_dict() for h in implicit_hypotheses()], "causes": root_cause_section(),
             "setup_runs": setup_runs()}

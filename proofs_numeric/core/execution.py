@@ -61,7 +61,7 @@ def _new_client(scheduler: str | None, n_workers: int):
     # under the command line the nannies spawn their workers (restarts too) with SIGINT ignored: a Ctrl-C reaches
     # the whole process group, and the command ends them, without a traceback from each (flexflock_base.interrupts)
     spawn_with_sigint_ignored()
-    # no statistical profiler in the workers: it samples every thread's stack every 10 ms, with the GIL, for
+    # no statistical profiler in the workers: it samples every thread's stack, with the GIL, for
     # a dashboard this cluster does not have (the config reaches the workers through their nannies); the
     # preload makes a worker ignore SIGINT should it have been started otherwise
     with dask.config.set({"distributed.worker.profile.enabled": False,

@@ -36,8 +36,8 @@ class Horizon:
 
 @dataclass(frozen=True)
 class CampaignProfile:
-    """Campaign size: simulations per search run by space family (static runs cost ~0.03 s, radius-graph
-    runs with located switches ~0.3 s), replicates (seeds) K, methods, shrink budget, horizons.
+    """Campaign size: simulations per search run by space family (a radius-graph run with located
+    switches costs about ten static runs), replicates (seeds) K, methods, shrink budget, horizons.
 
     ``power_study``: a claim's ``min_reps`` (K >= 10 seeds per method, to measure the falsification power of
     the searches: median simulations to the first witness) applies only where this is True. The quick
@@ -128,10 +128,10 @@ class ScaleProfile:
         The paper's log barrier (another potential only in planted tests: outside Theorem 2's hypotheses).
     engine : str
         Simulator engine of every run and re-check. "compiled" (kernels compiled once per model, topology as
-        data), measured on this lattice with a fresh cache: N = 10 in 0.39 s against 9.3 s for "cvodes"
-        (whose native library is compiled per topology: 8-15 s for each new N, the cost of a cold run), the
-        same 8 joins; N = 100 in 1.9 s (what "auto" picks above 40 agents) against 34 s for "cvodes". The
-        lattice is not stiff for RK45 (2470 steps at N = 100); "auto" keeps N <= 40 on CVODES by policy.
+        data): on this lattice with a fresh cache it is many times faster than "cvodes", whose native library
+        is compiled per topology (for each new N: the cost of a cold run), with the same joins; it is what
+        "auto" picks above 40 agents. The lattice is not stiff for RK45; "auto" keeps N <= 40 on CVODES by
+        policy.
     """
 
     runs: tuple
@@ -169,7 +169,7 @@ PROFILES: dict[str, RunProfile] = {
         CertificateProfile(3.0, (5.0, 20.0), (0.5, 4.0), 4.0, BranchAndBound(max_boxes=5_000, prec_bits=64)),
         FeasibilityProfile(_NS, ("quadratic", "cubic"), 16, (("quadratic", 4), ("quadratic", 5), ("cubic", 5))),
         StationaryProfile(n_starts=10, max_points=3, ns=(5,), radius_ns=(5,)),
-        # N = 100 costs about 6 s (one run, its tight re-run, the 3x tight convergence confirmation)
+        # N = 100 is three runs (one run, its tight re-run, the 3x tight convergence confirmation)
         ScaleProfile(((10, 2), (100, 1)), 10.0, 41)),
     "full": RunProfile(
         "full",

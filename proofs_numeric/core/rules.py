@@ -9,8 +9,7 @@ max_ij |e_ij(T)| over the edges active at T is below ``conv_tol``. Why 1e-3: it 
 integration error of e (rtol 1e-9 keeps e accurate to ~1e-7 in these settings) and far below every
 non-convergent |e| seen (the drift witnesses sit at |e| ~ 0.05-1, the feasibility lower bound of the
 complete graph below lambda* is of that order), so "supported" means converged to a thousandth of a
-length unit. Until this wave the campaigns used 0.05, which would have counted a run stuck at |e| = 0.04
-as converged. The threshold never decides a falsification by itself: a run that is not converged at T is
+length unit (a threshold of 0.05 would count a run stuck at |e| = 0.04 as converged). The threshold never decides a falsification by itself: a run that is not converged at T is
 only a *candidate*, and becomes a counterexample only through the drift rule on a longer horizon.
 
 Drift (``DriftRule``). A candidate is *non-convergent* (not merely slow) when, on a window [t0, t_end]:

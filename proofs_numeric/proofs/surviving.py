@@ -77,7 +77,7 @@ def K_of_s() -> dict:
 
 def rational_identity() -> list[Verdict]:
     """The closed form of V' (eq. V_dot_final~agent_sum) proved by structure for the repaired potential, as
-    :func:`proofs_numeric.checkers.check_structured` does for the paper's two (cached: sympy, ~10 s cold)."""
+    :func:`proofs_numeric.checkers.check_structured` does for the paper's two (cached: sympy is slow)."""
     from analysis.structured import prove_vdot_closed_form
     k = cache.key("structured", "rational_barrier", cache.source_hash(Path(analysis.model.__file__).parent))
     hit = cache.get("proofs", k)

@@ -7,10 +7,8 @@ mapped CVODES call (``Function.map``: a C loop over the columns, each column its
 own steps, so a batch gives the same numbers as K separate runs). The complete graph with the quadratic
 potential has no events (no joins, leaves or ranges), so a run is a single integration; a collision-level
 approach (mu below the scenario's collision_mu) or a CVODES failure marks that column "failed" (it is then
-neither a witness nor evidence of convergence).
-
-Measured (N = 5, quadratic field, T = 60, rtol 1e-9): 14 ms per state in a batch of 64 against 31 ms per
-:func:`flexflock_ref.simulate` call, the same max|e|(T) to the last digit.
+neither a witness nor evidence of convergence). A batch costs less per state than one
+:func:`flexflock_ref.simulate` call each and gives the same max|e|(T) (``tests/test_thresholds.py``).
 """
 from __future__ import annotations
 
