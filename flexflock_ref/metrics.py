@@ -24,7 +24,7 @@ def pair_values_many(cl, Z: np.ndarray, p: np.ndarray) -> dict:
     """Per-candidate-pair values at each column of ``Z`` (nz, T): dict of (T, Mc) arrays.
 
     ``cl``: a :class:`~flexflock_ref.integrate.ClosedLoop` or any object with ``m`` and
-    ``pair_values_many`` (the compiled kernels' :class:`~flexflock_ref.topology_kernels.PairLoop`).
+    ``pair_values_many`` (the compiled kernels' :class:`~flexflock_ref.native.topology_kernels.PairLoop`).
     """
     T = Z.shape[1]
     if cl.m == 0:

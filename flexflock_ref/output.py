@@ -1,6 +1,6 @@
 """Writers for a :class:`~flexflock_ref.trajectory.Trajectory`: NPZ (all arrays), wide CSV, JSON metadata.
 
-All writes are atomic (:mod:`flexflock_ref.atomic`). The CSV is the wide form other implementations
+All writes are atomic (:mod:`flexflock_base.atomic`). The CSV is the wide form other implementations
 produce for the trace checker: ``t, x_0..x_{N-1}, y_0..y_{N-1}, theta_0..theta_{N-1}``.
 """
 from __future__ import annotations

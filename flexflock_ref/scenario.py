@@ -1,7 +1,7 @@
 """Scenarios: what to simulate, read from TOML (``tomllib``) or a built-in name, validated up front.
 
 A :class:`Scenario` is a frozen, flat dataclass. Every malformed input raises
-:class:`analysis.errors.InputError` naming the file and the dotted key (``model.lambda``,
+:class:`flexflock_base.errors.InputError` naming the file and the dotted key (``model.lambda``,
 ``initial.x``, ...), before anything runs. Facts that are legal but void a theorem hypothesis
 (initial graph not connected, lambda > ln(r / d_nom) on a radius graph) are not refused; they are
 reported by :func:`hypothesis_facts` and land in ``Trajectory.meta``.

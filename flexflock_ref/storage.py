@@ -32,7 +32,7 @@ class Segment:
 
     ``loop`` evaluates the list's per-pair values (``pairs`` (Mc, 2), ``n``, ``m``,
     ``pair_values_many``): a :class:`~flexflock_ref.integrate.ClosedLoop` or a
-    :class:`~flexflock_ref.topology_kernels.PairLoop`. ``blocks`` grows as the run goes on.
+    :class:`~flexflock_ref.native.topology_kernels.PairLoop`. ``blocks`` grows as the run goes on.
     """
 
     loop: object

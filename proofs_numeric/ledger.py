@@ -1,9 +1,14 @@
 """Run the checkers, fold their verdicts per (claim, parameters), write the JSON ledger and its manifest.
 
-JSON schema ``flexflock-ledger/1`` (documented in docs/ledger.md): manifest, summary, claims[].results[],
-claims[].claim_verdict, equations[], derivations, findings, and the theorem-level sections (theorems,
-tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes; :mod:`proofs_numeric.assessment.theorem_ledger`). Two runs with the same seed and profile give identical JSON apart from
-the manifest's timing fields (``started``, ``elapsed_s``, ``checker_seconds``).
+Which checkers run, where and in which order comes from the rows of
+:data:`proofs_numeric.checkers.CHECKERS` (:func:`needed_checkers`, :func:`run_checkers`). JSON schema
+``flexflock-ledger/1`` (every key documented in docs/ledger.md): manifest, summary, claims[].results[],
+claims[].claim_verdict, equations[], derivations, findings, the theorem-level sections (theorems,
+tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes, ...;
+:mod:`proofs_numeric.assessment.theorem_ledger`), repairs, proposals, and where their checkers ran
+thresholds and scale. Two runs with the same seed and profile give identical JSON apart from the fields
+:func:`strip_timings` drops (the manifest's ``started``, ``elapsed_s``, ``checker_seconds``, ``git`` and
+every ``wall_s``).
 """
 from __future__ import annotations
 

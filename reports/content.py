@@ -1,8 +1,8 @@
 """The report's single source: a renderer-neutral document built from a :class:`~reports.ledger.Ledger`.
 
 Both renderings (:mod:`reports.html`, :mod:`reports.latex`) read only this object, so the HTML and the PDF
-carry the same content. Figures are attached later by :mod:`reports.render` (they need matplotlib and,
-for the paper's figures, the simulator).
+carry the same content. Figures are attached later by :mod:`reports.render` (they need matplotlib; every
+trajectory they draw was saved by the ledger run, nothing is simulated here).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Engine "compiled": an explicit Runge-Kutta method with dense output on the compiled topology kernels.
 
-The right-hand side is :class:`~flexflock_ref.topology_kernels.TopologyKernels` (compiled once per
+The right-hand side is :class:`~flexflock_ref.native.topology_kernels.TopologyKernels` (compiled once per
 model; the candidate pairs and the active mask are arrays passed per call), integrated by scipy's
 ``DOP853`` (or ``RK45``) one step at a time. After every accepted step the event conditions of
 :mod:`flexflock_ref.events` are evaluated on all candidate pairs at the step's end (one compiled call); when some
