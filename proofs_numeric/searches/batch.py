@@ -8,7 +8,8 @@ own steps, so a batch gives the same numbers as K separate runs). The complete g
 potential has no events (no joins, leaves or ranges), so a run is a single integration; a collision-level
 approach (mu below the scenario's collision_mu) or a CVODES failure marks that column "failed" (it is then
 neither a witness nor evidence of convergence). A batch costs less per state than one
-:func:`flexflock_ref.simulate` call each and gives the same max|e|(T) (``tests/test_thresholds.py``).
+:func:`flexflock_ref.simulate` call each and gives the same max|e|(T)
+(``tests/proofs_numeric/searches/test_thresholds.py``).
 """
 from __future__ import annotations
 
