@@ -13,7 +13,7 @@ from flexflock_base.commandline import SRC, STDOUT, json_target, out_dir
 from flexflock_base.errors import InputError
 
 from proofs_numeric.artifacts import early_witnesses, figure_artifacts, save_artifacts
-from proofs_numeric.checkers import RunContext
+from proofs_numeric.checkers import CHECKERS, RunContext
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.cli.args import claim_list, scheduler_address, seed
 from proofs_numeric.ledger import run_ledger
@@ -83,7 +83,7 @@ def run(args) -> int:
                 early_witnesses(early["done"], verdicts)
             meanwhile = (early_artifacts,)
         ledger = run_ledger(ctx, ids, command=command, progress=progress,
-                            skip=("campaigns", "scale") if args.no_campaigns else (), meanwhile=meanwhile)
+                            skip=_dask_rows() if args.no_campaigns else (), meanwhile=meanwhile)
         cache.put("ledger", key, ledger)
     if target == STDOUT:  # the ledger itself is the output; no folder to save the trajectories into
         print(json.dumps(ledger, indent=2, sort_keys=True, default=str))
@@ -101,6 +101,11 @@ def run(args) -> int:
             write_text(target, text)
             print(f"ledger written to {args.json}")
     return 0
+
+
+def _dask_rows() -> tuple:
+    """What ``--no-campaigns`` skips: the rows of the checker table whose work runs on Dask (campaigns, scale)."""
+    return tuple(name for name, row in CHECKERS.items() if row.background)
 
 
 def _trapping(ledger: dict, folder: Path) -> list:
