@@ -80,7 +80,7 @@ def test_the_ledger_carries_theorem_2_thresholds_and_the_combined_claims(monkeyp
     """run_ledger with the campaigns stubbed and tiny planted profiles: a Theorem 2 entry (switching) with the
     agreed keys, its shrunk witness slot, and the combined claims' verdicts computed from it."""
     from proofs_numeric import ledger
-    from proofs_numeric.checkers import RunContext
+    from proofs_numeric.checkers import Checker, RunContext
     from proofs_numeric.searches import section, switching_section
     from proofs_numeric.searches.thresholds import DecisionRule
 
@@ -89,7 +89,7 @@ def test_the_ledger_carries_theorem_2_thresholds_and_the_combined_claims(monkeyp
     monkeypatch.setitem(switching_section.SWITCHING_PROFILES, "quick", switching_section.SwitchingThresholdProfile(
         ((4, "quadratic"),), tiny, shrink=ShrinkSettings(max_checks=1)))
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
-    monkeypatch.setitem(ledger.CHECKERS, "campaigns", lambda ctx: [])
+    monkeypatch.setitem(ledger.CHECKERS, "campaigns", Checker("campaigns", lambda ctx: [], background=True))
     out = ledger.run_ledger(RunContext("quick"), ["proposal_thm2_threshold", "proposal_thm2_threshold_lowered"],
                             command="test")
     (entry,) = out["thresholds"]
