@@ -4,7 +4,7 @@ A witness of a threshold (or of a repaired claim) is a scenario: N agents' x, y,
 uniform sampling or a search, so its numbers have 16 digits and every heading is non-zero. The shrinker tries
 simpler scenarios in a fixed order, each kept only when the *same decider* still calls it trapped (the caller's
 ``check``: for a threshold the tight-tolerance replay on [0, 30 T] with the trap rule,
-:func:`.trapping.confirm_trapped`):
+:func:`.trapped_runs.confirm_trapped`):
 
 1. every coordinate (x, y, theta) rounded to d decimals, d searched on a ladder (1 ... 4) from its middle:
    coarser after a success, finer after a failure (near lambda_c the trapping basin is small);

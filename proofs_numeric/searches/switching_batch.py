@@ -24,7 +24,7 @@ exactly: joins are detected at the grid points only (an inactive pair that dips 
 leaves it again between two points is missed, as in the reference engine with its own grid), and event times are
 interpolated, not root-found (max|e| at T agrees with the reference to about 1e-8 on the runs compared in
 tests/proofs_numeric/searches/test_switching_thresholds.py).
-A witness is never decided here: it is replayed by the reference simulator (:func:`.trapping.confirm_trapped`).
+A witness is never decided here: it is replayed by the reference simulator (:func:`.trapped_runs.confirm_trapped`).
 """
 from __future__ import annotations
 

@@ -3,7 +3,7 @@ original kept; a repair witness is re-checked by the thresholds' decider before 
 import pytest
 
 from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness, simplicity
-from proofs_numeric.searches.trapping import TrapAssessment
+from proofs_numeric.core.rules import TrapAssessment
 
 
 def _planted_check(calls):
