@@ -14,8 +14,9 @@ import time
 from pathlib import Path
 
 from flexflock_base.atomic import keep_on_interrupt, write_json
+from flexflock_base.commandline import SRC, STDOUT, integer, json_target
 from flexflock_base.errors import InputError
-from proofs_numeric.cli.args import SRC, STDOUT, integer, json_target, scheduler_address, seed
+from proofs_numeric.cli.args import scheduler_address, seed
 from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.searches.section import THRESHOLD_PROFILES
 from proofs_numeric.searches.threshold_run import FIELDS, into_ledger, plan_thresholds, run_thresholds
@@ -32,7 +33,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", default=None, metavar="PATH",
                         help="write the entries here, after every finished case (default out/thresholds_PROFILE.json)")
     parser.add_argument("--into", default=None, metavar="LEDGER.json",
-                        help="at the end, replace this ledger's \"thresholds\" with the entries")
+                        help="at the end, put the entries into this ledger's \"thresholds\" (in place of the same cases)")
     parser.add_argument("--from", dest="source", default=None, metavar="THRESHOLDS.json",
                         help="run nothing: take the entries of an earlier run's --json file (finished cases only; "
                              "with --into)")

@@ -9,12 +9,13 @@ from pathlib import Path
 
 from flexflock_base import cache, provenance
 from flexflock_base.atomic import write_text
+from flexflock_base.commandline import SRC, STDOUT, json_target, out_dir
 from flexflock_base.errors import InputError
 
 from proofs_numeric.artifacts import early_witnesses, figure_artifacts, save_artifacts
-from proofs_numeric.checkers import RunContext
+from proofs_numeric.checkers import CHECKERS, RunContext
 from proofs_numeric.model.claims import CLAIMS
-from proofs_numeric.cli.args import SRC, STDOUT, claim_list, json_target, out_dir, scheduler_address, seed
+from proofs_numeric.cli.args import claim_list, scheduler_address, seed
 from proofs_numeric.ledger import run_ledger
 
 
@@ -82,7 +83,7 @@ def run(args) -> int:
                 early_witnesses(early["done"], verdicts)
             meanwhile = (early_artifacts,)
         ledger = run_ledger(ctx, ids, command=command, progress=progress,
-                            skip=("campaigns", "scale") if args.no_campaigns else (), meanwhile=meanwhile)
+                            skip=_dask_rows() if args.no_campaigns else (), meanwhile=meanwhile)
         cache.put("ledger", key, ledger)
     if target == STDOUT:  # the ledger itself is the output; no folder to save the trajectories into
         print(json.dumps(ledger, indent=2, sort_keys=True, default=str))
@@ -102,6 +103,11 @@ def run(args) -> int:
     return 0
 
 
+def _dask_rows() -> tuple:
+    """What ``--no-campaigns`` skips: the rows of the checker table whose work runs on Dask (campaigns, scale)."""
+    return tuple(name for name, row in CHECKERS.items() if row.background)
+
+
 def _trapping(ledger: dict, folder: Path) -> list:
     """The trapping classes of the witnesses, from the trajectories just saved (proofs_numeric.equilibria)."""
     from proofs_numeric.trapping_section import trapping_section
@@ -110,6 +116,8 @@ def _trapping(ledger: dict, folder: Path) -> list:
     except Exception as exc:  # noqa: BLE001  (the section is an analysis of saved runs: its failure is a note)
         sec = {"classes": [], "notes": [f"trapping classes not computed: {type(exc).__name__}: {exc}"]}
     ledger["trapping_notes"] = sec["notes"]
+    from proofs_numeric.proofs.threshold_claims import relate_classes
+    relate_classes(ledger.get("thresholds"), sec["classes"])  # where each class ends against each bracket
     return sec["classes"]
 
 

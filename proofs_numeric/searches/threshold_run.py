@@ -5,7 +5,8 @@ The ledger computes the quick profile's thresholds in-process during the campaig
 by ``flexflock thresholds --profile full`` as one Dask task per case (:func:`run_thresholds`). Each case's
 entry is handed to ``on_entry`` as soon as it is done, so a run stopped before the end keeps every case it
 finished. The entries are those of the ledger's ``"thresholds"`` key (docs/ledger.md), each with its seed and
-its wall time; :func:`into_ledger` puts them into a ledger file's ``"thresholds"`` key.
+its wall time; :func:`into_ledger` puts them into a ledger file's ``"thresholds"`` key, in place of the entries
+of the same cases.
 """
 from __future__ import annotations
 
@@ -66,11 +67,18 @@ def run_thresholds(tasks: list[ThresholdTask], *, scheduler: str | None = None, 
                        weights=[-t.n for t in tasks], on_result=on_entry)
 
 
+def _case(e: dict) -> tuple:
+    return tuple(e.get(k) for k in ("claim", "graph", "n", "field", "potential"))
+
+
 def into_ledger(ledger: dict, entries: list[dict], *, command: str) -> dict:
-    """A copy of ``ledger`` whose ``"thresholds"`` are ``entries`` (the manifest says by which command and
-    profile, since the rest of the ledger may come from another profile)."""
+    """A copy of ``ledger`` whose ``"thresholds"`` have ``entries`` in place of the entries of the same case
+    (claim, graph, N, field, potential); entries of other cases (e.g. Theorem 2's switching ones) are kept. The
+    manifest says by which command and profile, since the rest of the ledger may come from another profile."""
     manifest = dict(ledger.get("manifest") or {})
     manifest["thresholds_run"] = {"command": command,
                                   "profiles": sorted({e.get("profile", "?") for e in entries}),
                                   "cases": [[e.get("n"), e.get("field")] for e in entries]}
-    return {**ledger, "thresholds": list(entries), "manifest": manifest}
+    new = {_case(e) for e in entries}
+    kept = [e for e in ledger.get("thresholds") or [] if not (isinstance(e, dict) and _case(e) in new)]
+    return {**ledger, "thresholds": list(entries) + kept, "manifest": manifest}

@@ -6,7 +6,7 @@ for lambda below it). The search keeps a bracket [lo, hi]:
 * **lo** starts at lambda*_N, the closed-form feasibility threshold (below it and at it no configuration with
   e = 0 exists: every start fails; :mod:`proofs_numeric.equilibria.feasibility`); it moves up only to a lambda with a
   **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
-  10 T passes the trap rule (:mod:`.trapping`), and whose replay by the reference simulator at 100x tighter
+  10 T passes the trap rule (:mod:`.trapped_runs`, the rule :class:`proofs_numeric.core.rules.TrapRule`), and whose replay by the reference simulator at 100x tighter
   tolerances on [0, 30 T] passes it again, as does a replay on [0, 300 T] (``confirm_factor``: metastable states
   sat near max|e| = 0.009 past 30 T and converged by 116 T). The candidates of a lambda are the latest trapped
   points of lower lambda (``n_carried``), then its screen's trapped starts, then its undecided ones.
@@ -34,7 +34,6 @@ import numpy as np
 from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
-
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 

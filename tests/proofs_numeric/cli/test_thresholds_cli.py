@@ -14,13 +14,18 @@ def test_the_thresholds_command_writes_each_case(tmp_path, monkeypatch):
                                                                        n_above=6))
     monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", small)
     ledger = tmp_path / "ledger.json"
-    ledger.write_text(json.dumps({"claims": [], "manifest": {"profile": "quick"}}))
+    other = {"claim": "repair_thm2_rational_feasible", "graph": "radius", "n": 4, "field": "quadratic",
+             "potential": "rational", "lambda_c_lo": 0.1, "lambda_c_hi": 0.2}
+    old = {"claim": "repair_thm1_feasible", "graph": "complete", "n": 4, "field": "quadratic",
+           "potential": "quadratic", "lambda_c_lo": 0.0, "lambda_c_hi": 1.0}
+    ledger.write_text(json.dumps({"claims": [], "manifest": {"profile": "quick"}, "thresholds": [old, other]}))
     out = tmp_path / "th.json"
     assert main(["thresholds", "--serial", "--json", str(out), "--into", str(ledger)]) == 0
     got = json.loads(out.read_text())
     assert got["finished"] == got["cases"] == 1 and got["thresholds"][0]["n"] == 4
     led = json.loads(ledger.read_text())
     assert led["thresholds"][0]["lambda_c_hi"] == got["thresholds"][0]["lambda_c_hi"]
+    assert led["thresholds"][1:] == [other]          # the same case replaced, another case kept
     assert led["manifest"]["thresholds_run"]["cases"] == [[4, "quadratic"]]
     assert main(["thresholds", "--cases", "4:quartic"]) == 2
     led2 = tmp_path / "ledger2.json"

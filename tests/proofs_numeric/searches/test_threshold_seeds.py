@@ -7,8 +7,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pytest
 
+from proofs_numeric.core.rules import TRAP, TrapRule, assess_trap
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
-from proofs_numeric.searches.trapping import TRAP, TrapRule, assess_trap
 
 
 def _slow(t, T):
