@@ -6,8 +6,10 @@ for lambda below it). The search keeps a bracket [lo, hi]:
 * **lo** starts at lambda*_N, the closed-form feasibility threshold (below it and at it no configuration with
   e = 0 exists: every start fails; :mod:`proofs_numeric.equilibria.feasibility`); it moves up only to a lambda with a
   **witness**: a start whose screening run (batched, horizon T) is not converged, whose continuation to
-  10 T passes the trap rule (:mod:`.trapped_runs`), and whose replay by the reference simulator at 100x tighter
-  tolerances on [0, 30 T] passes it again.
+  10 T passes the trap rule (:mod:`.trapped_runs`, the rule :class:`proofs_numeric.core.rules.TrapRule`), and whose replay by the reference simulator at 100x tighter
+  tolerances on [0, 30 T] passes it again, as does a replay on [0, 300 T] (``confirm_factor``: metastable states
+  sat near max|e| = 0.009 past 30 T and converged by 116 T). The candidates of a lambda are the latest trapped
+  points of lower lambda (``n_carried``), then its screen's trapped starts, then its undecided ones.
 * the search gallops up from lambda* (steps doubling while each lambda has a witness, each step's trapped
   starts seeding the targeted search of the next) and bisects from the first lambda without one;
 * **hi** starts at ``lam_hi`` (which must itself be decided "no hit", else the result is INCONCLUSIVE); it
@@ -26,13 +28,12 @@ uniform initial state (a witness there makes the result inconclusive, with lo mo
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
-
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 
@@ -52,10 +53,23 @@ class DecisionRule:
     confidence : float
         Of the failure-probability bound.
     max_replays : int
-        Candidates replayed at tight tolerances per lambda (highest score first) before giving up on them.
+        Candidates replayed at tight tolerances per lambda before giving up on them: the screen's trapped starts,
+        then its undecided ones (on the long replay alone), highest score first.
     targeted : CrossEntropy or None
         The targeted search run at each lambda when the uniform starts found no witness (None: none).
     max_steps : int
+    n_carried : int
+        The latest this many trapped points of lower lambda (witnesses and starts the screen called trapped) are
+        run again at each lambda before its uniform starts: a trapping basin shrinks as lambda grows, and a rare
+        failure a fresh sample misses is found where it was last seen (without this two seeds bracketed N = 4 at
+        [0.2672, 0.2714] and [0.2714, 0.2757]: one cleared the lambda the other had a witness at).
+    confirm_factor : float
+        A candidate the tight replay on [0, replay_factor T] calls trapped is a witness only if a replay on
+        [0, confirm_factor T] does too (the rule's windows on [T, confirm_factor T]); else it counts as
+        undecided. 0: no such check. Why 300: an N = 5 witness at
+        lambda = 0.3412 passed the rule on 30 T (m = 0.0089 at 28 T), sat at 0.0087 until 72 T and converged by
+        116 T (a metastable state); an N = 4 witness at 0.2714 moved from m = 0.0095 to a second plateau at
+        0.0075 between 45 T and 72 T and stayed there to 300 T, which the plateau test on [50 T, 100 T] rejects.
     classes : ClassSearch or None
         The class-seeded search (:mod:`.class_seeded`) run at each lambda still without a witness, from the
         trapping classes of the witnesses of lower lambda (each witness classified once, its reference run
@@ -74,12 +88,14 @@ class DecisionRule:
     n_uniform: int = 48
     rel_width: float = 0.02
     confidence: float = 0.95
-    max_replays: int = 3
+    max_replays: int = 16
     targeted: CrossEntropy | None = field(default_factory=CrossEntropy)
     max_steps: int = 40
     seed_fraction: float = 0.02
     n_above: int = 48
     max_undecided: float = 0.25
+    n_carried: int = 8
+    confirm_factor: float = 300.0
     classes: ClassSearch | None = None
 
     def __post_init__(self):
@@ -88,14 +104,19 @@ class DecisionRule:
 
     def text(self) -> str:
         t = self.targeted
+        long = (f" and a replay on [0, {self.confirm_factor:g} T] passes it too (metastable states)"
+                if self.confirm_factor else "")
         return (f"hit: a start not converged at T whose continuation to 10 T and whose replay at 100x tighter "
-                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e|); clear (no hit): {self.n_uniform} "
-                f"independent uniform starts" + (f" plus a cross-entropy search of {t.budget} simulations seeded "
-                                                  f"at the trapped starts of lower lambda" if t else "")
+                f"tolerances on [0, 30 T] both pass the trap rule (decay bound on max|e| at geometrically spaced "
+                f"times){long}; up to {self.max_replays} candidates per lambda are replayed, the screen's trapped "
+                f"starts first, then its undecided ones; clear (no hit): the latest {self.n_carried} trapped points "
+                f"of lower lambda run again, {self.n_uniform} independent uniform starts"
+                + (f" and a cross-entropy search of {t.budget} simulations seeded at the trapped starts of lower "
+                   "lambda" if t else "")
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
-                + f" without a hit and at most {self.max_undecided:.0%} of them undecided (bisection assumes the failure "
-                f"set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
+                + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided (bisection assumes "
+                f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
                 "with undecided starts counted as failures (a hit there makes the result inconclusive)")
 
@@ -167,11 +188,20 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
     starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
     search at higher lambda only: a seed is never a witness until it is replayed)."""
+    carried_sims = 0
+    if seeds and rule.n_carried:
+        C = np.asarray(seeds[-rule.n_carried:], float)
+        c_scores, c_status = problem.evaluate(lam, C)
+        carried_sims = len(C) + int(np.sum(~(c_scores < math.log10(problem.rule.conv_tol))))
+        u, n_rep, w, _lam = _replay_best(problem, lam, C, c_scores, c_status, rule)
+        if u is not None:
+            return Decision(lam, True, 0, 0, 0, 0, carried_sims + n_rep, u.tolist(), w)
+        carried_sims += n_rep
     U = rng.uniform(size=(rule.n_uniform, problem.dim))
     scores, status = problem.evaluate(lam, U)
     seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
     # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
-    sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
+    sims = carried_sims + len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
     hit = _replay_best(problem, lam, U, scores, status, rule)
     sims += hit[1]
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
@@ -179,14 +209,14 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
         return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2])
     n_t = 0
     if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
-        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: problem.replay(lam, u))
+        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: _decide_witness(problem, lam, u, rule))
         n_t = out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
             return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
     alive = [c for c in classes if c.at(lam) is not None] if rule.classes is not None else []
     if alive:
-        out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: problem.replay(lam, u))
+        out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: _decide_witness(problem, lam, u, rule))
         n_t += out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
@@ -194,13 +224,31 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     return Decision(lam, False, len(U), n_und, n_fail, n_t, sims)
 
 
+def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False):
+    """The decider of a witness: the problem's tight replay on [0, replay_factor T] and, when that says trapped,
+    the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict
+    (``long_only``: that replay alone, for a start the screen left undecided)."""
+    if not long_only or not rule.confirm_factor:
+        a = problem.replay(lam, u)
+        if a.status != "trapped" or not rule.confirm_factor:
+            return a
+    # a copy of the problem whose trap rule replays longer (a frozen dataclass with a ``rule``; building the
+    # copy compiles nothing: the scenario of u is all a replay needs)
+    long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
+    return long.replay(lam, u)
+
+
 def _replay_best(problem, lam, U, scores, status, rule):
     """(witness u or None, replays spent, replay assessment, its lambda) over the trapped candidates, best score
     first (``lam``: a number or one per point)."""
     lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
-    cand = [k for k in np.argsort(-np.nan_to_num(scores, nan=-np.inf)) if status[k] == "trapped"][:rule.max_replays]
+    order = np.argsort(-np.nan_to_num(scores, nan=-np.inf))
+    # the screen's trapped points first, then its undecided ones (a metastable-looking start that is trapped
+    # after all: at N = 5, lambda = 0.3233 the screen of 64 had 9 trapped and 14 undecided, and replaying only
+    # the best 2 cleared a lambda below a confirmed witness of another seed); both best score first
+    cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if status[k] == "undecided"])[:rule.max_replays]
     for j, k in enumerate(cand):
-        a = problem.replay(float(lams[k]), U[k])
+        a = _decide_witness(problem, float(lams[k]), U[k], rule, long_only=status[k] == "undecided")
         if a.status == "trapped":
             return U[k], j + 1, a.to_dict(), float(lams[k])
     return None, len(cand), None, None
@@ -246,10 +294,13 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
     undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
-    reason = "" if status == "bracketed" else (
-        f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor trapped) "
-        f"between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}" if undecided
-        else f"{rule.max_steps} steps without the width")
+    if status == "bracketed":
+        reason = ""
+    elif undecided:
+        reason = (f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor "
+                  f"trapped) between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}")
+    else:
+        reason = f"{rule.max_steps} steps without the width"
     if above.hit:
         status, reason = "inconclusive", (f"a witness above the bracket, at lambda = {above.lam:.6g} (lambda drawn "
                                           f"uniformly in [hi, {lam_hi:.6g}]): the failure set does not shrink "

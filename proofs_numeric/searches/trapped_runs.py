@@ -25,10 +25,13 @@ def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
     times = rule.sample_times(T)
     long = sc.with_overrides(t_end=float(times[-1]), samples=round(rule.horizon_factor * 4) + 1,
                              rtol=sc.rtol / rule.tight_factor, atol=sc.atol / rule.tight_factor)
-    tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times])))
+    t_plateau = rule.plateau_start(T)
+    tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times,
+                                                         [t_plateau]])))
     if tr.status == "failed":
         return TrapAssessment("undecided", math.nan, math.nan, math.nan, math.inf, -math.inf, float(times[-1]))
     series = max_abs_e_series(tr)
     idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]
     window = tr.t >= T - 1e-9 * T
-    return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule)
+    m_plateau = float(series[int(np.argmin(np.abs(tr.t - t_plateau)))])
+    return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule, m_plateau=m_plateau)
