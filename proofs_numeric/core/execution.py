@@ -61,7 +61,7 @@ def _new_client(scheduler: str | None, n_workers: int):
     # under the command line the nannies spawn their workers (restarts too) with SIGINT ignored: a Ctrl-C reaches
     # the whole process group, and the command ends them, without a traceback from each (flexflock_base.interrupts)
     spawn_with_sigint_ignored()
-    # no statistical profiler in the workers: it samples every thread's stack every 10 ms, with the GIL, for
+    # no statistical profiler in the workers: it samples every thread's stack, with the GIL, for
     # a dashboard this cluster does not have (the config reaches the workers through their nannies); the
     # preload makes a worker ignore SIGINT should it have been started otherwise
     with dask.config.set({"distributed.worker.profile.enabled": False,
@@ -81,8 +81,12 @@ def _bar(total: int, desc: str, progress: bool):
     return None
 
 
-def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = "tasks", weights=None) -> list:
+def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = "tasks", weights=None,
+            on_result=None) -> list:
     """``[fn(item) for item in items]``, in-process (client None) or on ``client``; result order = item order.
+
+    ``on_result(index, result)``, when given, is called as each task finishes (completion order), e.g. to save
+    the work done so far before a long run ends.
 
     ``weights`` (one number per item, larger = expected to take longer): on a cluster the heavier items are
     started first, so that the run does not end on one long task with the other workers idle; the results and
@@ -91,8 +95,10 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
     try:
         if client is None:
             out = []
-            for it in items:
+            for i, it in enumerate(items):
                 out.append(fn(it))
+                if on_result is not None:
+                    on_result(i, out[-1])
                 if bar:
                     bar.update(1)
             return out
@@ -103,7 +109,10 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
             if len(weights) != len(items):
                 raise InvalidArgument(f"execute: {len(weights)} weights for {len(items)} items")
             futures = [client.submit(fn, it, pure=False, priority=float(w)) for it, w in zip(items, weights)]
-        for _f in as_completed(futures):
+        index = {f.key: i for i, f in enumerate(futures)}
+        for f in as_completed(futures):
+            if on_result is not None:
+                on_result(index[f.key], f.result())
             if bar:
                 bar.update(1)
         return client.gather(futures)

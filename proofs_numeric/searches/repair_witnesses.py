@@ -3,7 +3,7 @@
 A campaign witness of ``repair_thm1_feasible`` or ``repair_thm2_rational_feasible`` was confirmed by the
 campaigns' drift rule on [T, 3 T] (``proofs_numeric.core.rules``). Here it is first re-checked by the stronger rule
 the thresholds use -- a replay at tight tolerances on [0, 30 T] and the decay bound on max|e|
-(:func:`.trapping.confirm_trapped`) -- and, when that rule calls it trapped, shrunk with that same rule deciding
+(:func:`.trapped_runs.confirm_trapped`) -- and, when that rule calls it trapped, shrunk with that same rule deciding
 every step. A witness the trap rule does not confirm is reported as such (not shrunk): it rests on the drift rule
 alone.
 """
@@ -17,7 +17,8 @@ from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
 from proofs_numeric.searches.threshold_witness import admissible
-from proofs_numeric.searches.trapping import TRAP, confirm_trapped
+from proofs_numeric.core.rules import TRAP
+from proofs_numeric.searches.trapped_runs import confirm_trapped
 
 __all__ = ["REPAIRED", "shrink_repair_witnesses"]
 

@@ -7,7 +7,7 @@ box, theta uniform in [-pi, pi), **conditioned on G(t0) connected** (the theorem
 initial graph is not connected is "failed" (rejected, neither a witness nor evidence; the count is recorded).
 lambda* is that of the complete graph on N agents (every final graph is a subgraph of K_N). Screening and
 continuations are batched (:class:`~.switching_batch.SwitchingBatch`); the decider of a witness is the reference
-simulator with its own event location at tight tolerances (:func:`.trapping.confirm_trapped`), as for Theorem 1.
+simulator with its own event location at tight tolerances (:func:`.trapped_runs.confirm_trapped`), as for Theorem 1.
 
 The planted switching threshold (lambda_c in closed form) of the tests is ``tests/planted/joining_edge.py``.
 """

@@ -3,7 +3,7 @@ graph, rational barrier, finite join rule) bracketed by the same bisection and t
 (:mod:`.thresholds`), the runs batched with their switches (:mod:`.switching_batch`), the lower end's witness
 shrunk (:mod:`.threshold_witness`).
 
-Quick: N = 4 and 5, quadratic field, bracket <= 4 % relative (a switching run costs about 3-5x a static one:
+Quick: N = 4 and 5, quadratic field, bracket <= 4 % relative (a switching run costs several static ones:
 the joining edge's potential sets off stiff, fast motion), 24 uniform starts per lambda and 48 above the bracket
 (N = 4: 48 and 64), a cross-entropy search of 16 simulations per clear lambda. Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192.
 """

@@ -1,5 +1,5 @@
 """The witness a threshold rests on (the hit at lambda_c_lo), shrunk (:mod:`.shrink`) and re-checked by the same
-decider: the tight-tolerance replay on [0, replay_factor T] with the trap rule (:func:`.trapping.confirm_trapped`).
+decider: the tight-tolerance replay on [0, replay_factor T] with the trap rule (:func:`.trapped_runs.confirm_trapped`).
 
 For a switching problem a candidate must still satisfy the claim's hypothesis G(t0) connected (rounded positions
 can disconnect the initial radius graph); one that does not is "invalid" and not kept.
@@ -12,7 +12,8 @@ import numpy as np
 
 from flexflock_ref.graph import gradient_points, initial_edges, is_connected
 from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
-from proofs_numeric.searches.trapping import TrapAssessment, confirm_trapped
+from proofs_numeric.core.rules import TrapAssessment
+from proofs_numeric.searches.trapped_runs import confirm_trapped
 
 __all__ = ["admissible", "lo_witness", "shrink_threshold_witness"]
 
