@@ -177,6 +177,7 @@ class Report:
     trapping: tuple | None = None      #: reports.truth.TrappingRow rows; None when the ledger has none
     erratum: tuple = ()                #: reports.erratum.ErratumEntry, numbered
     phase_figure: object = None        #: reports.figures.Figure of lambda*(N), lambda_c(N) (set by reports.render)
+    trapping_figures: list = field(default_factory=list)  #: one Figure per trapping class (set by reports.render)
 
     @property
     def erratum_rule(self):

@@ -106,7 +106,7 @@ def _warm_up() -> None:
     """Import what the figure builders use (run once per worker by :meth:`FigureQueue.warm`)."""
     import matplotlib.pyplot  # noqa: F401
 
-    from . import figures, paperfigs, scale, witnessfigs  # noqa: F401
+    from . import figures, paperfigs, scale, trapfigs, witnessfigs  # noqa: F401
 
 
 def _outcome(call) -> tuple[bool, object]:

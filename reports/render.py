@@ -28,6 +28,7 @@ from .drawing import DrawingOptions, FigureQueue
 from .ledger import Ledger, load_ledger
 from .paperfigs import FIG1, FIG2, fig1, fig2
 from .scale import build_scale, load_bench, scale_figure
+from .trapfigs import trap_caption, trap_figure, trap_figure_name, trap_view
 from .truth import phase_data, phase_figure
 from .witnessfigs import WitnessView, witness_figure
 
@@ -207,10 +208,26 @@ def attach_phase(report: Report, ledger: Ledger, queue: FigureQueue) -> None:
                   on_error=lambda exc: report.figure_notes.append(f"phase diagram not drawn: {_why(exc)}"))
 
 
+def attach_trapping(report: Report, ledger: Ledger, queue: FigureQueue) -> None:
+    """One picture per class of the ``trapping_classes`` key, queued in the ledger's order (from the ledger's
+    numbers: no simulation); a class without a critical point is listed in the table only."""
+    for k, row in enumerate(ledger.theory.get("trapping_classes") or []):
+        try:
+            v = trap_view(row, f"trapping_classes[{k}]", ledger.source)
+        except InputError as exc:
+            report.figure_notes.append(f"trapping class picture not drawn: {exc.one_line()}")
+            continue
+        if v is not None:
+            queue.add(trap_figure, trap_figure_name(v.id), v, trap_caption(v), place=report.trapping_figures.append,
+                      on_error=lambda exc, i=v.id: report.figure_notes.append(
+                          f"trapping class {i}: picture not drawn: {_why(exc)}"))
+
+
 def all_figures(report: Report) -> list:
     figs = [f for c in report.claims for r in c.results for f in r.figures]
     if report.phase_figure is not None:
         figs.append(report.phase_figure)
+    figs += report.trapping_figures
     if report.scale is not None and report.scale.figure is not None:
         figs.append(report.scale.figure)
     figs += [f for c in report.claims for f in c.figures]
@@ -234,6 +251,7 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
         notes = list(report.artifact_notes)
         attach_scale(report, ledger, opts.bench, queue)
         attach_phase(report, ledger, queue)
+        attach_trapping(report, ledger, queue)
         if opts.claim_figures:
             attach_series_figures(report, queue)
             notes += attach_witness_figures(report, ledger, queue)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .ledger import Ledger
-from .text import fmt_value
+from .text import fmt_value, slug
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,12 @@ class TrappingRow:
     lambda_vanish: str
     witnesses: str
     certificate: str
+    figure: str = ""       #: name of the class's picture (reports.trapfigs), '' when it has no critical point
+
+
+def trap_figure_name(class_id: str) -> str:
+    """The picture's file stem (and, with "fig-", its anchor) of a trapping class."""
+    return f"trap-{slug(class_id)}"
 
 
 def _names(items) -> str:
@@ -108,6 +114,47 @@ def thresholds(ledger: Ledger) -> tuple | None:
     return tuple(out)
 
 
+#: how the table names the ledger's ``active_bounds`` groups
+BOUND_WORDS = {"upper": "at e^λ", "lower": "at e^-λ", "rest": "at rest"}
+
+
+def _bounds(v) -> str:
+    """``active_bounds`` as counts in words ("3 at e^λ, 3 at e^-λ, 0 at rest"); another JSON value as is."""
+    if isinstance(v, dict) and isinstance(v.get("counts"), dict):
+        return ", ".join(f"{v['counts'].get(k, 0)} {w}" for k, w in BOUND_WORDS.items())
+    return _s(v)
+
+
+def _ratios(v) -> str:
+    """Distinct distance ratios to 3 digits, with their multiplicity ("1 ×3, 1.73 ×3")."""
+    if not (isinstance(v, list) and v and all(_num(x) is not None for x in v)):
+        return _s(v)
+    seen: dict = {}
+    for x in v:
+        k = f"{float(x):.3g}"
+        seen[k] = seen.get(k, 0) + 1
+    return ", ".join(k + (f" ×{n}" if n > 1 else "") for k, n in seen.items())
+
+
+def _vanish(v) -> str:
+    """Where the class ends: the bracket and its reason (the method stays in the ledger)."""
+    if not isinstance(v, dict):
+        return _s(v)
+    lo, hi = v.get("lambda_vanish_lo"), v.get("lambda_vanish_hi")
+    if lo is None and hi is None:
+        return str(v.get("reason", "")) or "not found"
+    return (f"λ in [{_s(lo)}, {_s(hi)}]" if _s(lo) != _s(hi) else f"λ = {_s(lo)}") + (
+        f": {v['reason']}" if v.get("reason") else "")
+
+
+def _certificate(c) -> str:
+    if not isinstance(c, dict):
+        return _s(c)
+    status = str(c.get("status") or "")
+    why = str(c.get("reason") or "")
+    return (f"{status} ({why})" if why and status != "PROVED" else status) or _s(c)
+
+
 def trapping_classes(ledger: Ledger) -> tuple | None:
     """Rows of the ``trapping_classes`` key; None when the ledger has none."""
     rows = ledger.theory.get("trapping_classes")
@@ -116,12 +163,14 @@ def trapping_classes(ledger: Ledger) -> tuple | None:
     out = []
     for r in rows:
         wit = r.get("witnesses")
-        cert = r.get("certificate")
+        field = r.get("field", "")
         out.append(TrappingRow(
-            str(r.get("id", "")), str(r.get("description", "")), _s(r.get("n")), str(r.get("field", "")),
-            str(r.get("potential", "")), _s(r.get("active_bounds")), _s(r.get("ratios")), _s(r.get("lambda_vanish")),
-            str(len(wit)) if isinstance(wit, list) else _s(wit),
-            (cert.get("status") or cert.get("method") or fmt_value(cert)) if isinstance(cert, dict) else _s(cert)))
+            str(r.get("id", "")), str(r.get("description", "")), _s(r.get("n")),
+            ", ".join(map(str, field)) if isinstance(field, list) else str(field),
+            str(r.get("potential", "")), _bounds(r.get("active_bounds")), _ratios(r.get("ratios")),
+            _vanish(r.get("lambda_vanish")), str(len(wit)) if isinstance(wit, list) else _s(wit),
+            _certificate(r.get("certificate")),
+            trap_figure_name(str(r.get("id", ""))) if isinstance(r.get("critical_point_X"), list) else ""))
     return tuple(out)
 
 
@@ -156,4 +205,4 @@ def phase_figure(data: tuple):
 
 
 __all__ = ["BottomLine", "ThresholdRow", "TrappingRow", "bottom_line", "phase_data", "phase_figure", "thresholds",
-           "trapping_classes"]
+           "trap_figure_name", "trapping_classes"]
