@@ -28,6 +28,7 @@ from .drawing import DrawingOptions, FigureQueue
 from .ledger import Ledger, load_ledger
 from .paperfigs import FIG1, FIG2, fig1, fig2
 from .scale import build_scale, load_bench, scale_figure
+from .theory import checker_words
 from .trapfigs import trap_caption, trap_figure, trap_figure_name, trap_view
 from .truth import phase_data, phase_figure
 from .witnessfigs import WitnessView, witness_figure
@@ -142,7 +143,7 @@ def attach_witness_figures(report: Report, ledger: Ledger, queue: FigureQueue) -
             traj = _load(ref)
             comp = standard.get((ref.claim_id, json.dumps(ref.params, sort_keys=True), ref.checker))
             w = WitnessView(c.id, traj, ch.tolerance_values, _load(comp) if comp is not None else None)
-            head = f"{c.id}, witness of {ch.checker} ({res.params}): scenario {ref.scenario}."
+            head = f"{c.id}, witness of the {checker_words(ch.checker)} ({res.params}): scenario {ref.scenario}."
             queue.add(witness_figure, f"{res.anchor}-w{k}", w, head, place=_append_drawn(c.figures))
         except InputError as exc:
             c.notes.append(f"witness figure not drawn: {exc.one_line()}")

@@ -165,7 +165,7 @@ def build_scale(ledger: Ledger, anchors: dict, bench: Bench | None = None) -> Sc
     run_rows = tuple(tuple(_fmt(runs[k].get(key)) for _, key in _RUN_COLUMNS) for k in sorted(runs, key=str))
     sc = ledger.scale
     fam = sc.get("family", {}) if isinstance(sc.get("family"), dict) else {}
-    domain = ("seeded jittered triangular lattice (flexflock_ref.families.theorem2_lattice), log barrier"
+    domain = ("seeded jittered triangular lattice, log barrier"
               + (f", r = {fam['r']}, lambda = {fam['lam']}, jitter {fam['jitter']} x spacing" if
                  {"r", "lam", "jitter"} <= set(fam) else ""))
     walls = tuple((k[0], float(runs[k]["wall_s"])) for k in sorted(runs, key=str)

@@ -219,7 +219,17 @@ IMPLICIT_PHRASES = {
 CHECKER_NAMES = {"proofs_numeric.searches.campaign": "falsification campaign", "proofs_numeric.equilibria.stationary":
                  "stationary-point search", "traces": "trace checks on simulations", "scale": "runs at scale",
                  "analysis.checks": "printed equation vs derivation", "proofs_numeric.equilibria.feasibility":
-                 "feasibility search", "hypothesis": "property-based search"}
+                 "feasibility search", "hypothesis": "property-based search", "properties": "property-based search",
+                 "analysis.bound_checks": "symbolic bound check", "analysis.structured": "structural prover",
+                 "proofs_numeric.proofs": "written-out proof", "proofs_numeric.proofs.certificates":
+                 "interval certificate", "compose": "composed proof", "pointwise": "pointwise check",
+                 "simulation_section": "simulation of the paper's set-up"}
+
+
+def checker_words(name: str) -> str:
+    """A checker in words: :data:`CHECKER_NAMES`, else the last part of a module path (never the path)."""
+    name = str(name)
+    return CHECKER_NAMES.get(name) or name.rsplit(".", 1)[-1].replace("_", " ")
 
 #: where each mechanism's closed form is in the root-causes section
 _CAUSE_ANCHORS = {"infeasible_lambda": "cause-feasibility", "spurious_critical_point": "cause-log-barrier-critical-points"}
@@ -346,7 +356,7 @@ def _step_view(t: dict, st: dict, idx: _Index) -> StepView:
     prem = tuple(Link(p, f"hyp-{_slug(t['id'])}-{_slug(p)}") if p in hyp_ids else idx.step(p, t["id"])
                  for p in st.get("premises", []))
     cx = tuple(Counterexample(idx.claim(str(c.get("claim_id", ""))),
-                              CHECKER_NAMES.get(str(c.get("checker", "")), str(c.get("checker", ""))),
+                              checker_words(c.get("checker", "")),
                               _params(c.get("params", {})), str(c.get("reason", "")))
                for c in st.get("counterexamples", []))
     return StepView(step_anchor(t["id"], st["step"]), st["step"], str(st.get("text", "")), prem,
@@ -590,6 +600,7 @@ __all__ = [
     "TheoremView",
     "Theory",
     "build_theory",
+    "checker_words",
     "consistency_warnings",
     "step_anchor",
 ]

@@ -160,8 +160,8 @@ def trap_caption(v: TrapView) -> str:
     n = {b: sum(e[2] == b for e in v.edges) for b in BOUNDS}
     parts = [f"Class {v.id}: the agents at its critical point"
              + (f" (lambda = {v.lam:.4g})" if v.lam is not None else ""),
-             f"{n['upper']} edge(s) with s at its upper bound e^lambda (red), {n['lower']} at its lower bound "
-             f"e^-lambda (blue), {n['rest']} at rest (grey, dashed); each edge labelled mu_ij / min mu"]
+             (f"{n['upper']} edge(s) with s at its upper bound e^lambda (red), {n['lower']} at its lower bound "
+              f"e^-lambda (blue), {n['rest']} at rest (grey, dashed); each edge labelled mu_ij / min mu")]
     if v.lambda_vanish is not None:
         parts.append(f"the class exists up to lambda = {v.lambda_vanish:.6g}")
     if v.certificate:

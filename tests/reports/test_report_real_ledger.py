@@ -1,9 +1,16 @@
 """The real report (issue 27 item 7): built from the real quick ledger ``out/ledger.json`` that ``make verify``
-writes (skipped when it is absent, e.g. in a fresh checkout before the first run): its main PDF keeps its page
-budget, the verdict table starts on page 1 (before the contents), and no cell of the first screen is cut."""
+writes: its main PDF keeps its page budget, page 1 holds the whole verdict table with the counts right after it
+(the contents follow), no cell of the first screen is cut, and the main text names no module.
+
+Without the ledger (a fresh checkout before the first run) these tests skip; under ``.ci/run``, which runs
+``make verify`` before ``make test`` and sets ``FLEXFLOCK_REQUIRE_REAL_LEDGER=1``, a missing ledger or a missing
+tool FAILS them, so the budget is guarded in CI.
+"""
 from __future__ import annotations
 
+import html as _html
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -19,21 +26,37 @@ from tests.paths import ROOT
 LEDGER = ROOT / "out" / "ledger.json"
 #: the real report's page budget: the first-screen table, findings, theorems, erratum, figures
 MAX_MAIN_PAGES = 40
+#: set by .ci/run: the real ledger (and pdflatex, poppler-utils) must be there
+REQUIRE = os.environ.get("FLEXFLOCK_REQUIRE_REAL_LEDGER") == "1"
 
-pytestmark = pytest.mark.skipif(not LEDGER.exists(), reason="no real ledger: run `make verify` first")
+
+def _unavailable(what: str):
+    """Skip for want of ``what``; fail instead when the environment says it must be there (CI)."""
+    if REQUIRE:
+        pytest.fail(f"{what}, but FLEXFLOCK_REQUIRE_REAL_LEDGER=1 (.ci/run runs `make verify` before `make test`)")
+    pytest.skip(what)
 
 
-def _pdftext(pdf: Path, first: int, last: int) -> str:
-    return subprocess.run(["pdftotext", "-f", str(first), "-l", str(last), "-layout", str(pdf), "-"],
-                          capture_output=True, text=True, check=True).stdout
+@pytest.fixture(autouse=True)
+def _real_ledger():
+    if not LEDGER.exists():
+        _unavailable(f"no real ledger {LEDGER}: run `make verify` first")
+
+
+def _pdftext(pdf: Path, first: int, last: int, *, layout: bool = True) -> str:
+    return subprocess.run(["pdftotext", "-f", str(first), "-l", str(last)] + (["-layout"] if layout else [])
+                          + [str(pdf), "-"], capture_output=True, text=True, check=True).stdout
 
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
+    if not LEDGER.exists():
+        _unavailable(f"no real ledger {LEDGER}: run `make verify` first")
     if shutil.which("pdflatex") is None or shutil.which("pdfinfo") is None:
-        pytest.skip("pdflatex / poppler-utils not installed")
+        _unavailable("pdflatex / poppler-utils not installed")
     out = tmp_path_factory.mktemp("real")
-    return render_report(LEDGER, out, RenderOptions(claim_figures=False, paper_figures=False))
+    # the whole report, figures included: they are most of its pages
+    return render_report(LEDGER, out, RenderOptions())
 
 
 @pytest.mark.slow
@@ -42,9 +65,15 @@ def test_real_report_page_budget_and_first_page(built):
     pages = int(re.search(r"^Pages:\s+(\d+)", info, re.MULTILINE).group(1))
     print(f"\nreal quick ledger: main PDF {pages} pages")
     assert pages <= MAX_MAIN_PAGES
-    page1 = _pdftext(built.pdf, 1, 1)
+    page1, page2 = _pdftext(built.pdf, 1, 1), _pdftext(built.pdf, 2, 2)
     assert "Verdicts: theorems, lemma and simulation claims" in page1 and "Bottom line." in page1
-    assert "Contents" not in page1        # the contents follow the verdict table
+    # the table is a tabular (it cannot split): its head on page 1 and the counts that follow it on page 1
+    # mean the whole table is there, with nothing between it and the counts
+    n = build_report(load_ledger(LEDGER)).n_paper_claims
+    head = "Proposed repair (toolkit)"
+    assert head in page1 and f"The paper\u2019s {n} claims:" in page1, page1[-800:]
+    assert head not in page2
+    assert "Contents" not in page1 and page2.lstrip().startswith("Contents")
 
 
 def test_real_first_screen_counts_split_paper_and_proposals():
@@ -59,3 +88,38 @@ def test_real_first_screen_counts_split_paper_and_proposals():
     for row in rep.theory.rows:          # whole phrases only: no cell of the first screen ends cut off
         for link in row.causes:
             assert not (link.short or link.text).endswith(("...", "\u2026"))
+
+
+#: a module of the packages named in the text (the appendix names checkers by module; the main text in words).
+#: In the PDF's text an underscore may come out as a space.
+MODULE = re.compile(r"\b(?:proofs_numeric|flexflock_base|flexflock_ref)\b|\b(?:proofs|flexflock) (?:numeric|base|ref)\."
+                    r"|\b(?:analysis|reports|flexflock|proofs_numeric)\.[a-z_]{2,}")
+#: a sentence or cell cut off: a word directly followed by an ellipsis ("converge to ... space" quotes, it is
+#: not cut; the paper's own "…" in its equations is math, not text, and stays out of the scan)
+CUT = re.compile(r"[^\s.(\[](?:\.\.\.|\u2026)")
+
+
+def _main_html_text(page: str) -> str:
+    """The visible text of report.html before its appendix, without figures and equations."""
+    main = page[:page.index('<section id="appendix">')]
+    for tag in ("svg", "style", "script", "math"):
+        main = re.sub(rf"<{tag}\b.*?</{tag}>", " ", main, flags=re.DOTALL)
+    return " ".join(_html.unescape(re.sub(r"<[^>]+>", " ", main)).split())
+
+
+def test_planted_module_names_and_cut_cells_are_found():
+    assert MODULE.search("witness of proofs_numeric.searches.campaign (budget 40)")
+    assert MODULE.search("witness of proofs numeric.searches.campaign")        # the PDF's underscore
+    assert MODULE.search("printed equation vs analysis.checks")
+    assert not MODULE.search("the analysis. Then flexflock verify --profile quick writes out/ledger.json")
+    assert CUT.search("translating every agent by t a, a in [(1, 0...") and CUT.search("tanh(d_01/\u2026")
+    assert not CUT.search("'converge to ... desired inter-agent space'")
+
+
+def test_real_main_text_names_no_module_and_cuts_no_cell(built):
+    text = _main_html_text(built.html.read_text(encoding="utf-8"))
+    assert [m.group(0) for m in MODULE.finditer(text)] == []
+    cut = [text[max(0, m.start() - 60):m.end()] for m in CUT.finditer(text)]
+    assert cut == [], cut[:5]
+    pdf = " ".join(_pdftext(built.pdf, 1, 10_000, layout=False).split())
+    assert [pdf[max(0, m.start() - 60):m.end() + 20] for m in MODULE.finditer(pdf)] == []

@@ -87,7 +87,7 @@ def test_a_row_without_a_critical_point_gets_no_picture_and_bad_indices_are_inpu
 
 
 def _section(html: str, sid: str) -> str:
-    m = re.search(rf'<section id="{sid}".*?</section>', html, re.S)
+    m = re.search(rf'<section id="{sid}".*?</section>', html, re.DOTALL)
     return m.group(0) if m else ""
 
 
@@ -105,7 +105,7 @@ def test_the_report_places_one_picture_per_class_after_the_table(tmp_path):
     assert sec.index('id="trapping-table"') < sec.index('id="trapping-figures"')
     assert 'href="#fig-trap-trap-second"' in sec and 'href="#fig-trap-trap-no-point"' not in sec
     # the table's cells are words, not the ledger's objects: bound counts, distinct ratios, no solver method
-    row = re.search(r'<tr data-id="trap-N4-quadratic-0e0c0346">.*?</tr>', sec, re.S).group(0)
+    row = re.search(r'<tr data-id="trap-N4-quadratic-0e0c0346">.*?</tr>', sec, re.DOTALL).group(0)
     assert "3 at e^λ, 3 at e^-λ, 0 at rest" in row and "1 ×3, 1.73 ×3" in row
     assert "Newton" not in row and "python-flint" not in row
     assert (tmp_path / "out" / "figures" / "trap-trap-second.pdf").exists()
