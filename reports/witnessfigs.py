@@ -159,9 +159,6 @@ def draw_drift(ax, w: WitnessView) -> str:
     return f"fastest d_ij drift over the last third {rate:.3g} per unit time"
 
 
-#: drawers whose witnesses also get the s_ij and d_ij panels (the claimed mechanism: saturation and drift)
-MECHANISM_PANELS = frozenset(("thm1_convergence", "thm2_convergence", "sim_switching_converges"))
-
 #: claim id -> drawer of the violated quantity (default: spacing-error convergence)
 QUANTITIES = {
     "thm1_convergence": draw_convergence,
@@ -173,8 +170,16 @@ QUANTITIES = {
 }
 
 
+def mechanism_panels(w: WitnessView) -> bool:
+    """Whether the witness gets the s_ij and d_ij panels beside max|e|: every witness whose violated quantity is
+    convergence (the claimed mechanism of a failure to converge is s_ij saturating at a bound and d_ij drifting),
+    when its saved run has both series."""
+    return QUANTITIES.get(w.claim_id, draw_convergence) is draw_convergence and {"s", "d"} <= set(w.traj.arrays)
+
+
 def witness_figure(name: str, w: WitnessView, caption_head: str):
-    """Two panels: the witness trajectory (with the initial and final graphs) and the violated quantity."""
+    """The witness trajectory (with the initial and final graphs) and the violated quantity; for a witness of
+    non-convergence also s_ij(t) against its bounds and d_ij(t) (:func:`mechanism_panels`)."""
     drawer = QUANTITIES.get(w.claim_id, draw_convergence)
     said = []
 
@@ -182,7 +187,7 @@ def witness_figure(name: str, w: WitnessView, caption_head: str):
         said.append(drawer(ax, w))
 
     draws = [lambda ax: F.draw_trajectory(ax, w.traj, "witness trajectory"), quantity]
-    extra = w.claim_id in MECHANISM_PANELS and "s" in w.traj.arrays and "d" in w.traj.arrays
+    extra = mechanism_panels(w)
     if extra:   # the mechanism the root cause names: s_ij at a bound, d_ij drifting
         draws += [lambda ax: said.append(draw_saturation(ax, w)), lambda ax: said.append(draw_drift(ax, w))]
     fig = F.panels_figure(name, caption_head, draws, size=(14.4, 3.6) if extra else (9.6, 3.8))

@@ -123,3 +123,11 @@ def test_real_main_text_names_no_module_and_cuts_no_cell(built):
     assert cut == [], cut[:5]
     pdf = " ".join(_pdftext(built.pdf, 1, 10_000, layout=False).split())
     assert [pdf[max(0, m.start() - 60):m.end() + 20] for m in MODULE.finditer(pdf)] == []
+
+
+def test_real_witness_figures_of_non_convergence_show_s_and_d(built):
+    caps = [_html.unescape(c) for c in re.findall(r"<figcaption>(.*?)</figcaption>", built.html.read_text(), re.DOTALL)]
+    conv = [c for c in caps if ", witness of " in c and "final max|e_ij|" in c]
+    assert conv, "no witness figure of a convergence claim in the real report"
+    missing = [c[:120] for c in conv if "s_ij within 1 % of a bound" not in c or "d_ij drift" not in c]
+    assert missing == []
