@@ -6,6 +6,7 @@ the repairs' verdicts. A section whose key the ledger lacks is absent (``None``)
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from .ledger import Ledger
@@ -115,11 +116,18 @@ def thresholds(ledger: Ledger) -> tuple | None:
 
 
 #: how the table names the ledger's ``active_bounds`` groups
-BOUND_WORDS = {"upper": "at e^λ", "lower": "at e^-λ", "rest": "at rest"}
+BOUND_WORDS = {"upper": "at the upper bound", "lower": "at the lower", "rest": "at rest"}
+#: the one solver word of the checker's reason for the end of a class, in plain words
+_FOLD = re.compile(r"Newton loses the branch \(([^()]*)\)")
+
+
+def _plain(text: str) -> str:
+    return _FOLD.sub(r"the branch ends (\1)", str(text))
 
 
 def _bounds(v) -> str:
-    """``active_bounds`` as counts in words ("3 at e^λ, 3 at e^-λ, 0 at rest"); another JSON value as is."""
+    """``active_bounds`` as counts in words ("3 at the upper bound, 3 at the lower, 0 at rest"); another JSON
+    value as is."""
     if isinstance(v, dict) and isinstance(v.get("counts"), dict):
         return ", ".join(f"{v['counts'].get(k, 0)} {w}" for k, w in BOUND_WORDS.items())
     return _s(v)
@@ -143,8 +151,8 @@ def _vanish(v) -> str:
     lo, hi = v.get("lambda_vanish_lo"), v.get("lambda_vanish_hi")
     if lo is None and hi is None:
         return str(v.get("reason", "")) or "not found"
-    return (f"λ in [{_s(lo)}, {_s(hi)}]" if _s(lo) != _s(hi) else f"λ = {_s(lo)}") + (
-        f": {v['reason']}" if v.get("reason") else "")
+    why = _plain(v.get("reason") or "")
+    return (f"λ in [{_s(lo)}, {_s(hi)}]" if _s(lo) != _s(hi) else f"λ = {_s(lo)}") + (f": {why}" if why else "")
 
 
 def _certificate(c) -> str:
@@ -165,7 +173,7 @@ def trapping_classes(ledger: Ledger) -> tuple | None:
         wit = r.get("witnesses")
         field = r.get("field", "")
         out.append(TrappingRow(
-            str(r.get("id", "")), str(r.get("description", "")), _s(r.get("n")),
+            str(r.get("id", "")), _plain(r.get("description", "")), _s(r.get("n")),
             ", ".join(map(str, field)) if isinstance(field, list) else str(field),
             str(r.get("potential", "")), _bounds(r.get("active_bounds")), _ratios(r.get("ratios")),
             _vanish(r.get("lambda_vanish")), str(len(wit)) if isinstance(wit, list) else _s(wit),

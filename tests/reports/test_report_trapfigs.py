@@ -25,7 +25,8 @@ TRIANGLE = {
                       "counts": {"upper": 3, "lower": 3, "rest": 0}},
     "ratios": [1.0, 1.0, 1.0, math.sqrt(3), math.sqrt(3), math.sqrt(3)],
     "critical_point_X": [[0.0, 0.0], [1.0, 0.0], [-0.5, -H], [-0.5, H]],
-    "lambda_vanish": {"lambda_vanish_lo": 0.274653, "lambda_vanish_hi": 0.274654, "reason": "e of edge (0, 1) reaches 0",
+    "lambda_vanish": {"lambda_vanish_lo": 0.274653, "lambda_vanish_hi": 0.274654,
+                      "reason": "Newton loses the branch (a fold: the critical point merges with another)",
                       "method": "continuation in lambda (Newton on the gauge-fixed G = 0)"},
     "witnesses": [{"claim": "thm1_convergence"}], "certificate": {"status": "PROVED", "method": "arb (python-flint)"}}
 
@@ -106,7 +107,8 @@ def test_the_report_places_one_picture_per_class_after_the_table(tmp_path):
     assert 'href="#fig-trap-trap-second"' in sec and 'href="#fig-trap-trap-no-point"' not in sec
     # the table's cells are words, not the ledger's objects: bound counts, distinct ratios, no solver method
     row = re.search(r'<tr data-id="trap-N4-quadratic-0e0c0346">.*?</tr>', sec, re.DOTALL).group(0)
-    assert "3 at e^λ, 3 at e^-λ, 0 at rest" in row and "1 ×3, 1.73 ×3" in row
+    assert "3 at the upper bound, 3 at the lower, 0 at rest" in row and "1 ×3, 1.73 ×3" in row
+    assert "the branch ends (a fold: the critical point merges with another)" in row
     assert "Newton" not in row and "python-flint" not in row
     assert (tmp_path / "out" / "figures" / "trap-trap-second.pdf").exists()
     tex = (tmp_path / "out" / "report.tex").read_text()
