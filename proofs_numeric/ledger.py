@@ -1,9 +1,14 @@
 """Run the checkers, fold their verdicts per (claim, parameters), write the JSON ledger and its manifest.
 
-JSON schema ``flexflock-ledger/1`` (documented in docs/ledger.md): manifest, summary, claims[].results[],
-claims[].claim_verdict, equations[], derivations, findings, and the theorem-level sections (theorems,
-tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes; :mod:`proofs_numeric.assessment.theorem_ledger`). Two runs with the same seed and profile give identical JSON apart from
-the manifest's timing fields (``started``, ``elapsed_s``, ``checker_seconds``).
+Which checkers run, where and in which order comes from the rows of
+:data:`proofs_numeric.checkers.CHECKERS` (:func:`needed_checkers`, :func:`run_checkers`). JSON schema
+``flexflock-ledger/1`` (every key documented in docs/ledger.md): manifest, summary, claims[].results[],
+claims[].claim_verdict, equations[], derivations, findings, the theorem-level sections (theorems,
+tier_counts, findings_by_tier, readings, implicit_hypotheses, root_causes, ...;
+:mod:`proofs_numeric.assessment.theorem_ledger`), repairs, proposals, and where their checkers ran
+thresholds and scale. Two runs with the same seed and profile give identical JSON apart from the fields
+:func:`strip_timings` drops (the manifest's ``started``, ``elapsed_s``, ``checker_seconds``, ``git`` and
+every ``wall_s``).
 """
 from __future__ import annotations
 
@@ -22,7 +27,7 @@ from analysis.tolerances import CODEGEN, COMPARE
 from flexflock_base import provenance
 from flexflock_base.cache import source_hash
 
-from proofs_numeric.checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
+from proofs_numeric.checkers import CHECKERS, POINTWISE, RunContext
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.core.execution import dask_client, dask_session
 from proofs_numeric.equilibria.feasibility import DriftConfig, FeasibilityConfig
@@ -36,45 +41,48 @@ from proofs_numeric.assessment.theorem_ledger import add_repairs, theorem_sectio
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, combine
 
 SCHEMA = "flexflock-ledger/1"
-#: checkers whose work runs in other processes (Dask workers): started first, overlapping the others
-BACKGROUND = frozenset({"campaigns", "scale"})
 _ANALYSIS_DIR = Path(analysis.model.__file__).resolve().parent
 
 
 def needed_checkers(claim_ids=None) -> list[str]:
+    """The rows of :data:`~proofs_numeric.checkers.CHECKERS` the claims ``claim_ids`` (default: all) name, each
+    after the checkers it needs, in the order the claims name them; the compositions last, in table order."""
     ids = CLAIMS if claim_ids is None else claim_ids
-    names = []
+    names: list = []
+
+    def add(name: str) -> None:
+        if name not in names:
+            for dep in CHECKERS[name].needs:
+                add(dep)
+            names.append(name)
+
     for cid in ids:
         for ch in CLAIMS[cid].checkers:
-            if ch not in names:
-                names.append(ch)
-    if claim_ids is None or "thm1_V_nonincreasing" in ids:  # the composed proof needs these
-        for ch in ("equations", "structured", "certificates"):
-            if ch not in names:
-                names.append(ch)
-    return names
+            add(ch)
+    return [n for n in names if not CHECKERS[n].composes] + [n for n in CHECKERS if n in names and CHECKERS[n].composes]
 
 
 def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> tuple[list[Verdict], dict]:
-    """Run the checkers ``names``; return their verdicts in checker order and the seconds each took.
+    """Run the rows ``names`` of :data:`~proofs_numeric.checkers.CHECKERS`; return their verdicts in the order
+    of ``names`` and the seconds each took.
 
-    The checkers in :data:`BACKGROUND` do their work in other processes (Dask workers) and only wait in this
+    The rows marked ``background`` do their work in other processes (Dask workers) and only wait in this
     one: they start first, side by side on threads of their own and sharing one cluster (a
-    :func:`~proofs_numeric.core.execution.dask_session` opened on one thread), and the others run here meanwhile, so both
-    cores stay busy (measured: the campaigns were 70 % of a quick run, with this process idle). A checker that
-    raises gives an INCONCLUSIVE verdict on ``checker:NAME`` with the exception, never a silent gap.
+    :func:`~proofs_numeric.core.execution.dask_session` opened on one thread), and the others run here meanwhile,
+    so both cores stay busy. The compositions (rows that take ``"verdicts"``) run last, each on the verdicts of
+    the rows before it in ``names``. A checker that raises gives an INCONCLUSIVE verdict on ``checker:NAME``
+    with the exception, never a silent gap.
 
     ``meanwhile``: callables ``fn(verdicts)`` of the verdicts so far (those of the checkers run here), run after
-    these checkers while the background ones still work (this process would only wait there: measured, 30 s of
-    a quick run). The caller keeps their results; one that raises is skipped here, for its caller to redo where
+    these checkers while the background ones still work (this process would only wait there). The caller keeps their results; one that raises is skipped here, for its caller to redo where
     the error belongs.
     """
     timings = {}
 
-    def run_one(name: str) -> list[Verdict]:
+    def run_one(name: str, verdicts: tuple = ()) -> list[Verdict]:
         t = time.perf_counter()
         try:
-            return CHECKERS[name](ctx)
+            return CHECKERS[name].run(ctx, verdicts)
         except Exception as exc:  # noqa: BLE001  (a crashing checker is reported, never silently dropped)
             return [Verdict(f"checker:{name}", {}, Kind.INCONCLUSIVE,
                             Evidence(method=name, summary="checker raised an exception",
@@ -86,7 +94,7 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
         # the cluster is opened and closed on this thread (a Dask client is bound to the context that entered
         # it); the background checkers then submit their tasks at the same time, each from a thread of its own,
         # so that one's tasks fill the workers the other leaves idle (the end of the campaigns' searches waits on
-        # their longest task: measured, one worker idle for 6 s of a quick run while the other finished)
+        # their longest task, with one worker idle while the other finishes it)
         with dask_session():
             if len(names_bg) < 2:
                 return {name: run_one(name) for name in names_bg}
@@ -95,11 +103,12 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
                 return {name: f.result() for name, f in futures.items()}
 
     out: dict = {}
-    background = [n for n in names if n in BACKGROUND]
+    background = [n for n in names if CHECKERS[n].background]
+    composed = [n for n in names if CHECKERS[n].composes]
     with ThreadPoolExecutor(max_workers=1) as pool:
         pending = pool.submit(run_background, background) if background else None
         for name in names:
-            if name in background:
+            if name in background or name in composed:
                 continue
             if progress:
                 progress(f"checker {name} ...")
@@ -114,6 +123,10 @@ def run_checkers(ctx: RunContext, names: list, progress=None, meanwhile=()) -> t
             if progress:
                 progress(f"checker {', '.join(background)} ... (running since the start)")
             out.update(pending.result())
+    for name in composed:
+        if progress:
+            progress(f"checker {name} ...")
+        out[name] = run_one(name, [v for before in names if before in out for v in out[before]])
     return [v for name in names for v in out[name]], {name: timings[name] for name in names}
 
 
@@ -130,14 +143,15 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     ahead: dict = {}
     thresholds: list = []
     # lambda_c of the repaired Theorem 1 (issue 22): batched runs in this process, during the campaigns' wait
-    want_thresholds = "campaigns" in names and (claim_ids is None or "repair_thm1_feasible" in claim_ids)
+    want_thresholds = "campaigns" in names and (claim_ids is None or bool(set(claim_ids) & _THRESHOLD_IDS))
     verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda _vs: derived.update(_derivations()),
                                                                       lambda _vs: ahead.update(verdict_free_sections()),
                                                                       lambda _vs: want_thresholds and thresholds.extend(
                                                                           _thresholds(ctx)),
                                                                       *meanwhile))
-    verdicts += compose_proofs(verdicts)
-    verdicts += _compose_proposals(verdicts)
+    if want_thresholds and not thresholds:
+        thresholds.extend(_thresholds(ctx))
+    verdicts += _threshold_verdicts(thresholds)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
     checker_errors = [v for v in verdicts if v.claim_id.startswith("checker:")]
@@ -179,7 +193,8 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         "root_cause_steps": theory["root_cause_steps"],
     }
     if want_thresholds:
-        ledger["thresholds"] = thresholds or _thresholds(ctx)
+        ledger["thresholds"] = thresholds
+        ledger["witnesses_shrunk"] = _shrunk_repair_witnesses(claims_out, ctx)
     if "scale" in timings:
         from proofs_numeric.sampling.scale import scale_section
         ledger["scale"] = scale_section(claims_out, ctx.settings)
@@ -189,10 +204,26 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     return ledger
 
 
-def _compose_proposals(verdicts: list[Verdict]) -> list[Verdict]:
-    """The toolkit proposals' short proofs, from the verdicts of this run (proofs_numeric.proofs.surviving)."""
-    from proofs_numeric.proofs.surviving import compose_proposals
-    return compose_proposals(verdicts)
+def _threshold_verdicts(thresholds: list) -> list[Verdict]:
+    """The combined statements "convergence for lambda >= lambda_c(N)" (proofs_numeric.proofs.threshold_claims)."""
+    from proofs_numeric.proofs.threshold_claims import threshold_verdicts
+    return threshold_verdicts(thresholds)
+
+
+def _shrunk_repair_witnesses(claims_out: list, ctx) -> list:
+    """The repaired claims' witnesses re-checked by the trap rule and shrunk (docs/ledger.md); an error is one
+    entry saying so."""
+    try:
+        from proofs_numeric.searches.repair_witnesses import shrink_repair_witnesses
+        return shrink_repair_witnesses(claims_out, ctx.settings)
+    except Exception as exc:  # noqa: BLE001  (reported in the section, as a crashing checker is)
+        return [{"claim": "", "reason": f"{type(exc).__name__}: {exc}"}]
+
+
+#: claims whose verdicts need the "thresholds" section
+_THRESHOLD_IDS = frozenset({"repair_thm1_feasible", "repair_thm2_rational_feasible", "proposal_thm1_threshold",
+                            "proposal_thm1_threshold_lowered", "proposal_thm2_threshold",
+                            "proposal_thm2_threshold_lowered"})
 
 
 def _thresholds(ctx) -> list:

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from proofs_numeric.core.profiles import Horizon
-from proofs_numeric.searches import section
+from proofs_numeric.core.rules import TRAP, assess_trap
+from proofs_numeric.searches import section, switching_section
 from proofs_numeric.searches.problems import FrozenEdgeProblem, StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search, uniform_search
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold, decide, failure_bound
-from proofs_numeric.searches.trapping import TRAP, assess_trap
 
 KEYS = {"claim", "graph", "n", "field", "potential", "lambda_star", "lambda_c_lo", "lambda_c_hi", "simulations",
         "failure_bound", "confidence", "sampling", "rule"}
@@ -106,12 +106,15 @@ def test_the_quick_ledger_carries_thresholds(monkeypatch):
     """run_ledger with the campaigns (stubbed) writes the section with the agreed keys, lambda* beside lambda_c
     (a small planted profile: the real one costs about 25 s)."""
     from proofs_numeric import ledger
-    from proofs_numeric.checkers import RunContext
+    from proofs_numeric.checkers import Checker, RunContext
 
     small = section.ThresholdProfile(((4, "quadratic"),), DecisionRule(n_uniform=6, rel_width=0.3, targeted=None))
     monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", small)
+    # Theorem 2's entries are tested in tests/proofs_numeric/proofs/test_threshold_claims.py
+    monkeypatch.setitem(switching_section.SWITCHING_PROFILES, "quick",
+                        switching_section.SwitchingThresholdProfile((), small.rule))
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
-    monkeypatch.setitem(ledger.CHECKERS, "campaigns", lambda ctx: [])
+    monkeypatch.setitem(ledger.CHECKERS, "campaigns", Checker("campaigns", lambda ctx: [], background=True))
     out = ledger.run_ledger(RunContext("quick"), ["repair_thm1_feasible"], command="test")
     (entry,) = out["thresholds"]
     assert KEYS <= set(entry) and entry["n"] == 4 and entry["claim"] == "repair_thm1_feasible"
