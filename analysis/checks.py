@@ -25,7 +25,7 @@ from .instance import standard_instances
 from .model import build_model
 from .printed import EQUATIONS, PrintedEquation
 from .structural import corrected_form, prove_link
-from .tolerances import COMPARE, CompareTolerances
+from .tolerances import COMPARE, CompareOptions
 
 _HERE = Path(__file__).resolve().parent
 
@@ -101,7 +101,7 @@ class EquationVerdict:
         return d
 
 
-def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareTolerances = COMPARE,
+def check_equation(eq: PrintedEquation, potential: str, *, tol: CompareOptions = COMPARE,
                    use_cache: bool = True) -> list[EquationCheck]:
     """All links of ``eq`` for ``potential`` on the standard instances (cached by content hash)."""
     k = cache.key("equation", eq.label, potential, _eq_source_hash(), tol.__dict__)
@@ -144,7 +144,7 @@ GENERIC = "any graph (generic edge)"
 STRUCTURAL, INSTANCES, NUMERIC = "structural", "instances", "numeric"
 
 
-def _check_equation(eq: PrintedEquation, potential: str, tol: CompareTolerances) -> list[EquationCheck]:
+def _check_equation(eq: PrintedEquation, potential: str, tol: CompareOptions) -> list[EquationCheck]:
     """Each link: a proof by structure (any graph) when one is found, else the comparison on P3 and K3."""
     model = build_model("cubic", "asp", potential)  # the field is generic in the instances
     out = []
@@ -208,7 +208,7 @@ def _work(args):
     return label, pot, [c.to_dict() for c in check_equation(eq, pot, tol=tol, use_cache=True)]
 
 
-def equation_verdicts(labels=None, *, tol: CompareTolerances = COMPARE, use_cache: bool = True,
+def equation_verdicts(labels=None, *, tol: CompareOptions = COMPARE, use_cache: bool = True,
                       progress=None, workers: int | None = None, potential: str | None = None) -> list[EquationVerdict]:
     """One verdict per (printed equation, potential, convention).
 

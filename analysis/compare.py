@@ -13,7 +13,7 @@ import numpy as np
 import sympy as sp
 
 from .mpeval import mp_eval
-from .tolerances import COMPARE, CompareTolerances
+from .tolerances import COMPARE, CompareOptions
 
 EQUAL, NOT_EQUAL, UNDECIDED = "equal", "not_equal", "undecided"
 
@@ -41,7 +41,7 @@ def _atomize_sqrt(expr):
     return expr.subs(sub) if sub else expr
 
 
-def symbolic_zero(expr, tol: CompareTolerances = COMPARE) -> bool:
+def symbolic_zero(expr, tol: CompareOptions = COMPARE) -> bool:
     """True when a cheap symbolic pipeline reduces ``expr`` to 0 (False means: not shown)."""
     if expr == 0:
         return True
@@ -83,7 +83,7 @@ def _eval(expr, values):
     return v
 
 
-def compare(lhs, rhs, instance, *, tol: CompareTolerances = COMPARE, seed: int | None = None) -> Comparison:
+def compare(lhs, rhs, instance, *, tol: CompareOptions = COMPARE, seed: int | None = None) -> Comparison:
     """Compare two sympy expressions (or equal-length lists of them) on ``instance``."""
     lhs = list(lhs) if isinstance(lhs, (list, tuple)) else [lhs]
     rhs = list(rhs) if isinstance(rhs, (list, tuple)) else [rhs]

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
-class CompareTolerances:
+class CompareOptions:
     """How a printed equation is compared with its derived form.
 
     Attributes
@@ -37,7 +37,7 @@ class CompareTolerances:
 
 
 @dataclass(frozen=True)
-class CodegenTolerances:
+class CodegenOptions:
     """Cross-checks of the generated CasADi functions.
 
     ``ad_rtol``: closed-form dV/dt against CasADi AD (both exact up to rounding).
@@ -51,5 +51,5 @@ class CodegenTolerances:
     fd_atol: float = 1e-6
 
 
-COMPARE = CompareTolerances()
-CODEGEN = CodegenTolerances()
+COMPARE = CompareOptions()
+CODEGEN = CodegenOptions()

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .graph import GRAPH_TOL, GraphTolerances, all_pairs, pairs_within
+from .graph import GRAPH_TOL, GraphOptions, all_pairs, pairs_within
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class CandidateList:
     def verlet(self) -> bool:
         return self.X_build is not None
 
-    def stale_column(self, X: np.ndarray, r: float, tol: GraphTolerances = GRAPH_TOL) -> int | None:
+    def stale_column(self, X: np.ndarray, r: float, tol: GraphOptions = GRAPH_TOL) -> int | None:
         """First of the gradient-point sets ``X`` (K, N, 2) where some X_i moved more than skin r / 2."""
         if self.X_build is None:
             return None
@@ -42,13 +42,13 @@ class CandidateList:
         return int(bad[0]) if bad.size else None
 
 
-def uses_verlet(sc, tol: GraphTolerances = GRAPH_TOL) -> bool:
+def uses_verlet(sc, tol: GraphOptions = GRAPH_TOL) -> bool:
     """A radius graph with more pairs than ``all_pairs_max`` gets a Verlet list."""
     return sc.graph == "radius" and sc.n * (sc.n - 1) // 2 > tol.all_pairs_max
 
 
 def build_candidates(sc, X: np.ndarray, active_pairs: np.ndarray, t: float,
-                     tol: GraphTolerances = GRAPH_TOL) -> CandidateList:
+                     tol: GraphOptions = GRAPH_TOL) -> CandidateList:
     """The candidate list of ``sc`` at gradient points ``X`` (N, 2) with the active edges ``active_pairs``."""
     if sc.graph == "complete":
         return CandidateList(all_pairs(sc.n))

@@ -19,7 +19,7 @@ if TYPE_CHECKING:  # SciPy's parts are imported where they are used: a small sce
 
 
 @dataclass(frozen=True)
-class GraphTolerances:
+class GraphOptions:
     """Named choices of the graph computations.
 
     ``dense_lambda2_max_n``: up to this N, lambda_2 comes from a dense ``numpy.linalg.eigvalsh``; above, from
@@ -40,7 +40,7 @@ class GraphTolerances:
     dense_min_dist_max_n: int = 200
 
 
-GRAPH_TOL = GraphTolerances()
+GRAPH_TOL = GraphOptions()
 
 
 @lru_cache(maxsize=64)
@@ -134,7 +134,7 @@ def _connected_small(n: int, edges: np.ndarray) -> bool:
     return comps == 1
 
 
-def is_connected(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> bool:
+def is_connected(n: int, edges: np.ndarray, tol: GraphOptions = GRAPH_TOL) -> bool:
     """True when the undirected graph on n vertices with ``edges`` (M, 2) is connected."""
     if n <= 1:
         return True
@@ -156,7 +156,7 @@ def laplacian(n: int, edges: np.ndarray) -> sps.csr_matrix:
     return (sps.diags(np.asarray(A.sum(axis=1)).ravel()) - A).tocsr()
 
 
-def lambda2(n: int, edges: np.ndarray, tol: GraphTolerances = GRAPH_TOL) -> float:
+def lambda2(n: int, edges: np.ndarray, tol: GraphOptions = GRAPH_TOL) -> float:
     """Second-smallest Laplacian eigenvalue (algebraic connectivity); 0 iff disconnected.
 
     Dense (n <= ``dense_lambda2_max_n``): the eigenvalue itself decides connectivity. A connected graph

@@ -52,7 +52,7 @@ def min_distances(x: np.ndarray, y: np.ndarray, dense_max_n: int = GRAPH_TOL.den
     """Smallest physical distance over all pairs at each sample, x and y (T, N) -> (T,).
 
     Dense pairwise differences up to ``dense_max_n`` agents (vectorised over samples), a cKDTree per
-    sample above (:class:`~flexflock_ref.graph.GraphTolerances`).
+    sample above (:class:`~flexflock_ref.graph.GraphOptions`).
     """
     T, n = x.shape
     if n < 2:

@@ -58,7 +58,7 @@ _RANDOM_KEYS = {"n", "seed", "box"}
 
 
 @dataclass(frozen=True)
-class ScenarioTolerances:
+class ScenarioOptions:
     """Named thresholds of scenario validation.
 
     ``coincide_mu``: two agents whose gradient difference mu_ij is at most this at t0 are refused
@@ -70,7 +70,7 @@ class ScenarioTolerances:
     dense_coincide_max_n: int = 200
 
 
-TOL = ScenarioTolerances()
+TOL = ScenarioOptions()
 
 
 @dataclass(frozen=True)
@@ -398,7 +398,7 @@ def _parse(d: dict, src: str) -> Scenario:
     return sc
 
 
-def _coinciding(X: np.ndarray, tol: ScenarioTolerances) -> list:
+def _coinciding(X: np.ndarray, tol: ScenarioOptions) -> list:
     """Pairs (i < j) of rows of X (N, 2) at most ``tol.coincide_mu`` apart, sorted."""
     if len(X) <= tol.dense_coincide_max_n:
         i, j = np.triu_indices(len(X), 1)

@@ -32,7 +32,7 @@ import numpy as np
 
 from flexflock_base import provenance
 
-from .graph import GRAPH_TOL, GraphTolerances, is_connected
+from .graph import GRAPH_TOL, GraphOptions, is_connected
 from .progress import make_progress
 from .scenario import Scenario
 from .trajectory import Trajectory
@@ -42,7 +42,7 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
-class SimTolerances:
+class SimOptions:
     """Named numerical choices of the event loop.
 
     Attributes
@@ -63,7 +63,7 @@ class SimTolerances:
         Not a measured crossover (the compiled engine was already 90x faster on a 20-agent lattice,
         and 200x slower on the stiff 5-agent paper switching scenario): it keeps the paper's small,
         stiff scenarios on the implicit reference path, where a per-right-hand-side cost misleads.
-    graph : GraphTolerances
+    graph : GraphOptions
         Candidate lists (Verlet skin, all-pairs threshold) and graph facts.
     """
 
@@ -73,10 +73,10 @@ class SimTolerances:
     max_block_values: int = 4_000_000
     max_events: int = 100_000
     compiled_min_n: int = 40
-    graph: GraphTolerances = GRAPH_TOL
+    graph: GraphOptions = GRAPH_TOL
 
 
-SIM_TOL = SimTolerances()
+SIM_TOL = SimOptions()
 
 
 def _versions() -> dict:
@@ -103,7 +103,7 @@ def _named(engine: str) -> Engine:
     return ENGINE_TABLE[engine]
 
 
-def resolve_engine(sc: Scenario, engine: str | Engine, tol: SimTolerances = SIM_TOL) -> str:
+def resolve_engine(sc: Scenario, engine: str | Engine, tol: SimOptions = SIM_TOL) -> str:
     """The name of the engine ``engine`` (a name of ``engines.table.ENGINE_NAMES`` or an engine object)
     means for ``sc``.
 
@@ -119,7 +119,7 @@ def resolve_engine(sc: Scenario, engine: str | Engine, tol: SimTolerances = SIM_
     return next(e for e in auto_order(sc, tol) if e.available(sc.model)[0]).name
 
 
-def choose_engine(sc: Scenario, engine: str | Engine = "auto", tol: SimTolerances = SIM_TOL,
+def choose_engine(sc: Scenario, engine: str | Engine = "auto", tol: SimOptions = SIM_TOL,
                   integrator: dict | None = None) -> tuple[Engine, str]:
     """The engine object a run of ``sc`` uses, prepared (its native library built), and the note the
     metadata records ("" unless "auto" passed over a cheaper engine that is unavailable here).
@@ -166,7 +166,7 @@ def _reason(engine: Engine, exc: Exception) -> str:
 
 
 def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: float | None = None,
-             progress=None, tolerances: SimTolerances = SIM_TOL, integrator: dict | None = None,
+             progress=None, tolerances: SimOptions = SIM_TOL, integrator: dict | None = None,
              engine: str | Engine = "auto") -> Trajectory:
     """Simulate ``sc`` and return a :class:`Trajectory`.
 
@@ -179,7 +179,7 @@ def simulate(sc: Scenario, *, t_eval=None, rtol: float | None = None, atol: floa
     progress : None | bool | callable(t, t_end)
         True: a tqdm bar on a TTY for runs longer than about a second; a callable is called with
         the current time; None/False: silent.
-    tolerances : SimTolerances
+    tolerances : SimOptions
         Event-loop choices (detection and location of events).
     integrator : dict, optional
         Kept for compatibility: changes to the chosen engine's options (fields of

@@ -128,7 +128,7 @@ def check_stationary(ctx: RunContext) -> list[Verdict]:
 # ---- pointwise identities at random states ---------------------------------------------------------------
 
 @dataclass(frozen=True)
-class PointwiseTolerances:
+class PointwiseOptions:
     """Named thresholds and domain of :func:`check_pointwise`.
 
     Attributes
@@ -152,7 +152,7 @@ class PointwiseTolerances:
     edge_prob: float = 0.6
 
 
-POINTWISE = PointwiseTolerances()
+POINTWISE = PointwiseOptions()
 
 def check_pointwise(ctx: RunContext) -> list[Verdict]:
     """Closed-form dV/dt against CasADi AD, and the sign of each term of eq. (V_dot_final), at random states."""

@@ -25,13 +25,13 @@ from flexflock_base.cache import source_hash
 from proofs_numeric.checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.core.execution import dask_client, dask_session
-from proofs_numeric.equilibria.feasibility import DriftConfig, FeasibilityConfig
-from proofs_numeric.core.interval import BranchAndBound
+from proofs_numeric.equilibria.feasibility import FeasibilityDriftOptions, FeasibilityOptions
+from proofs_numeric.core.interval import BranchAndBoundOptions
 from proofs_numeric.measures.invariants import TRACE_TOL
-from proofs_numeric.core.lmi import LMITolerances
+from proofs_numeric.core.lmi import LMIOptions
 from proofs_numeric.core.rules import rules_manifest
 from proofs_numeric.core.searchers import OPTIONS
-from proofs_numeric.equilibria.stationary import RADIUS_PROBLEMS, AnalysisConfig, SearchConfig
+from proofs_numeric.equilibria.stationary import RADIUS_PROBLEMS, StationaryAnalysisOptions, StationarySearchOptions
 from proofs_numeric.assessment.theorem_ledger import add_repairs, theorem_sections, verdict_free_sections
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, combine
 
@@ -223,10 +223,10 @@ def tolerance_manifest() -> dict:
     "trace" as in schema 1, then the rules and each checker's settings)."""
     return {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__,
             "rules": rules_manifest(), "pointwise": asdict(POINTWISE), "search_options": asdict(OPTIONS),
-            "stationary_search": asdict(SearchConfig()), "stationary_analysis": asdict(AnalysisConfig()),
-            "stationary_radius_problems": asdict(RADIUS_PROBLEMS), "lmi": asdict(LMITolerances()),
-            "feasibility": asdict(FeasibilityConfig()), "feasibility_drift": asdict(DriftConfig()),
-            "branch_and_bound_default": asdict(BranchAndBound())}
+            "stationary_search": asdict(StationarySearchOptions()), "stationary_analysis": asdict(StationaryAnalysisOptions()),
+            "stationary_radius_problems": asdict(RADIUS_PROBLEMS), "lmi": asdict(LMIOptions()),
+            "feasibility": asdict(FeasibilityOptions()), "feasibility_drift": asdict(FeasibilityDriftOptions()),
+            "branch_and_bound_default": asdict(BranchAndBoundOptions())}
 
 
 def _manifest(ctx, command, started, elapsed, timings) -> dict:

@@ -14,7 +14,7 @@ from flexflock_base import cache
 
 from proofs_numeric.artifacts import load_trajectory
 from proofs_numeric.model.claims import CLAIMS
-from proofs_numeric.equilibria.trapping import TRAP, TrapTolerances, asymptotic_state, classify
+from proofs_numeric.equilibria.trapping import TRAP, TrappingOptions, asymptotic_state, classify
 
 __all__ = ["CONVERGENCE_CLAIMS", "trapping_section"]
 
@@ -35,7 +35,7 @@ def _params(meta: dict) -> dict:
     return p
 
 
-def trapping_section(ledger: dict, ledger_dir, tol: TrapTolerances = TRAP, *, use_cache: bool = True) -> dict:
+def trapping_section(ledger: dict, ledger_dir, tol: TrappingOptions = TRAP, *, use_cache: bool = True) -> dict:
     """``{"classes": [...], "notes": [...], "n_witnesses": int}`` from ``ledger["artifacts"]["witnesses"]``;
     cached in the per-user cache by the witnesses' content hashes, the tolerances and this package's source."""
     ledger_dir = Path(ledger_dir)
@@ -50,7 +50,7 @@ def trapping_section(ledger: dict, ledger_dir, tol: TrapTolerances = TRAP, *, us
     return out
 
 
-def _section(ledger: dict, ledger_dir: Path, tol: TrapTolerances) -> dict:
+def _section(ledger: dict, ledger_dir: Path, tol: TrappingOptions) -> dict:
     states, notes, seen = [], [], set()
     for w in (ledger.get("artifacts") or {}).get("witnesses", []):
         if w.get("key") != "scenario" or not _is_convergence_claim(w.get("claim_id", "")):

@@ -8,8 +8,8 @@ import pytest
 from analysis.model import build_model
 from proofs_numeric.equilibria.feasibility import (
     REFERENCES,
-    DriftConfig,
-    FeasibilityConfig,
+    FeasibilityDriftOptions,
+    FeasibilityOptions,
     _mp_mu,
     drift_simulation,
     error_lower_bound,
@@ -19,7 +19,7 @@ from proofs_numeric.equilibria.feasibility import (
 )
 from proofs_numeric.core.verdict import Kind
 
-CFG = FeasibilityConfig(n_starts=8)
+CFG = FeasibilityOptions(n_starts=8)
 
 
 def _ratio(points):
@@ -69,7 +69,7 @@ def test_cubic_field_has_the_same_threshold():
 
 
 def test_threshold_verdict_flags_a_missed_optimum():
-    res = min_lambda("quadratic", 5, config=FeasibilityConfig(n_starts=1, max_iter=1))
+    res = min_lambda("quadratic", 5, config=FeasibilityOptions(n_starts=1, max_iter=1))
     v = threshold_verdict(res, CFG)
     assert v.kind is Kind.INCONCLUSIVE  # one IPOPT iteration cannot reach the optimum
 
@@ -83,7 +83,7 @@ def test_error_lower_bound_sign():
 
 
 def test_below_threshold_d_drifts_and_e_stays_away_from_zero():
-    sim = drift_simulation("quadratic", 4, 2.0, DriftConfig(horizons=(60.0, 120.0, 180.0)))
+    sim = drift_simulation("quadratic", 4, 2.0, FeasibilityDriftOptions(horizons=(60.0, 120.0, 180.0)))
     assert sim["steady_drift"]
     assert sim["max_abs_e_min_over_horizons"] >= sim["error_lower_bound"] > 0
     # s saturates at its bounds

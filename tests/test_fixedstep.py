@@ -16,7 +16,7 @@ import pytest
 
 from flexflock.cli import main
 from flexflock_ref import simulate
-from flexflock_ref.oracle.advise import AdviceSettings, advise_dt
+from flexflock_ref.oracle.advise import AdviceOptions, advise_dt
 from flexflock_ref.oracle.pointoracle import rhs_function_of
 from flexflock_ref.oracle.schemes import SCHEMES, step_function
 from flexflock_ref.oracle.stepping import reference_rollout
@@ -157,7 +157,7 @@ def test_switching_scenario_reference_map_is_accepted(tmp_path):
 
 def test_advise_dt_is_the_largest_passing_candidate(toml):
     view = load_view(str(toml))
-    settings = AdviceSettings(points=101)
+    settings = AdviceOptions(points=101)
     adv = {s: advise_dt(view, s, 1e-3, settings=settings) for s in ("euler", "rk4")}
     for s, a in adv.items():
         assert a.dt is not None and a.distance <= 1e-3
@@ -194,12 +194,12 @@ def test_one_call_replay_equals_the_step_by_step_loop(traces, toml, mutation):
     """The static-graph replay (one mapaccum call, d carried) gives the loop's predictions bit for bit."""
     from flexflock_ref.oracle.graphpath import trace_path
     from flexflock_ref.oracle.replay import _replay_static, step_grid
-    from flexflock_ref.oracle.report import CheckTolerances
+    from flexflock_ref.oracle.report import CheckOptions
     from flexflock_ref.oracle.stepping import advance
     from flexflock_ref.oracle.trace import read_trace
     view = load_view(str(toml))
     tr = read_trace(traces["correct", "rk4", 0.033, False], view.n, view.pairs)
-    path, grid = trace_path(view, tr), step_grid(tr, None, CheckTolerances())
+    path, grid = trace_path(view, tr), step_grid(tr, None, CheckOptions())
     px, _py, pth, pd = _replay_static(view, tr, path, grid, "rk4", mutation, False)
     d = view.d0.copy()
     for k in range(tr.n_samples - 1):

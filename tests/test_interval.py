@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from flexflock_base.errors import InvalidArgument
 from proofs_numeric.core.interval import (
-    BranchAndBound,
+    BranchAndBoundOptions,
     Relation,
     Status,
     ball,
@@ -62,13 +62,13 @@ def test_two_dimensional_and_sqrt():
     assert prove(sp.sqrt(x**2 + y**2 + 1) - sp.Rational(9, 10) * sp.Abs(x), {x: (-1, 1), y: (-1, 1)}, "> 0").proved
     # true, but sqrt(x^2 + y^2) and |x| are enclosed independently (dependency): undecided, never refuted
     f = sp.sqrt(x**2 + y**2) - sp.Abs(x)
-    assert prove(f, {x: (-1, 1), y: (-1, 1)}, ">= -1e-9", BranchAndBound(max_boxes=500)).status is Status.UNDECIDED
+    assert prove(f, {x: (-1, 1), y: (-1, 1)}, ">= -1e-9", BranchAndBoundOptions(max_boxes=500)).status is Status.UNDECIDED
     assert prove(f, {x: (-1, 1), y: (0.5, 1)}, "> 0.1").proved
 
 
 def test_undecided_when_budget_exhausted():
     # a double root at 1/3 (not a binary fraction): no finite bisection decides >= 0 there
-    opts = BranchAndBound(max_boxes=60, max_depth=12)
+    opts = BranchAndBoundOptions(max_boxes=60, max_depth=12)
     res = prove((x - sp.Rational(1, 3))**2, {x: (0, 1)}, ">= 0", opts)
     assert res.status is Status.UNDECIDED
     assert res.undecided_boxes > 0 and res.options == opts

@@ -7,9 +7,9 @@ from analysis.compare import EQUAL, NOT_EQUAL, compare
 from analysis.instance import Instance
 from analysis.model import build_model
 from analysis.printed import EQUATIONS
-from analysis.tolerances import CompareTolerances
+from analysis.tolerances import CompareOptions
 
-FAST = CompareTolerances(n_points=6, screen_points=2)
+FAST = CompareOptions(n_points=6, screen_points=2)
 BY_LABEL = {e.label: e for e in EQUATIONS}
 
 

@@ -240,7 +240,7 @@ def test_threads_share_cached_closed_loops_safely():
 
 
 def test_lambda2_decides_connectivity_as_the_edge_search():
-    """lambda_2 (dense below GraphTolerances.dense_lambda2_max_n, where the eigenvalue itself decides
+    """lambda_2 (dense below GraphOptions.dense_lambda2_max_n, where the eigenvalue itself decides
     connectivity; sparse above): exactly 0 on every disconnected graph, the full spectrum's second
     eigenvalue on connected ones, paths (the smallest lambda_2 of a connected graph) included."""
     from scipy.linalg import eigvalsh

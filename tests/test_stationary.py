@@ -9,8 +9,8 @@ from analysis.potential import Potential
 from analysis.spacing import POLICIES
 from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.equilibria.stationary import (
-    AnalysisConfig,
-    SearchConfig,
+    StationaryAnalysisOptions,
+    StationarySearchOptions,
     StationaryProblem,
     analyse_problem,
     make_problem,
@@ -22,7 +22,7 @@ from proofs_numeric.equilibria.stationary import (
 from proofs_numeric.core.verdict import Kind
 
 A_WELL = 0.5
-ACFG = AnalysisConfig(horizons=(100.0, 200.0))
+ACFG = StationaryAnalysisOptions(horizons=(100.0, 200.0))
 
 
 def _planted_problem():
@@ -34,7 +34,7 @@ def _planted_problem():
 
 def test_search_finds_the_planted_spurious_equilibrium():
     prob = _planted_problem()
-    scfg = SearchConfig(n_starts=6)
+    scfg = StationarySearchOptions(n_starts=6)
     an = analyse_problem(prob, scfg, ACFG)
     hits = [p for p in an.points if abs(p.point.max_abs_e - A_WELL) < 1e-6]
     assert hits, "the search missed the planted equilibrium at |e| = a"
@@ -44,13 +44,13 @@ def test_search_finds_the_planted_spurious_equilibrium():
 
 def test_no_spurious_point_for_the_paper_setting_n3():
     prob = make_problem("quadratic", "asp", "quadratic", 3, lam=1.0)
-    res = search(prob, SearchConfig(n_starts=6))
+    res = search(prob, StationarySearchOptions(n_starts=6))
     assert res.n_success > 0 and not res.points
 
 
 def test_below_threshold_saturated_point_is_found_and_attracting():
     prob = make_problem("quadratic", "asp", "quadratic", 4, lam=0.5 * reference_lambda(4))
-    an = analyse_problem(prob, SearchConfig(n_starts=8), ACFG, max_points=2)
+    an = analyse_problem(prob, StationarySearchOptions(n_starts=8), ACFG, max_points=2)
     sat = [p for p in an.points if all(m != 0 for m in p.point.modes)]
     assert sat and any(p.attracting_verified for p in sat)
     assert any("boundedness" in s for p in sat for s in p.failed_proof_steps)
@@ -58,7 +58,7 @@ def test_below_threshold_saturated_point_is_found_and_attracting():
 
 def test_cubic_singular_hessian_points_exist_for_fixed_spacing():
     prob = make_problem("cubic", "fixed", "quadratic", 5)
-    res = search(prob, SearchConfig())
+    res = search(prob, StationarySearchOptions())
     pts = [p for p in res.points if any("singular Hessian" in m for m in p.mechanisms())]
     assert pts
     for p in pts:  # such an agent sits on y = 0

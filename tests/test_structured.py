@@ -12,9 +12,9 @@ from analysis.model import build_model
 from analysis.printed import EQUATIONS, _mu_dot_printed
 from analysis.structural import _euler_w, prove_link
 from analysis.terms import VDOT, X_PART, PerAgent, PerPair, asum, esum
-from analysis.tolerances import CompareTolerances
+from analysis.tolerances import CompareOptions
 
-FAST = CompareTolerances(n_points=4, screen_points=2)
+FAST = CompareOptions(n_points=4, screen_points=2)
 BY_LABEL = {e.label: e for e in EQUATIONS}
 
 #: the identities of issue 17 that were "equal, numeric only", with the potentials and the edge-sum reading

@@ -184,7 +184,7 @@ class Engine(ABC):
 
     @abstractmethod
     def run(self, sc, tout: np.ndarray, *, rtol: float, atol: float, tolerances, progress) -> EngineOutcome:
-        """Simulate ``sc`` with samples at ``tout`` (T,); ``tolerances`` is a ``SimTolerances``."""
+        """Simulate ``sc`` with samples at ``tout`` (T,); ``tolerances`` is a ``SimOptions``."""
 
     def configured(self, **changes) -> Engine:
         """The same engine with some options changed (an unknown option is an InvalidArgument)."""

@@ -12,7 +12,7 @@ right-hand side, the stepper's work around it, and for "cvodes" on a switching g
 location by re-integration), and the simulator takes the cheapest whose
 :meth:`Engine.prepare` succeeds. The graph kind does not matter: a static graph of many agents goes to
 the engines at scale as a radius graph does. One rule is not a cost: scenarios of at most
-``SimTolerances.compiled_min_n`` agents stay on "cvodes" (the paper's small scenarios, whose log
+``SimOptions.compiled_min_n`` agents stay on "cvodes" (the paper's small scenarios, whose log
 barrier makes them stiff: implicit BDF takes far fewer steps there than an explicit method, which a
 per-right-hand-side cost cannot see).
 """

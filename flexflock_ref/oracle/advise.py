@@ -19,14 +19,14 @@ import numpy as np
 from flexflock_base.errors import InvalidArgument
 
 from .compare import Samples, first_divergence, reference_at
-from .report import CheckTolerances
+from .report import CheckOptions
 from .schemes import get_scheme
 from .stepping import reference_rollout
 from .view import ScenarioView
 
 
 @dataclass(frozen=True)
-class AdviceSettings:
+class AdviceOptions:
     """Named choices of the advice search.
 
     Attributes
@@ -45,7 +45,7 @@ class AdviceSettings:
     max_steps: int = 400_000
 
 
-ADVICE = AdviceSettings()
+ADVICE = AdviceOptions()
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ class DtAdvice:
                 "coarser_distance": self.coarser_distance, "tried": [list(p) for p in self.tried]}
 
 
-def _candidates(intervals: int, settings: AdviceSettings) -> list[tuple[int, int]]:
+def _candidates(intervals: int, settings: AdviceOptions) -> list[tuple[int, int]]:
     """(steps per comparison interval ``m``, comparison intervals per step ``q``), coarsest first."""
     coarse = [(1, q) for q in range(intervals, 0, -1) if intervals % q == 0]  # dt = h0 q
     fine = [(m, 1) for m in settings.divisors]                                 # dt = h0 / m
@@ -89,12 +89,12 @@ def _candidates(intervals: int, settings: AdviceSettings) -> list[tuple[int, int
 
 
 def advise_dt(view: ScenarioView, scheme: str, tolerance: float, horizon: float | None = None,
-              tol: CheckTolerances | None = None, settings: AdviceSettings = ADVICE) -> DtAdvice:
+              tol: CheckOptions | None = None, settings: AdviceOptions = ADVICE) -> DtAdvice:
     """The largest candidate dt whose reference map stays within ``tolerance`` of the continuous reference."""
     get_scheme(scheme)
     if not (tolerance > 0 and math.isfinite(tolerance)):
         raise InvalidArgument(f"--advise-dt needs a positive distance, got {tolerance!r}")
-    tol = tol or CheckTolerances()
+    tol = tol or CheckOptions()
     H = float(view.t_end if horizon is None else horizon)
     intervals = settings.points - 1
     t = np.linspace(0.0, H, settings.points)

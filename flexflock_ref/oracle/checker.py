@@ -35,7 +35,7 @@ from .report import (
     REPORT_VERSION,
     Candidate,
     CheckReport,
-    CheckTolerances,
+    CheckOptions,
     Diagnosis,
     Divergence,
     Invariant,
@@ -43,12 +43,12 @@ from .report import (
 from .trace import Trace
 from .view import per_view
 
-__all__ = ["DETAILS", "INVARIANTS", "REPORT_FORMAT", "REPORT_VERSION", "Candidate", "CheckReport", "CheckTolerances",
+__all__ = ["DETAILS", "INVARIANTS", "REPORT_FORMAT", "REPORT_VERSION", "Candidate", "CheckReport", "CheckOptions",
            "Diagnosis", "Divergence", "Invariant", "Reference", "check", "compare", "diagnose", "first_divergence",
            "invariants", "one_step", "reference_at", "wrap_angle"]
 
 
-def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANCES, scheme: str | None = None,
+def check(view: ScenarioView, tr: Trace, tol: CheckOptions = DEFAULT_TOLERANCES, scheme: str | None = None,
           dt: float | None = None, *, logged: bool = False, source_info=None) -> CheckReport:
     """Compare, diagnose (only when the comparison fails) and check the invariants.
 
@@ -80,7 +80,7 @@ def check(view: ScenarioView, tr: Trace, tol: CheckTolerances = DEFAULT_TOLERANC
                        t_compared=float(tr.t[compared - 1]) if compared else None, source_info=source_info)
 
 
-def _with_scheme_hint(view: ScenarioView, tr: Trace, diag: Diagnosis, tol: CheckTolerances,
+def _with_scheme_hint(view: ScenarioView, tr: Trace, diag: Diagnosis, tol: CheckOptions,
                       logged: bool = False) -> Diagnosis:
     """When no mistake explains the trace, try the reference's fixed-step maps (see :func:`.fixedstep.scheme_hint`)."""
     if diag.best not in ("none", "reference"):

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 from flexflock_base.commandline import Range, add_json, check_ranges, emit_json, json_target, refuse
 from flexflock_base.limits import LIMITS
 
-from .report import DEFAULT_TOLERANCES, CheckTolerances
+from .report import DEFAULT_TOLERANCES, CheckOptions
 from .tableaus import SCHEMES
 
 _DEFAULT = DEFAULT_TOLERANCES
@@ -94,7 +94,7 @@ class LoadedTrace:
     source_info: object = None  #: a bag's :class:`.bag.BagTrace` (topics, types, periods), else None
 
 
-def load_traces(paths, view, args, tol: CheckTolerances) -> list[LoadedTrace]:
+def load_traces(paths, view, args, tol: CheckOptions) -> list[LoadedTrace]:
     """Every trace, read and validated (for ``--scheme`` also its step grid) before any is checked."""
     from .bag import is_bag, read_bag_source
     from .replay import step_grid
@@ -113,7 +113,7 @@ def load_traces(paths, view, args, tol: CheckTolerances) -> list[LoadedTrace]:
     return out
 
 
-def check_loaded(view, loaded: LoadedTrace, tol: CheckTolerances, *, scheme: str | None = None,
+def check_loaded(view, loaded: LoadedTrace, tol: CheckOptions, *, scheme: str | None = None,
                  dt: float | None = None, advice: tuple = ()):
     """The report on one loaded trace (the per-trace work of the call, whatever format the trace came from)."""
     from .checker import check
@@ -130,7 +130,7 @@ def run(args) -> int:
                                                  "--topic-map": args.topic_map})
     from .view import load_view  # the numeric part, after every flag and path is valid
     view = load_view(args.scenario)
-    tol = CheckTolerances(rtol=args.rtol, atol=args.atol, replay_tol=args.replay_tol)
+    tol = CheckOptions(rtol=args.rtol, atol=args.atol, replay_tol=args.replay_tol)
     traces = load_traces(paths, view, args, tol)
     advice = ()
     if args.advise_dt is not None:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..simulate import simulate
-from .report import CheckTolerances, Divergence
+from .report import CheckOptions, Divergence
 from .trace import Trace
 from .view import ScenarioView
 
@@ -31,7 +31,7 @@ class Reference:
     message: str = ""      #: the run's own message (why it stopped, when it did)
 
 
-def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckTolerances) -> Reference:
+def reference_at(view: ScenarioView, t: np.ndarray, tol: CheckOptions) -> Reference:
     """Re-simulate at the trace's times (the horizon extended to the trace's last time if needed).
 
     The result has the trace's first K sample times, K < T when the reference run stopped or failed before
@@ -148,7 +148,7 @@ def first_divergence(view: ScenarioView, found: Samples, expected: Samples, d_ed
                       first.expected, first.found, first.error, first.tolerance), maxes
 
 
-def compare(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances):
+def compare(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckOptions):
     """First divergence from the continuous reference (or None) and the largest error per quantity."""
     d_ref = None
     if tr.d is not None:

@@ -15,7 +15,7 @@ from .compare import Reference, wrap_angle
 from .graphpath import Path, edge_masks, graph_at, has_full_d, path_of, trace_d, trace_path
 from .mutations import MUTATIONS
 from .pointoracle import PointOracle, random_states
-from .report import Candidate, CheckTolerances, Diagnosis
+from .report import Candidate, CheckOptions, Diagnosis
 from .trace import Trace
 from .view import ScenarioView, per_view
 
@@ -97,7 +97,7 @@ def _intervals(T: int, count: int) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, T - 2, min(count, T - 1))).astype(int))
 
 
-def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances) -> Diagnosis:
+def diagnose(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckOptions) -> Diagnosis:
     """Which candidate equations explain the trace's own steps best (see the module docstring)."""
     orc = PointOracle(view)
     L = view.length_scale

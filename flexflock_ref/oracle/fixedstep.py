@@ -22,7 +22,7 @@ from .graphpath import trace_path
 from .mutations import MUTATIONS
 from .pointoracle import PointOracle
 from .replay import StepGrid, replay, step_grid
-from .report import Candidate, CheckTolerances, Divergence
+from .report import Candidate, CheckOptions, Divergence
 from .schemes import SCHEMES, get_scheme
 from .stepping import reference_rollout
 from .trace import Trace
@@ -143,7 +143,7 @@ def continuous_distance(view: ScenarioView, tr: Trace, ref: Reference, grid: Ste
 
 
 def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str, dt: float | None,
-                     tol: CheckTolerances, *, logged: bool = False) -> FixedStepResult:
+                     tol: CheckOptions, *, logged: bool = False) -> FixedStepResult:
     """Replay ``tr`` under the reference's and every applicable mistake's map of ``scheme`` (``logged``: on the
     trace's logged periods, :func:`.replay.logged_grid`)."""
     get_scheme(scheme)
@@ -193,7 +193,7 @@ def fixed_step_check(view: ScenarioView, tr: Trace, ref: Reference, scheme: str,
                            ref_rep.worst_ratio, cands, None, **extra)
 
 
-def scheme_hint(view: ScenarioView, tr: Trace, exact_residual: float, tol: CheckTolerances, *,
+def scheme_hint(view: ScenarioView, tr: Trace, exact_residual: float, tol: CheckOptions, *,
                 logged: bool = False) -> str | None:
     """Without ``--scheme``: the reference's fixed-step map that explains the trace's steps, as a hint.
 

@@ -33,7 +33,7 @@ from ..scenario import Scenario, load_scenario, scenario_to_toml
 from ..simulate import simulate
 from .outputs import write_tree
 from .pointoracle import PointOracle, random_states, values_to_json, view_of
-from .report import CheckTolerances
+from .report import CheckOptions
 from .schemes import SCHEMES, step_function
 from .stepping import reference_rollout
 
@@ -43,7 +43,7 @@ NPZ_ARRAYS = ("t", "x", "y", "theta", "edges", "active", "d", "mu", "s", "Dstar"
 
 
 @dataclass(frozen=True)
-class GoldenSettings:
+class GoldenOptions:
     """What the suite contains.
 
     Attributes
@@ -75,7 +75,7 @@ class GoldenSettings:
     rollout_dt: float = 0.033
 
 
-SETTINGS = GoldenSettings()
+SETTINGS = GoldenOptions()
 
 #: built-in scenarios in the suite (shortened to the golden horizon)
 BUILTINS = ("paper_static_asp_cubic", "paper_static_fixed_cubic", "paper_static_asp_quadratic",
@@ -103,7 +103,7 @@ EXTRA = {
 }
 
 
-def suite_scenarios(settings: GoldenSettings = SETTINGS) -> list:
+def suite_scenarios(settings: GoldenOptions = SETTINGS) -> list:
     """The golden scenarios (validated :class:`flexflock_ref.Scenario` objects)."""
     out = []
     for name in BUILTINS:
@@ -154,7 +154,7 @@ def dumps(obj) -> str:
 
 
 # ---- the suite -------------------------------------------------------------------------------------
-def _points(view, k: int, settings: GoldenSettings) -> dict:
+def _points(view, k: int, settings: GoldenOptions) -> dict:
     orc = PointOracle(view)
     seed = settings.seed + k
     out = []
@@ -166,7 +166,7 @@ def _points(view, k: int, settings: GoldenSettings) -> dict:
             "points": out}
 
 
-def _steps(view, k: int, settings: GoldenSettings) -> dict:
+def _steps(view, k: int, settings: GoldenOptions) -> dict:
     """One step of each scheme at each dt from the first seeded states (the reference's discrete map)."""
     seed = settings.seed + k
     out = []
@@ -197,7 +197,7 @@ def rollout_csv(view, ro) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
+def write_suite(out, settings: GoldenOptions = SETTINGS) -> list[Path]:
     """Write the whole suite into ``out``; returns the written files (sorted).
 
     Every file is built in memory first and the set is written with :func:`.outputs.write_tree`: it
@@ -236,7 +236,7 @@ def write_suite(out, settings: GoldenSettings = SETTINGS) -> list[Path]:
         index.append({"name": sc.name, "field": sc.field, "policy": sc.policy, "potential": sc.potential,
                       "graph": sc.graph, "n": sc.n, "events": len(traj.events), "model_key": view.model.key,
                       "fixed_step_not_written": skipped, "files": paths})
-    tol = CheckTolerances()
+    tol = CheckOptions()
     put("README.md", _README.format(version=GOLDEN_VERSION, t_end=settings.t_end, samples=settings.samples,
                                     points=settings.points_per_scenario, point_rtol=settings.point_rtol,
                                     rtol=tol.rtol, atol=tol.atol, step_points=settings.step_points,

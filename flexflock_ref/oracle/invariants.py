@@ -12,7 +12,7 @@ from analysis.lowered import spacing_facts
 
 from .compare import Reference
 from .graphpath import edge_masks
-from .report import CheckTolerances, Invariant
+from .report import CheckOptions, Invariant
 from .trace import Trace
 from .view import ScenarioView, mapped
 
@@ -166,7 +166,7 @@ def _inv_kinematics(view, tr, ref, tol, ctx):
 INVARIANTS = (_inv_mu_positive, _inv_mu_below_r, _inv_s_bounds, _inv_d_rate, _inv_switching, _inv_kinematics)
 
 
-def invariants(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckTolerances) -> tuple:
+def invariants(view: ScenarioView, tr: Trace, ref: Reference, tol: CheckOptions) -> tuple:
     mu = view.pair_mu(tr.x, tr.y)
     ctx = {"mu": mu, "masks": edge_masks(view, mu)}
     return tuple(f(view, tr, ref, tol, ctx) for f in INVARIANTS)

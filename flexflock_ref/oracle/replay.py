@@ -3,7 +3,7 @@
 From each sample k of the trace the discrete map of the scheme (:mod:`.schemes`, composed from the
 generated right-hand side) is applied ``m_k`` times with step ``dt`` (``m_k`` = sample interval / dt,
 an integer), and the result is compared with the trace's sample k+1 at floating-point tolerance
-(``CheckTolerances.replay_tol`` of each quantity's scale). The graph of a step is the simulator's
+(``CheckOptions.replay_tol`` of each quantity's scale). The graph of a step is the simulator's
 switching rule (:mod:`.graphpath`) applied at the start of the step, held over the step (as robot
 code recomputes its neighbours once per control period). Internal states the trace lacks (d without
 ``d`` columns) are carried by the replay itself, from the scenario's d(t0); a pair that joins starts
@@ -22,7 +22,7 @@ from flexflock_base.limits import LIMITS
 from .compare import Samples, first_divergence, wrap_angle
 from .graphpath import Path, has_full_d
 from .periods import PeriodStats, period_stats
-from .report import CheckTolerances, Divergence
+from .report import CheckOptions, Divergence
 from .schemes import replay_function
 from .splits import identifiable, run_periods, solve_split
 from .stepping import advance
@@ -86,7 +86,7 @@ def logged_grid(tr: Trace, dt: float | None) -> StepGrid:
     return StepGrid(stats.nominal / per, m, dt is None, np.diff(np.asarray(tr.t, dtype=float)) / m, stats, per)
 
 
-def step_grid(tr: Trace, dt: float | None, tol: CheckTolerances, *, logged: bool = False) -> StepGrid:
+def step_grid(tr: Trace, dt: float | None, tol: CheckOptions, *, logged: bool = False) -> StepGrid:
     """The step grid of ``tr``: ``dt`` given (every interval a whole number of steps) or detected; with
     ``logged`` the logged periods themselves (:func:`logged_grid`).
 
@@ -160,7 +160,7 @@ class Replay:
 
 
 def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: str, mutation: str,
-           tol: CheckTolerances) -> Replay | None:
+           tol: CheckOptions) -> Replay | None:
     """Apply the (mistaken) discrete map from every sample and compare with the next (None: not applicable).
 
     Parameters
@@ -222,7 +222,7 @@ def replay(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, scheme: st
                   split)
 
 
-def unchecked_intervals(view: ScenarioView, grid: StepGrid, full_d: bool, tol: CheckTolerances) -> frozenset:
+def unchecked_intervals(view: ScenarioView, grid: StepGrid, full_d: bool, tol: CheckOptions) -> frozenset:
     """Intervals the replay cannot check: a gap of dropped messages whose split is not determined
     (:func:`.splits.identifiable`), and -- when the replay carries d that changes (ASP, no d in the trace) --
     every interval after such a gap, since d is not known there any more."""
@@ -255,7 +255,7 @@ def _replay_static(view: ScenarioView, tr: Trace, path: Path, grid: StepGrid, sc
     return Qn[:n].T, Qn[n:2 * n].T, Qn[2 * n:].T, Dn.T
 
 
-def _median_residual(view: ScenarioView, tr: Trace, px, py, pth, tol: CheckTolerances, rows=None) -> float:
+def _median_residual(view: ScenarioView, tr: Trace, px, py, pth, tol: CheckOptions, rows=None) -> float:
     """Median over the compared intervals of |predicted - trace| / |trace step| (positions / L, angles / pi)."""
     L = view.length_scale
     step = np.concatenate([np.diff(tr.x, axis=0) / L, np.diff(tr.y, axis=0) / L,

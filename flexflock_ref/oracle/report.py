@@ -12,7 +12,7 @@ CHECK_EXIT = {"match": 0, "mismatch": 1, "incomplete": 4}
 
 
 @dataclass(frozen=True)
-class CheckTolerances:
+class CheckOptions:
     """Tolerances of ``flexflock check`` (all dimensionless; see the module docstring).
 
     Attributes
@@ -66,7 +66,7 @@ class CheckTolerances:
 
 
 #: the defaults of ``flexflock check``
-DEFAULT_TOLERANCES = CheckTolerances()
+DEFAULT_TOLERANCES = CheckOptions()
 
 
 @dataclass(frozen=True)
@@ -116,7 +116,7 @@ class CheckReport:
     n_samples: int
     t_range: tuple
     matches: bool
-    tolerances: CheckTolerances
+    tolerances: CheckOptions
     first_divergence: Divergence | None
     max_errors: dict
     diagnosis: Diagnosis | None

@@ -18,8 +18,8 @@ from proofs_numeric.cli.args import (
 )
 from proofs_numeric.equilibria.feasibility import (
     REFERENCES,
-    DriftConfig,
-    FeasibilityConfig,
+    FeasibilityDriftOptions,
+    FeasibilityOptions,
     drift_simulation,
     min_lambda,
     reference_lambda,
@@ -58,10 +58,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--edges", default=None, help="with --graph edges: e.g. 0-1,1-2,2-0")
     parser.add_argument("--n", type=int, default=5, help=f"agents, 2..{LIMITS.max_search_agents} (default 5)")
     parser.add_argument("--field", default="cubic", help="cubic (default), quadratic or an expression in x, y")
-    parser.add_argument("--starts", type=int, default=FeasibilityConfig.n_starts,
-                        help=f"multistart starts, 1..{LIMITS.max_starts} (default {FeasibilityConfig.n_starts})")
-    parser.add_argument("--seed", type=int, default=FeasibilityConfig.seed)
-    parser.add_argument("--d-nom", type=float, default=FeasibilityConfig.d_nom)
+    parser.add_argument("--starts", type=int, default=FeasibilityOptions.n_starts,
+                        help=f"multistart starts, 1..{LIMITS.max_starts} (default {FeasibilityOptions.n_starts})")
+    parser.add_argument("--seed", type=int, default=FeasibilityOptions.seed)
+    parser.add_argument("--d-nom", type=float, default=FeasibilityOptions.d_nom)
     parser.add_argument("--simulate", action="store_true",
                         help="also simulate the complete graph at lambda = 0.5 * ln(rho_N)/2 (N = 4..8)")
     add_json(parser, "the result")
@@ -88,7 +88,7 @@ def _check(args):
 
 def run(args) -> int:
     edges, target = _check(args)
-    cfg = FeasibilityConfig(n_starts=args.starts, seed=args.seed, d_nom=args.d_nom)
+    cfg = FeasibilityOptions(n_starts=args.starts, seed=args.seed, d_nom=args.d_nom)
     res = min_lambda(args.field, args.n, edges, config=cfg)
     out = res.to_dict()
     out["note"] = "lam_best is an upper bound on lambda* (best multi-start witness), not a lower bound"
@@ -96,7 +96,7 @@ def run(args) -> int:
         out["reference_lambda"] = reference_lambda(args.n)
         out["reference"] = REFERENCES[args.n].__dict__
     if args.simulate and edges is None and args.n in REFERENCES and args.n >= 4:
-        out["drift_simulation"] = drift_simulation(args.field, args.n, args.d_nom, DriftConfig())
+        out["drift_simulation"] = drift_simulation(args.field, args.n, args.d_nom, FeasibilityDriftOptions())
     emit_json(out, target)
     if target != STDOUT:
         print(f"field {res.field}, N = {res.n}, {len(res.edges)} edges, d_nom = {res.d_nom}")

@@ -25,8 +25,8 @@ from proofs_numeric.cli.args import (
     toml_rule,
 )
 from proofs_numeric.equilibria.stationary import (
-    AnalysisConfig,
-    SearchConfig,
+    StationaryAnalysisOptions,
+    StationarySearchOptions,
     analyse_problem,
     make_problem,
     radius_edges,
@@ -47,11 +47,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--d-nom", type=float, default=2.0)
     parser.add_argument("--k-f", type=float, default=1.0)
     parser.add_argument("--r", type=float, default=10.0)
-    parser.add_argument("--starts", type=int, default=SearchConfig.n_starts,
-                        help=f"multistart starts, 1..{LIMITS.max_starts} (default {SearchConfig.n_starts})")
-    parser.add_argument("--seed", type=int, default=SearchConfig.seed)
-    parser.add_argument("--delta", type=float, default=SearchConfig.delta,
-                        help=f"required max|e| as a fraction of d_nom, positive (default {SearchConfig.delta:g})")
+    parser.add_argument("--starts", type=int, default=StationarySearchOptions.n_starts,
+                        help=f"multistart starts, 1..{LIMITS.max_starts} (default {StationarySearchOptions.n_starts})")
+    parser.add_argument("--seed", type=int, default=StationarySearchOptions.seed)
+    parser.add_argument("--delta", type=float, default=StationarySearchOptions.delta,
+                        help=f"required max|e| as a fraction of d_nom, positive (default {StationarySearchOptions.delta:g})")
     parser.add_argument("--max-points", type=int, default=6, help=f"points analysed per problem, 1..{_MAX_POINTS}")
     parser.add_argument("--profile", choices=("quick", "full"),
                         help="run the verdict profile instead (its problems are fixed: no search flag applies)")
@@ -137,8 +137,8 @@ def run(args) -> int:
         if target != STDOUT:
             print("\n".join(f"{v['kind']:12s} {v['params']}  {v['evidence']['summary']}" for v in verdicts))
         return 0
-    scfg = SearchConfig(n_starts=args.starts, seed=args.seed, delta=args.delta)
-    acfg = AnalysisConfig()
+    scfg = StationarySearchOptions(n_starts=args.starts, seed=args.seed, delta=args.delta)
+    acfg = StationaryAnalysisOptions()
     results, named = [], {}
     for n in args.n:
         edges = _radius_graph(args, n)

@@ -257,7 +257,7 @@ class Status(str, Enum):
 
 
 @dataclass(frozen=True)
-class BranchAndBound:
+class BranchAndBoundOptions:
     """Budget of :func:`prove`.
 
     Attributes
@@ -290,7 +290,7 @@ class ProofResult:
         Sub-boxes evaluated (summed over parts).
     undecided_boxes : int
         Sub-boxes left undecided when the budget ran out.
-    options : BranchAndBound
+    options : BranchAndBoundOptions
     witness : dict
         For REFUTED: the point (name -> float) and the enclosure of the expression there (``"value"``).
     argument : str
@@ -303,7 +303,7 @@ class ProofResult:
     box: tuple
     boxes: int
     undecided_boxes: int
-    options: BranchAndBound
+    options: BranchAndBoundOptions
     witness: dict = field(default_factory=dict)
     argument: str = ""
     parts: tuple = ()
@@ -325,12 +325,12 @@ def combine_parts(claim: str, parts: Sequence[ProofResult], argument: str, box: 
     status = (Status.REFUTED if Status.REFUTED in statuses else
               Status.PROVED if statuses == {Status.PROVED} else Status.UNDECIDED)
     witness = next((p.witness for p in parts if p.status is Status.REFUTED), {})
-    options = parts[0].options if parts else BranchAndBound()
+    options = parts[0].options if parts else BranchAndBoundOptions()
     return ProofResult(status, claim, box, sum(p.boxes for p in parts),
                        sum(p.undecided_boxes for p in parts), options, witness, argument, tuple(parts))
 
 
-def refuted_by_check(claim: str, problem: str, options: BranchAndBound) -> ProofResult:
+def refuted_by_check(claim: str, problem: str, options: BranchAndBoundOptions) -> ProofResult:
     """A symbolic precondition of an argument failed: the argument does not apply (undecided)."""
     return ProofResult(Status.UNDECIDED, claim, (), 0, 0, options, argument=f"precondition failed: {problem}")
 
@@ -364,7 +364,7 @@ def _bisect(b: Box) -> tuple[Box, Box] | None:
     return tuple(left), tuple(right)
 
 
-def branch_and_bound(enclosure: Enclosure, bounds: Box, relation: Relation, options: BranchAndBound,
+def branch_and_bound(enclosure: Enclosure, bounds: Box, relation: Relation, options: BranchAndBoundOptions,
                      claim: str, names: Sequence[str]) -> ProofResult:
     """Decide ``f REL c`` on the box ``bounds`` given an enclosure function of sub-boxes.
 
@@ -408,7 +408,7 @@ def branch_and_bound(enclosure: Enclosure, bounds: Box, relation: Relation, opti
 
 
 def prove(expr: sp.Expr, box: Mapping[sp.Symbol, tuple[float, float]], relation: str | Relation,
-          options: BranchAndBound = BranchAndBound()) -> ProofResult:
+          options: BranchAndBoundOptions = BranchAndBoundOptions()) -> ProofResult:
     """Decide ``expr REL c`` for every point of the closed box.
 
     Parameters
@@ -418,7 +418,7 @@ def prove(expr: sp.Expr, box: Mapping[sp.Symbol, tuple[float, float]], relation:
         Closed intervals (floats are exact binaries: the box is exactly what is reported).
     relation : str or Relation
         ``"> 0"``, ``">= 0"``, ``"< 2.5"``, ...
-    options : BranchAndBound
+    options : BranchAndBoundOptions
     """
     rel = Relation.parse(relation)
     symbols, bounds = _normalise_box(box)
@@ -450,7 +450,7 @@ def _closed(box: Mapping) -> str:
 
 
 def prove_quotient(f: sp.Expr, x: sp.Symbol, box: Mapping[sp.Symbol, tuple[float, float]],
-                   relation: str | Relation, options: BranchAndBound = BranchAndBound()) -> ProofResult:
+                   relation: str | Relation, options: BranchAndBoundOptions = BranchAndBoundOptions()) -> ProofResult:
     """Decide ``f/x REL c`` for x != 0 on the box, where f(0, .) = 0 identically (checked).
 
     On sub-boxes whose x-interval contains 0, f/x is enclosed by df/dx over the sub-box: by the mean
@@ -488,7 +488,7 @@ def _strip_t(p: sp.Expr) -> tuple[sp.Expr, int]:
 
 def prove_tail(f: sp.Expr, x: sp.Symbol, a: float, direction: int, sign: int,
                others: Mapping[sp.Symbol, tuple[float, float]] | None = None, tail_map: str = "exp",
-               options: BranchAndBound = BranchAndBound()) -> ProofResult:
+               options: BranchAndBoundOptions = BranchAndBoundOptions()) -> ProofResult:
     """Prove ``sign * f > 0`` on the ray x >= a (direction +1) or x <= -a (direction -1), a > 0.
 
     The ray is mapped onto t in (0, 1] by :data:`TAIL_MAPS` (a bijection); sympy rewrites f(x(t)) as
@@ -519,7 +519,7 @@ def prove_tail(f: sp.Expr, x: sp.Symbol, a: float, direction: int, sign: int,
 
 def prove_sign_matches(f: sp.Expr, x: sp.Symbol, others: Mapping[sp.Symbol, tuple[float, float]] | None = None,
                        a: float = 4.0, tail_map: str = "exp",
-                       options: BranchAndBound = BranchAndBound()) -> ProofResult:
+                       options: BranchAndBoundOptions = BranchAndBoundOptions()) -> ProofResult:
     """Prove sign(f) = sign(x) for every real x (f(0) = 0 and f/x > 0 for x != 0), others in a closed box.
 
     If f/x does not depend on x (f = x q) it suffices that q > 0 on the box of the others. Otherwise:
@@ -559,7 +559,7 @@ def _affine_positive_open(factor: sp.Expr, var: sp.Symbol, lo: float, hi: float)
 
 
 def prove_factored(expr: sp.Expr, factors: Sequence[tuple[sp.Expr, sp.Symbol]],
-                   box: Mapping[sp.Symbol, tuple[float, float]], options: BranchAndBound = BranchAndBound()
+                   box: Mapping[sp.Symbol, tuple[float, float]], options: BranchAndBoundOptions = BranchAndBoundOptions()
                    ) -> ProofResult:
     """Prove ``expr > 0`` on the box with the end points where the affine factors vanish excluded.
 
@@ -582,7 +582,7 @@ def prove_factored(expr: sp.Expr, factors: Sequence[tuple[sp.Expr, sp.Symbol]],
 
 def prove_positive_on_line(f: sp.Expr, x: sp.Symbol, others: Mapping[sp.Symbol, tuple[float, float]] | None = None,
                            a: float = 4.0, tail_map: str = "exp",
-                           options: BranchAndBound = BranchAndBound()) -> ProofResult:
+                           options: BranchAndBoundOptions = BranchAndBoundOptions()) -> ProofResult:
     """Prove f > 0 for every real x (others in a closed box): [-a, a] by :func:`prove`, the two rays
     by :func:`prove_tail`."""
     others = dict(others or {})

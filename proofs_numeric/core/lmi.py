@@ -26,7 +26,7 @@ import scipy.linalg as sla
 
 
 @dataclass(frozen=True)
-class LMITolerances:
+class LMIOptions:
     """Named tolerances of :func:`lyapunov_certificate`.
 
     Attributes
@@ -105,7 +105,7 @@ def _stable_subspace(A: np.ndarray, thresh: float):
     return Z[:, :k], k
 
 
-def _recheck(As: np.ndarray, P: np.ndarray, eps: float, tol: LMITolerances):
+def _recheck(As: np.ndarray, P: np.ndarray, eps: float, tol: LMIOptions):
     P = 0.5 * (P + P.T)
     Q = As.T @ P + P @ As
     Q = 0.5 * (Q + Q.T)
@@ -119,7 +119,7 @@ def _recheck(As: np.ndarray, P: np.ndarray, eps: float, tol: LMITolerances):
     return P, eP, eQ, float(eP - bound_P), float(-eQ - bound_Q)
 
 
-def lyapunov_certificate(A, *, eps: float = 1e-6, tol: LMITolerances = LMITolerances()) -> LMICertificate:
+def lyapunov_certificate(A, *, eps: float = 1e-6, tol: LMIOptions = LMIOptions()) -> LMICertificate:
     """Lyapunov certificate for x' = A x (restricted to the stable subspace when A is degenerate).
 
     Parameters
@@ -127,7 +127,7 @@ def lyapunov_certificate(A, *, eps: float = 1e-6, tol: LMITolerances = LMITolera
     A : array_like, shape (n, n)
     eps : float
         Requested decay margin in ``A^T P + P A <= -eps I``.
-    tol : LMITolerances
+    tol : LMIOptions
 
     Returns
     -------

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass
 
 from flexflock_base.errors import InvalidArgument
 
-from proofs_numeric.core.interval import BranchAndBound
+from proofs_numeric.core.interval import BranchAndBoundOptions
 
 __all__ = [
     "PROFILES",
@@ -71,14 +71,14 @@ class CertificateProfile:
         Closed boxes of the sensing range r and d_nom for ``lambda_condition`` (need d_nom < r).
     tail_a : float
         |x| <= tail_a by enclosure, beyond by tail maps.
-    options : BranchAndBound
+    options : BranchAndBoundOptions
     """
 
     lam_max: float
     r_box: tuple
     d_nom_box: tuple
     tail_a: float
-    options: BranchAndBound
+    options: BranchAndBoundOptions
 
 
 @dataclass(frozen=True)
@@ -166,7 +166,7 @@ PROFILES: dict[str, RunProfile] = {
         CampaignProfile((("static", 40), ("radius", 16), ("compare", 16)), reps=3, shrink_sims=8, power_study=False,
                         horizons=(("static", Horizon(60.0, 121)), ("radius", Horizon(20.0, 41)),
                                   ("compare", Horizon(60.0, 601)))),
-        CertificateProfile(3.0, (5.0, 20.0), (0.5, 4.0), 4.0, BranchAndBound(max_boxes=5_000, prec_bits=64)),
+        CertificateProfile(3.0, (5.0, 20.0), (0.5, 4.0), 4.0, BranchAndBoundOptions(max_boxes=5_000, prec_bits=64)),
         FeasibilityProfile(_NS, ("quadratic", "cubic"), 16, (("quadratic", 4), ("quadratic", 5), ("cubic", 5))),
         StationaryProfile(n_starts=10, max_points=3, ns=(5,), radius_ns=(5,)),
         # N = 100 costs about 6 s (one run, its tight re-run, the 3x tight convergence confirmation)
@@ -178,7 +178,7 @@ PROFILES: dict[str, RunProfile] = {
                         horizons=(("static", Horizon(150.0, 301)), ("radius", Horizon(60.0, 121)),
                                   ("compare", Horizon(150.0, 1501)))),
         CertificateProfile(20.0, (1.0, 100.0), (0.05, 0.95), 8.0,
-                           BranchAndBound(max_boxes=200_000, max_depth=60, prec_bits=128)),
+                           BranchAndBoundOptions(max_boxes=200_000, max_depth=60, prec_bits=128)),
         FeasibilityProfile(_NS, ("quadratic", "cubic"), 120,
                            (("quadratic", 4), ("quadratic", 5), ("cubic", 4), ("cubic", 5))),
         StationaryProfile(n_starts=60, max_points=8, ns=_NS, radius_ns=(5, 6, 7, 8)),

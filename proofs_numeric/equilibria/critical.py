@@ -50,7 +50,7 @@ from proofs_numeric.core.interval import ArbExpr, ball, precision
 
 __all__ = [
     "Certificate",
-    "CriticalTolerances",
+    "CriticalOptions",
     "TrapProblem",
     "Vanishing",
     "conditions",
@@ -70,7 +70,7 @@ HI, REST, LO = 1, 0, -1
 
 
 @dataclass(frozen=True)
-class CriticalTolerances:
+class CriticalOptions:
     """Named tolerances of the Newton solve, the certificate and the continuation.
 
     Attributes
@@ -111,7 +111,7 @@ class CriticalTolerances:
     lam_cap: float = 3.0
 
 
-TOL = CriticalTolerances()
+TOL = CriticalOptions()
 
 
 @dataclass(frozen=True)
@@ -259,7 +259,7 @@ def edge_mu(prob: TrapProblem, u, a: int = 0, b: int = 1) -> np.ndarray:
     return np.array([math.hypot(*(X[i] - X[j])) for i, j in prob.edges])
 
 
-def family_dimension(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> int:
+def family_dimension(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalOptions = TOL) -> int:
     """Rank deficiency of the gauge-fixed Jacobian at ``u`` (0: an isolated critical point)."""
     if not len(u):
         return 0
@@ -281,7 +281,7 @@ def residual(prob: TrapProblem, u: np.ndarray, lam: float) -> float:
     return float(np.max(np.abs(_F(prob, u, lam)))) if len(u) else 0.0
 
 
-def solve(prob: TrapProblem, u0: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> np.ndarray | None:
+def solve(prob: TrapProblem, u0: np.ndarray, lam: float, tol: CriticalOptions = TOL) -> np.ndarray | None:
     """Newton from ``u0`` (MINPACK hybrid, then Levenberg-Marquardt for rank-deficient families); None unless
     max|G| < tol.newton_tol."""
     u = np.asarray(u0, float)
@@ -297,7 +297,7 @@ def solve(prob: TrapProblem, u0: np.ndarray, lam: float, tol: CriticalTolerances
     return None
 
 
-def conditions(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> tuple[bool, str]:
+def conditions(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalOptions = TOL) -> tuple[bool, str]:
     """Do the class's sign and range conditions hold at ``u`` (floats, with ``sign_margin``)? (ok, what fails)."""
     mu = edge_mu(prob, u)
     lo, hi = prob.d_nom * math.exp(-lam), prob.d_nom * math.exp(lam)
@@ -394,7 +394,7 @@ def _fail(lam, rad, tol, why, margins=None, zf=(), ka=()):
     return Certificate("INCONCLUSIVE", lam, rad, tol.prec_bits, why, margins or {}, zf, ka)
 
 
-def krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> Certificate:
+def krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalOptions = TOL) -> Certificate:
     """Prove, in arb, a trapping state of the class near ``u`` at ``lam`` (see the module docstring); the box
     radii of ``tol.box_radii`` are tried in turn, the first proof (or the last failure) is returned."""
     cert = None
@@ -405,7 +405,7 @@ def krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalToleranc
     return cert
 
 
-def _krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances, rel: float) -> Certificate:
+def _krawczyk(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalOptions, rel: float) -> Certificate:
     X = positions(u, prob.n)
     f0 = edge_force(prob.potential, prob.r)[0]
     phis = {k: float(f0(math.hypot(*(X[prob.edges[k][0]] - X[prob.edges[k][1]])),
@@ -539,7 +539,7 @@ class Vanishing:
 
 
 def follow(prob: TrapProblem, u: np.ndarray, lam_from: float, lam_to: float,
-           tol: CriticalTolerances = TOL) -> np.ndarray | None:
+           tol: CriticalOptions = TOL) -> np.ndarray | None:
     """The branch through ``u`` at ``lam_from`` carried to ``lam_to`` in steps of ``lam_step`` (None if lost)."""
     k = max(1, math.ceil(abs(lam_to - lam_from) / tol.lam_step))
     v = np.asarray(u, float)
@@ -558,7 +558,7 @@ def _alive(prob, u, lam, tol):
     return (v, "") if ok else (None, why)
 
 
-def vanishing_lambda(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalTolerances = TOL) -> Vanishing:
+def vanishing_lambda(prob: TrapProblem, u: np.ndarray, lam: float, tol: CriticalOptions = TOL) -> Vanishing:
     """Follow the class from ``lam`` (where ``u`` solves it) upward; bracket the lambda where it stops existing."""
     lam_max = prob.lam_max
     good_lam, good_u, steps = lam, np.asarray(u, float), 0

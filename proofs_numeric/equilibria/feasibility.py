@@ -98,7 +98,7 @@ def error_lower_bound(ratio: float, lam: float, d_nom: float) -> float:
 
 
 @dataclass(frozen=True)
-class FeasibilityConfig:
+class FeasibilityOptions:
     """Multi-start settings and re-check tolerances.
 
     Attributes
@@ -181,7 +181,7 @@ def _mp_mu(model: Model, positions: np.ndarray, edges, dps: int):
         return [mpmath.sqrt((X[j][0] - X[i][0]) ** 2 + (X[j][1] - X[i][1]) ** 2) for i, j in edges]
 
 
-def min_lambda(field_name: str = "quadratic", n: int = 5, edges=None, *, config: FeasibilityConfig = FeasibilityConfig()
+def min_lambda(field_name: str = "quadratic", n: int = 5, edges=None, *, config: FeasibilityOptions = FeasibilityOptions()
                ) -> FeasibilityResult:
     """Multi-start upper bound on lambda* for ``n`` agents on ``edges`` (default complete) in a field.
 
@@ -247,7 +247,7 @@ def _recheck(model, w, n, edges, config, mu_fn):
 
 # ---- verdicts -----------------------------------------------------------------------------------
 
-def threshold_verdict(res: FeasibilityResult, config: FeasibilityConfig) -> Verdict:
+def threshold_verdict(res: FeasibilityResult, config: FeasibilityOptions) -> Verdict:
     """"feasibility_threshold": the multi-start's best witness and its distance to the reference value."""
     ref = reference_lambda(res.n) if len(res.edges) == res.n * (res.n - 1) // 2 else None
     params = {"field": res.field, "graph": "complete", "n": res.n, "d_nom": res.d_nom}
@@ -276,7 +276,7 @@ def threshold_verdict(res: FeasibilityResult, config: FeasibilityConfig) -> Verd
 def feasibility_verdicts(profile="quick") -> list[Verdict]:
     """Verdicts "feasibility_threshold" (per field, N) and "thm1_lambda_any_positive" (per field, N)."""
     prof = profile_named(profile).feasibility
-    config = FeasibilityConfig(n_starts=prof.n_starts)
+    config = FeasibilityOptions(n_starts=prof.n_starts)
     out, results = [], {}
     for fld in prof.fields:
         for n in prof.ns:
@@ -291,7 +291,7 @@ def feasibility_verdicts(profile="quick") -> list[Verdict]:
     return out
 
 
-def _n3_verdict(res: FeasibilityResult, config: FeasibilityConfig) -> Verdict:
+def _n3_verdict(res: FeasibilityResult, config: FeasibilityOptions) -> Verdict:
     """N = 3: lambda* = 0 is attained (equilateral triangle), so every lambda > 0 admits e = 0."""
     ok = res.n_accepted > 0 and res.lam_best <= config.match_rtol
     ev = Evidence("multi-start CasADi+IPOPT witness", f"witness with max|ln(mu/d_nom)| = {res.lam_best:.2e}: "
@@ -306,7 +306,7 @@ def _n3_verdict(res: FeasibilityResult, config: FeasibilityConfig) -> Verdict:
 # ---- below the threshold: the drift mechanism -----------------------------------------------------
 
 @dataclass(frozen=True)
-class DriftConfig:
+class FeasibilityDriftOptions:
     """Simulation below lambda*: lambda = fraction * ln(rho_N)/2, random start, CVODES.
 
     Attributes
@@ -327,7 +327,7 @@ class DriftConfig:
     box: float = 1.5
 
 
-def drift_simulation(field_name: str, n: int, d_nom: float = 2.0, cfg: DriftConfig = DriftConfig()) -> dict:
+def drift_simulation(field_name: str, n: int, d_nom: float = 2.0, cfg: FeasibilityDriftOptions = FeasibilityDriftOptions()) -> dict:
     """Complete graph, ASP, quadratic potential at lambda = fraction * lambda*: does e stay away from 0?"""
     from analysis.system import build_system
 
@@ -360,8 +360,8 @@ def drift_simulation(field_name: str, n: int, d_nom: float = 2.0, cfg: DriftConf
             "s_bounds": [math.exp(-lam), math.exp(lam)]}
 
 
-def drift_verdict(field_name: str, n: int, res: FeasibilityResult | None, config: FeasibilityConfig,
-                  cfg: DriftConfig = DriftConfig()) -> Verdict:
+def drift_verdict(field_name: str, n: int, res: FeasibilityResult | None, config: FeasibilityOptions,
+                  cfg: FeasibilityDriftOptions = FeasibilityDriftOptions()) -> Verdict:
     """"thm1_lambda_any_positive" for the complete graph: FALSIFIED needs (i) the lower bound as a theorem
     with an elementary proof (N = 4, 5 only), (ii) the multi-start agreeing with it, (iii) a simulation at
     lambda = fraction * lambda* whose max|e| respects the bound and whose d drift steadily."""

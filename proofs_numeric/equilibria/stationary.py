@@ -26,7 +26,7 @@ import numpy as np
 
 from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.core.profiles import profile_named
-from proofs_numeric.equilibria.stationary_analysis import AnalysisConfig, Attraction, Character, attraction, characterise
+from proofs_numeric.equilibria.stationary_analysis import StationaryAnalysisOptions, Attraction, Character, attraction, characterise
 from proofs_numeric.equilibria.stationary_model import (
     StationaryProblem,
     compact_dynamics,
@@ -36,7 +36,7 @@ from proofs_numeric.equilibria.stationary_model import (
     s_inverse,
     s_rate_factor,
 )
-from proofs_numeric.equilibria.stationary_search import SearchConfig, StationaryPoint, search
+from proofs_numeric.equilibria.stationary_search import StationarySearchOptions, StationaryPoint, search
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 
 __all__ = [
@@ -44,10 +44,10 @@ __all__ = [
     "FAILED_STEP",
     "RADIUS_PROBLEMS",
     "AnalysedPoint",
-    "AnalysisConfig",
+    "StationaryAnalysisOptions",
     "ProblemAnalysis",
-    "RadiusProblems",
-    "SearchConfig",
+    "RadiusProblemOptions",
+    "StationarySearchOptions",
     "StationaryProblem",
     "analyse_problem",
     "compact_dynamics",
@@ -119,8 +119,8 @@ class ProblemAnalysis:
     n_accepted: int
     n_points: int
     points: tuple
-    search_config: SearchConfig
-    analysis_config: AnalysisConfig
+    search_config: StationarySearchOptions
+    analysis_config: StationaryAnalysisOptions
 
     def to_dict(self) -> dict:
         return {"problem": self.problem.label(), "edges": [list(e) for e in self.problem.edges],
@@ -130,7 +130,7 @@ class ProblemAnalysis:
                 "search_config": asdict(self.search_config), "analysis_config": asdict(self.analysis_config)}
 
 
-def analyse_problem(prob: StationaryProblem, scfg: SearchConfig, acfg: AnalysisConfig,
+def analyse_problem(prob: StationaryProblem, scfg: StationarySearchOptions, acfg: StationaryAnalysisOptions,
                     max_points: int = 6) -> ProblemAnalysis:
     """Search, then characterise and simulate the (at most ``max_points``) points found."""
     res = search(prob, scfg)
@@ -144,7 +144,7 @@ def analyse_problem(prob: StationaryProblem, scfg: SearchConfig, acfg: AnalysisC
                            scfg, acfg)
 
 
-def verdict_from_analysis(an: ProblemAnalysis, scfg: SearchConfig) -> Verdict:
+def verdict_from_analysis(an: ProblemAnalysis, scfg: StationarySearchOptions) -> Verdict:
     lab = an.problem.label()
     acfg = an.analysis_config
     params = {k: lab[k] for k in ("field", "potential", "policy", "n", "graph", "lambda")}
@@ -184,7 +184,7 @@ def verdict_from_analysis(an: ProblemAnalysis, scfg: SearchConfig) -> Verdict:
 
 
 @dataclass(frozen=True)
-class RadiusProblems:
+class RadiusProblemOptions:
     """The radius-graph problems: positions uniform in [-box, box]^2 from ``seed``, edges closer than r."""
 
     seed: int = 20240505
@@ -192,7 +192,7 @@ class RadiusProblems:
     r: float = 2.5
 
 
-RADIUS_PROBLEMS = RadiusProblems()
+RADIUS_PROBLEMS = RadiusProblemOptions()
 
 
 def profile_problems(profile) -> list[StationaryProblem]:
@@ -221,6 +221,6 @@ def profile_problems(profile) -> list[StationaryProblem]:
 def stationary_verdicts(profile="quick") -> list[Verdict]:
     """One "invariant_set_only_e0" verdict per (field, potential, policy, N, lambda, graph) of the profile."""
     prof = profile_named(profile).stationary
-    scfg, acfg = SearchConfig(n_starts=prof.n_starts), AnalysisConfig()
+    scfg, acfg = StationarySearchOptions(n_starts=prof.n_starts), StationaryAnalysisOptions()
     return [verdict_from_analysis(analyse_problem(pr, scfg, acfg, prof.max_points), scfg)
             for pr in profile_problems(profile)]

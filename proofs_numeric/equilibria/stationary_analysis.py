@@ -8,16 +8,16 @@ import numpy as np
 
 from analysis.system import build_system
 
-from proofs_numeric.core.lmi import LMITolerances, lyapunov_certificate
+from proofs_numeric.core.lmi import LMIOptions, lyapunov_certificate
 from proofs_numeric.core.odeint import integrate
 from proofs_numeric.equilibria.stationary_model import REST, StationaryProblem, compact_dynamics, s_inverse
 from proofs_numeric.equilibria.stationary_search import StationaryPoint
 
-__all__ = ["AnalysisConfig", "Attraction", "Character", "EigenCounts", "HorizonSample", "attraction",
+__all__ = ["StationaryAnalysisOptions", "Attraction", "Character", "EigenCounts", "HorizonSample", "attraction",
            "characterise"]
 
 @dataclass(frozen=True)
-class AnalysisConfig:
+class StationaryAnalysisOptions:
     """Tolerances of :func:`characterise` and :func:`attraction`.
 
     Attributes
@@ -118,7 +118,7 @@ def _eig_counts(J: np.ndarray, zero_tol: float) -> EigenCounts:
                        float(ev.real.max()) if ev.size else float("nan"), tuple(sorted(float(x) for x in ev.real)))
 
 
-def characterise(prob: StationaryProblem, pt: StationaryPoint, cfg: AnalysisConfig = AnalysisConfig()) -> Character:
+def characterise(prob: StationaryProblem, pt: StationaryPoint, cfg: StationaryAnalysisOptions = StationaryAnalysisOptions()) -> Character:
     """Jacobian eigenvalues (full unicycle and holonomic reduction, CasADi AD) and an LMI certificate.
 
     Degenerate directions: every agent with H_i G_i^T = 0 has a free heading (zero column in theta) and,
@@ -138,7 +138,7 @@ def characterise(prob: StationaryProblem, pt: StationaryPoint, cfg: AnalysisConf
     Jf = np.asarray(ca.Function("Jf", [zs], [ca.jacobian(full(zs), zs)])(zf))
     zrs = ca.SX.sym("z", zr.size)
     Jr = np.asarray(ca.Function("Jr", [zrs], [ca.jacobian(reduced(zrs), zrs)])(zr))
-    cert = lyapunov_certificate(Jr, tol=LMITolerances(zero_tol=cfg.zero_tol))
+    cert = lyapunov_certificate(Jr, tol=LMIOptions(zero_tol=cfg.zero_tol))
     red = _eig_counts(Jr, cfg.zero_tol)
     if red.n_pos:
         character = "unstable (reduced Jacobian has an eigenvalue with Re > 0)"
@@ -150,10 +150,10 @@ def characterise(prob: StationaryProblem, pt: StationaryPoint, cfg: AnalysisConf
     return Character(_eig_counts(Jf, cfg.zero_tol), red, cert.summary(), character, tuple(th.tolist()))
 
 
-def attraction(prob: StationaryProblem, pt: StationaryPoint, cfg: AnalysisConfig = AnalysisConfig(), *,
+def attraction(prob: StationaryProblem, pt: StationaryPoint, cfg: StationaryAnalysisOptions = StationaryAnalysisOptions(), *,
                rtol: float | None = None, seed_offset: int = 0) -> Attraction:
     """Simulate the *original* closed loop (finite d) from a small perturbation of ``pt`` (criteria in
-    :class:`AnalysisConfig`)."""
+    :class:`StationaryAnalysisOptions`)."""
     sysm = build_system(prob.model, prob.n, prob.edges)
     n, m = prob.n, len(prob.edges)
     d_nom = prob.params[0]

@@ -21,10 +21,10 @@ from analysis.system import build_system
 from proofs_numeric.core.odeint import integrate
 from proofs_numeric.equilibria.stationary_model import HI, LO, REST, StationaryProblem, compact_dynamics, s_direct_model
 
-__all__ = ["SearchConfig", "SearchResult", "StationaryPoint", "check_point", "search"]
+__all__ = ["StationarySearchOptions", "SearchResult", "StationaryPoint", "check_point", "search"]
 
 @dataclass(frozen=True)
-class SearchConfig:
+class StationarySearchOptions:
     """Multi-start settings and the acceptance tolerances (all float64 re-checks).
 
     Attributes
@@ -95,7 +95,7 @@ class StationaryPoint:
     G_norm: list
     HG_norm: list
     start: int
-    g_tol: float = 1e-6      #: set from SearchConfig.g_tol by :func:`search`
+    g_tol: float = 1e-6      #: set from StationarySearchOptions.g_tol by :func:`search`
 
     @property
     def max_abs_e(self) -> float:
@@ -126,7 +126,7 @@ class SearchResult:
     n_starts: int
     n_success: int          #: IPOPT reported success
     n_accepted: int         #: starts whose point passed the float64 re-check (before de-duplication)
-    config: SearchConfig = field(repr=False)
+    config: StationarySearchOptions = field(repr=False)
 
 
 # ---- the search ---------------------------------------------------------------------------------
@@ -209,7 +209,7 @@ def _bounds(prob, cfg, modes, k_edge, sign, rng_s0):
     return lbx, ubx, lbg, ubg
 
 
-def check_point(prob: StationaryProblem, w: np.ndarray, modes, cfg: SearchConfig, residual_tol: float):
+def check_point(prob: StationaryProblem, w: np.ndarray, modes, cfg: StationarySearchOptions, residual_tol: float):
     """Float64 re-check of a candidate (residual, modes, |e| >= delta); None when it fails."""
     _, diag = _search_functions(prob)
     n, m = prob.n, len(prob.edges)
@@ -259,7 +259,7 @@ def _flow_start(prob, pos, s0, cfg):
     return zT[:2 * prob.n], (zT[2 * prob.n:] if prob.adaptive else s0)
 
 
-def search(prob: StationaryProblem, cfg: SearchConfig = SearchConfig()) -> SearchResult:
+def search(prob: StationaryProblem, cfg: StationarySearchOptions = StationarySearchOptions()) -> SearchResult:
     """Multi-start search for stationary points with max|e| >= delta (seeded, see module doc).
 
     Even starts follow the reduced flow first (:func:`_flow_start`) and take the modes it suggests; odd

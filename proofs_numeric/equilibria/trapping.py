@@ -27,7 +27,7 @@ from proofs_numeric.equilibria.critical import (
     LO,
     REST,
     TOL,
-    CriticalTolerances,
+    CriticalOptions,
     TrapProblem,
     conditions,
     edge_mu,
@@ -42,11 +42,11 @@ from proofs_numeric.equilibria.critical import (
 )
 from proofs_numeric.equilibria.flow import flow_end, linearisation
 
-__all__ = ["AsymptoticState", "TrapClass", "TrapTolerances", "asymptotic_state", "canonical_key", "classify"]
+__all__ = ["AsymptoticState", "TrapClass", "TrappingOptions", "asymptotic_state", "canonical_key", "classify"]
 
 
 @dataclass(frozen=True)
-class TrapTolerances:
+class TrappingOptions:
     """Named thresholds of the extraction and the grouping.
 
     Attributes
@@ -79,7 +79,7 @@ class TrapTolerances:
     near_vanish: float = 1e-3
 
 
-TRAP = TrapTolerances()
+TRAP = TrappingOptions()
 NAMES = {HI: "upper", LO: "lower", REST: "rest"}
 
 
@@ -147,7 +147,7 @@ def _gradient_points(field_name: str, x: np.ndarray, y: np.ndarray) -> np.ndarra
     return np.column_stack([np.broadcast_to(gx(x, y), x.shape), np.broadcast_to(gy(x, y), x.shape)]).astype(float)
 
 
-def asymptotic_state(traj, params: dict, source: dict, tol: TrapTolerances = TRAP) -> AsymptoticState | None:
+def asymptotic_state(traj, params: dict, source: dict, tol: TrappingOptions = TRAP) -> AsymptoticState | None:
     """The asymptotic state of a saved trajectory (``traj``: arrays t, x, y, edges, active, d, mu, s, e, V), or None
     when the run ends converged (max|e| < rest_tol) or has no active edge at the end.
 
@@ -371,7 +371,7 @@ def _modes_fixed(prob: TrapProblem, u: np.ndarray, lam: float) -> tuple:
     return tuple(out)
 
 
-def _polish(st: AsymptoticState, tol: TrapTolerances, ctol: CriticalTolerances):
+def _polish(st: AsymptoticState, tol: TrappingOptions, ctol: CriticalOptions):
     """(problem in the canonical labelling, u, key, distance of the run's mu to mu*, rounds) or why not.
 
     Starts from the run's own modes; when they give no consistent critical point, from the modes and positions
@@ -386,7 +386,7 @@ def _polish(st: AsymptoticState, tol: TrapTolerances, ctol: CriticalTolerances):
     return again if not isinstance(again, str) else f"{got}; from the flow's end: {again}"
 
 
-def _polish_from(st: AsymptoticState, modes: tuple, X0: np.ndarray, tol: TrapTolerances, ctol: CriticalTolerances):
+def _polish_from(st: AsymptoticState, modes: tuple, X0: np.ndarray, tol: TrappingOptions, ctol: CriticalOptions):
     prob = _problem_of(st)
     for rounds in range(1, tol.mode_rounds + 1):
         if not any(m != REST for m in modes):
@@ -411,8 +411,8 @@ def _polish_from(st: AsymptoticState, modes: tuple, X0: np.ndarray, tol: TrapTol
     return f"no consistent modes after {tol.mode_rounds} active-set rounds"
 
 
-def _same_branch(peers: list, prob: TrapProblem, u: np.ndarray, lam: float, tol: TrapTolerances,
-                 ctol: CriticalTolerances):
+def _same_branch(peers: list, prob: TrapProblem, u: np.ndarray, lam: float, tol: TrappingOptions,
+                 ctol: CriticalOptions):
     """The class among ``peers`` (same labelled graph) whose critical point, carried to ``lam``, has the same
     sorted distances as ``u`` (one branch seen at two lambdas), or None."""
     mine = np.sort(edge_mu(prob, u))
@@ -426,7 +426,7 @@ def _same_branch(peers: list, prob: TrapProblem, u: np.ndarray, lam: float, tol:
     return None
 
 
-def classify(states: list, tol: TrapTolerances = TRAP, ctol: CriticalTolerances = TOL) -> tuple[list, list]:
+def classify(states: list, tol: TrappingOptions = TRAP, ctol: CriticalOptions = TOL) -> tuple[list, list]:
     """Group the states into classes; returns (classes, notes on states that did not polish into one)."""
     classes: dict = {}
     notes = []

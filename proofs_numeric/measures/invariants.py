@@ -1,7 +1,7 @@
 """Trace invariants of simulated trajectories: what the theorems say must hold along every run.
 
 Each check returns an :class:`InvariantResult` with a *robustness margin* (> 0 holds, <= 0 violated) so
-the same numbers serve verdicts, campaigns and reports. Tolerances are fields of :class:`TraceTolerances`;
+the same numbers serve verdicts, campaigns and reports. Tolerances are fields of :class:`TraceOptions`;
 convergence is judged by the project's one convergence and drift rule (:mod:`proofs_numeric.core.rules`).
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from proofs_numeric.core.rules import CONVERGENCE, DRIFT, ConvergenceRule, Drift
 
 
 @dataclass(frozen=True)
-class TraceTolerances:
+class TraceOptions:
     """Named thresholds of the trace checks.
 
     v_increase_rtol : a rise of V between two samples (no switch between them) counts as an increase when it
@@ -32,7 +32,7 @@ class TraceTolerances:
     growth_rate_tol: float = 1e-3
 
 
-TRACE_TOL = TraceTolerances()
+TRACE_TOL = TraceOptions()
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ def _switch_mask(traj) -> np.ndarray:
     return np.any(a[1:] != a[:-1], axis=1) if a.size else np.zeros(len(traj.t) - 1, bool)
 
 
-def v_between(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
+def v_between(traj, tol: TraceOptions = TRACE_TOL) -> InvariantResult:
     """V non-increasing between switches (samples with the same edge set)."""
     dV = np.diff(traj.V)
     same = ~_switch_mask(traj)
@@ -110,7 +110,7 @@ def no_edge_lost(traj) -> InvariantResult:
     return InvariantResult("no_edge_lost", True, 1.0, f"no edge removed ({joins} joins)", {"joins": joins})
 
 
-def spacing_bounds(traj, d_nom: float, lam: float, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
+def spacing_bounds(traj, d_nom: float, lam: float, tol: TraceOptions = TRACE_TOL) -> InvariantResult:
     """s in (e^-lambda, e^lambda) and D* in (d_nom e^-lambda, d_nom e^lambda) on active edges."""
     s = np.where(traj.active, traj.s, np.nan)
     if not np.isfinite(s).any():
@@ -123,7 +123,7 @@ def spacing_bounds(traj, d_nom: float, lam: float, tol: TraceTolerances = TRACE_
                            f"{math.exp(lam):.6g}); D* in [{d_nom * lo:.4g}, {d_nom * hi:.4g}]")
 
 
-def growth(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
+def growth(traj, tol: TraceOptions = TRACE_TOL) -> InvariantResult:
     """Boundedness over the horizon: max |d| and position radius, and their rates over the last third."""
     T = len(traj.t)
     k0 = (2 * T) // 3
@@ -139,7 +139,7 @@ def growth(traj, tol: TraceTolerances = TRACE_TOL) -> InvariantResult:
                            {"d_rate": d_rate, "pos_rate": p_rate, "d_max": float(dmax[-1]), "pos_max": float(pos[-1])})
 
 
-def _settled(g: InvariantResult, name: str, key: str, what: str, tol: TraceTolerances) -> InvariantResult:
+def _settled(g: InvariantResult, name: str, key: str, what: str, tol: TraceOptions) -> InvariantResult:
     rate = g.where[key]
     return InvariantResult(name, abs(rate) < tol.growth_rate_tol, tol.growth_rate_tol - abs(rate),
                            f"{what} rate {rate:.3g} over the last third ({g.detail})", dict(g.where))
@@ -164,7 +164,7 @@ def convergence(traj, conv: ConvergenceRule = CONVERGENCE, drift: DriftRule = DR
                            {"max_e": emax, "kind": kind, "drift": a.to_dict()})
 
 
-def check_trace(traj, scenario, tol: TraceTolerances = TRACE_TOL) -> dict[str, InvariantResult]:
+def check_trace(traj, scenario, tol: TraceOptions = TRACE_TOL) -> dict[str, InvariantResult]:
     """All invariants of one run, by name."""
     r = scenario.r if scenario.graph == "radius" or scenario.potential == "log_barrier" else None
     checks = [v_between(traj, tol), v_across(traj), mu_range(traj, r), no_edge_lost(traj),

@@ -30,11 +30,11 @@ import numpy as np
 
 from proofs_numeric.equilibria.root_causes import critical_points
 
-__all__ = ["BarrierRegion", "RegionTolerances", "barrier_region", "safe_lambdas", "spurious_sets"]
+__all__ = ["BarrierRegion", "RegionOptions", "barrier_region", "safe_lambdas", "spurious_sets"]
 
 
 @dataclass(frozen=True)
-class RegionTolerances:
+class RegionOptions:
     """Grid of each t-piece (points), the distance kept from the piece's ends (relative), the lambda grid."""
 
     grid: int = 20001
@@ -42,7 +42,7 @@ class RegionTolerances:
     lam_grid: int = 2001
 
 
-REGION = RegionTolerances()
+REGION = RegionOptions()
 
 
 def _q_of_t(t: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
@@ -63,7 +63,7 @@ def _pieces(r: float) -> list[tuple[float, float]]:
     return list(itertools.pairwise(cuts))
 
 
-def spurious_sets(r: float, tol: RegionTolerances = REGION) -> dict:
+def spurious_sets(r: float, tol: RegionOptions = REGION) -> dict:
     """Q+(r) and Q-(r) as lists of (q_lo, q_hi) intervals (images of q(t) on the pieces, cut to (0, 1))."""
     out = {"upper": [], "lower": []}
     for a, b in _pieces(r):
@@ -86,7 +86,7 @@ def _hits(q: float, sets: list) -> bool:
     return any(lo <= q <= hi for lo, hi, *_ in sets)
 
 
-def safe_lambdas(r: float, d_nom: float, tol: RegionTolerances = REGION) -> dict:
+def safe_lambdas(r: float, d_nom: float, tol: RegionOptions = REGION) -> dict:
     """The admissible lambdas (0, ln(r/d_nom)] split into safe (no spurious resting edge at either bound) and
     unsafe, as intervals on a grid of ``lam_grid`` points."""
     sets = spurious_sets(r, tol)
@@ -126,7 +126,7 @@ class BarrierRegion:
 
 
 def barrier_region(r_values=(3.0, 5.0, 10.0, 20.0, 50.0), d_nom: float = 2.0, paper=(10.0, 2.0),
-                   tol: RegionTolerances = REGION) -> BarrierRegion:
+                   tol: RegionOptions = REGION) -> BarrierRegion:
     """Q+-(r) for each r (the region is {(lambda, r, d_nom): d_nom e^lambda / r in Q+(r) or d_nom e^-lambda / r
     in Q-(r)}); the paper's (r, d_nom) split into safe and unsafe lambdas; arb-certified spurious points at the
     paper's unsafe bounds."""

@@ -31,7 +31,7 @@ from analysis.potential import POTENTIALS
 
 from proofs_numeric.core.interval import (
     ArbExpr,
-    BranchAndBound,
+    BranchAndBoundOptions,
     ProofResult,
     Status,
     ball,
@@ -49,10 +49,10 @@ CLAIM_ID = "repair_thm2_barrier_critical_points"
 TQ = sp.Symbol("t", positive=True)      #: mu / r
 QQ = sp.Symbol("q", positive=True)      #: D* / r
 RR = sp.Symbol("r", positive=True)
-_DEFAULT_OPTIONS = BranchAndBound()
+_DEFAULT_OPTIONS = BranchAndBoundOptions()
 
 
-def _positive_product(expr: sp.Expr, allowed: dict, options: BranchAndBound, what: str) -> ProofResult:
+def _positive_product(expr: sp.Expr, allowed: dict, options: BranchAndBoundOptions, what: str) -> ProofResult:
     """expr = c * prod f_k^n_k with c > 0 and each f_k (up to sign) in ``allowed`` (positive on the domain)."""
     coeff, factors = sp.factor_list(sp.together(expr))
     sign = 1
@@ -81,7 +81,7 @@ def _sign_of_factored(expr: sp.Expr) -> int:
     return sign
 
 
-def _open_end_positive(expr: sp.Expr, q_open: tuple, others: dict, options: BranchAndBound) -> ProofResult:
+def _open_end_positive(expr: sp.Expr, q_open: tuple, others: dict, options: BranchAndBoundOptions) -> ProofResult:
     """expr(q, ...) > 0 for q in the open interval ``q_open``: affine factors of q that vanish at an end
     point of the interval are split off (prove_factored), the rest is proved on the closed box."""
     lo, hi = q_open
@@ -99,7 +99,7 @@ def _open_end_positive(expr: sp.Expr, q_open: tuple, others: dict, options: Bran
     return prove_factored(expr, split, box, options)
 
 
-def _grid_refutation(expr: sp.Expr, box: dict, options: BranchAndBound, n: int = 48) -> ProofResult | None:
+def _grid_refutation(expr: sp.Expr, box: dict, options: BranchAndBoundOptions, n: int = 48) -> ProofResult | None:
     """A rigorous counterexample to expr > 0 from an n x n grid of point balls (arb), or None.
 
     Depth-first bisection can spend its budget on the wide enclosures near the excluded ends; a grid of
@@ -121,7 +121,7 @@ def _grid_refutation(expr: sp.Expr, box: dict, options: BranchAndBound, n: int =
     return None
 
 
-def _affine_route(n: sp.Expr, q_open: tuple, others: dict, options: BranchAndBound) -> ProofResult:
+def _affine_route(n: sp.Expr, q_open: tuple, others: dict, options: BranchAndBoundOptions) -> ProofResult:
     ends = [sp.simplify(n.subs(TQ, v)) for v in (0, 1)]
     parts = tuple(_open_end_positive(e, q_open, others, options) for e in ends)
     return combine_parts(f"N = {sp.factor(n)} > 0 on t in (0, 1)", parts,
@@ -130,7 +130,7 @@ def _affine_route(n: sp.Expr, q_open: tuple, others: dict, options: BranchAndBou
 
 
 def critical_point_certificate(potential: str, *, r: float = 10.0, d_nom: float = 2.0, lam_max: float | None = None,
-                               options: BranchAndBound = _DEFAULT_OPTIONS, t_eps: float = 1e-6) -> dict:
+                               options: BranchAndBoundOptions = _DEFAULT_OPTIONS, t_eps: float = 1e-6) -> dict:
     """Prove (or refute) that dp/dmu vanishes on (0, r) only at mu = D*, for every D* in the admissible range.
 
     Returns a dict: ``result`` (ProofResult), ``domain`` (text), ``R`` (the factor), ``spurious`` (for a
