@@ -3,7 +3,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from flexflock_base.settings import settings_type
 
+
+@settings_type("compare")
 @dataclass(frozen=True)
 class CompareOptions:
     """How a printed equation is compared with its derived form.
@@ -36,6 +39,7 @@ class CompareOptions:
     seed: int = 20240101
 
 
+@settings_type("codegen")
 @dataclass(frozen=True)
 class CodegenOptions:
     """Cross-checks of the generated CasADi functions.

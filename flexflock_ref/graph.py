@@ -12,12 +12,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from flexflock_base.settings import settings_type
+
 if TYPE_CHECKING:  # SciPy's parts are imported where they are used: a small scenario needs none of them
     import scipy.sparse as sps
 
     from analysis.model import Model
 
 
+@settings_type("graph")
 @dataclass(frozen=True)
 class GraphOptions:
     """Named choices of the graph computations.

@@ -26,11 +26,13 @@ import casadi as ca
 import numpy as np
 
 from analysis.lowered import kernels_of as kernels
+from flexflock_base.settings import settings_type
 
 if TYPE_CHECKING:
     from analysis.model import Model
 
 
+@settings_type("cvodes")
 @dataclass(frozen=True)
 class CvodesOptions:
     """Options of the CVODES engine (:class:`~flexflock_ref.engines.cvodes.CvodesEngine`).
@@ -74,6 +76,7 @@ class CvodesOptions:
             raise InvalidArgument(f"native must be 'auto', 'on' or 'off', got {self.native!r}")
 
 
+@settings_type("integrator")
 @dataclass(frozen=True)
 class IntegratorOptions(CvodesOptions):
     """How CVODES is run on one closed loop: the engine's options and the run's tolerances and method.

@@ -4,7 +4,10 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
+from flexflock_base.settings import settings_type
 
+
+@settings_type("progress")
 @dataclass(frozen=True)
 class ProgressOptions:
     """``delay_s``: the bar appears only once a run has lasted this long (short runs stay quiet)."""

@@ -26,6 +26,7 @@ from analysis.catalog import POTENTIAL_NEEDS_R as NEEDS_R
 from flexflock_base.errors import InputError
 from flexflock_base.inputs import finite_number, read_text
 from flexflock_base.limits import LIMITS
+from flexflock_base.settings import settings_type
 
 if TYPE_CHECKING:
     from analysis.lowered import LoweredModel
@@ -57,6 +58,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
 _RANDOM_KEYS = {"n", "seed", "box"}
 
 
+@settings_type("scenario")
 @dataclass(frozen=True)
 class ScenarioOptions:
     """Named thresholds of scenario validation.

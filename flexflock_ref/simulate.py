@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from flexflock_base import provenance
+from flexflock_base.settings import settings_type
 
 from .graph import GRAPH_TOL, GraphOptions, is_connected
 from .progress import make_progress
@@ -41,6 +42,7 @@ if TYPE_CHECKING:
     from .engines.base import Engine
 
 
+@settings_type("simulate")
 @dataclass(frozen=True)
 class SimOptions:
     """Named numerical choices of the event loop.

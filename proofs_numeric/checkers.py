@@ -10,35 +10,52 @@ import importlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import settings_type
 from proofs_numeric.core.profiles import RunProfile, profile_named
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, as_kind
+
+if TYPE_CHECKING:
+    from proofs_numeric.searches.section import ThresholdProfile
 
 
 @dataclass(frozen=True)
 class RunContext:
-    """Options shared by the checkers of one ledger run.
+    """What the checkers of one ledger run share.
 
-    ``profile`` is the profile's name; it is decoded once, here, into ``settings`` (a
-    :class:`~proofs_numeric.core.profiles.RunProfile`) which the checkers read. ``budgets`` overrides sample
-    counts of ``settings.sampling`` by name.
+    ``profile`` is the :class:`~proofs_numeric.core.profiles.RunProfile` object the checkers read (and pass
+    on, to Dask workers too); ``thresholds`` the ``"thresholds"`` section's
+    :class:`~proofs_numeric.searches.section.ThresholdProfile` (None: the ledger has no such section).
+    :meth:`named` decodes a profile name (the command line's ``--profile``) into both, the one place a name
+    is looked up. ``budgets`` overrides sample counts of ``profile.sampling`` by name.
     """
 
-    profile: str = "quick"
+    profile: RunProfile
+    thresholds: ThresholdProfile | None = None
     seed: int = 0
     out_dir: Path = Path("out")
     scheduler: str | None = None
     budgets: dict = field(default_factory=dict)
-    settings: RunProfile = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "settings", profile_named(self.profile))
+        if not isinstance(self.profile, RunProfile):
+            raise InvalidArgument(f"RunContext: profile is a RunProfile (a name: RunContext.named), "
+                                  f"not {type(self.profile).__name__}")
+
+    @classmethod
+    def named(cls, name: str, **kw) -> RunContext:
+        """The context of the registered profile ``name``: its RunProfile and its thresholds profile."""
+        from proofs_numeric.searches.section import THRESHOLD_PROFILES
+        profile = profile_named(name)
+        return cls(profile, THRESHOLD_PROFILES[name], **kw)
 
     def budget(self, name: str) -> int:
-        """A sample count of the profile (``settings.sampling``), unless overridden in ``budgets``."""
-        return int(self.budgets.get(name, getattr(self.settings.sampling, name)))
+        """A sample count of the profile (``profile.sampling``), unless overridden in ``budgets``."""
+        return int(self.budgets.get(name, getattr(self.profile.sampling, name)))
 
 
 # ---- printed equations and bounds (analysis/) ---------------------------------------------------------
@@ -108,7 +125,7 @@ def _lazy(module: str, fn: str, **kw):
         except ImportError as exc:
             return [Verdict(f"checker:{module}", {}, Kind.INCONCLUSIVE,
                             Evidence(method=module, summary="checker not available", reason=str(exc)), module)]
-        return getattr(mod, fn)(ctx.settings, **{k: getattr(ctx, v) for k, v in kw.items()})
+        return getattr(mod, fn)(ctx.profile, **{k: getattr(ctx, v) for k, v in kw.items()})
     return run
 
 
@@ -127,6 +144,7 @@ def check_stationary(ctx: RunContext) -> list[Verdict]:
 
 # ---- pointwise identities at random states ---------------------------------------------------------------
 
+@settings_type("pointwise")
 @dataclass(frozen=True)
 class PointwiseOptions:
     """Named thresholds and domain of :func:`check_pointwise`.

@@ -12,26 +12,18 @@ import platform
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict
 from datetime import UTC, datetime
 from pathlib import Path
 
 import analysis.model
 from analysis.model import build_model
-from analysis.tolerances import CODEGEN, COMPARE
 from flexflock_base import provenance
+from flexflock_base import settings as settings_registry
 from flexflock_base.cache import source_hash
 
-from proofs_numeric.checkers import CHECKERS, POINTWISE, RunContext, compose_proofs
+from proofs_numeric.checkers import CHECKERS, RunContext, compose_proofs
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.core.execution import dask_client, dask_session
-from proofs_numeric.equilibria.feasibility import FeasibilityDriftOptions, FeasibilityOptions
-from proofs_numeric.core.interval import BranchAndBoundOptions
-from proofs_numeric.measures.invariants import TRACE_TOL
-from proofs_numeric.core.lmi import LMIOptions
-from proofs_numeric.core.rules import rules_manifest
-from proofs_numeric.core.searchers import OPTIONS
-from proofs_numeric.equilibria.stationary import RADIUS_PROBLEMS, StationaryAnalysisOptions, StationarySearchOptions
 from proofs_numeric.assessment.theorem_ledger import add_repairs, theorem_sections, verdict_free_sections
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, combine
 
@@ -130,7 +122,8 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     ahead: dict = {}
     thresholds: list = []
     # lambda_c of the repaired Theorem 1 (issue 22): batched runs in this process, during the campaigns' wait
-    want_thresholds = "campaigns" in names and (claim_ids is None or "repair_thm1_feasible" in claim_ids)
+    want_thresholds = ctx.thresholds is not None and "campaigns" in names and (
+        claim_ids is None or "repair_thm1_feasible" in claim_ids)
     verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda _vs: derived.update(_derivations()),
                                                                       lambda _vs: ahead.update(verdict_free_sections()),
                                                                       lambda _vs: want_thresholds and thresholds.extend(
@@ -162,7 +155,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         c["claim_verdict"] = theory["claim_verdicts"][c["id"]]
     ledger = {
         "schema": SCHEMA,
-        "manifest": _manifest(ctx, command, started, time.perf_counter() - t0, timings),
+        "manifest": {},    # written last: the settings types of every module the run imported (below)
         "summary": summary,
         "claims": claims_out,
         "equations": _equations() if "equations" in timings else [],
@@ -182,10 +175,11 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
         ledger["thresholds"] = thresholds or _thresholds(ctx)
     if "scale" in timings:
         from proofs_numeric.sampling.scale import scale_section
-        ledger["scale"] = scale_section(claims_out, ctx.settings)
+        ledger["scale"] = scale_section(claims_out, ctx.profile)
     add_repairs(ledger)
     from proofs_numeric.proofs.surviving import proposal_section
     ledger["proposals"] = proposal_section(ledger["claims"])
+    ledger["manifest"] = _manifest(ctx, command, started, time.perf_counter() - t0, timings)
     return ledger
 
 
@@ -199,7 +193,7 @@ def _thresholds(ctx) -> list:
     """The ``"thresholds"`` section (docs/ledger.md); an error becomes one entry saying so, never a lost ledger."""
     try:
         from proofs_numeric.searches.section import threshold_section
-        return threshold_section(ctx.settings)
+        return threshold_section(ctx.profile, ctx.thresholds)
     except Exception as exc:  # noqa: BLE001  (reported in the section, as a crashing checker is)
         return [{"status": "inconclusive", "reason": f"{type(exc).__name__}: {exc}"}]
 
@@ -219,14 +213,10 @@ def _results(verdicts: list[Verdict]) -> list[dict]:
 
 
 def tolerance_manifest() -> dict:
-    """Every named tolerance a verdict depends on, by the object that owns it (keys "compare", "codegen",
-    "trace" as in schema 1, then the rules and each checker's settings)."""
-    return {"compare": COMPARE.__dict__, "codegen": CODEGEN.__dict__, "trace": TRACE_TOL.__dict__,
-            "rules": rules_manifest(), "pointwise": asdict(POINTWISE), "search_options": asdict(OPTIONS),
-            "stationary_search": asdict(StationarySearchOptions()), "stationary_analysis": asdict(StationaryAnalysisOptions()),
-            "stationary_radius_problems": asdict(RADIUS_PROBLEMS), "lmi": asdict(LMIOptions()),
-            "feasibility": asdict(FeasibilityOptions()), "feasibility_drift": asdict(FeasibilityDriftOptions()),
-            "branch_and_bound_default": asdict(BranchAndBoundOptions())}
+    """Every named tolerance a verdict depends on: each settings type registered so far
+    (:mod:`flexflock_base.settings`; every module the run imported has registered its types), by its key
+    ("compare", "codegen", "trace" as in schema 1, "rules", then each computation's options)."""
+    return settings_registry.manifest()
 
 
 def _manifest(ctx, command, started, elapsed, timings) -> dict:
@@ -237,8 +227,8 @@ def _manifest(ctx, command, started, elapsed, timings) -> dict:
                 m = build_model(f, pol, pot)
                 hashes[m.name] = m.key
     return {"versions": provenance.versions(), "platform": platform.platform(), "python": sys.version.split()[0],
-            "seed": ctx.seed, "profile": ctx.profile, "budgets": ctx.budgets,
-            "profile_settings": ctx.settings.to_dict(), "tolerances": tolerance_manifest(),
+            "seed": ctx.seed, "profile": ctx.profile.name, "budgets": ctx.budgets,
+            "profile_settings": ctx.profile.to_dict(), "tolerances": tolerance_manifest(),
             "expression_hashes": hashes, "analysis_source_hash": source_hash(_ANALYSIS_DIR), "command": command,
             "started": started, "elapsed_s": round(elapsed, 1), "checker_seconds": timings, "git": provenance.git_revision()}
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from playwright.sync_api import sync_playwright
 
 from flexflock_base.atomic import atomic_path
+from flexflock_base.settings import settings_type
 
 #: quiet, offline, sandbox-free headless Chromium (root in CI)
 FLAGS = ("--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
@@ -86,6 +87,7 @@ class PageReport:
     screenshot: Path | None
 
 
+@settings_type("browser")
 @dataclass(frozen=True)
 class BrowserOptions:
     width: int = 1280

@@ -16,10 +16,12 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 from flexflock_base.interrupts import spawn_with_sigint_ignored
+from flexflock_base.settings import settings_type
 
 __all__ = ["DrawingOptions", "FigureQueue"]
 
 
+@settings_type("drawing")
 @dataclass(frozen=True)
 class DrawingOptions:
     """How figures are drawn.

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexflock_base.errors import InputError
+from flexflock_base.settings import settings_type
 from proofs_numeric.artifacts import load_trajectory
 
 from . import figures as F
@@ -32,6 +33,7 @@ from .truth import phase_data, phase_figure
 from .witnessfigs import WitnessView, witness_figure
 
 
+@settings_type("render")
 @dataclass(frozen=True)
 class RenderOptions:
     """What to build.

@@ -99,6 +99,7 @@ def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
     """A plausible but false repair of Theorem 1 (lambda > lambda*_N / 2 instead of lambda > lambda*_N)."""
     from dataclasses import replace
 
+    from proofs_numeric.core.profiles import PROFILES
     from proofs_numeric.searches.campaign import run_campaign, verdicts_of
     from proofs_numeric.model.claims import Claim, ClaimSearch, register_claim
     from proofs_numeric.equilibria.feasibility import reference_lambda
@@ -113,7 +114,7 @@ def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
                     ("campaigns",), ClaimSearch("planted", "convergence", "convergence", "planted_half",
                                                 horizon="static"))
     register_claim(planted, half_floor)
-    res = run_campaign([planted.id], profile="quick", seed=3, budget=8, reps=1, methods=("random",), serial=True,
+    res = run_campaign([planted.id], profile=PROFILES["quick"], seed=3, budget=8, reps=1, methods=("random",), serial=True,
                        progress=False)
     (v,) = verdicts_of(res)
     assert v.kind is Kind.FALSIFIED

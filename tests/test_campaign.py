@@ -6,18 +6,19 @@ import pytest
 
 from flexflock.cli import main
 from flexflock_ref import load_scenario
+from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.searches.campaign import plan, run_campaign, verdicts_of
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.measures.robustness import run_claim
 from proofs_numeric.core.verdict import Kind
 
-TINY = {"claim_ids": ["thm1_convergence", "sim_faster_convergence"], "profile": "quick", "seed": 11, "budget": 3, "reps": 1,
+TINY = {"claim_ids": ["thm1_convergence", "sim_faster_convergence"], "profile": PROFILES["quick"], "seed": 11, "budget": 3, "reps": 1,
             "progress": False}
 
 
 def test_plan_seeds_are_spawned_and_stable():
-    a = plan(["thm1_convergence", "lemma1_collision"], "quick", 5)
-    b = plan(["thm1_convergence", "lemma1_collision"], "quick", 5)
+    a = plan(["thm1_convergence", "lemma1_collision"], PROFILES["quick"].campaigns, 5)
+    b = plan(["thm1_convergence", "lemma1_collision"], PROFILES["quick"].campaigns, 5)
     assert [t.task_id for t in a] == list(range(len(a)))
     assert [t.seed.spawn_key for t in a] == [t.seed.spawn_key for t in b]
     draws = [np.random.default_rng(t.seed).uniform() for t in a]

@@ -7,16 +7,17 @@ import sympy as sp
 from analysis import model as M
 from analysis.potential import POTENTIALS
 from flexflock_base.errors import InvalidArgument
+from proofs_numeric.core.profiles import PROFILES, profile_named
 from proofs_numeric.proofs import certificates as C
 from proofs_numeric.core.interval import Status, prove
 from proofs_numeric.core.verdict import Kind
 
-QUICK = C.PROFILES["quick"]
+QUICK = PROFILES["quick"].certificates
 
 
 @pytest.fixture(scope="module")
 def verdicts():
-    return C.certificate_verdicts("quick")
+    return C.certificate_verdicts(PROFILES["quick"])
 
 
 def test_all_certificates_proved(verdicts):
@@ -62,4 +63,4 @@ def test_lambda_beyond_condition_is_refuted():
 
 def test_unknown_profile():
     with pytest.raises(InvalidArgument):
-        C.certificate_verdicts("bogus")
+        profile_named("bogus")

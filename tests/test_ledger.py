@@ -57,7 +57,7 @@ def test_combine_precedence():
 
 
 def test_ledger_subset_is_deterministic_and_complete(tmp_path):
-    ctx = RunContext(profile="quick", seed=3, out_dir=tmp_path)
+    ctx = RunContext.named("quick", seed=3, out_dir=tmp_path)
     ids = ["d_dot_range", "Dstar_range", "K_ij_positive", "Vdot_closed_form"]
     a = run_ledger(ctx, ids, command="test")
     b = run_ledger(ctx, ids, command="test")

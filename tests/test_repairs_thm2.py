@@ -6,6 +6,7 @@ import pytest
 import sympy as sp
 
 from analysis.potential import POTENTIALS, Potential
+from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.proofs import certificates as C
 from proofs_numeric.proofs.critical_certificate import critical_point_certificate
 from proofs_numeric.core.interval import Status
@@ -13,7 +14,7 @@ from proofs_numeric.equilibria.root_causes import critical_points
 from proofs_numeric.assessment.theorem_ledger import falsification_power
 from proofs_numeric.core.verdict import Kind
 
-QUICK = C.PROFILES["quick"]
+QUICK = PROFILES["quick"].certificates
 
 
 def test_rational_barrier_has_no_spurious_critical_point_on_the_whole_range():
@@ -55,7 +56,7 @@ def test_planted_barrier_with_a_bump_is_refuted(monkeypatch):
 
 
 def test_certificate_verdicts_include_the_repair_and_the_new_potential():
-    vs = C.certificate_verdicts("quick")
+    vs = C.certificate_verdicts(PROFILES["quick"])
     crit = [v for v in vs if v.claim_id == "repair_thm2_barrier_critical_points"]
     assert len(crit) == 1 and crit[0].kind is Kind.PROVED and crit[0].evidence.domain
     for cid in ("H_ij_nonneg", "dPde_zero_iff_e_zero", "p_strictly_convex_in_e"):
@@ -70,9 +71,9 @@ def test_repaired_spaces_use_the_rational_barrier_and_the_floor():
     from proofs_numeric.equilibria.feasibility import reference_lambda
     from proofs_numeric.core.search_space import Invalid
 
-    sp_conv = claim_named("repair_thm2_rational_convergence").space("quick")
+    sp_conv = claim_named("repair_thm2_rational_convergence").space(PROFILES["quick"].campaigns)
     assert dict(sp_conv.overrides)["potential"] == "rational_barrier"
-    sp_feas = claim_named("repair_thm2_rational_feasible").space("quick")
+    sp_feas = claim_named("repair_thm2_rational_feasible").space(PROFILES["quick"].campaigns)
     assert dict(sp_feas.lam_above)[5] == pytest.approx(reference_lambda(5))
     x = np.linspace(-1, 1, 5)
     assert isinstance(sp_feas.build("quadratic", x, 0.3 * x, 0 * x, 0.5 * reference_lambda(5)), Invalid)
@@ -116,7 +117,7 @@ def test_falsification_power_goal_not_judged_on_few_seeds():
 def test_only_the_full_profile_runs_the_power_study():
     from proofs_numeric.searches.campaign_tasks import plan
     rid = "repair_thm2_rational_convergence"
-    k = {name: len({t.rep for t in plan([rid], name, seed=1)}) for name in ("quick", "full")}
+    k = {name: len({t.rep for t in plan([rid], PROFILES[name].campaigns, seed=1)}) for name in ("quick", "full")}
     assert k == {"quick": 3, "full": 10}
 
 
@@ -139,7 +140,7 @@ def test_a_planted_false_thm2_repair_is_falsified():
                     "theorem2", ("campaigns",), ClaimSearch("planted", "convergence", "convergence",
                                                             "planted_thm2_half", horizon="static"))
     register_claim(planted, half_floor)
-    res = run_campaign([planted.id], profile="quick", seed=1, budget=8, reps=1, methods=("random",), serial=True,
+    res = run_campaign([planted.id], profile=PROFILES["quick"], seed=1, budget=8, reps=1, methods=("random",), serial=True,
                        progress=False)
     (v,) = verdicts_of(res)
     assert v.kind is Kind.FALSIFIED, v.evidence.summary
@@ -167,16 +168,16 @@ def test_cma_es_method_finds_a_small_violation_region_within_budget():
 def test_plan_raises_K_and_adds_methods_for_the_repaired_claims_only():
     from proofs_numeric.searches.campaign_tasks import plan
 
-    tasks = plan(["thm2_convergence", "repair_thm2_rational_convergence"], "full", seed=0)
+    tasks = plan(["thm2_convergence", "repair_thm2_rational_convergence"], PROFILES["full"].campaigns, seed=0)
     orig = [t for t in tasks if t.claim_id == "thm2_convergence"]
     rep = [t for t in tasks if t.claim_id == "repair_thm2_rational_convergence"]
     assert {t.method for t in orig} == {"nelder-mead", "random"} and len(orig) == 2 * 10
     assert {t.method for t in rep} == {"nelder-mead", "random", "cma-es"} and len(rep) == 3 * 10
     # quick: the extra method, not the power study's K
-    rep_q = [t for t in plan(["repair_thm2_rational_convergence"], "quick", seed=0)]
+    rep_q = [t for t in plan(["repair_thm2_rational_convergence"], PROFILES["quick"].campaigns, seed=0)]
     assert {t.method for t in rep_q} == {"nelder-mead", "random", "cma-es"} and len(rep_q) == 3 * 3
     # the original claim's tasks (hence seeds) are those of a plan without the repair
-    alone = plan(["thm2_convergence"], "full", seed=0)
+    alone = plan(["thm2_convergence"], PROFILES["full"].campaigns, seed=0)
     assert [t.seed.spawn_key for t in alone] == [t.seed.spawn_key for t in orig]
     # explicit reps / methods are taken as given
-    assert len(plan(["repair_thm2_rational_convergence"], "quick", 0, reps=2, methods=("random",))) == 2
+    assert len(plan(["repair_thm2_rational_convergence"], PROFILES["quick"].campaigns, 0, reps=2, methods=("random",))) == 2

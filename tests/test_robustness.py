@@ -5,6 +5,7 @@ import pytest
 
 from flexflock_ref import load_scenario
 from proofs_numeric.searches.campaign import TaskResult, method_statistics, search_objective
+from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.model.claims import CLAIMS, Claim, ClaimSearch
 from proofs_numeric.measures.robustness import Measurement, confirm_nonconvergence, run_claim, settling_time
 from proofs_numeric.core.rules import ConvergenceRule, ReplayRule, Rules
@@ -28,7 +29,7 @@ def test_measurement_violated_needs_finite_negative_and_ok_status():
 
 
 def test_decode_is_deterministic_and_checks_hypotheses():
-    sp = CLAIMS["thm2_connectivity"].space("quick")
+    sp = CLAIMS["thm2_connectivity"].space(PROFILES["quick"].campaigns)
     u = np.full(sp.dim, 0.5)
     u[0] = 0.1
     a, b = sp.decode(u), sp.decode(u.copy())

@@ -3,8 +3,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from flexflock_base.settings import manifest
 from proofs_numeric.core.profiles import PROFILES, profile_named
-from proofs_numeric.core.rules import CONVERGENCE, assess_drift, rules_manifest
+from proofs_numeric.core.rules import CONVERGENCE, assess_drift
 
 
 def _traj(e_of_t, d_of_t, s_end=2.0):
@@ -35,7 +36,7 @@ def test_drift_that_does_not_match_the_mechanism_is_slow():
 
 
 def test_profiles_are_objects_decoded_once_and_recorded():
-    assert profile_named("quick") is PROFILES["quick"] and profile_named(PROFILES["full"]) is PROFILES["full"]
+    assert profile_named("quick") is PROFILES["quick"] and profile_named("full") is PROFILES["full"]
     d = PROFILES["quick"].to_dict()
     assert d["sampling"]["pointwise_states"] == 40 and d["campaigns"]["reps"] == 3
-    assert set(rules_manifest()) == {"convergence", "drift", "replay", "settling"}
+    assert set(manifest()["rules"]) == {"convergence", "drift", "replay", "settling"}

@@ -107,12 +107,12 @@ def test_the_quick_ledger_carries_thresholds(monkeypatch):
     (a small planted profile: the real one costs about 25 s)."""
     from proofs_numeric import ledger
     from proofs_numeric.checkers import RunContext
+    from proofs_numeric.core.profiles import PROFILES
 
     small = section.ThresholdProfile(((4, "quadratic"),), DecisionRule(n_uniform=6, rel_width=0.3, targeted=None))
-    monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", small)
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
     monkeypatch.setitem(ledger.CHECKERS, "campaigns", lambda ctx: [])
-    out = ledger.run_ledger(RunContext("quick"), ["repair_thm1_feasible"], command="test")
+    out = ledger.run_ledger(RunContext(PROFILES["quick"], small), ["repair_thm1_feasible"], command="test")
     (entry,) = out["thresholds"]
     assert KEYS <= set(entry) and entry["n"] == 4 and entry["claim"] == "repair_thm1_feasible"
     assert entry["lambda_star"] == pytest.approx(0.5 * math.log(math.sqrt(2)))

@@ -29,6 +29,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from flexflock_base.settings import settings_type
+
 from ..graph import join_condition
 from ..native.arkode_glue import CODES, KINDS
 from ..native.arkode_library import RunRecord, library, sundials_present, sundials_version
@@ -57,6 +59,7 @@ TABLES = ("ARKODE_HEUN_EULER_2_1_2", "ARKODE_BOGACKI_SHAMPINE_4_2_3", "ARKODE_AR
           "ARKODE_ARK437L2SA_ERK_7_3_4", "ARKODE_ARK548L2SAb_ERK_8_4_5")
 
 
+@settings_type("arkode")
 @dataclass(frozen=True)
 class ArkodeOptions:
     """Choices of the ARKODE engine.

@@ -25,6 +25,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from flexflock_base.settings import settings_type
+
 from ..events import hits_at
 from ..graph import join_condition
 from ..native.build import native_available
@@ -51,6 +53,7 @@ def stepper(method: str):
     return getattr(scipy.integrate, METHODS[method])
 
 
+@settings_type("compiled")
 @dataclass(frozen=True)
 class CompiledOptions:
     """Choices of the compiled engine.

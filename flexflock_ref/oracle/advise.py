@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import settings_type
 
 from .compare import Samples, first_divergence, reference_at
 from .report import CheckOptions
@@ -25,6 +26,7 @@ from .stepping import reference_rollout
 from .view import ScenarioView
 
 
+@settings_type("advice")
 @dataclass(frozen=True)
 class AdviceOptions:
     """Named choices of the advice search.

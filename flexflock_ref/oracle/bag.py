@@ -28,6 +28,7 @@ import numpy as np
 
 from flexflock_base.errors import InputError
 from flexflock_base.inputs import load_json, read_text
+from flexflock_base.settings import settings_type
 
 from .periods import PeriodStats, period_stats
 from .trace import LIMITS, Trace, validate_trace
@@ -60,6 +61,7 @@ MESSAGE_TYPES = {
 }
 
 
+@settings_type("bag")
 @dataclass(frozen=True)
 class BagOptions:
     """How a bag becomes a trace.

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from flexflock_base import provenance
+from flexflock_base.settings import settings_type
 
 from ..scenario import Scenario, load_scenario, scenario_to_toml
 from ..simulate import simulate
@@ -42,6 +43,7 @@ _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 NPZ_ARRAYS = ("t", "x", "y", "theta", "edges", "active", "d", "mu", "s", "Dstar", "e", "V", "E", "E_asp")
 
 
+@settings_type("golden")
 @dataclass(frozen=True)
 class GoldenOptions:
     """What the suite contains.

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from flexflock_base.settings import settings_type
+
 REPORT_FORMAT = "flexflock-check"
 REPORT_VERSION = 1
 
@@ -11,6 +13,7 @@ REPORT_VERSION = 1
 CHECK_EXIT = {"match": 0, "mismatch": 1, "incomplete": 4}
 
 
+@settings_type("check")
 @dataclass(frozen=True)
 class CheckOptions:
     """Tolerances of ``flexflock check`` (all dimensionless; see the module docstring).

@@ -76,7 +76,7 @@ def _fmt(v) -> str:
 
 def run(args) -> int:
     out, target = _check(args)
-    res = run_campaign(args.claims or None, profile=args.profile, seed=args.seed, budget=args.budget, reps=args.reps,
+    res = run_campaign(args.claims or None, profile=profile_named(args.profile), seed=args.seed, budget=args.budget, reps=args.reps,
                        methods=(args.optimizer, "random"), scheduler=args.scheduler, serial=args.serial,
                        out_dir=out, progress=True)
     verdicts = verdicts_of(res)

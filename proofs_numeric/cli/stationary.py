@@ -24,6 +24,7 @@ from proofs_numeric.cli.args import (
     seed,
     toml_rule,
 )
+from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.equilibria.stationary import (
     StationaryAnalysisOptions,
     StationarySearchOptions,
@@ -130,7 +131,7 @@ def _write_all(out: Path, named: dict) -> None:
 def run(args) -> int:
     out, target = _check(args)
     if args.profile:
-        verdicts = [v.to_dict() for v in stationary_verdicts(args.profile)]
+        verdicts = [v.to_dict() for v in stationary_verdicts(profile_named(args.profile))]
         if out is not None:
             _write_all(out, {f"stationary_verdicts_{args.profile}.json": verdicts})
         emit_json(verdicts, target)

@@ -64,7 +64,7 @@ def _check(args):
 
 def run(args) -> int:
     ids, target = _check(args)
-    ctx = RunContext(profile=args.profile, seed=args.seed, out_dir=Path(args.out), scheduler=args.scheduler)
+    ctx = RunContext.named(args.profile, seed=args.seed, out_dir=Path(args.out), scheduler=args.scheduler)
     command = "flexflock verify " + " ".join(shlex.quote(a) for a in _argv_of(args))
     progress = (lambda m: print(m, file=sys.stderr)) if sys.stderr.isatty() else None
     key = _run_key(args)

@@ -30,6 +30,7 @@ import sympy as sp
 from flint import arb, fmpq
 
 from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import settings_type
 
 # --------------------------------------------------------------------------------------------------
 # evaluation
@@ -256,6 +257,7 @@ class Status(str, Enum):
     UNDECIDED = "undecided"
 
 
+@settings_type("branch_and_bound_default")
 @dataclass(frozen=True)
 class BranchAndBoundOptions:
     """Budget of :func:`prove`.

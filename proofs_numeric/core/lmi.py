@@ -24,7 +24,10 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+from flexflock_base.settings import settings_type
 
+
+@settings_type("lmi")
 @dataclass(frozen=True)
 class LMIOptions:
     """Named tolerances of :func:`lyapunov_certificate`.

@@ -1,8 +1,10 @@
 """The run profiles ("quick", "full") as objects: every budget and domain size a verdict depends on.
 
-A profile name is decoded once, by :func:`profile_named` (at the command line or when a
-:class:`~proofs_numeric.checkers.RunContext` is built); checkers receive the :class:`RunProfile` (or the part
-of it they use), never the string. :func:`RunProfile.to_dict` is what the ledger manifest records.
+A profile name is decoded once, by :func:`profile_named`, at the command line (or by
+:meth:`~proofs_numeric.checkers.RunContext.named`); from there the :class:`RunProfile` (or the part of it a
+computation uses) travels as the object: checkers, campaign tasks and witness jobs carry it, also to Dask
+workers (it pickles), so a customised profile (``dataclasses.replace``) reaches them unchanged. Nothing
+downstream looks a profile up by its name. :func:`RunProfile.to_dict` is what the ledger manifest records.
 """
 from __future__ import annotations
 
@@ -186,10 +188,8 @@ PROFILES: dict[str, RunProfile] = {
 }
 
 
-def profile_named(name) -> RunProfile:
-    """The profile called ``name`` (a :class:`RunProfile` passes through unchanged)."""
-    if isinstance(name, RunProfile):
-        return name
-    if name not in PROFILES:
+def profile_named(name: str) -> RunProfile:
+    """The registered profile called ``name`` (the command line's ``--profile``)."""
+    if not isinstance(name, str) or name not in PROFILES:
         raise InvalidArgument(f"unknown profile {name!r} (known: {', '.join(PROFILES)})")
     return PROFILES[name]

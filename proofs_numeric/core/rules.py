@@ -31,6 +31,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from flexflock_base.settings import settings_type
+
 __all__ = [
     "CONVERGENCE",
     "DRIFT",
@@ -46,7 +48,6 @@ __all__ = [
     "assess_drift",
     "final_max_abs_e",
     "max_abs_e_series",
-    "rules_manifest",
     "settling_time",
 ]
 
@@ -129,6 +130,7 @@ REPLAY = ReplayRule()
 SETTLING = SettlingRule()
 
 
+@settings_type("rules")
 @dataclass(frozen=True)
 class Rules:
     """The four rules together (what a robustness function or a campaign is judged by)."""
@@ -140,11 +142,6 @@ class Rules:
 
 
 RULES = Rules()
-
-
-def rules_manifest(rules: Rules = RULES) -> dict:
-    """The rules' tolerances, for the ledger manifest."""
-    return asdict(rules)
 
 
 def max_abs_e_series(traj) -> np.ndarray:

@@ -22,7 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
+from flexflock_base.settings import settings_type
 
+
+@settings_type("search_options")
 @dataclass(frozen=True)
 class SearchOptions:
     """Named settings of the search methods.

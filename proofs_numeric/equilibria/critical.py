@@ -45,6 +45,7 @@ from scipy.optimize import root
 
 from analysis.potential import POTENTIALS
 from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import settings_type
 
 from proofs_numeric.core.interval import ArbExpr, ball, precision
 
@@ -69,6 +70,7 @@ __all__ = [
 HI, REST, LO = 1, 0, -1
 
 
+@settings_type("critical")
 @dataclass(frozen=True)
 class CriticalOptions:
     """Named tolerances of the Newton solve, the certificate and the continuation.

@@ -40,8 +40,9 @@ from analysis.codegen import kernels
 from analysis.model import Model, build_model
 from analysis.system import complete_edges, normalise_edges
 from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import settings_type
 
-from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.core.profiles import RunProfile
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 
 CHECKER = "proofs_numeric.equilibria.feasibility"
@@ -97,6 +98,7 @@ def error_lower_bound(ratio: float, lam: float, d_nom: float) -> float:
     return d_nom * (ratio * math.exp(-lam) - math.exp(lam)) / (1 + ratio)
 
 
+@settings_type("feasibility")
 @dataclass(frozen=True)
 class FeasibilityOptions:
     """Multi-start settings and re-check tolerances.
@@ -273,9 +275,9 @@ def threshold_verdict(res: FeasibilityResult, config: FeasibilityOptions) -> Ver
     return Verdict("feasibility_threshold", params, kind, ev, CHECKER)
 
 
-def feasibility_verdicts(profile="quick") -> list[Verdict]:
+def feasibility_verdicts(profile: RunProfile) -> list[Verdict]:
     """Verdicts "feasibility_threshold" (per field, N) and "thm1_lambda_any_positive" (per field, N)."""
-    prof = profile_named(profile).feasibility
+    prof = profile.feasibility
     config = FeasibilityOptions(n_starts=prof.n_starts)
     out, results = [], {}
     for fld in prof.fields:
@@ -305,6 +307,7 @@ def _n3_verdict(res: FeasibilityResult, config: FeasibilityOptions) -> Verdict:
 
 # ---- below the threshold: the drift mechanism -----------------------------------------------------
 
+@settings_type("feasibility_drift")
 @dataclass(frozen=True)
 class FeasibilityDriftOptions:
     """Simulation below lambda*: lambda = fraction * ln(rho_N)/2, random start, CVODES.

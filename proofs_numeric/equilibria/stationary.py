@@ -24,8 +24,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from flexflock_base.settings import settings_type
 from proofs_numeric.equilibria.feasibility import reference_lambda
-from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.core.profiles import RunProfile, StationaryProfile
 from proofs_numeric.equilibria.stationary_analysis import StationaryAnalysisOptions, Attraction, Character, attraction, characterise
 from proofs_numeric.equilibria.stationary_model import (
     StationaryProblem,
@@ -183,6 +184,7 @@ def verdict_from_analysis(an: ProblemAnalysis, scfg: StationarySearchOptions) ->
     return Verdict("invariant_set_only_e0", params, kind, ev, CHECKER)
 
 
+@settings_type("stationary_radius_problems")
 @dataclass(frozen=True)
 class RadiusProblemOptions:
     """The radius-graph problems: positions uniform in [-box, box]^2 from ``seed``, edges closer than r."""
@@ -195,10 +197,9 @@ class RadiusProblemOptions:
 RADIUS_PROBLEMS = RadiusProblemOptions()
 
 
-def profile_problems(profile) -> list[StationaryProblem]:
-    """The problems of a profile: per field and potential, ASP at lambda = 1 and lambda*/2, the fixed law,
-    and random radius graphs."""
-    prof = profile_named(profile).stationary
+def profile_problems(prof: StationaryProfile) -> list[StationaryProblem]:
+    """The problems of a profile's stationary part: per field and potential, ASP at lambda = 1 and lambda*/2,
+    the fixed law, and random radius graphs."""
     probs = []
     for fld in ("quadratic", "cubic"):
         for pot in ("quadratic", "log_barrier"):
@@ -218,9 +219,9 @@ def profile_problems(profile) -> list[StationaryProblem]:
     return probs
 
 
-def stationary_verdicts(profile="quick") -> list[Verdict]:
+def stationary_verdicts(profile: RunProfile) -> list[Verdict]:
     """One "invariant_set_only_e0" verdict per (field, potential, policy, N, lambda, graph) of the profile."""
-    prof = profile_named(profile).stationary
+    prof = profile.stationary
     scfg, acfg = StationarySearchOptions(n_starts=prof.n_starts), StationaryAnalysisOptions()
     return [verdict_from_analysis(analyse_problem(pr, scfg, acfg, prof.max_points), scfg)
-            for pr in profile_problems(profile)]
+            for pr in profile_problems(prof)]

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 
 from analysis.system import build_system
+from flexflock_base.settings import settings_type
 
 from proofs_numeric.core.lmi import LMIOptions, lyapunov_certificate
 from proofs_numeric.core.odeint import integrate
@@ -16,6 +17,7 @@ from proofs_numeric.equilibria.stationary_search import StationaryPoint
 __all__ = ["StationaryAnalysisOptions", "Attraction", "Character", "EigenCounts", "HorizonSample", "attraction",
            "characterise"]
 
+@settings_type("stationary_analysis")
 @dataclass(frozen=True)
 class StationaryAnalysisOptions:
     """Tolerances of :func:`characterise` and :func:`attraction`.

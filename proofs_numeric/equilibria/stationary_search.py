@@ -17,12 +17,14 @@ import numpy as np
 
 from analysis.codegen import kernels
 from analysis.system import build_system
+from flexflock_base.settings import settings_type
 
 from proofs_numeric.core.odeint import integrate
 from proofs_numeric.equilibria.stationary_model import HI, LO, REST, StationaryProblem, compact_dynamics, s_direct_model
 
 __all__ = ["StationarySearchOptions", "SearchResult", "StationaryPoint", "check_point", "search"]
 
+@settings_type("stationary_search")
 @dataclass(frozen=True)
 class StationarySearchOptions:
     """Multi-start settings and the acceptance tolerances (all float64 re-checks).

@@ -20,6 +20,7 @@ import numpy as np
 import sympy as sp
 
 from analysis.field import get_field
+from flexflock_base.settings import settings_type
 
 from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.equilibria.critical import (
@@ -45,6 +46,7 @@ from proofs_numeric.equilibria.flow import flow_end, linearisation
 __all__ = ["AsymptoticState", "TrapClass", "TrappingOptions", "asymptotic_state", "canonical_key", "classify"]
 
 
+@settings_type("trapping")
 @dataclass(frozen=True)
 class TrappingOptions:
     """Named thresholds of the extraction and the grouping.

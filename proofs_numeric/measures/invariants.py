@@ -11,9 +11,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexflock_base.settings import settings_type
 from proofs_numeric.core.rules import CONVERGENCE, DRIFT, ConvergenceRule, DriftRule, assess_drift
 
 
+@settings_type("trace")
 @dataclass(frozen=True)
 class TraceOptions:
     """Named thresholds of the trace checks.

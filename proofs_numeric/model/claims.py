@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from analysis.printed import EQUATIONS
 from flexflock_base.errors import InvalidArgument
 
-from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.core.profiles import CampaignProfile
 from proofs_numeric.core.search_space import SearchSpace
 from proofs_numeric.model.spaces import SPACES
 
@@ -83,10 +83,13 @@ class Claim:
             raise InvalidArgument(f"claim {self.id!r} has no falsification search")
         return self.search
 
-    def space(self, profile) -> SearchSpace:
-        """The search space under ``profile`` (a name or a RunProfile): the family's builder at its horizon."""
+    def space(self, campaigns: CampaignProfile) -> SearchSpace:
+        """The search space under ``campaigns`` (a run profile's campaign part): the family's builder at the
+        profile's horizon for this claim."""
+        if not isinstance(campaigns, CampaignProfile):
+            raise InvalidArgument(f"claim {self.id!r}: space() takes a CampaignProfile, not {type(campaigns).__name__}")
         srch = self._search()
-        return SPACES[srch.family](profile_named(profile).campaigns.horizon(srch.profile_family))
+        return SPACES[srch.family](campaigns.horizon(srch.profile_family))
 
 
 _T1 = ("static, connected undirected graph", "ASP (eqs. D*, sij, d_dot)", "potential strictly convex in e with minimum at 0")

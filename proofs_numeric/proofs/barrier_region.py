@@ -28,11 +28,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flexflock_base.settings import settings_type
 from proofs_numeric.equilibria.root_causes import critical_points
 
 __all__ = ["BarrierRegion", "RegionOptions", "barrier_region", "safe_lambdas", "spurious_sets"]
 
 
+@settings_type("barrier_region")
 @dataclass(frozen=True)
 class RegionOptions:
     """Grid of each t-piece (points), the distance kept from the piece's ends (relative), the lambda grid."""

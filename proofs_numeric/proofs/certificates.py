@@ -36,8 +36,7 @@ from proofs_numeric.core.interval import (
     prove_sign_matches,
     refuted_by_check,
 )
-from proofs_numeric.core.profiles import PROFILES as RUN_PROFILES
-from proofs_numeric.core.profiles import CertificateProfile, profile_named
+from proofs_numeric.core.profiles import CertificateProfile, RunProfile
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 
 CHECKER = "proofs_numeric.proofs.certificates"
@@ -45,10 +44,6 @@ U = sp.Symbol("u", real=True)   #: u = tanh((d - d_nom)/2), a bijection R -> (-1
 Z = sp.Symbol("z", real=True)   #: z = lambda (1 +- u), the exponent in the s-range argument
 Y = sp.Symbol("y", real=True)   #: stands for ln((r - mu) mu) in the log-barrier argument
 THETA, ETA = sp.symbols("theta eta", real=True)
-
-
-#: the certificate part of each run profile (kept by name for the tests and the CLI)
-PROFILES: dict[str, CertificateProfile] = {name: prof.certificates for name, prof in RUN_PROFILES.items()}
 
 
 def _verdict(claim_id: str, params: dict, res: ProofResult, domain: str, details: dict | None = None) -> Verdict:
@@ -331,7 +326,7 @@ def critical_point_verdicts(p: CertificateProfile) -> list[Verdict]:
                      {"R(t, q)": cert["R"], "spurious_critical_points": cert["spurious"]})]
 
 
-def certificate_verdicts(profile="quick") -> list[Verdict]:
-    """Run every certificate under ``profile`` (a name or RunProfile; quick: seconds, full: wider domains)."""
-    p = profile_named(profile).certificates
+def certificate_verdicts(profile: RunProfile) -> list[Verdict]:
+    """Run every certificate under ``profile`` (quick: seconds, full: wider domains)."""
+    p = profile.certificates
     return [v for fn in CERTIFICATES.values() for v in fn(p)]

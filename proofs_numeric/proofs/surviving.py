@@ -174,8 +174,9 @@ def log_barrier_safety() -> tuple[list[Verdict], dict]:
     return [v_exists, v_safe], d
 
 
-def proposal_verdicts(profile="quick") -> list[Verdict]:
-    """The self-contained proposals (no other verdict needed): the referee's join and the log-barrier region."""
+def proposal_verdicts(profile) -> list[Verdict]:
+    """The self-contained proposals (no other verdict needed): the referee's join and the log-barrier region.
+    ``profile`` (the run's RunProfile) sets nothing here: these proofs have no budget."""
     vs, _region = log_barrier_safety()
     return join_with_e0() + vs + rational_identity()
 

@@ -17,12 +17,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from flexflock_base.atomic import write_json
+from flexflock_base.errors import InvalidArgument
 
 from proofs_numeric.searches.campaign_tasks import SearchTask, TaskResult, plan, run_task, search_objective, violation_confirmed
 from proofs_numeric.model.claims import SEARCHABLE, claim_named
 from proofs_numeric.core.execution import dask_client, execute
-from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.core.profiles import CampaignProfile, RunProfile
 from proofs_numeric.core.rules import RULES, Rules
+from proofs_numeric.core.searchers import OPTIONS, SearchOptions
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 from proofs_numeric.searches.witness_check import WitnessJob, WitnessRecord, save_witness, verify_witness, witness_dict
 
@@ -35,12 +37,14 @@ CHECKER = "proofs_numeric.searches.campaign"
 
 @dataclass(frozen=True)
 class CampaignResult:
-    profile: str
+    profile: str               # the profile's name (recorded); its campaign part is ``campaigns``
     seed: int
     results: tuple             # TaskResult, in task order
     witnesses: dict            # claim id -> WitnessRecord
     paths: dict                # claim id -> written paths
     stats: dict                # claim id -> method -> statistics
+    campaigns: CampaignProfile
+    rules: Rules = RULES
 
 
 def method_statistics(results) -> dict:
@@ -65,17 +69,24 @@ def method_statistics(results) -> dict:
     return stats
 
 
-def run_campaign(claim_ids=None, *, profile: str = "quick", seed: int | None = None, budget: int | None = None,
+def run_campaign(claim_ids=None, *, profile: RunProfile, seed: int | None = None, budget: int | None = None,
                  reps: int | None = None, methods: tuple | None = None, scheduler: str | None = None,
-                 serial: bool = False, out_dir=None, progress: bool = True) -> CampaignResult:
-    """Plan, run (serially or on Dask), then verify and save one witness per falsified claim."""
-    run_profile = profile_named(profile)
-    profile, prof = run_profile.name, run_profile.campaigns  # tasks carry the name (JSON, Dask)
+                 serial: bool = False, out_dir=None, progress: bool = True, rules: Rules = RULES,
+                 options: SearchOptions = OPTIONS) -> CampaignResult:
+    """Plan, run (serially or on Dask), then verify and save one witness per falsified claim.
+
+    ``profile`` is the :class:`~proofs_numeric.core.profiles.RunProfile` object: its campaign part, ``rules``
+    and ``options`` travel inside every task to the process that runs it (``budget``, ``reps``, ``methods``
+    override the profile's, as the command line's flags do)."""
+    if not isinstance(profile, RunProfile):
+        raise InvalidArgument(f"run_campaign: profile is a RunProfile (decode a name with profile_named), "
+                              f"not {type(profile).__name__}")
+    name, prof = profile.name, profile.campaigns
     claim_ids = list(claim_ids or SEARCHABLE)
     for c in claim_ids:
-        claim_named(c).space(profile)  # unknown claim or one without a search: InvalidArgument
+        claim_named(c).space(prof)  # unknown claim or one without a search: InvalidArgument
     seed = prof.seed if seed is None else int(seed)
-    tasks = plan(claim_ids, profile, seed, budget, reps, methods)
+    tasks = plan(claim_ids, prof, seed, budget, reps, methods, rules=rules, options=options)
 
     def body(client):
         # a search's cost grows with its budget (the convergence claims' 40 simulations, each with a confirmation
@@ -86,8 +97,8 @@ def run_campaign(claim_ids=None, *, profile: str = "quick", seed: int | None = N
         for cid in claim_ids:
             first = next((r for r in results if r.claim_id == cid and r.outcome.falsified), None)
             if first is not None:
-                jobs.append(WitnessJob(cid, profile, first.outcome.witness_u, first.task_id, first.method, first.rep,
-                                       first.spawn_key, seed, prof.shrink_sims))
+                jobs.append(WitnessJob(cid, name, first.outcome.witness_u, first.task_id, first.method, first.rep,
+                                       first.spawn_key, seed, prof.shrink_sims, prof, rules))
         recs = execute(verify_witness, jobs, client=client, progress=progress, desc="witnesses")
         return results, recs
 
@@ -101,9 +112,9 @@ def run_campaign(claim_ids=None, *, profile: str = "quick", seed: int | None = N
     if out_dir is not None:
         paths = {cid: save_witness(rec, out_dir) for cid, rec in witnesses.items() if rec.status == "verified"}
     stats = method_statistics(results)
-    res = CampaignResult(profile, seed, tuple(results), witnesses, paths, stats)
+    res = CampaignResult(name, seed, tuple(results), witnesses, paths, stats, prof, rules)
     if out_dir is not None:
-        write_json(Path(out_dir) / f"campaign_{profile}.json", campaign_summary(res))
+        write_json(Path(out_dir) / f"campaign_{name}.json", campaign_summary(res))
     return res
 
 
@@ -113,15 +124,16 @@ def campaign_summary(res: CampaignResult) -> dict:
             "verdicts": [v.to_dict() for v in verdicts_of(res)]}
 
 
-def verdicts_of(res: CampaignResult, rules: Rules = RULES) -> list[Verdict]:
-    """One verdict per claim of the campaign."""
+def verdicts_of(res: CampaignResult) -> list[Verdict]:
+    """One verdict per claim of the campaign (judged by the campaign's rules)."""
+    rules = res.rules
     by_claim: dict = {}
     for r in res.results:
         by_claim.setdefault(r.claim_id, []).append(r)
     out = []
     for cid, rs in by_claim.items():
         claim = claim_named(cid)
-        space = claim.space(res.profile)
+        space = claim.space(res.campaigns)
         base = space.base_scenario()
         n_sims = sum(r.outcome.n_sims for r in rs)
         tols = {"rtol": base.rtol, "atol": base.atol, "tight_factor": rules.replay.tight_factor,
@@ -172,7 +184,7 @@ def _drift_tols(rules: Rules) -> dict:
     return {"drift_fraction": d.fraction, "drift_agree": d.agree, "decay_tol": d.decay_tol}
 
 
-def campaign_verdicts(profile="quick", *, scheduler: str | None = None, out_dir=None) -> list[Verdict]:
+def campaign_verdicts(profile: RunProfile, *, scheduler: str | None = None, out_dir=None) -> list[Verdict]:
     """Run every claim's campaign of ``profile`` (on Dask) and return one verdict per claim."""
     res = run_campaign(profile=profile, scheduler=scheduler, out_dir=out_dir, progress=True)
     return verdicts_of(res)

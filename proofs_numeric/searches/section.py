@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 
-from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.core.profiles import RunProfile
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
@@ -54,9 +54,7 @@ def threshold_entry(n: int, field_name: str, tp: ThresholdProfile, horizon) -> d
     return out
 
 
-def threshold_section(profile) -> list:
-    """The thresholds of ``profile`` (name or RunProfile), in case order."""
-    prof = profile_named(profile)
-    tp = THRESHOLD_PROFILES[prof.name]
+def threshold_section(prof: RunProfile, tp: ThresholdProfile) -> list:
+    """The thresholds ``tp`` brackets, at the static horizon of ``prof``, in case order."""
     horizon = prof.campaigns.horizon("static")
     return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases]

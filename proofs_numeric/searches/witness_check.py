@@ -16,6 +16,7 @@ from flexflock_ref import Scenario, scenario_to_toml
 
 from proofs_numeric.searches.campaign_tasks import violation_confirmed
 from proofs_numeric.model.claims import Claim, claim_named
+from proofs_numeric.core.profiles import CampaignProfile
 from proofs_numeric.equilibria.feasibility import REFERENCES, error_lower_bound
 from proofs_numeric.measures.robustness import run_claim, standard_of
 from proofs_numeric.core.rules import RULES, Rules
@@ -27,8 +28,10 @@ __all__ = ["WitnessJob", "WitnessRecord", "save_witness", "shrink", "verify_witn
 
 @dataclass(frozen=True)
 class WitnessJob:
+    """Shrink and re-check one claim's first violation (on a worker: it carries its profile and rules)."""
+
     claim_id: str
-    profile: str
+    profile_name: str            #: recorded with the witness; the search space comes from ``campaigns``
     u: list
     task_id: int
     method: str
@@ -36,6 +39,8 @@ class WitnessJob:
     spawn_key: tuple
     campaign_seed: int
     shrink_sims: int
+    campaigns: CampaignProfile
+    rules: Rules = RULES
 
 
 @dataclass(frozen=True)
@@ -62,18 +67,19 @@ def _arrays_without(sc: Scenario, i: int):
     return ([sc.x[k] for k in keep], [sc.y[k] for k in keep], [sc.theta[k] for k in keep])
 
 
-def _fails(claim: Claim, space: SearchSpace, sc, tight: bool = False):
+def _fails(claim: Claim, space: SearchSpace, sc, tight: bool = False, rules: Rules = RULES):
     """(failing?, measurement, confirmation details, sims) at ``sc`` (Invalid -> not failing)."""
     if isinstance(sc, Invalid):
         return False, None, {"invalid": sc.reason}, 0
-    m = run_claim(claim, sc, tight=tight)
+    m = run_claim(claim, sc, tight=tight, rules=rules)
     if not m.violated:
         return False, m, {}, 1
-    ok, det, n = violation_confirmed(claim, sc, tight=tight)
+    ok, det, n = violation_confirmed(claim, sc, tight=tight, rules=rules)
     return ok, m, det, 1 + n
 
 
-def shrink(claim: Claim, space: SearchSpace, sc: Scenario, max_sims: int) -> tuple[Scenario, list, int]:
+def shrink(claim: Claim, space: SearchSpace, sc: Scenario, max_sims: int,
+           rules: Rules = RULES) -> tuple[Scenario, list, int]:
     """Fewer agents, then rounder numbers, keeping the claim failing; returns (scenario, log, sims)."""
     log, sims = [], 0
     changed = True
@@ -84,7 +90,7 @@ def shrink(claim: Claim, space: SearchSpace, sc: Scenario, max_sims: int) -> tup
                 break
             x, y, th = _arrays_without(sc, i)
             cand = space.build(sc.field, x, y, th, sc.lam)
-            ok, _m, _d, n = _fails(claim, space, cand)
+            ok, _m, _d, n = _fails(claim, space, cand, rules=rules)
             sims += n
             if ok:
                 log.append(f"removed agent {i} (N = {cand.n})")
@@ -98,7 +104,7 @@ def shrink(claim: Claim, space: SearchSpace, sc: Scenario, max_sims: int) -> tup
             lam = math.floor(sc.lam * 10 ** digits) / 10 ** digits
         cand = space.build(sc.field, [round(v, digits) for v in sc.x], [round(v, digits) for v in sc.y],
                            [round(v, digits) for v in sc.theta], lam)
-        ok, _m, _d, n = _fails(claim, space, cand)
+        ok, _m, _d, n = _fails(claim, space, cand, rules=rules)
         sims += n
         if ok:
             log.append(f"rounded to {digits} decimal(s)")
@@ -143,22 +149,23 @@ def _feasibility_bound(sc: Scenario) -> dict:
             if bound > 0 else "lambda >= lambda*: no rigorous bound, the drift evidence stands alone"}
 
 
-def verify_witness(job: WitnessJob, rules: Rules = RULES) -> WitnessRecord:
+def verify_witness(job: WitnessJob) -> WitnessRecord:
     """Shrink a witness, replay it at tight tolerances, and build its record (files written by the caller)."""
+    rules = job.rules
     claim = claim_named(job.claim_id)
-    space = claim.space(job.profile)
+    space = claim.space(job.campaigns)
     sc0 = space.decode(job.u)
-    ok0, _m0, _c, sims = _fails(claim, space, sc0)
-    small, log, n_shrink = shrink(claim, space, sc0, job.shrink_sims) if ok0 else (sc0, [], 0)
+    ok0, _m0, _c, sims = _fails(claim, space, sc0, rules=rules)
+    small, log, n_shrink = shrink(claim, space, sc0, job.shrink_sims, rules) if ok0 else (sc0, [], 0)
     sims += n_shrink
     status, chosen, mt, conf = "not_reproduced", small, None, {}
     for cand in ([small, sc0] if small is not sc0 else [sc0]):
-        ok, mt, conf, n = _fails(claim, space, cand, tight=True)
+        ok, mt, conf, n = _fails(claim, space, cand, tight=True, rules=rules)
         sims += n
         if ok:
             status, chosen = "verified", cand
             break
-    m = run_claim(claim, chosen)
+    m = run_claim(claim, chosen, rules=rules)
     sims += 1
     if claim.kind == "convergence" and chosen.graph == "complete":
         conf = dict(conf, **_feasibility_bound(chosen))
@@ -180,7 +187,7 @@ def witness_dict(rec: WitnessRecord) -> dict:
     d = asdict(rec)
     job = d.pop("job")
     d["seeds"] = {"campaign_seed": job["campaign_seed"], "task_id": job["task_id"], "spawn_key": list(job["spawn_key"]),
-                  "method": job["method"], "rep": job["rep"], "profile": job["profile"], "unit_point": job["u"]}
+                  "method": job["method"], "rep": job["rep"], "profile": job["profile_name"], "unit_point": job["u"]}
     d["claim"] = d.pop("claim_id")
     d["statement"] = claim_named(rec.claim_id).statement
     d["shrink_log"] = list(rec.shrink_log)
