@@ -59,6 +59,7 @@ class ScaleTask:
     claims: tuple = SCALE_CLAIMS
     potential: str = "log_barrier"   #: the paper's; another one only in planted tests (outside Theorem 2)
     engine: str = "compiled"         #: simulator engine of every run of the task (ScaleProfile.engine)
+    rules: Rules = RULES             #: what the worker judges the runs by (the caller's, not a default)
 
 
 @dataclass(frozen=True)
@@ -82,9 +83,9 @@ class ScaleRun:
     outcomes: tuple
 
 
-def plan_scale(prof: ScaleProfile, claims: tuple = SCALE_CLAIMS) -> list[ScaleTask]:
+def plan_scale(prof: ScaleProfile, claims: tuple = SCALE_CLAIMS, rules: Rules = RULES) -> list[ScaleTask]:
     """Tasks in (N, seed) order: the lattice seeds 0 .. k-1 for each (N, k) of the profile."""
-    return [ScaleTask(int(n), s, prof.t_end, prof.samples, tuple(claims), prof.potential, prof.engine)
+    return [ScaleTask(int(n), s, prof.t_end, prof.samples, tuple(claims), prof.potential, prof.engine, rules)
             for n, k in prof.runs for s in range(int(k))]
 
 
@@ -106,8 +107,10 @@ def _record(task: ScaleTask, sc, tr, wall: float) -> dict:
             "rtol": sc.rtol, "atol": sc.atol, "hypotheses_t0": theorem2_facts(sc)}
 
 
-def run_scale_task(task: ScaleTask, rules: Rules = RULES) -> ScaleRun:
-    """Simulate the lattice, measure every claim, re-check each violation at tight tolerances (pure function)."""
+def run_scale_task(task: ScaleTask) -> ScaleRun:
+    """Simulate the lattice, measure every claim, re-check each violation at tight tolerances (pure function
+    of the task, judged by ``task.rules``)."""
+    rules = task.rules
     sc = theorem2_lattice(task.n, task.seed, task.t_end, task.samples, potential=task.potential)
     engine = _engine(task.engine)
     t0 = time.perf_counter()
@@ -222,7 +225,7 @@ def scale_verdicts(settings, *, scheduler: str | None = None, out_dir="out", ser
     unknown = set(claims) - set(SCALE_CLAIMS)
     if unknown:
         raise InvalidArgument(f"not evaluated at scale: {', '.join(sorted(unknown))} (known: {', '.join(SCALE_CLAIMS)})")
-    tasks = plan_scale(prof, claims)
+    tasks = plan_scale(prof, claims, rules)
     if serial:
         runs = execute(run_scale_task, tasks, progress=progress, desc="scale runs")
     else:
