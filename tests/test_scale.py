@@ -49,7 +49,7 @@ def small_ledger(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("scale")
     with pytest.MonkeyPatch.context() as mp:
         mp.setitem(checkers.CHECKERS, "scale",
-                   lambda ctx: scale.scale_verdicts(ctx.settings, out_dir=ctx.out_dir, serial=True))
+                   lambda ctx: scale.scale_verdicts(ctx.profile, out_dir=ctx.out_dir, serial=True))
         ctx = RunContext(profile=_settings(SMALL), seed=0, out_dir=out)
         led = run_ledger(ctx, list(scale.SCALE_CLAIMS), command="test",
                          skip=tuple(n for n in checkers.CHECKERS if n != "scale"))
