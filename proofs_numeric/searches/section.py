@@ -4,8 +4,8 @@ diagram of issue 22), per profile.
 Quick: Theorem 1's repair (``repair_thm1_feasible``) on K_4 and K_5, quadratic field, bracket <= 2 %
 relative, 64 uniform starts per lambda and 96 above the bracket. Full: K_4 ... K_8, quadratic and cubic
 fields, <= 0.5 %, 200 starts per lambda and 400 above.
-Theorem 2's rational-barrier repair is not bracketed here: its runs switch (radius graph), which the batched
-runs of :mod:`.batch` do not cover.
+Theorem 2's rational-barrier repair (switching radius graph) follows, from :mod:`.switching_section`. Each
+entry's lower-end witness is shrunk (``witness_shrunk``, :mod:`.threshold_witness`).
 """
 from __future__ import annotations
 
@@ -14,20 +14,32 @@ from dataclasses import asdict, dataclass
 
 from proofs_numeric.core.profiles import RunProfile
 from proofs_numeric.searches.problems import StaticProblem
+from proofs_numeric.searches.shrink import ShrinkOptions
+from proofs_numeric.searches.switching_section import (
+    SWITCHING_PROFILES,
+    SwitchingThresholdProfile,
+    switching_threshold_section,
+)
 from proofs_numeric.searches.targeted import CrossEntropy
+from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
+
+#: how the lower-end witness of each Theorem 1 threshold is shrunk (each check a tight replay on 30 T)
+SHRINK = ShrinkOptions(max_checks=3)
 
 __all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
 
 
 @dataclass(frozen=True)
 class ThresholdProfile:
-    """Which thresholds a profile brackets and how (``lam_hi``: upper end of the first bracket)."""
+    """Which thresholds a profile brackets and how (``lam_hi``: upper end of the first bracket; ``switching``:
+    Theorem 2's switching thresholds, None for none)."""
 
     cases: tuple                       # ((N, field), ...)
     rule: DecisionRule
     lam_hi: float = 0.6
     seed: int = 20261219
+    switching: SwitchingThresholdProfile | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -36,10 +48,12 @@ class ThresholdProfile:
 THRESHOLD_PROFILES = {
     "quick": ThresholdProfile(((4, "quadratic"), (5, "quadratic")),
                               DecisionRule(n_uniform=64, n_above=96, rel_width=0.02, max_replays=2,
-                                           targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6),
+                                           targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6,
+                              switching=SWITCHING_PROFILES["quick"]),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,
-                                          targeted=CrossEntropy(budget=160)), lam_hi=1.2),
+                                          targeted=CrossEntropy(budget=160)), lam_hi=1.2,
+                             switching=SWITCHING_PROFILES["full"]),
 }
 
 
@@ -50,6 +64,8 @@ def threshold_entry(n: int, field_name: str, tp: ThresholdProfile, horizon) -> d
     th = bisect_threshold(problem, tp.lam_hi, tp.rule, seed=tp.seed + 1000 * n + (field_name == "cubic"))
     out = {**problem.describe(), "lambda_star": problem.lambda_star, "horizon": horizon.t_end,
            "trap_rule": asdict(problem.rule), "decision": asdict(tp.rule), **th.to_dict()}
+    out["witness_shrunk"] = shrink_threshold_witness(problem, out, SHRINK)
+    out["simulations"] += (out["witness_shrunk"] or {}).get("checks", 0)
     out["wall_s"] = round(time.perf_counter() - t0, 2)
     return out
 
@@ -57,4 +73,5 @@ def threshold_entry(n: int, field_name: str, tp: ThresholdProfile, horizon) -> d
 def threshold_section(prof: RunProfile, tp: ThresholdProfile) -> list:
     """The thresholds ``tp`` brackets, at the static horizon of ``prof``, in case order."""
     horizon = prof.campaigns.horizon("static")
-    return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases]
+    switching = switching_threshold_section(prof, tp.switching) if tp.switching is not None else []
+    return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases] + switching

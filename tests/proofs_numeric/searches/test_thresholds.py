@@ -110,6 +110,7 @@ def test_the_quick_ledger_carries_thresholds(monkeypatch):
     from proofs_numeric.core.profiles import PROFILES
 
     small = section.ThresholdProfile(((4, "quadratic"),), DecisionRule(n_uniform=6, rel_width=0.3, targeted=None))
+    # no switching profile: Theorem 2's entries are tested in tests/proofs_numeric/proofs/test_threshold_claims.py
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
     monkeypatch.setitem(ledger.CHECKERS, "campaigns", lambda ctx: [])
     out = ledger.run_ledger(RunContext(PROFILES["quick"], small), ["repair_thm1_feasible"], command="test")
