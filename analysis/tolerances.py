@@ -3,9 +3,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from flexflock_base.settings import settings_type
 
+
+@settings_type("compare")
 @dataclass(frozen=True)
-class CompareTolerances:
+class CompareOptions:
     """How a printed equation is compared with its derived form.
 
     Attributes
@@ -36,8 +39,9 @@ class CompareTolerances:
     seed: int = 20240101
 
 
+@settings_type("codegen")
 @dataclass(frozen=True)
-class CodegenTolerances:
+class CodegenOptions:
     """Cross-checks of the generated CasADi functions.
 
     ``ad_rtol``: closed-form dV/dt against CasADi AD (both exact up to rounding).
@@ -51,5 +55,5 @@ class CodegenTolerances:
     fd_atol: float = 1e-6
 
 
-COMPARE = CompareTolerances()
-CODEGEN = CodegenTolerances()
+COMPARE = CompareOptions()
+CODEGEN = CodegenOptions()

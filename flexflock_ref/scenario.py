@@ -26,6 +26,7 @@ from analysis.catalog import POTENTIAL_NEEDS_R as NEEDS_R
 from flexflock_base.errors import InputError
 from flexflock_base.inputs import finite_number, read_text
 from flexflock_base.limits import LIMITS
+from flexflock_base.settings import settings_type
 
 if TYPE_CHECKING:
     from analysis.lowered import LoweredModel
@@ -57,8 +58,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
 _RANDOM_KEYS = {"n", "seed", "box"}
 
 
+@settings_type("scenario")
 @dataclass(frozen=True)
-class ScenarioTolerances:
+class ScenarioOptions:
     """Named thresholds of scenario validation.
 
     ``coincide_mu``: two agents whose gradient difference mu_ij is at most this at t0 are refused
@@ -70,7 +72,7 @@ class ScenarioTolerances:
     dense_coincide_max_n: int = 200
 
 
-TOL = ScenarioTolerances()
+TOL = ScenarioOptions()
 
 
 @dataclass(frozen=True)
@@ -398,7 +400,7 @@ def _parse(d: dict, src: str) -> Scenario:
     return sc
 
 
-def _coinciding(X: np.ndarray, tol: ScenarioTolerances) -> list:
+def _coinciding(X: np.ndarray, tol: ScenarioOptions) -> list:
     """Pairs (i < j) of rows of X (N, 2) at most ``tol.coincide_mu`` apart, sorted."""
     if len(X) <= tol.dense_coincide_max_n:
         i, j = np.triu_indices(len(X), 1)

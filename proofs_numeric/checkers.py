@@ -14,37 +14,53 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import settings_type
 from proofs_numeric.core.profiles import RunProfile, profile_named
 from proofs_numeric.core.rules import RULES
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, as_kind
 
+if TYPE_CHECKING:
+    from proofs_numeric.searches.section import ThresholdProfile
+
 
 @dataclass(frozen=True)
 class RunContext:
-    """Options shared by the checkers of one ledger run.
+    """What the checkers of one ledger run share.
 
-    ``profile`` is the profile's name; it is decoded once, here, into ``settings`` (a
-    :class:`~proofs_numeric.core.profiles.RunProfile`) which the checkers read. ``budgets`` overrides sample
-    counts of ``settings.sampling`` by name.
+    ``profile`` is the :class:`~proofs_numeric.core.profiles.RunProfile` object the checkers read (and pass
+    on, to Dask workers too); ``thresholds`` the ``"thresholds"`` section's
+    :class:`~proofs_numeric.searches.section.ThresholdProfile` (None: the ledger has no such section).
+    :meth:`named` decodes a profile name (the command line's ``--profile``) into both, the one place a name
+    is looked up. ``budgets`` overrides sample counts of ``profile.sampling`` by name.
     """
 
-    profile: str = "quick"
+    profile: RunProfile
+    thresholds: ThresholdProfile | None = None
     seed: int = 0
     out_dir: Path = Path("out")
     scheduler: str | None = None
     budgets: dict = field(default_factory=dict)
-    settings: RunProfile = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "settings", profile_named(self.profile))
+        if not isinstance(self.profile, RunProfile):
+            raise InvalidArgument(f"RunContext: profile is a RunProfile (a name: RunContext.named), "
+                                  f"not {type(self.profile).__name__}")
+
+    @classmethod
+    def named(cls, name: str, **kw) -> RunContext:
+        """The context of the registered profile ``name``: its RunProfile and its thresholds profile."""
+        from proofs_numeric.searches.section import THRESHOLD_PROFILES
+        profile = profile_named(name)
+        return cls(profile, THRESHOLD_PROFILES[name], **kw)
 
     def budget(self, name: str) -> int:
-        """A sample count of the profile (``settings.sampling``), unless overridden in ``budgets``."""
-        return int(self.budgets.get(name, getattr(self.settings.sampling, name)))
+        """A sample count of the profile (``profile.sampling``), unless overridden in ``budgets``."""
+        return int(self.budgets.get(name, getattr(self.profile.sampling, name)))
 
 
 # ---- printed equations and bounds (analysis/) ---------------------------------------------------------
@@ -125,8 +141,9 @@ def check_stationary(settings: RunProfile) -> list[Verdict]:
 
 # ---- pointwise identities at random states ---------------------------------------------------------------
 
+@settings_type("pointwise")
 @dataclass(frozen=True)
-class PointwiseTolerances:
+class PointwiseOptions:
     """Named thresholds and domain of :func:`check_pointwise`.
 
     Attributes
@@ -150,9 +167,9 @@ class PointwiseTolerances:
     edge_prob: float = 0.6
 
 
-POINTWISE = PointwiseTolerances()
+POINTWISE = PointwiseOptions()
 
-def check_pointwise(ctx: RunContext, *, tol: PointwiseTolerances = POINTWISE) -> list[Verdict]:
+def check_pointwise(ctx: RunContext, *, tol: PointwiseOptions = POINTWISE) -> list[Verdict]:
     """Closed-form dV/dt against CasADi AD, and the sign of each term of eq. (V_dot_final), at random states."""
     from analysis.model import build_model
     from analysis.system import ad_vdot, build_system
@@ -235,7 +252,7 @@ def compose_proofs(verdicts: list[Verdict]) -> list[Verdict]:
 #: what a row can take from the run: name -> fn(run context, verdicts of the checkers before it)
 INPUTS: dict[str, Callable] = {
     "context": lambda ctx, verdicts: ctx,                 # the whole RunContext
-    "settings": lambda ctx, verdicts: ctx.settings,       # its RunProfile
+    "profile": lambda ctx, verdicts: ctx.profile,         # its RunProfile
     "scheduler": lambda ctx, verdicts: ctx.scheduler,     # a Dask scheduler address, or None
     "out_dir": lambda ctx, verdicts: ctx.out_dir,         # where witnesses go
     "verdicts": lambda ctx, verdicts: verdicts,           # what a composition composes
@@ -310,20 +327,20 @@ CHECKERS: dict[str, Checker] = {row.name: row for row in (
     Checker("equations", check_equations),
     Checker("bounds", check_bounds),
     Checker("structured", check_structured),
-    Checker("certificates", "proofs_numeric.proofs.certificates.certificate_verdicts", takes=("settings",)),
-    Checker("feasibility", "proofs_numeric.equilibria.feasibility.feasibility_verdicts", takes=("settings",)),
-    Checker("stationary", check_stationary, takes=("settings",)),
+    Checker("certificates", "proofs_numeric.proofs.certificates.certificate_verdicts", takes=("profile",)),
+    Checker("feasibility", "proofs_numeric.equilibria.feasibility.feasibility_verdicts", takes=("profile",)),
+    Checker("stationary", check_stationary, takes=("profile",)),
     Checker("pointwise", check_pointwise, {"tol": POINTWISE}),
     Checker("traces", "proofs_numeric.measures.trace_checks.trace_verdicts"),
     Checker("simulation_section", "proofs_numeric.measures.trace_checks.simulation_section_verdicts"),
     Checker("properties", "proofs_numeric.sampling.properties.property_verdicts"),
     Checker("campaigns", "proofs_numeric.searches.campaign.campaign_verdicts",
-            takes=("settings", "scheduler", "out_dir"), background=True),
+            takes=("profile", "scheduler", "out_dir"), background=True),
     # Theorem 2's claims at N = 10 ... 1000 on the seeded lattice, on Dask like the campaigns
     Checker("scale", "proofs_numeric.sampling.scale.scale_verdicts", {"rules": RULES},
-            takes=("settings", "scheduler", "out_dir"), background=True),
+            takes=("profile", "scheduler", "out_dir"), background=True),
     # toolkit proposals (issue 22): the self-contained parts ...
-    Checker("proposals", "proofs_numeric.proofs.surviving.proposal_verdicts", takes=("settings",)),
+    Checker("proposals", "proofs_numeric.proofs.surviving.proposal_verdicts", takes=("profile",)),
     # ... and the proofs composed from PROVED verdicts of this run
     Checker("composed_proofs", compose_proofs, takes=("verdicts",),
             needs=("equations", "structured", "certificates")),

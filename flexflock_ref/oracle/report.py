@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from flexflock_base.settings import settings_type
+
 REPORT_FORMAT = "flexflock-check"
 REPORT_VERSION = 1
 
@@ -11,8 +13,9 @@ REPORT_VERSION = 1
 CHECK_EXIT = {"match": 0, "mismatch": 1, "incomplete": 4}
 
 
+@settings_type("check")
 @dataclass(frozen=True)
-class CheckTolerances:
+class CheckOptions:
     """Tolerances of ``flexflock check`` (all dimensionless; see the module docstring).
 
     Attributes
@@ -66,7 +69,7 @@ class CheckTolerances:
 
 
 #: the defaults of ``flexflock check``
-DEFAULT_TOLERANCES = CheckTolerances()
+DEFAULT_TOLERANCES = CheckOptions()
 
 
 @dataclass(frozen=True)
@@ -116,7 +119,7 @@ class CheckReport:
     n_samples: int
     t_range: tuple
     matches: bool
-    tolerances: CheckTolerances
+    tolerances: CheckOptions
     first_divergence: Divergence | None
     max_errors: dict
     diagnosis: Diagnosis | None

@@ -21,9 +21,10 @@ from flexflock_base.errors import InputError
 from flexflock_base.limits import LIMITS
 
 from proofs_numeric.cli.args import field_expr, search_agents, seed, toml_rule
+from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.equilibria.stationary import (
-    AnalysisConfig,
-    SearchConfig,
+    StationaryAnalysisOptions,
+    StationarySearchOptions,
     analyse_problem,
     make_problem,
     radius_edges,
@@ -44,11 +45,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--d-nom", type=float, default=2.0)
     parser.add_argument("--k-f", type=float, default=1.0)
     parser.add_argument("--r", type=float, default=10.0)
-    parser.add_argument("--starts", type=int, default=SearchConfig.n_starts,
-                        help=f"multistart starts, 1..{LIMITS.max_starts} (default {SearchConfig.n_starts})")
-    parser.add_argument("--seed", type=int, default=SearchConfig.seed)
-    parser.add_argument("--delta", type=float, default=SearchConfig.delta,
-                        help=f"required max|e| as a fraction of d_nom, positive (default {SearchConfig.delta:g})")
+    parser.add_argument("--starts", type=int, default=StationarySearchOptions.n_starts,
+                        help=f"multistart starts, 1..{LIMITS.max_starts} (default {StationarySearchOptions.n_starts})")
+    parser.add_argument("--seed", type=int, default=StationarySearchOptions.seed)
+    parser.add_argument("--delta", type=float, default=StationarySearchOptions.delta,
+                        help=f"required max|e| as a fraction of d_nom, positive (default {StationarySearchOptions.delta:g})")
     parser.add_argument("--max-points", type=int, default=6, help=f"points analysed per problem, 1..{_MAX_POINTS}")
     parser.add_argument("--profile", choices=("quick", "full"),
                         help="run the verdict profile instead (its problems are fixed: no search flag applies)")
@@ -127,15 +128,15 @@ def _write_all(out: Path, named: dict) -> None:
 def run(args) -> int:
     out, target = _check(args)
     if args.profile:
-        verdicts = [v.to_dict() for v in stationary_verdicts(args.profile)]
+        verdicts = [v.to_dict() for v in stationary_verdicts(profile_named(args.profile))]
         if out is not None:
             _write_all(out, {f"stationary_verdicts_{args.profile}.json": verdicts})
         emit_json(verdicts, target)
         if target != STDOUT:
             print("\n".join(f"{v['kind']:12s} {v['params']}  {v['evidence']['summary']}" for v in verdicts))
         return 0
-    scfg = SearchConfig(n_starts=args.starts, seed=args.seed, delta=args.delta)
-    acfg = AnalysisConfig()
+    scfg = StationarySearchOptions(n_starts=args.starts, seed=args.seed, delta=args.delta)
+    acfg = StationaryAnalysisOptions()
     results, named = [], {}
     for n in args.n:
         edges = _radius_graph(args, n)

@@ -17,7 +17,7 @@ from flexflock_base.atomic import keep_on_interrupt, write_json
 from flexflock_base.commandline import SRC, STDOUT, integer, json_target
 from flexflock_base.errors import InputError
 from proofs_numeric.cli.args import scheduler_address, seed
-from proofs_numeric.core.profiles import PROFILES
+from proofs_numeric.core.profiles import PROFILES, profile_named
 from proofs_numeric.searches.section import THRESHOLD_PROFILES
 from proofs_numeric.searches.threshold_run import FIELDS, into_ledger, plan_thresholds, run_thresholds
 
@@ -101,7 +101,7 @@ def run(args) -> int:
                                                                           f"--into {args.into}"))
         print(f"{len(entries)} thresholds from {args.source} put into {args.into}")
         return 0
-    tasks = plan_thresholds(args.profile, cases, args.seed)
+    tasks = plan_thresholds(profile_named(args.profile), THRESHOLD_PROFILES[args.profile], cases, args.seed)
     flags = {"--profile": args.profile, "--cases": args.cases, "--seed": args.seed, "--scheduler": args.scheduler,
              "--workers": None if args.serial else args.workers, "--json": str(target), "--into": args.into}
     command = " ".join(["flexflock thresholds", *(f"{k} {shlex.quote(str(v))}" for k, v in flags.items() if v is not None),

@@ -57,6 +57,8 @@ import numpy as np
 
 from flexflock_base.errors import InvalidArgument
 
+from flexflock_base.settings import settings_type
+
 __all__ = [
     "CONVERGENCE",
     "DRIFT",
@@ -76,7 +78,6 @@ __all__ = [
     "assess_trap",
     "final_max_abs_e",
     "max_abs_e_series",
-    "rules_manifest",
     "settling_time",
 ]
 
@@ -159,6 +160,7 @@ REPLAY = ReplayRule()
 SETTLING = SettlingRule()
 
 
+@settings_type("rules")
 @dataclass(frozen=True)
 class Rules:
     """The four rules together (what a robustness function or a campaign is judged by)."""
@@ -170,11 +172,6 @@ class Rules:
 
 
 RULES = Rules()
-
-
-def rules_manifest(rules: Rules = RULES) -> dict:
-    """The rules' tolerances, for the ledger manifest."""
-    return asdict(rules)
 
 
 def max_abs_e_series(traj) -> np.ndarray:

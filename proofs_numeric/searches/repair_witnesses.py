@@ -13,9 +13,9 @@ import tempfile
 from pathlib import Path
 
 from flexflock_ref import load_scenario
-from proofs_numeric.core.profiles import profile_named
+from proofs_numeric.core.profiles import RunProfile
 from proofs_numeric.model.claims import CLAIMS
-from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
+from proofs_numeric.searches.shrink import ShrinkOptions, shrink_witness
 from proofs_numeric.searches.threshold_witness import admissible
 from proofs_numeric.core.rules import TRAP
 from proofs_numeric.searches.trapped_runs import confirm_trapped
@@ -45,13 +45,13 @@ def _scenario_of(toml: str):
 
 
 #: each repair witness: the original's check by the trap rule, then at most 3 shrinking checks
-REPAIR_SHRINK = ShrinkSettings(max_checks=3)
+REPAIR_SHRINK = ShrinkOptions(max_checks=3)
 
 
-def shrink_repair_witnesses(claims_out: list, profile="quick", settings: ShrinkSettings = REPAIR_SHRINK,
+def shrink_repair_witnesses(claims_out: list, prof: RunProfile, settings: ShrinkOptions = REPAIR_SHRINK,
                             rule=TRAP) -> list:
-    """One entry per repaired claim's first witness: {claim, n, trap_rule_check, shrunk (or None), reason}."""
-    prof = profile_named(profile)
+    """One entry per repaired claim's first witness: {claim, n, trap_rule_check, shrunk (or None), reason};
+    the horizons are ``prof``'s."""
     out = []
     for cid in REPAIRED:
         tomls = _witnesses(claims_out, cid)

@@ -14,16 +14,20 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 
-from proofs_numeric.core.profiles import Horizon, profile_named
+from proofs_numeric.core.profiles import Horizon, RunProfile
 from proofs_numeric.searches.problems import StaticProblem
-from proofs_numeric.searches.shrink import ShrinkSettings
-from proofs_numeric.searches.switching_section import switching_threshold_section
+from proofs_numeric.searches.shrink import ShrinkOptions
+from proofs_numeric.searches.switching_section import (
+    SWITCHING_PROFILES,
+    SwitchingThresholdProfile,
+    switching_threshold_section,
+)
 from proofs_numeric.searches.targeted import CrossEntropy
 from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
 
 #: how the lower-end witness of each Theorem 1 threshold is shrunk (each check a tight replay on 30 T)
-SHRINK = ShrinkSettings(max_checks=3)
+SHRINK = ShrinkOptions(max_checks=3)
 
 __all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
 
@@ -31,13 +35,15 @@ __all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
 @dataclass(frozen=True)
 class ThresholdProfile:
     """Which thresholds a profile brackets and how (``lam_hi``: upper end of the first bracket; ``horizon``: the
-    screening horizon T, None for the profile's static campaign horizon)."""
+    screening horizon T, None for the profile's static campaign horizon; ``switching``: Theorem 2's switching
+    thresholds, None for none)."""
 
     cases: tuple                       # ((N, field), ...)
     rule: DecisionRule
     lam_hi: float = 0.6
     seed: int = 20261219
     horizon: Horizon | None = None
+    switching: SwitchingThresholdProfile | None = None
 
     def screening_horizon(self, prof) -> Horizon:
         return self.horizon or prof.campaigns.horizon("static")
@@ -52,11 +58,12 @@ class ThresholdProfile:
 THRESHOLD_PROFILES = {
     "quick": ThresholdProfile(((4, "quadratic"), (5, "quadratic")),
                               DecisionRule(n_uniform=64, n_above=96, rel_width=0.02, max_replays=8,
-                                           targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6),
+                                           targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6,
+                              switching=SWITCHING_PROFILES["quick"]),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,
                                           targeted=CrossEntropy(budget=160)), lam_hi=1.2,
-                             horizon=Horizon(60.0, 121)),
+                             horizon=Horizon(60.0, 121), switching=SWITCHING_PROFILES["full"]),
 }
 
 
@@ -74,9 +81,8 @@ def threshold_entry(n: int, field_name: str, tp: ThresholdProfile, horizon) -> d
     return out
 
 
-def threshold_section(profile) -> list:
-    """The thresholds of ``profile`` (name or RunProfile), in case order."""
-    prof = profile_named(profile)
-    tp = THRESHOLD_PROFILES[prof.name]
+def threshold_section(prof: RunProfile, tp: ThresholdProfile) -> list:
+    """The thresholds ``tp`` brackets, at ``tp``'s screening horizon for ``prof``, in case order."""
     horizon = tp.screening_horizon(prof)
-    return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases] + switching_threshold_section(prof)
+    switching = switching_threshold_section(prof, tp.switching) if tp.switching is not None else []
+    return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases] + switching

@@ -24,12 +24,14 @@ import math
 from dataclasses import asdict, dataclass
 
 from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import settings_type
 
-__all__ = ["ShrinkSettings", "ShrunkWitness", "shrink_witness", "simplicity"]
+__all__ = ["ShrinkOptions", "ShrunkWitness", "shrink_witness", "simplicity"]
 
 
+@settings_type("shrink")
 @dataclass(frozen=True)
-class ShrinkSettings:
+class ShrinkOptions:
     """Budget and steps of the shrinker.
 
     Attributes
@@ -48,7 +50,7 @@ class ShrinkSettings:
 
     def __post_init__(self):
         if self.max_checks < 1:
-            raise InvalidArgument(f"ShrinkSettings: max_checks must be >= 1, got {self.max_checks}")
+            raise InvalidArgument(f"ShrinkOptions: max_checks must be >= 1, got {self.max_checks}")
 
 
 @dataclass(frozen=True)
@@ -87,7 +89,7 @@ def _round_up(v: float, d: int) -> float:
 
 
 def shrink_witness(w: dict, check, *, lam_max: float = math.inf,
-                   settings: ShrinkSettings = ShrinkSettings()) -> ShrunkWitness:
+                   settings: ShrinkOptions = ShrinkOptions()) -> ShrunkWitness:
     """Shrink ``w`` ({x, y, theta: lists (N,), lam: float}) while ``check(w') -> assessment`` (an object with
     ``status`` and ``to_dict()``) says "trapped". ``w`` itself is assumed to be a checked witness (it is not
     re-checked). Candidates with lambda >= ``lam_max`` are not tried."""

@@ -12,8 +12,8 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, field
 
-from proofs_numeric.core.profiles import profile_named
-from proofs_numeric.searches.shrink import ShrinkSettings
+from proofs_numeric.core.profiles import RunProfile
+from proofs_numeric.searches.shrink import ShrinkOptions
 from proofs_numeric.searches.switching_problem import SwitchingProblem
 from proofs_numeric.searches.targeted import CrossEntropy
 from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
@@ -31,7 +31,7 @@ class SwitchingThresholdProfile:
     rule: DecisionRule
     lam_hi: float = 0.6
     seed: int = 20261220
-    shrink: ShrinkSettings = field(default_factory=ShrinkSettings)
+    shrink: ShrinkOptions = field(default_factory=ShrinkOptions)
     rule_by_n: tuple = ()              # ((N, DecisionRule), ...): a case's own rule where the default is too weak
 
     def rule_of(self, n: int) -> DecisionRule:
@@ -46,7 +46,7 @@ SWITCHING_PROFILES = {
                                        DecisionRule(n_uniform=24, n_above=48, rel_width=0.04, max_replays=2,
                                                     targeted=CrossEntropy(budget=16, population=8, elite=2,
                                                                           max_replays=2)),
-                                       shrink=ShrinkSettings(max_checks=3),
+                                       shrink=ShrinkOptions(max_checks=3),
                                        # N = 4 fails rarely between 0.2 and lambda_c (a few per cent of the starts):
                                        # twice the starts, at a third of N = 5's cost per start
                                        rule_by_n=((4, DecisionRule(n_uniform=48, n_above=64, rel_width=0.04,
@@ -74,9 +74,7 @@ def switching_entry(n: int, field_name: str, tp: SwitchingThresholdProfile, hori
     return out
 
 
-def switching_threshold_section(profile) -> list:
-    """Theorem 2's thresholds of ``profile`` (name or RunProfile), in case order."""
-    prof = profile_named(profile)
-    tp = SWITCHING_PROFILES[prof.name]
+def switching_threshold_section(prof: RunProfile, tp: SwitchingThresholdProfile) -> list:
+    """Theorem 2's thresholds ``tp`` brackets, at the static horizon of ``prof``, in case order."""
     horizon = prof.campaigns.horizon("static")
     return [switching_entry(n, f, tp, horizon) for n, f in tp.cases]

@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 
 from flexflock_base.errors import InvalidArgument
 from proofs_numeric.core.execution import dask_client, execute
-from proofs_numeric.core.profiles import profile_named
-from proofs_numeric.searches.section import THRESHOLD_PROFILES, threshold_entry
+from proofs_numeric.core.profiles import RunProfile
+from proofs_numeric.searches.section import ThresholdProfile, threshold_entry
 
 __all__ = ["ThresholdTask", "into_ledger", "plan_thresholds", "run_threshold_task", "run_thresholds"]
 
@@ -24,32 +24,35 @@ FIELDS = ("quadratic", "cubic")
 
 @dataclass(frozen=True)
 class ThresholdTask:
-    """One case of a profile's thresholds (what a worker receives: a profile name, not its objects).
+    """One case of a profile's thresholds, as a worker receives it: the run profile and the thresholds
+    profile as objects (they pickle), so a customised profile's budgets reach the worker unchanged.
 
-    ``seed``: the base seed of the profile's :class:`~.section.ThresholdProfile` (None: the profile's own); the
-    case's seed is derived from it and (N, field) as in the ledger."""
+    ``seed``: the base seed of ``thresholds`` (None: its own); the case's seed is derived from it and
+    (N, field) as in the ledger."""
 
-    profile: str
+    profile: RunProfile
+    thresholds: ThresholdProfile
     n: int
     field: str
     seed: int | None = None
 
 
-def plan_thresholds(profile, cases=None, seed: int | None = None) -> list[ThresholdTask]:
-    """The tasks of ``profile``'s thresholds: ``cases`` ((N, field), ...) or the profile's, in that order."""
-    prof = profile_named(profile)
-    tp = THRESHOLD_PROFILES[prof.name]
+def plan_thresholds(prof: RunProfile, tp: ThresholdProfile, cases=None,
+                    seed: int | None = None) -> list[ThresholdTask]:
+    """The tasks of ``tp``'s thresholds under ``prof``: ``cases`` ((N, field), ...) or ``tp``'s, in that order."""
+    if not isinstance(prof, RunProfile) or not isinstance(tp, ThresholdProfile):
+        raise InvalidArgument("plan_thresholds: a RunProfile and a ThresholdProfile (decode a name with "
+                              "profile_named and THRESHOLD_PROFILES at the command line)")
     cases = tuple(tp.cases if cases is None else cases)
     for n, f in cases:
         if f not in FIELDS or not (isinstance(n, int) and 3 <= n <= 12):
             raise InvalidArgument(f"threshold case ({n!r}, {f!r}): N in 3..12 and a field in {FIELDS}")
-    return [ThresholdTask(prof.name, int(n), f, seed) for n, f in cases]
+    return [ThresholdTask(prof, tp, int(n), f, seed) for n, f in cases]
 
 
 def run_threshold_task(task: ThresholdTask) -> dict:
     """The ledger entry of one case (pure: its seed is the task's)."""
-    prof = profile_named(task.profile)
-    tp = THRESHOLD_PROFILES[prof.name]
+    prof, tp = task.profile, task.thresholds
     if task.seed is not None:
         tp = replace(tp, seed=int(task.seed))
     return {**threshold_entry(task.n, task.field, tp, tp.screening_horizon(prof)), "profile": prof.name}

@@ -11,13 +11,13 @@ import math
 import numpy as np
 
 from flexflock_ref.graph import gradient_points, initial_edges, is_connected
-from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness
 from proofs_numeric.core.rules import TrapAssessment
+from proofs_numeric.searches.shrink import ShrinkOptions, shrink_witness
 from proofs_numeric.searches.trapped_runs import confirm_trapped
 
 __all__ = ["admissible", "lo_witness", "shrink_threshold_witness"]
 
-SHRINK_DEFAULT = ShrinkSettings()
+SHRINK_DEFAULT = ShrinkOptions()
 
 
 def lo_witness(problem, th: dict) -> dict | None:
@@ -62,7 +62,7 @@ def _check(problem):
     return check
 
 
-def shrink_threshold_witness(problem, th: dict, settings: ShrinkSettings = SHRINK_DEFAULT) -> dict | None:
+def shrink_threshold_witness(problem, th: dict, settings: ShrinkOptions = SHRINK_DEFAULT) -> dict | None:
     """The lo witness of ``th`` shrunk (lambda rounded up only below ``lambda_c_hi``); None without one."""
     w = lo_witness(problem, th)
     if w is None:

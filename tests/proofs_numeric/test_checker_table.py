@@ -18,11 +18,11 @@ from proofs_numeric.model.claims import CLAIMS, Claim
 
 
 @dataclass(frozen=True)
-class PlantedTolerances:
+class PlantedOptions:
     limit: float = 0.5
 
 
-def planted_checker(settings, *, out_dir, tol: PlantedTolerances):
+def planted_checker(settings, *, out_dir, tol: PlantedOptions):
     """A computed verdict: the largest of 64 seeded draws in [0, 1) against ``tol.limit``."""
     import numpy as np
     worst = float(np.random.default_rng(settings.seed if hasattr(settings, "seed") else 0).random(64).max())
@@ -42,8 +42,8 @@ def planted_composition(verdicts):
 
 def _plant(monkeypatch, limit: float):
     table = dict(CHECKERS)
-    table["planted"] = Checker("planted", planted_checker, {"tol": PlantedTolerances(limit)},
-                               takes=("settings", "out_dir"))
+    table["planted"] = Checker("planted", planted_checker, {"tol": PlantedOptions(limit)},
+                               takes=("profile", "out_dir"))
     table["planted_composed"] = Checker("planted_composed", planted_composition, takes=("verdicts",),
                                         needs=("planted",))
     monkeypatch.setattr(ledger, "CHECKERS", table)
@@ -56,7 +56,7 @@ def test_a_planted_row_runs_and_lands_in_the_ledger(monkeypatch, tmp_path):
     gives it its row's tolerance object and files its verdicts under the claim."""
     _plant(monkeypatch, limit=1.0)
     assert ledger.needed_checkers(["planted_composed"]) == ["planted", "planted_composed"]
-    out = ledger.run_ledger(RunContext("quick", out_dir=tmp_path), ["planted_claim", "planted_composed"],
+    out = ledger.run_ledger(RunContext.named("quick", out_dir=tmp_path), ["planted_claim", "planted_composed"],
                             command="test")
     by_id = {c["id"]: c for c in out["claims"]}
     (res,) = by_id["planted_claim"]["results"]
@@ -70,7 +70,7 @@ def test_a_planted_row_runs_and_lands_in_the_ledger(monkeypatch, tmp_path):
 def test_the_rows_tolerance_object_decides(monkeypatch, tmp_path):
     """The same row with a tolerance no draw can meet: the verdict turns, and the composition sees it."""
     _plant(monkeypatch, limit=-1.0)
-    vs, _t = ledger.run_checkers(RunContext("quick", out_dir=tmp_path), ["planted", "planted_composed"])
+    vs, _t = ledger.run_checkers(RunContext.named("quick", out_dir=tmp_path), ["planted", "planted_composed"])
     assert [(v.claim_id, v.kind) for v in vs] == [("planted_claim", Kind.FALSIFIED),
                                                   ("planted_composed", Kind.INCONCLUSIVE)]
 
@@ -102,7 +102,7 @@ def test_the_table_is_what_the_ledger_runs(monkeypatch, tmp_path):
 
     monkeypatch.setattr(ledger, "dask_client", no_cluster)
     monkeypatch.setattr(ledger, "CHECKERS", {n: replace(r, function=recorder(r)) for n, r in CHECKERS.items()})
-    ctx = RunContext("quick", out_dir=tmp_path, scheduler="tcp://planted:1")
+    ctx = RunContext.named("quick", out_dir=tmp_path, scheduler="tcp://planted:1")
     vs, timings = ledger.run_checkers(ctx, names)
     assert sorted(calls) == sorted(CHECKERS) and all(len(c) == 1 for c in calls.values())
     assert [v.checker for v in vs] == names and list(timings) == names

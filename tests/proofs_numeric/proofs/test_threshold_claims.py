@@ -7,7 +7,7 @@ import pytest
 from proofs_numeric.core.verdict import Kind
 from proofs_numeric.model.claims import CLAIMS, PROPOSALS
 from proofs_numeric.proofs.threshold_claims import THRESHOLD_CLAIMS, relate_classes, threshold_verdicts
-from proofs_numeric.searches.shrink import ShrinkSettings
+from proofs_numeric.searches.shrink import ShrinkOptions
 from proofs_numeric.searches.thresholds import failure_bound
 
 
@@ -85,13 +85,14 @@ def test_the_ledger_carries_theorem_2_thresholds_and_the_combined_claims(monkeyp
     from proofs_numeric.searches.thresholds import DecisionRule
 
     tiny = DecisionRule(n_uniform=4, n_above=4, rel_width=0.5, targeted=None, max_replays=1)
-    monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", section.ThresholdProfile((), tiny))
-    monkeypatch.setitem(switching_section.SWITCHING_PROFILES, "quick", switching_section.SwitchingThresholdProfile(
-        ((4, "quadratic"),), tiny, shrink=ShrinkSettings(max_checks=1)))
+    from proofs_numeric.core.profiles import PROFILES
+
+    tiny_switching = switching_section.SwitchingThresholdProfile(((4, "quadratic"),), tiny,
+                                                                 shrink=ShrinkOptions(max_checks=1))
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
     monkeypatch.setitem(ledger.CHECKERS, "campaigns", Checker("campaigns", lambda ctx: [], background=True))
-    out = ledger.run_ledger(RunContext("quick"), ["proposal_thm2_threshold", "proposal_thm2_threshold_lowered"],
-                            command="test")
+    ctx = RunContext(PROFILES["quick"], section.ThresholdProfile((), tiny, switching=tiny_switching))
+    out = ledger.run_ledger(ctx, ["proposal_thm2_threshold", "proposal_thm2_threshold_lowered"], command="test")
     (entry,) = out["thresholds"]
     assert entry["claim"] == "repair_thm2_rational_feasible" and entry["potential"] == "rational_barrier"
     assert "switching" in entry["graph"] and "connected" in entry["sampling"] and "witness_shrunk" in entry

@@ -2,8 +2,9 @@
 original kept; a repair witness is re-checked by the thresholds' decider before it is shrunk."""
 import pytest
 
-from proofs_numeric.searches.shrink import ShrinkSettings, shrink_witness, simplicity
+from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.core.rules import TrapAssessment
+from proofs_numeric.searches.shrink import ShrinkOptions, shrink_witness, simplicity
 
 
 def _planted_check(calls):
@@ -19,7 +20,7 @@ def test_shrinking_keeps_a_planted_witness_failing_and_makes_it_simpler():
     w = {"x": [1.2345678912, 1.2212345678], "y": [0.123456789, -2.71828182], "theta": [2.9145897, -0.41035],
          "lam": 0.27143083225778947}
     calls = []
-    out = shrink_witness(w, _planted_check(calls), lam_max=0.2757, settings=ShrinkSettings(max_checks=8))
+    out = shrink_witness(w, _planted_check(calls), lam_max=0.2757, settings=ShrinkOptions(max_checks=8))
     assert out.original == w                                   # the original is kept alongside
     s = out.shrunk
     assert _planted_check([])(s).status == "trapped"           # the same check still fails it
@@ -57,7 +58,7 @@ def test_a_repair_witness_is_rechecked_by_the_trap_rule_before_shrinking(monkeyp
         return TrapAssessment("trapped" if ok else status, 0.1, 0.1, 0.1, 0.0, 0.1, 30 * T)
 
     monkeypatch.setattr(rw, "confirm_trapped", planted)
-    out = rw.shrink_repair_witnesses(_ledger_with_witness("repair_thm1_feasible"), "quick")
+    out = rw.shrink_repair_witnesses(_ledger_with_witness("repair_thm1_feasible"), PROFILES["quick"])
     assert len(out) == 1 and out[0]["claim"] == "repair_thm1_feasible"
     assert seen[0][0] == pytest.approx(1e-9)          # the decider gets the screening tolerances (it tightens them)
     if status == "trapped":

@@ -8,7 +8,7 @@ import pytest
 
 from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.core.rules import TRAP, assess_trap
-from proofs_numeric.searches import section, switching_section
+from proofs_numeric.searches import section
 from proofs_numeric.searches.problems import FrozenEdgeProblem, StaticProblem
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search, uniform_search
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold, decide, failure_bound
@@ -107,15 +107,13 @@ def test_the_quick_ledger_carries_thresholds(monkeypatch):
     (a small planted profile: the real one costs about 25 s)."""
     from proofs_numeric import ledger
     from proofs_numeric.checkers import Checker, RunContext
+    from proofs_numeric.core.profiles import PROFILES
 
     small = section.ThresholdProfile(((4, "quadratic"),), DecisionRule(n_uniform=6, rel_width=0.3, targeted=None))
-    monkeypatch.setitem(section.THRESHOLD_PROFILES, "quick", small)
-    # Theorem 2's entries are tested in tests/proofs_numeric/proofs/test_threshold_claims.py
-    monkeypatch.setitem(switching_section.SWITCHING_PROFILES, "quick",
-                        switching_section.SwitchingThresholdProfile((), small.rule))
+    # no switching profile: Theorem 2's entries are tested in tests/proofs_numeric/proofs/test_threshold_claims.py
     monkeypatch.setattr(ledger, "needed_checkers", lambda ids: ["campaigns"])
     monkeypatch.setitem(ledger.CHECKERS, "campaigns", Checker("campaigns", lambda ctx: [], background=True))
-    out = ledger.run_ledger(RunContext("quick"), ["repair_thm1_feasible"], command="test")
+    out = ledger.run_ledger(RunContext(PROFILES["quick"], small), ["repair_thm1_feasible"], command="test")
     (entry,) = out["thresholds"]
     assert KEYS <= set(entry) and entry["n"] == 4 and entry["claim"] == "repair_thm1_feasible"
     assert entry["lambda_star"] == pytest.approx(0.5 * math.log(math.sqrt(2)))
