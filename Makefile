@@ -20,8 +20,12 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
 
-test: $(STAMP)  ## run the test suite (Hypothesis profile 'ci'; prints the 15 slowest tests)
-	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q --durations=15 tests
+# one pytest-xdist worker per core (TEST_WORKERS=0: in process); each module stays on one worker, so its
+# module-scoped fixtures are computed once, and the modules with a slow test go first (tests/conftest.py);
+# the slow tests run too (skip them locally: pytest -m "not slow")
+TEST_WORKERS ?= auto
+test: $(STAMP)  ## run the test suite on every core (Hypothesis profile 'ci'; prints the 15 slowest tests)
+	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadscope --no-loadscope-reorder --durations=15 tests
 
 verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out/artifacts/, then the reports -> reports/out/
 	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json

@@ -15,8 +15,8 @@ QUICK = C.PROFILES["quick"]
 
 
 @pytest.fixture(scope="module")
-def verdicts():
-    return C.certificate_verdicts("quick")
+def verdicts(quick_certificate_verdicts):
+    return quick_certificate_verdicts
 
 
 def test_all_certificates_proved(verdicts):

@@ -54,8 +54,8 @@ def test_planted_barrier_with_a_bump_is_refuted(monkeypatch):
     assert cert["result"].status is not Status.PROVED
 
 
-def test_certificate_verdicts_include_the_repair_and_the_new_potential():
-    vs = C.certificate_verdicts("quick")
+def test_certificate_verdicts_include_the_repair_and_the_new_potential(quick_certificate_verdicts):
+    vs = quick_certificate_verdicts
     crit = [v for v in vs if v.claim_id == "repair_thm2_barrier_critical_points"]
     assert len(crit) == 1 and crit[0].kind is Kind.PROVED and crit[0].evidence.domain
     for cid in ("H_ij_nonneg", "dPde_zero_iff_e_zero", "p_strictly_convex_in_e"):
