@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 
+import pytest
 import sympy as sp
 from latex2mathml.converter import convert
 
@@ -18,6 +19,7 @@ from analysis.structural import _generic_symbol_names, corrected_form
 from tests.paths import ROOT
 
 
+@pytest.mark.slow
 def test_every_not_equal_equation_of_a_derive_carries_a_corrected_form():
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-m", "flexflock", "derive", "--format", "json"], cwd=ROOT, env=env,

@@ -1,4 +1,5 @@
 """Printed-equation checks: the comparator decides correctly, and a planted error is caught."""
+import pytest
 import sympy as sp
 
 from analysis import model as M
@@ -17,6 +18,7 @@ def _inst(pot="quadratic"):
     return Instance(build_model("cubic", "asp", pot), 3, [(0, 1), (1, 2)], "path P3")
 
 
+@pytest.mark.slow
 def test_K_ij_as_printed_differs_from_ds_dd_by_s_squared():
     checks = check_equation(BY_LABEL["K_ij"], "quadratic", tol=FAST, use_cache=False)
     assert all(c.comparison.verdict == NOT_EQUAL for c in checks)

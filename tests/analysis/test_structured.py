@@ -44,6 +44,7 @@ def test_the_issue_17_identities_are_proved_for_every_graph(label, pot, conv):
 
 
 @pytest.mark.parametrize("pot", ["quadratic", "log_barrier"])
+@pytest.mark.slow
 def test_structural_proofs_agree_with_the_numbers_on_a_larger_graph(pot):
     """Every link proved by structure is equal at random points on a 4-agent graph with degrees 1..3 (a graph
     the old checks never used); a disagreement would mean an unsound proof rule."""
@@ -71,6 +72,7 @@ def test_the_false_readings_stay_not_equal_with_a_witness():
         assert any(c.comparison.verdict == NOT_EQUAL and c.comparison.witness for c in sub), label
 
 
+@pytest.mark.slow
 def test_every_equal_verdict_names_its_method():
     for v in equation_verdicts(potential="quadratic", use_cache=False, workers=1, tol=FAST):
         if v.verdict == EQUAL:

@@ -163,6 +163,7 @@ from tests.proofs_numeric.sampling.test_dask_cluster import _comparable, cluster
 KILL_ARGS = ["thm1_convergence", "--budget", "20", "--reps", "2", "--seed", "5", "--json"]
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_campaign_gives_the_serial_result(tmp_path, cluster):  # noqa: F811
     with distributed.Client(cluster, timeout=60) as client:
         pids = client.run(os.getpid)  # worker address -> process id
@@ -244,6 +245,7 @@ def test_full_disk_at_the_output_path(tmp_path, monkeypatch, capsys):
         assert _tree(disk) == before  # nothing written, no temporary file left, the old output intact
 
 
+@pytest.mark.slow
 def test_full_disk_under_the_cache(tmp_path, monkeypatch, capsys):
     """The run finishes and says once that the cache cannot be written: JSON entries and compiled libraries."""
     from flexflock_base import cache

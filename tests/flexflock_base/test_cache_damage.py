@@ -188,6 +188,7 @@ def _env(cache_dir: Path) -> dict:
 
 
 @needs_gcc
+@pytest.mark.slow
 def test_truncated_libraries_of_a_compiled_run_are_rebuilt_not_sigbus(tmp_path):
     """The issue's case: every library in the cache cut to half its size, then a compiled run (a radius
     scenario above compiled_min_n agents: the topology kernels and, with SUNDIALS, the ARKODE library)."""

@@ -171,6 +171,7 @@ def test_outputs(tmp_path):
     assert not list(tmp_path.glob(".*"))  # no temporaries left behind
 
 
+@pytest.mark.slow
 def test_verlet_list_matches_all_pairs():
     """The Verlet candidate list changes no result, even when it goes stale within one detection step.
 

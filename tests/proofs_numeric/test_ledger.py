@@ -4,6 +4,7 @@ from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from analysis.model import build_model
 from analysis.potential import POTENTIALS, Potential
@@ -56,6 +57,7 @@ def test_combine_precedence():
     assert Verdict.from_dict(v(Kind.FALSIFIED).to_dict()) == v(Kind.FALSIFIED)
 
 
+@pytest.mark.slow
 def test_ledger_subset_is_deterministic_and_complete(tmp_path):
     ctx = RunContext(profile="quick", seed=3, out_dir=tmp_path)
     ids = ["d_dot_range", "Dstar_range", "K_ij_positive", "Vdot_closed_form"]

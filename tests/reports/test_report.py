@@ -277,6 +277,7 @@ def test_figures_drawn_from_saved_artifacts(rendered, raw):
     assert f"<td>{float(flex.E[-1]):.4g}</td>" in html
 
 
+@pytest.mark.slow
 def test_report_runs_no_simulation_and_imports_no_simulator(tmp_path):
     code = ("import sys; from reports.render import render_report, RenderOptions; "
             f"render_report({str(DATA)!r}, {str(tmp_path)!r}, RenderOptions(pdf=False)); "
@@ -303,6 +304,7 @@ def test_missing_artifact_gives_a_clear_message(tmp_path):
     assert "fig1a" in res.figures and "fig2a" not in res.figures
 
 
+@pytest.mark.slow
 def test_altered_artifact_is_refused(tmp_path):
     from proofs_numeric.artifacts import load_trajectory, write_npz
     led = _copy_fixture(tmp_path)

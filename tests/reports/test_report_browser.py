@@ -150,6 +150,7 @@ def test_overflow_and_console_checks_can_fail(tmp_path):
     assert any(g["w"] == 0 for g in rep.checks["graphics"])
 
 
+@pytest.mark.slow
 def test_report_cli_screenshots_are_taken_beside_the_pdfs(tmp_path):
     """``flexflock report --screenshots``: both PNGs are written with the rest (taken while pdflatex runs), listed
     on stdout, and nothing of the staging folder is left behind."""

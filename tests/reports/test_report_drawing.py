@@ -19,6 +19,7 @@ def _queue_series(opts, n=6):
     return out
 
 
+@pytest.mark.slow
 def test_workers_draw_the_same_figures_in_queue_order():
     serial = _queue_series(DrawingOptions(workers=1))
     pooled = _queue_series(DrawingOptions(workers=2, min_jobs=2))
@@ -40,6 +41,7 @@ def test_a_failing_job_goes_to_on_error_or_propagates(opts):
         q.draw()
 
 
+@pytest.mark.slow
 def test_a_warmed_queue_draws_the_same_figures_and_stops_its_workers():
     """``warm()`` starts the workers before any job is queued (a queue below ``min_jobs`` then still uses
     them); the figures are the same bytes, and the workers are gone after ``draw()`` or ``close()``."""

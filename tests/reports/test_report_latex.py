@@ -80,6 +80,7 @@ def _pages(pdf: Path) -> int:
 
 
 @pytest.mark.skipif(shutil.which("pdfinfo") is None, reason="pdfinfo not installed (poppler-utils)")
+@pytest.mark.slow
 def test_main_pdf_page_budget_holds_for_a_large_ledger(tmp_path, built):
     """The fixture grown to the real ledger's size and beyond (60 claims, 240 results, long evidence): the
     main PDF stays within MAX_MAIN_PAGES while the appendix takes the growth."""
@@ -122,6 +123,7 @@ def test_undefined_reference_is_a_problem(tmp_path):
     assert any("undefined" in p for p in problems)
 
 
+@pytest.mark.slow
 def test_every_printed_equation_and_derivation_compiles(tmp_path):
     """The real ledger may carry any printed equation and any built-in model: all of their math must compile."""
     import copy

@@ -52,6 +52,7 @@ def test_collisions_fire_once_per_crossing():
         np.testing.assert_allclose(got.final_state(), ref.final_state(), rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_stop_on_range_reached_equals_the_located_path():
     """on_range_reached = "stop": the events go back to Python (apply_events) and the run stops at the
     first range_reached, at the located path's time and state."""

@@ -42,6 +42,7 @@ def _same_events(got, ref, t_tol=1e-8):
 
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("potential", ["quadratic", "log_barrier"])
+@pytest.mark.slow
 def test_event_sequence_equals_the_located_path(engine, potential):
     """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
     sc = lattice_scenario(12, potential=potential, t_end=3.0)
@@ -70,6 +71,7 @@ def test_static_graph_equals_the_located_path(engine):
 
 
 @pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.slow
 def test_verlet_refreshes_change_nothing(engine):
     """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run."""
     sc = lattice_scenario(12, t_end=2.0)

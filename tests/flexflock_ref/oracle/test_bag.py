@@ -52,6 +52,7 @@ def _expected_periods(st, lost):
 
 
 # ---- the done-when: the robot client, correct and with a planted mistake ----------------------------------
+@pytest.mark.slow
 def test_correct_robot_bag_is_the_reference_map(bags, runs, toml, tmp_path):
     rc, out, err, rep = run_check(bags["correct"], toml, tmp_path, "--topic", TOPIC, "--scheme", "euler")
     assert rc == 0, (out, err)
@@ -69,6 +70,7 @@ def test_correct_robot_bag_is_the_reference_map(bags, runs, toml, tmp_path):
     print(out)
 
 
+@pytest.mark.slow
 def test_planted_omega_sign_robot_bag_is_named(bags, toml, tmp_path):
     rc, out, err, rep = run_check(bags["omega_sign"], toml, tmp_path, "--topic", TOPIC, "--scheme", "euler")
     assert rc == 3, (out, err)

@@ -92,6 +92,7 @@ def _executed(address: str) -> dict:
         return client.run(lambda dask_worker: dask_worker.state.executed_count)
 
 
+@pytest.mark.slow
 def test_falsify_on_a_two_worker_cluster_equals_the_serial_run(tmp_path, cluster):
     clustered = _falsify(tmp_path, ["--scheduler", cluster], "cluster")
     executed = _executed(cluster)   # the campaign's tasks really ran in the worker processes

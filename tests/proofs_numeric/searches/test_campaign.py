@@ -30,6 +30,7 @@ def serial_run(tmp_path_factory):
     return run_campaign(serial=True, out_dir=out, **TINY), out
 
 
+@pytest.mark.slow
 def test_serial_equals_local_cluster(serial_run):
     serial, _out = serial_run
     cluster = run_campaign(serial=False, **TINY)  # LocalCluster, 2 worker processes, loopback

@@ -102,6 +102,7 @@ def test_the_quick_profile_brackets_n4_and_n5_to_two_percent():
     assert {n for n, _f in full.cases} == set(range(4, 9)) and full.rule.rel_width <= 0.005
 
 
+@pytest.mark.slow
 def test_the_quick_ledger_carries_thresholds(monkeypatch):
     """run_ledger with the campaigns (stubbed) writes the section with the agreed keys, lambda* beside lambda_c
     (a small planted profile: the real one costs about 25 s)."""
