@@ -16,8 +16,8 @@ QUICK = PROFILES["quick"].certificates
 
 
 @pytest.fixture(scope="module")
-def verdicts():
-    return C.certificate_verdicts(PROFILES["quick"])
+def verdicts(quick_certificate_verdicts):
+    return quick_certificate_verdicts
 
 
 def test_all_certificates_proved(verdicts):
