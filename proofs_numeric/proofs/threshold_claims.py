@@ -62,11 +62,15 @@ def _above(t: dict) -> Verdict:
                                 witness={"lambda": a["lam"], "u": a.get("witness_u"), "replay": a.get("witness")}),
                        CHECKER)
     fb, conf = t["failure_bound"], t["confidence"]
+    # an unsettled bracket's upper end is where the sampling stopped seeing failures, not a located lambda_c:
+    # the bound still holds for the sample, and the summary says the bracket is not settled
+    unsettled = (f"; the bracket itself is {t['status']} ({t.get('reason') or 'see the threshold entry'})"
+                 if t.get("status") not in (None, "bracketed") else "")
     return Verdict(cid, params, Kind.SUPPORTED,
                    Evidence("threshold bisection, final sample above the bracket (sampling: never a proof)",
                             f"no witness in {n_eff} counted starts with lambda in [{hi:.6g}, {up:.6g}] "
                             f"({a['n_undecided']} undecided, counted as failures): failure probability <= "
-                            f"{fb:.3g} at {conf:.0%} (one-sided Clopper-Pearson) under that sampling",
+                            f"{fb:.3g} at {conf:.0%} (one-sided Clopper-Pearson) under that sampling{unsettled}",
                             samples=n_eff, domain=domain,
                             details={"failure_bound": fb, "confidence": conf, "lambda_c_lo": t["lambda_c_lo"],
                                      "lambda_c_hi": hi, "bracket_status": t.get("status"),
