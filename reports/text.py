@@ -60,3 +60,29 @@ def fmt_params(params: dict) -> str:
 
 
 __all__ = ["fmt_params", "fmt_value", "phrase", "shorten", "slug"]
+
+
+#: solver and library names in the ledger's method strings -> what they do, in words: the main report speaks
+#: a referee's language, the appendix (per-result detail) keeps the ledger's strings with the tools' names.
+#: Applied in order; the longer phrases first, so that a shorter one never splits them.
+METHOD_WORDS = (
+    ("symbolic (sympy): sympy: ", "symbolic: "),
+    ("symbolic (sympy limits)", "symbolic limits"),
+    ("symbolic (sympy)", "symbolic"),
+    ("sympy: ", ""),
+    ("arb branch-and-bound (python-flint)", "interval-arithmetic branch and bound"),
+    ("multi-start CasADi+IPOPT stationary search", "multi-start search for stationary points"),
+    ("Lyapunov LMI (Clarabel)", "Lyapunov LMI (semidefinite program)"),
+    ("(CasADi AD)", "(automatic differentiation)"),
+    ("simulation (CVODES)", "simulation (adaptive stiff integrator)"),
+    ("limit = oo", "limit = infinity"),
+)
+
+
+def method_words(text: str) -> str:
+    """``text`` (a method or check detail of the ledger) with the tools' names replaced by :data:`METHOD_WORDS`."""
+    text = str(text)
+    for name, words in METHOD_WORDS:
+        text = text.replace(name, words)
+    return text
+

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 
 from .ledger import VERDICTS, Ledger
 from .math import latex_mathml, printed_latex
-from .text import fmt_params, fmt_value, slug
+from .text import fmt_params, fmt_value, method_words, slug
 
 #: said in a cell whose key the ledger lacks
 MISSING = "not in the ledger"
@@ -361,7 +361,7 @@ def _step_view(t: dict, st: dict, idx: _Index) -> StepView:
                for c in st.get("counterexamples", []))
     return StepView(step_anchor(t["id"], st["step"]), st["step"], str(st.get("text", "")), prem,
                     str(st.get("conclusion", "")), str(st.get("role", "")), str(st.get("verdict", MISSING)),
-                    str(st.get("method", "")), str(st.get("conclusion_observed", "")),
+                    method_words(st.get("method", "")), str(st.get("conclusion_observed", "")),
                     str(st.get("premise_status", "")),
                     tuple(Link(h, idx.implicit.get(h, "")) for h in st.get("implicit", [])),
                     tuple(idx.claim(c) for c in st.get("evidence", [])), cx, str(st.get("note", "")))
@@ -512,7 +512,8 @@ def _implicit(ledger: Ledger, idx: _Index) -> tuple:
     return tuple(ImplicitView(
         idx.implicit.get(h.get("id", ""), ""), str(h.get("id", "")), str(h.get("statement", "")),
         tuple(idx.step(s) for s in h.get("used_by", [])),
-        tuple((str(c.get("instance", "")), c.get("holds"), str(c.get("method", "")), str(c.get("detail", "")))
+        tuple((str(c.get("instance", "")), c.get("holds"), method_words(c.get("method", "")),
+               method_words(c.get("detail", "")))
               for c in h.get("checks", [])))
         for h in ledger.theory.get("implicit_hypotheses", []))
 

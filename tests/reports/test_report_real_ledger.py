@@ -107,6 +107,28 @@ def _main_html_text(page: str) -> str:
     return " ".join(_html.unescape(re.sub(r"<[^>]+>", " ", main)).split())
 
 
+#: a tool's name where the main text should say what it does (the appendix keeps the names)
+SOLVER = re.compile(r"\b(?:sympy|python-flint|IPOPT|CasADi|Clarabel|CVODES|LSODA)\b|= oo\b")
+
+
+def test_planted_solver_names_are_found_and_put_in_words():
+    from reports.text import method_words
+    for planted in ("symbolic (sympy): sympy: grad J", "arb branch-and-bound (python-flint) with checked arguments",
+                    "multi-start CasADi+IPOPT stationary search", "simulation (CVODES) + trace invariant",
+                    "limit = oo"):
+        assert SOLVER.search(planted)
+        assert not SOLVER.search(method_words(planted)), method_words(planted)
+    assert method_words("symbolic (sympy): sympy: grad J(p)") == "symbolic: grad J(p)"
+    assert not SOLVER.search("a symbolic proof; the limit is finite")
+
+
+def test_real_main_text_names_no_solver(built):
+    text = _main_html_text(built.html.read_text(encoding="utf-8"))
+    assert [text[max(0, m.start() - 60):m.end() + 20] for m in SOLVER.finditer(text)] == []
+    pdf = " ".join(_pdftext(built.pdf, 1, 10_000, layout=False).split())
+    assert [pdf[max(0, m.start() - 60):m.end() + 20] for m in SOLVER.finditer(pdf)] == []
+
+
 def test_planted_module_names_and_cut_cells_are_found():
     assert MODULE.search("witness of proofs_numeric.searches.campaign (budget 40)")
     assert MODULE.search("witness of proofs numeric.searches.campaign")        # the PDF's underscore
