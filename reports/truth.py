@@ -60,6 +60,30 @@ def _names(items) -> str:
     return ", ".join(items[:-1]) + (" and " if len(items) > 1 else "") + (items[-1] if items else "")
 
 
+def _theorem_of(claim: str) -> str:
+    m = re.search(r"thm(\d)", claim)
+    return f"Theorem {m.group(1)}" if m else claim
+
+
+def _threshold_sentence(rows: list) -> str:
+    """What the thresholds support, in words: per theorem the N whose bracket is settled, with the lambda from
+    which no sampled start failed and the bound on the failure probability (sampling: never "proved")."""
+    settled = [r for r in rows if isinstance(r, dict) and r.get("status", "bracketed") == "bracketed"
+               and r.get("lambda_c_hi") is not None and r.get("failure_bound") is not None
+               and not (r.get("above") or {}).get("hit")]
+    parts = {}
+    for r in settled:
+        pot = f", {r['potential'].replace('_', ' ')}" if r.get("potential") not in (None, "quadratic") else ""
+        where = f" ({r['graph']} graphs{pot})" if r.get("graph") else (f" ({pot[2:]})" if pot else "")
+        parts.setdefault(f"{_theorem_of(str(r.get('claim', '')))} repaired{where}", []).append(
+            f"N = {_s(r.get('n'))} for λ ≥ {_s(r.get('lambda_c_hi'))} (failure probability ≤ "
+            f"{_s(r.get('failure_bound'))})")
+    if not parts:
+        return ""
+    return (" Converges from every sampled start (sampling, not a proof): "
+            + "; ".join(f"{name}: {', '.join(p)}" for name, p in parts.items()) + ".")
+
+
 def bottom_line(ledger: Ledger) -> BottomLine:
     """The paper's theorems and simulation claims, then the proposals that survive, in plain words."""
     th = ledger.theory
@@ -90,6 +114,7 @@ def bottom_line(ledger: Ledger) -> BottomLine:
     if survivors:
         h += (f" {len(survivors)} of the toolkit's {len(th.get('repairs', []))} proposed repairs survive: "
               + ", ".join(f"{r['repair']} ({r['verdict']})" for r in survivors) + ".")
+    h += _threshold_sentence(th.get("thresholds") or [])
     o = (f"Open: {_names(open_)}" + (f"; {n_open} claim(s) undecided." if n_open else ".")) if open_ else (
         f"Open: {n_open} of the paper's claims are undecided (INCONCLUSIVE)." if n_open else "")
     return BottomLine(f.strip(), h, o)

@@ -81,6 +81,15 @@ def test_bottom_line_says_what_is_false_from_the_theorems(raw):
     assert 'id="bottom-line"' in render_html(rep)
 
 
+def test_bottom_line_says_what_the_settled_thresholds_support(raw):
+    rows = copy.deepcopy(THRESHOLDS)
+    rows[1]["status"] = "inconclusive"      # an unsettled bracket is not stated as what holds
+    holds = _with(raw, thresholds=rows).bottom_line.holds
+    assert "Theorem 1 repaired (complete graphs): N = 4 for λ ≥ 0.19 (failure probability ≤ 0.072)" in holds and "N = 5" not in holds
+    assert "not a proof" in holds
+    assert "sampled start" not in _with(raw).bottom_line.holds
+
+
 def test_phase_diagram_is_drawn_from_the_thresholds(raw, tmp_path):
     from reports.render import RenderOptions, render_report
     led = copy.deepcopy(raw)
