@@ -222,6 +222,16 @@ def _witness_scenarios(ledger: dict):
                         yield c["id"], r.get("params", {}), str(v.get("checker", "")), role, spec
 
 
+def missing_witness_files(ledger: dict, ledger_dir) -> list[str]:
+    """The witness scenario files ``ledger`` names (paths, not TOML texts or built-in names) that exist neither
+    as given nor beside the ledger in ``ledger_dir``: a ledger reused from the cache in another checkout
+    names files that its own run wrote there, and its witnesses cannot be replayed without them."""
+    ledger_dir = Path(ledger_dir)
+    return sorted({spec for *_rest, spec in _witness_scenarios(ledger)
+                   if "\n" not in spec and (spec.endswith(".toml") or "/" in spec)
+                   and not Path(spec).is_file() and not (ledger_dir / spec).is_file()})
+
+
 def _slug(text: str) -> str:
     return "".join(ch if ch.isalnum() else "-" for ch in text).strip("-").lower()[:40] or "x"
 

@@ -12,7 +12,7 @@ from flexflock_base.atomic import write_text
 from flexflock_base.commandline import SRC, STDOUT, json_target, out_dir
 from flexflock_base.errors import InputError
 
-from proofs_numeric.artifacts import early_witnesses, figure_artifacts, save_artifacts
+from proofs_numeric.artifacts import early_witnesses, figure_artifacts, missing_witness_files, save_artifacts
 from proofs_numeric.checkers import CHECKERS, RunContext
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.cli.args import claim_list, scheduler_address, seed
@@ -71,6 +71,12 @@ def run(args) -> int:
     key = _run_key(args)
     ledger = None if args.no_cache else cache.get("ledger", key)
     early: dict = {}  # the figure trajectories, when simulated during the run
+    if ledger is not None and target not in (None, STDOUT):
+        missing = missing_witness_files(ledger, target.parent)
+        if missing:  # written by the cached ledger's own run, in another checkout: recompute, or they are lost
+            print(f"(the cached ledger {key} names {len(missing)} witness file(s) missing here, e.g. {missing[0]}; "
+                  "recomputing)")
+            ledger = None
     if ledger is not None:
         print(f"(identical inputs: ledger reused from cache {key}; --no-cache recomputes)")
     else:
