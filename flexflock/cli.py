@@ -41,7 +41,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
                    "flexflock stationary --n 4 5 --lambda 0.5 -o out/stationary"),
     "falsify": ("proofs_numeric.cli.falsify", "falsification campaigns against the claims",
                 "flexflock falsify --profile quick --serial -o out/campaign"),
-    "thresholds": ("proofs_numeric.cli.thresholds", "bracket lambda_c(N) of the repaired Theorem 1 (the ledger's thresholds)",
+    "thresholds": ("proofs_numeric.cli.thresholds", "bracket lambda_c(N) of the repaired Theorems 1 and 2 (the ledger's thresholds)",
                    "flexflock thresholds --profile full --workers 2 --json out/thresholds_full.json"),
     "replay": ("proofs_numeric.cli.replay", "re-run one witness and say whether its violation is confirmed",
                "flexflock replay out/witnesses/NAME.json --json"),

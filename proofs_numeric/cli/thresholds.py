@@ -1,7 +1,10 @@
-"""``flexflock thresholds [--profile quick|full] [--cases 4:quadratic,5:cubic] [--seed S] [--scheduler ADDRESS |
---workers K | --serial] [--json PATH] [--into LEDGER.json]``: the ledger's thresholds section on its own.
+"""``flexflock thresholds [--profile quick|full] [--theorem 1|2|both] [--cases 4:quadratic,5:cubic] [--seed S]
+[--scheduler ADDRESS | --workers K | --serial] [--json PATH] [--into LEDGER.json]``: the ledger's thresholds
+section on its own.
 
-One Dask task per (N, field) case (:mod:`proofs_numeric.searches.threshold_run`). ``--json`` is rewritten
+One Dask task per (theorem, N, field) case (:mod:`proofs_numeric.searches.threshold_run`): Theorem 1's repair on
+K_N, Theorem 2's rational-barrier repair on the switching radius graph. The ``--json`` file records the commit
+and the code hash it ran on (:mod:`proofs_numeric.searches.threshold_provenance`). ``--json`` is rewritten
 (atomically) after every finished case and kept by an interrupt, so a run stopped early keeps what it finished; ``--into`` puts the
 entries into that ledger's ``"thresholds"`` key when the run ends (the report's phase diagram reads them).
 """
@@ -16,16 +19,24 @@ from pathlib import Path
 from flexflock_base.atomic import keep_on_interrupt, write_json
 from flexflock_base.commandline import SRC, STDOUT, integer, json_target
 from flexflock_base.errors import InputError
+from flexflock_base.provenance import git_revision
 from proofs_numeric.cli.args import scheduler_address, seed
 from proofs_numeric.core.profiles import PROFILES, profile_named
 from proofs_numeric.searches.section import THRESHOLD_PROFILES
+from proofs_numeric.searches.threshold_provenance import thresholds_code_hash
 from proofs_numeric.searches.threshold_run import FIELDS, into_ledger, plan_thresholds, run_thresholds
+
+#: ``--theorem`` -> the theorems run, in that order
+THEOREM_CHOICES = {"1": (1,), "2": (2,), "both": (1, 2)}
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("--profile", choices=tuple(PROFILES), default="quick")
+    parser.add_argument("--theorem", choices=tuple(THEOREM_CHOICES), default="1",
+                        help="1: Theorem 1 on K_N; 2: Theorem 2 (rational barrier, switching graph); both (default 1)")
     parser.add_argument("--cases", default=None,
-                        help="comma-separated N:field cases, e.g. 4:quadratic,5:cubic (default: the profile's)")
+                        help="comma-separated N:field cases, e.g. 4:quadratic,5:cubic (default: the profile's, "
+                             "per theorem)")
     parser.add_argument("--seed", type=int, default=None, help="base seed (default: the profile's)")
     parser.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
     parser.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes, 1..8 (default 2)")
@@ -101,12 +112,14 @@ def run(args) -> int:
                                                                           f"--into {args.into}"))
         print(f"{len(entries)} thresholds from {args.source} put into {args.into}")
         return 0
-    tasks = plan_thresholds(profile_named(args.profile), THRESHOLD_PROFILES[args.profile], cases, args.seed)
-    flags = {"--profile": args.profile, "--cases": args.cases, "--seed": args.seed, "--scheduler": args.scheduler,
+    tasks = plan_thresholds(profile_named(args.profile), THRESHOLD_PROFILES[args.profile], cases, args.seed,
+                            theorems=THEOREM_CHOICES[args.theorem])
+    flags = {"--profile": args.profile, "--theorem": args.theorem, "--cases": args.cases, "--seed": args.seed, "--scheduler": args.scheduler,
              "--workers": None if args.serial else args.workers, "--json": str(target), "--into": args.into}
     command = " ".join(["flexflock thresholds", *(f"{k} {shlex.quote(str(v))}" for k, v in flags.items() if v is not None),
                         *(["--serial"] if args.serial else [])])
     done: dict = {}
+    commit, code = git_revision(), thresholds_code_hash()
     t0 = time.perf_counter()
     # the finished cases survive a Ctrl-C / SIGTERM (an interrupt otherwise puts back what this command replaced)
     kept = Path(target).resolve()
@@ -115,9 +128,10 @@ def run(args) -> int:
     def save(i, entry):
         done[i] = entry
         write_json(target, {"profile": args.profile, "command": command, "settings": THRESHOLD_PROFILES[args.profile].to_dict(),
+                            "theorems": list(THEOREM_CHOICES[args.theorem]), "commit": commit, "code_hash": code,
                             "finished": len(done), "cases": len(tasks), "elapsed_s": round(time.perf_counter() - t0, 1),
                             "thresholds": [done[k] for k in sorted(done)]})
-        print(f"N = {entry['n']} {entry['field']}: {entry['status']} [{entry['lambda_c_lo']:.5g}, "
+        print(f"{entry['claim']} N = {entry['n']} {entry['field']}: {entry['status']} [{entry['lambda_c_lo']:.5g}, "
               f"{entry['lambda_c_hi']:.5g}], {entry['simulations']} simulations, {entry['wall_s']:.0f} s "
               f"({len(done)}/{len(tasks)})", flush=True)
 

@@ -5,14 +5,16 @@ shrunk (:mod:`.threshold_witness`).
 
 Quick: N = 4 and 5, quadratic field, bracket <= 4 % relative (a switching run costs several static ones:
 the joining edge's potential sets off stiff, fast motion), 24 uniform starts per lambda and 48 above the bracket
-(N = 4: 48 and 64), a cross-entropy search of 16 simulations per clear lambda. Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192.
+(N = 4: 48 and 64), a cross-entropy search of 16 simulations per clear lambda. Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192, on
+Theorem 1's full screening horizon T = 60; run on its own by ``flexflock thresholds --profile full --theorem 2``
+(one Dask task per N, :mod:`.threshold_run`).
 """
 from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
 
-from proofs_numeric.core.profiles import RunProfile
+from proofs_numeric.core.profiles import Horizon, RunProfile
 from proofs_numeric.searches.shrink import ShrinkOptions
 from proofs_numeric.searches.switching_problem import SwitchingProblem
 from proofs_numeric.searches.targeted import CrossEntropy
@@ -33,6 +35,13 @@ class SwitchingThresholdProfile:
     seed: int = 20261220
     shrink: ShrinkOptions = field(default_factory=ShrinkOptions)
     rule_by_n: tuple = ()              # ((N, DecisionRule), ...): a case's own rule where the default is too weak
+    horizon: Horizon | None = None     # screening horizon T (None: the run profile's static campaign horizon)
+
+    def screening_horizon(self, prof) -> Horizon:
+        return self.horizon or prof.campaigns.horizon("static")
+
+    def case_seed(self, n: int, field_name: str) -> int:
+        return self.seed + 1000 * n + (field_name == "cubic")
 
     def rule_of(self, n: int) -> DecisionRule:
         return dict(self.rule_by_n).get(n, self.rule)
@@ -55,7 +64,10 @@ SWITCHING_PROFILES = {
                                                                                          elite=2, max_replays=2))),)),
     "full": SwitchingThresholdProfile(tuple((n, "quadratic") for n in range(4, 7)),
                                       DecisionRule(n_uniform=96, n_above=192, rel_width=0.01,
-                                                   targeted=CrossEntropy(budget=64)), lam_hi=1.2),
+                                                   targeted=CrossEntropy(budget=64)), lam_hi=1.2,
+                                      # Theorem 1's full screening horizon: the trap rule's windows scale with T,
+                                      # and the full campaigns' T = 150 would cost 2.5x per run for the same rule
+                                      horizon=Horizon(60.0, 121)),
 }
 
 
@@ -64,8 +76,9 @@ def switching_entry(n: int, field_name: str, tp: SwitchingThresholdProfile, hori
     t0 = time.perf_counter()
     problem = SwitchingProblem(n, field_name, horizon)
     rule = tp.rule_of(n)
-    th = bisect_threshold(problem, tp.lam_hi, rule, seed=tp.seed + 1000 * n + (field_name == "cubic")).to_dict()
+    th = bisect_threshold(problem, tp.lam_hi, rule, seed=tp.case_seed(n, field_name)).to_dict()
     out = {**problem.describe(), "lambda_star": problem.lambda_star, "horizon": horizon.t_end,
+           "seed": tp.case_seed(n, field_name),
            "trap_rule": asdict(problem.rule), "decision": asdict(rule), **th}
     out["witness_shrunk"] = shrink_threshold_witness(problem, th, tp.shrink)
     if out["witness_shrunk"]:
@@ -75,6 +88,6 @@ def switching_entry(n: int, field_name: str, tp: SwitchingThresholdProfile, hori
 
 
 def switching_threshold_section(prof: RunProfile, tp: SwitchingThresholdProfile) -> list:
-    """Theorem 2's thresholds ``tp`` brackets, at the static horizon of ``prof``, in case order."""
-    horizon = prof.campaigns.horizon("static")
+    """Theorem 2's thresholds ``tp`` brackets, at ``tp``'s screening horizon for ``prof``, in case order."""
+    horizon = tp.screening_horizon(prof)
     return [switching_entry(n, f, tp, horizon) for n, f in tp.cases]
