@@ -134,16 +134,19 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     derived: dict = {}
     ahead: dict = {}
     thresholds: list = []
-    # lambda_c of the repaired Theorem 1 (issue 22): batched runs in this process, during the campaigns' wait
+    sources: list = []
+    # lambda_c of the repaired Theorems 1 and 2 (issue 22): quick, batched runs in this process during the
+    # campaigns' wait; full, from a committed run of the same code or on Dask after the campaigns (_thresholds)
     want_thresholds = ctx.thresholds is not None and "campaigns" in names and (
         claim_ids is None or bool(set(claim_ids) & _THRESHOLD_IDS))
+    saved = ctx.profile.name in _SAVED_THRESHOLDS
     verdicts, timings = run_checkers(ctx, names, progress, meanwhile=(lambda _vs: derived.update(_derivations()),
                                                                       lambda _vs: ahead.update(verdict_free_sections()),
-                                                                      lambda _vs: want_thresholds and thresholds.extend(
-                                                                          _thresholds(ctx)),
+                                                                      lambda _vs: want_thresholds and not saved and
+                                                                      thresholds.extend(_thresholds(ctx, sources)),
                                                                       *meanwhile))
     if want_thresholds and not thresholds:
-        thresholds.extend(_thresholds(ctx))
+        thresholds.extend(_thresholds(ctx, sources))
     verdicts += _threshold_verdicts(thresholds)
     claims_out, summary = [], {k.value: 0 for k in Kind}
     selected = CLAIMS if claim_ids is None else {c: CLAIMS[c] for c in claim_ids}
@@ -187,6 +190,8 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     }
     if want_thresholds:
         ledger["thresholds"] = thresholds
+        if saved:
+            ledger["thresholds_sources"] = sources
         ledger["witnesses_shrunk"] = _shrunk_repair_witnesses(claims_out, ctx)
     if "scale" in timings:
         from proofs_numeric.sampling.scale import scale_section
@@ -220,9 +225,20 @@ _THRESHOLD_IDS = frozenset({"repair_thm1_feasible", "repair_thm2_rational_feasib
                             "proposal_thm2_threshold_lowered"})
 
 
-def _thresholds(ctx) -> list:
-    """The ``"thresholds"`` section (docs/ledger.md); an error becomes one entry saying so, never a lost ledger."""
+#: profiles whose thresholds come from a committed run of the same code where one exists, else are computed
+#: on Dask after the campaigns (an hour of work: :mod:`proofs_numeric.searches.threshold_sources`)
+_SAVED_THRESHOLDS = frozenset({"full"})
+
+
+def _thresholds(ctx, sources: list) -> list:
+    """The ``"thresholds"`` section (docs/ledger.md); where each saved run's entries came from is appended to
+    ``sources`` (``"thresholds_sources"``). An error becomes one entry saying so, never a lost ledger."""
     try:
+        if ctx.profile.name in _SAVED_THRESHOLDS:
+            from proofs_numeric.searches.threshold_sources import sourced_thresholds
+            got = sourced_thresholds(ctx.profile, ctx.thresholds, scheduler=ctx.scheduler)
+            sources.extend(got.sources)
+            return got.entries
         from proofs_numeric.searches.section import threshold_section
         return threshold_section(ctx.profile, ctx.thresholds)
     except Exception as exc:  # noqa: BLE001  (reported in the section, as a crashing checker is)

@@ -137,10 +137,25 @@ def thresholds(ledger: Ledger) -> tuple | None:
               + (f"; {r['sampling']}" if r.get("sampling") else "") + (f"; {r['rule']}" if r.get("rule") else ""))
         if r.get("status") == "inconclusive":  # a bracket wider than the profile asks, or without a clear end
             ev = f"inconclusive: {r.get('reason') or 'no reason given'}; " + ev
+        ev += _provenance(r.get("provenance"))
         out.append(ThresholdRow(str(r.get("claim", "")), str(r.get("graph", "")), _s(r.get("n")),
                                 str(r.get("field", "")), str(r.get("potential", "")), _s(r.get("lambda_star")),
                                 f"[{_s(r.get('lambda_c_lo'))}, {_s(r.get('lambda_c_hi'))}]", ev))
     return tuple(out)
+
+
+def _provenance(p) -> str:
+    """Where an entry's numbers came from (the full profile's ``provenance``: a saved run or this run)."""
+    if not isinstance(p, dict):
+        return ""
+    if p.get("source") == "saved run":
+        return (f"; from the saved run {p.get('path', '?')} (commit {p.get('commit', '?')}, code hash "
+                f"{p.get('code_hash', '?')}, the same as this run's), not recomputed")
+    return f"; {p.get('source', 'source not recorded')}"
+
+
+#: the ledger's repaired claim of a threshold entry -> the theorem the phase diagram names
+_THEOREM_OF = {"repair_thm1_feasible": "Theorem 1", "repair_thm2_rational_feasible": "Theorem 2"}
 
 
 #: how the table names the ledger's ``active_bounds`` groups
@@ -215,20 +230,31 @@ def _num(v):
 
 
 def phase_data(ledger: Ledger) -> tuple:
-    """The phase diagram's curves from ``thresholds``: per (graph, field, potential), lambda*(N) and the
-    bracket [lambda_c lo, hi](N), as ((label, (N, ...), (value, ...)), ...); () when there is nothing to draw."""
+    """The phase diagram's curves from ``thresholds``: per (theorem, graph, field, potential), lambda*(N) and the
+    bracket [lambda_c lo, hi](N), as ((label, (N, ...), (value, ...)), ...); () when there is nothing to draw.
+    Theorem 1's and Theorem 2's brackets are curves side by side; a lambda*(N) curve equal to one already drawn
+    (the feasibility threshold does not depend on the graph) is drawn once."""
     groups: dict = {}
     for r in ledger.theory.get("thresholds") or []:
         n = _num(r.get("n"))
         if n is None:
             continue
-        key = f"{r.get('graph', '')}, {r.get('field', '')}, {r.get('potential', '')}"
+        thm = _THEOREM_OF.get(r.get("claim"), str(r.get("claim", "")))
+        key = f"{thm}: {r.get('graph', '')}, {r.get('field', '')}, {r.get('potential', '')}"
         for what, field in (("lambda*", "lambda_star"), ("lambda_c lo", "lambda_c_lo"), ("lambda_c hi", "lambda_c_hi")):
             v = _num(r.get(field))
             if v is not None and math.isfinite(v):  # hi = inf: a witness at the first upper end (nothing to draw)
                 groups.setdefault(f"{what} ({key})", []).append((n, v))
-    return tuple((lab, tuple(p[0] for p in sorted(pts)), tuple(p[1] for p in sorted(pts)))
-                 for lab, pts in groups.items() if len(pts) >= 1)
+    out, stars = [], []
+    for lab, pts in groups.items():
+        curve = (tuple(p[0] for p in sorted(pts)), tuple(p[1] for p in sorted(pts)))
+        if lab.startswith("lambda* "):
+            if any(dict(zip(*curve)).items() <= dict(zip(*c)).items() for c in stars):
+                continue  # the same lambda*(N) on N already drawn
+            lab = "lambda* (feasibility)" if not stars else lab
+            stars.append(curve)
+        out.append((lab, *curve))
+    return tuple(out)
 
 
 def phase_figure(data: tuple):

@@ -135,6 +135,7 @@ def _run_key(args) -> str:
     files = [f for pkg in ("flexflock_base", "analysis", "flexflock_ref", "proofs_numeric")
              for f in sorted((root / pkg).rglob("*"))
              if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts]
+    files += sorted((root / "docs" / "results").glob("thresholds_*.json"))  # saved threshold runs (full profile)
     options = (args.profile, args.seed, args.claims, args.no_campaigns, args.scheduler, args.out)
     return cache.key(cache.files_hash(files, root=root), repr(options), provenance.versions(),
                      provenance.machine_identity())
