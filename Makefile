@@ -5,6 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PROFILE ?= quick
+THEOREM ?= 1
 export HYPOTHESIS_PROFILE ?= ci
 
 .PHONY: help venv test verify thresholds bench lint clean
@@ -41,8 +42,8 @@ REPORT_SOURCES := $(wildcard reports/*.py reports/templates/*)
 reports/out/report.html: out/ledger.json $(REPORT_SOURCES) $(wildcard out/bench.json)
 	$(BIN)/flexflock report out/ledger.json --out reports/out --screenshots $(if $(wildcard out/bench.json),--bench out/bench.json)
 
-thresholds: $(STAMP)  ## the full profile's lambda_c brackets alone, on Dask at low priority -> out/thresholds_full.json (an hour or more)
-	nice -n 19 $(BIN)/flexflock thresholds --profile full --workers 2 --json out/thresholds_full.json
+thresholds: $(STAMP)  ## the full profile's lambda_c brackets alone (THEOREM=1|2|both), on Dask at low priority -> out/thresholds_full[_thm2].json (an hour or more)
+	nice -n 19 $(BIN)/flexflock thresholds --profile full --theorem $(THEOREM) --workers 2 --json out/thresholds_full$(if $(filter 2,$(THEOREM)),_thm2,).json
 
 bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline); the table also to out/bench.json
 	$(BIN)/python benchmarks/bench_simulate.py --json out/bench.json

@@ -23,7 +23,7 @@ from flexflock_base.provenance import git_revision
 from proofs_numeric.cli.args import scheduler_address, seed
 from proofs_numeric.core.profiles import PROFILES, profile_named
 from proofs_numeric.searches.section import THRESHOLD_PROFILES
-from proofs_numeric.searches.threshold_provenance import thresholds_code_hash
+from proofs_numeric.searches.threshold_provenance import assess_saved_run, thresholds_code_hash
 from proofs_numeric.searches.threshold_run import FIELDS, into_ledger, plan_thresholds, run_thresholds
 
 #: ``--theorem`` -> the theorems run, in that order
@@ -87,6 +87,15 @@ def _entries(path: Path) -> list:
     return got
 
 
+def _saved_run(path: Path, profile: str):
+    """How the run file ``path`` relates to this checkout's code and ``profile`` (a ledger given to --from has
+    no code hash: "unknown")."""
+    obj = json.loads(path.read_text())
+    settings = json.loads(json.dumps(THRESHOLD_PROFILES[obj.get("profile", profile)].to_dict(), default=str)) \
+        if obj.get("profile", profile) in THRESHOLD_PROFILES else {}
+    return assess_saved_run(obj, path=str(path), profile=obj.get("profile", profile), settings=settings)
+
+
 def _check(args):
     """Every flag, before any work."""
     cases = _cases(args.cases)
@@ -108,9 +117,11 @@ def run(args) -> int:
     cases, target, ledger = _check(args)
     if args.source is not None:
         entries = _entries(Path(args.source))
-        write_json(Path(args.into), into_ledger(ledger, entries, command=f"flexflock thresholds --from {args.source} "
-                                                                          f"--into {args.into}"))
-        print(f"{len(entries)} thresholds from {args.source} put into {args.into}")
+        merged = into_ledger(ledger, entries, command=f"flexflock thresholds --from {args.source} --into {args.into}")
+        saved = _saved_run(Path(args.source), args.profile)
+        merged["manifest"]["thresholds_run"]["source"] = saved.provenance()  # never silently of other code
+        write_json(Path(args.into), merged)
+        print(f"{len(entries)} thresholds from {args.source} put into {args.into} ({saved.status}: {saved.reason})")
         return 0
     tasks = plan_thresholds(profile_named(args.profile), THRESHOLD_PROFILES[args.profile], cases, args.seed,
                             theorems=THEOREM_CHOICES[args.theorem])

@@ -32,5 +32,8 @@ def test_the_thresholds_command_writes_each_case(tmp_path, monkeypatch):
     led2.write_text(json.dumps({"claims": []}))
     assert main(["thresholds", "--from", str(out), "--into", str(led2)]) == 0      # a partial run's file, no run
     assert json.loads(led2.read_text())["thresholds"] == got["thresholds"]
+    src = json.loads(led2.read_text())["manifest"]["thresholds_run"]["source"]
+    assert src["status"] == "current" and src["commit"] == got["commit"]          # same code: its provenance
     assert main(["thresholds", "--from", str(led2), "--into", str(led2)]) == 0    # a ledger has "thresholds" too
+    assert json.loads(led2.read_text())["manifest"]["thresholds_run"]["source"]["status"] == "unknown"  # no hash
     assert main(["thresholds", "--from", str(ledger)]) == 2                       # --from needs --into

@@ -106,3 +106,20 @@ def test_report_states_where_each_threshold_came_from():
     labels = [lab for lab, *_ in phase_data(L)]
     assert sum(lab.startswith("lambda* ") for lab in labels) == 1      # one lambda*(N), the same for both
     assert any("Theorem 1" in lab for lab in labels) and any("Theorem 2" in lab for lab in labels)
+
+
+def test_full_ledger_takes_its_thresholds_from_the_sources(monkeypatch):
+    """The ledger's full-profile section goes through sourced_thresholds (no in-process bisection) and keeps its
+    sources; the quick one does not."""
+    from proofs_numeric import ledger
+    from proofs_numeric.checkers import RunContext
+    from proofs_numeric.searches import section, threshold_sources
+
+    got = threshold_sources.ThresholdSources([{"n": 4, "provenance": {"source": "saved run"}}],
+                                             [{"source": "docs/results/x.json", "status": "current"}])
+    monkeypatch.setattr(threshold_sources, "sourced_thresholds", lambda *a, **k: got)
+    monkeypatch.setattr(section, "threshold_section", lambda *a: [{"n": 99}])
+    sources: list = []
+    assert ledger._thresholds(RunContext.named("full"), sources) == got.entries and sources == got.sources
+    sources = []
+    assert ledger._thresholds(RunContext.named("quick"), sources) == [{"n": 99}] and sources == []
