@@ -239,8 +239,9 @@ def phase_data(ledger: Ledger) -> tuple:
         n = _num(r.get("n"))
         if n is None:
             continue
-        thm = _THEOREM_OF.get(r.get("claim"), str(r.get("claim", "")))
-        key = f"{thm}: {r.get('graph', '')}, {r.get('field', '')}, {r.get('potential', '')}"
+        thm = _THEOREM_OF.get(r.get("claim"))  # each theorem's graph and potential are in the caption
+        key = (f"{thm}, {r.get('field', '')} field" if thm else
+               f"{r.get('claim', '')}: {r.get('graph', '')}, {r.get('field', '')}, {r.get('potential', '')}")
         for what, field in (("lambda*", "lambda_star"), ("lambda_c lo", "lambda_c_lo"), ("lambda_c hi", "lambda_c_hi")):
             v = _num(r.get(field))
             if v is not None and math.isfinite(v):  # hi = inf: a witness at the first upper end (nothing to draw)
@@ -262,7 +263,9 @@ def phase_figure(data: tuple):
     from .figures import curves_figure
     curves = [(lab, list(ns), list(vs), None) for lab, ns, vs in data]
     return curves_figure("phase-diagram", "Phase diagram: the feasibility threshold lambda*(N) and the bracket "
-                         "of the critical lambda_c(N) found by bisection, against the number of agents N.",
+                         "of the critical lambda_c(N) found by bisection, against the number of agents N "
+                         "(Theorem 1: complete graphs, quadratic potential; Theorem 2: switching radius graph, "
+                         "rational barrier).",
                          curves, xlabel="$N$ (agents)", ylabel="$\\lambda$ (dimensionless)")
 
 
