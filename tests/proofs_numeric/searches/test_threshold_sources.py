@@ -2,6 +2,7 @@
 refused (:mod:`proofs_numeric.searches.threshold_sources`, :mod:`.threshold_provenance`). Cheap: nothing is
 simulated (the runner is a planted one)."""
 import json
+from typing import ClassVar
 
 import pytest
 
@@ -9,7 +10,11 @@ from flexflock_base.errors import InvalidArgument
 from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.searches.section import THRESHOLD_PROFILES
 from proofs_numeric.searches.switching_section import SWITCHING_PROFILES
-from proofs_numeric.searches.threshold_provenance import assess_saved_run, imported_sources, thresholds_code_hash
+from proofs_numeric.searches.threshold_provenance import (
+    assess_saved_run,
+    imported_sources,
+    thresholds_code_hash,
+)
 from proofs_numeric.searches.threshold_run import plan_thresholds
 from proofs_numeric.searches.threshold_sources import sourced_thresholds
 
@@ -95,7 +100,7 @@ def test_report_states_where_each_threshold_came_from():
     from reports.truth import phase_data, thresholds
 
     class L:
-        theory = {"thresholds": [
+        theory: ClassVar[dict] = {"thresholds": [
             {**_entry("repair_thm1_feasible", 4), "lambda_star": 0.17,
              "provenance": {"source": "saved run", "path": "docs/results/a.json", "commit": "abc", "code_hash": "h"}},
             {**_entry("repair_thm2_rational_feasible", 4), "lambda_star": 0.17,
