@@ -137,7 +137,7 @@ def thresholds(ledger: Ledger) -> tuple | None:
               + (f"; {r['sampling']}" if r.get("sampling") else "") + (f"; {r['rule']}" if r.get("rule") else ""))
         if r.get("status") == "inconclusive":  # a bracket wider than the profile asks, or without a clear end
             ev = f"inconclusive: {r.get('reason') or 'no reason given'}; " + ev
-        ev += _provenance(r.get("provenance"))
+        ev = _provenance(r.get("provenance")) + ev  # first: the rule's text after it is long
         out.append(ThresholdRow(str(r.get("claim", "")), str(r.get("graph", "")), _s(r.get("n")),
                                 str(r.get("field", "")), str(r.get("potential", "")), _s(r.get("lambda_star")),
                                 f"[{_s(r.get('lambda_c_lo'))}, {_s(r.get('lambda_c_hi'))}]", ev))
@@ -149,9 +149,9 @@ def _provenance(p) -> str:
     if not isinstance(p, dict):
         return ""
     if p.get("source") == "saved run":
-        return (f"; from the saved run {p.get('path', '?')} (commit {p.get('commit', '?')}, code hash "
-                f"{p.get('code_hash', '?')}, the same as this run's), not recomputed")
-    return f"; {p.get('source', 'source not recorded')}"
+        return (f"from the saved run {p.get('path', '?')} (commit {p.get('commit', '?')}, code hash "
+                f"{p.get('code_hash', '?')}, the same as this run's), not recomputed; ")
+    return f"{p.get('source', 'source not recorded')}; "
 
 
 #: the ledger's repaired claim of a threshold entry -> the theorem the phase diagram names

@@ -106,8 +106,8 @@ def test_report_states_where_each_threshold_came_from():
             {**_entry("repair_thm2_rational_feasible", 4), "lambda_star": 0.17,
              "provenance": {"source": "computed in this run"}}]}
     rows = thresholds(L)
-    assert "saved run docs/results/a.json (commit abc" in rows[0].evidence
-    assert rows[1].evidence.endswith("computed in this run")
+    assert rows[0].evidence.startswith("from the saved run docs/results/a.json (commit abc")
+    assert rows[1].evidence.startswith("computed in this run; ")
     labels = [lab for lab, *_ in phase_data(L)]
     assert sum(lab.startswith("lambda* ") for lab in labels) == 1      # one lambda*(N), the same for both
     assert any("Theorem 1" in lab for lab in labels) and any("Theorem 2" in lab for lab in labels)
