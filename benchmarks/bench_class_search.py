@@ -14,6 +14,16 @@ for ``discovered`` the whole discovery:
   budget. Nothing is carried between seeds or rows: each seed discovers its own class.
 * ``ledger`` (with ``--ledger``): the same search seeded with the classes of a ledger's ``trapping_classes``
   (precomputed: their cost is the ledger's, not counted here).
+* ``split`` (:func:`~proofs_numeric.searches.splitting.splitting_search`): multilevel splitting from uniform
+  starts, no prior knowledge, everything charged;
+* ``split-class`` (with ``--ledger``): splitting whose fresh starts are class-shaped (the class given, free);
+* ``split-seed``: uniform search at ``lambda - seed_offset`` to a replayed witness, then splitting at lambda
+  seeded with that witness's start; ``split-seed`` charges the seed's search, ``seed-free`` is the same runs
+  without it (the seed given, as the threshold bisection has it from its lower lambda).
+
+``--rule long`` judges every method (and random) by the trap rule on a horizon ten times longer: screen on
+[T, 100 T] (undecided: [T, 300 T]), replay at tight tolerances on [0, 300 T] (the issue's "confirm by a horizon
+ten times longer with a decay bound"); ``stock`` is the thresholds' rule (10 T / 30 T).
 
 Prints per row random's hit rate (hits over the simulations spent, a miss counting the budget: geometric
 maximum likelihood), per method the hits and the median and mean cost to the first hit over K seeds (a miss
@@ -27,12 +37,21 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from proofs_numeric.core.profiles import Horizon
-from proofs_numeric.searches.class_seeded import ClassSearch, ClassSeed, class_search, discover_classes
+from proofs_numeric.core.rules import TRAP
+from proofs_numeric.searches.class_seeded import (
+    ClassSearch,
+    ClassSeed,
+    class_sampler,
+    class_search,
+    discover_classes,
+)
 from proofs_numeric.searches.problems import StaticProblem
+from proofs_numeric.searches.splitting import Splitting, splitting_search
 from proofs_numeric.searches.targeted import uniform_search
 
 
@@ -52,6 +71,19 @@ def discovered(problem, lam, offset, rng, budget, ce):
     return (*cost(rest, budget, disc.simulations), disc)
 
 
+RULES = {"stock": TRAP, "long": replace(TRAP, horizon_factor=100.0, replay_factor=300.0)}
+
+
+def seeded(problem, lam, seed_offset, rng, budget, sp):
+    """(charged run, free run): a uniform search at lam - seed_offset to one witness, splitting from its start."""
+    disc = uniform_search(problem, lam - seed_offset, rng, budget, max_replays=sp.max_replays)
+    spent = disc.n_sims + disc.n_replays
+    if disc.witness_u is None:
+        return (False, budget), (False, budget)
+    res = splitting_search(problem, lam, rng, sp, seeds=[disc.witness_u])
+    return cost(res, budget, spent), cost(res, budget)
+
+
 def summary(runs, budget) -> dict:
     c = np.array([r[1] for r in runs], float)
     hits = sum(r[0] for r in runs)
@@ -59,31 +91,52 @@ def summary(runs, budget) -> dict:
             "per_hit": float(c.sum() / hits) if hits else float("inf")}
 
 
-def row(n, lam, k, budget, offset, seed, ledger_classes, adapt=True):
-    problem = StaticProblem(n, "quadratic", Horizon(60.0, 121))
-    ce = ClassSearch(budget=budget, adapt=adapt)
-    t0 = time.perf_counter()
-    rnd = [cost(uniform_search(problem, lam, np.random.default_rng([seed, n, j]), budget), budget) for j in range(k)]
-    t1 = time.perf_counter()
-    dis = [discovered(problem, lam, offset, np.random.default_rng([seed, n, j, 1]), budget, ce) for j in range(k)]
-    t2 = time.perf_counter()
-    out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset,
-           "random": summary(rnd, budget), "discovered": summary(dis, budget),
-           "discovery_sims_mean": float(np.mean([d[2].simulations for d in dis])),
-           "discovered_alive": sum(any(c.at(lam) is not None for c in d[2].classes) for d in dis),
-           "seconds": {"random": round(t1 - t0, 1), "discovered": round(t2 - t1, 1)}}
-    if ledger_classes is not None:
-        led = [cost(class_search(problem, lam, ledger_classes, np.random.default_rng([seed, n, j, 2]), ce), budget)
-               for j in range(k)]
-        out["ledger"] = summary(led, budget)
-        out["seconds"]["ledger"] = round(time.perf_counter() - t2, 1)
+def row(n, lam, k, budget, offset, seed, ledger_classes, *, adapt=True, rule="stock", methods=("discovered",),
+        seed_offset=0.003, max_replays=32):
+    problem = StaticProblem(n, "quadratic", Horizon(60.0, 121), rule=RULES[rule])
+    ce = ClassSearch(budget=budget, adapt=adapt, max_replays=max_replays)
+    sp = Splitting(budget=budget, max_replays=max_replays)
+    out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset, "rule": rule, "seconds": {}}
+
+    def timed(name, runs):
+        t0, c0 = time.perf_counter(), time.process_time()
+        got = [runs(j) for j in range(k)]
+        out["seconds"][name] = {"wall": round(time.perf_counter() - t0, 1), "cpu": round(time.process_time() - c0, 1)}
+        return got
+
+    rnd = timed("random", lambda j: cost(uniform_search(problem, lam, np.random.default_rng([seed, n, j]), budget,
+                                                        max_replays=max_replays), budget))
+    out["random"] = summary(rnd, budget)
+    if "discovered" in methods:
+        dis = timed("discovered", lambda j: discovered(problem, lam, offset, np.random.default_rng([seed, n, j, 1]),
+                                                       budget, ce))
+        out["discovered"] = summary(dis, budget)
+        out["discovery_sims_mean"] = float(np.mean([d[2].simulations for d in dis]))
+    if ledger_classes is not None and "ledger" in methods:
+        out["ledger"] = summary(timed("ledger", lambda j: cost(class_search(
+            problem, lam, ledger_classes, np.random.default_rng([seed, n, j, 2]), ce), budget)), budget)
+    if "split" in methods:
+        out["split"] = summary(timed("split", lambda j: cost(splitting_search(
+            problem, lam, np.random.default_rng([seed, n, j, 3]), sp), budget)), budget)
+    if ledger_classes is not None and "split-class" in methods:
+        fresh = class_sampler(problem, lam, ledger_classes)
+        out["split-class"] = summary(timed("split-class", lambda j: cost(splitting_search(
+            problem, lam, np.random.default_rng([seed, n, j, 4]), sp, fresh=fresh), budget)), budget)
+    if "split-seed" in methods:
+        both = timed("split-seed", lambda j: seeded(problem, lam, seed_offset, np.random.default_rng([seed, n, j, 5]),
+                                                    budget, sp))
+        out["split-seed"] = summary([b[0] for b in both], budget)
+        out["seed-free"] = summary([b[1] for b in both], budget)
     r = out["random"]
     out["random_hit_rate"] = r["hits"] / sum(x[1] for x in rnd)
-    for m in ("discovered", "ledger"):
+    for m in ALL_METHODS:
         if m in out:
             out[m]["ratio_median"] = r["median"] / out[m]["median"]
             out[m]["ratio_mean"] = r["mean"] / out[m]["mean"]
     return out
+
+
+ALL_METHODS = ("discovered", "ledger", "split", "split-class", "split-seed", "seed-free")
 
 
 def main() -> None:
@@ -92,17 +145,27 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=300)
     ap.add_argument("--band", default="4:0.271,4:0.2715,5:0.341")
     ap.add_argument("--offset", type=float, default=0.01, help="lambda offset of the discovery (below the band)")
-    ap.add_argument("--ledger", default=None, help="a ledger JSON whose trapping_classes seed the 'ledger' method")
+    ap.add_argument("--ledger", default=None, help="ledger JSON file(s), comma-separated, whose trapping_classes seed 'ledger' and 'split-class'")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--json", default=None)
     ap.add_argument("--no-adapt", action="store_true", help="no cross-entropy on scale and jitter")
+    ap.add_argument("--rule", choices=sorted(RULES), default="stock", help="trap rule of every method (docstring)")
+    ap.add_argument("--methods", default="discovered,ledger", help=f"comma list of {','.join(ALL_METHODS)}")
+    ap.add_argument("--seed-offset", type=float, default=0.003, help="lambda offset of split-seed's seed search")
+    ap.add_argument("--max-replays", type=int, default=32, help="replays allowed per search (every method)")
     a = ap.parse_args()
+    wanted = tuple(m.strip() for m in a.methods.split(","))
+    if not set(wanted) <= set(ALL_METHODS):
+        ap.error(f"--methods: unknown {sorted(set(wanted) - set(ALL_METHODS))}")
     classes = None
     if a.ledger:
-        with open(a.ledger) as fh:
-            classes = [ClassSeed.from_ledger(c) for c in json.load(fh).get("trapping_classes", [])
-                       if c.get("potential") == "quadratic"]
-    methods = ["discovered"] + (["ledger"] if classes is not None else [])
+        classes = []
+        for path in a.ledger.split(","):
+            with open(path) as fh:
+                classes += [ClassSeed.from_ledger(c) for c in json.load(fh).get("trapping_classes", [])
+                            if c.get("potential") == "quadratic"]
+    methods = [m for m in ALL_METHODS if (m in wanted or (m == "seed-free" and "split-seed" in wanted))
+               and (classes is not None or m not in ("ledger", "split-class"))]
     head = f"{'N':>2} {'lambda':>7} {'rand rate':>9} {'random hits med mean':>21}"
     for m in methods:
         head += f" | {m + ' hits med mean':>24} {'ratio med':>9} {'mean':>6}"
@@ -111,7 +174,8 @@ def main() -> None:
     for item in a.band.split(","):
         n, lam = item.split(":")
         r = row(int(n), float(lam), a.k, a.budget, a.offset, a.seed,
-                None if classes is None else [c for c in classes if c.n == int(n)], adapt=not a.no_adapt)
+                None if classes is None else [c for c in classes if c.n == int(n)], adapt=not a.no_adapt,
+                rule=a.rule, methods=tuple(methods), seed_offset=a.seed_offset, max_replays=a.max_replays)
         rows.append(r)
         x = r["random"]
         line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.4f} {x['hits']:>5}/{a.k:<2} "

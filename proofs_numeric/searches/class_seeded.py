@@ -43,7 +43,7 @@ from proofs_numeric.equilibria.critical import TrapProblem, conditions, follow, 
 from proofs_numeric.equilibria.trapping import asymptotic_state, classify
 from proofs_numeric.searches.targeted import SearchResult, FirstHit, uniform_search
 
-__all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_search", "class_starts", "discover_classes",
+__all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_sampler", "class_search", "class_starts", "discover_classes",
            "witness_classes"]
 
 
@@ -330,3 +330,21 @@ def _distance_scores(problem, lam: float, alive, which, U) -> tuple[np.ndarray, 
         if np.all(np.isfinite(mu)) and np.all(np.isfinite(short)):
             out[k] = -(float(np.max(np.abs(mu - mu_s))) / d_nom + float(np.max(short)))
     return out, status
+
+
+def class_sampler(problem, lam: float, classes, *, scale_lo: float = 0.7, scale_hi: float = 1.5,
+                  jitter: float = 0.01):
+    """``fresh(rng, k) -> (k, dim)`` unit-cube starts shaped like the classes alive at ``lam`` (scale uniform in
+    [scale_lo, scale_hi], :func:`class_starts`; a class drawn uniformly per start), or None when none is alive
+    (the caller then draws uniform starts). For :func:`proofs_numeric.searches.splitting.splitting_search`."""
+    configs = [X for X in (c.at(lam) for c in classes if c.n == problem.n) if X is not None]
+    if not configs:
+        return None
+    space = problem.batch.space
+    var = space.variants[0]
+
+    def fresh(rng: np.random.Generator, k: int) -> np.ndarray:
+        which = rng.integers(len(configs), size=k)
+        return np.vstack([class_starts(configs[w], var.field, var.box, space.theta_range, rng,
+                                       [rng.uniform(scale_lo, scale_hi)], [jitter]) for w in which])
+    return fresh
