@@ -25,6 +25,10 @@ one reference run, and they are counted there.
 What limits it (measured, ``benchmarks/bench_class_search.py``): near the end of a class (N = 4: ln(3)/4) its
 e* is small and s approaches its bound at a rate ~ |e*|/2, so most starts that land on the trap are still
 falling by more than the rule's plateau tolerance on [T, 30 T] and stay *undecided*; the rule is not loosened.
+The same holds for uniform starts: at N = 4, lambda = 0.2720, 87 of 512 uniform starts are trapped on a
+300 T window (replays at tight tolerances confirm them; 13 of 64 at 0.2735 still sit at max|e| = 0.0027 at
+3000 T) but 84 of those 87 are undecided on the stock 30 T window. The "hit rate below 5 %" seen there is the
+rule's, not the failure fraction's (about 17 % up to where e* falls below the rule's margin, 2 conv_tol).
 """
 from __future__ import annotations
 
