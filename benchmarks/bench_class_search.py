@@ -30,7 +30,9 @@ maximum likelihood), per method the hits and the median and mean cost to the fir
 counted at the budget, so random's mean is a lower bound), and the ratios random / method.
 
     python benchmarks/bench_class_search.py [--k 10] [--budget 300] [--band 4:0.271,4:0.2715,5:0.341]
-        [--offset 0.01] [--ledger out/ledger.json]
+        [--offset 0.01] [--ledger out/ledger.json[,more.json]] [--rule stock|long] [--methods split,...]
+
+Session 23's measurement (both rules, K = 10, what the rows mean): ``docs/results/class_search_bench.md``.
 """
 from __future__ import annotations
 
