@@ -187,6 +187,7 @@ def run_ledger(ctx: RunContext, claim_ids=None, *, command: str = "", progress=N
     }
     if want_thresholds:
         ledger["thresholds"] = thresholds
+        ledger["thresholds_full_only"] = _full_only(ctx)
         ledger["witnesses_shrunk"] = _shrunk_repair_witnesses(claims_out, ctx)
     if "scale" in timings:
         from proofs_numeric.sampling.scale import scale_section
@@ -202,6 +203,12 @@ def _threshold_verdicts(thresholds: list) -> list[Verdict]:
     """The combined statements "convergence for lambda >= lambda_c(N)" (proofs_numeric.proofs.threshold_claims)."""
     from proofs_numeric.proofs.threshold_claims import threshold_verdicts
     return threshold_verdicts(thresholds)
+
+
+def _full_only(ctx) -> list:
+    """The threshold cases of the full profile that ``ctx``'s thresholds profile does not run (docs/ledger.md)."""
+    from proofs_numeric.searches.section import full_only_cases
+    return full_only_cases(ctx.thresholds)
 
 
 def _shrunk_repair_witnesses(claims_out: list, ctx) -> list:

@@ -29,7 +29,7 @@ from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
 #: how the lower-end witness of each Theorem 1 threshold is shrunk (each check a tight replay on 30 T)
 SHRINK = ShrinkOptions(max_checks=3)
 
-__all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "threshold_section"]
+__all__ = ["THRESHOLD_PROFILES", "ThresholdProfile", "full_only_cases", "threshold_section"]
 
 
 @dataclass(frozen=True)
@@ -86,3 +86,21 @@ def threshold_section(prof: RunProfile, tp: ThresholdProfile) -> list:
     horizon = tp.screening_horizon(prof)
     switching = switching_threshold_section(prof, tp.switching) if tp.switching is not None else []
     return [threshold_entry(n, f, tp, horizon) for n, f in tp.cases] + switching
+
+
+def _cases(tp: ThresholdProfile) -> set:
+    out = {("repair_thm1_feasible", n, f) for n, f in tp.cases}
+    if tp.switching is not None:
+        out |= {("repair_thm2_rational_feasible", n, f) for n, f in tp.switching.cases}
+    return out
+
+
+def full_only_cases(tp: ThresholdProfile, full: ThresholdProfile | None = None) -> list:
+    """The ledger's ``"thresholds_full_only"``: the cases the full profile brackets and ``tp`` does not, as
+    {claim, n, field, profile, command} in a stable order (so that a report of a quick ledger says where the others
+    are instead of leaving them out silently); [] for the full profile itself."""
+    full = THRESHOLD_PROFILES["full"] if full is None else full
+    if tp is full:
+        return []
+    return [{"claim": c, "n": n, "field": f, "profile": "full", "command": "flexflock thresholds --profile full"}
+            for c, n, f in sorted(_cases(full) - _cases(tp))]

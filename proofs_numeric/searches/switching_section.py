@@ -3,9 +3,10 @@ graph, rational barrier, finite join rule) bracketed by the same bisection and t
 (:mod:`.thresholds`), the runs batched with their switches (:mod:`.switching_batch`), the lower end's witness
 shrunk (:mod:`.threshold_witness`).
 
-Quick: N = 4 and 5, quadratic field, bracket <= 4 % relative (a switching run costs several static ones:
-the joining edge's potential sets off stiff, fast motion), 24 uniform starts per lambda and 48 above the bracket
-(N = 4: 48 and 64), a cross-entropy search of 16 simulations per clear lambda. Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192.
+Quick: N = 4, quadratic field, bracket <= 4 % relative (a switching run costs several static ones:
+the joining edge's potential sets off stiff, fast motion), 48 uniform starts per lambda and 64 above the bracket,
+a cross-entropy search of 16 simulations per clear lambda (N = 5, with 24 and 48, is in the full profile only:
+the quick budget). Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192.
 """
 from __future__ import annotations
 
@@ -42,7 +43,10 @@ class SwitchingThresholdProfile:
 
 
 SWITCHING_PROFILES = {
-    "quick": SwitchingThresholdProfile(((4, "quadratic"), (5, "quadratic")),
+    # quick: N = 4 only -- N = 5 cost 13.5 CPU s of the quick ledger's 37 s of thresholds (issue 22's budget: the
+    # quick profile adds at most 45 s to a cold make verify); it is bracketed by the full profile (N = 4 ... 6), and
+    # the ledger lists it under "thresholds_full_only" so that the report says where it is
+    "quick": SwitchingThresholdProfile(((4, "quadratic"),),
                                        DecisionRule(n_uniform=24, n_above=48, rel_width=0.04, max_replays=2,
                                                     targeted=CrossEntropy(budget=16, population=8, elite=2,
                                                                           max_replays=2)),
