@@ -127,7 +127,7 @@ THEORY_SECTIONS = {"theorems": list, "tier_counts": dict, "findings_by_tier": di
                    "implicit_hypotheses": list, "root_causes": dict, "root_cause_steps": dict, "repairs": list,
                    "tier_counts_by_origin": dict, "proposal_findings_by_tier": dict,
                    # written by the threshold and trapping-state checkers (optional; docs/ledger.md)
-                   "thresholds": list, "trapping_classes": list}
+                   "thresholds": list, "trapping_classes": list, "thresholds_full_only": list}
 
 
 class _Checker:

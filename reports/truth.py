@@ -84,6 +84,19 @@ def _threshold_sentence(rows: list) -> str:
             + "; ".join(f"{name}: {', '.join(p)}" for name, p in parts.items()) + ".")
 
 
+def _full_only_sentence(rows: list) -> str:
+    """Where the thresholds this ledger's profile does not run are (the ledger's ``thresholds_full_only``)."""
+    parts: dict = {}
+    for r in rows:
+        if isinstance(r, dict) and r.get("n") is not None:
+            parts.setdefault((_theorem_of(str(r.get("claim", ""))), str(r.get("field", ""))), []).append(_s(r.get("n")))
+    if not parts:
+        return ""
+    cmd = next((r.get("command") for r in rows if isinstance(r, dict) and r.get("command")), "")
+    return (" Thresholds of the full profile only" + (f" ({cmd})" if cmd else "") + ": "
+            + "; ".join(f"{name}, {field} field: N = {', '.join(ns)}" for (name, field), ns in parts.items()) + ".")
+
+
 def bottom_line(ledger: Ledger) -> BottomLine:
     """The paper's theorems and simulation claims, then the proposals that survive, in plain words."""
     th = ledger.theory
@@ -115,6 +128,7 @@ def bottom_line(ledger: Ledger) -> BottomLine:
         h += (f" {len(survivors)} of the toolkit's {len(th.get('repairs', []))} proposed repairs survive: "
               + ", ".join(f"{r['repair']} ({r['verdict']})" for r in survivors) + ".")
     h += _threshold_sentence(th.get("thresholds") or [])
+    h += _full_only_sentence(th.get("thresholds_full_only") or [])
     o = (f"Open: {_names(open_)}" + (f"; {n_open} claim(s) undecided." if n_open else ".")) if open_ else (
         f"Open: {n_open} of the paper's claims are undecided (INCONCLUSIVE)." if n_open else "")
     return BottomLine(f.strip(), h, o)

@@ -90,6 +90,17 @@ def test_bottom_line_says_what_the_settled_thresholds_support(raw):
     assert "sampled start" not in _with(raw).bottom_line.holds
 
 
+def test_bottom_line_says_which_thresholds_are_in_the_full_profile_only(raw):
+    elsewhere = [{"claim": "repair_thm2_rational_feasible", "n": 5, "field": "quadratic", "profile": "full",
+                  "command": "flexflock thresholds --profile full"},
+                 {"claim": "repair_thm2_rational_feasible", "n": 6, "field": "quadratic", "profile": "full",
+                  "command": "flexflock thresholds --profile full"}]
+    holds = _with(raw, thresholds=THRESHOLDS, thresholds_full_only=elsewhere).bottom_line.holds
+    assert ("Thresholds of the full profile only (flexflock thresholds --profile full): Theorem 2, quadratic field: "
+            "N = 5, 6.") in holds
+    assert "full profile only" not in _with(raw, thresholds=THRESHOLDS).bottom_line.holds
+
+
 def test_phase_diagram_is_drawn_from_the_thresholds(raw, tmp_path):
     from reports.render import RenderOptions, render_report
     led = copy.deepcopy(raw)

@@ -102,6 +102,17 @@ def test_the_quick_profile_brackets_n4_and_n5_to_two_percent():
     assert {n for n, _f in full.cases} == set(range(4, 9)) and full.rule.rel_width <= 0.005
 
 
+def test_the_cases_of_the_full_profile_only_are_listed_for_the_quick_ledger():
+    quick, full = section.THRESHOLD_PROFILES["quick"], section.THRESHOLD_PROFILES["full"]
+    rows = section.full_only_cases(quick)
+    got = {(r["claim"], r["n"], r["field"]) for r in rows}
+    assert ("repair_thm2_rational_feasible", 5, "quadratic") in got          # moved out of quick (budget)
+    assert ("repair_thm1_feasible", 8, "cubic") in got
+    assert not {("repair_thm1_feasible", n, f) for n, f in quick.cases} & got
+    assert not {("repair_thm2_rational_feasible", n, f) for n, f in quick.switching.cases} & got
+    assert all(r["profile"] == "full" for r in rows) and section.full_only_cases(full) == []
+
+
 @pytest.mark.slow
 def test_the_quick_ledger_carries_thresholds(monkeypatch):
     """run_ledger with the campaigns (stubbed) writes the section with the agreed keys, lambda* beside lambda_c
