@@ -5,7 +5,8 @@ Run: ``nice -n 19 python benchmarks/bench_threshold_section.py [--repeat 1]`` (a
 Before-style is the quick thresholds profile as it was (Theorem 1 at N = 4, 5 and Theorem 2 at N = 4, 5); after-style
 is today's (:data:`proofs_numeric.searches.section.THRESHOLD_PROFILES` "quick": Theorem 2's N = 5 is in the full
 profile only). Both run in this process, one after the other, with the same compiled loops (built before timing),
-so the ratio is measured in one run. Printed per case: CPU seconds (``time.process_time``: the section runs in one
+so the ratio is measured in one run; each style runs ``--repeat`` times in alternating order and its cheapest run
+counts (the first run in a process builds the integrators and maps, which favours whatever runs second). Printed per case: CPU seconds (``time.process_time``: the section runs in one
 process), simulations, the bracket and its status; then the totals and the ratio after / before. The cases both
 styles run must take the same decisions (same lambdas, hits, brackets, simulation counts): the benchmark checks
 that and says so. Nothing here asserts a time.
@@ -50,7 +51,9 @@ def _decisions(e: dict) -> tuple:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=1, help="runs of each style (the smallest CPU time counts)")
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="runs of each style, the order alternating (the smallest CPU time counts: the first run of "
+                         "a process pays for building integrators and maps, which would favour the style run second)")
     a = ap.parse_args(argv)
     prof = PROFILES["quick"]
     horizon = prof.campaigns.horizon("static")
@@ -60,8 +63,8 @@ def main(argv=None) -> int:
     for n, f in before.switching.cases:
         _ = SwitchingProblem(n, f, horizon).batch.loop
     runs = {"before": [], "after": []}
-    for _ in range(a.repeat):
-        for name, tp in (("before", before), ("after", after)):
+    for r in range(a.repeat):
+        for name, tp in (("before", before), ("after", after))[::1 if r % 2 == 0 else -1]:
             runs[name].append(_run(tp, horizon))
     best = {name: min(rs, key=lambda r: sum(c for _e, c in r.values())) for name, rs in runs.items()}
     same = all(_decisions(best["before"][k][0]) == _decisions(e) for k, (e, _c) in best["after"].items())
