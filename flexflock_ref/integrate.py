@@ -28,6 +28,8 @@ import numpy as np
 from analysis.lowered import kernels_of as kernels
 from flexflock_base.settings import settings_type
 
+from .callbacks import native_call
+
 if TYPE_CHECKING:
     from analysis.model import Model
 
@@ -303,7 +305,10 @@ class ClosedLoop:
             self.use_native()
 
     def integrate(self, z0: np.ndarray, p: np.ndarray, mask: np.ndarray, dt: float, n_out: int) -> np.ndarray:
-        """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out). Raises RuntimeError on CVODES failure."""
+        """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out).
+
+        Raises RuntimeError when CVODES fails, and what a callback raised inside it (:mod:`.callbacks`).
+        """
         self.calls += 1
         self._tier_up()
         # one integrator with SHARED_OUTPUTS outputs serves every n_out dividing it (take every
@@ -319,7 +324,8 @@ class ClosedLoop:
         for i, a in enumerate(args):
             if a is None:
                 args[i] = np.zeros(F.nnz_in(i))
-        out = ev(*args)[F.index_out("xf")].reshape(self.nz, n_int, order="F")
+        with native_call():  # a callback's error (a Ctrl-C among them) is raised, not turned into a failure
+            out = ev(*args)[F.index_out("xf")].reshape(self.nz, n_int, order="F")
         return np.ascontiguousarray(out[:, stride - 1::stride])
 
     # ---- numeric helpers --------------------------------------------------------------------------

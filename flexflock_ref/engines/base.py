@@ -10,7 +10,8 @@ simulates in :meth:`Engine.run`, returning an :class:`EngineOutcome` whose ``met
 Every engine has the same event semantics (:mod:`flexflock_ref.events`). The parts of a run that do not
 depend on how the ODE is stepped are :class:`EventRun`: the initial state (graph at t0, candidate list,
 d carried over), the application of a batch of located events, the samples kept at a stop or a failure,
-and the failure path (:class:`EngineFailure` ends a run "failed" with its message, never escapes).
+and the failure path (:class:`EngineFailure` ends a run "failed" with its message, never escapes; an error raised
+inside a CVODES callback, a Ctrl-C among them, escapes: :mod:`flexflock_ref.callbacks`).
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ import numpy as np
 
 from flexflock_base.errors import InvalidArgument
 
+from ..callbacks import native_call
 from ..candidates import build_candidates, carry_over
 from ..events import EventRules, apply_events
 from ..graph import gradient_points, initial_edges
@@ -337,7 +339,8 @@ class EventRun:
     def execute(self, progress) -> EngineOutcome:
         """Run to the end, a stop or a failure; the outcome."""
         try:
-            with self.threads():
+            # one recording of callback errors for the whole run (each CVODES call checks it: .callbacks)
+            with self.threads(), native_call():
                 self.run(progress)
         except EngineFailure as exc:
             self.status = "failed"

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ..callbacks import call  # a callback's error (Ctrl-C) is raised, not "CVODES gave up"
 from .compare import Reference, wrap_angle
 from .graphpath import Path, edge_masks, graph_at, has_full_d, path_of, trace_d, trace_path
 from .mutations import MUTATIONS
@@ -26,7 +27,7 @@ def one_step(orc: PointOracle, z0: np.ndarray, edges: tuple, mutation: str, t0: 
     if F is None:
         return None
     try:
-        out = np.asarray(F(x0=z0, p=np.concatenate([orc.scenario.params, [t1 - t0]]))["xf"], dtype=float)
+        out = np.asarray(call(F, x0=z0, p=np.concatenate([orc.scenario.params, [t1 - t0]]))["xf"], dtype=float)
     except RuntimeError:  # CVODES gave up (a mutated field may blow up)
         return None
     out = out.reshape(-1)

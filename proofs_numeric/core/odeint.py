@@ -4,6 +4,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from flexflock_ref.callbacks import call  # a callback's error (Ctrl-C) is raised, not a RuntimeError
+
 
 def integrate(fn: ca.Function, z0, times, *, rtol: float = 1e-9, atol: float = 1e-11, p=None) -> np.ndarray:
     """Integrate z' = fn(z) (or fn(z, p)) with CasADi CVODES; returns the states at ``times[1:]``.
@@ -22,5 +24,5 @@ def integrate(fn: ca.Function, z0, times, *, rtol: float = 1e-9, atol: float = 1
         raise RuntimeError("right-hand side not finite at the initial state")
     F = ca.integrator("F", "cvodes", dae, float(times[0]), [float(t) for t in times[1:]],
                       {"abstol": atol, "reltol": rtol, "max_num_steps": 500000})
-    out = F(x0=np.asarray(z0, float), **({} if p is None else {"p": np.asarray(p, float)}))
+    out = call(F, x0=np.asarray(z0, float), **({} if p is None else {"p": np.asarray(p, float)}))
     return np.asarray(out["xf"]).T

@@ -19,6 +19,7 @@ from functools import cached_property
 import numpy as np
 
 from analysis.system import complete_edges
+from flexflock_ref.callbacks import call  # a callback's error (Ctrl-C) is raised, not a NaN column
 from flexflock_ref.integrate import ClosedLoop, IntegratorOptions
 
 from proofs_numeric.core.search_space import SearchSpace
@@ -114,7 +115,7 @@ class StaticBatch:
             cols = slice(a, min(a + self.chunk, K))
             k = cols.stop - cols.start
             try:
-                xf = np.asarray(F.map(k)(x0=Z0[:, cols], p=P[:, cols])["xf"])
+                xf = np.asarray(call(F.map(k), x0=Z0[:, cols], p=P[:, cols])["xf"])
             except RuntimeError:  # one column failed: redo them one by one to keep the others
                 xf = np.hstack([self._one(F, Z0[:, j], P[:, j], n_out) for j in range(cols.start, cols.stop)])
             Z = xf.reshape(loop.nz, k * n_out)                 # column j n_out + s: run j, output s
@@ -129,6 +130,6 @@ class StaticBatch:
 
     def _one(self, F, z0, P, n_out) -> np.ndarray:
         try:
-            return np.asarray(F(x0=z0, p=P)["xf"])
+            return np.asarray(call(F, x0=z0, p=P)["xf"])
         except RuntimeError:
             return np.full((self.loop.nz, n_out), np.nan)

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flexflock_ref.callbacks import call  # a callback's error (Ctrl-C) is raised, not a failed run
 from flexflock_ref.events import EventRules, apply_events
 from flexflock_ref.graph import is_connected
 from proofs_numeric.searches.batch import BatchResult, StaticBatch
@@ -128,7 +129,7 @@ class SwitchingBatch(StaticBatch):
         P = np.vstack([p[:, cols], act[:, cols].astype(float), np.full((1, k), L * stride * h)])
         F = loop.integrator(L)
         try:
-            xf = np.asarray(F.map(k)(x0=z[:, cols], p=P)["xf"])
+            xf = np.asarray(call(F.map(k), x0=z[:, cols], p=P)["xf"])
         except RuntimeError:                       # one column failed: redo them one by one to keep the others
             xf = np.hstack([self._one(F, z[:, c], P[:, j], L) for j, c in enumerate(cols)])
         Z = xf.reshape(nz, k * L)
