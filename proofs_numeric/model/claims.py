@@ -248,28 +248,55 @@ _PROPOSALS: list[Claim] = [
           "resting edges exist", "the region of (lambda, r, d_nom) in which a saturated edge of the log barrier has "
           "a critical point of p with e != 0 of the sign that keeps s at its bound; is any admissible lambda safe?",
           ("potential eq. (potential_constr)", "0 < lambda <= ln(r/d_nom)"), "theorem2", ("proposals",)),
-    # the combined statements with the computed thresholds (proofs_numeric.proofs.threshold_claims): their
-    # verdicts come from the "thresholds" section, computed with the campaigns
-    Claim("proposal_thm1_threshold", _PROPOSAL + "Theorem 1 repaired with the computed threshold lambda_c(N)",
-          "complete graph on N agents, ASP, quadratic potential, d(0) = d_nom: from every (sampled) initial state "
-          "e_ij -> 0 for lambda_c_hi(N) <= lambda <= lambda_up, lambda_c_hi(N) the upper end of the computed bracket "
-          "and lambda_up the upper end of the sampled range (N = 4, 5)",
-          _T1 + ("complete graph, N = 4 or 5", "lambda >= lambda_c_hi(N) (computed)"), "theorem1", ("campaigns",)),
-    Claim("proposal_thm1_threshold_lowered", _PROPOSAL + "Theorem 1 with the threshold lowered to lambda_c_lo(N) "
-          "(the 'fails below' part of proposal_thm1_threshold)",
-          "as proposal_thm1_threshold with lambda_c_lo(N) <= lambda, the lower end of the bracket",
-          _T1 + ("complete graph, N = 4 or 5", "lambda >= lambda_c_lo(N) (computed)"), "theorem1", ("campaigns",)),
-    Claim("proposal_thm2_threshold", _PROPOSAL + "Theorem 2 repaired (rational barrier, finite join rule) with the "
-          "computed threshold lambda_c(N)",
-          "radius graph, G(t0) connected, rational barrier, joins at mu = r (1 - join_margin) with d = join_d: from "
-          "every (sampled) initial state e_ij -> 0 on the final graph for lambda_c_hi(N) <= lambda <= lambda_up (the "
-          "sampled range, below ln(r/d_nom)) (N = 4, 5)",
-          _T2_RATIONAL + ("lambda >= lambda_c_hi(N) (computed)",), "theorem2", ("campaigns",)),
-    Claim("proposal_thm2_threshold_lowered", _PROPOSAL + "Theorem 2 repaired with the threshold lowered to "
-          "lambda_c_lo(N) (the 'fails below' part of proposal_thm2_threshold)",
-          "as proposal_thm2_threshold with lambda >= lambda_c_lo(N), the lower end of the bracket",
-          _T2_RATIONAL + ("lambda >= lambda_c_lo(N) (computed)",), "theorem2", ("campaigns",)),
 ]
+
+
+@dataclass(frozen=True)
+class _ThresholdClaims:
+    """One repaired theorem's pair of combined statements with the computed thresholds
+    (proofs_numeric.proofs.threshold_claims): ``proposal_thm<k>_threshold`` (lambda >= lambda_c_hi(N)) and
+    ``proposal_thm<k>_threshold_lowered`` (the bracket's lower end); their verdicts come from the
+    "thresholds" section, computed with the campaigns. The fields are what differs between the theorems."""
+
+    k: int
+    location: str           # after the proposal prefix
+    statement: str
+    hypotheses: tuple       # before "lambda >= lambda_c_<end>(N) (computed)"
+    lowered_location: str   # ... "with the threshold lowered to lambda_c_lo(N) (the 'fails below' part ..."
+    lowered_bound: str      # how the lowered statement writes its range of lambda
+    repairs: str            # PROPOSALS' "what it repairs" of the first statement
+
+    def claims(self) -> list[Claim]:
+        tid, group = f"proposal_thm{self.k}_threshold", f"theorem{self.k}"
+        return [Claim(tid, _PROPOSAL + self.location, self.statement,
+                      self.hypotheses + ("lambda >= lambda_c_hi(N) (computed)",), group, ("campaigns",)),
+                Claim(tid + "_lowered", _PROPOSAL + f"{self.lowered_location} with the threshold lowered to "
+                      f"lambda_c_lo(N) (the 'fails below' part of {tid})",
+                      f"as {tid} with {self.lowered_bound}, the lower end of the bracket",
+                      self.hypotheses + ("lambda >= lambda_c_lo(N) (computed)",), group, ("campaigns",))]
+
+    def proposals(self) -> dict:
+        tid, theorem = f"proposal_thm{self.k}_threshold", f"theorem{self.k}"
+        return {tid: (theorem, self.repairs), tid + "_lowered": (theorem, "statement: why lambda_c(N) cannot be lowered")}
+
+
+_THRESHOLD_CLAIMS = (
+    _ThresholdClaims(
+        1, "Theorem 1 repaired with the computed threshold lambda_c(N)",
+        "complete graph on N agents, ASP, quadratic potential, d(0) = d_nom: from every (sampled) initial state "
+        "e_ij -> 0 for lambda_c_hi(N) <= lambda <= lambda_up, lambda_c_hi(N) the upper end of the computed bracket "
+        "and lambda_up the upper end of the sampled range (N = 4, 5)",
+        _T1 + ("complete graph, N = 4 or 5",), "Theorem 1", "lambda_c_lo(N) <= lambda",
+        "statement: lambda >= lambda_c(N), computed"),
+    _ThresholdClaims(
+        2, "Theorem 2 repaired (rational barrier, finite join rule) with the computed threshold lambda_c(N)",
+        "radius graph, G(t0) connected, rational barrier, joins at mu = r (1 - join_margin) with d = join_d: from "
+        "every (sampled) initial state e_ij -> 0 on the final graph for lambda_c_hi(N) <= lambda <= lambda_up (the "
+        "sampled range, below ln(r/d_nom)) (N = 4, 5)",
+        _T2_RATIONAL, "Theorem 2 repaired", "lambda >= lambda_c_lo(N)",
+        "statement (convergence): lambda >= lambda_c(N), computed"),
+)
+_PROPOSALS += [c for row in _THRESHOLD_CLAIMS for c in row.claims()]
 
 #: proposal id -> (theorem, what it repairs)
 PROPOSALS = {"proposal_thm1_dichotomy": ("theorem1", "statement: conclusion weakened to the LaSalle/Barbalat dichotomy"),
@@ -278,10 +305,7 @@ PROPOSALS = {"proposal_thm1_dichotomy": ("theorem1", "statement: conclusion weak
              "proposal_thm2_dichotomy": ("theorem2", "statement (convergence) weakened to the dichotomy"),
              "proposal_thm2_join_e0": ("theorem2", "T2.2: join with e = 0"),
              "proposal_thm2_log_barrier_region": ("theorem2", "T2.8: the log barrier's spurious critical points"),
-             "proposal_thm1_threshold": ("theorem1", "statement: lambda >= lambda_c(N), computed"),
-             "proposal_thm1_threshold_lowered": ("theorem1", "statement: why lambda_c(N) cannot be lowered"),
-             "proposal_thm2_threshold": ("theorem2", "statement (convergence): lambda >= lambda_c(N), computed"),
-             "proposal_thm2_threshold_lowered": ("theorem2", "statement: why lambda_c(N) cannot be lowered")}
+             **{k: v for row in _THRESHOLD_CLAIMS for k, v in row.proposals().items()}}
 
 _SEARCHES = {
     "thm1_convergence": ClaimSearch(
