@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from analysis.lowered import kernels_of as kernels
-from flexflock_base.settings import settings_type
+from flexflock_base.settings import Validated, checked, one_of, settings_type
 
 from .callbacks import native_call
 
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 @settings_type("cvodes")
 @dataclass(frozen=True)
-class CvodesOptions:
+class CvodesOptions(Validated):
     """Options of the CVODES engine (:class:`~flexflock_ref.engines.cvodes.CvodesEngine`).
 
     Attributes
@@ -67,14 +67,9 @@ class CvodesOptions:
     max_num_steps: int = 200_000
     sx_max_pairs: int = 2000
     jit: bool = False
-    native: str = "auto"
+    native: str = checked("auto", one_of("auto", "on", "off"))
     native_max_states: int = 200
     native_after: int = 3
-
-    def __post_init__(self):
-        from flexflock_base.errors import InvalidArgument
-        if self.native not in ("auto", "on", "off"):
-            raise InvalidArgument(f"native must be 'auto', 'on' or 'off', got {self.native!r}")
 
 
 @settings_type("integrator")
@@ -93,13 +88,7 @@ class IntegratorOptions(CvodesOptions):
 
     rtol: float = 1e-9
     atol: float = 1e-11
-    method: str = "auto"
-
-    def __post_init__(self):
-        from flexflock_base.errors import InvalidArgument
-        super().__post_init__()
-        if self.method not in ("auto", "bdf", "adams"):
-            raise InvalidArgument(f"method must be 'auto', 'bdf' or 'adams', got {self.method!r}")
+    method: str = checked("auto", one_of("auto", "bdf", "adams"))
 
 
 def _incidence(n: int, pairs: np.ndarray, absolute: bool = False) -> ca.DM:

@@ -29,7 +29,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from flexflock_base.settings import settings_type
+from flexflock_base.settings import Validated, checked, interval, one_of, settings_type
 
 from ..graph import join_condition
 from ..native.arkode_glue import CODES, KINDS
@@ -59,9 +59,12 @@ TABLES = ("ARKODE_HEUN_EULER_2_1_2", "ARKODE_BOGACKI_SHAMPINE_4_2_3", "ARKODE_AR
           "ARKODE_ARK437L2SA_ERK_7_3_4", "ARKODE_ARK548L2SAb_ERK_8_4_5")
 
 
+#: how a message names a table of TABLES
+_TABLE_NAME = "an ARKODE ERK table name (flexflock_ref.engines.arkode.TABLES)"
+
 @settings_type("arkode")
 @dataclass(frozen=True)
-class ArkodeOptions:
+class ArkodeOptions(Validated):
     """Choices of the ARKODE engine.
 
     Attributes
@@ -109,31 +112,16 @@ class ArkodeOptions:
     """
 
     max_steps: int = 10_000_000
-    table: str = "auto"
-    loose_table: str = "ARKODE_ARK324L2SA_ERK_4_2_3"
-    tight_table: str = "ARKODE_DORMAND_PRINCE_7_4_5"
-    tight_below_rtol: float = 1e-8
-    verify: str = "auto"
+    table: str = checked("auto", one_of("auto", *TABLES, wants=f'"auto" or {_TABLE_NAME}'))
+    loose_table: str = checked("ARKODE_ARK324L2SA_ERK_4_2_3", one_of(*TABLES, wants=_TABLE_NAME))
+    tight_table: str = checked("ARKODE_DORMAND_PRINCE_7_4_5", one_of(*TABLES, wants=_TABLE_NAME))
+    tight_below_rtol: float = checked(1e-8, interval(0, 1))
+    verify: str = checked("auto", one_of("auto", "on", "off"))
     verify_below_rtol: float = 1e-8
-    apply: str = "auto"
+    apply: str = checked("auto", one_of("auto", "c", "python"))
     interp_degree: int = 3
     max_err_test_fails: int = 50
-    vector_ops: str = "compiled"
-
-    def __post_init__(self):
-        from flexflock_base.errors import InvalidArgument
-        for name, allowed in (("verify", ("auto", "on", "off")), ("apply", ("auto", "c", "python")),
-                              ("vector_ops", ("compiled", "sundials"))):
-            if getattr(self, name) not in allowed:
-                raise InvalidArgument(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
-        for name, allowed in (("table", ("auto", *TABLES)), ("loose_table", TABLES), ("tight_table", TABLES)):
-            if getattr(self, name) not in allowed:
-                raise InvalidArgument(f"{name} must be \"auto\" or an ARKODE ERK table name "
-                                      f"(flexflock_ref.engines.arkode.TABLES), got {getattr(self, name)!r}"
-                                      if name == "table" else f"{name} must be an ARKODE ERK table name "
-                                      f"(flexflock_ref.engines.arkode.TABLES), got {getattr(self, name)!r}")
-        if not (isinstance(self.tight_below_rtol, (int, float)) and 0.0 < self.tight_below_rtol < 1.0):
-            raise InvalidArgument(f"tight_below_rtol must be in (0, 1), got {self.tight_below_rtol!r}")
+    vector_ops: str = checked("compiled", one_of("compiled", "sundials"))
 
     def resolve_table(self, rtol: float) -> str:
         """The Butcher table a run at ``rtol`` uses."""

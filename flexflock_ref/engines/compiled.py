@@ -25,7 +25,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from flexflock_base.settings import settings_type
+from flexflock_base.settings import Validated, checked, interval, one_of, settings_type
 
 from ..events import hits_at
 from ..graph import join_condition
@@ -55,7 +55,7 @@ def stepper(method: str):
 
 @settings_type("compiled")
 @dataclass(frozen=True)
-class CompiledOptions:
+class CompiledOptions(Validated):
     """Choices of the compiled engine.
 
     Attributes
@@ -72,15 +72,10 @@ class CompiledOptions:
         (at looser tolerances the interpolant's error is below the steps' own).
     """
 
-    method: str = "rk45"
+    method: str = checked("rk45", one_of(*METHODS))
     max_steps: int = 10_000_000
-    verify: str = "auto"
-    verify_below_rtol: float = 1e-8
-
-    def __post_init__(self):
-        from flexflock_base.errors import InvalidArgument
-        if self.method not in METHODS:
-            raise InvalidArgument(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+    verify: str = checked("auto", one_of("auto", "on", "off"))
+    verify_below_rtol: float = checked(1e-8, interval(0, 1))
 
 
 #: the dense output of one step restricted to some components (scipy's two interpolant layouts)

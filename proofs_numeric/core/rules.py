@@ -55,9 +55,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from flexflock_base.errors import InvalidArgument
-
-from flexflock_base.settings import settings_type
+from flexflock_base.settings import Validated, at_least, checked, greater, interval, settings_type
 
 __all__ = [
     "CONVERGENCE",
@@ -240,7 +238,7 @@ def assess_drift(traj, t0: float, conv: ConvergenceRule = CONVERGENCE, drift: Dr
 
 
 @dataclass(frozen=True)
-class TrapRule:
+class TrapRule(Validated):
     """Named tolerances of the trapped-run rule (module docstring, "Trapped").
 
     Attributes
@@ -268,19 +266,18 @@ class TrapRule:
     """
 
     conv_tol: float = CONVERGENCE.conv_tol
-    horizon_factor: float = 10.0
-    windows: int = 6
-    q_max: float = 0.95
-    margin: float = 2.0
+    horizon_factor: float = checked(10.0, greater(1))
+    windows: int = checked(6, at_least(2))
+    q_max: float = checked(0.95, interval(0, 1))
+    margin: float = checked(2.0, at_least(1))
     settle_fraction: float = 0.8
-    flat_tol: float = 0.1
+    flat_tol: float = checked(0.1, interval(0, 1, closed="lo"))
     tight_factor: float = 100.0
     replay_factor: float = 30.0
 
-    def __post_init__(self):
-        if not (1 < self.horizon_factor <= self.replay_factor and self.windows >= 2 and 0 < self.q_max < 1
-                and self.margin >= 1 and 0 <= self.flat_tol < 1):
-            raise InvalidArgument(f"TrapRule: bad settings {asdict(self)}")
+    def relations(self) -> tuple:
+        return (("horizon_factor <= replay_factor", self.horizon_factor <= self.replay_factor,
+                 ("horizon_factor", "replay_factor")),)
 
     def plateau_start(self, T: float) -> float:
         """Start of the plateau test, the middle of [T, horizon_factor T] in time (module docstring)."""

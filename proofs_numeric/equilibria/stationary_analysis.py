@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 
 from analysis.system import build_system
-from flexflock_base.settings import settings_type
+from flexflock_base.settings import Validated, at_least, checked, greater, increasing, interval, settings_type
 
 from proofs_numeric.core.lmi import LMIOptions, lyapunov_certificate
 from proofs_numeric.core.odeint import integrate
@@ -19,7 +19,7 @@ __all__ = ["StationaryAnalysisOptions", "Attraction", "Character", "EigenCounts"
 
 @settings_type("stationary_analysis")
 @dataclass(frozen=True)
-class StationaryAnalysisOptions:
+class StationaryAnalysisOptions(Validated):
     """Tolerances of :func:`characterise` and :func:`attraction`.
 
     Attributes
@@ -46,17 +46,17 @@ class StationaryAnalysisOptions:
         A rest edge's s is clipped this fraction of the s-range inside its bounds before d = s^-1(s).
     """
 
-    zero_tol: float = 1e-5
-    perturbation: float = 0.01
-    d_saturated: float = 8.0
-    horizons: tuple = (100.0, 300.0, 600.0)
-    attract_dist: float = 0.05
-    growth: float = 1.5
-    keep_e_fraction: float = 0.5
-    rtol: float = 1e-8
-    tight_rtol: float = 1e-11
-    atol_ratio: float = 1e-2
-    s_interior_margin: float = 1e-9
+    zero_tol: float = checked(1e-5, greater(0))
+    perturbation: float = checked(0.01, greater(0))
+    d_saturated: float = checked(8.0, greater(0))
+    horizons: tuple = checked((100.0, 300.0, 600.0), increasing(greater(0)))
+    attract_dist: float = checked(0.05, greater(0))
+    growth: float = checked(1.5, at_least(1))
+    keep_e_fraction: float = checked(0.5, interval(0, 1, closed="lo hi"))
+    rtol: float = checked(1e-8, interval(0, 1))
+    tight_rtol: float = checked(1e-11, interval(0, 1))
+    atol_ratio: float = checked(1e-2, greater(0))
+    s_interior_margin: float = checked(1e-9, interval(0, 0.5))
     seed: int = 20240503
 
 

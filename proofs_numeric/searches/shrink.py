@@ -23,15 +23,14 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from flexflock_base.errors import InvalidArgument
-from flexflock_base.settings import settings_type
+from flexflock_base.settings import Validated, at_least, checked, increasing, settings_type
 
 __all__ = ["ShrinkOptions", "ShrunkWitness", "shrink_witness", "simplicity"]
 
 
 @settings_type("shrink")
 @dataclass(frozen=True)
-class ShrinkOptions:
+class ShrinkOptions(Validated):
     """Budget and steps of the shrinker.
 
     Attributes
@@ -44,13 +43,9 @@ class ShrinkOptions:
         Decimals tried for lambda (rounded up; first success wins).
     """
 
-    max_checks: int = 6
-    digits: tuple = (1, 2, 3, 4)
-    lambda_digits: tuple = (3, 4)
-
-    def __post_init__(self):
-        if self.max_checks < 1:
-            raise InvalidArgument(f"ShrinkOptions: max_checks must be >= 1, got {self.max_checks}")
+    max_checks: int = checked(6, at_least(1))
+    digits: tuple = checked((1, 2, 3, 4), increasing(at_least(0)))
+    lambda_digits: tuple = checked((3, 4), increasing(at_least(0)))
 
 
 @dataclass(frozen=True)

@@ -20,28 +20,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import Validated, at_least, checked, greater, interval
 
 __all__ = ["CrossEntropy", "FirstHit", "SearchResult", "targeted_search", "uniform_search"]
 
 
 @dataclass(frozen=True)
-class CrossEntropy:
+class CrossEntropy(Validated):
     """Settings of the cross-entropy search (module docstring)."""
 
     budget: int = 48
     population: int = 16
-    elite: int = 4
+    elite: int = checked(4, at_least(1))
     sigma0: float = 0.03
-    shrink: float = 0.7
-    sigma_min: float = 0.005
-    explore: float = 0.125
+    shrink: float = checked(0.7, interval(0, 1, closed="hi"))
+    sigma_min: float = checked(0.005, greater(0))
+    explore: float = checked(0.125, interval(0, 1, closed="lo"))
     max_replays: int = 6
 
-    def __post_init__(self):
-        if not (self.budget >= self.population >= self.elite >= 1 and 0 < self.sigma_min <= self.sigma0
-                and 0 < self.shrink <= 1 and 0 <= self.explore < 1):
-            raise InvalidArgument(f"CrossEntropy: bad settings {self}")
+    def relations(self) -> tuple:
+        return (("budget >= population >= elite", self.budget >= self.population >= self.elite,
+                 ("budget", "population", "elite")),
+                ("sigma_min <= sigma0", self.sigma_min <= self.sigma0, ("sigma_min", "sigma0")))
 
 
 @dataclass(frozen=True)

@@ -95,3 +95,58 @@ def test_one_suffix_and_every_options_type_registered():
     assert len(options) >= 25    # the detector finds them (31 when this test was written)
     unregistered = [f"{p}: {n}" for p, n, reg in classes if n.endswith("Options") and not reg]
     assert not unregistered, f"register these with flexflock_base.settings.settings_type: {unregistered}"
+
+
+# ---- the validating base ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _CheckedOptions(registry.Validated):
+    count: int = registry.checked(3, registry.at_least(1))
+    share: float = registry.checked(0.5, registry.interval(0, 1))
+    step: float = registry.checked(0.1, registry.greater(0))
+    mode: str = registry.checked("a", registry.one_of("a", "b"))
+    times: tuple = registry.checked((1.0, 2.0), registry.increasing(registry.greater(0)))
+    top: int = 10
+
+    def relations(self):
+        return (("count <= top", self.count <= self.top, ("count", "top")),)
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"count": 0}, "_CheckedOptions: count must be >= 1, got 0"),
+    ({"share": 1.0}, "_CheckedOptions: share must be in (0, 1), got 1.0"),
+    ({"share": float("nan")}, "_CheckedOptions: share must be in (0, 1), got nan"),
+    ({"step": "1"}, "_CheckedOptions: step must be > 0, got '1'"),
+    ({"mode": "c"}, "_CheckedOptions: mode must be one of 'a', 'b', got 'c'"),
+    ({"times": (2.0, 1.0)}, "_CheckedOptions: times must be a non-empty increasing tuple of numbers > 0, got (2.0, 1.0)"),
+    ({"count": 11}, "_CheckedOptions: count <= top must hold, got count = 11, top = 10"),
+])
+def test_a_declared_constraint_names_type_field_and_value(changes, message):
+    _CheckedOptions(share=1e-9, mode="b")  # valid values pass
+    with pytest.raises(InvalidArgument) as info:
+        _CheckedOptions(**changes)
+    assert str(info.value) == message
+
+
+def test_the_packages_options_types_use_the_base():
+    """The types that validated by hand now declare their constraints; one bad value each is refused."""
+    from flexflock_ref.engines.arkode import ArkodeOptions
+    from flexflock_ref.engines.compiled import CompiledOptions
+    from flexflock_ref.integrate import IntegratorOptions
+    from proofs_numeric.core.rules import TrapRule
+    from proofs_numeric.equilibria.stationary_analysis import StationaryAnalysisOptions
+    from proofs_numeric.searches.shrink import ShrinkOptions
+    from proofs_numeric.searches.targeted import CrossEntropy
+    bad = [(ArkodeOptions, {"tight_table": "x"}, "tight_table must be an ARKODE ERK table name"),
+           (CompiledOptions, {"method": "euler"}, "method must be one of"),
+           (IntegratorOptions, {"native": "x"}, "native must be one of 'auto', 'on', 'off'"),
+           (TrapRule, {"q_max": 1.0}, "q_max must be in (0, 1), got 1.0"),
+           (TrapRule, {"horizon_factor": 40.0}, "horizon_factor <= replay_factor must hold"),
+           (StationaryAnalysisOptions, {"rtol": 0.0}, "rtol must be in (0, 1), got 0.0"),
+           (ShrinkOptions, {"max_checks": 0}, "max_checks must be >= 1, got 0"),
+           (CrossEntropy, {"budget": 2}, "budget >= population >= elite must hold")]
+    for cls, changes, words in bad:
+        assert issubclass(cls, registry.Validated)
+        cls()
+        with pytest.raises(InvalidArgument) as info:
+            cls(**changes)
+        assert str(info.value).startswith(cls.__name__ + ": ") and words in str(info.value), str(info.value)

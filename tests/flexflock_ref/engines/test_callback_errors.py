@@ -54,7 +54,7 @@ def _planted(base, action):
 
         evaluate = _zeros  # what GuardedCallback.eval calls
         if base is ca.Callback:
-            eval = _zeros  # noqa: A003
+            eval = _zeros
 
     return Planted
 
