@@ -91,11 +91,13 @@ def _raise(exc):
     return action
 
 
-def test_the_plant_runs_inside_cvodes_and_changes_nothing(plant):
+def test_the_plant_runs_inside_cvodes_and_changes_nothing(plant, monkeypatch):
     made = plant(GuardedCallback, lambda: None)
     tr = _run()
-    assert tr.status == "ok" and made and made[0].calls > RAISE_AT  # the test below is not vacuous
-    ref = simulate(lattice_scenario(6, t_end=1.0), engine=SX_PATH)
+    assert tr.status == "ok" and made and made[0].calls > RAISE_AT  # the tests below are not vacuous
+    monkeypatch.undo()  # the reference without the plant
+    ref = _run()
+    assert len(ref.events) == len(tr.events) > 0
     np.testing.assert_allclose(tr.final_state(), ref.final_state(), atol=1e-12)
 
 
@@ -149,3 +151,31 @@ def test_a_failed_integration_stays_a_runtime_error():
     with pytest.raises(RuntimeError) as info, native_call():
         F(x0=10.0)
     assert not isinstance(info.value, CallbackError)
+
+
+@pytest.mark.parametrize("exc", [ValueError("planted"), KeyboardInterrupt()], ids=["ValueError", "KeyboardInterrupt"])
+def test_the_compiled_engines_python_right_hand_side_raises_through(monkeypatch, exc):
+    """Engine "compiled": scipy's stepper calls a Python right-hand side, and nothing on the way catches what
+    it raises (ARKODE's C glue calls no Python at all: a signal's handler runs when the C call returns)."""
+    from flexflock_ref.engines.table import ENGINE_TABLE
+    from flexflock_ref.models import model_of
+    from flexflock_ref.native.topology_kernels import TopologyKernels
+    engine = ENGINE_TABLE["compiled"]
+    ok, why = engine.available(model_of("quadratic", "asp", "quadratic"))
+    if not ok:
+        pytest.skip(why)
+    orig, calls = TopologyKernels.bound_rhs, [0]
+
+    def bound_rhs(self, *args):
+        f = orig(self, *args)
+
+        def planted(t, z):
+            calls[0] += 1
+            if calls[0] == RAISE_AT:
+                raise exc
+            return f(t, z)
+        return planted
+
+    monkeypatch.setattr(TopologyKernels, "bound_rhs", bound_rhs)
+    with pytest.raises(type(exc)):
+        simulate(lattice_scenario(6, t_end=1.0), engine=engine)
