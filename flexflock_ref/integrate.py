@@ -26,7 +26,9 @@ import casadi as ca
 import numpy as np
 
 from analysis.lowered import kernels_of as kernels
-from flexflock_base.settings import settings_type
+from flexflock_base.settings import Validated, checked, one_of, settings_type
+
+from .callbacks import native_call
 
 if TYPE_CHECKING:
     from analysis.model import Model
@@ -34,7 +36,7 @@ if TYPE_CHECKING:
 
 @settings_type("cvodes")
 @dataclass(frozen=True)
-class CvodesOptions:
+class CvodesOptions(Validated):
     """Options of the CVODES engine (:class:`~flexflock_ref.engines.cvodes.CvodesEngine`).
 
     Attributes
@@ -65,14 +67,9 @@ class CvodesOptions:
     max_num_steps: int = 200_000
     sx_max_pairs: int = 2000
     jit: bool = False
-    native: str = "auto"
+    native: str = checked("auto", one_of("auto", "on", "off"))
     native_max_states: int = 200
     native_after: int = 3
-
-    def __post_init__(self):
-        from flexflock_base.errors import InvalidArgument
-        if self.native not in ("auto", "on", "off"):
-            raise InvalidArgument(f"native must be 'auto', 'on' or 'off', got {self.native!r}")
 
 
 @settings_type("integrator")
@@ -91,13 +88,7 @@ class IntegratorOptions(CvodesOptions):
 
     rtol: float = 1e-9
     atol: float = 1e-11
-    method: str = "auto"
-
-    def __post_init__(self):
-        from flexflock_base.errors import InvalidArgument
-        super().__post_init__()
-        if self.method not in ("auto", "bdf", "adams"):
-            raise InvalidArgument(f"method must be 'auto', 'bdf' or 'adams', got {self.method!r}")
+    method: str = checked("auto", one_of("auto", "bdf", "adams"))
 
 
 def _incidence(n: int, pairs: np.ndarray, absolute: bool = False) -> ca.DM:
@@ -303,7 +294,10 @@ class ClosedLoop:
             self.use_native()
 
     def integrate(self, z0: np.ndarray, p: np.ndarray, mask: np.ndarray, dt: float, n_out: int) -> np.ndarray:
-        """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out). Raises RuntimeError on CVODES failure."""
+        """States at t0 + dt * (1..n_out)/n_out, shape (nz, n_out).
+
+        Raises RuntimeError when CVODES fails, and what a callback raised inside it (:mod:`.callbacks`).
+        """
         self.calls += 1
         self._tier_up()
         # one integrator with SHARED_OUTPUTS outputs serves every n_out dividing it (take every
@@ -319,7 +313,8 @@ class ClosedLoop:
         for i, a in enumerate(args):
             if a is None:
                 args[i] = np.zeros(F.nnz_in(i))
-        out = ev(*args)[F.index_out("xf")].reshape(self.nz, n_int, order="F")
+        with native_call():  # a callback's error (a Ctrl-C among them) is raised, not turned into a failure
+            out = ev(*args)[F.index_out("xf")].reshape(self.nz, n_int, order="F")
         return np.ascontiguousarray(out[:, stride - 1::stride])
 
     # ---- numeric helpers --------------------------------------------------------------------------
