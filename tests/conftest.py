@@ -7,15 +7,22 @@ expensive results computed once per session.
   that starts the run makes an empty folder and points ``FLEXFLOCK_CACHE`` at it (inherited by the
   commands the tests start and by pytest-xdist's workers, which share it: entries are written atomically);
   it is removed when the run ends. A test that needs a cache of its own still sets ``FLEXFLOCK_CACHE`` itself.
+* Results several test modules read (a report rendered from a fixture ledger, ...) are made once per *run*, not
+  once per worker: :func:`shared_once` builds them in the run's shared folder (``FLEXFLOCK_TEST_RUN_SHARED``,
+  made and removed like the cache) under a file lock, and every later caller -- any worker -- reads what the
+  first one made.
 * ``slow`` marks the longest tests; they run in ``make test`` like every other test, and
   ``pytest -m "not slow"`` leaves them out of a quick local run. Under pytest-xdist (``make test`` runs
   ``-n auto --dist loadscope --no-loadscope-reorder``: a module stays on one worker, so its module-scoped
   fixtures are computed once) the modules with a slow test are handed out first, so that the longest
   modules do not start last and leave one core idle at the end.
 """
+import fcntl
+import json
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -32,7 +39,9 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
 CACHE_ENV = "FLEXFLOCK_CACHE"
 #: the run's cache folder, as the starting process made it (its pytest-xdist workers find it here)
 RUN_CACHE_ENV = "FLEXFLOCK_TEST_RUN_CACHE"
-_OWNED = pytest.StashKey[str]()
+#: the run's folder of shared results (:func:`shared_once`), made by the starting process like the cache
+RUN_SHARED_ENV = "FLEXFLOCK_TEST_RUN_SHARED"
+_OWNED = pytest.StashKey[tuple]()
 
 
 def pytest_configure(config):
@@ -41,14 +50,39 @@ def pytest_configure(config):
         os.environ[CACHE_ENV] = inherited
         return
     root = tempfile.mkdtemp(prefix="flexflock-test-cache-")
+    shared = tempfile.mkdtemp(prefix="flexflock-test-shared-")
     os.environ[CACHE_ENV] = os.environ[RUN_CACHE_ENV] = root
-    config.stash[_OWNED] = root
+    os.environ[RUN_SHARED_ENV] = shared
+    config.stash[_OWNED] = (root, shared)
 
 
 def pytest_unconfigure(config):
-    root = config.stash.get(_OWNED, None)
-    if root is not None:
-        shutil.rmtree(root, ignore_errors=True)
+    for folder in config.stash.get(_OWNED, ()):
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def shared_once(name: str, build):
+    """What ``build(folder)`` returns (a JSON value), computed once per test run for every worker.
+
+    The first caller of ``name`` in the run holds the lock ``<shared>/<name>.lock`` while ``build`` writes
+    into ``<shared>/<name>/`` and records its return value in ``<name>.json``; every other caller (the same
+    process or another pytest-xdist worker) waits for the lock and then reads that record. A ``build`` that
+    raises records nothing: the next caller tries again (and fails or skips in its own right).
+    Callers must treat ``folder`` as read-only (copy before changing anything).
+    """
+    shared = Path(os.environ[RUN_SHARED_ENV])
+    record, folder = shared / f"{name}.json", shared / name
+    with open(shared / f"{name}.lock", "a") as lock:
+        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)  # released when the file closes (or the process dies)
+        if record.exists():
+            return json.loads(record.read_text())
+        shutil.rmtree(folder, ignore_errors=True)  # the remains of a build that raised
+        folder.mkdir()
+        value = build(folder)
+        tmp = record.with_suffix(".tmp")
+        tmp.write_text(json.dumps(value))
+        os.replace(tmp, record)
+        return value
 
 
 def pytest_report_header(config):

@@ -17,6 +17,7 @@ import pytest
 from reports.erratum import CONCLUSION_RESTS_ON, ERRATUM_RULE, erratum
 from reports.ledger import parse_ledger
 from tests.paths import ROOT, SYNTHETIC_LEDGER
+from tests.reports.conftest import rendered_once
 
 REAL = ROOT / "out" / "ledger.json"
 #: words a referee should not meet in the erratum (solver and implementation jargon)
@@ -91,16 +92,15 @@ def _origin(c: dict) -> str:
 
 
 @pytest.fixture(scope="module")
-def real_page(tmp_path_factory):
+def real_page():
     if not REAL.exists():
         pytest.skip("no real ledger: run `make verify` first")
     pytest.importorskip("playwright.sync_api", reason="playwright not installed")
     from reports.browser import chromium_path, inspect_page
-    from reports.render import RenderOptions, render_report
     if chromium_path() is None:
         pytest.skip("chromium not installed")
-    out = tmp_path_factory.mktemp("real-erratum")
-    res = render_report(REAL, out, RenderOptions(pdf=False, claim_figures=False, paper_figures=False))
+    # the whole real report, rendered once per run and shared with test_report_real_ledger.py
+    res = rendered_once("real-report", REAL)
     return json.loads(REAL.read_text()), inspect_page(res.html).checks
 
 

@@ -32,9 +32,8 @@ def raw():
 
 
 @pytest.fixture(scope="module")
-def rendered(tmp_path_factory):
-    out = tmp_path_factory.mktemp("report")
-    res = render_report(DATA, out, RenderOptions(pdf=False))
+def rendered(synthetic_report):
+    res = synthetic_report  # rendered once per run (tests/reports/conftest.py)
     return res, res.html.read_text(), res.tex.read_text()
 
 

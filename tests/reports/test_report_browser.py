@@ -37,9 +37,8 @@ def _claim_verdict(c: dict) -> str:
 
 
 @pytest.fixture(scope="module")
-def html(tmp_path_factory):
-    out = tmp_path_factory.mktemp("browser")
-    return render_report(DATA, out, RenderOptions(pdf=False)).html
+def html(synthetic_report):
+    return synthetic_report.html  # rendered once per run (tests/reports/conftest.py)
 
 
 @pytest.fixture(scope="module")

@@ -25,9 +25,8 @@ MAX_MAIN_PAGES = 30
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    out = tmp_path_factory.mktemp("latex")
-    return render_report(DATA, out, RenderOptions(pdf=True))
+def built(synthetic_report):
+    return synthetic_report  # rendered once per run, PDFs included (tests/reports/conftest.py)
 
 
 def test_pdf_built_without_problems(built):

@@ -20,8 +20,8 @@ import pytest
 
 from reports.content import build_report
 from reports.ledger import load_ledger
-from reports.render import RenderOptions, render_report
 from tests.paths import ROOT
+from tests.reports.conftest import rendered_once
 
 LEDGER = ROOT / "out" / "ledger.json"
 #: the real report's page budget: the first-screen table, findings, theorems, erratum, figures
@@ -49,14 +49,14 @@ def _pdftext(pdf: Path, first: int, last: int, *, layout: bool = True) -> str:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
+def built():
     if not LEDGER.exists():
         _unavailable(f"no real ledger {LEDGER}: run `make verify` first")
     if shutil.which("pdflatex") is None or shutil.which("pdfinfo") is None:
         _unavailable("pdflatex / poppler-utils not installed")
-    out = tmp_path_factory.mktemp("real")
-    # the whole report, figures included: they are most of its pages
-    return render_report(LEDGER, out, RenderOptions())
+    # the whole report, figures included: they are most of its pages (rendered once per run, shared with
+    # test_erratum_block.py: tests/reports/conftest.py)
+    return rendered_once("real-report", LEDGER)
 
 
 @pytest.mark.slow

@@ -1,0 +1,92 @@
+"""The test suite's cost: wall time, CPU seconds (user + system of pytest and every process it starts) and the
+slowest tests, from one run of the suite as ``make test`` runs it (issue 23 item 7).
+
+Run: ``python benchmarks/suite_timing.py [--top 15] [--json out/suite_timing.json] [-- PYTEST ARGS]`` (or
+``make test-timing``). Extra arguments after ``--`` replace the default ``tests`` (e.g. ``-- tests/reports``).
+
+On a machine shared with other work the wall time includes waiting for a core and is not comparable between
+runs; the CPU seconds and the per-test durations are. The target is stated against the old suite's idle wall
+time (616 s on 2 cores: at most 308 s), so the table prints ``cpu / cores`` beside it: the wall time an idle
+machine would need if the workers were never idle, a lower bound. Nothing here asserts a time.
+
+Each line of the durations table is pytest's own (``--durations=0``): ``call``, ``setup`` and ``teardown``
+phases separately; the totals sum them per phase.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+#: ``make test``'s options (kept in step with the Makefile's ``test`` target)
+PYTEST = ["-q", "-n", "auto", "--dist", "loadscope", "--no-loadscope-reorder"]
+#: the old suite's idle wall time on 2 cores (issue 23 item 7's "before") and the target's fraction of it
+BEFORE_WALL_S, TARGET_FRACTION = 616.0, 0.5
+_DURATION = re.compile(r"^\s*(\d+(?:\.\d+)?)s\s+(call|setup|teardown)\s+(\S.*)$")
+_SUMMARY = re.compile(r"^=* ?(\d+ (?:passed|failed|errors?)\b.*?) in [\d.]+s", re.MULTILINE)
+
+
+def parse_durations(text: str) -> list[tuple[float, str, str]]:
+    """(seconds, phase, node id) for every line of pytest's ``--durations`` table, longest first."""
+    rows = [(float(m[1]), m[2], m[3].strip()) for m in map(_DURATION.match, text.splitlines()) if m]
+    return sorted(rows, key=lambda r: -r[0])
+
+
+def run(args: list[str]) -> dict:
+    """Run pytest with ``args`` (after ``make test``'s options and ``--durations=0``); wall, CPU, table."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    env = dict(os.environ, HYPOTHESIS_PROFILE=os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+    proc = subprocess.run([sys.executable, "-m", "pytest", *PYTEST, "--durations=0", *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    rows = parse_durations(proc.stdout)
+    summary = _SUMMARY.findall(proc.stdout)
+    return {"wall_s": wall, "user_s": after.ru_utime - before.ru_utime, "sys_s": after.ru_stime - before.ru_stime,
+            "exit_code": proc.returncode, "summary": summary[-1] if summary else "",
+            "cores": os.cpu_count() or 1, "load_avg_1min": os.getloadavg()[0],
+            "phase_totals_s": {p: sum(r[0] for r in rows if r[1] == p) for p in ("setup", "call", "teardown")},
+            "durations": [{"seconds": s, "phase": p, "test": t} for s, p, t in rows],
+            "tail": proc.stdout[-3000:] if proc.returncode else ""}
+
+
+def report(res: dict, top: int) -> str:
+    cpu = res["user_s"] + res["sys_s"]
+    target = BEFORE_WALL_S * TARGET_FRACTION
+    lines = [f"suite: {res['summary'] or '(no summary)'}  exit {res['exit_code']}",
+             (f"wall {res['wall_s']:.0f} s   cpu {cpu:.0f} s (user {res['user_s']:.0f} + sys {res['sys_s']:.0f})"
+              f"   cpu/cores {cpu / res['cores']:.0f} s on {res['cores']} cores   load (1 min) {res['load_avg_1min']:.1f}"),
+             (f"target: idle wall <= {TARGET_FRACTION} x {BEFORE_WALL_S:.0f} s = {target:.0f} s"
+              f" (cpu/cores is its lower bound: {cpu / res['cores'] / BEFORE_WALL_S:.2f} x before)"),
+             "per phase: " + ", ".join(f"{p} {s:.0f} s" for p, s in res["phase_totals_s"].items()),
+             f"the {top} slowest phases:"]
+    lines += [f"  {d['seconds']:7.2f}s {d['phase']:<8} {d['test']}" for d in res["durations"][:top]]
+    if res["exit_code"]:
+        lines += ["pytest failed; the end of its output:", res["tail"]]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--top", type=int, default=15, help="how many of the slowest phases to print")
+    ap.add_argument("--json", type=Path, help="also write the whole table (every test's phases) here")
+    ap.add_argument("pytest_args", nargs="*", default=["tests"], help="after --: what pytest runs")
+    ns = ap.parse_args(argv)
+    res = run(ns.pytest_args)
+    print(report(res, ns.top))
+    if ns.json:
+        from flexflock_base.atomic import write_json
+        write_json(ns.json, res)
+        print(f"table: {ns.json}")
+    return res["exit_code"]
+
+
+if __name__ == "__main__":
+    sys.exit(main())
