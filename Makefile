@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 PROFILE ?= quick
 export HYPOTHESIS_PROFILE ?= ci
 
-.PHONY: help venv test verify thresholds bench lint clean
+.PHONY: help venv test test-timing verify thresholds bench lint clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
@@ -24,8 +24,13 @@ venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
 # module-scoped fixtures are computed once, and the modules with a slow test go first (tests/conftest.py);
 # the slow tests run too (skip them locally: pytest -m "not slow")
 TEST_WORKERS ?= auto
+TEST_OPTS := -q -n $(TEST_WORKERS) --dist loadscope --no-loadscope-reorder
 test: $(STAMP)  ## run the test suite on every core (Hypothesis profile 'ci'; prints the 15 slowest tests)
-	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadscope --no-loadscope-reorder --durations=15 tests
+	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest $(TEST_OPTS) --durations=15 tests
+
+# the same run, measured: wall, CPU seconds (user + sys of every process) and the slowest test phases
+test-timing: $(STAMP)  ## the suite as `make test` runs it, with its wall time, CPU seconds and 15 slowest phases (-> out/suite_timing.json)
+	HYPOTHESIS_PROFILE=ci $(BIN)/python benchmarks/suite_timing.py --json out/suite_timing.json -- $(TEST_OPTS) tests
 
 verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out/artifacts/, then the reports -> reports/out/
 	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json

@@ -2,7 +2,8 @@
 slowest tests, from one run of the suite as ``make test`` runs it (issue 23 item 7).
 
 Run: ``python benchmarks/suite_timing.py [--top 15] [--json out/suite_timing.json] [-- PYTEST ARGS]`` (or
-``make test-timing``). Extra arguments after ``--`` replace the default ``tests`` (e.g. ``-- tests/reports``).
+``make test-timing``). Arguments after ``--`` replace ``make test``'s options and ``tests`` (e.g.
+``-- -q -n auto --dist loadscope --no-loadscope-reorder tests/reports``).
 
 On a machine shared with other work the wall time includes waiting for a core and is not comparable between
 runs; the CPU seconds and the per-test durations are. The target is stated against the old suite's idle wall
@@ -39,11 +40,11 @@ def parse_durations(text: str) -> list[tuple[float, str, str]]:
 
 
 def run(args: list[str]) -> dict:
-    """Run pytest with ``args`` (after ``make test``'s options and ``--durations=0``); wall, CPU, table."""
+    """Run pytest with ``args`` and ``--durations=0``; its wall time, CPU seconds and durations table."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     env = dict(os.environ, HYPOTHESIS_PROFILE=os.environ.get("HYPOTHESIS_PROFILE", "ci"))
-    proc = subprocess.run([sys.executable, "-m", "pytest", *PYTEST, "--durations=0", *args], cwd=ROOT, env=env,
+    proc = subprocess.run([sys.executable, "-m", "pytest", *args, "--durations=0"], cwd=ROOT, env=env,
                           capture_output=True, text=True, check=False)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -77,9 +78,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--top", type=int, default=15, help="how many of the slowest phases to print")
     ap.add_argument("--json", type=Path, help="also write the whole table (every test's phases) here")
-    ap.add_argument("pytest_args", nargs="*", default=["tests"], help="after --: what pytest runs")
+    ap.add_argument("pytest_args", nargs="*", help="after --: pytest's options and paths (default: make test's)")
     ns = ap.parse_args(argv)
-    res = run(ns.pytest_args)
+    res = run(ns.pytest_args or [*PYTEST, "tests"])
     print(report(res, ns.top))
     if ns.json:
         from flexflock_base.atomic import write_json

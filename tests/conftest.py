@@ -14,8 +14,9 @@ expensive results computed once per session.
 * ``slow`` marks the longest tests; they run in ``make test`` like every other test, and
   ``pytest -m "not slow"`` leaves them out of a quick local run. Under pytest-xdist (``make test`` runs
   ``-n auto --dist loadscope --no-loadscope-reorder``: a module stays on one worker, so its module-scoped
-  fixtures are computed once) the modules with a slow test are handed out first, so that the longest
-  modules do not start last and leave one core idle at the end.
+  fixtures are computed once) the modules of ``FIRST`` are handed out first, then the other modules with a slow
+  test, so that the longest modules do not start last and leave one core idle at the end; the modules of
+  ``LAST`` (readers of a shared render) go last.
 """
 import fcntl
 import json
@@ -89,8 +90,29 @@ def pytest_report_header(config):
     return f"flexflock cache of this run: {os.environ.get(CACHE_ENV)}"
 
 
+#: modules handed out first under pytest-xdist, in this order: the longest (the native builds of the Verlet
+#: tests) and those that build a result other modules read (:func:`shared_once`), so the build is made before
+#: its readers start
+FIRST = ("tests/flexflock_ref/engines/test_engine_exactness.py",
+         "tests/reports/test_report_real_ledger.py",      # builds the real report
+         "tests/reports/test_report_latex.py",            # builds the synthetic report
+         "tests/flexflock_ref/test_simulate.py")
+#: modules handed out last: they read a shared render built by a FIRST module, and would otherwise wait on
+#: its lock (an idle core) when started beside it
+LAST = ("tests/reports/test_erratum_block.py", "tests/reports/test_report.py", "tests/reports/test_report_browser.py")
+
+
+def _schedule_rank(module: str, slow_files: set) -> tuple:
+    if module in FIRST:
+        return (0, FIRST.index(module))
+    if module in LAST:
+        return (3, LAST.index(module))
+    return (1 if module in slow_files else 2, 0)
+
+
 def pytest_collection_modifyitems(config, items):
     if not os.environ.get("PYTEST_XDIST_WORKER"):
         return  # in process: the order of the files
     slow_files = {item.nodeid.split("::", 1)[0] for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda item: item.nodeid.split("::", 1)[0] not in slow_files)  # stable: order within kept
+    # stable: the order of the tests within a module is kept
+    items.sort(key=lambda item: _schedule_rank(item.nodeid.split("::", 1)[0], slow_files))
