@@ -25,6 +25,10 @@ one reference run, and they are counted there.
 What limits it (measured, ``benchmarks/bench_class_search.py``): near the end of a class (N = 4: ln(3)/4) its
 e* is small and s approaches its bound at a rate ~ |e*|/2, so most starts that land on the trap are still
 falling by more than the rule's plateau tolerance on [T, 30 T] and stay *undecided*; the rule is not loosened.
+The same holds for uniform starts: at N = 4, lambda = 0.2720, 87 of 512 uniform starts are trapped on a
+300 T window (replays at tight tolerances confirm them; 13 of 64 at 0.2735 still sit at max|e| = 0.0027 at
+3000 T) but 84 of those 87 are undecided on the stock 30 T window. The "hit rate below 5 %" seen there is the
+rule's, not the failure fraction's (about 17 % up to where e* falls below the rule's margin, 2 conv_tol).
 """
 from __future__ import annotations
 
@@ -43,7 +47,7 @@ from proofs_numeric.equilibria.critical import TrapProblem, conditions, follow, 
 from proofs_numeric.equilibria.trapping import asymptotic_state, classify
 from proofs_numeric.searches.targeted import SearchResult, FirstHit, uniform_search
 
-__all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_search", "class_starts", "discover_classes",
+__all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_sampler", "class_search", "class_starts", "discover_classes",
            "witness_classes"]
 
 
@@ -330,3 +334,21 @@ def _distance_scores(problem, lam: float, alive, which, U) -> tuple[np.ndarray, 
         if np.all(np.isfinite(mu)) and np.all(np.isfinite(short)):
             out[k] = -(float(np.max(np.abs(mu - mu_s))) / d_nom + float(np.max(short)))
     return out, status
+
+
+def class_sampler(problem, lam: float, classes, *, scale_lo: float = 0.7, scale_hi: float = 1.5,
+                  jitter: float = 0.01):
+    """``fresh(rng, k) -> (k, dim)`` unit-cube starts shaped like the classes alive at ``lam`` (scale uniform in
+    [scale_lo, scale_hi], :func:`class_starts`; a class drawn uniformly per start), or None when none is alive
+    (the caller then draws uniform starts). For :func:`proofs_numeric.searches.splitting.splitting_search`."""
+    configs = [X for X in (c.at(lam) for c in classes if c.n == problem.n) if X is not None]
+    if not configs:
+        return None
+    space = problem.batch.space
+    var = space.variants[0]
+
+    def fresh(rng: np.random.Generator, k: int) -> np.ndarray:
+        which = rng.integers(len(configs), size=k)
+        return np.vstack([class_starts(configs[w], var.field, var.box, space.theta_range, rng,
+                                       [rng.uniform(scale_lo, scale_hi)], [jitter]) for w in which])
+    return fresh
