@@ -128,3 +128,11 @@ def test_full_ledger_takes_its_thresholds_from_the_sources(monkeypatch):
     assert ledger._thresholds(RunContext.named("full"), sources) == got.entries and sources == got.sources
     sources = []
     assert ledger._thresholds(RunContext.named("quick"), sources) == [{"n": 99}] and sources == []
+
+
+def test_full_only_cases_name_the_command_that_runs_them():
+    from proofs_numeric.searches.section import full_only_cases
+    rows = full_only_cases(THRESHOLD_PROFILES["quick"])
+    assert {r["command"].endswith("--theorem 2") for r in rows
+            if r["claim"] == "repair_thm2_rational_feasible"} == {True}
+    assert all("--theorem" not in r["command"] for r in rows if r["claim"] == "repair_thm1_feasible")
