@@ -14,6 +14,7 @@ from .math import ModelDerivation, latex_mathml, printed_latex, typeset_derivati
 from .text import fmt_params, fmt_value, phrase, shorten, slug
 from .theory import Theory, build_theory
 from .erratum import ERRATUM_RULE, erratum
+from .carrier import Carrier, carrier, uncarried
 from .truth import bottom_line, thresholds, trapping_classes
 
 
@@ -95,6 +96,7 @@ class ClaimRow:
     evidence_short: str = ""   #: the same, cut to one line of the first-screen table
     origin: str = "paper"      #: "paper" or the kind of toolkit proposal (repair, reading, extra)
     n_not_charged: int = 0     #: results kept as evidence, not folded into the verdict (the ledger's)
+    carrier: Carrier | None = None   #: what carries the verdict (reports.carrier): the cell leads with it
 
 
 @dataclass(frozen=True)
@@ -323,13 +325,17 @@ def carrying_evidence(c: ClaimRecord) -> str:
     return lead.summary if lead is not None else ""
 
 
-def _claim_row(c: ClaimRecord, anchor: str, tier: str) -> ClaimRow:
-    counts = c.charged_counts    # the results that carry the verdict (the others are listed with the claim)
+def _claim_row(c: ClaimRecord, anchor: str, tier: str, known_steps: dict) -> ClaimRow:
+    k = carrier(c, known_steps)   # the charged results, the verdict's kind first, after what carries it
     ev = carrying_evidence(c)
     return ClaimRow(anchor, c.id, c.location, c.statement, tier, c.verdict, c.computed_verdict,
-                    tuple((k, counts[k]) for k in VERDICTS if counts.get(k)), sum(counts.values()),
-                    ev, phrase(ev, FIRST_SCREEN.evidence_chars),
-                    c.origin, int(c.claim_verdict.get("n_not_charged", 0) or 0))
+                    k.counts, k.n_results, ev, phrase(ev, FIRST_SCREEN.evidence_chars),
+                    c.origin, k.n_not_charged, k)
+
+
+def known_steps(ledger: Ledger) -> dict:
+    """The ``theorem:step`` refs of the ledger's theorems (the report has a section per step)."""
+    return {f"{t['id']}:{st['step']}": st for t in ledger.theory.get("theorems", []) for st in t.get("steps", [])}
 
 
 def _tiers(ledger: Ledger) -> tuple[dict, str, callable]:
@@ -349,7 +355,9 @@ def _findings(ledger: Ledger, anchors: dict, tiers: dict, rank) -> tuple:
         hits = [r for r in c.results if r.verdict == c.verdict]
         lead = hits[0].summary if hits else ""
         how = "FALSIFIED" if c.verdict == "FALSIFIED" else "undecided (INCONCLUSIVE)"
-        text = f"{c.id} ({c.location}): {how} on {len(hits)} of {len(c.results)} parameter sets. {lead}".strip()
+        k = carrier(c)   # a verdict none of its own results has is said with what carries it, not as "0 of n"
+        on = f"on {len(hits)} of {len(c.results)} parameter sets" if hits or not k.lead else k.lead
+        text = f"{c.id} ({c.location}): {how} {on}. {lead}".strip()
         # undecided claims after every falsified one of the same tier
         out.append(Finding(tiers[c.id], rank(tiers[c.id]) * 2 + (c.verdict != "FALSIFIED"), anchors[c.id], c.id, text))
     return tuple(sorted(out, key=lambda f: f.rank))
@@ -381,13 +389,15 @@ def build_report(ledger: Ledger) -> Report:
     rows = tuple(Row(r.anchor, cs.anchor, cs.id, cs.location, cs.statement, r.params, r.verdict, r.summary, cs.group)
                  for cs in claims for r in cs.results)
     tiers, tier_source, rank = _tiers(ledger)
+    steps = known_steps(ledger)
     groups = []
     for title, names, origins in TABLE_GROUPS:
         # statements first, then proof steps (stable: registry order within a tier)
         members = sorted((c for c in ledger.claims if c.group in names and c.origin in origins),
                          key=lambda c: rank(tiers[c.id]))
         if members:
-            groups.append(ClaimGroup(title, tuple(_claim_row(c, by_id[c.id].anchor, tiers[c.id]) for c in members)))
+            groups.append(ClaimGroup(title, tuple(_claim_row(c, by_id[c.id].anchor, tiers[c.id], steps)
+                                                  for c in members)))
     paper = [c for c in ledger.claims if not c.proposal]
     eqs = tuple(_equation_view(e, anchors) for e in ledger.equations)
     eq_counts = Counter(e.verdict for e in eqs)
@@ -412,7 +422,7 @@ def build_report(ledger: Ledger) -> Report:
         equation_counts={k: eq_counts.get(k, 0) for k in EQUATION_VERDICTS},
         derivations=derivations, manifest=manifest,
         rerun=str(man.get("command", "")), artifact_notes=ledger.artifacts.notes, theory=theory,
-        warnings=((count_warning,) if count_warning else ()) + theory.warnings,
+        warnings=((count_warning,) if count_warning else ()) + theory.warnings + uncarried(ledger.claims, steps),
         proposal_counts={o: _counts(c.verdict for c in ledger.claims if c.origin == o) for o in PROPOSAL_NAMES
                          if any(c.origin == o for c in ledger.claims)},
         erratum=erratum(ledger, {c.id: c.anchor for c in claims}), bottom_line=bottom_line(ledger), thresholds=thresholds(ledger), trapping=trapping_classes(ledger))

@@ -18,6 +18,7 @@ import jinja2
 from flexflock_base.errors import InvalidArgument
 
 from .content import PROPOSAL_NAMES, Report, fmt_value, shorten
+from .notation import symbols_tex
 from .texescape import Tex, tex_breakable, tex_escape, verbatim_block
 
 #: lines of a pdflatex log that mean the document is wrong, not merely ugly
@@ -43,7 +44,8 @@ def _env() -> jinja2.Environment:
         block_start_string="<%", block_end_string="%>", variable_start_string="<<",
         variable_end_string=">>", comment_start_string="<#", comment_end_string="#>",
         autoescape=False, undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-        finalize=lambda v: tex_escape(v),  # every printed value is escaped unless it is Tex
+        # every printed value is escaped unless it is Tex; the paper's symbol names in it become math
+        finalize=symbols_tex,
     )
 
 

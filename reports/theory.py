@@ -13,6 +13,7 @@ import re
 from collections import Counter
 from dataclasses import dataclass, replace
 
+from .carrier import carrier, step_anchor
 from .ledger import VERDICTS, Ledger
 from .math import latex_mathml, printed_latex
 from .text import fmt_params, fmt_value, method_words, slug
@@ -44,7 +45,7 @@ class TheoremRow:
     broken: tuple          #: of Link (the broken proof steps)
     causes: tuple          #: of Link: one line per broken step (its failed implicit hypotheses)
     repairs: tuple         #: of (Link to the repair, verdict, what it changes, its statement)
-    counts: tuple          #: of (Link to the claim, ((verdict, n), ...), n_results)
+    counts: tuple          #: of (Link to the claim, reports.carrier.Carrier): what carries each claim's verdict
     note: str = ""
 
 
@@ -244,10 +245,6 @@ def _tier_items(counts: dict) -> tuple:
     return tuple((t, counts[t]) for t in ALL_TIERS + tuple(sorted(set(counts) - set(ALL_TIERS))) if counts.get(t))
 
 
-def step_anchor(theorem: str, step: str) -> str:
-    return f"step-{_slug(theorem)}-{_slug(step)}"
-
-
 def _slug(s: str) -> str:
     return slug(s)
 
@@ -395,9 +392,8 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             c = claims.get(link.text)
             tiers.append(Link(f"{c.tier or MISSING} ({c.id})", link.anchor) if c
                          else Link(f"claim {link.text} {MISSING}"))
-            if c is not None:   # the results that carry the verdict (charged), not the raw ones
-                cc = c.charged_counts
-                counts.append((link, tuple((k, n) for k, n in cc.items() if n), sum(cc.values())))
+            if c is not None:   # what carries the verdict (proof steps, charged witnesses, charged results)
+                counts.append((link, carrier(c, steps_by_ref)))
         rows.append(TheoremRow(
             "theorem", tv.id, tv.anchor, tv.location, tv.statement, tv.verdict, tuple(tiers), tv.broken,
             _cause_links(sv.get("broken_steps", []), steps_by_ref, implicit, idx, t["id"]),
@@ -412,8 +408,7 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             "simulation", c.id, idx.claims.get(c.id, ""), c.location, c.statement, c.verdict,
             (Link(c.tier or MISSING),), broken,
             _cause_links(cv.get("broken_steps", []), steps_by_ref, implicit, idx, "") if broken else (),
-            (), ((idx.claim(c.id), tuple((k, n) for k, n in c.charged_counts.items() if n),
-                  sum(c.charged_counts.values())),), str(cv.get("note", ""))))
+            (), ((idx.claim(c.id), carrier(c, steps_by_ref)),), str(cv.get("note", ""))))
     return tuple(rows)
 
 

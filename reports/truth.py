@@ -11,7 +11,7 @@ import re
 from dataclasses import dataclass
 
 from .ledger import Ledger
-from .text import fmt_value, slug
+from .text import fmt_value, phrase, slug
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class ThresholdRow:
 @dataclass(frozen=True)
 class TrappingRow:
     id: str
-    description: str
+    description: str       #: the ledger's whole description (shown in the appendix)
     n: str
     field: str
     potential: str
@@ -48,6 +48,12 @@ class TrappingRow:
     witnesses: str
     certificate: str
     figure: str = ""       #: name of the class's picture (reports.trapfigs), '' when it has no critical point
+    phrase: str = ""       #: a short phrase for the table (:func:`trap_phrase`); the cell links to the whole
+    anchor: str = ""       #: the whole description's anchor (the appendix)
+
+    @property
+    def shortened(self) -> bool:
+        return self.phrase != self.description
 
 
 def trap_figure_name(class_id: str) -> str:
@@ -183,6 +189,55 @@ def _vanish(v) -> str:
     return (f"λ in [{_s(lo)}, {_s(hi)}]" if _s(lo) != _s(hi) else f"λ = {_s(lo)}") + (f": {why}" if why else "")
 
 
+@dataclass(frozen=True)
+class TrapPhrase:
+    """How a trapping class is named in its table row: its shape (the description's clause that names one, e.g.
+    "an equilateral triangle with its centre"), its saturated edges and where it ends, from the ledger's
+    fields (``active_bounds.counts``, ``lambda_vanish``); the whole description is in the appendix."""
+
+    max_chars: int = 110        #: a description this short is its own phrase
+    digits: int = 5             #: significant digits of the end lambda
+    shape: re.Pattern = re.compile(r"^an? (?P<shape>[^(;]+?)\s*(?:\(|$)")
+
+    def __call__(self, r: dict, description: str) -> str:
+        if len(description) <= self.max_chars:
+            return description
+        shape = next((m.group("shape") for piece in description.split("; ")
+                      if (m := self.shape.match(piece.strip()))), "")
+        parts = [p for p in (self._edges(r.get("active_bounds")), self._end(r.get("lambda_vanish"))) if p]
+        if not parts:
+            return phrase(description, self.max_chars)
+        return (f"{shape}: " if shape else "") + "; ".join(parts)
+
+    @staticmethod
+    def _edges(v) -> str:
+        c = v.get("counts") if isinstance(v, dict) else None
+        if not isinstance(c, dict):
+            return ""
+        up, lo, rest = (int(c.get(k, 0) or 0) for k in ("upper", "lower", "rest"))
+        return (f"{up} edge{'s' if up != 1 else ''} at e^λ, {lo} at e^-λ"
+                + (f", {rest} at rest" if rest else ""))
+
+    def _end(self, v) -> str:
+        if isinstance(v, dict):
+            lo, hi = _num(v.get("lambda_vanish_lo")), _num(v.get("lambda_vanish_hi"))
+        else:
+            lo = hi = _num(v)
+        if lo is None and hi is None:
+            return ""
+        lo, hi = (hi if lo is None else lo), (lo if hi is None else hi)
+        a, b = f"{lo:.{self.digits}g}", f"{hi:.{self.digits}g}"
+        return f"ends at λ = {a}" if a == b else f"ends at λ in [{a}, {b}]"
+
+
+TRAP_PHRASE = TrapPhrase()
+
+
+def trap_description_anchor(class_id: str) -> str:
+    """The anchor of a trapping class's whole description (the appendix)."""
+    return f"trapdesc-{slug(class_id)}"
+
+
 def _certificate(c) -> str:
     if not isinstance(c, dict):
         return _s(c)
@@ -200,13 +255,15 @@ def trapping_classes(ledger: Ledger) -> tuple | None:
     for r in rows:
         wit = r.get("witnesses")
         field = r.get("field", "")
+        desc = " ".join(_plain(r.get("description", "")).split())
         out.append(TrappingRow(
-            str(r.get("id", "")), _plain(r.get("description", "")), _s(r.get("n")),
+            str(r.get("id", "")), desc, _s(r.get("n")),
             ", ".join(map(str, field)) if isinstance(field, list) else str(field),
             str(r.get("potential", "")), _bounds(r.get("active_bounds")), _ratios(r.get("ratios")),
             _vanish(r.get("lambda_vanish")), str(len(wit)) if isinstance(wit, list) else _s(wit),
             _certificate(r.get("certificate")),
-            trap_figure_name(str(r.get("id", ""))) if isinstance(r.get("critical_point_X"), list) else ""))
+            trap_figure_name(str(r.get("id", ""))) if isinstance(r.get("critical_point_X"), list) else "",
+            TRAP_PHRASE(r, desc), trap_description_anchor(str(r.get("id", "")))))
     return tuple(out)
 
 
@@ -241,4 +298,4 @@ def phase_figure(data: tuple):
 
 
 __all__ = ["BottomLine", "ThresholdRow", "TrappingRow", "bottom_line", "phase_data", "phase_figure", "thresholds",
-           "trap_figure_name", "trapping_classes"]
+           "TRAP_PHRASE", "TrapPhrase", "trap_description_anchor", "trap_figure_name", "trapping_classes"]
