@@ -153,3 +153,21 @@ def test_real_witness_figures_of_non_convergence_show_s_and_d(built):
     assert conv, "no witness figure of a convergence claim in the real report"
     missing = [c[:120] for c in conv if "s_ij within 1 % of a bound" not in c or "d_ij drift" not in c]
     assert missing == []
+
+
+def test_real_erratum_sentences_keep_symbols_and_underscores(built):
+    """Issue 27 item 5: the erratum's sentences name the paper's symbols (K_ij, o_mu_ij, ...) and claims
+    (K_ij_positive). In the PDF's text a symbol never reads as "K ij" (OT1's underscore rule read as a space;
+    a symbol is typeset as math, K_{ij}) and an identifier keeps its underscore."""
+    from reports.notation import SYMBOL
+    rep = build_report(load_ledger(LEDGER))
+    assert rep.erratum, "the real ledger has no erratum entry"
+    pdf = " ".join(_pdftext(built.pdf, 1, 10_000, layout=False).split())
+    spaced, missing = set(), set()
+    for e in rep.erratum:
+        for sentence in (e.why, e.conclusion):
+            for m in SYMBOL.finditer(sentence):
+                if m.group("base") and re.search(rf"(?<![A-Za-z]){re.escape(m.group('base'))} {m.group('sub')}\b", pdf):
+                    spaced.add(m.group(0))
+            missing |= {w for w in re.findall(r"\b\w+_\w+\b", sentence) if not SYMBOL.fullmatch(w) and w not in pdf}
+    assert (sorted(spaced), sorted(missing)) == ([], [])

@@ -59,7 +59,7 @@ def test_first_screen_rows_state_the_ledgers_verdicts(raw, report):
         assert [r[0].text for r in row.repairs] == [r["repair"] for r in raw["repairs"] if r["theorem"] == t["id"]]
         assert [r[1] for r in row.repairs] == [r["verdict"] for r in raw["repairs"] if r["theorem"] == t["id"]]
         listed = [c for c in sv["per_claim"] if any(x["id"] == c for x in raw["claims"])]
-        assert [link.text for link, _, _ in row.counts] == listed
+        assert [link.text for link, _ in row.counts] == listed
     for row, c in zip(rows[len(thms):], sims):
         assert row.verdict == c["claim_verdict"]["verdict"] and row.tiers[0].text == c["claim_verdict"]["tier"]
 

@@ -101,3 +101,45 @@ def test_phase_diagram_is_drawn_from_the_thresholds(raw, tmp_path):
     html = res.html.read_text()
     assert 'id="fig-phase-diagram"' in _section(html, "thresholds") and "<svg" in _section(html, "thresholds")
     assert (tmp_path / "out" / "figures" / "phase-diagram.pdf").exists()
+
+
+LONG_TRAP = {"id": "trap-N4-quadratic-x", "n": 4, "field": ["quadratic"], "potential": "quadratic",
+             "description": "N = 4, quadratic potential: 3 edge(s) with s at e^lambda (e > 0), 3 at e^-lambda (e < 0), "
+                            "0 at rest; the longest edges at the upper bound, the shortest at the lower; an equilateral "
+                            "triangle with its centre (spokes at the lower bound, sides at the upper; closed form from "
+                            "the force balance at a vertex e_spoke + sqrt3 e_side = 0); critical point of the saturated "
+                            "edges' potential with D* frozen at its bounds; exists for lambda up to 0.274653",
+             "active_bounds": {"counts": {"upper": 3, "lower": 3, "rest": 0}},
+             "lambda_vanish": {"lambda_vanish_lo": 0.2746530701, "lambda_vanish_hi": 0.2746530713,
+                               "reason": "e of edge (0, 1) at the lower bound reaches 0"},
+             "ratios": [1, 1, 1, 1.732, 1.732, 1.732], "witnesses": [{}], "certificate": {"status": "PROVED"}}
+
+
+def test_trapping_class_is_a_short_phrase_with_the_whole_in_the_appendix(raw):
+    """A class's row names it in a phrase built from its fields (shape, edges at each bound, where it ends);
+    the ledger's whole description is in the appendix, linked from the row (issue 27 item 7)."""
+    rep = _with(raw, trapping_classes=[LONG_TRAP] + TRAPS)
+    long, short = rep.trapping
+    assert long.phrase == ("equilateral triangle with its centre: 3 edges at e^\u03bb, 3 at e^-\u03bb; "
+                           "ends at \u03bb = 0.27465")
+    assert long.shortened and not short.shortened and short.phrase == short.description
+    html = render_html(rep)
+    tr = _section(html, "trapping-classes")
+    assert "force balance" not in tr and f'href="#{long.anchor}">(whole description)' in tr
+    assert "<i>e</i><sup>\u2212\u03bb</sup>" in tr
+    whole = _section(html, "trapping-descriptions")
+    assert f'id="{long.anchor}"' in whole and "force balance at a vertex" in whole
+    tex, app = render_latex(rep), render_latex(rep, document="appendix")
+    main = tex[tex.index(r"\section{Trapping classes}"):]
+    assert "force balance" not in main and r"3 at $e^{-\lambda}$" in main and "whole descriptions" in main
+    assert "force balance at a vertex" in app and rf"\label{{{long.anchor}}}" in app
+
+
+def test_real_trapping_phrases_are_short():
+    from tests.reports.test_report_carrier import _real
+    rep = _real()
+    if rep.trapping is None:
+        pytest.skip("the real ledger has no trapping_classes")
+    from reports.truth import TRAP_PHRASE
+    assert [t.id for t in rep.trapping if len(t.phrase) > TRAP_PHRASE.max_chars] == []
+    assert all(t.phrase and not t.phrase.endswith(("...", "\u2026")) for t in rep.trapping)
