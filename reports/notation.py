@@ -19,14 +19,17 @@ from .texescape import Tex, tex_escape
 BASES = {"o_mu": r"o_{\mu", "mu": r"\mu", "beta": r"\beta", "omega": r"\omega", "theta": r"\theta",
          "lambda": r"\lambda", "rho": r"\rho", "D*": "D^*", "K": "K", "H": "H", "e": "e", "s": "s", "d": "d",
          "D": "D", "P": "P", "N": "N", "E": "E", "X": "X", "p": "p", "v": "v", "V": "V", "k": "k", "z": "z",
-         "u": "u", "G": "G", "sum": r"\sum"}
+         "u": "u", "G": "G", "sum": r"\sum", "lambda*": r"\lambda^*"}
+#: Greek letters the ledger spells out, typeset as letters where they stand alone ("max mu / min mu")
+GREEK_WORDS = {"lambda": r"\lambda", "mu": r"\mu", "rho": r"\rho", "theta": r"\theta", "omega": r"\omega",
+               "beta": r"\beta"}
 #: HTML of the Greek bases
 _HTML_BASE = {"mu": "\u03bc", "beta": "\u03b2", "omega": "\u03c9", "theta": "\u03b8", "lambda": "\u03bb",
-              "rho": "\u03c1", "D*": "D*", "sum": "\u03a3"}
+              "rho": "\u03c1", "D*": "D*", "sum": "\u03a3", "lambda*": "\u03bb*"}
 #: subscripts the paper and the ledger use (edge, agent, named constants, bounds)
-_WORD_SUBSCRIPTS = frozenset(("nom", "lo", "hi", "min", "max"))   #: words, set upright
-SUBSCRIPTS = ("ij", "ji", "ik", "jk", "i", "j", "k", "nom", "lo", "hi", "min", "max", "f", "x", "y", "0", "1",
-              "2", "3")
+_WORD_SUBSCRIPTS = frozenset(("nom", "lo", "hi", "min", "max", "asp"))   #: words, set upright
+SUBSCRIPTS = ("ij", "ji", "ik", "jk", "i", "j", "k", "nom", "lo", "hi", "min", "max", "asp", "f", "x", "y", "c", "N",
+              "0", "1", "2", "3", "4", "5", "6", "7", "8")
 
 
 @dataclass(frozen=True)
@@ -40,9 +43,12 @@ class SymbolPattern:
     def compile(self) -> re.Pattern:
         base = "|".join(re.escape(b) for b in sorted(self.bases, key=len, reverse=True))
         sub = "|".join(re.escape(s) for s in sorted(self.subscripts, key=len, reverse=True))
+        greek = "|".join(sorted(GREEK_WORDS, key=len, reverse=True))
         return re.compile(rf"(?<![A-Za-z0-9_:*.])(?:(?P<d>d(?=(?:{base})_))?(?P<base>{base})_(?P<sub>{sub})"
                           rf"(?:\^(?P<pow>-?[0-9]+))?(?![A-Za-z0-9_])"
-                          rf"|e\^(?P<neg>-)?(?P<lam>\u03bb|lambda)(?![A-Za-z0-9_]))")
+                          rf"|e\^(?P<neg>-)?(?P<lam>\u03bb|lambda)(?![A-Za-z0-9_])"
+                          rf"|(?P<greek>{greek})(?P<star>\*)?(?![A-Za-z0-9_*]))"
+                          rf"|(?<=[A-Za-z0-9)])\^(?P<sup>-?[0-9]+)(?![0-9])")
 
 
 SYMBOL = SymbolPattern().compile()
@@ -51,6 +57,10 @@ SYMBOL = SymbolPattern().compile()
 def _tex(m: re.Match) -> str:
     if m.group("lam"):       # a bound of s: e^lambda, e^-lambda
         return "$e^{" + ("-" if m.group("neg") else "") + r"\lambda}$"
+    if m.group("greek"):
+        return "$" + GREEK_WORDS[m.group("greek")] + ("^*" if m.group("star") else "") + "$"
+    if m.group("sup"):
+        return "$^{" + m.group("sup") + "}$"
     base, sub = m.group("base"), m.group("sub")
     sub = rf"\mathrm{{{sub}}}" if sub in _WORD_SUBSCRIPTS else sub
     body = BASES[base] + "_{" + sub + "}" + ("}" if base == "o_mu" else "")
@@ -62,6 +72,10 @@ def _tex(m: re.Match) -> str:
 def _html(m: re.Match) -> str:
     if m.group("lam"):
         return "<i>e</i><sup>" + ("\u2212" if m.group("neg") else "") + "\u03bb</sup>"
+    if m.group("greek"):
+        return _HTML_BASE[m.group("greek")] + ("*" if m.group("star") else "")
+    if m.group("sup"):
+        return f"<sup>{m.group('sup')}</sup>"
     base, sub = m.group("base"), m.group("sub")
     if base == "o_mu":
         body = f"<i>o</i><sub>\u03bc<sub>{sub}</sub></sub>"

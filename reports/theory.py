@@ -272,8 +272,10 @@ class _Index:
 
     def step(self, ref: str, theorem: str = "") -> Link:
         """``theorem:step`` or a bare step id (resolved in ``theorem`` first, else when unique)."""
-        if ref in self.steps:
-            return Link(ref.split(":", 1)[1] if ref.startswith(f"{theorem}:") else ref, self.steps[ref])
+        if ref in self.steps:   # a step id unique across the theorems (T2.2) needs no "theorem2:" in front
+            bare = ref.split(":", 1)[1]
+            unique = ref.startswith(f"{theorem}:") or len(self.bare.get(bare, [])) == 1
+            return Link(bare if unique else ref, self.steps[ref])
         if f"{theorem}:{ref}" in self.steps:
             return Link(ref, self.steps[f"{theorem}:{ref}"])
         hits = self.bare.get(ref, [])

@@ -71,6 +71,19 @@ def _theorem_of(claim: str) -> str:
     return f"Theorem {m.group(1)}" if m else claim
 
 
+#: "radius r = 10 (switching)" -> "switching graphs of radius r = 10"
+_GRAPH_WORDS = re.compile(r"^(radius r = [^()]+?) \((\w+)\)$")
+
+
+def _bound(v) -> str:
+    """A failure bound to 2 significant digits, rounded up (a bound stays a bound)."""
+    x = _num(v)
+    if x is None or x <= 0:
+        return _s(v)
+    e = math.floor(math.log10(x)) - 1
+    return f"{math.ceil(x / 10 ** e - 1e-9) * 10 ** e:.{max(0, -e)}f}"
+
+
 def _threshold_sentence(rows: list) -> str:
     """What the thresholds support, in words: per theorem the N whose bracket is settled, with the lambda from
     which no sampled start failed and the bound on the failure probability (sampling: never "proved")."""
@@ -80,10 +93,12 @@ def _threshold_sentence(rows: list) -> str:
     parts = {}
     for r in settled:
         pot = f", {r['potential'].replace('_', ' ')}" if r.get("potential") not in (None, "quadratic") else ""
-        where = f" ({r['graph']} graphs{pot})" if r.get("graph") else (f" ({pot[2:]})" if pot else "")
+        g = str(r.get("graph") or "")
+        graphs = _GRAPH_WORDS.sub(r"\2 graphs of \1", g) if _GRAPH_WORDS.match(g) else f"{g} graphs"
+        where = f" ({graphs}{pot})" if g else (f" ({pot[2:]})" if pot else "")   # no parentheses in parentheses
         parts.setdefault(f"{_theorem_of(str(r.get('claim', '')))} repaired{where}", []).append(
             f"N = {_s(r.get('n'))} for λ ≥ {_s(r.get('lambda_c_hi'))} (failure probability ≤ "
-            f"{_s(r.get('failure_bound'))})")
+            f"{_bound(r.get('failure_bound'))})")
     if not parts:
         return ""
     return (" Converges from every sampled start (sampling, not a proof): "
