@@ -267,13 +267,16 @@ TABLE_GROUPS = (("Theorems, lemma and their proof steps", ("theorem1", "theorem2
                 ("Printed equations", ("equations",), ("paper",)),
                 ("Proposal (toolkit): repaired statements, not the paper's", ("theorem1", "theorem2", "lemma1"),
                  ("repair",)),
-                ("Proposal (toolkit): the strongest surviving statements, not the paper's",
+                # candidates, not survivors: a FALSIFIED one (e.g. the threshold lowered to the bracket's lower
+                # end) shows where the line is, so the heading does not call them surviving
+                ("Proposal (toolkit): candidate statements of what is true (a FALSIFIED one marks the limit), "
+                 "not the paper's",
                  ("theorem1", "theorem2", "lemma1"), ("proposal",)),
                 ("Proposal (toolkit): re-readings of printed equations (evidence under the printed equation)",
                  ("equations",), ("reading",)),
                 ("Comparisons (not claims of the paper)", ("extra",), ("extra",)))
 #: how each kind of proposal is named on the page
-PROPOSAL_NAMES = {"repair": "repaired statements", "proposal": "surviving statements",
+PROPOSAL_NAMES = {"repair": "repaired statements", "proposal": "candidate true statements",
                   "reading": "re-readings of printed equations",
                   "extra": "comparisons"}
 

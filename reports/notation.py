@@ -20,12 +20,14 @@ BASES = {"o_mu": r"o_{\mu", "mu": r"\mu", "beta": r"\beta", "omega": r"\omega", 
          "lambda": r"\lambda", "rho": r"\rho", "D*": "D^*", "K": "K", "H": "H", "e": "e", "s": "s", "d": "d",
          "D": "D", "P": "P", "N": "N", "E": "E", "X": "X", "p": "p", "v": "v", "V": "V", "k": "k", "z": "z",
          "u": "u", "G": "G", "sum": r"\sum", "lambda*": r"\lambda^*"}
+#: ASCII relations -> (LaTeX, HTML)
+_OPS = {"<=": (r"\leq", "\u2264"), ">=": (r"\geq", "\u2265"), "->": (r"\to", "\u2192"), "!=": (r"\neq", "\u2260")}
 #: Greek letters the ledger spells out, typeset as letters where they stand alone ("max mu / min mu")
 GREEK_WORDS = {"lambda": r"\lambda", "mu": r"\mu", "rho": r"\rho", "theta": r"\theta", "omega": r"\omega",
-               "beta": r"\beta"}
+               "beta": r"\beta", "eps": r"\varepsilon"}
 #: HTML of the Greek bases
 _HTML_BASE = {"mu": "\u03bc", "beta": "\u03b2", "omega": "\u03c9", "theta": "\u03b8", "lambda": "\u03bb",
-              "rho": "\u03c1", "D*": "D*", "sum": "\u03a3", "lambda*": "\u03bb*"}
+              "rho": "\u03c1", "D*": "D*", "sum": "\u03a3", "lambda*": "\u03bb*", "eps": "\u03b5"}
 #: subscripts the paper and the ledger use (edge, agent, named constants, bounds)
 _WORD_SUBSCRIPTS = frozenset(("nom", "lo", "hi", "min", "max", "asp"))   #: words, set upright
 SUBSCRIPTS = ("ij", "ji", "ik", "jk", "i", "j", "k", "nom", "lo", "hi", "min", "max", "asp", "f", "x", "y", "c", "N",
@@ -48,7 +50,8 @@ class SymbolPattern:
                           rf"(?:\^(?P<pow>-?[0-9]+))?(?![A-Za-z0-9_])"
                           rf"|e\^(?P<neg>-)?(?P<lam>\u03bb|lambda)(?![A-Za-z0-9_])"
                           rf"|(?P<greek>{greek})(?P<star>\*)?(?![A-Za-z0-9_*]))"
-                          rf"|(?<=[A-Za-z0-9)])\^(?P<sup>-?[0-9]+)(?![0-9])")
+                          rf"|(?<=[A-Za-z0-9)])\^(?P<sup>-?[0-9]+)(?![0-9])"
+                          rf"|(?<![<>=!-])(?P<op><=|>=|->|!=)(?![<>=])")
 
 
 SYMBOL = SymbolPattern().compile()
@@ -61,6 +64,8 @@ def _tex(m: re.Match) -> str:
         return "$" + GREEK_WORDS[m.group("greek")] + ("^*" if m.group("star") else "") + "$"
     if m.group("sup"):
         return "$^{" + m.group("sup") + "}$"
+    if m.group("op"):
+        return "$" + _OPS[m.group("op")][0] + "$"
     base, sub = m.group("base"), m.group("sub")
     sub = rf"\mathrm{{{sub}}}" if sub in _WORD_SUBSCRIPTS else sub
     body = BASES[base] + "_{" + sub + "}" + ("}" if base == "o_mu" else "")
@@ -76,6 +81,8 @@ def _html(m: re.Match) -> str:
         return _HTML_BASE[m.group("greek")] + ("*" if m.group("star") else "")
     if m.group("sup"):
         return f"<sup>{m.group('sup')}</sup>"
+    if m.group("op"):
+        return _OPS[m.group("op")][1]
     base, sub = m.group("base"), m.group("sub")
     if base == "o_mu":
         body = f"<i>o</i><sub>\u03bc<sub>{sub}</sub></sub>"
