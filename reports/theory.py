@@ -295,6 +295,17 @@ def _plain(text: str) -> str:
     return re.sub(r"(?<![A-Za-z_])-oo(?![A-Za-z_])", "-\u221e", re.sub(r"(?<![A-Za-z_])oo(?![A-Za-z_])", "\u221e", text))
 
 
+#: a Python list of quoted strings in a ledger sentence ("['theorem1:T1.3', 'theorem1:T1.2']")
+_QUOTED_LIST = re.compile(r"\[('[^'\]]*'(?:, '[^'\]]*')*)\]")
+
+
+def _step_lists(text: str) -> str:
+    """A list of step refs in words: "['theorem1:T1.3', 'theorem1:T1.2']" -> "T1.3, T1.2" (the step ids name
+    their theorem already)."""
+    return _QUOTED_LIST.sub(lambda m: ", ".join(re.sub(r"^[a-z]+\d*:(?=[A-Z]\d)", "", x.strip("'"))
+                                                for x in m.group(1).split(", ")), str(text))
+
+
 def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
     """The step's implicit hypotheses whose checks fail, one Link each ("id fails on instances: detail")."""
     out = []
@@ -361,7 +372,7 @@ def _step_view(t: dict, st: dict, idx: _Index) -> StepView:
     return StepView(step_anchor(t["id"], st["step"]), st["step"], str(st.get("text", "")), prem,
                     str(st.get("conclusion", "")), str(st.get("role", "")), str(st.get("verdict", MISSING)),
                     method_words(st.get("method", "")), str(st.get("conclusion_observed", "")),
-                    str(st.get("premise_status", "")),
+                    _step_lists(st.get("premise_status", "")),
                     tuple(Link(h, idx.implicit.get(h, "")) for h in st.get("implicit", [])),
                     tuple(idx.claim(c) for c in st.get("evidence", [])), cx, str(st.get("note", "")))
 
@@ -422,7 +433,7 @@ def _findings(ledger: Ledger, idx: _Index, key: str = "findings_by_tier") -> tup
     for tier in TIER_ORDER + tuple(t for t in fb if t not in TIER_ORDER):
         for text in fb.get(tier, []):
             cid = next((i for i in ids if text.startswith((f"{i} (", f"{i}:"))), "")
-            out.append(TieredFinding(tier, text, idx.claim(cid) if cid else Link("")))
+            out.append(TieredFinding(tier, _step_lists(text), idx.claim(cid) if cid else Link("")))
     return tuple(out)
 
 

@@ -195,3 +195,14 @@ def test_a_slip_without_a_corrected_form_says_so(raw):
     forms = [f for c in rep.theory.corrections for f in c.corrected]
     assert forms and all(not f.latex and "no corrected form" in f.domain for f in forms)
     assert "no corrected form" in _section(render_html(rep), "corrections")
+
+
+def test_step_lists_read_as_words_not_python():
+    """A ledger sentence's list of step refs ("premise(s) invalid: ['theorem1:T1.2']") reads "T1.2" in the
+    report (the fixture ledger has such premises)."""
+    from reports.theory import _step_lists
+    assert _step_lists("premise(s) invalid: ['theorem1:T1.3', 'lemma1:L1.1']") == "premise(s) invalid: T1.3, L1.1"
+    assert _step_lists("edges [0, 1]") == "edges [0, 1]"
+    rep = build_report(parse_ledger(json.loads(DATA.read_text()), "fixture.json"))
+    statuses = [st.premise_status for t in rep.theory.theorems for st in t.steps]
+    assert "premise(s) invalid: T1.2" in statuses and not any("['" in s for s in statuses)
