@@ -127,7 +127,9 @@ def _conclusion(label: str, verdicts: dict) -> str:
     need, ids = CONCLUSION_RESTS_ON[label]
     got = [(i, *verdicts.get(i, ("step" if i.startswith(("theorem", "lemma")) else "claim", ""))) for i in ids]
     ok = all(v in ("PROVED", "valid") for _, _, v in got)
-    shown = "; ".join(f"{kind} {i} {v or 'not in the ledger'}" for i, kind, v in got)
+    # a step is named by its id (T1.5 names Theorem 1 already), a claim by its id
+    shown = "; ".join(f"{kind} {i.split(':', 1)[1] if kind == 'step' and ':' in i else i} "
+                      f"{v or 'not in the ledger'}" for i, kind, v in got)
     return (f"No: {need} ({shown})." if ok else
             f"Not decided: {need}, but the ledger does not prove it ({shown}).")
 
