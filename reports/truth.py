@@ -55,6 +55,11 @@ class TrappingRow:
     def shortened(self) -> bool:
         return self.phrase != self.description
 
+    @property
+    def phrase_bounds(self) -> bool:
+        """The phrase names the edges at each bound (so a table need not repeat them)."""
+        return " at e^" in self.phrase
+
 
 def trap_figure_name(class_id: str) -> str:
     """The picture's file stem (and, with "fig-", its anchor) of a trapping class."""

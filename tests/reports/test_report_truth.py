@@ -132,6 +132,7 @@ def test_trapping_class_is_a_short_phrase_with_the_whole_in_the_appendix(raw):
     tex, app = render_latex(rep), render_latex(rep, document="appendix")
     main = tex[tex.index(r"\section{Trapping classes}"):]
     assert "force balance" not in main and r"3 at $e^{-\lambda}$" in main and "whole descriptions" in main
+    assert main.count("; bounds: ") == 1          # only the class whose phrase does not name its bounds
     assert "force balance at a vertex" in app and rf"\label{{{long.anchor}}}" in app
 
 
