@@ -9,12 +9,12 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 
+from .carrier import Carrier, carrier, uncarried
+from .erratum import ERRATUM_RULE, erratum
 from .ledger import EQUATION_VERDICTS, VERDICTS, ClaimRecord, Ledger
 from .math import ModelDerivation, latex_mathml, printed_latex, typeset_derivations
 from .text import fmt_params, fmt_value, phrase, shorten, slug
 from .theory import Theory, build_theory
-from .erratum import ERRATUM_RULE, erratum
-from .carrier import Carrier, carrier, uncarried
 from .truth import bottom_line, thresholds, trapping_classes
 
 
@@ -269,8 +269,8 @@ TABLE_GROUPS = (("Theorems, lemma and their proof steps", ("theorem1", "theorem2
                  ("repair",)),
                 # candidates, not survivors: a FALSIFIED one (e.g. the threshold lowered to the bracket's lower
                 # end) shows where the line is, so the heading does not call them surviving
-                ("Proposal (toolkit): candidate statements of what is true (a FALSIFIED one marks the limit), "
-                 "not the paper's",
+                (("Proposal (toolkit): candidate statements of what is true (a FALSIFIED one marks the limit), "
+                  "not the paper's"),
                  ("theorem1", "theorem2", "lemma1"), ("proposal",)),
                 ("Proposal (toolkit): re-readings of printed equations (evidence under the printed equation)",
                  ("equations",), ("reading",)),

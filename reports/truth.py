@@ -317,5 +317,17 @@ def phase_figure(data: tuple):
                          curves, xlabel="$N$ (agents)", ylabel="$\\lambda$ (dimensionless)")
 
 
-__all__ = ["BottomLine", "ThresholdRow", "TrappingRow", "bottom_line", "phase_data", "phase_figure", "thresholds",
-           "TRAP_PHRASE", "TrapPhrase", "trap_description_anchor", "trap_figure_name", "trapping_classes"]
+__all__ = [
+    "TRAP_PHRASE",
+    "BottomLine",
+    "ThresholdRow",
+    "TrapPhrase",
+    "TrappingRow",
+    "bottom_line",
+    "phase_data",
+    "phase_figure",
+    "thresholds",
+    "trap_description_anchor",
+    "trap_figure_name",
+    "trapping_classes",
+]

@@ -66,7 +66,7 @@ def _cells(html: str) -> dict:
     """claim id -> (row verdict, the Results cell's HTML) of the claim table."""
     out = {}
     for m in re.finditer(r'<tr class="claimrow" data-claim="([^"]+)" data-verdict="(\w+)".*?'
-                         r'<td data-label="Results">(.*?)</td>', html, re.S):
+                         r'<td data-label="Results">(.*?)</td>', html, re.DOTALL):
         out[m.group(1)] = (m.group(2), m.group(3))
     return out
 
@@ -96,7 +96,7 @@ def test_planted_uncarried_verdict_is_a_warning(planted):
 
 
 def test_planted_cells_in_html_and_latex(planted):
-    rep, step = planted
+    rep, _ = planted
     cells = _cells(render_html(rep))
     verdict, cell = cells["planted_by_step"]
     assert _first_verdict(cell) == verdict == "PROVED" and 'data-carried="yes"' in cell
