@@ -13,6 +13,7 @@ import re
 from collections import Counter
 from dataclasses import dataclass, replace
 
+from .carrier import carrier, step_anchor
 from .ledger import VERDICTS, Ledger
 from .math import latex_mathml, printed_latex
 from .text import fmt_params, fmt_value, method_words, slug
@@ -44,7 +45,7 @@ class TheoremRow:
     broken: tuple          #: of Link (the broken proof steps)
     causes: tuple          #: of Link: one line per broken step (its failed implicit hypotheses)
     repairs: tuple         #: of (Link to the repair, verdict, what it changes, its statement)
-    counts: tuple          #: of (Link to the claim, ((verdict, n), ...), n_results)
+    counts: tuple          #: of (Link to the claim, reports.carrier.Carrier): what carries each claim's verdict
     note: str = ""
 
 
@@ -244,10 +245,6 @@ def _tier_items(counts: dict) -> tuple:
     return tuple((t, counts[t]) for t in ALL_TIERS + tuple(sorted(set(counts) - set(ALL_TIERS))) if counts.get(t))
 
 
-def step_anchor(theorem: str, step: str) -> str:
-    return f"step-{_slug(theorem)}-{_slug(step)}"
-
-
 def _slug(s: str) -> str:
     return slug(s)
 
@@ -275,8 +272,10 @@ class _Index:
 
     def step(self, ref: str, theorem: str = "") -> Link:
         """``theorem:step`` or a bare step id (resolved in ``theorem`` first, else when unique)."""
-        if ref in self.steps:
-            return Link(ref.split(":", 1)[1] if ref.startswith(f"{theorem}:") else ref, self.steps[ref])
+        if ref in self.steps:   # a step id unique across the theorems (T2.2) needs no "theorem2:" in front
+            bare = ref.split(":", 1)[1]
+            unique = ref.startswith(f"{theorem}:") or len(self.bare.get(bare, [])) == 1
+            return Link(bare if unique else ref, self.steps[ref])
         if f"{theorem}:{ref}" in self.steps:
             return Link(ref, self.steps[f"{theorem}:{ref}"])
         hits = self.bare.get(ref, [])
@@ -294,6 +293,17 @@ def _params(p) -> str:
 def _plain(text: str) -> str:
     """sympy's spellings in words: ``oo`` is infinity."""
     return re.sub(r"(?<![A-Za-z_])-oo(?![A-Za-z_])", "-\u221e", re.sub(r"(?<![A-Za-z_])oo(?![A-Za-z_])", "\u221e", text))
+
+
+#: a Python list of quoted strings in a ledger sentence ("['theorem1:T1.3', 'theorem1:T1.2']")
+_QUOTED_LIST = re.compile(r"\[('[^'\]]*'(?:, '[^'\]]*')*)\]")
+
+
+def _step_lists(text: str) -> str:
+    """A list of step refs in words: "['theorem1:T1.3', 'theorem1:T1.2']" -> "T1.3, T1.2" (the step ids name
+    their theorem already)."""
+    return _QUOTED_LIST.sub(lambda m: ", ".join(re.sub(r"^[a-z]+\d*:(?=[A-Z]\d)", "", x.strip("'"))
+                                                for x in m.group(1).split(", ")), str(text))
 
 
 def _failed_implicit(step: dict, implicit: dict, idx: _Index) -> list:
@@ -362,7 +372,7 @@ def _step_view(t: dict, st: dict, idx: _Index) -> StepView:
     return StepView(step_anchor(t["id"], st["step"]), st["step"], str(st.get("text", "")), prem,
                     str(st.get("conclusion", "")), str(st.get("role", "")), str(st.get("verdict", MISSING)),
                     method_words(st.get("method", "")), str(st.get("conclusion_observed", "")),
-                    str(st.get("premise_status", "")),
+                    _step_lists(st.get("premise_status", "")),
                     tuple(Link(h, idx.implicit.get(h, "")) for h in st.get("implicit", [])),
                     tuple(idx.claim(c) for c in st.get("evidence", [])), cx, str(st.get("note", "")))
 
@@ -395,9 +405,8 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             c = claims.get(link.text)
             tiers.append(Link(f"{c.tier or MISSING} ({c.id})", link.anchor) if c
                          else Link(f"claim {link.text} {MISSING}"))
-            if c is not None:   # the results that carry the verdict (charged), not the raw ones
-                cc = c.charged_counts
-                counts.append((link, tuple((k, n) for k, n in cc.items() if n), sum(cc.values())))
+            if c is not None:   # what carries the verdict (proof steps, charged witnesses, charged results)
+                counts.append((link, carrier(c, steps_by_ref)))
         rows.append(TheoremRow(
             "theorem", tv.id, tv.anchor, tv.location, tv.statement, tv.verdict, tuple(tiers), tv.broken,
             _cause_links(sv.get("broken_steps", []), steps_by_ref, implicit, idx, t["id"]),
@@ -412,8 +421,7 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
             "simulation", c.id, idx.claims.get(c.id, ""), c.location, c.statement, c.verdict,
             (Link(c.tier or MISSING),), broken,
             _cause_links(cv.get("broken_steps", []), steps_by_ref, implicit, idx, "") if broken else (),
-            (), ((idx.claim(c.id), tuple((k, n) for k, n in c.charged_counts.items() if n),
-                  sum(c.charged_counts.values())),), str(cv.get("note", ""))))
+            (), ((idx.claim(c.id), carrier(c, steps_by_ref)),), str(cv.get("note", ""))))
     return tuple(rows)
 
 
@@ -425,7 +433,7 @@ def _findings(ledger: Ledger, idx: _Index, key: str = "findings_by_tier") -> tup
     for tier in TIER_ORDER + tuple(t for t in fb if t not in TIER_ORDER):
         for text in fb.get(tier, []):
             cid = next((i for i in ids if text.startswith((f"{i} (", f"{i}:"))), "")
-            out.append(TieredFinding(tier, text, idx.claim(cid) if cid else Link("")))
+            out.append(TieredFinding(tier, _step_lists(text), idx.claim(cid) if cid else Link("")))
     return tuple(out)
 
 
