@@ -250,7 +250,9 @@ class TrapClass:
                 "explains": explains(self.vanish, lam_star, isolated=self.family_dim == 0,
                                      strict_min=hessian_min_eig(p, self.u, self.lam) > 0,
                                      attracting=all(x.get("attracting_holonomic") for x in self.linear.values()
-                                                    if isinstance(x, dict))),
+                                                    if isinstance(x, dict)),
+                                     core=core_closed_form(p, mu)),
+                "closed_form": core_closed_form(p, mu),
                 "witnesses": [dict(s.to_dict(), distance_to_critical_point=m) for s, m in zip(self.states, self.match)],
                 "certificate": self.certificate}
 
@@ -287,11 +289,42 @@ def _shape(p: TrapProblem, mu: np.ndarray) -> str:
         return ("an equilateral triangle with its centre (spokes at the lower bound, sides at the upper; closed form "
                 "from the force balance at a vertex e_spoke + sqrt3 e_side = 0: spoke a = (D_lo + sqrt3 D_hi)/4, "
                 "e_side = (sqrt3 D_lo - D_hi)/4 > 0 iff lambda < ln(sqrt3)/2 = ln(3)/4)")
+    if _collinear_core(p, mu):
+        return (COLLINEAR + "; the other agents at rest on every edge (a family: they carry no force)"
+                if p.n > 3 else COLLINEAR)
     phi = (1 + math.sqrt(5)) / 2
     if p.n == 5 and m == 10 and np.allclose(r, [1] * 5 + [phi] * 5, atol=1e-8):
         return ("a regular pentagon (sides at the lower bound, diagonals at the upper; closed form from the radial "
                 "force balance: e_diag = cos54 (phi D_lo - D_hi)/(cos54 + phi cos18) > 0 iff lambda < ln(phi)/2)")
     return "distance ratios " + ", ".join(f"{v:.4f}" for v in r)
+
+
+COLLINEAR = ("three collinear agents at spacing a, a (the two short edges at the lower bound, the long one at the "
+             "upper); closed form from the force balance at an end agent e_short + e_long = 0: a = (D_lo + D_hi)/3, "
+             "e_long = (2 D_lo - D_hi)/3 > 0 iff lambda < ln(2)/2; moved sideways, the middle agent is pushed further "
+             "off the line by the compressed short edges (buckling: the linearisation gives its rate)")
+
+
+def _collinear_core(p: TrapProblem, mu: np.ndarray, atol: float = 1e-6) -> bool:
+    """Are the saturated edges exactly a collinear triple (two short at the lower bound, the long one at the upper,
+    mu ratios 1 : 1 : 2)?"""
+    sat = [k for k, m in enumerate(p.modes) if m != REST]
+    if len(sat) != 3 or len({a for k in sat for a in p.edges[k]}) != 3:
+        return False
+    hi = [k for k in sat if p.modes[k] == HI]
+    lo = [k for k in sat if p.modes[k] == LO]
+    return (len(hi) == 1 and len(lo) == 2 and abs(mu[lo[0]] - mu[lo[1]]) <= atol * mu[hi[0]]
+            and abs(mu[hi[0]] - 2 * mu[lo[0]]) <= atol * mu[hi[0]])
+
+
+def core_closed_form(p: TrapProblem, mu: np.ndarray) -> dict | None:
+    """The closed-form end of the class's saturated core where one is known (the collinear triple), else None.
+    The free agents of a family carry no force, so the saturated edges' signs, and the family's end, are the
+    core's (as long as the free agents have admissible places: the member followed shows that they do)."""
+    if _collinear_core(p, mu):
+        return {"core": "collinear triple", "lambda_vanish": 0.5 * math.log(2.0), "expression": "ln(2)/2",
+                "derivation": COLLINEAR}
+    return None
 
 
 #: ln(rho)/2 for distance ratios rho of simple planar configurations: a class's lambda_vanish that matches one
@@ -311,12 +344,17 @@ def closed_form_match(lo: float, hi: float) -> str | None:
 
 
 def explains(vanish: dict, lam_star: float | None, *, isolated: bool = True, strict_min: bool = True,
-             attracting: bool = True) -> str:
+             attracting: bool = True, core: dict | None = None) -> str:
     """What the class's end says about the thresholds (a bound on lambda_c only for an isolated critical point
     that is a strict local minimum of W: a family's continuation follows one member)."""
     lo, hi = vanish.get("lambda_vanish_lo"), vanish.get("lambda_vanish_hi")
     if hi is None:
         return "the class persists over the whole computed lambda range: no threshold in that range removes it"
+    if not isolated and core is not None and lo - 1e-8 <= core["lambda_vanish"] <= hi + 1e-8:
+        return (f"a family whose saturated core ({core['core']}) ends at {core['expression']} = "
+                f"{core['lambda_vanish']:.7g} in closed form, equal to the continuation's [{lo:.6g}, {hi:.6g}]"
+                + ("" if attracting else "; not attracting for the holonomic reduction (an unstable eigenvalue): "
+                   "runs near it are metastable and no bound on lambda_c is drawn from it"))
     if not isolated:
         return (f"a family of critical points (see lambda_vanish.caveat): the member followed ends in [{lo:.6g}, "
                 f"{hi:.6g}]; no bound on lambda_c is drawn from it")

@@ -89,7 +89,13 @@ class StaticProblem:
         return self.evaluate_states(lam, U)[:2]
 
     def evaluate_states(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list, np.ndarray]:
-        """(scores (K,), statuses (K,), states at T (nz, K)): the screen at T; the runs not converged there are continued from their
+        """(scores (K,), statuses (K,), states at T (nz, K)) of :meth:`evaluate_ends`."""
+        return self.evaluate_ends(lam, U)[:3]
+
+    def evaluate_ends(self, lam: float, U: np.ndarray) -> tuple[np.ndarray, list, np.ndarray, np.ndarray]:
+        """(scores (K,), statuses (K,), states at T (nz, K), states at the end (nz, K)): the screen at T; the
+        end state of a run is its state where its last continuation stopped (at replay_factor T for a run still
+        undecided; NaN for a run converged at T). The runs not converged at T are continued from their
         state at T to horizon_factor T (outputs every T/2, on which the window ends fall) and judged by the
         trap rule ("failed" for a failed run); those still undecided are continued to replay_factor T and
         judged again (slow convergence near lambda_c is common: many runs settle between 10 T and 20 T)."""
@@ -99,6 +105,7 @@ class StaticProblem:
         status = np.where(res.failed, "failed", "converged").astype(object)
         cand = np.flatnonzero(~res.failed & (res.max_abs_e[:, -1] >= self.rule.conv_tol))
         times, maxe, Z = np.array([self.T]), res.max_abs_e[cand, -1:], res.final_states[:, cand]
+        ends = np.full_like(res.final_states, np.nan)
         for factor in (self.rule.horizon_factor, self.rule.replay_factor):
             if not cand.size:
                 break
@@ -110,9 +117,10 @@ class StaticProblem:
             verdicts = _long_assess(times, maxe, self.T, rule)
             for j, k in enumerate(cand):
                 status[k] = "failed" if cont.failed[j] else verdicts[j].status
+            ends[:, cand] = cont.final_states
             keep = np.array([status[k] == "undecided" for k in cand], dtype=bool)
             cand, maxe, Z = cand[keep], maxe[keep], cont.final_states[:, keep]
-        return scores, status, res.final_states
+        return scores, status, res.final_states, ends
 
     def replay(self, lam: float, u) -> object:
         return confirm_trapped(self.batch.scenario(u, lam), self.T, self.rule)

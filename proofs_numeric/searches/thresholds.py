@@ -36,6 +36,7 @@ from scipy.stats import beta
 from flexflock_base.errors import InvalidArgument
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
+from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
 
 __all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
 
@@ -77,6 +78,11 @@ class DecisionRule:
     max_undecided : float
         A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
         starts is undecided; otherwise it is *undecided* and moves neither end.
+    undecided : UndecidedRule or None
+        Undecided starts classified against the trapping classes (:mod:`.undecided`; classes found from the
+        end states of the screen's trapped starts, Newton only): a start near a saddle class ("metastable") or
+        past a class's end ("ghost") no longer counts towards ``max_undecided`` (it still counts as a failure
+        in every bound); None: no classification.
     n_above : int
         Starts of the final sample above the bracket (lambda uniform in [hi, lam_hi]).
     seed_fraction : float
@@ -97,6 +103,7 @@ class DecisionRule:
     n_carried: int = 8
     confirm_factor: float = 300.0
     classes: ClassSearch | None = None
+    undecided: UndecidedRule | None = None
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
@@ -115,7 +122,10 @@ class DecisionRule:
                    "lambda" if t else "")
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
-                + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided (bisection assumes "
+                + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
+                + (" (a start whose end lies near a saddle trapping class or past a class's end is decided as not "
+                   "trapped there for this count, and still counted as a failure in the bounds)" if self.undecided else "")
+                + f" (bisection assumes "
                 f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
                 "with undecided starts counted as failures (a hit there makes the result inconclusive)")
@@ -143,6 +153,13 @@ class Decision:
     simulations: int
     witness_u: list | None = None
     witness: dict | None = None
+    classified: dict | None = None
+
+    @property
+    def n_open(self) -> int:
+        """Undecided starts that no trapping class decides (``classified``: {class id: {kind: count}})."""
+        done = sum(c for kinds in (self.classified or {}).values() for k, c in kinds.items() if KINDS[k])
+        return self.n_undecided - done
 
     def bound(self, confidence: float) -> float:
         return failure_bound(self.n_undecided, self.n_uniform - self.n_failed, confidence)
@@ -167,6 +184,17 @@ class Threshold:
     rule: str
     reason: str = ""
     above: Decision | None = None
+    undecided_classes: tuple = ()
+
+    def classified_totals(self) -> dict:
+        """{class id: {kind: count}} over every step: how many undecided starts each class decided."""
+        out: dict = {}
+        for d in self.decisions:
+            for cid, kinds in (d.classified or {}).items():
+                for k, c in kinds.items():
+                    out.setdefault(cid, {}).setdefault(k, 0)
+                    out[cid][k] += c
+        return out
 
     @property
     def hi_decision(self) -> Decision | None:
@@ -181,10 +209,12 @@ class Threshold:
                 "uniform_at_hi": hd.n_uniform if hd else 0, "undecided_at_hi": hd.n_undecided if hd else 0,
                 "failure_bound_at_hi": hd.bound(self.confidence) if hd else 1.0,
                 "above": asdict(self.above) if self.above else None,
-                "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
+                "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions],
+                "undecided_classes": list(self.undecided_classes), "undecided_classified": self.classified_totals()}
 
 
-def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list, classes=()) -> Decision:
+def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list, classes=(),
+           known: list | None = None) -> Decision:
     """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
     starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
     search at higher lambda only: a seed is never a witness until it is replayed)."""
@@ -198,7 +228,12 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
             return Decision(lam, True, 0, 0, 0, 0, carried_sims + n_rep, u.tolist(), w)
         carried_sims += n_rep
     U = rng.uniform(size=(rule.n_uniform, problem.dim))
-    scores, status = problem.evaluate(lam, U)
+    classified = None
+    if rule.undecided is not None and hasattr(problem, "evaluate_ends"):
+        scores, status, _Z, ends = problem.evaluate_ends(lam, U)
+        classified = _classify_undecided(problem, lam, status, ends, rule.undecided, known if known is not None else [])
+    else:
+        scores, status = problem.evaluate(lam, U)
     seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
     # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
     sims = carried_sims + len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
@@ -206,22 +241,42 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     sims += hit[1]
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
     if hit[0] is not None:
-        return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2])
+        return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2], classified)
     n_t = 0
     if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
         out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: _decide_witness(problem, lam, u, rule))
         n_t = out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
-            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness, classified)
     alive = [c for c in classes if c.at(lam) is not None] if rule.classes is not None else []
     if alive:
         out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: _decide_witness(problem, lam, u, rule))
         n_t += out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
-            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
-    return Decision(lam, False, len(U), n_und, n_fail, n_t, sims)
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness, classified)
+    return Decision(lam, False, len(U), n_und, n_fail, n_t, sims, classified=classified)
+
+
+def _classify_undecided(problem, lam: float, status, ends, ur: UndecidedRule, known: list) -> dict:
+    """{class id: {kind: count}} of the undecided starts (:mod:`.undecided`); ``known`` grows by the classes
+    of up to ``ur.max_polish`` end states of the screen's trapped starts that no known class matches (Newton
+    only: no simulation)."""
+    n, d_nom, fld = problem.n, problem.batch.base.d_nom, problem.field
+    trapped = np.flatnonzero(np.asarray(status) == "trapped")
+    if trapped.size and ur.max_polish:
+        got = classify_runs(ends[:, trapped], n, fld, lam, d_nom, known, ur)
+        fresh = [k for k, g in zip(trapped, got) if g is None][:ur.max_polish]
+        if fresh:
+            known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known))
+    und = np.flatnonzero(np.asarray(status) == "undecided")
+    out: dict = {}
+    for g in classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []:
+        if g is not None:
+            kinds = out.setdefault(g[0], {})
+            kinds[g[1]] = kinds.get(g[1], 0) + 1
+    return out
 
 
 def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False):
@@ -262,6 +317,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     rng = np.random.default_rng(seed)
     seeds: list = []
     classes: list = []
+    known: list = []      # trapping classes the undecided starts are classified against (rule.undecided)
     class_sims = [0]      # reference runs of the witnesses classified for the class-seeded search
     decisions = []
     d = decide(problem, lam_hi, rule, rng, seeds)
@@ -278,14 +334,14 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         if hi - floor <= rule.rel_width * hi:
             break
         mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
-        d = decide(problem, mid, rule, rng, seeds, classes)
+        d = decide(problem, mid, rule, rng, seeds, classes, known)
         decisions.append(d)
         if d.hit:
             lo, floor, lo_source, step = mid, mid, "witness", 2 * step
             _add_classes(problem, d, rule, classes, class_sims)
             seeds.append(np.asarray(d.witness_u, float))
             del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
-        elif d.n_undecided > rule.max_undecided * d.n_uniform:
+        elif d.n_open > rule.max_undecided * d.n_uniform:
             floor, step = mid, 2 * step
         else:
             hi, climbing = mid, False
@@ -293,7 +349,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     above = verify_above(problem, hi, lam_hi, rule, rng)
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
-    undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
+    undecided = [x.lam for x in decisions if not x.hit and x.n_open > rule.max_undecided * x.n_uniform]
     if status == "bracketed":
         reason = ""
     elif undecided:
@@ -307,7 +363,15 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
                                           "monotonically here, lambda_c >= that value")
         lo, lo_source = above.lam, "witness above the bracket"
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
-                     rule.text(), reason=reason, above=above)
+                     rule.text(), reason=reason, above=above, undecided_classes=tuple(_class_row(k) for k in known))
+
+
+def _class_row(kc) -> dict:
+    """What the ledger records of a class the undecided starts were classified against."""
+    p = kc.seed.problem
+    return {"id": kc.seed.id, "n": p.n, "potential": p.potential, "lambda": kc.seed.lam,
+            "edges": [list(e) for e in p.edges], "modes": list(p.modes),
+            "critical_point_X": [list(map(float, x)) for x in kc.seed.X], "lambda_vanish": kc.vanish}
 
 
 def _add_classes(problem, d: Decision, rule: DecisionRule, classes: list, cost: list) -> None:

@@ -1,0 +1,167 @@
+"""Undecided runs classified against the trapping classes (issue 22 item 3).
+
+A start the trap rule leaves *undecided* (neither converged nor trapped by replay_factor T) is usually sitting
+near a trapping state that is slow to reach or slow to leave. Its end state is compared with every known class
+(:class:`KnownClass`): the class's saturated edges (its *core*: the edges with s at a bound, the agents they
+join) are matched against the run under every injective relabelling of the core's agents; the run is *near*
+the class when, on the core's edges, max |mu - mu*| <= ``match_tol`` x d_nom and s is within ``sat_tol`` of the
+class's bound (1 - mode ln(s)/lambda <= sat_tol). Rest edges and the agents outside the core are not compared:
+they carry no force at the trapping state (a class with free agents is a family, and its members differ there).
+
+What a match decides (``kind``), from the class at the run's lambda (Newton continuation,
+:meth:`~.class_seeded.ClassSeed.at`, and the linearisation of the holonomic reduction,
+:func:`proofs_numeric.equilibria.flow.linearisation`):
+
+* ``"metastable"``: the class exists at lambda and has an unstable eigenvalue (a saddle): the run leaves it.
+  Decided as *not trapped in that class*; its eventual fate is not claimed, so for the failure bound it still
+  counts as a failure (undecided), but it no longer makes the lambda undecided;
+* ``"ghost"``: lambda is above the class's end (``lambda_vanish_hi``; the run is compared with the class at
+  its end): no trapping state of that structure exists at lambda, the run is in the slow passage past it.
+  Decided as for metastable;
+* ``"trapped"``: the class exists at lambda with no unstable eigenvalue: the run is counted as trapped (a
+  failure); it is never a witness by itself (a witness is a replayed run);
+* no match: the run stays undecided.
+
+New classes are found from the undecided runs themselves (:func:`discover`: the end state polished into a
+constrained critical point, :func:`proofs_numeric.equilibria.trapping.classify`; Newton only, no simulation).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexflock_base.errors import InvalidArgument
+
+from proofs_numeric.equilibria.critical import REST, gauge, positions, vanishing_lambda
+from proofs_numeric.equilibria.flow import linearisation
+from proofs_numeric.equilibria.trapping import AsymptoticState, _gradient_points, classify
+from proofs_numeric.searches.class_seeded import ClassSeed
+
+__all__ = ["KINDS", "KnownClass", "UndecidedRule", "classify_runs", "discover", "end_state"]
+
+#: what a match decides: True when the run no longer makes its lambda undecided
+KINDS = {"metastable": True, "ghost": True, "trapped": False}
+
+
+@dataclass(frozen=True)
+class UndecidedRule:
+    """Tolerances of the match (module docstring).
+
+    Attributes
+    ----------
+    match_tol : float
+        max |mu - mu*| on the core's edges, in units of d_nom.
+    sat_tol : float
+        1 - mode ln(s)/lambda on the core's edges at most this.
+    max_polish : int
+        Unmatched undecided end states polished into new classes per lambda (Newton, no simulation).
+    """
+
+    match_tol: float = 0.05
+    sat_tol: float = 0.05
+    max_polish: int = 2
+
+    def __post_init__(self):
+        if not (self.match_tol > 0 and 0 < self.sat_tol < 1 and self.max_polish >= 0):
+            raise InvalidArgument(f"UndecidedRule: bad settings {self}")
+
+
+@dataclass
+class KnownClass:
+    """A class as the classifier uses it: the seed, where it ends, and its state per lambda (cached)."""
+
+    seed: ClassSeed
+    vanish: dict
+    states: dict = field(default_factory=dict)
+
+    @classmethod
+    def of_seed(cls, seed: ClassSeed) -> KnownClass:
+        return cls(seed, vanishing_lambda(seed.problem, gauge(np.asarray(seed.X, float)), seed.lam).to_dict())
+
+    @property
+    def end(self) -> float | None:
+        return self.vanish.get("lambda_vanish_hi")
+
+    def at(self, lam: float) -> tuple[str, np.ndarray] | None:
+        """(kind, X (N, 2)) of the class at ``lam``: the class's own state where it exists (kind "trapped" or
+        "metastable" by the linearisation there), at its end when lam is above it ("ghost"); None if neither."""
+        key = round(float(lam), 12)
+        if key not in self.states:
+            self.states[key] = self._at(float(lam))
+        return self.states[key]
+
+    def _at(self, lam: float):
+        end = self.end
+        if end is not None and lam >= end:
+            X = self.seed.at(self.vanish["lambda_vanish_lo"])
+            return None if X is None else ("ghost", X)
+        X = self.seed.at(lam)
+        if X is None:
+            return None
+        lin = linearisation(self.seed.problem, gauge(X), lam)
+        return ("metastable" if lin["n_positive"] else "trapped"), X
+
+
+def end_state(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float):
+    """(X (N, 2), mu (M,), ln(s)/lambda (M,)) of one batch state Z (nz,) on the complete graph's edges in
+    sorted order (the batch's layout: x, y, theta, d)."""
+    X = _gradient_points(field_name, Z[:n], Z[n:2 * n])
+    I, J = np.array(list(itertools.combinations(range(n), 2))).T
+    mu = np.hypot(*(X[I] - X[J]).T)
+    return X, mu, np.tanh((Z[3 * n:] - d_nom) / 2)
+
+
+def _near(kc: KnownClass, Xc: np.ndarray, mu_run: np.ndarray, frac: np.ndarray, n: int, d_nom: float,
+          rule: UndecidedRule) -> bool:
+    prob = kc.seed.problem
+    sat = [k for k, m in enumerate(prob.modes) if m != REST]
+    edges = [prob.edges[k] for k in sat]
+    modes = np.array([prob.modes[k] for k in sat])
+    core = sorted({a for e in edges for a in e})
+    mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in edges])
+    index = {e: k for k, e in enumerate(itertools.combinations(range(n), 2))}
+    pos = {a: k for k, a in enumerate(core)}
+    for perm in itertools.permutations(range(n), len(core)):
+        ks = [index[tuple(sorted((perm[pos[i]], perm[pos[j]])))] for i, j in edges]
+        if (np.max(np.abs(mu_run[ks] - mu_c)) <= rule.match_tol * d_nom
+                and np.max(1.0 - modes * frac[ks]) <= rule.sat_tol):
+            return True
+    return False
+
+
+def classify_runs(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, classes, rule: UndecidedRule
+                  ) -> list:
+    """Per column of Z (nz, K): (class id, kind) of the first known class the end state is near, or None."""
+    out = []
+    alive = [(kc, got) for kc in classes if kc.seed.n == n for got in [kc.at(lam)] if got is not None]
+    for z in np.asarray(Z, float).T:
+        if not np.all(np.isfinite(z)):
+            out.append(None)
+            continue
+        _X, mu, frac = end_state(z, n, field_name, lam, d_nom)
+        out.append(next(((kc.seed.id, kind) for kc, (kind, Xc) in alive
+                         if _near(kc, Xc, mu, frac, n, d_nom, rule)), None))
+    return out
+
+
+def discover(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, known: list) -> list:
+    """New :class:`KnownClass` es from end states (nz, K) (each polished, :func:`classify`), those not
+    already known by id."""
+    states = []
+    for k, z in enumerate(np.asarray(Z, float).T):
+        X, mu, frac = end_state(z, n, field_name, lam, d_nom)
+        e = mu - d_nom * np.exp(lam * frac)
+        edges = tuple(itertools.combinations(range(n), 2))
+        modes = tuple(int(np.sign(v)) if abs(v) >= 1e-3 else REST for v in e)
+        if not any(modes):
+            continue
+        states.append(AsymptoticState({"claim": "undecided run", "artifact": f"end state {k}"}, n, lam, d_nom, 10.0,
+                                      None, field_name, "quadratic", "complete", edges, modes, X, mu, e, frac,
+                                      np.zeros(len(edges)), 0.0, 0.0, float(np.max(np.abs(e)))))
+    got, _notes = classify(states)
+    ids = {kc.seed.id for kc in known}
+    return [KnownClass(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n)))), c.vanish)
+            for c in got if c.id not in ids]
