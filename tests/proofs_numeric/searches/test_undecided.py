@@ -1,0 +1,102 @@
+"""The collinear-triple trapping class recovered from a planted state, and undecided runs classified against it
+(issue 22 items 1 and 3). Newton only: no simulation."""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from proofs_numeric.equilibria.critical import HI, LO, REST, positions
+from proofs_numeric.equilibria.trapping import AsymptoticState, classify
+from proofs_numeric.searches.class_seeded import ClassSeed
+from proofs_numeric.searches.undecided import KnownClass, UndecidedRule, classify_runs
+
+LAM, DN, N = 0.33, 2.0, 5
+EDGES = tuple(itertools.combinations(range(N), 2))
+
+
+def _planted_X(lam: float = LAM) -> np.ndarray:
+    """Gradient points of the collinear triple (agents 0, 1, 2 at 0, a, 2a; a = (D_lo + D_hi)/3) with agents 3
+    and 4 at rest on every edge (distances inside (D_lo, D_hi))."""
+    a = DN * (math.exp(-lam) + math.exp(lam)) / 3
+    return np.array([[0, 0], [a, 0], [2 * a, 0], [a - 0.75, 1.6], [a + 0.75, 1.6]], float)
+
+
+def _frac(X: np.ndarray, lam: float, modes) -> np.ndarray:
+    """ln(s)/lambda: the bound on a saturated edge, mu/d_nom (e = 0) on a rest edge."""
+    mu = np.array([math.hypot(*(X[i] - X[j])) for i, j in EDGES])
+    return np.array([m if m != REST else math.log(v / DN) / lam for m, v in zip(modes, mu)])
+
+
+def _state(X: np.ndarray, lam: float) -> AsymptoticState:
+    mu = np.array([math.hypot(*(X[i] - X[j])) for i, j in EDGES])
+    sat = {(0, 1): LO, (1, 2): LO, (0, 2): HI}
+    modes = tuple(sat.get(e, REST) for e in EDGES)
+    frac = _frac(X, lam, modes)
+    e = mu - DN * np.exp(lam * frac)
+    return AsymptoticState({"claim": "planted"}, N, lam, DN, 10.0, None, "quadratic", "quadratic", "complete", EDGES,
+                           modes, X, mu, e, frac, np.zeros(len(EDGES)), 0.0, 0.0, float(np.max(np.abs(e))))
+
+
+@pytest.fixture(scope="module")
+def planted():
+    classes, notes = classify([_state(_planted_X(), LAM)])
+    assert len(classes) == 1, notes
+    return classes[0]
+
+
+def test_planted_collinear_class_recovered(planted):
+    d = planted.to_dict()
+    assert d["active_bounds"]["counts"] == {"upper": 1, "lower": 2, "rest": 7}
+    assert d["ratios"][:2] == pytest.approx([1.0, 1.0]) and d["ratios"][-1] == pytest.approx(2.0)
+    assert "collinear" in d["description"]
+    assert d["closed_form"]["lambda_vanish"] == pytest.approx(math.log(2) / 2)
+    v = d["lambda_vanish"]
+    assert v["lambda_vanish_lo"] - 1e-8 <= math.log(2) / 2 <= v["lambda_vanish_hi"] + 1e-8
+    assert d["certificate"]["status"] == "PROVED"
+    # the buckling of the middle agent: the holonomic reduction has an unstable eigenvalue
+    assert d["linearisation"]["at_lambda"]["n_positive"] >= 1
+    assert "metastable" in d["explains"]
+
+
+def _Z(X: np.ndarray, frac: np.ndarray, perm) -> np.ndarray:
+    """A batch state (x, y, theta, d on the sorted complete graph) for gradient points X (quadratic field: X = -2 p)
+    with the agents relabelled by ``perm`` (new agent perm[k] is old agent k)."""
+    p = -X / 2
+    new = np.empty_like(p)
+    new[list(perm)] = p
+    f = {tuple(sorted((perm[i], perm[j]))): v for (i, j), v in zip(EDGES, frac)}
+    d = DN + 2 * np.arctanh(np.clip([f[e] for e in EDGES], -1 + 1e-6, 1 - 1e-6))
+    return np.r_[new[:, 0], new[:, 1], np.zeros(N), d]
+
+
+def _known(planted) -> KnownClass:
+    c = planted
+    return KnownClass(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, N)))), c.vanish)
+
+
+def test_undecided_run_near_the_class_is_classified_and_one_near_nothing_is_not(planted):
+    kc = _known(planted)
+    Xc = kc.at(LAM)[1]
+    frac = _frac(Xc, LAM, kc.seed.problem.modes)     # the class's own labelling
+    rng = np.random.default_rng(3)
+    # near: the class's configuration moved by 0.01 d_nom, s a little short of its bounds, agents relabelled
+    near = _Z(Xc + 0.01 * rng.standard_normal(Xc.shape), 0.99 * frac, (3, 0, 4, 1, 2))
+    # nothing: a random configuration with every s at mid-range
+    far = _Z(rng.uniform(-3, 3, size=(N, 2)), np.zeros(len(EDGES)), tuple(range(N)))
+    got = classify_runs(np.column_stack([near, far]), N, "quadratic", LAM, DN, [kc], UndecidedRule())
+    assert got == [(kc.seed.id, "metastable"), None]
+
+
+def test_past_the_class_end_a_run_near_it_is_a_ghost(planted):
+    kc = _known(planted)
+    lam = 0.35     # > ln(2)/2: the class does not exist, the run is compared with the class at its end
+    Xe = kc.at(lam)[1]
+    frac = _frac(Xe, kc.vanish["lambda_vanish_lo"], kc.seed.problem.modes)
+    z = _Z(Xe, 0.995 * frac, tuple(range(N)))
+    assert classify_runs(z[:, None], N, "quadratic", lam, DN, [kc], UndecidedRule()) == [(kc.seed.id, "ghost")]
+    # a looser saturation than sat_tol is not near
+    z = _Z(Xe, 0.5 * frac, tuple(range(N)))
+    assert classify_runs(z[:, None], N, "quadratic", lam, DN, [kc], UndecidedRule()) == [None]
