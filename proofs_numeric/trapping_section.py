@@ -40,7 +40,9 @@ def trapping_section(ledger: dict, ledger_dir, tol: TrappingOptions = TRAP, *, u
     cached in the per-user cache by the witnesses' content hashes, the tolerances and this package's source."""
     ledger_dir = Path(ledger_dir)
     wits = [(w.get("claim_id"), w.get("path"), w.get("sha256")) for w in (ledger.get("artifacts") or {}).get("witnesses", [])]
-    k = cache.key("trapping", wits, asdict(tol), cache.source_hash(Path(__file__).parent),
+    from_thresholds = [(r.get("id"), r.get("lambda")) for t in ledger.get("thresholds") or []
+                       for r in t.get("undecided_classes") or []]
+    k = cache.key("trapping", wits, from_thresholds, asdict(tol), cache.source_hash(Path(__file__).parent),
                   cache.source_hash(Path(__file__).parent.parent))
     hit = cache.get("trapping", k) if use_cache else None
     if hit is not None:
@@ -70,4 +72,23 @@ def _section(ledger: dict, ledger_dir: Path, tol: TrappingOptions) -> dict:
             continue
         states.append(st)
     classes, more = classify(states, tol)
-    return {"classes": [c.to_dict() for c in classes], "notes": notes + more, "n_witnesses": len(states)}
+    rows = [c.to_dict() for c in classes]
+    return {"classes": rows + threshold_classes(ledger.get("thresholds"), {r["id"] for r in rows}),
+            "notes": notes + more, "n_witnesses": len(states)}
+
+
+def threshold_classes(thresholds, known_ids: set) -> list:
+    """The classes the threshold bisections found from their own screens (``undecided_classes`` of each
+    entry: end states polished into critical points, certified and continued there; no simulation here), those
+    not already among the witnesses' classes, each with where it came from and how many undecided starts it
+    decided (``undecided_classified``)."""
+    out, seen = [], set(known_ids)
+    for t in thresholds or []:
+        for row in t.get("undecided_classes") or []:
+            if row.get("id") in seen or "description" not in row:
+                continue
+            seen.add(row["id"])
+            where = f"{t.get('claim')} N = {t.get('n')}, {t.get('field')}"
+            out.append(dict(row, source=f"threshold bisection's screen ({where}): end states of its trapped starts",
+                            undecided_decided=(t.get("undecided_classified") or {}).get(row["id"], {})))
+    return out

@@ -111,13 +111,21 @@ def threshold_verdicts(thresholds: list) -> list[Verdict]:
     return out
 
 
-def _relation(v: float, lo: float, hi: float) -> str:
+def _relation(v: float, lo: float, hi: float, saddle: bool = False) -> str:
+    if lo <= v <= hi and saddle:
+        return ("ends inside the bracket, but it is a saddle of the holonomic reduction (an unstable eigenvalue): "
+                "runs near it are metastable, so it does not by itself explain lambda_c")
     if lo <= v <= hi:
         return "ends inside the bracket: the class explains lambda_c"
     if v < lo:
         return "ends below the bracket: other failures carry lambda_c above it"
     return ("ends above lambda_c_hi: the class exists there (certified critical point) but no sampled start was "
             "trapped in it (a small basin, or it does not attract the unicycle)")
+
+
+def _saddle(c: dict) -> bool:
+    lin = (c.get("linearisation") or {}).get("at_lambda") or {}
+    return bool(lin.get("n_positive"))
 
 
 def relate_classes(thresholds: list, classes: list) -> None:
@@ -136,5 +144,5 @@ def relate_classes(thresholds: list, classes: list) -> None:
                 continue
             rows.append({"id": c.get("id"), "description": c.get("description", ""), "lambda_vanish": lv,
                          "certified_at": (c.get("certificate") or {}).get("lambda"),
-                         "relation": _relation(lv, t["lambda_c_lo"], t["lambda_c_hi"])})
+                         "relation": _relation(lv, t["lambda_c_lo"], t["lambda_c_hi"], _saddle(c))})
         t["classes"] = rows

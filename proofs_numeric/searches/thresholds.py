@@ -249,7 +249,9 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
             return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness, classified)
-    alive = [c for c in classes if c.at(lam) is not None] if rule.classes is not None else []
+    # the witnesses' classes alive at lam, and the screens' classes that attract there (a saddle's starts escape)
+    screened = [kc.seed for kc in known or [] if (kc.at(lam) or ("",))[0] == "trapped"]
+    alive = [c for c in [*classes, *screened] if c.at(lam) is not None] if rule.classes is not None else []
     if alive:
         out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: _decide_witness(problem, lam, u, rule))
         n_t += out.n_sims
@@ -368,6 +370,8 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
 
 def _class_row(kc) -> dict:
     """What the ledger records of a class the undecided starts were classified against."""
+    if kc.row:
+        return kc.row
     p = kc.seed.problem
     return {"id": kc.seed.id, "n": p.n, "potential": p.potential, "lambda": kc.seed.lam,
             "edges": [list(e) for e in p.edges], "modes": list(p.modes),

@@ -76,6 +76,7 @@ class KnownClass:
     seed: ClassSeed
     vanish: dict
     states: dict = field(default_factory=dict)
+    row: dict = field(default_factory=dict)     # the class's ledger row (TrapClass.to_dict) when discovered here
 
     @classmethod
     def of_seed(cls, seed: ClassSeed) -> KnownClass:
@@ -163,5 +164,5 @@ def discover(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, k
                                       np.zeros(len(edges)), 0.0, 0.0, float(np.max(np.abs(e)))))
     got, _notes = classify(states)
     ids = {kc.seed.id for kc in known}
-    return [KnownClass(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n)))), c.vanish)
-            for c in got if c.id not in ids]
+    return [KnownClass(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n)))), c.vanish,
+                       row=c.to_dict()) for c in got if c.id not in ids]
