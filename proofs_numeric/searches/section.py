@@ -25,6 +25,7 @@ from proofs_numeric.searches.switching_section import (
 from proofs_numeric.searches.targeted import CrossEntropy
 from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
+from proofs_numeric.searches.undecided import UndecidedRule
 
 #: how the lower-end witness of each Theorem 1 threshold is shrunk (each check a tight replay on 30 T)
 SHRINK = ShrinkOptions(max_checks=3)
@@ -58,11 +59,12 @@ class ThresholdProfile:
 THRESHOLD_PROFILES = {
     "quick": ThresholdProfile(((4, "quadratic"), (5, "quadratic")),
                               DecisionRule(n_uniform=64, n_above=96, rel_width=0.02, max_replays=8,
-                                           targeted=CrossEntropy(budget=32, max_replays=2)), lam_hi=0.6,
+                                           targeted=CrossEntropy(budget=32, max_replays=2), undecided=UndecidedRule()),
+                              lam_hi=0.6,
                               switching=SWITCHING_PROFILES["quick"]),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,
-                                          targeted=CrossEntropy(budget=160)), lam_hi=1.2,
+                                          targeted=CrossEntropy(budget=160), undecided=UndecidedRule()), lam_hi=1.2,
                              horizon=Horizon(60.0, 121), switching=SWITCHING_PROFILES["full"]),
 }
 

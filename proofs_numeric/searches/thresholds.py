@@ -124,7 +124,8 @@ class DecisionRule:
                    "that exist at lambda" if self.classes else "")
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
                 + (" (a start whose end lies near a saddle trapping class or past a class's end is decided as not "
-                   "trapped there for this count, and still counted as a failure in the bounds)" if self.undecided else "")
+                   "trapped there for this count, and still counted as a failure in the bounds; a replay that passes the trap "
+                   "rule but ends near such a class is metastable, not a witness)" if self.undecided else "")
                 + f" (bisection assumes "
                 f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
@@ -214,7 +215,7 @@ class Threshold:
 
 
 def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list, classes=(),
-           known: list | None = None) -> Decision:
+           known: list | None = None, ends_out: dict | None = None) -> Decision:
     """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
     starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
     search at higher lambda only: a seed is never a witness until it is replayed)."""
@@ -223,7 +224,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
         C = np.asarray(seeds[-rule.n_carried:], float)
         c_scores, c_status = problem.evaluate(lam, C)
         carried_sims = len(C) + int(np.sum(~(c_scores < math.log10(problem.rule.conv_tol))))
-        u, n_rep, w, _lam = _replay_best(problem, lam, C, c_scores, c_status, rule)
+        u, n_rep, w, _lam = _replay_best(problem, lam, C, c_scores, c_status, rule, known)
         if u is not None:
             return Decision(lam, True, 0, 0, 0, 0, carried_sims + n_rep, u.tolist(), w)
         carried_sims += n_rep
@@ -232,19 +233,21 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     if rule.undecided is not None and hasattr(problem, "evaluate_ends"):
         scores, status, _Z, ends = problem.evaluate_ends(lam, U)
         classified = _classify_undecided(problem, lam, status, ends, rule.undecided, known if known is not None else [])
+        if ends_out is not None:     # the undecided starts' end states, to classify again when classes are found later
+            ends_out["Z"] = ends[:, np.asarray(status) == "undecided"]
     else:
         scores, status = problem.evaluate(lam, U)
     seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
     # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
     sims = carried_sims + len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
-    hit = _replay_best(problem, lam, U, scores, status, rule)
+    hit = _replay_best(problem, lam, U, scores, status, rule, known)
     sims += hit[1]
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
     if hit[0] is not None:
         return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2], classified)
     n_t = 0
     if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
-        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: _decide_witness(problem, lam, u, rule))
+        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: _decide_witness(problem, lam, u, rule, known=known))
         n_t = out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
@@ -253,7 +256,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     screened = [kc.seed for kc in known or [] if (kc.at(lam) or ("",))[0] == "trapped"]
     alive = [c for c in [*classes, *screened] if c.at(lam) is not None] if rule.classes is not None else []
     if alive:
-        out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: _decide_witness(problem, lam, u, rule))
+        out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: _decide_witness(problem, lam, u, rule, known=known))
         n_t += out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
@@ -272,19 +275,25 @@ def _classify_undecided(problem, lam: float, status, ends, ur: UndecidedRule, kn
         fresh = [k for k, g in zip(trapped, got) if g is None][:ur.max_polish]
         if fresh:
             known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known))
-    und = np.flatnonzero(np.asarray(status) == "undecided")
+    return _counts(problem, lam, ends[:, np.asarray(status) == "undecided"], ur, known)
+
+
+def _counts(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> dict:
+    """{class id: {kind: count}} of the end states Z (nz, K) near a known class."""
     out: dict = {}
-    for g in classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []:
+    for g in classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur) if Z.shape[1] else []:
         if g is not None:
             kinds = out.setdefault(g[0], {})
             kinds[g[1]] = kinds.get(g[1], 0) + 1
     return out
 
 
-def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False):
+def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False, known=None):
     """The decider of a witness: the problem's tight replay on [0, replay_factor T] and, when that says trapped,
     the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict
-    (``long_only``: that replay alone, for a start the screen left undecided)."""
+    (``long_only``: that replay alone, for a start the screen left undecided). With ``rule.undecided`` and
+    ``known`` classes, a trapped verdict whose replay ends near a saddle class (or past a class's end) is
+    *undecided* instead: a metastable state is not a witness (:mod:`.undecided`)."""
     if not long_only or not rule.confirm_factor:
         a = problem.replay(lam, u)
         if a.status != "trapped" or not rule.confirm_factor:
@@ -292,10 +301,17 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     # a copy of the problem whose trap rule replays longer (a frozen dataclass with a ``rule``; building the
     # copy compiles nothing: the scenario of u is all a replay needs)
     long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
-    return long.replay(lam, u)
+    if rule.undecided is None or not known or not hasattr(long, "replay_end"):
+        return long.replay(lam, u)
+    a, z = long.replay_end(lam, u)
+    if a.status == "trapped" and z is not None:
+        g = classify_runs(z[:, None], problem.n, problem.field, lam, problem.batch.base.d_nom, known, rule.undecided)[0]
+        if g is not None and KINDS[g[1]]:
+            return replace(a, status="undecided")
+    return a
 
 
-def _replay_best(problem, lam, U, scores, status, rule):
+def _replay_best(problem, lam, U, scores, status, rule, known=None):
     """(witness u or None, replays spent, replay assessment, its lambda) over the trapped candidates, best score
     first (``lam``: a number or one per point)."""
     lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
@@ -305,7 +321,7 @@ def _replay_best(problem, lam, U, scores, status, rule):
     # the best 2 cleared a lambda below a confirmed witness of another seed); both best score first
     cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if status[k] == "undecided"])[:rule.max_replays]
     for j, k in enumerate(cand):
-        a = _decide_witness(problem, float(lams[k]), U[k], rule, long_only=status[k] == "undecided")
+        a = _decide_witness(problem, float(lams[k]), U[k], rule, long_only=status[k] == "undecided", known=known)
         if a.status == "trapped":
             return U[k], j + 1, a.to_dict(), float(lams[k])
     return None, len(cand), None, None
@@ -320,6 +336,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     seeds: list = []
     classes: list = []
     known: list = []      # trapping classes the undecided starts are classified against (rule.undecided)
+    pending: dict = {}    # decision index -> end states of its undecided starts (classified again as classes appear)
     class_sims = [0]      # reference runs of the witnesses classified for the class-seeded search
     decisions = []
     d = decide(problem, lam_hi, rule, rng, seeds)
@@ -336,8 +353,21 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         if hi - floor <= rule.rel_width * hi:
             break
         mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
-        d = decide(problem, mid, rule, rng, seeds, classes, known)
+        n_known, got = len(known), {}
+        d = decide(problem, mid, rule, rng, seeds, classes, known, got)
         decisions.append(d)
+        if "Z" in got and not d.hit:
+            pending[len(decisions) - 1] = got["Z"]
+        if len(known) > n_known and pending:
+            # classes found now decide undecided starts of lambdas decided earlier: such a lambda may be clear
+            for j, Z in pending.items():
+                decisions[j] = replace(decisions[j], classified=_counts(problem, decisions[j].lam, Z, rule.undecided,
+                                                                        known))
+            open_ = [x.lam for x in decisions if not x.hit and x.n_open > rule.max_undecided * x.n_uniform]
+            cleared = [x.lam for x in decisions[:-1] if not x.hit and lo < x.lam < hi and x.lam not in open_]
+            if cleared:
+                hi, climbing = min(cleared), False
+            floor = max([lo] + [v for v in open_ if v < hi])
         if d.hit:
             lo, floor, lo_source, step = mid, mid, "witness", 2 * step
             _add_classes(problem, d, rule, classes, class_sims)
@@ -348,7 +378,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         else:
             hi, climbing = mid, False
     sims = sum(x.simulations for x in decisions) + class_sims[0]
-    above = verify_above(problem, hi, lam_hi, rule, rng)
+    above = verify_above(problem, hi, lam_hi, rule, rng, known)
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
     undecided = [x.lam for x in decisions if not x.hit and x.n_open > rule.max_undecided * x.n_uniform]
@@ -388,14 +418,15 @@ def _add_classes(problem, d: Decision, rule: DecisionRule, classes: list, cost: 
     classes.extend(got)
 
 
-def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator) -> Decision:
+def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator,
+                 known=None) -> Decision:
     """``n_above`` starts, each with its own lambda uniform in [hi, lam_hi] and a uniform initial state: the sample
     the bound "above lambda_c_hi" rests on (no monotonicity assumed). ``lam`` of a hit is the witness's."""
     U = rng.uniform(size=(rule.n_above, problem.dim))
     lams = rng.uniform(hi, lam_hi, size=rule.n_above)
     scores, status = problem.evaluate(lams, U)
     sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
-    u, n_rep, w, lam_w = _replay_best(problem, lams, U, scores, status, rule)
+    u, n_rep, w, lam_w = _replay_best(problem, lams, U, scores, status, rule, known)
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
     return Decision(hi if lam_w is None else lam_w, u is not None, len(U), n_und, n_fail, 0, sims + n_rep,
                     None if u is None else u.tolist(), w)

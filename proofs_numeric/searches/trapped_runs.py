@@ -10,13 +10,20 @@ import numpy as np
 
 from proofs_numeric.core.rules import TRAP, TrapAssessment, TrapRule, assess_trap, max_abs_e_series
 
-__all__ = ["confirm_trapped"]
+__all__ = ["confirm_trapped", "confirm_trapped_end"]
 
 
 def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
     """Replay the scenario ``sc`` with the reference simulator on [0, replay_factor T] at tight tolerances
     and apply the rule (windows on [T, replay_factor T]) to its samples at the window ends (the decider of a
     witness)."""
+    return confirm_trapped_end(sc, T, rule)[0]
+
+
+def confirm_trapped_end(sc, T: float, rule: TrapRule = TRAP) -> tuple[TrapAssessment, np.ndarray | None]:
+    """:func:`confirm_trapped` and the replay's state at its end in the batch layout (x, y, theta, d on the
+    run's pairs in sorted order; shape (3N + M,)), None for a failed run: what a trapping class is matched
+    against (:mod:`.undecided`)."""
     from dataclasses import replace
 
     from flexflock_ref import simulate
@@ -29,9 +36,10 @@ def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
     tr = simulate(long, t_eval=np.unique(np.concatenate([np.linspace(0.0, times[-1], long.samples), times,
                                                          [t_plateau]])))
     if tr.status == "failed":
-        return TrapAssessment("undecided", math.nan, math.nan, math.nan, math.inf, -math.inf, float(times[-1]))
+        return TrapAssessment("undecided", math.nan, math.nan, math.nan, math.inf, -math.inf, float(times[-1])), None
     series = max_abs_e_series(tr)
     idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]
     window = tr.t >= T - 1e-9 * T
     m_plateau = float(series[int(np.argmin(np.abs(tr.t - t_plateau)))])
-    return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule, m_plateau=m_plateau)
+    end = np.r_[tr.x[-1], tr.y[-1], tr.theta[-1], tr.d[-1]]
+    return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule, m_plateau=m_plateau), end
