@@ -117,6 +117,9 @@ def _relation(v: float, lo: float, hi: float, saddle: bool = False) -> str:
                 "runs near it are metastable, so it does not by itself explain lambda_c")
     if lo <= v <= hi:
         return "ends inside the bracket: the class explains lambda_c"
+    if v > hi and saddle:
+        return ("ends above lambda_c_hi, but it is a saddle of the holonomic reduction: starts reach it and leave "
+                "(metastable; the bisection classifies them, they are not witnesses)")
     if v < lo:
         return "ends below the bracket: other failures carry lambda_c above it"
     return ("ends above lambda_c_hi: the class exists there (certified critical point) but no sampled start was "
