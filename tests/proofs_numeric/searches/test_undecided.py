@@ -100,3 +100,64 @@ def test_past_the_class_end_a_run_near_it_is_a_ghost(planted):
     # a looser saturation than sat_tol is not near
     z = _Z(Xe, 0.5 * frac, tuple(range(N)))
     assert classify_runs(z[:, None], N, "quadratic", lam, DN, [kc], UndecidedRule()) == [None]
+
+
+# ---- the bracket rule: classification in `decide`, and a metastable replay that is not a witness ----------------
+
+from dataclasses import dataclass, field as dc_field  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
+
+from proofs_numeric.core.rules import TRAP, TrapAssessment, TrapRule  # noqa: E402
+from proofs_numeric.searches.thresholds import DecisionRule, decide  # noqa: E402
+
+
+@dataclass(frozen=True)
+class _NearSaddle:
+    """A problem whose screen leaves 2 starts trapped and 3 undecided, all ending at the planted collinear
+    triple (a saddle), and whose replays pass the trap rule there (no simulation)."""
+
+    n: int = N
+    field: str = "quadratic"
+    rule: TrapRule = TRAP
+    dim: int = 3 * N
+    T: float = 60.0
+    lambda_star: float = 0.2
+    Z: tuple = dc_field(default=())
+
+    @property
+    def batch(self):
+        return SimpleNamespace(base=SimpleNamespace(d_nom=DN))
+
+    def evaluate_ends(self, lam, U):
+        K = len(U)
+        status = np.array(["trapped"] * 2 + ["undecided"] * 3 + ["converged"] * (K - 5), dtype=object)
+        ends = np.tile(np.asarray(self.Z)[:, None], (1, K))
+        return np.where(status == "converged", -6.0, -2.0), status, ends, ends
+
+    def evaluate(self, lam, U):
+        return self.evaluate_ends(lam, U)[:2]
+
+    def replay_end(self, lam, u):
+        return TrapAssessment("trapped", 0.05, 0.01, 0.01, 0.1, 0.009, 1800.0), np.asarray(self.Z)
+
+    def replay(self, lam, u):
+        return self.replay_end(lam, u)[0]
+
+
+def test_decide_classifies_undecided_starts_and_refuses_a_metastable_witness(planted):
+    kc = _known(planted)
+    Xc = kc.at(LAM)[1]
+    modes = np.array(kc.seed.problem.modes)
+    frac = _frac(Xc, LAM, modes)
+    z = tuple(_Z(Xc, np.where(modes != REST, 0.995, 1.0) * frac, tuple(range(N))))   # s a little short of its bounds
+    prob = _NearSaddle(Z=z)
+    base = DecisionRule(n_uniform=8, n_above=8, max_replays=2, targeted=None, n_carried=0)
+    # without the classification the replayed start is a witness and the undecided starts stay undecided
+    d0 = decide(prob, LAM, base, np.random.default_rng(0), [])
+    assert d0.hit and d0.classified is None
+    known: list = []
+    d = decide(prob, LAM, DecisionRule(**{**base.__dict__, "undecided": UndecidedRule()}), np.random.default_rng(0),
+               [], (), known)
+    assert len(known) == 1 and "collinear" in known[0].row["description"]
+    assert not d.hit                              # the replay ends at a saddle: metastable, not a witness
+    assert d.classified == {known[0].seed.id: {"metastable": 3}} and d.n_open == 0 and d.n_undecided == 3
