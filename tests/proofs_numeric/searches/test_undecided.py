@@ -161,3 +161,15 @@ def test_decide_classifies_undecided_starts_and_refuses_a_metastable_witness(pla
     assert len(known) == 1 and "collinear" in known[0].row["description"]
     assert not d.hit                              # the replay ends at a saddle: metastable, not a witness
     assert d.classified == {known[0].seed.id: {"metastable": 3}} and d.n_open == 0 and d.n_undecided == 3
+
+
+def test_threshold_classes_carried_into_the_trapping_section(planted):
+    from proofs_numeric.trapping_section import threshold_classes
+
+    row = planted.to_dict()
+    t = {"claim": "repair_thm1_feasible", "n": N, "field": "quadratic", "undecided_classes": [row, {"id": "short"}],
+         "undecided_classified": {row["id"]: {"metastable": 7}}}
+    got = threshold_classes([t, dict(t)], set())
+    assert [r["id"] for r in got] == [row["id"]]          # once, and rows without a description are not classes
+    assert got[0]["undecided_decided"] == {"metastable": 7} and "N = 5" in got[0]["source"]
+    assert threshold_classes([t], {row["id"]}) == []      # already a witness class
