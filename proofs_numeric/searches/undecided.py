@@ -34,7 +34,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexflock_base.errors import InvalidArgument
-
 from proofs_numeric.equilibria.critical import REST, gauge, positions, vanishing_lambda
 from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import AsymptoticState, _gradient_points, classify

@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import dataclass
+from dataclasses import field as dc_field
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from proofs_numeric.core.rules import TRAP, TrapAssessment, TrapRule
 from proofs_numeric.equilibria.critical import HI, LO, REST, positions
 from proofs_numeric.equilibria.trapping import AsymptoticState, classify
 from proofs_numeric.searches.class_seeded import ClassSeed
+from proofs_numeric.searches.thresholds import DecisionRule, decide
 from proofs_numeric.searches.undecided import KnownClass, UndecidedRule, classify_runs
 
 LAM, DN, N = 0.33, 2.0, 5
@@ -103,12 +108,6 @@ def test_past_the_class_end_a_run_near_it_is_a_ghost(planted):
 
 
 # ---- the bracket rule: classification in `decide`, and a metastable replay that is not a witness ----------------
-
-from dataclasses import dataclass, field as dc_field  # noqa: E402
-from types import SimpleNamespace  # noqa: E402
-
-from proofs_numeric.core.rules import TRAP, TrapAssessment, TrapRule  # noqa: E402
-from proofs_numeric.searches.thresholds import DecisionRule, decide  # noqa: E402
 
 
 @dataclass(frozen=True)
