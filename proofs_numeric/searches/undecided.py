@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexflock_base.errors import InvalidArgument
-from proofs_numeric.equilibria.critical import REST, gauge, positions, vanishing_lambda
+from proofs_numeric.equilibria.critical import REST, gauge, positions
 from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import AsymptoticState, _gradient_points, classify
 from proofs_numeric.searches.class_seeded import ClassSeed
@@ -76,10 +76,6 @@ class KnownClass:
     vanish: dict
     states: dict = field(default_factory=dict)
     row: dict = field(default_factory=dict)     # the class's ledger row (TrapClass.to_dict) when discovered here
-
-    @classmethod
-    def of_seed(cls, seed: ClassSeed) -> KnownClass:
-        return cls(seed, vanishing_lambda(seed.problem, gauge(np.asarray(seed.X, float)), seed.lam).to_dict())
 
     @property
     def end(self) -> float | None:
