@@ -219,6 +219,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
     starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
     search at higher lambda only: a seed is never a witness until it is replayed)."""
+    known = [] if known is None else known
     carried_sims = 0
     if seeds and rule.n_carried:
         C = np.asarray(seeds[-rule.n_carried:], float)
@@ -232,7 +233,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     classified = None
     if rule.undecided is not None and hasattr(problem, "evaluate_ends"):
         scores, status, _Z, ends = problem.evaluate_ends(lam, U)
-        classified = _classify_undecided(problem, lam, status, ends, rule.undecided, known if known is not None else [])
+        classified = _classify_undecided(problem, lam, status, ends, rule.undecided, known)
         if ends_out is not None:     # the undecided starts' end states, to classify again when classes are found later
             ends_out["Z"] = ends[:, np.asarray(status) == "undecided"]
     else:
@@ -291,9 +292,11 @@ def _counts(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) 
 def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False, known=None):
     """The decider of a witness: the problem's tight replay on [0, replay_factor T] and, when that says trapped,
     the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict
-    (``long_only``: that replay alone, for a start the screen left undecided). With ``rule.undecided`` and
-    ``known`` classes, a trapped verdict whose replay ends near a saddle class (or past a class's end) is
-    *undecided* instead: a metastable state is not a witness (:mod:`.undecided`)."""
+    (``long_only``: that replay alone, for a start the screen left undecided). With ``rule.undecided`` (and
+    ``known``, the classes so far), the end of a trapped replay is matched against the known classes, and, when
+    none matches, polished into its own class (which joins ``known``); a trapped verdict whose replay ends near
+    a saddle class (or past a class's end) is *undecided* instead: a metastable state is not a witness
+    (:mod:`.undecided`)."""
     if not long_only or not rule.confirm_factor:
         a = problem.replay(lam, u)
         if a.status != "trapped" or not rule.confirm_factor:
@@ -301,11 +304,15 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     # a copy of the problem whose trap rule replays longer (a frozen dataclass with a ``rule``; building the
     # copy compiles nothing: the scenario of u is all a replay needs)
     long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
-    if rule.undecided is None or not known or not hasattr(long, "replay_end"):
+    if rule.undecided is None or known is None or not hasattr(long, "replay_end"):
         return long.replay(lam, u)
     a, z = long.replay_end(lam, u)
     if a.status == "trapped" and z is not None:
-        g = classify_runs(z[:, None], problem.n, problem.field, lam, problem.batch.base.d_nom, known, rule.undecided)[0]
+        n, fld, d_nom = problem.n, problem.field, problem.batch.base.d_nom
+        g = classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
+        if g is None:        # the replay's own end, polished into its class (Newton): which class is this witness's
+            known.extend(discover(z[:, None], n, fld, lam, d_nom, known))
+            g = classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
         if g is not None and KINDS[g[1]]:
             return replace(a, status="undecided")
     return a
@@ -339,7 +346,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     pending: dict = {}    # decision index -> end states of its undecided starts (classified again as classes appear)
     class_sims = [0]      # reference runs of the witnesses classified for the class-seeded search
     decisions = []
-    d = decide(problem, lam_hi, rule, rng, seeds)
+    d = decide(problem, lam_hi, rule, rng, seeds, (), known)
     decisions.append(d)
     if d.hit:
         return Threshold("inconclusive", d.lam, math.inf, "witness", tuple(decisions), d.simulations, 1.0,
