@@ -293,9 +293,9 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     """The decider of a witness: the problem's tight replay on [0, replay_factor T] and, when that says trapped,
     the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict
     (``long_only``: that replay alone, for a start the screen left undecided). With ``rule.undecided`` (and
-    ``known``, the classes so far), the end of a trapped replay is matched against the known classes, and, when
-    none matches, polished into its own class (which joins ``known``); a trapped verdict whose replay ends near
-    a saddle class (or past a class's end) is *undecided* instead: a metastable state is not a witness
+    ``known``, the classes so far), the end of a trapped replay is polished into its own critical point (its
+    class joins ``known``), else matched against the known classes; a trapped verdict whose replay ends at a
+    saddle (or near a class past its end) is *undecided* instead: a metastable state is not a witness
     (:mod:`.undecided`)."""
     if not long_only or not rule.confirm_factor:
         a = problem.replay(lam, u)
@@ -309,11 +309,15 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     a, z = long.replay_end(lam, u)
     if a.status == "trapped" and z is not None:
         n, fld, d_nom = problem.n, problem.field, problem.batch.base.d_nom
-        g = classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
-        if g is None:        # the replay's own end, polished into its class (Newton): which class is this witness's
-            known.extend(discover(z[:, None], n, fld, lam, d_nom, known))
+        # the replay's own end polished into its critical point (Newton): a family's members can differ in
+        # stability, so the witness is judged by its own member, else by the known class it is near
+        own = discover(z[:, None], n, fld, lam, d_nom, [])
+        known.extend(c for c in own if c.seed.id not in {k.seed.id for k in known})
+        kind = next((got[0] for c in own for got in [c.at(lam)] if got is not None), None)
+        if kind is None:
             g = classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
-        if g is not None and KINDS[g[1]]:
+            kind = g[1] if g is not None else None
+        if kind is not None and KINDS[kind]:
             return replace(a, status="undecided")
     return a
 
