@@ -123,7 +123,8 @@ class DecisionRule:
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
-                + (" (a start whose end lies near a saddle trapping class or past a class's end is decided as not "
+                + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
+                   "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a replay that passes the trap "
                    "rule but ends near such a class is metastable, not a witness)" if self.undecided else "")
                 + f" (bisection assumes "
@@ -233,7 +234,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     classified = None
     if rule.undecided is not None and hasattr(problem, "evaluate_ends"):
         scores, status, _Z, ends = problem.evaluate_ends(lam, U)
-        classified = _classify_undecided(problem, lam, status, ends, rule.undecided, known)
+        classified = _classify_undecided(problem, lam, status, ends, rule, known)
         if ends_out is not None:     # the undecided starts' end states, to classify again when classes are found later
             ends_out["Z"] = ends[:, np.asarray(status) == "undecided"]
     else:
@@ -265,17 +266,22 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     return Decision(lam, False, len(U), n_und, n_fail, n_t, sims, classified=classified)
 
 
-def _classify_undecided(problem, lam: float, status, ends, ur: UndecidedRule, known: list) -> dict:
+def _sigma_min(problem, rule: DecisionRule) -> float:
+    """The slowest unstable rate that makes a saddle metastable on the long replay (UndecidedRule.escape_efolds)."""
+    return rule.undecided.escape_efolds / (max(rule.confirm_factor, problem.rule.replay_factor) * problem.T)
+
+
+def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, known: list) -> dict:
     """{class id: {kind: count}} of the undecided starts (:mod:`.undecided`); ``known`` grows by the classes
     of up to ``ur.max_polish`` end states of the screen's trapped starts that no known class matches (Newton
     only: no simulation)."""
-    n, d_nom, fld = problem.n, problem.batch.base.d_nom, problem.field
+    n, d_nom, fld, ur = problem.n, problem.batch.base.d_nom, problem.field, rule.undecided
     trapped = np.flatnonzero(np.asarray(status) == "trapped")
     if trapped.size and ur.max_polish:
         got = classify_runs(ends[:, trapped], n, fld, lam, d_nom, known, ur)
         fresh = [k for k, g in zip(trapped, got) if g is None][:ur.max_polish]
         if fresh:
-            known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known))
+            known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
     return _counts(problem, lam, ends[:, np.asarray(status) == "undecided"], ur, known)
 
 
@@ -295,8 +301,8 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     (``long_only``: that replay alone, for a start the screen left undecided). With ``rule.undecided`` (and
     ``known``, the classes so far), the end of a trapped replay is polished into its own critical point (its
     class joins ``known``), else matched against the known classes; a trapped verdict whose replay ends at a
-    saddle (or near a class past its end) is *undecided* instead: a metastable state is not a witness
-    (:mod:`.undecided`)."""
+    saddle fast enough to escape on the long replay (``UndecidedRule.escape_efolds``), or near a class past
+    its end, is *undecided* instead: a metastable state is not a witness (:mod:`.undecided`)."""
     if not long_only or not rule.confirm_factor:
         a = problem.replay(lam, u)
         if a.status != "trapped" or not rule.confirm_factor:
@@ -311,7 +317,7 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
         n, fld, d_nom = problem.n, problem.field, problem.batch.base.d_nom
         # the replay's own end polished into its critical point (Newton): a family's members can differ in
         # stability, so the witness is judged by its own member, else by the known class it is near
-        own = discover(z[:, None], n, fld, lam, d_nom, [])
+        own = discover(z[:, None], n, fld, lam, d_nom, [], sigma_min=_sigma_min(problem, rule))
         known.extend(c for c in own if c.seed.id not in {k.seed.id for k in known})
         kind = next((got[0] for c in own for got in [c.at(lam)] if got is not None), None)
         if kind is None:

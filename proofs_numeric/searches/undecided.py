@@ -57,14 +57,22 @@ class UndecidedRule:
         1 - mode ln(s)/lambda on the core's edges at most this.
     max_polish : int
         Unmatched undecided end states polished into new classes per lambda (Newton, no simulation).
+    escape_efolds : float
+        A saddle is *metastable* only if its unstable rate sigma grows a perturbation by at least this many
+        e-folds within the horizon the runs are judged on (sigma x horizon >= escape_efolds; the bisection's
+        horizon is its long replay, confirm_factor T); a slower saddle holds a run longer than any replay
+        checks and counts as trapped. Why: at N = 5, lambda = 0.3412 the collinear triple has sigma = 9.6e-4
+        (17 e-folds on 300 T = 18000) and all 14 of 14 runs on it converged by 300 T; an N = 6 state at
+        0.3382 with sigma = 3.3e-5 (0.6 e-folds) stayed trapped to 1000 T.
     """
 
     match_tol: float = 0.05
     sat_tol: float = 0.05
     max_polish: int = 2
+    escape_efolds: float = 5.0
 
     def __post_init__(self):
-        if not (self.match_tol > 0 and 0 < self.sat_tol < 1 and self.max_polish >= 0):
+        if not (self.match_tol > 0 and 0 < self.sat_tol < 1 and self.max_polish >= 0 and self.escape_efolds > 0):
             raise InvalidArgument(f"UndecidedRule: bad settings {self}")
 
 
@@ -76,6 +84,7 @@ class KnownClass:
     vanish: dict
     states: dict = field(default_factory=dict)
     row: dict = field(default_factory=dict)     # the class's ledger row (TrapClass.to_dict) when discovered here
+    sigma_min: float = 0.0                      # a saddle is metastable when its unstable rate exceeds this
 
     @property
     def end(self) -> float | None:
@@ -83,7 +92,8 @@ class KnownClass:
 
     def at(self, lam: float) -> tuple[str, np.ndarray] | None:
         """(kind, X (N, 2)) of the class at ``lam``: the class's own state where it exists (kind "trapped" or
-        "metastable" by the linearisation there), at its end when lam is above it ("ghost"); None if neither."""
+        "metastable" by the linearisation there: an unstable rate above ``sigma_min``), at its end when lam is
+        above it ("ghost"); None if neither."""
         key = round(float(lam), 12)
         if key not in self.states:
             self.states[key] = self._at(float(lam))
@@ -98,7 +108,8 @@ class KnownClass:
         if X is None:
             return None
         lin = linearisation(self.seed.problem, gauge(X), lam)
-        return ("metastable" if lin["n_positive"] else "trapped"), X
+        sigma = lin["max_real_nonzero"] if lin["n_positive"] else 0.0
+        return ("metastable" if sigma > self.sigma_min else "trapped"), X
 
 
 def end_state(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float):
@@ -143,9 +154,10 @@ def classify_runs(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: flo
     return out
 
 
-def discover(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, known: list) -> list:
+def discover(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, known: list, *,
+             sigma_min: float = 0.0) -> list:
     """New :class:`KnownClass` es from end states (nz, K) (each polished, :func:`classify`), those not
-    already known by id."""
+    already known by id (``sigma_min``: :attr:`KnownClass.sigma_min`)."""
     states = []
     for k, z in enumerate(np.asarray(Z, float).T):
         X, mu, frac = end_state(z, n, field_name, lam, d_nom)
@@ -160,4 +172,4 @@ def discover(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, k
     got, _notes = classify(states)
     ids = {kc.seed.id for kc in known}
     return [KnownClass(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n)))), c.vanish,
-                       row=c.to_dict()) for c in got if c.id not in ids]
+                       row=c.to_dict(), sigma_min=sigma_min) for c in got if c.id not in ids]

@@ -93,6 +93,9 @@ def test_undecided_run_near_the_class_is_classified_and_one_near_nothing_is_not(
     far = _Z(rng.uniform(-3, 3, size=(N, 2)), np.zeros(len(EDGES)), tuple(range(N)))
     got = classify_runs(np.column_stack([near, far]), N, "quadratic", LAM, DN, [kc], UndecidedRule())
     assert got == [(kc.seed.id, "metastable"), None]
+    # a saddle too slow to escape on the horizon the runs are judged on holds them: trapped, not metastable
+    slow = KnownClass(kc.seed, kc.vanish, sigma_min=1.0)
+    assert classify_runs(near[:, None], N, "quadratic", LAM, DN, [slow], UndecidedRule()) == [(kc.seed.id, "trapped")]
 
 
 def test_past_the_class_end_a_run_near_it_is_a_ghost(planted):
