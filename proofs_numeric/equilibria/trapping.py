@@ -251,7 +251,8 @@ class TrapClass:
                                      strict_min=hessian_min_eig(p, self.u, self.lam) > 0,
                                      attracting=all(x.get("attracting_holonomic") for x in self.linear.values()
                                                     if isinstance(x, dict)),
-                                     core=core_closed_form(p, mu)),
+                                     core=core_closed_form(p, mu),
+                                     sigma=float((self.linear.get("at_lambda") or {}).get("max_real_nonzero") or math.inf)),
                 "closed_form": core_closed_form(p, mu),
                 "witnesses": [dict(s.to_dict(), distance_to_critical_point=m) for s, m in zip(self.states, self.match)],
                 "certificate": self.certificate}
@@ -344,7 +345,7 @@ def closed_form_match(lo: float, hi: float) -> str | None:
 
 
 def explains(vanish: dict, lam_star: float | None, *, isolated: bool = True, strict_min: bool = True,
-             attracting: bool = True, core: dict | None = None) -> str:
+             attracting: bool = True, core: dict | None = None, sigma: float = math.inf) -> str:
     """What the class's end says about the thresholds (a bound on lambda_c only for an isolated critical point
     that is a strict local minimum of W: a family's continuation follows one member)."""
     lo, hi = vanish.get("lambda_vanish_lo"), vanish.get("lambda_vanish_hi")
@@ -353,8 +354,9 @@ def explains(vanish: dict, lam_star: float | None, *, isolated: bool = True, str
     if not isolated and core is not None and lo - 1e-8 <= core["lambda_vanish"] <= hi + 1e-8:
         return (f"a family whose saturated core ({core['core']}) ends at {core['expression']} = "
                 f"{core['lambda_vanish']:.7g} in closed form, equal to the continuation's [{lo:.6g}, {hi:.6g}]"
-                + ("" if attracting else "; not attracting for the holonomic reduction (an unstable eigenvalue): "
-                   "runs near it are metastable and no bound on lambda_c is drawn from it"))
+                + ("" if attracting else f"; not attracting for the holonomic reduction (unstable rate {sigma:.3g}, "
+                   f"e-folding time {1 / sigma:.3g} if positive): runs near it leave, slowly where the rate is small; "
+                   "no bound on lambda_c is drawn from the linearisation"))
     if not isolated:
         return (f"a family of critical points (see lambda_vanish.caveat): the member followed ends in [{lo:.6g}, "
                 f"{hi:.6g}]; no bound on lambda_c is drawn from it")

@@ -113,22 +113,29 @@ def threshold_verdicts(thresholds: list) -> list[Verdict]:
 
 def _relation(v: float, lo: float, hi: float, saddle: bool = False) -> str:
     if lo <= v <= hi and saddle:
-        return ("ends inside the bracket, but it is a saddle of the holonomic reduction (an unstable eigenvalue): "
-                "runs near it are metastable, so it does not by itself explain lambda_c")
+        return ("ends inside the bracket, but it is a saddle of the holonomic reduction that runs leave within the "
+                "long replay: they are metastable, so it does not by itself explain lambda_c")
     if lo <= v <= hi:
         return "ends inside the bracket: the class explains lambda_c"
     if v > hi and saddle:
-        return ("ends above lambda_c_hi, but it is a saddle of the holonomic reduction: starts reach it and leave "
-                "(metastable; the bisection classifies them, they are not witnesses)")
+        return ("ends above lambda_c_hi, but it is a saddle of the holonomic reduction that runs leave within the "
+                "long replay (metastable; the bisection classifies them, they are not witnesses)")
     if v < lo:
         return "ends below the bracket: other failures carry lambda_c above it"
     return ("ends above lambda_c_hi: the class exists there (certified critical point) but no sampled start was "
             "trapped in it (a small basin, or it does not attract the unicycle)")
 
 
-def _saddle(c: dict) -> bool:
+def _saddle(c: dict, t: dict) -> bool:
+    """A saddle that escapes within the bisection's long replay by ``escape_efolds`` e-folds (the threshold
+    entry's rule, :class:`proofs_numeric.searches.undecided.UndecidedRule`); a slower saddle holds runs there."""
     lin = (c.get("linearisation") or {}).get("at_lambda") or {}
-    return bool(lin.get("n_positive"))
+    if not lin.get("n_positive"):
+        return False
+    dec = t.get("decision") or {}
+    efolds = (dec.get("undecided") or {}).get("escape_efolds")
+    horizon = float(dec.get("confirm_factor") or 0) * float(t.get("horizon") or 0)
+    return efolds is None or not horizon or float(lin.get("max_real_nonzero") or 0) * horizon >= float(efolds)
 
 
 def relate_classes(thresholds: list, classes: list) -> None:
@@ -147,5 +154,5 @@ def relate_classes(thresholds: list, classes: list) -> None:
                 continue
             rows.append({"id": c.get("id"), "description": c.get("description", ""), "lambda_vanish": lv,
                          "certified_at": (c.get("certificate") or {}).get("lambda"),
-                         "relation": _relation(lv, t["lambda_c_lo"], t["lambda_c_hi"], _saddle(c))})
+                         "relation": _relation(lv, t["lambda_c_lo"], t["lambda_c_hi"], _saddle(c, t))})
         t["classes"] = rows

@@ -63,7 +63,7 @@ def test_planted_collinear_class_recovered(planted):
     assert d["certificate"]["status"] == "PROVED"
     # the buckling of the middle agent: the holonomic reduction has an unstable eigenvalue
     assert d["linearisation"]["at_lambda"]["n_positive"] >= 1
-    assert "metastable" in d["explains"]
+    assert "unstable rate" in d["explains"] and "ln(2)/2" in d["explains"]
 
 
 def _Z(X: np.ndarray, frac: np.ndarray, perm) -> np.ndarray:
