@@ -61,15 +61,17 @@ class UndecidedRule:
         A saddle is *metastable* only if its unstable rate sigma grows a perturbation by at least this many
         e-folds within the horizon the runs are judged on (sigma x horizon >= escape_efolds; the bisection's
         horizon is its long replay, confirm_factor T); a slower saddle holds a run longer than any replay
-        checks and counts as trapped. Why: at N = 5, lambda = 0.3412 the collinear triple has sigma = 9.6e-4
-        (17 e-folds on 300 T = 18000) and all 14 of 14 runs on it converged by 300 T; an N = 6 state at
-        0.3382 with sigma = 3.3e-5 (0.6 e-folds) stayed trapped to 1000 T.
+        checks and counts as trapped. Why 1: at N = 5, lambda = 0.3412 the collinear triple has
+        sigma = 9.6e-4 (17 e-folds on 300 T = 18000) and all 14 of 14 runs on it converged by 300 T; at N = 6,
+        0.3438 a run on the collinear triple (sigma = 1.1e-4: 2 e-folds) passed the 300 T rule and was leaving by
+        1000 T (max|e| 0.0053 -> 0.0038); an N = 6 state at 0.3382 (3 edges up, 6 down, sigma = 3.3e-5: 0.6
+        e-folds) stayed trapped to 1000 T.
     """
 
     match_tol: float = 0.05
     sat_tol: float = 0.05
     max_polish: int = 2
-    escape_efolds: float = 5.0
+    escape_efolds: float = 1.0
 
     def __post_init__(self):
         if not (self.match_tol > 0 and 0 < self.sat_tol < 1 and self.max_polish >= 0 and self.escape_efolds > 0):
