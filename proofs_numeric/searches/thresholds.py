@@ -273,8 +273,9 @@ def _sigma_min(problem, rule: DecisionRule) -> float:
 
 def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, known: list) -> dict:
     """{class id: {kind: count}} of the undecided starts (:mod:`.undecided`); ``known`` grows by the classes
-    of up to ``ur.max_polish`` end states of the screen's trapped starts that no known class matches (Newton
-    only: no simulation)."""
+    of up to ``ur.max_polish`` end states of the screen's trapped starts that no known class matches, and, when
+    the open undecided starts are still too many to clear the lambda, of as many of those (Newton only: no
+    simulation)."""
     n, d_nom, fld, ur = problem.n, problem.batch.base.d_nom, problem.field, rule.undecided
     trapped = np.flatnonzero(np.asarray(status) == "trapped")
     if trapped.size and ur.max_polish:
@@ -282,7 +283,16 @@ def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, k
         fresh = [k for k, g in zip(trapped, got) if g is None][:ur.max_polish]
         if fresh:
             known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
-    return _counts(problem, lam, ends[:, np.asarray(status) == "undecided"], ur, known)
+    und = np.flatnonzero(np.asarray(status) == "undecided")
+    got = classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []
+    open_ = [k for k, g in zip(und, got) if g is None or not KINDS[g[1]]]
+    if len(open_) > rule.max_undecided * len(status) and ur.max_polish:
+        # too many open to clear this lambda: polish a few of them too (a new class, or a new member of a known
+        # family that exists here when the one followed down in lambda does not)
+        pick = [k for k, g in zip(und, got) if g is None][:ur.max_polish]
+        if pick:
+            known.extend(discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
+    return _counts(problem, lam, ends[:, und], ur, known)
 
 
 def _counts(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> dict:

@@ -80,13 +80,22 @@ class UndecidedRule:
 
 @dataclass
 class KnownClass:
-    """A class as the classifier uses it: the seed, where it ends, and its state per lambda (cached)."""
+    """A class as the classifier uses it: the seed, where it ends, and its state per lambda (cached).
+
+    ``members``: further critical points of the same class (a family's members differ in where their free
+    agents sit, and a member followed down in lambda can lose its rest edges' range while the core lives on);
+    :meth:`at` uses the first member that exists at lambda."""
 
     seed: ClassSeed
     vanish: dict
     states: dict = field(default_factory=dict)
     row: dict = field(default_factory=dict)     # the class's ledger row (TrapClass.to_dict) when discovered here
     sigma_min: float = 0.0                      # a saddle is metastable when its unstable rate exceeds this
+    members: list = field(default_factory=list)
+
+    def add_member(self, seed: ClassSeed) -> None:
+        self.members.append(seed)
+        self.states = {k: v for k, v in self.states.items() if v is not None}   # None may now have an answer
 
     @property
     def end(self) -> float | None:
@@ -106,10 +115,13 @@ class KnownClass:
         if end is not None and lam >= end:
             X = self.seed.at(self.vanish["lambda_vanish_lo"])
             return None if X is None else ("ghost", X)
-        X = self.seed.at(lam)
-        if X is None:
+        for seed in (self.seed, *self.members):
+            X = seed.at(lam)
+            if X is not None:
+                break
+        else:
             return None
-        lin = linearisation(self.seed.problem, gauge(X), lam)
+        lin = linearisation(seed.problem, gauge(X), lam)
         sigma = lin["max_real_nonzero"] if lin["n_positive"] else 0.0
         return ("metastable" if sigma > self.sigma_min else "trapped"), X
 
@@ -172,6 +184,10 @@ def discover(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, k
                                       None, field_name, "quadratic", "complete", edges, modes, X, mu, e, frac,
                                       np.zeros(len(edges)), 0.0, 0.0, float(np.max(np.abs(e)))))
     got, _notes = classify(states)
-    ids = {kc.seed.id for kc in known}
+    by_id = {kc.seed.id: kc for kc in known}
+    for c in got:        # another member of a known class
+        if c.id in by_id:
+            by_id[c.id].add_member(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n)))))
+    ids = set(by_id)
     return [KnownClass(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, c.problem.n)))), c.vanish,
                        row=c.to_dict(), sigma_min=sigma_min) for c in got if c.id not in ids]
