@@ -290,7 +290,7 @@ def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, k
         # too many open to clear this lambda: polish a few of them too (a new class, or a new member of a known
         # family that exists here when the one followed down in lambda does not)
         # the screen's trapped starts first (nearer their critical points than starts still on their way)
-        pick = [*trapped[:ur.max_polish], *[k for k, g in zip(und, got) if g is None][:ur.max_polish]]
+        pick = [*trapped[:ur.max_polish_open], *[k for k, g in zip(und, got) if g is None][:ur.max_polish]]
         if pick:
             known.extend(discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
     return _counts(problem, lam, ends[:, und], ur, known)

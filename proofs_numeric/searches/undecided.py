@@ -56,7 +56,10 @@ class UndecidedRule:
     sat_tol : float
         1 - mode ln(s)/lambda on the core's edges at most this.
     max_polish : int
-        Unmatched undecided end states polished into new classes per lambda (Newton, no simulation).
+        Unmatched trapped end states polished into new classes per lambda (Newton, no simulation).
+    max_polish_open : int
+        ... and, at a lambda whose open undecided starts are still too many to clear it, this many of its
+        trapped starts and ``max_polish`` of its unmatched undecided ones.
     escape_efolds : float
         A saddle is *metastable* only if its unstable rate sigma grows a perturbation by at least this many
         e-folds within the horizon the runs are judged on (sigma x horizon >= escape_efolds; the bisection's
@@ -71,6 +74,7 @@ class UndecidedRule:
     match_tol: float = 0.05
     sat_tol: float = 0.05
     max_polish: int = 2
+    max_polish_open: int = 8
     escape_efolds: float = 1.0
 
     def __post_init__(self):
