@@ -125,7 +125,8 @@ class DecisionRule:
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
-                   "trapped there for this count, and still counted as a failure in the bounds; a replay that passes the trap "
+                   "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
+                   "holds runs at lambda makes it undecided; a replay that passes the trap "
                    "rule but ends near such a class is metastable, not a witness)" if self.undecided else "")
                 + f" (bisection assumes "
                 f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
@@ -162,6 +163,15 @@ class Decision:
         """Undecided starts that no trapping class decides (``classified``: {class id: {kind: count}})."""
         done = sum(c for kinds in (self.classified or {}).values() for k, c in kinds.items() if KINDS[k])
         return self.n_undecided - done
+
+    @property
+    def n_class_trapped(self) -> int:
+        """Undecided starts near a class that holds runs at this lambda (an attracting or slow trap)."""
+        return sum(kinds.get("trapped", 0) for kinds in (self.classified or {}).values())
+
+    def is_open(self, rule: DecisionRule) -> bool:
+        """Too many undecided starts to call the lambda clear, or any near a class that holds runs here."""
+        return self.n_open > rule.max_undecided * self.n_uniform or self.n_class_trapped > 0
 
     def bound(self, confidence: float) -> float:
         return failure_bound(self.n_undecided, self.n_uniform - self.n_failed, confidence)
@@ -391,7 +401,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
             for j, Z in pending.items():
                 decisions[j] = replace(decisions[j], classified=_counts(problem, decisions[j].lam, Z, rule.undecided,
                                                                         known))
-            open_ = [x.lam for x in decisions if not x.hit and x.n_open > rule.max_undecided * x.n_uniform]
+            open_ = [x.lam for x in decisions if not x.hit and x.is_open(rule)]
             cleared = [x.lam for x in decisions[:-1] if not x.hit and lo < x.lam < hi and x.lam not in open_]
             if cleared:
                 hi, climbing = min(cleared), False
@@ -401,7 +411,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
             _add_classes(problem, d, rule, classes, class_sims)
             seeds.append(np.asarray(d.witness_u, float))
             del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
-        elif d.n_open > rule.max_undecided * d.n_uniform:
+        elif d.is_open(rule):
             floor, step = mid, 2 * step
         else:
             hi, climbing = mid, False
@@ -409,12 +419,13 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     above = verify_above(problem, hi, lam_hi, rule, rng, known)
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
-    undecided = [x.lam for x in decisions if not x.hit and x.n_open > rule.max_undecided * x.n_uniform]
+    undecided = [x.lam for x in decisions if not x.hit and x.is_open(rule)]
     if status == "bracketed":
         reason = ""
     elif undecided:
         reason = (f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor "
-                  f"trapped) between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}")
+                  "trapped, or starts near a trapping class that holds runs there) between the witness and the clear "
+                  f"end: {', '.join(f'{x:.4g}' for x in undecided)}")
     else:
         reason = f"{rule.max_steps} steps without the width"
     if above.hit:
