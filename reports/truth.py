@@ -11,7 +11,7 @@ import re
 from dataclasses import dataclass
 
 from .ledger import Ledger
-from .text import fmt_value, slug
+from .text import fmt_value, phrase, slug
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class ThresholdRow:
 @dataclass(frozen=True)
 class TrappingRow:
     id: str
-    description: str
+    description: str       #: the ledger's whole description (shown in the appendix)
     n: str
     field: str
     potential: str
@@ -48,6 +48,17 @@ class TrappingRow:
     witnesses: str
     certificate: str
     figure: str = ""       #: name of the class's picture (reports.trapfigs), '' when it has no critical point
+    phrase: str = ""       #: a short phrase for the table (:func:`trap_phrase`); the cell links to the whole
+    anchor: str = ""       #: the whole description's anchor (the appendix)
+
+    @property
+    def shortened(self) -> bool:
+        return self.phrase != self.description
+
+    @property
+    def phrase_bounds(self) -> bool:
+        """The phrase names the edges at each bound (so a table need not repeat them)."""
+        return " at e^" in self.phrase
 
 
 def trap_figure_name(class_id: str) -> str:
@@ -65,6 +76,19 @@ def _theorem_of(claim: str) -> str:
     return f"Theorem {m.group(1)}" if m else claim
 
 
+#: "radius r = 10 (switching)" -> "switching graphs of radius r = 10"
+_GRAPH_WORDS = re.compile(r"^(radius r = [^()]+?) \((\w+)\)$")
+
+
+def _bound(v) -> str:
+    """A failure bound to 2 significant digits, rounded up (a bound stays a bound)."""
+    x = _num(v)
+    if x is None or x <= 0:
+        return _s(v)
+    e = math.floor(math.log10(x)) - 1
+    return f"{math.ceil(x / 10 ** e - 1e-9) * 10 ** e:.{max(0, -e)}f}"
+
+
 def _threshold_sentence(rows: list) -> str:
     """What the thresholds support, in words: per theorem the N whose bracket is settled, with the lambda from
     which no sampled start failed and the bound on the failure probability (sampling: never "proved")."""
@@ -74,14 +98,29 @@ def _threshold_sentence(rows: list) -> str:
     parts = {}
     for r in settled:
         pot = f", {r['potential'].replace('_', ' ')}" if r.get("potential") not in (None, "quadratic") else ""
-        where = f" ({r['graph']} graphs{pot})" if r.get("graph") else (f" ({pot[2:]})" if pot else "")
+        g = str(r.get("graph") or "")
+        graphs = _GRAPH_WORDS.sub(r"\2 graphs of \1", g) if _GRAPH_WORDS.match(g) else f"{g} graphs"
+        where = f" ({graphs}{pot})" if g else (f" ({pot[2:]})" if pot else "")   # no parentheses in parentheses
         parts.setdefault(f"{_theorem_of(str(r.get('claim', '')))} repaired{where}", []).append(
             f"N = {_s(r.get('n'))} for λ ≥ {_s(r.get('lambda_c_hi'))} (failure probability ≤ "
-            f"{_s(r.get('failure_bound'))})")
+            f"{_bound(r.get('failure_bound'))})")
     if not parts:
         return ""
     return (" Converges from every sampled start (sampling, not a proof): "
             + "; ".join(f"{name}: {', '.join(p)}" for name, p in parts.items()) + ".")
+
+
+def _full_only_sentence(rows: list) -> str:
+    """Where the thresholds this ledger's profile does not run are (the ledger's ``thresholds_full_only``)."""
+    parts: dict = {}
+    for r in rows:
+        if isinstance(r, dict) and r.get("n") is not None:
+            parts.setdefault((_theorem_of(str(r.get("claim", ""))), str(r.get("field", ""))), []).append(_s(r.get("n")))
+    if not parts:
+        return ""
+    cmd = next((r.get("command") for r in rows if isinstance(r, dict) and r.get("command")), "")
+    return (" Thresholds of the full profile only" + (f" ({cmd})" if cmd else "") + ": "
+            + "; ".join(f"{name}, {field} field: N = {', '.join(ns)}" for (name, field), ns in parts.items()) + ".")
 
 
 def bottom_line(ledger: Ledger) -> BottomLine:
@@ -115,6 +154,7 @@ def bottom_line(ledger: Ledger) -> BottomLine:
         h += (f" {len(survivors)} of the toolkit's {len(th.get('repairs', []))} proposed repairs survive: "
               + ", ".join(f"{r['repair']} ({r['verdict']})" for r in survivors) + ".")
     h += _threshold_sentence(th.get("thresholds") or [])
+    h += _full_only_sentence(th.get("thresholds_full_only") or [])
     o = (f"Open: {_names(open_)}" + (f"; {n_open} claim(s) undecided." if n_open else ".")) if open_ else (
         f"Open: {n_open} of the paper's claims are undecided (INCONCLUSIVE)." if n_open else "")
     return BottomLine(f.strip(), h, o)
@@ -183,6 +223,55 @@ def _vanish(v) -> str:
     return (f"λ in [{_s(lo)}, {_s(hi)}]" if _s(lo) != _s(hi) else f"λ = {_s(lo)}") + (f": {why}" if why else "")
 
 
+@dataclass(frozen=True)
+class TrapPhrase:
+    """How a trapping class is named in its table row: its shape (the description's clause that names one, e.g.
+    "an equilateral triangle with its centre"), its saturated edges and where it ends, from the ledger's
+    fields (``active_bounds.counts``, ``lambda_vanish``); the whole description is in the appendix."""
+
+    max_chars: int = 110        #: a description this short is its own phrase
+    digits: int = 5             #: significant digits of the end lambda
+    shape: re.Pattern = re.compile(r"^an? (?P<shape>[^(;]+?)\s*(?:\(|$)")
+
+    def __call__(self, r: dict, description: str) -> str:
+        if len(description) <= self.max_chars:
+            return description
+        shape = next((m.group("shape") for piece in description.split("; ")
+                      if (m := self.shape.match(piece.strip()))), "")
+        parts = [p for p in (self._edges(r.get("active_bounds")), self._end(r.get("lambda_vanish"))) if p]
+        if not parts:
+            return phrase(description, self.max_chars)
+        return (f"{shape}: " if shape else "") + "; ".join(parts)
+
+    @staticmethod
+    def _edges(v) -> str:
+        c = v.get("counts") if isinstance(v, dict) else None
+        if not isinstance(c, dict):
+            return ""
+        up, lo, rest = (int(c.get(k, 0) or 0) for k in ("upper", "lower", "rest"))
+        return (f"{up} edge{'s' if up != 1 else ''} at e^λ, {lo} at e^-λ"
+                + (f", {rest} at rest" if rest else ""))
+
+    def _end(self, v) -> str:
+        if isinstance(v, dict):
+            lo, hi = _num(v.get("lambda_vanish_lo")), _num(v.get("lambda_vanish_hi"))
+        else:
+            lo = hi = _num(v)
+        if lo is None and hi is None:
+            return ""
+        lo, hi = (hi if lo is None else lo), (lo if hi is None else hi)
+        a, b = f"{lo:.{self.digits}g}", f"{hi:.{self.digits}g}"
+        return f"ends at λ = {a}" if a == b else f"ends at λ in [{a}, {b}]"
+
+
+TRAP_PHRASE = TrapPhrase()
+
+
+def trap_description_anchor(class_id: str) -> str:
+    """The anchor of a trapping class's whole description (the appendix)."""
+    return f"trapdesc-{slug(class_id)}"
+
+
 def _certificate(c) -> str:
     if not isinstance(c, dict):
         return _s(c)
@@ -200,13 +289,15 @@ def trapping_classes(ledger: Ledger) -> tuple | None:
     for r in rows:
         wit = r.get("witnesses")
         field = r.get("field", "")
+        desc = " ".join(_plain(r.get("description", "")).split())
         out.append(TrappingRow(
-            str(r.get("id", "")), _plain(r.get("description", "")), _s(r.get("n")),
+            str(r.get("id", "")), desc, _s(r.get("n")),
             ", ".join(map(str, field)) if isinstance(field, list) else str(field),
             str(r.get("potential", "")), _bounds(r.get("active_bounds")), _ratios(r.get("ratios")),
             _vanish(r.get("lambda_vanish")), str(len(wit)) if isinstance(wit, list) else _s(wit),
             _certificate(r.get("certificate")),
-            trap_figure_name(str(r.get("id", ""))) if isinstance(r.get("critical_point_X"), list) else ""))
+            trap_figure_name(str(r.get("id", ""))) if isinstance(r.get("critical_point_X"), list) else "",
+            TRAP_PHRASE(r, desc), trap_description_anchor(str(r.get("id", "")))))
     return tuple(out)
 
 
@@ -240,5 +331,17 @@ def phase_figure(data: tuple):
                          curves, xlabel="$N$ (agents)", ylabel="$\\lambda$ (dimensionless)")
 
 
-__all__ = ["BottomLine", "ThresholdRow", "TrappingRow", "bottom_line", "phase_data", "phase_figure", "thresholds",
-           "trap_figure_name", "trapping_classes"]
+__all__ = [
+    "TRAP_PHRASE",
+    "BottomLine",
+    "ThresholdRow",
+    "TrapPhrase",
+    "TrappingRow",
+    "bottom_line",
+    "phase_data",
+    "phase_figure",
+    "thresholds",
+    "trap_description_anchor",
+    "trap_figure_name",
+    "trapping_classes",
+]
