@@ -36,6 +36,7 @@ from scipy.stats import beta
 from flexflock_base.errors import InvalidArgument
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
+from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
 
 __all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
 
@@ -77,6 +78,11 @@ class DecisionRule:
     max_undecided : float
         A lambda without a witness is *clear* (hi moves there) only if at most this fraction of its uniform
         starts is undecided; otherwise it is *undecided* and moves neither end.
+    undecided : UndecidedRule or None
+        Undecided starts classified against the trapping classes (:mod:`.undecided`; classes found from the
+        end states of the screen's trapped starts, Newton only): a start near a saddle class ("metastable") or
+        past a class's end ("ghost") no longer counts towards ``max_undecided`` (it still counts as a failure
+        in every bound); None: no classification.
     n_above : int
         Starts of the final sample above the bracket (lambda uniform in [hi, lam_hi]).
     seed_fraction : float
@@ -97,6 +103,7 @@ class DecisionRule:
     n_carried: int = 8
     confirm_factor: float = 300.0
     classes: ClassSearch | None = None
+    undecided: UndecidedRule | None = None
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
@@ -115,7 +122,13 @@ class DecisionRule:
                    "lambda" if t else "")
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
-                + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided (bisection assumes "
+                + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
+                + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
+                   "e-folds within the long replay, or past a class's end, is decided as not "
+                   "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
+                   "holds runs at lambda makes it undecided; a replay that passes the trap "
+                   "rule but ends near such a class is metastable, not a witness)" if self.undecided else "")
+                + f" (bisection assumes "
                 f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
                 "with undecided starts counted as failures (a hit there makes the result inconclusive)")
@@ -143,6 +156,22 @@ class Decision:
     simulations: int
     witness_u: list | None = None
     witness: dict | None = None
+    classified: dict | None = None
+
+    @property
+    def n_open(self) -> int:
+        """Undecided starts that no trapping class decides (``classified``: {class id: {kind: count}})."""
+        done = sum(c for kinds in (self.classified or {}).values() for k, c in kinds.items() if KINDS[k])
+        return self.n_undecided - done
+
+    @property
+    def n_class_trapped(self) -> int:
+        """Undecided starts near a class that holds runs at this lambda (an attracting or slow trap)."""
+        return sum(kinds.get("trapped", 0) for kinds in (self.classified or {}).values())
+
+    def is_open(self, rule: DecisionRule) -> bool:
+        """Too many undecided starts to call the lambda clear, or any near a class that holds runs here."""
+        return self.n_open > rule.max_undecided * self.n_uniform or self.n_class_trapped > 0
 
     def bound(self, confidence: float) -> float:
         return failure_bound(self.n_undecided, self.n_uniform - self.n_failed, confidence)
@@ -167,6 +196,17 @@ class Threshold:
     rule: str
     reason: str = ""
     above: Decision | None = None
+    undecided_classes: tuple = ()
+
+    def classified_totals(self) -> dict:
+        """{class id: {kind: count}} over every step: how many undecided starts each class decided."""
+        out: dict = {}
+        for d in self.decisions:
+            for cid, kinds in (d.classified or {}).items():
+                for k, c in kinds.items():
+                    out.setdefault(cid, {}).setdefault(k, 0)
+                    out[cid][k] += c
+        return out
 
     @property
     def hi_decision(self) -> Decision | None:
@@ -181,53 +221,109 @@ class Threshold:
                 "uniform_at_hi": hd.n_uniform if hd else 0, "undecided_at_hi": hd.n_undecided if hd else 0,
                 "failure_bound_at_hi": hd.bound(self.confidence) if hd else 1.0,
                 "above": asdict(self.above) if self.above else None,
-                "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions]}
+                "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions],
+                "undecided_classes": list(self.undecided_classes), "undecided_classified": self.classified_totals()}
 
 
-def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list, classes=()) -> Decision:
+def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list, classes=(),
+           known: list | None = None, ends_out: dict | None = None) -> Decision:
     """Decide one lambda: uniform starts first, then (no hit) the targeted search from ``seeds``. The uniform
     starts the trap rule calls trapped at the screening tolerances are appended to ``seeds`` (for the targeted
     search at higher lambda only: a seed is never a witness until it is replayed)."""
+    known = [] if known is None else known
     carried_sims = 0
     if seeds and rule.n_carried:
         C = np.asarray(seeds[-rule.n_carried:], float)
         c_scores, c_status = problem.evaluate(lam, C)
         carried_sims = len(C) + int(np.sum(~(c_scores < math.log10(problem.rule.conv_tol))))
-        u, n_rep, w, _lam = _replay_best(problem, lam, C, c_scores, c_status, rule)
+        u, n_rep, w, _lam = _replay_best(problem, lam, C, c_scores, c_status, rule, known)
         if u is not None:
             return Decision(lam, True, 0, 0, 0, 0, carried_sims + n_rep, u.tolist(), w)
         carried_sims += n_rep
     U = rng.uniform(size=(rule.n_uniform, problem.dim))
-    scores, status = problem.evaluate(lam, U)
+    classified = None
+    if rule.undecided is not None and hasattr(problem, "evaluate_ends"):
+        scores, status, _Z, ends = problem.evaluate_ends(lam, U)
+        classified = _classify_undecided(problem, lam, status, ends, rule, known)
+        if ends_out is not None:     # the undecided starts' end states, to classify again when classes are found later
+            ends_out["Z"] = ends[:, np.asarray(status) == "undecided"]
+    else:
+        scores, status = problem.evaluate(lam, U)
     seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
     # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
     sims = carried_sims + len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
-    hit = _replay_best(problem, lam, U, scores, status, rule)
+    hit = _replay_best(problem, lam, U, scores, status, rule, known)
     sims += hit[1]
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
     if hit[0] is not None:
-        return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2])
+        return Decision(lam, True, len(U), n_und, n_fail, 0, sims, hit[0].tolist(), hit[2], classified)
     n_t = 0
     if rule.targeted is not None:  # without seeds the cross-entropy search starts from uniform points
-        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: _decide_witness(problem, lam, u, rule))
+        out = targeted_search(problem, lam, seeds, rng, rule.targeted, replay=lambda u: _decide_witness(problem, lam, u, rule, known=known))
         n_t = out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
-            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
-    alive = [c for c in classes if c.at(lam) is not None] if rule.classes is not None else []
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness, classified)
+    # the witnesses' classes alive at lam, and the screens' classes that attract there (a saddle's starts escape)
+    screened = [kc.seed for kc in known or [] if (kc.at(lam) or ("",))[0] == "trapped"]
+    alive = [c for c in [*classes, *screened] if c.at(lam) is not None] if rule.classes is not None else []
     if alive:
-        out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: _decide_witness(problem, lam, u, rule))
+        out = class_search(problem, lam, alive, rng, rule.classes, replay=lambda u: _decide_witness(problem, lam, u, rule, known=known))
         n_t += out.n_sims
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
-            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness)
-    return Decision(lam, False, len(U), n_und, n_fail, n_t, sims)
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness, classified)
+    return Decision(lam, False, len(U), n_und, n_fail, n_t, sims, classified=classified)
 
 
-def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False):
+def _sigma_min(problem, rule: DecisionRule) -> float:
+    """The slowest unstable rate that makes a saddle metastable on the long replay (UndecidedRule.escape_efolds)."""
+    return rule.undecided.escape_efolds / (max(rule.confirm_factor, problem.rule.replay_factor) * problem.T)
+
+
+def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, known: list) -> dict:
+    """{class id: {kind: count}} of the undecided starts (:mod:`.undecided`); ``known`` grows by the classes
+    of up to ``ur.max_polish`` end states of the screen's trapped starts that no known class matches, and, when
+    the open undecided starts are still too many to clear the lambda, of as many of those (Newton only: no
+    simulation)."""
+    n, d_nom, fld, ur = problem.n, problem.batch.base.d_nom, problem.field, rule.undecided
+    trapped = np.flatnonzero(np.asarray(status) == "trapped")
+    if trapped.size and ur.max_polish:
+        got = classify_runs(ends[:, trapped], n, fld, lam, d_nom, known, ur)
+        fresh = [k for k, g in zip(trapped, got) if g is None][:ur.max_polish]
+        if fresh:
+            known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
+    und = np.flatnonzero(np.asarray(status) == "undecided")
+    got = classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []
+    open_ = [k for k, g in zip(und, got) if g is None or not KINDS[g[1]]]
+    if len(open_) > rule.max_undecided * len(status) and ur.max_polish:
+        # too many open to clear this lambda: polish a few of them too (a new class, or a new member of a known
+        # family that exists here when the one followed down in lambda does not)
+        # the screen's trapped starts first (nearer their critical points than starts still on their way)
+        pick = [*trapped[:ur.max_polish_open], *[k for k, g in zip(und, got) if g is None][:ur.max_polish]]
+        if pick:
+            known.extend(discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
+    return _counts(problem, lam, ends[:, und], ur, known)
+
+
+def _counts(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> dict:
+    """{class id: {kind: count}} of the end states Z (nz, K) near a known class."""
+    out: dict = {}
+    for g in classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur) if Z.shape[1] else []:
+        if g is not None:
+            kinds = out.setdefault(g[0], {})
+            kinds[g[1]] = kinds.get(g[1], 0) + 1
+    return out
+
+
+def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False, known=None):
     """The decider of a witness: the problem's tight replay on [0, replay_factor T] and, when that says trapped,
     the replay on [0, confirm_factor T] (``rule.confirm_factor``), whose assessment is then the verdict
-    (``long_only``: that replay alone, for a start the screen left undecided)."""
+    (``long_only``: that replay alone, for a start the screen left undecided). With ``rule.undecided`` (and
+    ``known``, the classes so far), the end of a trapped replay is polished into its own critical point (its
+    class joins ``known``), else matched against the known classes; a trapped verdict whose replay ends at a
+    saddle fast enough to escape on the long replay (``UndecidedRule.escape_efolds``), or near a class past
+    its end, is *undecided* instead: a metastable state is not a witness (:mod:`.undecided`)."""
     if not long_only or not rule.confirm_factor:
         a = problem.replay(lam, u)
         if a.status != "trapped" or not rule.confirm_factor:
@@ -235,10 +331,25 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     # a copy of the problem whose trap rule replays longer (a frozen dataclass with a ``rule``; building the
     # copy compiles nothing: the scenario of u is all a replay needs)
     long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
-    return long.replay(lam, u)
+    if rule.undecided is None or known is None or not hasattr(long, "replay_end"):
+        return long.replay(lam, u)
+    a, z = long.replay_end(lam, u)
+    if a.status == "trapped" and z is not None:
+        n, fld, d_nom = problem.n, problem.field, problem.batch.base.d_nom
+        # the replay's own end polished into its critical point (Newton): a family's members can differ in
+        # stability, so the witness is judged by its own member, else by the known class it is near
+        own = discover(z[:, None], n, fld, lam, d_nom, [], sigma_min=_sigma_min(problem, rule))
+        known.extend(c for c in own if c.seed.id not in {k.seed.id for k in known})
+        kind = next((got[0] for c in own for got in [c.at(lam)] if got is not None), None)
+        if kind is None:
+            g = classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
+            kind = g[1] if g is not None else None
+        if kind is not None and KINDS[kind]:
+            return replace(a, status="undecided")
+    return a
 
 
-def _replay_best(problem, lam, U, scores, status, rule):
+def _replay_best(problem, lam, U, scores, status, rule, known=None):
     """(witness u or None, replays spent, replay assessment, its lambda) over the trapped candidates, best score
     first (``lam``: a number or one per point)."""
     lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
@@ -248,7 +359,7 @@ def _replay_best(problem, lam, U, scores, status, rule):
     # the best 2 cleared a lambda below a confirmed witness of another seed); both best score first
     cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if status[k] == "undecided"])[:rule.max_replays]
     for j, k in enumerate(cand):
-        a = _decide_witness(problem, float(lams[k]), U[k], rule, long_only=status[k] == "undecided")
+        a = _decide_witness(problem, float(lams[k]), U[k], rule, long_only=status[k] == "undecided", known=known)
         if a.status == "trapped":
             return U[k], j + 1, a.to_dict(), float(lams[k])
     return None, len(cand), None, None
@@ -262,9 +373,11 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     rng = np.random.default_rng(seed)
     seeds: list = []
     classes: list = []
+    known: list = []      # trapping classes the undecided starts are classified against (rule.undecided)
+    pending: dict = {}    # decision index -> end states of its undecided starts (classified again as classes appear)
     class_sims = [0]      # reference runs of the witnesses classified for the class-seeded search
     decisions = []
-    d = decide(problem, lam_hi, rule, rng, seeds)
+    d = decide(problem, lam_hi, rule, rng, seeds, (), known)
     decisions.append(d)
     if d.hit:
         return Threshold("inconclusive", d.lam, math.inf, "witness", tuple(decisions), d.simulations, 1.0,
@@ -278,27 +391,41 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
         if hi - floor <= rule.rel_width * hi:
             break
         mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
-        d = decide(problem, mid, rule, rng, seeds, classes)
+        n_known, got = len(known), {}
+        d = decide(problem, mid, rule, rng, seeds, classes, known, got)
         decisions.append(d)
+        if "Z" in got and not d.hit:
+            pending[len(decisions) - 1] = got["Z"]
+        if len(known) > n_known and pending:
+            # classes found now decide undecided starts of lambdas decided earlier: such a lambda may be clear
+            for j, Z in pending.items():
+                decisions[j] = replace(decisions[j], classified=_counts(problem, decisions[j].lam, Z, rule.undecided,
+                                                                        known))
+            open_ = [x.lam for x in decisions if not x.hit and x.is_open(rule)]
+            cleared = [x.lam for x in decisions[:-1] if not x.hit and lo < x.lam < hi and x.lam not in open_]
+            if cleared:
+                hi, climbing = min(cleared), False
+            floor = max([lo] + [v for v in open_ if v < hi])
         if d.hit:
             lo, floor, lo_source, step = mid, mid, "witness", 2 * step
             _add_classes(problem, d, rule, classes, class_sims)
             seeds.append(np.asarray(d.witness_u, float))
             del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
-        elif d.n_undecided > rule.max_undecided * d.n_uniform:
+        elif d.is_open(rule):
             floor, step = mid, 2 * step
         else:
             hi, climbing = mid, False
     sims = sum(x.simulations for x in decisions) + class_sims[0]
-    above = verify_above(problem, hi, lam_hi, rule, rng)
+    above = verify_above(problem, hi, lam_hi, rule, rng, known)
     sims += above.simulations
     status = "bracketed" if hi - lo <= rule.rel_width * hi else "inconclusive"
-    undecided = [x.lam for x in decisions if not x.hit and x.n_undecided > rule.max_undecided * x.n_uniform]
+    undecided = [x.lam for x in decisions if not x.hit and x.is_open(rule)]
     if status == "bracketed":
         reason = ""
     elif undecided:
         reason = (f"undecided lambdas (more than {rule.max_undecided:.0%} of the starts neither converged nor "
-                  f"trapped) between the witness and the clear end: {', '.join(f'{x:.4g}' for x in undecided)}")
+                  "trapped, or starts near a trapping class that holds runs there) between the witness and the clear "
+                  f"end: {', '.join(f'{x:.4g}' for x in undecided)}")
     else:
         reason = f"{rule.max_steps} steps without the width"
     if above.hit:
@@ -307,7 +434,17 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
                                           "monotonically here, lambda_c >= that value")
         lo, lo_source = above.lam, "witness above the bracket"
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
-                     rule.text(), reason=reason, above=above)
+                     rule.text(), reason=reason, above=above, undecided_classes=tuple(_class_row(k) for k in known))
+
+
+def _class_row(kc) -> dict:
+    """What the ledger records of a class the undecided starts were classified against."""
+    if kc.row:
+        return kc.row
+    p = kc.seed.problem
+    return {"id": kc.seed.id, "n": p.n, "potential": p.potential, "lambda": kc.seed.lam,
+            "edges": [list(e) for e in p.edges], "modes": list(p.modes),
+            "critical_point_X": [list(map(float, x)) for x in kc.seed.X], "lambda_vanish": kc.vanish}
 
 
 def _add_classes(problem, d: Decision, rule: DecisionRule, classes: list, cost: list) -> None:
@@ -320,14 +457,15 @@ def _add_classes(problem, d: Decision, rule: DecisionRule, classes: list, cost: 
     classes.extend(got)
 
 
-def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator) -> Decision:
+def verify_above(problem, hi: float, lam_hi: float, rule: DecisionRule, rng: np.random.Generator,
+                 known=None) -> Decision:
     """``n_above`` starts, each with its own lambda uniform in [hi, lam_hi] and a uniform initial state: the sample
     the bound "above lambda_c_hi" rests on (no monotonicity assumed). ``lam`` of a hit is the witness's."""
     U = rng.uniform(size=(rule.n_above, problem.dim))
     lams = rng.uniform(hi, lam_hi, size=rule.n_above)
     scores, status = problem.evaluate(lams, U)
     sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
-    u, n_rep, w, lam_w = _replay_best(problem, lams, U, scores, status, rule)
+    u, n_rep, w, lam_w = _replay_best(problem, lams, U, scores, status, rule, known)
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
     return Decision(hi if lam_w is None else lam_w, u is not None, len(U), n_und, n_fail, 0, sims + n_rep,
                     None if u is None else u.tolist(), w)
