@@ -104,5 +104,6 @@ def full_only_cases(tp: ThresholdProfile, full: ThresholdProfile | None = None) 
     full = THRESHOLD_PROFILES["full"] if full is None else full
     if tp is full:
         return []
-    return [{"claim": c, "n": n, "field": f, "profile": "full", "command": "flexflock thresholds --profile full"}
+    return [{"claim": c, "n": n, "field": f, "profile": "full",
+             "command": "flexflock thresholds --profile full" + ("" if c == "repair_thm1_feasible" else " --theorem 2")}
             for c, n, f in sorted(_cases(full) - _cases(tp))]
