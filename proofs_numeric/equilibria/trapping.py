@@ -143,7 +143,8 @@ def _ratios(mu) -> list:
     return [float(v) for v in mu / mu[0]] if len(mu) else []
 
 
-def _gradient_points(field_name: str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def gradient_points_of(field_name: str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The gradient points X_i = grad J(x_i, y_i) of the named field; ``x``, ``y``: shape (n,) -> (n, 2)."""
     f = get_field(field_name)
     gx, gy = (sp.lambdify(f.symbols, g, "numpy") for g in f.grad)
     return np.column_stack([np.broadcast_to(gx(x, y), x.shape), np.broadcast_to(gy(x, y), x.shape)]).astype(float)
@@ -176,7 +177,7 @@ def asymptotic_state(traj, params: dict, source: dict, tol: TrappingOptions = TR
     d_rate = (d[w][-1] - d[w][0]) / span if span > 0 else np.zeros(len(edges))
     V = np.asarray(traj.V, float)
     V_rate = float((V[w][-1] - V[w][0]) / span) if span > 0 else 0.0
-    X = _gradient_points(str(params.get("field", "quadratic")), np.asarray(traj.x, float)[-1],
+    X = gradient_points_of(str(params.get("field", "quadratic")), np.asarray(traj.x, float)[-1],
                          np.asarray(traj.y, float)[-1])
     s = np.asarray(traj.s, float)[-1][act]
     return AsymptoticState(source, X.shape[0], lam, d_nom, r, join_mu, str(params.get("field", "quadratic")),

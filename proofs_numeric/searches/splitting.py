@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import Validated, at_least, checked, greater, interval
 from proofs_numeric.searches.targeted import FirstHit, SearchResult
 
 __all__ = ["LEVELS", "Splitting", "splitting_search"]
@@ -39,7 +39,7 @@ LEVELS = {"trapped": 3, "undecided": 2, "failed": 0}    # status -> level; "conv
 
 
 @dataclass(frozen=True)
-class Splitting:
+class Splitting(Validated):
     """Settings of :func:`splitting_search` (module docstring).
 
     Attributes
@@ -57,17 +57,16 @@ class Splitting:
     """
 
     budget: int = 300
-    population: int = 8
-    keep: int = 4
-    sigma: float = 0.01
+    population: int = checked(8, at_least(1))
+    keep: int = checked(4, at_least(1))
+    sigma: float = checked(0.01, greater(0))
     sigma_max: float = 0.05
-    explore: float = 0.25
-    max_replays: int = 32
+    explore: float = checked(0.25, interval(0, 1, closed="lohi"))
+    max_replays: int = checked(32, at_least(0))
 
-    def __post_init__(self):
-        if not (self.budget >= self.population >= 1 and self.keep >= 1 and 0 < self.sigma <= self.sigma_max
-                and 0 <= self.explore <= 1 and self.max_replays >= 0):
-            raise InvalidArgument(f"Splitting: bad settings {self}")
+    def relations(self) -> tuple:
+        return (("budget >= population", self.budget >= self.population, ("budget", "population")),
+                ("sigma <= sigma_max", self.sigma <= self.sigma_max, ("sigma", "sigma_max")))
 
 
 def _levels(scores: np.ndarray, status, conv_tol: float) -> np.ndarray:

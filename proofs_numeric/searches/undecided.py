@@ -33,10 +33,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexflock_base.errors import InvalidArgument
+from flexflock_base.settings import Validated, at_least, checked, greater, interval
 from proofs_numeric.equilibria.critical import REST, gauge, positions
 from proofs_numeric.equilibria.flow import linearisation
-from proofs_numeric.equilibria.trapping import AsymptoticState, _gradient_points, classify
+from proofs_numeric.equilibria.trapping import AsymptoticState, gradient_points_of, classify
 from proofs_numeric.searches.class_seeded import ClassSeed
 
 __all__ = ["KINDS", "KnownClass", "UndecidedRule", "classify_runs", "discover", "end_state"]
@@ -46,7 +46,7 @@ KINDS = {"metastable": True, "ghost": True, "trapped": False}
 
 
 @dataclass(frozen=True)
-class UndecidedRule:
+class UndecidedRule(Validated):
     """Tolerances of the match (module docstring).
 
     Attributes
@@ -71,15 +71,11 @@ class UndecidedRule:
         e-folds) stayed trapped to 1000 T.
     """
 
-    match_tol: float = 0.05
-    sat_tol: float = 0.05
-    max_polish: int = 2
+    match_tol: float = checked(0.05, greater(0))
+    sat_tol: float = checked(0.05, interval(0, 1))
+    max_polish: int = checked(2, at_least(0))
     max_polish_open: int = 8
-    escape_efolds: float = 1.0
-
-    def __post_init__(self):
-        if not (self.match_tol > 0 and 0 < self.sat_tol < 1 and self.max_polish >= 0 and self.escape_efolds > 0):
-            raise InvalidArgument(f"UndecidedRule: bad settings {self}")
+    escape_efolds: float = checked(1.0, greater(0))
 
 
 @dataclass
@@ -133,7 +129,7 @@ class KnownClass:
 def end_state(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float):
     """(X (N, 2), mu (M,), ln(s)/lambda (M,)) of one batch state Z (nz,) on the complete graph's edges in
     sorted order (the batch's layout: x, y, theta, d)."""
-    X = _gradient_points(field_name, Z[:n], Z[n:2 * n])
+    X = gradient_points_of(field_name, Z[:n], Z[n:2 * n])
     I, J = np.array(list(itertools.combinations(range(n), 2))).T
     mu = np.hypot(*(X[I] - X[J]).T)
     return X, mu, np.tanh((Z[3 * n:] - d_nom) / 2)

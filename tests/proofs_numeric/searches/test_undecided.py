@@ -175,3 +175,12 @@ def test_threshold_classes_carried_into_the_trapping_section(planted):
     assert [r["id"] for r in got] == [row["id"]]          # once, and rows without a description are not classes
     assert got[0]["undecided_decided"] == {"metastable": 7} and "N = 5" in got[0]["source"]
     assert threshold_classes([t], {row["id"]}) == []      # already a witness class
+
+
+@pytest.mark.parametrize("bad", [{"match_tol": 0.0}, {"sat_tol": 1.0}, {"max_polish": -1}, {"escape_efolds": 0.0}])
+def test_bad_undecided_rule_is_refused_naming_the_field(bad):
+    from flexflock_base.errors import InvalidArgument
+    from proofs_numeric.searches.undecided import UndecidedRule
+    (name, value), = bad.items()
+    with pytest.raises(InvalidArgument, match=f"UndecidedRule: {name} must be"):
+        UndecidedRule(**bad)
