@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import threading
+import time
 
 import casadi as ca
 import numpy as np
@@ -117,7 +118,16 @@ def test_a_plain_callback_error_is_a_callback_error(plant):
         _run(method="adams")
 
 
-def test_a_sigint_inside_cvodes_is_a_keyboard_interrupt(plant):
+@pytest.fixture
+def default_sigint():
+    """Python's own SIGINT handler for the test (a pytest-xdist worker runs with SIGINT ignored, and there a
+    signal the test sends would be lost: the test would fail, or run on)."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_a_sigint_inside_cvodes_is_a_keyboard_interrupt(plant, default_sigint):
     """A real SIGINT delivered while CVODES runs (the default handler raises inside CasADi's callback)."""
     plant(ca.Callback, lambda: os.kill(os.getpid(), signal.SIGINT))
     with pytest.raises(KeyboardInterrupt):
@@ -125,7 +135,7 @@ def test_a_sigint_inside_cvodes_is_a_keyboard_interrupt(plant):
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is put back
 
 
-def test_a_sigint_in_casadis_own_interrupt_check_is_a_keyboard_interrupt():
+def test_a_sigint_in_casadis_own_interrupt_check_is_a_keyboard_interrupt(default_sigint):
     """SIGINT from another thread during a long CVODES call without Python callbacks: CasADi's interrupt check
     runs the default handler inside CVODES (the lead's "psetup failed: KeyboardInterrupt")."""
     x, p = ca.SX.sym("x", 40), ca.SX.sym("p")
@@ -135,8 +145,9 @@ def test_a_sigint_in_casadis_own_interrupt_check_is_a_keyboard_interrupt():
     timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     try:
+        deadline = time.monotonic() + 60.0  # a lost signal fails the test instead of running on
         with pytest.raises(KeyboardInterrupt):
-            for _ in range(1000):  # each call about 0.05 s: the signal arrives inside one
+            while time.monotonic() < deadline:  # each call about 0.05 s: the signal arrives inside one
                 with native_call():
                     F(x0=np.ones(40), p=1e4)
     finally:
