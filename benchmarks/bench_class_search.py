@@ -25,12 +25,31 @@ for ``discovered`` the whole discovery:
 [T, 100 T] (undecided: [T, 300 T]), replay at tight tolerances on [0, 300 T] (the issue's "confirm by a horizon
 ten times longer with a decay bound"); ``stock`` is the thresholds' rule (10 T / 30 T).
 
+Classes (``--ledger``, comma-separated files): a ledger's ``"trapping_classes"`` or a saved thresholds run's
+``thresholds[*].undecided_classes`` (``docs/results/thresholds_full.json``): classes the toolkit computed
+(:mod:`proofs_numeric.equilibria.trapping`: a witness's end polished by Newton, certified in interval
+arithmetic, continued in lambda to its end), never typed-in states. Every replay (every method and random) also
+records which class its end state sits at (:func:`proofs_numeric.searches.undecided.classify_runs` with the
+same classes, else a class polished from the end itself, :func:`~proofs_numeric.searches.undecided.discover`:
+Newton, no simulation; the same replay, nothing extra): ``at_class`` counts the hits whose replay ends near a class
+that exists and attracts at lambda (no unstable eigenvalue of the holonomic linearisation). ``--confirm class``
+makes that a condition of a hit for every method alike (a replay that passes the trap rule elsewhere is not a
+hit); ``--confirm rule`` (default) is the trap rule alone.
+
+The band where the rare failures are real (session 24, ``docs/results/class_search_bench.md``): N = 7,
+lambda in [0.468, 0.473], below the end (0.474465) of the certified attracting class with 5 edges up, 7 down,
+9 at rest, where its limit error max|e*| (0.016 at 0.468, 0.0088 at 0.471) is well above the rule's margin and
+uniform starts almost never land in its basin.
+
 Prints per row random's hit rate (hits over the simulations spent, a miss counting the budget: geometric
 maximum likelihood), per method the hits and the median and mean cost to the first hit over K seeds (a miss
 counted at the budget, so random's mean is a lower bound), and the ratios random / method.
 
     python benchmarks/bench_class_search.py [--k 10] [--budget 300] [--band 4:0.271,4:0.2715,5:0.341]
         [--offset 0.01] [--ledger out/ledger.json[,more.json]] [--rule stock|long] [--methods split,...]
+        [--confirm rule|class]
+    nice -n 19 python benchmarks/bench_class_search.py --band 7:0.468 --rule long --budget 2048 \
+        --ledger docs/results/thresholds_full.json --methods ledger,split-class,discovered --offset 0.02
 
 Session 23's measurement (both rules, K = 10, what the rows mean): ``docs/results/class_search_bench.md``.
 """
@@ -43,6 +62,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from flexflock_base.atomic import write_json
 from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.core.rules import TRAP
 from proofs_numeric.searches.class_seeded import (
@@ -54,7 +74,73 @@ from proofs_numeric.searches.class_seeded import (
 )
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.splitting import Splitting, splitting_search
-from proofs_numeric.searches.targeted import uniform_search
+from proofs_numeric.searches.targeted import FirstHit, uniform_search
+from proofs_numeric.searches.undecided import KnownClass, UndecidedRule, classify_runs, discover
+
+
+def load_classes(paths) -> list:
+    """Class entries (dicts, quadratic potential, one per id) of ledgers (``trapping_classes``) and saved
+    thresholds runs (``thresholds[*].undecided_classes``)."""
+    out: dict = {}
+    for path in paths:
+        with open(path) as fh:
+            doc = json.load(fh)
+        rows = list(doc.get("trapping_classes", []))
+        rows += [c for t in doc.get("thresholds", []) for c in (t.get("undecided_classes") or [])]
+        for c in rows:
+            if c.get("potential") == "quadratic" and c.get("critical_point_X"):
+                out.setdefault(c["id"], c)
+    return list(out.values())
+
+
+class Decider:
+    """The replay of every method: the problem's tight long replay (the trap rule), and where its end state sits
+    (the class it is near and that class's kind at lambda, :func:`classify_runs`; one simulation either way).
+    ``require_class``: a replay counts as trapped only when its end is near a class attracting at lambda."""
+
+    def __init__(self, problem, lam: float, entries, *, require_class: bool = False):
+        self.problem, self.lam, self.require = problem, lam, require_class
+        self.known = [KnownClass(ClassSeed.from_ledger(c), c.get("lambda_vanish") or {}) for c in entries
+                      if int(c["n"]) == problem.n]
+        self.ends: list = []          # (status by the rule, (class id, kind) or None) per replay
+        self.witness = None           # the start, assessment and class of the replay that passed
+
+    def __call__(self, u):
+        a, z = self.problem.replay_end(self.lam, u)
+        where = None
+        if z is not None and a.status == "trapped":
+            where = self._where(z)
+        self.ends.append((a.status, where))
+        if self.require and a.status == "trapped" and (where is None or where[1] != "trapped"):
+            return replace(a, status="undecided")
+        if a.status == "trapped":
+            self.witness = {"lambda": self.lam, "u": [float(x) for x in u], "replay": a.to_dict(),
+                            "class": None if where is None else list(where)}
+        return a
+
+    def _where(self, z):
+        """(class id, kind) of an end state: a known class it is near, else a class polished from it (Newton, no
+        simulation: :func:`~proofs_numeric.searches.undecided.discover`, kept for later replays), else None."""
+        args = (self.problem.n, self.problem.field, self.lam, self.problem.batch.base.d_nom)
+        where = classify_runs(z[:, None], *args, self.known, UndecidedRule())[0] if self.known else None
+        if where is None:
+            new = discover(z[:, None], *args, self.known)
+            self.known.extend(new)
+            where = classify_runs(z[:, None], *args, new, UndecidedRule())[0] if new else None
+        return where
+
+    def hit_at_class(self) -> bool | None:
+        """Did the last replay that passed end at a class attracting at lambda (None: no replay passed)?"""
+        ok = [w for st, w in self.ends if st == "trapped"]
+        return None if not ok else (ok[-1] is not None and ok[-1][1] == "trapped")
+
+
+def uniform(problem, lam, rng, budget, replay, *, batch: int = 16, max_replays: int = 6):
+    """:func:`~proofs_numeric.searches.targeted.uniform_search` (the same draws) with the benchmark's decider."""
+    hits = FirstHit(problem, lam, replay, max_replays)
+    while hits.n_sims < budget and hits.found is None:
+        hits(rng.uniform(size=(min(batch, budget - hits.n_sims), problem.dim)))
+    return hits.result()
 
 
 def cost(res, budget: int, extra: int = 0) -> tuple[bool, int]:
@@ -64,73 +150,81 @@ def cost(res, budget: int, extra: int = 0) -> tuple[bool, int]:
     return True, min(budget, extra + res.sims_to_hit + res.n_replays)
 
 
-def discovered(problem, lam, offset, rng, budget, ce):
+def discovered(problem, lam, offset, rng, budget, ce, replay=None):
     disc = discover_classes(problem, lam - offset, rng, budget=budget // 2, witnesses=3, alive_at=lam)
     if disc.simulations >= budget:
         return False, budget, disc
     rest = class_search(problem, lam, list(disc.classes), rng,
-                        ClassSearch(**{**ce.__dict__, "budget": max(budget - disc.simulations, ce.population)}))
+                        ClassSearch(**{**ce.__dict__, "budget": max(budget - disc.simulations, ce.population)}),
+                        replay=replay)
     return (*cost(rest, budget, disc.simulations), disc)
 
 
 RULES = {"stock": TRAP, "long": replace(TRAP, horizon_factor=100.0, replay_factor=300.0)}
 
 
-def seeded(problem, lam, seed_offset, rng, budget, sp):
+def seeded(problem, lam, seed_offset, rng, budget, sp, replay=None):
     """(charged run, free run): a uniform search at lam - seed_offset to one witness, splitting from its start."""
     disc = uniform_search(problem, lam - seed_offset, rng, budget, max_replays=sp.max_replays)
     spent = disc.n_sims + disc.n_replays
     if disc.witness_u is None:
         return (False, budget), (False, budget)
-    res = splitting_search(problem, lam, rng, sp, seeds=[disc.witness_u])
+    res = splitting_search(problem, lam, rng, sp, seeds=[disc.witness_u], replay=replay)
     return cost(res, budget, spent), cost(res, budget)
 
 
-def summary(runs, budget) -> dict:
+def summary(runs, budget, at_class=None) -> dict:
     c = np.array([r[1] for r in runs], float)
     hits = sum(r[0] for r in runs)
-    return {"hits": hits, "costs": c.tolist(), "median": float(np.median(c)), "mean": float(c.mean()),
-            "per_hit": float(c.sum() / hits) if hits else float("inf")}
+    out = {"hits": hits, "costs": c.tolist(), "median": float(np.median(c)), "mean": float(c.mean()),
+           "per_hit": float(c.sum() / hits) if hits else float("inf")}
+    if at_class is not None:     # hits whose replay ended at a class attracting at lambda
+        out["at_class"] = sum(bool(a) for r, a in zip(runs, at_class) if r[0])
+    return out
 
 
-def row(n, lam, k, budget, offset, seed, ledger_classes, *, adapt=True, rule="stock", methods=("discovered",),
-        seed_offset=0.003, max_replays=32):
+def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", methods=("discovered",),
+        seed_offset=0.003, max_replays=32, confirm="rule"):
+    """One band point: random and every method in ``methods``, K seeds each, with one :class:`Decider` per seed
+    (``entries``: class dicts of this N, or None)."""
     problem = StaticProblem(n, "quadratic", Horizon(60.0, 121), rule=RULES[rule])
     ce = ClassSearch(budget=budget, adapt=adapt, max_replays=max_replays)
     sp = Splitting(budget=budget, max_replays=max_replays)
-    out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset, "rule": rule, "seconds": {}}
-
-    def timed(name, runs):
+    classes = None if entries is None else [ClassSeed.from_ledger(c) for c in entries]
+    fresh = None if classes is None else class_sampler(problem, lam, classes)
+    out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset, "rule": rule, "confirm": confirm,
+           "seconds": {}}
+    # method -> (rng stream, run(rng, replay) -> (hit, cost)); "split-seed" also yields its seed-free twin
+    table = {
+        "random": (0, lambda g, rp: cost(uniform(problem, lam, g, budget, rp, max_replays=max_replays), budget)),
+        "discovered": (1, lambda g, rp: discovered(problem, lam, offset, g, budget, ce, rp)[:2]),
+        "ledger": (2, lambda g, rp: cost(class_search(problem, lam, classes, g, ce, replay=rp), budget)),
+        "split": (3, lambda g, rp: cost(splitting_search(problem, lam, g, sp, replay=rp), budget)),
+        "split-class": (4, lambda g, rp: cost(splitting_search(problem, lam, g, sp, fresh=fresh, replay=rp), budget)),
+        "split-seed": (5, lambda g, rp: seeded(problem, lam, seed_offset, g, budget, sp, rp)),
+    }
+    for name in ("random", *[m for m in methods if m in table]):
+        stream, run = table[name]
+        if classes is None and name in ("ledger", "split-class"):
+            continue
         t0, c0 = time.perf_counter(), time.process_time()
-        got = [runs(j) for j in range(k)]
+        got, where, wits = [], [], []
+        for j in range(k):
+            dec = Decider(problem, lam, entries or [], require_class=confirm == "class")
+            got.append(run(np.random.default_rng([seed, n, j] + ([stream] if stream else [])), dec))
+            where.append(dec.hit_at_class())
+            wits.append(dec.witness)
         out["seconds"][name] = {"wall": round(time.perf_counter() - t0, 1), "cpu": round(time.process_time() - c0, 1)}
-        return got
-
-    rnd = timed("random", lambda j: cost(uniform_search(problem, lam, np.random.default_rng([seed, n, j]), budget,
-                                                        max_replays=max_replays), budget))
-    out["random"] = summary(rnd, budget)
-    if "discovered" in methods:
-        dis = timed("discovered", lambda j: discovered(problem, lam, offset, np.random.default_rng([seed, n, j, 1]),
-                                                       budget, ce))
-        out["discovered"] = summary(dis, budget)
-        out["discovery_sims_mean"] = float(np.mean([d[2].simulations for d in dis]))
-    if ledger_classes is not None and "ledger" in methods:
-        out["ledger"] = summary(timed("ledger", lambda j: cost(class_search(
-            problem, lam, ledger_classes, np.random.default_rng([seed, n, j, 2]), ce), budget)), budget)
-    if "split" in methods:
-        out["split"] = summary(timed("split", lambda j: cost(splitting_search(
-            problem, lam, np.random.default_rng([seed, n, j, 3]), sp), budget)), budget)
-    if ledger_classes is not None and "split-class" in methods:
-        fresh = class_sampler(problem, lam, ledger_classes)
-        out["split-class"] = summary(timed("split-class", lambda j: cost(splitting_search(
-            problem, lam, np.random.default_rng([seed, n, j, 4]), sp, fresh=fresh), budget)), budget)
-    if "split-seed" in methods:
-        both = timed("split-seed", lambda j: seeded(problem, lam, seed_offset, np.random.default_rng([seed, n, j, 5]),
-                                                    budget, sp))
-        out["split-seed"] = summary([b[0] for b in both], budget)
-        out["seed-free"] = summary([b[1] for b in both], budget)
+        if name == "split-seed":
+            out["split-seed"] = summary([g[0] for g in got], budget, where)
+            out["seed-free"] = summary([g[1] for g in got], budget, where)
+        else:
+            out[name] = summary(got, budget, where)
+        out.setdefault("witnesses", {})[name] = wits    # replayable: flexflock replay, or problem.replay(lam, u)
+        if name == "random":
+            out["random_hit_rate"] = out["random"]["hits"] / sum(out["random"]["costs"])
+            out["random_sims"] = int(sum(out["random"]["costs"]))
     r = out["random"]
-    out["random_hit_rate"] = r["hits"] / sum(x[1] for x in rnd)
     for m in ALL_METHODS:
         if m in out:
             out[m]["ratio_median"] = r["median"] / out[m]["median"]
@@ -155,17 +249,13 @@ def main() -> None:
     ap.add_argument("--methods", default="discovered,ledger", help=f"comma list of {','.join(ALL_METHODS)}")
     ap.add_argument("--seed-offset", type=float, default=0.003, help="lambda offset of split-seed's seed search")
     ap.add_argument("--max-replays", type=int, default=32, help="replays allowed per search (every method)")
+    ap.add_argument("--confirm", choices=("rule", "class"), default="rule",
+                    help="a hit: the trap rule's replay (rule), and its end at a class attracting at lambda (class)")
     a = ap.parse_args()
     wanted = tuple(m.strip() for m in a.methods.split(","))
     if not set(wanted) <= set(ALL_METHODS):
         ap.error(f"--methods: unknown {sorted(set(wanted) - set(ALL_METHODS))}")
-    classes = None
-    if a.ledger:
-        classes = []
-        for path in a.ledger.split(","):
-            with open(path) as fh:
-                classes += [ClassSeed.from_ledger(c) for c in json.load(fh).get("trapping_classes", [])
-                            if c.get("potential") == "quadratic"]
+    classes = load_classes(a.ledger.split(",")) if a.ledger else None
     methods = [m for m in ALL_METHODS if (m in wanted or (m == "seed-free" and "split-seed" in wanted))
                and (classes is not None or m not in ("ledger", "split-class"))]
     head = f"{'N':>2} {'lambda':>7} {'rand rate':>9} {'random hits med mean':>21}"
@@ -176,23 +266,26 @@ def main() -> None:
     for item in a.band.split(","):
         n, lam = item.split(":")
         r = row(int(n), float(lam), a.k, a.budget, a.offset, a.seed,
-                None if classes is None else [c for c in classes if c.n == int(n)], adapt=not a.no_adapt,
-                rule=a.rule, methods=tuple(methods), seed_offset=a.seed_offset, max_replays=a.max_replays)
+                None if classes is None else [c for c in classes if int(c["n"]) == int(n)], adapt=not a.no_adapt,
+                rule=a.rule, methods=tuple(methods), seed_offset=a.seed_offset, max_replays=a.max_replays,
+                confirm=a.confirm)
         rows.append(r)
         x = r["random"]
-        line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.4f} {x['hits']:>5}/{a.k:<2} "
+        line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.5f} {x['hits']:>5}/{a.k:<2} "
                 f"{x['median']:>6.1f} {x['mean']:>6.1f}")
         for m in methods:
             y = r[m]
-            line += (f" | {y['hits']:>8}/{a.k:<2} {y['median']:>6.1f} {y['mean']:>6.1f} {y['ratio_median']:>9.2f}"
-                     f" {y['ratio_mean']:>6.2f}")
+            line += (f" | {y['hits']:>5}/{a.k:<2}@{y.get('at_class', '-')!s:<2} {y['median']:>6.1f} {y['mean']:>6.1f}"
+                     f" {y['ratio_median']:>9.2f} {y['ratio_mean']:>6.2f}")
         print(line, flush=True)
     print("cost to the first hit: screened starts + replays (+ discovery: uniform starts at lambda - offset, their "
           "replays, one reference run per witness), a miss counted at the budget; med/mean over K seeds; ratio = "
-          "random / method (random's mean is a lower bound when it misses); rand rate: random's hits / simulations")
+          "random / method (random's mean is a lower bound when it misses); rand rate: random's hits / simulations; "
+          "@k: hits whose replay ended at a class attracting at lambda")
+    for r in rows:
+        print(f"N = {r['n']}, lambda = {r['lambda']}: CPU s " + ", ".join(f"{m} {v['cpu']}" for m, v in r["seconds"].items()))
     if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(rows, fh, indent=1)
+        write_json(a.json, rows)
 
 
 if __name__ == "__main__":
