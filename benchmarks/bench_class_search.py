@@ -184,16 +184,25 @@ def summary(runs, budget, at_class=None) -> dict:
 
 
 def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", methods=("discovered",),
-        seed_offset=0.003, max_replays=32, confirm="rule"):
+        seed_offset=0.003, max_replays=32, confirm="rule", shape=(), random_from=()):
     """One band point: random and every method in ``methods``, K seeds each, with one :class:`Decider` per seed
-    (``entries``: class dicts of this N, or None)."""
+    (``entries``: class dicts of this N, or None; ``shape``: (scale_lo, scale_hi, jitter) of the class-shaped
+    starts; ``random_from``: rows of an earlier run whose random column, for the same seeds, budget and rule, is
+    reused instead of rerun: the uniform draws are the same, number for number)."""
     problem = StaticProblem(n, "quadratic", Horizon(60.0, 121), rule=RULES[rule])
-    ce = ClassSearch(budget=budget, adapt=adapt, max_replays=max_replays)
+    shape = dict(zip(("scale_lo", "scale_hi", "jitter"), shape))
+    ce = ClassSearch(budget=budget, adapt=adapt, max_replays=max_replays, **shape)
     sp = Splitting(budget=budget, max_replays=max_replays)
     classes = None if entries is None else [ClassSeed.from_ledger(c) for c in entries]
-    fresh = None if classes is None else class_sampler(problem, lam, classes)
+    fresh = None if classes is None else class_sampler(problem, lam, classes, **shape)
     out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset, "rule": rule, "confirm": confirm,
-           "seconds": {}}
+           "seed": seed, "max_replays": max_replays, "shape": shape, "seconds": {}}
+    same = ("n", "lambda", "k", "budget", "rule", "confirm", "seed", "max_replays")
+    old = next((r for r in random_from if all(r.get(key) == out[key] for key in same)), None)
+    if old is not None:
+        out.update(random=old["random"], random_hit_rate=old["random_hit_rate"], random_sims=old["random_sims"])
+        out["witnesses"] = {"random": old["witnesses"]["random"]}
+        out["seconds"]["random"] = {**old["seconds"]["random"], "reused": True}
     # method -> (rng stream, run(rng, replay) -> (hit, cost)); "split-seed" also yields its seed-free twin
     table = {
         "random": (0, lambda g, rp: cost(uniform(problem, lam, g, budget, rp, max_replays=max_replays), budget)),
@@ -203,7 +212,7 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
         "split-class": (4, lambda g, rp: cost(splitting_search(problem, lam, g, sp, fresh=fresh, replay=rp), budget)),
         "split-seed": (5, lambda g, rp: seeded(problem, lam, seed_offset, g, budget, sp, rp)),
     }
-    for name in ("random", *[m for m in methods if m in table]):
+    for name in ([] if old else ["random"]) + [m for m in methods if m in table]:
         stream, run = table[name]
         if classes is None and name in ("ledger", "split-class"):
             continue
@@ -249,6 +258,8 @@ def main() -> None:
     ap.add_argument("--methods", default="discovered,ledger", help=f"comma list of {','.join(ALL_METHODS)}")
     ap.add_argument("--seed-offset", type=float, default=0.003, help="lambda offset of split-seed's seed search")
     ap.add_argument("--max-replays", type=int, default=32, help="replays allowed per search (every method)")
+    ap.add_argument("--shape", default=None, help="scale_lo,scale_hi,jitter of the class-shaped starts (ledger, split-class)")
+    ap.add_argument("--random-from", default=None, help="JSON of an earlier run: reuse its random column (same seeds)")
     ap.add_argument("--confirm", choices=("rule", "class"), default="rule",
                     help="a hit: the trap rule's replay (rule), and its end at a class attracting at lambda (class)")
     a = ap.parse_args()
@@ -268,7 +279,8 @@ def main() -> None:
         r = row(int(n), float(lam), a.k, a.budget, a.offset, a.seed,
                 None if classes is None else [c for c in classes if int(c["n"]) == int(n)], adapt=not a.no_adapt,
                 rule=a.rule, methods=tuple(methods), seed_offset=a.seed_offset, max_replays=a.max_replays,
-                confirm=a.confirm)
+                confirm=a.confirm, shape=tuple(float(v) for v in a.shape.split(",")) if a.shape else (),
+                random_from=json.load(open(a.random_from)) if a.random_from else ())
         rows.append(r)
         x = r["random"]
         line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.5f} {x['hits']:>5}/{a.k:<2} "

@@ -29,16 +29,19 @@ The same holds for uniform starts: at N = 4, lambda = 0.2720, 87 of 512 uniform 
 300 T window (replays at tight tolerances confirm them; 13 of 64 at 0.2735 still sit at max|e| = 0.0027 at
 3000 T) but 84 of those 87 are undecided on the stock 30 T window. The "hit rate below 5 %" seen there is the
 rule's, not the failure fraction's (about 17 % up to where e* falls below the rule's margin, 2 conv_tol).
-The same at N = 5 near the end of the attracting 3/5/2 class (0.315472): at 0.3145, 26 of 64 uniform starts end
+The same at N = 5 near the end of the attracting 3/5/2 class (0.315472): at 0.3145, 26 of 64 uniform starts end near
 at that class under the long rule (25 undecided, 1 confirmed): its basin does not shrink towards the end.
 
 Where it pays (session 24): N = 7 just below the end (0.474465) of the certified attracting class with 5 edges
-up, 7 down, 9 at rest (found by the full thresholds run at 0.449), where max|e*| (0.016 at 0.468, 0.0088 at
-0.471) is well above the rule's margin but uniform starts almost never land in its basin (0 and 1 confirmed in
-2048 at 0.468 and 0.471). Starts near the class find confirmed witnesses at its own class in ~100-300 simulations;
-the table is ``docs/results/class_search_bench.md``. A witness found this way can end on a nearby *saddle*
-class instead (seen: 4 up, 7 down, 10 at rest at 0.471), which the trap rule alone passes on 300 T; the
-benchmark therefore checks where every replay ends (``--confirm class``).
+up, 7 down, 9 at rest (found by the full thresholds run at 0.449, after its bisection had cleared 0.46605), where
+max|e*| (0.016 at 0.468, 0.0088 at 0.471) is well above the rule's margin but uniform starts rarely land in its
+basin (long rule: 0.1-0.3 % of uniform starts; 0.8 % of class-shaped starts of the first generation are screen-trapped). With the
+class given, the search needs a median of 40-90 simulations to a witness at that class against random's 170-690
+(3.7x-14x per set of K = 10 seeds; ``docs/results/class_search_bench.md``). The trapped starts of lower lambda
+do not carry: the four witnesses of the thresholds run (0.449-0.464) are trapped at 0.466 but not at 0.468. A
+witness found near a class can end on a nearby *saddle* class instead (seen: 4 up, 7 down, 10 at rest at 0.471),
+which the trap rule alone passes on 300 T; the benchmark therefore checks where every replay ends
+(``--confirm class``).
 """
 from __future__ import annotations
 
