@@ -30,7 +30,7 @@ The same holds for uniform starts: at N = 4, lambda = 0.2720, 87 of 512 uniform 
 3000 T) but 84 of those 87 are undecided on the stock 30 T window. The "hit rate below 5 %" seen there is the
 rule's, not the failure fraction's (about 17 % up to where e* falls below the rule's margin, 2 conv_tol).
 The same at N = 5 near the end of the attracting 3/5/2 class (0.315472): at 0.3145, 26 of 64 uniform starts end near
-at that class under the long rule (25 undecided, 1 confirmed): its basin does not shrink towards the end.
+that class under the long rule (25 undecided, 1 confirmed): its basin does not shrink towards the end.
 
 Where it pays (session 24): N = 7 just below the end (0.474465) of the certified attracting class with 5 edges
 up, 7 down, 9 at rest (found by the full thresholds run at 0.449, after its bisection had cleared 0.46605), where
