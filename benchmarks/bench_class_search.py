@@ -196,7 +196,7 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
     classes = None if entries is None else [ClassSeed.from_ledger(c) for c in entries]
     fresh = None if classes is None else class_sampler(problem, lam, classes, **shape)
     out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset, "rule": rule, "confirm": confirm,
-           "seed": seed, "max_replays": max_replays, "shape": shape, "seconds": {}}
+           "seed": seed, "max_replays": max_replays, "shape": shape, "adapt": adapt, "seconds": {}}
     same = ("n", "lambda", "k", "budget", "rule", "confirm", "seed", "max_replays")
     old = next((r for r in random_from if all(r.get(key) == out[key] for key in same)), None)
     if old is not None:
@@ -244,6 +244,34 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
 ALL_METHODS = ("discovered", "ledger", "split", "split-class", "split-seed", "seed-free")
 
 
+def pooled(rows) -> list:
+    """Rows of several runs (seed sets) pooled per (N, lambda, rule, confirm, shape): per method the K's, hits,
+    median and mean over all seeds and the cost per hit (all simulations / hits: the geometric maximum
+    likelihood of 1 / hit rate), and the ratios random / method of all three."""
+    groups: dict = {}
+    for r in rows:
+        key = (r["n"], r["lambda"], r["rule"], r.get("confirm"), json.dumps(r.get("shape", {}), sort_keys=True),
+               r.get("adapt", True))
+        groups.setdefault(key, []).append(r)
+    out = []
+    for key, rs in groups.items():
+        if len({r.get("seed") for r in rs}) < len(rs):
+            raise SystemExit(f"--pool: two runs of the same seed set for {key}")
+        g = {"n": key[0], "lambda": key[1], "rule": key[2], "confirm": key[3], "shape": json.loads(key[4]),
+             "adapt": key[5], "seeds": [r.get("seed") for r in rs]}
+        for m in ("random", *ALL_METHODS):
+            if all(m in r for r in rs):
+                c = np.array([x for r in rs for x in r[m]["costs"]], float)
+                hits = sum(r[m]["hits"] for r in rs)
+                g[m] = {"k": len(c), "hits": hits, "median": float(np.median(c)), "mean": float(c.mean()),
+                        "per_hit": float(c.sum() / hits) if hits else float("inf")}
+        for m in ALL_METHODS:
+            if m in g:
+                g[m].update({f"ratio_{q}": g["random"][q] / g[m][q] for q in ("median", "mean", "per_hit")})
+        out.append(g)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--k", type=int, default=10)
@@ -262,7 +290,21 @@ def main() -> None:
     ap.add_argument("--random-from", default=None, help="JSON of an earlier run: reuse its random column (same seeds)")
     ap.add_argument("--confirm", choices=("rule", "class"), default="rule",
                     help="a hit: the trap rule's replay (rule), and its end at a class attracting at lambda (class)")
+    ap.add_argument("--pool", default=None, help="JSON files of earlier runs (other seeds): print them pooled, run nothing")
     a = ap.parse_args()
+    if a.pool:
+        rows = [r for path in a.pool.split(",") for r in json.load(open(path))]
+        for g in pooled(rows):
+            line = (f"N = {g['n']}, lambda = {g['lambda']}, {g['rule']}/{g['confirm']}, shape {g['shape'] or 'default'}"
+                    f"{'' if g['adapt'] else ', no adapt'}, seeds {g['seeds']}:")
+            for m in ("random", *ALL_METHODS):
+                if m in g:
+                    x = g[m]
+                    line += f"\n  {m:>11}: K {x['k']}, hits {x['hits']}, med {x['median']:.1f}, mean {x['mean']:.1f}, per hit {x['per_hit']:.1f}"
+                    if m != "random":
+                        line += f"; ratios {x['ratio_median']:.2f} / {x['ratio_mean']:.2f} / {x['ratio_per_hit']:.2f}"
+            print(line)
+        return
     wanted = tuple(m.strip() for m in a.methods.split(","))
     if not set(wanted) <= set(ALL_METHODS):
         ap.error(f"--methods: unknown {sorted(set(wanted) - set(ALL_METHODS))}")
