@@ -244,6 +244,25 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
 ALL_METHODS = ("discovered", "ledger", "split", "split-class", "split-seed", "seed-free")
 
 
+def rate(n: int, lam: float, count: int, seed: int, entries, *, rule: str = "long") -> dict:
+    """Random's hit rate measured directly: ``count`` uniform starts screened in one batch, every screen-trapped one
+    replayed by the :class:`Decider` with ``--confirm class``; the confirmed hits, their classes, the rate and its
+    one-sided 95 % Clopper-Pearson upper bound (:func:`~proofs_numeric.searches.thresholds.failure_bound`)."""
+    from collections import Counter
+
+    from proofs_numeric.searches.thresholds import failure_bound
+
+    problem = StaticProblem(n, "quadratic", Horizon(60.0, 121), rule=RULES[rule])
+    c0 = time.process_time()
+    U = np.random.default_rng([seed, n, 11]).uniform(size=(count, problem.dim))
+    _scores, status = problem.evaluate(lam, U)
+    dec = Decider(problem, lam, entries or [], require_class=True)
+    hits = [k for k in range(count) if status[k] == "trapped" and dec(U[k]).status == "trapped"]
+    return {"n": n, "lambda": lam, "rule": rule, "starts": count, "seed": seed, "screen": dict(Counter(status)),
+            "replays": [[st, w] for st, w in dec.ends], "hits": len(hits), "rate": len(hits) / count,
+            "bound95": failure_bound(len(hits), count), "cpu": round(time.process_time() - c0, 1)}
+
+
 def pooled(rows) -> list:
     """Rows of several runs (seed sets) pooled per (N, lambda, rule, confirm, shape): per method the K's, hits,
     median and mean over all seeds and the cost per hit (all simulations / hits: the geometric maximum
@@ -290,6 +309,7 @@ def main() -> None:
     ap.add_argument("--random-from", default=None, help="JSON of an earlier run: reuse its random column (same seeds)")
     ap.add_argument("--confirm", choices=("rule", "class"), default="rule",
                     help="a hit: the trap rule's replay (rule), and its end at a class attracting at lambda (class)")
+    ap.add_argument("--rate", type=int, default=0, help="measure random's hit rate on this many uniform starts per band point, run nothing else")
     ap.add_argument("--pool", default=None, help="JSON files of earlier runs (other seeds): print them pooled, run nothing")
     a = ap.parse_args()
     if a.pool:
@@ -304,6 +324,20 @@ def main() -> None:
                     if m != "random":
                         line += f"; ratios {x['ratio_median']:.2f} / {x['ratio_mean']:.2f} / {x['ratio_per_hit']:.2f}"
             print(line)
+        return
+    if a.rate:
+        entries = load_classes(a.ledger.split(",")) if a.ledger else []
+        got = []
+        for item in a.band.split(","):
+            n, lam = item.split(":")
+            r = rate(int(n), float(lam), a.rate, a.seed, [c for c in entries if int(c["n"]) == int(n)], rule=a.rule)
+            got.append(r)
+            print(f"N = {r['n']}, lambda = {r['lambda']}, rule {r['rule']} (+ end at an attracting class): "
+                  f"{r['hits']} confirmed hits in {r['starts']} uniform starts (rate {r['rate']:.4%}, <= "
+                  f"{r['bound95']:.4%} at 95 %); screen {r['screen']}; replays {r['replays']}; {r['cpu']} CPU s",
+                  flush=True)
+        if a.json:
+            write_json(a.json, got)
         return
     wanted = tuple(m.strip() for m in a.methods.split(","))
     if not set(wanted) <= set(ALL_METHODS):
