@@ -47,11 +47,16 @@ counted at the budget, so random's mean is a lower bound), and the ratios random
 
     python benchmarks/bench_class_search.py [--k 10] [--budget 300] [--band 4:0.271,4:0.2715,5:0.341]
         [--offset 0.01] [--ledger out/ledger.json[,more.json]] [--rule stock|long] [--methods split,...]
-        [--confirm rule|class]
-    nice -n 19 python benchmarks/bench_class_search.py --band 7:0.468 --rule long --budget 2048 \
-        --ledger docs/results/thresholds_full.json --methods ledger,split-class,discovered --offset 0.02
+        [--confirm rule|class] [--shape 0.9,1.2,0.01] [--seed 7] [--random-from RUN.json]
+    nice -n 19 python benchmarks/bench_class_search.py --k 10 --band 7:0.471 --rule long --confirm class \
+        --budget 2048 --ledger docs/results/thresholds_full.json --methods ledger,split-class --shape 0.9,1.2,0.01
 
-Session 23's measurement (both rules, K = 10, what the rows mean): ``docs/results/class_search_bench.md``.
+``--rate COUNT``: random's hit rate measured directly on COUNT uniform starts per band point (one batch, every
+screen-trapped start replayed and class-checked). ``--pool A.json,B.json``: runs of other seed sets (``--seed``)
+pooled per band point (median, mean and cost per hit over all seeds); nothing is simulated.
+
+Sessions 23 and 24 (both rules, K = 10 per seed set, what the rows mean): ``docs/results/class_search_bench.md``;
+session 24's rows with their witnesses: ``docs/results/class_search_bench_n7.json``.
 """
 from __future__ import annotations
 
