@@ -234,7 +234,7 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
             out["seed-free"] = summary([g[1] for g in got], budget, where)
         else:
             out[name] = summary(got, budget, where)
-        out.setdefault("witnesses", {})[name] = wits    # replayable: flexflock replay, or problem.replay(lam, u)
+        out.setdefault("witnesses", {})[name] = wits    # replayable: StaticProblem(n, ...).replay(lam, u)
         if name == "random":
             out["random_hit_rate"] = out["random"]["hits"] / sum(out["random"]["costs"])
             out["random_sims"] = int(sum(out["random"]["costs"]))
