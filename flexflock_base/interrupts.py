@@ -16,7 +16,10 @@ the watchdog reads it and
    writes in progress and the files and folders this command created, except in the per-user cache, and puts
    back the previous content of the files it replaced);
 4. prints ``flexflock CMD: interrupted; nothing written`` on stderr and ends the process with
-   ``os._exit(128 + signum)`` (threads are not joined; the outputs of earlier runs were never touched).
+   ``os._exit(128 + signum)`` (threads are not joined; the outputs of earlier runs were never touched). A
+   command that keeps part of its output on purpose (``flexflock thresholds`` keeps its finished cases) names
+   it with :func:`report_kept`, and the line then says what was kept:
+   ``flexflock CMD: interrupted; kept PATH (3 of 10 cases finished); nothing else written``.
 
 The Python-level handler only wakes the watchdog and then holds the main thread, so that it starts no new
 work. Dask workers of a LocalCluster ignore SIGINT (:func:`dask_setup`, a worker preload), so a Ctrl-C at the
@@ -31,8 +34,8 @@ import threading
 import time
 from contextlib import contextmanager
 
-__all__ = ["active", "committing", "dask_setup", "handling", "interrupted", "on_exit", "on_interrupt",
-           "spawn_with_sigint_ignored"]
+__all__ = ["active", "committing", "dask_setup", "handling", "interrupt_line", "interrupted", "on_exit",
+           "on_interrupt", "report_kept", "spawn_with_sigint_ignored"]
 
 #: signals handled, and the exit code of each (the shell's 128 + signal number)
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -51,6 +54,8 @@ _STATE: dict = {"signum": None}
 _CLEANUPS: list = []
 #: callables run when a :func:`handling` block ends without an interrupt (:func:`on_exit`)
 _EXITS: list = []
+#: callables naming what an interrupt keeps (:func:`report_kept`); cleared at the end of a :func:`handling` block
+_KEPT: list = []
 _COMMIT = threading.RLock()
 _FINISH = threading.Lock()
 
@@ -65,6 +70,30 @@ def on_interrupt(fn) -> None:
     """Run ``fn()`` when an interrupt ends the process (after the child processes are gone, before the exit)."""
     if fn not in _CLEANUPS:
         _CLEANUPS.append(fn)
+
+
+def report_kept(fn) -> None:
+    """``fn()`` names an output that an interrupt keeps on purpose (e.g. ``"out/th.json (3 of 10 cases
+    finished)"``), or returns ``None`` while there is none: the interrupt's line then says what was kept instead
+    of "nothing written". Called by the watchdog after the child processes are gone and the cleanups ran, so
+    it sees the file as it stays; one that raises counts as ``None``. For the current :func:`handling` block."""
+    if fn not in _KEPT:
+        _KEPT.append(fn)
+
+
+def interrupt_line(command: str) -> str:
+    """The line an interrupt prints: what :func:`report_kept` names, or "nothing written"."""
+    kept = []
+    for fn in _KEPT:
+        try:
+            what = fn()
+        except Exception:  # noqa: BLE001  (a broken description must not keep the process from ending)
+            what = None
+        if what:
+            kept.append(str(what))
+    if not kept:
+        return f"{command}: interrupted; nothing written"
+    return f"{command}: interrupted; kept {'; '.join(kept)}; nothing else written"
 
 
 def active() -> bool:
@@ -122,6 +151,7 @@ def handling(command: str = "flexflock"):
             for fn in _EXITS:
                 fn()
         _STATE.pop("active", None)
+        _KEPT.clear()
         _restore_spawn()
         if old_warnings is None:
             os.environ.pop("PYTHONWARNINGS", None)
@@ -182,7 +212,7 @@ def finish(signum: int, command: str = "flexflock") -> None:
         except (OSError, ValueError):
             pass
         try:
-            os.write(2, f"{command}: interrupted; nothing written\n".encode())
+            os.write(2, f"{interrupt_line(command)}\n".encode())
         except OSError:
             pass
         os._exit(128 + _STATE["signum"])

@@ -5,8 +5,9 @@ section on its own.
 One Dask task per (theorem, N, field) case (:mod:`proofs_numeric.searches.threshold_run`): Theorem 1's repair on
 K_N, Theorem 2's rational-barrier repair on the switching radius graph. The ``--json`` file records the commit
 and the code hash it ran on (:mod:`proofs_numeric.searches.threshold_provenance`). ``--json`` is rewritten
-(atomically) after every finished case and kept by an interrupt, so a run stopped early keeps what it finished; ``--into`` puts the
-entries into that ledger's ``"thresholds"`` key when the run ends (the report's phase diagram reads them).
+(atomically) after every finished case and kept by an interrupt, so a run stopped early keeps what it finished
+(the interrupt's one line names the file and how many cases it holds); ``--into`` puts the entries into that
+ledger's ``"thresholds"`` key when the run ends (the report's phase diagram reads them).
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from pathlib import Path
 from flexflock_base.atomic import keep_on_interrupt, write_json
 from flexflock_base.commandline import SRC, STDOUT, integer, json_target
 from flexflock_base.errors import InputError
+from flexflock_base.interrupts import report_kept
 from flexflock_base.provenance import git_revision
 from proofs_numeric.cli.args import scheduler_address, seed
 from proofs_numeric.core.profiles import PROFILES, profile_named
@@ -113,6 +115,28 @@ def _check(args):
     return cases, target, ledger
 
 
+def _identity(path: Path):
+    """(inode, mtime) of ``path``, or None: an atomic rewrite gives it a new one."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def _kept_cases(target, before):
+    """What an interrupt keeps of this run: the ``--json`` file if this run wrote it (its identity is no longer
+    ``before``), with the cases it holds; None while no case has finished (an earlier file stays as it was)."""
+    path = Path(target)
+
+    def describe():
+        if _identity(path) in (None, before):
+            return None
+        obj = json.loads(path.read_text())
+        return f"{target} ({obj['finished']} of {obj['cases']} cases finished)"
+    return describe
+
+
 def run(args) -> int:
     cases, target, ledger = _check(args)
     if args.source is not None:
@@ -135,6 +159,7 @@ def run(args) -> int:
     # the finished cases survive a Ctrl-C / SIGTERM (an interrupt otherwise puts back what this command replaced)
     kept = Path(target).resolve()
     keep_on_interrupt(lambda p: kept == Path(p).resolve() or Path(p).resolve() in kept.parents)
+    report_kept(_kept_cases(target, _identity(kept)))
 
     def save(i, entry):
         done[i] = entry
