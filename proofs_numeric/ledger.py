@@ -25,12 +25,11 @@ from analysis.model import build_model
 from flexflock_base import provenance
 from flexflock_base import settings as settings_registry
 from flexflock_base.cache import source_hash
-
-from proofs_numeric.checkers import CHECKERS, RunContext
-from proofs_numeric.model.claims import CLAIMS
-from proofs_numeric.core.execution import dask_client, dask_session
 from proofs_numeric.assessment.theorem_ledger import add_repairs, theorem_sections, verdict_free_sections
+from proofs_numeric.checkers import CHECKERS, RunContext
+from proofs_numeric.core.execution import dask_client, dask_session
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, combine
+from proofs_numeric.model.claims import CLAIMS
 
 SCHEMA = "flexflock-ledger/1"
 _ANALYSIS_DIR = Path(analysis.model.__file__).resolve().parent

@@ -11,10 +11,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from flexflock_base import cache
-
 from proofs_numeric.artifacts import load_trajectory
-from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.equilibria.trapping import TRAP, TrappingOptions, asymptotic_state, classify
+from proofs_numeric.model.claims import CLAIMS
 
 __all__ = ["CONVERGENCE_CLAIMS", "trapping_section"]
 

@@ -33,10 +33,10 @@ import json
 from dataclasses import asdict, dataclass
 
 from proofs_numeric.assessment.attribution import Attribution, attribute, facts_of, in_scope
-from proofs_numeric.model.claims import PROPOSALS, REPAIRS_OF
-from proofs_numeric.equilibria.root_causes import MECHANISMS, witness_mechanism
 from proofs_numeric.core.theorems import THEOREMS, Step, Theorem
 from proofs_numeric.core.verdict import Kind, claim_origin, fold_claim
+from proofs_numeric.equilibria.root_causes import MECHANISMS, witness_mechanism
+from proofs_numeric.model.claims import PROPOSALS, REPAIRS_OF
 
 __all__ = ["PAPER_READINGS", "PRINTED_IN", "StepVerdict", "assess", "claim_roles", "not_charged"]
 

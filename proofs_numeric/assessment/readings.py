@@ -24,12 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexflock_ref import load_scenario, simulate
-
-from proofs_numeric.measures.robustness import standard_of, tightened
-from proofs_numeric.core.rules import CONVERGENCE, DRIFT, REPLAY, SETTLING, settling_time
 from proofs_numeric.assessment.setup_readings import SETUP_READINGS, evaluate_setup_readings
-from proofs_numeric.measures.trace_checks import PAPER_E_F, PAPER_E_S, draw_initial
+from proofs_numeric.core.rules import CONVERGENCE, DRIFT, REPLAY, SETTLING, settling_time
 from proofs_numeric.core.verdict import Kind
+from proofs_numeric.measures.robustness import standard_of, tightened
+from proofs_numeric.measures.trace_checks import PAPER_E_F, PAPER_E_S, draw_initial
 
 __all__ = ["READINGS", "Reading", "evaluate_readings"]
 

@@ -20,12 +20,11 @@ from __future__ import annotations
 import numpy as np
 
 from flexflock_ref import load_scenario, simulate
-
+from proofs_numeric.core.rules import CONVERGENCE, REPLAY, SETTLING, settling_time
+from proofs_numeric.core.verdict import Kind
 from proofs_numeric.measures.invariants import check_trace
 from proofs_numeric.measures.robustness import standard_of, tightened
-from proofs_numeric.core.rules import CONVERGENCE, REPLAY, SETTLING, settling_time
 from proofs_numeric.measures.trace_checks import confirm
-from proofs_numeric.core.verdict import Kind
 
 __all__ = ["SETUP_READINGS", "evaluate_setup_readings", "setup_runs"]
 

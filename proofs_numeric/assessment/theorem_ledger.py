@@ -9,11 +9,16 @@ from __future__ import annotations
 import math
 
 from proofs_numeric.assessment.assessment import assess
+from proofs_numeric.assessment.readings import evaluate_readings
+from proofs_numeric.equilibria.root_causes import (
+    barrier_limits,
+    critical_points,
+    feasibility_cause,
+    join_cause,
+)
 from proofs_numeric.model.claims import REPAIRS_OF
 from proofs_numeric.proofs.critical_certificate import critical_point_certificate
 from proofs_numeric.proofs.implicit import implicit_hypotheses
-from proofs_numeric.assessment.readings import evaluate_readings
-from proofs_numeric.equilibria.root_causes import barrier_limits, critical_points, feasibility_cause, join_cause
 
 __all__ = ["critical_point_summary", "falsification_power", "root_cause_section", "root_cause_steps",
            "theorem_sections"]

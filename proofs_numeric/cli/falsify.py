@@ -11,12 +11,11 @@ import math
 from flexflock_base.commandline import SRC, STDOUT, add_json, emit_json, integer, json_target, out_dir
 from flexflock_base.errors import InputError
 from flexflock_base.limits import LIMITS
-
-from proofs_numeric.searches.campaign import campaign_summary, run_campaign, verdicts_of
-from proofs_numeric.model.claims import SEARCHABLE, claim_named
 from proofs_numeric.cli.args import claim_list, scheduler_address, seed
 from proofs_numeric.core.profiles import PROFILES, profile_named
 from proofs_numeric.core.searchers import METHODS
+from proofs_numeric.model.claims import SEARCHABLE, claim_named
+from proofs_numeric.searches.campaign import campaign_summary, run_campaign, verdicts_of
 
 
 def add_arguments(parser) -> None:

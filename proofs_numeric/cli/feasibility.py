@@ -4,7 +4,6 @@ from __future__ import annotations
 from flexflock_base.commandline import SRC, STDOUT, add_json, emit_json, integer, json_target
 from flexflock_base.errors import InputError
 from flexflock_base.limits import LIMITS
-
 from proofs_numeric.cli.args import field_expr, search_agents, seed, toml_rule
 from proofs_numeric.equilibria.feasibility import (
     REFERENCES,

@@ -13,12 +13,11 @@ from flexflock_base.commandline import SRC, STDOUT, add_json, emit_json, json_ta
 from flexflock_base.errors import InputError
 from flexflock_base.inputs import load_json, read_text
 from flexflock_ref import load_scenario, simulate
-
-from proofs_numeric.searches.campaign_tasks import violation_confirmed
-from proofs_numeric.model.claims import CLAIMS
+from proofs_numeric.core.rules import REPLAY
 from proofs_numeric.measures.invariants import InvariantResult, check_trace, convergence
 from proofs_numeric.measures.robustness import run_claim
-from proofs_numeric.core.rules import REPLAY
+from proofs_numeric.model.claims import CLAIMS
+from proofs_numeric.searches.campaign_tasks import violation_confirmed
 
 __all__ = ["add_arguments", "replay", "run"]
 

@@ -19,7 +19,6 @@ from flexflock_base.commandline import (
 )
 from flexflock_base.errors import InputError
 from flexflock_base.limits import LIMITS
-
 from proofs_numeric.cli.args import field_expr, search_agents, seed, toml_rule
 from proofs_numeric.core.profiles import profile_named
 from proofs_numeric.equilibria.stationary import (

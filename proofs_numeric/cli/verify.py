@@ -11,12 +11,11 @@ from flexflock_base import cache, provenance
 from flexflock_base.atomic import write_text
 from flexflock_base.commandline import SRC, STDOUT, json_target, out_dir
 from flexflock_base.errors import InputError
-
 from proofs_numeric.artifacts import early_witnesses, figure_artifacts, missing_witness_files, save_artifacts
 from proofs_numeric.checkers import CHECKERS, RunContext
-from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.cli.args import claim_list, scheduler_address, seed
 from proofs_numeric.ledger import run_ledger
+from proofs_numeric.model.claims import CLAIMS
 
 
 def add_arguments(p) -> None:

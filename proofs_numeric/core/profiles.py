@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from flexflock_base.errors import InvalidArgument
-
 from proofs_numeric.core.interval import BranchAndBoundOptions
 
 __all__ = [

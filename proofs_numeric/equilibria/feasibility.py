@@ -41,7 +41,6 @@ from analysis.model import Model, build_model
 from analysis.system import complete_edges, normalise_edges
 from flexflock_base.errors import InvalidArgument
 from flexflock_base.settings import settings_type
-
 from proofs_numeric.core.profiles import RunProfile
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 
@@ -333,7 +332,6 @@ class FeasibilityDriftOptions:
 def drift_simulation(field_name: str, n: int, d_nom: float = 2.0, cfg: FeasibilityDriftOptions = FeasibilityDriftOptions()) -> dict:
     """Complete graph, ASP, quadratic potential at lambda = fraction * lambda*: does e stay away from 0?"""
     from analysis.system import build_system
-
     from proofs_numeric.core.odeint import integrate
     lam = cfg.fraction * reference_lambda(n)
     model = build_model(field_name, "asp", "quadratic")

@@ -24,9 +24,8 @@ import numpy as np
 import sympy as sp
 
 from analysis.potential import POTENTIALS
-
-from proofs_numeric.equilibria.feasibility import REFERENCES, error_lower_bound, reference_lambda
 from proofs_numeric.core.interval import enclose
+from proofs_numeric.equilibria.feasibility import REFERENCES, error_lower_bound, reference_lambda
 
 __all__ = ["MECHANISMS", "CriticalPoint", "CriticalPoints", "Mechanism", "MechanismRule", "critical_points",
            "feasibility_cause", "join_cause", "witness_mechanism"]

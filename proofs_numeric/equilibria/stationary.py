@@ -25,9 +25,16 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from flexflock_base.settings import settings_type
-from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.core.profiles import RunProfile, StationaryProfile
-from proofs_numeric.equilibria.stationary_analysis import StationaryAnalysisOptions, Attraction, Character, attraction, characterise
+from proofs_numeric.core.verdict import Evidence, Kind, Verdict
+from proofs_numeric.equilibria.feasibility import reference_lambda
+from proofs_numeric.equilibria.stationary_analysis import (
+    Attraction,
+    Character,
+    StationaryAnalysisOptions,
+    attraction,
+    characterise,
+)
 from proofs_numeric.equilibria.stationary_model import (
     StationaryProblem,
     compact_dynamics,
@@ -37,8 +44,7 @@ from proofs_numeric.equilibria.stationary_model import (
     s_inverse,
     s_rate_factor,
 )
-from proofs_numeric.equilibria.stationary_search import StationarySearchOptions, StationaryPoint, search
-from proofs_numeric.core.verdict import Evidence, Kind, Verdict
+from proofs_numeric.equilibria.stationary_search import StationaryPoint, StationarySearchOptions, search
 
 __all__ = [
     "CHECKER",

@@ -8,7 +8,6 @@ import numpy as np
 
 from analysis.system import build_system
 from flexflock_base.settings import Validated, at_least, checked, greater, increasing, interval, settings_type
-
 from proofs_numeric.core.lmi import LMIOptions, lyapunov_certificate
 from proofs_numeric.core.odeint import integrate
 from proofs_numeric.equilibria.stationary_model import REST, StationaryProblem, compact_dynamics, s_inverse

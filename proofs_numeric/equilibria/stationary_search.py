@@ -18,9 +18,15 @@ import numpy as np
 from analysis.codegen import kernels
 from analysis.system import build_system
 from flexflock_base.settings import settings_type
-
 from proofs_numeric.core.odeint import integrate
-from proofs_numeric.equilibria.stationary_model import HI, LO, REST, StationaryProblem, compact_dynamics, s_direct_model
+from proofs_numeric.equilibria.stationary_model import (
+    HI,
+    LO,
+    REST,
+    StationaryProblem,
+    compact_dynamics,
+    s_direct_model,
+)
 
 __all__ = ["StationarySearchOptions", "SearchResult", "StationaryPoint", "check_point", "search"]
 

@@ -28,10 +28,16 @@ from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
 from flexflock_ref import Scenario, Trajectory, simulate
 from flexflock_ref.graph import all_pairs, gradient_points
-
-from proofs_numeric.model.claims import Claim
+from proofs_numeric.core.rules import (
+    RULES,
+    Rules,
+    assess_drift,
+    final_max_abs_e,
+    max_abs_e_series,
+    settling_time,
+)
 from proofs_numeric.measures.invariants import TRACE_TOL
-from proofs_numeric.core.rules import RULES, Rules, assess_drift, final_max_abs_e, max_abs_e_series, settling_time
+from proofs_numeric.model.claims import Claim
 
 __all__ = ["MEASURES", "Measurement", "confirm_dichotomy", "confirm_nonconvergence", "join_jump", "run_claim", "settling_time",
            "standard_of", "tightened"]

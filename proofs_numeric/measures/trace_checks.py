@@ -17,12 +17,11 @@ import math
 import numpy as np
 
 from flexflock_base.errors import InputError
-
-from proofs_numeric.measures.invariants import TRACE_TOL, check_trace, convergence
 from proofs_numeric.core.rules import CONVERGENCE, DRIFT, REPLAY, SETTLING
 from proofs_numeric.core.rules import settling_time as settle_within
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 from proofs_numeric.core.witnesses import write_scenario_witness
+from proofs_numeric.measures.invariants import TRACE_TOL, check_trace, convergence
 
 TIGHTEN = REPLAY.tight_factor
 HORIZON = REPLAY.confirm_factor

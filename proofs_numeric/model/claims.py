@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 from analysis.printed import EQUATIONS
 from flexflock_base.errors import InvalidArgument
-
 from proofs_numeric.core.profiles import CampaignProfile
 from proofs_numeric.core.search_space import SearchSpace
 from proofs_numeric.model.spaces import SPACES

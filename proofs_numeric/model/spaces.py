@@ -9,9 +9,9 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.core.search_space import SearchSpace, Variant
+from proofs_numeric.equilibria.feasibility import reference_lambda
 
 __all__ = ["DNOM_PAPER", "LAM_MAX_THM2", "R_PAPER", "SPACES"]
 

@@ -21,9 +21,6 @@ import sympy as sp
 from analysis import model as M
 from analysis.potential import POTENTIALS
 from analysis.spacing import POLICIES
-
-from proofs_numeric.proofs.critical_certificate import CLAIM_ID as CRIT_CLAIM
-from proofs_numeric.proofs.critical_certificate import critical_point_certificate
 from proofs_numeric.core.interval import (
     ProofResult,
     Relation,
@@ -38,6 +35,8 @@ from proofs_numeric.core.interval import (
 )
 from proofs_numeric.core.profiles import CertificateProfile, RunProfile
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
+from proofs_numeric.proofs.critical_certificate import CLAIM_ID as CRIT_CLAIM
+from proofs_numeric.proofs.critical_certificate import critical_point_certificate
 
 CHECKER = "proofs_numeric.proofs.certificates"
 U = sp.Symbol("u", real=True)   #: u = tanh((d - d_nom)/2), a bijection R -> (-1, 1)

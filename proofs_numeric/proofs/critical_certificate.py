@@ -28,7 +28,6 @@ import math
 import sympy as sp
 
 from analysis.potential import POTENTIALS
-
 from proofs_numeric.core.interval import (
     ArbExpr,
     BranchAndBoundOptions,

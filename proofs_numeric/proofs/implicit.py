@@ -13,7 +13,6 @@ import sympy as sp
 
 from analysis.field import BUILTIN_FIELDS, get_field
 from analysis.potential import POTENTIALS
-
 from proofs_numeric.equilibria.feasibility import REFERENCES
 from proofs_numeric.equilibria.root_causes import edge_potential_limit
 

@@ -15,10 +15,9 @@ from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
 
 from flexflock_base.errors import InputError
-
+from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 from proofs_numeric.measures.invariants import check_trace
 from proofs_numeric.measures.robustness import confirm_nonconvergence
-from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 
 _coord = st.integers(-20, 20).map(lambda k: k / 10)       # one decimal: shrinks to readable numbers
 _coord_pos = st.integers(3, 25).map(lambda k: k / 10)

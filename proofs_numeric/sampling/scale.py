@@ -28,14 +28,13 @@ from dataclasses import asdict, dataclass
 from flexflock_base.errors import InvalidArgument
 from flexflock_ref import scenario_to_toml, simulate
 from flexflock_ref.families import THEOREM2_LATTICE, theorem2_facts, theorem2_lattice
-
-from proofs_numeric.model.claims import claim_named
 from proofs_numeric.core.execution import dask_client, execute
 from proofs_numeric.core.profiles import ScaleProfile
-from proofs_numeric.measures.robustness import MEASURES, confirm_nonconvergence, tightened
 from proofs_numeric.core.rules import RULES, Rules
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 from proofs_numeric.core.witnesses import write_witness
+from proofs_numeric.measures.robustness import MEASURES, confirm_nonconvergence, tightened
+from proofs_numeric.model.claims import claim_named
 
 __all__ = ["CHECKER", "SCALE_CLAIMS", "SCALE_SCOPE", "ScaleRun", "ScaleTask", "plan_scale", "run_scale_task",
            "scale_section", "scale_verdicts"]

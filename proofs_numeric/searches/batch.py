@@ -21,7 +21,6 @@ import numpy as np
 from analysis.system import complete_edges
 from flexflock_ref.callbacks import call  # a callback's error (Ctrl-C) is raised, not a NaN column
 from flexflock_ref.integrate import ClosedLoop, IntegratorOptions
-
 from proofs_numeric.core.search_space import SearchSpace
 
 __all__ = ["BatchResult", "StaticBatch"]

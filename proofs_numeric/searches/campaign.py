@@ -18,15 +18,27 @@ from pathlib import Path
 
 from flexflock_base.atomic import write_json
 from flexflock_base.errors import InvalidArgument
-
-from proofs_numeric.searches.campaign_tasks import SearchTask, TaskResult, plan, run_task, search_objective, violation_confirmed
-from proofs_numeric.model.claims import SEARCHABLE, claim_named
 from proofs_numeric.core.execution import dask_client, execute
 from proofs_numeric.core.profiles import CampaignProfile, RunProfile
 from proofs_numeric.core.rules import RULES, Rules
 from proofs_numeric.core.searchers import OPTIONS, SearchOptions
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict
-from proofs_numeric.searches.witness_check import WitnessJob, WitnessRecord, save_witness, verify_witness, witness_dict
+from proofs_numeric.model.claims import SEARCHABLE, claim_named
+from proofs_numeric.searches.campaign_tasks import (
+    SearchTask,
+    TaskResult,
+    plan,
+    run_task,
+    search_objective,
+    violation_confirmed,
+)
+from proofs_numeric.searches.witness_check import (
+    WitnessJob,
+    WitnessRecord,
+    save_witness,
+    verify_witness,
+    witness_dict,
+)
 
 __all__ = ["CHECKER", "CampaignResult", "SearchTask", "TaskResult", "WitnessRecord", "campaign_summary",
            "campaign_verdicts", "method_statistics", "plan", "run_campaign", "run_task", "search_objective",

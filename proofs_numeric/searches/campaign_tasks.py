@@ -14,13 +14,12 @@ import numpy as np
 
 from flexflock_base.errors import InvalidArgument
 from flexflock_ref import Scenario
-
-from proofs_numeric.model.claims import Claim, claim_named
 from proofs_numeric.core.profiles import CampaignProfile
-from proofs_numeric.measures.robustness import confirm_dichotomy, confirm_nonconvergence, run_claim
 from proofs_numeric.core.rules import RULES, Rules
 from proofs_numeric.core.search_space import Invalid, SearchSpace
 from proofs_numeric.core.searchers import OPTIONS, SearchOptions, SearchOutcome, run_search
+from proofs_numeric.measures.robustness import confirm_dichotomy, confirm_nonconvergence, run_claim
+from proofs_numeric.model.claims import Claim, claim_named
 
 __all__ = ["SearchTask", "TaskResult", "plan", "run_task", "search_objective", "violation_confirmed"]
 

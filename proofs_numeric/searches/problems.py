@@ -26,10 +26,10 @@ from functools import cached_property
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.core.rules import TRAP, TrapRule, assess_trap
 from proofs_numeric.core.search_space import Variant
+from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.model.spaces import static_space
 from proofs_numeric.searches.batch import StaticBatch
 from proofs_numeric.searches.trapped_runs import confirm_trapped, confirm_trapped_end

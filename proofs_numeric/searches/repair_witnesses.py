@@ -14,10 +14,10 @@ from pathlib import Path
 
 from flexflock_ref import load_scenario
 from proofs_numeric.core.profiles import RunProfile
+from proofs_numeric.core.rules import TRAP
 from proofs_numeric.model.claims import CLAIMS
 from proofs_numeric.searches.shrink import ShrinkOptions, shrink_witness
 from proofs_numeric.searches.threshold_witness import admissible
-from proofs_numeric.core.rules import TRAP
 from proofs_numeric.searches.trapped_runs import confirm_trapped
 
 __all__ = ["REPAIRED", "shrink_repair_witnesses"]

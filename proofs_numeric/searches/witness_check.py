@@ -13,15 +13,14 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from flexflock_ref import Scenario, scenario_to_toml
-
-from proofs_numeric.searches.campaign_tasks import violation_confirmed
-from proofs_numeric.model.claims import Claim, claim_named
 from proofs_numeric.core.profiles import CampaignProfile
-from proofs_numeric.equilibria.feasibility import REFERENCES, error_lower_bound
-from proofs_numeric.measures.robustness import run_claim, standard_of
 from proofs_numeric.core.rules import RULES, Rules
 from proofs_numeric.core.search_space import Invalid, SearchSpace
 from proofs_numeric.core.witnesses import write_witness as _write
+from proofs_numeric.equilibria.feasibility import REFERENCES, error_lower_bound
+from proofs_numeric.measures.robustness import run_claim, standard_of
+from proofs_numeric.model.claims import Claim, claim_named
+from proofs_numeric.searches.campaign_tasks import violation_confirmed
 
 __all__ = ["WitnessJob", "WitnessRecord", "save_witness", "shrink", "verify_witness", "witness_dict"]
 

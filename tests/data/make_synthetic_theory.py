@@ -18,8 +18,8 @@ import sys
 from pathlib import Path
 
 from flexflock_base.atomic import write_text
-from proofs_numeric.ledger import findings_by_tier
 from proofs_numeric.assessment.theorem_ledger import theorem_sections
+from proofs_numeric.ledger import findings_by_tier
 
 HERE = Path(__file__).resolve().parent
 LEDGER = HERE / "synthetic_ledger.json"

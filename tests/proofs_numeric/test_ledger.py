@@ -10,10 +10,10 @@ from analysis.model import build_model
 from analysis.potential import POTENTIALS, Potential
 from analysis.system import build_system
 from flexflock.cli import main
-from proofs_numeric.measures import invariants
 from proofs_numeric.checkers import RunContext
-from proofs_numeric.ledger import run_ledger, strip_timings
 from proofs_numeric.core.verdict import Evidence, Kind, Verdict, combine
+from proofs_numeric.ledger import run_ledger, strip_timings
+from proofs_numeric.measures import invariants
 
 
 def _integrate(model, n=4, t_end=4.0, samples=41, k_f=1.0):

@@ -1,8 +1,8 @@
 """Attribution and theorem-level verdicts: planted witnesses of both kinds, tiers, step verdicts."""
 from proofs_numeric.assessment.assessment import assess
 from proofs_numeric.assessment.attribution import attribute, facts_of
-from proofs_numeric.proofs.implicit import implicit_hypotheses
 from proofs_numeric.equilibria.root_causes import barrier_limits
+from proofs_numeric.proofs.implicit import implicit_hypotheses
 
 
 def _verdict(claim, witness, params, checker="planted", kind="FALSIFIED"):
@@ -100,11 +100,11 @@ def test_a_planted_false_repair_is_falsified_by_the_same_campaign():
     from dataclasses import replace
 
     from proofs_numeric.core.profiles import PROFILES
-    from proofs_numeric.searches.campaign import run_campaign, verdicts_of
-    from proofs_numeric.model.claims import Claim, ClaimSearch, register_claim
-    from proofs_numeric.equilibria.feasibility import reference_lambda
-    from proofs_numeric.model.spaces import static_space
     from proofs_numeric.core.verdict import Kind
+    from proofs_numeric.equilibria.feasibility import reference_lambda
+    from proofs_numeric.model.claims import Claim, ClaimSearch, register_claim
+    from proofs_numeric.model.spaces import static_space
+    from proofs_numeric.searches.campaign import run_campaign, verdicts_of
 
     def half_floor(h):
         sp = static_space(h, lam=(0.01, 0.3))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from analysis.model import build_model
+from proofs_numeric.core.verdict import Kind
 from proofs_numeric.equilibria.feasibility import (
     REFERENCES,
     FeasibilityDriftOptions,
@@ -17,7 +18,6 @@ from proofs_numeric.equilibria.feasibility import (
     reference_lambda,
     threshold_verdict,
 )
-from proofs_numeric.core.verdict import Kind
 
 CFG = FeasibilityOptions(n_starts=8)
 

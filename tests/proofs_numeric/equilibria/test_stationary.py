@@ -7,11 +7,12 @@ from analysis.field import get_field
 from analysis.model import Model, build_model
 from analysis.potential import Potential
 from analysis.spacing import POLICIES
+from proofs_numeric.core.verdict import Kind
 from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.equilibria.stationary import (
     StationaryAnalysisOptions,
-    StationarySearchOptions,
     StationaryProblem,
+    StationarySearchOptions,
     analyse_problem,
     make_problem,
     s_inverse,
@@ -19,7 +20,6 @@ from proofs_numeric.equilibria.stationary import (
     search,
     verdict_from_analysis,
 )
-from proofs_numeric.core.verdict import Kind
 
 A_WELL = 0.5
 ACFG = StationaryAnalysisOptions(horizons=(100.0, 200.0))

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 
 from flexflock_ref import load_scenario
-from proofs_numeric.searches.campaign import TaskResult, method_statistics, search_objective
 from proofs_numeric.core.profiles import PROFILES
-from proofs_numeric.model.claims import CLAIMS, Claim, ClaimSearch
-from proofs_numeric.measures.robustness import Measurement, confirm_nonconvergence, run_claim, settling_time
 from proofs_numeric.core.rules import ConvergenceRule, ReplayRule, Rules
 from proofs_numeric.core.search_space import Invalid, SearchSpace, Variant
 from proofs_numeric.core.searchers import run_search
+from proofs_numeric.measures.robustness import Measurement, confirm_nonconvergence, run_claim, settling_time
+from proofs_numeric.model.claims import CLAIMS, Claim, ClaimSearch
+from proofs_numeric.searches.campaign import TaskResult, method_statistics, search_objective
 
 
 def test_settling_time_definition():

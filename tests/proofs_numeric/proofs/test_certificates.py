@@ -7,10 +7,10 @@ import sympy as sp
 from analysis import model as M
 from analysis.potential import POTENTIALS
 from flexflock_base.errors import InvalidArgument
-from proofs_numeric.core.profiles import PROFILES, profile_named
-from proofs_numeric.proofs import certificates as C
 from proofs_numeric.core.interval import Status, prove
+from proofs_numeric.core.profiles import PROFILES, profile_named
 from proofs_numeric.core.verdict import Kind
+from proofs_numeric.proofs import certificates as C
 
 QUICK = PROFILES["quick"].certificates
 

@@ -3,11 +3,11 @@ import math
 
 import numpy as np
 
+from proofs_numeric.core.verdict import Evidence, Kind, Verdict
+from proofs_numeric.equilibria.root_causes import critical_points
 from proofs_numeric.model.claims import CLAIMS, PROPOSALS
 from proofs_numeric.proofs.barrier_region import _q_of_t, safe_lambdas, spurious_sets
 from proofs_numeric.proofs.surviving import K_of_s, compose_proposals, join_with_e0
-from proofs_numeric.equilibria.root_causes import critical_points
-from proofs_numeric.core.verdict import Evidence, Kind, Verdict
 
 
 def _v(cid, kind=Kind.PROVED, **params):

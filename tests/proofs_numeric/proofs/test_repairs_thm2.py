@@ -6,13 +6,13 @@ import pytest
 import sympy as sp
 
 from analysis.potential import POTENTIALS, Potential
+from proofs_numeric.assessment.theorem_ledger import falsification_power
+from proofs_numeric.core.interval import Status
 from proofs_numeric.core.profiles import PROFILES
+from proofs_numeric.core.verdict import Kind
+from proofs_numeric.equilibria.root_causes import critical_points
 from proofs_numeric.proofs import certificates as C
 from proofs_numeric.proofs.critical_certificate import critical_point_certificate
-from proofs_numeric.core.interval import Status
-from proofs_numeric.equilibria.root_causes import critical_points
-from proofs_numeric.assessment.theorem_ledger import falsification_power
-from proofs_numeric.core.verdict import Kind
 
 QUICK = PROFILES["quick"].certificates
 
@@ -67,9 +67,9 @@ def test_certificate_verdicts_include_the_repair_and_the_new_potential(quick_cer
 def test_repaired_spaces_use_the_rational_barrier_and_the_floor():
     import numpy as np
 
-    from proofs_numeric.model.claims import claim_named
-    from proofs_numeric.equilibria.feasibility import reference_lambda
     from proofs_numeric.core.search_space import Invalid
+    from proofs_numeric.equilibria.feasibility import reference_lambda
+    from proofs_numeric.model.claims import claim_named
 
     sp_conv = claim_named("repair_thm2_rational_convergence").space(PROFILES["quick"].campaigns)
     assert dict(sp_conv.overrides)["potential"] == "rational_barrier"
@@ -127,10 +127,10 @@ def test_a_planted_false_thm2_repair_is_falsified():
     on 180): near the threshold the drift is slow and the radius horizon (20) cannot confirm it."""
     from dataclasses import replace
 
-    from proofs_numeric.searches.campaign import run_campaign, verdicts_of
-    from proofs_numeric.model.claims import Claim, ClaimSearch, register_claim
     from proofs_numeric.equilibria.feasibility import reference_lambda
+    from proofs_numeric.model.claims import Claim, ClaimSearch, register_claim
     from proofs_numeric.model.spaces import radius_rational_space
+    from proofs_numeric.searches.campaign import run_campaign, verdicts_of
 
     def half_floor(h):
         sp_ = replace(radius_rational_space(h), lam=(0.01, 0.24))

@@ -7,10 +7,10 @@ import pytest
 from flexflock.cli import main
 from flexflock_ref import load_scenario
 from proofs_numeric.core.profiles import PROFILES
-from proofs_numeric.searches.campaign import plan, run_campaign, verdicts_of
-from proofs_numeric.model.claims import CLAIMS
-from proofs_numeric.measures.robustness import run_claim
 from proofs_numeric.core.verdict import Kind
+from proofs_numeric.measures.robustness import run_claim
+from proofs_numeric.model.claims import CLAIMS
+from proofs_numeric.searches.campaign import plan, run_campaign, verdicts_of
 
 TINY = {"claim_ids": ["thm1_convergence", "sim_faster_convergence"], "profile": PROFILES["quick"], "seed": 11, "budget": 3, "reps": 1,
             "progress": False}
