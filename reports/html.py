@@ -11,7 +11,7 @@ from importlib import resources
 import jinja2
 
 from .content import PROPOSAL_NAMES, Report, fmt_value
-from .notation import symbols_html
+from .notation import refs_html, symbols_html
 
 
 def _env() -> jinja2.Environment:
@@ -23,4 +23,5 @@ def _env() -> jinja2.Environment:
 def render_html(report: Report) -> str:
     css = resources.files("reports").joinpath("templates/report.css").read_text(encoding="utf-8")
     return _env().get_template("report.html.j2").render(r=report, css=css, fmt=fmt_value,
-                                                         proposal_names=PROPOSAL_NAMES, sym=symbols_html)
+                                                         proposal_names=PROPOSAL_NAMES, sym=symbols_html,
+                                                         ref=refs_html)

@@ -104,6 +104,24 @@ def _render(text: str, symbol, plain) -> str:
     return "".join(out)
 
 
+#: an equation's label as the paper's LaTeX source names it, in parentheses ("eq. (term_1)", "eq. after (sij_dot)",
+#: "eq. (beta)"): a name, not a formula, so a reference keeps it as written
+LABEL = re.compile(r"\((?P<label>[A-Za-z][A-Za-z0-9_]*)\)")
+
+
+def refs_html(text) -> Markup:
+    """An equation reference (``"eq. after (term_1): K_ij"``) for the HTML: the symbol names as in
+    :func:`symbols_html`, the labels in parentheses as written (``(E_i)`` and ``(beta)`` name equations)."""
+    if isinstance(text, Markup):
+        return text
+    text, out, at = str(text), [], 0
+    for m in LABEL.finditer(text):
+        out += [str(symbols_html(text[at:m.start()])), str(escape(m.group(0)))]
+        at = m.end()
+    out.append(str(symbols_html(text[at:])))
+    return Markup("".join(out))
+
+
 def symbols_tex(text) -> Tex:
     """``text`` escaped for LaTeX, with the paper's symbol names as math (a :class:`Tex` passes through)."""
     if isinstance(text, Tex):
@@ -118,4 +136,4 @@ def symbols_html(text) -> Markup:
     return Markup(_render(str(text), _html, lambda s: str(escape(s))))
 
 
-__all__ = ["SYMBOL", "SymbolPattern", "symbols_html", "symbols_tex"]
+__all__ = ["LABEL", "SYMBOL", "SymbolPattern", "refs_html", "symbols_html", "symbols_tex"]

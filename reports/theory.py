@@ -241,8 +241,17 @@ TIER_ORDER = ("fatal", "proof gap", "slip", "not reproduced")
 ALL_TIERS = TIER_ORDER + ("none", "n/a")
 
 
-def _tier_items(counts: dict) -> tuple:
-    return tuple((t, counts[t]) for t in ALL_TIERS + tuple(sorted(set(counts) - set(ALL_TIERS))) if counts.get(t))
+#: the tiers said of the toolkit's proposals: the ledger's words are about the paper ("fatal" is a statement refuted
+#: under its own hypotheses), and of a proposal they would tell a reader that the paper fails where only the
+#: toolkit's own repair did
+PROPOSAL_TIER_WORDS = {"fatal": "refuted by a witness", "proof gap": "resting on an unproved step",
+                       "slip": "with a printed slip", "none": "no finding"}
+
+
+def _tier_items(counts: dict, words: dict | None = None) -> tuple:
+    words = words or {}
+    return tuple((words.get(t, t), counts[t]) for t in ALL_TIERS + tuple(sorted(set(counts) - set(ALL_TIERS)))
+                 if counts.get(t))
 
 
 def _slug(s: str) -> str:
@@ -425,15 +434,16 @@ def _rows(ledger: Ledger, idx: _Index, theorems: tuple, repairs: tuple) -> tuple
     return tuple(rows)
 
 
-def _findings(ledger: Ledger, idx: _Index, key: str = "findings_by_tier") -> tuple:
-    """``findings_by_tier`` (or ``key``) in tier order; each sentence links to the claim whose id it starts with."""
-    fb = ledger.theory.get(key, {})
+def _findings(ledger: Ledger, idx: _Index, key: str = "findings_by_tier", words: dict | None = None) -> tuple:
+    """``findings_by_tier`` (or ``key``) in tier order; each sentence links to the claim whose id it starts with.
+    ``words``: the tier said as (:data:`PROPOSAL_TIER_WORDS` for the proposals)."""
+    fb, words = ledger.theory.get(key, {}), words or {}
     ids = sorted((c.id for c in ledger.claims), key=len, reverse=True)   # longest id first: eq:X~y before eq:X
     out = []
     for tier in TIER_ORDER + tuple(t for t in fb if t not in TIER_ORDER):
         for text in fb.get(tier, []):
             cid = next((i for i in ids if text.startswith((f"{i} (", f"{i}:"))), "")
-            out.append(TieredFinding(tier, _step_lists(text), idx.claim(cid) if cid else Link("")))
+            out.append(TieredFinding(words.get(tier, tier), _step_lists(text), idx.claim(cid) if cid else Link("")))
     return tuple(out)
 
 
@@ -594,12 +604,14 @@ def build_theory(ledger: Ledger, claim_anchors: dict, derivations: tuple) -> The
                   tuple(ledger.theory.get("tier_counts", {}).items()), theorems,
                   _corrections(ledger, idx, derivations), repairs, _readings(ledger, idx),
                   _implicit(ledger, idx), _causes(ledger), missing, consistency_warnings(ledger),
-                  _tier_items(by_origin.get("paper", {})), _tier_items(by_origin.get("proposal", {})),
-                  _findings(ledger, idx, "proposal_findings_by_tier"))
+                  _tier_items(by_origin.get("paper", {})),
+                  _tier_items(by_origin.get("proposal", {}), PROPOSAL_TIER_WORDS),
+                  _findings(ledger, idx, "proposal_findings_by_tier", PROPOSAL_TIER_WORDS))
 
 
 __all__ = [
     "MISSING",
+    "PROPOSAL_TIER_WORDS",
     "TIER_ORDER",
     "CorrectedForm",
     "Correction",

@@ -349,10 +349,21 @@ def phase_data(ledger: Ledger) -> tuple:
     return tuple(out)
 
 
+#: the phase diagram's curve names (:func:`phase_data`) -> their legend text (matplotlib mathtext)
+PHASE_LEGEND = {"lambda*": r"$\lambda^*$", "lambda_c lo": r"$\lambda_c$, lower end",
+                "lambda_c hi": r"$\lambda_c$, upper end"}
+
+
+def phase_legend(label: str) -> str:
+    """``"lambda_c lo (Theorem 1, quadratic field)"`` -> ``"$\\lambda_c$, lower end (Theorem 1, quadratic field)"``."""
+    what, sep, rest = label.partition(" (")
+    return PHASE_LEGEND.get(what, what) + sep + rest
+
+
 def phase_figure(data: tuple):
     """lambda*(N) and lambda_c(N) against N (a reports.figures.Figure)."""
     from .figures import curves_figure
-    curves = [(lab, list(ns), list(vs), None) for lab, ns, vs in data]
+    curves = [(phase_legend(lab), list(ns), list(vs), None) for lab, ns, vs in data]
     return curves_figure("phase-diagram", "Phase diagram: the feasibility threshold lambda*(N) and the bracket "
                          "of the critical lambda_c(N) found by bisection, against the number of agents N "
                          "(Theorem 1: complete graphs, quadratic potential; Theorem 2: switching radius graph, "
@@ -361,6 +372,7 @@ def phase_figure(data: tuple):
 
 
 __all__ = [
+    "PHASE_LEGEND",
     "TRAP_PHRASE",
     "BottomLine",
     "ThresholdRow",
@@ -369,6 +381,7 @@ __all__ = [
     "bottom_line",
     "phase_data",
     "phase_figure",
+    "phase_legend",
     "thresholds",
     "trap_description_anchor",
     "trap_figure_name",
