@@ -133,6 +133,8 @@ def main(argv=None) -> int:
                 res["order"] = order
                 runs[w].append(res)
                 order += 1
+                print(f"run {order}: {w} {label[w]}: wall {res['wall_s']} s, CPU {res['cpu_s']} s, ledger "
+                      f"{res['elapsed_s']} s", file=sys.stderr, flush=True)
         print(f"cold quick ledger, {a.rounds} run(s) each, {'nice -n 19' if a.nice else 'nice 0'}, "
               f"load average at the end {os.getloadavg()[0]:.2f}")
         summary = _report(label, runs)
