@@ -7,7 +7,9 @@ Run: ``python benchmarks/bench_quick_budget.py [--base 65c1123] [--head HEAD] [-
 Both commits are checked out into temporary git worktrees (removed at the end, also after a Ctrl-C), and each
 run is the same command, ``python -m flexflock verify --profile quick --json LEDGER`` in that worktree, with its
 code first on ``PYTHONPATH`` (the interpreter and libraries of this checkout's venv for both, so only the
-toolkit's code differs) and a new empty ``FLEXFLOCK_CACHE`` (cold: every native library compiled, every
+toolkit's code differs; a module the old tree lacks would come from the venv's editable install of this
+checkout, but the old code imports none: the ledger's ``git`` is checked to be the commit run) and a new empty
+``FLEXFLOCK_CACHE`` (cold: every native library compiled, every
 derivation recomputed). The runs alternate base, head, head, base, ... so that a change of load during the
 benchmark falls on both. Per run: wall seconds, CPU seconds (user + sys of the whole process tree:
 ``os.wait4`` on the command, which includes every descendant it waited for, i.e. the Dask workers and the
