@@ -17,7 +17,7 @@ def test_a_reference_typesets_its_symbols_and_keeps_its_labels():
 
 def test_the_erratum_headings_carry_no_ascii_symbol(synthetic_report):
     html = synthetic_report.html.read_text()
-    heads = re.findall(r'<li class="erratum-entry".*?<strong>(.*?)</strong>', html, re.S)
+    heads = re.findall(r'<li class="erratum-entry".*?<strong>(.*?)</strong>', html, re.DOTALL)
     assert heads and any("<i>K</i><sub>ij</sub>" in h for h in heads)
     assert not any("K_ij" in h for h in heads)
 
