@@ -171,24 +171,28 @@ def test_outputs(tmp_path):
     assert not list(tmp_path.glob(".*"))  # no temporaries left behind
 
 
+#: the Verlet test's skin (see its docstring)
+VERLET_SKIN = 0.02
+
+
 @pytest.mark.slow
 def test_verlet_list_matches_all_pairs():
     """The Verlet candidate list changes no result, even when it goes stale within one detection step.
 
     A tiny skin makes the list stale before the first detection point after every refresh (the case that
     once looped forever refreshing at the same state); the run must shorten its steps and agree with the
-    all-pairs run.
-    """
+    all-pairs run. Skin 0.02: about 120 refreshes and 130 shortened steps (0.002 made ~1200, 25 s); planted
+    refresh bugs fail here (d or the active set not carried over; without the shortening the run never ends)."""
     import dataclasses
 
     from flexflock_ref.graph import GRAPH_TOL
     from flexflock_ref.simulate import SIM_TOL
     sc = load_scenario("paper_switching_asp_cubic").with_overrides(t_end=1.0, samples=5)
-    # tight tolerances: ~10^3 refreshes each restart CVODES, and at rtol 1e-9 that alone moves the
+    # tight tolerances: ~10^2 refreshes each restart CVODES, and at rtol 1e-9 that alone moves the
     # final state by ~5e-5 (about what halving rtol 1e-9 does); at 1e-12 the runs agree to ~6e-8
     tol = {"rtol": 1e-12, "atol": 1e-14}
     ref = simulate(sc, **tol)
-    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.002))
+    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=VERLET_SKIN))
     tr = simulate(sc, tolerances=tight, **tol)
     assert tr.status == "ok", tr.message
     assert tr.meta["n_candidate_rebuilds"] > 5

@@ -3,8 +3,8 @@ available on this machine is skipped with its reason): against the reference pat
 CasADi's SX virtual machine, events located by re-integration), at tight tolerances, the same event
 sequence (kinds, pairs, order), event times to 1e-8, final state to 1e-6 (issue 13 item 4); the protocol
 (options type, side-effect-free probe, one metadata type). "cvodes" itself runs the suite too (on its
-default options, which switch to the compiled library). Engine-specific checks stay in
-test_compiled_engine.py and test_arkode_engine.py."""
+default options, which switch to the compiled library; the Verlet test excepted, see there). Engine-specific
+checks stay in test_compiled_engine.py and test_arkode_engine.py."""
 from __future__ import annotations
 
 import dataclasses
@@ -70,14 +70,28 @@ def test_static_graph_equals_the_located_path(engine):
     np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
 
 
+#: the engine object each engine name runs the Verlet test on (see its docstring), and that test's skin
+VERLET_ENGINE = {"cvodes": REFERENCE}
+VERLET_SKIN = 0.02
+
+
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.slow
 def test_verlet_refreshes_change_nothing(engine):
-    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run."""
+    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run.
+
+    "cvodes" runs on the SX path here (``VERLET_ENGINE``): its closed loop is built per candidate list, so on
+    its default options every refreshed list integrated ``native_after`` times was compiled by gcc (about 45
+    libraries, > 60 CPU s, each used once). Outside this test that never happens: a Verlet list starts above
+    ``all_pairs_max`` pairs, far above ``native_max_states``; the compiled path equals the SX path bit for bit
+    (test_simulate.py::test_native_backend_matches_sx), and a refresh on it runs in
+    test_simulate.py::test_verlet_list_matches_all_pairs. Skin 0.02: about 110 refreshes on "cvodes" (0.01 made
+    about 210); every engine fails here with a refresh that does not carry d or the active set over."""
     sc = lattice_scenario(12, t_end=2.0)
-    ref = simulate(sc, engine=engine, **TIGHT)
-    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.01))
-    got = simulate(sc, engine=engine, tolerances=tight, **TIGHT)
+    run_on = VERLET_ENGINE.get(engine, engine)
+    ref = simulate(sc, engine=run_on, **TIGHT)
+    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=VERLET_SKIN))
+    got = simulate(sc, engine=run_on, tolerances=tight, **TIGHT)
     assert got.meta["n_candidate_rebuilds"] > 5
     _same_events(got, ref)
     np.testing.assert_allclose(got.final_state(), ref.final_state(), atol=1e-6)
