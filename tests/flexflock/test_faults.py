@@ -75,14 +75,17 @@ def _running_for(seconds: float):
     return lambda pid: time.monotonic() - t0 >= seconds
 
 
-def _interrupt(tmp_path, args, *, sig, group, ready, out: Path, settle: float = 1.0, ready_timeout: float = 300.0):
-    """Run ``flexflock ARGS``, wait until ``ready(pid)`` (then ``settle`` s more: mid-run), send ``sig``; return
-    (exit code, stderr, the processes of its tree at the signal)."""
+def _interrupt(tmp_path, args, *, sig, group, ready, out: Path, settle: float = 1.0, ready_timeout: float = 300.0,
+               cache: Path | None = None):
+    """Run ``flexflock ARGS`` (on the cache ``cache``, default a new one in ``tmp_path``), wait until
+    ``ready(pid)`` (then ``settle`` s more: mid-run), send ``sig``; return (exit code, stderr, the processes of
+    its tree at the signal)."""
     before = _tree(out)
     err_path = tmp_path / "stderr.txt"
     with open(err_path, "wb") as err:
         proc = subprocess.Popen([sys.executable, "-c", _AS_AT_A_TERMINAL, *args], stdout=subprocess.DEVNULL,
-                                stderr=err, env=_env(tmp_path / "cache"), cwd=tmp_path, start_new_session=True)
+                                stderr=err, env=_env(cache or tmp_path / "cache"), cwd=tmp_path,
+                                start_new_session=True)
     try:
         deadline = time.monotonic() + ready_timeout
         while not ready(proc.pid):
@@ -141,19 +144,73 @@ def test_falsify_interrupted_with_its_cluster(tmp_path):
     _one_line(stderr, "falsify")
 
 
-@pytest.mark.parametrize("sig,group", [(signal.SIGINT, True), (signal.SIGTERM, False)],
-                         ids=["ctrl-c-to-group", "sigterm-to-pid"])
-def test_simulate_interrupted_in_compiled_code(tmp_path, sig, group):
-    """A compiled run (the main thread inside C for seconds, or waiting on gcc on a cold cache) ends at once."""
+def _compiling(pid: int) -> bool:
+    """gcc runs under ``pid`` (the command waits on a compilation)."""
+    return bool(_compilers(pid))
+
+
+def _compilers(pid: int) -> list[int]:
+    found = []
+    for p in descendants(pid):
+        try:
+            with open(f"/proc/{p}/comm") as fh:
+                if fh.read().strip() in ("gcc", "cc1", "as", "collect2", "ld"):
+                    found.append(p)
+        except OSError:
+            pass
+    return found
+
+
+def _in_the_engines_library(pid: int) -> bool:
+    """The engine's native library (its private copy, ``flexflock-lib-*/N_arkode_*.so`` or ``..._topology_*``)
+    is loaded and no compilation runs: the run is in C."""
+    try:
+        with open(f"/proc/{pid}/maps") as fh:
+            maps = fh.read()
+    except OSError:
+        return False
+    loaded = any("flexflock-lib-" in line and ("_arkode_" in line or "_topology_" in line) for line in maps.splitlines())
+    return loaded and not _compilers(pid)
+
+
+def _run_cache_with_the_lattice_model(tmp_path: Path, *, libraries: bool) -> Path:
+    """A cache for the lattice's run: the run's own (``libraries``: the engine's library is kept there, compiled
+    by the first test that needs it), or a new one holding the run cache's lowered models only (nothing
+    compiled: the command starts with gcc). Either way no sympy derivation precedes the compiled code."""
+    from flexflock_base.cache import cache_root
+    from flexflock_ref.models import model_of
+    model_of("quadratic", "asp", "quadratic")  # the lattice's model, lowered into the run's cache
+    if libraries:
+        return cache_root()
+    cache = tmp_path / "cache"
+    shutil.copytree(cache_root() / "lowered", cache / "lowered")
+    return cache
+
+
+#: signal, to the group (a terminal's Ctrl-C) or the pid (kill), and the phase of the compiled run it hits
+COMPILED_PHASES = {"sigterm-to-pid-while-gcc-runs": (signal.SIGTERM, False, False, _compiling),
+                   "ctrl-c-to-group-inside-the-run": (signal.SIGINT, True, True, _in_the_engines_library)}
+
+
+@pytest.mark.parametrize("phase", COMPILED_PHASES)
+def test_simulate_interrupted_in_compiled_code(tmp_path, phase):
+    """A compiled run ends at once, both while it waits on gcc (cold library cache: the signal to the command
+    alone, which must end the compiler too) and with the main thread inside the engine's C code (Ctrl-C to the
+    group). Each phase is waited for (gcc among the descendants / the library loaded), not guessed by time."""
+    sig, group, libraries, ready = COMPILED_PHASES[phase]
+    cache = _run_cache_with_the_lattice_model(tmp_path, libraries=libraries)
     scen = _lattice(tmp_path, 100, t_end=500.0)
     out = tmp_path / "out"
     out.mkdir()
     (out / "run.npz").write_bytes(b"previous run")
-    rc, stderr, _tree_at_signal = _interrupt(tmp_path, ["simulate", str(scen), "-o", str(out / "run.npz"),
-                                                        "--csv", str(out / "run.csv")],
-                                             sig=sig, group=group, ready=_running_for(6.0), out=out, settle=0.0)
+    rc, stderr, tree_at_signal = _interrupt(tmp_path, ["simulate", str(scen), "-o", str(out / "run.npz"),
+                                                       "--csv", str(out / "run.csv")],
+                                            sig=sig, group=group, ready=ready, out=out, cache=cache,
+                                            settle=0.5 if libraries else 0.0)
     assert rc == 128 + sig
     _one_line(stderr, "simulate")
+    if not libraries:
+        assert tree_at_signal  # the compiler was among the processes ended (none is left: _interrupt)
 
 
 # ---- a worker killed in the middle of a campaign -------------------------------------------------------------
