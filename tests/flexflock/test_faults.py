@@ -178,13 +178,13 @@ def _run_cache_with_the_lattice_model(tmp_path: Path, *, libraries: bool) -> Pat
     by the first test that needs it), or a new one holding the run cache's lowered models only (nothing
     compiled: the command starts with gcc). Either way no sympy derivation precedes the compiled code."""
     from flexflock_base.cache import cache_root
-    from flexflock_ref.models import model_of
-    model_of("quadratic", "asp", "quadratic")  # the lattice's model, lowered into the run's cache
+    from tests.flexflock_base.test_cache_damage import with_lowered_models
+    lattice_model = ("quadratic", "asp", "quadratic")
     if libraries:
+        from flexflock_ref.models import model_of
+        model_of(*lattice_model)  # lowered into the run's cache
         return cache_root()
-    cache = tmp_path / "cache"
-    shutil.copytree(cache_root() / "lowered", cache / "lowered")
-    return cache
+    return with_lowered_models(tmp_path / "cache", lattice_model)
 
 
 #: signal, to the group (a terminal's Ctrl-C) or the pid (kill), and the phase of the compiled run it hits

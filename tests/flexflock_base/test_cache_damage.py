@@ -180,6 +180,17 @@ def test_a_library_is_loaded_from_a_private_copy(tmp_path):
     assert oct(os.stat(Path(f).parent).st_mode & 0o777) == "0o700"
 
 
+def with_lowered_models(cache_dir: Path, *models: tuple[str, str, str]) -> Path:
+    """``cache_dir`` made holding the run cache's lowered models (``models``, (field, policy, potential), are
+    lowered there first) and nothing else: a command run on it derives nothing with sympy and compiles every
+    library itself. Returns ``cache_dir``."""
+    from flexflock_ref.models import model_of
+    for names in models:
+        model_of(*names)
+    shutil.copytree(cache.cache_root() / "lowered", cache_dir / "lowered")
+    return cache_dir
+
+
 def _env(cache_dir: Path) -> dict:
     env = dict(os.environ)
     env["FLEXFLOCK_CACHE"] = str(cache_dir)
@@ -196,6 +207,7 @@ def test_truncated_libraries_of_a_compiled_run_are_rebuilt_not_sigbus(tmp_path):
     from flexflock_ref.scenario import scenario_to_toml
     scen = tmp_path / "lattice.toml"
     scen.write_text(scenario_to_toml(lattice_scenario(45, t_end=0.2)))
+    with_lowered_models(tmp_path / "c", ("quadratic", "asp", "quadratic"))  # the libraries alone are built here
     cmd = [sys.executable, "-m", "flexflock", "simulate", str(scen), "-o"]
     first = subprocess.run([*cmd, str(tmp_path / "a.npz")], capture_output=True, text=True, env=_env(tmp_path / "c"),
                            timeout=600, check=False)
