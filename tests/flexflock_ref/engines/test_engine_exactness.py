@@ -8,6 +8,7 @@ checks stay in test_compiled_engine.py and test_arkode_engine.py."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -35,6 +36,14 @@ def _skip_unless_available(engine: Engine):
 ENGINES = [pytest.param(name, marks=_skip_unless_available(e), id=name) for name, e in ENGINE_TABLE.items()]
 
 
+@functools.cache
+def _reference_run(sc):
+    """The reference path of ``sc`` at TIGHT tolerances, run once per process: every engine's parameter of a
+    test compares against the same deterministic run (it was repeated for each engine, ~2.5 CPU s each on
+    the log-barrier lattice). Callers only read it."""
+    return simulate(sc, engine=REFERENCE, **TIGHT)
+
+
 def _same_events(got, ref, t_tol=1e-8):
     assert [(e.kind, e.pair) for e in got.events] == [(e.kind, e.pair) for e in ref.events]
     np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], rtol=0, atol=t_tol)
@@ -46,7 +55,7 @@ def _same_events(got, ref, t_tol=1e-8):
 def test_event_sequence_equals_the_located_path(engine, potential):
     """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
     sc = lattice_scenario(12, potential=potential, t_end=3.0)
-    ref = simulate(sc, engine=REFERENCE, **TIGHT)
+    ref = _reference_run(sc)
     got = simulate(sc, engine=engine, **TIGHT)
     assert ref.status == got.status == "ok", (ref.message, got.message)
     assert len(ref.events) >= 5  # the scenario switches: the comparison is not vacuous
@@ -64,7 +73,7 @@ def test_event_sequence_equals_the_located_path(engine, potential):
 @pytest.mark.parametrize("engine", ENGINES)
 def test_static_graph_equals_the_located_path(engine):
     sc = load_scenario("paper_static_asp_cubic").with_overrides(t_end=10.0, samples=11)
-    ref = simulate(sc, engine=REFERENCE, **TIGHT)
+    ref = _reference_run(sc)
     got = simulate(sc, engine=engine, **TIGHT)
     np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-6)
     np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
