@@ -247,15 +247,19 @@ def test_a_worker_killed_mid_campaign_gives_the_serial_result(tmp_path, cluster)
 
 # ---- a full disk --------------------------------------------------------------------------------------------------
 @contextmanager
-def small_disk(where: Path, size_kb: int = 256, leave_kb: int = 8):
-    """A tmpfs of ``size_kb`` at ``where``, filled up to ``leave_kb`` free; yields True, or False where the
-    machine does not allow mounting (the tests then inject ENOSPC instead)."""
+def small_disk(where: Path, size_kb: int = 256, leave_kb: int = 8, before_filling=None):
+    """A tmpfs of ``size_kb`` at ``where``, filled up to ``leave_kb`` free (after ``before_filling(where)``, if
+    given, has put files there); yields True, or False where the machine does not allow mounting (the tests
+    then inject ENOSPC instead)."""
     where.mkdir(parents=True, exist_ok=True)
     ok = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(where)],
                         capture_output=True, check=False).returncode == 0 if shutil.which("mount") else False
     try:
         if ok:
-            (where / "filler").write_bytes(b"\0" * ((size_kb - leave_kb) * 1024))
+            if before_filling is not None:
+                before_filling(where)
+            fs = os.statvfs(where)
+            (where / "filler").write_bytes(b"\0" * (fs.f_bavail * fs.f_frsize - leave_kb * 1024))
         yield ok
     finally:
         if ok:
@@ -306,8 +310,12 @@ def test_full_disk_at_the_output_path(tmp_path, monkeypatch, capsys):
 def test_full_disk_under_the_cache(tmp_path, monkeypatch, capsys):
     """The run finishes and says once that the cache cannot be written: JSON entries and compiled libraries."""
     from flexflock_base import cache
+    from tests.flexflock_base.test_cache_damage import with_lowered_models
     disk = tmp_path / "disk"
-    with small_disk(disk) as mounted:
+    # the lattice's lowered model is there before the disk fills: the run below builds its libraries without
+    # first deriving the model with sympy (which it cannot cache either)
+    seed = lambda where: with_lowered_models(where / "cache", ("quadratic", "asp", "quadratic"))
+    with small_disk(disk, before_filling=seed) as mounted:
         monkeypatch.setenv("FLEXFLOCK_CACHE", str(disk / "cache"))
         monkeypatch.setattr(cache, "_UNWRITABLE", [])
         with injected_enospc(monkeypatch, disk) if not mounted else _nothing():

@@ -181,13 +181,16 @@ def test_a_library_is_loaded_from_a_private_copy(tmp_path):
 
 
 def with_lowered_models(cache_dir: Path, *models: tuple[str, str, str]) -> Path:
-    """``cache_dir`` made holding the run cache's lowered models (``models``, (field, policy, potential), are
-    lowered there first) and nothing else: a command run on it derives nothing with sympy and compiles every
-    library itself. Returns ``cache_dir``."""
+    """``cache_dir`` made holding the lowered ``models`` ((field, policy, potential), from the run's cache, where
+    they are lowered first if missing) and nothing else: a command on them derives nothing with sympy and
+    compiles every library itself. Returns ``cache_dir``. (An entry this process lowered into another cache is
+    not copied: the command then derives that model, slower and the same.)"""
     from flexflock_ref.models import model_of
+    (cache_dir / "lowered").mkdir(parents=True, exist_ok=True)
     for names in models:
-        model_of(*names)
-    shutil.copytree(cache.cache_root() / "lowered", cache_dir / "lowered")
+        entry = f"{model_of(*names).entry_key}.json"
+        if (cache.cache_root() / "lowered" / entry).is_file():
+            shutil.copyfile(cache.cache_root() / "lowered" / entry, cache_dir / "lowered" / entry)
     return cache_dir
 
 
