@@ -197,6 +197,9 @@ def test_simulate_interrupted_in_compiled_code(tmp_path, phase):
     """A compiled run ends at once, both while it waits on gcc (cold library cache: the signal to the command
     alone, which must end the compiler too) and with the main thread inside the engine's C code (Ctrl-C to the
     group). Each phase is waited for (gcc among the descendants / the library loaded), not guessed by time."""
+    from flexflock_ref.native.build import native_available
+    if not native_available():
+        pytest.skip("no C compiler: the run has no compiled phase")
     sig, group, libraries, ready = COMPILED_PHASES[phase]
     cache = _run_cache_with_the_lattice_model(tmp_path, libraries=libraries)
     scen = _lattice(tmp_path, 100, t_end=500.0)
