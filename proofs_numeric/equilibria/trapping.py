@@ -17,10 +17,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import sympy as sp
-
-from analysis.field import get_field
 from flexflock_base.settings import settings_type
+from flexflock_ref.graph import gradient_points
 
 from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.equilibria.critical import (
@@ -143,13 +141,6 @@ def _ratios(mu) -> list:
     return [float(v) for v in mu / mu[0]] if len(mu) else []
 
 
-def gradient_points_of(field_name: str, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The gradient points X_i = grad J(x_i, y_i) of the named field; ``x``, ``y``: shape (n,) -> (n, 2)."""
-    f = get_field(field_name)
-    gx, gy = (sp.lambdify(f.symbols, g, "numpy") for g in f.grad)
-    return np.column_stack([np.broadcast_to(gx(x, y), x.shape), np.broadcast_to(gy(x, y), x.shape)]).astype(float)
-
-
 def asymptotic_state(traj, params: dict, source: dict, tol: TrappingOptions = TRAP) -> AsymptoticState | None:
     """The asymptotic state of a saved trajectory (``traj``: arrays t, x, y, edges, active, d, mu, s, e, V), or None
     when the run ends converged (max|e| < rest_tol) or has no active edge at the end.
@@ -177,8 +168,9 @@ def asymptotic_state(traj, params: dict, source: dict, tol: TrappingOptions = TR
     d_rate = (d[w][-1] - d[w][0]) / span if span > 0 else np.zeros(len(edges))
     V = np.asarray(traj.V, float)
     V_rate = float((V[w][-1] - V[w][0]) / span) if span > 0 else 0.0
-    X = gradient_points_of(str(params.get("field", "quadratic")), np.asarray(traj.x, float)[-1],
-                         np.asarray(traj.y, float)[-1])
+    # the cached generated field kernel (a sympy lambdify per call cost ~3 ms; values identical)
+    X = gradient_points(str(params.get("field", "quadratic")), np.asarray(traj.x, float)[-1],
+                        np.asarray(traj.y, float)[-1])
     s = np.asarray(traj.s, float)[-1][act]
     return AsymptoticState(source, X.shape[0], lam, d_nom, r, join_mu, str(params.get("field", "quadratic")),
                            str(params.get("potential", "quadratic")), graph, edges, modes, X,

@@ -34,9 +34,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexflock_base.settings import Validated, at_least, checked, greater, interval
+from flexflock_ref.graph import gradient_points
+
 from proofs_numeric.equilibria.critical import REST, gauge, positions
 from proofs_numeric.equilibria.flow import linearisation
-from proofs_numeric.equilibria.trapping import AsymptoticState, gradient_points_of, classify
+from proofs_numeric.equilibria.trapping import AsymptoticState, classify
 from proofs_numeric.searches.class_seeded import ClassSeed
 
 __all__ = ["KINDS", "KnownClass", "UndecidedRule", "classify_runs", "discover", "end_state"]
@@ -129,7 +131,7 @@ class KnownClass:
 def end_state(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float):
     """(X (N, 2), mu (M,), ln(s)/lambda (M,)) of one batch state Z (nz,) on the complete graph's edges in
     sorted order (the batch's layout: x, y, theta, d)."""
-    X = gradient_points_of(field_name, Z[:n], Z[n:2 * n])
+    X = gradient_points(field_name, Z[:n], Z[n:2 * n])    # the cached generated kernel
     I, J = np.array(list(itertools.combinations(range(n), 2))).T
     mu = np.hypot(*(X[I] - X[J]).T)
     return X, mu, np.tanh((Z[3 * n:] - d_nom) / 2)
