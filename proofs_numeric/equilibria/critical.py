@@ -510,6 +510,8 @@ def _check_all(prob, Xb, lam_b, roots, rad, tol, zf, agents, lam) -> Certificate
                 return _fail(lam, rad, tol, f"{name} not proved on edge ({i}, {j}): enclosure {val.str(radius=True)}",
                              margins, zf, agents)
             margins[name] = min(margins.get(name, math.inf), _lower(val))
+        if m != REST:    # the largest saturated |e| bounded below: the state's max|e| (what the convergence rule reads)
+            margins["sat_e_max_lower"] = max(margins.get("sat_e_max_lower", 0.0), _lower(checks[0][1]))
     if prob.join_mu is not None:
         for i, j in prob.others():
             val = mu_of(i, j) - prob.join_mu

@@ -32,7 +32,7 @@ from proofs_numeric.core.rules import TRAP, TrapRule, assess_trap
 from proofs_numeric.core.search_space import Variant
 from proofs_numeric.model.spaces import static_space
 from proofs_numeric.searches.batch import StaticBatch
-from proofs_numeric.searches.trapped_runs import confirm_trapped, confirm_trapped_end
+from proofs_numeric.searches.trapped_runs import confirm_trapped, confirm_trapped_end, confirm_trapped_path
 
 __all__ = ["FrozenEdgeProblem", "StaticProblem"]
 
@@ -128,6 +128,11 @@ class StaticProblem:
     def replay_end(self, lam: float, u) -> tuple:
         """(:meth:`replay`'s assessment, the replay's end state (nz,) in the batch layout, or None)."""
         return confirm_trapped_end(self.batch.scenario(u, lam), self.T, self.rule)
+
+    def replay_path(self, lam: float, u, n_path: int) -> tuple:
+        """(:meth:`replay`'s assessment, :class:`~.trapped_runs.ReplayPath` of the replay's window's second half or
+        None)."""
+        return confirm_trapped_path(self.batch.scenario(u, lam), self.T, self.rule, n_path)
 
     def describe(self) -> dict:
         box = self.batch.space.variants[0].box

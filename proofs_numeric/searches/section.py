@@ -15,6 +15,7 @@ import time
 from dataclasses import asdict, dataclass
 
 from proofs_numeric.core.profiles import Horizon, RunProfile
+from proofs_numeric.searches.class_confirm import ClassConfirm
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.shrink import ShrinkOptions
 from proofs_numeric.searches.switching_section import (
@@ -64,7 +65,8 @@ THRESHOLD_PROFILES = {
                               switching=SWITCHING_PROFILES["quick"]),
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,
-                                          targeted=CrossEntropy(budget=160), undecided=UndecidedRule()), lam_hi=1.2,
+                                          targeted=CrossEntropy(budget=160), undecided=UndecidedRule(),
+                                          by_class=ClassConfirm()), lam_hi=1.2,
                              horizon=Horizon(60.0, 121), switching=SWITCHING_PROFILES["full"]),
 }
 

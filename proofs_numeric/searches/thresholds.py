@@ -34,6 +34,7 @@ import numpy as np
 from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
+from proofs_numeric.searches.class_confirm import ClassConfirm, ClassConfirmed, attracting_alive, confirm_by_class
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
@@ -83,6 +84,12 @@ class DecisionRule:
         end states of the screen's trapped starts, Newton only): a start near a saddle class ("metastable") or
         past a class's end ("ghost") no longer counts towards ``max_undecided`` (it still counts as a failure
         in every bound); None: no classification.
+    by_class : ClassConfirm or None
+        A candidate whose long replay the trap rule leaves undecided is still a witness when it stays on a
+        certified attracting member of a known class whose max|e*| is at least conv_tol
+        (:mod:`.class_confirm`; near a class's end e* is below the rule's margin); such candidates (undecided
+        starts near a class that holds runs) are replayed first among the undecided ones. None: the trap rule
+        alone.
     n_above : int
         Starts of the final sample above the bracket (lambda uniform in [hi, lam_hi]).
     seed_fraction : float
@@ -104,10 +111,13 @@ class DecisionRule:
     confirm_factor: float = 300.0
     classes: ClassSearch | None = None
     undecided: UndecidedRule | None = None
+    by_class: ClassConfirm | None = None
 
     def __post_init__(self):
         if self.n_uniform < 1 or not (0 < self.rel_width < 1) or not (0 < self.confidence < 1) or self.max_replays < 1:
             raise InvalidArgument(f"DecisionRule: bad settings {asdict(self)}")
+        if self.by_class is not None and (self.undecided is None or not self.confirm_factor):
+            raise InvalidArgument("DecisionRule: by_class needs undecided (the known classes) and confirm_factor > 0")
 
     def text(self) -> str:
         t = self.targeted
@@ -123,6 +133,9 @@ class DecisionRule:
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
+                + (f"; a long replay the trap rule leaves undecided is a hit too when it stays within "
+                   f"{self.by_class.match_tol:g} d_nom of a certified (arb) attracting member of a trapping class "
+                   f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half" if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
@@ -241,10 +254,10 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
             return Decision(lam, True, 0, 0, 0, 0, carried_sims + n_rep, u.tolist(), w)
         carried_sims += n_rep
     U = rng.uniform(size=(rule.n_uniform, problem.dim))
-    classified = None
+    classified, first = None, None
     if rule.undecided is not None and hasattr(problem, "evaluate_ends"):
         scores, status, _Z, ends = problem.evaluate_ends(lam, U)
-        classified = _classify_undecided(problem, lam, status, ends, rule, known)
+        classified, first = _classify_undecided(problem, lam, status, ends, rule, known)
         if ends_out is not None:     # the undecided starts' end states, to classify again when classes are found later
             ends_out["Z"] = ends[:, np.asarray(status) == "undecided"]
     else:
@@ -252,7 +265,7 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     seeds.extend(U[k] for k in np.flatnonzero(status == "trapped"))
     # the screens, plus one continuation to 10 T (and 30 T if undecided there) for each start not converged at T
     sims = carried_sims + len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
-    hit = _replay_best(problem, lam, U, scores, status, rule, known)
+    hit = _replay_best(problem, lam, U, scores, status, rule, known, first if rule.by_class else None)
     sims += hit[1]
     n_und, n_fail = int(np.sum(status == "undecided")), int(np.sum(status == "failed"))
     if hit[0] is not None:
@@ -281,8 +294,9 @@ def _sigma_min(problem, rule: DecisionRule) -> float:
     return rule.undecided.escape_efolds / (max(rule.confirm_factor, problem.rule.replay_factor) * problem.T)
 
 
-def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, known: list) -> dict:
-    """{class id: {kind: count}} of the undecided starts (:mod:`.undecided`); ``known`` grows by the classes
+def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, known: list) -> tuple[dict, list]:
+    """({class id: {kind: count}} of the undecided starts (:mod:`.undecided`), indices of those near a class that
+    holds runs at lam); ``known`` grows by the classes
     of up to ``ur.max_polish`` end states of the screen's trapped starts that no known class matches, and, when
     the open undecided starts are still too many to clear the lambda, of as many of those (Newton only: no
     simulation)."""
@@ -303,17 +317,27 @@ def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, k
         pick = [*trapped[:ur.max_polish_open], *[k for k, g in zip(und, got) if g is None][:ur.max_polish]]
         if pick:
             known.extend(discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
-    return _counts(problem, lam, ends[:, und], ur, known)
+    labels = _labels(problem, lam, ends[:, und], ur, known)
+    return _tally(labels), [int(k) for k, g in zip(und, labels) if g is not None and g[1] == "trapped"]
 
 
-def _counts(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> dict:
-    """{class id: {kind: count}} of the end states Z (nz, K) near a known class."""
+def _labels(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> list:
+    """(class id, kind) or None per end state of Z (nz, K)."""
+    return classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur) if Z.shape[1] else []
+
+
+def _tally(labels: list) -> dict:
     out: dict = {}
-    for g in classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur) if Z.shape[1] else []:
+    for g in labels:
         if g is not None:
             kinds = out.setdefault(g[0], {})
             kinds[g[1]] = kinds.get(g[1], 0) + 1
     return out
+
+
+def _counts(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> dict:
+    """{class id: {kind: count}} of the end states Z (nz, K) near a known class."""
+    return _tally(_labels(problem, lam, Z, ur, known))
 
 
 def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bool = False, known=None):
@@ -323,19 +347,28 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     ``known``, the classes so far), the end of a trapped replay is polished into its own critical point (its
     class joins ``known``), else matched against the known classes; a trapped verdict whose replay ends at a
     saddle fast enough to escape on the long replay (``UndecidedRule.escape_efolds``), or near a class past
-    its end, is *undecided* instead: a metastable state is not a witness (:mod:`.undecided`)."""
+    its end, is *undecided* instead: a metastable state is not a witness (:mod:`.undecided`). With
+    ``rule.by_class``, a long replay the trap rule leaves undecided is confirmed by the class it stays on
+    (:func:`.class_confirm.confirm_by_class`: certified, attracting, max|e*| >= conv_tol), and the short replay
+    saying undecided goes on to the long one when such a class exists at lambda."""
+    by_class = _by_class_here(problem, lam, rule, known)
     if not long_only or not rule.confirm_factor:
         a = problem.replay(lam, u)
-        if a.status != "trapped" or not rule.confirm_factor:
+        if not rule.confirm_factor or not (a.status == "trapped" or (by_class and a.status == "undecided")):
             return a
     # a copy of the problem whose trap rule replays longer (a frozen dataclass with a ``rule``; building the
     # copy compiles nothing: the scenario of u is all a replay needs)
     long = replace(problem, rule=replace(problem.rule, replay_factor=float(rule.confirm_factor)))
     if rule.undecided is None or known is None or not hasattr(long, "replay_end"):
         return long.replay(lam, u)
-    a, z = long.replay_end(lam, u)
+    path = None
+    if by_class:
+        a, path = long.replay_path(lam, u, rule.by_class.samples)
+        z = None if path is None else path.Z[:, -1]
+    else:
+        a, z = long.replay_end(lam, u)
+    n, fld, d_nom = problem.n, problem.field, problem.batch.base.d_nom
     if a.status == "trapped" and z is not None:
-        n, fld, d_nom = problem.n, problem.field, problem.batch.base.d_nom
         # the replay's own end polished into its critical point (Newton): a family's members can differ in
         # stability, so the witness is judged by its own member, else by the known class it is near
         own = discover(z[:, None], n, fld, lam, d_nom, [], sigma_min=_sigma_min(problem, rule))
@@ -346,18 +379,32 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
             kind = g[1] if g is not None else None
         if kind is not None and KINDS[kind]:
             return replace(a, status="undecided")
+    elif a.status == "undecided" and path is not None:
+        v = confirm_by_class(path, n, fld, lam, d_nom, known, rule.by_class, conv_tol=problem.rule.conv_tol)
+        if v.confirmed:
+            return ClassConfirmed(a, v)
     return a
 
 
-def _replay_best(problem, lam, U, scores, status, rule, known=None):
+def _by_class_here(problem, lam: float, rule: DecisionRule, known) -> bool:
+    """Can a class confirm a witness at ``lam`` (rule.by_class set, a certified attracting class alive there)?"""
+    if rule.by_class is None or not known or not hasattr(problem, "replay_path"):
+        return False
+    return bool(attracting_alive(known, problem.n, lam, problem.rule.conv_tol))
+
+
+def _replay_best(problem, lam, U, scores, status, rule, known=None, first=None):
     """(witness u or None, replays spent, replay assessment, its lambda) over the trapped candidates, best score
-    first (``lam``: a number or one per point)."""
+    first (``lam``: a number or one per point; ``first``: indices of undecided starts replayed before the other
+    undecided ones, the starts near a class that holds runs)."""
     lams = np.broadcast_to(np.asarray(lam, float), (len(U),))
     order = np.argsort(-np.nan_to_num(scores, nan=-np.inf))
     # the screen's trapped points first, then its undecided ones (a metastable-looking start that is trapped
     # after all: at N = 5, lambda = 0.3233 the screen of 64 had 9 trapped and 14 undecided, and replaying only
     # the best 2 cleared a lambda below a confirmed witness of another seed); both best score first
-    cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if status[k] == "undecided"])[:rule.max_replays]
+    front = set() if first is None else {int(k) for k in first}
+    cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if k in front and status[k] == "undecided"]
+            + [k for k in order if k not in front and status[k] == "undecided"])[:rule.max_replays]
     for j, k in enumerate(cand):
         a = _decide_witness(problem, float(lams[k]), U[k], rule, long_only=status[k] == "undecided", known=known)
         if a.status == "trapped":

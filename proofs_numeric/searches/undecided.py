@@ -94,10 +94,12 @@ class KnownClass:
     row: dict = field(default_factory=dict)     # the class's ledger row (TrapClass.to_dict) when discovered here
     sigma_min: float = 0.0                      # a saddle is metastable when its unstable rate exceeds this
     members: list = field(default_factory=list)
+    evidence: dict = field(default_factory=dict)   # lambda -> certificate and linearisation (class_confirm)
 
     def add_member(self, seed: ClassSeed) -> None:
         self.members.append(seed)
         self.states = {k: v for k, v in self.states.items() if v is not None}   # None may now have an answer
+        self.evidence = {k: v for k, v in self.evidence.items() if v["X"] is not None}
 
     @property
     def end(self) -> float | None:

@@ -1,0 +1,205 @@
+"""A witness confirmed by the computed object: a long replay that stays on a certified attracting trapping state.
+
+Near the end of a trapping class (:mod:`proofs_numeric.equilibria.trapping`) the class's own error e* is small
+(at N = 5 the 3/5/2 class has max|e*| = 0.0014 at lambda = 0.31496, end 0.315472) and the runs approach it at the
+rate of its slowest saturated edge, ~ |e*|/2: the trap rule's decay bound (:class:`~proofs_numeric.core.rules.
+TrapRule`, margin 2 conv_tol) can never confirm such a run, although it is trapped. :func:`confirm_by_class`
+confirms it by the state it is trapped on instead. A replay (tight tolerances, [0, replay_factor T] with the
+bisection's ``confirm_factor``) is a **confirmed witness** when, for one known class at the run's lambda:
+
+1. the class exists at lambda (Newton continuation, :meth:`.undecided.KnownClass.at`; not past its end) and its
+   member there is **attracting** for the holonomic reduction: every eigenvalue of the linearisation but the 3 of
+   the rigid motions has a negative real part (:func:`proofs_numeric.equilibria.flow.linearisation`) -- a saddle,
+   however slow, is never a witness;
+2. the member is **certified** in interval arithmetic at lambda (:func:`proofs_numeric.equilibria.critical.
+   krawczyk` PROVED: a unique trapping state of the class in the box, every saturated e of its sign) and the
+   certified lower bound of its largest saturated |e| is at least ``conv_tol``: the trapped state is not
+   converged by the campaigns' own convergence rule (a class whose max|e*| is below conv_tol there counts as
+   converged, as every screen counts it);
+3. the run **stays on that member**: at each of ``samples`` equally spaced times of the second half of the replay's
+   window, [(1 + f) T / 2, f T], under one relabelling of the agents (the one that matches the end), every edge's
+   mu is within ``match_tol`` x d_nom of the member's and every saturated edge's ln(s)/lambda within ``sat_tol``
+   of its bound; the distance at the end is at most ``grow_tol`` x d_nom above the distance at the first of those
+   times (approaching or holding, not leaving); and max|e| >= conv_tol on the whole window [T, f T].
+
+What this is not: a proof that the unicycle stays for ever (the holonomic linearisation's zero eigenvalues and the
+unicycle's own certify no basin); it is evidence on the long replay that rests on a computed, certified, attracting
+object rather than on the extrapolated decay of max|e|. The certificate and eigenvalues are recorded with the
+witness (``evidence``).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexflock_base.settings import Validated, at_least, checked, greater, interval
+
+from proofs_numeric.equilibria.critical import REST, gauge, krawczyk
+from proofs_numeric.equilibria.flow import linearisation
+from proofs_numeric.searches.undecided import end_state
+
+__all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "confirm_by_class", "member_evidence"]
+
+
+@dataclass(frozen=True)
+class ClassConfirm(Validated):
+    """Tolerances of the confirmation by a class (module docstring).
+
+    Attributes
+    ----------
+    match_tol : float
+        max |mu - mu*| over every edge, in units of d_nom, at every path sample (the undecided runs' match uses
+        0.05 on the saturated core only; this is five times tighter and covers the rest edges too).
+    sat_tol : float
+        1 - mode ln(s)/lambda on the saturated edges at most this at every path sample.
+    grow_tol : float
+        The distance at the end may exceed the distance at the first path sample by at most this (units of d_nom).
+    samples : int
+        Path samples on the second half of the replay's window.
+    """
+
+    match_tol: float = checked(0.01, greater(0))
+    sat_tol: float = checked(0.05, interval(0, 1))
+    grow_tol: float = checked(0.0, at_least(0))
+    samples: int = checked(5, at_least(2))
+
+
+@dataclass(frozen=True)
+class ClassVerdict:
+    """The outcome of :func:`confirm_by_class`: ``confirmed`` with the class and the evidence, or why not."""
+
+    confirmed: bool
+    reason: str
+    class_id: str | None = None
+    evidence: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ClassConfirmed:
+    """A replay's assessment confirmed as trapped by a class (what the bisection records as the witness's)."""
+
+    assessment: object
+    verdict: ClassVerdict
+    status: str = "trapped"
+
+    def to_dict(self) -> dict:
+        return {**self.assessment.to_dict(), "status": "trapped", "trap_rule_status": self.assessment.status,
+                "confirmed_by": "class", "class_id": self.verdict.class_id, "class_evidence": self.verdict.evidence}
+
+
+def member_evidence(kc, lam: float) -> dict:
+    """Conditions 1 and 2 of the module docstring for the class ``kc`` (a :class:`.undecided.KnownClass`) at
+    ``lam``: {"ok", "reason", "X", "certificate", "linearisation"} (cached in ``kc.evidence``)."""
+    key = round(float(lam), 12)
+    cache = kc.evidence
+    if key in cache:
+        return cache[key]
+    got = kc.at(lam)
+    out: dict = {"ok": False, "X": None}
+    if got is None or got[0] == "ghost":
+        out["reason"] = "the class does not exist at lambda" if got is None else "lambda is past the class's end"
+    else:
+        X = got[1]
+        u = gauge(X)
+        lin = linearisation(kc.seed.problem, u, lam)
+        cert = krawczyk(kc.seed.problem, u, lam).to_dict()
+        out.update(X=X, linearisation=lin, certificate=cert)
+        if not lin["attracting_holonomic"]:
+            out["reason"] = (f"the member at lambda is not attracting (holonomic linearisation: {lin['n_positive']} "
+                             f"unstable, largest nonzero real part {lin['max_real_nonzero']})")
+        elif cert["status"] != "PROVED":
+            out["reason"] = f"the member at lambda is not certified: {cert['reason']}"
+        else:
+            out.update(ok=True, reason="")
+    cache[key] = out
+    return out
+
+
+def _perms_matching(kc, Xc: np.ndarray, mu: np.ndarray, frac: np.ndarray, n: int, d_nom: float,
+                    rule: ClassConfirm):
+    """Relabellings (class agent a -> run agent perm[a]) under which the run's state matches the member."""
+    prob = kc.seed.problem
+    modes = np.asarray(prob.modes)
+    sat = modes != REST
+    mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in prob.edges])
+    index = {e: k for k, e in enumerate(itertools.combinations(range(n), 2))}
+    for perm in itertools.permutations(range(n)):
+        ks = np.array([index[tuple(sorted((perm[i], perm[j])))] for i, j in prob.edges])
+        dist = float(np.max(np.abs(mu[ks] - mu_c)))
+        if dist <= rule.match_tol * d_nom and (not sat.any() or np.max(1.0 - modes[sat] * frac[ks][sat]) <= rule.sat_tol):
+            yield perm, ks, dist
+
+
+def confirm_by_class(path, n: int, field_name: str, lam: float, d_nom: float, known, rule: ClassConfirm, *,
+                     conv_tol: float) -> ClassVerdict:
+    """Is the replay whose ``path`` (:class:`.trapped_runs.ReplayPath`: states on the second half of its window,
+    the last its end) a witness trapped on a certified attracting member of a class of ``known``? (module
+    docstring; the classes must be of the complete graph on ``n`` agents, the batch layout's edges)."""
+    if path is None:
+        return ClassVerdict(False, "the replay failed")
+    Z = np.asarray(path.Z, float)
+    if not np.all(np.isfinite(Z)):
+        return ClassVerdict(False, "the replay's states are not finite")
+    if not path.m_min >= conv_tol:
+        return ClassVerdict(False, f"max|e| falls below conv_tol = {conv_tol:g} on the window ({path.m_min:.3g})")
+    states = [end_state(Z[:, k], n, field_name, lam, d_nom)[1:] for k in range(Z.shape[1])]
+    reasons = []
+    for kc in (c for c in known if c.seed.n == n and len(c.seed.problem.edges) == n * (n - 1) // 2):
+        got = kc.at(lam)
+        if got is None or got[0] == "ghost" or next(_perms_matching(kc, got[1], *states[-1], n, d_nom, rule),
+                                                    None) is None:
+            continue
+        ev = member_evidence(kc, lam)
+        if not ev["ok"]:
+            reasons.append(f"{kc.seed.id}: {ev['reason']}")
+            continue
+        e_max = ev["certificate"]["margins"].get("sat_e_max_lower", 0.0)
+        if not e_max >= conv_tol:
+            reasons.append(f"{kc.seed.id}: the certified max|e*| >= {e_max:.3g} is below conv_tol = {conv_tol:g} "
+                           "(the state counts as converged by the campaigns' rule)")
+            continue
+        got = _stays(kc, ev["X"], states, n, d_nom, rule)
+        if isinstance(got, str):
+            reasons.append(f"{kc.seed.id}: {got}")
+            continue
+        lin, cert = ev["linearisation"], ev["certificate"]
+        return ClassVerdict(True, "", kc.seed.id, {
+            "lambda": float(lam), "relabelling": list(got["perm"]), "distance_on_path": got["dist"],
+            "path_times": [float(t) for t in path.t], "m_min_on_window": float(path.m_min),
+            "certificate": {k: cert[k] for k in ("status", "lambda", "box_radius", "margins")},
+            "max_real_nonzero": lin["max_real_nonzero"], "attracting_holonomic": lin["attracting_holonomic"],
+            "rule": f"stays within {rule.match_tol:g} d_nom of the certified attracting member on every edge at "
+                    f"{Z.shape[1]} times of the second half of the long replay (s within {rule.sat_tol:g} of its "
+                    f"bound), not moving away; certified max|e*| >= {e_max:.4g} >= conv_tol"})
+    return ClassVerdict(False, "; ".join(reasons) or "the replay's end matches no known class at lambda")
+
+
+def _stays(kc, Xc: np.ndarray, states: list, n: int, d_nom: float, rule: ClassConfirm):
+    """The relabelling matching the end under which every path sample matches too, with the distances; else why
+    not."""
+    mu_end, frac_end = states[-1]
+    why = "no relabelling matches every path sample"
+    for perm, ks, _d in _perms_matching(kc, Xc, mu_end, frac_end, n, d_nom, rule):
+        prob = kc.seed.problem
+        modes = np.asarray(prob.modes)
+        sat = modes != REST
+        mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in prob.edges])
+        dist = [float(np.max(np.abs(mu[ks] - mu_c))) for mu, _f in states]
+        short = [float(np.max(1.0 - modes[sat] * f[ks][sat])) if sat.any() else 0.0 for _mu, f in states]
+        if max(dist) > rule.match_tol * d_nom or max(short) > rule.sat_tol:
+            continue
+        if dist[-1] > dist[0] + rule.grow_tol * d_nom:
+            why = f"the run moves away from the member on the path ({dist[0]:.3g} -> {dist[-1]:.3g})"
+            continue
+        return {"perm": perm, "dist": dist}
+    return why
+
+
+def attracting_alive(known, n: int, lam: float, conv_tol: float) -> list:
+    """The classes of ``known`` on n agents whose member at ``lam`` passes conditions 1 and 2 (module docstring)."""
+    return [kc for kc in known if kc.seed.n == n and len(kc.seed.problem.edges) == n * (n - 1) // 2
+            for ev in [member_evidence(kc, lam)]
+            if ev["ok"] and ev["certificate"]["margins"].get("sat_e_max_lower", 0.0) >= conv_tol]

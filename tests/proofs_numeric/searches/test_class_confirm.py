@@ -1,0 +1,133 @@
+"""A witness confirmed by the certified attracting class it stays on (issue 22 item 1, near a class's end), and
+refused on a saddle, past conv_tol, or moving away. Planted paths, Newton and arb only: no simulation."""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from proofs_numeric.equilibria.critical import REST, edge_mu, gauge, positions
+from proofs_numeric.equilibria.trapping import AsymptoticState, classify
+from proofs_numeric.searches.class_confirm import ClassConfirm, ClassConfirmed, attracting_alive, confirm_by_class
+from proofs_numeric.searches.class_seeded import ClassSeed
+from proofs_numeric.searches.trapped_runs import ReplayPath
+from proofs_numeric.searches.undecided import KnownClass
+
+DN, N, CONV = 2.0, 5, 1e-3
+EDGES = tuple(itertools.combinations(range(N), 2))
+#: the N = 5 class with 3 edges at the upper bound, 5 at the lower, 2 at rest (a planted state: its gradient points
+#: at lambda = 0.2598, from a full-profile witness); classify() polishes, certifies and follows it itself
+X_352 = np.array([[0.0, 0.0], [1.5014474830856126, 0.0], [0.7353348740465745, 1.309055830541627],
+                  [0.4122360899359674, -1.3228178585470418], [-0.9514224595250949, 1.0072641084878864]])
+LAM_352 = 0.2597937942792057
+MODES_352 = {(0, 1): -1, (0, 2): -1, (0, 3): -1, (0, 4): -1, (1, 2): -1, (1, 3): 0, (2, 4): 0, (1, 4): 1, (2, 3): 1,
+             (3, 4): 1}
+
+
+def _state(X, lam, modes) -> AsymptoticState:
+    mu = np.array([math.hypot(*(X[i] - X[j])) for i, j in EDGES])
+    md = tuple(modes.get(e, REST) for e in EDGES)
+    frac = np.array([m if m != REST else math.log(v / DN) / lam for m, v in zip(md, mu)])
+    e = mu - DN * np.exp(lam * frac)
+    return AsymptoticState({"claim": "planted"}, N, lam, DN, 10.0, None, "quadratic", "quadratic", "complete", EDGES,
+                           md, X, mu, e, frac, np.zeros(len(EDGES)), 0.0, 0.0, float(np.max(np.abs(e))))
+
+
+def _known(c) -> KnownClass:
+    return KnownClass(ClassSeed(c.id, c.problem, c.lam, tuple(map(tuple, positions(c.u, N)))), c.vanish)
+
+
+@pytest.fixture(scope="module")
+def attracting():
+    classes, notes = classify([_state(X_352, LAM_352, MODES_352)])
+    assert len(classes) == 1, notes
+    return _known(classes[0])
+
+
+@pytest.fixture(scope="module")
+def saddle():
+    lam = 0.33
+    a = DN * (math.exp(-lam) + math.exp(lam)) / 3
+    X = np.array([[0, 0], [a, 0], [2 * a, 0], [a - 0.75, 1.6], [a + 0.75, 1.6]], float)
+    classes, notes = classify([_state(X, lam, {(0, 1): -1, (1, 2): -1, (0, 2): 1})])
+    assert len(classes) == 1, notes
+    return _known(classes[0])
+
+
+def _path(kc, lam, *, perm=(2, 4, 0, 1, 3), offsets=(0.004, 0.003, 0.002, 0.001, 0.0005), short=0.01,
+          m_min=None) -> ReplayPath:
+    """States on the class's member at ``lam``, moved by ``offsets`` (units of d_nom, one per sample) and with s
+    ``short`` of its bounds, agents relabelled (new agent perm[k] is the class's agent k); quadratic field
+    X = -2 p."""
+    X = kc.at(lam)[1]
+    prob = kc.seed.problem
+    mu = edge_mu(prob, gauge(X))
+    frac = {e: (m * (1 - short) if m != REST else math.log(v / DN) / lam) for e, m, v in zip(prob.edges, prob.modes, mu)}
+    rng = np.random.default_rng(7)
+    cols = []
+    for off in offsets:
+        Xs = X + off * DN * rng.uniform(-0.5, 0.5, size=X.shape) / math.sqrt(2)
+        p = -Xs / 2
+        new = np.empty_like(p)
+        new[list(perm)] = p
+        f = {tuple(sorted((perm[i], perm[j]))): frac[(i, j)] for i, j in prob.edges}
+        d = DN + 2 * np.arctanh(np.clip([f[e] for e in EDGES], -1 + 1e-9, 1 - 1e-9))
+        cols.append(np.r_[new[:, 0], new[:, 1], np.zeros(N), d])
+    e_star = float(np.max(np.abs([v - DN * math.exp(m * lam) for v, m in zip(mu, prob.modes) if m != REST])))
+    return ReplayPath(np.linspace(9030.0, 18000.0, len(offsets)), np.column_stack(cols),
+                      e_star if m_min is None else m_min)
+
+
+def _confirm(kc, lam, path, rule=ClassConfirm()):
+    return confirm_by_class(path, N, "quadratic", lam, DN, [kc], rule, conv_tol=CONV)
+
+
+def test_a_run_staying_on_the_certified_attracting_class_is_confirmed(attracting):
+    lam = 0.3140        # max|e*| = 0.0040: above conv_tol, below the trap rule's reach near the end (0.315472)
+    v = _confirm(attracting, lam, _path(attracting, lam))
+    assert v.confirmed, v.reason
+    ev = v.evidence
+    assert ev["certificate"]["status"] == "PROVED" and ev["certificate"]["margins"]["sat_e_max_lower"] >= CONV
+    assert ev["attracting_holonomic"] and ev["max_real_nonzero"] < 0
+    # the class has a symmetry, so the relabelling found need not be the planted one; it matches on every sample
+    assert sorted(ev["relabelling"]) == list(range(N)) and max(ev["distance_on_path"]) <= 0.01 * DN
+    assert ClassConfirmed(_Assessment(), v).to_dict()["status"] == "trapped"
+    assert attracting_alive([attracting], N, lam, CONV) == [attracting]
+
+
+def test_the_same_path_on_a_saddle_is_refused(saddle):
+    lam = 0.33
+    v = _confirm(saddle, lam, _path(saddle, lam, short=0.01))
+    assert not v.confirmed and "not attracting" in v.reason
+    assert attracting_alive([saddle], N, lam, CONV) == []
+
+
+def test_refused_when_moving_away_or_off_the_member_or_converged(attracting):
+    lam = 0.3140
+    away = _path(attracting, lam, offsets=(0.0005, 0.001, 0.002, 0.003, 0.004))
+    v = _confirm(attracting, lam, away)
+    assert not v.confirmed and "moves away" in v.reason
+    off = _path(attracting, lam, offsets=(0.004, 0.003, 0.03, 0.001, 0.0005))    # one sample 0.03 d_nom off
+    assert not _confirm(attracting, lam, off).confirmed
+    low = _path(attracting, lam, m_min=0.5 * CONV)      # max|e| dipped below conv_tol on the window
+    assert "below conv_tol" in _confirm(attracting, lam, low).reason
+    unsat = _path(attracting, lam, short=0.2)           # s far from its bounds: not at the trapping state
+    assert not _confirm(attracting, lam, unsat).confirmed
+
+
+def test_refused_where_the_certified_error_is_below_conv_tol_and_past_the_end(attracting):
+    lam = 0.3153        # max|e*| ~ 5e-4 < conv_tol: such a state counts as converged by the campaigns' rule
+    v = _confirm(attracting, lam, _path(attracting, lam, m_min=2 * CONV))
+    assert not v.confirmed and "below conv_tol" in v.reason
+    end = attracting.end
+    assert 0.3154 < end < 0.3156
+    assert not _confirm(attracting, end + 1e-4, _path(attracting, end - 1e-6, m_min=2 * CONV)).confirmed
+
+
+class _Assessment:
+    status = "undecided"
+
+    def to_dict(self):
+        return {"status": self.status}
