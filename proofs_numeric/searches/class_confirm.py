@@ -39,9 +39,11 @@ from flexflock_base.settings import Validated, at_least, checked, greater, inter
 
 from proofs_numeric.equilibria.critical import REST, gauge, krawczyk
 from proofs_numeric.equilibria.flow import linearisation
+from proofs_numeric.equilibria.trapping import closed_form_match
 from proofs_numeric.searches.undecided import end_state
 
-__all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "confirm_by_class", "member_evidence"]
+__all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "class_end_row", "confirm_by_class",
+           "max_e_star", "member_evidence"]
 
 
 @dataclass(frozen=True)
@@ -203,3 +205,48 @@ def attracting_alive(known, n: int, lam: float, conv_tol: float) -> list:
     return [kc for kc in known if kc.seed.n == n and len(kc.seed.problem.edges) == n * (n - 1) // 2
             for ev in [member_evidence(kc, lam)]
             if ev["ok"] and ev["certificate"]["margins"].get("sat_e_max_lower", 0.0) >= conv_tol]
+
+
+def max_e_star(kc, lam: float) -> float | None:
+    """max |e*| over the saturated edges of the class's member at ``lam`` (floats; None where it does not exist)."""
+    got = kc.at(lam)
+    if got is None or got[0] == "ghost":
+        return None
+    X, prob = got[1], kc.seed.problem
+    return max(abs(math.hypot(*(X[i] - X[j])) - prob.d_nom * math.exp(m * lam))
+               for (i, j), m in zip(prob.edges, prob.modes) if m != REST)
+
+
+def class_end_row(kc, lo: float, hi: float, *, conv_tol: float, abut: float, iters: int = 30) -> dict | None:
+    """The ledger's statement that lambda_c rests on the end of ``kc`` (a :class:`.undecided.KnownClass`): its end
+    (``lambda_vanish_hi``) lies in the bracket [lo, hi] ("inside") or within ``abut`` of it ("abuts"), and its
+    member just below the end is certified and attracting (:func:`member_evidence`, at lo when the class exists
+    there, else ``near_vanish`` below its end); None otherwise. ``lambda_e_conv``: the lambda above which the
+    member's max|e*| is below conv_tol (floats, bisection), where the campaigns' own rule counts the state as
+    converged."""
+    end = kc.end
+    if end is None or not (lo - abut <= end <= hi + abut):
+        return None
+    v_lo = kc.vanish["lambda_vanish_lo"]
+    lam = lo if lo < v_lo else v_lo - 1e-3
+    ev = member_evidence(kc, lam)
+    if not ev["ok"]:
+        return None
+    a, b = lam, v_lo
+    e_a = max_e_star(kc, a)
+    if e_a is not None and e_a >= conv_tol:
+        for _ in range(iters):
+            mid = 0.5 * (a + b)
+            e = max_e_star(kc, mid)
+            a, b = (mid, b) if (e is not None and e >= conv_tol) else (a, mid)
+    return {"class_id": kc.seed.id, "relation": "inside" if lo <= end <= hi else "abuts",
+            "lambda_vanish_lo": v_lo, "lambda_vanish_hi": end, "closed_form_match": closed_form_match(v_lo, end),
+            "certified_at": lam, "certificate": ev["certificate"]["status"],
+            "sat_e_max_lower": ev["certificate"]["margins"].get("sat_e_max_lower"),
+            "max_real_nonzero": ev["linearisation"]["max_real_nonzero"],
+            "lambda_e_conv": a if e_a is not None and e_a >= conv_tol else None,
+            "statement": (f"lambda_c rests on the end of a certified attracting trapping class: {kc.seed.id} exists, "
+                          f"PROVED in arb and attracting at lambda = {lam:.6g}, and ends at {end:.7g} "
+                          + ("inside the bracket" if lo <= end <= hi else "next to the bracket")
+                          + (f"; its max|e*| falls below conv_tol at {a:.6g} (above that the campaigns' rule counts "
+                             "its state as converged)" if e_a is not None and e_a >= conv_tol else ""))}

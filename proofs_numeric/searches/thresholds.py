@@ -34,7 +34,13 @@ import numpy as np
 from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
-from proofs_numeric.searches.class_confirm import ClassConfirm, ClassConfirmed, attracting_alive, confirm_by_class
+from proofs_numeric.searches.class_confirm import (
+    ClassConfirm,
+    ClassConfirmed,
+    attracting_alive,
+    class_end_row,
+    confirm_by_class,
+)
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
@@ -196,6 +202,8 @@ class Threshold:
 
     ``status`` "bracketed" or "inconclusive" (``reason`` says why). ``lo_source``: "feasibility theorem" or
     "witness". ``simulations``: every simulation spent (screens, continuations, replays, targeted search).
+    ``class_ends``: the certified attracting classes whose end lies in (or next to) the bracket
+    (:func:`.class_confirm.class_end_row`): lambda_c then rests on a computed object.
     """
 
     status: str
@@ -210,6 +218,7 @@ class Threshold:
     reason: str = ""
     above: Decision | None = None
     undecided_classes: tuple = ()
+    class_ends: tuple = ()
 
     def classified_totals(self) -> dict:
         """{class id: {kind: count}} over every step: how many undecided starts each class decided."""
@@ -235,7 +244,8 @@ class Threshold:
                 "failure_bound_at_hi": hd.bound(self.confidence) if hd else 1.0,
                 "above": asdict(self.above) if self.above else None,
                 "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions],
-                "undecided_classes": list(self.undecided_classes), "undecided_classified": self.classified_totals()}
+                "undecided_classes": list(self.undecided_classes), "undecided_classified": self.classified_totals(),
+                "rests_on_class_end": list(self.class_ends)}
 
 
 def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, seeds: list, classes=(),
@@ -480,8 +490,12 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
                                           f"uniformly in [hi, {lam_hi:.6g}]): the failure set does not shrink "
                                           "monotonically here, lambda_c >= that value")
         lo, lo_source = above.lam, "witness above the bracket"
+    ends = tuple(r for kc in known if kc.seed.n == getattr(problem, "n", None) and math.isfinite(hi)
+                 for r in [class_end_row(kc, lo, hi, conv_tol=problem.rule.conv_tol, abut=rule.rel_width * hi)]
+                 if r is not None)
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
-                     rule.text(), reason=reason, above=above, undecided_classes=tuple(_class_row(k) for k in known))
+                     rule.text(), reason=reason, above=above, undecided_classes=tuple(_class_row(k) for k in known),
+                     class_ends=ends)
 
 
 def _class_row(kc) -> dict:

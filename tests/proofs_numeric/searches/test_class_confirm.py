@@ -10,7 +10,14 @@ import pytest
 
 from proofs_numeric.equilibria.critical import REST, edge_mu, gauge, positions
 from proofs_numeric.equilibria.trapping import AsymptoticState, classify
-from proofs_numeric.searches.class_confirm import ClassConfirm, ClassConfirmed, attracting_alive, confirm_by_class
+from proofs_numeric.searches.class_confirm import (
+    ClassConfirm,
+    ClassConfirmed,
+    attracting_alive,
+    class_end_row,
+    confirm_by_class,
+    max_e_star,
+)
 from proofs_numeric.searches.class_seeded import ClassSeed
 from proofs_numeric.searches.trapped_runs import ReplayPath
 from proofs_numeric.searches.undecided import KnownClass
@@ -131,3 +138,17 @@ class _Assessment:
 
     def to_dict(self):
         return {"status": self.status}
+
+
+def test_a_bracket_around_the_class_end_rests_on_it_and_one_away_from_it_does_not(attracting, saddle):
+    end = attracting.end
+    row = class_end_row(attracting, 0.3140, 0.3160, conv_tol=CONV, abut=0.0016)
+    assert row["relation"] == "inside" and row["lambda_vanish_hi"] == end and row["certificate"] == "PROVED"
+    assert row["closed_form_match"] == "ln(2 cos(pi/9))/2"
+    # max|e*| = 0.0040 at 0.3140, 0.0014 at 0.31496, 7e-4 at 0.3152: conv_tol is crossed in between
+    assert 0.31496 < row["lambda_e_conv"] < 0.3152
+    assert max_e_star(attracting, row["lambda_e_conv"]) == pytest.approx(CONV, rel=1e-3)
+    assert class_end_row(attracting, 0.3157, 0.3170, conv_tol=CONV, abut=0.0016)["relation"] == "abuts"
+    assert class_end_row(attracting, 0.30, 0.31, conv_tol=CONV, abut=0.0016) is None
+    # the collinear saddle's end (ln(2)/2) inside a bracket is no class end lambda_c rests on
+    assert class_end_row(saddle, 0.34, 0.35, conv_tol=CONV, abut=0.0016) is None
