@@ -61,12 +61,24 @@ class ClassConfirm(Validated):
         The distance at the end may exceed the distance at the first path sample by at most this (units of d_nom).
     samples : int
         Path samples on the second half of the replay's window.
+    seeded : int
+        Starts near each certified attracting class alive at a lambda still without a witness (the bisection's
+        class-seeded targeted search, :func:`proofs_numeric.searches.thresholds.seeded_near_classes`; 0: none).
+    seeded_replays : int
+        Of those, candidates replayed (the screen's trapped ones, then undecided ones near the class).
+    seeded_scale, seeded_jitter : tuple, float
+        Scale c of the member's configuration uniform in this range, and the Gaussian jitter of the positions
+        (fraction of the box's half-width) (:func:`proofs_numeric.searches.class_seeded.class_starts`).
     """
 
     match_tol: float = checked(0.01, greater(0))
     sat_tol: float = checked(0.05, interval(0, 1))
     grow_tol: float = checked(0.0, at_least(0))
     samples: int = checked(5, at_least(2))
+    seeded: int = checked(0, at_least(0))
+    seeded_replays: int = checked(2, at_least(0))
+    seeded_scale: tuple = (0.9, 1.2)
+    seeded_jitter: float = checked(0.01, at_least(0))
 
 
 @dataclass(frozen=True)

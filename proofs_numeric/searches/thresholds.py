@@ -41,11 +41,11 @@ from proofs_numeric.searches.class_confirm import (
     class_end_row,
     confirm_by_class,
 )
-from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
+from proofs_numeric.searches.class_seeded import ClassSearch, class_search, class_starts, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
 
-__all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
+__all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound", "seeded_near_classes"]
 
 
 @dataclass(frozen=True)
@@ -141,7 +141,10 @@ class DecisionRule:
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
                 + (f"; a long replay the trap rule leaves undecided is a hit too when it stays within "
                    f"{self.by_class.match_tol:g} d_nom of a certified (arb) attracting member of a trapping class "
-                   f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half" if self.by_class else "")
+                   f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half"
+                   + (f"; at a lambda still without a hit, {self.by_class.seeded} starts near each such class "
+                      "(inside the sampling box, never part of a bound) are screened and their candidates replayed "
+                      "the same way" if self.by_class.seeded else "") if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
@@ -296,7 +299,46 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
         sims += out.n_sims + out.n_replays
         if out.witness_u is not None:
             return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(out.witness_u), out.witness, classified)
+    if rule.by_class is not None and rule.by_class.seeded and known:
+        # own random stream (spawned: the bisection's draws stay those of a run without this search)
+        u, n_starts, n_s, n_r, w = seeded_near_classes(problem, lam, rule, rng.spawn(1)[0], known)
+        n_t += n_starts
+        sims += n_s + n_r
+        if u is not None:
+            return Decision(lam, True, len(U), n_und, n_fail, n_t, sims, list(u), w, classified)
     return Decision(lam, False, len(U), n_und, n_fail, n_t, sims, classified=classified)
+
+
+def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, known: list):
+    """The class-seeded targeted search: ``rule.by_class.seeded`` starts near the member at ``lam`` of each certified
+    attracting class alive there (:func:`.class_confirm.attracting_alive`), inside the campaigns' sampling box
+    (:func:`.class_seeded.class_starts`: the member's configuration scaled, turned, moved, jittered; headings
+    uniform), screened like uniform starts; the screen's trapped starts and the undecided ones near a class that
+    holds runs are replayed (up to ``seeded_replays``) through the same decider (:func:`_decide_witness`: trap
+    rule or the class confirmation). Its starts are never part of a bound. Returns (witness u or None, starts,
+    simulations of the screens and their continuations, replays, witness assessment)."""
+    bc = rule.by_class
+    alive = attracting_alive(known, problem.n, lam, problem.rule.conv_tol)
+    if not alive or not hasattr(problem, "evaluate_ends"):
+        return None, 0, 0, 0, None
+    space = problem.batch.space
+    var = space.variants[0]
+    U = np.vstack([class_starts(kc.at(lam)[1], var.field, var.box, space.theta_range, rng,
+                                rng.uniform(*bc.seeded_scale, size=bc.seeded), np.full(bc.seeded, bc.seeded_jitter))
+                   for kc in alive])
+    scores, status, _Z, ends = problem.evaluate_ends(lam, U)
+    n_sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
+    und = np.flatnonzero(np.asarray(status) == "undecided")
+    near = [int(k) for k, g in zip(und, _labels(problem, lam, ends[:, und], rule.undecided, known))
+            if g is not None and g[1] == "trapped"]
+    order = np.argsort(-np.nan_to_num(scores, nan=-np.inf))
+    near_set = set(near)
+    cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if k in near_set])[:bc.seeded_replays]
+    for j, k in enumerate(cand):
+        a = _decide_witness(problem, lam, U[k], rule, long_only=status[k] == "undecided", known=known)
+        if a.status == "trapped":
+            return U[k].tolist(), len(U), n_sims, j + 1, a.to_dict()
+    return None, len(U), n_sims, len(cand), None
 
 
 def _sigma_min(problem, rule: DecisionRule) -> float:
