@@ -90,11 +90,19 @@ def _lowered(t: dict) -> Verdict:
     step = t["above"] if src == "witness above the bracket" else next(
         (s for s in t.get("steps", []) if s["hit"] and s["lam"] == lo), None)
     shrunk = t.get("witness_shrunk") or {}
+    w = (step or {}).get("witness") or {}
+    if w.get("confirmed_by") == "class":       # proofs_numeric.searches.class_confirm
+        cert = ((w.get("class_evidence") or {}).get("certificate") or {}).get("margins") or {}
+        method = ("threshold bisection: the hit at lambda_c_lo (replay at tight tolerances on the long horizon, "
+                  "staying on a certified attracting trapping class)")
+        why = (f"trapped on the class {w.get('class_id')}: certified (arb) and attracting at lambda, max|e*| >= "
+               f"{cert.get('sat_e_max_lower', float('nan')):.3g}; the replay stays on it")
+    else:
+        method = ("threshold bisection: the hit at lambda_c_lo (replay at tight tolerances on [0, 30 T], decay bound "
+                  "on max|e|)")
+        why = f"limit bound {w.get('limit_bound', float('nan')):.3g}"
     return Verdict(cid, params, Kind.FALSIFIED,
-                   Evidence("threshold bisection: the hit at lambda_c_lo (replay at tight tolerances on [0, 30 T], "
-                            "decay bound on max|e|)",
-                            f"a start at lambda = {lo:.6g} is trapped: e does not -> 0 (limit bound "
-                            f"{(step or {}).get('witness', {}).get('limit_bound', float('nan')):.3g})",
+                   Evidence(method, f"a start at lambda = {lo:.6g} is trapped: e does not -> 0 ({why})",
                             samples=1, domain=t.get("sampling", ""),
                             witness={"lambda": lo, "u": (step or {}).get("witness_u"),
                                      "replay": (step or {}).get("witness"), "shrunk": shrunk.get("shrunk"),

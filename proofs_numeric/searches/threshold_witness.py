@@ -20,18 +20,23 @@ __all__ = ["admissible", "lo_witness", "shrink_threshold_witness"]
 SHRINK_DEFAULT = ShrinkOptions()
 
 
-def lo_witness(problem, th: dict) -> dict | None:
-    """{x, y, theta, lam} of the replayed hit at ``th["lambda_c_lo"]`` (a :meth:`Threshold.to_dict`), or None when
-    the lower end is the feasibility theorem's."""
+def _lo_step(th: dict) -> dict | None:
     if th.get("lo_source") != "witness":
         return None
     lo = th["lambda_c_lo"]
     hit = th.get("above") if (th.get("above") or {}).get("hit") else None
     step = hit or next((s for s in th.get("steps", []) if s["hit"] and s["lam"] == lo and s.get("witness_u")), None)
-    if step is None or not step.get("witness_u"):
+    return step if step is not None and step.get("witness_u") else None
+
+
+def lo_witness(problem, th: dict) -> dict | None:
+    """{x, y, theta, lam} of the replayed hit at ``th["lambda_c_lo"]`` (a :meth:`Threshold.to_dict`), or None when
+    the lower end is the feasibility theorem's."""
+    step = _lo_step(th)
+    if step is None:
         return None
-    sc = problem.batch.scenario(step["witness_u"], lo)
-    return {"x": list(sc.x), "y": list(sc.y), "theta": list(sc.theta), "lam": float(lo)}
+    sc = problem.batch.scenario(step["witness_u"], th["lambda_c_lo"])
+    return {"x": list(sc.x), "y": list(sc.y), "theta": list(sc.theta), "lam": float(th["lambda_c_lo"])}
 
 
 def _scenario(problem, w: dict):
@@ -67,5 +72,12 @@ def shrink_threshold_witness(problem, th: dict, settings: ShrinkOptions = SHRINK
     w = lo_witness(problem, th)
     if w is None:
         return None
+    if ((_lo_step(th) or {}).get("witness") or {}).get("confirmed_by") == "class":
+        # confirmed by its class on the long replay (.class_confirm): the 30 T trap rule the shrink re-checks with
+        # cannot confirm it, and where it does it reads a metastable plateau on the way (seen at N = 5, cubic:
+        # m = 0.06 to 28 T, then a fall to e* = 0.0014), so a shrunk start would rest on a weaker decider
+        return {"original": w, "shrunk": None, "steps": [], "tried": [], "checks": 0, "assessment": {},
+                "reason": "not shrunk: the witness is confirmed by its trapping class on the long replay, which the "
+                          "shrink's decider (the trap rule on 30 T) does not apply"}
     out = shrink_witness(w, _check(problem), lam_max=th["lambda_c_hi"], settings=settings)
     return out.to_dict()

@@ -101,3 +101,15 @@ def test_the_ledger_carries_theorem_2_thresholds_and_the_combined_claims(monkeyp
     assert up["verdict"] == threshold_verdicts([entry])[0].kind.value
     assert up["params"]["n"] == 4 and up["verdict"] in ("SUPPORTED", "FALSIFIED", "INCONCLUSIVE")
     assert out["witnesses_shrunk"] == []                   # the stubbed campaigns found no repair witness
+
+
+def test_a_witness_confirmed_by_its_class_says_so():
+    t = _entry()
+    t["steps"][1]["witness"] = {"status": "trapped", "limit_bound": float("-inf"), "confirmed_by": "class",
+                                "class_id": "trap-N4-x", "class_evidence": {"certificate": {"margins": {
+                                    "sat_e_max_lower": 0.0014}}}}
+    low = _by_claim(threshold_verdicts([t]))["proposal_thm1_threshold_lowered"]
+    assert low.kind is Kind.FALSIFIED
+    assert "trap-N4-x" in low.evidence.summary and "0.0014" in low.evidence.summary and "-inf" not in low.evidence.summary
+    assert "certified attracting trapping class" in low.evidence.method
+    assert "limit bound 0.2" in _by_claim(threshold_verdicts([_entry()]))["proposal_thm1_threshold_lowered"].evidence.summary

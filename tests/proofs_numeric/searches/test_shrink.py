@@ -67,3 +67,21 @@ def test_a_repair_witness_is_rechecked_by_the_trap_rule_before_shrinking(monkeyp
         assert out[0]["checks"] == 1 + s["checks"]
     else:
         assert out[0]["shrunk"] is None and "drift rule" in out[0]["reason"] and out[0]["checks"] == 1
+
+
+def test_a_threshold_witness_confirmed_by_its_class_is_not_shrunk_with_the_weaker_decider(monkeypatch):
+    """The shrink re-checks with the trap rule on 30 T; a witness the class confirmed on the long replay is kept
+    as it is (that decider would read a metastable plateau on the way), with no check spent."""
+    from types import SimpleNamespace
+
+    from proofs_numeric.searches import threshold_witness as tw
+
+    monkeypatch.setattr(tw, "confirm_trapped", lambda *a: pytest.fail("no re-check for a class-confirmed witness"))
+    sc = SimpleNamespace(x=[0.1, 0.2], y=[0.3, 0.4], theta=[0.0, 0.0])
+    problem = SimpleNamespace(batch=SimpleNamespace(scenario=lambda u, lam: sc))
+    th = {"lo_source": "witness", "lambda_c_lo": 0.31, "lambda_c_hi": 0.32,
+          "steps": [{"lam": 0.31, "hit": True, "witness_u": [0.5] * 6,
+                     "witness": {"status": "trapped", "confirmed_by": "class"}}]}
+    out = tw.shrink_threshold_witness(problem, th)
+    assert out["shrunk"] is None and out["checks"] == 0 and "trapping class" in out["reason"]
+    assert out["original"]["lam"] == 0.31
