@@ -16,6 +16,7 @@ import argparse
 import itertools
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -77,7 +78,7 @@ def main() -> None:
     ap.add_argument("--factor", type=float, default=3000.0)
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
-    entry = next(e for e in json.load(open(a.run, encoding="utf-8"))["thresholds"]
+    entry = next(e for e in json.loads(Path(a.run).read_text(encoding="utf-8"))["thresholds"]
                  if e.get("n") == a.n and e.get("field") == a.field)
     got = replays(entry, a.factor)
     if a.json:

@@ -17,10 +17,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from flexflock_base.settings import settings_type
 from flexflock_ref.graph import gradient_points
-
-from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.equilibria.critical import (
     HI,
     LO,
@@ -39,6 +38,7 @@ from proofs_numeric.equilibria.critical import (
     solve,
     vanishing_lambda,
 )
+from proofs_numeric.equilibria.feasibility import reference_lambda
 from proofs_numeric.equilibria.flow import flow_end, linearisation
 
 __all__ = ["AsymptoticState", "TrapClass", "TrappingOptions", "asymptotic_state", "canonical_key", "classify"]

@@ -36,7 +36,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexflock_base.settings import Validated, at_least, checked, greater, interval
-
 from proofs_numeric.equilibria.critical import REST, gauge, krawczyk
 from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import closed_form_match

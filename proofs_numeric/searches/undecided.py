@@ -35,7 +35,6 @@ import numpy as np
 
 from flexflock_base.settings import Validated, at_least, checked, greater, interval
 from flexflock_ref.graph import gradient_points
-
 from proofs_numeric.equilibria.critical import REST, gauge, positions
 from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import AsymptoticState, classify

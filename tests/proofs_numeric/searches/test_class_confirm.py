@@ -90,8 +90,8 @@ def _path(kc, lam, *, perm=(2, 4, 0, 1, 3), offsets=(0.004, 0.003, 0.002, 0.001,
                       e_star if m_min is None else m_min)
 
 
-def _confirm(kc, lam, path, rule=ClassConfirm()):
-    return confirm_by_class(path, N, "quadratic", lam, DN, [kc], rule, conv_tol=CONV)
+def _confirm(kc, lam, path, rule=None):
+    return confirm_by_class(path, N, "quadratic", lam, DN, [kc], rule or ClassConfirm(), conv_tol=CONV)
 
 
 def test_a_run_staying_on_the_certified_attracting_class_is_confirmed(attracting):
