@@ -3,11 +3,12 @@ available on this machine is skipped with its reason): against the reference pat
 CasADi's SX virtual machine, events located by re-integration), at tight tolerances, the same event
 sequence (kinds, pairs, order), event times to 1e-8, final state to 1e-6 (issue 13 item 4); the protocol
 (options type, side-effect-free probe, one metadata type). "cvodes" itself runs the suite too (on its
-default options, which switch to the compiled library). Engine-specific checks stay in
-test_compiled_engine.py and test_arkode_engine.py."""
+default options, which switch to the compiled library; the Verlet test excepted, see there). Engine-specific
+checks stay in test_compiled_engine.py and test_arkode_engine.py."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -35,6 +36,14 @@ def _skip_unless_available(engine: Engine):
 ENGINES = [pytest.param(name, marks=_skip_unless_available(e), id=name) for name, e in ENGINE_TABLE.items()]
 
 
+@functools.cache
+def _reference_run(sc):
+    """The reference path of ``sc`` at TIGHT tolerances, run once per process: every engine's parameter of a
+    test compares against the same deterministic run (it was repeated for each engine, ~2.5 CPU s each on
+    the log-barrier lattice). Callers only read it."""
+    return simulate(sc, engine=REFERENCE, **TIGHT)
+
+
 def _same_events(got, ref, t_tol=1e-8):
     assert [(e.kind, e.pair) for e in got.events] == [(e.kind, e.pair) for e in ref.events]
     np.testing.assert_allclose([e.time for e in got.events], [e.time for e in ref.events], rtol=0, atol=t_tol)
@@ -46,7 +55,7 @@ def _same_events(got, ref, t_tol=1e-8):
 def test_event_sequence_equals_the_located_path(engine, potential):
     """Small radius graph with switches: same events as the CVODES engine, times to 1e-8, state to 1e-6."""
     sc = lattice_scenario(12, potential=potential, t_end=3.0)
-    ref = simulate(sc, engine=REFERENCE, **TIGHT)
+    ref = _reference_run(sc)
     got = simulate(sc, engine=engine, **TIGHT)
     assert ref.status == got.status == "ok", (ref.message, got.message)
     assert len(ref.events) >= 5  # the scenario switches: the comparison is not vacuous
@@ -64,20 +73,34 @@ def test_event_sequence_equals_the_located_path(engine, potential):
 @pytest.mark.parametrize("engine", ENGINES)
 def test_static_graph_equals_the_located_path(engine):
     sc = load_scenario("paper_static_asp_cubic").with_overrides(t_end=10.0, samples=11)
-    ref = simulate(sc, engine=REFERENCE, **TIGHT)
+    ref = _reference_run(sc)
     got = simulate(sc, engine=engine, **TIGHT)
     np.testing.assert_allclose(got.x, ref.x, rtol=0, atol=1e-6)
     np.testing.assert_allclose(got.V, ref.V, rtol=1e-7)
 
 
+#: the engine object each engine name runs the Verlet test on (see its docstring), and that test's skin
+VERLET_ENGINE = {"cvodes": REFERENCE}
+VERLET_SKIN = 0.02
+
+
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.slow
 def test_verlet_refreshes_change_nothing(engine):
-    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run."""
+    """A tiny skin forces many candidate-list refreshes; the run equals the all-pairs run.
+
+    "cvodes" runs on the SX path here (``VERLET_ENGINE``): its closed loop is built per candidate list, so on
+    its default options every refreshed list integrated ``native_after`` times was compiled by gcc (about 45
+    libraries, > 60 CPU s, each used once). Outside this test that never happens: a Verlet list starts above
+    ``all_pairs_max`` pairs, far above ``native_max_states``; the compiled path equals the SX path bit for bit
+    (test_simulate.py::test_native_backend_matches_sx), and a refresh on it runs in
+    test_simulate.py::test_verlet_list_matches_all_pairs. Skin 0.02: about 110 refreshes on "cvodes" (0.01 made
+    about 210); every engine fails here with a refresh that does not carry d or the active set over."""
     sc = lattice_scenario(12, t_end=2.0)
-    ref = simulate(sc, engine=engine, **TIGHT)
-    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=0.01))
-    got = simulate(sc, engine=engine, tolerances=tight, **TIGHT)
+    run_on = VERLET_ENGINE.get(engine, engine)
+    ref = simulate(sc, engine=run_on, **TIGHT)
+    tight = dataclasses.replace(SIM_TOL, graph=dataclasses.replace(GRAPH_TOL, all_pairs_max=1, skin=VERLET_SKIN))
+    got = simulate(sc, engine=run_on, tolerances=tight, **TIGHT)
     assert got.meta["n_candidate_rebuilds"] > 5
     _same_events(got, ref)
     np.testing.assert_allclose(got.final_state(), ref.final_state(), atol=1e-6)
