@@ -35,14 +35,13 @@ that class under the long rule (25 undecided, 1 confirmed): its basin does not s
 Where it pays (session 24): N = 7 just below the end (0.474465) of the certified attracting class with 5 edges
 up, 7 down, 9 at rest (found by the full thresholds run at 0.449, after its bisection had cleared 0.46605), where
 max|e*| (0.016 at 0.468, 0.0088 at 0.471) is well above the rule's margin but uniform starts rarely land in its
-basin (long rule: 0.1-0.3 % of uniform starts; 0.8 % of class-shaped starts of the first generation are screen-trapped). With the
-class given, the search needs a median of 40-150 simulations to a witness at that class against random's 170-2048
-(2.4x-14x per set of K = 10 seeds; pooled over 20-30 seeds 8-11x median, 3-10x mean at 0.468-0.473, random's
-rate 0.06-0.2 %; ``docs/results/class_search_bench.md``). The trapped starts of lower lambda
-do not carry: the four witnesses of the thresholds run (0.449-0.464) are trapped at 0.466 but not at 0.468. A
-witness found near a class can end on a nearby *saddle* class instead (seen: 4 up, 7 down, 10 at rest at 0.471),
-which the trap rule alone passes on 300 T; the benchmark therefore checks where every replay ends
-(``--confirm class``).
+basin (long rule: 0.03-0.2 % of uniform starts; 0.8 % of first-generation class-shaped starts are screen-trapped).
+With the class given, the search needs a median of 40-150 simulations (530 on one set) to a witness at that
+class against random's 170-2048: 2.4x-14x per set of K = 10 seeds, pooled over 20-30 seeds 8-11x median and
+3-10x mean at 0.468-0.473 (``docs/results/class_search_bench.md``). The trapped starts of lower lambda do not
+carry: the four witnesses of the thresholds run (0.449-0.464) are trapped at 0.466 but not at 0.468. A witness
+found near a class can end on a nearby *saddle* class instead (seen: 4 up, 7 down, 10 at rest at 0.471), which
+the trap rule alone passes on 300 T; the benchmark therefore checks where every replay ends (``--confirm class``).
 """
 from __future__ import annotations
 
