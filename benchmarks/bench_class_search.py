@@ -83,13 +83,17 @@ from proofs_numeric.searches.targeted import FirstHit, uniform_search
 from proofs_numeric.searches.undecided import KnownClass, UndecidedRule, classify_runs, discover
 
 
+def read_json(path):
+    with open(path) as fh:
+        return json.load(fh)
+
+
 def load_classes(paths) -> list:
     """Class entries (dicts, quadratic potential, one per id) of ledgers (``trapping_classes``) and saved
     thresholds runs (``thresholds[*].undecided_classes``)."""
     out: dict = {}
     for path in paths:
-        with open(path) as fh:
-            doc = json.load(fh)
+        doc = read_json(path)
         rows = list(doc.get("trapping_classes", []))
         rows += [c for t in doc.get("thresholds", []) for c in (t.get("undecided_classes") or [])]
         for c in rows:
@@ -318,7 +322,7 @@ def main() -> None:
     ap.add_argument("--pool", default=None, help="JSON files of earlier runs (other seeds): print them pooled, run nothing")
     a = ap.parse_args()
     if a.pool:
-        rows = [r for path in a.pool.split(",") for r in json.load(open(path))]
+        rows = [r for path in a.pool.split(",") for r in read_json(path)]
         for g in pooled(rows):
             line = (f"N = {g['n']}, lambda = {g['lambda']}, {g['rule']}/{g['confirm']}, shape {g['shape'] or 'default'}"
                     f"{'' if g['adapt'] else ', no adapt'}, seeds {g['seeds']}:")
@@ -361,7 +365,7 @@ def main() -> None:
                 None if classes is None else [c for c in classes if int(c["n"]) == int(n)], adapt=not a.no_adapt,
                 rule=a.rule, methods=tuple(methods), seed_offset=a.seed_offset, max_replays=a.max_replays,
                 confirm=a.confirm, shape=tuple(float(v) for v in a.shape.split(",")) if a.shape else (),
-                random_from=json.load(open(a.random_from)) if a.random_from else ())
+                random_from=read_json(a.random_from) if a.random_from else ())
         rows.append(r)
         x = r["random"]
         line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.5f} {x['hits']:>5}/{a.k:<2} "

@@ -55,10 +55,9 @@ from scipy.optimize import root
 
 from analysis.field import get_field
 from flexflock_base.errors import InvalidArgument
-
 from proofs_numeric.equilibria.critical import TrapProblem, conditions, follow, gauge, positions
 from proofs_numeric.equilibria.trapping import asymptotic_state, classify
-from proofs_numeric.searches.targeted import SearchResult, FirstHit, uniform_search
+from proofs_numeric.searches.targeted import FirstHit, SearchResult, uniform_search
 
 __all__ = ["ClassSearch", "ClassSeed", "Discovery", "class_sampler", "class_search", "class_starts", "discover_classes",
            "witness_classes"]

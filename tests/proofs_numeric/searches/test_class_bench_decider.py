@@ -14,7 +14,7 @@ from proofs_numeric.core.rules import TrapAssessment
 from tests.paths import ROOT
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from bench_class_search import Decider, load_classes  # noqa: E402
+from bench_class_search import Decider, load_classes
 
 SAVED = ROOT / "docs" / "results" / "thresholds_full.json"
 ATTRACTING, SADDLE = "trap-N5-quadratic-1fac4005", "trap-N5-quadratic-283a01d6"   # 3/5/2 class; collinear triple
