@@ -45,7 +45,7 @@ from proofs_numeric.searches.class_seeded import ClassSearch, class_search, clas
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
 from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
 
-__all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound", "seeded_near_classes"]
+__all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound", "recheck_clear_end", "seeded_near_classes"]
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,9 @@ class DecisionRule:
                    f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half"
                    + (f"; at a lambda still without a hit, {self.by_class.seeded} starts near each such class "
                       "(inside the sampling box, never part of a bound) are screened and their candidates replayed "
-                      "the same way" if self.by_class.seeded else "") if self.by_class else "")
+                      "the same way, and once the bisection stops its clear end is searched so again (a class found "
+                      "after that lambda was cleared): a hit moves the lower end there and the bisection goes on "
+                      "above it" if self.by_class.seeded else "") if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
@@ -486,34 +488,52 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     # step's trapped starts seed the targeted search of the next, a short way up), bisect once one is clear. An
     # undecided lambda (too many slow starts) moves neither end: the search goes on above it ("floor")
     step, climbing, floor = rule.seed_fraction * (hi - lo), True, lo
-    for _ in range(rule.max_steps):
-        if hi - floor <= rule.rel_width * hi:
+    steps = 0
+    while True:
+        while steps < rule.max_steps:
+            steps += 1
+            if hi - floor <= rule.rel_width * hi:
+                break
+            mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
+            n_known, got = len(known), {}
+            d = decide(problem, mid, rule, rng, seeds, classes, known, got)
+            decisions.append(d)
+            if "Z" in got and not d.hit:
+                pending[len(decisions) - 1] = got["Z"]
+            if len(known) > n_known and pending:
+                # classes found now decide undecided starts of lambdas decided earlier: such a lambda may be clear
+                for j, Z in pending.items():
+                    decisions[j] = replace(decisions[j], classified=_counts(problem, decisions[j].lam, Z, rule.undecided,
+                                                                            known))
+                open_ = [x.lam for x in decisions if not x.hit and x.is_open(rule)]
+                cleared = [x.lam for x in decisions[:-1] if not x.hit and lo < x.lam < hi and x.lam not in open_]
+                if cleared:
+                    hi, climbing = min(cleared), False
+                floor = max([lo] + [v for v in open_ if v < hi])
+            if d.hit:
+                lo, floor, lo_source, step = mid, mid, "witness", 2 * step
+                _add_classes(problem, d, rule, classes, class_sims)
+                seeds.append(np.asarray(d.witness_u, float))
+                del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
+            elif d.is_open(rule):
+                floor, step = mid, 2 * step
+            else:
+                hi, climbing = mid, False
+        # a lambda cleared before a class alive there was known (at N = 7 the 5/7/9 class was found at a lower
+        # step than the one that cleared 0.46605, and class-seeded starts are trapped on it at 0.468 and 0.471):
+        # the clear end is decided again by the class-seeded search; a hit there moves the lower end up and the
+        # bisection goes on above it
+        again = recheck_clear_end(problem, hi, rule, rng, known)
+        if again is None:
             break
-        mid = min(floor + step, 0.5 * (floor + hi)) if climbing else 0.5 * (floor + hi)
-        n_known, got = len(known), {}
-        d = decide(problem, mid, rule, rng, seeds, classes, known, got)
-        decisions.append(d)
-        if "Z" in got and not d.hit:
-            pending[len(decisions) - 1] = got["Z"]
-        if len(known) > n_known and pending:
-            # classes found now decide undecided starts of lambdas decided earlier: such a lambda may be clear
-            for j, Z in pending.items():
-                decisions[j] = replace(decisions[j], classified=_counts(problem, decisions[j].lam, Z, rule.undecided,
-                                                                        known))
-            open_ = [x.lam for x in decisions if not x.hit and x.is_open(rule)]
-            cleared = [x.lam for x in decisions[:-1] if not x.hit and lo < x.lam < hi and x.lam not in open_]
-            if cleared:
-                hi, climbing = min(cleared), False
-            floor = max([lo] + [v for v in open_ if v < hi])
-        if d.hit:
-            lo, floor, lo_source, step = mid, mid, "witness", 2 * step
-            _add_classes(problem, d, rule, classes, class_sims)
-            seeds.append(np.asarray(d.witness_u, float))
-            del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
-        elif d.is_open(rule):
-            floor, step = mid, 2 * step
-        else:
-            hi, climbing = mid, False
+        decisions.append(again)
+        if not again.hit:
+            break
+        lo, floor, lo_source = hi, hi, "witness"
+        hi = min([x.lam for x in decisions if not x.hit and x.lam > lo and not x.is_open(rule)] + [float(lam_hi)])
+        climbing = False
+        if steps >= rule.max_steps:   # every pass of the inner loop takes a step: this ends
+            break
     sims = sum(x.simulations for x in decisions) + class_sims[0]
     above = verify_above(problem, hi, lam_hi, rule, rng, known)
     sims += above.simulations
@@ -538,6 +558,19 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DecisionRule()
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
                      rule.text(), reason=reason, above=above, undecided_classes=tuple(_class_row(k) for k in known),
                      class_ends=ends)
+
+
+def recheck_clear_end(problem, hi: float, rule: DecisionRule, rng: np.random.Generator, known: list) -> Decision | None:
+    """The class-seeded search (:func:`seeded_near_classes`) at the clear end ``hi`` once the bisection has
+    stopped, for the certified attracting classes alive there (found, possibly, only after ``hi`` was cleared);
+    None where it does not apply (no ``rule.by_class.seeded``, no such class). Its starts are never part of a
+    bound, so a miss leaves ``hi`` as it was; a hit is a confirmed witness at ``hi``."""
+    if rule.by_class is None or not rule.by_class.seeded or not known or not hasattr(problem, "evaluate_ends"):
+        return None
+    if not attracting_alive(known, problem.n, hi, problem.rule.conv_tol):
+        return None
+    u, n_starts, n_s, n_r, w = seeded_near_classes(problem, hi, rule, rng.spawn(1)[0], known)
+    return Decision(hi, u is not None, 0, 0, 0, n_starts, n_s + n_r, u, w)
 
 
 def _class_row(kc) -> dict:

@@ -225,3 +225,58 @@ def test_class_seeded_starts_find_a_witness_the_class_confirms_and_none_on_a_sad
     # a run moving away from the attracting member is no witness either
     away = _OnClass(_path(attracting, lam, offsets=(0.0005, 0.001, 0.002, 0.003, 0.004)))
     assert not decide(away, lam, _rule(4), np.random.default_rng(0), [], (), [attracting]).hit
+
+
+def test_the_clear_end_is_searched_again_near_a_class_found_after_it_was_cleared(attracting, saddle):
+    """A lambda cleared before the class alive there was known is decided again by the class-seeded search once
+    the bisection stops (the N = 7 quadratic bracket of session 23 was cleared at 0.46605 below confirmed
+    witnesses at 0.468 and 0.471 on a class found later)."""
+    from proofs_numeric.searches.thresholds import recheck_clear_end
+    lam = 0.3140
+    prob = _OnClass(_path(attracting, lam), calls=1)     # every start from here on ends on the class
+    d = recheck_clear_end(prob, lam, _rule(4), np.random.default_rng(0), [attracting])
+    assert d is not None and d.hit and d.lam == lam and d.witness["confirmed_by"] == "class"
+    assert d.n_uniform == 0 and d.n_targeted == 4 and d.simulations > 0
+    # nothing to search again: no seeded search, no class known, only a saddle, past the class's end
+    assert recheck_clear_end(prob, lam, _rule(0), np.random.default_rng(0), [attracting]) is None
+    assert recheck_clear_end(prob, lam, _rule(4), np.random.default_rng(0), []) is None
+    assert recheck_clear_end(_OnClass(_path(saddle, 0.33), calls=1), 0.33, _rule(4), np.random.default_rng(0),
+                             [saddle]) is None
+    assert recheck_clear_end(prob, attracting.end + 1e-3, _rule(4), np.random.default_rng(0), [attracting]) is None
+    # a run moving away from the member is searched but gives no witness: the clear end stays clear
+    away = _OnClass(_path(attracting, lam, offsets=(0.0005, 0.001, 0.002, 0.003, 0.004)), calls=1)
+    d = recheck_clear_end(away, lam, _rule(4), np.random.default_rng(0), [attracting])
+    assert d is not None and not d.hit
+
+
+def test_a_hit_at_the_clear_end_moves_the_lower_end_up_and_the_bisection_goes_on(monkeypatch):
+    """The bisection with the clear end searched again: uniform starts fail below 0.30 only, the class-seeded
+    search hits below 0.35 once the class is known (after the first bracket was made): the bracket ends around
+    0.35, not 0.30 (decide, the recheck and the final sample stubbed: the loop alone)."""
+    from proofs_numeric.searches import thresholds as th
+
+    rechecked = []
+
+    def decide(problem, lam, rule, rng, seeds, classes=(), known=None, ends_out=None):
+        # decide's own seeded search hits below 0.35 once the class is known (found by the time of the recheck)
+        hit = lam < 0.30 or (bool(rechecked) and lam < 0.35)
+        return th.Decision(lam, hit, 8, 0, 0, 0, 8, [0.5] * 3 if hit else None)
+
+    def recheck(problem, hi, rule, rng, known):
+        rechecked.append(hi)
+        return th.Decision(hi, hi < 0.35, 0, 0, 0, 4, 4, [0.5] * 3 if hi < 0.35 else None)
+
+    monkeypatch.setattr(th, "decide", decide)
+    monkeypatch.setattr(th, "recheck_clear_end", recheck)
+    monkeypatch.setattr(th, "verify_above", lambda problem, hi, lam_hi, rule, rng, known: th.Decision(hi, False, 8, 0, 0, 0, 8))
+    prob = SimpleNamespace(lambda_star=0.2, n=N, rule=TRAP)
+    rule = th.DecisionRule(n_uniform=8, n_above=8, targeted=None, n_carried=0, rel_width=0.01)
+    got = th.bisect_threshold(prob, 0.6, rule)
+    assert got.status == "bracketed" and got.lo_source == "witness"
+    assert got.lo < 0.35 <= got.hi and got.hi - got.lo <= 0.01 * got.hi
+    assert len(rechecked) > 1 and rechecked[-1] >= 0.35      # searched again until the clear end held
+    # without the recheck (a miss at once) the bracket stays at the uniform starts' 0.30
+    rechecked.clear()
+    monkeypatch.setattr(th, "recheck_clear_end", lambda *a: None)
+    got = th.bisect_threshold(prob, 0.6, rule)
+    assert got.lo < 0.30 <= got.hi
