@@ -24,14 +24,17 @@ venv: $(STAMP)  ## create or refresh .venv from pyproject.toml
 # one pytest-xdist worker per core (TEST_WORKERS=0: in process); each module stays on one worker, so its
 # module-scoped fixtures are computed once, and the modules with a slow test go first (tests/conftest.py);
 # the slow tests run too (skip them locally: pytest -m "not slow")
+# Bytecode is written (PYTHONDONTWRITEBYTECODE emptied for the run): with it set, every worker and every command
+# a test starts compiled the packages and the tests again (pytest's assertion rewriting included)
 TEST_WORKERS ?= auto
 TEST_OPTS := -q -n $(TEST_WORKERS) --dist loadscope --no-loadscope-reorder
+TEST_ENV := HYPOTHESIS_PROFILE=ci PYTHONDONTWRITEBYTECODE=
 test: $(STAMP)  ## run the test suite on every core (Hypothesis profile 'ci'; prints the 15 slowest tests)
-	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest $(TEST_OPTS) --durations=15 tests
+	$(TEST_ENV) $(BIN)/python -m pytest $(TEST_OPTS) --durations=15 tests
 
 # the same run, measured: wall, CPU seconds (user + sys of every process) and the slowest test phases
 test-timing: $(STAMP)  ## the suite as `make test` runs it, with its wall time, CPU seconds and 15 slowest phases (-> out/suite_timing.json)
-	HYPOTHESIS_PROFILE=ci $(BIN)/python benchmarks/suite_timing.py --json out/suite_timing.json -- $(TEST_OPTS) tests
+	$(TEST_ENV) $(BIN)/python benchmarks/suite_timing.py --json out/suite_timing.json -- $(TEST_OPTS) tests
 
 verify: $(STAMP)  ## claims ledger (PROFILE=quick|full) -> out/ledger.json + out/artifacts/, then the reports -> reports/out/
 	$(BIN)/flexflock verify --profile $(PROFILE) --json out/ledger.json

@@ -12,6 +12,10 @@ machine would need if the workers were never idle, a lower bound. Nothing here a
 
 Each line of the durations table is pytest's own (``--durations=0``): ``call``, ``setup`` and ``teardown``
 phases separately; the totals sum them per phase.
+
+``--schedule tests/module_seconds.json`` also writes the seconds of each test module (all its phases summed):
+the table tests/conftest.py hands the modules out by, longest first (refresh it when the suite changes much; a
+module missing from it is estimated from its tests).
 """
 from __future__ import annotations
 
@@ -58,6 +62,15 @@ def run(args: list[str]) -> dict:
             "tail": proc.stdout[-3000:] if proc.returncode else ""}
 
 
+def module_seconds(durations: list[dict]) -> dict[str, float]:
+    """Seconds per test module (every phase of its tests summed), longest first."""
+    total: dict[str, float] = {}
+    for d in durations:
+        module = d["test"].split("::", 1)[0]
+        total[module] = total.get(module, 0.0) + d["seconds"]
+    return {m: round(s, 2) for m, s in sorted(total.items(), key=lambda kv: -kv[1])}
+
+
 def report(res: dict, top: int) -> str:
     cpu = res["user_s"] + res["sys_s"]
     target = BEFORE_WALL_S * TARGET_FRACTION
@@ -78,6 +91,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--top", type=int, default=15, help="how many of the slowest phases to print")
     ap.add_argument("--json", type=Path, help="also write the whole table (every test's phases) here")
+    ap.add_argument("--schedule", type=Path,
+                    help="also write the seconds per test module here (tests/module_seconds.json: the order "
+                         "tests/conftest.py hands the modules out)")
     ap.add_argument("pytest_args", nargs="*", help="after --: pytest's options and paths (default: make test's)")
     ns = ap.parse_args(argv)
     res = run(ns.pytest_args or [*PYTEST, "tests"])
@@ -86,6 +102,12 @@ def main(argv=None) -> int:
         from flexflock_base.atomic import write_json
         write_json(ns.json, res)
         print(f"table: {ns.json}")
+    if ns.schedule and res["exit_code"] == 0:   # a failed or cut-short run would misstate the modules
+        from flexflock_base.atomic import write_json
+        write_json(ns.schedule, {"source": "benchmarks/suite_timing.py --schedule (wall seconds per module, "
+                                           "all phases, one whole run)",
+                                 "seconds": module_seconds(res["durations"])})
+        print(f"module seconds: {ns.schedule}")
     return res["exit_code"]
 
 

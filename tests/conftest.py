@@ -14,9 +14,9 @@ expensive results computed once per session.
 * ``slow`` marks the longest tests; they run in ``make test`` like every other test, and
   ``pytest -m "not slow"`` leaves them out of a quick local run. Under pytest-xdist (``make test`` runs
   ``-n auto --dist loadscope --no-loadscope-reorder``: a module stays on one worker, so its module-scoped
-  fixtures are computed once) the modules of ``FIRST`` are handed out first, then the other modules with a slow
-  test, so that the longest modules do not start last and leave one core idle at the end; the modules of
-  ``LAST`` (readers of a shared render) go last.
+  fixtures are computed once) the modules are handed out longest first, by the seconds each took in a recent
+  whole run (``tests/module_seconds.json``), so that no long module starts last and leaves one core idle at the
+  end; the readers of one shared render (:data:`SHARED_GROUPS`) are one unit on one worker.
 """
 import fcntl
 import json
@@ -90,29 +90,76 @@ def pytest_report_header(config):
     return f"flexflock cache of this run: {os.environ.get(CACHE_ENV)}"
 
 
-#: modules handed out first under pytest-xdist, in this order: the longest (the native builds of the Verlet
-#: tests) and those that build a result other modules read (:func:`shared_once`), so the build is made before
-#: its readers start
-FIRST = ("tests/flexflock_ref/engines/test_engine_exactness.py",
-         "tests/reports/test_report_real_ledger.py",      # builds the real report
-         "tests/reports/test_report_latex.py",            # builds the synthetic report
-         "tests/flexflock_ref/test_simulate.py")
-#: modules handed out last: they read a shared render built by a FIRST module, and would otherwise wait on
-#: its lock (an idle core) when started beside it
-LAST = ("tests/reports/test_erratum_block.py", "tests/reports/test_report.py", "tests/reports/test_report_browser.py")
+#: the seconds of each test module in a recent whole run (benchmarks/suite_timing.py --schedule writes it)
+MODULE_SECONDS = Path(__file__).with_name("module_seconds.json")
+#: modules that read one result of :func:`shared_once`: each group is one unit of pytest-xdist's work (one worker,
+#: one module after the other), so the result is built once and no worker waits on another's build (two of
+#: them started side by side, one would sit on the lock while the other renders: an idle core)
+SHARED_GROUPS = {
+    "synthetic-report": ("tests/reports/test_report_latex.py", "tests/reports/test_report.py",
+                         "tests/reports/test_report_browser.py"),
+    "real-report": ("tests/reports/test_report_real_ledger.py", "tests/reports/test_erratum_block.py"),
+}
+_GROUP_OF = {m: g for g, members in SHARED_GROUPS.items() for m in members}
+#: the estimate for a module missing from MODULE_SECONDS (new since the table was written): per test, and
+#: once more for a module with a ``slow`` test
+_NEW_TEST_S, _NEW_SLOW_S = 0.05, 10.0
 
 
-def _schedule_rank(module: str, slow_files: set) -> tuple:
-    if module in FIRST:
-        return (0, FIRST.index(module))
-    if module in LAST:
-        return (3, LAST.index(module))
-    return (1 if module in slow_files else 2, 0)
+def _module(nodeid: str) -> str:
+    return nodeid.split("::", 1)[0]
+
+
+def _unit(module: str) -> str:
+    """The unit of work ``module`` belongs to: its shared group, or itself."""
+    return _GROUP_OF.get(module, module)
+
+
+def _measured_seconds() -> dict:
+    try:
+        return json.loads(MODULE_SECONDS.read_text())["seconds"]
+    except (OSError, ValueError, KeyError):  # no table: every module is estimated
+        return {}
+
+
+def schedule_order(items, measured: dict) -> dict:
+    """{unit: rank}: the units of work (a module, or a group of :data:`SHARED_GROUPS`) longest first.
+
+    Longest first (the classic LPT rule) keeps the last units short, so both workers finish close together; a
+    unit's seconds are its modules' recorded seconds, or the estimate for a module the table does not know.
+    """
+    seconds: dict[str, float] = {}
+    counted = set()
+    for item in items:
+        module = _module(item.nodeid)
+        if module in measured:
+            add = measured[module] if module not in counted else 0.0
+        else:
+            add = _NEW_TEST_S + (_NEW_SLOW_S if item.get_closest_marker("slow") and module not in counted else 0.0)
+        counted.add(module)
+        seconds[_unit(module)] = seconds.get(_unit(module), 0.0) + add
+    return {u: k for k, u in enumerate(sorted(seconds, key=lambda u: -seconds[u]))}
 
 
 def pytest_collection_modifyitems(config, items):
     if not os.environ.get("PYTEST_XDIST_WORKER"):
         return  # in process: the order of the files
-    slow_files = {item.nodeid.split("::", 1)[0] for item in items if item.get_closest_marker("slow")}
-    # stable: the order of the tests within a module is kept
-    items.sort(key=lambda item: _schedule_rank(item.nodeid.split("::", 1)[0], slow_files))
+    rank = schedule_order(items, _measured_seconds())
+    groups = {m: k for members in SHARED_GROUPS.values() for k, m in enumerate(members)}
+    # stable: the order of the tests within a module is kept, a group's modules in the order of SHARED_GROUPS
+    items.sort(key=lambda item: (rank[_unit(_module(item.nodeid))], groups.get(_module(item.nodeid), 0)))
+
+
+def pytest_xdist_make_scheduler(config, log):
+    """Under ``--dist loadscope``: a group of :data:`SHARED_GROUPS` is one scope (one worker); other scopes are
+    modules as usual. The units come in the workers' collection order (``--no-loadscope-reorder``): longest
+    first."""
+    if config.getvalue("dist") != "loadscope":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class SharedGroupScheduling(LoadScopeScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            return _unit(_module(nodeid))
+
+    return SharedGroupScheduling(config, log)

@@ -278,8 +278,12 @@ def test_figures_drawn_from_saved_artifacts(rendered, raw):
 
 @pytest.mark.slow
 def test_report_runs_no_simulation_and_imports_no_simulator(tmp_path):
+    # every figure drawn in this process (one drawing worker), so the modules the figure code imports are
+    # checked too (a pool's workers would import them out of sight)
     code = ("import sys; from reports.render import render_report, RenderOptions; "
-            f"render_report({str(DATA)!r}, {str(tmp_path)!r}, RenderOptions(pdf=False)); "
+            "from reports.drawing import DrawingOptions; "
+            f"render_report({str(DATA)!r}, {str(tmp_path)!r}, RenderOptions(pdf=False, "
+            "drawing=DrawingOptions(workers=1))); "
             "bad = sorted(m for m in sys.modules if m.startswith(('flexflock_ref', 'casadi'))); print(bad)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert proc.stdout.strip() == "[]", proc.stdout
@@ -297,7 +301,8 @@ def test_missing_artifact_gives_a_clear_message(tmp_path):
     led = _copy_fixture(tmp_path)
     ref = json.loads(led.read_text())["artifacts"]["figures"]["fig2_switching"]
     (tmp_path / ref["path"]).unlink()
-    res = render_report(led, tmp_path / "out", RenderOptions(pdf=False))
+    # the paper's figures only: the missing file is one of theirs (the claim figures cost time, test nothing here)
+    res = render_report(led, tmp_path / "out", RenderOptions(pdf=False, claim_figures=False))
     html = res.html.read_text()
     assert "Fig. 2 not reproduced" in html and "artifact missing" in html and "flexflock verify --json" in html
     assert "fig1a" in res.figures and "fig2a" not in res.figures
@@ -311,7 +316,8 @@ def test_altered_artifact_is_refused(tmp_path):
     tr = load_trajectory(tmp_path / ref["path"], ref["sha256"])
     arrays = dict(tr.arrays, V=tr.V * 0.5)                      # a planted change of the saved data
     write_npz(tmp_path / ref["path"], arrays, tr.meta)
-    res = render_report(led, tmp_path / "out", RenderOptions(pdf=False))
+    # the witness figures only: the altered file is a witness (the paper's figures are most of the drawing time)
+    res = render_report(led, tmp_path / "out", RenderOptions(pdf=False, paper_figures=False))
     assert "differs from the hash in the ledger" in res.html.read_text()
     assert not any("-w" in n for n in res.figures)
 
