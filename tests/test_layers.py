@@ -8,6 +8,7 @@ finds nothing cannot pass silently.
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -78,6 +79,7 @@ def imports_of(source: str, module: str, *, is_package: bool = False) -> set[str
     return out
 
 
+@functools.cache   # parsed once per run (each test read every module again: ~1 s each); the tree stays put
 def graph() -> dict[str, set[str]]:
     g = {}
     for top in LAYERS:
