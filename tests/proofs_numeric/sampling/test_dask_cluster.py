@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -59,7 +60,7 @@ def cluster(tmp_path_factory):
     try:
         procs.append(subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
                                        "--scheduler-file", str(sched_file)], env=_env(), cwd=tmp_path,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
         deadline = time.monotonic() + STARTUP_TIMEOUT
         while not sched_file.exists():
             assert time.monotonic() < deadline, "dask scheduler did not start"
@@ -72,19 +73,22 @@ def cluster(tmp_path_factory):
             procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
                                            "--no-dashboard", "--name", f"w{k}", "--local-directory",
                                            str(tmp_path / f"w{k}")], env=_env(), cwd=tmp_path,
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                          start_new_session=True))
         with distributed.Client(address, timeout=STARTUP_TIMEOUT) as client:
             client.wait_for_workers(2, timeout=STARTUP_TIMEOUT)
             assert len(client.scheduler_info()["workers"]) == 2
         yield address
     finally:
+        # killed, not asked to close: a graceful close of the nannies and their workers took ~8 s of an idle
+        # core, and nothing here tests it; each process leads its own group, so a nanny's worker dies with it
         for p in reversed(procs):
-            p.terminate()
-        for p in procs:
             try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        for p in procs:
+            p.wait(timeout=20)
 
 
 def _executed(address: str) -> dict:
