@@ -15,6 +15,9 @@ from analysis.terms import VDOT, X_PART, PerAgent, PerPair, asum, esum
 from analysis.tolerances import CompareOptions
 
 FAST = CompareOptions(n_points=4, screen_points=2)
+#: the numbers only (no symbolic simplification first, which was most of the time and is not what the
+#: cross-check is about): every side evaluated at 4 random points, 30 digits
+NUMBERS = CompareOptions(n_points=4, screen_points=0, expand_max_ops=0, symbolic_max_ops=0)
 BY_LABEL = {e.label: e for e in EQUATIONS}
 
 #: the identities of issue 17 that were "equal, numeric only", with the potentials and the edge-sum reading
@@ -59,7 +62,7 @@ def test_structural_proofs_agree_with_the_numbers_on_a_larger_graph(pot):
                 if not prove_link(a, b, model, conv).proved:
                     continue
                 c = conv if conv != "n/a" else "ordered"
-                assert compare(a(inst, c), b(inst, c), inst, tol=FAST).verdict == EQUAL, (eq.label, conv)
+                assert compare(a(inst, c), b(inst, c), inst, tol=NUMBERS).verdict == EQUAL, (eq.label, conv)
                 n += 1
     assert n >= 8
 
