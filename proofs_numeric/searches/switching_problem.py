@@ -8,6 +8,8 @@ initial graph is not connected is "failed" (rejected, neither a witness nor evid
 lambda* is that of the complete graph on N agents (every final graph is a subgraph of K_N). Screening and
 continuations are batched (:class:`~.switching_batch.SwitchingBatch`); the decider of a witness is the reference
 simulator with its own event location at tight tolerances (:func:`.trapped_runs.confirm_trapped`), as for Theorem 1.
+Undecided runs are classified against the trapping classes of their final graph (``end_states``,
+:mod:`.switching_end_states`) when the decision rule has an ``undecided`` rule.
 
 The planted switching threshold (lambda_c in closed form) of the tests is ``tests/planted/joining_edge.py``.
 """
@@ -20,6 +22,8 @@ from proofs_numeric.core.search_space import Variant
 from proofs_numeric.model.spaces import radius_rational_space
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.switching_batch import SwitchingBatch
+from proofs_numeric.searches.switching_end_states import SwitchingEnds, switching_ends
+from proofs_numeric.searches.trapped_runs import confirm_trapped_end
 
 __all__ = ["SwitchingProblem"]
 
@@ -38,6 +42,19 @@ class SwitchingProblem(StaticProblem):
         sp = radius_rational_space(self.horizon)
         box = next((v.box for v in sp.variants if (v.n, v.field) == (self.n, self.field)), DEFAULT_BOX)
         return SwitchingBatch(replace(sp, variants=(Variant(self.n, self.field, box),), lam_above=()))
+
+    @cached_property
+    def end_states(self) -> SwitchingEnds:
+        """The end-state classifier of the bisection (undecided runs against the classes of their final graph,
+        :mod:`.switching_end_states`)."""
+        return switching_ends(self.batch)
+
+    def replay_end(self, lam: float, u) -> tuple:
+        """(:meth:`replay`'s assessment, the replay's end state in the switching batch's layout (3N + 2M,): x, y,
+        theta, d and the 0/1 mask over the pairs of K_N, or None)."""
+        d_nom = self.batch.base.d_nom
+        return confirm_trapped_end(self.batch.scenario(u, lam), self.T, self.rule,
+                                   end_of=lambda tr: self.end_states.batch_state(tr, d_nom))
 
     def describe(self) -> dict:
         b = self.batch

@@ -6,8 +6,9 @@ shrunk (:mod:`.threshold_witness`).
 Quick: N = 4, quadratic field, bracket <= 4 % relative (a switching run costs several static ones:
 the joining edge's potential sets off stiff, fast motion), 48 uniform starts per lambda and 64 above the bracket,
 a cross-entropy search of 16 simulations per clear lambda (N = 5, with 24 and 48, is in the full profile only:
-the quick budget). Full: N = 4 ... 6, quadratic, <= 1 %, 96 and 192, on Theorem 1's full screening horizon
-T = 60; run on its own by ``flexflock thresholds --profile full --theorem 2`` (one Dask task per N,
+the quick budget). Full: N = 4 ... 6, quadratic, <= 0.5 %, 96 and 192, on Theorem 1's full screening horizon
+T = 60, undecided runs classified against the trapping classes of their final graph (:mod:`.switching_end_states`;
+the quick profile does not classify); run on its own by ``flexflock thresholds --profile full --theorem 2`` (one Dask task per N,
 :mod:`.threshold_run`).
 """
 from __future__ import annotations
@@ -21,6 +22,7 @@ from proofs_numeric.searches.switching_problem import SwitchingProblem
 from proofs_numeric.searches.targeted import CrossEntropy
 from proofs_numeric.searches.threshold_witness import shrink_threshold_witness
 from proofs_numeric.searches.thresholds import DecisionRule, bisect_threshold
+from proofs_numeric.searches.undecided import UndecidedRule
 
 __all__ = ["SWITCHING_PROFILES", "SwitchingThresholdProfile", "switching_entry", "switching_threshold_section"]
 
@@ -66,9 +68,13 @@ SWITCHING_PROFILES = {
                                                                    max_replays=2,
                                                                    targeted=CrossEntropy(budget=16, population=8,
                                                                                          elite=2, max_replays=2))),)),
+    # full: undecided runs classified against the trapping classes of their final graph (the collinear triple of
+    # the rational barrier held 26 of 96 N = 5 starts undecided at lambda = 0.3174, all metastable), which lets the
+    # bracket reach Theorem 1's full width
     "full": SwitchingThresholdProfile(tuple((n, "quadratic") for n in range(4, 7)),
-                                      DecisionRule(n_uniform=96, n_above=192, rel_width=0.01,
-                                                   targeted=CrossEntropy(budget=64)), lam_hi=1.2,
+                                      DecisionRule(n_uniform=96, n_above=192, rel_width=0.005,
+                                                   targeted=CrossEntropy(budget=64), undecided=UndecidedRule()),
+                                      lam_hi=1.2,
                                       # Theorem 1's full screening horizon: the trap rule's windows scale with T,
                                       # and the full campaigns' T = 150 would cost 2.5x per run for the same rule
                                       horizon=Horizon(60.0, 121)),

@@ -36,7 +36,8 @@ from scipy.stats import beta
 from flexflock_base.errors import InvalidArgument
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
-from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
+from proofs_numeric.searches import undecided as static_ends
+from proofs_numeric.searches.undecided import KINDS, UndecidedRule
 
 __all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]
 
@@ -276,6 +277,13 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     return Decision(lam, False, len(U), n_und, n_fail, n_t, sims, classified=classified)
 
 
+def end_states_of(problem):
+    """The end-state classifier of ``problem``: its ``end_states`` (a switching run ends on its own final graph,
+    :mod:`.switching_end_states`), else :mod:`.undecided`'s for runs on K_N; both with the signatures of
+    :func:`.undecided.classify_runs` and :func:`.undecided.discover`."""
+    return getattr(problem, "end_states", None) or static_ends
+
+
 def _sigma_min(problem, rule: DecisionRule) -> float:
     """The slowest unstable rate that makes a saddle metastable on the long replay (UndecidedRule.escape_efolds)."""
     return rule.undecided.escape_efolds / (max(rule.confirm_factor, problem.rule.replay_factor) * problem.T)
@@ -287,14 +295,15 @@ def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, k
     the open undecided starts are still too many to clear the lambda, of as many of those (Newton only: no
     simulation)."""
     n, d_nom, fld, ur = problem.n, problem.batch.base.d_nom, problem.field, rule.undecided
+    api = end_states_of(problem)
     trapped = np.flatnonzero(np.asarray(status) == "trapped")
     if trapped.size and ur.max_polish:
-        got = classify_runs(ends[:, trapped], n, fld, lam, d_nom, known, ur)
+        got = api.classify_runs(ends[:, trapped], n, fld, lam, d_nom, known, ur)
         fresh = [k for k, g in zip(trapped, got) if g is None][:ur.max_polish]
         if fresh:
-            known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
+            known.extend(api.discover(ends[:, fresh], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
     und = np.flatnonzero(np.asarray(status) == "undecided")
-    got = classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []
+    got = api.classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []
     open_ = [k for k, g in zip(und, got) if g is None or not KINDS[g[1]]]
     if len(open_) > rule.max_undecided * len(status) and ur.max_polish:
         # too many open to clear this lambda: polish a few of them too (a new class, or a new member of a known
@@ -302,14 +311,16 @@ def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, k
         # the screen's trapped starts first (nearer their critical points than starts still on their way)
         pick = [*trapped[:ur.max_polish_open], *[k for k, g in zip(und, got) if g is None][:ur.max_polish]]
         if pick:
-            known.extend(discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
+            known.extend(api.discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
     return _counts(problem, lam, ends[:, und], ur, known)
 
 
 def _counts(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> dict:
     """{class id: {kind: count}} of the end states Z (nz, K) near a known class."""
     out: dict = {}
-    for g in classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur) if Z.shape[1] else []:
+    got = (end_states_of(problem).classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur)
+           if Z.shape[1] else [])
+    for g in got:
         if g is not None:
             kinds = out.setdefault(g[0], {})
             kinds[g[1]] = kinds.get(g[1], 0) + 1
@@ -338,11 +349,12 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
         n, fld, d_nom = problem.n, problem.field, problem.batch.base.d_nom
         # the replay's own end polished into its critical point (Newton): a family's members can differ in
         # stability, so the witness is judged by its own member, else by the known class it is near
-        own = discover(z[:, None], n, fld, lam, d_nom, [], sigma_min=_sigma_min(problem, rule))
+        api = end_states_of(problem)
+        own = api.discover(z[:, None], n, fld, lam, d_nom, [], sigma_min=_sigma_min(problem, rule))
         known.extend(c for c in own if c.seed.id not in {k.seed.id for k in known})
         kind = next((got[0] for c in own for got in [c.at(lam)] if got is not None), None)
         if kind is None:
-            g = classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
+            g = api.classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
             kind = g[1] if g is not None else None
         if kind is not None and KINDS[kind]:
             return replace(a, status="undecided")

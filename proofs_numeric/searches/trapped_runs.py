@@ -20,10 +20,11 @@ def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
     return confirm_trapped_end(sc, T, rule)[0]
 
 
-def confirm_trapped_end(sc, T: float, rule: TrapRule = TRAP) -> tuple[TrapAssessment, np.ndarray | None]:
+def confirm_trapped_end(sc, T: float, rule: TrapRule = TRAP, *, end_of=None
+                        ) -> tuple[TrapAssessment, np.ndarray | None]:
     """:func:`confirm_trapped` and the replay's state at its end in the batch layout (x, y, theta, d on the
     run's pairs in sorted order; shape (3N + M,)), None for a failed run: what a trapping class is matched
-    against (:mod:`.undecided`)."""
+    against (:mod:`.undecided`). ``end_of(trajectory)``: another layout (a switching batch's, with its graph)."""
     from dataclasses import replace
 
     from flexflock_ref import simulate
@@ -41,5 +42,5 @@ def confirm_trapped_end(sc, T: float, rule: TrapRule = TRAP) -> tuple[TrapAssess
     idx = [int(np.argmin(np.abs(tr.t - t))) for t in times]
     window = tr.t >= T - 1e-9 * T
     m_plateau = float(series[int(np.argmin(np.abs(tr.t - t_plateau)))])
-    end = np.r_[tr.x[-1], tr.y[-1], tr.theta[-1], tr.d[-1]]
+    end = np.r_[tr.x[-1], tr.y[-1], tr.theta[-1], tr.d[-1]] if end_of is None else end_of(tr)
     return assess_trap(series[idx], float(np.min(series[window])), float(tr.t[-1]), rule, m_plateau=m_plateau), end
