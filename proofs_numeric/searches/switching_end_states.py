@@ -26,7 +26,7 @@ from functools import cached_property
 
 import numpy as np
 
-from proofs_numeric.equilibria.critical import REST, positions
+from proofs_numeric.equilibria.critical import REST, conditions, gauge, positions, solve
 from proofs_numeric.equilibria.trapping import AsymptoticState, classify
 from proofs_numeric.searches.class_seeded import ClassSeed
 from proofs_numeric.searches.undecided import KnownClass, UndecidedRule, end_state
@@ -50,6 +50,8 @@ class SwitchingEnds:
     rest_tol : float
         |e| below this on an edge of an end state counts as at rest when the state is polished into a class
         (the convergence rule's conv_tol, as :func:`.undecided.discover`).
+    max_member_tries : int
+        Placements of a class's core on a run tried by :meth:`member_near` (Newton solves, no simulation).
     """
 
     n: int
@@ -57,6 +59,7 @@ class SwitchingEnds:
     r: float
     join_mu: float
     rest_tol: float = 1e-3
+    max_member_tries: int = 6
 
     @cached_property
     def pairs(self) -> tuple:
@@ -107,16 +110,20 @@ class SwitchingEnds:
                       rule: UndecidedRule) -> list:
         """Per column of Z (3N + 2M, K): (class id, kind) of the first known class of the run's final graph
         that its end state is near, or None (:func:`.undecided.classify_runs`)."""
-        alive = [(kc, got) for kc in classes if kc.seed.n == n for got in [kc.at(lam)] if got is not None]
+        mine = [kc for kc in classes if kc.seed.n == n]
         out = []
         for z in np.asarray(Z, float).T:
             if not np.all(np.isfinite(z)):
                 out.append(None)
                 continue
             zs, act = self.split(z, d_nom)
-            _X, mu, frac = end_state(zs, n, field_name, lam, d_nom)
-            out.append(next(((kc.seed.id, kind) for kc, (kind, Xc) in alive
-                             if self.near(kc.seed.problem, Xc, mu, frac, act, d_nom, rule)), None))
+            X, mu, frac = end_state(zs, n, field_name, lam, d_nom)
+            for kc in mine:
+                if kc.at(lam) is None and (kc.end is None or lam < kc.end):
+                    self.member_near(kc, X, frac, act, lam, rule)
+            out.append(next(((kc.seed.id, got[0]) for kc in mine for got in [kc.at(lam)]
+                             if got is not None and self.near(kc.seed.problem, got[1], mu, frac, act, d_nom, rule)),
+                            None))
         return out
 
     def discover(self, Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, known: list, *,
@@ -138,6 +145,38 @@ class SwitchingEnds:
         return out
 
     # ---- the pieces --------------------------------------------------------------------------------
+    def member_near(self, kc: KnownClass, X: np.ndarray, frac: np.ndarray, act: np.ndarray, lam: float,
+                    rule: UndecidedRule) -> bool:
+        """Add to ``kc`` a member that exists at ``lam``, solved (Newton at lam, the class's conditions checked)
+        from the run's own gradient points X (N, 2) under a relabelling that maps the class's graph onto the
+        run's (``act``) with its saturated edges at their bounds in the run (``frac``); up to
+        ``max_member_tries`` relabellings. Why: a class with free agents is a family, and the member followed
+        in lambda from where it was found can leave the class's conditions (a rest edge's range) where another
+        member, the run's, is still a critical point (N = 5, rational barrier: a collinear triple found at 0.3366
+        did not exist at 0.3174 while 29 runs sat on its core there). Returns whether a member was added."""
+        prob = kc.seed.problem
+        if len(prob.edges) != int(act.sum()):
+            return False
+        E = np.asarray(prob.edges, dtype=np.int64)
+        sat = np.array([m != REST for m in prob.modes])
+        modes = np.asarray(prob.modes, float)[sat]
+        P = self._perms
+        K = self._pair_index[P[:, E[:, 0]], P[:, E[:, 1]]]
+        ok = act[K].all(axis=1) & (np.max(1.0 - modes * frac[K[:, sat]], axis=1) <= rule.sat_tol)
+        tried = set()
+        for perm in P[ok]:
+            core = tuple(perm[a] for a in sorted({a for e in E[sat] for a in e}))
+            if core in tried:          # the same core placement: Newton lands on the same member
+                continue
+            tried.add(core)
+            if len(tried) > self.max_member_tries:
+                break
+            u = solve(prob, gauge(X[perm]), lam)
+            if u is not None and conditions(prob, u, lam)[0]:
+                kc.add_member(ClassSeed(kc.seed.id, prob, lam, tuple(map(tuple, positions(u, prob.n)))))
+                return True
+        return False
+
     def asymptotic_state(self, z: np.ndarray, field_name: str, lam: float, d_nom: float,
                          artifact: str) -> AsymptoticState | None:
         """The end state of one batch column on its final graph (None: every edge at rest, or no edge)."""

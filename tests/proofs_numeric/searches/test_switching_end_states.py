@@ -110,3 +110,16 @@ def test_the_bisection_takes_the_problem_own_classifier():
 
     assert end_states_of(SimpleNamespace(end_states=ENDS)) is ENDS
     assert end_states_of(SimpleNamespace()) is undecided
+
+
+def test_a_run_on_another_member_of_the_family_is_classified():
+    # the member found at 0.32 loses a rest edge's range by 0.29 (its free agents are too far out); a run at 0.29
+    # whose free agents sit elsewhere is on another member of the same family, solved from the run's own state
+    kc = ENDS.discover(_column(_X(), LAM)[:, None], N, "quadratic", LAM, DN, [], sigma_min=SIGMA_MIN)[0]
+    lam = 0.29
+    assert kc.at(lam) is None
+    a = DN * (math.exp(-lam) + math.exp(lam)) / 3
+    X = np.array([[0, 0], [a, 0], [2 * a, 0], [a - 0.76, 1.5], [a + 0.76, 1.5]], float)
+    got = ENDS.classify_runs(_column(X, lam, (3, 0, 4, 2, 1))[:, None], N, "quadratic", lam, DN, [kc], UndecidedRule())
+    assert got == [(kc.seed.id, "metastable")] and len(kc.members) == 1
+    assert kc.at(lam) is not None
