@@ -34,9 +34,9 @@ import numpy as np
 from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
+from proofs_numeric.searches import undecided as static_ends
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
-from proofs_numeric.searches import undecided as static_ends
 from proofs_numeric.searches.undecided import KINDS, UndecidedRule
 
 __all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound"]

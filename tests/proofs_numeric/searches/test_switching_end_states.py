@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from proofs_numeric.equilibria.critical import HI, LO, REST
+from proofs_numeric.equilibria.critical import HI, LO
 from proofs_numeric.searches.switching_end_states import SwitchingEnds
 from proofs_numeric.searches.thresholds import end_states_of
 from proofs_numeric.searches.undecided import KINDS, UndecidedRule
