@@ -15,8 +15,10 @@ column ``[x, y, theta (3N); d (M); active (M)]`` over the M pairs of K_N in sort
 (:class:`~.switching_batch.SwitchingBatch`). A run is *near* a class when some relabelling of **all** agents
 maps the class's final graph onto the run's (same edges, so the same degrees N_i and the same rest edges, which
 enter the class's linearisation) and, on the class's saturated edges, max |mu - mu*| <= ``match_tol`` d_nom and
-s within ``sat_tol`` of the class's bound (:class:`.undecided.UndecidedRule`). The kind (metastable, ghost,
-trapped) is the class's at the run's lambda (:class:`.undecided.KnownClass`).
+s within ``sat_tol`` of the class's bound (:class:`.undecided.UndecidedRule`); compared with a class at its end
+(a ghost), where e* = 0 and s has no drive to its bound, |e| <= ``match_tol`` d_nom and s on its bound's side
+instead (:meth:`SwitchingEnds.near`). The kind (metastable, ghost, trapped) is the class's at the run's lambda
+(:class:`.undecided.KnownClass`).
 """
 from __future__ import annotations
 
@@ -118,12 +120,13 @@ class SwitchingEnds:
                 continue
             zs, act = self.split(z, d_nom)
             X, mu, frac = end_state(zs, n, field_name, lam, d_nom)
+            e = mu - d_nom * np.exp(lam * frac)
             for kc in mine:
                 if kc.at(lam) is None and (kc.end is None or lam < kc.end):
                     self.member_near(kc, X, frac, act, lam, rule)
             out.append(next(((kc.seed.id, got[0]) for kc in mine for got in [kc.at(lam)]
-                             if got is not None and self.near(kc.seed.problem, got[1], mu, frac, act, d_nom, rule)),
-                            None))
+                             if got is not None and self.near(kc.seed.problem, got[1], mu, frac, act, d_nom, rule,
+                                                              e=e if got[0] == "ghost" else None)), None))
         return out
 
     def discover(self, Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, known: list, *,
@@ -197,10 +200,17 @@ class SwitchingEnds:
                                float(np.max(np.abs(e))))
 
     def near(self, prob, Xc: np.ndarray, mu_run: np.ndarray, frac: np.ndarray, act: np.ndarray, d_nom: float,
-             rule: UndecidedRule) -> bool:
+             rule: UndecidedRule, *, e: np.ndarray | None = None) -> bool:
         """Does some relabelling of the agents map the class's final graph onto the run's (``act`` (M,)) and its
         saturated edges onto edges of the run within the rule's tolerances? (``mu_run``, ``frac`` (M,) over the
-        pairs of K_N; ``Xc`` (N, 2) the class's state at the run's lambda.)"""
+        pairs of K_N; ``Xc`` (N, 2) the class's state at the run's lambda.)
+
+        ``e`` (M,), the run's e, for a class compared at its end (a ghost): there e* = 0 on the saturated edges,
+        so d' = tanh(e/2) -> 0 and s stops short of its bound wherever e reached 0 (N = 5, rational barrier,
+        lambda = 0.3174: 29 runs within 0.06 d_nom of the 3/5/2 class's end configuration, max|e| <= 0.0024, with
+        two lower edges at ln(s)/lambda = -0.87 ... -0.89). The s test is then replaced by what the end state
+        itself has: |e| <= ``match_tol`` d_nom on the saturated edges (with mu matched, this ties d_nom s to the
+        class's bound) and s on its mode's side of 1 (mode ln s > 0); no new tolerance."""
         if len(prob.edges) != int(act.sum()):
             return False
         E = np.asarray(prob.edges, dtype=np.int64)
@@ -214,7 +224,10 @@ class SwitchingEnds:
         if not Ks.size:
             return False
         close = np.max(np.abs(mu_run[Ks] - mu_c), axis=1) <= rule.match_tol * d_nom
-        bound = np.max(1.0 - modes * frac[Ks], axis=1) <= rule.sat_tol
+        if e is None:
+            bound = np.max(1.0 - modes * frac[Ks], axis=1) <= rule.sat_tol
+        else:
+            bound = (np.min(modes * frac[Ks], axis=1) > 0) & (np.max(np.abs(e[Ks]), axis=1) <= rule.match_tol * d_nom)
         return bool(np.any(close & bound))
 
 

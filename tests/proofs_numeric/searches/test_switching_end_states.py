@@ -29,10 +29,11 @@ def _X(lam: float = LAM) -> np.ndarray:
     return np.array([[0, 0], [a, 0], [2 * a, 0], [a - 0.75, 1.6], [a + 0.75, 1.6]], float)
 
 
-def _column(X: np.ndarray, lam: float, perm=tuple(range(N)), active=None) -> np.ndarray:
+def _column(X: np.ndarray, lam: float, perm=tuple(range(N)), active=None, *, saturated=True) -> np.ndarray:
     """A switching batch column [x, y, theta; d; active] (quadratic field: X = -2 p), the agents relabelled by
-    ``perm`` (new agent perm[k] is old agent k): the core's s at its bounds, the rest edges at e = 0."""
-    sat = {(0, 1): LO, (1, 2): LO, (0, 2): HI}
+    ``perm`` (new agent perm[k] is old agent k): the core's s at its bounds (``saturated``; else e = 0 there too),
+    the rest edges at e = 0."""
+    sat = {(0, 1): LO, (1, 2): LO, (0, 2): HI} if saturated else {}
     mu = {e: math.hypot(*(X[e[0]] - X[e[1]])) for e in PAIRS}
     frac = {e: sat[e] if e in sat else math.log(mu[e] / DN) / lam for e in PAIRS}
     p = np.empty_like(X)
@@ -123,3 +124,16 @@ def test_a_run_on_another_member_of_the_family_is_classified():
     got = ENDS.classify_runs(_column(X, lam, (3, 0, 4, 2, 1))[:, None], N, "quadratic", lam, DN, [kc], UndecidedRule())
     assert got == [(kc.seed.id, "metastable")] and len(kc.members) == 1
     assert kc.at(lam) is not None
+
+
+def test_a_ghost_run_whose_s_stopped_short_of_its_bound_is_classified(known):
+    # past the class's end (ln(2)/2) a run in the slow passage sits at the end configuration with e = 0 on the core,
+    # so s got no drive to its bound: at lambda = 0.40 ln(s)/lambda = -0.87 on the short edges (the s test alone
+    # would miss it); the same state with the core's e far from 0 is not the ghost
+    lam = 0.40
+    col = _column(_X(math.log(2) / 2), lam, (2, 4, 1, 0, 3), saturated=False)
+    assert ENDS.classify_runs(col[:, None], N, "quadratic", lam, DN, known, UndecidedRule()) == [
+        (known[0].seed.id, "ghost")]
+    off = _column(_X(math.log(2) / 2), lam, saturated=False)
+    off[3 * N + PAIRS.index((0, 2))] = DN + 2 * np.arctanh(0.3)   # the long edge: s inside, e = mu - d_nom s >> 0
+    assert ENDS.classify_runs(off[:, None], N, "quadratic", lam, DN, known, UndecidedRule()) == [None]
