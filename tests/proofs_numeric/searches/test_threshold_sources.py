@@ -25,7 +25,9 @@ def test_theorem2_full_case_list():
     tasks = plan_thresholds(PROFILES["full"], FULL, theorems=(2,))
     assert [(t.theorem, t.n, t.field) for t in tasks] == [(2, 4, "quadratic"), (2, 5, "quadratic"), (2, 6, "quadratic")]
     sw = FULL.switching
-    assert sw is SWITCHING_PROFILES["full"] and sw.rule.rel_width == 0.01
+    assert sw is SWITCHING_PROFILES["full"] and sw.rule.rel_width == 0.005
+    # the full profile classifies undecided switching runs (switching_end_states); the quick one does not
+    assert sw.rule.undecided is not None and SWITCHING_PROFILES["quick"].rule_of(4).undecided is None
     assert sw.screening_horizon(PROFILES["full"]).t_end == FULL.screening_horizon(PROFILES["full"]).t_end == 60.0
     both = plan_thresholds(PROFILES["full"], FULL, theorems=(1, 2))
     assert len(both) == len(FULL.cases) + 3 and [t.theorem for t in both][-3:] == [2, 2, 2]
