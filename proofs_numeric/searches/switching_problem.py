@@ -54,7 +54,7 @@ class SwitchingProblem(StaticProblem):
         theta, d and the 0/1 mask over the pairs of K_N, or None)."""
         d_nom = self.batch.base.d_nom
         return confirm_trapped_end(self.batch.scenario(u, lam), self.T, self.rule,
-                                   end_of=lambda tr: self.end_states.batch_state(tr, d_nom))
+                                   state_of=lambda tr, k: self.end_states.batch_state(tr, d_nom, k))
 
     def describe(self) -> dict:
         b = self.batch
