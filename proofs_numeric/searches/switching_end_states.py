@@ -94,18 +94,18 @@ class SwitchingEnds:
         zs[3 * self.n:][~act] = d_nom
         return zs, act
 
-    def batch_state(self, tr, d_nom: float, k: int = -1) -> np.ndarray:
-        """The batch column (3N + 2M,) of a reference trajectory's sample ``k`` (its ``edges`` are the pairs that
+    def batch_state(self, tr, d_nom: float, at: int = -1) -> np.ndarray:
+        """The batch column (3N + 2M,) of a reference trajectory's sample ``at`` (its ``edges`` are the pairs that
         were ever edges; d is NaN where a pair is not active): what :func:`.trapped_runs.confirm_trapped_end`
         returns for a switching replay."""
         index = {p: k for k, p in enumerate(self.pairs)}
         m = len(self.pairs)
         d, act = np.full(m, float(d_nom)), np.zeros(m)
-        for (i, j), a, v in zip(np.asarray(tr.edges), np.asarray(tr.active)[k], np.asarray(tr.d)[k]):
-            k = index[(int(i), int(j))]
+        for (i, j), a, v in zip(np.asarray(tr.edges), np.asarray(tr.active)[at], np.asarray(tr.d)[at]):
             if a:
-                d[k], act[k] = v, 1.0
-        return np.r_[tr.x[k], tr.y[k], tr.theta[k], d, act]
+                q = index[(int(i), int(j))]
+                d[q], act[q] = v, 1.0
+        return np.r_[tr.x[at], tr.y[at], tr.theta[at], d, act]
 
     # ---- undecided.py's API ------------------------------------------------------------------------
     def classify_runs(self, Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, classes,

@@ -102,6 +102,8 @@ def test_batch_state_of_a_reference_trajectory_and_the_layout():
     d = zs[3 * N:]
     assert d[PAIRS.index((0, 1))] == 4.0 and d[PAIRS.index((1, 3))] == 5.0
     assert np.all(d[~act] == DN)                                 # an inactive pair is never at a bound
+    first, _ = ENDS.split(ENDS.batch_state(tr, DN, 0), DN)         # another sample of the same replay
+    assert first[3 * N + PAIRS.index((0, 1))] == 3.0 and first[3 * N + PAIRS.index((2, 4))] == 1.0
     with pytest.raises(ValueError):
         ENDS.split(z[:-1], DN)
 
