@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from functools import cached_property
 
+from flexflock_base.errors import InvalidArgument
 from proofs_numeric.core.search_space import Variant
 from proofs_numeric.model.spaces import radius_rational_space
 from proofs_numeric.searches.problems import StaticProblem
@@ -55,6 +56,13 @@ class SwitchingProblem(StaticProblem):
         d_nom = self.batch.base.d_nom
         return confirm_trapped_end(self.batch.scenario(u, lam), self.T, self.rule,
                                    state_of=lambda tr, k: self.end_states.batch_state(tr, d_nom, k))
+
+    def replay_path(self, lam: float, u, n_path: int) -> tuple:
+        """Not for switching runs: the class confirmation of a witness (``DecisionRule.by_class``,
+        :func:`.class_confirm.confirm_by_class`) reads the complete graph's static layout, a switching replay's
+        states carry their own graph (:meth:`replay_end`); refused rather than misread."""
+        raise InvalidArgument("class confirmation (DecisionRule.by_class) is not available for switching runs: "
+                              "confirm_by_class reads the complete graph's batch layout")
 
     def describe(self) -> dict:
         b = self.batch
