@@ -34,6 +34,7 @@ import numpy as np
 from scipy.stats import beta
 
 from flexflock_base.errors import InvalidArgument
+from proofs_numeric.searches import undecided as static_ends
 from proofs_numeric.searches.class_confirm import (
     ClassConfirm,
     ClassConfirmed,
@@ -43,7 +44,7 @@ from proofs_numeric.searches.class_confirm import (
 )
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, class_starts, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
-from proofs_numeric.searches.undecided import KINDS, UndecidedRule, classify_runs, discover
+from proofs_numeric.searches.undecided import KINDS, UndecidedRule
 
 __all__ = ["Decision", "DecisionRule", "Threshold", "bisect_threshold", "failure_bound", "recheck_clear_end", "seeded_near_classes"]
 
@@ -343,6 +344,13 @@ def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.
     return None, len(U), n_sims, len(cand), None
 
 
+def end_states_of(problem):
+    """The end-state classifier of ``problem``: its ``end_states`` (a switching run ends on its own final graph,
+    :mod:`.switching_end_states`), else :mod:`.undecided`'s for runs on K_N; both with the signatures of
+    :func:`.undecided.classify_runs` and :func:`.undecided.discover`."""
+    return getattr(problem, "end_states", None) or static_ends
+
+
 def _sigma_min(problem, rule: DecisionRule) -> float:
     """The slowest unstable rate that makes a saddle metastable on the long replay (UndecidedRule.escape_efolds)."""
     return rule.undecided.escape_efolds / (max(rule.confirm_factor, problem.rule.replay_factor) * problem.T)
@@ -357,12 +365,12 @@ def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, k
     n, d_nom, fld, ur = problem.n, problem.batch.base.d_nom, problem.field, rule.undecided
     trapped = np.flatnonzero(np.asarray(status) == "trapped")
     if trapped.size and ur.max_polish:
-        got = classify_runs(ends[:, trapped], n, fld, lam, d_nom, known, ur)
+        got = end_states_of(problem).classify_runs(ends[:, trapped], n, fld, lam, d_nom, known, ur)
         fresh = [k for k, g in zip(trapped, got) if g is None][:ur.max_polish]
         if fresh:
-            known.extend(discover(ends[:, fresh], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
+            known.extend(end_states_of(problem).discover(ends[:, fresh], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
     und = np.flatnonzero(np.asarray(status) == "undecided")
-    got = classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []
+    got = end_states_of(problem).classify_runs(ends[:, und], n, fld, lam, d_nom, known, ur) if und.size else []
     open_ = [k for k, g in zip(und, got) if g is None or not KINDS[g[1]]]
     if len(open_) > rule.max_undecided * len(status) and ur.max_polish:
         # too many open to clear this lambda: polish a few of them too (a new class, or a new member of a known
@@ -370,14 +378,14 @@ def _classify_undecided(problem, lam: float, status, ends, rule: DecisionRule, k
         # the screen's trapped starts first (nearer their critical points than starts still on their way)
         pick = [*trapped[:ur.max_polish_open], *[k for k, g in zip(und, got) if g is None][:ur.max_polish]]
         if pick:
-            known.extend(discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
+            known.extend(end_states_of(problem).discover(ends[:, pick], n, fld, lam, d_nom, known, sigma_min=_sigma_min(problem, rule)))
     labels = _labels(problem, lam, ends[:, und], ur, known)
     return _tally(labels), [int(k) for k, g in zip(und, labels) if g is not None and g[1] == "trapped"]
 
 
 def _labels(problem, lam: float, Z: np.ndarray, ur: UndecidedRule, known: list) -> list:
     """(class id, kind) or None per end state of Z (nz, K)."""
-    return classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur) if Z.shape[1] else []
+    return end_states_of(problem).classify_runs(Z, problem.n, problem.field, lam, problem.batch.base.d_nom, known, ur) if Z.shape[1] else []
 
 
 def _tally(labels: list) -> dict:
@@ -425,11 +433,11 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
     if a.status == "trapped" and z is not None:
         # the replay's own end polished into its critical point (Newton): a family's members can differ in
         # stability, so the witness is judged by its own member, else by the known class it is near
-        own = discover(z[:, None], n, fld, lam, d_nom, [], sigma_min=_sigma_min(problem, rule))
+        own = end_states_of(problem).discover(z[:, None], n, fld, lam, d_nom, [], sigma_min=_sigma_min(problem, rule))
         known.extend(c for c in own if c.seed.id not in {k.seed.id for k in known})
         kind = next((got[0] for c in own for got in [c.at(lam)] if got is not None), None)
         if kind is None:
-            g = classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
+            g = end_states_of(problem).classify_runs(z[:, None], n, fld, lam, d_nom, known, rule.undecided)[0]
             kind = g[1] if g is not None else None
         if kind is not None and KINDS[kind]:
             return replace(a, status="undecided")

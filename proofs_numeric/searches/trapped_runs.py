@@ -21,11 +21,13 @@ def confirm_trapped(sc, T: float, rule: TrapRule = TRAP) -> TrapAssessment:
     return confirm_trapped_end(sc, T, rule)[0]
 
 
-def confirm_trapped_end(sc, T: float, rule: TrapRule = TRAP) -> tuple[TrapAssessment, np.ndarray | None]:
+def confirm_trapped_end(sc, T: float, rule: TrapRule = TRAP, *, state_of=None
+                        ) -> tuple[TrapAssessment, np.ndarray | None]:
     """:func:`confirm_trapped` and the replay's state at its end in the batch layout (x, y, theta, d on the
     run's pairs in sorted order; shape (3N + M,)), None for a failed run: what a trapping class is matched
-    against (:mod:`.undecided`)."""
-    a, path = confirm_trapped_path(sc, T, rule, 1)
+    against (:mod:`.undecided`). ``state_of(trajectory, sample index)``: another layout (a switching batch's,
+    with its graph: :meth:`.switching_end_states.SwitchingEnds.batch_state`)."""
+    a, path = confirm_trapped_path(sc, T, rule, 1, state_of=state_of)
     return a, None if path is None else path.Z[:, -1]
 
 
@@ -47,7 +49,7 @@ class ReplayPath:
     m_min: float
 
 
-def confirm_trapped_path(sc, T: float, rule: TrapRule = TRAP, n_path: int = 5
+def confirm_trapped_path(sc, T: float, rule: TrapRule = TRAP, n_path: int = 5, *, state_of=None
                          ) -> tuple[TrapAssessment, ReplayPath | None]:
     """:func:`confirm_trapped` and the replay's states at ``n_path`` equally spaced times of the second half of
     its window (the last one its end), None for a failed run: what a run that *stays* near a trapping class is
@@ -70,6 +72,7 @@ def confirm_trapped_path(sc, T: float, rule: TrapRule = TRAP, n_path: int = 5
     m_plateau = float(series[int(np.argmin(np.abs(tr.t - t_plateau)))])
     m_min = float(np.min(series[window]))
     k = [int(np.argmin(np.abs(tr.t - t))) for t in t_path]
-    Z = np.vstack([tr.x[k].T, tr.y[k].T, tr.theta[k].T, tr.d[k].T])
+    Z = (np.vstack([tr.x[k].T, tr.y[k].T, tr.theta[k].T, tr.d[k].T]) if state_of is None
+         else np.column_stack([state_of(tr, j) for j in k]))
     return (assess_trap(series[idx], m_min, float(tr.t[-1]), rule, m_plateau=m_plateau),
             ReplayPath(np.asarray(tr.t[k], float), Z, m_min))
