@@ -65,6 +65,10 @@ class ClassConfirm(Validated):
         class-seeded targeted search, :func:`proofs_numeric.searches.thresholds.seeded_near_classes`; 0: none).
     seeded_replays : int
         Of those, candidates replayed (the screen's trapped ones, then undecided ones near the class).
+    recheck, recheck_replays : int
+        Starts near each such class, and candidates replayed, when the bisection's clear end is searched again
+        once it stops (:func:`proofs_numeric.searches.thresholds.recheck_clear_end`; 0 starts: ``seeded``'s).
+        More than at each lambda: the one search a clear end gets for a class found after it was cleared.
     seeded_scale, seeded_jitter : tuple, float
         Scale c of the member's configuration uniform in this range, and the Gaussian jitter of the positions
         (fraction of the box's half-width) (:func:`proofs_numeric.searches.class_seeded.class_starts`).
@@ -76,6 +80,8 @@ class ClassConfirm(Validated):
     samples: int = checked(5, at_least(2))
     seeded: int = checked(0, at_least(0))
     seeded_replays: int = checked(2, at_least(0))
+    recheck: int = checked(0, at_least(0))
+    recheck_replays: int = checked(8, at_least(0))
     seeded_scale: tuple = (0.9, 1.2)
     seeded_jitter: float = checked(0.01, at_least(0))
 

@@ -66,7 +66,7 @@ THRESHOLD_PROFILES = {
     "full": ThresholdProfile(tuple((n, f) for f in ("quadratic", "cubic") for n in range(4, 9)),
                              DecisionRule(n_uniform=200, n_above=400, rel_width=0.005,
                                           targeted=CrossEntropy(budget=160), undecided=UndecidedRule(),
-                                          by_class=ClassConfirm(seeded=16)), lam_hi=1.2,
+                                          by_class=ClassConfirm(seeded=16, recheck=128)), lam_hi=1.2,
                              horizon=Horizon(60.0, 121), switching=SWITCHING_PROFILES["full"]),
 }
 

@@ -145,8 +145,9 @@ class DecisionRule:
                    f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half"
                    + (f"; at a lambda still without a hit, {self.by_class.seeded} starts near each such class "
                       "(inside the sampling box, never part of a bound) are screened and their candidates replayed "
-                      "the same way, and once the bisection stops its clear end is searched so again (a class found "
-                      "after that lambda was cleared): a hit moves the lower end there and the bisection goes on "
+                      f"the same way, and once the bisection stops its clear end is searched so again with "
+                      f"{self.by_class.recheck or self.by_class.seeded} starts (a class found after that lambda was "
+                      "cleared): a hit moves the lower end there and the bisection goes on "
                       "above it" if self.by_class.seeded else "") if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
@@ -312,22 +313,26 @@ def decide(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, se
     return Decision(lam, False, len(U), n_und, n_fail, n_t, sims, classified=classified)
 
 
-def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, known: list):
+def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, known: list, *,
+                        starts: int | None = None, replays: int | None = None):
     """The class-seeded targeted search: ``rule.by_class.seeded`` starts near the member at ``lam`` of each certified
     attracting class alive there (:func:`.class_confirm.attracting_alive`), inside the campaigns' sampling box
     (:func:`.class_seeded.class_starts`: the member's configuration scaled, turned, moved, jittered; headings
     uniform), screened like uniform starts; the screen's trapped starts and the undecided ones near a class that
     holds runs are replayed (up to ``seeded_replays``) through the same decider (:func:`_decide_witness`: trap
     rule or the class confirmation). Its starts are never part of a bound. Returns (witness u or None, starts,
-    simulations of the screens and their continuations, replays, witness assessment)."""
+    simulations of the screens and their continuations, replays, witness assessment); ``starts``, ``replays``:
+    instead of ``rule.by_class.seeded`` and ``.seeded_replays``."""
     bc = rule.by_class
+    n_seed = bc.seeded if starts is None else starts
+    n_replay = bc.seeded_replays if replays is None else replays
     alive = attracting_alive(known, problem.n, lam, problem.rule.conv_tol)
     if not alive or not hasattr(problem, "evaluate_ends"):
         return None, 0, 0, 0, None
     space = problem.batch.space
     var = space.variants[0]
     U = np.vstack([class_starts(kc.at(lam)[1], var.field, var.box, space.theta_range, rng,
-                                rng.uniform(*bc.seeded_scale, size=bc.seeded), np.full(bc.seeded, bc.seeded_jitter))
+                                rng.uniform(*bc.seeded_scale, size=n_seed), np.full(n_seed, bc.seeded_jitter))
                    for kc in alive])
     scores, status, _Z, ends = problem.evaluate_ends(lam, U)
     n_sims = len(U) + int(np.sum(~(scores < math.log10(problem.rule.conv_tol))))
@@ -336,7 +341,7 @@ def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.
             if g is not None and g[1] == "trapped"]
     order = np.argsort(-np.nan_to_num(scores, nan=-np.inf))
     near_set = set(near)
-    cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if k in near_set])[:bc.seeded_replays]
+    cand = ([k for k in order if status[k] == "trapped"] + [k for k in order if k in near_set])[:n_replay]
     for j, k in enumerate(cand):
         a = _decide_witness(problem, lam, U[k], rule, long_only=status[k] == "undecided", known=known)
         if a.status == "trapped":
@@ -573,11 +578,13 @@ def recheck_clear_end(problem, hi: float, rule: DecisionRule, rng: np.random.Gen
     stopped, for the certified attracting classes alive there (found, possibly, only after ``hi`` was cleared);
     None where it does not apply (no ``rule.by_class.seeded``, no such class). Its starts are never part of a
     bound, so a miss leaves ``hi`` as it was; a hit is a confirmed witness at ``hi``."""
-    if rule.by_class is None or not rule.by_class.seeded or not known or not hasattr(problem, "evaluate_ends"):
+    bc = rule.by_class
+    if bc is None or not (bc.recheck or bc.seeded) or not known or not hasattr(problem, "evaluate_ends"):
         return None
     if not attracting_alive(known, problem.n, hi, problem.rule.conv_tol):
         return None
-    u, n_starts, n_s, n_r, w = seeded_near_classes(problem, hi, rule, rng.spawn(1)[0], known)
+    u, n_starts, n_s, n_r, w = seeded_near_classes(problem, hi, rule, rng.spawn(1)[0], known,
+                                                   starts=bc.recheck or bc.seeded, replays=bc.recheck_replays)
     return Decision(hi, u is not None, 0, 0, 0, n_starts, n_s + n_r, u, w)
 
 
