@@ -30,6 +30,7 @@ from pathlib import Path
 from .atomic import exclusive, keep_on_interrupt, write_text
 from .errors import InputError
 
+
 def _in_cache(path: str) -> bool:
     try:
         return Path(path).resolve().is_relative_to(cache_root())

@@ -2,7 +2,13 @@
 the readers of one shared render as one unit (one worker, so the render is built once and nobody waits on it)."""
 from types import SimpleNamespace
 
-from tests.conftest import MODULE_SECONDS, SHARED_GROUPS, _measured_seconds, pytest_xdist_make_scheduler, schedule_order
+from tests.conftest import (
+    MODULE_SECONDS,
+    SHARED_GROUPS,
+    _measured_seconds,
+    pytest_xdist_make_scheduler,
+    schedule_order,
+)
 
 
 class _Item:

@@ -46,7 +46,6 @@ from scipy.optimize import root
 from analysis.potential import POTENTIALS
 from flexflock_base.errors import InvalidArgument
 from flexflock_base.settings import settings_type
-
 from proofs_numeric.core.interval import ArbExpr, ball, precision
 
 __all__ = [
