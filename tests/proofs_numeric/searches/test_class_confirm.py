@@ -253,7 +253,7 @@ def test_a_hit_at_the_clear_end_moves_the_lower_end_up_and_the_bisection_goes_on
     """The bisection with the clear end searched again: uniform starts fail below 0.30 only, the class-seeded
     search hits below 0.35 once the class is known (after the first bracket was made): the bracket ends around
     0.35, not 0.30 (decide, the recheck and the final sample stubbed: the loop alone)."""
-    from proofs_numeric.searches import thresholds as th
+    from proofs_numeric.searches import threshold_bisection as th  # the loop and the names it calls
 
     rechecked = []
 
