@@ -85,6 +85,11 @@ class ClassConfirm(Validated):
     seeded_scale: tuple = (0.9, 1.2)
     seeded_jitter: float = checked(0.01, at_least(0))
 
+    @property
+    def recheck_starts(self) -> int:
+        """Starts per class of the clear end's second search (``recheck``, else ``seeded``'s; 0: no recheck)."""
+        return self.recheck or self.seeded
+
 
 @dataclass(frozen=True)
 class ClassVerdict:

@@ -110,7 +110,7 @@ class DecisionRule:
                    + (f"; at a lambda still without a hit, {self.by_class.seeded} starts near each such class "
                       "(inside the sampling box, never part of a bound) are screened and their candidates replayed "
                       f"the same way, and once the bisection stops its clear end is searched so again with "
-                      f"{self.by_class.recheck or self.by_class.seeded} starts (a class found after that lambda was "
+                      f"{self.by_class.recheck_starts} starts (a class found after that lambda was "
                       "cleared): a hit moves the lower end there and the bisection goes on "
                       "above it" if self.by_class.seeded else "") if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "

@@ -56,13 +56,13 @@ def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.
 def recheck_clear_end(problem, hi: float, rule: DecisionRule, rng: np.random.Generator, known: list) -> Decision | None:
     """The class-seeded search (:func:`seeded_near_classes`) at the clear end ``hi`` once the bisection has
     stopped, for the certified attracting classes alive there (found, possibly, only after ``hi`` was cleared);
-    None where it does not apply (no ``rule.by_class.seeded``, no such class). Its starts are never part of a
+    None where it does not apply (no ``rule.by_class.recheck_starts``, no such class). Its starts are never part of a
     bound, so a miss leaves ``hi`` as it was; a hit is a confirmed witness at ``hi``."""
     bc = rule.by_class
-    if bc is None or not (bc.recheck or bc.seeded) or not known or not hasattr(problem, "evaluate_ends"):
+    if bc is None or not bc.recheck_starts or not known or not hasattr(problem, "evaluate_ends"):
         return None
     if not attracting_alive(known, problem.n, hi, problem.rule.conv_tol):
         return None
     u, n_starts, n_s, n_r, w = seeded_near_classes(problem, hi, rule, rng.spawn(1)[0], known,
-                                                   starts=bc.recheck or bc.seeded, replays=bc.recheck_replays)
+                                                   starts=bc.recheck_starts, replays=bc.recheck_replays)
     return Decision(hi, u is not None, 0, 0, 0, n_starts, n_s + n_r, u, w)
