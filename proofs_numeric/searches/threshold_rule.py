@@ -104,15 +104,7 @@ class DecisionRule:
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
-                + (f"; a long replay the trap rule leaves undecided is a hit too when it stays within "
-                   f"{self.by_class.match_tol:g} d_nom of a certified (arb) attracting member of a trapping class "
-                   f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half"
-                   + (f"; at a lambda still without a hit, {self.by_class.seeded} starts near each such class "
-                      "(inside the sampling box, never part of a bound) are screened and their candidates replayed "
-                      f"the same way, and once the bisection stops its clear end is searched so again with "
-                      f"{self.by_class.recheck_starts} starts (a class found after that lambda was "
-                      "cleared): a hit moves the lower end there and the bisection goes on "
-                      "above it" if self.by_class.seeded else "") if self.by_class else "")
+                + self._class_text()
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
@@ -122,3 +114,19 @@ class DecisionRule:
                 f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
                 "with undecided starts counted as failures (a hit there makes the result inconclusive)")
+
+    def _class_text(self) -> str:
+        """The confirmation by a class and the two class-seeded searches, each said only when it runs."""
+        bc = self.by_class
+        if bc is None:
+            return ""
+        near = "near each certified attracting class alive there (inside the sampling box, never part of a bound)"
+        return (f"; a long replay the trap rule leaves undecided is a hit too when it stays within {bc.match_tol:g} "
+                f"d_nom of a certified (arb) attracting member of a trapping class with max|e*| >= conv_tol at "
+                f"{bc.samples} times of its second half"
+                + (f"; at a lambda still without a hit, {bc.seeded} starts {near} are screened and up to "
+                   f"{bc.seeded_replays} of their candidates replayed the same way" if bc.seeded else "")
+                + (f"; once the bisection stops, its clear end is searched again with {bc.recheck_starts} starts "
+                   f"{near}, up to {bc.recheck_replays} of their candidates replayed the same way (a class found "
+                   "after that lambda was cleared): a hit moves the lower end there and the bisection goes on above "
+                   "it" if bc.recheck_starts else ""))

@@ -29,3 +29,22 @@ def test_the_recheck_takes_recheck_starts_per_class(attracting, seeded, recheck,
         assert d is None
     else:
         assert d is not None and d.hit and d.n_targeted == starts and d.n_uniform == 0
+
+
+@pytest.mark.parametrize(("seeded", "recheck"), [(0, 0), (3, 0), (0, 4), (3, 5)])
+def test_the_rule_text_says_exactly_which_class_seeded_searches_run(attracting, seeded, recheck):  # noqa: F811
+    """The recheck runs whenever ``recheck_starts`` > 0, also with ``seeded`` 0 (the text used to mention it only
+    when ``seeded`` > 0); the per-lambda search runs only with ``seeded`` > 0."""
+    rule = _rule(seeded=seeded, recheck=recheck, recheck_replays=7)
+    text = rule.text()
+    ran = recheck_clear_end(_OnClass(_path(attracting, LAM), calls=1), LAM, rule, np.random.default_rng(0),
+                            [attracting])
+    said = "its clear end is searched again with" in text
+    assert said == (ran is not None)
+    if ran is not None:
+        assert f"searched again with {ran.n_targeted} starts" in text and "up to 7 of their candidates" in text
+    assert ("at a lambda still without a hit" in text) == (seeded > 0)
+    if seeded:
+        assert f"{seeded} starts near each certified attracting class" in text
+    assert "d_nom of a certified (arb) attracting member" in text    # the confirmation itself, in every case
+    assert "searched again" not in DecisionRule(undecided=UndecidedRule()).text()
