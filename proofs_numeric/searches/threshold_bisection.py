@@ -80,10 +80,13 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DEFAULT_RULE, 
         # step than the one that cleared 0.46605, and class-seeded starts are trapped on it at 0.468 and 0.471):
         # the clear end is decided again by the class-seeded search; a hit there moves the lower end up and the
         # bisection goes on above it
+        # the clear end's own step gets the second search's outcome (one step per lambda: appended, the lambda
+        # was in ``steps`` twice, first cleared, then hit or cleared again)
         again = recheck_clear_end(problem, hi, rule, rng, known)
         if again is None:
             break
-        decisions.append(again)
+        j = max(k for k, x in enumerate(decisions) if x.lam == hi and not x.hit)
+        decisions[j] = decisions[j].rechecked(again)
         if not again.hit:
             break
         lo, floor, lo_source = hi, hi, "witness"

@@ -2,10 +2,11 @@
 with its evidence (:class:`Threshold`), and the failure-probability bound they both state."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 from scipy.stats import beta
 
+from flexflock_base.errors import InvalidArgument
 from proofs_numeric.searches.threshold_rule import DecisionRule
 from proofs_numeric.searches.undecided import KINDS
 
@@ -23,7 +24,10 @@ def failure_bound(failures: int, n: int, confidence: float = 0.95) -> float:
 
 @dataclass(frozen=True)
 class Decision:
-    """One lambda decided: ``hit`` (a replayed witness) or not, with what it cost."""
+    """One lambda decided: ``hit`` (a replayed witness) or not, with what it cost.
+
+    ``recheck``: the clear end's second search at this lambda (:func:`.threshold_seeded.recheck_clear_end`), folded
+    into its step by :meth:`rechecked`, {"starts", "simulations", "hit"}; None when it was not searched again."""
 
     lam: float
     hit: bool
@@ -35,6 +39,20 @@ class Decision:
     witness_u: list | None = None
     witness: dict | None = None
     classified: dict | None = None
+    recheck: dict | None = None
+
+    def rechecked(self, again: Decision) -> Decision:
+        """This step with the second search ``again`` at the same lambda folded in: one step per lambda, whose
+        ``hit`` and witness are the second search's when it hit, its starts counted in ``n_targeted`` and its cost
+        in ``simulations`` (the uniform starts and their counts stay this step's)."""
+        if again.lam != self.lam or self.hit:
+            raise InvalidArgument(f"Decision.rechecked: a second search at {again.lam} folded into a step at {self.lam} "
+                             f"(hit {self.hit})")
+        hit = again.hit
+        return replace(self, hit=hit, n_targeted=self.n_targeted + again.n_targeted,
+                       simulations=self.simulations + again.simulations,
+                       witness_u=again.witness_u if hit else self.witness_u, witness=again.witness if hit else self.witness,
+                       recheck={"starts": again.n_targeted, "simulations": again.simulations, "hit": hit})
 
     @property
     def n_open(self) -> int:

@@ -2,6 +2,8 @@
 and how the bisection goes on after a hit there. Planted problems and stubbed steps: no simulation."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -48,3 +50,54 @@ def test_the_rule_text_says_exactly_which_class_seeded_searches_run(attracting, 
         assert f"{seeded} starts near each certified attracting class" in text
     assert "d_nom of a certified (arb) attracting member" in text    # the confirmation itself, in every case
     assert "searched again" not in DecisionRule(undecided=UndecidedRule()).text()
+
+
+def _stubbed_loop(monkeypatch, *, uniform_below=0.30, class_below=0.35):
+    """The bisection with its steps stubbed (no simulation): the uniform starts fail below ``uniform_below``, the
+    class-seeded search below ``class_below`` once the class is known (by the time of the first recheck)."""
+    from proofs_numeric.searches import threshold_bisection as th
+    calls = {"decided": [], "rechecked": []}
+
+    def decide(problem, lam, rule, rng, seeds, classes=(), known=None, ends_out=None):
+        calls["decided"].append(lam)
+        hit = lam < uniform_below or (bool(calls["rechecked"]) and lam < class_below)
+        return th.Decision(lam, hit, 8, 0, 0, 0, 8, [0.5] * 3 if hit else None)
+
+    def recheck(problem, hi, rule, rng, known):
+        calls["rechecked"].append(hi)
+        hit = hi < class_below
+        return th.Decision(hi, hit, 0, 0, 0, 4, 5, [0.25] * 3 if hit else None, {"status": "trapped"} if hit else None)
+
+    monkeypatch.setattr(th, "decide", decide)
+    monkeypatch.setattr(th, "recheck_clear_end", recheck)
+    monkeypatch.setattr(th, "verify_above", lambda problem, hi, lam_hi, rule, rng, known: th.Decision(hi, False, 8, 0, 0, 0, 8))
+    from types import SimpleNamespace
+
+    from proofs_numeric.core.rules import TRAP
+    prob = SimpleNamespace(lambda_star=0.2, n=5, rule=TRAP)
+    rule = th.DecisionRule(n_uniform=8, n_above=8, targeted=None, n_carried=0, rel_width=0.01)
+    return th.bisect_threshold(prob, 0.6, rule), calls
+
+
+def test_each_lambda_is_one_step_with_the_clear_ends_second_search_folded_in(monkeypatch):
+    """The second search at a clear end used to be appended as a step of its own: that lambda was in ``steps``
+    twice (first cleared, then hit, or cleared again). Now it is folded into the clear end's step."""
+    got, calls = _stubbed_loop(monkeypatch)
+    lams = [d.lam for d in got.decisions]
+    assert len(lams) == len(set(lams)), lams
+    by_lam = {d.lam: d for d in got.decisions}
+    assert set(calls["rechecked"]) <= set(lams) and len(calls["rechecked"]) > 1
+    for lam in calls["rechecked"]:
+        d = by_lam[lam]
+        assert d.recheck == {"starts": 4, "simulations": 5, "hit": lam < 0.35}
+        assert d.hit == (lam < 0.35) and d.n_uniform == 8 and d.n_targeted == 4 and d.simulations == 8 + 5
+        assert (d.witness_u == [0.25] * 3) == d.hit
+    assert all(d.recheck is None for d in got.decisions if d.lam not in calls["rechecked"])
+    # nothing lost: the cost is every step's plus the final sample's
+    assert got.simulations == 8 * len(calls["decided"]) + 5 * len(calls["rechecked"]) + 8
+    assert got.hi_decision is not None and got.hi_decision.lam == got.hi and got.lo < 0.35 <= got.hi
+    from flexflock_base.errors import InvalidArgument
+    with pytest.raises(InvalidArgument, match="folded into a step at"):
+        got.decisions[0].rechecked(replace(got.decisions[0], lam=got.decisions[0].lam + 0.1))
+    with pytest.raises(InvalidArgument, match="hit True"):
+        next(d for d in got.decisions if d.hit).rechecked(next(d for d in got.decisions if d.hit))
