@@ -11,6 +11,7 @@ which its branch stops existing, compared with the feasibility threshold lambda*
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import math
@@ -182,14 +183,21 @@ def asymptotic_state(traj, params: dict, source: dict, tol: TrappingOptions = TR
 
 def canonical_key(n: int, edges, modes) -> tuple:
     """The labelled graph (label 2: no edge, else the mode) minimised over all relabellings of the agents,
-    as the upper triangle read row by row; also returns the permutation that attains it."""
+    as the upper triangle read row by row; also returns the permutation that attains it (the first in
+    ``itertools.permutations`` order). Remembered per labelled graph: at N = 8 one call is 8! relabellings, and
+    the bisection polishes the same few structures again at every lambda."""
+    return _canonical_key(int(n), tuple(tuple(int(v) for v in e) for e in edges), tuple(int(m) for m in modes))
+
+
+@functools.lru_cache(maxsize=4096)
+def _canonical_key(n: int, edges: tuple, modes: tuple) -> tuple:
     L = np.full((n, n), 2, dtype=np.int8)
     for (i, j), m in zip(edges, modes):
         L[i, j] = L[j, i] = m
     iu = np.triu_indices(n, 1)
     best, best_p = None, None
     for chunk in _perm_chunks(n):
-        tri = L[chunk[:, :, None], chunk[:, None, :]][:, iu[0], iu[1]]
+        tri = L[chunk[:, iu[0]], chunk[:, iu[1]]]      # the relabelled upper triangles, one row per relabelling
         k = np.lexsort(tri.T[::-1])[0]
         cand = tuple(int(v) for v in tri[k])
         if best is None or cand < best:
@@ -198,12 +206,22 @@ def canonical_key(n: int, edges, modes) -> tuple:
 
 
 def _perm_chunks(n: int, size: int = 5040):
+    if n <= 8:      # every relabelling at once, built once per n (8!: 40320 x 8)
+        yield _all_perms(n)
+        return
     it = itertools.permutations(range(n))
     while True:
         block = list(itertools.islice(it, size))
         if not block:
             return
         yield np.array(block, dtype=np.int16)
+
+
+@functools.lru_cache(maxsize=8)
+def _all_perms(n: int) -> np.ndarray:
+    out = np.array(list(itertools.permutations(range(n))), dtype=np.int16)
+    out.flags.writeable = False
+    return out
 
 
 # ---- classes ----------------------------------------------------------------------------------------
