@@ -69,9 +69,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DEFAULT_RULE, 
                 floor = max([lo] + [v for v in open_ if v < hi])
             if d.hit:
                 lo, floor, lo_source, step = mid, mid, "witness", 2 * step
-                _add_classes(problem, d, rule, classes, class_sims)
-                seeds.append(np.asarray(d.witness_u, float))
-                del seeds[:-rule.targeted.population if rule.targeted else len(seeds)]  # keep the latest seeds
+                _found(problem, d, rule, seeds, classes, class_sims)
             elif d.is_open(rule):
                 floor, step = mid, 2 * step
             else:
@@ -79,7 +77,7 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DEFAULT_RULE, 
         # a lambda cleared before a class alive there was known (at N = 7 the 5/7/9 class was found at a lower
         # step than the one that cleared 0.46605, and class-seeded starts are trapped on it at 0.468 and 0.471):
         # the clear end is decided again by the class-seeded search; a hit there moves the lower end up and the
-        # bisection goes on above it
+        # search climbs on from it
         # the clear end's own step gets the second search's outcome (one step per lambda: appended, the lambda
         # was in ``steps`` twice, first cleared, then hit or cleared again)
         again = recheck_clear_end(problem, hi, rule, rng, known)
@@ -90,8 +88,14 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DEFAULT_RULE, 
         if not again.hit:
             break
         lo, floor, lo_source = hi, hi, "witness"
+        _found(problem, decisions[j], rule, seeds, classes, class_sims)   # carried to the next lambdas, as any hit
+        # the upper end goes back to the next lambda above that was cleared (by the same search that missed here:
+        # should it end as the clear end, it is searched again too), and the search climbs from the new lower end
+        # as it climbed from lambda*, in steps that double while each has a witness, from one bracket width:
+        # lambda_c lies just above a clear end the second search hit at, and bisecting from the far upper end
+        # cost N = 7 quadratic six clear steps between 1.2 and 0.4775 (~3200 simulations)
         hi = min([x.lam for x in decisions if not x.hit and x.lam > lo and not x.is_open(rule)] + [float(lam_hi)])
-        climbing = False
+        climbing, step = True, rule.rel_width * lo
         if steps >= rule.max_steps:   # every pass of the inner loop takes a step: this ends
             break
     sims = sum(x.simulations for x in decisions) + class_sims[0]
@@ -128,6 +132,17 @@ def class_row(kc) -> dict:
     return {"id": kc.seed.id, "n": p.n, "potential": p.potential, "lambda": kc.seed.lam,
             "edges": [list(e) for e in p.edges], "modes": list(p.modes),
             "critical_point_X": [list(map(float, x)) for x in kc.seed.X], "lambda_vanish": kc.vanish}
+
+
+def _found(problem, d: Decision, rule: DecisionRule, seeds: list, classes: list, cost: list) -> None:
+    """A witness at ``d.lam``: its classes for the class-seeded search (:func:`_add_classes`), and its point run
+    again at the next lambdas (``seeds``: the latest trapped points of lower lambda, ``rule.n_carried`` of them
+    carried, the targeted search's population kept)."""
+    _add_classes(problem, d, rule, classes, cost)
+    seeds.append(np.asarray(d.witness_u, float))
+    # keep the latest seeds: the targeted search's population, else all (``del seeds[:-k if t else len(seeds)]``
+    # read as ``del seeds[:len(seeds)]`` without a targeted search: every seed was dropped at each hit)
+    del seeds[:-(rule.targeted.population if rule.targeted else len(seeds))]
 
 
 def _add_classes(problem, d: Decision, rule: DecisionRule, classes: list, cost: list) -> None:

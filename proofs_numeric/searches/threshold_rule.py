@@ -128,5 +128,6 @@ class DecisionRule:
                    f"{bc.seeded_replays} of their candidates replayed the same way" if bc.seeded else "")
                 + (f"; once the bisection stops, its clear end is searched again with {bc.recheck_starts} starts "
                    f"{near}, up to {bc.recheck_replays} of their candidates replayed the same way (a class found "
-                   "after that lambda was cleared): a hit moves the lower end there and the bisection goes on above "
-                   "it" if bc.recheck_starts else ""))
+                   "after that lambda was cleared): a hit moves the lower end there, its witness is carried like any "
+                   "other, and the search climbs on from it as from lambda*, in steps from one bracket width that "
+                   "double while each has a hit" if bc.recheck_starts else ""))

@@ -19,6 +19,13 @@ for lambda below it). The search keeps a bracket [lo, hi]:
   with more undecided starts moves neither end ("floor": the search goes on above it). Failure probabilities are
   bounded by the one-sided Clopper-Pearson bound at ``confidence`` with the undecided starts counted as
   failures: 1 - 0.05^(1/n) ~ 3/n at 95 % when none is undecided.
+* with ``DecisionRule.by_class`` (:mod:`.class_confirm`), once the bisection stops its **clear end is searched
+  again** by the class-seeded search near every certified attracting class alive there
+  (``ClassConfirm.recheck_starts`` starts per class; a class may be found only after that lambda was cleared). The
+  search is folded into that lambda's step. A hit makes it the lower end (its witness carried like any other);
+  the upper end goes back to the next lambda above that was cleared, and the search climbs from the new lower end
+  as from lambda*, from one bracket width (``rel_width`` x lo), so that a clear end it reaches is searched again
+  in turn.
 
 Bisection assumes the failure set shrinks as lambda grows (stated in every result's ``rule``). The reported
 bound does not: it comes from a final sample of ``n_above`` starts, each with lambda uniform in [hi, lam_hi] and a

@@ -56,16 +56,18 @@ def _stubbed_loop(monkeypatch, *, uniform_below=0.30, class_below=0.35):
     """The bisection with its steps stubbed (no simulation): the uniform starts fail below ``uniform_below``, the
     class-seeded search below ``class_below`` once the class is known (by the time of the first recheck)."""
     from proofs_numeric.searches import threshold_bisection as th
-    calls = {"decided": [], "rechecked": []}
+    calls = {"decided": [], "rechecked": [], "events": []}
 
     def decide(problem, lam, rule, rng, seeds, classes=(), known=None, ends_out=None):
         calls["decided"].append(lam)
+        calls["events"].append(("decide", lam, [list(x) for x in seeds]))
         hit = lam < uniform_below or (bool(calls["rechecked"]) and lam < class_below)
         return th.Decision(lam, hit, 8, 0, 0, 0, 8, [0.5] * 3 if hit else None)
 
     def recheck(problem, hi, rule, rng, known):
         calls["rechecked"].append(hi)
         hit = hi < class_below
+        calls["events"].append(("recheck", hi, hit))
         return th.Decision(hi, hit, 0, 0, 0, 4, 5, [0.25] * 3 if hit else None, {"status": "trapped"} if hit else None)
 
     monkeypatch.setattr(th, "decide", decide)
@@ -101,3 +103,36 @@ def test_each_lambda_is_one_step_with_the_clear_ends_second_search_folded_in(mon
         got.decisions[0].rechecked(replace(got.decisions[0], lam=got.decisions[0].lam + 0.1))
     with pytest.raises(InvalidArgument, match="hit True"):
         next(d for d in got.decisions if d.hit).rechecked(next(d for d in got.decisions if d.hit))
+
+
+def test_after_a_hit_at_the_clear_end_the_search_climbs_on_from_it(monkeypatch):
+    """After the second search hits at the clear end h, the next lambda decided is one bracket width above h (no
+    longer the midpoint towards the far upper end: at N = 7 quadratic, six clear steps between 1.2 and 0.4775), the
+    hit's witness is among the points carried to it, and the clear end the search finally stops at was searched
+    again too (and missed)."""
+    # as at N = 7 quadratic: the clear end the second search hits at is the first lambda the bisection cleared, so
+    # the next cleared lambda above it is the upper end; the class holds runs a little further up
+    got, calls = _stubbed_loop(monkeypatch, uniform_below=0.3185, class_below=0.325)
+    ev = calls["events"]
+    hits = [k for k, e in enumerate(ev) if e[0] == "recheck" and e[2]]
+    assert hits, ev
+    for k in hits:
+        h = ev[k][1]
+        nxt = ev[k + 1]
+        assert nxt[0] == "decide" and h < nxt[1] <= h * 1.01 + 1e-12, (h, nxt[1])   # or the midpoint, if nearer
+        assert [0.25] * 3 in nxt[2]                      # the second search's witness, carried
+    assert ev[-1][0] == "recheck" and ev[-1][1] == got.hi and not ev[-1][2]
+    assert got.status == "bracketed" and got.lo < 0.325 <= got.hi and got.hi - got.lo <= 0.01 * got.hi
+    # the climb costs fewer steps than bisecting from the upper end after the hit (17 here)
+    assert len(calls["decided"]) <= 13, calls["decided"]
+
+
+
+def test_a_witness_is_carried_to_the_next_lambda_also_without_a_targeted_search(monkeypatch):
+    """Each hit's witness is among the trapped points of lower lambda run again at the next lambda; without a
+    targeted search the trimming of the seeds used to drop them all at every hit."""
+    got, calls = _stubbed_loop(monkeypatch)
+    ev = [e for e in calls["events"] if e[0] == "decide"]
+    hit_at = {d.lam for d in got.decisions if d.hit and d.witness_u == [0.5] * 3}
+    after = [ev[k + 1] for k, e in enumerate(ev[:-1]) if e[1] in hit_at]
+    assert after and all([0.5] * 3 in e[2] for e in after)
