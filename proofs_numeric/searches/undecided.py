@@ -27,6 +27,7 @@ constrained critical point, :func:`proofs_numeric.equilibria.trapping.classify`;
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass, field
@@ -140,20 +141,51 @@ def end_state(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float):
 
 def _near(kc: KnownClass, Xc: np.ndarray, mu_run: np.ndarray, frac: np.ndarray, n: int, d_nom: float,
           rule: UndecidedRule) -> bool:
+    """Is the run (mu_run, frac on K_N's edges in sorted order) near the class's core under some placement of the
+    core's agents on the run's (every relabelling, a block of them at a time: 8! at N = 8)?"""
     prob = kc.seed.problem
     sat = [k for k, m in enumerate(prob.modes) if m != REST]
-    edges = [prob.edges[k] for k in sat]
+    edges = tuple(tuple(prob.edges[k]) for k in sat)
     modes = np.array([prob.modes[k] for k in sat])
-    core = sorted({a for e in edges for a in e})
     mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in edges])
-    index = {e: k for k, e in enumerate(itertools.combinations(range(n), 2))}
-    pos = {a: k for k, a in enumerate(core)}
-    for perm in itertools.permutations(range(n), len(core)):
-        ks = [index[tuple(sorted((perm[pos[i]], perm[pos[j]])))] for i, j in edges]
-        if (np.max(np.abs(mu_run[ks] - mu_c)) <= rule.match_tol * d_nom
-                and np.max(1.0 - modes * frac[ks]) <= rule.sat_tol):
+    for ks in _edge_maps(n, edges):
+        if np.any((np.max(np.abs(mu_run[ks] - mu_c), axis=1) <= rule.match_tol * d_nom)
+                  & (np.max(1.0 - modes * frac[ks], axis=1) <= rule.sat_tol)):
             return True
     return False
+
+
+#: placements of a class's core kept in memory when there are at most this many (8!; larger ones are generated)
+_MAPS_KEPT = 40320
+
+
+def _edge_maps(n: int, edges: tuple):
+    """Blocks (P, len(edges)) of K_N edge indices (sorted order): row p is where each class edge lands under the
+    p-th placement of the core's agents (``itertools.permutations(range(n), core size)``)."""
+    core = len({a for e in edges for a in e})
+    return _kept_edge_maps(n, edges) if math.perm(n, core) <= _MAPS_KEPT else _edge_map_blocks(n, edges)
+
+
+@functools.lru_cache(maxsize=32)
+def _kept_edge_maps(n: int, edges: tuple) -> tuple:
+    out = tuple(_edge_map_blocks(n, edges, _MAPS_KEPT))
+    for b in out:
+        b.flags.writeable = False
+    return out
+
+
+def _edge_map_blocks(n: int, edges: tuple, size: int = 5040):
+    core = sorted({a for e in edges for a in e})
+    pos = {a: k for k, a in enumerate(core)}
+    index = np.zeros((n, n), dtype=np.int16)
+    for k, (i, j) in enumerate(itertools.combinations(range(n), 2)):
+        index[i, j] = index[j, i] = k
+    a = np.array([pos[i] for i, _ in edges], dtype=np.intp)
+    b = np.array([pos[j] for _, j in edges], dtype=np.intp)
+    it = itertools.permutations(range(n), len(core))
+    while block := list(itertools.islice(it, size)):
+        P = np.array(block, dtype=np.intp)
+        yield index[P[:, a], P[:, b]]
 
 
 def classify_runs(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, classes, rule: UndecidedRule

@@ -184,3 +184,46 @@ def test_bad_undecided_rule_is_refused_naming_the_field(bad):
     (name, value), = bad.items()
     with pytest.raises(InvalidArgument, match=f"UndecidedRule: {name} must be"):
         UndecidedRule(**bad)
+
+
+def _near_reference(kc, Xc, mu_run, frac, n, d_nom, rule) -> bool:
+    """The match one placement of the class's core at a time (the plain loop the vectorised match replaced)."""
+    prob = kc.seed.problem
+    edges = [e for e, m in zip(prob.edges, prob.modes) if m != REST]
+    modes = np.array([m for m in prob.modes if m != REST])
+    core = sorted({a for e in edges for a in e})
+    pos = {a: k for k, a in enumerate(core)}
+    index = {e: k for k, e in enumerate(itertools.combinations(range(n), 2))}
+    mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in edges])
+    for perm in itertools.permutations(range(n), len(core)):
+        ks = [index[tuple(sorted((perm[pos[i]], perm[pos[j]])))] for i, j in edges]
+        if np.max(np.abs(mu_run[ks] - mu_c)) <= rule.match_tol * d_nom and np.max(1 - modes * frac[ks]) <= rule.sat_tol:
+            return True
+    return False
+
+
+def test_the_match_to_a_class_core_is_the_plain_loop_over_placements():
+    """Random cores (2..6 agents of N = 4..6), runs that are the class relabelled with small or large noise and s
+    near or off its bounds: the vectorised match says "near" exactly when the loop over placements does."""
+    from proofs_numeric.searches.undecided import _near
+    rng, rule, seen = np.random.default_rng(3), UndecidedRule(), set()
+    for trial in range(40):
+        n = int(rng.integers(4, 7))
+        E = list(itertools.combinations(range(n), 2))
+        core = sorted(rng.choice(n, int(rng.integers(2, n + 1)), replace=False).tolist())
+        edges = [e for e in E if e[0] in core and e[1] in core]
+        modes = [int(rng.choice([LO, HI])) if rng.random() < 0.6 else REST for _ in edges]
+        modes[0] = modes[0] or HI
+        kc = SimpleNamespace(seed=SimpleNamespace(problem=SimpleNamespace(modes=tuple(modes), edges=tuple(edges))))
+        Xc, perm = rng.normal(size=(n, 2)) * 2, rng.permutation(n)
+        Xr = np.empty_like(Xc)
+        Xr[perm] = Xc
+        Xr += rng.normal(size=Xr.shape) * (0.001 if trial % 2 else 0.05)
+        mu = np.array([math.hypot(*(Xr[i] - Xr[j])) for i, j in E])
+        frac = np.zeros(len(E))
+        for (i, j), m in zip(edges, modes):
+            frac[E.index(tuple(sorted((perm[i], perm[j]))))] = m * (0.99 if trial % 3 else 0.8)
+        got = _near(kc, Xc, mu, frac, n, DN, rule)
+        assert got == _near_reference(kc, Xc, mu, frac, n, DN, rule), trial
+        seen.add(got)
+    assert seen == {True, False}
