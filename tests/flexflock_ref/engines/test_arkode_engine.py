@@ -19,7 +19,14 @@ from flexflock_ref.integrate import CvodesOptions
 from flexflock_ref.simulate import SIM_TOL, resolve_engine
 from tests.planted.engines import have_arkode
 
-pytestmark = pytest.mark.skipif(not have_arkode(), reason="no gcc or libsundials-dev on this machine")
+
+@pytest.fixture(autouse=True, scope="module")
+def _needs_arkode():
+    """Skip where the engine cannot build. Asked when the module's first test starts, not at collection: the
+    probe derives the quadratic model and compiles the library, which every pytest-xdist worker would do
+    while collecting (the one that never runs these tests waiting on the other's gcc)."""
+    if not have_arkode():
+        pytest.skip("no gcc or libsundials-dev on this machine")
 
 TIGHT = {"rtol": 1e-12, "atol": 1e-14}
 REFERENCE = CvodesEngine(CvodesOptions(native="off"))

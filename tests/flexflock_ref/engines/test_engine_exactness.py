@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from flexflock_ref import load_scenario, simulate
-from flexflock_ref.engines.base import Engine, EngineMeta
+from flexflock_ref.engines.base import EngineMeta
 from flexflock_ref.engines.cvodes import CvodesEngine
 from flexflock_ref.engines.table import ENGINE_TABLE
 from flexflock_ref.families import lattice_scenario
@@ -28,12 +28,23 @@ TIGHT = {"rtol": 1e-12, "atol": 1e-14}
 REFERENCE = CvodesEngine(CvodesOptions(native="off"))
 
 
-def _skip_unless_available(engine: Engine):
-    ok, why = engine.available(model_of("quadratic", "asp", "quadratic"))
-    return pytest.mark.skipif(not ok, reason=f"engine {engine.name!r} unavailable here: {why}")
+@functools.cache
+def _unavailable(name: str) -> str:
+    """Why engine ``name`` cannot run here ("" when it can); asked once per process."""
+    ok, why = ENGINE_TABLE[name].available(model_of("quadratic", "asp", "quadratic"))
+    return "" if ok else f"engine {name!r} unavailable here: {why}"
 
 
-ENGINES = [pytest.param(name, marks=_skip_unless_available(e), id=name) for name, e in ENGINE_TABLE.items()]
+#: every engine of the table; one that is unavailable here is skipped when its test starts (the probe needs the
+#: lowered model: asked at collection, every pytest-xdist worker derived it before running anything)
+ENGINES = list(ENGINE_TABLE)
+
+
+@pytest.fixture(autouse=True)
+def _skip_unless_available(request):
+    callspec = getattr(request.node, "callspec", None)
+    if callspec is not None and "engine" in callspec.params and _unavailable(callspec.params["engine"]):
+        pytest.skip(_unavailable(callspec.params["engine"]))
 
 
 @functools.cache
