@@ -220,16 +220,22 @@ def test_simulate_interrupted_in_compiled_code(tmp_path, phase):
 distributed = pytest.importorskip("distributed")
 from tests.proofs_numeric.sampling.test_dask_cluster import _comparable, cluster  # noqa: F401  (the fixture: a scheduler, two workers)
 
-KILL_ARGS = ["thm1_convergence", "--budget", "20", "--reps", "2", "--seed", "5", "--json"]
+#: budget 8: the random search falsifies on its 8th simulation of rep 0, so a witness is verified on the cluster too
+KILL_ARGS = ["thm1_convergence", "--budget", "8", "--reps", "2", "--seed", "5", "--json"]
 
 
 @pytest.mark.slow
 def test_a_worker_killed_mid_campaign_gives_the_serial_result(tmp_path, cluster):  # noqa: F811
+    """A worker killed while it holds campaign tasks (scheduled on it, not yet gathered: their results die with
+    it) changes nothing: the command ends normally with the serial run's statistics, witnesses and verdicts.
+    Both commands run on this run's cache, like the cluster's workers: the lowered models are there (on a cache
+    of their own each command derived them first, ~5 CPU s, nothing this test is about)."""
+    env = _env(Path(os.environ["FLEXFLOCK_CACHE"]))
     with distributed.Client(cluster, timeout=60) as client:
         pids = client.run(os.getpid)  # worker address -> process id
         proc = subprocess.Popen([sys.executable, "-m", "flexflock", "falsify", *KILL_ARGS, "--scheduler", cluster,
                                  "--out", str(tmp_path / "cluster")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True, env=_env(tmp_path / "cache"), cwd=tmp_path)
+                                text=True, env=env, cwd=tmp_path)
         deadline = time.monotonic() + 300
         busy = []
         while not busy:  # a worker holds campaign tasks: kill it in the middle of them
@@ -237,15 +243,16 @@ def test_a_worker_killed_mid_campaign_gives_the_serial_result(tmp_path, cluster)
             assert time.monotonic() < deadline, "the campaign never reached the workers"
             busy = [w for w, tasks in client.processing().items() if tasks]
             time.sleep(0.05)
-        time.sleep(0.5)
+        time.sleep(0.2)
         os.kill(pids[busy[0]], signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=600)
     assert proc.returncode == 0, stderr[-2000:]
     serial = subprocess.run([sys.executable, "-m", "flexflock", "falsify", *KILL_ARGS, "--serial",
                              "--out", str(tmp_path / "serial")], capture_output=True, text=True,
-                            env=_env(tmp_path / "cache"), cwd=tmp_path, timeout=600, check=False)
+                            env=env, cwd=tmp_path, timeout=600, check=False)
     assert serial.returncode == 0, serial.stderr[-2000:]
     assert _comparable(json.loads(stdout)) == _comparable(json.loads(serial.stdout))
+    assert json.loads(stdout)["witnesses"], "no witness: the comparison would not cover the witness jobs"
 
 
 # ---- a full disk --------------------------------------------------------------------------------------------------
