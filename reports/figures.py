@@ -113,8 +113,11 @@ def render(fig, name: str, caption: str) -> Figure:
         svg = buf.getvalue()
         # the layout of the first save is kept for the second: both formats draw at 72 dpi on the same canvas,
         # so the PDF gets exactly the SVG's positions (a second constrained-layout pass only nudged them, at a
-        # quarter of the report's drawing time)
-        fig.set_layout_engine("none")
+        # quarter of the report's drawing time). No engine at all, not "none": savefig draws a figure that has
+        # any engine (a placeholder included) once more without output before printing it, a pass that
+        # changes no byte of the PDF
+        with plt.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+            fig.set_layout_engine(None)
         pbuf = io.BytesIO()
         fig.savefig(pbuf, format="pdf", metadata={"CreationDate": None, "ModDate": None})
     plt.close(fig)
