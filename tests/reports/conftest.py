@@ -2,7 +2,10 @@
 
 * ``synthetic_report``: the synthetic fixture ledger rendered whole (figures and, with pdflatex, the PDFs), which
   test_report.py, test_report_browser.py and test_report_latex.py each rendered again before (their HTML and
-  LaTeX do not depend on whether the PDF is built: ``render_report`` writes them before pdflatex runs).
+  LaTeX do not depend on whether the PDF is built: ``render_report`` writes them before pdflatex runs). It is
+  rendered in a process of its own with every figure drawn there (one drawing worker), which then lists the
+  simulator's modules it imported (``synthetic_report_imports``): the check that the report simulates nothing
+  rendered the same report once more in a subprocess of its own.
 * ``real_report``: the real quick ledger ``out/ledger.json`` rendered whole, or ``None`` when it is missing (each
   module decides whether that skips or fails).
 
@@ -11,6 +14,9 @@ Both are read-only: a test that changes a file works on a copy.
 from __future__ import annotations
 
 import dataclasses
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -42,10 +48,43 @@ def rendered_once(name: str, ledger: Path, **options):
                                                                               RenderOptions(**options)))))
 
 
+#: the modules a report must never import (it runs no simulation)
+SIMULATOR_MODULES = ("flexflock_ref", "casadi")
+#: renders argv[1] into argv[2] with every figure drawn in this process; prints the result and the simulator's
+#: modules imported (the figure code's imports included: a pool's workers would import them out of sight)
+_RENDER_AND_LIST_IMPORTS = f"""
+import dataclasses, json, sys
+from reports.drawing import DrawingOptions
+from reports.render import RenderOptions, render_report
+res = render_report(sys.argv[1], sys.argv[2], RenderOptions(drawing=DrawingOptions(workers=1)))
+imported = sorted(m for m in sys.modules if m.startswith({SIMULATOR_MODULES!r}))
+print(json.dumps({{"result": dataclasses.asdict(res), "imported": imported}}, default=str))
+"""
+
+
+def _render_in_a_process(ledger: Path, folder: Path) -> dict:
+    proc = subprocess.run([sys.executable, "-c", _RENDER_AND_LIST_IMPORTS, str(ledger), str(folder)],
+                          capture_output=True, text=True, cwd=ROOT, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"rendering {ledger} failed: {proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 @pytest.fixture(scope="session")
-def synthetic_report():
+def _synthetic_render() -> dict:
+    return shared_once("synthetic-report", lambda folder: _render_in_a_process(SYNTHETIC_LEDGER, folder))
+
+
+@pytest.fixture(scope="session")
+def synthetic_report(_synthetic_render):
     """The synthetic ledger's whole report (``RenderOptions()``: figures, PDFs when pdflatex is here)."""
-    return rendered_once("synthetic-report", SYNTHETIC_LEDGER)
+    return _from_json(_synthetic_render["result"])
+
+
+@pytest.fixture(scope="session")
+def synthetic_report_imports(_synthetic_render) -> list:
+    """The modules of :data:`SIMULATOR_MODULES` the process that rendered ``synthetic_report`` had imported."""
+    return _synthetic_render["imported"]
 
 
 @pytest.fixture(scope="session")

@@ -277,16 +277,10 @@ def test_figures_drawn_from_saved_artifacts(rendered, raw):
 
 
 @pytest.mark.slow
-def test_report_runs_no_simulation_and_imports_no_simulator(tmp_path):
-    # every figure drawn in this process (one drawing worker), so the modules the figure code imports are
-    # checked too (a pool's workers would import them out of sight)
-    code = ("import sys; from reports.render import render_report, RenderOptions; "
-            "from reports.drawing import DrawingOptions; "
-            f"render_report({str(DATA)!r}, {str(tmp_path)!r}, RenderOptions(pdf=False, "
-            "drawing=DrawingOptions(workers=1))); "
-            "bad = sorted(m for m in sys.modules if m.startswith(('flexflock_ref', 'casadi'))); print(bad)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
-    assert proc.stdout.strip() == "[]", proc.stdout
+def test_report_runs_no_simulation_and_imports_no_simulator(synthetic_report_imports):
+    # the shared synthetic report was rendered whole in a process of its own, every figure drawn there (one
+    # drawing worker), so the modules the figure code imports are checked too (tests/reports/conftest.py)
+    assert synthetic_report_imports == []
     assert not (ROOT / "reports" / "simcache.py").exists()
 
 
