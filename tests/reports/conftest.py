@@ -42,8 +42,14 @@ def _from_json(d: dict):
 
 
 def rendered_once(name: str, ledger: Path, **options):
-    """``render_report(ledger, <shared folder>, RenderOptions(**options))``, once per test run."""
+    """``render_report(ledger, <shared folder>, RenderOptions(**options))``, once per test run.
+
+    The figures are drawn in this process unless ``options`` say otherwise: the same bytes as a pool's
+    (test_report_drawing.py), without its two spawned interpreters importing matplotlib and unpickling the
+    trajectories (~3.6 CPU s) on cores the other pytest-xdist worker uses anyway."""
+    from reports.drawing import DrawingOptions
     from reports.render import RenderOptions, render_report
+    options.setdefault("drawing", DrawingOptions(workers=1))
     return _from_json(shared_once(name, lambda folder: _to_json(render_report(ledger, folder,
                                                                               RenderOptions(**options)))))
 
