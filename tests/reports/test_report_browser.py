@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("playwright.sync_api", reason="playwright not installed (pip install playwright)")
 
-from reports.browser import PHONE, BrowserOptions, chromium_path, inspect_page
+from reports.browser import PHONE, BrowserOptions, chromium_path, inspect_page, inspect_pages
 from reports.render import RenderOptions, render_report
 from tests.paths import SYNTHETIC_LEDGER as DATA
 
@@ -42,11 +42,23 @@ def html(synthetic_report):
 
 
 @pytest.fixture(scope="module")
-def desktop(html):
-    shot = html.parent / "fixture-screenshot.png"
-    rep = inspect_page(html, shot, BrowserOptions())
-    print(f"\nfixture screenshot (test artefact): {shot}")
-    return rep
+def views(html):
+    """The fixture report at desktop and at phone width, each with its screenshot (test artefacts), in one
+    browser (the page checks run before the screenshot, so they are those of a view without one)."""
+    shots = html.parent / "fixture-screenshot.png", html.parent / "fixture-screenshot-phone.png"
+    reps = inspect_pages(html, [(shots[0], BrowserOptions()), (shots[1], PHONE)])
+    print(f"\nfixture screenshots (test artefacts): {shots[0]}, {shots[1]}")
+    return reps
+
+
+@pytest.fixture(scope="module")
+def desktop(views):
+    return views[0]
+
+
+@pytest.fixture(scope="module")
+def phone(views):
+    return views[1]
 
 
 def test_loads_without_console_errors_or_failed_requests(desktop, html):
@@ -117,22 +129,18 @@ def test_planted_count_defect_shows_the_warning(tmp_path):
     assert inspect_page(res.html).checks["warning"] is True
 
 
-def test_long_formulas_scroll_inside_their_box(html):
-    rep = inspect_page(html, None, PHONE)
-    boxes = rep.checks["mathboxes"]
+def test_long_formulas_scroll_inside_their_box(phone):
+    boxes = phone.checks["mathboxes"]
     assert boxes and all(b["overflow"] in ("auto", "scroll") for b in boxes)
     assert any(b["scroll"] > b["client"] for b in boxes)     # at phone width some formula is wider: it scrolls
 
 
-def test_phone_viewport_has_no_horizontal_overflow(html):
-    shot = html.parent / "fixture-screenshot-phone.png"
-    rep = inspect_page(html, shot, PHONE)
-    print(f"\nfixture phone screenshot (test artefact): {shot}")
-    assert rep.console_errors == ()
+def test_phone_viewport_has_no_horizontal_overflow(phone):
+    assert phone.console_errors == ()
     # measured against the requested width: a mobile layout viewport grows to fit overflowing content
-    assert rep.checks["scroll_width"] <= PHONE.width, rep.checks["scroll_width"]
-    assert rep.checks["body_scroll_width"] <= PHONE.width
-    assert shot.read_bytes().startswith(b"\x89PNG")
+    assert phone.checks["scroll_width"] <= PHONE.width, phone.checks["scroll_width"]
+    assert phone.checks["body_scroll_width"] <= PHONE.width
+    assert phone.screenshot.read_bytes().startswith(b"\x89PNG")
 
 
 def test_overflow_and_console_checks_can_fail(tmp_path):
