@@ -10,6 +10,10 @@ runs; the CPU seconds and the per-test durations are. The target is stated again
 time (616 s on 2 cores: at most 308 s), so the table prints ``cpu / cores`` beside it: the wall time an idle
 machine would need if the workers were never idle, a lower bound. Nothing here asserts a time.
 
+The schedule line replays tests/conftest.py's order (units longest first, each to the worker free first) on the
+run's own module seconds: the busiest worker's sum is the critical path of the tests themselves, and the wall time
+minus it is what lies outside them (workers starting and collecting, the end's idle core).
+
 Each line of the durations table is pytest's own (``--durations=0``): ``call``, ``setup`` and ``teardown``
 phases separately; the totals sum them per phase.
 
@@ -43,6 +47,12 @@ def parse_durations(text: str) -> list[tuple[float, str, str]]:
     return sorted(rows, key=lambda r: -r[0])
 
 
+def _workers(args: list[str]) -> int:
+    """The pytest-xdist workers ``args`` ask for (``-n auto``: one per core; no ``-n``: 1)."""
+    n = args[args.index("-n") + 1] if "-n" in args[:-1] else "1"
+    return (os.cpu_count() or 1) if n in ("auto", "logical") else int(n)
+
+
 def run(args: list[str]) -> dict:
     """Run pytest with ``args`` and ``--durations=0``; its wall time, CPU seconds and durations table."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -59,6 +69,8 @@ def run(args: list[str]) -> dict:
             "cores": os.cpu_count() or 1, "load_avg_1min": os.getloadavg()[0],
             "phase_totals_s": {p: sum(r[0] for r in rows if r[1] == p) for p in ("setup", "call", "teardown")},
             "durations": [{"seconds": s, "phase": p, "test": t} for s, p, t in rows],
+            "schedule": simulated_schedule(module_seconds([{"seconds": s, "phase": p, "test": t} for s, p, t in rows]),
+                                           _workers(args)),
             "tail": proc.stdout[-3000:] if proc.returncode else ""}
 
 
@@ -71,6 +83,23 @@ def module_seconds(durations: list[dict]) -> dict[str, float]:
     return {m: round(s, 2) for m, s in sorted(total.items(), key=lambda kv: -kv[1])}
 
 
+def simulated_schedule(seconds: dict[str, float], workers: int) -> dict:
+    """The schedule tests/conftest.py asks for, replayed on ``seconds`` (per module): units (a module, or a shared
+    group) longest first, each to the worker that is free first. Its busiest worker's seconds are the run's
+    critical path apart from start-up; the spread between the workers is the end's idle time."""
+    sys.path.insert(0, str(ROOT))
+    from tests.conftest import _unit
+    units: dict[str, float] = {}
+    for module, s in seconds.items():
+        units[_unit(module)] = units.get(_unit(module), 0.0) + s
+    load = [0.0] * max(1, workers)
+    for s in sorted(units.values(), reverse=True):
+        load[load.index(min(load))] += s
+    longest = max(units, key=units.get) if units else ""
+    return {"workers_s": sorted((round(x, 1) for x in load), reverse=True), "longest_unit": longest,
+            "longest_unit_s": round(units.get(longest, 0.0), 1)}
+
+
 def report(res: dict, top: int) -> str:
     cpu = res["user_s"] + res["sys_s"]
     target = BEFORE_WALL_S * TARGET_FRACTION
@@ -80,6 +109,9 @@ def report(res: dict, top: int) -> str:
              (f"target: idle wall <= {TARGET_FRACTION} x {BEFORE_WALL_S:.0f} s = {target:.0f} s"
               f" (cpu/cores is its lower bound: {cpu / res['cores'] / BEFORE_WALL_S:.2f} x before)"),
              "per phase: " + ", ".join(f"{p} {s:.0f} s" for p, s in res["phase_totals_s"].items()),
+             (f"schedule replayed on these module seconds: workers {res['schedule']['workers_s']} s (the busiest is"
+              f" the critical path; wall minus it: start-up, collection, waiting), longest unit"
+              f" {res['schedule']['longest_unit']} {res['schedule']['longest_unit_s']} s"),
              f"the {top} slowest phases:"]
     lines += [f"  {d['seconds']:7.2f}s {d['phase']:<8} {d['test']}" for d in res["durations"][:top]]
     if res["exit_code"]:
