@@ -45,6 +45,10 @@ def symbolic_zero(expr, tol: CompareOptions = COMPARE) -> bool:
     """True when a cheap symbolic pipeline reduces ``expr`` to 0 (False means: not shown)."""
     if expr == 0:
         return True
+    if tol.expand_max_ops <= 0:
+        # numbers only: just an atom (no operation) would pass the size gate below, and an atom other than 0
+        # never reduces to 0; count_ops would walk the whole tree to find that out
+        return False
     if sp.count_ops(expr) > tol.expand_max_ops:
         return False
     t = sp.expand(expr)
