@@ -17,10 +17,17 @@ bisection's ``confirm_factor``) is a **confirmed witness** when, for one known c
    converged by the campaigns' own convergence rule (a class whose max|e*| is below conv_tol there counts as
    converged, as every screen counts it);
 3. the run **stays on that member**: at each of ``samples`` equally spaced times of the second half of the replay's
-   window, [(1 + f) T / 2, f T], under one relabelling of the agents (the one that matches the end), every edge's
-   mu is within ``match_tol`` x d_nom of the member's and every saturated edge's ln(s)/lambda within ``sat_tol``
-   of its bound; the distance at the end is at most ``grow_tol`` x d_nom above the distance at the first of those
-   times (approaching or holding, not leaving); and max|e| >= conv_tol on the whole window [T, f T].
+   window, [(1 + f) T / 2, f T], under one relabelling of the agents (the one that matches the end), the run's
+   graph is the class's (every class edge an edge of the run and no other: the complete graph for Theorem 1; for
+   a switching run its final graph, the same at every sample), every edge's mu is within ``match_tol`` x d_nom of
+   the member's and every saturated edge's ln(s)/lambda within ``sat_tol`` of its bound; the distance at each
+   sample is at most ``grow_tol`` x d_nom above the smallest distance at the samples before it (approaching or
+   holding at every sample, not leaving and coming back); and max|e| >= conv_tol on the whole window [T, f T].
+
+The run's states are read by a *pair-state reader* ``pair_states(z, n, field, lam, d_nom) -> (mu (M,),
+ln(s)/lambda (M,), active (M,) bool)`` over the M pairs of K_N in sorted order: :func:`complete_pair_states` for the
+complete graph's batch layout (every pair an edge), :meth:`.switching_end_states.SwitchingEnds.pair_states` for a
+switching run's (its 0/1 mask); :func:`pair_states_of` picks a problem's.
 
 What this is not: a proof that the unicycle stays for ever (the holonomic linearisation's zero eigenvalues and the
 unicycle's own certify no basin); it is evidence on the long replay that rests on a computed, certified, attracting
@@ -41,8 +48,8 @@ from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import closed_form_match
 from proofs_numeric.searches.undecided import end_state
 
-__all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "class_end_row", "confirm_by_class",
-           "max_e_star", "member_evidence"]
+__all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "class_end_row",
+           "complete_pair_states", "confirm_by_class", "max_e_star", "member_evidence", "moving_away", "pair_states_of"]
 
 
 @dataclass(frozen=True)
@@ -57,7 +64,8 @@ class ClassConfirm(Validated):
     sat_tol : float
         1 - mode ln(s)/lambda on the saturated edges at most this at every path sample.
     grow_tol : float
-        The distance at the end may exceed the distance at the first path sample by at most this (units of d_nom).
+        The distance at a path sample may exceed the smallest distance at the samples before it by at most this
+        (units of d_nom; 0: the distance never grows from one sample to a later one).
     samples : int
         Path samples on the second half of the replay's window.
     seeded : int
@@ -84,6 +92,27 @@ class ClassConfirm(Validated):
     recheck_replays: int = checked(8, at_least(0))
     seeded_scale: tuple = (0.9, 1.2)
     seeded_jitter: float = checked(0.01, at_least(0))
+
+    @property
+    def recheck_starts(self) -> int:
+        """Starts per class when the clear end is searched again (``recheck``, else ``seeded``'s; 0: no recheck)."""
+        return self.recheck or self.seeded
+
+    def text(self) -> str:
+        """The rule in words (part of :meth:`.thresholds.DecisionRule.text`)."""
+        return ("a long replay the trap rule leaves undecided is a hit too when, under one relabelling of the agents, "
+                "its graph is the graph of a trapping class (Theorem 1: the complete graph; a switching run: its final "
+                "graph, the same at every path sample) and it stays within "
+                f"{self.match_tol:g} d_nom on every edge of the class's certified (arb) attracting member with "
+                f"max|e*| >= conv_tol at {self.samples} times of its second half, at no sample more than "
+                f"{self.grow_tol:g} d_nom farther than at the nearest earlier one"
+                + (f"; at a lambda still without a hit, {self.seeded} starts near each such class (inside the sampling "
+                   "box, under the sampling's own conditions: a switching start whose G(t0) is not connected is "
+                   "rejected; never part of a bound) are screened and their candidates replayed the same way"
+                   if self.seeded else "")
+                + (f"; once the bisection stops its clear end is searched so again with {self.recheck_starts} starts "
+                   "per class (a class found after that lambda was cleared): a hit moves the lower end there and the "
+                   "bisection goes on above it" if self.recheck_starts else ""))
 
 
 @dataclass(frozen=True)
@@ -137,26 +166,51 @@ def member_evidence(kc, lam: float) -> dict:
     return out
 
 
-def _perms_matching(kc, Xc: np.ndarray, mu: np.ndarray, frac: np.ndarray, n: int, d_nom: float,
+def complete_pair_states(z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float) -> tuple:
+    """(mu (M,), ln(s)/lambda (M,), active (M,) bool) of one state (3N + M,) of the complete graph's batch layout
+    (x, y, theta, d on the pairs of K_N in sorted order): every pair is an edge."""
+    _X, mu, frac = end_state(z, n, field_name, lam, d_nom)
+    return mu, frac, np.ones(mu.size, dtype=bool)
+
+
+def pair_states_of(problem):
+    """The pair-state reader of a threshold problem's replay states (module docstring): its end-state
+    classifier's ``pair_states`` where it has one (a switching run carries its graph), else the complete graph's."""
+    return getattr(getattr(problem, "end_states", None), "pair_states", None) or complete_pair_states
+
+
+def _is_class_graph(prob, act: np.ndarray) -> bool:
+    """Could the run's graph (``act`` over the pairs of K_N) be the class's, up to relabelling (edge count)?"""
+    return len(prob.edges) == int(np.sum(act))
+
+
+def _perms_matching(kc, Xc: np.ndarray, mu: np.ndarray, frac: np.ndarray, act: np.ndarray, n: int, d_nom: float,
                     rule: ClassConfirm):
-    """Relabellings (class agent a -> run agent perm[a]) under which the run's state matches the member."""
+    """Relabellings (class agent a -> run agent perm[a]) under which the run's state matches the member: the
+    class's edges are the run's (``act``; same count, so no other), within the tolerances."""
     prob = kc.seed.problem
+    if not _is_class_graph(prob, act):
+        return
     modes = np.asarray(prob.modes)
     sat = modes != REST
     mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in prob.edges])
     index = {e: k for k, e in enumerate(itertools.combinations(range(n), 2))}
     for perm in itertools.permutations(range(n)):
         ks = np.array([index[tuple(sorted((perm[i], perm[j])))] for i, j in prob.edges])
+        if not act[ks].all():
+            continue
         dist = float(np.max(np.abs(mu[ks] - mu_c)))
         if dist <= rule.match_tol * d_nom and (not sat.any() or np.max(1.0 - modes[sat] * frac[ks][sat]) <= rule.sat_tol):
             yield perm, ks, dist
 
 
 def confirm_by_class(path, n: int, field_name: str, lam: float, d_nom: float, known, rule: ClassConfirm, *,
-                     conv_tol: float) -> ClassVerdict:
+                     conv_tol: float, pair_states=complete_pair_states) -> ClassVerdict:
     """Is the replay whose ``path`` (:class:`.trapped_runs.ReplayPath`: states on the second half of its window,
     the last its end) a witness trapped on a certified attracting member of a class of ``known``? (module
-    docstring; the classes must be of the complete graph on ``n`` agents, the batch layout's edges)."""
+    docstring; ``pair_states`` reads the path's states: the complete graph's batch layout by default, a switching
+    run's with :meth:`.switching_end_states.SwitchingEnds.pair_states`; only classes whose graph is the run's
+    final graph under some relabelling can match)."""
     if path is None:
         return ClassVerdict(False, "the replay failed")
     Z = np.asarray(path.Z, float)
@@ -164,9 +218,9 @@ def confirm_by_class(path, n: int, field_name: str, lam: float, d_nom: float, kn
         return ClassVerdict(False, "the replay's states are not finite")
     if not path.m_min >= conv_tol:
         return ClassVerdict(False, f"max|e| falls below conv_tol = {conv_tol:g} on the window ({path.m_min:.3g})")
-    states = [end_state(Z[:, k], n, field_name, lam, d_nom)[1:] for k in range(Z.shape[1])]
+    states = [pair_states(Z[:, k], n, field_name, lam, d_nom) for k in range(Z.shape[1])]
     reasons = []
-    for kc in (c for c in known if c.seed.n == n and len(c.seed.problem.edges) == n * (n - 1) // 2):
+    for kc in (c for c in known if c.seed.n == n and _is_class_graph(c.seed.problem, states[-1][2])):
         got = kc.at(lam)
         if got is None or got[0] == "ghost" or next(_perms_matching(kc, got[1], *states[-1], n, d_nom, rule),
                                                     None) is None:
@@ -190,36 +244,54 @@ def confirm_by_class(path, n: int, field_name: str, lam: float, d_nom: float, kn
             "path_times": [float(t) for t in path.t], "m_min_on_window": float(path.m_min),
             "certificate": {k: cert[k] for k in ("status", "lambda", "box_radius", "margins")},
             "max_real_nonzero": lin["max_real_nonzero"], "attracting_holonomic": lin["attracting_holonomic"],
-            "rule": f"stays within {rule.match_tol:g} d_nom of the certified attracting member on every edge at "
-                    f"{Z.shape[1]} times of the second half of the long replay (s within {rule.sat_tol:g} of its "
-                    f"bound), not moving away; certified max|e*| >= {e_max:.4g} >= conv_tol"})
+            "rule": f"on the class's graph and within {rule.match_tol:g} d_nom of the certified attracting member "
+                    f"on every edge at {Z.shape[1]} times of the second half of the long replay (s within "
+                    f"{rule.sat_tol:g} of its bound), at no sample farther than {rule.grow_tol:g} d_nom beyond the "
+                    f"nearest earlier one; certified max|e*| >= {e_max:.4g} >= conv_tol"})
     return ClassVerdict(False, "; ".join(reasons) or "the replay's end matches no known class at lambda")
 
 
 def _stays(kc, Xc: np.ndarray, states: list, n: int, d_nom: float, rule: ClassConfirm):
     """The relabelling matching the end under which every path sample matches too, with the distances; else why
     not."""
-    mu_end, frac_end = states[-1]
+    mu_end, frac_end, act_end = states[-1]
+    if any(not np.array_equal(act, act_end) for _mu, _f, act in states):
+        # an edge joined on the second half: the run is not on its final graph there
+        return "the run's graph changes on the path"
     why = "no relabelling matches every path sample"
-    for perm, ks, _d in _perms_matching(kc, Xc, mu_end, frac_end, n, d_nom, rule):
+    for perm, ks, _d in _perms_matching(kc, Xc, mu_end, frac_end, act_end, n, d_nom, rule):
         prob = kc.seed.problem
         modes = np.asarray(prob.modes)
         sat = modes != REST
         mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in prob.edges])
-        dist = [float(np.max(np.abs(mu[ks] - mu_c))) for mu, _f in states]
-        short = [float(np.max(1.0 - modes[sat] * f[ks][sat])) if sat.any() else 0.0 for _mu, f in states]
+        dist = [float(np.max(np.abs(mu[ks] - mu_c))) for mu, _f, _a in states]
+        short = [float(np.max(1.0 - modes[sat] * f[ks][sat])) if sat.any() else 0.0 for _mu, f, _a in states]
         if max(dist) > rule.match_tol * d_nom or max(short) > rule.sat_tol:
             continue
-        if dist[-1] > dist[0] + rule.grow_tol * d_nom:
-            why = f"the run moves away from the member on the path ({dist[0]:.3g} -> {dist[-1]:.3g})"
+        away = moving_away(dist, rule.grow_tol * d_nom)
+        if away is not None:
+            why = (f"the run moves away from the member on the path (sample {away}: {dist[away]:.3g} after "
+                   f"{min(dist[:away]):.3g} at an earlier one; distances {', '.join(f'{x:.3g}' for x in dist)})")
             continue
         return {"perm": perm, "dist": dist}
     return why
 
 
+def moving_away(dist, tol: float) -> int | None:
+    """The first sample whose distance exceeds the smallest distance at the samples before it by more than ``tol``
+    (a run that leaves the member between the first sample and the last, or drifts off at the end), else None."""
+    low = math.inf
+    for k, x in enumerate(dist):
+        if x > low + tol:
+            return k
+        low = min(low, x)
+    return None
+
+
 def attracting_alive(known, n: int, lam: float, conv_tol: float) -> list:
-    """The classes of ``known`` on n agents whose member at ``lam`` passes conditions 1 and 2 (module docstring)."""
-    return [kc for kc in known if kc.seed.n == n and len(kc.seed.problem.edges) == n * (n - 1) // 2
+    """The classes of ``known`` on n agents whose member at ``lam`` passes conditions 1 and 2 (module docstring),
+    on any graph (a static run's classes are the complete graph's; a switching run's are of its final graph)."""
+    return [kc for kc in known if kc.seed.n == n
             for ev in [member_evidence(kc, lam)]
             if ev["ok"] and ev["certificate"]["margins"].get("sat_e_max_lower", 0.0) >= conv_tol]
 

@@ -94,6 +94,16 @@ class SwitchingEnds:
         zs[3 * self.n:][~act] = d_nom
         return zs, act
 
+    def pair_states(self, z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float) -> tuple:
+        """(mu (M,), ln(s)/lambda (M,), active (M,) bool) of one batch column ``z`` (3N + 2M,) over the pairs of
+        K_N: what the class confirmation of a switching replay reads (:mod:`.class_confirm`; an inactive pair's
+        s is 1, never at a bound)."""
+        if n != self.n:
+            raise ValueError(f"switching states of {self.n} agents read as {n}")
+        zs, act = self.split(z, d_nom)
+        _X, mu, frac = end_state(zs, n, field_name, lam, d_nom)
+        return mu, frac, act
+
     def batch_state(self, tr, d_nom: float, at: int = -1) -> np.ndarray:
         """The batch column (3N + 2M,) of a reference trajectory's sample ``at`` (its ``edges`` are the pairs that
         were ever edges; d is NaN where a pair is not active): what :func:`.trapped_runs.confirm_trapped_end`

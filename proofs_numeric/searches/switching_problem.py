@@ -18,13 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from functools import cached_property
 
-from flexflock_base.errors import InvalidArgument
 from proofs_numeric.core.search_space import Variant
 from proofs_numeric.model.spaces import radius_rational_space
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.switching_batch import SwitchingBatch
 from proofs_numeric.searches.switching_end_states import SwitchingEnds, switching_ends
-from proofs_numeric.searches.trapped_runs import confirm_trapped_end
+from proofs_numeric.searches.trapped_runs import confirm_trapped_end, confirm_trapped_path
 
 __all__ = ["SwitchingProblem"]
 
@@ -50,19 +49,21 @@ class SwitchingProblem(StaticProblem):
         :mod:`.switching_end_states`)."""
         return switching_ends(self.batch)
 
+    def _state_of(self):
+        d_nom = self.batch.base.d_nom
+        return lambda tr, k: self.end_states.batch_state(tr, d_nom, k)
+
     def replay_end(self, lam: float, u) -> tuple:
         """(:meth:`replay`'s assessment, the replay's end state in the switching batch's layout (3N + 2M,): x, y,
         theta, d and the 0/1 mask over the pairs of K_N, or None)."""
-        d_nom = self.batch.base.d_nom
-        return confirm_trapped_end(self.batch.scenario(u, lam), self.T, self.rule,
-                                   state_of=lambda tr, k: self.end_states.batch_state(tr, d_nom, k))
+        return confirm_trapped_end(self.batch.scenario(u, lam), self.T, self.rule, state_of=self._state_of())
 
     def replay_path(self, lam: float, u, n_path: int) -> tuple:
-        """Not for switching runs: the class confirmation of a witness (``DecisionRule.by_class``,
-        :func:`.class_confirm.confirm_by_class`) reads the complete graph's static layout, a switching replay's
-        states carry their own graph (:meth:`replay_end`); refused rather than misread."""
-        raise InvalidArgument("class confirmation (DecisionRule.by_class) is not available for switching runs: "
-                              "confirm_by_class reads the complete graph's batch layout")
+        """(:meth:`replay`'s assessment, :class:`~.trapped_runs.ReplayPath` of the replay's window's second half in
+        the switching batch's layout, each sample with its graph, or None): what the class confirmation of a
+        witness reads (``DecisionRule.by_class``, :func:`.class_confirm.confirm_by_class` with
+        :meth:`.switching_end_states.SwitchingEnds.pair_states`: the class of the run's final graph)."""
+        return confirm_trapped_path(self.batch.scenario(u, lam), self.T, self.rule, n_path, state_of=self._state_of())
 
     def describe(self) -> dict:
         b = self.batch

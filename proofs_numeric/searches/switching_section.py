@@ -17,6 +17,7 @@ import time
 from dataclasses import asdict, dataclass, field
 
 from proofs_numeric.core.profiles import Horizon, RunProfile
+from proofs_numeric.searches.class_confirm import ClassConfirm
 from proofs_numeric.searches.shrink import ShrinkOptions
 from proofs_numeric.searches.switching_problem import SwitchingProblem
 from proofs_numeric.searches.targeted import CrossEntropy
@@ -73,7 +74,8 @@ SWITCHING_PROFILES = {
     # bracket reach Theorem 1's full width
     "full": SwitchingThresholdProfile(tuple((n, "quadratic") for n in range(4, 7)),
                                       DecisionRule(n_uniform=96, n_above=192, rel_width=0.005,
-                                                   targeted=CrossEntropy(budget=64), undecided=UndecidedRule()),
+                                                   targeted=CrossEntropy(budget=64), undecided=UndecidedRule(),
+                                                   by_class=ClassConfirm(seeded=16, recheck=128)),
                                       lam_hi=1.2,
                                       # Theorem 1's full screening horizon: the trap rule's windows scale with T,
                                       # and the full campaigns' T = 150 would cost 2.5x per run for the same rule

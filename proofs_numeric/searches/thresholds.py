@@ -41,6 +41,7 @@ from proofs_numeric.searches.class_confirm import (
     attracting_alive,
     class_end_row,
     confirm_by_class,
+    pair_states_of,
 )
 from proofs_numeric.searches.class_seeded import ClassSearch, class_search, class_starts, witness_classes
 from proofs_numeric.searches.targeted import CrossEntropy, targeted_search
@@ -140,15 +141,7 @@ class DecisionRule:
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
-                + (f"; a long replay the trap rule leaves undecided is a hit too when it stays within "
-                   f"{self.by_class.match_tol:g} d_nom of a certified (arb) attracting member of a trapping class "
-                   f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half"
-                   + (f"; at a lambda still without a hit, {self.by_class.seeded} starts near each such class "
-                      "(inside the sampling box, never part of a bound) are screened and their candidates replayed "
-                      f"the same way, and once the bisection stops its clear end is searched so again with "
-                      f"{self.by_class.recheck or self.by_class.seeded} starts (a class found after that lambda was "
-                      "cleared): a hit moves the lower end there and the bisection goes on "
-                      "above it" if self.by_class.seeded else "") if self.by_class else "")
+                + (f"; {self.by_class.text()}" if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
@@ -447,7 +440,8 @@ def _decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: bo
         if kind is not None and KINDS[kind]:
             return replace(a, status="undecided")
     elif a.status == "undecided" and path is not None:
-        v = confirm_by_class(path, n, fld, lam, d_nom, known, rule.by_class, conv_tol=problem.rule.conv_tol)
+        v = confirm_by_class(path, n, fld, lam, d_nom, known, rule.by_class, conv_tol=problem.rule.conv_tol,
+                             pair_states=pair_states_of(problem))
         if v.confirmed:
             return ClassConfirmed(a, v)
     return a
@@ -579,12 +573,12 @@ def recheck_clear_end(problem, hi: float, rule: DecisionRule, rng: np.random.Gen
     None where it does not apply (no ``rule.by_class.seeded``, no such class). Its starts are never part of a
     bound, so a miss leaves ``hi`` as it was; a hit is a confirmed witness at ``hi``."""
     bc = rule.by_class
-    if bc is None or not (bc.recheck or bc.seeded) or not known or not hasattr(problem, "evaluate_ends"):
+    if bc is None or not bc.recheck_starts or not known or not hasattr(problem, "evaluate_ends"):
         return None
     if not attracting_alive(known, problem.n, hi, problem.rule.conv_tol):
         return None
     u, n_starts, n_s, n_r, w = seeded_near_classes(problem, hi, rule, rng.spawn(1)[0], known,
-                                                   starts=bc.recheck or bc.seeded, replays=bc.recheck_replays)
+                                                   starts=bc.recheck_starts, replays=bc.recheck_replays)
     return Decision(hi, u is not None, 0, 0, 0, n_starts, n_s + n_r, u, w)
 
 

@@ -119,6 +119,10 @@ def test_refused_when_moving_away_or_off_the_member_or_converged(attracting):
     away = _path(attracting, lam, offsets=(0.0005, 0.001, 0.002, 0.003, 0.004))
     v = _confirm(attracting, lam, away)
     assert not v.confirmed and "moves away" in v.reason
+    # leaves in the middle and comes back: the end nearer than the first sample, the samples between farther
+    back = _path(attracting, lam, offsets=(0.002, 0.001, 0.004, 0.003, 0.0009))
+    v = _confirm(attracting, lam, back)
+    assert not v.confirmed and "moves away" in v.reason
     off = _path(attracting, lam, offsets=(0.004, 0.003, 0.03, 0.001, 0.0005))    # one sample 0.03 d_nom off
     assert not _confirm(attracting, lam, off).confirmed
     low = _path(attracting, lam, m_min=0.5 * CONV)      # max|e| dipped below conv_tol on the window

@@ -139,14 +139,3 @@ def test_a_ghost_run_whose_s_stopped_short_of_its_bound_is_classified(known):
     off = _column(_X(math.log(2) / 2), lam, saturated=False)
     off[3 * N + PAIRS.index((0, 2))] = DN + 2 * np.arctanh(0.3)   # the long edge: s inside, e = mu - d_nom s >> 0
     assert ENDS.classify_runs(off[:, None], N, "quadratic", lam, DN, known, UndecidedRule()) == [None]
-
-
-def test_a_switching_problem_refuses_class_confirmation():
-    from flexflock_base.errors import InvalidArgument
-    from proofs_numeric.core.profiles import Horizon
-    from proofs_numeric.searches.switching_problem import SwitchingProblem
-
-    p = SwitchingProblem(4, "quadratic", Horizon(60.0, 121))
-    assert isinstance(p.end_states, SwitchingEnds) and p.end_states.potential == "rational_barrier"
-    with pytest.raises(InvalidArgument, match="by_class"):
-        p.replay_path(0.3, [0.5] * 12, 3)
