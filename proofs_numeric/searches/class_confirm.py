@@ -65,7 +65,11 @@ class ClassConfirm(Validated):
         1 - mode ln(s)/lambda on the saturated edges at most this at every path sample.
     grow_tol : float
         The distance at a path sample may exceed the smallest distance at the samples before it by at most this
-        (units of d_nom; 0: the distance never grows from one sample to a later one).
+        (units of d_nom; 1/20 of ``match_tol``). Why not 0: the distance (max over the edges of |mu - mu*|) is no
+        Lyapunov function of the unicycles, which reach the member along their headings; the class-confirmed
+        witnesses of session 24's full run wobble by 2e-5 ... 2e-4 d_nom on their way in (N = 4, 0.27339:
+        1.23e-4, 1.04e-4, 1.43e-4, 1.27e-4, 1.12e-4 in mu), while the one that drifts off (N = 5 quadratic,
+        0.30776: 1.24e-3, 2.15e-3, 2.49e-3, 3.77e-3 after 7.5e-3) grows by 1.3e-3 d_nom and is refused.
     samples : int
         Path samples on the second half of the replay's window.
     seeded : int
@@ -84,7 +88,7 @@ class ClassConfirm(Validated):
 
     match_tol: float = checked(0.01, greater(0))
     sat_tol: float = checked(0.05, interval(0, 1))
-    grow_tol: float = checked(0.0, at_least(0))
+    grow_tol: float = checked(5e-4, at_least(0))
     samples: int = checked(5, at_least(2))
     seeded: int = checked(0, at_least(0))
     seeded_replays: int = checked(2, at_least(0))
