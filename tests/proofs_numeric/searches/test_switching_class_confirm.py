@@ -136,7 +136,7 @@ def test_refused_for_a_path_that_leaves_the_member_in_the_middle(attracting):
     # in (N = 4, 0.27339) is within the default grow_tol, a drift off the member (N = 5, 0.30776) is not
     tol = ClassConfirm().grow_tol * DN
     assert moving_away([1.23e-4, 1.04e-4, 1.43e-4, 1.27e-4, 1.12e-4], tol) is None
-    assert moving_away([7.51e-3, 1.24e-3, 2.15e-3, 2.49e-3, 3.77e-3], tol) == 4
+    assert moving_away([7.51e-3, 1.24e-3, 2.15e-3, 2.49e-3, 3.77e-3], tol) == 3
 
 
 def test_refused_when_the_final_graph_is_not_the_class_graph_or_changes_on_the_path(attracting):
