@@ -116,7 +116,10 @@ class ClassConfirm(Validated):
                    if self.seeded else "")
                 + (f"; once the bisection stops its clear end is searched so again with {self.recheck_starts} starts "
                    "per class (a class found after that lambda was cleared): a hit moves the lower end there and the "
-                   "bisection goes on above it" if self.recheck_starts else ""))
+                   "bisection goes on above it; if the bracket is then still wider than its target (undecided lambdas "
+                   "between), the lower end that would close it, lambda_c_hi (1 - target width), is searched so with "
+                   "the same starts near each class confirmable there: a hit moves the lower end there"
+                   if self.recheck_starts else ""))
 
 
 @dataclass(frozen=True)

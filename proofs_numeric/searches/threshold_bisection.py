@@ -15,7 +15,7 @@ from proofs_numeric.searches.threshold_decider import replay_best
 from proofs_numeric.searches.threshold_ends import end_counts
 from proofs_numeric.searches.threshold_outcome import Decision, Threshold
 from proofs_numeric.searches.threshold_rule import DecisionRule
-from proofs_numeric.searches.threshold_seeded import recheck_clear_end
+from proofs_numeric.searches.threshold_seeded import lift_lower_end, recheck_clear_end
 
 __all__ = ["bisect_threshold", "class_row", "verify_above"]
 
@@ -91,6 +91,13 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DEFAULT_RULE, 
         climbing = False
         if steps >= rule.max_steps:   # every pass of the inner loop takes a step: this ends
             break
+    # still too wide, the lambdas between undecided (runs held near a class's end): the lower end that would close
+    # the bracket is searched near the attracting classes confirmable there
+    up = lift_lower_end(problem, lo, hi, rule, rng, known) if hi - lo > rule.rel_width * hi else None
+    if up is not None:
+        decisions.append(up)
+        if up.hit:
+            lo, lo_source = up.lam, "witness"
     sims = sum(x.simulations for x in decisions) + class_sims[0]
     above = verify_above(problem, hi, lam_hi, rule, rng, known)
     sims += above.simulations

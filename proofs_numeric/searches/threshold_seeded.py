@@ -14,7 +14,7 @@ from proofs_numeric.searches.threshold_ends import end_labels
 from proofs_numeric.searches.threshold_outcome import Decision
 from proofs_numeric.searches.threshold_rule import DecisionRule
 
-__all__ = ["recheck_clear_end", "seeded_near_classes"]
+__all__ = ["lift_lower_end", "recheck_clear_end", "seeded_near_classes"]
 
 
 def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, known: list, *,
@@ -66,3 +66,21 @@ def recheck_clear_end(problem, hi: float, rule: DecisionRule, rng: np.random.Gen
     u, n_starts, n_s, n_r, w = seeded_near_classes(problem, hi, rule, rng.spawn(1)[0], known,
                                                    starts=bc.recheck_starts, replays=bc.recheck_replays)
     return Decision(hi, u is not None, 0, 0, 0, n_starts, n_s + n_r, u, w)
+
+
+def lift_lower_end(problem, lo: float, hi: float, rule: DecisionRule, rng: np.random.Generator,
+                   known: list) -> Decision | None:
+    """The class-seeded search at the lower end that would close the bracket, hi (1 - rel_width), once the
+    bisection has stopped with [lo, hi] still too wide because the lambdas between are undecided (runs held near a
+    class end, which the trap rule cannot confirm and the uniform bisection stops short of: Theorem 2 at N = 6),
+    when a certified attracting class is confirmable there (:func:`.class_confirm.attracting_alive`); None where it
+    does not apply. Its starts are never part of a bound; a hit is a confirmed witness there and moves the lower
+    end up to it (the same starts and replays per class as :func:`recheck_clear_end`)."""
+    bc = rule.by_class
+    lam = hi * (1.0 - rule.rel_width * (1.0 - 1e-6))
+    if (bc is None or not bc.recheck_starts or not known or not hasattr(problem, "evaluate_ends")
+            or not (lo < lam < hi) or not attracting_alive(known, problem.n, lam, problem.rule.conv_tol)):
+        return None
+    u, n_starts, n_s, n_r, w = seeded_near_classes(problem, lam, rule, rng.spawn(1)[0], known,
+                                                   starts=bc.recheck_starts, replays=bc.recheck_replays)
+    return Decision(lam, u is not None, 0, 0, 0, n_starts, n_s + n_r, u, w)

@@ -253,3 +253,57 @@ def test_the_full_switching_profile_confirms_by_class_and_its_rule_says_how():
     assert "searched so again with 128" in ClassConfirm(recheck=128).text()
     assert "searched so again" not in ClassConfirm().text()
     assert SWITCHING_PROFILES["quick"].rule.by_class is None
+
+
+def test_the_lower_end_that_would_close_the_bracket_is_searched_near_a_confirmable_class(attracting):
+    from proofs_numeric.searches.threshold_seeded import lift_lower_end
+    rule = _rule(4)                                   # rel_width 0.02
+    hi = LAM / (1 - rule.rel_width)                   # the lower end that closes [., hi] is LAM
+    d = lift_lower_end(_Switching(_path(attracting, LAM), calls=1), 0.30, hi, rule, np.random.default_rng(0),
+                       [attracting])
+    assert d is not None and d.hit and d.lam == pytest.approx(LAM, rel=1e-6) and d.lam < hi
+    assert hi - d.lam <= rule.rel_width * hi and d.n_uniform == 0 and d.n_targeted == 4
+    assert d.witness["confirmed_by"] == "class"
+    # nothing to search: the lower end already there, no class known, no recheck budget, or the class not
+    # confirmable at that lambda (its certified max|e*| below conv_tol near its end, 0.3153; past its end)
+    prob = _Switching(_path(attracting, LAM), calls=1)
+    assert lift_lower_end(prob, LAM + 1e-4, hi, rule, np.random.default_rng(0), [attracting]) is None
+    assert lift_lower_end(prob, 0.30, hi, rule, np.random.default_rng(0), []) is None
+    from proofs_numeric.searches.thresholds import DecisionRule
+    assert lift_lower_end(prob, 0.30, hi, DecisionRule(targeted=None, undecided=rule.undecided,
+                                                       by_class=ClassConfirm()), np.random.default_rng(0),
+                          [attracting]) is None
+    for lam in (0.3153, attracting.end + 1e-4):
+        assert lift_lower_end(prob, 0.30, lam / (1 - rule.rel_width), rule, np.random.default_rng(0),
+                              [attracting]) is None
+
+
+def test_a_bisection_stopped_by_undecided_lambdas_below_its_clear_end_is_closed_by_a_hit_there(monkeypatch):
+    """Uniform starts fail below 0.30, the lambdas in [0.30, 0.304) are undecided (held near a class's end),
+    0.304 and above are clear: the bisection stops with the undecided lambdas between (too wide for 1 %); the
+    search at hi (1 - 1 %) closes it when it hits (decide, the recheck, the final sample stubbed: the loop alone)."""
+    from proofs_numeric.searches import threshold_bisection as th
+
+    def decide(problem, lam, rule, rng, seeds, classes=(), known=None, ends_out=None):
+        hit = lam < 0.30
+        return th.Decision(lam, hit, 8, 8 if 0.30 <= lam < 0.304 else 0, 0, 0, 8, [0.5] * 3 if hit else None)
+
+    lifted = []
+
+    def lift(problem, lo, hi, rule, rng, known):
+        lifted.append((lo, hi))
+        lam = hi * (1 - rule.rel_width * (1 - 1e-6))
+        return th.Decision(lam, True, 0, 0, 0, 4, 4, [0.5] * 3)
+
+    monkeypatch.setattr(th, "decide", decide)
+    monkeypatch.setattr(th, "recheck_clear_end", lambda *a: None)
+    monkeypatch.setattr(th, "verify_above", lambda problem, hi, lam_hi, rule, rng, known: th.Decision(hi, False, 8, 0, 0, 0, 8))
+    prob = SimpleNamespace(lambda_star=0.2, n=N, rule=TRAP)
+    rule = th.DecisionRule(n_uniform=8, n_above=8, targeted=None, n_carried=0, rel_width=0.01)
+    monkeypatch.setattr(th, "lift_lower_end", lambda *a: None)
+    got = th.bisect_threshold(prob, 0.6, rule)
+    assert got.status == "inconclusive" and "undecided lambdas" in got.reason and got.lo < 0.30 and got.hi >= 0.304
+    monkeypatch.setattr(th, "lift_lower_end", lift)
+    got = th.bisect_threshold(prob, 0.6, rule)
+    assert got.status == "bracketed" and got.lo_source == "witness" and len(lifted) == 1
+    assert got.lo == got.decisions[-1].lam and got.hi - got.lo <= 0.01 * got.hi and got.hi >= 0.304
