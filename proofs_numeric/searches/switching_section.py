@@ -6,7 +6,7 @@ shrunk (:mod:`.threshold_witness`).
 Quick: N = 4, quadratic field, bracket <= 4 % relative (a switching run costs several static ones:
 the joining edge's potential sets off stiff, fast motion), 48 uniform starts per lambda and 64 above the bracket,
 a cross-entropy search of 16 simulations per clear lambda (N = 5, with 24 and 48, is in the full profile only:
-the quick budget). Full: N = 4 ... 6, quadratic, <= 0.5 %, 96 and 192, on Theorem 1's full screening horizon
+the quick budget). Full: N = 4 ... 7, quadratic, <= 0.5 %, 96 and 192, on Theorem 1's full screening horizon
 T = 60, undecided runs classified against the trapping classes of their final graph (:mod:`.switching_end_states`;
 the quick profile does not classify); run on its own by ``flexflock thresholds --profile full --theorem 2`` (one Dask task per N,
 :mod:`.threshold_run`).
@@ -56,7 +56,7 @@ class SwitchingThresholdProfile:
 
 SWITCHING_PROFILES = {
     # quick: N = 4 only -- N = 5 cost 13.5 CPU s of the quick ledger's 37 s of thresholds (issue 22's budget: the
-    # quick profile adds at most 45 s to a cold make verify); it is bracketed by the full profile (N = 4 ... 6), and
+    # quick profile adds at most 45 s to a cold make verify); it is bracketed by the full profile (N = 4 ... 7), and
     # the ledger lists it under "thresholds_full_only" so that the report says where it is
     "quick": SwitchingThresholdProfile(((4, "quadratic"),),
                                        DecisionRule(n_uniform=24, n_above=48, rel_width=0.04, max_replays=2,
@@ -72,7 +72,8 @@ SWITCHING_PROFILES = {
     # full: undecided runs classified against the trapping classes of their final graph (the collinear triple of
     # the rational barrier held 26 of 96 N = 5 starts undecided at lambda = 0.3174, all metastable), which lets the
     # bracket reach Theorem 1's full width
-    "full": SwitchingThresholdProfile(tuple((n, "quadratic") for n in range(4, 7)),
+    # N = 7 since session 25: 1958 simulations, 124 CPU s (about 2 min idle; 859 s wall at load ~20)
+    "full": SwitchingThresholdProfile(tuple((n, "quadratic") for n in range(4, 8)),
                                       DecisionRule(n_uniform=96, n_above=192, rel_width=0.005,
                                                    targeted=CrossEntropy(budget=64), undecided=UndecidedRule(),
                                                    by_class=ClassConfirm(seeded=16, recheck=128)),

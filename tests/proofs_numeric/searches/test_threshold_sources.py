@@ -23,14 +23,15 @@ FULL = THRESHOLD_PROFILES["full"]
 
 def test_theorem2_full_case_list():
     tasks = plan_thresholds(PROFILES["full"], FULL, theorems=(2,))
-    assert [(t.theorem, t.n, t.field) for t in tasks] == [(2, 4, "quadratic"), (2, 5, "quadratic"), (2, 6, "quadratic")]
+    assert [(t.theorem, t.n, t.field) for t in tasks] == [(2, 4, "quadratic"), (2, 5, "quadratic"), (2, 6, "quadratic"),
+        (2, 7, "quadratic")]
     sw = FULL.switching
     assert sw is SWITCHING_PROFILES["full"] and sw.rule.rel_width == 0.005
     # the full profile classifies undecided switching runs (switching_end_states); the quick one does not
     assert sw.rule.undecided is not None and SWITCHING_PROFILES["quick"].rule_of(4).undecided is None
     assert sw.screening_horizon(PROFILES["full"]).t_end == FULL.screening_horizon(PROFILES["full"]).t_end == 60.0
     both = plan_thresholds(PROFILES["full"], FULL, theorems=(1, 2))
-    assert len(both) == len(FULL.cases) + 3 and [t.theorem for t in both][-3:] == [2, 2, 2]
+    assert len(both) == len(FULL.cases) + 4 and [t.theorem for t in both][-4:] == [2, 2, 2, 2]
     with pytest.raises(InvalidArgument):
         plan_thresholds(PROFILES["full"], FULL, theorems=(3,))
 
@@ -67,8 +68,8 @@ def test_saved_run_merged_with_its_provenance(tmp_path):
                    [_entry("repair_thm2_rational_feasible", 4), _entry("repair_thm2_rational_feasible", 5)])
     calls = []
     got = sourced_thresholds(PROFILES["full"], FULL, theorems=(2,), files=[saved], run=_planted_run(calls))
-    assert calls == [[(2, 6, "quadratic")]]                       # only the case the saved run lacks is run
-    assert [e["n"] for e in got.entries] == [4, 5, 6]
+    assert calls == [[(2, 6, "quadratic"), (2, 7, "quadratic")]]                       # only the case the saved run lacks is run
+    assert [e["n"] for e in got.entries] == [4, 5, 6, 7]
     prov = [e["provenance"] for e in got.entries]
     assert prov[0]["source"] == "saved run" and prov[0]["commit"] == "abc1234"
     assert prov[0]["code_hash"] == thresholds_code_hash() and prov[0]["path"].endswith("thresholds_full_thm2.json")
@@ -83,7 +84,8 @@ def test_stale_saved_run_is_refused_and_labelled(tmp_path, over, status):
     saved = _saved(tmp_path, "thresholds_full_x.json", [_entry("repair_thm2_rational_feasible", 4, lo=9.0)], **over)
     calls = []
     got = sourced_thresholds(PROFILES["full"], FULL, theorems=(2,), files=[saved], run=_planted_run(calls))
-    assert calls == [[(2, 4, "quadratic"), (2, 5, "quadratic"), (2, 6, "quadratic")]]  # all recomputed
+    assert calls == [[(2, 4, "quadratic"), (2, 5, "quadratic"), (2, 6, "quadratic"),
+        (2, 7, "quadratic")]]  # all recomputed
     assert all(e["lambda_c_lo"] != 9.0 and e["provenance"]["source"] == "computed in this run" for e in got.entries)
     (src,) = got.sources
     assert src["status"] == status and src["used_cases"] == [] and src["reason"]
