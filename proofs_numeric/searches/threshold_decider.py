@@ -7,7 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from proofs_numeric.searches.class_confirm import ClassConfirmed, attracting_alive, confirm_by_class, pair_states_of
+from proofs_numeric.searches.class_confirm import (
+    ClassConfirmed,
+    attracting_alive,
+    confirm_by_class,
+    pair_states_of,
+)
 from proofs_numeric.searches.threshold_ends import end_states_of, sigma_min
 from proofs_numeric.searches.threshold_rule import DecisionRule
 from proofs_numeric.searches.undecided import KINDS
