@@ -104,15 +104,7 @@ class DecisionRule:
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
-                + (f"; a long replay the trap rule leaves undecided is a hit too when it stays within "
-                   f"{self.by_class.match_tol:g} d_nom of a certified (arb) attracting member of a trapping class "
-                   f"with max|e*| >= conv_tol at {self.by_class.samples} times of its second half"
-                   + (f"; at a lambda still without a hit, {self.by_class.seeded} starts near each such class "
-                      "(inside the sampling box, never part of a bound) are screened and their candidates replayed "
-                      f"the same way, and once the bisection stops its clear end is searched so again with "
-                      f"{self.by_class.recheck or self.by_class.seeded} starts (a class found after that lambda was "
-                      "cleared): a hit moves the lower end there and the bisection goes on "
-                      "above it" if self.by_class.seeded else "") if self.by_class else "")
+                + (f"; {self.by_class.text()}" if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
