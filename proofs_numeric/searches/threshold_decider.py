@@ -7,7 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from proofs_numeric.searches.class_confirm import ClassConfirmed, attracting_alive, confirm_by_class
+from proofs_numeric.searches.class_confirm import (
+    ClassConfirmed,
+    attracting_alive,
+    confirm_by_class,
+    pair_states_of,
+)
 from proofs_numeric.searches.threshold_ends import end_states_of, sigma_min
 from proofs_numeric.searches.threshold_rule import DecisionRule
 from proofs_numeric.searches.undecided import KINDS
@@ -55,7 +60,8 @@ def decide_witness(problem, lam: float, u, rule: DecisionRule, *, long_only: boo
         if kind is not None and KINDS[kind]:
             return replace(a, status="undecided")
     elif a.status == "undecided" and path is not None:
-        v = confirm_by_class(path, n, fld, lam, d_nom, known, rule.by_class, conv_tol=problem.rule.conv_tol)
+        v = confirm_by_class(path, n, fld, lam, d_nom, known, rule.by_class, conv_tol=problem.rule.conv_tol,
+                             pair_states=pair_states_of(problem))
         if v.confirmed:
             return ClassConfirmed(a, v)
     return a
