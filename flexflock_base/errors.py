@@ -37,3 +37,8 @@ class InputError(FlexflockError):
         parts = [p for p in (self.source, self.field) if p]
         where = ": ".join(parts)
         return f"{where}: {self.problem}" if where else self.problem
+
+
+class WorkerLost(FlexflockError):
+    """A cluster gave up on a task: its worker died more often than the scheduler allows (Dask's
+    ``KilledWorker``). The run ends with one line and exit code 1; nothing it would have written is written."""

@@ -8,7 +8,7 @@ import logging
 import sys
 from contextlib import contextmanager
 
-from flexflock_base.errors import InvalidArgument
+from flexflock_base.errors import InvalidArgument, WorkerLost
 
 __all__ = ["dask_client", "dask_session", "execute"]
 
@@ -102,7 +102,16 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
                 if bar:
                     bar.update(1)
             return out
-        from dask.distributed import as_completed
+        return _on_cluster(fn, items, client, bar, weights, on_result)
+    finally:
+        if bar:
+            bar.close()
+
+
+def _on_cluster(fn, items: list, client, bar, weights, on_result) -> list:
+    from dask.distributed import as_completed
+    from distributed import KilledWorker
+    try:
         if weights is None:
             futures = client.map(fn, items, pure=False)
         else:
@@ -116,6 +125,8 @@ def execute(fn, items: list, *, client=None, progress: bool = True, desc: str = 
             if bar:
                 bar.update(1)
         return client.gather(futures)
-    finally:
-        if bar:
-            bar.close()
+    except KilledWorker as exc:
+        # a worker that dies once is replaced and its task rerun (the result is the same: tasks are pure);
+        # only when the scheduler gives up (distributed.scheduler.allowed-failures) does the run end, in one line
+        raise WorkerLost(f"a Dask worker died running {len(items)} task(s) more often than the scheduler allows "
+                         f"({type(exc).__name__}: {exc}); the run stopped") from None
