@@ -104,7 +104,7 @@ class DecisionRule:
                 + (f" plus {self.classes.budget} starts near the trapping classes of the witnesses of lower lambda "
                    "that exist at lambda" if self.classes else "")
                 + f" without a hit, at most {self.max_undecided:.0%} of the uniform starts undecided"
-                + self._class_text()
+                + (f"; {self.by_class.text()}" if self.by_class else "")
                 + (f" (a start whose end lies near a saddle trapping class that escapes by {self.undecided.escape_efolds:g} "
                    "e-folds within the long replay, or past a class's end, is decided as not "
                    "trapped there for this count, and still counted as a failure in the bounds; a start near a class that "
@@ -114,20 +114,3 @@ class DecisionRule:
                 f"the failure set shrinks as lambda grows); bound: {self.n_above} final starts with lambda uniform in "
                 f"[lambda_c_hi, upper end] and uniform states, one-sided Clopper-Pearson at {self.confidence:.0%} "
                 "with undecided starts counted as failures (a hit there makes the result inconclusive)")
-
-    def _class_text(self) -> str:
-        """The confirmation by a class and the two class-seeded searches, each said only when it runs."""
-        bc = self.by_class
-        if bc is None:
-            return ""
-        near = "near each certified attracting class alive there (inside the sampling box, never part of a bound)"
-        return (f"; a long replay the trap rule leaves undecided is a hit too when it stays within {bc.match_tol:g} "
-                f"d_nom of a certified (arb) attracting member of a trapping class with max|e*| >= conv_tol at "
-                f"{bc.samples} times of its second half"
-                + (f"; at a lambda still without a hit, {bc.seeded} starts {near} are screened and up to "
-                   f"{bc.seeded_replays} of their candidates replayed the same way" if bc.seeded else "")
-                + (f"; once the bisection stops, its clear end is searched again with {bc.recheck_starts} starts "
-                   f"{near}, up to {bc.recheck_replays} of their candidates replayed the same way (a class found "
-                   "after that lambda was cleared): a hit moves the lower end there, its witness is carried like any "
-                   "other, and the search climbs on from it as from lambda*, in steps from one bracket width that "
-                   "double while each has a hit" if bc.recheck_starts else ""))

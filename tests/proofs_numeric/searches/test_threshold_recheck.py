@@ -41,15 +41,16 @@ def test_the_rule_text_says_exactly_which_class_seeded_searches_run(attracting, 
     text = rule.text()
     ran = recheck_clear_end(_OnClass(_path(attracting, LAM), calls=1), LAM, rule, np.random.default_rng(0),
                             [attracting])
-    said = "its clear end is searched again with" in text
+    said = "its clear end is searched so again with" in text
     assert said == (ran is not None)
     if ran is not None:
-        assert f"searched again with {ran.n_targeted} starts" in text and "up to 7 of their candidates" in text
+        assert f"searched so again with {ran.n_targeted} starts per class, up to 7 of their candidates" in text
+        assert "the search climbs on from it" in text
     assert ("at a lambda still without a hit" in text) == (seeded > 0)
     if seeded:
-        assert f"{seeded} starts near each certified attracting class" in text
-    assert "d_nom of a certified (arb) attracting member" in text    # the confirmation itself, in every case
-    assert "searched again" not in DecisionRule(undecided=UndecidedRule()).text()
+        assert f"{seeded} starts near each such class" in text and "up to 2 of their candidates" in text
+    assert "certified (arb) attracting member" in text    # the confirmation itself, in every case
+    assert "searched so again" not in DecisionRule(undecided=UndecidedRule()).text()
 
 
 def _stubbed_loop(monkeypatch, *, uniform_below=0.30, class_below=0.35):
