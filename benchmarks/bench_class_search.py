@@ -70,6 +70,8 @@ import numpy as np
 from flexflock_base.atomic import write_json
 from proofs_numeric.core.profiles import Horizon
 from proofs_numeric.core.rules import TRAP
+from proofs_numeric.searches.class_confirm import ClassConfirm, ClassConfirmed, ClassVerdict, confirm_by_class
+from proofs_numeric.searches.class_discovery import DISCOVERY, Discovery, paid_class_search
 from proofs_numeric.searches.class_seeded import (
     ClassSearch,
     ClassSeed,
@@ -80,7 +82,7 @@ from proofs_numeric.searches.class_seeded import (
 from proofs_numeric.searches.problems import StaticProblem
 from proofs_numeric.searches.splitting import Splitting, splitting_search
 from proofs_numeric.searches.targeted import FirstHit, uniform_search
-from proofs_numeric.searches.undecided import KnownClass, UndecidedRule, classify_runs, discover
+from proofs_numeric.searches.undecided import discover
 
 
 def read_json(path):
@@ -102,46 +104,68 @@ def load_classes(paths) -> list:
     return list(out.values())
 
 
-class Decider:
-    """The replay of every method: the problem's tight long replay (the trap rule), and where its end state sits
-    (the class it is near and that class's kind at lambda, :func:`classify_runs`; one simulation either way).
-    ``require_class``: a replay counts as trapped only when its end is near a class attracting at lambda."""
+CONFIRM = ClassConfirm()     # the thresholds' class rule, its default tolerances
 
-    def __init__(self, problem, lam: float, entries, *, require_class: bool = False):
-        self.problem, self.lam, self.require = problem, lam, require_class
-        self.known = [KnownClass(ClassSeed.from_ledger(c), c.get("lambda_vanish") or {}) for c in entries
-                      if int(c["n"]) == problem.n]
-        self.ends: list = []          # (status by the rule, (class id, kind) or None) per replay
+
+class Decider:
+    """The replay of every method (random's and every search's alike): the problem's tight long replay, judged by
+
+    * ``confirm="class"``: the thresholds' own class rule,
+      :func:`proofs_numeric.searches.class_confirm.confirm_by_class` (the replay stays, on the second half of its
+      window, within match_tol of a class member that is certified in arb at lambda, attracting for the holonomic
+      linearisation, with certified max|e*| >= conv_tol), whatever the trap rule says of it (a converged or
+      failed replay is never a hit). The classes it is judged against are the rule's, not the search's: those
+      polished from the replays' own end states (Newton, no simulation; :func:`.undecided.discover`), kept in
+      ``known`` (one list shared by every method and seed of a row: a cache, the verdict of a replay does not
+      depend on which replay polished its class first);
+    * ``confirm="rule"``: the trap rule alone (sessions 23-24's stock and long rows).
+
+    One simulation per call either way."""
+
+    def __init__(self, problem, lam: float, known: list, *, confirm: str = "class", rule: ClassConfirm = CONFIRM):
+        if confirm not in ("class", "rule"):
+            raise ValueError(f"confirm: {confirm!r}")
+        self.problem, self.lam, self.known, self.confirm, self.rule = problem, lam, known, confirm, rule
+        self.ends: list = []          # (trap rule status, class id or why not) per replay
         self.witness = None           # the start, assessment and class of the replay that passed
 
     def __call__(self, u):
-        a, z = self.problem.replay_end(self.lam, u)
-        where = None
-        if z is not None and a.status == "trapped":
-            where = self._where(z)
-        self.ends.append((a.status, where))
-        if self.require and a.status == "trapped" and (where is None or where[1] != "trapped"):
-            return replace(a, status="undecided")
-        if a.status == "trapped":
-            self.witness = {"lambda": self.lam, "u": [float(x) for x in u], "replay": a.to_dict(),
-                            "class": None if where is None else list(where)}
-        return a
+        if self.confirm == "rule":
+            a = self.problem.replay(self.lam, u)
+            self.ends.append((a.status, None))
+            if a.status == "trapped":
+                self.witness = {"lambda": self.lam, "u": [float(x) for x in u], "replay": a.to_dict(), "class": None}
+            return a
+        a, path = self.problem.replay_path(self.lam, u, self.rule.samples)
+        v = self._verdict(a, path)
+        self.ends.append((a.status, v.class_id if v.confirmed else v.reason[:160]))
+        if not v.confirmed:
+            return replace(a, status="undecided") if a.status == "trapped" else a
+        got = ClassConfirmed(a, v)
+        self.witness = {"lambda": self.lam, "u": [float(x) for x in u], "replay": got.to_dict(), "class": v.class_id}
+        return got
 
-    def _where(self, z):
-        """(class id, kind) of an end state: a known class it is near, else a class polished from it (Newton, no
-        simulation: :func:`~proofs_numeric.searches.undecided.discover`, kept for later replays), else None."""
-        args = (self.problem.n, self.problem.field, self.lam, self.problem.batch.base.d_nom)
-        where = classify_runs(z[:, None], *args, self.known, UndecidedRule())[0] if self.known else None
-        if where is None:
-            new = discover(z[:, None], *args, self.known)
-            self.known.extend(new)
-            where = classify_runs(z[:, None], *args, new, UndecidedRule())[0] if new else None
-        return where
+    def _verdict(self, a, path) -> ClassVerdict:
+        if path is None or a.status in ("converged", "failed"):
+            return ClassVerdict(False, f"the replay is {a.status}")
+        p = self.problem
+        args = (p.n, p.field, self.lam, p.batch.base.d_nom)
+        conv = p.rule.conv_tol
+        v = confirm_by_class(path, *args, self.known, self.rule, conv_tol=conv)
+        if v.confirmed:
+            return v
+        n_known = len(self.known)
+        n_members = sum(len(kc.members) for kc in self.known)
+        self.known.extend(discover(path.Z[:, -1:], *args, self.known))    # the replay's own end, polished
+        if len(self.known) == n_known and sum(len(kc.members) for kc in self.known) == n_members:
+            return v
+        return confirm_by_class(path, *args, self.known, self.rule, conv_tol=conv)
 
     def hit_at_class(self) -> bool | None:
-        """Did the last replay that passed end at a class attracting at lambda (None: no replay passed)?"""
-        ok = [w for st, w in self.ends if st == "trapped"]
-        return None if not ok else (ok[-1] is not None and ok[-1][1] == "trapped")
+        """Did a replay pass (None: none replayed; under the class rule a pass is at a class by construction)?"""
+        if not self.ends:
+            return None
+        return self.witness is not None
 
 
 def uniform(problem, lam, rng, budget, replay, *, batch: int = 16, max_replays: int = 6):
@@ -192,12 +216,22 @@ def summary(runs, budget, at_class=None) -> dict:
     return out
 
 
+def paid(problem, lam, lam_discover, rng, ce, dsc, replay):
+    """(hit, simulations to it, discovery's simulations): :func:`~proofs_numeric.searches.class_discovery.
+    paid_class_search`, everything charged (the discovery's screened starts, the search's starts and replays)."""
+    got = paid_class_search(problem, lam, rng, ce, lam_discover=lam_discover, discovery=dsc, replay=replay)
+    hit = got.sims_to_hit
+    return (hit is not None, min(ce.budget, hit) if hit is not None else ce.budget, got.discovery.simulations)
+
+
 def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", methods=("discovered",),
-        seed_offset=0.003, max_replays=32, confirm="rule", shape=(), random_from=()):
+        seed_offset=0.003, max_replays=32, confirm="rule", shape=(), random_from=(), discovery=DISCOVERY,
+        discover_at=None):
     """One band point: random and every method in ``methods``, K seeds each, with one :class:`Decider` per seed
     (``entries``: class dicts of this N, or None; ``shape``: (scale_lo, scale_hi, jitter) of the class-shaped
     starts; ``random_from``: rows of an earlier run whose random column, for the same seeds, budget and rule, is
-    reused instead of rerun: the uniform draws are the same, number for number)."""
+    reused instead of rerun: the uniform draws are the same, number for number; ``discovery``, ``discover_at``:
+    the ``paid`` method's discovery settings and lambda, default lam - offset)."""
     problem = StaticProblem(n, "quadratic", Horizon(60.0, 121), rule=RULES[rule])
     shape = dict(zip(("scale_lo", "scale_hi", "jitter"), shape))
     ce = ClassSearch(budget=budget, adapt=adapt, max_replays=max_replays, **shape)
@@ -206,6 +240,9 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
     fresh = None if classes is None else class_sampler(problem, lam, classes, **shape)
     out = {"n": n, "lambda": lam, "k": k, "budget": budget, "offset": offset, "rule": rule, "confirm": confirm,
            "seed": seed, "max_replays": max_replays, "shape": shape, "adapt": adapt, "seconds": {}}
+    lam_d = lam - offset if discover_at is None else float(discover_at)
+    if "paid" in methods:
+        out["paid_settings"] = {"lambda_discover": lam_d, **discovery.__dict__}
     same = ("n", "lambda", "k", "budget", "rule", "confirm", "seed", "max_replays")
     old = next((r for r in random_from if all(r.get(key) == out[key] for key in same)), None)
     if old is not None:
@@ -220,22 +257,30 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
         "split": (3, lambda g, rp: cost(splitting_search(problem, lam, g, sp, replay=rp), budget)),
         "split-class": (4, lambda g, rp: cost(splitting_search(problem, lam, g, sp, fresh=fresh, replay=rp), budget)),
         "split-seed": (5, lambda g, rp: seeded(problem, lam, seed_offset, g, budget, sp, rp)),
+        "paid": (6, lambda g, rp: paid(problem, lam, lam_d, g, ce, discovery, rp)),
     }
+    known: list = []          # the decider's classes (polished from replays' ends): one cache per row
     for name in ([] if old else ["random"]) + [m for m in methods if m in table]:
         stream, run = table[name]
         if classes is None and name in ("ledger", "split-class"):
             continue
         t0, c0 = time.perf_counter(), time.process_time()
-        got, where, wits = [], [], []
+        got, where, wits, cpus = [], [], [], []
         for j in range(k):
-            dec = Decider(problem, lam, entries or [], require_class=confirm == "class")
+            dec = Decider(problem, lam, known, confirm=confirm)
+            c1 = time.process_time()
             got.append(run(np.random.default_rng([seed, n, j] + ([stream] if stream else [])), dec))
+            cpus.append(round(time.process_time() - c1, 2))
             where.append(dec.hit_at_class())
             wits.append(dec.witness)
-        out["seconds"][name] = {"wall": round(time.perf_counter() - t0, 1), "cpu": round(time.process_time() - c0, 1)}
+        out["seconds"][name] = {"wall": round(time.perf_counter() - t0, 1), "cpu": round(time.process_time() - c0, 1),
+                                "cpu_per_seed": cpus}
         if name == "split-seed":
             out["split-seed"] = summary([g[0] for g in got], budget, where)
             out["seed-free"] = summary([g[1] for g in got], budget, where)
+        elif name == "paid":
+            out[name] = summary([g[:2] for g in got], budget, where)
+            out[name]["discovery_sims"] = [g[2] for g in got]
         else:
             out[name] = summary(got, budget, where)
         out.setdefault("witnesses", {})[name] = wits    # replayable: StaticProblem(n, ...).replay(lam, u)
@@ -250,7 +295,7 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
     return out
 
 
-ALL_METHODS = ("discovered", "ledger", "split", "split-class", "split-seed", "seed-free")
+ALL_METHODS = ("discovered", "ledger", "paid", "split", "split-class", "split-seed", "seed-free")
 
 
 def rate(n: int, lam: float, count: int, seed: int, entries, *, rule: str = "long") -> dict:
@@ -265,7 +310,7 @@ def rate(n: int, lam: float, count: int, seed: int, entries, *, rule: str = "lon
     c0 = time.process_time()
     U = np.random.default_rng([seed, n, 11]).uniform(size=(count, problem.dim))
     _scores, status = problem.evaluate(lam, U)
-    dec = Decider(problem, lam, entries or [], require_class=True)
+    dec = Decider(problem, lam, [], confirm="class")
     hits = [k for k in range(count) if status[k] == "trapped" and dec(U[k]).status == "trapped"]
     return {"n": n, "lambda": lam, "rule": rule, "starts": count, "seed": seed, "screen": dict(Counter(status)),
             "replays": [[st, w] for st, w in dec.ends], "hits": len(hits), "rate": len(hits) / count,
@@ -318,6 +363,8 @@ def main() -> None:
     ap.add_argument("--random-from", default=None, help="JSON of an earlier run: reuse its random column (same seeds)")
     ap.add_argument("--confirm", choices=("rule", "class"), default="rule",
                     help="a hit: the trap rule's replay (rule), and its end at a class attracting at lambda (class)")
+    ap.add_argument("--discover-at", type=float, default=None, help="lambda of the paid method's discovery (default: lambda - offset)")
+    ap.add_argument("--discovery", default=None, help="budget,batch,polish of the paid method's discovery")
     ap.add_argument("--rate", type=int, default=0, help="measure random's hit rate on this many uniform starts per band point, run nothing else")
     ap.add_argument("--pool", default=None, help="JSON files of earlier runs (other seeds): print them pooled, run nothing")
     a = ap.parse_args()
@@ -365,7 +412,9 @@ def main() -> None:
                 None if classes is None else [c for c in classes if int(c["n"]) == int(n)], adapt=not a.no_adapt,
                 rule=a.rule, methods=tuple(methods), seed_offset=a.seed_offset, max_replays=a.max_replays,
                 confirm=a.confirm, shape=tuple(float(v) for v in a.shape.split(",")) if a.shape else (),
-                random_from=read_json(a.random_from) if a.random_from else ())
+                random_from=read_json(a.random_from) if a.random_from else (), discover_at=a.discover_at,
+                discovery=Discovery(**dict(zip(("budget", "batch", "polish"), map(int, a.discovery.split(",")))))
+                if a.discovery else DISCOVERY)
         rows.append(r)
         x = r["random"]
         line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.5f} {x['hits']:>5}/{a.k:<2} "

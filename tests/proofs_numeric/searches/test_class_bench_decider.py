@@ -1,6 +1,8 @@
-"""The falsification-power benchmark's decider (benchmarks/bench_class_search.py): a replay the trap rule passes
-counts under ``--confirm class`` only when it ends at a class that exists and attracts at lambda. Classes from the
-saved full thresholds run (computed by the toolkit); the replay is planted (no simulation)."""
+"""The falsification-power benchmark's decider (benchmarks/bench_class_search.py): under ``--confirm class`` a
+replay is a hit only by the thresholds' own class rule (:func:`proofs_numeric.searches.class_confirm.
+confirm_by_class`: it stays on a member certified and attracting at lambda, max|e*| >= conv_tol), whatever the
+trap rule says. Classes from the saved full thresholds run (computed by the toolkit); the replay path is planted (no
+simulation)."""
 from __future__ import annotations
 
 import math
@@ -11,6 +13,7 @@ import numpy as np
 import pytest
 
 from proofs_numeric.core.rules import TrapAssessment
+from proofs_numeric.searches.trapped_runs import ReplayPath
 from tests.paths import ROOT
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -46,26 +49,39 @@ def _end_at(entry: dict, lam: float) -> np.ndarray:
     return np.r_[p[:, 0], p[:, 1], np.zeros(5), d]
 
 
-def _problem(z: np.ndarray):
-    trapped = TrapAssessment("trapped", 0.1, 0.02, 0.02, 0.0, 0.02, 18000.0)
+def _problem(z: np.ndarray, status: str = "undecided", m_min: float = 0.02):
+    """A stub problem whose long replay stays at the end state z on the second half of its window."""
+    a = TrapAssessment(status, 0.1, 0.02, 0.02, 0.0, 0.02, 18000.0)
+    path = ReplayPath(np.linspace(9030.0, 18000.0, 5), np.tile(z[:, None], (1, 5)), m_min)
     return SimpleNamespace(n=5, field="quadratic", batch=SimpleNamespace(base=SimpleNamespace(d_nom=D_NOM)),
-                           replay_end=lambda lam, u: (trapped, z))
+                           rule=SimpleNamespace(conv_tol=1e-3), replay_path=lambda lam, u, k: (a, path))
 
 
-def test_a_replay_on_the_attracting_class_is_a_hit_and_records_its_class(entries):
+def test_a_replay_staying_on_the_attracting_class_is_a_hit_by_the_thresholds_class_rule(entries):
     lam = 0.30
-    dec = Decider(_problem(_end_at(next(c for c in entries if c["id"] == ATTRACTING), lam)), lam, entries,
-                  require_class=True)
-    assert dec(np.full(15, 0.5)).status == "trapped"
-    assert dec.hit_at_class() is True
-    assert dec.witness["class"] == [ATTRACTING, "trapped"] and len(dec.witness["u"]) == 15
+    z = _end_at(next(c for c in entries if c["id"] == ATTRACTING), lam)
+    known: list = []
+    dec = Decider(_problem(z), lam, known)                     # the rule polishes the class from the replay's end
+    got = dec(np.full(15, 0.5))
+    assert got.status == "trapped" and got.verdict.class_id == ATTRACTING
+    assert dec.witness["class"] == ATTRACTING and len(dec.witness["u"]) == 15
+    assert [kc.seed.id for kc in known] == [ATTRACTING]
 
 
-def test_a_replay_on_a_saddle_passes_the_rule_but_is_refused_by_class(entries):
+def test_a_converged_or_too_small_replay_is_not_a_hit(entries):
+    lam = 0.30
+    z = _end_at(next(c for c in entries if c["id"] == ATTRACTING), lam)
+    assert Decider(_problem(z, "converged"), lam, []).__call__(np.full(15, 0.5)).status == "converged"
+    low = Decider(_problem(z, m_min=5e-4), lam, [])             # max|e| falls below conv_tol on the window
+    assert low(np.full(15, 0.5)).status == "undecided" and low.witness is None
+
+
+def test_a_replay_on_a_saddle_passes_the_trap_rule_but_is_refused_by_the_class_rule(entries):
     lam = 0.3365453212768216                                    # the saddle's own lambda
     z = _end_at(next(c for c in entries if c["id"] == SADDLE), lam)
-    strict = Decider(_problem(z), lam, entries, require_class=True)
+    strict = Decider(_problem(z, "trapped"), lam, [])
     assert strict(np.full(15, 0.5)).status == "undecided" and strict.witness is None
-    assert strict.ends[-1] == ("trapped", (SADDLE, "metastable"))
-    plain = Decider(_problem(z), lam, entries)
-    assert plain(np.full(15, 0.5)).status == "trapped" and plain.hit_at_class() is False
+    assert "not attracting" in strict.ends[-1][1]
+    plain = Decider(SimpleNamespace(replay=lambda lam, u: TrapAssessment("trapped", 0.1, 0.02, 0.02, 0.0, 0.02,
+                                                                         18000.0)), lam, [], confirm="rule")
+    assert plain(np.full(15, 0.5)).status == "trapped" and plain.hit_at_class() is True
