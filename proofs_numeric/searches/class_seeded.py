@@ -41,7 +41,9 @@ class against random's 170-2048: 2.4x-14x per set of K = 10 seeds, pooled over 2
 3-10x mean at 0.468-0.473 (``docs/results/class_search_bench.md``). The trapped starts of lower lambda do not
 carry: the four witnesses of the thresholds run (0.449-0.464) are trapped at 0.466 but not at 0.468. A witness
 found near a class can end on a nearby *saddle* class instead (seen: 4 up, 7 down, 10 at rest at 0.471), which
-the trap rule alone passes on 300 T; the benchmark therefore checks where every replay ends (``--confirm class``).
+the trap rule alone passes on 300 T; the benchmark therefore judges every replay by the thresholds' class rule (``--confirm class``:
+:func:`~.class_confirm.confirm_by_class`). A search that finds its own class and is charged for it:
+:func:`proofs_numeric.searches.class_discovery.paid_class_search`.
 """
 from __future__ import annotations
 
