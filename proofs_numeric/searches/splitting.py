@@ -29,7 +29,7 @@ lambda 0.468-0.473) level 1 is no level at all -- 128 of 128 uniform starts at 0
 (log10 max|e|(T) from -2.5 to -0.69), while levels 2-3 are as rare as the hits (2 of 128) -- so the clones
 are drawn around starts that are merely slow; measured with the class given (session 24, 5 rows of K = 10),
 class-shaped splitting gained 1.9-10.6x median, 2.8-5.7x mean, against the class search's 3.7-14.3x median,
-4.7-11.1x mean on the same seeds, and from uniform starts (N = 4, 5) 0.9-2.5x.
+6.1-11.1x mean on the same seeds, and from uniform starts (N = 4, 5) 0.9-2.5x.
 """
 from __future__ import annotations
 
