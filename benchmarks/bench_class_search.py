@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from dataclasses import replace
 
@@ -226,7 +227,7 @@ def paid(problem, lam, lam_discover, rng, ce, dsc, replay):
 
 def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", methods=("discovered",),
         seed_offset=0.003, max_replays=32, confirm="rule", shape=(), random_from=(), discovery=DISCOVERY,
-        discover_at=None):
+        discover_at=None, with_random=True):
     """One band point: random and every method in ``methods``, K seeds each, with one :class:`Decider` per seed
     (``entries``: class dicts of this N, or None; ``shape``: (scale_lo, scale_hi, jitter) of the class-shaped
     starts; ``random_from``: rows of an earlier run whose random column, for the same seeds, budget and rule, is
@@ -243,8 +244,7 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
     lam_d = lam - offset if discover_at is None else float(discover_at)
     if "paid" in methods:
         out["paid_settings"] = {"lambda_discover": lam_d, **discovery.__dict__}
-    same = ("n", "lambda", "k", "budget", "rule", "confirm", "seed", "max_replays")
-    old = next((r for r in random_from if all(r.get(key) == out[key] for key in same)), None)
+    old = next((r for r in random_from if all(r.get(key) == out[key] for key in SAME_DRAWS)), None)
     if old is not None:
         out.update(random=old["random"], random_hit_rate=old["random_hit_rate"], random_sims=old["random_sims"])
         out["witnesses"] = {"random": old["witnesses"]["random"]}
@@ -260,7 +260,7 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
         "paid": (6, lambda g, rp: paid(problem, lam, lam_d, g, ce, discovery, rp)),
     }
     known: list = []          # the decider's classes (polished from replays' ends): one cache per row
-    for name in ([] if old else ["random"]) + [m for m in methods if m in table]:
+    for name in ([] if old or not with_random else ["random"]) + [m for m in methods if m in table]:
         stream, run = table[name]
         if classes is None and name in ("ledger", "split-class"):
             continue
@@ -287,12 +287,39 @@ def row(n, lam, k, budget, offset, seed, entries, *, adapt=True, rule="stock", m
         if name == "random":
             out["random_hit_rate"] = out["random"]["hits"] / sum(out["random"]["costs"])
             out["random_sims"] = int(sum(out["random"]["costs"]))
+    return ratios(out) if "random" in out else out
+
+
+def ratios(out: dict) -> dict:
+    """Random / method of the median and the mean, per method of the row ``out`` (in place; returns it)."""
     r = out["random"]
     for m in ALL_METHODS:
         if m in out:
             out[m]["ratio_median"] = r["median"] / out[m]["median"]
             out[m]["ratio_mean"] = r["mean"] / out[m]["mean"]
     return out
+
+
+SAME_DRAWS = ("n", "lambda", "k", "budget", "rule", "confirm", "seed", "max_replays")
+
+
+def merged(rows) -> list:
+    """Rows of separate runs of the same band point and seeds (``SAME_DRAWS``) joined into one (methods, seconds
+    and witnesses united, ratios against the one random column), in first-seen order."""
+    out: dict = {}
+    for r in rows:
+        key = tuple(json.dumps(r.get(k)) for k in SAME_DRAWS)
+        g = out.setdefault(key, {k: v for k, v in r.items() if k not in ("seconds", "witnesses")}
+                           | {"seconds": {}, "witnesses": {}})
+        for m in ("random", *ALL_METHODS):
+            if m in r:
+                g[m] = r[m]
+        for k in ("random_hit_rate", "random_sims", "paid_settings"):
+            if k in r:
+                g[k] = r[k]
+        g["seconds"].update(r.get("seconds", {}))
+        g["witnesses"].update(r.get("witnesses", {}))
+    return [ratios(g) if "random" in g else g for g in out.values()]
 
 
 ALL_METHODS = ("discovered", "ledger", "paid", "split", "split-class", "split-seed", "seed-free")
@@ -366,8 +393,21 @@ def main() -> None:
     ap.add_argument("--discover-at", type=float, default=None, help="lambda of the paid method's discovery (default: lambda - offset)")
     ap.add_argument("--discovery", default=None, help="budget,batch,polish of the paid method's discovery")
     ap.add_argument("--rate", type=int, default=0, help="measure random's hit rate on this many uniform starts per band point, run nothing else")
+    ap.add_argument("--no-random", action="store_true", help="run the methods only (join with a random run by --merge)")
+    ap.add_argument("--merge", default=None, help="JSON files of runs of the same band points and seeds: write them "
+                    "joined (--json), run nothing")
     ap.add_argument("--pool", default=None, help="JSON files of earlier runs (other seeds): print them pooled, run nothing")
     a = ap.parse_args()
+    if a.merge:
+        rows = merged([r for path in a.merge.split(",") for r in read_json(path)])
+        if a.json:
+            write_json(a.json, rows)
+        for r in rows:
+            print(f"N = {r['n']}, lambda = {r['lambda']}, seed {r['seed']}: "
+                  + "; ".join(f"{m} {r[m]['hits']}/{r['k']} med {r[m]['median']:.1f} mean {r[m]['mean']:.1f}"
+                              + (f" ratio {r[m]['ratio_median']:.2f} / {r[m]['ratio_mean']:.2f}" if m != "random" and
+                                 "ratio_median" in r[m] else "") for m in ("random", *ALL_METHODS) if m in r))
+        return
     if a.pool:
         rows = [r for path in a.pool.split(",") for r in read_json(path)]
         for g in pooled(rows):
@@ -414,15 +454,15 @@ def main() -> None:
                 confirm=a.confirm, shape=tuple(float(v) for v in a.shape.split(",")) if a.shape else (),
                 random_from=read_json(a.random_from) if a.random_from else (), discover_at=a.discover_at,
                 discovery=Discovery(**dict(zip(("budget", "batch", "polish"), map(int, a.discovery.split(",")))))
-                if a.discovery else DISCOVERY)
+                if a.discovery else DISCOVERY, with_random=not a.no_random)
         rows.append(r)
-        x = r["random"]
-        line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r['random_hit_rate']:>9.5f} {x['hits']:>5}/{a.k:<2} "
+        x = r.get("random", {"hits": 0, "median": math.nan, "mean": math.nan})
+        line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r.get('random_hit_rate', math.nan):>9.5f} {x['hits']:>5}/{a.k:<2} "
                 f"{x['median']:>6.1f} {x['mean']:>6.1f}")
-        for m in methods:
+        for m in (m for m in methods if m in r):
             y = r[m]
             line += (f" | {y['hits']:>5}/{a.k:<2}@{y.get('at_class', '-')!s:<2} {y['median']:>6.1f} {y['mean']:>6.1f}"
-                     f" {y['ratio_median']:>9.2f} {y['ratio_mean']:>6.2f}")
+                     f" {y.get('ratio_median', math.nan):>9.2f} {y.get('ratio_mean', math.nan):>6.2f}")
         print(line, flush=True)
     print("cost to the first hit: screened starts + replays (+ discovery: uniform starts at lambda - offset, their "
           "replays, one reference run per witness), a miss counted at the budget; med/mean over K seeds; ratio = "
