@@ -391,7 +391,8 @@ def main() -> None:
     ap.add_argument("--confirm", choices=("rule", "class"), default="rule",
                     help="a hit: the trap rule's replay (rule), and its end at a class attracting at lambda (class)")
     ap.add_argument("--discover-at", type=float, default=None, help="lambda of the paid method's discovery (default: lambda - offset)")
-    ap.add_argument("--discovery", default=None, help="budget,batch,polish of the paid method's discovery")
+    ap.add_argument("--discovery", default=None, help="batch,polish of the paid method's discovery (its budget: the "
+                    "whole --budget, the class search getting what it leaves)")
     ap.add_argument("--rate", type=int, default=0, help="measure random's hit rate on this many uniform starts per band point, run nothing else")
     ap.add_argument("--no-random", action="store_true", help="run the methods only (join with a random run by --merge)")
     ap.add_argument("--merge", default=None, help="JSON files of runs of the same band points and seeds: write them "
@@ -453,8 +454,8 @@ def main() -> None:
                 rule=a.rule, methods=tuple(methods), seed_offset=a.seed_offset, max_replays=a.max_replays,
                 confirm=a.confirm, shape=tuple(float(v) for v in a.shape.split(",")) if a.shape else (),
                 random_from=read_json(a.random_from) if a.random_from else (), discover_at=a.discover_at,
-                discovery=Discovery(**dict(zip(("budget", "batch", "polish"), map(int, a.discovery.split(",")))))
-                if a.discovery else DISCOVERY, with_random=not a.no_random)
+                discovery=Discovery(**dict(zip(("batch", "polish"), map(int, a.discovery.split(",")))), budget=a.budget)
+                if a.discovery else replace(DISCOVERY, budget=a.budget), with_random=not a.no_random)
         rows.append(r)
         x = r.get("random", {"hits": 0, "median": math.nan, "mean": math.nan})
         line = (f"{r['n']:>2} {r['lambda']:>7.4f} {r.get('random_hit_rate', math.nan):>9.5f} {x['hits']:>5}/{a.k:<2} "
