@@ -119,6 +119,10 @@ def test_refused_when_moving_away_or_off_the_member_or_converged(attracting):
     away = _path(attracting, lam, offsets=(0.0005, 0.001, 0.002, 0.003, 0.004))
     v = _confirm(attracting, lam, away)
     assert not v.confirmed and "moves away" in v.reason
+    # leaves in the middle and comes back: the end nearer than the first sample, the samples between farther
+    back = _path(attracting, lam, offsets=(0.002, 0.001, 0.004, 0.003, 0.0009))
+    v = _confirm(attracting, lam, back)
+    assert not v.confirmed and "moves away" in v.reason
     off = _path(attracting, lam, offsets=(0.004, 0.003, 0.03, 0.001, 0.0005))    # one sample 0.03 d_nom off
     assert not _confirm(attracting, lam, off).confirmed
     low = _path(attracting, lam, m_min=0.5 * CONV)      # max|e| dipped below conv_tol on the window
@@ -253,7 +257,7 @@ def test_a_hit_at_the_clear_end_moves_the_lower_end_up_and_the_bisection_goes_on
     """The bisection with the clear end searched again: uniform starts fail below 0.30 only, the class-seeded
     search hits below 0.35 once the class is known (after the first bracket was made): the bracket ends around
     0.35, not 0.30 (decide, the recheck and the final sample stubbed: the loop alone)."""
-    from proofs_numeric.searches import thresholds as th
+    from proofs_numeric.searches import threshold_bisection as th  # the loop and the names it calls
 
     rechecked = []
 
