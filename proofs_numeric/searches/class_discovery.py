@@ -20,7 +20,7 @@ and replays. Newton, continuation and certificates cost no simulation (their CPU
 Where it does not pay (measured, ``docs/results/class_search_bench.md``): a class whose basin is as rare below the
 target as at it. N = 7, the 5/7/9 class (ends 0.474465): 64 of 64 uniform starts converge at each of 0.435, 0.445,
 0.449, 0.455; the classes found where failures are common (0.37-0.42) end below 0.44; at 0.462-0.473, 0 to 3 of
-512 screen ends lie at the class (0-0.6 %), against random's confirmed hit rate of 0.14 % at 0.468. The discovery
+512 screen ends lie at the class (0-0.6 %), about random's confirmed hit rate (0.14 % at 0.468, session 25). The discovery
 then costs about what random's first hit costs, and the class search's own 20-350 simulations come on top. N = 5
 at 0.3148 the other way round: the 3/5/2 class is found in the first 16 starts, but near its end the class-shaped
 starts are mostly undecided on the screen (not replayed), so the search after it is slow.
