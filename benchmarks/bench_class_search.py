@@ -28,13 +28,14 @@ ten times longer with a decay bound"); ``stock`` is the thresholds' rule (10 T /
 Classes (``--ledger``, comma-separated files): a ledger's ``"trapping_classes"`` or a saved thresholds run's
 ``thresholds[*].undecided_classes`` (``docs/results/thresholds_full.json``): classes the toolkit computed
 (:mod:`proofs_numeric.equilibria.trapping`: a witness's end polished by Newton, certified in interval
-arithmetic, continued in lambda to its end), never typed-in states. Every replay (every method and random) also
-records which class its end state sits at (:func:`proofs_numeric.searches.undecided.classify_runs` with the
-same classes, else a class polished from the end itself, :func:`~proofs_numeric.searches.undecided.discover`:
-Newton, no simulation; the same replay, nothing extra): ``at_class`` counts the hits whose replay ends near a class
-that exists and attracts at lambda (no unstable eigenvalue of the holonomic linearisation). ``--confirm class``
-makes that a condition of a hit for every method alike (a replay that passes the trap rule elsewhere is not a
-hit); ``--confirm rule`` (default) is the trap rule alone.
+arithmetic, continued in lambda to its end), never typed-in states; they seed ``ledger`` and ``split-class``.
+``--confirm class`` judges every replay of every method and of random alike by the thresholds' own class rule,
+:func:`proofs_numeric.searches.class_confirm.confirm_by_class` (the long replay stays on a member certified in arb
+and attracting at lambda, with certified max|e*| >= conv_tol; the classes are polished from the replays' own end
+states, :func:`~proofs_numeric.searches.undecided.discover`, Newton, no simulation), whatever the trap rule says;
+``--confirm rule`` (default) is the trap rule alone. ``paid``
+(:func:`proofs_numeric.searches.class_discovery.paid_class_search`, session 25): discovers its own class by
+screening uniform starts at ``--discover-at`` (default lambda - offset), everything charged.
 
 The band where the rare failures are real (session 24, ``docs/results/class_search_bench.md``): N = 7,
 lambda in [0.468, 0.473], below the end (0.474465) of the certified attracting class with 5 edges up, 7 down,
