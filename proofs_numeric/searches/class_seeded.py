@@ -45,6 +45,7 @@ the trap rule alone passes on 300 T; the benchmark therefore checks where every 
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -338,14 +339,27 @@ def _distance_scores(problem, lam: float, alive, which, U) -> tuple[np.ndarray, 
         X = np.array([g(np.array([Z[i, k], Z[n + i, k]])) for i in range(n)])
         I, J = np.array(pr.edges).T
         mu, mu_s = np.hypot(*(X[I] - X[J]).T), np.hypot(*(Xs[I] - Xs[J]).T)
-        # the batch's edges are the complete graph's in sorted order, as the class's are
-        d = Z[3 * n:, k]
+        d = _class_edge_d(Z[:, k], n, pr.edges, d_nom)
         modes = np.asarray(pr.modes)
         sat = modes != 0
         short = 1.0 - modes[sat] * np.tanh((d[sat] - d_nom) / 2)
         if np.all(np.isfinite(mu)) and np.all(np.isfinite(short)):
             out[k] = -(float(np.max(np.abs(mu - mu_s))) / d_nom + float(np.max(short)))
     return out, status
+
+
+def _class_edge_d(z: np.ndarray, n: int, edges, d_nom: float) -> np.ndarray:
+    """d on the class's ``edges`` of one batch state z: the static layout (3N + M,: x, y, theta, d over the pairs
+    of K_N in sorted order) or the switching one (3N + 2M,: then the 0/1 mask over the pairs; an inactive pair's d
+    reads d_nom, s = 1, as :meth:`.switching_end_states.SwitchingEnds.split` reads it). Why: ``z[3N:]`` is 2M
+    entries in the switching layout, and indexing it with the class's edge mask raised IndexError."""
+    m = n * (n - 1) // 2
+    col = {e: k for k, e in enumerate(itertools.combinations(range(n), 2))}
+    ks = np.array([col[tuple(sorted(e))] for e in edges], dtype=np.int64)
+    d = np.asarray(z, float)[3 * n + ks]
+    if z.shape[0] == 3 * n + 2 * m:
+        d = np.where(np.asarray(z, float)[3 * n + m + ks] > 0.5, d, d_nom)
+    return d
 
 
 def class_sampler(problem, lam: float, classes, *, scale_lo: float = 0.7, scale_hi: float = 1.5,
