@@ -112,11 +112,13 @@ class ClassConfirm(Validated):
                 f"{self.grow_tol:g} d_nom farther than at the nearest earlier one"
                 + (f"; at a lambda still without a hit, {self.seeded} starts near each such class (inside the sampling "
                    "box, under the sampling's own conditions: a switching start whose G(t0) is not connected is "
-                   "rejected; never part of a bound) are screened and their candidates replayed the same way"
-                   if self.seeded else "")
+                   f"rejected; never part of a bound) are screened and up to {self.seeded_replays} of their "
+                   "candidates replayed the same way" if self.seeded else "")
                 + (f"; once the bisection stops its clear end is searched so again with {self.recheck_starts} starts "
-                   "per class (a class found after that lambda was cleared): a hit moves the lower end there and the "
-                   "bisection goes on above it; if the bracket is then still wider than its target (undecided lambdas "
+                   f"per class, up to {self.recheck_replays} of their candidates replayed (a class found after that "
+                   "lambda was cleared): a hit moves the lower end there, its witness is carried like any other, and "
+                   "the search climbs on from it as from lambda*, in steps from one bracket width that double while "
+                   "each has a hit; if the bracket is then still wider than its target (undecided lambdas "
                    "between), the lower end that would close it, lambda_c_hi (1 - target width), is searched so with "
                    "the same starts near each class confirmable there: a hit moves the lower end there"
                    if self.recheck_starts else ""))

@@ -56,7 +56,7 @@ def seeded_near_classes(problem, lam: float, rule: DecisionRule, rng: np.random.
 def recheck_clear_end(problem, hi: float, rule: DecisionRule, rng: np.random.Generator, known: list) -> Decision | None:
     """The class-seeded search (:func:`seeded_near_classes`) at the clear end ``hi`` once the bisection has
     stopped, for the certified attracting classes alive there (found, possibly, only after ``hi`` was cleared);
-    None where it does not apply (no ``rule.by_class.seeded``, no such class). Its starts are never part of a
+    None where it does not apply (no ``rule.by_class.recheck_starts``, no such class). Its starts are never part of a
     bound, so a miss leaves ``hi`` as it was; a hit is a confirmed witness at ``hi``."""
     bc = rule.by_class
     if bc is None or not bc.recheck_starts or not known or not hasattr(problem, "evaluate_ends"):
