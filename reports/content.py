@@ -13,7 +13,7 @@ from .carrier import Carrier, carrier, uncarried
 from .erratum import ERRATUM_RULE, erratum
 from .ledger import EQUATION_VERDICTS, VERDICTS, ClaimRecord, Ledger
 from .math import ModelDerivation, latex_mathml, printed_latex, typeset_derivations
-from .text import fmt_params, fmt_value, phrase, shorten, slug
+from .text import fmt_params, fmt_value, phrase, slug
 from .theory import Theory, build_theory
 from .truth import bottom_line, thresholds, trapping_classes
 

@@ -17,9 +17,10 @@ import jinja2
 
 from flexflock_base.errors import InvalidArgument
 
-from .content import PROPOSAL_NAMES, Report, fmt_value, shorten
+from .content import PROPOSAL_NAMES, Report, fmt_value
 from .notation import symbols_tex
 from .texescape import Tex, tex_breakable, tex_escape, verbatim_block
+from .text import shorten
 
 #: lines of a pdflatex log that mean the document is wrong, not merely ugly
 _BAD_LOG = re.compile(r"^(!|.*Reference `[^']*' on page \d+ undefined|.*There were undefined references"
