@@ -186,7 +186,7 @@ def _build(node: ast.AST, source: str) -> sp.Expr:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise InputError(f"literal {v!r} is not a real number", source=source)
         if isinstance(v, float):
-            if v != v or v in (float("inf"), float("-inf")):
+            if not math.isfinite(v):
                 raise InputError("non-finite literal", source=source)
             return sp.Float(repr(v))
         if abs(v) > MAX_CONSTANT:
