@@ -96,7 +96,7 @@ def _build(model: Model, n: int, edges: tuple) -> System:
     agent_term = ca.SX(0)
     f_x, f_y, f_th, vs, ws = [], [], [], [], []
     for i in range(n):
-        v, w, xd, yd, thd, E, vt = k.agent(th[i], Hs[i], G[i], max(deg[i], 1.0), p[2])
+        v, w, xd, yd, thd, _E, vt = k.agent(th[i], Hs[i], G[i], max(deg[i], 1.0), p[2])
         f_x.append(xd); f_y.append(yd); f_th.append(thd); vs.append(v); ws.append(w)
         agent_term = agent_term + vt
         V = V + 0.5 * (ca.cos(th[i]) ** 2 + ca.sin(th[i]) ** 2)
