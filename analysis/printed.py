@@ -75,6 +75,12 @@ def _mu_dot_printed(inst, i, j):
     return _dot(inst.o_mu(i, j), _sub(inst.Xdot[j], inst.Xdot[i]))
 
 
+def _X_dot_printed(inst, i):
+    """X_i' as printed before eq. (term_1): -(K_f/N_i) H_i o_i^T o_i H_i G_i^T."""
+    HG, o = inst.Hmul(i, inst.G[i]), inst.o(i)
+    return tuple(-M.K_F / inst.N(i) * inst.Hmul(i, o)[c] * _dot(o, HG) for c in range(2))
+
+
 def _cos_sin_atan2(inst, i, j):
     """(cos beta_ij, sin beta_ij) with beta_ij = atan2(X_j,y - X_i,y, X_j,x - X_i,x), the quadrant kept."""
     b = sp.atan2(inst.X[j][1] - inst.X[i][1], inst.X[j][0] - inst.X[i][0])
@@ -212,8 +218,7 @@ EQUATIONS: tuple[PrintedEquation, ...] = (
         "X_dot", "eq. before (term_1)",
         r"\dot X_i = \nabla^2 J_i [\cos\theta_i, \sin\theta_i]^\top v_i = -\frac{K_f}{N_i}\nabla^2J_i\vec o_i^\top\vec o_i\nabla^2J_i(\frac{\partial P_i}{\partial X_i})^\top",
         (("derived X_i'", PerAgent(lambda inst, i: tuple(inst.Xdot[i]))),
-         ("printed", PerAgent(lambda inst, i: (lambda HG, o: tuple(
-             -M.K_F / inst.N(i) * inst.Hmul(i, o)[c] * _dot(o, HG) for c in range(2)))(inst.Hmul(i, inst.G[i]), inst.o(i))))),
+         ("printed", PerAgent(_X_dot_printed))),
         potentials=("quadratic", "log_barrier")),
     PrintedEquation(
         "term_1", "eq. (term_1)",
