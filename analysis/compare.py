@@ -59,7 +59,9 @@ def symbolic_zero(expr, tol: CompareOptions = COMPARE) -> bool:
                 return True
             if sp.simplify(sp.together(_atomize_sqrt(expr.rewrite(sp.exp)))) == 0:
                 return True
-        except Exception:  # sympy internals can fail on exotic forms: treat as "not shown"
+        # sympy's simplify fails on exotic forms with no fixed set of types (PolynomialError, TypeError,
+        # NotImplementedError, RecursionError, ...); any failure only means "not shown", the safe answer
+        except Exception:  # noqa: BLE001
             return False
     return False
 
@@ -154,7 +156,7 @@ def _witness(k, fa, fb, syms, pt, diff, tol, evaluated) -> Comparison:
     if nodes <= 4 * tol.witness_simplify_max_ops and sp.count_ops(diff) <= tol.witness_simplify_max_ops:
         try:
             dstr = str(sp.simplify(diff))
-        except Exception:
+        except Exception:  # noqa: BLE001  (as in symbolic_zero: only the text for the reader, shown unsimplified)
             dstr = str(diff)
     elif nodes < _PRINT_MAX_NODES:
         text = str(diff)
