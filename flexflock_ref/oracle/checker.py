@@ -43,9 +43,9 @@ from .report import (
 from .trace import Trace
 from .view import per_view
 
-__all__ = ["DETAILS", "INVARIANTS", "REPORT_FORMAT", "REPORT_VERSION", "Candidate", "CheckReport", "CheckOptions",
-           "Diagnosis", "Divergence", "Invariant", "Reference", "check", "compare", "diagnose", "first_divergence",
-           "invariants", "one_step", "reference_at", "wrap_angle"]
+__all__ = ["DETAILS", "INVARIANTS", "REPORT_FORMAT", "REPORT_VERSION", "Candidate", "CheckOptions",
+           "CheckReport", "Diagnosis", "Divergence", "Invariant", "Reference", "check", "compare", "diagnose",
+           "first_divergence", "invariants", "one_step", "reference_at", "wrap_angle"]
 
 
 def check(view: ScenarioView, tr: Trace, tol: CheckOptions = DEFAULT_TOLERANCES, scheme: str | None = None,

@@ -13,8 +13,8 @@ from proofs_numeric.core.odeint import integrate
 from proofs_numeric.equilibria.stationary_model import REST, StationaryProblem, compact_dynamics, s_inverse
 from proofs_numeric.equilibria.stationary_search import StationaryPoint
 
-__all__ = ["StationaryAnalysisOptions", "Attraction", "Character", "EigenCounts", "HorizonSample", "attraction",
-           "characterise"]
+__all__ = ["Attraction", "Character", "EigenCounts", "HorizonSample", "StationaryAnalysisOptions",
+           "attraction", "characterise"]
 
 @settings_type("stationary_analysis")
 @dataclass(frozen=True)

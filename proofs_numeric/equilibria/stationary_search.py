@@ -28,7 +28,7 @@ from proofs_numeric.equilibria.stationary_model import (
     s_direct_model,
 )
 
-__all__ = ["StationarySearchOptions", "SearchResult", "StationaryPoint", "check_point", "search"]
+__all__ = ["SearchResult", "StationaryPoint", "StationarySearchOptions", "check_point", "search"]
 
 @settings_type("stationary_search")
 @dataclass(frozen=True)
