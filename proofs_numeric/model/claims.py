@@ -375,8 +375,8 @@ REPAIRS_OF = {"repair_thm1_feasible": ("theorem1", "statement", "lambda > lambda
               "repair_thm2_rational_feasible": ("theorem2", "statement (convergence)",
                                                 "rational barrier + finite join rule + lambda > lambda*_N"),
               "repair_thm2_rational_dichotomy": ("theorem2", "statement (convergence)",
-                                                 "rational barrier + finite join rule; conclusion weakened to: "
-                                                 "e -> 0 or s saturates")}
+                                                 ("rational barrier + finite join rule; conclusion weakened to: "
+                                                  "e -> 0 or s saturates"))}
 
 
 def register_claim(claim: Claim, space_builder=None) -> None:
