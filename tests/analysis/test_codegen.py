@@ -13,6 +13,7 @@ from analysis.codegen import kernels, to_casadi
 from analysis.model import build_model
 from analysis.system import ad_vdot, build_system
 from analysis.tolerances import CODEGEN
+from flexflock_base.errors import InvalidArgument
 
 MODELS = [("quadratic", "asp", "quadratic"), ("cubic", "asp", "quadratic"), ("cubic", "asp", "log_barrier"),
           ("quadratic", "fixed", "log_barrier"), ("x**2*y/5 - cosh(x/2) - y**2", "asp", "quadratic")]
@@ -59,8 +60,10 @@ def test_edge_kernel_matches_sympy_evaluation():
 
 def test_lowering_rejects_unknown_functions():
     x = sp.Symbol("x")
-    with pytest.raises(Exception):
+    with pytest.raises(InvalidArgument, match="cannot lower gamma to CasADi"):
         to_casadi(sp.gamma(x), {x: ca.SX.sym("x")})
+    with pytest.raises(InvalidArgument, match="symbol y has no CasADi counterpart"):
+        to_casadi(x + sp.Symbol("y"), {x: ca.SX.sym("x")})
 
 
 def test_a_planted_wrong_closed_form_is_caught():
