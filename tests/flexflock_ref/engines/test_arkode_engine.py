@@ -167,8 +167,9 @@ def test_butcher_table_by_tolerance_recorded_and_used():
     assert loose.meta["method_resolved"] == ["ERKStep ARKODE_ARK324L2SA_ERK_4_2_3"]
     assert loose.meta["tolerances"]["method"] == "ERKStep ARKODE_ARK324L2SA_ERK_4_2_3"
     assert dp.meta["method_resolved"] == tight.meta["method_resolved"] == ["ERKStep ARKODE_DORMAND_PRINCE_7_4_5"]
-    per_step = {k: tr.meta["rhs_evaluations"] / tr.meta["step_attempts"] for k, tr in (("bs", loose), ("dp", dp))}
-    assert per_step["bs"] <= 4.5 < 6.0 <= per_step["dp"], per_step
+    per_step = {k: tr.meta["rhs_evaluations"] / tr.meta["step_attempts"] for k, tr in (("ark324", loose), ("dp", dp))}
+    # 4 stages against 7 (6 with FSAL), with room for the resets' extra evaluations
+    assert per_step["ark324"] <= 4.5 and per_step["dp"] >= 6.0, per_step
     # the two tables at the loose rtol: the same switches (the events the tolerance moves aside)
     # and E_asp at the tolerance's level, both against the tight run
     ref = [(e.kind, e.pair) for e in tight.events]
