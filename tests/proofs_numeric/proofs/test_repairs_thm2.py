@@ -11,7 +11,6 @@ from proofs_numeric.core.interval import Status
 from proofs_numeric.core.profiles import PROFILES
 from proofs_numeric.core.verdict import Kind
 from proofs_numeric.equilibria.root_causes import critical_points
-from proofs_numeric.proofs import certificates as C
 from proofs_numeric.proofs.critical_certificate import critical_point_certificate
 
 QUICK = PROFILES["quick"].certificates
