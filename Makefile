@@ -57,7 +57,7 @@ bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline); 
 	$(BIN)/python benchmarks/bench_simulate.py --json out/bench.json
 
 lint: $(STAMP)  ## ruff
-	$(BIN)/ruff check analysis flexflock_ref proofs_numeric reports tests benchmarks
+	$(BIN)/ruff check flexflock_base analysis flexflock_ref proofs_numeric reports flexflock tests benchmarks
 
 clean:  ## remove outputs and local caches (keeps .venv; the per-user cache: flexflock cache --clear)
 	rm -rf out .pytest_cache .hypothesis
