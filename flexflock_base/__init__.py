@@ -2,7 +2,8 @@
 
 Modules: :mod:`.errors` (the exception hierarchy), :mod:`.atomic` (atomic file output, staged groups of
 files), :mod:`.interrupts` (SIGINT/SIGTERM: one line, exit 130/143, nothing written, no child left),
-:mod:`.cache` (the per-user content-hash cache, every entry verified before use), :mod:`.provenance` (versions, git revision, platform,
+:mod:`.cache` (the per-user content-hash cache, every entry verified before use), :mod:`.tempdirs` (a
+process's private temporary folders, removed on every exit path, those of dead processes swept), :mod:`.provenance` (versions, git revision, platform,
 the rerun command), :mod:`.limits` (the documented size limits of every input) and :mod:`.inputs` (reading
 user files as data within those limits). Only :mod:`.inputs` needs numpy; the modules the command line loads
 at start (errors) import nothing heavy.

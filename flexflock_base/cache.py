@@ -15,7 +15,6 @@ read-only home) costs the speed-up, never the run: :func:`put` then says so once
 """
 from __future__ import annotations
 
-import atexit
 import errno
 import hashlib
 import json
@@ -23,12 +22,12 @@ import os
 import re
 import shutil
 import sys
-import tempfile
 import threading
 from pathlib import Path
 
 from .atomic import exclusive, keep_on_interrupt, write_text
 from .errors import InputError
+from .tempdirs import private_folder
 
 
 def _in_cache(path: str) -> bool:
@@ -172,10 +171,9 @@ def _unwritable(exc: Exception) -> None:
 
 
 # ---- native libraries ------------------------------------------------------------------------------------------
-#: this process's private folder for the copies it loads (mode 0700), and a counter that keeps every copy's
-#: path unique for the life of the process (the dynamic loader takes a path it has loaded before for the same
-#: library)
-_PRIVATE: dict = {"dir": None, "n": 0}
+#: a counter that keeps the path of every copy this process loads unique for the life of the process (the
+#: dynamic loader takes a path it has loaded before for the same library)
+_PRIVATE: dict = {"n": 0}
 _PRIVATE_LOCK = threading.Lock()
 
 
@@ -298,13 +296,11 @@ def _remove_quietly(path: Path) -> None:
 
 
 def _private_path(name: str) -> str:
-    """A path in this process's private temporary folder (mode 0700), ``N_name``, never used before here."""
+    """A path in this process's private temporary folder (``flexflock-lib-PID-*``, mode 0700, removed on every
+    exit path: :func:`flexflock_base.tempdirs.private_folder`), ``N_name``, never used before here."""
     with _PRIVATE_LOCK:
-        if _PRIVATE["dir"] is None or not os.path.isdir(_PRIVATE["dir"]):
-            _PRIVATE["dir"] = tempfile.mkdtemp(prefix="flexflock-lib-")  # no other user can swap a file in it
-            atexit.register(shutil.rmtree, _PRIVATE["dir"], True)
         _PRIVATE["n"] += 1
-        return os.path.join(_PRIVATE["dir"], f"{_PRIVATE['n']}_{name}")
+        return os.path.join(private_folder("lib"), f"{_PRIVATE['n']}_{name}")
 
 
 def private_copy(data: bytes, name: str) -> str:

@@ -14,7 +14,9 @@ the watchdog reads it and
    rescanned until no new one appears, so that none is spawned behind the scan and left orphaned;
 3. runs the cleanups registered with :func:`on_interrupt` (:mod:`.atomic` removes the temporary files of the
    writes in progress and the files and folders this command created, except in the per-user cache, and puts
-   back the previous content of the files it replaced);
+   back the previous content of the files it replaced), then removes the private temporary folders of this
+   process and of the descendants it killed (:mod:`.tempdirs`: the copies of native libraries, the spawn
+   wrapper);
 4. prints ``flexflock CMD: interrupted; nothing written`` on stderr and ends the process with
    ``os._exit(128 + signum)`` (threads are not joined; the outputs of earlier runs were never touched). A
    command that keeps part of its output on purpose (``flexflock thresholds`` keeps its finished cases) names
@@ -34,6 +36,8 @@ import threading
 import time
 from contextlib import contextmanager
 
+from . import tempdirs
+
 __all__ = ["active", "committing", "dask_setup", "handling", "interrupt_line", "interrupted", "on_exit",
            "on_interrupt", "report_kept", "spawn_with_sigint_ignored"]
 
@@ -45,6 +49,8 @@ COMMIT_GRACE_S = 2.0
 LAST_RESORT_S = 10.0
 #: rounds of stop-and-rescan of the descendants (a nanny may start a new worker while the scan runs)
 SCAN_ROUNDS = 20
+#: seconds to wait for the killed descendants to be gone, so that their private folders can be removed
+KILLED_FOLDERS_WAIT_S = 0.5
 
 #: the ``-W`` filter that silences the resource tracker's leak warning (it cleans up all the same)
 _TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
@@ -201,12 +207,13 @@ def finish(signum: int, command: str = "flexflock") -> None:
         logging.disable(logging.CRITICAL)  # a nanny seeing its worker die logs nothing now
         # a rename in progress completes, none starts (never released: the process ends here)
         _COMMIT.acquire(timeout=COMMIT_GRACE_S)
-        kill_descendants()
+        killed = kill_descendants()
         for fn in _CLEANUPS:  # e.g. the temporary files of atomic writes in progress
             try:
                 fn()
             except Exception:  # noqa: BLE001,S110  (ending the process matters more than one cleanup)
                 pass
+        _remove_private_folders(killed)
         try:
             sys.stdout.flush()
         except (OSError, ValueError):
@@ -216,6 +223,17 @@ def finish(signum: int, command: str = "flexflock") -> None:
         except OSError:
             pass
         os._exit(128 + _STATE["signum"])
+
+
+def _remove_private_folders(killed) -> None:
+    """This process's private temporary folders and those of the descendants just killed (os._exit skips
+    atexit, and a killed process removes nothing): :mod:`.tempdirs`."""
+    try:
+        tempdirs.remove_own()
+        for kind in tempdirs.KINDS:
+            tempdirs.sweep(kind, owners=killed, wait_s=KILLED_FOLDERS_WAIT_S)
+    except OSError:  # a folder left behind is swept by the next run; the exit must not wait on it
+        pass
 
 
 def descendants(pid: int | None = None) -> list[int]:
@@ -255,8 +273,8 @@ def _is_resource_tracker(pid: int) -> bool:
         return False
 
 
-def kill_descendants() -> None:
-    """Stop every descendant (rescanning until no new one appears), then kill them all.
+def kill_descendants() -> set[int]:
+    """Stop every descendant (rescanning until no new one appears), then kill them all; returns their pids.
 
     multiprocessing's resource tracker is left alone: it ends by itself once this process and the workers
     are gone, unlinking the semaphores they left (killed, it would leave them in /dev/shm); its warning
@@ -275,6 +293,7 @@ def kill_descendants() -> None:
         time.sleep(0.02)
     for p in stopped:
         _send(p, signal.SIGKILL)
+    return stopped
 
 
 def _send(pid: int, sig: int) -> None:
@@ -317,17 +336,13 @@ def sigint_ignoring_executable() -> str | None:
     the command that started them ends them (:func:`kill_descendants`). Used by
     :func:`spawn_with_sigint_ignored`."""
     if "path" not in _WRAPPER:
-        import atexit
         import shlex
         import shutil
-        import tempfile
         sh = shutil.which("sh")
         if sh is None:
             _WRAPPER["path"] = None
         else:
-            folder = tempfile.mkdtemp(prefix="flexflock-spawn-")
-            atexit.register(shutil.rmtree, folder, True)
-            path = os.path.join(folder, "python")
+            path = os.path.join(tempdirs.private_folder("spawn"), "python")
             with open(path, "w") as fh:
                 fh.write(f"#!{sh}\ntrap '' INT\nexec {shlex.quote(sys.executable)} \"$@\"\n")
             os.chmod(path, 0o700)
