@@ -3,8 +3,8 @@
 SUNDIALS documents the N_Vector operation table as the place where a user supplies vector kernels;
 :mod:`.arkode_glue` installs these in the vectors it gives ARKODE (its clones copy the table), unless
 ``ArkodeOptions.vector_ops = "sundials"``. Why: Debian 12's libsundials is built without optimisation
-(-O0 code, every operand through the stack); its ``N_VLinearCombination`` took 2.3 ns per element and
-vector, 45 % of an N = 100 run. Each operation computes what SUNDIALS documents for it, per element
+(-O0 code, every operand through the stack), so that its vector operations, ``N_VLinearCombination`` above
+all, took a large share of a run. Each operation computes what SUNDIALS documents for it, per element
 in the same order (sums accumulated sequentially; -ffp-contract=off): results equal the library's to
 rounding (tests/flexflock_ref/engines/test_arkode_engine.py).
 """

@@ -29,10 +29,9 @@ import casadi as ca
 #: AVX-512 gcc otherwise keeps 256-bit vectors (libmvec's 4-wide calls); with it the 8-wide ones
 #: (no effect on a host without AVX-512). ``-fno-builtin-sin -fno-builtin-cos``: gcc otherwise merges
 #: a sin and a cos of one angle into a scalar ``sincos`` call, which keeps the agent loop from being
-#: vectorised; libmvec's sin and cos then run as for every other function here. Measured on the
-#: N = 1000 lattice's right-hand side (benchmarks/bench_simulate.py's per-RHS loop, same process
-#: load): 139 us -> 112 us with the first, -> 72 us with both. Rounding-level changes only (libmvec's
-#: 4 ulp, as the module docstring says).
+#: vectorised; libmvec's sin and cos then run as for every other function here. Both shorten the
+#: right-hand side of the large lattices (benchmarks/bench_simulate.py prints its time per RHS).
+#: Rounding-level changes only (libmvec's 4 ulp, as the module docstring says).
 SIMD_FLAGS = ("-O3", "-march=native", "-mprefer-vector-width=512", "-ffp-contract=off", "-fno-math-errno",
               "-fopenmp-simd", "-fno-builtin-sin", "-fno-builtin-cos")
 

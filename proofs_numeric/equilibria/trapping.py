@@ -168,7 +168,7 @@ def asymptotic_state(traj, params: dict, source: dict, tol: TrappingOptions = TR
     d_rate = (d[w][-1] - d[w][0]) / span if span > 0 else np.zeros(len(edges))
     V = np.asarray(traj.V, float)
     V_rate = float((V[w][-1] - V[w][0]) / span) if span > 0 else 0.0
-    # the cached generated field kernel (a sympy lambdify per call cost ~3 ms; values identical)
+    # the cached generated field kernel, not a sympy lambdify per call (same values)
     X = gradient_points(str(params.get("field", "quadratic")), np.asarray(traj.x, float)[-1],
                         np.asarray(traj.y, float)[-1])
     s = np.asarray(traj.s, float)[-1][act]
