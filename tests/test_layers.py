@@ -79,7 +79,7 @@ def imports_of(source: str, module: str, *, is_package: bool = False) -> set[str
     return out
 
 
-@functools.cache   # parsed once per run (each test read every module again: ~1 s each); the tree stays put
+@functools.cache   # parsed once per run, not once per test; the tree stays put
 def graph() -> dict[str, set[str]]:
     g = {}
     for top in LAYERS:

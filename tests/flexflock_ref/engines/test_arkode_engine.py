@@ -56,7 +56,7 @@ def test_collisions_fire_once_per_crossing():
 def test_stop_on_range_reached_equals_the_located_path():
     """on_range_reached = "stop": the events go back to Python (apply_events) and the run stops at the
     first range_reached, at the located path's time and state. (N = 16, seed 1: stops at t = 0.75 after 18
-    joins; the reference path costs 2 CPU s there, 5.6 s on the N = 20 lattice this test ran before.)"""
+    joins, soon enough for the reference path to be cheap.)"""
     sc = lattice_scenario(16, seed=1, t_end=1.0).with_overrides(on_range_reached="stop")
     ref = simulate(sc, engine=REFERENCE, **TIGHT)
     got = simulate(sc, engine="arkode", **TIGHT)
