@@ -324,6 +324,7 @@ def docstring_problems() -> list[str]:
             for ref in _PATH.findall(text):
                 if not _path_exists(ref):
                     problems.append(f"{rel}:{line}: {ref}")
+            problems.extend(f"{rel}:{line}: {flag}" for flag in _unknown_flags(text))
             for span in re.findall(r"``([^`]+)``", text):
                 m = _DOTTED.match(span.strip())
                 if m and _checked([m.group(1)]) and _class_ref(m.group(1)) is False:
@@ -347,12 +348,14 @@ def markdown_problems() -> list[str]:
                     ref = m.group(1)
                     if _by_suffix(ref) is False or _class_ref(ref) is False:
                         problems.append(f"{doc.name}:{n}: {ref}")
-            # the flags of a command line shown (``flexflock CMD ... --flag``) are flags of the code
-            for cmd in re.findall(r"\bflexflock [a-z].*", line):
-                for flag in re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", cmd):
-                    if flag not in _flags():
-                        problems.append(f"{doc.name}:{n}: {flag}")
+            problems.extend(f"{doc.name}:{n}: {flag}" for flag in _unknown_flags(line))
     return problems
+
+
+def _unknown_flags(text: str) -> list[str]:
+    """The flags of the command lines shown (``flexflock CMD ... --flag``) that no parser of the code has."""
+    return [flag for cmd in re.findall(r"\bflexflock [a-z].*", text)
+            for flag in re.findall(r"(?<![\w-])--[a-z][a-z0-9-]*", cmd) if flag not in _flags()]
 
 
 def test_the_checker_finds_planted_stale_names():
@@ -368,7 +371,7 @@ def test_the_checker_finds_planted_stale_names():
     assert _by_suffix("manifest_key.not_a_module") is None
     assert not _path_exists("proofs_numeric/no_such_module.py")
     assert _class_ref("RunProfile.campaigns") is True and _class_ref("RunProfile.no_such_field") is False
-    assert "--profile" in _flags() and "--no-such-flag" not in _flags()
+    assert _unknown_flags("flexflock verify --profile full --no-such-flag") == ["--no-such-flag"]
 
 
 @pytest.mark.parametrize("where", ["docstrings", "markdown"])
