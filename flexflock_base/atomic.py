@@ -11,6 +11,7 @@ import fcntl
 import json
 import os
 import secrets
+import shutil
 import tempfile
 import threading
 import time
@@ -33,6 +34,9 @@ _CREATED_DIRS: list[str] = []
 _REPLACED: dict[str, str] = {}
 #: predicates ``path -> bool`` of what an interrupt keeps (the per-user cache: :mod:`.cache` registers it)
 _KEEP: list = []
+#: folders in which outputs are assembled before they are renamed into place (:func:`new_staging_folder`),
+#: removed with everything in them by an interrupt
+_STAGING: set[str] = set()
 
 
 def keep_on_interrupt(predicate) -> None:
@@ -113,6 +117,25 @@ def _keep_previous(target: Path) -> None:
         _REPLACED[str(target)] = prev
 
 
+def new_staging_folder(parent, *, prefix: str) -> Path:
+    """A new folder in ``parent`` (``PREFIXxxxxxxxx``, mode 0700) in which to assemble outputs before they are
+    renamed into ``parent``; the caller removes it with :func:`remove_staging_folder` (in a ``finally``), and
+    an interrupt, which skips ``finally`` blocks, removes it with its content."""
+    parent = Path(parent)
+    _mkdir(parent)
+    folder = tempfile.mkdtemp(prefix=prefix, dir=parent)
+    with _PENDING_LOCK:
+        _STAGING.add(folder)
+    return Path(folder)
+
+
+def remove_staging_folder(folder) -> None:
+    """Remove a folder of :func:`new_staging_folder` with what is left in it."""
+    shutil.rmtree(folder, ignore_errors=True)
+    with _PENDING_LOCK:
+        _STAGING.discard(str(folder))
+
+
 def drop_previous() -> None:
     """The command ended without an interrupt: its replacements stand; remove the links to the old contents."""
     with _PENDING_LOCK:
@@ -132,6 +155,8 @@ def remove_pending() -> int:
         files = list(_PENDING) + _CREATED
         dirs = list(reversed(_CREATED_DIRS))
         replaced = dict(_REPLACED)
+        staging = list(_STAGING)
+        _STAGING.clear()
         _PENDING.clear()
         _CREATED.clear()
         _CREATED_DIRS.clear()
@@ -148,6 +173,8 @@ def remove_pending() -> int:
             n += 1
         except OSError:
             pass
+    for folder in staging:
+        shutil.rmtree(folder, ignore_errors=True)
     for d in dirs:  # deepest first; a folder holding anything else (another process's output) stays
         for sub, _dirs, _files in sorted(os.walk(d, topdown=False), key=lambda w: -len(w[0])):
             try:

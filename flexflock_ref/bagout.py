@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from flexflock_base.atomic import new_staging_folder, remove_staging_folder
 from flexflock_base.errors import InputError
 
 from .trajectory import Trajectory
@@ -53,15 +52,14 @@ def check_bag_output(path) -> Path:
 def staged_bag(target):
     """Yield a path to write the bag to; on success it replaces ``target`` (removed on any failure)."""
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    tmp = new_staging_folder(target.parent, prefix=f".{target.name}.")  # removed by an interrupt too
     try:
         yield tmp / target.name
         if target.exists():
             os.rename(target, tmp / "previous")
         os.rename(tmp / target.name, target)
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        remove_staging_folder(tmp)
 
 
 def _twists(traj: Trajectory, view) -> tuple[np.ndarray, np.ndarray]:

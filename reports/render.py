@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 import traceback
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from flexflock_base.atomic import new_staging_folder, remove_staging_folder
 from flexflock_base.errors import InputError
 from flexflock_base.settings import settings_type
 from proofs_numeric.artifacts import load_trajectory
@@ -268,8 +267,7 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
     notes += report.figure_notes[before:]   # figures whose drawing failed
     figs = all_figures(report)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".report-", dir=out))
+    stage = new_staging_folder(out, prefix=".report-")  # removed by an interrupt too
     docs = ("report", "appendix")
     try:
         (stage / "figures").mkdir()
@@ -302,7 +300,7 @@ def render_report(ledger_path, out_dir, opts: RenderOptions = RenderOptions()) -
         for shot in shots:
             os.replace(shot, out / shot.name)
     finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        remove_staging_folder(stage)
     return RenderResult(out / "report.html", out / "report.tex", out / "report.pdf" if "report" in pdfs else None,
                         tuple(f.name for f in figs), tuple(notes), tuple(problems), out / "appendix.tex",
                         out / "appendix.pdf" if "appendix" in pdfs else None, tuple(out / p.name for p in shots))

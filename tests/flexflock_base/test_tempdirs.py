@@ -145,3 +145,29 @@ else:
 def test_unknown_kinds_are_refused():
     with pytest.raises(InvalidArgument, match="not a private folder kind"):
         tempdirs.private_folder("../x")
+
+
+def test_an_interrupt_removes_the_staging_folders_in_the_output_folder(tmp_path):
+    """The folders in which a report or a bag is assembled beside its target (``.report-*``, ``.NAME.*``) go with
+    an interrupt, content and all; a folder the command created for them goes too, one that existed stays as it
+    was."""
+    old, new = tmp_path / "old_out", tmp_path / "new_out"
+    old.mkdir()
+    (old / "report.html").write_text("the previous report")
+    code = f"""
+import os, signal, time
+from flexflock_base.atomic import new_staging_folder
+from flexflock_base.interrupts import handling
+with handling("flexflock test"):
+    for parent in ({str(old)!r}, {str(new)!r}):
+        stage = new_staging_folder(parent, prefix=".report-")
+        (stage / "figures").mkdir()
+        (stage / "figures" / "fig.pdf").write_bytes(b"half a figure")
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(10)
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False,
+                         env=_env(tmp_path))
+    assert res.returncode == 143, res.stderr
+    assert res.stderr == "flexflock test: interrupted; nothing written\n"
+    assert sorted(p.name for p in old.iterdir()) == ["report.html"] and not new.exists()
