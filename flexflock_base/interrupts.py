@@ -228,10 +228,11 @@ def finish(signum: int, command: str = "flexflock") -> None:
 def _remove_private_folders(killed) -> None:
     """This process's private temporary folders and those of the descendants just killed (os._exit skips
     atexit, and a killed process removes nothing): :mod:`.tempdirs`."""
+    deadline = time.monotonic() + KILLED_FOLDERS_WAIT_S
     try:
         tempdirs.remove_own()
         for kind in tempdirs.KINDS:
-            tempdirs.sweep(kind, owners=killed, wait_s=KILLED_FOLDERS_WAIT_S)
+            tempdirs.sweep(kind, owners=killed, wait_s=max(0.0, deadline - time.monotonic()))
     except OSError:  # a folder left behind is swept by the next run; the exit must not wait on it
         pass
 
