@@ -1,8 +1,8 @@
 """Settings types and the one registry the run manifest walks.
 
-A settings type is a frozen dataclass whose name ends in ``Options`` (docs/architecture.md, "Settings
-types"): the named numbers and choices of one computation, every field with a default. It registers here,
-under the key the manifest records it by, with the class decorator :func:`settings_type`::
+A settings type is a frozen dataclass whose name ends in ``Options`` (docs/architecture.md, "Settings,
+profiles, rules"): the named numbers and choices of one computation, every field with a default. It registers
+here, under the key the manifest records it by, with the class decorator :func:`settings_type`::
 
     @settings_type("lmi")
     @dataclass(frozen=True)
