@@ -1,4 +1,5 @@
-"""flexflock reference simulator: scenarios, the event-driven CVODES simulation, trajectories.
+"""flexflock reference simulator: scenarios, the event-driven simulation (its engines in :mod:`.engines`:
+CVODES, compiled, ARKODE), trajectories.
 
 Public surface::
 

@@ -1,2 +1,3 @@
-"""The subcommands this package owns (verify, falsify, feasibility, stationary, replay) and their argument rules.
+"""The subcommands this package owns (verify, falsify, feasibility, stationary, thresholds, replay) and their
+argument rules (:mod:`.args`).
 """
