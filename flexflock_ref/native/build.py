@@ -40,6 +40,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 import platform
 import re
 import shutil
@@ -53,6 +54,7 @@ import casadi as ca
 
 from flexflock_base.atomic import atomic_path
 from flexflock_base.cache import cache_root, load_native, read_record, write_record
+from flexflock_base.tempdirs import private_folder
 
 log = logging.getLogger(__name__)
 
@@ -190,8 +192,11 @@ def compile_library(src: str, out: Path, flags, libs=()) -> float:
     t0 = time.perf_counter()
     with atomic_path(out, suffix=".tmp") as tmp:
         cmd = [COMPILER, "-shared", "-fPIC", *flags, "-x", "c", "-", "-o", str(tmp), *libs, "-lm"]
+        # gcc's own temporary files (cc*.s, cc*.o) in this process's private folder, which goes on every exit
+        # path, the compiler's included: an interrupt kills gcc, which then leaves them behind
+        env = dict(os.environ, TMPDIR=private_folder("lib"))
         try:
-            proc = subprocess.run(cmd, input=src.encode(), capture_output=True, check=False)
+            proc = subprocess.run(cmd, input=src.encode(), capture_output=True, check=False, env=env)
         except OSError as exc:
             raise RuntimeError(f"could not run {COMPILER}: {exc}") from exc
         if proc.returncode != 0:
