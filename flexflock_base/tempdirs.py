@@ -2,8 +2,8 @@
 
 :func:`private_folder` gives this process its folder of a kind, ``$TMPDIR/flexflock-KIND-PID-XXXXXXXX``
 (mode 0700, so no other user can swap a file in it): the private copies of the native libraries it loads
-(:mod:`.cache`, kind ``lib``), the wrapper its spawned workers start through (:mod:`.interrupts`, kind
-``spawn``). The folder is removed
+(:mod:`.cache`, kind ``lib``; the compiler's temporary files go there too), the wrapper its spawned workers
+start through (:mod:`.interrupts`, kind ``spawn``). The folder is removed
 
 * at the process's normal exit (:mod:`atexit`; only by the process that made it, not by a forked child);
 * by an interrupt, which ends the process with ``os._exit`` and so skips atexit:
