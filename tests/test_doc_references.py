@@ -1,6 +1,7 @@
 """Every name the docs give resolves: the dotted names, ``:func:``/``:mod:``/... references and file paths in the
 docstrings of the packages and in ``docs/*.md`` and ``README.md`` name modules, functions, classes, members and
-files that exist.
+files that exist; the flags of the command lines they show are flags of the code; the parameters a function's
+"Parameters" section lists are parameters it takes.
 
 Resolved statically (the source parsed, nothing imported, so the whole check takes about a second): a module
 is a file; a name is what a module defines or imports at top level (followed through the import), or a member
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import inspect
 import re
 from dataclasses import dataclass, field
 from functools import cache
@@ -48,6 +50,8 @@ class Module:
     names: dict = field(default_factory=dict)
     lazy: bool = False  # a module-level __getattr__: any name may exist
     docstrings: list = field(default_factory=list)  # (line, text)
+    #: (line, function, name) of a name a "Parameters" section gives that the function does not take
+    stale_parameters: list = field(default_factory=list)
 
 
 def _checked(refs) -> list[str]:
@@ -94,6 +98,26 @@ def _docstring(node) -> tuple[int, str] | None:
     return None
 
 
+def _documented_parameters(doc: str) -> list[str]:
+    """The names of a numpy-style "Parameters" section (``name : type`` or ``a, b : type`` lines)."""
+    doc = inspect.cleandoc(doc)
+    if "Parameters\n----------\n" not in doc:
+        return []
+    section = re.split(r"\n\S[^\n]*\n-{3,}\n", doc.split("Parameters\n----------\n", 1)[1])[0]
+    names = []
+    for line in section.splitlines():
+        m = re.match(r"([A-Za-z_*][\w*]*(?:\s*,\s*[A-Za-z_*][\w*]*)*)\s*(?::|$)", line)
+        if m:
+            names += [n.strip().lstrip("*") for n in m.group(1).split(",")]
+    return names
+
+
+def _stale_parameters(fn, doc: str) -> list[str]:
+    a = fn.args
+    takes = {x.arg for x in (*a.posonlyargs, *a.args, *a.kwonlyargs, a.vararg, a.kwarg) if x is not None}
+    return [n for n in _documented_parameters(doc) if n not in takes]
+
+
 def _parse(path: Path) -> Module:
     name, is_package = _module_name(path)
     mod = Module(name, path, is_package)
@@ -104,6 +128,8 @@ def _parse(path: Path) -> Module:
         doc = _docstring(node)
         if doc:
             mod.docstrings.append(doc)
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                mod.stale_parameters += [(node.lineno, node.name, n) for n in _stale_parameters(node, doc[1])]
         for stmt in node.body:
             if isinstance(stmt, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
                 stack.append(stmt)
@@ -329,6 +355,7 @@ def docstring_problems() -> list[str]:
                 m = _DOTTED.match(span.strip())
                 if m and _checked([m.group(1)]) and _class_ref(m.group(1)) is False:
                     problems.append(f"{rel}:{line}: {m.group(1)}")
+        problems += [f"{rel}:{line}: {fn}() takes no {name!r}" for line, fn, name in mod.stale_parameters]
     return problems
 
 
@@ -370,6 +397,10 @@ def test_the_checker_finds_planted_stale_names():
     assert _by_suffix("native.build.no_such_builder") is False
     assert _by_suffix("manifest_key.not_a_module") is None
     assert not _path_exists("proofs_numeric/no_such_module.py")
+    doc = ("x\n\n    Parameters\n    ----------\n    a, b : int\n        the inputs\n    gone : float\n"
+           "        renamed since\n    kw : dict\n\n    Returns\n    -------\n    out : int\n    ")
+    fn = ast.parse("def f(a, *, b=1, **kw):\n    pass\n").body[0]
+    assert _stale_parameters(fn, doc) == ["gone"]
     assert _class_ref("RunProfile.campaigns") is True and _class_ref("RunProfile.no_such_field") is False
     assert _unknown_flags("flexflock verify --profile full --no-such-flag") == ["--no-such-flag"]
 
