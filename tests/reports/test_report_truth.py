@@ -39,7 +39,7 @@ def _with(raw, **keys):
 
 
 def _section(html: str, sid: str) -> str:
-    m = re.search(rf'<section id="{sid}".*?</section>', html, re.S)
+    m = re.search(rf'<section id="{sid}".*?</section>', html, re.DOTALL)
     return m.group(0) if m else ""
 
 
