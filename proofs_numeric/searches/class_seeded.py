@@ -229,7 +229,7 @@ def _invert(field_name: str, X: np.ndarray, p0: np.ndarray) -> np.ndarray | None
     g, h = _gradient(field_name)
     out = np.empty_like(X)
     for i, (x, q) in enumerate(zip(X, p0)):
-        sol = root(lambda p: g(p) - x, q, jac=h, method="hybr")
+        sol = root(lambda p, x=x: g(p) - x, q, jac=h, method="hybr")  # x bound: this iteration's target
         if not sol.success or np.max(np.abs(g(sol.x) - x)) > 1e-9 * max(1.0, float(np.max(np.abs(x)))):
             return None
         out[i] = sol.x
