@@ -181,6 +181,6 @@ def test_threshold_classes_carried_into_the_trapping_section(planted):
 def test_bad_undecided_rule_is_refused_naming_the_field(bad):
     from flexflock_base.errors import InvalidArgument
     from proofs_numeric.searches.undecided import UndecidedRule
-    (name, value), = bad.items()
+    (name, _value), = bad.items()
     with pytest.raises(InvalidArgument, match=f"UndecidedRule: {name} must be"):
         UndecidedRule(**bad)
