@@ -63,7 +63,7 @@ def test_collisions_fire_once_per_crossing():
 def test_stop_on_range_reached_equals_the_located_path():
     """on_range_reached = "stop": the events go back to Python (apply_events) and the run stops at the
     first range_reached, at the located path's time and state. (N = 16, seed 1: stops at t = 0.75 after 18
-    joins; the reference path costs 2 CPU s there, 5.6 s on the N = 20 lattice this test ran before.)"""
+    joins, soon enough for the reference path to be cheap.)"""
     sc = lattice_scenario(16, seed=1, t_end=1.0).with_overrides(on_range_reached="stop")
     ref = simulate(sc, engine=REFERENCE, **TIGHT)
     got = simulate(sc, engine="arkode", **TIGHT)
@@ -174,8 +174,9 @@ def test_butcher_table_by_tolerance_recorded_and_used():
     assert loose.meta["method_resolved"] == ["ERKStep ARKODE_ARK324L2SA_ERK_4_2_3"]
     assert loose.meta["tolerances"]["method"] == "ERKStep ARKODE_ARK324L2SA_ERK_4_2_3"
     assert dp.meta["method_resolved"] == tight.meta["method_resolved"] == ["ERKStep ARKODE_DORMAND_PRINCE_7_4_5"]
-    per_step = {k: tr.meta["rhs_evaluations"] / tr.meta["step_attempts"] for k, tr in (("bs", loose), ("dp", dp))}
-    assert per_step["bs"] <= 4.5 < 6.0 <= per_step["dp"], per_step
+    per_step = {k: tr.meta["rhs_evaluations"] / tr.meta["step_attempts"] for k, tr in (("ark324", loose), ("dp", dp))}
+    # 4 stages against 7 (6 with FSAL), with room for the resets' extra evaluations
+    assert per_step["ark324"] <= 4.5 and per_step["dp"] >= 6.0, per_step
     # the two tables at the loose rtol: the same switches (the events the tolerance moves aside)
     # and E_asp at the tolerance's level, both against the tight run
     ref = [(e.kind, e.pair) for e in tight.events]
