@@ -48,7 +48,7 @@ from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import closed_form_match
 from proofs_numeric.searches.undecided import end_state
 
-__all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "class_end_row",
+__all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "class_above_row", "class_end_row",
            "complete_pair_states", "confirm_by_class", "max_e_star", "member_evidence", "moving_away", "pair_states_of"]
 
 
@@ -173,6 +173,40 @@ def member_evidence(kc, lam: float) -> dict:
             out.update(ok=True, reason="")
     cache[key] = out
     return out
+
+
+def class_above_row(kc, hi: float, *, conv_tol: float, abut: float, iters: int = 30) -> dict | None:
+    """The ledger's warning that a certified attracting class outlives the bracket: ``kc`` (a
+    :class:`.undecided.KnownClass`) ends more than ``abut`` above the clear end ``hi``, its member at ``hi`` is
+    certified and attracting (:func:`member_evidence`) and its certified max|e*| there is at least ``conv_tol`` (the
+    campaigns' rule would not call it converged); None otherwise. The bisection cleared ``hi`` from its sampled starts
+    (none reached the class there), so the bracket is a statement about that sampling distribution: states near the
+    member (positions and auxiliary d) are trapped for the holonomic reduction up to ``lambda_e_conv`` (the lambda
+    where max|e*| falls below conv_tol, floats, bisection) or the class's end. Why a row: session 25 found such
+    classes at N = 8 (quadratic) and N = 7 (Theorem 2), where the class is reached only from d(0) moved toward
+    the member's s."""
+    end = kc.end
+    if end is None or not math.isfinite(hi) or end <= hi + abut:
+        return None
+    ev = member_evidence(kc, hi)
+    if not ev["ok"]:
+        return None
+    sat = ev["certificate"]["margins"].get("sat_e_max_lower")
+    if sat is None or sat < conv_tol:
+        return None
+    a, b = hi, kc.vanish["lambda_vanish_lo"]
+    for _ in range(iters):
+        mid = 0.5 * (a + b)
+        e = max_e_star(kc, mid)
+        a, b = (mid, b) if (e is not None and e >= conv_tol) else (a, mid)
+    return {"class_id": kc.seed.id, "lambda_vanish_hi": end, "certified_at": hi,
+            "certificate": ev["certificate"]["status"], "sat_e_max_lower": sat,
+            "max_real_nonzero": ev["linearisation"]["max_real_nonzero"], "lambda_e_conv": a,
+            "statement": (f"a certified attracting trapping class outlives the bracket: {kc.seed.id} is PROVED in arb "
+                          f"and attracting (holonomic linearisation) at the clear end lambda = {hi:.6g}, with certified "
+                          f"max|e*| >= conv_tol, and exists up to {end:.7g}; no sampled start reached it there, so the "
+                          "bracket holds for the sampling distribution only: states near its member (auxiliary d "
+                          f"included) are trapped for the holonomic reduction up to lambda = {a:.6g}")}
 
 
 def complete_pair_states(z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float) -> tuple:

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 
 from flexflock_base.errors import InvalidArgument
-from proofs_numeric.searches.class_confirm import class_end_row
+from proofs_numeric.searches.class_confirm import class_above_row, class_end_row
 from proofs_numeric.searches.class_seeded import witness_classes
 from proofs_numeric.searches.threshold_decide import decide
 from proofs_numeric.searches.threshold_decider import replay_best
@@ -126,9 +126,12 @@ def bisect_threshold(problem, lam_hi: float, rule: DecisionRule = DEFAULT_RULE, 
     ends = tuple(r for kc in known if kc.seed.n == getattr(problem, "n", None) and math.isfinite(hi)
                  for r in [class_end_row(kc, lo, hi, conv_tol=problem.rule.conv_tol, abut=rule.rel_width * hi)]
                  if r is not None)
+    outlive = tuple(r for kc in known if kc.seed.n == getattr(problem, "n", None)
+                    for r in [class_above_row(kc, hi, conv_tol=problem.rule.conv_tol, abut=rule.rel_width * hi)]
+                    if r is not None)
     return Threshold(status, lo, hi, lo_source, tuple(decisions), sims, above.bound(rule.confidence), rule.confidence,
                      rule.text(), reason=reason, above=above, undecided_classes=tuple(class_row(k) for k in known),
-                     class_ends=ends)
+                     class_ends=ends, classes_above=outlive)
 
 
 def class_row(kc) -> dict:

@@ -80,7 +80,9 @@ class Threshold:
     ``status`` "bracketed" or "inconclusive" (``reason`` says why). ``lo_source``: "feasibility theorem" or
     "witness". ``simulations``: every simulation spent (screens, continuations, replays, targeted search).
     ``class_ends``: the certified attracting classes whose end lies in (or next to) the bracket
-    (:func:`.class_confirm.class_end_row`): lambda_c then rests on a computed object.
+    (:func:`.class_confirm.class_end_row`): lambda_c then rests on a computed object. ``classes_above``: the
+    certified attracting classes alive (max|e*| >= conv_tol) at the clear end and ending above the bracket
+    (:func:`.class_confirm.class_above_row`): the bracket then holds for the sampled starts only.
     """
 
     status: str
@@ -96,6 +98,7 @@ class Threshold:
     above: Decision | None = None
     undecided_classes: tuple = ()
     class_ends: tuple = ()
+    classes_above: tuple = ()
 
     def classified_totals(self) -> dict:
         """{class id: {kind: count}} over every step: how many undecided starts each class decided."""
@@ -122,4 +125,4 @@ class Threshold:
                 "above": asdict(self.above) if self.above else None,
                 "rule": self.rule, "reason": self.reason, "steps": [asdict(d) for d in self.decisions],
                 "undecided_classes": list(self.undecided_classes), "undecided_classified": self.classified_totals(),
-                "rests_on_class_end": list(self.class_ends)}
+                "rests_on_class_end": list(self.class_ends), "attracting_above": list(self.classes_above)}

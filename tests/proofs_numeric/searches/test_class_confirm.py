@@ -17,6 +17,7 @@ from proofs_numeric.searches.class_confirm import (
     ClassConfirm,
     ClassConfirmed,
     attracting_alive,
+    class_above_row,
     class_end_row,
     confirm_by_class,
     max_e_star,
@@ -159,6 +160,21 @@ def test_a_bracket_around_the_class_end_rests_on_it_and_one_away_from_it_does_no
     assert class_end_row(attracting, 0.30, 0.31, conv_tol=CONV, abut=0.0016) is None
     # the collinear saddle's end (ln(2)/2) inside a bracket is no class end lambda_c rests on
     assert class_end_row(saddle, 0.34, 0.35, conv_tol=CONV, abut=0.0016) is None
+
+
+def test_a_class_alive_above_the_clear_end_is_reported_and_one_ending_in_the_bracket_is_not(attracting, saddle):
+    """class_above_row: the 3/5/2 class (end 0.315472) outlives a bracket cleared at 0.3100 (certified, attracting,
+    max|e*| >= conv_tol there); not a bracket whose clear end is within abut of the end (class_end_row's case), nor
+    one past the end, nor the saddle, nor a conv_tol the member's certified max|e*| does not reach."""
+    row = class_above_row(attracting, 0.3100, conv_tol=CONV, abut=0.0016)
+    assert row["class_id"] == attracting.seed.id and row["certificate"] == "PROVED" and row["certified_at"] == 0.31
+    assert row["lambda_vanish_hi"] == attracting.end and row["sat_e_max_lower"] >= CONV
+    assert 0.31496 < row["lambda_e_conv"] < 0.3152  # the same crossing as class_end_row's
+    assert "outlives the bracket" in row["statement"]
+    assert class_above_row(attracting, 0.3150, conv_tol=CONV, abut=0.0016) is None
+    assert class_above_row(attracting, 0.3160, conv_tol=CONV, abut=0.0) is None
+    assert class_above_row(saddle, 0.30, conv_tol=CONV, abut=0.0016) is None
+    assert class_above_row(attracting, 0.3100, conv_tol=1.0, abut=0.0016) is None
 
 
 # ---- in the bisection: the class-seeded targeted search, its hit confirmed by the class ------------------------
