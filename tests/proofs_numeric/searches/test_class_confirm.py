@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from proofs_numeric.core.rules import TRAP, TrapAssessment, TrapRule
+from proofs_numeric.core.rules import TRAP
 from proofs_numeric.equilibria.critical import REST, edge_mu, gauge, positions
 from proofs_numeric.equilibria.trapping import AsymptoticState, classify
 from proofs_numeric.searches.class_confirm import (
@@ -25,6 +24,8 @@ from proofs_numeric.searches.class_confirm import (
 from proofs_numeric.searches.class_seeded import ClassSeed
 from proofs_numeric.searches.trapped_runs import ReplayPath
 from proofs_numeric.searches.undecided import KnownClass
+
+from .planted_problems import OnClassProblem, class_rule
 
 DN, N, CONV = 2.0, 5, 1e-3
 EDGES = tuple(itertools.combinations(range(N), 2))
@@ -180,71 +181,26 @@ def test_a_class_alive_above_the_clear_end_is_reported_and_one_ending_in_the_bra
 # ---- in the bisection: the class-seeded targeted search, its hit confirmed by the class ------------------------
 
 
-@dataclass
-class _OnClass:
-    """A problem whose uniform starts all converge and whose later (class-seeded) starts are undecided at T and end
-    on the planted class; its long replay is undecided by the trap rule and follows ``path`` (no simulation)."""
-
-    path: ReplayPath
-    rule: TrapRule = TRAP
-    calls: int = 0
-    n: int = N
-    field: str = "quadratic"
-    dim: int = 3 * N
-    T: float = 60.0
-    lambda_star: float = 0.2
-
-    @property
-    def batch(self):
-        var = SimpleNamespace(box=((-5.0, 5.0), (-5.0, 5.0)), field="quadratic")
-        return SimpleNamespace(base=SimpleNamespace(d_nom=DN),
-                               space=SimpleNamespace(variants=[var], theta_range=(-math.pi, math.pi)))
-
-    def evaluate_ends(self, lam, U):
-        self.calls += 1
-        K = len(U)
-        if self.calls == 1:
-            return np.full(K, -6.0), np.array(["converged"] * K, dtype=object), None, np.full((3 * N + 10, K), np.nan)
-        ends = np.tile(self.path.Z[:, -1:], (1, K))
-        return np.full(K, -2.5), np.array(["undecided"] * K, dtype=object), ends, ends
-
-    def evaluate(self, lam, U):
-        return self.evaluate_ends(lam, U)[:2]
-
-    def replay_path(self, lam, u, n_path):
-        return TrapAssessment("undecided", 0.1, 0.004, 0.004, 1.4, -math.inf, 18000.0), self.path
-
-    def replay_end(self, lam, u):
-        a, p = self.replay_path(lam, u, 1)
-        return a, p.Z[:, -1]
-
-    def replay(self, lam, u):
-        return self.replay_path(lam, u, 1)[0]
-
-
-def _rule(seeded: int):
-    from proofs_numeric.searches.thresholds import DecisionRule
-    from proofs_numeric.searches.undecided import UndecidedRule
-    return DecisionRule(n_uniform=8, n_above=8, max_replays=2, targeted=None, n_carried=0, undecided=UndecidedRule(),
-                        by_class=ClassConfirm(seeded=seeded))
+def _OnClass(path, **kw) -> OnClassProblem:
+    return OnClassProblem(path, n=N, state_rows=3 * N + len(EDGES), d_nom=DN, **kw)
 
 
 def test_class_seeded_starts_find_a_witness_the_class_confirms_and_none_on_a_saddle(attracting, saddle):
     from proofs_numeric.searches.thresholds import decide
     lam = 0.3140
     prob = _OnClass(_path(attracting, lam))
-    d = decide(prob, lam, _rule(4), np.random.default_rng(0), [], (), [attracting])
+    d = decide(prob, lam, class_rule(4), np.random.default_rng(0), [], (), [attracting])
     assert d.hit and d.witness["confirmed_by"] == "class" and d.witness["class_id"] == attracting.seed.id
     assert d.n_uniform == 8 and d.n_targeted == 4 and np.all((0 <= np.array(d.witness_u)) & (np.array(d.witness_u) <= 1))
     # without the seeded search the uniform starts (all converged) give no hit
-    assert not decide(_OnClass(_path(attracting, lam)), lam, _rule(0), np.random.default_rng(0), [], (),
+    assert not decide(_OnClass(_path(attracting, lam)), lam, class_rule(0), np.random.default_rng(0), [], (),
                       [attracting]).hit
     # a saddle seeds nothing and confirms nothing
-    d = decide(_OnClass(_path(saddle, 0.33)), 0.33, _rule(4), np.random.default_rng(0), [], (), [saddle])
+    d = decide(_OnClass(_path(saddle, 0.33)), 0.33, class_rule(4), np.random.default_rng(0), [], (), [saddle])
     assert not d.hit and d.n_targeted == 0
     # a run moving away from the attracting member is no witness either
     away = _OnClass(_path(attracting, lam, offsets=(0.0005, 0.001, 0.002, 0.003, 0.004)))
-    assert not decide(away, lam, _rule(4), np.random.default_rng(0), [], (), [attracting]).hit
+    assert not decide(away, lam, class_rule(4), np.random.default_rng(0), [], (), [attracting]).hit
 
 
 def test_the_clear_end_is_searched_again_near_a_class_found_after_it_was_cleared(attracting, saddle):
@@ -254,18 +210,18 @@ def test_the_clear_end_is_searched_again_near_a_class_found_after_it_was_cleared
     from proofs_numeric.searches.thresholds import recheck_clear_end
     lam = 0.3140
     prob = _OnClass(_path(attracting, lam), calls=1)     # every start from here on ends on the class
-    d = recheck_clear_end(prob, lam, _rule(4), np.random.default_rng(0), [attracting])
+    d = recheck_clear_end(prob, lam, class_rule(4), np.random.default_rng(0), [attracting])
     assert d is not None and d.hit and d.lam == lam and d.witness["confirmed_by"] == "class"
     assert d.n_uniform == 0 and d.n_targeted == 4 and d.simulations > 0
     # nothing to search again: no seeded search, no class known, only a saddle, past the class's end
-    assert recheck_clear_end(prob, lam, _rule(0), np.random.default_rng(0), [attracting]) is None
-    assert recheck_clear_end(prob, lam, _rule(4), np.random.default_rng(0), []) is None
-    assert recheck_clear_end(_OnClass(_path(saddle, 0.33), calls=1), 0.33, _rule(4), np.random.default_rng(0),
+    assert recheck_clear_end(prob, lam, class_rule(0), np.random.default_rng(0), [attracting]) is None
+    assert recheck_clear_end(prob, lam, class_rule(4), np.random.default_rng(0), []) is None
+    assert recheck_clear_end(_OnClass(_path(saddle, 0.33), calls=1), 0.33, class_rule(4), np.random.default_rng(0),
                              [saddle]) is None
-    assert recheck_clear_end(prob, attracting.end + 1e-3, _rule(4), np.random.default_rng(0), [attracting]) is None
+    assert recheck_clear_end(prob, attracting.end + 1e-3, class_rule(4), np.random.default_rng(0), [attracting]) is None
     # a run moving away from the member is searched but gives no witness: the clear end stays clear
     away = _OnClass(_path(attracting, lam, offsets=(0.0005, 0.001, 0.002, 0.003, 0.004)), calls=1)
-    d = recheck_clear_end(away, lam, _rule(4), np.random.default_rng(0), [attracting])
+    d = recheck_clear_end(away, lam, class_rule(4), np.random.default_rng(0), [attracting])
     assert d is not None and not d.hit
 
 

@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from proofs_numeric.core.rules import TRAP, TrapAssessment, TrapRule
+from proofs_numeric.core.rules import TRAP
 from proofs_numeric.equilibria.critical import REST, edge_mu, gauge
 from proofs_numeric.searches.class_confirm import (
     ClassConfirm,
@@ -25,6 +24,8 @@ from proofs_numeric.searches.class_confirm import (
 )
 from proofs_numeric.searches.switching_end_states import SwitchingEnds
 from proofs_numeric.searches.trapped_runs import ReplayPath
+
+from .planted_problems import OnClassProblem, class_rule
 
 DN, N, CONV, LAM = 2.0, 5, 1e-3, 0.3140
 PAIRS = tuple(itertools.combinations(range(N), 2))
@@ -165,64 +166,16 @@ def test_the_pair_state_reader_of_a_problem():
 # ---- in the bisection: a switching problem's witness confirmed by the class of its final graph ----------------
 
 
-@dataclass
-class _Switching:
-    """A switching-like problem (its own end-state classifier, the batch layout with the mask) whose uniform starts
-    all converge and whose later (class-seeded) starts are undecided and end on the planted class; its long replay
-    is undecided by the trap rule and follows ``path`` (no simulation)."""
-
-    path: ReplayPath
-    rule: TrapRule = TRAP
-    calls: int = 0
-    n: int = N
-    field: str = "quadratic"
-    dim: int = 3 * N
-    T: float = 60.0
-    lambda_star: float = 0.2
-    end_states: SwitchingEnds = ENDS
-
-    @property
-    def batch(self):
-        var = SimpleNamespace(box=((-5.0, 5.0), (-5.0, 5.0)), field="quadratic")
-        return SimpleNamespace(base=SimpleNamespace(d_nom=DN),
-                               space=SimpleNamespace(variants=[var], theta_range=(-math.pi, math.pi)))
-
-    def evaluate_ends(self, lam, U):
-        self.calls += 1
-        K = len(U)
-        if self.calls == 1:
-            return (np.full(K, -6.0), np.array(["converged"] * K, dtype=object), None,
-                    np.full((3 * N + 2 * len(PAIRS), K), np.nan))
-        ends = np.tile(self.path.Z[:, -1:], (1, K))
-        return np.full(K, -2.5), np.array(["undecided"] * K, dtype=object), ends, ends
-
-    def evaluate(self, lam, U):
-        return self.evaluate_ends(lam, U)[:2]
-
-    def replay_path(self, lam, u, n_path):
-        return TrapAssessment("undecided", 0.1, 0.004, 0.004, 1.4, -math.inf, 18000.0), self.path
-
-    def replay_end(self, lam, u):
-        a, p = self.replay_path(lam, u, 1)
-        return a, p.Z[:, -1]
-
-    def replay(self, lam, u):
-        return self.replay_path(lam, u, 1)[0]
-
-
-def _rule(seeded: int):
-    from proofs_numeric.searches.thresholds import DecisionRule
-    from proofs_numeric.searches.undecided import UndecidedRule
-    return DecisionRule(n_uniform=8, n_above=8, max_replays=2, targeted=None, n_carried=0, undecided=UndecidedRule(),
-                        by_class=ClassConfirm(seeded=seeded))
+def _Switching(path, **kw) -> OnClassProblem:
+    return OnClassProblem(path, n=N, state_rows=3 * N + 2 * len(PAIRS), d_nom=DN, end_states=ENDS, **kw)
 
 
 def test_the_bisection_confirms_a_switching_witness_by_its_final_graph_class(attracting):
     from proofs_numeric.searches.thresholds import decide, recheck_clear_end
-    d = decide(_Switching(_path(attracting, LAM)), LAM, _rule(4), np.random.default_rng(0), [], (), [attracting])
+    d = decide(_Switching(_path(attracting, LAM)), LAM, class_rule(4), np.random.default_rng(0), [], (), [attracting])
     assert d.hit and d.witness["confirmed_by"] == "class" and d.witness["class_id"] == attracting.seed.id
     assert d.n_targeted == 4
-    d = recheck_clear_end(_Switching(_path(attracting, LAM), calls=1), LAM, _rule(4), np.random.default_rng(0),
+    d = recheck_clear_end(_Switching(_path(attracting, LAM), calls=1), LAM, class_rule(4), np.random.default_rng(0),
                           [attracting])
     assert d is not None and d.hit and d.n_uniform == 0
     # the same runs ending on a graph that is not the class's give no witness
@@ -230,7 +183,7 @@ def test_the_bisection_confirms_a_switching_witness_by_its_final_graph_class(att
     missing = np.ones(M)
     missing[PAIRS.index((0, 1))] = 0.0
     off = _Switching(_path(attracting, LAM, active=[missing] * 5))
-    assert not decide(off, LAM, _rule(4), np.random.default_rng(0), [], (), [attracting]).hit
+    assert not decide(off, LAM, class_rule(4), np.random.default_rng(0), [], (), [attracting]).hit
 
 
 def test_a_switching_problem_reads_its_replay_path_with_the_mask():
@@ -257,7 +210,7 @@ def test_the_full_switching_profile_confirms_by_class_and_its_rule_says_how():
 
 def test_the_lower_end_that_would_close_the_bracket_is_searched_near_a_confirmable_class(attracting):
     from proofs_numeric.searches.threshold_seeded import lift_lower_end
-    rule = _rule(4)                                   # rel_width 0.02
+    rule = class_rule(4)                                   # rel_width 0.02
     hi = LAM / (1 - rule.rel_width)                   # the lower end that closes [., hi] is LAM
     d = lift_lower_end(_Switching(_path(attracting, LAM), calls=1), 0.30, hi, rule, np.random.default_rng(0),
                        [attracting])
