@@ -36,7 +36,6 @@ witness (``evidence``).
 """
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -46,7 +45,7 @@ from flexflock_base.settings import Validated, at_least, checked, greater, inter
 from proofs_numeric.equilibria.critical import REST, gauge, krawczyk
 from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import closed_form_match
-from proofs_numeric.searches.undecided import end_state
+from proofs_numeric.searches.undecided import edge_maps, end_state
 
 __all__ = ["ClassConfirm", "ClassConfirmed", "ClassVerdict", "attracting_alive", "class_above_row", "class_end_row",
            "complete_pair_states", "confirm_by_class", "max_e_star", "member_evidence", "moving_away", "pair_states_of"]
@@ -229,22 +228,30 @@ def _is_class_graph(prob, act: np.ndarray) -> bool:
 
 def _perms_matching(kc, Xc: np.ndarray, mu: np.ndarray, frac: np.ndarray, act: np.ndarray, n: int, d_nom: float,
                     rule: ClassConfirm):
-    """Relabellings (class agent a -> run agent perm[a]) under which the run's state matches the member: the
-    class's edges are the run's (``act``; same count, so no other), within the tolerances."""
+    """Relabellings under which the run's state matches the member, in ``itertools.permutations`` order: (perm,
+    ks, dist) with perm[k] the run agent of the k-th of the agents the class's edges join (all of them on a connected
+    class graph),
+    ks where the class's edges land among the pairs of K_N; the class's edges are the run's (``act``; same count,
+    so no other), within the tolerances. The placements are the undecided runs' (:func:`.undecided.edge_maps`),
+    matched a block at a time."""
     prob = kc.seed.problem
     if not _is_class_graph(prob, act):
         return
     modes = np.asarray(prob.modes)
     sat = modes != REST
-    mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in prob.edges])
-    index = {e: k for k, e in enumerate(itertools.combinations(range(n), 2))}
-    for perm in itertools.permutations(range(n)):
-        ks = np.array([index[tuple(sorted((perm[i], perm[j])))] for i, j in prob.edges])
-        if not act[ks].all():
-            continue
-        dist = float(np.max(np.abs(mu[ks] - mu_c)))
-        if dist <= rule.match_tol * d_nom and (not sat.any() or np.max(1.0 - modes[sat] * frac[ks][sat]) <= rule.sat_tol):
-            yield perm, ks, dist
+    mu_c = _member_mu(prob, Xc)
+    for P, KS in edge_maps(n, tuple(tuple(e) for e in prob.edges)):
+        dist = np.max(np.abs(mu[KS] - mu_c), axis=1)
+        ok = act[KS].all(axis=1) & (dist <= rule.match_tol * d_nom)
+        if sat.any():
+            ok &= np.max(1.0 - modes[sat] * frac[KS][:, sat], axis=1) <= rule.sat_tol
+        for p in np.flatnonzero(ok):
+            yield tuple(int(x) for x in P[p]), KS[p], float(dist[p])
+
+
+def _member_mu(prob, Xc: np.ndarray) -> np.ndarray:
+    """The member's distance on each of the class's edges (M_c,)."""
+    return np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in prob.edges])
 
 
 def confirm_by_class(path, n: int, field_name: str, lam: float, d_nom: float, known, rule: ClassConfirm, *,
@@ -302,11 +309,10 @@ def _stays(kc, Xc: np.ndarray, states: list, n: int, d_nom: float, rule: ClassCo
         # an edge joined on the second half: the run is not on its final graph there
         return "the run's graph changes on the path"
     why = "no relabelling matches every path sample"
+    modes = np.asarray(kc.seed.problem.modes)
+    sat = modes != REST
+    mu_c = _member_mu(kc.seed.problem, Xc)
     for perm, ks, _d in _perms_matching(kc, Xc, mu_end, frac_end, act_end, n, d_nom, rule):
-        prob = kc.seed.problem
-        modes = np.asarray(prob.modes)
-        sat = modes != REST
-        mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in prob.edges])
         dist = [float(np.max(np.abs(mu[ks] - mu_c))) for mu, _f, _a in states]
         short = [float(np.max(1.0 - modes[sat] * f[ks][sat])) if sat.any() else 0.0 for _mu, f, _a in states]
         if max(dist) > rule.match_tol * d_nom or max(short) > rule.sat_tol:

@@ -41,7 +41,7 @@ from proofs_numeric.equilibria.flow import linearisation
 from proofs_numeric.equilibria.trapping import AsymptoticState, classify
 from proofs_numeric.searches.class_seeded import ClassSeed
 
-__all__ = ["KINDS", "KnownClass", "UndecidedRule", "classify_runs", "discover", "end_state"]
+__all__ = ["KINDS", "KnownClass", "UndecidedRule", "classify_runs", "discover", "edge_maps", "end_state"]
 
 #: what a match decides: True when the run no longer makes its lambda undecided
 KINDS = {"metastable": True, "ghost": True, "trapped": False}
@@ -148,7 +148,7 @@ def _near(kc: KnownClass, Xc: np.ndarray, mu_run: np.ndarray, frac: np.ndarray, 
     edges = tuple(tuple(prob.edges[k]) for k in sat)
     modes = np.array([prob.modes[k] for k in sat])
     mu_c = np.array([math.hypot(*(Xc[i] - Xc[j])) for i, j in edges])
-    for ks in _edge_maps(n, edges):
+    for _P, ks in edge_maps(n, edges):
         if np.any((np.max(np.abs(mu_run[ks] - mu_c), axis=1) <= rule.match_tol * d_nom)
                   & (np.max(1.0 - modes * frac[ks], axis=1) <= rule.sat_tol)):
             return True
@@ -159,9 +159,12 @@ def _near(kc: KnownClass, Xc: np.ndarray, mu_run: np.ndarray, frac: np.ndarray, 
 _MAPS_KEPT = 40320
 
 
-def _edge_maps(n: int, edges: tuple):
-    """Blocks (P, len(edges)) of K_N edge indices (sorted order): row p is where each class edge lands under the
-    p-th placement of the core's agents (``itertools.permutations(range(n), core size)``)."""
+def edge_maps(n: int, edges: tuple):
+    """Blocks (P (B, C), ks (B, len(edges))) of the placements of the core of ``edges`` (its C agents in sorted
+    order) on the N agents, in ``itertools.permutations(range(n), C)`` order: row p of P is where each core agent
+    goes, row p of ks the K_N edge index (sorted order) where each of ``edges`` lands. Kept in memory up to
+    ``_MAPS_KEPT`` placements (the undecided runs' match and the class confirmation call it for the same classes
+    at every lambda)."""
     core = len({a for e in edges for a in e})
     return _kept_edge_maps(n, edges) if math.perm(n, core) <= _MAPS_KEPT else _edge_map_blocks(n, edges)
 
@@ -169,8 +172,9 @@ def _edge_maps(n: int, edges: tuple):
 @functools.lru_cache(maxsize=32)
 def _kept_edge_maps(n: int, edges: tuple) -> tuple:
     out = tuple(_edge_map_blocks(n, edges, _MAPS_KEPT))
-    for b in out:
-        b.flags.writeable = False
+    for P, ks in out:
+        P.flags.writeable = False
+        ks.flags.writeable = False
     return out
 
 
@@ -185,7 +189,7 @@ def _edge_map_blocks(n: int, edges: tuple, size: int = 5040):
     it = itertools.permutations(range(n), len(core))
     while block := list(itertools.islice(it, size)):
         P = np.array(block, dtype=np.intp)
-        yield index[P[:, a], P[:, b]]
+        yield P, index[P[:, a], P[:, b]]
 
 
 def classify_runs(Z: np.ndarray, n: int, field_name: str, lam: float, d_nom: float, classes, rule: UndecidedRule
