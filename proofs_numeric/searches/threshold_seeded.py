@@ -58,14 +58,7 @@ def recheck_clear_end(problem, hi: float, rule: DecisionRule, rng: np.random.Gen
     stopped, for the certified attracting classes alive there (found, possibly, only after ``hi`` was cleared);
     None where it does not apply (no ``rule.by_class.recheck_starts``, no such class). Its starts are never part of a
     bound, so a miss leaves ``hi`` as it was; a hit is a confirmed witness at ``hi``."""
-    bc = rule.by_class
-    if bc is None or not bc.recheck_starts or not known or not hasattr(problem, "evaluate_ends"):
-        return None
-    if not attracting_alive(known, problem.n, hi, problem.rule.conv_tol):
-        return None
-    u, n_starts, n_s, n_r, w = seeded_near_classes(problem, hi, rule, rng.spawn(1)[0], known,
-                                                   starts=bc.recheck_starts, replays=bc.recheck_replays)
-    return Decision(hi, u is not None, 0, 0, 0, n_starts, n_s + n_r, u, w)
+    return _searched_again(problem, hi, rule, rng, known)
 
 
 def lift_lower_end(problem, lo: float, hi: float, rule: DecisionRule, rng: np.random.Generator,
@@ -76,10 +69,17 @@ def lift_lower_end(problem, lo: float, hi: float, rule: DecisionRule, rng: np.ra
     when a certified attracting class is confirmable there (:func:`.class_confirm.attracting_alive`); None where it
     does not apply. Its starts are never part of a bound; a hit is a confirmed witness there and moves the lower
     end up to it (the same starts and replays per class as :func:`recheck_clear_end`)."""
-    bc = rule.by_class
     lam = hi * (1.0 - rule.rel_width * (1.0 - 1e-6))
+    return _searched_again(problem, lam, rule, rng, known) if lo < lam < hi else None
+
+
+def _searched_again(problem, lam: float, rule: DecisionRule, rng: np.random.Generator, known: list) -> Decision | None:
+    """The class-seeded search at ``lam`` with the recheck's budget (``recheck_starts``, ``recheck_replays`` per
+    class) as a step of its own; None without that budget, without known classes or a problem that screens ends, or
+    without a certified attracting class alive at ``lam``."""
+    bc = rule.by_class
     if (bc is None or not bc.recheck_starts or not known or not hasattr(problem, "evaluate_ends")
-            or not (lo < lam < hi) or not attracting_alive(known, problem.n, lam, problem.rule.conv_tol)):
+            or not attracting_alive(known, problem.n, lam, problem.rule.conv_tol)):
         return None
     u, n_starts, n_s, n_r, w = seeded_near_classes(problem, lam, rule, rng.spawn(1)[0], known,
                                                    starts=bc.recheck_starts, replays=bc.recheck_replays)
