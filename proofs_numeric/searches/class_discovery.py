@@ -27,7 +27,7 @@ starts are mostly undecided on the screen (not replayed), so the search after it
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -152,10 +152,10 @@ def paid_class_search(problem, lam: float, rng: np.random.Generator, ce: ClassSe
     docstring); ``ce.budget`` caps the whole: the search gets what the discovery left (at least one
     population), ``discovery.budget`` is capped by ``ce.budget`` too."""
     disc = discover_alive(problem, lam_discover, lam, rng,
-                          Discovery(**{**discovery.__dict__, "budget": min(discovery.budget, ce.budget)}))
+                          replace(discovery, budget=min(discovery.budget, ce.budget)))
     if not disc.alive or disc.simulations >= ce.budget:
         return PaidSearch(disc, None)
     # per class the member that exists at lam (a family's members differ in where their free agents sit)
     seeds = [next((s for s in (kc.seed, *kc.members) if s.at(lam) is not None), kc.seed) for kc in disc.alive]
-    rest = ClassSearch(**{**ce.__dict__, "budget": max(ce.budget - disc.simulations, ce.population)})
+    rest = replace(ce, budget=max(ce.budget - disc.simulations, ce.population))
     return PaidSearch(disc, class_search(problem, lam, seeds, rng, rest, replay=replay))
