@@ -50,7 +50,7 @@ REPORT_SOURCES := $(wildcard reports/*.py reports/templates/*)
 reports/out/report.html: out/ledger.json $(REPORT_SOURCES) $(wildcard out/bench.json)
 	$(BIN)/flexflock report out/ledger.json --out reports/out --screenshots $(if $(wildcard out/bench.json),--bench out/bench.json)
 
-thresholds: $(STAMP)  ## the full profile's lambda_c brackets alone (THEOREM=1|2|both), on Dask at low priority -> out/thresholds_full[_thm2].json (an hour or more)
+thresholds: $(STAMP)  ## the full profile's lambda_c brackets alone (THEOREM=1|2|both), on Dask at low priority -> out/thresholds_full[_thm2].json (THEOREM=both: 14 cases, about 7 min on an idle 2-core machine)
 	nice -n 19 $(BIN)/flexflock thresholds --profile full --theorem $(THEOREM) --workers 2 --json out/thresholds_full$(if $(filter 2,$(THEOREM)),_thm2,).json
 
 bench: $(STAMP)  ## run the benchmarks (ratios against an in-process baseline); the table also to out/bench.json
